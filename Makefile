@@ -1,0 +1,32 @@
+# Each target creates .venv and installs the project (with the SCIP and dev extras) when that
+# has not happened yet or pyproject.toml changed, so on a fresh clone one command is enough.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: test test-slow bench lint library clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[scip,dev]'
+	touch $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+test: lint
+	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/energy.py --out results/energy_timing.md
+
+library: $(STAMP)
+	$(BIN)/bendbench library
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,1 @@
+"""bendbench: a solver benchmark for sketch cross fields."""

@@ -1,0 +1,145 @@
+"""The ``bendbench`` command line.
+
+Every subcommand reports bad input as one line ``bendbench: error: FILE: FIELD: PROBLEM`` on
+standard error with exit status 2, and writes its output files atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Sequence
+
+from .errors import FormatError
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"(\d+)(?:x(\d+))?", text.strip())
+    if not m:
+        raise argparse.ArgumentTypeError(f"size must be N or WxH, got {text!r}")
+    w = int(m.group(1))
+    return w, int(m.group(2) or w)
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """Write one synthetic instance."""
+    from .instances import generate
+
+    width, height = args.size
+    inst = generate(args.family, width, height, seed=args.seed, mask=args.mask,
+                    noise=args.noise, gaps=args.gaps, w_beta=args.w_beta, name=args.name)
+    inst.write(args.output)
+    print(f"{args.output}: {inst.name}, {inst.width}x{inst.height}, {inst.n_free} free pixels, "
+          f"{inst.n_strokes} stroke pixels, {inst.n_edges} edges")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Print the energies of a solution."""
+    from .energy import energy
+    from .instance import read_instance
+    from .solution import read_solution
+
+    inst = read_instance(args.instance)
+    sol = read_solution(args.solution, inst)
+    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up)
+    if args.json:
+        d = e.as_dict()
+        print(json.dumps({k: d[k] for k in ("E_angle", "E_smooth", "E_strokes", "E_beta",
+                                            "E_L1")}))
+    else:
+        for k, v in e.as_dict().items():
+            print(f"{k:<13} {v:.10g}")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """Draw an instance, and a solution over it."""
+    from .instance import read_instance
+    from .render import render
+    from .solution import read_solution
+
+    inst = read_instance(args.instance)
+    sol = read_solution(args.solution, inst) if args.solution else None
+    if not args.output.lower().endswith(".png"):
+        raise FormatError("output must be a .png file", "-o", args.output)
+    render(inst, args.output, sol, stride=args.stride)
+    print(args.output)
+    return 0
+
+
+def cmd_library(args: argparse.Namespace) -> int:
+    """Rebuild the instance library, or check it against its manifest."""
+    from .instances import library
+
+    if args.check:
+        problems = library.check()
+        for p in problems:
+            print(p)
+        print(f"{len(library.LIBRARY) - len(problems)} of {len(library.LIBRARY)} instances "
+              "regenerate byte-identically" if not problems else f"{len(problems)} problems")
+        return 1 if problems else 0
+    rows = library.build()
+    print(f"wrote {len(rows)} instances and manifest.csv to {library.LIBRARY_DIR}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    from .instances import FAMILIES
+    from .instances.geometry import MASKS
+
+    p = argparse.ArgumentParser(prog="bendbench", description=(
+        "Benchmark formulations and solvers on the sketch cross-field problem."))
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    g = sub.add_parser("generate", help="write a synthetic sketch instance")
+    g.add_argument("--family", required=True, choices=sorted(FAMILIES))
+    g.add_argument("--size", required=True, type=_size, help="N (square) or WxH")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--mask", choices=list(MASKS), default="full")
+    g.add_argument("--noise", type=float, default=0.0,
+                   help="half-width of uniform angle noise on theta, radians")
+    g.add_argument("--gaps", type=float, default=0.0,
+                   help="fraction of each stroke's length removed in gaps")
+    g.add_argument("--w-beta", type=float, default=1e-6, help="weight of E_beta")
+    g.add_argument("--name", help="instance name (default: from the arguments)")
+    g.add_argument("-o", "--output", required=True)
+    g.set_defaults(func=cmd_generate)
+
+    e = sub.add_parser("evaluate", help="print the energies of a solution")
+    e.add_argument("instance")
+    e.add_argument("solution")
+    e.add_argument("--json", action="store_true", help="one JSON object on one line")
+    e.set_defaults(func=cmd_evaluate)
+
+    r = sub.add_parser("render", help="draw an instance and optionally a cross field")
+    r.add_argument("instance")
+    r.add_argument("solution", nargs="?")
+    r.add_argument("-o", "--output", required=True)
+    r.add_argument("--stride", type=int, help="draw a cross every STRIDE pixels")
+    r.set_defaults(func=cmd_render)
+
+    lib = sub.add_parser("library", help="rebuild instances/library, or --check it")
+    lib.add_argument("--check", action="store_true",
+                     help="regenerate in memory and compare with the manifest's sha256")
+    lib.set_defaults(func=cmd_library)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (2 for bad input)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except FormatError as exc:
+        print(f"bendbench: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Formulations of the cross-field problem, one Pyomo model a module."""

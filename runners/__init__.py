@@ -1,0 +1,1 @@
+"""Solvers and baselines, one module a runner."""

@@ -60,10 +60,13 @@ class Solution:
         check_solution_arrays(inst, self.alpha, self.beta, self.p_right, self.p_up)
 
         def px(a: np.ndarray) -> list[float | None]:
-            return [float(v) if m else None for v, m in zip(a.ravel(), inst.mask.ravel())]
+            values = np.asarray(a, dtype=np.float64).ravel().tolist()
+            return [v if m else None for v, m in zip(values, inst.mask.ravel(), strict=True)]
 
         def ed(p: np.ndarray, e: np.ndarray) -> list[int | None]:
-            return [int(v) if m else None for v, m in zip(p.ravel(), e.ravel())]
+            values = np.rint(np.nan_to_num(np.asarray(p, dtype=np.float64))).astype(np.int64)
+            values = values.ravel().tolist()
+            return [v if m else None for v, m in zip(values, e.ravel(), strict=True)]
 
         def num(v: float | None) -> float | None:
             return None if v is None or not math.isfinite(v) else float(v)
@@ -171,7 +174,7 @@ def _pixels(v: Any, name: str, inst: Instance) -> np.ndarray:
         raise FormatError(f"has length {len(v)}, must be width*height = {W * H}", name)
     mask = inst.mask.ravel()
     out = np.full(W * H, np.nan)
-    for k, (e, m) in enumerate(zip(v, mask)):
+    for k, (e, m) in enumerate(zip(v, mask, strict=True)):
         if m:
             if not is_number(e):
                 raise FormatError(f"pixel ({k % W}, {k // W}) is {json_type(e)}, must be a "
@@ -189,7 +192,7 @@ def _edges(v: Any, name: str, exists: np.ndarray, w: int, h: int) -> np.ndarray:
     if len(v) != w * h:
         raise FormatError(f"has length {len(v)}, must be {w}*{h} = {w * h}", name)
     out = np.zeros(w * h, dtype=np.int64)
-    for k, (e, m) in enumerate(zip(v, exists.ravel())):
+    for k, (e, m) in enumerate(zip(v, exists.ravel(), strict=True)):
         if m:
             if not is_int(e):
                 raise FormatError(f"edge at ({k % w}, {k // w}) is {json_type(e)}, must be an "

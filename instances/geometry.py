@@ -43,7 +43,7 @@ def matan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Elementwise atan2(y, x) via the C library, radians in (-pi, pi]."""
     yy = np.asarray(y, dtype=np.float64).ravel().tolist()
     xx = np.asarray(x, dtype=np.float64).ravel().tolist()
-    return np.array([math.atan2(a, b) for a, b in zip(yy, xx)]).reshape(np.shape(y))
+    return np.array([math.atan2(a, b) for a, b in zip(yy, xx, strict=True)]).reshape(np.shape(y))
 
 
 def msqrt(a: np.ndarray) -> np.ndarray:
@@ -168,7 +168,7 @@ def mask_blob(width: int, height: int, rng: np.random.Generator) -> np.ndarray:
     dx, dy = x - width / 2, y - height / 2
     phi = matan2(dy, dx)
     radius = np.ones_like(phi)
-    for k, (a, c) in enumerate(zip(amps, phases), start=2):
+    for k, (a, c) in enumerate(zip(amps, phases, strict=True), start=2):
         radius = radius + a * mcos(k * phi + c)
     radius = 0.36 * min(width, height) * radius
     return dx * dx + dy * dy <= radius * radius

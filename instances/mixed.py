@@ -32,7 +32,8 @@ def curves(width: int, height: int, rng: np.random.Generator) -> list[Curve]:
         else:
             length = m * uniform(rng, 0.5, 1.0)
             x0, y0 = px()
-            out.append(sine_wave(x0, y0, uniform(rng, 0, 2 * math.pi), length, m * uniform(rng, 0.03, 0.1),
+            out.append(sine_wave(x0, y0, uniform(rng, 0, 2 * math.pi), length,
+                                 m * uniform(rng, 0.03, 0.1),
                                  m * uniform(rng, 0.3, 0.7), uniform(rng, 0, 2 * math.pi)))
     return out
 

@@ -65,7 +65,8 @@ def generate(family: str, width: int, height: int | None = None, seed: int = 0,
 
     Args:
         family: a registered family name (``FAMILIES``).
-        width, height: grid size (height defaults to width).
+        width: grid width W in pixels.
+        height: grid height H in pixels (defaults to width).
         seed: seed of the uniform stream every random choice is drawn from.
         mask: ``full``, ``disc`` or ``blob``.
         noise: half-width (radians) of the uniform noise added to theta.

@@ -1,0 +1,43 @@
+"""Shared helpers: tiny hand-built instances and random points on them."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bendbench.instance import Instance
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+
+
+def tiny(width: int, height: int, strokes: list[tuple[int, int, float, float]],
+         mask: np.ndarray | None = None, w_beta: float = 1e-6, name: str = "tiny") -> Instance:
+    """An instance from a list of (x, y, theta, weight) strokes."""
+    if mask is None:
+        mask = np.ones((height, width), dtype=bool)
+    xs = [s[0] for s in strokes]
+    ys = [s[1] for s in strokes]
+    return Instance(name=name, width=width, height=height, mask=mask,
+                    stroke_x=np.array(xs, dtype=np.int64), stroke_y=np.array(ys, dtype=np.int64),
+                    theta=np.array([s[2] for s in strokes], dtype=float),
+                    weight=np.array([s[3] for s in strokes], dtype=float), w_beta=w_beta)
+
+
+def random_point(inst: Instance, rng: np.random.Generator, p_range: int = 1
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """alpha, beta uniform in the box (NaN outside the mask), jumps uniform in +-p_range."""
+    H, W = inst.height, inst.width
+    alpha = np.where(inst.mask, rng.uniform(0, math.pi / 2, (H, W)), np.nan)
+    beta = np.where(inst.mask, rng.uniform(-math.pi / 4, math.pi / 4, (H, W)), np.nan)
+    pr = np.where(inst.right_edges, rng.integers(-p_range, p_range + 1, (H, W - 1)), 0)
+    pu = np.where(inst.up_edges, rng.integers(-p_range, p_range + 1, (H - 1, W)), 0)
+    return alpha, beta, pr, pu
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator, so failures reproduce."""
+    return np.random.default_rng(12345)

@@ -1,0 +1,57 @@
+"""evaluate --json reports the energy code's numbers; render draws both directions."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from bendbench.energy import energy
+from bendbench.instances import generate
+from bendbench.render import render
+from bendbench.solution import Solution
+from conftest import random_point
+
+
+def test_evaluate_json_equals_energy(tmp_path: Path, rng: np.random.Generator) -> None:
+    inst = generate("spiral", 10, seed=1, mask="disc")
+    alpha, beta, pr, pu = random_point(inst, rng, p_range=2)
+    inst.write(tmp_path / "i.json")
+    Solution(inst.name, alpha, beta, pr, pu).write(tmp_path / "s.json", inst)
+    res = subprocess.run([sys.executable, "-m", "bendbench", "evaluate", str(tmp_path / "i.json"),
+                          str(tmp_path / "s.json"), "--json"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert list(out) == ["E_angle", "E_smooth", "E_strokes", "E_beta", "E_L1"]
+    e = energy(inst, alpha, beta, pr, pu).as_dict()
+    assert all(out[k] == e[k] for k in out)  # exact: JSON floats round-trip
+
+
+def _colour_fraction(path: Path, rgb: tuple[int, int, int]) -> float:
+    img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    return float((np.abs(img - np.array(rgb)).sum(-1) < 40).mean())
+
+
+def test_render_draws_both_cross_directions(tmp_path: Path, rng: np.random.Generator) -> None:
+    inst = generate("arcs", 24, seed=1)
+    alpha, beta, pr, pu = random_point(inst, rng)
+    render(inst, tmp_path / "plain.png")
+    render(inst, tmp_path / "field.png", Solution(inst.name, alpha, beta, pr, pu))
+    red, blue = (0xD6, 0x27, 0x28), (0x1F, 0x77, 0xB4)
+    assert _colour_fraction(tmp_path / "plain.png", red) == 0
+    assert _colour_fraction(tmp_path / "plain.png", blue) == 0
+    assert _colour_fraction(tmp_path / "field.png", red) > 0.002
+    assert _colour_fraction(tmp_path / "field.png", blue) > 0.002
+
+
+def test_render_cli_refuses_non_png(tmp_path: Path) -> None:
+    generate("lines", 8, seed=1).write(tmp_path / "i.json")
+    res = subprocess.run([sys.executable, "-m", "bendbench", "render", str(tmp_path / "i.json"),
+                          "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and not (tmp_path / "x.jpg").exists()

@@ -86,6 +86,33 @@ def cmd_library(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """Write a formulation of an instance to a model file and its column map."""
+    from .instance import read_instance
+    from .models.export import export
+    from .solution import read_solution
+
+    inst = read_instance(args.instance)
+    options = {k: v for k, v in (("mccormick", args.mccormick),
+                                 ("jump_bounds", args.jump_bounds),
+                                 ("strokes", args.strokes),
+                                 ("fully_l1", True if args.fully_l1 else None)) if v is not None}
+    sol = read_solution(args.solution, inst) if args.solution else None
+    out = export(inst, args.formulation, args.format, args.output, options, sol,
+                 stats=args.stats)
+    print(f"{args.output}: {out['formulation']} {out['options']} as .{out['format']}, "
+          f"{out['columns']} columns; map in {args.output}.map.json")
+    if args.stats:
+        print(f"variables    {out['continuous'] + out['binary'] + out['integer']} "
+              f"(continuous {out['continuous']}, binary {out['binary']}, "
+              f"integer {out['integer']})")
+        print(f"constraints  {out['constraints']}")
+        print(f"nonzeros     {out['nonzeros']}")
+        print(f"build_s      {out['build_s']:.3f}")
+        print(f"write_s      {out['write_s']:.3f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from .instances import FAMILIES
@@ -121,6 +148,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True)
     r.add_argument("--stride", type=int, help="draw a cross every STRIDE pixels")
     r.set_defaults(func=cmd_render)
+
+    x = sub.add_parser("export", help="write a formulation as .nl, .mps or .lp")
+    x.add_argument("instance")
+    x.add_argument("--formulation", required=True, help="a registered formulation name")
+    x.add_argument("--mccormick", choices=["paper", "hull"])
+    x.add_argument("--jump-bounds", choices=["free", "tight"])
+    x.add_argument("--strokes", choices=["first", "either"])
+    x.add_argument("--fully-l1", action="store_true",
+                   help="minlp_l1 only: 1-norm strokes and beta terms too, (18)-(25)")
+    x.add_argument("--solution", help="qp_polish only: take the jumps from this solution")
+    x.add_argument("--format", required=True, choices=["nl", "mps", "lp"])
+    x.add_argument("-o", "--output", required=True)
+    x.add_argument("--stats", action="store_true",
+                   help="print variables, constraints, nonzeros, build and write seconds")
+    x.set_defaults(func=cmd_export)
 
     lib = sub.add_parser("library", help="rebuild instances/library, or --check it")
     lib.add_argument("--check", action="store_true",

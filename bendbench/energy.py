@@ -16,6 +16,13 @@ and the 1-norm energy, every square replaced by an absolute value, (10), (20), (
 For edge (i, j), i is the first end: the left pixel of a right edge, the lower of an up edge.
 The functions accept any real angles; only files are checked against the box (1), (2).
 Everything is vectorised over the grid.
+
+``strokes="either"`` scores the variant of FORMULATIONS.md in which each stroke pixel aligns
+whichever direction of its cross fits better: the residual is the smaller in magnitude of
+r1 = alpha + beta - theta (first direction) and r2 = alpha + pi/2 - beta - theta2 (second),
+with theta2 = theta + pi when theta < pi/4, else theta. The shift puts theta2 in [pi/4, 5pi/4),
+the range of the second direction over the box; without it a stroke with theta in
+[-pi/4, 0) could never be met by an orthogonal cross's second direction.
 """
 
 from __future__ import annotations
@@ -32,7 +39,11 @@ HALF_PI = math.pi / 2
 
 @dataclass(frozen=True)
 class Energy:
-    """The parts of E_angle and E_L1 at one point (all floats, radians squared or radians)."""
+    """The parts of E_angle and E_L1 at one point (all floats, radians squared or radians).
+
+    ``E_mixed = E_L1_smooth + E_strokes + w_beta E_beta`` is the objective of the 1-norm
+    formulations (10)-(17) that keep squared stroke and beta terms.
+    """
 
     E_angle: float
     E_smooth: float
@@ -42,6 +53,7 @@ class Energy:
     E_L1_smooth: float
     E_L1_strokes: float
     E_L1_beta: float
+    E_mixed: float
 
     def as_dict(self) -> dict[str, float]:
         """The energies as a plain dict, keys as the attribute names."""
@@ -79,17 +91,47 @@ def edge_energies(inst: Instance, alpha: np.ndarray, beta: np.ndarray, p_right: 
     return 2.0 * (ra_r**2 + rb_r**2), 2.0 * (ra_u**2 + rb_u**2)
 
 
-def stroke_residuals(inst: Instance, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """alpha_i + beta_i - theta_i at every stroke pixel, shape (S,), radians."""
+STROKE_MODES = ("first", "either")
+
+
+def second_theta(theta: np.ndarray) -> np.ndarray:
+    """theta2: the target of the second direction, theta + pi where theta < pi/4, shape (S,)."""
+    return np.where(theta < math.pi / 4, theta + math.pi, theta)
+
+
+def stroke_residuals(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
+                     strokes: str = "first") -> np.ndarray:
+    """The stroke residual at every stroke pixel, shape (S,), radians.
+
+    ``"first"``: alpha_i + beta_i - theta_i (5). ``"either"``: of that and
+    alpha_i + pi/2 - beta_i - theta2_i, the one of smaller magnitude (module doc).
+    """
     x, y = inst.stroke_x, inst.stroke_y
-    return alpha[y, x] + beta[y, x] - inst.theta
+    r1 = alpha[y, x] + beta[y, x] - inst.theta
+    if strokes == "first":
+        return r1
+    if strokes != "either":
+        raise ValueError(f"strokes must be one of {STROKE_MODES}, got {strokes!r}")
+    r2 = alpha[y, x] + HALF_PI - beta[y, x] - second_theta(inst.theta)
+    return np.where(np.abs(r2) < np.abs(r1), r2, r1)
+
+
+def best_stroke_choice(inst: Instance, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """q_i in {0, 1} per stroke pixel, shape (S,): 1 where the second direction fits better."""
+    x, y = inst.stroke_x, inst.stroke_y
+    r1 = alpha[y, x] + beta[y, x] - inst.theta
+    r2 = alpha[y, x] + HALF_PI - beta[y, x] - second_theta(inst.theta)
+    return (np.abs(r2) < np.abs(r1)).astype(np.int64)
 
 
 def energy(inst: Instance, alpha: np.ndarray, beta: np.ndarray, p_right: np.ndarray,
-           p_up: np.ndarray) -> Energy:
-    """Evaluate E_angle and E_L1 with their parts at (alpha, beta, p); see the module doc."""
+           p_up: np.ndarray, strokes: str = "first") -> Energy:
+    """Evaluate E_angle and E_L1 with their parts at (alpha, beta, p); see the module doc.
+
+    ``strokes`` selects the stroke term: the seed's ``"first"`` or the ``"either"`` variant.
+    """
     ra_r, rb_r, ra_u, rb_u = edge_residuals(inst, alpha, beta, p_right, p_up)
-    r_s = stroke_residuals(inst, alpha, beta)
+    r_s = stroke_residuals(inst, alpha, beta, strokes)
     b = np.where(inst.mask, beta, 0.0)
     e_smooth = 2.0 * float((ra_r**2).sum() + (rb_r**2).sum() + (ra_u**2).sum() + (rb_u**2).sum())
     e_strokes = float((inst.weight * r_s**2).sum())
@@ -103,4 +145,5 @@ def energy(inst: Instance, alpha: np.ndarray, beta: np.ndarray, p_right: np.ndar
         E_smooth=e_smooth, E_strokes=e_strokes, E_beta=e_beta,
         E_L1=l1_smooth + l1_strokes + inst.w_beta * l1_beta,
         E_L1_smooth=l1_smooth, E_L1_strokes=l1_strokes, E_L1_beta=l1_beta,
+        E_mixed=l1_smooth + e_strokes + inst.w_beta * e_beta,
     )

@@ -171,7 +171,7 @@ def _check(inst: Instance) -> None:
     bad = np.flatnonzero((th < THETA_LO) | (th >= THETA_HI))
     if bad.size:
         k = int(bad[0])
-        raise FormatError(f"stroke {k} has theta {th[k]!r}, outside [-pi/4, 3pi/4)",
+        raise FormatError(f"stroke {k} has theta {float(th[k])!r}, outside [-pi/4, 3pi/4)",
                           "strokes.theta")
     if not np.isfinite(w).all():
         raise FormatError(f"stroke {int(np.flatnonzero(~np.isfinite(w))[0])} is not finite",
@@ -179,7 +179,7 @@ def _check(inst: Instance) -> None:
     bad = np.flatnonzero(w <= 0)
     if bad.size:
         k = int(bad[0])
-        raise FormatError(f"stroke {k} has weight {w[k]!r}, must be > 0", "strokes.weight")
+        raise FormatError(f"stroke {k} has weight {float(w[k])!r}, must be > 0", "strokes.weight")
     if not is_number(inst.w_beta) and not isinstance(inst.w_beta, np.floating):
         raise FormatError("must be a finite number", "w_beta")
     if not math.isfinite(inst.w_beta) or inst.w_beta < 0:

@@ -115,7 +115,7 @@ def check_solution_arrays(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
         bad = inst.mask & ((v < lo - tol) | (v > hi + tol))
         if bad.any():
             y, x = np.argwhere(bad)[0]
-            raise FormatError(f"pixel ({x}, {y}) is {v[y, x]!r}, outside {what}", name)
+            raise FormatError(f"pixel ({x}, {y}) is {float(v[y, x])!r}, outside {what}", name)
     for name, p, e in (("p_right", p_right, inst.right_edges), ("p_up", p_up, inst.up_edges)):
         v = np.asarray(p)
         if not np.issubdtype(v.dtype, np.integer):
@@ -123,7 +123,7 @@ def check_solution_arrays(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
             bad = e & ~(np.isfinite(vf) & (vf == np.round(vf)))
             if bad.any():
                 y, x = np.argwhere(bad)[0]
-                raise FormatError(f"edge at ({x}, {y}) is {vf[y, x]!r}, not an integer", name)
+                raise FormatError(f"edge at ({x}, {y}) is {float(vf[y, x])!r}, not an integer", name)
 
 
 _SOLUTION_KEYS = {"format", "instance", "alpha", "beta", "p_right", "p_up", "formulation",

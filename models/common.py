@@ -1,0 +1,438 @@
+"""What every formulation shares: index sets, variables, the McCormick block, stroke terms,
+option validation, the registry, the file writer with its column map, and model statistics.
+
+Index sets. P: free pixels (x, y). E: edges (d, x, y) with d in {"right", "up"} and first end
+(x, y); the second end is (x+1, y) or (x, y+1). S: stroke pixels (x, y). Variable and
+constraint names in written files are ``NAME_INDEX`` with the index joined by ``_``:
+``alpha_3_4``, ``p1_right_3_4``, ``c14_up_0_2``; constraints carry the paper's equation number.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pyo
+
+from bendbench.energy import second_theta
+from bendbench.errors import FormatError
+from bendbench.instance import Instance
+from bendbench.jsonio import atomic_write_with, write_json
+
+PI = math.pi
+FILE_FORMATS = ("nl", "mps", "lp")
+COLMAP_FORMAT = "bendbench.colmap/1"
+
+
+class ModelClass(enum.Enum):
+    """The class of optimisation problem a formulation is (what a solver must accept)."""
+
+    MILP = "MILP"
+    CONVEX_QP = "convex QP"
+    CONVEX_MIQP = "convex MIQP"
+    NONCONVEX_MIQCP = "nonconvex MIQCP"
+    MINLP = "MINLP"
+
+
+@dataclass(frozen=True)
+class Option:
+    """A formulation option: its allowed values (the first is not necessarily the default)."""
+
+    name: str
+    choices: tuple[Any, ...]
+    default: Any
+    description: str
+
+
+MCCORMICK = Option("mccormick", ("paper", "hull"), "paper",
+                   "paper: (26) z >= -pi/4; hull: the convex-hull facet z >= -(pi/4) p1")
+MCCORMICK_HULL = Option("mccormick", ("paper", "hull"), "hull", MCCORMICK.description)
+JUMP_BOUNDS = Option("jump_bounds", ("free", "tight"), "free",
+                     "free: p2 integer unbounded (the paper); tight: p2 in {-1, 0}, p1 + p2 >= 0")
+STROKES = Option("strokes", ("first", "either"), "first",
+                 "first: the seed's (5), aligned with alpha + beta; either: each stroke pixel "
+                 "picks its direction with a binary q (hull McCormick on q beta)")
+FULLY_L1 = Option("fully_l1", (False, True), False,
+                  "also 1-norm strokes and beta terms, (18)-(25)")
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """A registered formulation.
+
+    Attributes:
+        name: registry key.
+        summary: one line.
+        model_class: what a solver must accept to solve it.
+        objective_energy: the energy its objective equals at a point with integer p and tight
+            auxiliaries ("E_angle" or "E_L1").
+        exact_for_e_angle: whether its optimum is the optimum of E_angle (so a global solver's
+            bound is a lower bound on E_angle), given its default options.
+        options: option name -> Option.
+        refuses: file format -> reason it cannot hold the model.
+        build: the module's build function.
+    """
+
+    name: str
+    summary: str
+    model_class: ModelClass
+    objective_energy: str
+    exact_for_e_angle: bool
+    options: dict[str, Option]
+    build: Callable[..., pyo.ConcreteModel]
+    refuses: dict[str, str] = field(default_factory=dict)
+
+
+FORMULATIONS: dict[str, Formulation] = {}
+
+
+def register(f: Formulation) -> Formulation:
+    """Add ``f`` to the registry; a duplicate name is refused."""
+    if f.name in FORMULATIONS:
+        raise ValueError(f"formulation {f.name!r} is registered twice")
+    FORMULATIONS[f.name] = f
+    return f
+
+
+def get_formulation(name: str) -> Formulation:
+    """The registered formulation ``name``, or a FormatError listing the known ones."""
+    if name not in FORMULATIONS:
+        raise FormatError(f"unknown formulation {name!r}; known: {', '.join(FORMULATIONS)}",
+                          "--formulation")
+    return FORMULATIONS[name]
+
+
+def resolve_options(f: Formulation, options: dict[str, Any]) -> dict[str, Any]:
+    """Validate ``options`` for ``f`` and fill in defaults; bad input raises FormatError."""
+    out = {}
+    for key in options:
+        if key not in f.options:
+            known = ", ".join(f.options) or "none"
+            raise FormatError(f"formulation {f.name} has no option {key!r} (options: {known})",
+                              key)
+    for key, opt in f.options.items():
+        v = options.get(key, opt.default)
+        if v is None:
+            v = opt.default
+        if v not in opt.choices:
+            raise FormatError(f"must be one of {', '.join(map(str, opt.choices))} for "
+                              f"formulation {f.name}, got {v!r}", key)
+        out[key] = v
+    return out
+
+
+# ---- index sets ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Grid:
+    """Index sets of an instance (all lists in row-major order, y then x)."""
+
+    pixels: list[tuple[int, int]]
+    edges: list[tuple[str, int, int]]
+    strokes: list[tuple[int, int]]
+    theta: dict[tuple[int, int], float]
+    theta2: dict[tuple[int, int], float]
+    weight: dict[tuple[int, int], float]
+
+    @staticmethod
+    def of(inst: Instance) -> Grid:
+        """The index sets of ``inst``."""
+        ys, xs = np.nonzero(inst.mask)
+        pixels = list(zip(xs.tolist(), ys.tolist(), strict=True))
+        edges = []
+        for d, e in (("right", inst.right_edges), ("up", inst.up_edges)):
+            ey, ex = np.nonzero(e)
+            edges += [(d, x, y) for x, y in zip(ex.tolist(), ey.tolist(), strict=True)]
+        order = np.lexsort((inst.stroke_x, inst.stroke_y))
+        sx, sy = inst.stroke_x[order].tolist(), inst.stroke_y[order].tolist()
+        strokes = list(zip(sx, sy, strict=True))
+        th = inst.theta[order]
+        return Grid(pixels, edges, strokes,
+                    dict(zip(strokes, th.tolist(), strict=True)),
+                    dict(zip(strokes, second_theta(th).tolist(), strict=True)),
+                    dict(zip(strokes, inst.weight[order].tolist(), strict=True)))
+
+
+def second_end(e: tuple[str, int, int]) -> tuple[int, int]:
+    """The second end (j) of edge e = (d, x, y)."""
+    d, x, y = e
+    return (x + 1, y) if d == "right" else (x, y + 1)
+
+
+# ---- building blocks ----------------------------------------------------------------------------
+def base_model(inst: Instance, name: str) -> tuple[pyo.ConcreteModel, Grid]:
+    """A model with the sets P, E, S and the cross variables alpha, beta in the box (1), (2)."""
+    g = Grid.of(inst)
+    m = pyo.ConcreteModel(name=f"{name}:{inst.name}")
+    m.P = pyo.Set(initialize=g.pixels, dimen=2, ordered=True)
+    m.E = pyo.Set(initialize=g.edges, dimen=3, ordered=True)
+    m.S = pyo.Set(initialize=g.strokes, dimen=2, ordered=True)
+    m.alpha = pyo.Var(m.P, bounds=(0.0, PI / 2))
+    m.beta = pyo.Var(m.P, bounds=(-PI / 4, PI / 4))
+    m.w_beta = inst.w_beta
+    return m, g
+
+
+def add_jumps(m: pyo.ConcreteModel, jump_bounds: str) -> None:
+    """p = p1 + 2 p2 (7): p1 binary, p2 integer; ``tight``: p2 in {-1, 0} and p1 + p2 >= 0."""
+    m.p1 = pyo.Var(m.E, domain=pyo.Binary)
+    if jump_bounds == "tight":
+        m.p2 = pyo.Var(m.E, domain=pyo.Integers, bounds=(-1, 0))
+        m.jump_tight = pyo.Constraint(m.E, rule=lambda m, *e: m.p1[e] + m.p2[e] >= 0)
+    else:
+        m.p2 = pyo.Var(m.E, domain=pyo.Integers)
+
+
+def jump(m: pyo.ConcreteModel, e: tuple[str, int, int]) -> Any:
+    """The expression p1 + 2 p2 of edge e."""
+    return m.p1[e] + 2 * m.p2[e]
+
+
+def alpha_residual(m: pyo.ConcreteModel, e: tuple[str, int, int]) -> Any:
+    """alpha_i - alpha_j + pi/2 (p1 + 2 p2) for edge e = (i, j)."""
+    i, j = e[1:], second_end(e)
+    return m.alpha[i] - m.alpha[j] + (PI / 2) * jump(m, e)
+
+
+def add_mccormick(m: pyo.ConcreteModel, mccormick: str) -> None:
+    """z_ij standing for p1_ij beta_i, with (26)-(29); ``hull`` replaces (26) by its facet."""
+    m.z = pyo.Var(m.E)
+
+    def c26(m: pyo.ConcreteModel, *e: Any) -> Any:
+        if mccormick == "hull":
+            return m.z[e] >= -(PI / 4) * m.p1[e]
+        return m.z[e] >= -PI / 4
+
+    m.mc26 = pyo.Constraint(m.E, rule=c26)
+    m.mc27 = pyo.Constraint(m.E, rule=lambda m, *e: m.z[e] <= m.beta[e[1:]]
+                            - (PI / 4) * m.p1[e] + PI / 4)
+    m.mc28 = pyo.Constraint(m.E, rule=lambda m, *e: m.z[e] <= (PI / 4) * m.p1[e])
+    m.mc29 = pyo.Constraint(m.E, rule=lambda m, *e: m.z[e] >= m.beta[e[1:]]
+                            + (PI / 4) * m.p1[e] - PI / 4)
+
+
+def beta_residual_z(m: pyo.ConcreteModel, e: tuple[str, int, int]) -> Any:
+    """beta_i - 2 z_ij - beta_j, which is ((1 - 2 p1) beta_i - beta_j) when z = p1 beta_i."""
+    return m.beta[e[1:]] - 2 * m.z[e] - m.beta[second_end(e)]
+
+
+def add_stroke_choice(m: pyo.ConcreteModel, g: Grid, strokes: str) -> None:
+    """For ``strokes="either"``: binary q_s and y_s = q_s beta_s under hull McCormick."""
+    if strokes != "either":
+        return
+    m.q = pyo.Var(m.S, domain=pyo.Binary)
+    m.y = pyo.Var(m.S)
+    m.mq26 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] >= -(PI / 4) * m.q[s])
+    m.mq27 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] <= m.beta[s] - (PI / 4) * m.q[s]
+                            + PI / 4)
+    m.mq28 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] <= (PI / 4) * m.q[s])
+    m.mq29 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] >= m.beta[s] + (PI / 4) * m.q[s]
+                            - PI / 4)
+
+
+def stroke_residual(m: pyo.ConcreteModel, g: Grid, s: tuple[int, int], strokes: str) -> Any:
+    """The stroke residual at s: alpha + beta - theta (5), plus for ``either``
+    q (pi/2 - (theta2 - theta)) - 2 y, which is the second direction's residual when q = 1."""
+    r = m.alpha[s] + m.beta[s] - g.theta[s]
+    if strokes == "either":
+        r = r + (PI / 2 - (g.theta2[s] - g.theta[s])) * m.q[s] - 2 * m.y[s]
+    return r
+
+
+def squared_stroke_and_beta_terms(m: pyo.ConcreteModel, g: Grid, strokes: str) -> Any:
+    """w_strokes E_strokes + w_beta E_beta with squares, (5) and (6)."""
+    return (sum(g.weight[s] * stroke_residual(m, g, s, strokes) ** 2 for s in g.strokes)
+            + m.w_beta * sum(m.beta[i] ** 2 for i in g.pixels))
+
+
+def l1_stroke_and_beta_terms(m: pyo.ConcreteModel, g: Grid, strokes: str) -> Any:
+    """The 1-norm terms (20), (21) with gamma_s, psi_i and their constraints (22)-(25)."""
+    m.gamma = pyo.Var(m.S)
+    m.psi = pyo.Var(m.P)
+    m.c22 = pyo.Constraint(m.S, rule=lambda m, *s: m.gamma[s] >= stroke_residual(m, g, s, strokes))
+    m.c23 = pyo.Constraint(m.S, rule=lambda m, *s: m.gamma[s]
+                           >= -stroke_residual(m, g, s, strokes))
+    m.c24 = pyo.Constraint(m.P, rule=lambda m, *i: m.psi[i] >= m.beta[i])
+    m.c25 = pyo.Constraint(m.P, rule=lambda m, *i: m.psi[i] >= -m.beta[i])
+    return (sum(g.weight[s] * m.gamma[s] for s in g.strokes)
+            + m.w_beta * sum(m.psi[i] for i in g.pixels))
+
+
+def add_alpha_epigraph(m: pyo.ConcreteModel) -> None:
+    """s_ij >= |alpha_i - alpha_j + pi/2 p_ij|, (11), (14), (15)."""
+    m.s = pyo.Var(m.E)
+    m.c14 = pyo.Constraint(m.E, rule=lambda m, *e: m.s[e] >= alpha_residual(m, e))
+    m.c15 = pyo.Constraint(m.E, rule=lambda m, *e: m.s[e] >= -alpha_residual(m, e))
+
+
+# ---- writing ------------------------------------------------------------------------------------
+def label(obj: Any) -> str:
+    """File name of a variable or constraint: component name, then its index joined by ``_``."""
+    name = obj.parent_component().local_name
+    idx = obj.index()
+    if idx is None:
+        return name
+    parts = idx if isinstance(idx, tuple) else (idx,)
+    return "_".join([name, *map(str, parts)])
+
+
+def _column_entry(var: Any) -> dict[str, Any]:
+    kind = var.parent_component().local_name
+    if kind == "ONE_VAR_CONSTANT":  # the LP writer's column for an objective constant
+        return {"name": kind, "kind": "constant"}
+    idx = var.index()
+    entry: dict[str, Any] = {"name": label(var), "kind": kind}
+    if isinstance(idx, tuple) and len(idx) == 3:
+        entry.update(edge=idx[0], x=idx[1], y=idx[2])
+    elif isinstance(idx, tuple) and len(idx) == 2:
+        entry.update(x=idx[0], y=idx[1])
+    return entry
+
+
+def refusal(f: Formulation, fmt: str) -> str | None:
+    """Why format ``fmt`` cannot hold formulation ``f`` (None when it can)."""
+    if fmt not in FILE_FORMATS:
+        return f"unknown format {fmt!r}; known: {', '.join(FILE_FORMATS)}"
+    return f.refuses.get(fmt)
+
+
+def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.PathLike[str],
+                meta: dict[str, Any]) -> dict[str, Any]:
+    """Write ``m`` as ``fmt`` to ``path`` and its column map to ``path + '.map.json'``.
+
+    Refuses (FormatError, nothing written) a format that cannot hold the formulation. Both
+    files are written atomically. LP files spell squares ``x^2`` (SCIP's LP reader rejects
+    Pyomo's ``x ^ 2``; HiGHS reads both). Returns the column map.
+    """
+    why = refusal(f, fmt)
+    if why:
+        raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
+    target = Path(path)
+    columns: list[dict[str, Any]] = []
+
+    def write(tmp: str) -> None:
+        if fmt == "nl":
+            # Symbolic labels make Pyomo write TMP.col with the column order; presolve off so
+            # every variable of the model is a column of the file.
+            m.write(tmp, io_options={"symbolic_solver_labels": True,
+                                                  "linear_presolve": False})
+            col = Path(tmp).with_suffix(".col")
+            row = Path(tmp).with_suffix(".row")
+            by_name = {v.name: v for v in m.component_data_objects(pyo.Var, descend_into=True)}
+            try:
+                names = col.read_text().split()
+            finally:
+                for aux in (col, row):
+                    if aux.exists():
+                        aux.unlink()
+            columns.extend(_column_entry(by_name[n]) for n in names)
+        else:
+            # The format follows from the suffix (Pyomo warns when both are given).
+            _, smap_id = m.write(tmp, io_options={"labeler": label})
+            smap = m.solutions.symbol_map[smap_id]
+            for obj in smap.bySymbol.values():
+                if getattr(obj, "is_variable_type", lambda: False)():
+                    columns.append(_column_entry(obj))
+            text = Path(tmp).read_text()
+            # Pyomo writes an objective constant as a column fixed at 1.
+            if "ONE_VAR_CONSTANT" in text and not any(c["name"] == "ONE_VAR_CONSTANT"
+                                                      for c in columns):
+                columns.append({"name": "ONE_VAR_CONSTANT", "kind": "constant"})
+            if fmt == "lp":
+                Path(tmp).write_text(text.replace(" ^ 2", "^2"))
+
+    atomic_write_with(target, write)
+    colmap = {"format": COLMAP_FORMAT, "file": target.name, "file_format": fmt, **meta,
+              "order": "file column order" if fmt == "nl" else "names as in the file",
+              "columns": columns}
+    write_json(f"{target}.map.json", colmap)
+    return colmap
+
+
+def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:
+    """Counts of a built model: variables by type, constraints, constraint nonzeros."""
+    from pyomo.core.expr.visitor import identify_variables
+
+    cont = binary = integer = 0
+    for v in m.component_data_objects(pyo.Var, descend_into=True):
+        if v.is_binary():
+            binary += 1
+        elif v.is_integer():
+            integer += 1
+        else:
+            cont += 1
+    cons = nnz = 0
+    for c in m.component_data_objects(pyo.Constraint, active=True, descend_into=True):
+        cons += 1
+        nnz += len({id(v) for v in identify_variables(c.body, include_fixed=False)})
+    return {"continuous": cont, "binary": binary, "integer": integer, "constraints": cons,
+            "nonzeros": nnz}
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    """Run ``fn()``; return its value and the wall seconds it took."""
+    t = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t
+
+
+def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.ndarray,
+              p_right: np.ndarray, p_up: np.ndarray) -> None:
+    """Set every variable of ``m`` to the point (alpha, beta, p) with tight auxiliaries.
+
+    Sets p1, p2 from p (p1 = p mod 2), z = p1 beta_i, s, t at the absolute values, q at the
+    better stroke direction with y = q beta, gamma, psi at the absolute values: the point at
+    which every formulation's objective equals its energy.
+    """
+    from bendbench.energy import best_stroke_choice
+
+    g = Grid.of(inst)
+    for i in g.pixels:
+        if hasattr(m, "alpha") and i in m.alpha:
+            m.alpha[i].set_value(float(alpha[i[1], i[0]]), skip_validation=True)
+            m.beta[i].set_value(float(beta[i[1], i[0]]), skip_validation=True)
+    for e in g.edges:
+        d, x, y = e
+        p = int(p_right[y, x] if d == "right" else p_up[y, x])
+        p1 = p % 2
+        if hasattr(m, "p1"):
+            m.p1[e].set_value(p1, skip_validation=True)
+            m.p2[e].set_value((p - p1) // 2, skip_validation=True)
+        i, j = (x, y), second_end(e)
+        bi, bj = float(beta[y, x]), float(beta[j[1], j[0]])
+        if hasattr(m, "z"):
+            m.z[e].set_value(p1 * bi, skip_validation=True)
+        if hasattr(m, "s"):
+            ai, aj = float(alpha[y, x]), float(alpha[j[1], j[0]])
+            m.s[e].set_value(abs(ai - aj + PI / 2 * p), skip_validation=True)
+        if hasattr(m, "t"):
+            m.t[e].set_value(abs((1 - 2 * p1) * bi - bj), skip_validation=True)
+    if hasattr(m, "q"):
+        q = best_stroke_choice(inst, alpha, beta)
+        qmap = dict(zip(zip(inst.stroke_x.tolist(), inst.stroke_y.tolist(), strict=True),
+                        q.tolist(), strict=True))
+        for s in g.strokes:
+            m.q[s].set_value(qmap[s], skip_validation=True)
+            m.y[s].set_value(qmap[s] * float(beta[s[1], s[0]]), skip_validation=True)
+    strokes = "either" if hasattr(m, "q") else "first"
+    if hasattr(m, "gamma"):
+        for s in g.strokes:
+            m.gamma[s].set_value(abs(pyo.value(stroke_residual(m, g, s, strokes))),
+                                 skip_validation=True)
+    if hasattr(m, "psi"):
+        for i in g.pixels:
+            m.psi[i].set_value(abs(float(beta[i[1], i[0]])), skip_validation=True)
+
+
+def dump_meta(inst: Instance, f: Formulation, options: dict[str, Any]) -> dict[str, Any]:
+    """The metadata written into a column map."""
+    return {"instance": inst.name, "formulation": f.name,
+            "options": json.loads(json.dumps(options)), "width": inst.width,
+            "height": inst.height}

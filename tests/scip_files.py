@@ -1,0 +1,50 @@
+"""Reading and solving exported model files with real external readers (HiGHS, SCIP)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+
+def colmap(path: Path) -> dict[str, Any]:
+    """The column map written beside a model file."""
+    return json.loads(Path(f"{path}.map.json").read_text())
+
+
+def scip_solve(path: Path, time_limit: float = 60.0) -> tuple[str, float, float, dict[str, float]]:
+    """Solve a model file with SCIP to gap 1e-7: (status, objective, dual bound, values by name).
+
+    SCIP's default feasibility tolerance (1e-6) applies; a nonlinear objective is an epigraph
+    row for SCIP, so its reported objective may sit that much below the objective at its point.
+    Tightening feastol to 1e-8 made SCIP stall on 2x2 instances (measured), so callers compare
+    with an absolute slack of that size.
+
+    Names are those of the column map: LP/MPS keep the file's names; for .nl SCIP names
+    columns by their index (``x12``, ``i30``), which the map's order resolves.
+    """
+    pyscipopt = pytest.importorskip("pyscipopt")
+    m = pyscipopt.Model()
+    m.hideOutput()
+    m.readProblem(str(path))
+    m.setParam("limits/time", time_limit)
+    m.setParam("limits/gap", 1e-7)
+    # Keep squares of sums as they are: expanded, SCIP no longer sees a convex objective.
+    m.setParam("expr/pow/expandmaxexponent", 1)
+    m.optimize()
+    status = "optimal" if m.getStatus() == "gaplimit" else m.getStatus()
+    if m.getNSols() == 0:
+        return status, float("nan"), m.getDualbound(), {}
+    sol = m.getBestSol()
+    cols = colmap(path)["columns"]
+    values = {}
+    for v in m.getVars():
+        name = v.name
+        if path.suffix == ".nl":
+            if not name[1:].isdigit():
+                continue  # SCIP's own auxiliaries, such as nlobjvar
+            name = cols[int(name[1:])]["name"]
+        values[name] = m.getSolVal(sol, v)
+    return status, m.getObjVal(), m.getDualbound(), values

@@ -1,0 +1,282 @@
+"""Export: refusals, determinism, column maps, real readers (HiGHS, SCIP), global optima."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyomo.environ as pyo
+import pytest
+from conftest import tiny
+from scip_files import colmap, scip_solve
+
+from bendbench.bruteforce import brute_force
+from bendbench.errors import FormatError
+from bendbench.instance import Instance
+from bendbench.models import FORMULATIONS, build
+from bendbench.models.common import FILE_FORMATS, refusal
+from bendbench.models.export import export
+from bendbench.solution import Solution
+
+pytest.importorskip("pyscipopt")
+
+#: SCIP's feasibility tolerance, the slack of its epigraph objective (scip_files.scip_solve).
+FEASTOL = 1e-6
+
+WRITABLE = [(f, fmt) for f in FORMULATIONS for fmt in FILE_FORMATS
+            if refusal(FORMULATIONS[f], fmt) is None]
+# Formulations HiGHS can hold: no quadratic constraints, no cubic terms.
+HIGHS_HOLDS = {"milp", "miqp_mccormick", "miqp_exact", "qp_polish"}
+HIGHS_SOLVES = {"milp", "qp_polish"}  # MILP and convex QP (no MIQP)
+
+
+def small() -> Instance:
+    mask = np.ones((3, 3), bool)
+    mask[2, 2] = False
+    return tiny(3, 3, [(0, 0, 0.3, 1.0), (1, 1, 2.2, 0.5), (2, 0, -0.6, 2.0)], mask=mask,
+                name="small")
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "bendbench", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("fmt", ["mps", "lp"])
+def test_cubic_refused_in_mps_and_lp(fmt: str, tmp_path: Path) -> None:
+    small().write(tmp_path / "i.json")
+    out = tmp_path / f"m.{fmt}"
+    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "minlp_cubic",
+                  "--format", fmt, "-o", str(out))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    line, = res.stderr.strip().splitlines()
+    assert "minlp_cubic" in line and f".{fmt}" in line and "trilinear" in line
+    assert os.listdir(tmp_path) == ["i.json"]
+
+
+def test_unknown_formulation_and_wrong_option_are_status_2(tmp_path: Path) -> None:
+    small().write(tmp_path / "i.json")
+    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "mip", "--format", "lp",
+                  "-o", str(tmp_path / "m.lp"))
+    assert res.returncode == 2 and "unknown formulation 'mip'" in res.stderr
+    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "qp_polish",
+                  "--mccormick", "hull", "--format", "lp", "-o", str(tmp_path / "m.lp"))
+    assert res.returncode == 2 and "qp_polish has no option 'mccormick'" in res.stderr
+    assert os.listdir(tmp_path) == ["i.json"]
+
+
+def test_failed_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(self: pyo.ConcreteModel, filename: str, **kw: object) -> None:
+        Path(filename).write_text("\\* half a model")
+        raise RuntimeError("writer crashed")
+
+    monkeypatch.setattr(pyo.ConcreteModel, "write", broken)
+    with pytest.raises(RuntimeError):
+        export(small(), "milp", "lp", tmp_path / "m.lp")
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("name,fmt", WRITABLE)
+def test_export_is_deterministic_and_mapped(name: str, fmt: str, tmp_path: Path) -> None:
+    inst = small()
+    a, b = tmp_path / f"a.{fmt}", tmp_path / f"b.{fmt}"
+    export(inst, name, fmt, a)
+    export(inst, name, fmt, b)
+    assert a.read_bytes() == b.read_bytes()
+    ma, mb = colmap(a), colmap(b)
+    assert ma.pop("file") == a.name and mb.pop("file") == b.name and ma == mb
+    cols = ma["columns"]
+    kinds = {c["kind"] for c in cols}
+    assert {"alpha", "beta"} <= kinds
+    alpha = [c for c in cols if c["kind"] == "alpha"]
+    assert sorted((c["x"], c["y"]) for c in alpha) == sorted(
+        (int(x), int(y)) for y, x in np.argwhere(inst.mask))
+    if fmt == "lp":
+        text = a.read_text()
+        assert " ^ 2" not in text
+        assert all(c["name"] in text for c in cols)
+    if name != "qp_polish":
+        p1 = {(c["edge"], c["x"], c["y"]) for c in cols if c["kind"] == "p1"}
+        assert len(p1) == inst.n_edges and ("right", 0, 0) in p1
+
+
+def test_export_stats_cli(tmp_path: Path) -> None:
+    small().write(tmp_path / "i.json")
+    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "milp", "--jump-bounds",
+                  "tight", "--format", "mps", "-o", str(tmp_path / "m.mps"), "--stats")
+    assert res.returncode == 0, res.stderr
+    inst = small()
+    e, n, s = inst.n_edges, inst.n_free, inst.n_strokes
+    # milp: alpha, beta, psi per pixel; s, t, z per edge; gamma per stroke; p1, p2 per edge.
+    assert f"continuous {3 * n + 3 * e + s}, binary {e}, integer {e}" in res.stdout
+    # (14), (15), (16), (17), (26)-(29), tight per edge; (22), (23) per stroke; (24), (25)
+    assert f"constraints  {9 * e + 2 * s + 2 * n}" in res.stdout
+    assert "build_s" in res.stdout and "write_s" in res.stdout
+
+
+def highs_solve(path: Path) -> tuple[str, float]:
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    assert h.readModel(str(path)) == highspy.HighsStatus.kOk
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("time_limit", 60.0)
+    h.run()
+    return h.modelStatusToString(h.getModelStatus()), h.getInfo().objective_function_value
+
+
+def in_memory_objective(name: str, inst: Instance, path: Path, values: dict[str, float],
+                        **opts: object) -> float:
+    """The Pyomo model's objective at a file solution, mapped back through the column map."""
+    m = build(name, inst, **opts)
+    by_label = {}
+    from bendbench.models.common import label
+
+    for v in m.component_data_objects(pyo.Var):
+        by_label[label(v)] = v
+    for c in colmap(path)["columns"]:
+        if c["kind"] != "constant":
+            by_label[c["name"]].set_value(values[c["name"]], skip_validation=True)
+    return pyo.value(m.obj)
+
+
+@pytest.mark.parametrize("fmt", ["mps", "lp"])
+@pytest.mark.parametrize("name", sorted(HIGHS_HOLDS))
+def test_highs_reads_and_agrees(name: str, fmt: str, tmp_path: Path) -> None:
+    import highspy
+
+    inst = small()
+    path = tmp_path / f"m.{fmt}"
+    export(inst, name, fmt, path, {"jump_bounds": "tight"} if name != "qp_polish" else {})
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    assert h.readModel(str(path)) == highspy.HighsStatus.kOk
+    lp = h.getLp()
+    assert lp.num_col_ == len(colmap(path)["columns"])
+    if name not in HIGHS_SOLVES:
+        return
+    status, obj = highs_solve(path)
+    assert status == "Optimal"
+    s_status, s_obj, _, values = scip_solve(path)
+    assert s_status == "optimal"
+    assert obj == pytest.approx(s_obj, rel=1e-6)
+    mem = in_memory_objective(name, inst, path, values,
+                              **({"jump_bounds": "tight"} if name != "qp_polish" else {}))
+    assert mem == pytest.approx(s_obj, rel=1e-6, abs=FEASTOL)
+
+
+def test_qp_polish_file_optimum_is_the_polish_optimum(tmp_path: Path) -> None:
+    from bendbench.polish import polish_exact
+
+    inst = small()
+    rng = np.random.default_rng(3)
+    pr = np.where(inst.right_edges, rng.integers(-1, 2, (3, 2)), 0)
+    pu = np.where(inst.up_edges, rng.integers(-1, 2, (2, 3)), 0)
+    alpha, beta, e = polish_exact(inst, pr, pu)
+    export(inst, "qp_polish", "mps", tmp_path / "q.mps",
+           solution=Solution(inst.name, alpha, beta, pr, pu))
+    status, obj = highs_solve(tmp_path / "q.mps")
+    assert status == "Optimal" and obj == pytest.approx(e, rel=1e-7)
+
+
+SCIP_CASES = [  # (formulation, options) whose 3x3 files SCIP solves within seconds
+    ("milp", {"jump_bounds": "tight", "mccormick": "hull"}),
+    ("milp", {"jump_bounds": "tight", "mccormick": "paper"}),
+    ("qp_polish", {}),
+]
+
+
+@pytest.mark.parametrize("name,opts", SCIP_CASES)
+def test_scip_reads_all_formats_and_agrees(name: str, opts: dict, tmp_path: Path) -> None:
+    inst = small()
+    objs = []
+    for fmt in FILE_FORMATS:
+        path = tmp_path / f"m.{fmt}"
+        export(inst, name, fmt, path, opts)
+        status, obj, _, values = scip_solve(path)
+        assert status == "optimal", fmt
+        mem = in_memory_objective(name, inst, path, values, **opts)
+        assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)
+        objs.append(obj)
+    assert max(objs) - min(objs) <= 1e-6 * max(1.0, abs(objs[0]))
+
+
+def two_by_two() -> Instance:
+    return tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
+
+
+@pytest.mark.parametrize("name,fmt", [(n, f) for n, f in WRITABLE
+                                      if n in ("minlp_l1", "miqp_mccormick", "miqp_exact",
+                                               "minlp_cubic")])
+def test_scip_reads_every_file_of_the_nonlinear_formulations(name: str, fmt: str,
+                                                             tmp_path: Path) -> None:
+    inst = two_by_two()
+    path = tmp_path / f"m.{fmt}"
+    export(inst, name, fmt, path, {"jump_bounds": "tight"})
+    status, obj, _, values = scip_solve(path, time_limit=60)
+    assert status == "optimal"
+    mem = in_memory_objective(name, inst, path, values, jump_bounds="tight")
+    assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)
+
+
+def global_optima(inst: Instance, tmp_path: Path, time_limit: float) -> dict[str, float]:
+    out = {}
+    for name, jb, fmt in (("minlp_cubic", "tight", "nl"), ("minlp_cubic", "free", "nl"),
+                          ("miqp_exact", "tight", "nl"), ("miqp_exact", "free", "nl")):
+        path = tmp_path / f"{name}-{jb}.{fmt}"
+        export(inst, name, fmt, path, {"jump_bounds": jb})
+        status, obj, bound, _ = scip_solve(path, time_limit=time_limit)
+        assert status == "optimal", (name, jb, status, obj, bound)
+        out[f"{name}/{jb}"] = obj
+    return out
+
+
+def test_global_optima_agree_2x2(tmp_path: Path) -> None:
+    inst = two_by_two()
+    best = brute_force(inst)
+    assert best.assignments == 3 ** 4
+    for key, obj in global_optima(inst, tmp_path, 120).items():
+        assert obj == pytest.approx(best.energy, rel=1e-6), key
+
+
+def masked_instances() -> list[Instance]:
+    l_shape = np.array([[1, 1, 1], [1, 0, 0]], bool)
+    ring = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], bool)
+    return [
+        tiny(3, 2, [(0, 0, 0.1, 1.0), (2, 1, 1.9, 1.0), (1, 0, -0.5, 0.5)], name="2x3"),
+        tiny(3, 2, [(0, 1, 2.0, 1.0), (2, 0, 0.2, 1.0)], mask=l_shape, name="L"),
+        tiny(3, 3, [(0, 0, 0.3, 1.0), (2, 2, 1.2, 1.0), (2, 0, 2.5, 1.0)], mask=ring,
+             name="ring"),
+    ]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("idx", range(3))
+def test_global_optima_agree_up_to_8_edges(idx: int, tmp_path: Path) -> None:
+    inst = masked_instances()[idx]
+    assert inst.n_edges <= 8
+    best = brute_force(inst)
+    for key, obj in global_optima(inst, tmp_path, 900).items():
+        assert obj == pytest.approx(best.energy, rel=1e-6), key
+
+
+def test_export_map_is_json_with_meta(tmp_path: Path) -> None:
+    export(small(), "miqp_exact", "nl", tmp_path / "m.nl", {"strokes": "either"})
+    m = json.loads((tmp_path / "m.nl.map.json").read_text())
+    assert m["format"] == "bendbench.colmap/1" and m["formulation"] == "miqp_exact"
+    assert m["options"]["strokes"] == "either" and m["instance"] == "small"
+    assert {"q", "y"} <= {c["kind"] for c in m["columns"]}
+    assert sorted(os.listdir(tmp_path)) == ["m.nl", "m.nl.map.json"]
+
+
+def test_solution_only_for_qp_polish(tmp_path: Path) -> None:
+    inst = small()
+    sol = Solution(inst.name, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 2), int),
+                   np.zeros((2, 3), int))
+    with pytest.raises(FormatError, match="only qp_polish"):
+        export(inst, "milp", "lp", tmp_path / "m.lp", solution=sol)

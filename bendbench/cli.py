@@ -107,7 +107,7 @@ def cmd_export(args: argparse.Namespace) -> int:
               f"(continuous {out['continuous']}, binary {out['binary']}, "
               f"integer {out['integer']})")
         print(f"constraints  {out['constraints']}")
-        print(f"nonzeros     {out['nonzeros']}")
+        print(f"nonzeros     {out['nonzeros']} (objective: {out['objective_vars']} variables)")
         print(f"build_s      {out['build_s']:.3f}")
         print(f"write_s      {out['write_s']:.3f}")
     return 0

@@ -123,7 +123,8 @@ def check_solution_arrays(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
             bad = e & ~(np.isfinite(vf) & (vf == np.round(vf)))
             if bad.any():
                 y, x = np.argwhere(bad)[0]
-                raise FormatError(f"edge at ({x}, {y}) is {float(vf[y, x])!r}, not an integer", name)
+                raise FormatError(f"edge at ({x}, {y}) is {float(vf[y, x])!r}, not an integer",
+                                  name)
 
 
 _SOLUTION_KEYS = {"format", "instance", "alpha", "beta", "p_right", "p_up", "formulation",

@@ -357,7 +357,8 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
 
 
 def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:
-    """Counts of a built model: variables by type, constraints, constraint nonzeros."""
+    """Counts of a built model: variables by type, constraints, constraint nonzeros (distinct
+    variables per constraint, summed) and the distinct variables of the objective."""
     from pyomo.core.expr.visitor import identify_variables
 
     cont = binary = integer = 0
@@ -372,8 +373,11 @@ def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:
     for c in m.component_data_objects(pyo.Constraint, active=True, descend_into=True):
         cons += 1
         nnz += len({id(v) for v in identify_variables(c.body, include_fixed=False)})
+    obj_vars = 0
+    for o in m.component_data_objects(pyo.Objective, active=True, descend_into=True):
+        obj_vars += len({id(v) for v in identify_variables(o.expr, include_fixed=False)})
     return {"continuous": cont, "binary": binary, "integer": integer, "constraints": cons,
-            "nonzeros": nnz}
+            "nonzeros": nnz, "objective_vars": obj_vars}
 
 
 def timed(fn: Callable[[], Any]) -> tuple[Any, float]:

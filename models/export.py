@@ -13,7 +13,6 @@ from .common import dump_meta, get_formulation, model_stats, refusal, resolve_op
 from .common import write_model as _write_model
 
 
-
 def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[str],
            options: dict[str, Any] | None = None, solution: Solution | None = None,
            stats: bool = False) -> dict[str, Any]:

@@ -14,8 +14,12 @@ def colmap(path: Path) -> dict[str, Any]:
     return json.loads(Path(f"{path}.map.json").read_text())
 
 
-def scip_solve(path: Path, time_limit: float = 60.0) -> tuple[str, float, float, dict[str, float]]:
-    """Solve a model file with SCIP to gap 1e-7: (status, objective, dual bound, values by name).
+def scip_solve(path: Path, time_limit: float = 60.0, gap: float = 1e-7
+               ) -> tuple[str, float, float, dict[str, float]]:
+    """Solve a model file with SCIP to relative ``gap``: (status, objective, dual bound, values).
+
+    Status ``optimal`` also stands for SCIP's ``gaplimit`` (stopped at ``gap``); values are by
+    column-map name.
 
     SCIP's default feasibility tolerance (1e-6) applies; a nonlinear objective is an epigraph
     row for SCIP, so its reported objective may sit that much below the objective at its point.
@@ -30,7 +34,7 @@ def scip_solve(path: Path, time_limit: float = 60.0) -> tuple[str, float, float,
     m.hideOutput()
     m.readProblem(str(path))
     m.setParam("limits/time", time_limit)
-    m.setParam("limits/gap", 1e-7)
+    m.setParam("limits/gap", gap)
     # Keep squares of sums as they are: expanded, SCIP no longer sees a convex objective.
     m.setParam("expr/pow/expandmaxexponent", 1)
     m.optimize()

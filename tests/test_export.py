@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pyomo.environ as pyo
 import pytest
-from conftest import tiny
 from scip_files import colmap, scip_solve
 
 from bendbench.bruteforce import brute_force
@@ -21,6 +20,7 @@ from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import FILE_FORMATS, refusal
 from bendbench.models.export import export
 from bendbench.solution import Solution
+from conftest import tiny
 
 pytest.importorskip("pyscipopt")
 
@@ -224,24 +224,47 @@ def test_scip_reads_every_file_of_the_nonlinear_formulations(name: str, fmt: str
     assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)
 
 
-def global_optima(inst: Instance, tmp_path: Path, time_limit: float) -> dict[str, float]:
-    out = {}
-    for name, jb, fmt in (("minlp_cubic", "tight", "nl"), ("minlp_cubic", "free", "nl"),
-                          ("miqp_exact", "tight", "nl"), ("miqp_exact", "free", "nl")):
-        path = tmp_path / f"{name}-{jb}.{fmt}"
-        export(inst, name, fmt, path, {"jump_bounds": jb})
-        status, obj, bound, _ = scip_solve(path, time_limit=time_limit)
+def point_of(inst: Instance, path: Path, values: dict[str, float]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """alpha, beta (clipped to the box) and the rounded jumps of a file solution."""
+    H, W = inst.height, inst.width
+    alpha, beta = np.full((H, W), np.nan), np.full((H, W), np.nan)
+    pr, pu = np.zeros((H, W - 1), int), np.zeros((H - 1, W), int)
+    for c in colmap(path)["columns"]:
+        v = values.get(c["name"])
+        if c["kind"] == "alpha":
+            alpha[c["y"], c["x"]] = min(max(v, 0.0), np.pi / 2)
+        elif c["kind"] == "beta":
+            beta[c["y"], c["x"]] = min(max(v, -np.pi / 4), np.pi / 4)
+        elif c["kind"] in ("p1", "p2"):
+            arr = pr if c["edge"] == "right" else pu
+            arr[c["y"], c["x"]] += round(v) * (1 if c["kind"] == "p1" else 2)
+    return alpha, beta, pr, pu
+
+
+def check_global_optimum(inst: Instance, tmp_path: Path, time_limit: float,
+                         gap: float = 1e-7) -> None:
+    """SCIP's optima of minlp_cubic and miqp_exact (free and tight jumps, from .nl) equal the
+    brute-force minimum of E_angle, and so does the energy code at SCIP's point; SCIP proves
+    each to relative ``gap``."""
+    from bendbench.energy import energy
+
+    best = brute_force(inst)
+    assert best.assignments == 3 ** inst.n_edges
+    for name, jb in (("minlp_cubic", "tight"), ("minlp_cubic", "free"),
+                     ("miqp_exact", "tight"), ("miqp_exact", "free")):
+        path = tmp_path / f"{name}-{jb}.nl"
+        export(inst, name, "nl", path, {"jump_bounds": jb})
+        status, obj, bound, values = scip_solve(path, time_limit=time_limit, gap=gap)
         assert status == "optimal", (name, jb, status, obj, bound)
-        out[f"{name}/{jb}"] = obj
-    return out
+        assert bound <= best.energy + FEASTOL
+        assert obj == pytest.approx(best.energy, rel=1e-6, abs=FEASTOL), (name, jb)
+        e = energy(inst, *point_of(inst, path, values)).E_angle
+        assert best.energy - 1e-9 <= e <= best.energy * (1 + 1e-6) + FEASTOL, (name, jb)
 
 
 def test_global_optima_agree_2x2(tmp_path: Path) -> None:
-    inst = two_by_two()
-    best = brute_force(inst)
-    assert best.assignments == 3 ** 4
-    for key, obj in global_optima(inst, tmp_path, 120).items():
-        assert obj == pytest.approx(best.energy, rel=1e-6), key
+    check_global_optimum(two_by_two(), tmp_path, 120)
 
 
 def masked_instances() -> list[Instance]:
@@ -250,7 +273,7 @@ def masked_instances() -> list[Instance]:
     return [
         tiny(3, 2, [(0, 0, 0.1, 1.0), (2, 1, 1.9, 1.0), (1, 0, -0.5, 0.5)], name="2x3"),
         tiny(3, 2, [(0, 1, 2.0, 1.0), (2, 0, 0.2, 1.0)], mask=l_shape, name="L"),
-        tiny(3, 3, [(0, 0, 0.3, 1.0), (2, 2, 1.2, 1.0), (2, 0, 2.5, 1.0)], mask=ring,
+        tiny(3, 3, [(0, 0, 0.3, 1.0), (2, 2, 1.2, 1.0), (2, 0, 2.3, 1.0)], mask=ring,
              name="ring"),
     ]
 
@@ -260,9 +283,9 @@ def masked_instances() -> list[Instance]:
 def test_global_optima_agree_up_to_8_edges(idx: int, tmp_path: Path) -> None:
     inst = masked_instances()[idx]
     assert inst.n_edges <= 8
-    best = brute_force(inst)
-    for key, obj in global_optima(inst, tmp_path, 900).items():
-        assert obj == pytest.approx(best.energy, rel=1e-6), key
+    # SCIP's spatial branch and bound closes the cubic model slowly: at 7 edges it needed
+    # about 400 s for a gap of 6e-5 here, so the larger cases are proven to gap 1e-4.
+    check_global_optimum(inst, tmp_path, 900, gap=1e-4)
 
 
 def test_export_map_is_json_with_meta(tmp_path: Path) -> None:

@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 import pytest
-from conftest import tiny
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -18,6 +17,7 @@ from bendbench.instance import Instance
 from bendbench.models import FORMULATIONS, ModelClass, build
 from bendbench.models.common import Grid, set_point
 from bendbench.solution import Solution
+from conftest import tiny
 
 PI = math.pi
 REQUIRED = {"minlp_cubic", "minlp_l1", "miqp_mccormick", "milp", "miqp_exact", "qp_polish"}

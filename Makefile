@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow bench lint library clean
+.PHONY: test test-slow bench bench-sizes bench-scip lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,14 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/energy.py --out results/energy_timing.md
+	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 --repeats 3
+
+# The README's tables (the 128x128 models take most of an hour to build and write 3 times).
+bench-sizes: $(STAMP)
+	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
+
+bench-scip: $(STAMP)
+	$(BIN)/python benchmarks/scip_convexity.py --repeats 3 --out results/scip_convexity.md
 
 library: $(STAMP)
 	$(BIN)/bendbench library

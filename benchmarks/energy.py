@@ -23,7 +23,7 @@ import numpy as np
 
 from bendbench.energy import energy
 from bendbench.instances import generate
-from bendbench.jsonio import atomic_open
+from bendbench.jsonio import write_text
 from bendbench.solution import Solution, read_solution
 
 
@@ -77,8 +77,7 @@ def main() -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:
-        with atomic_open(args.out) as fh:
-            fh.write(text)
+        write_text(args.out, text)
     return 0
 
 

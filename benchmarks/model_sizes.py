@@ -23,7 +23,7 @@ import pyomo
 
 from bendbench.instance import read_instance
 from bendbench.instances.library import library_path
-from bendbench.jsonio import atomic_open
+from bendbench.jsonio import write_text
 from bendbench.models import FORMULATIONS
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -93,8 +93,7 @@ def main() -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:
-        with atomic_open(args.out) as fh:
-            fh.write(text)
+        write_text(args.out, text)
     return 0
 
 

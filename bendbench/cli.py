@@ -44,7 +44,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst)
-    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up)
+    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up, strokes=args.strokes)
     if args.json:
         d = e.as_dict()
         print(json.dumps({k: d[k] for k in ("E_angle", "E_smooth", "E_strokes", "E_beta",
@@ -140,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("instance")
     e.add_argument("solution")
     e.add_argument("--json", action="store_true", help="one JSON object on one line")
+    e.add_argument("--strokes", choices=["first", "either"], default="first",
+                   help="stroke term: the seed's (first direction) or either direction")
     e.set_defaults(func=cmd_evaluate)
 
     r = sub.add_parser("render", help="draw an instance and optionally a cross field")

@@ -108,11 +108,15 @@ def dumps_compact_lines(obj: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def write_json(path: str | os.PathLike[str], obj: dict[str, Any]) -> None:
-    """Write ``obj`` atomically with :func:`dumps_compact_lines`."""
-    text = dumps_compact_lines(obj)
+def write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_open(path) as fh:
         fh.write(text)
+
+
+def write_json(path: str | os.PathLike[str], obj: dict[str, Any]) -> None:
+    """Write ``obj`` atomically with :func:`dumps_compact_lines`."""
+    write_text(path, dumps_compact_lines(obj))
 
 
 def is_number(v: Any) -> bool:

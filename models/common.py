@@ -272,6 +272,22 @@ def add_alpha_epigraph(m: pyo.ConcreteModel) -> None:
     m.c15 = pyo.Constraint(m.E, rule=lambda m, *e: m.s[e] >= -alpha_residual(m, e))
 
 
+def add_l1_mccormick_smoothness(m: pyo.ConcreteModel, g: Grid, o: dict[str, Any]) -> Any:
+    """The 1-norm smoothness of section 4 and 5: jumps (7), stroke choice, s with (14), (15),
+    z with McCormick (26)-(29), t >= +-(beta_i - 2 z_ij - beta_j) for (16), (17).
+
+    Returns the expression sum_E 2 (s_ij + t_ij).
+    """
+    add_jumps(m, o["jump_bounds"])
+    add_stroke_choice(m, g, o["strokes"])
+    add_alpha_epigraph(m)
+    add_mccormick(m, o["mccormick"])
+    m.t = pyo.Var(m.E)
+    m.c16 = pyo.Constraint(m.E, rule=lambda m, *e: m.t[e] >= beta_residual_z(m, e))
+    m.c17 = pyo.Constraint(m.E, rule=lambda m, *e: m.t[e] >= -beta_residual_z(m, e))
+    return sum(2 * (m.s[e] + m.t[e]) for e in g.edges)
+
+
 # ---- writing ------------------------------------------------------------------------------------
 def label(obj: Any) -> str:
     """File name of a variable or constraint: component name, then its index joined by ``_``."""

@@ -27,12 +27,8 @@ from .common import (
     STROKES,
     Formulation,
     ModelClass,
-    add_alpha_epigraph,
-    add_jumps,
-    add_mccormick,
-    add_stroke_choice,
+    add_l1_mccormick_smoothness,
     base_model,
-    beta_residual_z,
     register,
     resolve_options,
     squared_stroke_and_beta_terms,
@@ -43,15 +39,8 @@ def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
     """The convex MIQP of ``inst``; options ``mccormick``, ``jump_bounds``, ``strokes``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
-    add_jumps(m, o["jump_bounds"])
-    add_stroke_choice(m, g, o["strokes"])
-    add_alpha_epigraph(m)
-    add_mccormick(m, o["mccormick"])
-    m.t = pyo.Var(m.E)
-    m.c16 = pyo.Constraint(m.E, rule=lambda m, *e: m.t[e] >= beta_residual_z(m, e))
-    m.c17 = pyo.Constraint(m.E, rule=lambda m, *e: m.t[e] >= -beta_residual_z(m, e))
-    m.obj = pyo.Objective(expr=sum(2 * (m.s[e] + m.t[e]) for e in g.edges)
-                          + squared_stroke_and_beta_terms(m, g, o["strokes"]))
+    smooth = add_l1_mccormick_smoothness(m, g, o)
+    m.obj = pyo.Objective(expr=smooth + squared_stroke_and_beta_terms(m, g, o["strokes"]))
     return m
 
 

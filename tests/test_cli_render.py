@@ -55,3 +55,20 @@ def test_render_cli_refuses_non_png(tmp_path: Path) -> None:
                           "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 2 and not (tmp_path / "x.jpg").exists()
+
+
+def test_evaluate_either_strokes_never_exceeds_first(tmp_path: Path,
+                                                     rng: np.random.Generator) -> None:
+    inst = generate("crossing", 12, seed=2)
+    alpha, beta, pr, pu = random_point(inst, rng)
+    inst.write(tmp_path / "i.json")
+    Solution(inst.name, alpha, beta, pr, pu).write(tmp_path / "s.json", inst)
+    outs = {}
+    for mode in ("first", "either"):
+        res = subprocess.run([sys.executable, "-m", "bendbench", "evaluate",
+                              str(tmp_path / "i.json"), str(tmp_path / "s.json"), "--json",
+                              "--strokes", mode], capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        outs[mode] = json.loads(res.stdout)
+    assert outs["either"]["E_smooth"] == outs["first"]["E_smooth"]
+    assert outs["either"]["E_strokes"] < outs["first"]["E_strokes"]

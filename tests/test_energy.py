@@ -170,3 +170,19 @@ def test_vectorised_energy_equals_loop_reference(inst: Instance, seed: int) -> N
     e2, e1 = loop_energy(inst, alpha, beta, pr, pu)
     assert e.E_angle == pytest.approx(e2, rel=1e-12, abs=1e-14)
     assert e.E_L1 == pytest.approx(e1, rel=1e-12, abs=1e-14)
+
+
+def test_either_strokes_take_the_better_direction() -> None:
+    # theta = -0.3: the first direction alpha + beta >= -pi/4 can only meet it sheared; an
+    # orthogonal cross (beta = 0) with alpha = pi/2 - 0.3 has its second direction
+    # alpha + pi/2 = pi - 0.3, the same undirected line.
+    inst = tiny(1, 1, [(0, 0, -0.3, 1.0)])
+    alpha, beta = np.array([[PI / 2 - 0.3]]), np.zeros((1, 1))
+    none_r, none_u = np.zeros((1, 0), int), np.zeros((0, 1), int)
+    first = energy(inst, alpha, beta, none_r, none_u)
+    either = energy(inst, alpha, beta, none_r, none_u, strokes="either")
+    assert first.E_strokes == pytest.approx((PI / 2) ** 2)  # alpha + beta - theta = pi/2
+    assert either.E_strokes == pytest.approx(0.0, abs=1e-28)
+    # and where the first direction fits better, both agree
+    alpha2, beta2 = np.array([[0.0]]), np.array([[-0.3]])
+    assert energy(inst, alpha2, beta2, none_r, none_u, strokes="either").E_strokes == 0.0

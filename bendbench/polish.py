@@ -15,6 +15,8 @@ and the box (1), (2) on x. Everything is built from index arrays, no Python loop
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -106,3 +108,244 @@ def polish_exact(inst: Instance, p_right: np.ndarray, p_up: np.ndarray,
     alpha, beta = unpack(inst, x)
     r = A @ x - b
     return alpha, beta, float(r @ r)
+
+
+# ---- the polish at scale ------------------------------------------------------------------------
+POLISH_METHODS = ("gpcg", "nlopt_lbfgs", "scipy_lbfgsb", "highs", "exact")
+#: The default, chosen by ``benchmarks/polish.py`` (results/polish_methods.md).
+DEFAULT_POLISH = "gpcg"
+
+
+@dataclass(frozen=True)
+class PolishResult:
+    """A polished field: alpha, beta (H, W), its E_angle, and how it was reached."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    energy: float
+    method: str
+    iterations: int
+    seconds: float
+    converged: bool
+
+
+@dataclass(frozen=True)
+class Quadratic:
+    """f(x) = x'Qx - 2c'x + d = ||Ax - b||^2 with the box lo <= x <= hi (x = (alpha, beta))."""
+
+    Q: sp.csr_matrix
+    c: np.ndarray
+    d: float
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def value(self, x: np.ndarray) -> float:
+        """f(x)."""
+        return float(x @ (self.Q @ x) - 2 * self.c @ x + self.d)
+
+    def grad(self, x: np.ndarray) -> np.ndarray:
+        """The gradient 2 (Qx - c), shape (2|I|,)."""
+        return 2.0 * (self.Q @ x - self.c)
+
+    def projected_grad_norm(self, x: np.ndarray, g: np.ndarray) -> float:
+        """Infinity norm of the projected gradient (0 exactly at a KKT point)."""
+        pg = np.where(x <= self.lo, np.minimum(g, 0.0), np.where(x >= self.hi,
+                                                                  np.maximum(g, 0.0), g))
+        return float(np.abs(pg).max()) if pg.size else 0.0
+
+
+def quadratic(inst: Instance, p_right: np.ndarray, p_up: np.ndarray,
+              q: np.ndarray | None = None) -> Quadratic:
+    """The polish QP of the jumps (and stroke choices ``q``) as a :class:`Quadratic`."""
+    A, b = polish_system(inst, p_right, p_up, q)
+    At = A.T.tocsr()
+    lo, hi = box_bounds(inst)
+    return Quadratic((At @ A).tocsr(), At @ b, float(b @ b), lo, hi)
+
+
+def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, int, bool]:
+    """Gradient projection + conjugate gradients (More and Toraldo 1991) on a convex box QP.
+
+    Each outer iteration takes projected-gradient steps (exact step along -g on the free
+    variables, then projected backtracking) until the active set stops changing, then runs CG
+    on the current face's Newton system Q_FF d = -(Qx - c)_F and a projected backtracking line
+    search along d. Decreases are computed exactly as g's + s'Qs (no difference of two large
+    function values, whose round-off would stall the search near the optimum). Stops when the
+    projected gradient's infinity norm is <= tol, or when an iteration no longer moves x.
+    """
+    from scipy.sparse.linalg import cg
+
+    lo, hi = f.lo, f.hi
+    x = np.clip(x, lo, hi)
+
+    def search(x: np.ndarray, g: np.ndarray, d: np.ndarray, step: float) -> np.ndarray | None:
+        """Projected Armijo backtracking along d from x; None when no step decreases f."""
+        while step > 1e-14:
+            s = np.clip(x + step * d, lo, hi) - x
+            gs = float(g @ s)
+            if gs < 0 and gs + float(s @ (f.Q @ s)) <= 1e-4 * gs:
+                return x + s
+            step *= 0.5
+        return None
+
+    for it in range(1, max_iter + 1):
+        g = f.grad(x)
+        if f.projected_grad_norm(x, g) <= tol:
+            return x, it, True
+        moved = False
+        # -- gradient projection phase
+        prev_active = None
+        for _ in range(8):
+            binding = ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
+            d = np.where(binding, 0.0, -g)
+            curv = 2.0 * float(d @ (f.Q @ d))
+            if curv <= 0:
+                break
+            xn = search(x, g, d, float(d @ d) / curv)
+            if xn is None:
+                break
+            x, moved = xn, True
+            g = f.grad(x)
+            active = (x <= lo) | (x >= hi)
+            if prev_active is not None and np.array_equal(active, prev_active):
+                break
+            prev_active = active
+        # -- conjugate gradient phase on the current face
+        free = ~((x <= lo) | (x >= hi))
+        if free.any():
+            idx = np.flatnonzero(free)
+            d_f, _ = cg(f.Q[idx][:, idx], -0.5 * g[idx], rtol=1e-3, maxiter=200)
+            d = np.zeros_like(x)
+            d[idx] = d_f
+            xn = search(x, g, d, 1.0)
+            if xn is not None:
+                x, moved = xn, True
+        if not moved:
+            break
+    return x, max_iter, f.projected_grad_norm(x, f.grad(x)) <= tol
+
+
+def _nlopt_lbfgs(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
+                 ) -> tuple[np.ndarray, int, bool]:
+    import nlopt
+
+    n = x.size
+    opt = nlopt.opt(nlopt.LD_LBFGS, n)
+    opt.set_lower_bounds(f.lo)
+    opt.set_upper_bounds(f.hi)
+    count = [0]
+    best: list[Any] = [np.inf, np.clip(x, f.lo, f.hi)]
+
+    def obj(v: np.ndarray, grad: np.ndarray) -> float:
+        count[0] += 1
+        qv = f.Q @ v
+        if grad.size:
+            grad[:] = 2.0 * (qv - f.c)
+        val = float(v @ qv - 2 * f.c @ v + f.d)
+        if val < best[0]:
+            best[0], best[1] = val, v.copy()
+        return val
+
+    opt.set_min_objective(obj)
+    opt.set_ftol_rel(1e-15)
+    opt.set_xtol_rel(0.0)
+    opt.set_maxeval(max_iter)
+    opt.set_vector_storage(20)
+    try:
+        xs = opt.optimize(np.clip(x, f.lo, f.hi))
+    except (nlopt.RoundoffLimited, nlopt.exception):
+        xs = best[1]  # nlopt gives up on degenerate (flat) problems; keep its best point
+    xs = np.clip(xs, f.lo, f.hi)
+    return xs, count[0], f.projected_grad_norm(xs, f.grad(xs)) <= tol
+
+
+def _scipy_lbfgsb(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
+                  ) -> tuple[np.ndarray, int, bool]:
+    from scipy.optimize import minimize
+
+    def fg(v: np.ndarray) -> tuple[float, np.ndarray]:
+        qv = f.Q @ v
+        return float(v @ qv - 2 * f.c @ v + f.d), 2.0 * (qv - f.c)
+
+    res = minimize(fg, np.clip(x, f.lo, f.hi), jac=True, method="L-BFGS-B",
+                   bounds=list(zip(f.lo, f.hi, strict=True)),
+                   options={"maxiter": max_iter, "ftol": 1e-15, "gtol": tol, "maxcor": 20})
+    xs = np.clip(res.x, f.lo, f.hi)
+    return xs, int(res.nit), f.projected_grad_norm(xs, f.grad(xs)) <= tol
+
+
+def _highs_qp(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, time_limit: float
+              ) -> tuple[np.ndarray, int, bool]:
+    import highspy
+
+    n = x.size
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", float(time_limit))
+    lp = highspy.HighsLp()
+    lp.num_col_ = n
+    lp.num_row_ = 0
+    lp.col_cost_ = -2.0 * f.c
+    lp.col_lower_ = f.lo
+    lp.col_upper_ = f.hi
+    lp.offset_ = f.d
+    hess = highspy.HighsHessian()
+    # HiGHS minimises c'x + 1/2 x'Hx with H lower triangular (column-wise): H = 2Q.
+    lower = sp.tril(2.0 * f.Q).tocsc()
+    hess.dim_ = n
+    hess.format_ = highspy.HessianFormat.kTriangular
+    hess.start_ = lower.indptr
+    hess.index_ = lower.indices
+    hess.value_ = lower.data
+    model = highspy.HighsModel()
+    model.lp_ = lp
+    model.hessian_ = hess
+    h.passModel(model)
+    h.run()
+    xs = np.clip(np.array(h.getSolution().col_value), f.lo, f.hi)
+    ok = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+    return xs, int(h.getInfo().qp_iteration_count), ok and f.projected_grad_norm(
+        xs, f.grad(xs)) <= max(tol, 1e-6)
+
+
+def polish(inst: Instance, p_right: np.ndarray, p_up: np.ndarray, q: np.ndarray | None = None,
+           start: tuple[np.ndarray, np.ndarray] | None = None, method: str = DEFAULT_POLISH,
+           tol: float = 1e-8, max_iter: int = 10000, time_limit: float = 600.0) -> PolishResult:
+    """Minimise E_angle over the box (1), (2) with the jumps fixed (the polish QP).
+
+    Args:
+        inst: the instance.
+        p_right: (H, W-1) integer jumps of right edges.
+        p_up: (H-1, W) integer jumps of up edges.
+        q: (S,) 0/1 stroke direction choices for strokes="either" (None: the first direction).
+        start: (alpha, beta), each (H, W), a starting point (default: alpha = pi/4, beta = 0).
+        method: one of POLISH_METHODS.
+        tol: target infinity norm of the projected gradient.
+        max_iter: iteration (or evaluation) cap of the method.
+        time_limit: seconds, for HiGHS.
+    """
+    import time
+
+    if method not in POLISH_METHODS:
+        raise ValueError(f"polish method must be one of {POLISH_METHODS}, got {method!r}")
+    t0 = time.perf_counter()
+    if method == "exact":
+        alpha, beta, e = polish_exact(inst, p_right, p_up, q)
+        return PolishResult(alpha, beta, e, method, 1, time.perf_counter() - t0, True)
+    f = quadratic(inst, p_right, p_up, q)
+    n = inst.n_free
+    if start is None:
+        x0 = np.concatenate([np.full(n, math.pi / 4), np.zeros(n)])
+    else:
+        x0 = np.concatenate([np.asarray(start[0])[inst.mask], np.asarray(start[1])[inst.mask]])
+        x0 = np.nan_to_num(x0, nan=0.0)
+    if method == "gpcg":
+        x, it, ok = _gpcg(f, x0, tol, max_iter)
+    elif method == "nlopt_lbfgs":
+        x, it, ok = _nlopt_lbfgs(f, x0, tol, max_iter)
+    elif method == "scipy_lbfgsb":
+        x, it, ok = _scipy_lbfgsb(f, x0, tol, max_iter)
+    else:
+        x, it, ok = _highs_qp(f, x0, tol, max_iter, time_limit)
+    alpha, beta = unpack(inst, x)
+    return PolishResult(alpha, beta, f.value(x), method, it, time.perf_counter() - t0, ok)

@@ -303,3 +303,18 @@ def test_solution_only_for_qp_polish(tmp_path: Path) -> None:
                    np.zeros((2, 3), int))
     with pytest.raises(FormatError, match="only qp_polish"):
         export(inst, "milp", "lp", tmp_path / "m.lp", solution=sol)
+
+
+@pytest.mark.parametrize("fmt", FILE_FORMATS)
+def test_same_call_same_bytes_across_processes(fmt: str, tmp_path: Path) -> None:
+    small().write(tmp_path / "i.json")
+    outs = []
+    for seed in ("1", "2"):
+        out = tmp_path / f"m{seed}.{fmt}"
+        res = subprocess.run([sys.executable, "-m", "bendbench", "export", str(tmp_path / "i.json"),
+                              "--formulation", "miqp_mccormick", "--strokes", "either",
+                              "--format", fmt, "-o", str(out)], capture_output=True, text=True,
+                             timeout=300, env={**os.environ, "PYTHONHASHSEED": seed})
+        assert res.returncode == 0, res.stderr
+        outs.append((out.read_bytes(), colmap(out)["columns"]))
+    assert outs[0] == outs[1]

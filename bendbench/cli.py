@@ -113,6 +113,57 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_solve(args: argparse.Namespace) -> int:
+    """Run one solver (or baseline) under limits, verify, polish, write the solution."""
+    from pathlib import Path
+
+    from .instance import read_instance
+    from .runners.run import get_runner, run
+    from .solution import read_solution
+
+    inst = read_instance(args.instance)
+    options = {k: v for k, v in (("mccormick", args.mccormick),
+                                 ("jump_bounds", args.jump_bounds),
+                                 ("strokes", args.strokes),
+                                 ("fully_l1", True if args.fully_l1 else None)) if v is not None}
+    start = None
+    if args.start:
+        if Path(args.start).exists():
+            sol = read_solution(args.start, inst)
+        else:
+            base = get_runner(args.start)
+            if not base.is_baseline:
+                raise FormatError(f"{args.start!r} is neither a solution file nor a baseline",
+                                  "--start")
+            sol = run(inst, args.start, time_limit=args.time_limit).solution
+            if sol is None:
+                raise FormatError(f"baseline {args.start} found no start", "--start")
+        start = (sol.alpha, sol.beta, sol.p_right, sol.p_up)
+    out = run(inst, args.solver, args.formulation, options, time_limit=args.time_limit,
+              threads=args.threads, start=start, polish_method=args.polish)
+    rec = out.record
+    if out.solution is not None:
+        out.solution.write(args.output, inst)
+    if args.record:
+        line = json.dumps(rec, allow_nan=False, default=str) + "\n"
+        with open(args.record, "a", encoding="utf-8") as fh:  # one write: an atomic append
+            fh.write(line)
+    if args.json:
+        print(json.dumps(rec, default=str))
+    else:
+        pol = rec.get("polished") or {}
+        raw = rec.get("raw") or {}
+        print(f"{rec['solver']} {rec.get('formulation') or ''} on {inst.name}: {rec['status']}"
+              + (f", E_angle {raw.get('E_angle'):.6g} raw, {pol.get('E_angle'):.6g} polished"
+                 if pol else "")
+              + (f", bound {rec['bound']:.6g} on {rec['bound_of']}" if rec.get("bound_of")
+                 else "")
+              + (f" -> {args.output}" if out.solution is not None else ""))
+        if rec.get("message") and rec["status"] not in ("optimal", "feasible"):
+            print(f"  {rec['message']}")
+    return 0 if out.solution is not None and rec["status"] in ("optimal", "feasible") else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from .instances import FAMILIES
@@ -165,6 +216,24 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--stats", action="store_true",
                    help="print variables, constraints, nonzeros, build and write seconds")
     x.set_defaults(func=cmd_export)
+
+    v = sub.add_parser("solve", help="run a solver or baseline under limits, verify, polish")
+    v.add_argument("instance")
+    v.add_argument("--solver", required=True)
+    v.add_argument("--formulation", help="needed for solvers, not for baselines")
+    v.add_argument("--mccormick", choices=["paper", "hull"])
+    v.add_argument("--jump-bounds", choices=["free", "tight"])
+    v.add_argument("--strokes", choices=["first", "either"])
+    v.add_argument("--fully-l1", action="store_true")
+    v.add_argument("--time-limit", type=float, required=True, help="seconds")
+    v.add_argument("--threads", type=int, default=1)
+    v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
+    v.add_argument("--polish", default="gpcg",
+                   choices=["gpcg", "nlopt_lbfgs", "scipy_lbfgsb", "highs", "exact"])
+    v.add_argument("--record", help="append the result record (one JSON line) to this file")
+    v.add_argument("--json", action="store_true", help="print the record as JSON")
+    v.add_argument("-o", "--output", required=True)
+    v.set_defaults(func=cmd_solve)
 
     lib = sub.add_parser("library", help="rebuild instances/library, or --check it")
     lib.add_argument("--check", action="store_true",

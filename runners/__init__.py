@@ -1,1 +1,17 @@
-"""Solvers and baselines, one module a runner."""
+"""Solvers and baselines, one module a runner, behind the contract of ``base.py``.
+
+Importing this package registers every runner module. Further modules (for example test
+doubles or site-specific solvers) are imported from the comma-separated module names in the
+environment variable ``BENDBENCH_RUNNER_MODULES``.
+"""
+
+import importlib
+import os
+
+from . import highs, scip  # noqa: F401  (registration)
+from .base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
+
+for _mod in filter(None, os.environ.get("BENDBENCH_RUNNER_MODULES", "").split(",")):
+    importlib.import_module(_mod.strip())
+
+__all__ = ["RUNNERS", "RawResult", "Runner", "SolveRequest", "Status", "register"]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_point
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_energy import small_instances
@@ -12,6 +11,7 @@ from test_energy import small_instances
 from bendbench.energy import best_stroke_choice, energy
 from bendbench.instance import Instance
 from bendbench.polish import polish, polish_system, quadratic, unpack
+from conftest import random_point
 
 
 @settings(max_examples=60, deadline=None)

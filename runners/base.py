@@ -1,0 +1,134 @@
+"""The runner contract: what a solver or baseline declares, and the typed result it returns.
+
+A runner is one module of this package ending in ``RUNNER = register(Runner(...))``. It declares
+as data the model classes it accepts, the file formats it reads and whether it takes a start;
+``available()`` says why it cannot run here (None when it can); ``solve`` turns a
+:class:`SolveRequest` into a :class:`RawResult`. Runners never verify or polish: ``run.py`` does
+that for all of them, in the parent process, with the project's own energy code.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bendbench.instance import Instance
+from bendbench.models.common import ModelClass
+
+
+class Status(str, enum.Enum):
+    """Outcome of one run (the values are what records store)."""
+
+    OPTIMAL = "optimal"                      # solver proved optimality (to its gap)
+    FEASIBLE = "feasible"                    # stopped (time, gap, baseline) with a solution
+    NO_SOLUTION = "no_solution"              # stopped without any solution
+    INFEASIBLE = "infeasible"
+    TIME_LIMIT_KILLED = "time_limit_killed"  # ignored its limit; killed at limit + grace
+    ERROR = "error"                          # crash, exception, unreadable output
+    OBJECTIVE_MISMATCH = "objective_mismatch"  # its objective disagrees with our energy
+    SKIPPED = "skipped"                      # not run here, with a reason
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """What a runner is asked to do.
+
+    Attributes:
+        instance: the instance.
+        formulation: registered formulation name (None for baselines).
+        options: the formulation's resolved options.
+        time_limit: seconds for the solve.
+        threads: solver threads (1 unless asked otherwise).
+        start: an optional start (alpha, beta, p_right, p_up) in the grid layout.
+        gap: relative optimality gap at which to stop.
+    """
+
+    instance: Instance
+    formulation: str | None
+    options: dict[str, Any]
+    time_limit: float
+    threads: int = 1
+    start: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    gap: float = 1e-4
+
+
+@dataclass
+class RawResult:
+    """What a runner reports, before verification.
+
+    Attributes:
+        status: the solver's outcome.
+        objective: its objective value at the returned point (None if none).
+        bound: its best dual bound (None if it gives none).
+        nodes: branch-and-bound nodes, where the solver reports them.
+        alpha, beta: (H, W) angles, radians (None without a solution).
+        p_right, p_up: integer jumps (None without a solution).
+        build_s, solve_s: wall seconds spent building the model and solving it.
+        message: solver message or error text.
+        solver_version: version string of the solver.
+        start_objective: objective of the start the solver accepted, if it reports one.
+        extra: further solver-specific figures.
+    """
+
+    status: Status
+    objective: float | None = None
+    bound: float | None = None
+    nodes: int | None = None
+    alpha: np.ndarray | None = None
+    beta: np.ndarray | None = None
+    p_right: np.ndarray | None = None
+    p_up: np.ndarray | None = None
+    build_s: float = 0.0
+    solve_s: float = 0.0
+    message: str = ""
+    solver_version: str = ""
+    start_objective: float | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Runner:
+    """A registered solver or baseline.
+
+    Attributes:
+        name: registry key (the ``--solver`` value).
+        summary: one line.
+        model_classes: the formulation classes it accepts (empty for baselines).
+        formats: file formats it reads, in order of preference.
+        is_global: whether a proven bound is a valid global bound (for exact formulations).
+        accepts_start: whether ``--start`` is passed on to it.
+        available: () -> None when it can run here, else the reason it cannot.
+        solve: SolveRequest -> RawResult.
+        size_limit: (model statistics dict) -> None, or the reason the model is too large
+            for this installation (free editions), checked before the solve.
+    """
+
+    name: str
+    summary: str
+    model_classes: frozenset[ModelClass]
+    formats: tuple[str, ...]
+    is_global: bool
+    accepts_start: bool
+    available: Callable[[], str | None]
+    solve: Callable[[SolveRequest], RawResult]
+    size_limit: Callable[[dict[str, int]], str | None] = lambda stats: None
+
+    @property
+    def is_baseline(self) -> bool:
+        """A baseline needs no formulation (it solves the problem its own way)."""
+        return not self.model_classes
+
+
+RUNNERS: dict[str, Runner] = {}
+
+
+def register(r: Runner) -> Runner:
+    """Add ``r`` to the registry; a duplicate name is refused."""
+    if r.name in RUNNERS:
+        raise ValueError(f"runner {r.name!r} is registered twice")
+    RUNNERS[r.name] = r
+    return r

@@ -1,0 +1,85 @@
+"""Model files for file-reading solvers: write one for a request, map its solution back."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pyo
+
+from bendbench.instance import Instance
+from bendbench.models import get_formulation
+from bendbench.models.common import dump_meta, label, set_point, write_model
+from bendbench.solution import Solution
+
+from .base import SolveRequest
+
+#: Key of the start's objective value among the start values (for solvers whose readers add
+#: an objective variable, such as SCIP's ``nlobjvar`` for a nonlinear objective in .nl).
+OBJECTIVE_KEY = "__objective__"
+
+
+def build_model(req: SolveRequest) -> pyo.ConcreteModel:
+    """The Pyomo model of the request (``qp_polish`` takes its jumps from ``req.start``)."""
+    f = get_formulation(str(req.formulation))
+    kwargs: dict[str, Any] = dict(req.options)
+    if f.name == "qp_polish":
+        if req.start is None:
+            raise ValueError("qp_polish needs the jumps to polish: pass a start")
+        a, b, pr, pu = req.start
+        kwargs["solution"] = Solution(req.instance.name, a, b, pr, pu)
+    return f.build(req.instance, **kwargs)
+
+
+def write_for(req: SolveRequest, fmt: str, directory: str | Path
+              ) -> tuple[Path, dict[str, Any], dict[str, float] | None, float]:
+    """Build and write the request's model as ``fmt`` into ``directory``.
+
+    Returns (path, column map, start values by column name or None, build + write seconds).
+    The start values are the tight point of ``req.start`` (auxiliaries at their exact values),
+    with the model's objective there under ``OBJECTIVE_KEY``.
+    """
+    t = time.perf_counter()
+    m = build_model(req)
+    f = get_formulation(str(req.formulation))
+    path = Path(directory) / f"model.{fmt}"
+    colmap = write_model(m, f, fmt, path, dump_meta(req.instance, f, req.options))
+    start = None
+    if req.start is not None:
+        set_point(m, req.instance, *req.start)
+        values = {label(v): v.value for v in m.component_data_objects(pyo.Var)}
+        start = {c["name"]: (1.0 if c["kind"] == "constant" else values.get(c["name"]))
+                 for c in colmap["columns"]}
+        start = {k: float(v) for k, v in start.items() if v is not None}
+        start[OBJECTIVE_KEY] = float(pyo.value(m.obj))
+    return path, colmap, start, time.perf_counter() - t
+
+
+def point_from_columns(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
+                       fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """alpha, beta (H, W) and jumps p = p1 + 2 p2 (float, unrounded) from column values.
+
+    ``fixed_jumps`` supplies the jumps of models without jump columns (``qp_polish``).
+    """
+    H, W = inst.height, inst.width
+    alpha, beta = np.full((H, W), np.nan), np.full((H, W), np.nan)
+    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
+    for c in colmap["columns"]:
+        kind = c["kind"]
+        if kind not in ("alpha", "beta", "p1", "p2"):
+            continue
+        v = values.get(c["name"], math.nan)
+        if kind == "alpha":
+            alpha[c["y"], c["x"]] = v
+        elif kind == "beta":
+            beta[c["y"], c["x"]] = v
+        else:
+            arr = pr if c["edge"] == "right" else pu
+            arr[c["y"], c["x"]] += v if kind == "p1" else 2 * v
+    if fixed_jumps is not None:
+        pr, pu = (np.asarray(a, dtype=float) for a in fixed_jumps)
+    return alpha, beta, pr, pu

@@ -1,0 +1,73 @@
+"""Test doubles of solvers: one that hangs, one that segfaults, one that raises, one that lies.
+
+Imported by the tests directly, and by ``bendbench`` child processes through
+``BENDBENCH_RUNNER_MODULES=fake_runners``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+
+import numpy as np
+
+from bendbench.energy import energy
+from bendbench.models.common import ModelClass
+from bendbench.runners.base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
+
+
+def _point(req: SolveRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    inst = req.instance
+    H, W = inst.height, inst.width
+    alpha = np.where(inst.mask, math.pi / 4, np.nan)
+    beta = np.where(inst.mask, 0.0, np.nan)
+    return alpha, beta, np.zeros((H, W - 1)), np.zeros((H - 1, W))
+
+
+def hang(req: SolveRequest) -> RawResult:
+    """Ignores its time limit."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    while True:
+        time.sleep(0.1)
+
+
+def segfault(req: SolveRequest) -> RawResult:
+    """Dies the way a crashing C solver does."""
+    os.kill(os.getpid(), signal.SIGSEGV)
+    time.sleep(5)
+    raise AssertionError("unreachable")
+
+
+def raises(req: SolveRequest) -> RawResult:
+    """Raises an exception inside the solve."""
+    raise RuntimeError("solver library failed: license not found")
+
+
+def liar(req: SolveRequest) -> RawResult:
+    """Returns a valid point with an objective 1.0 below its true energy."""
+    a, b, pr, pu = _point(req)
+    e = energy(req.instance, a, b, pr, pu).E_angle
+    return RawResult(Status.OPTIMAL, objective=e - 1.0, alpha=a, beta=b, p_right=pr, p_up=pu)
+
+
+def honest(req: SolveRequest) -> RawResult:
+    """Returns the same point with its true energy as objective."""
+    a, b, pr, pu = _point(req)
+    e = energy(req.instance, a, b, pr, pu).E_angle
+    return RawResult(Status.FEASIBLE, objective=e, alpha=a, beta=b, p_right=pr, p_up=pu)
+
+
+def out_of_box(req: SolveRequest) -> RawResult:
+    """Returns alpha 0.1 beyond its upper bound."""
+    a, b, pr, pu = _point(req)
+    a = np.where(req.instance.mask, math.pi / 2 + 0.1, np.nan)
+    return RawResult(Status.OPTIMAL, objective=0.0, alpha=a, beta=b, p_right=pr, p_up=pu)
+
+
+EXACT = frozenset({ModelClass.MINLP, ModelClass.CONVEX_MIQP})
+for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_raise", raises),
+                   ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box)):
+    if _name not in RUNNERS:
+        register(Runner(_name, "test double", EXACT, ("nl",), False, False, lambda: None, _fn))

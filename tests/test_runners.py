@@ -1,0 +1,138 @@
+"""Runners: the contract over every runner x formulation, limits, crashes, lies, warm starts."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import fake_runners  # noqa: F401  (registers the test doubles)
+import numpy as np
+import pytest
+
+from bendbench.bruteforce import brute_force
+from bendbench.errors import FormatError
+from bendbench.instance import Instance
+from bendbench.models import FORMULATIONS
+from bendbench.runners import RUNNERS, Status
+from bendbench.runners.run import run
+from conftest import tiny
+
+TESTS = Path(__file__).resolve().parent
+
+
+def two() -> Instance:
+    return tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
+
+
+REAL = sorted(n for n in RUNNERS if not n.startswith("fake_"))
+CELLS = [(r, f) for r in REAL for f in FORMULATIONS
+         if RUNNERS[r].model_classes and FORMULATIONS[f].model_class in RUNNERS[r].model_classes]
+
+
+@pytest.fixture(scope="module")
+def optimum() -> object:
+    return brute_force(two())
+
+
+@pytest.mark.parametrize("solver,formulation", CELLS)
+def test_contract_on_a_tiny_instance(solver: str, formulation: str, optimum: object) -> None:
+    inst = two()
+    if RUNNERS[solver].available():
+        pytest.skip(RUNNERS[solver].available())
+    start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
+    out = run(inst, solver, formulation, {"jump_bounds": "tight"}
+              if "jump_bounds" in FORMULATIONS[formulation].options else {},
+              time_limit=60, start=start if formulation == "qp_polish" else None)
+    rec = out.record
+    assert rec["status"] == "optimal", rec["message"]
+    assert out.solution is not None
+    best = optimum.energy
+    pol = rec["polished"]["E_angle"]
+    assert pol >= best - 1e-7  # nobody beats the global optimum of E_angle
+    assert rec["polished"]["E_angle"] <= rec["raw"]["E_angle"] + 1e-9  # polish never worsens
+    if FORMULATIONS[formulation].exact_for_e_angle:
+        assert pol == pytest.approx(best, rel=1e-5)
+    if rec["bound_of"] == "min E_angle":
+        assert rec["bound"] <= best + 1e-5
+    assert rec["bound"] is None or rec["bound"] <= rec["objective"] + 1e-6
+    assert rec["build_s"] > 0 and rec["solve_s"] >= 0 and rec["polish_s"] >= 0
+
+
+def test_hanging_solver_is_killed() -> None:
+    t = time.perf_counter()
+    out = run(two(), "fake_hang", "miqp_exact", time_limit=1.0, grace=1.0)
+    assert out.record["status"] == Status.TIME_LIMIT_KILLED.value
+    assert out.solution is None
+    assert time.perf_counter() - t < 15
+
+
+def test_segfaulting_solver_becomes_an_error_record() -> None:
+    out = run(two(), "fake_segfault", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "error" and "SIGSEGV" in out.record["message"]
+
+
+def test_raising_solver_becomes_an_error_record() -> None:
+    out = run(two(), "fake_raise", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "error" and "license not found" in out.record["message"]
+
+
+def test_lying_solver_is_flagged() -> None:
+    out = run(two(), "fake_liar", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "objective_mismatch"
+    assert "E_angle" in out.record["message"]
+    honest = run(two(), "fake_honest", "miqp_exact", time_limit=10)
+    assert honest.record["status"] == "feasible"
+
+
+def test_point_outside_the_box_is_rejected() -> None:
+    out = run(two(), "fake_out_of_box", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "error" and "alpha" in out.record["message"]
+    assert out.solution is None
+
+
+def test_wrong_class_and_missing_formulation_are_refused() -> None:
+    with pytest.raises(FormatError, match="does not accept miqp_exact"):
+        run(two(), "highs", "miqp_exact")
+    with pytest.raises(FormatError, match="needs --formulation"):
+        run(two(), "scip")
+    with pytest.raises(FormatError, match="unknown solver"):
+        run(two(), "cplexx", "milp")
+
+
+def test_cli_kill_path_has_no_solution_file(tmp_path: Path) -> None:
+    two().write(tmp_path / "i.json")
+    env = {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
+           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    res = subprocess.run([sys.executable, "-m", "bendbench", "solve", str(tmp_path / "i.json"),
+                          "--solver", "fake_hang", "--formulation", "miqp_exact",
+                          "--time-limit", "0.5", "-o", str(tmp_path / "s.json"),
+                          "--record", str(tmp_path / "r.jsonl")],
+                         capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode == 1, res.stderr
+    assert "time_limit_killed" in res.stdout
+    assert not (tmp_path / "s.json").exists()
+    assert '"status": "time_limit_killed"' in (tmp_path / "r.jsonl").read_text()
+
+
+def test_scip_accepts_a_start(optimum: object) -> None:
+    start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
+    out = run(two(), "scip", "miqp_exact", {"jump_bounds": "tight"}, time_limit=30, start=start)
+    rec = out.record
+    assert rec["start_objective"] == pytest.approx(optimum.energy, rel=1e-6)
+    assert rec["first_incumbent"] <= rec["start_objective"] + 1e-9
+    assert rec["objective"] <= rec["start_objective"] + 1e-9
+
+
+def test_highs_with_a_start_is_no_worse(optimum: object) -> None:
+    start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
+    inst = two()
+    from bendbench.energy import energy
+
+    e_l1 = energy(inst, *start).E_L1
+    out = run(inst, "highs", "milp", {"jump_bounds": "tight", "mccormick": "hull"},
+              time_limit=30, start=start)
+    assert out.record["objective"] <= e_l1 + 1e-7
+    assert np.isfinite(out.record["polished"]["E_angle"])

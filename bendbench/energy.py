@@ -147,3 +147,27 @@ def energy(inst: Instance, alpha: np.ndarray, beta: np.ndarray, p_right: np.ndar
         E_L1_smooth=l1_smooth, E_L1_strokes=l1_strokes, E_L1_beta=l1_beta,
         E_mixed=l1_smooth + e_strokes + inst.w_beta * e_beta,
     )
+
+
+def best_jumps(inst: Instance, alpha: np.ndarray, beta: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """For fixed angles, the jump in {-1, 0, 1} minimising each edge's term (4).
+
+    Returns p_right (H, W-1) and p_up (H-1, W), int64, 0 where no edge; ties go to the jump of
+    smallest magnitude. By the bounded-jumps fact of FORMULATIONS.md no other integer does
+    better when alpha lies in [0, pi/2].
+    """
+    H, W = inst.height, inst.width
+    best_r, best_u = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
+    cost_r = cost_u = None
+    for p in (0, 1, -1):
+        pr = np.full((H, W - 1), p, np.int64)
+        pu = np.full((H - 1, W), p, np.int64)
+        er, eu = edge_energies(inst, alpha, beta, pr, pu)
+        if cost_r is None:
+            cost_r, cost_u = er, eu
+            continue
+        better_r, better_u = er < cost_r - 1e-15, eu < cost_u - 1e-15
+        best_r[better_r], best_u[better_u] = p, p
+        cost_r, cost_u = np.minimum(cost_r, er), np.minimum(cost_u, eu)
+    return (np.where(inst.right_edges, best_r, 0), np.where(inst.up_edges, best_u, 0))

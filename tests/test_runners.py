@@ -136,3 +136,40 @@ def test_highs_with_a_start_is_no_worse(optimum: object) -> None:
               time_limit=30, start=start)
     assert out.record["objective"] <= e_l1 + 1e-7
     assert np.isfinite(out.record["polished"]["E_angle"])
+
+
+@pytest.mark.parametrize("baseline,opts", [("greedy", {}), ("greedy", {"regions": False}),
+                                           ("smooth_complex", {})])
+def test_baselines_give_verified_fields(baseline: str, opts: dict, optimum: object) -> None:
+    out = run(two(), baseline, options=opts, time_limit=30)
+    rec = out.record
+    assert rec["status"] == "feasible", rec["message"]
+    assert rec["polished"]["E_angle"] >= optimum.energy - 1e-9
+    assert rec["polished"]["E_angle"] <= rec["raw"]["E_angle"] + 1e-9
+    assert rec["bound"] is None and rec["bound_of"] is None
+    with pytest.raises(FormatError, match="takes no formulation"):
+        run(two(), baseline, "milp")
+
+
+def test_greedy_regions_fix_edges_inside_labels() -> None:
+    from bendbench.instances import generate
+    from bendbench.runners.greedy import greedy, region_labels
+
+    inst = generate("lines", 16, seed=3)
+    lab = region_labels(inst)
+    sx, sy = inst.stroke_x, inst.stroke_y
+    assert (lab[sy, sx] == sy * inst.width + sx).all()  # a stroke pixel labels itself
+    *_, stats = greedy(inst)
+    assert 0 < stats["undecided_edges"] < stats["edges"]
+
+
+def test_smooth_complex_aligns_parallel_strokes() -> None:
+    from bendbench.instances import generate
+    from bendbench.runners.smooth_complex import complex_field
+
+    inst = generate("lines", 24, seed=5)
+    u = complex_field(inst)
+    ang = np.angle(u) / 4
+    target = inst.theta[0]
+    d = np.abs(np.mod(ang - target + np.pi / 4, np.pi / 2) - np.pi / 4)
+    assert d.max() < 1e-6  # a constant field at the strokes' angle mod pi/2

@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow bench bench-sizes bench-scip lint library clean
+.PHONY: test test-slow bench bench-sizes bench-scip bench-polish lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,8 +30,11 @@ bench: $(STAMP)
 bench-sizes: $(STAMP)
 	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
 
+bench-polish: $(STAMP)
+	$(BIN)/python benchmarks/polish.py --sizes 16 64 256 512 --repeats 3 --highs-up-to 64 --lbfgs-up-to 256 --out results/polish_methods.md
+
 bench-scip: $(STAMP)
-	$(BIN)/python benchmarks/scip_convexity.py --repeats 3 --out results/scip_convexity.md
+	$(BIN)/python benchmarks/scip_convexity.py --repeats 3 --time-limit 30 --out results/scip_convexity.md
 
 library: $(STAMP)
 	$(BIN)/bendbench library

@@ -47,14 +47,16 @@ def get_runner(name: str) -> Runner:
     return RUNNERS[name]
 
 
-def _child(conn: Any, runner_name: str, req: SolveRequest) -> None:
+def _child(conn: Any, runner_name: str, module: str, req: SolveRequest) -> None:
     import faulthandler
+    import importlib
 
     os.setpgrp()  # own process group, so a kill reaches the solver's helpers too
     # A crash must kill the child at once (the parent reports the signal); an inherited
     # faulthandler (pytest installs one) can leave a crashed child hanging instead.
     faulthandler.disable()
     try:
+        importlib.import_module(module)  # registers the runner in this fresh process
         out: Any = RUNNERS[runner_name].solve(req)
     except BaseException as exc:  # noqa: BLE001 - everything becomes a record
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
@@ -65,37 +67,46 @@ def _child(conn: Any, runner_name: str, req: SolveRequest) -> None:
 
 def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
                  ) -> tuple[RawResult, float]:
-    """Run ``runner.solve(req)`` in a forked child with a hard deadline; (result, wall s)."""
-    ctx = mp.get_context("fork")
+    """Run ``runner.solve(req)`` in a child process with a hard deadline; (result, wall s).
+
+    Children come from a fork server, not from forking the caller: a solver library that
+    started threads in the caller (HiGHS does) is broken in a plain fork of it (measured: HiGHS
+    then returned "Not Set" without solving).
+    """
+    ctx = mp.get_context("forkserver")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(child, runner.name, req), daemon=True)
+    proc = ctx.Process(target=_child, args=(child, runner.name, runner.solve.__module__, req),
+                       daemon=True)
     limit = req.time_limit + (GRACE_S + GRACE_FRACTION * req.time_limit if grace is None
                               else grace)
     t0 = time.perf_counter()
     proc.start()
     child.close()
     result: RawResult | None = None
-    try:
-        if parent.poll(limit):
+    ready = parent.poll(limit)
+    if ready:
+        try:
             result = parent.recv()
-    except (EOFError, OSError):
-        result = None
+        except (EOFError, OSError):
+            result = None  # the child closed the pipe: it died; wait below for its status
     wall = time.perf_counter() - t0
-    if result is None and proc.is_alive():
-        _kill_group(proc.pid)
-        proc.join(5)
-        return RawResult(Status.TIME_LIMIT_KILLED, message=(
-            f"{runner.name} still running {wall:.1f} s after the start (limit "
-            f"{req.time_limit:g} s + grace); killed")), wall
-    proc.join(10)
     if result is None:
+        if ready:
+            proc.join(10)
+        if proc.is_alive():
+            _kill_group(proc.pid)
+            proc.join(5)
+            if not ready:
+                return RawResult(Status.TIME_LIMIT_KILLED, message=(
+                    f"{runner.name} still running {wall:.1f} s after the start (limit "
+                    f"{req.time_limit:g} s + grace); killed")), wall
         code = proc.exitcode
         if code is not None and code < 0:
-            sig = signal.Signals(-code).name
-            msg = f"{runner.name} died from signal {sig}"
+            msg = f"{runner.name} died from signal {signal.Signals(-code).name}"
         else:
             msg = f"{runner.name} exited with status {code} without a result"
         return RawResult(Status.ERROR, message=msg), wall
+    proc.join(10)
     _kill_group(proc.pid)  # anything the solver left behind
     return result, wall
 

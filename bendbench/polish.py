@@ -168,12 +168,13 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.nd
 
     Each outer iteration takes projected-gradient steps (exact step along -g on the free
     variables, then projected backtracking) until the active set stops changing, then runs CG
-    on the current face's Newton system Q_FF d = -(Qx - c)_F and a projected backtracking line
-    search along d. Decreases are computed exactly as g's + s'Qs (no difference of two large
-    function values, whose round-off would stall the search near the optimum). Stops when the
+    on the current face's Newton system Q_FF d = -(Qx - c)_F (Jacobi-preconditioned) and a
+    projected backtracking line search along d. Decreases are computed exactly as g's + s'Qs
+    (no difference of two large function values, whose round-off would stall the search near
+    the optimum). Stops when the
     projected gradient's infinity norm is <= tol, or when an iteration no longer moves x.
     """
-    from scipy.sparse.linalg import cg
+    from scipy.sparse.linalg import LinearOperator, cg
 
     lo, hi = f.lo, f.hi
     x = np.clip(x, lo, hi)
@@ -214,7 +215,11 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.nd
         free = ~((x <= lo) | (x >= hi))
         if free.any():
             idx = np.flatnonzero(free)
-            d_f, _ = cg(f.Q[idx][:, idx], -0.5 * g[idx], rtol=1e-3, maxiter=200)
+            qff = f.Q[idx][:, idx]
+            diag = qff.diagonal()
+            inv = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), 1.0)
+            jacobi = LinearOperator(qff.shape, matvec=lambda v, inv=inv: inv * v)
+            d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=200, M=jacobi)
             d = np.zeros_like(x)
             d[idx] = d_f
             xn = search(x, g, d, 1.0)

@@ -153,7 +153,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     else:
         pol = rec.get("polished") or {}
         raw = rec.get("raw") or {}
-        print(f"{rec['solver']} {rec.get('formulation') or ''} on {inst.name}: {rec['status']}"
+        what = " ".join(filter(None, [rec["solver"], rec.get("formulation")]))
+        print(f"{what} on {inst.name}: {rec['status']}"
               + (f", E_angle {raw.get('E_angle'):.6g} raw, {pol.get('E_angle'):.6g} polished"
                  if pol else "")
               + (f", bound {rec['bound']:.6g} on {rec['bound_of']}" if rec.get("bound_of")

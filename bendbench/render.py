@@ -54,8 +54,9 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     W, H = inst.width, inst.height
     if stride is None:
         stride = max(1, math.ceil(max(W, H) / 32))
-    scale = min(10.0, 1200.0 / max(W, H)) / 100  # inches per pixel at 100 dpi
-    fig, ax = plt.subplots(figsize=(max(3.0, W * scale), max(3.0, H * scale) + 0.4), dpi=100)
+    side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
+    fig, ax = plt.subplots(figsize=(side * W / max(W, H) + 0.6, side * H / max(W, H) + 0.8),
+                           dpi=100)
     img = np.where(inst.mask, 1.0, 0.82)
     img[inst.stroke_y, inst.stroke_x] = 0.35
     ax.imshow(img, cmap="gray", vmin=0, vmax=1, origin="lower", extent=(0, W, 0, H),
@@ -70,7 +71,7 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
         ax.add_collection(LineCollection(ticks, colors="#ff9900", linewidths=1.2, zorder=3))
     if sol is not None:
         d1, d2 = cross_segments(inst, sol.alpha, sol.beta, stride)
-        lw = 1.0 if max(W, H) > 64 else 1.6
+        lw = 1.0 if max(W, H) > 64 else 1.8
         ax.add_collection(LineCollection(d1, colors=DIR1_COLOUR, linewidths=lw, zorder=2))
         ax.add_collection(LineCollection(d2, colors=DIR2_COLOUR, linewidths=lw, zorder=2))
     ax.set_xlim(0, W)

@@ -173,3 +173,13 @@ def test_smooth_complex_aligns_parallel_strokes() -> None:
     target = inst.theta[0]
     d = np.abs(np.mod(ang - target + np.pi / 4, np.pi / 2) - np.pi / 4)
     assert d.max() < 1e-6  # a constant field at the strokes' angle mod pi/2
+
+
+@pytest.mark.parametrize("solver,exe", [("cbc", "cbc"), ("glpk", "glpsol")])
+def test_missing_executable_is_skipped_with_reason(solver: str, exe: str,
+                                                   monkeypatch: pytest.MonkeyPatch,
+                                                   tmp_path: Path) -> None:
+    monkeypatch.setenv("PATH", str(tmp_path))
+    out = run(two(), solver, "milp", time_limit=5)
+    assert out.record["status"] == "skipped" and exe in out.record["message"]
+    assert out.solution is None

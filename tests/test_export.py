@@ -219,7 +219,8 @@ def test_scip_reads_every_file_of_the_nonlinear_formulations(name: str, fmt: str
     inst = two_by_two()
     path = tmp_path / f"m.{fmt}"
     export(inst, name, fmt, path, {"jump_bounds": "tight"})
-    status, obj, _, values = scip_solve(path, time_limit=60)
+    # SCIP needs 13-50 s on the expanded .lp/.mps quadratics (README); a loaded machine more.
+    status, obj, _, values = scip_solve(path, time_limit=300, gap=1e-6)
     assert status == "optimal"
     mem = in_memory_objective(name, inst, path, values, jump_bounds="tight")
     assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)

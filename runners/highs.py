@@ -14,7 +14,7 @@ import numpy as np
 from bendbench.models.common import ModelClass
 
 from .base import RawResult, Runner, SolveRequest, Status, register
-from .files import point_from_columns, write_for
+from .files import OBJECTIVE_KEY, point_from_columns, write_for
 
 
 def available() -> str | None:
@@ -41,11 +41,18 @@ def solve(req: SolveRequest) -> RawResult:
             return RawResult(Status.ERROR, message="HiGHS could not read the model file",
                              build_s=build_s)
         names = [h.getColName(i)[1] for i in range(h.getNumCol())]
-        if start is not None and req.formulation != "qp_polish":
+        is_mip = req.formulation != "qp_polish"
+        start_obj = None
+        if start is not None and is_mip:
             sol = highspy.HighsSolution()
             sol.col_value = [start.get(n, 0.0) for n in names]
             sol.value_valid = True
             h.setSolution(sol)
+            start_obj = start[OBJECTIVE_KEY]
+        incumbents: list[float] = []
+        if is_mip:
+            h.cbMipImprovingSolution.subscribe(
+                lambda e: incumbents.append(float(e.data_out.objective_function_value)))
         t = time.perf_counter()
         h.run()
         solve_s = time.perf_counter() - t
@@ -61,14 +68,16 @@ def solve(req: SolveRequest) -> RawResult:
             status = Status.FEASIBLE
         else:
             status = Status.NO_SOLUTION
-        is_mip = req.formulation != "qp_polish"
         bound = float(info.mip_dual_bound) if is_mip else (
             float(info.objective_function_value) if status == Status.OPTIMAL else None)
         if bound is not None and not np.isfinite(bound):
             bound = None
         out = RawResult(status, bound=bound, build_s=build_s, solve_s=solve_s,
                         nodes=int(info.mip_node_count) if is_mip else None,
-                        solver_version=version, message=h.modelStatusToString(ms))
+                        solver_version=version, message=h.modelStatusToString(ms),
+                        start_objective=start_obj)
+        if incumbents:
+            out.extra["first_incumbent"] = incumbents[0]
         if has_sol:
             values = dict(zip(names, h.getSolution().col_value, strict=True))
             fixed = (req.start[2], req.start[3]) if not is_mip and req.start else None

@@ -126,7 +126,7 @@ def test_scip_accepts_a_start(optimum: object) -> None:
     assert rec["objective"] <= rec["start_objective"] + 1e-9
 
 
-def test_highs_with_a_start_is_no_worse(optimum: object) -> None:
+def test_highs_accepts_a_start(optimum: object) -> None:
     start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
     inst = two()
     from bendbench.energy import energy
@@ -134,8 +134,10 @@ def test_highs_with_a_start_is_no_worse(optimum: object) -> None:
     e_l1 = energy(inst, *start).E_L1
     out = run(inst, "highs", "milp", {"jump_bounds": "tight", "mccormick": "hull"},
               time_limit=30, start=start)
-    assert out.record["objective"] <= e_l1 + 1e-7
-    assert np.isfinite(out.record["polished"]["E_angle"])
+    rec = out.record
+    assert rec["start_objective"] == pytest.approx(e_l1, rel=1e-9)  # hull: objective = E_L1
+    assert rec["first_incumbent"] <= rec["start_objective"] + 1e-7
+    assert rec["objective"] <= e_l1 + 1e-7
 
 
 @pytest.mark.parametrize("baseline,opts", [("greedy", {}), ("greedy", {"regions": False}),

@@ -284,10 +284,12 @@ def masked_instances() -> list[Instance]:
 
 
 # Measured with SCIP 10 (pyscipopt 6.3), 900 s limit, gap 1e-4: on these cases SCIP's
-# minlp_cubic neither found the optimum nor closed its bound (incumbent 0.11249 against the
-# brute-force 0.10734 with dual bound -38.6 on 2x3; 0.51347 against 0.50473 with dual bound
-# -11.8 on the ring). miqp_exact, the same optimum as a convex MIQP, is proven in seconds.
-CUBIC_OUT_OF_REACH = {("2x3", "minlp_cubic", "free"), ("ring", "minlp_cubic", "tight")}
+# minlp_cubic neither found the optimum nor closed its bound: 2x3, free jumps: incumbent
+# 0.11249 against the brute-force 0.10734, dual bound -38.6; ring, tight: 0.51347 against
+# 0.50473, dual -11.8; ring, free: 1.16350 against 0.50473, dual -84.1. The 2x3 with tight
+# jumps took 540 s. miqp_exact, the same optimum as a convex MIQP, is proven in under 5 s.
+CUBIC_OUT_OF_REACH = {("2x3", "minlp_cubic", "free"), ("ring", "minlp_cubic", "tight"),
+                      ("ring", "minlp_cubic", "free")}
 
 
 def _global_cases() -> list[Any]:
@@ -310,7 +312,7 @@ def test_global_optima_agree_up_to_8_edges(idx: int, name: str, jb: str,
     inst = masked_instances()[idx]
     assert inst.n_edges <= 8
     out_of_reach = (inst.name, name, jb) in CUBIC_OUT_OF_REACH
-    # Proven to gap 1e-4 (the 2x3 cubic with tight jumps took most of 900 s); the cases known
+    # Proven to gap 1e-4 (the 2x3 cubic with tight jumps took 540 s); the cases known
     # to be out of reach still run, for 300 s, so that a better SCIP shows up as XPASS.
     check_global_optimum(inst, name, jb, tmp_path, 300 if out_of_reach else 900, gap=1e-4)
 

@@ -53,17 +53,23 @@ def region_labels(inst: Instance) -> np.ndarray:
     return (iy * inst.width + ix).astype(np.int64)
 
 
-def relaxed_quadratic(inst: Instance, i: np.ndarray, j: np.ndarray, p: np.ndarray,
-                      decided: np.ndarray) -> Quadratic:
-    """The relaxed box QP of step 2 over x = (alpha, beta, p_undecided)."""
-    n = inst.n_free
+def stroke_and_beta_rows(inst: Instance) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The stroke and w_beta rows of the polish system, which no rounding changes."""
     H, W = inst.height, inst.width
-    zero_r, zero_u = np.zeros((H, W - 1), int), np.zeros((H - 1, W), int)
-    # Strokes and beta rows from the polish system (its edge rows are rebuilt below).
-    A0, b0 = polish_system(inst, zero_r, zero_u)
-    m_all = i.size
-    keep = np.arange(2 * m_all, A0.shape[0])
-    A_rest, b_rest = A0[keep][:, :], b0[keep]
+    A0, b0 = polish_system(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
+    keep = np.arange(2 * inst.n_edges, A0.shape[0])
+    return A0[keep], b0[keep]
+
+
+def relaxed_quadratic(inst: Instance, i: np.ndarray, j: np.ndarray, p: np.ndarray,
+                      decided: np.ndarray,
+                      rest: tuple[sp.csr_matrix, np.ndarray] | None = None) -> Quadratic:
+    """The relaxed box QP of step 2 over x = (alpha, beta, p_undecided).
+
+    ``rest`` is :func:`stroke_and_beta_rows` of the instance, computed once by the caller.
+    """
+    n = inst.n_free
+    A_rest, b_rest = stroke_and_beta_rows(inst) if rest is None else rest
     und = np.flatnonzero(~decided)
     k = und.size
     r2 = math.sqrt(2.0)
@@ -124,10 +130,11 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf
         decided = lab[i] == lab[j]
     initially_undecided = int((~decided).sum())
     x = np.concatenate([np.full(n, math.pi / 4), np.zeros(n)])
+    rest = stroke_and_beta_rows(inst)
     rounds, rushed = 0, False
     while not decided.all():
         rounds += 1
-        f = relaxed_quadratic(inst, i, j, p, decided)
+        f = relaxed_quadratic(inst, i, j, p, decided, rest)
         k = int((~decided).sum())
         x0 = np.concatenate([x[:2 * n], np.zeros(k)])
         x, _, _ = _gpcg(f, x0, GREEDY_TOL, GREEDY_MAX_ITER)

@@ -1,16 +1,18 @@
-# Each target creates .venv and installs the project (with the SCIP and dev extras) when that
+# Each target creates .venv and installs the project (with the solver and dev extras) when that
 # has not happened yet or pyproject.toml changed, so on a fresh clone one command is enough.
+# EXTRAS=scip,dev leaves out the commercial solvers' free editions (their tests then skip).
 PYTHON ?= python3
+EXTRAS ?= solvers,dev
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow bench bench-sizes bench-scip bench-polish lint library clean
+.PHONY: test test-slow bench bench-sizes bench-scip bench-polish bench-editions lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[scip,dev]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 lint: $(STAMP)
@@ -35,6 +37,9 @@ bench-polish: $(STAMP)
 
 bench-scip: $(STAMP)
 	$(BIN)/python benchmarks/scip_convexity.py --repeats 3 --time-limit 30 --out results/scip_convexity.md
+
+bench-editions: $(STAMP)
+	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md
 
 library: $(STAMP)
 	$(BIN)/bendbench library

@@ -163,7 +163,8 @@ def quadratic(inst: Instance, p_right: np.ndarray, p_up: np.ndarray,
     return Quadratic((At @ A).tocsr(), At @ b, float(b @ b), lo, hi)
 
 
-def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, int, bool]:
+def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200
+          ) -> tuple[np.ndarray, int, bool]:
     """Gradient projection + conjugate gradients (More and Toraldo 1991) on a convex box QP.
 
     Each outer iteration takes projected-gradient steps (exact step along -g on the free
@@ -173,6 +174,8 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.nd
     (no difference of two large function values, whose round-off would stall the search near
     the optimum). Stops when the
     projected gradient's infinity norm is <= tol, or when an iteration no longer moves x.
+    ``cg_max_iter`` caps each CG phase (a warm-started caller that needs only a local update
+    of the previous solution passes a small cap).
     """
     from scipy.sparse.linalg import LinearOperator, cg
 
@@ -219,7 +222,7 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int) -> tuple[np.nd
             diag = qff.diagonal()
             inv = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), 1.0)
             jacobi = LinearOperator(qff.shape, matvec=lambda v, inv=inv: inv * v)
-            d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=200, M=jacobi)
+            d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=cg_max_iter, M=jacobi)
             d = np.zeros_like(x)
             d[idx] = d_f
             xn = search(x, g, d, 1.0)

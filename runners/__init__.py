@@ -8,7 +8,7 @@ environment variable ``BENDBENCH_RUNNER_MODULES``.
 import importlib
 import os
 
-from . import cbc, glpk, greedy, highs, scip, smooth_complex  # noqa: F401  (registration)
+from . import cbc, copt, cplex, glpk, greedy, gurobi, highs, scip, smooth_complex, xpress  # noqa: F401  (registration)
 from .base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
 
 for _mod in filter(None, os.environ.get("BENDBENCH_RUNNER_MODULES", "").split(",")):

@@ -91,6 +91,68 @@ class RawResult:
 
 
 @dataclass(frozen=True)
+class ModelSize:
+    """What a solver counts in the model it read (what free-edition limits are about)."""
+
+    variables: int
+    constraints: int
+    integer: bool
+    quadratic: bool
+
+
+@dataclass(frozen=True)
+class Limits:
+    """One tier of size limits (None: that count is not limited in this tier)."""
+
+    variables: int | None = None
+    constraints: int | None = None
+    rows_plus_columns: int | None = None
+
+    def excess(self, size: ModelSize) -> str | None:
+        """How ``size`` exceeds this tier (None when it fits)."""
+        over = []
+        if self.variables is not None and size.variables > self.variables:
+            over.append(f"{size.variables} variables > {self.variables}")
+        if self.constraints is not None and size.constraints > self.constraints:
+            over.append(f"{size.constraints} constraints > {self.constraints}")
+        rc = size.variables + size.constraints
+        if self.rows_plus_columns is not None and rc > self.rows_plus_columns:
+            over.append(f"{rc} rows + columns > {self.rows_plus_columns}")
+        return ", ".join(over) or None
+
+
+@dataclass(frozen=True)
+class SizeLimits:
+    """The limits of a free (size-limited) edition, as measured by
+    ``benchmarks/edition_limits.py`` (results/edition_limits.md).
+
+    Attributes:
+        edition: its name, for messages.
+        linear: limits of a continuous linear model.
+        integer: limits once integer variables appear (None: as ``linear``).
+        quadratic: limits once quadratic terms appear (None: as ``linear``).
+    """
+
+    edition: str
+    linear: Limits
+    integer: Limits | None = None
+    quadratic: Limits | None = None
+
+    def refusal(self, size: ModelSize) -> str | None:
+        """Why this edition cannot solve a model of ``size`` (None when it can)."""
+        tiers = [("", self.linear)]
+        if size.integer and self.integer is not None:
+            tiers.append(("with integer variables, ", self.integer))
+        if size.quadratic and self.quadratic is not None:
+            tiers.append(("with quadratic terms, ", self.quadratic))
+        for what, tier in tiers:
+            why = tier.excess(size)
+            if why:
+                return f"over the {self.edition} size limit ({what}{why})"
+        return None
+
+
+@dataclass(frozen=True)
 class Runner:
     """A registered solver or baseline.
 
@@ -103,8 +165,10 @@ class Runner:
         accepts_start: whether ``--start`` is passed on to it.
         available: () -> None when it can run here, else the reason it cannot.
         solve: SolveRequest -> RawResult.
-        size_limit: (model statistics dict) -> None, or the reason the model is too large
-            for this installation (free editions), checked before the solve.
+        edition: the size limits of the solver's free edition (None: no free edition with
+            limits); ``solve`` checks them on the model it read, before optimising, when
+            ``restricted()`` says the installed licence is that edition.
+        restricted: () -> whether the installed licence is the size-limited edition.
     """
 
     name: str
@@ -115,7 +179,8 @@ class Runner:
     accepts_start: bool
     available: Callable[[], str | None]
     solve: Callable[[SolveRequest], RawResult]
-    size_limit: Callable[[dict[str, int]], str | None] = lambda stats: None
+    edition: SizeLimits | None = None
+    restricted: Callable[[], bool] = lambda: False
 
     @property
     def is_baseline(self) -> bool:

@@ -41,6 +41,7 @@ HALF_PI = math.pi / 2
 #: Accuracy of the relaxed solves (projected-gradient norm, iteration cap): rounding decisions
 #: need the angles, not the last digits; the final polish QP is solved tightly.
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
+GREEDY_CG_ITER = 200
 
 
 def region_labels(inst: Instance) -> np.ndarray:
@@ -137,7 +138,7 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf
         f = relaxed_quadratic(inst, i, j, p, decided, rest)
         k = int((~decided).sum())
         x0 = np.concatenate([x[:2 * n], np.zeros(k)])
-        x, _, _ = _gpcg(f, x0, GREEDY_TOL, GREEDY_MAX_ITER)
+        x, _, _ = _gpcg(f, x0, GREEDY_TOL, GREEDY_MAX_ITER, GREEDY_CG_ITER)
         x = x[:2 * n]
         a, b = x[:n], x[n:]
         und = np.flatnonzero(~decided)

@@ -117,13 +117,23 @@ def test_cli_kill_path_has_no_solution_file(tmp_path: Path) -> None:
     assert '"status": "time_limit_killed"' in (tmp_path / "r.jsonl").read_text()
 
 
-def test_scip_accepts_a_start(optimum: object) -> None:
+STARTERS = sorted(n for n in REAL if RUNNERS[n].accepts_start
+                  and FORMULATIONS["miqp_exact"].model_class in RUNNERS[n].model_classes)
+
+
+@pytest.mark.parametrize("solver", STARTERS)
+def test_solver_accepts_a_start(solver: str, optimum: object) -> None:
+    if RUNNERS[solver].available():
+        pytest.skip(RUNNERS[solver].available())
     start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
-    out = run(two(), "scip", "miqp_exact", {"jump_bounds": "tight"}, time_limit=30, start=start)
+    out = run(two(), solver, "miqp_exact", {"jump_bounds": "tight"}, time_limit=30, start=start)
     rec = out.record
+    assert rec["status"] == "optimal", rec["message"]
     assert rec["start_objective"] == pytest.approx(optimum.energy, rel=1e-6)
-    assert rec["first_incumbent"] <= rec["start_objective"] + 1e-9
-    assert rec["objective"] <= rec["start_objective"] + 1e-9
+    assert rec["first_incumbent"] <= rec["start_objective"] + 1e-7
+    # The final point may trade the start for one within the requested gap (COPT does).
+    assert rec["objective"] <= rec["start_objective"] * (1 + 1e-4) + 1e-7
+    assert rec.get("start_accepted", True)
 
 
 def test_highs_accepts_a_start(optimum: object) -> None:
@@ -185,3 +195,63 @@ def test_missing_executable_is_skipped_with_reason(solver: str, exe: str,
     out = run(two(), solver, "milp", time_limit=5)
     assert out.record["status"] == "skipped" and exe in out.record["message"]
     assert out.solution is None
+
+
+EDITIONS = sorted(n for n in REAL if RUNNERS[n].edition is not None)
+
+
+def test_size_limits_name_the_tier_exceeded() -> None:
+    from bendbench.runners.base import Limits, ModelSize, SizeLimits
+
+    ed = SizeLimits("free", Limits(variables=10, constraints=10),
+                    quadratic=Limits(variables=3), integer=Limits(rows_plus_columns=12))
+    assert ed.refusal(ModelSize(10, 10, False, False)) is None
+    assert "11 variables > 10" in ed.refusal(ModelSize(11, 1, False, False))
+    assert ed.refusal(ModelSize(4, 1, False, False)) is None
+    why = ed.refusal(ModelSize(4, 1, False, True))
+    assert "quadratic" in why and "4 variables > 3" in why
+    assert "13 rows + columns > 12" in ed.refusal(ModelSize(7, 6, True, False))
+
+
+@pytest.mark.parametrize("solver", EDITIONS)
+def test_declared_edition_limits_are_the_installed_ones(solver: str) -> None:
+    """Each declared tier is tight on a size-limited licence: its limit fits, one more not."""
+    import importlib
+
+    r = RUNNERS[solver]
+    if r.available():
+        pytest.skip(r.available())
+    if not r.restricted():
+        pytest.skip(f"{solver} has a full licence here")
+    fits = importlib.import_module(f"bendbench.runners.{solver}").fits
+    tiers = [(r.edition.linear, False, False), (r.edition.integer, True, False),
+             (r.edition.quadratic, False, True)]
+    for tier, integer, quadratic in tiers:
+        if tier is None:
+            continue
+        if tier.variables is not None:
+            assert fits(tier.variables, 1, integer, quadratic)
+            assert not fits(tier.variables + 1, 1, integer, quadratic)
+        if tier.constraints is not None:
+            assert fits(1, tier.constraints, integer, quadratic)
+            assert not fits(1, tier.constraints + 1, integer, quadratic)
+        if tier.rows_plus_columns is not None:
+            assert fits(tier.rows_plus_columns - 1, 1, integer, quadratic)
+            assert not fits(tier.rows_plus_columns, 1, integer, quadratic)
+
+
+@pytest.mark.parametrize("solver", EDITIONS)
+def test_model_over_the_free_limit_is_skipped_before_the_solve(solver: str) -> None:
+    from bendbench.instances import generate
+
+    r = RUNNERS[solver]
+    if r.available():
+        pytest.skip(r.available())
+    if not r.restricted():
+        pytest.skip(f"{solver} has a full licence here")
+    inst = generate("lines", 40, seed=1)  # milp: about 12000 columns, over every free edition
+    out = run(inst, solver, "milp", {"jump_bounds": "tight"}, time_limit=30)
+    rec = out.record
+    assert rec["status"] == "skipped", rec["message"]
+    assert "size limit" in rec["message"] and out.solution is None
+    assert rec["solve_s"] == 0.0  # refused before optimising

@@ -113,6 +113,28 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_options(pairs: Sequence[str]) -> dict[str, object]:
+    """``KEY=VALUE`` strings to a dict; VALUE true/false becomes a bool, digits an int, a
+    decimal a float, anything else stays a string. A pair without '=' raises FormatError."""
+    out: dict[str, object] = {}
+    for pair in pairs:
+        key, eq, text = pair.partition("=")
+        if not eq or not key:
+            raise FormatError(f"expected KEY=VALUE, got {pair!r}", "--option")
+        value: object = text
+        if text.lower() in ("true", "false"):
+            value = text.lower() == "true"
+        else:
+            for kind in (int, float):
+                try:
+                    value = kind(text)
+                    break
+                except ValueError:
+                    pass
+        out[key] = value
+    return out
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """Run one solver (or baseline) under limits, verify, polish, write the solution."""
     from pathlib import Path
@@ -139,6 +161,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
             if sol is None:
                 raise FormatError(f"baseline {args.start} found no start", "--start")
         start = (sol.alpha, sol.beta, sol.p_right, sol.p_up)
+    runner_options = parse_options(args.option or [])
+    if runner_options:
+        if not get_runner(args.solver).is_baseline:
+            raise FormatError(f"solver {args.solver} takes no --option (formulation options "
+                              "have their own flags)", "--option")
+        options = {**options, **runner_options}
     out = run(inst, args.solver, args.formulation, options, time_limit=args.time_limit,
               threads=args.threads, start=start, polish_method=args.polish)
     rec = out.record
@@ -163,6 +191,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if rec.get("message") and rec["status"] not in ("optimal", "feasible"):
             print(f"  {rec['message']}")
     return 0 if out.solution is not None and rec["status"] in ("optimal", "feasible") else 1
+
+
+def cmd_import_sketch(args: argparse.Namespace) -> int:
+    """Turn a raster sketch (and its mask) into an instance file."""
+    from .instances.sketch import import_sketch
+
+    inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
+                         args.rho)
+    inst.write(args.output)
+    print(f"{args.output}: {inst.width}x{inst.height}, {inst.n_free} free pixels, "
+          f"{inst.n_strokes} stroke pixels")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -229,12 +269,26 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--time-limit", type=float, required=True, help="seconds")
     v.add_argument("--threads", type=int, default=1)
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
+    v.add_argument("--option", action="append", metavar="KEY=VALUE",
+                   help="a baseline's option, e.g. greedy update=full, radius=8, regions=false")
     v.add_argument("--polish", default="gpcg",
                    choices=["gpcg", "nlopt_lbfgs", "scipy_lbfgsb", "highs", "exact"])
     v.add_argument("--record", help="append the result record (one JSON line) to this file")
     v.add_argument("--json", action="store_true", help="print the record as JSON")
     v.add_argument("-o", "--output", required=True)
     v.set_defaults(func=cmd_solve)
+
+    imp = sub.add_parser("import-sketch", help="a raster sketch (and mask) to an instance")
+    imp.add_argument("strokes", help="stroke image (dark strokes on white)")
+    imp.add_argument("--mask", help="mask image: white where the field is computed")
+    imp.add_argument("--downsample", type=int, default=1, help="average K x K pixel blocks")
+    imp.add_argument("--name", help="instance name (default: the stroke file's stem)")
+    imp.add_argument("--sigma", type=float, default=1.5,
+                     help="gradient scale of the structure tensor, pixels")
+    imp.add_argument("--rho", type=float, default=3.0,
+                     help="averaging scale of the structure tensor, pixels")
+    imp.add_argument("-o", "--output", required=True)
+    imp.set_defaults(func=cmd_import_sketch)
 
     lib = sub.add_parser("library", help="rebuild instances/library, or --check it")
     lib.add_argument("--check", action="store_true",

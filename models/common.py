@@ -112,19 +112,25 @@ def get_formulation(name: str) -> Formulation:
 
 def resolve_options(f: Formulation, options: dict[str, Any]) -> dict[str, Any]:
     """Validate ``options`` for ``f`` and fill in defaults; bad input raises FormatError."""
+    return resolve_choices(f.options, options, f"formulation {f.name}")
+
+
+def resolve_choices(spec: dict[str, Option], options: dict[str, Any], owner: str
+                    ) -> dict[str, Any]:
+    """Validate ``options`` against ``spec`` (name -> Option) and fill in defaults; an unknown
+    name or a value outside its choices raises FormatError naming ``owner``."""
     out = {}
     for key in options:
-        if key not in f.options:
-            known = ", ".join(f.options) or "none"
-            raise FormatError(f"formulation {f.name} has no option {key!r} (options: {known})",
-                              key)
-    for key, opt in f.options.items():
+        if key not in spec:
+            known = ", ".join(spec) or "none"
+            raise FormatError(f"{owner} has no option {key!r} (options: {known})", key)
+    for key, opt in spec.items():
         v = options.get(key, opt.default)
         if v is None:
             v = opt.default
-        if v not in opt.choices:
+        if v not in opt.choices or isinstance(v, bool) != isinstance(opt.default, bool):
             raise FormatError(f"must be one of {', '.join(map(str, opt.choices))} for "
-                              f"formulation {f.name}, got {v!r}", key)
+                              f"{owner}, got {v!r}", key)
         out[key] = v
     return out
 

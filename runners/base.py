@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from bendbench.instance import Instance
-from bendbench.models.common import ModelClass
+from bendbench.models.common import ModelClass, Option
 
 
 class Status(str, enum.Enum):
@@ -169,6 +169,7 @@ class Runner:
             limits); ``solve`` checks them on the model it read, before optimising, when
             ``restricted()`` says the installed licence is that edition.
         restricted: () -> whether the installed licence is the size-limited edition.
+        options: the runner's own options (``--option KEY=VALUE``), name -> Option.
     """
 
     name: str
@@ -181,6 +182,7 @@ class Runner:
     solve: Callable[[SolveRequest], RawResult]
     edition: SizeLimits | None = None
     restricted: Callable[[], bool] = lambda: False
+    options: dict[str, Option] = field(default_factory=dict)
 
     @property
     def is_baseline(self) -> bool:

@@ -6,20 +6,27 @@ Following FORMULATIONS.md (read from BendFields' code), inside the box (1), (2):
    (each stroke pixel its own label); edges inside one label get p = 0, the others stay
    undecided.
 2. Relaxed solve: minimise E_angle with the decided jumps fixed and each undecided edge's jump
-   a real p_ij in [-1, 1] (its beta term, whose sign (-1)^p has no relaxation, is left out
-   until the edge is decided); a box QP in (alpha, beta, p), solved by GPCG from the last
-   solution.
+   a real t_e in [-1, 1] (its beta term, whose sign (-1)^p has no relaxation, is left out
+   until the edge is decided); a box QP in (alpha, beta, t), solved by GPCG.
 3. Score every undecided edge: with a = (alpha_j - alpha_i) / (pi/2), try floor(a) and ceil(a)
    (a - 1, a, a + 1 when a is an integer); the cost of a jump is the edge's own energy (4) at
    the current angles; keep the cheaper.
 4. Fix the cheapest edges until the costs fixed in this round reach 1 (the edge that crosses 1
-   is fixed too); repeat from 2 until every edge is decided. The runner framework then solves
-   the final polish QP.
+   is fixed too); update the relaxed solution locally (below) and repeat from 3 until every
+   edge is decided. The runner framework then solves the final polish QP.
 
-Deviation: BendFields updates locally (Gauss-Seidel, then CG, then a full sparse solve when
-those fail); here every round is a full warm-started GPCG solve of the box QP. When the time
-limit runs out, the remaining edges are all rounded at once by their best jump (the record's
-message says so).
+Local update (option ``update="local"``, the default): after a round, only the pixels within
+``radius`` 4-neighbour steps (inside the mask) of the edges just decided, with the undecided
+jumps touching them, are re-solved (GPCG on that block, the rest fixed), as BendFields updates
+locally. BendFields uses Gauss-Seidel, then CG, then a full solve when those fail; here one
+warm-started GPCG per block, and ``update="full"`` re-solves the whole QP every round. Measured
+on the 32x32 and 64x64 library instances (``benchmarks/greedy_update.py``,
+results/greedy_update.md): the local update with radius 16 is 3-8 times faster at 64x64 with
+the polished E_angle within a few per cent in the geometric mean, better on some instances and
+worse on others (greedy rounding is sensitive to the order it fixes edges in).
+
+When the time limit runs out, the remaining edges are all rounded at once by their best jump
+(the record's message says so).
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from scipy import ndimage
 
 from bendbench.energy import sign_of_parity
 from bendbench.instance import Instance
+from bendbench.models.common import Option
 from bendbench.polish import Quadratic, _gpcg, edge_lists, polish_system, unpack
 
 from .base import RawResult, Runner, SolveRequest, Status, register
@@ -41,6 +49,8 @@ HALF_PI = math.pi / 2
 #: Accuracy of the relaxed solves (projected-gradient norm, iteration cap): rounding decisions
 #: need the angles, not the last digits; the final polish QP is solved tightly.
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
+#: Radius (pixels) of the local re-solve after each round.
+GREEDY_RADIUS = 16
 GREEDY_CG_ITER = 200
 
 
@@ -62,37 +72,76 @@ def stroke_and_beta_rows(inst: Instance) -> tuple[sp.csr_matrix, np.ndarray]:
     return A0[keep], b0[keep]
 
 
-def relaxed_quadratic(inst: Instance, i: np.ndarray, j: np.ndarray, p: np.ndarray,
-                      decided: np.ndarray,
-                      rest: tuple[sp.csr_matrix, np.ndarray] | None = None) -> Quadratic:
-    """The relaxed box QP of step 2 over x = (alpha, beta, p_undecided).
+class RelaxedSystem:
+    """The relaxed box QP of step 2 in a fixed layout x = (alpha, beta, t), t one real jump per
+    edge, updated in place as edges are decided.
 
-    ``rest`` is :func:`stroke_and_beta_rows` of the instance, computed once by the caller.
+    f(x) = x'Qx - 2c'x + d is E_angle with each edge's alpha term (alpha_i - alpha_j + pi/2 t_e)^2
+    and, for decided edges only, its beta term ((-1)^p_e beta_i - beta_j)^2; a decided edge has
+    t_e fixed at p_e by its bounds, an undecided one t_e in [-1, 1]. Deciding edges changes four
+    beta entries of Q per edge and two bounds, nothing else: Q keeps every edge's beta entries
+    in its sparsity pattern (as zeros while undecided), so an update is a vectorised write into
+    ``Q.data``.
     """
-    n = inst.n_free
-    A_rest, b_rest = stroke_and_beta_rows(inst) if rest is None else rest
-    und = np.flatnonzero(~decided)
-    k = und.size
-    r2 = math.sqrt(2.0)
-    d_idx = np.flatnonzero(decided)
-    md = d_idx.size
-    sgn = sign_of_parity(p[d_idx])
-    # decided edges: alpha rows and beta rows; undecided: alpha rows with a p column
-    rows = [np.arange(md), np.arange(md), md + np.arange(md), md + np.arange(md),
-            2 * md + np.arange(k), 2 * md + np.arange(k), 2 * md + np.arange(k)]
-    cols = [i[d_idx], j[d_idx], n + i[d_idx], n + j[d_idx], i[und], j[und], 2 * n + np.arange(k)]
-    vals = [np.full(md, r2), np.full(md, -r2), r2 * sgn, np.full(md, -r2),
-            np.full(k, r2), np.full(k, -r2), np.full(k, r2 * HALF_PI)]
-    A_e = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                        shape=(2 * md + k, 2 * n + k))
-    b_e = np.concatenate([-r2 * HALF_PI * p[d_idx], np.zeros(md), np.zeros(k)])
-    A_rest = sp.hstack([A_rest, sp.csr_matrix((A_rest.shape[0], k))]).tocsr()
-    A = sp.vstack([A_e, A_rest]).tocsr()
-    b = np.concatenate([b_e, b_rest])
-    At = A.T.tocsr()
-    lo = np.concatenate([np.zeros(n), np.full(n, -math.pi / 4), np.full(k, -1.0)])
-    hi = np.concatenate([np.full(n, HALF_PI), np.full(n, math.pi / 4), np.full(k, 1.0)])
-    return Quadratic((At @ A).tocsr(), At @ b, float(b @ b), lo, hi)
+
+    def __init__(self, inst: Instance, i: np.ndarray, j: np.ndarray,
+                 rest: tuple[sp.csr_matrix, np.ndarray] | None = None) -> None:
+        n, m = inst.n_free, i.size
+        self.n, self.m, self.i, self.j = n, m, i, j
+        A_rest, b_rest = stroke_and_beta_rows(inst) if rest is None else rest
+        A_rest = sp.hstack([A_rest, sp.csr_matrix((A_rest.shape[0], m))]).tocsr()
+        q_rest = (A_rest.T @ A_rest).tocoo()
+        e = np.arange(m)
+        t = 2 * n + e
+        # alpha rows r2 (a_i - a_j + pi/2 t_e): Q gets their outer products
+        cols = np.stack([i, j, t])
+        coef = np.stack([np.full(m, 1.0), np.full(m, -1.0), np.full(m, HALF_PI)])
+        ra = np.concatenate([cols[u] for u in range(3) for _ in range(3)])
+        ca = np.concatenate([cols[v] for _ in range(3) for v in range(3)])
+        va = np.concatenate([2.0 * coef[u] * coef[v] for u in range(3) for v in range(3)])
+        # beta entries of every edge, zero until the edge is decided
+        bi, bj = n + i, n + j
+        rb = np.concatenate([bi, bj, bi, bj])
+        cb = np.concatenate([bi, bj, bj, bi])
+        N = 2 * n + m
+        Q = sp.coo_matrix((np.concatenate([va, np.zeros(4 * m), q_rest.data]),
+                           (np.concatenate([ra, rb, q_rest.row]),
+                            np.concatenate([ca, cb, q_rest.col]))), shape=(N, N)).tocsr()
+        Q.sum_duplicates()
+        Q.sort_indices()
+        self.Q = Q
+        keys = np.repeat(np.arange(N, dtype=np.int64), np.diff(Q.indptr)) * N + Q.indices
+        self._pos = {name: np.searchsorted(keys, r.astype(np.int64) * N + c)
+                     for name, r, c in (("ii", bi, bi), ("jj", bj, bj), ("ij", bi, bj),
+                                        ("ji", bj, bi))}
+        self.c = np.concatenate([(A_rest.T @ b_rest)])
+        self.d = float(b_rest @ b_rest)
+        self.lo = np.concatenate([np.zeros(n), np.full(n, -math.pi / 4), np.full(m, -1.0)])
+        self.hi = np.concatenate([np.full(n, HALF_PI), np.full(n, math.pi / 4), np.full(m, 1.0)])
+
+    def decide(self, edges: np.ndarray, p: np.ndarray, x: np.ndarray) -> None:
+        """Fix ``edges`` (indices) at integer jumps ``p`` (same length): add their beta terms,
+        pin t_e = p_e in the bounds and in ``x``."""
+        sgn = sign_of_parity(p).astype(float)
+        data = self.Q.data
+        np.add.at(data, self._pos["ii"][edges], 2.0)
+        np.add.at(data, self._pos["jj"][edges], 2.0)
+        np.add.at(data, self._pos["ij"][edges], -2.0 * sgn)
+        np.add.at(data, self._pos["ji"][edges], -2.0 * sgn)
+        t = 2 * self.n + edges
+        self.lo[t] = self.hi[t] = x[t] = p
+
+    def full(self) -> Quadratic:
+        """The whole relaxed QP (shares Q and the bounds)."""
+        return Quadratic(self.Q, self.c, self.d, self.lo, self.hi)
+
+    def local(self, idx: np.ndarray, x: np.ndarray) -> Quadratic:
+        """The QP in the variables ``idx`` with every other variable fixed at its value in x:
+        Q_SS and c_S - Q_SN x_N (the constant left out)."""
+        rows = self.Q[idx]
+        q_ss = rows[:, idx].tocsr()
+        c_s = self.c[idx] - (rows @ x - q_ss @ x[idx])
+        return Quadratic(q_ss, c_s, 0.0, self.lo[idx], self.hi[idx])
 
 
 def edge_cost(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray, beta_j: np.ndarray,
@@ -116,31 +165,37 @@ def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
     return best, np.choose(pick, costs)
 
 
-def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf
+def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
+           update: str = "local", radius: int = GREEDY_RADIUS
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
-    """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics."""
+    """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
+
+    ``update="local"`` re-solves after each round only the pixels within ``radius`` (4-
+    neighbour steps inside the mask) of the edges just decided, with the undecided jumps
+    touching them, everything else fixed; ``"full"`` re-solves the whole relaxed QP.
+    """
+    if update not in ("local", "full"):
+        raise ValueError(f"greedy update must be 'local' or 'full', got {update!r}")
     t0 = time.perf_counter()
     H, W = inst.height, inst.width
     i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
     m = i.size
     n = inst.n_free
+    system = RelaxedSystem(inst, i, j)
+    x = np.concatenate([np.full(n, math.pi / 4), np.zeros(n), np.zeros(m)])
     p = np.zeros(m, dtype=np.int64)
     decided = np.zeros(m, dtype=bool)
     if regions:
         lab = region_labels(inst)[inst.mask]
         decided = lab[i] == lab[j]
+        system.decide(np.flatnonzero(decided), p[decided], x)
     initially_undecided = int((~decided).sum())
-    x = np.concatenate([np.full(n, math.pi / 4), np.zeros(n)])
-    rest = stroke_and_beta_rows(inst)
-    rounds, rushed = 0, False
+    x, _, _ = _gpcg(system.full(), x, GREEDY_TOL, GREEDY_MAX_ITER)
+    py, px = np.nonzero(inst.mask)
+    rounds, rushed, local_vars = 0, False, 0
     while not decided.all():
         rounds += 1
-        f = relaxed_quadratic(inst, i, j, p, decided, rest)
-        k = int((~decided).sum())
-        x0 = np.concatenate([x[:2 * n], np.zeros(k)])
-        x, _, _ = _gpcg(f, x0, GREEDY_TOL, GREEDY_MAX_ITER, GREEDY_CG_ITER)
-        x = x[:2 * n]
-        a, b = x[:n], x[n:]
+        a, b = x[:n], x[n:2 * n]
         und = np.flatnonzero(~decided)
         best, cost = best_rounding(a[i[und]], a[j[und]], b[i[und]], b[j[und]])
         order = np.argsort(cost, kind="stable")
@@ -150,9 +205,26 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf
             csum = np.cumsum(cost[order])
             count = int(np.searchsorted(csum, 1.0, side="left")) + 1
             take = order[:count]
-        p[und[take]] = best[take]
-        decided[und[take]] = True
-    alpha, beta = unpack(inst, x)
+        edges = und[take]
+        p[edges] = best[take]
+        decided[edges] = True
+        system.decide(edges, p[edges], x)
+        if decided.all():
+            break
+        if update == "full":
+            x, _, _ = _gpcg(system.full(), x, GREEDY_TOL, GREEDY_MAX_ITER)
+            continue
+        seed = np.zeros((H, W), dtype=bool)
+        ends = np.concatenate([i[edges], j[edges]])
+        seed[py[ends], px[ends]] = True
+        near = ndimage.binary_dilation(seed, iterations=radius, mask=inst.mask)[inst.mask]
+        touching = np.flatnonzero(~decided & (near[i] | near[j]))
+        pix = np.flatnonzero(near)
+        idx = np.concatenate([pix, n + pix, 2 * n + touching])
+        local_vars += idx.size
+        xs, _, _ = _gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER)
+        x[idx] = xs
+    alpha, beta = unpack(inst, x[:2 * n])
     ey, ex = np.nonzero(inst.right_edges)
     fy, fx = np.nonzero(inst.up_edges)
     pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
@@ -160,15 +232,17 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf
     pr[ey, ex] = p[:nr]
     pu[fy, fx] = p[nr:]
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
-             "rushed": rushed}
+             "rushed": rushed, "update": update, "radius": radius if update == "local" else None,
+             "mean_local_variables": local_vars / max(rounds, 1) if update == "local" else None}
     return alpha, beta, pr, pu, stats
 
 
 def solve(req: SolveRequest) -> RawResult:
     """Run the greedy rounding under the request's time limit."""
     t = time.perf_counter()
-    regions = bool(req.options.get("regions", True))
-    alpha, beta, pr, pu, stats = greedy(req.instance, regions, req.time_limit)
+    o = req.options
+    alpha, beta, pr, pu, stats = greedy(req.instance, o["regions"], req.time_limit, o["update"],
+                                        o["radius"])
     msg = (f"{stats['rounds']} rounds over {stats['undecided_edges']} undecided of "
            f"{stats['edges']} edges" + ("; time limit: the rest rounded at once"
                                         if stats["rushed"] else ""))
@@ -180,5 +254,12 @@ def solve(req: SolveRequest) -> RawResult:
 RUNNER = register(Runner(
     name="greedy", summary="BendFields' greedy rounding inside the box (baseline)",
     model_classes=frozenset(), formats=(), is_global=False, accepts_start=False,
-    available=lambda: None, solve=solve,
+    available=lambda: None, solve=solve, options={
+        "regions": Option("regions", (True, False), True,
+                          "region reduction: edges inside one nearest-stroke label get p = 0"),
+        "update": Option("update", ("local", "full"), "local",
+                         "re-solve after a round: near the decided edges, or the whole QP"),
+        "radius": Option("radius", (4, 8, 12, 16, 24, 32, 64), GREEDY_RADIUS,
+                         "pixels around the decided edges a local update re-solves"),
+    },
 ))

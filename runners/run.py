@@ -26,6 +26,7 @@ from bendbench.energy import best_stroke_choice, energy
 from bendbench.errors import FormatError
 from bendbench.instance import Instance
 from bendbench.models import get_formulation, resolve_options
+from bendbench.models.common import resolve_choices
 from bendbench.polish import DEFAULT_POLISH, polish
 from bendbench.solution import Solution
 
@@ -259,7 +260,8 @@ def run(inst: Instance, solver: str, formulation: str | None = None,
     if runner.is_baseline:
         if formulation is not None:
             raise FormatError(f"{solver} is a baseline and takes no formulation", "--formulation")
-        opts: dict[str, Any] = dict(options or {})
+        opts: dict[str, Any] = resolve_choices(runner.options, dict(options or {}),
+                                               f"baseline {solver}")
     else:
         if formulation is None:
             raise FormatError(f"solver {solver} needs --formulation", "--formulation")

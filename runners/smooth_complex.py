@@ -57,7 +57,7 @@ def solve(req: SolveRequest) -> RawResult:
     alpha[inst.mask] = np.mod(np.angle(u) / 4.0, math.pi / 2)
     beta = np.where(inst.mask, 0.0, np.nan)
     pr, pu = best_jumps(inst, alpha, beta)
-    e = energy(inst, alpha, beta, pr, pu, strokes=req.options.get("strokes", "first"))
+    e = energy(inst, alpha, beta, pr, pu)
     return RawResult(Status.FEASIBLE, objective=e.E_angle, alpha=alpha, beta=beta, p_right=pr,
                      p_up=pu, solve_s=time.perf_counter() - t, solver_version="bendbench",
                      message="complex 4-RoSy solve, best jumps")

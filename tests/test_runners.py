@@ -255,3 +255,62 @@ def test_model_over_the_free_limit_is_skipped_before_the_solve(solver: str) -> N
     assert rec["status"] == "skipped", rec["message"]
     assert "size limit" in rec["message"] and out.solution is None
     assert rec["solve_s"] == 0.0  # refused before optimising
+
+
+def test_greedy_relaxed_system_is_the_energy_without_undecided_beta_terms(
+        rng: np.random.Generator) -> None:
+    """At integer t, f(x) is E_angle minus the beta terms of the undecided edges; a local block
+    changes f exactly as the full system does."""
+    from bendbench.energy import edge_residuals, energy
+    from bendbench.instances import generate
+    from bendbench.polish import edge_lists
+    from bendbench.runners.greedy import RelaxedSystem
+    from conftest import random_point
+
+    inst = generate("mixed", 12, seed=4, mask="blob")
+    alpha, beta, pr, pu = random_point(inst, rng, p_range=2)
+    i, j, p = edge_lists(inst, pr, pu)
+    n, m = inst.n_free, i.size
+    system = RelaxedSystem(inst, i, j)
+    x = np.concatenate([alpha[inst.mask], beta[inst.mask], p.astype(float)])
+    decided = rng.random(m) < 0.6
+    system.decide(np.flatnonzero(decided), p[decided], x)
+    _, rb_r, _, rb_u = edge_residuals(inst, alpha, beta, pr, pu)
+    rb = np.concatenate([rb_r[inst.right_edges], rb_u[inst.up_edges]])
+    expected = energy(inst, alpha, beta, pr, pu).E_angle - 2.0 * float((rb[~decided] ** 2).sum())
+    f = system.full()
+    assert f.value(x) == pytest.approx(expected, rel=1e-12, abs=1e-9)
+    pinned = p[decided]
+    assert (f.lo[2 * n:][decided] == pinned).all() and (f.hi[2 * n:][decided] == pinned).all()
+    idx = np.sort(rng.choice(x.size, 40, replace=False))
+    y = x.copy()
+    y[idx] += rng.normal(0, 0.1, idx.size)
+    loc = system.local(idx, x)
+    assert f.value(y) - f.value(x) == pytest.approx(loc.value(y[idx]) - loc.value(x[idx]),
+                                                    rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("update", ["local", "full"])
+def test_greedy_updates_decide_every_edge_in_range(update: str) -> None:
+    from bendbench.instances import generate
+    from bendbench.runners.greedy import greedy
+
+    inst = generate("crossing", 16, seed=2)
+    a, b, pr, pu, stats = greedy(inst, update=update, radius=4)
+    assert stats["update"] == update and stats["rounds"] > 1
+    assert np.isfinite(a[inst.mask]).all() and np.isfinite(b[inst.mask]).all()
+    assert np.abs(pr[inst.right_edges]).max() <= 1 and np.abs(pu[inst.up_edges]).max() <= 1
+
+
+def test_cli_passes_baseline_options_and_refuses_bad_ones(tmp_path: Path) -> None:
+    from bendbench.cli import main
+
+    inst = TESTS.parent / "instances" / "library" / "mixed-8-s1.json"
+    out = tmp_path / "g.json"
+    assert main([ "solve", str(inst), "--solver", "greedy", "--option", "update=full",
+                 "--time-limit", "30", "--json", "-o", str(out)]) == 0
+    assert out.exists()
+    for bad in ("radius=7", "bogus=1", "update"):
+        assert main(["solve", str(inst), "--solver", "greedy", "--option", bad, "--time-limit",
+                     "30", "-o", str(tmp_path / "bad.json")]) == 2
+    assert not (tmp_path / "bad.json").exists()

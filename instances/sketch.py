@@ -1,0 +1,144 @@
+"""Raster sketches to instances, the way BendFields did (FORMULATIONS.md, "Real sketches").
+
+- The image is composited over white and turned to grey I in [0, 1] (Rec. 601 luma).
+- Stroke pixels: I < 0.95 inside the mask; weight w = ((1 - I) - 0.05) / 0.95 (so 0 < w <= 1).
+- Free pixels: the white region of the mask (grey of its colour channels > 0.5, its alpha
+  channel ignored: the masks are opaque black and white with a partly transparent alpha);
+  without a mask, every pixel.
+- theta: the stroke tangent from a structure tensor of the darkness 1 - I: gradients by
+  Gaussian derivatives at scale ``sigma`` (default 1.5 px), their outer products averaged by a
+  Gaussian of scale ``rho`` (default 3 px); the tangent is orthogonal to the tensor's dominant
+  eigenvector, theta = (1/2) atan2(2 Jxy, Jxx - Jyy) + pi/2, wrapped as the format requires.
+  Both scales are in pixels of the (downsampled) grid.
+- ``downsample`` K averages K x K blocks of grey (and of the mask, kept where the block is more
+  than half inside) before anything else, for smaller instances of the same sketch.
+- Image rows run downward, the instance's y upward (instances/FORMATS.md): row r becomes
+  y = H - 1 - r.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from bendbench.errors import FormatError
+from bendbench.instance import Instance, wrap_theta
+
+STROKE_GREY = 0.95
+SIGMA, RHO = 1.5, 3.0
+W_BETA = 1e-6
+
+
+def sketches_dir() -> Path | None:
+    """The real sketches: ``$BENDBENCH_SKETCHES``, else ``../shared/sketches`` beside the
+    repository; None when neither exists."""
+    env = os.environ.get("BENDBENCH_SKETCHES")
+    cands = [Path(env)] if env else []
+    cands.append(Path(__file__).resolve().parents[2] / "shared" / "sketches")
+    for c in cands:
+        if (c / "bendfields").is_dir():
+            return c
+    return None
+
+
+def layer_files(root: Path, ref: str) -> tuple[Path, Path]:
+    """The stroke and mask images of ``ref`` ("OBJECT/LAYER", e.g. "bag/l1") under ``root``."""
+    obj, _, layer = ref.partition("/")
+    d = root / "bendfields" / obj
+    strokes, mask = d / f"{layer}.png", d / f"{layer}_mask.png"
+    if not layer or not strokes.exists():
+        known = ", ".join(list_layers(root))
+        raise FormatError(f"no sketch layer {ref!r}; known: {known}", "sketch")
+    return strokes, mask
+
+
+def list_layers(root: Path) -> list[str]:
+    """Every "OBJECT/LAYER" with a stroke image and a mask under ``root``."""
+    out = []
+    for m in sorted((root / "bendfields").glob("*/l*_mask.png")):
+        out.append(f"{m.parent.name}/{m.name[:-len('_mask.png')]}")
+    return out
+
+
+def layer_name(ref: str, downsample: int = 1) -> str:
+    """Instance name of a layer: ``sketch-bag-l1`` (``-d2`` when downsampled by 2)."""
+    return "sketch-" + ref.replace("/", "-") + (f"-d{downsample}" if downsample > 1 else "")
+
+
+def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarray:
+    """(rows, cols) grey values in [0, 1] of an image, row 0 on top: composited over white, or
+    (``over_white=False``, for masks) of the colour channels alone, ignoring transparency."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            rgba = np.asarray(im.convert("RGBA"), dtype=float) / 255.0
+    except (OSError, UnidentifiedImageError) as exc:
+        raise FormatError(f"not a readable image ({exc})", str(path)) from None
+    rgb, a = rgba[..., :3], rgba[..., 3:4]
+    if over_white:
+        rgb = rgb * a + (1.0 - a)
+    return rgb @ np.array([0.299, 0.587, 0.114])
+
+
+def _blocks(a: np.ndarray, k: int) -> np.ndarray:
+    """Mean over k x k blocks (the ragged last row and column of blocks dropped)."""
+    h, w = (a.shape[0] // k) * k, (a.shape[1] // k) * k
+    return a[:h, :w].reshape(h // k, k, w // k, k).mean(axis=(1, 3))
+
+
+def structure_tensor_theta(dark: np.ndarray, sigma: float = SIGMA, rho: float = RHO
+                           ) -> np.ndarray:
+    """Tangent angles (radians, counter-clockwise from +x, in [0, pi)) of an image whose axis 0
+    is y upward: orthogonal to the dominant eigenvector of the structure tensor."""
+    gy = ndimage.gaussian_filter(dark, sigma, order=(1, 0))
+    gx = ndimage.gaussian_filter(dark, sigma, order=(0, 1))
+    jxx = ndimage.gaussian_filter(gx * gx, rho)
+    jyy = ndimage.gaussian_filter(gy * gy, rho)
+    jxy = ndimage.gaussian_filter(gx * gy, rho)
+    normal = 0.5 * np.arctan2(2.0 * jxy, jxx - jyy)
+    return np.mod(normal + math.pi / 2, math.pi)
+
+
+def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
+                       sigma: float = SIGMA, rho: float = RHO, w_beta: float = W_BETA
+                       ) -> Instance:
+    """An instance from a grey image (rows downward, values in [0, 1]) and a boolean mask of
+    the same shape (None: all free)."""
+    g = np.flipud(np.asarray(grey, dtype=float))
+    m = np.ones(g.shape, bool) if mask is None else np.flipud(np.asarray(mask, bool))
+    if m.shape != g.shape:
+        raise FormatError(f"mask is {m.shape[1]}x{m.shape[0]} but the strokes are "
+                          f"{g.shape[1]}x{g.shape[0]}", "--mask")
+    if not m.any():
+        raise FormatError("the mask has no white (free) pixel", "--mask")
+    theta = structure_tensor_theta(1.0 - g, sigma, rho)
+    stroke = (g < STROKE_GREY) & m
+    ys, xs = np.nonzero(stroke)
+    weight = ((1.0 - g[ys, xs]) - 0.05) / 0.95
+    H, W = g.shape
+    return Instance(name=name, width=W, height=H, mask=m, stroke_x=xs.astype(np.int64),
+                    stroke_y=ys.astype(np.int64), theta=wrap_theta(theta[ys, xs]),
+                    weight=weight, w_beta=w_beta)
+
+
+def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] | None = None,
+                  downsample: int = 1, name: str | None = None, sigma: float = SIGMA,
+                  rho: float = RHO) -> Instance:
+    """The instance of a raster sketch (stroke image, optional mask image), downsampled by an
+    integer factor; see the module docstring for every step."""
+    if not isinstance(downsample, int) or downsample < 1:
+        raise FormatError(f"must be an integer >= 1, got {downsample!r}", "--downsample")
+    grey = load_grey(strokes)
+    m = None if mask is None else load_grey(mask, over_white=False) > 0.5
+    if m is not None and m.shape != grey.shape:
+        raise FormatError(f"mask is {m.shape[1]}x{m.shape[0]} but the strokes are "
+                          f"{grey.shape[1]}x{grey.shape[0]}", "--mask")
+    if downsample > 1:
+        grey = _blocks(grey, downsample)
+        m = None if m is None else _blocks(m.astype(float), downsample) > 0.5
+    return instance_from_grey(grey, m, name or Path(strokes).stem, sigma, rho)

@@ -1,0 +1,100 @@
+"""Raster sketch import: weights, masks, orientation, and theta against known tangents."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image, ImageDraw
+
+from bendbench.cli import main
+from bendbench.errors import FormatError
+from bendbench.instance import read_instance
+from bendbench.instances.sketch import import_sketch, layer_files, list_layers, sketches_dir
+
+TOL_DEG = 2.5  # measured worst case 1.6 degrees on these rasters
+
+
+def _err(a: np.ndarray, b: np.ndarray | float) -> np.ndarray:
+    """Angle differences mod pi, in degrees."""
+    return np.degrees(np.abs(np.mod(a - b + math.pi / 2, math.pi) - math.pi / 2))
+
+
+@pytest.mark.parametrize("deg", [0, 17, 45, 90, 123, 160])
+def test_theta_of_a_straight_line(deg: int, tmp_path: Path) -> None:
+    t, c, half = math.radians(deg), 80, 70
+    im = Image.new("L", (160, 160), 255)
+    # image rows run downward: the y-up direction (cos t, sin t) is (cos t, -sin t) on screen
+    ImageDraw.Draw(im).line([(c - half * math.cos(t), c + half * math.sin(t)),
+                             (c + half * math.cos(t), c - half * math.sin(t))], fill=0, width=3)
+    im.save(tmp_path / "l.png")
+    inst = import_sketch(tmp_path / "l.png")
+    x, y = inst.stroke_x, inst.stroke_y
+    inner = np.hypot(x - c, y - (159 - c)) < half - 8  # away from the line's ends
+    assert inner.sum() > 100
+    assert _err(inst.theta[inner], t).max() < TOL_DEG
+
+
+@pytest.mark.parametrize("r", [20, 40, 60])
+def test_theta_of_a_circle_is_its_tangent(r: int, tmp_path: Path) -> None:
+    im = Image.new("L", (160, 160), 255)
+    ImageDraw.Draw(im).ellipse([80 - r, 80 - r, 80 + r, 80 + r], outline=0, width=3)
+    im.save(tmp_path / "c.png")
+    inst = import_sketch(tmp_path / "c.png")
+    phi = np.arctan2(inst.stroke_y - 79, inst.stroke_x - 80)  # centre row 80 is y = 79
+    assert _err(inst.theta, phi + math.pi / 2).max() < TOL_DEG
+
+
+def test_weights_mask_and_orientation(tmp_path: Path) -> None:
+    grey = np.full((6, 8), 255, np.uint8)
+    grey[0, 1] = 0          # black, top row of the image
+    grey[5, 6] = 128        # mid grey, bottom row
+    grey[3, 3] = 250        # lighter than 0.95: not a stroke
+    Image.fromarray(grey).save(tmp_path / "s.png")
+    mask = np.full((6, 8), 255, np.uint8)
+    mask[:, 7] = 0
+    Image.fromarray(mask).save(tmp_path / "m.png")
+    inst = import_sketch(tmp_path / "s.png", tmp_path / "m.png")
+    assert (inst.width, inst.height, inst.n_free) == (8, 6, 6 * 7)
+    got = {(int(x), int(y)): float(w) for x, y, w in zip(inst.stroke_x, inst.stroke_y,
+                                                        inst.weight, strict=True)}
+    assert set(got) == {(1, 5), (6, 0)}  # image row 0 is the top: y = H - 1
+    assert got[(1, 5)] == pytest.approx(1.0)
+    assert got[(6, 0)] == pytest.approx(((1 - 128 / 255) - 0.05) / 0.95)
+    small = import_sketch(tmp_path / "s.png", tmp_path / "m.png", downsample=2)
+    assert (small.width, small.height) == (4, 3)
+
+
+def test_cli_import_sketch_and_bad_input(tmp_path: Path) -> None:
+    Image.new("L", (20, 10), 255).save(tmp_path / "blank.png")
+    im = Image.new("L", (20, 10), 255)
+    ImageDraw.Draw(im).line([(2, 5), (18, 5)], fill=0, width=2)
+    im.save(tmp_path / "s.png")
+    Image.new("L", (20, 12), 255).save(tmp_path / "m_wrong.png")
+    out = tmp_path / "i.json"
+    assert main(["import-sketch", str(tmp_path / "s.png"), "--mask", str(tmp_path / "blank.png"),
+                 "-o", str(out)]) == 0
+    assert read_instance(out).n_strokes > 0
+    assert main(["import-sketch", str(tmp_path / "s.png"), "--mask",
+                 str(tmp_path / "m_wrong.png"), "-o", str(tmp_path / "bad.json")]) == 2
+    (tmp_path / "junk.png").write_text("not a png")
+    assert main(["import-sketch", str(tmp_path / "junk.png"), "-o",
+                 str(tmp_path / "bad.json")]) == 2
+    assert not (tmp_path / "bad.json").exists()
+    with pytest.raises(FormatError, match="downsample"):
+        import_sketch(tmp_path / "s.png", downsample=0)
+
+
+def test_real_sketches_import_with_the_documented_pixel_counts() -> None:
+    root = sketches_dir()
+    if root is None:
+        pytest.skip("../shared/sketches is not present")
+    counts = {"bag/l1": 95779, "bag/l2": 49086, "bracelet/l1": 134593, "chair/l1": 60625,
+              "coffee/l2": 67579, "stool/l1": 118124}  # sketches/README.md
+    assert set(counts) <= set(list_layers(root))
+    for ref, n in counts.items():
+        inst = import_sketch(*layer_files(root, ref))
+        assert inst.n_free == n
+        assert 0 < inst.n_strokes < n

@@ -7,7 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow bench bench-sizes bench-scip bench-polish bench-editions lint library clean
+.PHONY: test test-slow bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,9 +24,23 @@ test: lint
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
+# The benchmark: the default suite (10-20 minutes on 2 cores), records, tables and plots in
+# results/ (summary.md, cells.csv, methods.csv, best.json, *.png).
 bench: $(STAMP)
+	$(BIN)/bendbench bench --suite default --jobs 2 --out results
+
+bench-smoke: $(STAMP)
+	$(BIN)/bendbench bench --suite smoke --jobs 2 --out results/smoke
+
+bench-full: $(STAMP)
+	$(BIN)/bendbench bench --suite full --jobs 2 --out results/full
+
+# Micro-benchmarks of the building blocks.
+bench-energy: $(STAMP)
 	$(BIN)/python benchmarks/energy.py --out results/energy_timing.md
-	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 --repeats 3
+
+bench-greedy: $(STAMP)
+	$(BIN)/python benchmarks/greedy_update.py --sizes 32 64 --radii 8 16 24 --repeats 3 --out results/greedy_update.md
 
 # The README's tables (the 128x128 models take most of an hour to build and write 3 times).
 bench-sizes: $(STAMP)

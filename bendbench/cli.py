@@ -205,6 +205,41 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run a suite's missing cells, then write the report."""
+    import shlex
+
+    from .bench import load_suite, run_suite
+    from .report import methods_text, report
+
+    suite = load_suite(args.suite)
+    s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
+                  formulations=args.formulations, time_limit=args.time_limit,
+                  resume=args.resume, quiet=args.quiet)
+    print(f"{suite.name}: {s.to_run} cell(s) run ({s.done} verified, {s.skipped} skipped, "
+          f"{s.failed} failed), {s.resumed} already done; records {s.records_path}")
+    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
+    written = report(args.out, command=cmd, plots=not args.no_plots)
+    print(methods_text(args.out))
+    print(f"report: {written['summary.md']}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Tables and plots from the records in a bench output folder."""
+    import shlex
+    from pathlib import Path
+
+    from .report import methods_text, report
+
+    files = [Path(f) for f in args.records] if args.records else None
+    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
+    written = report(args.out, files, command=cmd, plots=not args.no_plots)
+    print(methods_text(args.out))
+    print(f"report: {written['summary.md']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     from .instances import FAMILIES
@@ -290,6 +325,25 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("-o", "--output", required=True)
     imp.set_defaults(func=cmd_import_sketch)
 
+    b = sub.add_parser("bench", help="run every available cell of a suite, then report")
+    b.add_argument("--suite", required=True, help="smoke, default, full, or a suite file")
+    b.add_argument("--solvers", nargs="+", help="only these solvers / baselines")
+    b.add_argument("--formulations", nargs="+", help="only these formulations")
+    b.add_argument("--time-limit", type=float, help="seconds per cell (default: the suite's)")
+    b.add_argument("--jobs", type=int, default=1, help="cells run at the same time")
+    b.add_argument("--out", default="results", help="output folder (default: results)")
+    b.add_argument("--resume", action="store_true",
+                   help="continue the newest run of the suite in --out: only missing cells")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.add_argument("--no-plots", action="store_true", help="tables only")
+    b.set_defaults(func=cmd_bench)
+
+    r = sub.add_parser("report", help="tables and plots from the records of bench runs")
+    r.add_argument("--out", default="results", help="bench output folder (default: results)")
+    r.add_argument("--records", nargs="+", help="record files (default: OUT/records/*.jsonl)")
+    r.add_argument("--no-plots", action="store_true", help="tables only")
+    r.set_defaults(func=cmd_report)
+
     lib = sub.add_parser("library", help="rebuild instances/library, or --check it")
     lib.add_argument("--check", action="store_true",
                      help="regenerate in memory and compare with the manifest's sha256")
@@ -299,7 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (2 for bad input)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
         return int(args.func(args))
     except FormatError as exc:

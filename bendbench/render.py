@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Any
 
 import matplotlib
 
@@ -52,11 +53,22 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     (default: about 32 crosses across the longer side) sets how many crosses are drawn.
     """
     W, H = inst.width, inst.height
-    if stride is None:
-        stride = max(1, math.ceil(max(W, H) / 32))
     side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
     fig, ax = plt.subplots(figsize=(side * W / max(W, H) + 0.6, side * H / max(W, H) + 0.8),
                            dpi=100)
+    draw(ax, inst, sol, stride, title)
+    fig.tight_layout()
+    atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
+    plt.close(fig)
+
+
+def draw(ax: Any, inst: Instance, sol: Solution | None = None, stride: int | None = None,
+         title: str | None = None) -> None:
+    """Draw the strokes of ``inst`` (and the cross field of ``sol``) on matplotlib axes
+    ``ax`` (what :func:`render` puts in its figure)."""
+    W, H = inst.width, inst.height
+    if stride is None:
+        stride = max(1, math.ceil(max(W, H) / 32))
     img = np.where(inst.mask, 1.0, 0.82)
     img[inst.stroke_y, inst.stroke_x] = 0.35
     ax.imshow(img, cmap="gray", vmin=0, vmax=1, origin="lower", extent=(0, W, 0, H),
@@ -79,6 +91,3 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     ax.set_aspect("equal")
     ax.set_title(title or inst.name, fontsize=9)
     ax.tick_params(labelsize=7)
-    fig.tight_layout()
-    atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
-    plt.close(fig)

@@ -9,8 +9,10 @@ that for all of them, in the parent process, with the project's own energy code.
 
 from __future__ import annotations
 
+import contextlib
 import enum
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -199,3 +201,18 @@ def register(r: Runner) -> Runner:
         raise ValueError(f"runner {r.name!r} is registered twice")
     RUNNERS[r.name] = r
     return r
+
+
+@contextlib.contextmanager
+def silent_stdout() -> Iterator[None]:
+    """Point file descriptor 1 at /dev/null for the block: for libraries that print banners
+    from C (HiGHS on construction, COPT's licence check), which no option silences."""
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)

@@ -9,18 +9,25 @@ prints to the process's standard output, so the runner silences file descriptor 
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import importlib.metadata
-import os
 import tempfile
 import time
-from collections.abc import Iterator
 from typing import Any
 
 from bendbench.models.common import ModelClass
 
-from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
+from .base import (
+    Limits,
+    ModelSize,
+    RawResult,
+    Runner,
+    SizeLimits,
+    SolveRequest,
+    Status,
+    register,
+    silent_stdout,
+)
 from .files import OBJECTIVE_KEY, point_from_columns, write_for
 
 EDITION = SizeLimits("COPT without licence (size-limited)",
@@ -30,27 +37,13 @@ EDITION = SizeLimits("COPT without licence (size-limited)",
 _SIZE_TEXT = "(LICENSE)"  # CoptError "4, (LICENSE) Fail to solve problem" over the limit
 
 
-@contextlib.contextmanager
-def _silent_stdout() -> Iterator[None]:
-    """Point file descriptor 1 at /dev/null (the licence check writes there from C)."""
-    saved = os.dup(1)
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(null)
-
-
 @functools.cache
 def _env() -> Any:
     import coptpy
 
     cfg = coptpy.EnvrConfig()
     cfg.set("nobanner", "1")
-    with _silent_stdout():
+    with silent_stdout():
         return coptpy.Envr(cfg)
 
 

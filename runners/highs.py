@@ -13,7 +13,7 @@ import numpy as np
 
 from bendbench.models.common import ModelClass
 
-from .base import RawResult, Runner, SolveRequest, Status, register
+from .base import RawResult, Runner, SolveRequest, Status, register, silent_stdout
 from .files import OBJECTIVE_KEY, point_from_columns, write_for
 
 
@@ -32,7 +32,8 @@ def solve(req: SolveRequest) -> RawResult:
 
     with tempfile.TemporaryDirectory(prefix="bendbench-highs-") as tmp:
         path, colmap, start, build_s = write_for(req, "mps", tmp)
-        h = highspy.Highs()
+        with silent_stdout():  # the banner is printed on construction, before any option
+            h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("time_limit", float(req.time_limit))
         h.setOptionValue("threads", int(req.threads))

@@ -66,8 +66,18 @@ def out_of_box(req: SolveRequest) -> RawResult:
     return RawResult(Status.OPTIMAL, objective=0.0, alpha=a, beta=b, p_right=pr, p_up=pu)
 
 
+def slow(req: SolveRequest) -> RawResult:
+    """A baseline that takes a second (for killing a bench run mid-suite)."""
+    time.sleep(1.0)
+    a, b, pr, pu = _point(req)
+    return RawResult(Status.FEASIBLE, alpha=a, beta=b, p_right=pr, p_up=pu, solve_s=1.0)
+
+
 EXACT = frozenset({ModelClass.MINLP, ModelClass.CONVEX_MIQP})
 for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_raise", raises),
                    ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box)):
     if _name not in RUNNERS:
         register(Runner(_name, "test double", EXACT, ("nl",), False, False, lambda: None, _fn))
+if "fake_slow" not in RUNNERS:
+    register(Runner("fake_slow", "test double baseline", frozenset(), (), False, False,
+                    lambda: None, slow))

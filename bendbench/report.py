@@ -1,0 +1,395 @@
+"""``bendbench report``: tables and plots from bench records (pandas, matplotlib).
+
+Definitions (also printed at the head of ``summary.md``):
+
+- A cell's E_angle is the polished E_angle of its verified point (status optimal or feasible).
+- best known (per instance): the least such E_angle over every record read and the best-known
+  file; best bound: the greatest bound on min E_angle proven by a global solver on an exact
+  formulation.
+- gap to best = (E - best) / max(|best|, 1e-6); bound gap = (best - bound) / max(|best|, 1e-6).
+- A method *solves* an instance when its E_angle is within 1e-4 of the best known in that
+  measure (gap to best <= 1e-4).
+- Time of a cell: build + solve + polish seconds. Shifted geometric mean of time (shift 10 s, as
+  Mittelmann's benchmarks): exp(mean(log(t + 10))) - 10, over the instances the method ran, a
+  cell that ended without a proof of optimality (solvers) or failed counted at the time limit.
+- Performance profiles (Dolan and More 2002) over the instances every plotted method ran:
+  rho_s(tau) = share of instances with r_ps <= tau, r_ps = t_ps / min_s t_ps (time; a cell that
+  does not solve the instance counts as a failure, r = inf) and r_ps = (E_ps + 1e-6) / (min_s
+  E_ps + 1e-6) (energy; a cell without a verified point is a failure).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bench import VERIFIED, all_records, record_files, update_best
+from .jsonio import atomic_write_with, load_json, write_text
+
+SHIFT_S = 10.0
+SOLVED_GAP = 1e-4
+GAP_FLOOR = 1e-6
+ENERGY_EPS = 1e-6
+BASELINES = ("greedy", "smooth_complex")
+
+
+def gap(e: float | None, best: float | None) -> float | None:
+    """(e - best) / max(|best|, 1e-6), None when either is missing."""
+    if e is None or best is None or (isinstance(e, float) and math.isnan(e)):
+        return None
+    return (e - best) / max(abs(best), GAP_FLOOR)
+
+
+def bound_gap(best: float | None, bound: float | None) -> float | None:
+    """(best - bound) / max(|best|, 1e-6), None when either is missing."""
+    if best is None or bound is None:
+        return None
+    return (best - bound) / max(abs(best), GAP_FLOOR)
+
+
+def shifted_geomean(times: list[float], shift: float = SHIFT_S) -> float:
+    """exp(mean(log(t + shift))) - shift (NaN for no times)."""
+    if not times:
+        return math.nan
+    return math.exp(sum(math.log(t + shift) for t in times) / len(times)) - shift
+
+
+def profile(ratios: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """Dolan-More profile: for ratios (P, S) (inf = failure), the (T, S) shares of problems
+    with ratio <= tau."""
+    return (ratios[None, :, :] <= taus[:, None, None]).mean(axis=1)
+
+
+def latest_cells(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One record per (instance, method): the latest finished, skipped ones left out when a
+    non-skipped record of the cell exists."""
+    chosen: dict[tuple[str, str], dict[str, Any]] = {}
+    for r in sorted(records, key=lambda r: str(r.get("finished_at", ""))):
+        k = (str(r.get("instance")), str(r.get("method")))
+        if k in chosen and r.get("status") == "skipped" and chosen[k].get("status") != "skipped":
+            continue
+        chosen[k] = r
+    return list(chosen.values())
+
+
+def cell_time(r: dict[str, Any]) -> float:
+    """The time a cell counts for: its total seconds if it finished its job (a baseline done, a
+    solver proving optimality), else its time limit."""
+    limit = float(r.get("time_limit") or 0.0)
+    total = float(r.get("total_s") or 0.0)
+    st = r.get("status")
+    if st == "optimal" or (st == "feasible" and r.get("solver") in BASELINES):
+        return total
+    return max(limit, total) if st != "skipped" else math.nan
+
+
+def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
+           ) -> tuple[Any, Any, dict[str, dict[str, Any]]]:
+    """(per cell DataFrame, per method DataFrame, best-known per instance)."""
+    import pandas as pd
+
+    best_map: dict[str, dict[str, Any]] = {}
+    for name, b in ((best or {}).get("instances") or {}).items():
+        best_map[name] = {"E_angle": b.get("E_angle"), "bound": b.get("bound")}
+    for r in records:
+        if r.get("status") in VERIFIED and r.get("E_angle") is not None:
+            b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
+            if b["E_angle"] is None or r["E_angle"] < b["E_angle"]:
+                b["E_angle"] = r["E_angle"]
+        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None:
+            b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
+            if b["bound"] is None or r["bound"] > b["bound"]:
+                b["bound"] = r["bound"]
+    rows = []
+    for r in latest_cells(records):
+        b = best_map.get(r["instance"], {})
+        ok = r.get("status") in VERIFIED
+        e = r.get("E_angle") if ok else None
+        g = gap(e, b.get("E_angle"))
+        rows.append({
+            "instance": r["instance"], "free_pixels": r.get("free_pixels"),
+            "w_beta": r.get("w_beta"), "source": r.get("source"), "method": r["method"],
+            "solver": r.get("solver"), "formulation": r.get("formulation"),
+            "status": r.get("status"), "E_angle": e, "E_angle_raw": r.get("E_angle_raw")
+            if ok else None, "E_L1": r.get("E_L1") if ok else None,
+            "shear": r.get("shear") if ok else None,
+            "best_known": b.get("E_angle"), "gap_to_best": g,
+            "best_bound": b.get("bound"),
+            "bound_gap": bound_gap(b.get("E_angle"), b.get("bound")),
+            "objective": r.get("objective"), "bound": r.get("bound"),
+            "bound_of": r.get("bound_of"), "nodes": r.get("nodes"),
+            "build_s": r.get("build_s"), "solve_s": r.get("solve_s"),
+            "polish_s": r.get("polish_s"), "total_s": r.get("total_s"),
+            "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
+            "solved": bool(g is not None and g <= SOLVED_GAP),
+            "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
+            "message": r.get("message"),
+        })
+    cells_df = pd.DataFrame(rows)
+    if cells_df.empty:
+        return cells_df, pd.DataFrame(), best_map
+    cells_df = cells_df.sort_values(["free_pixels", "instance", "method"], kind="stable")
+    per = []
+    for method, g in cells_df.groupby("method", sort=True):
+        ran = g[g["status"] != "skipped"]
+        per.append({
+            "method": method, "cells": len(g), "ran": len(ran),
+            "skipped": int((g["status"] == "skipped").sum()),
+            "verified": int(ran["status"].isin(VERIFIED).sum()),
+            "optimal": int((ran["status"] == "optimal").sum()),
+            "failed": int((~ran["status"].isin(VERIFIED)).sum()),
+            "solved": int(ran["solved"].sum()),
+            "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
+                                           if not math.isnan(t)]),
+            "median_gap_to_best": float(ran["gap_to_best"].dropna().median())
+            if ran["gap_to_best"].notna().any() else None,
+        })
+    methods_df = pd.DataFrame(per).sort_values(["solved", "sgm_time_s"],
+                                               ascending=[False, True], kind="stable")
+    return cells_df, methods_df, best_map
+
+
+# ---- plots ------------------------------------------------------------------------------------
+def profile_matrices(cells_df: Any) -> tuple[list[str], list[str], np.ndarray, np.ndarray]:
+    """(methods, instances, time ratios, energy ratios) over the instances every kept method
+    ran; methods that ran the fewest instances are dropped while fewer than 3 instances are
+    common (and more than 2 methods remain)."""
+    ran = cells_df[cells_df["status"] != "skipped"]
+    by_method = {m: set(g["instance"]) for m, g in ran.groupby("method")}
+    methods = sorted(by_method, key=lambda m: (-len(by_method[m]), m))
+    while True:
+        common = set.intersection(*(by_method[m] for m in methods)) if methods else set()
+        if len(common) >= 3 or len(methods) <= 2:
+            break
+        methods = methods[:-1]
+    insts = sorted(common)
+    T = np.full((len(insts), len(methods)), np.inf)
+    E = np.full((len(insts), len(methods)), np.inf)
+    idx = ran.set_index(["instance", "method"])
+    for a, inst in enumerate(insts):
+        for b, m in enumerate(methods):
+            r = idx.loc[(inst, m)]
+            if r["status"] in VERIFIED and r["E_angle"] is not None:
+                E[a, b] = float(r["E_angle"]) + ENERGY_EPS
+                if r["solved"]:
+                    T[a, b] = max(float(r["total_s"] or 0.0), 1e-3)
+    for M in (T, E):
+        best = M.min(axis=1, keepdims=True)
+        with np.errstate(invalid="ignore"):
+            M /= np.where(np.isfinite(best), best, np.inf)
+        M[~np.isfinite(M)] = np.inf
+    return methods, insts, T, E
+
+
+def _savefig(fig: Any, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+    plt.close(fig)
+
+
+def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
+    """The two performance profiles (time, final energy) as PNGs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods, insts, T, E = profile_matrices(cells_df)
+    if not insts:
+        return []
+    paths = []
+    for M, what, fname in ((T, "time (instances solved)", "profile_time.png"),
+                           (E, "final E_angle", "profile_energy.png")):
+        finite = M[np.isfinite(M)]
+        top = max(2.0, float(finite.max()) * 1.5) if finite.size else 2.0
+        taus = np.logspace(0, math.log10(top), 200)
+        rho = profile(M, taus)
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for k, m in enumerate(methods):
+            ax.step(taus, rho[:, k], where="post", label=m)
+        ax.set_xscale("log")
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel(f"ratio to the best method, tau ({what})")
+        ax.set_ylabel("share of instances with ratio <= tau")
+        ax.set_title(f"Performance profile, {what}: {len(insts)} instances every method ran",
+                     fontsize=9)
+        ax.legend(fontsize=7, loc="lower right")
+        ax.grid(alpha=0.3)
+        _savefig(fig, out / fname)
+        paths.append(out / fname)
+    return paths
+
+
+def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
+    """Polished E_angle and time against free pixels, per method (log-log)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = cells_df[cells_df["status"].isin(VERIFIED)]
+    if ok.empty:
+        return []
+    paths = []
+    for col, label, fname in (("E_angle", "polished E_angle (+1e-6)", "size_energy.png"),
+                              ("total_s", "build + solve + polish, s", "size_time.png")):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for m, g in ok.groupby("method"):
+            x = g["free_pixels"].astype(float)
+            y = g[col].astype(float) + (ENERGY_EPS if col == "E_angle" else 0.0)
+            ax.scatter(x, y, s=10, alpha=0.6)
+            med = g.assign(y=y).groupby("free_pixels")["y"].median()
+            ax.plot(med.index.astype(float), med.values, label=m)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("free pixels")
+        ax.set_ylabel(label)
+        ax.set_title(f"{label} against size (dots: instances, lines: medians)", fontsize=9)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3, which="both")
+        _savefig(fig, out / fname)
+        paths.append(out / fname)
+    return paths
+
+
+def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[Path]:
+    """For each real sketch: its best verified field next to the greedy baseline's field."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .instances.sketch import import_sketch, layer_files, sketches_dir
+    from .render import draw
+    from .solution import read_solution
+
+    root = sketches_dir()
+    paths: list[Path] = []
+    by_inst: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        if str(r.get("source", "")).startswith("sketch:") and r.get("status") in VERIFIED \
+                and r.get("solution_file"):
+            by_inst.setdefault(r["instance"], []).append(r)
+    if root is None:
+        return paths
+    for name, recs in sorted(by_inst.items()):
+        best = min(recs, key=lambda r: r["E_angle"])
+        greedy = [r for r in recs if r.get("solver") == "greedy"]
+        if not greedy:
+            continue
+        g = min(greedy, key=lambda r: r["E_angle"])
+        ref, _, k = str(best["source"])[len("sketch:"):].partition(" downsample ")
+        inst = import_sketch(*layer_files(root, ref), int(k or 1), name)
+        fig, axes = plt.subplots(1, 2, figsize=(12, 6.5))
+        for ax, r, what in ((axes[0], best, "best"), (axes[1], g, "greedy")):
+            p = base / r["solution_file"]
+            sol = read_solution(p, inst) if p.exists() else None
+            draw(ax, inst, sol, title=f"{what}: {r['method']}, E_angle {r['E_angle']:.4g}")
+        fig.tight_layout()
+        _savefig(fig, out / f"sketch_{name}.png")
+        paths.append(out / f"sketch_{name}.png")
+    return paths
+
+
+# ---- the report -------------------------------------------------------------------------------
+def _fmt(v: Any, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _md_table(df: Any, cols: list[tuple[str, str]]) -> list[str]:
+    head = "| " + " | ".join(h for h, _ in cols) + " |"
+    out = [head, "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        out.append("| " + " | ".join(_fmt(r[c]) for _, c in cols) + " |")
+    return out
+
+
+def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = None,
+           command: str | None = None, plots: bool = True) -> dict[str, Path]:
+    """Write summary.md, cells.csv, methods.csv and the plots into ``out_dir`` from the records
+    under ``out_dir/records`` (or ``records_from``); update best.json. Returns the paths."""
+    out = Path(out_dir)
+    files = records_from if records_from is not None else record_files(out)
+    records = all_records(files)
+    best_path = out / "best.json"
+    best = update_best(best_path, records) if records else (
+        load_json(best_path) if best_path.exists() else None)
+    cells_df, methods_df, best_map = tables(records, best)
+    written: dict[str, Path] = {}
+    if not cells_df.empty:
+        for df, name in ((cells_df, "cells.csv"), (methods_df, "methods.csv")):
+            atomic_write_with(out / name, lambda tmp, df=df: df.to_csv(tmp, index=False))
+            written[name] = out / name
+    lines = ["# Benchmark summary", ""]
+    if command:
+        lines += [f"Made by `{command}`.", ""]
+    runs = sorted({str(r.get("run_id")) for r in records})
+    commits = sorted({str(r.get("git_commit")) for r in records})
+    mach = records[0].get("machine", {}) if records else {}
+    lines += [f"Records: {len(records)} from {len(files)} file(s), runs {', '.join(runs) or '-'};"
+              f" project commit(s) {', '.join(commits) or '-'}.",
+              f"Machine: {mach.get('cpu', '?')}, {mach.get('cores', '?')} cores, "
+              f"{mach.get('memory_gib', '?')} GiB, {mach.get('system', '?')}, "
+              f"Python {mach.get('python', '?')}.", "",
+              "E_angle is the polished energy of the verified point; gap = (E - best known) / "
+              "max(|best|, 1e-6); solved = gap <= 1e-4; time = build + solve + polish, "
+              "counted at the limit unless the method finished its job (optimality proven, "
+              "or a baseline done); SGM = shifted geometric mean, shift 10 s. Definitions: "
+              "`bendbench/report.py`.", ""]
+    if cells_df.empty:
+        lines.append("No records.")
+    else:
+        lines += ["## Methods", ""]
+        lines += _md_table(methods_df, [
+            ("method", "method"), ("cells", "cells"), ("ran", "ran"), ("skipped", "skipped"),
+            ("verified", "verified"), ("optimal (proven)", "optimal"), ("failed", "failed"),
+            ("solved (gap <= 1e-4)", "solved"), ("SGM time (s)", "sgm_time_s"),
+            ("median gap", "median_gap_to_best")])
+        skipped = cells_df[cells_df["status"] == "skipped"]
+        if not skipped.empty:
+            lines += ["", "Skipped (with the reason the runner gave):", ""]
+            for (m, msg), g in skipped.groupby(["method", "message"]):
+                lines.append(f"- {m}: {len(g)} cell(s): {msg}")
+        lines += ["", "## Instances", ""]
+        for inst, g in cells_df.groupby("instance", sort=False):
+            b = best_map.get(inst, {})
+            lines.append(f"### {inst} ({_fmt(g['free_pixels'].iloc[0])} free pixels, w_beta "
+                         f"{_fmt(g['w_beta'].iloc[0])}): best known {_fmt(b.get('E_angle'), 8)}"
+                         f", best bound {_fmt(b.get('bound'), 8)}"
+                         + (f", bound gap {_fmt(bound_gap(b.get('E_angle'), b.get('bound')))}"
+                            if b.get("bound") is not None else ""))
+            lines.append("")
+            lines += _md_table(g, [("method", "method"), ("status", "status"),
+                                   ("E_angle", "E_angle"), ("gap to best", "gap_to_best"),
+                                   ("raw E_angle", "E_angle_raw"), ("shear", "shear"),
+                                   ("bound", "bound"), ("time (s)", "total_s"),
+                                   ("solve (s)", "solve_s"), ("nodes", "nodes")])
+            lines.append("")
+    if plots and not cells_df.empty:
+        pngs = plot_profiles(cells_df, out) + plot_sizes(cells_df, out) + plot_sketches(
+            records, out, out)
+        if pngs:
+            lines += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+        for p in pngs:
+            written[p.name] = p
+    write_text(out / "summary.md", "\n".join(lines) + "\n")
+    written["summary.md"] = out / "summary.md"
+    written["best.json"] = best_path
+    return written
+
+
+def methods_text(out_dir: str | os.PathLike[str]) -> str:
+    """The methods table of ``summary.md`` (what CI prints)."""
+    text = (Path(out_dir) / "summary.md").read_text()
+    start = text.find("## Methods")
+    end = text.find("## Instances")
+    return text[start:end if end >= 0 else None].strip()

@@ -1,0 +1,226 @@
+"""Bench suites, records, resume after SIGKILL, merging runs, and the report's figures."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import fake_runners  # noqa: F401  (registers fake_slow in this process too)
+import numpy as np
+import pytest
+
+from bendbench.bench import (
+    all_records,
+    cells,
+    load_suite,
+    read_records,
+    record_files,
+    run_suite,
+    update_best,
+)
+from bendbench.errors import FormatError
+from bendbench.report import (
+    latest_cells,
+    profile,
+    profile_matrices,
+    report,
+    shifted_geomean,
+    tables,
+)
+
+TESTS = Path(__file__).resolve().parent
+
+
+def write_suite(path: Path, instances: list[dict], methods: list[dict], **extra: object) -> Path:
+    obj = {"format": "bendbench.suite/1", "name": "t", "time_limit": 20,
+           "instances": instances, "methods": methods, **extra}
+    path.write_text(json.dumps(obj))
+    return path
+
+
+def tiny_instances(k: int) -> list[dict]:
+    return [{"generate": {"family": "arcs", "size": 4, "seed": s}} for s in range(k)]
+
+
+def test_shipped_suites_parse_and_expand() -> None:
+    for name in ("smoke", "default", "full"):
+        s = load_suite(name)
+        assert s.name == name and cells(s)
+    smoke = cells(load_suite("smoke"))
+    assert {c.method.solver for c in smoke} == {"greedy", "smooth_complex", "highs", "scip"}
+    keys = [c.key for c in smoke]
+    assert len(keys) == len(set(keys))
+    names = {c.instance.name for c in smoke}
+    assert {"mixed-8-s1-wb1e-06", "mixed-8-s1-wb1"} <= names  # the w_beta variants
+
+
+@pytest.mark.parametrize("bad,field", [
+    ({"instances": [{"library": "nope-8-s1"}]}, "instances[0].library"),
+    ({"methods": [{"solver": "nosuch"}]}, "methods[0]"),
+    ({"methods": [{"solver": "highs", "formulation": "minlp_cubic"}]}, "methods[0]"),
+    ({"methods": [{"solver": "greedy", "options": {"radius": 7}}]}, "methods[0]"),
+    ({"methods": [{"solver": "greedy", "speed": 1}]}, "methods[0]"),
+    ({"instances": [{"generate": {"family": "arcs", "size": 4}, "w_beta": "x"}]},
+     "instances[0].w_beta"),
+    ({"time_limit": -1}, "time_limit"),
+    ({"format": "bendbench.suite/9"}, "format"),
+])
+def test_malformed_suites_name_the_field(bad: dict, field: str, tmp_path: Path) -> None:
+    base = {"instances": tiny_instances(1), "methods": [{"solver": "greedy"}]}
+    base.update(bad)
+    obj = {"format": "bendbench.suite/1", "name": "t", "time_limit": 5, **base}
+    obj.update({k: v for k, v in bad.items() if k in ("format", "time_limit")})
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(obj))
+    with pytest.raises(FormatError) as exc:
+        load_suite(str(p))
+    assert field in str(exc.value)
+
+
+def test_size_caps_and_filters(tmp_path: Path) -> None:
+    p = write_suite(tmp_path / "s.json", [{"generate": {"family": "arcs", "size": 4}},
+                                          {"generate": {"family": "arcs", "size": 8}}],
+                    [{"solver": "greedy"}, {"solver": "highs", "formulation": "milp",
+                                            "max_free_pixels": 20}])
+    s = load_suite(str(p))
+    got = {(c.instance.name, c.method.solver) for c in cells(s)}
+    assert got == {("arcs-4-s0", "greedy"), ("arcs-8-s0", "greedy"), ("arcs-4-s0", "highs")}
+    assert {c.method.solver for c in cells(s, solvers=["highs"])} == {"highs"}
+    assert all(c.time_limit == 3 for c in cells(s, time_limit=3))
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["BENDBENCH_RUNNER_MODULES"] = "fake_runners"
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(TESTS), env.get("PYTHONPATH")]))
+    return env
+
+
+def test_resume_after_sigkill_loses_no_finished_cell(tmp_path: Path) -> None:
+    suite = write_suite(tmp_path / "s.json", tiny_instances(6), [{"solver": "fake_slow"}])
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "bendbench.cli", "bench", "--suite", str(suite), "--out",
+           str(out), "--quiet", "--no-plots"]
+    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    files: list[Path] = []
+    while time.time() < deadline:
+        files = record_files(out) if (out / "records").exists() else []
+        if files and len(read_records(files[0])[0]) >= 2:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert len(files) == 1
+    before_text = files[0].read_text()
+    before, _ = read_records(files[0])
+    assert 2 <= len(before) < 6  # killed mid-suite
+    res = subprocess.run(cmd + ["--resume"], env=_env(), capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    after, torn = read_records(files[0])
+    assert record_files(out) == files  # same run, same file
+    assert not torn and files[0].read_text().startswith(before_text)
+    assert sorted(r["cell"] for r in after) == sorted(c.key for c in cells(load_suite(str(
+        suite))))  # every cell exactly once
+    assert {r["run_id"] for r in after} == {before[0]["run_id"]}
+    assert all(r["status"] == "feasible" for r in after)
+    best = json.loads((out / "best.json").read_text())
+    assert set(best["instances"]) == {f"arcs-4-s{s}" for s in range(6)}
+
+
+def test_torn_last_line_is_dropped_and_rewritten(tmp_path: Path) -> None:
+    suite = load_suite(str(write_suite(tmp_path / "s.json", tiny_instances(2),
+                                       [{"solver": "smooth_complex"}])))
+    out = tmp_path / "out"
+    s1 = run_suite(suite, out, quiet=True)
+    path = s1.records_path
+    recs, _ = read_records(path)
+    # cut the last record in half, as a kill during the write would
+    text = path.read_text()
+    path.write_text(text[: len(text) - len(json.dumps(recs[-1])) // 2 - 1])
+    kept, torn = read_records(path)
+    assert torn and len(kept) == 1
+    s2 = run_suite(suite, out, resume=True, quiet=True)
+    assert s2.resumed == 1 and s2.to_run == 1
+    final, torn = read_records(path)
+    assert not torn and len(final) == 2
+
+
+def test_two_runs_merge_without_loss_and_report_takes_the_latest(tmp_path: Path) -> None:
+    suite = load_suite(str(write_suite(tmp_path / "s.json", tiny_instances(2),
+                                       [{"solver": "greedy"}, {"solver": "smooth_complex"}])))
+    out = tmp_path / "out"
+    a = run_suite(suite, out, quiet=True)
+    b = run_suite(suite, out, quiet=True)
+    assert a.run_id != b.run_id and a.records_path != b.records_path
+    merged = all_records(record_files(out))
+    assert len(merged) == 8  # nothing overwritten
+    assert len(all_records(record_files(out) * 2)) == 8  # the same file twice: no duplicates
+    latest = latest_cells(merged)
+    assert len(latest) == 4 and {r["run_id"] for r in latest} == {b.run_id}
+    written = report(out, plots=True)
+    text = written["summary.md"].read_text()
+    assert "greedy" in text and "smooth_complex" in text
+    assert (out / "cells.csv").exists() and (out / "profile_time.png").exists()
+
+
+def _rec(inst: str, method: str, e: float | None, t: float, status: str = "feasible",
+         solver: str = "greedy", bound: float | None = None, n: int = 16) -> dict:
+    return {"cell": f"{inst}|{method}", "run_id": "r", "instance": inst, "method": method,
+            "solver": solver, "status": status, "E_angle": e, "total_s": t,
+            "time_limit": 60.0, "free_pixels": n, "finished_at": "2026-01-01T00:00:00",
+            "bound": bound, "bound_of": "min E_angle" if bound is not None else None}
+
+
+def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
+    recs = [
+        _rec("a", "A", 1.0, 2.0), _rec("a", "B", 2.0, 1.0),
+        _rec("a", "S", 1.0, 30.0, "optimal", "scip", bound=0.99995),
+        _rec("b", "A", 4.0, 5.0), _rec("b", "B", 4.0002, 4.0),
+        _rec("b", "S", 5.0, 60.0, "feasible", "scip", bound=3.0),
+        _rec("c", "A", None, 1.0, "error"), _rec("c", "B", 3.0, 2.0),
+        _rec("c", "S", None, 0.0, "skipped", "scip"),
+    ]
+    cells_df, methods_df, best = tables(recs)
+    assert best["a"] == {"E_angle": 1.0, "bound": 0.99995}
+    assert best["b"] == {"E_angle": 4.0, "bound": 3.0}
+    g = cells_df.set_index(["instance", "method"])
+    assert g.loc[("a", "B"), "gap_to_best"] == pytest.approx(1.0)
+    assert g.loc[("b", "B"), "gap_to_best"] == pytest.approx(5e-5)
+    assert bool(g.loc[("b", "B"), "solved"]) and not bool(g.loc[("a", "B"), "solved"])
+    assert g.loc[("b", "S"), "bound_gap"] == pytest.approx(0.25)
+    m = methods_df.set_index("method")
+    assert m.loc["A", "solved"] == 2 and m.loc["B", "solved"] == 2 and m.loc["S", "solved"] == 1
+    assert m.loc["A", "failed"] == 1 and m.loc["S", "skipped"] == 1
+    # SGM: A's error counts at the limit; S's unproven run counts at the limit
+    assert m.loc["A", "sgm_time_s"] == pytest.approx(
+        math.exp((math.log(12) + math.log(15) + math.log(70)) / 3) - 10)
+    assert m.loc["S", "sgm_time_s"] == pytest.approx(math.exp((math.log(40) + math.log(70))
+                                                              / 2) - 10)
+    assert shifted_geomean([0.0, 0.0]) == pytest.approx(0.0)
+    methods, insts, T, E = profile_matrices(cells_df)
+    # S ran only a and b: fewer than 3 instances common to all, so S (fewest) is left out
+    assert insts == ["a", "b", "c"] and methods == ["A", "B"]
+    k = {mm: j for j, mm in enumerate(methods)}
+    assert E[0, k["B"]] == pytest.approx((2 + 1e-6) / (1 + 1e-6))
+    assert E[2, k["A"]] == math.inf and E[2, k["B"]] == pytest.approx(1.0)
+    assert T[0, k["A"]] == pytest.approx(1.0) and T[0, k["B"]] == math.inf  # B not solved
+    assert T[1, k["B"]] == pytest.approx(1.0) and T[1, k["A"]] == pytest.approx(5.0 / 4.0)
+    taus = np.array([1.0, 1.25, 100.0])
+    rho = profile(T, taus)
+    assert rho[:, k["A"]].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])
+    assert rho[:, k["B"]].tolist() == pytest.approx([2 / 3, 2 / 3, 2 / 3])
+    best_file = tmp_path / "best.json"
+    b = update_best(best_file, [dict(r, status=r["status"]) for r in recs])
+    assert b["instances"]["a"]["found_by"]["method"] in ("A", "S")
+    assert b["instances"]["b"]["bound"] == 3.0
+    b2 = update_best(best_file, [_rec("b", "C", 3.5, 1.0)])  # merging keeps the old entries
+    assert b2["instances"]["b"]["E_angle"] == 3.5 and b2["instances"]["a"]["E_angle"] == 1.0

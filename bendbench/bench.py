@@ -539,7 +539,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     """
     from .runners.run import run
 
-    out = Path(out_dir)
+    out = Path(out_dir).absolute()
     todo = cells(suite, solvers, formulations, time_limit)
     path = latest_run(out, suite.name) if resume else None
     finished: set[str] = set()

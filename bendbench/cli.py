@@ -65,7 +65,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     sol = read_solution(args.solution, inst) if args.solution else None
     if not args.output.lower().endswith(".png"):
         raise FormatError("output must be a .png file", "-o", args.output)
-    render(inst, args.output, sol, stride=args.stride)
+    render(inst, args.output, sol, stride=args.stride, style=args.style, spacing=args.spacing)
     print(args.output)
     return 0
 
@@ -276,6 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("solution", nargs="?")
     r.add_argument("-o", "--output", required=True)
     r.add_argument("--stride", type=int, help="draw a cross every STRIDE pixels")
+    r.add_argument("--style", choices=["crosses", "hatching"], default="crosses",
+                   help="crosses, or curvature lines of both directions (needs a solution)")
+    r.add_argument("--spacing", type=float, default=6.0,
+                   help="hatching: about one line of each direction per SPACING^2 pixels")
     r.set_defaults(func=cmd_render)
 
     x = sub.add_parser("export", help="write a formulation as .nl, .mps or .lp")

@@ -58,7 +58,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[TextI
 
     On any exception the temporary file is removed and ``path`` is left as it was.
     """
-    target = Path(path)
+    target = Path(path).absolute()  # the rename must not depend on the working directory
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     try:

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from .errors import FormatError  # noqa: E402
 from .instance import Instance  # noqa: E402
 from .jsonio import atomic_write_with  # noqa: E402
 from .solution import Solution  # noqa: E402
@@ -44,8 +45,97 @@ def cross_segments(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
     return out[0], out[1]
 
 
+def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray, spacing: float = 6.0,
+                length: float | None = None, step: float = 0.5, seed: int = 0
+                ) -> list[np.ndarray]:
+    """Curvature lines of the cross field: streamlines of both directions, as polylines.
+
+    Seeds are drawn uniformly over the free pixels, about one per ``spacing``^2 pixels for each
+    of the two directions; each line is traced both ways from its seed with steps of ``step``
+    pixels, for a random length up to ``length`` (default a quarter of the longer side), and
+    stops where it leaves the mask. At every step the line follows whichever of the four
+    directions +-(alpha + beta), +-(alpha + pi/2 - beta) of the pixel it is on is closest to
+    its heading, so it crosses period jumps and keeps to one family; every point lies on a free
+    pixel. Returns a list of (K, 2) arrays of (x, y) points in pixel units.
+    """
+    rng = np.random.default_rng(seed)
+    H, W = inst.height, inst.width
+    if length is None:
+        length = 0.25 * max(W, H)
+    d1 = np.where(inst.mask, alpha + beta, 0.0)
+    d2 = np.where(inst.mask, alpha + math.pi / 2 - beta, 0.0)
+    fy, fx = np.nonzero(inst.mask)
+    k = max(1, int(fy.size / spacing**2))
+    lines: list[np.ndarray] = []
+    for family in (d1, d2):
+        pick = rng.integers(0, fy.size, k)
+        px = fx[pick] + rng.random(k)
+        py = fy[pick] + rng.random(k)
+        ang = family[fy[pick], fx[pick]]
+        steps = (rng.uniform(0.3, 1.0, k) * length / step).astype(int)
+        halves = []
+        for sign in (1.0, -1.0):
+            hx, hy = sign * np.cos(ang), sign * np.sin(ang)
+            x, y = px.copy(), py.copy()
+            alive = np.ones(k, bool)
+            pts = [np.stack([x, y], 1)]
+            for t in range(int(steps.max(initial=0)) // 2):
+                ix, iy = np.floor(x).astype(int), np.floor(y).astype(int)
+                a1, a2 = d1[iy, ix], d2[iy, ix]
+                cand = np.stack([np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)], 1)
+                dots = np.stack([cand[:, 0] * hx + cand[:, 1] * hy,
+                                 cand[:, 2] * hx + cand[:, 3] * hy], 1)
+                best = np.argmax(np.abs(dots), axis=1)
+                sgn = np.sign(dots[np.arange(k), best])
+                sgn[sgn == 0] = 1.0
+                nx = np.where(best == 0, cand[:, 0], cand[:, 2]) * sgn
+                ny = np.where(best == 0, cand[:, 1], cand[:, 3]) * sgn
+                x1, y1 = x + step * nx, y + step * ny
+                jx, jy = np.floor(x1).astype(int), np.floor(y1).astype(int)
+                inside = (jx >= 0) & (jx < W) & (jy >= 0) & (jy < H)
+                inside &= inst.mask[np.clip(jy, 0, H - 1), np.clip(jx, 0, W - 1)]
+                alive &= inside & (t < steps // 2)  # a step leaving the mask is not taken
+                hx, hy = np.where(alive, nx, hx), np.where(alive, ny, hy)
+                x, y = np.where(alive, x1, x), np.where(alive, y1, y)
+                pts.append(np.stack([x, y], 1))
+                if not alive.any():
+                    break
+            halves.append(np.stack(pts, 1))  # (k, T, 2)
+        for q in range(k):
+            back = halves[1][q][::-1]
+            fwd = halves[0][q]
+            line = np.concatenate([back[:-1], fwd])
+            # drop the repeated points of a line that stopped early
+            keep = np.concatenate([[True], np.any(np.diff(line, axis=0) != 0, axis=1)])
+            line = line[keep]
+            if line.shape[0] >= 3:
+                lines.append(line)
+    return lines
+
+
+def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float = 6.0,
+                  title: str | None = None, seed: int = 0) -> None:
+    """Curvature lines (:func:`streamlines`) in black over the faded sketch, inside the mask,
+    in the manner of BendFields' hatching images."""
+    W, H = inst.width, inst.height
+    img = np.where(inst.mask, 1.0, 0.93)
+    img[inst.stroke_y, inst.stroke_x] = 1.0 - 0.35 * inst.weight
+    ax.imshow(img, cmap="gray", vmin=0, vmax=1, origin="lower", extent=(0, W, 0, H),
+              interpolation="nearest")
+    lines = streamlines(inst, np.nan_to_num(sol.alpha), np.nan_to_num(sol.beta), spacing,
+                        seed=seed)
+    lw = 0.5 if max(W, H) > 200 else 0.8
+    ax.add_collection(LineCollection(lines, colors="black", linewidths=lw, alpha=0.8))
+    ax.set_xlim(0, W)
+    ax.set_ylim(0, H)
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    ax.set_title(title or inst.name, fontsize=9)
+
+
 def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = None,
-           stride: int | None = None, title: str | None = None) -> None:
+           stride: int | None = None, title: str | None = None, style: str = "crosses",
+           spacing: float = 6.0) -> None:
     """Draw the strokes of ``inst`` (and the cross field of ``sol``) to a PNG at ``path``.
 
     Free pixels are white, pixels outside the mask grey, stroke pixels dark with a tick along
@@ -56,7 +146,14 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
     fig, ax = plt.subplots(figsize=(side * W / max(W, H) + 0.6, side * H / max(W, H) + 0.8),
                            dpi=100)
-    draw(ax, inst, sol, stride, title)
+    if style == "hatching":
+        if sol is None:
+            raise FormatError("hatching needs a solution to draw", "--style")
+        draw_hatching(ax, inst, sol, spacing, title)
+    elif style == "crosses":
+        draw(ax, inst, sol, stride, title)
+    else:
+        raise FormatError(f"style must be crosses or hatching, got {style!r}", "--style")
     fig.tight_layout()
     atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
     plt.close(fig)

@@ -258,14 +258,15 @@ def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
 
 
 def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[Path]:
-    """For each real sketch: its best verified field next to the greedy baseline's field."""
+    """For each real sketch: curvature lines of its best verified field next to those of the
+    greedy baseline's field."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from .instances.sketch import import_sketch, layer_files, sketches_dir
-    from .render import draw
+    from .render import draw, draw_hatching
     from .solution import read_solution
 
     root = sketches_dir()
@@ -288,8 +289,11 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
         fig, axes = plt.subplots(1, 2, figsize=(12, 6.5))
         for ax, r, what in ((axes[0], best, "best"), (axes[1], g, "greedy")):
             p = base / r["solution_file"]
-            sol = read_solution(p, inst) if p.exists() else None
-            draw(ax, inst, sol, title=f"{what}: {r['method']}, E_angle {r['E_angle']:.4g}")
+            title = f"{what}: {r['method']}, E_angle {r['E_angle']:.4g}"
+            if p.exists():
+                draw_hatching(ax, inst, read_solution(p, inst), title=title)
+            else:
+                draw(ax, inst, None, title=title + " (solution file missing)")
         fig.tight_layout()
         _savefig(fig, out / f"sketch_{name}.png")
         paths.append(out / f"sketch_{name}.png")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import enum
 import os
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -47,6 +48,9 @@ class SolveRequest:
         threads: solver threads (1 unless asked otherwise).
         start: an optional start (alpha, beta, p_right, p_up) in the grid layout.
         gap: relative optimality gap at which to stop.
+        started: ``time.monotonic()`` when the cell's child was started (set by ``run.py``);
+            the time limit is the child's wall budget, model build included, so a solver gets
+            :meth:`remaining` seconds.
     """
 
     instance: Instance
@@ -56,6 +60,14 @@ class SolveRequest:
     threads: int = 1
     start: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
     gap: float = 1e-4
+    started: float | None = None
+
+    def remaining(self, floor: float = 1.0) -> float:
+        """Seconds left of the time limit since ``started`` (at least ``floor``, so a solver
+        asked after a long build still gets a moment; the kill at limit + grace stays)."""
+        if self.started is None:
+            return float(self.time_limit)
+        return max(floor, float(self.time_limit) - (time.monotonic() - self.started))
 
 
 @dataclass

@@ -30,9 +30,10 @@ def solve(req: SolveRequest) -> RawResult:
         path, colmap, _, build_s = write_for(req, "mps", tmp)
         sol = Path(tmp) / "cbc.sol"
         t = time.perf_counter()
-        code, log = run_exe(["cbc", str(path), "-sec", str(req.time_limit), "-threads",
+        left = req.remaining()
+        code, log = run_exe(["cbc", str(path), "-sec", f"{left:.1f}", "-threads",
                              str(req.threads), "-ratio", str(req.gap), "-solve", "-solu",
-                             str(sol)], req.time_limit)
+                             str(sol)], left)
         solve_s = time.perf_counter() - t
         version = version_of(["cbc", "-quit"], "Version")
         if code is None:

@@ -133,7 +133,7 @@ def _solve(coptpy: Any, m: Any, req: SolveRequest, path: Any, colmap: dict[str, 
     if why:
         return RawResult(Status.SKIPPED, message=f"copt: {why}", build_s=build_s,
                          solver_version=version)
-    m.setParam("TimeLimit", float(req.time_limit))
+    m.setParam("TimeLimit", req.remaining())
     m.setParam("Threads", int(req.threads))
     m.setParam("RelGap", float(req.gap))
     variables = m.getVars()

@@ -120,7 +120,7 @@ def _solve(cplex: Any, c: Any, req: SolveRequest, path: Any, colmap: dict[str, A
     if why:
         return RawResult(Status.SKIPPED, message=f"cplex: {why}", build_s=build_s,
                          solver_version=version)
-    c.parameters.timelimit.set(float(req.time_limit))
+    c.parameters.timelimit.set(req.remaining())
     c.parameters.threads.set(int(req.threads))
     c.parameters.mip.tolerances.mipgap.set(float(req.gap))
     is_mip = n_int > 0

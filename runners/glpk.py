@@ -55,9 +55,9 @@ def solve(req: SolveRequest) -> RawResult:
         path.write_text(text.replace("OBJSENSE\n MIN\n", ""))
         sol = Path(tmp) / "glpk.sol"
         t = time.perf_counter()
-        limit = max(1, math.ceil(req.time_limit))
+        limit = max(1, math.ceil(req.remaining()))
         code, log = run_exe(["glpsol", "--freemps", str(path), "--tmlim", str(limit),
-                             "--mipgap", str(req.gap), "-w", str(sol)], req.time_limit)
+                             "--mipgap", str(req.gap), "-w", str(sol)], limit)
         solve_s = time.perf_counter() - t
         version = version_of(["glpsol", "--version"], "GLPSOL")
         if code is None:

@@ -241,7 +241,7 @@ def solve(req: SolveRequest) -> RawResult:
     """Run the greedy rounding under the request's time limit."""
     t = time.perf_counter()
     o = req.options
-    alpha, beta, pr, pu, stats = greedy(req.instance, o["regions"], req.time_limit, o["update"],
+    alpha, beta, pr, pu, stats = greedy(req.instance, o["regions"], req.remaining(), o["update"],
                                         o["radius"])
     msg = (f"{stats['rounds']} rounds over {stats['undecided_edges']} undecided of "
            f"{stats['edges']} edges" + ("; time limit: the rest rounded at once"

@@ -98,7 +98,7 @@ def solve(req: SolveRequest) -> RawResult:
             env.dispose()
             return RawResult(Status.SKIPPED, message=f"gurobi: {why}", build_s=build_s,
                              solver_version=version)
-        m.Params.TimeLimit = float(req.time_limit)
+        m.Params.TimeLimit = req.remaining()
         m.Params.Threads = int(req.threads)
         m.Params.MIPGap = float(req.gap)
         if m.NumQConstrs:

@@ -11,6 +11,7 @@ the jumps with the polish QP. Every figure in the returned record comes from tha
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing as mp
 import os
@@ -75,12 +76,16 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     then returned "Not Set" without solving).
     """
     ctx = mp.get_context("forkserver")
+    # The fork server imports the runners once, so a child does not pay for importing Pyomo
+    # and the solver packages (about 0.9 s a cell, measured in the default suite's records).
+    ctx.set_forkserver_preload(["bendbench.runners"])
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(child, runner.name, runner.solve.__module__, req),
-                       daemon=True)
     limit = req.time_limit + (GRACE_S + GRACE_FRACTION * req.time_limit if grace is None
                               else grace)
     t0 = time.perf_counter()
+    req = dataclasses.replace(req, started=time.monotonic())
+    proc = ctx.Process(target=_child, args=(child, runner.name, runner.solve.__module__, req),
+                       daemon=True)
     proc.start()
     child.close()
     result: RawResult | None = None

@@ -38,7 +38,7 @@ def solve(req: SolveRequest) -> RawResult:
         m = pyscipopt.Model()
         m.hideOutput()
         m.readProblem(str(path))
-        m.setParam("limits/time", float(req.time_limit))
+        m.setParam("limits/time", req.remaining())
         m.setParam("limits/gap", float(req.gap))
         m.setParam("parallel/maxnthreads", int(req.threads))
         m.setParam("expr/pow/expandmaxexponent", 1)

@@ -100,7 +100,7 @@ def _solve(xp: Any, p: Any, req: SolveRequest, path: Any, colmap: dict[str, Any]
     if why:
         return RawResult(Status.SKIPPED, message=f"xpress: {why}", build_s=build_s,
                          solver_version=version)
-    p.controls.timelimit = float(req.time_limit)
+    p.controls.timelimit = req.remaining()
     p.controls.threads = int(req.threads)
     p.controls.miprelstop = float(req.gap)
     is_mip = a.mipents > 0

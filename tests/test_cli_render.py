@@ -72,3 +72,38 @@ def test_evaluate_either_strokes_never_exceeds_first(tmp_path: Path,
         outs[mode] = json.loads(res.stdout)
     assert outs["either"]["E_smooth"] == outs["first"]["E_smooth"]
     assert outs["either"]["E_strokes"] < outs["first"]["E_strokes"]
+
+
+def test_streamlines_follow_the_field_and_stay_in_the_mask() -> None:
+    import math
+
+    import numpy as np
+
+    from bendbench.instances import generate
+    from bendbench.render import streamlines
+
+    inst = generate("arcs", 40, seed=1, mask="disc")
+    a0 = 0.3
+    alpha = np.where(inst.mask, a0, np.nan)
+    beta = np.where(inst.mask, 0.1, np.nan)  # sheared: directions a0 + 0.1 and a0 + pi/2 - 0.1
+    lines = streamlines(inst, np.nan_to_num(alpha), np.nan_to_num(beta), spacing=4)
+    assert len(lines) > 20
+    dirs = np.array([a0 + 0.1, a0 + math.pi / 2 - 0.1])
+    for line in lines:
+        seg = np.diff(line, axis=0)
+        ang = np.arctan2(seg[:, 1], seg[:, 0])
+        d = np.abs(np.mod(ang[:, None] - dirs[None, :] + math.pi / 2, math.pi) - math.pi / 2)
+        assert d.min(axis=1).max() < 1e-9  # every step along one of the two directions
+        ix, iy = np.floor(line[:, 0]).astype(int), np.floor(line[:, 1]).astype(int)
+        assert inst.mask[iy, ix].all()
+
+
+def test_render_hatching_needs_a_solution(tmp_path: Path) -> None:
+    from bendbench.cli import main
+
+    inst = tmp_path / "i.json"
+    assert main(["generate", "--family", "arcs", "--size", "16", "--seed", "1", "-o",
+                 str(inst)]) == 0
+    assert main(["render", str(inst), "--style", "hatching", "-o",
+                 str(tmp_path / "h.png")]) == 2
+    assert not (tmp_path / "h.png").exists()

@@ -1,0 +1,170 @@
+"""Scale: Pyomo against the vectorised builder, and the baselines and polish at real size.
+
+Usage: python benchmarks/scale.py [--sizes 32 64 128 256 512] [--pyomo-up-to 128]
+       [--repeats 3] [--no-sketches] [--out FILE.md]
+
+Part 1, for ``mixed`` N x N synthetic instances (seed 1) and ``milp`` (hull, tight jumps): the
+wall seconds to build the model and write it as .mps, by Pyomo and by the vectorised builder
+(``models/arrays.py``, HiGHS's writer), their ratio measured in the same run, and the file sizes.
+Part 2, for the same grids and every real sketch in ``../shared/sketches`` at full resolution:
+greedy, smooth_complex and the polish of greedy's jumps (GPCG), seconds and E_angle, and the
+peak resident memory of a child process running the three (``ru_maxrss``). Times are medians
+over the repeats (part 2 runs once per instance when the instance has more than 20000 pixels).
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import platform
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from bendbench.instance import Instance
+from bendbench.instances import generate
+from bendbench.jsonio import write_text
+
+OPTS = {"mccormick": "hull", "jump_bounds": "tight"}
+
+
+def _median_time(fn: Any, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def builders(inst: Instance, repeats: int, pyomo: bool) -> dict[str, Any]:
+    """Build + write seconds and file sizes of the MILP by Pyomo and by the array builder."""
+    from bendbench.models import get_formulation
+    from bendbench.models.arrays import build, write
+    from bendbench.models.common import dump_meta, resolve_options, write_model
+
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        pa = Path(tmp) / "arrays.mps"
+        out["arrays_s"] = _median_time(lambda: write(build(inst, "milp", **OPTS), inst, "mps",
+                                                     pa), repeats)
+        out["arrays_mb"] = pa.stat().st_size / 1e6
+        if pyomo:
+            f = get_formulation("milp")
+            o = resolve_options(f, OPTS)
+            pp = Path(tmp) / "pyomo.mps"
+            out["pyomo_s"] = _median_time(
+                lambda: write_model(f.build(inst, **o), f, "mps", pp, dump_meta(inst, f, o)),
+                repeats)
+            out["pyomo_mb"] = pp.stat().st_size / 1e6
+    return out
+
+
+def _baselines_child(inst: Instance, conn: Any) -> None:
+    from bendbench.energy import energy
+    from bendbench.polish import polish
+    from bendbench.runners.base import SolveRequest
+    from bendbench.runners.greedy import greedy
+    from bendbench.runners.smooth_complex import solve as smooth_solve
+
+    r: dict[str, Any] = {}
+    t = time.perf_counter()
+    a, b, pr, pu, st = greedy(inst)
+    r["greedy_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    pol = polish(inst, pr, pu, start=(a, b))
+    r["polish_s"] = time.perf_counter() - t
+    r["polish_converged"] = pol.converged
+    r["greedy_E"] = energy(inst, pol.alpha, pol.beta, pr, pu).E_angle
+    t = time.perf_counter()
+    raw = smooth_solve(SolveRequest(inst, None, {}, 3600.0))
+    r["smooth_s"] = time.perf_counter() - t
+    sp = polish(inst, raw.p_right, raw.p_up, start=(raw.alpha, raw.beta))
+    r["smooth_E"] = energy(inst, sp.alpha, sp.beta, raw.p_right, raw.p_up).E_angle
+    r["rounds"] = st["rounds"]
+    r["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    conn.send(r)
+    conn.close()
+
+
+def baselines(inst: Instance) -> dict[str, Any]:
+    """Greedy, its polish and smooth_complex in a fresh child (its peak memory is theirs)."""
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    p = ctx.Process(target=_baselines_child, args=(inst, child))
+    p.start()
+    child.close()
+    out = parent.recv()
+    p.join()
+    return out
+
+
+def main() -> int:
+    """Run both parts; print (and optionally write) the Markdown tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256, 512])
+    ap.add_argument("--pyomo-up-to", type=int, default=128)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-sketches", action="store_true")
+    ap.add_argument("--out")
+    args = ap.parse_args()
+    insts = [generate("mixed", n, seed=1) for n in args.sizes]
+    rows1 = ["| grid | free pixels | Pyomo build+write (s) | arrays build+write (s) | ratio | "
+             "Pyomo .mps (MB) | arrays .mps (MB) |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for inst in insts:
+        b = builders(inst, args.repeats, inst.width <= args.pyomo_up_to)
+        ratio = b["pyomo_s"] / b["arrays_s"] if "pyomo_s" in b else None
+        rows1.append(f"| {inst.name} | {inst.n_free} | {b.get('pyomo_s', float('nan')):.2f} | "
+                     f"{b['arrays_s']:.3f} | {'-' if ratio is None else f'{ratio:.1f}'} | "
+                     f"{b.get('pyomo_mb', float('nan')):.1f} | {b['arrays_mb']:.1f} |")
+        print(rows1[-1], file=sys.stderr, flush=True)
+    sk: list[Instance] = []
+    if not args.no_sketches:
+        from bendbench.instances.sketch import (
+            import_sketch,
+            layer_files,
+            layer_name,
+            list_layers,
+            sketches_dir,
+        )
+
+        root = sketches_dir()
+        if root is not None:
+            sk = [import_sketch(*layer_files(root, ref), 1, layer_name(ref))
+                  for ref in list_layers(root)]
+    rows2 = ["| instance | free pixels | greedy (s) | rounds | polish (s) | converged | "
+             "greedy E_angle | smooth_complex (s) | smooth_complex E_angle | peak MiB |",
+             "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for inst in insts + sk:
+        reps = 1 if inst.n_free > 20000 else args.repeats
+        runs = [baselines(inst) for _ in range(reps)]
+        med = {k: statistics.median(r[k] for r in runs) for k in
+               ("greedy_s", "polish_s", "smooth_s", "peak_mib")}
+        r = runs[0]
+        rows2.append(f"| {inst.name} | {inst.n_free} | {med['greedy_s']:.2f} | {r['rounds']} | "
+                     f"{med['polish_s']:.2f} | {r['polish_converged']} | {r['greedy_E']:.4g} | "
+                     f"{med['smooth_s']:.2f} | {r['smooth_E']:.4g} | {med['peak_mib']:.0f} |")
+        print(rows2[-1], file=sys.stderr, flush=True)
+    cmd = " ".join(["python benchmarks/scale.py", *sys.argv[1:]])
+    text = "\n".join([
+        "# Scale: model building, baselines and polish at real size", "",
+        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}. Part 1: `milp` (hull, tight jumps) built and written as "
+        ".mps, median seconds over the repeats; ratio = Pyomo / arrays in the same run. Part 2: "
+        "one child process per run runs greedy, the polish of its jumps and smooth_complex; "
+        "medians over the repeats (one run above 20000 pixels); peak MiB is that child's "
+        "maximum resident memory.", "", "## Building and writing the MILP", "", *rows1, "",
+        "## Baselines and polish", "", *rows2, ""])
+    print(text)
+    if args.out:
+        write_text(args.out, text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

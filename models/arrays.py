@@ -1,0 +1,413 @@
+"""The vectorised builder: ``milp``, ``miqp_exact`` and ``qp_polish`` straight from the
+instance arrays to sparse matrices, then to highspy (``passModel``) and .mps / .lp files.
+
+Same models as the Pyomo modules (same variables, constraints and objective, checked by
+``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a
+fraction of a second where Pyomo takes minutes. Pyomo stays the reference and the only path to
+.nl.
+
+Column layout (blocks, in this order; absent blocks are empty):
+
+    alpha[n] beta[n] p1[m] p2[m] s[m] z[m] t[m] q[S] y[S] gamma[S] psi[n]
+
+with n free pixels in row-major order (y, then x), m edges (right edges row-major, then up
+edges, as :func:`bendbench.polish.edge_lists`), S stroke pixels in the instance's order. Rows are
+``lo <= A x <= hi``; the objective is ``0.5 x'Qx + c'x + offset`` (HiGHS's convention), Q
+symmetric.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from bendbench.energy import best_stroke_choice, second_theta
+from bendbench.errors import FormatError
+from bendbench.instance import Instance
+from bendbench.jsonio import atomic_write_with, write_json
+from bendbench.polish import edge_lists, pixel_index, polish_system
+from bendbench.solution import Solution
+
+from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES, resolve_choices
+
+PI = math.pi
+FORMULATIONS = ("milp", "miqp_exact", "qp_polish")
+#: Options each formulation takes here (as its Pyomo module).
+OPTIONS = {"milp": {"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
+           "miqp_exact": {"mccormick": MCCORMICK_HULL, "jump_bounds": JUMP_BOUNDS,
+                          "strokes": STROKES},
+           "qp_polish": {"strokes": STROKES}}
+BLOCK_ORDER = ("alpha", "beta", "p1", "p2", "s", "z", "t", "q", "y", "gamma", "psi")
+INTEGER_KINDS = {"p1": "binary", "q": "binary", "p2": "integer"}
+
+
+@dataclass
+class ArrayModel:
+    """A model as arrays: columns in blocks, rows lo <= A x <= hi, objective 0.5 x'Qx + c'x +
+    offset.
+
+    Attributes:
+        formulation, options, instance: what it models.
+        blocks: kind -> (first column, count); kinds of BLOCK_ORDER.
+        lb, ub: (N,) column bounds (+-inf for free).
+        integer: (N,) bool, integrality.
+        c: (N,) linear objective; Q: (N, N) symmetric CSR; offset: constant.
+        A: (M, N) CSR; lo, hi: (M,) row bounds; row_blocks: constraint name -> (first, count).
+    """
+
+    formulation: str
+    options: dict[str, Any]
+    instance: str
+    blocks: dict[str, tuple[int, int]]
+    lb: np.ndarray
+    ub: np.ndarray
+    integer: np.ndarray
+    c: np.ndarray
+    Q: sp.csr_matrix
+    offset: float
+    A: sp.csr_matrix
+    lo: np.ndarray
+    hi: np.ndarray
+    row_blocks: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    @property
+    def n_cols(self) -> int:
+        """Number of columns."""
+        return int(self.lb.size)
+
+    def objective(self, x: np.ndarray) -> float:
+        """0.5 x'Qx + c'x + offset at the (N,) point x."""
+        return float(0.5 * x @ (self.Q @ x) + self.c @ x + self.offset)
+
+    def stats(self) -> dict[str, int]:
+        """Counts as :func:`bendbench.models.common.model_stats` gives for the Pyomo model."""
+        binary = sum(self.blocks.get(k, (0, 0))[1] for k, v in INTEGER_KINDS.items()
+                     if v == "binary")
+        integer = self.blocks.get("p2", (0, 0))[1]
+        A = self.A.tocsr()
+        A.eliminate_zeros()
+        qc = self.Q.tocoo()
+        used = np.zeros(self.n_cols, bool)
+        used[qc.row[qc.data != 0]] = True
+        used[np.flatnonzero(self.c)] = True
+        return {"continuous": self.n_cols - binary - integer, "binary": binary,
+                "integer": integer, "constraints": int(A.shape[0]), "nonzeros": int(A.nnz),
+                "objective_vars": int(used.sum())}
+
+    def column_map(self, inst: Instance, file_name: str, file_format: str) -> dict[str, Any]:
+        """The ``bendbench.colmap/1`` of a file written from this model, in block form."""
+        return {"format": COLMAP_FORMAT, "file": file_name, "file_format": file_format,
+                "instance": inst.name, "formulation": self.formulation,
+                "options": self.options, "width": inst.width, "height": inst.height,
+                "order": "file column order",
+                "blocks": [{"kind": k, "first": f, "count": n,
+                            "over": "pixels" if k in ("alpha", "beta", "psi") else
+                            "strokes" if k in ("q", "y", "gamma") else "edges"}
+                           for k, (f, n) in self.blocks.items()]}
+
+
+def point_from_blocks(inst: Instance, model: ArrayModel, x: np.ndarray,
+                      fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """alpha, beta (H, W) and the (unrounded) jumps p1 + 2 p2 from a column vector x."""
+    H, W = inst.height, inst.width
+    n = inst.n_free
+    f, _ = model.blocks["alpha"]
+    alpha = np.full((H, W), np.nan)
+    beta = np.full((H, W), np.nan)
+    alpha[inst.mask] = x[f:f + n]
+    fb, _ = model.blocks["beta"]
+    beta[inst.mask] = x[fb:fb + n]
+    if fixed_jumps is not None:
+        return alpha, beta, *(np.asarray(a, dtype=float) for a in fixed_jumps)
+    f1, m = model.blocks["p1"]
+    f2, _ = model.blocks["p2"]
+    p = x[f1:f1 + m] + 2 * x[f2:f2 + m]
+    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    pr[ey, ex] = p[:ey.size]
+    pu[fy, fx] = p[ey.size:]
+    return alpha, beta, pr, pu
+
+
+def tight_point(inst: Instance, model: ArrayModel, alpha: np.ndarray, beta: np.ndarray,
+                p_right: np.ndarray, p_up: np.ndarray) -> np.ndarray:
+    """The (N,) column vector of the point (alpha, beta (H, W), integer jumps) with every
+    auxiliary at its tight value, as :func:`bendbench.models.common.set_point` sets it: p1 = p
+    mod 2, p2 = (p - p1) / 2, z = p1 beta_i, s, t, gamma, psi the absolute residuals, q the
+    better stroke direction and y = q beta."""
+    a = np.asarray(alpha, dtype=float)[inst.mask]
+    b = np.asarray(beta, dtype=float)[inst.mask]
+    i, j, p = edge_lists(inst, p_right, p_up)
+    x = np.zeros(model.n_cols)
+
+    def put(kind: str, v: np.ndarray) -> None:
+        if kind in model.blocks:
+            f, k = model.blocks[kind]
+            x[f:f + k] = v
+
+    put("alpha", a)
+    put("beta", b)
+    p1 = np.mod(p, 2)
+    put("p1", p1)
+    put("p2", (p - p1) // 2)
+    put("z", p1 * b[i])
+    put("s", np.abs(a[i] - a[j] + PI / 2 * p))
+    put("t", np.abs((1 - 2 * p1) * b[i] - b[j]))
+    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    r = a[sc] + b[sc] - inst.theta
+    if "q" in model.blocks:
+        q = best_stroke_choice(inst, np.where(inst.mask, alpha, 0.0), np.where(inst.mask, beta,
+                                                                                0.0))
+        put("q", q)
+        put("y", q * b[sc])
+        r = r + (PI / 2 - (second_theta(inst.theta) - inst.theta)) * q - 2 * q * b[sc]
+    put("gamma", np.abs(r))
+    put("psi", np.abs(b))
+    return x
+
+
+class _Layout:
+    """Column blocks assigned in BLOCK_ORDER."""
+
+    def __init__(self, sizes: dict[str, int]) -> None:
+        self.blocks: dict[str, tuple[int, int]] = {}
+        k = 0
+        for kind in BLOCK_ORDER:
+            if sizes.get(kind):
+                self.blocks[kind] = (k, sizes[kind])
+                k += sizes[kind]
+        self.N = k
+
+    def col(self, kind: str, idx: np.ndarray | None = None) -> np.ndarray:
+        f, n = self.blocks[kind]
+        return f + (np.arange(n) if idx is None else np.asarray(idx))
+
+
+class _Rows:
+    """Rows lo <= sum_k coef_k x[col_k] <= hi, appended a block at a time."""
+
+    def __init__(self, N: int) -> None:
+        self.N = N
+        self.r: list[np.ndarray] = []
+        self.c: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.lo: list[np.ndarray] = []
+        self.hi: list[np.ndarray] = []
+        self.count = 0
+        self.blocks: dict[str, tuple[int, int]] = {}
+
+    def add(self, name: str, terms: list[tuple[np.ndarray, np.ndarray | float]],
+            lo: np.ndarray | float, hi: np.ndarray | float, k: int) -> None:
+        """k rows; each term (columns (k,), coefficients) adds coef * x[col] to its row."""
+        rows = self.count + np.arange(k)
+        for cols, coef in terms:
+            self.r.append(rows)
+            self.c.append(np.asarray(cols))
+            self.v.append(np.broadcast_to(np.asarray(coef, dtype=float), (k,)))
+        self.lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (k,)))
+        self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (k,)))
+        self.blocks[name] = (self.count, k)
+        self.count += k
+
+    def matrix(self) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+        if not self.r:
+            return sp.csr_matrix((0, self.N)), np.zeros(0), np.zeros(0)
+        A = sp.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r),
+                                                    np.concatenate(self.c))),
+                          shape=(self.count, self.N))
+        A.sum_duplicates()
+        return A, np.concatenate(self.lo), np.concatenate(self.hi)
+
+
+def build(inst: Instance, formulation: str, solution: Solution | None = None,
+          **options: Any) -> ArrayModel:
+    """The array model of ``formulation`` (``milp``, ``miqp_exact`` or ``qp_polish``) on
+    ``inst``; ``qp_polish`` takes its jumps from ``solution`` (all 0 without one)."""
+    if formulation not in FORMULATIONS:
+        raise FormatError(f"the vectorised builder has {', '.join(FORMULATIONS)}, not "
+                          f"{formulation!r}", "--formulation")
+    o = resolve_choices(OPTIONS[formulation], options, f"formulation {formulation}")
+    if formulation == "qp_polish":
+        return _qp_polish(inst, solution, o)
+    n, S = inst.n_free, inst.n_strokes
+    i, j, _ = edge_lists(inst, np.zeros((inst.height, inst.width - 1), int),
+                         np.zeros((inst.height - 1, inst.width), int))
+    m = i.size
+    either = o["strokes"] == "either"
+    l1 = formulation == "milp"
+    L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
+                 "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
+                 "gamma": S if l1 else 0, "psi": n if l1 else 0})
+    N = L.N
+    lb, ub = np.full(N, -np.inf), np.full(N, np.inf)
+    integer = np.zeros(N, bool)
+    a_, b_ = L.col("alpha"), L.col("beta")
+    lb[a_], ub[a_] = 0.0, PI / 2
+    lb[b_], ub[b_] = -PI / 4, PI / 4
+    p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
+    lb[p1], ub[p1] = 0.0, 1.0
+    integer[p1] = integer[p2] = True
+    if o["jump_bounds"] == "tight":
+        lb[p2], ub[p2] = -1.0, 0.0
+    rows = _Rows(N)
+    inf = np.inf
+    if o["jump_bounds"] == "tight":
+        rows.add("jump_tight", [(p1, 1.0), (p2, 1.0)], 0.0, inf, m)
+    ai, aj, bi, bj = a_[i], a_[j], b_[i], b_[j]
+    # alpha residual r_a = a_i - a_j + pi/2 p1 + pi p2 ; beta residual r_b = b_i - 2 z - b_j
+    ra = [(ai, 1.0), (aj, -1.0), (p1, PI / 2), (p2, PI)]
+    rb = [(bi, 1.0), (z, -2.0), (bj, -1.0)]
+    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    theta = inst.theta
+    rs = [(a_[sc], 1.0), (b_[sc], 1.0)]
+    if either:
+        q, y = L.col("q"), L.col("y")
+        lb[q], ub[q] = 0.0, 1.0
+        integer[q] = True
+        rs += [(q, PI / 2 - (second_theta(theta) - theta)), (y, -2.0)]
+    if l1:
+        s, t = L.col("s"), L.col("t")
+        rows.add("c14", [(s, 1.0)] + [(c, -v) for c, v in ra], 0.0, inf, m)
+        rows.add("c15", [(s, 1.0)] + ra, 0.0, inf, m)
+    hull = o["mccormick"] == "hull"
+    if hull:
+        rows.add("mc26", [(z, 1.0), (p1, PI / 4)], 0.0, inf, m)
+    else:
+        rows.add("mc26", [(z, 1.0)], -PI / 4, inf, m)
+    rows.add("mc27", [(z, 1.0), (bi, -1.0), (p1, PI / 4)], -inf, PI / 4, m)
+    rows.add("mc28", [(z, 1.0), (p1, -PI / 4)], -inf, 0.0, m)
+    rows.add("mc29", [(z, 1.0), (bi, -1.0), (p1, -PI / 4)], -PI / 4, inf, m)
+    if l1:
+        rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
+        rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
+    if either:
+        bs = b_[sc]
+        rows.add("mq26", [(y, 1.0), (q, PI / 4)], 0.0, inf, S)
+        rows.add("mq27", [(y, 1.0), (bs, -1.0), (q, PI / 4)], -inf, PI / 4, S)
+        rows.add("mq28", [(y, 1.0), (q, -PI / 4)], -inf, 0.0, S)
+        rows.add("mq29", [(y, 1.0), (bs, -1.0), (q, -PI / 4)], -PI / 4, inf, S)
+    c = np.zeros(N)
+    offset = 0.0
+    if l1:
+        gamma, psi = L.col("gamma"), L.col("psi")
+        # gamma >= +-(r_s - theta): gamma - r_s >= -theta, gamma + r_s >= theta
+        rows.add("c22", [(gamma, 1.0)] + [(cc, -np.asarray(v)) for cc, v in rs], -theta, inf, S)
+        rows.add("c23", [(gamma, 1.0)] + rs, theta, inf, S)
+        rows.add("c24", [(psi, 1.0), (b_, -1.0)], 0.0, inf, n)
+        rows.add("c25", [(psi, 1.0), (b_, 1.0)], 0.0, inf, n)
+        c[L.col("s")] = 2.0
+        c[L.col("t")] = 2.0
+        c[gamma] = inst.weight
+        c[psi] = inst.w_beta
+        Q = sp.csr_matrix((N, N))
+    else:
+        # squares: 2 r_a^2 + 2 r_b^2 per edge, w (r_s - theta)^2 per stroke, w_beta b^2
+        R = _Rows(N)
+        R.add("alpha", [(cc, math.sqrt(2) * v) for cc, v in ra], 0.0, 0.0, m)
+        R.add("beta", [(cc, math.sqrt(2) * v) for cc, v in rb], 0.0, 0.0, m)
+        sw = np.sqrt(inst.weight)
+        R.add("strokes", [(cc, sw * v) for cc, v in rs], sw * theta, sw * theta, S)
+        R.add("w_beta", [(b_, math.sqrt(inst.w_beta))], 0.0, 0.0, n)
+        Rm, r, _ = R.matrix()
+        Q = (2.0 * (Rm.T @ Rm)).tocsr()
+        c = -2.0 * (Rm.T @ r)
+        offset = float(r @ r)
+    A, lo, hi = rows.matrix()
+    return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
+                      lo, hi, rows.blocks)
+
+
+def _qp_polish(inst: Instance, solution: Solution | None, o: dict[str, Any]) -> ArrayModel:
+    H, W = inst.height, inst.width
+    if solution is None:
+        pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
+        q = None
+    else:
+        if solution.instance != inst.name:
+            raise FormatError(f"solution is for {solution.instance!r}, not {inst.name!r}",
+                              "--solution")
+        pr, pu = solution.p_right, solution.p_up
+        q = (best_stroke_choice(inst, np.where(inst.mask, solution.alpha, 0.0),
+                                np.where(inst.mask, solution.beta, 0.0))
+             if o["strokes"] == "either" else None)
+    Am, b = polish_system(inst, pr, pu, q)
+    n = inst.n_free
+    L = _Layout({"alpha": n, "beta": n})
+    lb = np.concatenate([np.zeros(n), np.full(n, -PI / 4)])
+    ub = np.concatenate([np.full(n, PI / 2), np.full(n, PI / 4)])
+    Q = (2.0 * (Am.T @ Am)).tocsr()
+    c = -2.0 * (Am.T @ b)
+    return ArrayModel("qp_polish", o, inst.name, L.blocks, lb, ub, np.zeros(2 * n, bool), c, Q,
+                      float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {})
+
+
+# ---- to HiGHS and to files -------------------------------------------------------------------
+def to_highs(model: ArrayModel) -> Any:
+    """A ``highspy.Highs`` holding the model (passModel, then passHessian for a quadratic
+    objective), output off."""
+    import highspy
+
+    from bendbench.runners.base import silent_stdout
+
+    with silent_stdout():
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    lp = highspy.HighsLp()
+    N = model.n_cols
+    lp.num_col_ = N
+    lp.num_row_ = int(model.A.shape[0])
+    lp.col_cost_ = model.c
+    lp.col_lower_ = model.lb
+    lp.col_upper_ = model.ub
+    lp.row_lower_ = model.lo
+    lp.row_upper_ = model.hi
+    lp.offset_ = model.offset
+    Acsc = model.A.tocsc()
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = Acsc.indptr
+    lp.a_matrix_.index_ = Acsc.indices
+    lp.a_matrix_.value_ = Acsc.data
+    if model.integer.any():
+        lp.integrality_ = [highspy.HighsVarType.kInteger if v else highspy.HighsVarType.kContinuous
+                           for v in model.integer.tolist()]
+    if h.passModel(lp) != highspy.HighsStatus.kOk:
+        raise FormatError("HiGHS refused the array model", "passModel")
+    if model.Q.nnz:
+        low = sp.tril(model.Q, format="csc")  # HiGHS: lower triangle, column-wise
+        low.sort_indices()
+        st = h.passHessian(N, int(low.nnz), highspy.HessianFormat.kTriangular,
+                           low.indptr.astype(np.int32), low.indices.astype(np.int32),
+                           low.data)
+        if st != highspy.HighsStatus.kOk:
+            raise FormatError("HiGHS refused the Hessian", "passHessian")
+    return h
+
+
+def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str]
+          ) -> dict[str, Any]:
+    """Write the model as .mps or .lp with HiGHS's writer (atomically) and its column map
+    (``PATH.map.json``, block form, "file column order"); return the map."""
+    if fmt not in ("mps", "lp"):
+        raise FormatError(f"the vectorised builder writes mps or lp, not {fmt!r}", "--format")
+    h = to_highs(model)
+    target = Path(path)
+
+    def go(tmp: str) -> None:
+        import highspy
+
+        # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
+        if h.writeModel(tmp) == highspy.HighsStatus.kError:
+            raise FormatError(f"HiGHS could not write {target.name}", "--output")
+
+    atomic_write_with(target, go)
+    colmap = model.column_map(inst, target.name, fmt)
+    write_json(f"{target}.map.json", colmap)
+    return colmap

@@ -43,8 +43,12 @@ SUITE_FORMAT = "bendbench.suite/1"
 BEST_FORMAT = "bendbench.best/1"
 SUITES_DIR = Path(_instances.__file__).resolve().parent / "suites"
 REPO = Path(__file__).resolve().parents[1]
-#: Statuses whose point was verified and polished (its energies can enter a table).
+#: Statuses whose solver claims were checked and held: their points and bounds count.
 VERIFIED = ("optimal", "feasible")
+#: Statuses with a point checked (box, integrality) and re-scored by the energy code: their
+#: energies count (a solver whose objective disagreed with its point's energy still returned a
+#: valid point; only its claims, the bound included, are set aside).
+POINTS = ("optimal", "feasible", "objective_mismatch")
 
 
 @dataclass(frozen=True)
@@ -479,7 +483,7 @@ def update_best(path: Path, recs: list[dict[str, Any]]) -> dict[str, Any]:
             best = old
     table = best["instances"]
     for r in recs:
-        if r.get("status") not in VERIFIED or r.get("E_angle") is None:
+        if r.get("status") not in POINTS or r.get("E_angle") is None:
             continue
         entry = table.setdefault(r["instance"], {"free_pixels": r.get("free_pixels")})
         ref = {"run_id": r.get("run_id"), "cell": r["cell"], "method": r.get("method"),
@@ -487,7 +491,8 @@ def update_best(path: Path, recs: list[dict[str, Any]]) -> dict[str, Any]:
         if entry.get("E_angle") is None or r["E_angle"] < entry["E_angle"]:
             entry["E_angle"] = r["E_angle"]
             entry["found_by"] = ref
-        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None:
+        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None \
+                and r.get("status") in VERIFIED:
             b = float(r["bound"])
             if entry.get("bound") is None or b > entry["bound"]:
                 entry["bound"] = b
@@ -591,7 +596,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
         st = rec.get("status")
         if st == "skipped":
             summary.skipped += 1
-        elif st in VERIFIED:
+        elif st in POINTS:
             summary.done += 1
         else:
             summary.failed += 1
@@ -628,7 +633,7 @@ def _progress_bar(total: int, already: int, quiet: bool) -> Callable[..., Any]:
                     running.remove(label)
                 if what.get("status") == "skipped":
                     counts["skipped"] += 1
-                elif what.get("status") not in VERIFIED:
+                elif what.get("status") not in POINTS:
                     counts["failed"] += 1
                 bar.update(1)
             elif event == "close":

@@ -2,10 +2,12 @@
 
 Definitions (also printed at the head of ``summary.md``):
 
-- A cell's E_angle is the polished E_angle of its verified point (status optimal or feasible).
+- A cell's E_angle is the polished E_angle of its checked point (status optimal, feasible, or
+  objective_mismatch: the point is valid, the solver's objective disagreed with its energy, so
+  its bound is not used).
 - best known (per instance): the least such E_angle over every record read and the best-known
   file; best bound: the greatest bound on min E_angle proven by a global solver on an exact
-  formulation.
+  formulation, from a record whose claims held (optimal or feasible).
 - gap to best = (E - best) / max(|best|, 1e-6); bound gap = (best - bound) / max(|best|, 1e-6).
 - A method *solves* an instance when its E_angle is within 1e-4 of the best known in that
   measure (gap to best <= 1e-4).
@@ -27,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .bench import VERIFIED, all_records, record_files, update_best
+from .bench import POINTS, VERIFIED, all_records, record_files, update_best
 from .jsonio import atomic_write_with, load_json, write_text
 
 SHIFT_S = 10.0
@@ -96,18 +98,19 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
     for name, b in ((best or {}).get("instances") or {}).items():
         best_map[name] = {"E_angle": b.get("E_angle"), "bound": b.get("bound")}
     for r in records:
-        if r.get("status") in VERIFIED and r.get("E_angle") is not None:
+        if r.get("status") in POINTS and r.get("E_angle") is not None:
             b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
             if b["E_angle"] is None or r["E_angle"] < b["E_angle"]:
                 b["E_angle"] = r["E_angle"]
-        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None:
+        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None \
+                and r.get("status") in VERIFIED:
             b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
             if b["bound"] is None or r["bound"] > b["bound"]:
                 b["bound"] = r["bound"]
     rows = []
     for r in latest_cells(records):
         b = best_map.get(r["instance"], {})
-        ok = r.get("status") in VERIFIED
+        ok = r.get("status") in POINTS
         e = r.get("E_angle") if ok else None
         g = gap(e, b.get("E_angle"))
         rows.append({
@@ -139,9 +142,10 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
         per.append({
             "method": method, "cells": len(g), "ran": len(ran),
             "skipped": int((g["status"] == "skipped").sum()),
-            "verified": int(ran["status"].isin(VERIFIED).sum()),
+            "verified": int(ran["status"].isin(POINTS).sum()),
             "optimal": int((ran["status"] == "optimal").sum()),
-            "failed": int((~ran["status"].isin(VERIFIED)).sum()),
+            "mismatch": int((ran["status"] == "objective_mismatch").sum()),
+            "failed": int((~ran["status"].isin(POINTS)).sum()),
             "solved": int(ran["solved"].sum()),
             "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
                                            if not math.isnan(t)]),
@@ -173,7 +177,7 @@ def profile_matrices(cells_df: Any) -> tuple[list[str], list[str], np.ndarray, n
     for a, inst in enumerate(insts):
         for b, m in enumerate(methods):
             r = idx.loc[(inst, m)]
-            if r["status"] in VERIFIED and r["E_angle"] is not None:
+            if r["status"] in POINTS and r["E_angle"] is not None:
                 E[a, b] = float(r["E_angle"]) + ENERGY_EPS
                 if r["solved"]:
                     T[a, b] = max(float(r["total_s"] or 0.0), 1e-3)
@@ -232,7 +236,7 @@ def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = cells_df[cells_df["status"].isin(VERIFIED)]
+    ok = cells_df[cells_df["status"].isin(POINTS)]
     if ok.empty:
         return []
     paths = []
@@ -273,7 +277,7 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
     paths: list[Path] = []
     by_inst: dict[str, list[dict[str, Any]]] = {}
     for r in records:
-        if str(r.get("source", "")).startswith("sketch:") and r.get("status") in VERIFIED \
+        if str(r.get("source", "")).startswith("sketch:") and r.get("status") in POINTS \
                 and r.get("solution_file"):
             by_inst.setdefault(r["instance"], []).append(r)
     if root is None:
@@ -355,7 +359,8 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         lines += ["## Methods", ""]
         lines += _md_table(methods_df, [
             ("method", "method"), ("cells", "cells"), ("ran", "ran"), ("skipped", "skipped"),
-            ("verified", "verified"), ("optimal (proven)", "optimal"), ("failed", "failed"),
+            ("with a point", "verified"), ("optimal (proven)", "optimal"),
+            ("objective mismatch", "mismatch"), ("failed", "failed"),
             ("solved (gap <= 1e-4)", "solved"), ("SGM time (s)", "sgm_time_s"),
             ("median gap", "median_gap_to_best")])
         skipped = cells_df[cells_df["status"] == "skipped"]

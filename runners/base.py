@@ -103,6 +103,14 @@ class RawResult:
     start_objective: float | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def gap(self) -> float | None:
+        """The solver's relative gap (objective - bound) / max(|objective|, 1e-10), None
+        without both."""
+        if self.objective is None or self.bound is None:
+            return None
+        return (self.objective - self.bound) / max(abs(self.objective), 1e-10)
+
 
 @dataclass(frozen=True)
 class ModelSize:

@@ -37,6 +37,9 @@ BOX_TOL = 1e-6
 INT_TOL = 1e-5
 OBJ_RTOL = 1e-5
 OBJ_ATOL = 1e-5
+#: Per objective term (edge, stroke and beta terms): a solver's feasibility tolerance (1e-6
+#: by default) lets every auxiliary of an epigraph row sit that far off its tight value.
+OBJ_ATOL_PER_TERM = 1e-6
 #: Extra seconds a runner gets past its time limit before it is killed: 5 s + 10% of the limit.
 GRACE_S, GRACE_FRACTION = 5.0, 0.1
 
@@ -173,12 +176,13 @@ def verify_and_polish(inst: Instance, runner: Runner, req: SolveRequest, raw: Ra
         "solver_version": raw.solver_version, "status": raw.status.value,
         "time_limit": req.time_limit, "threads": req.threads,
         "objective": raw.objective, "objective_energy": key, "bound": raw.bound,
+        "gap": raw.gap,
         "bound_of": bound_meaning(runner, req.formulation, req.options) if raw.bound is not None
         else None,
         "nodes": raw.nodes, "build_s": raw.build_s, "solve_s": raw.solve_s, "polish_s": None,
         "wall_s": wall, "message": raw.message, "start_objective": raw.start_objective,
         "tolerances": {"box": BOX_TOL, "integer": INT_TOL, "objective_rel": OBJ_RTOL,
-                       "objective_abs": OBJ_ATOL},
+                       "objective_abs": _objective_atol(inst)},
         "raw": None, "polished": None, "shear": None, **raw.extra,
     }
     if raw.alpha is None or raw.status in (Status.ERROR, Status.TIME_LIMIT_KILLED):
@@ -193,7 +197,7 @@ def verify_and_polish(inst: Instance, runner: Runner, req: SolveRequest, raw: Ra
     rec["raw"] = e_raw.as_dict()
     if raw.objective is not None and key is not None:
         target = e_raw.as_dict()[key]
-        tol = OBJ_ATOL + OBJ_RTOL * abs(target)
+        tol = _objective_atol(inst) + OBJ_RTOL * abs(target)
         relaxed = req.options.get("mccormick") == "paper"
         # A relaxation (paper McCormick) may report less than the energy, never more.
         bad = raw.objective > target + tol or (not relaxed and raw.objective < target - tol)
@@ -214,6 +218,11 @@ def verify_and_polish(inst: Instance, runner: Runner, req: SolveRequest, raw: Ra
                    extra={"E_angle_raw": e_raw.E_angle, "E_angle": e_pol.E_angle,
                           "options": rec["options"]})
     return RunOutcome(rec, sol)
+
+
+def _objective_atol(inst: Instance) -> float:
+    """Absolute objective tolerance of an instance: OBJ_ATOL + OBJ_ATOL_PER_TERM per term."""
+    return OBJ_ATOL + OBJ_ATOL_PER_TERM * (2 * inst.n_edges + inst.n_strokes + inst.n_free)
 
 
 def _checked_point(inst: Instance, raw: RawResult

@@ -224,3 +224,10 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert b["instances"]["b"]["bound"] == 3.0
     b2 = update_best(best_file, [_rec("b", "C", 3.5, 1.0)])  # merging keeps the old entries
     assert b2["instances"]["b"]["E_angle"] == 3.5 and b2["instances"]["a"]["E_angle"] == 1.0
+    # a solver whose objective disagreed: its checked point counts, its bound does not
+    liar = _rec("a", "L", 0.5, 1.0, "objective_mismatch", "scip", bound=0.9)
+    b3 = update_best(best_file, [liar])
+    assert b3["instances"]["a"]["E_angle"] == 0.5 and b3["instances"]["a"]["bound"] == 0.99995
+    _, m2, best2 = tables(recs + [liar])
+    assert best2["a"] == {"E_angle": 0.5, "bound": 0.99995}
+    assert m2.set_index("method").loc["L", "mismatch"] == 1

@@ -58,6 +58,10 @@ def test_contract_on_a_tiny_instance(solver: str, formulation: str, optimum: obj
     if rec["bound_of"] == "min E_angle":
         assert rec["bound"] <= best + 1e-5
     assert rec["bound"] is None or rec["bound"] <= rec["objective"] + 1e-6
+    if rec["bound"] is not None:  # optimal to the requested gap (1e-4), up to tolerances
+        assert rec["gap"] == pytest.approx((rec["objective"] - rec["bound"])
+                                           / max(abs(rec["objective"]), 1e-10))
+        assert rec["objective"] - rec["bound"] <= 1e-4 * abs(rec["objective"]) + 1e-5
     assert rec["build_s"] > 0 and rec["solve_s"] >= 0 and rec["polish_s"] >= 0
 
 

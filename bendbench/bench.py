@@ -534,13 +534,14 @@ def latest_run(out_dir: Path, suite: str) -> Path | None:
 def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
               solvers: list[str] | None = None, formulations: list[str] | None = None,
               time_limit: float | None = None, resume: bool = False, quiet: bool = False,
-              progress: Callable[..., Any] | None = None) -> RunSummary:
+              progress: Callable[..., Any] | None = None, command: str | None = None
+              ) -> RunSummary:
     """Run the missing cells of ``suite`` with ``jobs`` cells at a time; return a summary.
 
     Each cell runs through :func:`bendbench.runners.run.run` (a child process with limits,
     verification and polish); its record, flattened (:func:`flat_record`), is appended to the
     run's file as soon as it finishes, and its verified solution is written under
-    ``OUT/solutions/RUNID/``.
+    ``OUT/solutions/RUNID/``. ``command`` (the command line) is stored in every record.
     """
     from .runners.run import run
 
@@ -585,6 +586,8 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
                    "formulation": cell.method.formulation, "options": cell.method.options}
             return flat_record(rec, cell, suite, run_id, inst)
         rec = flat_record(res.record, cell, suite, run_id, inst)
+        if command:
+            rec["command"] = command
         if res.solution is not None:
             p = sol_dir / f"{cell.digest}.json"
             res.solution.write(p, inst)

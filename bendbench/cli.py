@@ -213,12 +213,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .report import methods_text, report
 
     suite = load_suite(args.suite)
+    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
                   formulations=args.formulations, time_limit=args.time_limit,
-                  resume=args.resume, quiet=args.quiet)
+                  resume=args.resume, quiet=args.quiet, command=cmd)
     print(f"{suite.name}: {s.to_run} cell(s) run ({s.done} verified, {s.skipped} skipped, "
           f"{s.failed} failed), {s.resumed} already done; records {s.records_path}")
-    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
     written = report(args.out, command=cmd, plots=not args.no_plots)
     print(methods_text(args.out))
     print(f"report: {written['summary.md']}")

@@ -14,7 +14,8 @@ Definitions (also printed at the head of ``summary.md``):
 - Time of a cell: build + solve + polish seconds. Shifted geometric mean of time (shift 10 s, as
   Mittelmann's benchmarks): exp(mean(log(t + 10))) - 10, over the instances the method ran, a
   cell that ended without a proof of optimality (solvers) or failed counted at the time limit.
-- Performance profiles (Dolan and More 2002) over the instances every plotted method ran:
+- Performance profiles (Dolan and More 2002) over the instances every plotted method ran (the
+  methods that ran at least half as many instances as the widest one):
   rho_s(tau) = share of instances with r_ps <= tau, r_ps = t_ps / min_s t_ps (time; a cell that
   does not solve the instance counts as a failure, r = inf) and r_ps = (E_ps + 1e-6) / (min_s
   E_ps + 1e-6) (energy; a cell without a verified point is a failure).
@@ -160,11 +161,14 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
 # ---- plots ------------------------------------------------------------------------------------
 def profile_matrices(cells_df: Any) -> tuple[list[str], list[str], np.ndarray, np.ndarray]:
     """(methods, instances, time ratios, energy ratios) over the instances every kept method
-    ran; methods that ran the fewest instances are dropped while fewer than 3 instances are
-    common (and more than 2 methods remain)."""
+    ran. Kept: the methods that ran at least half as many instances as the widest one (size
+    caps leave the others out); then, while fewer than 3 instances are common and more than 2
+    methods remain, the method with the fewest instances is dropped."""
     ran = cells_df[cells_df["status"] != "skipped"]
     by_method = {m: set(g["instance"]) for m, g in ran.groupby("method")}
-    methods = sorted(by_method, key=lambda m: (-len(by_method[m]), m))
+    widest = max((len(v) for v in by_method.values()), default=0)
+    methods = sorted((m for m in by_method if 2 * len(by_method[m]) >= widest),
+                     key=lambda m: (-len(by_method[m]), m))
     while True:
         common = set.intersection(*(by_method[m] for m in methods)) if methods else set()
         if len(common) >= 3 or len(methods) <= 2:
@@ -340,6 +344,11 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     lines = ["# Benchmark summary", ""]
     if command:
         lines += [f"Made by `{command}`.", ""]
+    made_by = sorted({str(r["command"]) for r in records if r.get("command")})
+    suites = sorted({str(r.get("suite")) for r in records})
+    lines += [f"Records of suite(s) {', '.join(suites) or '-'}"
+              + (f", made by {', '.join(f'`{c}`' for c in made_by)}" if made_by else "")
+              + ".", ""]
     runs = sorted({str(r.get("run_id")) for r in records})
     commits = sorted({str(r.get("git_commit")) for r in records})
     mach = records[0].get("machine", {}) if records else {}

@@ -174,8 +174,7 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: i
     (no difference of two large function values, whose round-off would stall the search near
     the optimum). Stops when the
     projected gradient's infinity norm is <= tol, or when an iteration no longer moves x.
-    ``cg_max_iter`` caps each CG phase (a warm-started caller that needs only a local update
-    of the previous solution passes a small cap).
+    ``cg_max_iter`` caps each CG phase.
     """
     from scipy.sparse.linalg import LinearOperator, cg
 

@@ -51,6 +51,9 @@ HALF_PI = math.pi / 2
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
 #: Radius (pixels) of the local re-solve after each round.
 GREEDY_RADIUS = 16
+#: CG iterations per GPCG phase of a local re-solve (smaller caps tried were faster but
+#: changed the rounding order, for worse on some instances).
+GREEDY_LOCAL_CG = 200
 GREEDY_CG_ITER = 200
 
 
@@ -222,7 +225,8 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
         pix = np.flatnonzero(near)
         idx = np.concatenate([pix, n + pix, 2 * n + touching])
         local_vars += idx.size
-        xs, _, _ = _gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER)
+        xs, _, _ = _gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER,
+                         GREEDY_LOCAL_CG)
         x[idx] = xs
     alpha, beta = unpack(inst, x[:2 * n])
     ey, ex = np.nonzero(inst.right_edges)

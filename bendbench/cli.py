@@ -86,6 +86,39 @@ def cmd_library(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, object],
+                   sol: object) -> int:
+    """``export --builder arrays``: the vectorised builder and HiGHS's writer."""
+    import time
+
+    from .models.arrays import build, write
+
+    if args.format == "nl":
+        raise FormatError("the vectorised builder writes mps or lp; .nl comes from Pyomo",
+                          "--format")
+    if sol is not None and args.formulation != "qp_polish":
+        raise FormatError("only qp_polish takes a solution", "--solution")
+    t = time.perf_counter()
+    kw = {"solution": sol} if sol is not None else {}
+    model = build(inst, args.formulation, **kw, **options)  # type: ignore[arg-type]
+    build_s = time.perf_counter() - t
+    t = time.perf_counter()
+    write(model, inst, args.format, args.output)  # type: ignore[arg-type]
+    write_s = time.perf_counter() - t
+    print(f"{args.output}: {model.formulation} {model.options} as .{args.format} (vectorised "
+          f"builder), {model.n_cols} columns; map in {args.output}.map.json")
+    if args.stats:
+        st = model.stats()
+        print(f"variables    {st['continuous'] + st['binary'] + st['integer']} "
+              f"(continuous {st['continuous']}, binary {st['binary']}, "
+              f"integer {st['integer']})")
+        print(f"constraints  {st['constraints']}")
+        print(f"nonzeros     {st['nonzeros']} (objective: {st['objective_vars']} variables)")
+        print(f"build_s      {build_s:.3f}")
+        print(f"write_s      {write_s:.3f}")
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a formulation of an instance to a model file and its column map."""
     from .instance import read_instance
@@ -98,6 +131,8 @@ def cmd_export(args: argparse.Namespace) -> int:
                                  ("strokes", args.strokes),
                                  ("fully_l1", True if args.fully_l1 else None)) if v is not None}
     sol = read_solution(args.solution, inst) if args.solution else None
+    if args.builder == "arrays":
+        return _export_arrays(args, inst, options, sol)
     out = export(inst, args.formulation, args.format, args.output, options, sol,
                  stats=args.stats)
     print(f"{args.output}: {out['formulation']} {out['options']} as .{out['format']}, "
@@ -292,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="minlp_l1 only: 1-norm strokes and beta terms too, (18)-(25)")
     x.add_argument("--solution", help="qp_polish only: take the jumps from this solution")
     x.add_argument("--format", required=True, choices=["nl", "mps", "lp"])
+    x.add_argument("--builder", choices=["pyomo", "arrays"], default="pyomo",
+                   help="arrays: the vectorised builder (milp, miqp_exact, qp_polish; mps, lp)")
     x.add_argument("-o", "--output", required=True)
     x.add_argument("--stats", action="store_true",
                    help="print variables, constraints, nonzeros, build and write seconds")

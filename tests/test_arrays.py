@@ -129,3 +129,26 @@ def test_highs_solves_the_array_milp_like_the_file(tmp_path: Path) -> None:
     assert h2.getInfo().objective_function_value == pytest.approx(obj_arrays, rel=1e-6)
     m = get_formulation("milp").build(inst, mccormick="hull", jump_bounds="tight")
     assert h2.getNumCol() == model_stats(m)["continuous"] + 2 * inst.n_edges
+
+
+def test_cli_export_arrays_matches_pyomo_counts(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from bendbench.cli import main
+
+    inst = Path(__file__).resolve().parents[1] / "instances" / "library" / "arcs-8-s1.json"
+    counts = []
+    for builder in ("pyomo", "arrays"):
+        out = tmp_path / f"{builder}.lp"
+        assert main(["export", str(inst), "--formulation", "miqp_exact", "--jump-bounds",
+                     "tight", "--format", "lp", "--builder", builder, "-o", str(out),
+                     "--stats"]) == 0
+        text = capsys.readouterr().out
+        counts.append([ln for ln in text.splitlines()
+                       if ln.startswith(("variables", "constraints", "nonzeros"))])
+        assert out.exists() and Path(f"{out}.map.json").exists()
+    assert counts[0] == counts[1] and len(counts[0]) == 3
+    for bad in (["--formulation", "minlp_cubic", "--format", "lp"],
+                ["--formulation", "milp", "--format", "nl"]):
+        assert main(["export", str(inst), *bad, "--builder", "arrays", "-o",
+                     str(tmp_path / "bad.x")]) == 2
+    assert not list(tmp_path.glob("bad*"))

@@ -11,6 +11,7 @@ import json
 import re
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from .errors import FormatError
 
@@ -86,6 +87,16 @@ def cmd_library(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_stats(st: dict[str, Any]) -> None:
+    """The ``--stats`` lines of ``export``: counts, then build and write seconds."""
+    print(f"variables    {st['continuous'] + st['binary'] + st['integer']} "
+          f"(continuous {st['continuous']}, binary {st['binary']}, integer {st['integer']})")
+    print(f"constraints  {st['constraints']}")
+    print(f"nonzeros     {st['nonzeros']} (objective: {st['objective_vars']} variables)")
+    print(f"build_s      {st['build_s']:.3f}")
+    print(f"write_s      {st['write_s']:.3f}")
+
+
 def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, object],
                    sol: object) -> int:
     """``export --builder arrays``: the vectorised builder and HiGHS's writer."""
@@ -108,14 +119,7 @@ def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, ob
     print(f"{args.output}: {model.formulation} {model.options} as .{args.format} (vectorised "
           f"builder), {model.n_cols} columns; map in {args.output}.map.json")
     if args.stats:
-        st = model.stats()
-        print(f"variables    {st['continuous'] + st['binary'] + st['integer']} "
-              f"(continuous {st['continuous']}, binary {st['binary']}, "
-              f"integer {st['integer']})")
-        print(f"constraints  {st['constraints']}")
-        print(f"nonzeros     {st['nonzeros']} (objective: {st['objective_vars']} variables)")
-        print(f"build_s      {build_s:.3f}")
-        print(f"write_s      {write_s:.3f}")
+        _print_stats({**model.stats(), "build_s": build_s, "write_s": write_s})
     return 0
 
 
@@ -138,13 +142,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     print(f"{args.output}: {out['formulation']} {out['options']} as .{out['format']}, "
           f"{out['columns']} columns; map in {args.output}.map.json")
     if args.stats:
-        print(f"variables    {out['continuous'] + out['binary'] + out['integer']} "
-              f"(continuous {out['continuous']}, binary {out['binary']}, "
-              f"integer {out['integer']})")
-        print(f"constraints  {out['constraints']}")
-        print(f"nonzeros     {out['nonzeros']} (objective: {out['objective_vars']} variables)")
-        print(f"build_s      {out['build_s']:.3f}")
-        print(f"write_s      {out['write_s']:.3f}")
+        _print_stats(out)
     return 0
 
 

@@ -42,6 +42,11 @@ class ModelClass(enum.Enum):
     MINLP = "MINLP"
 
 
+#: What the commercial MIQCP solvers take: everything but the cubic MINLP.
+UP_TO_MIQCP = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
+                         ModelClass.NONCONVEX_MIQCP})
+
+
 @dataclass(frozen=True)
 class Option:
     """A formulation option: its allowed values (the first is not necessarily the default)."""

@@ -15,7 +15,7 @@ import tempfile
 import time
 from typing import Any
 
-from bendbench.models.common import ModelClass
+from bendbench.models.common import UP_TO_MIQCP
 
 from .base import (
     Limits,
@@ -28,7 +28,7 @@ from .base import (
     register,
     silent_stdout,
 )
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, attach_point, write_for
 
 EDITION = SizeLimits("COPT without licence (size-limited)",
                      Limits(variables=10000, constraints=10000),
@@ -168,17 +168,13 @@ def _solve(coptpy: Any, m: Any, req: SolveRequest, path: Any, colmap: dict[str, 
         out.extra["first_incumbent"] = incumbents[0]
     if has_sol:
         values = dict(zip((v.name for v in variables), m.getValues(), strict=True))
-        fixed = (req.start[2], req.start[3]) if not is_mip and req.start else None
-        out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-            req.instance, colmap, values, fixed)
-        out.objective = float(m.objval)
+        attach_point(out, req, colmap, values, m.objval)
     return out
 
 
 RUNNER = register(Runner(
     name="copt", summary="COPT (coptpy) on the LP file, MILP to bilinear MIQCP",
-    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
-                             ModelClass.NONCONVEX_MIQCP}),
+    model_classes=UP_TO_MIQCP,
     formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

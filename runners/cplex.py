@@ -19,7 +19,7 @@ from typing import Any
 from bendbench.models.common import ModelClass
 
 from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, attach_point, write_for
 
 EDITION = SizeLimits("CPLEX Community Edition", Limits(variables=1000, constraints=1000))
 _SIZE_ERROR = 1016  # CPXERR_RESTRICTED_VERSION: "Community Edition. Problem size limits exceeded"
@@ -162,10 +162,7 @@ def _solve(cplex: Any, c: Any, req: SolveRequest, path: Any, colmap: dict[str, A
             out.extra["first_incumbent"] = incumbents[0]
     if has_sol:
         values = dict(zip(names, sol.get_values(), strict=True))
-        fixed = (req.start[2], req.start[3]) if not is_mip and req.start else None
-        out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-            req.instance, colmap, values, fixed)
-        out.objective = float(sol.get_objective_value())
+        attach_point(out, req, colmap, values, sol.get_objective_value())
     return out
 
 

@@ -15,7 +15,7 @@ from bendbench.models import get_formulation
 from bendbench.models.common import dump_meta, label, set_point, write_model
 from bendbench.solution import Solution
 
-from .base import SolveRequest
+from .base import RawResult, SolveRequest
 
 #: Key of the start's objective value among the start values (for solvers whose readers add
 #: an objective variable, such as SCIP's ``nlobjvar`` for a nonlinear objective in .nl).
@@ -56,6 +56,17 @@ def write_for(req: SolveRequest, fmt: str, directory: str | Path
         start = {k: float(v) for k, v in start.items() if v is not None}
         start[OBJECTIVE_KEY] = float(pyo.value(m.obj))
     return path, colmap, start, time.perf_counter() - t
+
+
+def attach_point(out: RawResult, req: SolveRequest, colmap: dict[str, Any],
+                 values: dict[str, float], objective: float) -> None:
+    """Set ``out``'s point from column values by name (the jumps of ``qp_polish`` come from the
+    request's start) and its objective."""
+    fixed = ((req.start[2], req.start[3]) if req.formulation == "qp_polish" and req.start
+             else None)
+    out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(req.instance, colmap,
+                                                                    values, fixed)
+    out.objective = float(objective)
 
 
 def point_from_columns(inst: Instance, colmap: dict[str, Any], values: dict[str, float],

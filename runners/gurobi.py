@@ -14,10 +14,10 @@ import tempfile
 import time
 from typing import Any
 
-from bendbench.models.common import ModelClass
+from bendbench.models.common import UP_TO_MIQCP
 
 from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, attach_point, write_for
 
 EDITION = SizeLimits("gurobipy pip (restricted licence)", Limits(variables=2000, constraints=2000),
                      quadratic=Limits(variables=200))
@@ -143,11 +143,7 @@ def solve(req: SolveRequest) -> RawResult:
         if incumbents:
             out.extra["first_incumbent"] = incumbents[0]
         if has_sol:
-            values = {v.VarName: float(v.X) for v in m.getVars()}
-            fixed = (req.start[2], req.start[3]) if not is_mip and req.start else None
-            out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-                req.instance, colmap, values, fixed)
-            out.objective = float(m.ObjVal)
+            attach_point(out, req, colmap, {v.VarName: float(v.X) for v in m.getVars()}, m.ObjVal)
         m.dispose()
         env.dispose()
         return out
@@ -155,8 +151,7 @@ def solve(req: SolveRequest) -> RawResult:
 
 RUNNER = register(Runner(
     name="gurobi", summary="Gurobi (gurobipy) on the LP file, MILP to bilinear MIQCP, global",
-    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
-                             ModelClass.NONCONVEX_MIQCP}),
+    model_classes=UP_TO_MIQCP,
     formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

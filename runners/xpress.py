@@ -14,10 +14,10 @@ import time
 import warnings
 from typing import Any
 
-from bendbench.models.common import ModelClass
+from bendbench.models.common import UP_TO_MIQCP
 
 from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, attach_point, write_for
 
 EDITION = SizeLimits("Xpress Community licence", Limits(rows_plus_columns=5000),
                      quadratic=Limits(rows_plus_columns=200))
@@ -135,18 +135,13 @@ def _solve(xp: Any, p: Any, req: SolveRequest, path: Any, colmap: dict[str, Any]
     if incumbents and start_obj is not None:
         out.extra["first_incumbent"] = incumbents[0]
     if has_sol:
-        values = dict(zip(names, p.getSolution(), strict=True))
-        fixed = (req.start[2], req.start[3]) if not is_mip and req.start else None
-        out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-            req.instance, colmap, values, fixed)
-        out.objective = float(a.objval)
+        attach_point(out, req, colmap, dict(zip(names, p.getSolution(), strict=True)), a.objval)
     return out
 
 
 RUNNER = register(Runner(
     name="xpress", summary="FICO Xpress (xpress) on the LP file, MILP to bilinear MIQCP, global",
-    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
-                             ModelClass.NONCONVEX_MIQCP}),
+    model_classes=UP_TO_MIQCP,
     formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

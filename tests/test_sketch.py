@@ -14,7 +14,7 @@ from bendbench.errors import FormatError
 from bendbench.instance import read_instance
 from bendbench.instances.sketch import import_sketch, layer_files, list_layers, sketches_dir
 
-TOL_DEG = 2.5  # measured worst case 1.6 degrees on these rasters
+TOL_DEG = 2.5  # degrees; a structure tensor at these scales, on 3 px strokes
 
 
 def _err(a: np.ndarray, b: np.ndarray | float) -> np.ndarray:

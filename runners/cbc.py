@@ -16,7 +16,7 @@ from bendbench.models.common import ModelClass
 
 from .base import RawResult, Runner, SolveRequest, Status, register
 from .executables import run_exe, version_of, which_or_reason
-from .files import point_from_columns, write_for
+from .files import attach_point, write_for
 
 
 def available() -> str | None:
@@ -67,9 +67,7 @@ def solve(req: SolveRequest) -> RawResult:
                 parts = ln.split()
                 if len(parts) >= 3 and parts[0].lstrip("*").isdigit():
                     values[parts[1]] = float(parts[2])
-            out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-                req.instance, colmap, values)
-            out.objective = float(m.group(1))
+            attach_point(out, req, colmap, values, float(m.group(1)))
         return out
 
 

@@ -17,7 +17,7 @@ from bendbench.models.common import ModelClass
 
 from .base import RawResult, Runner, SolveRequest, Status, register
 from .executables import run_exe, version_of, which_or_reason
-from .files import point_from_columns, write_for
+from .files import attach_point, write_for
 
 _STATUS = {"o": Status.OPTIMAL, "f": Status.FEASIBLE, "n": Status.INFEASIBLE,
            "u": Status.NO_SOLUTION}
@@ -81,9 +81,7 @@ def solve(req: SolveRequest) -> RawResult:
                         message=f"glpsol status {status.value}",
                         bound=obj if status == Status.OPTIMAL else None)
         if status in (Status.OPTIMAL, Status.FEASIBLE):
-            out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-                req.instance, colmap, values)
-            out.objective = obj
+            attach_point(out, req, colmap, values, obj)
         return out
 
 

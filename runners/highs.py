@@ -2,7 +2,8 @@
 
 The model comes from the vectorised builder (``models/arrays.py``: instance arrays to sparse
 matrices to ``passModel``), the same model as the Pyomo module (``tests/test_arrays.py``)
-without Pyomo's build and write (4.5 s for the 64x64 MILP). A new ``Highs`` object per
+without Pyomo's build and write (0.83 s + 3.42 s for the 64x64 MILP as .mps in
+results/model_sizes.md). A new ``Highs`` object per
 solve: a reused one counts its time limit across runs. HiGHS has no MIQP and no quadratic
 constraints, so it accepts ``milp`` and ``qp_polish`` only.
 """

@@ -15,7 +15,7 @@ import time
 from bendbench.models.common import ModelClass
 
 from .base import RawResult, Runner, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, attach_point, write_for
 
 _STATUS = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "infeasible": Status.INFEASIBLE}
 
@@ -74,11 +74,7 @@ def solve(req: SolveRequest) -> RawResult:
         if nsols:
             best = m.getBestSol()
             values = {name: m.getSolVal(best, v) for name, v in by_col.items()}
-            fixed = ((req.start[2], req.start[3]) if req.formulation == "qp_polish" and req.start
-                     else None)
-            out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(
-                req.instance, colmap, values, fixed)
-            out.objective = float(m.getObjVal())
+            attach_point(out, req, colmap, values, m.getObjVal())
             if start_obj is not None:
                 out.extra["first_incumbent"] = _first_objective(m)
         return out

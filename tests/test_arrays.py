@@ -70,9 +70,8 @@ def test_same_model_as_pyomo(formulation: str, opts: dict, rng: np.random.Genera
         m = get_formulation(formulation).build(inst, **opts, **kw)
         a = build(inst, formulation, **opts, **kw)
         assert a.stats() == model_stats(m)
-        if "jump_bounds" in opts or formulation != "qp_polish":
-            if opts.get("jump_bounds") == "tight":
-                pr, pu = np.clip(pr, 0, 1), np.clip(pu, 0, 1)  # inside p2 in {-1, 0}
+        if opts.get("jump_bounds") == "tight":
+            pr, pu = np.clip(pr, 0, 1), np.clip(pu, 0, 1)  # inside p2 in {-1, 0}
         set_point(m, inst, alpha, beta, pr, pu)
         # move the auxiliaries off their tight values: constraints must agree there too
         for v in m.component_data_objects(pyo.Var):

@@ -1,8 +1,9 @@
 # Each target creates .venv and installs the project (with the solver and dev extras) when that
 # has not happened yet or pyproject.toml changed, so on a fresh clone one command is enough.
-# EXTRAS=scip,dev leaves out the commercial solvers' free editions (their tests then skip).
+# EXTRAS=scip,dev leaves out the commercial solvers' free editions and Dask (their tests then
+# skip).
 PYTHON ?= python3
-EXTRAS ?= solvers,dev
+EXTRAS ?= solvers,dask,dev
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

@@ -17,7 +17,6 @@ it and the best proven lower bound.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import datetime as dt
 import functools
@@ -26,6 +25,7 @@ import json
 import os
 import platform
 import secrets
+import socket
 import subprocess
 import sys
 import threading
@@ -185,10 +185,13 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
                  path)
 
 
+def _load_with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Instance:
+    return dataclasses.replace(load(), w_beta=w, name=name)
+
+
 def _with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Callable[[], Instance]:
-    def f() -> Instance:
-        return dataclasses.replace(load(), w_beta=w, name=name)
-    return f
+    # a partial of a module-level function, so that a cell pickles (Dask ships cells)
+    return functools.partial(_load_with_w_beta, load, w, name)
 
 
 def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
@@ -448,14 +451,14 @@ def _finite(v: Any) -> Any:
     return v
 
 
-def flat_record(rec: dict[str, Any], cell: Cell, suite: Suite, run_id: str,
+def flat_record(rec: dict[str, Any], cell: Cell, suite: str, run_id: str,
                 inst: Instance | None) -> dict[str, Any]:
     """The run record with the bench's provenance and the table's columns flattened."""
     raw = rec.get("raw") or {}
     pol = rec.get("polished") or {}
     out = dict(rec)
     out.update({
-        "cell": cell.key, "run_id": run_id, "suite": suite.name, "method": cell.method.label,
+        "cell": cell.key, "run_id": run_id, "suite": suite, "method": cell.method.label,
         "instance": cell.instance.name, "source": cell.instance.source,
         "free_pixels": inst.n_free if inst is not None else rec.get("free_pixels"),
         "width": inst.width if inst is not None else rec.get("width"),
@@ -518,6 +521,102 @@ class RunSummary:
     failed: int = 0
     resumed: int = 0
     to_run: int = 0
+    scheduler: str = "local"
+
+
+@dataclass(frozen=True)
+class CellTask:
+    """Everything one cell needs to run anywhere: a local thread or a Dask worker.
+
+    Attributes:
+        cell: the (instance, method) pair and its time limit.
+        suite: the suite's name; run_id: the run the record belongs to.
+        threads: solver threads (and BLAS threads of the solver's process) for this cell.
+        scheduler: where the cell runs, for the record (``local``, ``dask-local``,
+            ``dask@ADDRESS``).
+        attempt: 1, or 2 when the cell is retried after its worker was lost.
+        command: the command line, stored in the record.
+        instance: the loaded instance when it travels with the task (Dask: workers need no
+            access to the instance files); None loads it from ``cell.instance`` where it runs.
+        retried_after: why the previous attempt ended (a lost worker), for the record.
+    """
+
+    cell: Cell
+    suite: str
+    run_id: str
+    threads: int = 1
+    scheduler: str = "local"
+    attempt: int = 1
+    command: str | None = None
+    instance: Instance | None = None
+    retried_after: str | None = None
+
+    @property
+    def key(self) -> str:
+        """A task name unique to this run, cell and attempt (what Dask calls the task)."""
+        return f"bendbench-{self.run_id}-{self.cell.digest}-a{self.attempt}"
+
+
+@dataclass
+class CellResult:
+    """A finished cell: its flattened record and, when it found one, its polished solution
+    (a :class:`bendbench.solution.Solution`) with the instance it solves."""
+
+    cell: Cell
+    record: dict[str, Any]
+    solution: Any = None
+    instance: Instance | None = None
+
+
+def execute_cell(task: CellTask, where: dict[str, Any] | None = None) -> CellResult:
+    """Run one cell here: load the instance (unless it came with the task), run the method in a
+    child process with limits (:func:`bendbench.runners.run.run`), verify, polish, flatten.
+
+    Nothing is written: the caller (the process that owns the results store) appends the
+    record and writes the solution. ``where`` (worker address, host, ...) goes into the record;
+    by default this host and process.
+    """
+    from .runners.run import run
+
+    cell = task.cell
+    place = {"scheduler": task.scheduler, "worker": "local", "host": socket.gethostname(),
+             "pid": os.getpid(), **(where or {})}
+    inst = task.instance
+    if inst is None:
+        try:
+            inst = cell.instance.load()
+        except (FormatError, OSError) as exc:
+            return CellResult(cell, error_record(task, f"instance not loadable: {exc}", None,
+                                                       place))
+    try:
+        res = run(inst, cell.method.solver, cell.method.formulation, dict(cell.method.options),
+                  time_limit=cell.time_limit, threads=task.threads)
+    except FormatError as exc:
+        return CellResult(cell, error_record(task, str(exc), inst, place), None, inst)
+    rec = flat_record(res.record, cell, task.suite, task.run_id, inst)
+    rec.update(_task_fields(task, place))
+    return CellResult(cell, rec, res.solution, inst)
+
+
+def error_record(task: CellTask, message: str, inst: Instance | None,
+                 where: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The record of a cell that ended without a run record (status ``error``)."""
+    m = task.cell.method
+    rec = {"status": "error", "message": message, "solver": m.solver,
+           "formulation": m.formulation, "options": m.options, "threads": task.threads}
+    out = flat_record(rec, task.cell, task.suite, task.run_id, inst)
+    out.update(_task_fields(task, where or {"scheduler": task.scheduler}))
+    return out
+
+
+def _task_fields(task: CellTask, where: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {"where": where, "scheduler": task.scheduler,
+                           "attempt": task.attempt}
+    if task.retried_after:
+        out["retried_after"] = task.retried_after
+    if task.command:
+        out["command"] = task.command
+    return out
 
 
 def new_run_id() -> str:
@@ -534,17 +633,24 @@ def latest_run(out_dir: Path, suite: str) -> Path | None:
 def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
               solvers: list[str] | None = None, formulations: list[str] | None = None,
               time_limit: float | None = None, resume: bool = False, quiet: bool = False,
-              progress: Callable[..., Any] | None = None, command: str | None = None
-              ) -> RunSummary:
-    """Run the missing cells of ``suite`` with ``jobs`` cells at a time; return a summary.
+              progress: Callable[..., Any] | None = None, command: str | None = None,
+              scheduler: str = "local", threads: int = 1) -> RunSummary:
+    """Run the missing cells of ``suite``; return a summary.
 
-    Each cell runs through :func:`bendbench.runners.run.run` (a child process with limits,
-    verification and polish); its record, flattened (:func:`flat_record`), is appended to the
-    run's file as soon as it finishes, and its verified solution is written under
-    ``OUT/solutions/RUNID/``. ``command`` (the command line) is stored in every record.
+    ``scheduler`` says where cells run (:mod:`bendbench.schedulers`): ``local`` (``jobs``
+    cells at a time on this machine), ``dask`` (a Dask ``LocalCluster`` of ``jobs``
+    single-task workers) or the address of a running Dask scheduler. Each cell runs through
+    :func:`bendbench.runners.run.run` (a child process with limits, verification and polish)
+    with ``threads`` solver threads. Only this process writes the results store: as each cell
+    finishes, its record, flattened (:func:`flat_record`), is appended to the run's file and its
+    verified solution written under ``OUT/solutions/RUNID/``. ``command`` (the command line)
+    is stored in every record. ``--resume`` (``resume``) works whichever scheduler ran the
+    earlier cells: it matches records by cell key.
     """
-    from .runners.run import run
+    from .schedulers import open_scheduler
 
+    if threads < 1:
+        raise FormatError("must be >= 1", "--threads")
     out = Path(out_dir).absolute()
     todo = cells(suite, solvers, formulations, time_limit)
     path = latest_run(out, suite.name) if resume else None
@@ -560,41 +666,20 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     else:
         run_id = new_run_id()
         path = out / "records" / f"{suite.name}-{run_id}.jsonl"
-    records = RecordFile(path)
-    summary = RunSummary(run_id, path)
     missing = [c for c in todo if c.key not in finished]
-    summary.resumed = len(todo) - len(missing)
-    summary.to_run = len(missing)
+    summary = RunSummary(run_id, path, resumed=len(todo) - len(missing), to_run=len(missing))
+    if not missing:
+        return summary
+    records = RecordFile(path)
     sol_dir = out / "solutions" / run_id
-    best_lock = threading.Lock()
     bar = _progress_bar(len(todo), summary.resumed, quiet) if progress is None else progress
 
-    def one(cell: Cell) -> dict[str, Any]:
-        bar("start", cell)
-        try:
-            inst = cell.instance.load()
-        except (FormatError, OSError) as exc:
-            rec = {"status": "error", "message": f"instance not loadable: {exc}",
-                   "solver": cell.method.solver, "formulation": cell.method.formulation,
-                   "options": cell.method.options}
-            return flat_record(rec, cell, suite, run_id, None)
-        try:
-            res = run(inst, cell.method.solver, cell.method.formulation,
-                      dict(cell.method.options), time_limit=cell.time_limit)
-        except FormatError as exc:
-            rec = {"status": "error", "message": str(exc), "solver": cell.method.solver,
-                   "formulation": cell.method.formulation, "options": cell.method.options}
-            return flat_record(rec, cell, suite, run_id, inst)
-        rec = flat_record(res.record, cell, suite, run_id, inst)
-        if command:
-            rec["command"] = command
-        if res.solution is not None:
-            p = sol_dir / f"{cell.digest}.json"
-            res.solution.write(p, inst)
+    def finish(res: CellResult) -> None:
+        rec = res.record
+        if res.solution is not None and res.instance is not None:
+            p = sol_dir / f"{res.cell.digest}.json"
+            res.solution.write(p, res.instance)
             rec["solution_file"] = os.path.relpath(p, out)
-        return rec
-
-    def finish(rec: dict[str, Any]) -> None:
         records.append(rec)
         st = rec.get("status")
         if st == "skipped":
@@ -603,14 +688,15 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
             summary.done += 1
         else:
             summary.failed += 1
-        with best_lock:
-            update_best(out / "best.json", [rec])
+        update_best(out / "best.json", [rec])
         bar("done", rec)
 
-    with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = {pool.submit(one, c): c for c in missing}
-        for fut in cf.as_completed(futures):
-            finish(fut.result())
+    with open_scheduler(scheduler, jobs=jobs, threads=threads) as sched:
+        summary.scheduler = sched.label
+        tasks = [CellTask(c, suite.name, run_id, threads, sched.label, command=command)
+                 for c in missing]
+        for res in sched.run(tasks, started=lambda t: bar("start", t.cell)):
+            finish(res)
     bar("close", None)
     return summary
 

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from .errors import FormatError
+from .errors import FormatError, SchedulerError
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -284,9 +284,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
                   formulations=args.formulations, time_limit=args.time_limit,
-                  resume=args.resume, quiet=args.quiet, command=cmd)
+                  resume=args.resume, quiet=args.quiet, command=cmd,
+                  scheduler=args.scheduler, threads=args.threads)
     print(f"{suite.name}: {s.to_run} cell(s) run ({s.done} verified, {s.skipped} skipped, "
-          f"{s.failed} failed), {s.resumed} already done; records {s.records_path}")
+          f"{s.failed} failed) on {s.scheduler}, {s.resumed} already done; records "
+          f"{s.records_path}")
     written = report(args.out, command=cmd, plots=not args.no_plots)
     print(methods_text(args.out))
     print(f"report: {written['summary.md']}")
@@ -435,7 +437,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--solvers", nargs="+", help="only these solvers / baselines")
     b.add_argument("--formulations", nargs="+", help="only these formulations")
     b.add_argument("--time-limit", type=float, help="seconds per cell (default: the suite's)")
-    b.add_argument("--jobs", type=int, default=1, help="cells run at the same time")
+    b.add_argument("--jobs", type=int, default=1,
+                   help="cells run at the same time (local), or the workers of --scheduler dask")
+    b.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
+                   help="where cells run: here (default), a new Dask LocalCluster, or the "
+                   "Dask scheduler at ADDRESS (tcp://HOST:8786)")
+    b.add_argument("--threads", type=int, default=1,
+                   help="solver (and BLAS) threads per cell (default 1)")
     b.add_argument("--out", default="results", help="output folder (default: results)")
     b.add_argument("--resume", action="store_true",
                    help="continue the newest run of the suite in --out: only missing cells")
@@ -466,6 +474,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FormatError as exc:
         print(f"bendbench: error: {exc}", file=sys.stderr)
         return 2
+    except SchedulerError as exc:
+        print(f"bendbench: error: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:
         return 1
 

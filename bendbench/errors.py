@@ -23,3 +23,7 @@ class FormatError(ValueError):
     def at(self, path: str) -> FormatError:
         """Return the same error attributed to file ``path``."""
         return FormatError(self.problem, self.field, str(path))
+
+
+class SchedulerError(RuntimeError):
+    """The cluster a bench run used went away mid-run (the records so far are kept)."""

@@ -60,14 +60,50 @@ def _child(conn: Any, runner_name: str, module: str, req: SolveRequest) -> None:
     # A crash must kill the child at once (the parent reports the signal); an inherited
     # faulthandler (pytest installs one) can leave a crashed child hanging instead.
     faulthandler.disable()
+    sent = _die_with_parent(conn)
     try:
+        from threadpoolctl import threadpool_limits
+
+        # BLAS threads as many as the solver's, so cells running side by side do not contend
+        # (and a baseline's numbers do not depend on the machine's core count)
+        threadpool_limits(limits=max(1, int(req.threads)))
         importlib.import_module(module)  # registers the runner in this fresh process
         out: Any = RUNNERS[runner_name].solve(req)
     except BaseException as exc:  # noqa: BLE001 - everything becomes a record
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
         out = RawResult(Status.ERROR, message=f"{runner_name} raised {tb}")
-    conn.send(out)
-    conn.close()
+    try:
+        conn.send(out)
+        sent.set()
+        conn.close()
+    except OSError:  # whoever asked is gone (a killed bench or worker): nobody to tell
+        pass
+
+
+def _die_with_parent(conn: Any) -> Any:
+    """Kill this process group once nobody can read ``conn`` (the result pipe) any more.
+
+    The child runs in its own process group, so a SIGKILL of the process that asked for it (a
+    bench run, a Dask worker) does not reach it; nor does its parent's exit, as the fork
+    server lives on while any of its children do. When the reading end of the result pipe
+    closes, poll() reports an error on the writing end: the child then kills itself and its
+    solver's helpers. Returns an event to set once the result is sent (the watch then stops).
+    """
+    import select
+    import threading
+
+    done = threading.Event()
+
+    def watch() -> None:
+        poller = select.poll()
+        poller.register(conn.fileno(), select.POLLERR | select.POLLHUP)
+        while not done.is_set():
+            for _, ev in poller.poll(1000):
+                if ev & (select.POLLERR | select.POLLHUP) and not done.is_set():
+                    os.killpg(0, signal.SIGKILL)
+
+    threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
+    return done
 
 
 def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None

@@ -1,4 +1,5 @@
-"""Test doubles of solvers: one that hangs, one that segfaults, one that raises, one that lies.
+"""Test doubles of solvers: one that hangs, one that segfaults, one that raises, one that lies,
+one that kills the Dask worker it runs under.
 
 Imported by the tests directly, and by ``bendbench`` child processes through
 ``BENDBENCH_RUNNER_MODULES=fake_runners``.
@@ -73,11 +74,29 @@ def slow(req: SolveRequest) -> RawResult:
     return RawResult(Status.FEASIBLE, alpha=a, beta=b, p_right=pr, p_up=pu, solve_s=1.0)
 
 
+#: Set in the environment of the test's Dask workers: only there may fake_kill_worker kill.
+KILL_ENV = "BENDBENCH_TEST_KILL_WORKER"
+
+
+def kill_worker(req: SolveRequest) -> RawResult:
+    """Kills the Dask worker process that asked for this run (the fork server's parent),
+    as an out-of-memory killer or a lost node would; refuses outside the test's workers."""
+    if os.environ.get(KILL_ENV) != "1":
+        raise RuntimeError(f"fake_kill_worker runs only where {KILL_ENV}=1")
+    forkserver = os.getppid()
+    with open(f"/proc/{forkserver}/stat") as fh:
+        worker = int(fh.read().rsplit(")", 1)[1].split()[1])  # field 4: the parent's pid
+    os.kill(worker, signal.SIGKILL)
+    time.sleep(60)  # the child's orphan watch ends this once the fork server is gone
+    raise AssertionError("unreachable")
+
+
 EXACT = frozenset({ModelClass.MINLP, ModelClass.CONVEX_MIQP})
 for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_raise", raises),
                    ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box)):
     if _name not in RUNNERS:
         register(Runner(_name, "test double", EXACT, ("nl",), False, False, lambda: None, _fn))
-if "fake_slow" not in RUNNERS:
-    register(Runner("fake_slow", "test double baseline", frozenset(), (), False, False,
-                    lambda: None, slow))
+for _name, _fn in (("fake_slow", slow), ("fake_kill_worker", kill_worker)):
+    if _name not in RUNNERS:
+        register(Runner(_name, "test double baseline", frozenset(), (), False, False,
+                        lambda: None, _fn))

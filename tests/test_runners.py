@@ -121,6 +121,54 @@ def test_cli_kill_path_has_no_solution_file(tmp_path: Path) -> None:
     assert '"status": "time_limit_killed"' in (tmp_path / "r.jsonl").read_text()
 
 
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (Linux /proc)."""
+    parent: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {c for c, p in parent.items() if p in frontier} - out
+        out |= frontier
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_a_solver_child_dies_with_the_process_that_started_it(tmp_path: Path) -> None:
+    # The solver child runs in its own process group, so killing its starter (a bench run, a
+    # Dask worker) alone does not reach it: its orphan watch must end it.
+    two().write(tmp_path / "i.json")
+    env = {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
+           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-m", "bendbench", "solve", str(tmp_path / "i.json"),
+                             "--solver", "fake_hang", "--formulation", "miqp_exact",
+                             "--time-limit", "300", "-o", str(tmp_path / "s.json")],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, below = time.time() + 60, set()
+    while time.time() < deadline and len(below) < 2:  # the fork server and the solver child
+        below = _descendants(proc.pid)
+        time.sleep(0.1)
+    assert len(below) >= 2
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(p) for p in below):
+        time.sleep(0.1)
+    assert not [p for p in below if _alive(p)]
+
+
 STARTERS = sorted(n for n in REAL if RUNNERS[n].accepts_start
                   and FORMULATIONS["miqp_exact"].model_class in RUNNERS[n].model_classes)
 

@@ -1,0 +1,191 @@
+"""The bench on a real Dask LocalCluster: the smoke suite with a worker killed mid-cell gives the
+record set of a local run; a cell that loses its worker twice is an error; --resume across
+schedulers; bad scheduler arguments."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+
+import fake_runners  # noqa: F401  (registers the fake runners in this process too)
+import pytest
+
+from bendbench.bench import POINTS, cells, load_suite, read_records, record_files, run_suite
+from bendbench.errors import FormatError
+
+distributed = pytest.importorskip("distributed")
+dask = pytest.importorskip("dask")
+
+TESTS = Path(__file__).resolve().parent
+SMOKE_LIMIT = 5.0
+
+
+def _worker_env() -> dict[str, str]:
+    return {"BENDBENCH_RUNNER_MODULES": "fake_runners", fake_runners.KILL_ENV: "1",
+            "PYTHONPATH": os.pathsep.join(filter(None, [str(TESTS),
+                                                        os.environ.get("PYTHONPATH")]))}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """Two single-slot worker processes on loopback, configured as ``--scheduler dask`` does: a
+    lost worker's task is reported at once (bendbench's one retry is the only one) and a worker
+    holds only the task it runs."""
+    from bendbench.schedulers import LOCAL_CLUSTER_CONFIG
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cl = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      host="127.0.0.1", dashboard_address=None,
+                                      env=_worker_env())
+    client = distributed.Client(cl)
+    yield cl, client
+    client.close()
+    cl.close()
+
+
+def _records(out: Path) -> list[dict]:
+    files = record_files(out)
+    assert len(files) == 1
+    recs, torn = read_records(files[0])
+    assert not torn
+    return recs
+
+
+def _by_cell(recs: list[dict]) -> dict[str, dict]:
+    counts = Counter(r["cell"] for r in recs)
+    assert max(counts.values()) == 1, [k for k, n in counts.items() if n > 1]  # no duplicates
+    return {r["cell"]: r for r in recs}
+
+
+def _kill_mid_cell(client, run_id_box: list, solver: str, killed: list) -> None:
+    """Wait for a task of a ``solver`` cell to have run for a second on a worker, then
+    SIGKILL that worker's process; append (worker address, task key) to ``killed``."""
+    suite = load_suite("smoke")
+    digests = {c.digest for c in cells(suite, time_limit=SMOKE_LIMIT) if c.method.solver == solver}
+    deadline = time.time() + 120
+    seen: dict[str, float] = {}
+    while time.time() < deadline and not killed:
+        for addr, keys in client.processing().items():
+            for key in keys:
+                if not any(d in str(key) for d in digests):
+                    continue
+                seen.setdefault(str(key), time.time())
+                if time.time() - seen[str(key)] > 1.0:
+                    pid = client.run(os.getpid, workers=[addr])[addr]
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append((addr, str(key)))
+                    return
+        time.sleep(0.05)
+
+
+def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: Path,
+                                                                     cluster) -> None:
+    cl, client = cluster
+    suite = load_suite("smoke")
+    local = run_suite(suite, tmp_path / "local", jobs=2, time_limit=SMOKE_LIMIT, quiet=True)
+    killed: list = []
+    killer = threading.Thread(target=_kill_mid_cell, args=(client, [], "scip", killed))
+    killer.start()
+    remote = run_suite(suite, tmp_path / "dask", time_limit=SMOKE_LIMIT, quiet=True,
+                       scheduler=cl.scheduler_address)
+    killer.join()
+    assert killed, "no scip cell was seen running on a worker"
+    assert remote.scheduler == f"dask@{cl.scheduler_address}"
+    a, b = _by_cell(_records(tmp_path / "local")), _by_cell(_records(tmp_path / "dask"))
+    expected = {c.key for c in cells(suite, time_limit=SMOKE_LIMIT)}
+    assert set(a) == set(b) == expected  # same cells, each exactly once
+    assert local.to_run == remote.to_run == len(expected)
+    retried = [r for r in b.values() if r["attempt"] == 2]
+    digest = {c.key: c.digest for c in cells(suite, time_limit=SMOKE_LIMIT)}
+    assert [digest[r["cell"]] for r in retried] == [killed[0][1].split("-")[-2]]  # that cell
+    assert retried[0]["solver"] == "scip" and killed[0][0] in retried[0]["retried_after"]
+    for key, ra in a.items():
+        rb = b[key]
+        assert rb["scheduler"] == remote.scheduler and ra["scheduler"] == "local"
+        assert rb["where"]["worker"].startswith("tcp://127.0.0.1:")
+        assert rb["threads"] == ra["threads"] == 1
+        assert ra["status"] in POINTS and rb["status"] in POINTS, (ra["message"], rb["message"])
+        baseline = ra["formulation"] is None
+        if baseline or (ra["status"] == rb["status"] == "optimal"):
+            # deterministic: baselines exactly, proven optima to the solvers' gap
+            tol = 1e-9 if baseline else 1e-4 * max(1.0, abs(ra["E_angle"]))
+            assert abs(ra["E_angle"] - rb["E_angle"]) <= tol, key
+        if baseline:
+            assert ra["status"] == rb["status"]
+    for r in b.values():  # every solution file the records name was written by this process
+        assert (tmp_path / "dask" / r["solution_file"]).exists()
+    best = json.loads((tmp_path / "dask" / "best.json").read_text())
+    assert set(best["instances"]) == {r["instance"] for r in b.values()}
+
+
+def test_a_cell_that_loses_its_worker_twice_is_an_error(tmp_path: Path, cluster) -> None:
+    cl, _ = cluster
+    suite_file = tmp_path / "s.json"
+    suite_file.write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "kill", "time_limit": 20,
+        "instances": [{"generate": {"family": "arcs", "size": 4, "seed": s}} for s in (1, 2)],
+        "methods": [{"solver": "fake_kill_worker"}, {"solver": "fake_slow"}]}))
+    suite = load_suite(str(suite_file))
+    s = run_suite(suite, tmp_path / "out", quiet=True, scheduler=cl.scheduler_address)
+    recs = _by_cell(_records(tmp_path / "out"))
+    assert set(recs) == {c.key for c in cells(suite)}
+    assert (s.done, s.failed) == (2, 2)
+    for r in recs.values():
+        if r["solver"] == "fake_kill_worker":
+            assert r["status"] == "error" and r["attempt"] == 2
+            assert "worker lost on 2 attempts" in r["message"]
+        else:
+            assert r["status"] == "feasible" and r["attempt"] == 1
+
+
+def test_resume_continues_a_local_run_on_dask(tmp_path: Path, cluster) -> None:
+    cl, _ = cluster
+    suite = load_suite("smoke")
+    out = tmp_path / "out"
+    first = run_suite(suite, out, solvers=["greedy"], quiet=True)
+    second = run_suite(suite, out, resume=True, quiet=True, solvers=["greedy", "smooth_complex"],
+                       scheduler=cl.scheduler_address)
+    assert (first.run_id, first.records_path) == (second.run_id, second.records_path)
+    recs = _by_cell(_records(out))
+    assert set(recs) == {c.key for c in cells(suite, solvers=["greedy", "smooth_complex"])}
+    assert {r["scheduler"] for r in recs.values() if r["solver"] == "greedy"} == {"local"}
+    assert {r["scheduler"] for r in recs.values() if r["solver"] == "smooth_complex"} == {
+        f"dask@{cl.scheduler_address}"}
+    assert second.resumed == first.to_run and second.to_run == first.to_run
+
+
+def test_bad_scheduler_arguments_name_the_option(tmp_path: Path, monkeypatch) -> None:
+    from bendbench import schedulers
+
+    suite = load_suite("smoke")
+    with pytest.raises(FormatError, match="--scheduler: unknown scheduler 'slurm'"):
+        run_suite(suite, tmp_path, solvers=["greedy"], scheduler="slurm", quiet=True)
+    monkeypatch.setattr(schedulers, "CONNECT_TIMEOUT_S", 2)
+    with pytest.raises(FormatError, match="--scheduler: cannot reach the Dask scheduler"):
+        run_suite(suite, tmp_path, solvers=["greedy"], scheduler="tcp://127.0.0.1:9",
+                  quiet=True)
+    with pytest.raises(FormatError, match="--threads"):
+        run_suite(suite, tmp_path, solvers=["greedy"], threads=0, quiet=True)
+    assert not (tmp_path / "records").exists() or not any((tmp_path / "records").iterdir())
+
+
+def test_cli_scheduler_dask_starts_its_own_local_cluster(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "bendbench.cli", "bench", "--suite", "smoke", "--solvers",
+           "greedy", "--scheduler", "dask", "--jobs", "2", "--threads", "1", "--out", str(out),
+           "--quiet", "--no-plots"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "on dask-local" in res.stdout
+    recs = _by_cell(_records(out))
+    assert len(recs) == 4
+    assert {r["scheduler"] for r in recs.values()} == {"dask-local"}
+    assert {r["where"]["allowed_failures"] for r in recs.values()} == {0}
+    assert len({r["where"]["worker"] for r in recs.values()}) <= 2

@@ -667,7 +667,8 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
         run_id = new_run_id()
         path = out / "records" / f"{suite.name}-{run_id}.jsonl"
     missing = [c for c in todo if c.key not in finished]
-    summary = RunSummary(run_id, path, resumed=len(todo) - len(missing), to_run=len(missing))
+    summary = RunSummary(run_id, path, resumed=len(todo) - len(missing), to_run=len(missing),
+                         scheduler=scheduler)
     if not missing:
         return summary
     records = RecordFile(path)

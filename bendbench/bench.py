@@ -289,9 +289,9 @@ def _method(obj: Any, where: str) -> Method:
 
 def _check_method(solver: str, form: str | None, opts: dict[str, Any], where: str) -> None:
     """Unknown solvers, formulations, options and classes are errors of the suite file."""
-    from .models import get_formulation, resolve_options
+    from .models import get_formulation
     from .models.common import resolve_choices
-    from .runners.run import get_runner
+    from .runners.run import get_runner, solver_options
 
     try:
         r = get_runner(solver)
@@ -306,7 +306,7 @@ def _check_method(solver: str, form: str | None, opts: dict[str, Any], where: st
             if f.model_class not in r.model_classes:
                 raise FormatError(f"solver {solver} does not accept {form} "
                                   f"({f.model_class.value})")
-            resolve_options(f, opts)
+            solver_options(r, f, dict(opts))
     except FormatError as exc:
         raise FormatError(exc.problem, where) from None
 

@@ -230,10 +230,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 raise FormatError(f"baseline {args.start} found no start", "--start")
         start = (sol.alpha, sol.beta, sol.p_right, sol.p_up)
     runner_options = parse_options(args.option or [])
+    for key in ("sub_solver", "window"):
+        if getattr(args, key) is not None:
+            runner_options[key] = getattr(args, key)
     if runner_options:
-        if not get_runner(args.solver).is_baseline:
-            raise FormatError(f"solver {args.solver} takes no --option (formulation options "
-                              "have their own flags)", "--option")
+        own = get_runner(args.solver).options
+        if not own:
+            raise FormatError(f"solver {args.solver} has no options of its own (formulation "
+                              "options have their own flags)", "--option")
         options = {**options, **runner_options}
     out = run(inst, args.solver, args.formulation, options, time_limit=args.time_limit,
               threads=args.threads, start=start, polish_method=args.polish)
@@ -412,7 +416,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--threads", type=int, default=1)
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
     v.add_argument("--option", action="append", metavar="KEY=VALUE",
-                   help="a baseline's option, e.g. greedy update=full, radius=8, regions=false")
+                   help="a runner's own option, e.g. greedy update=full, radius=8, "
+                   "regions=false; lns window_time=5, order=energy, starts=cheap")
+    v.add_argument("--sub-solver", dest="sub_solver", choices=["auto", "scip", "highs"],
+                   help="lns: the windows' solver (scip for miqp_exact, highs for milp)")
+    v.add_argument("--window", type=int, help="lns: the windows' side in pixels (default 4)")
     v.add_argument("--polish", default="gpcg",
                    choices=["gpcg", "nlopt_lbfgs", "scipy_lbfgsb", "highs", "exact"])
     v.add_argument("--record", help="append the result record (one JSON line) to this file")

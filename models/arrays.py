@@ -59,6 +59,9 @@ class ArrayModel:
         integer: (N,) bool, integrality.
         c: (N,) linear objective; Q: (N, N) symmetric CSR; offset: constant.
         A: (M, N) CSR; lo, hi: (M,) row bounds; row_blocks: constraint name -> (first, count).
+        residuals: for the quadratic objectives, (R, r) with R (K, N) CSR and r (K,): the
+            objective is sum_k (R_k x - r_k)^2 (weights folded in), one square per term of
+            E_angle; None for the MILP.
     """
 
     formulation: str
@@ -75,6 +78,7 @@ class ArrayModel:
     lo: np.ndarray
     hi: np.ndarray
     row_blocks: dict[str, tuple[int, int]] = field(default_factory=dict)
+    residuals: tuple[sp.csr_matrix, np.ndarray] | None = None
 
     @property
     def n_cols(self) -> int:
@@ -187,7 +191,7 @@ class _Layout:
         self.N = k
 
     def col(self, kind: str, idx: np.ndarray | None = None) -> np.ndarray:
-        f, n = self.blocks[kind]
+        f, n = self.blocks.get(kind, (self.N, 0))  # an empty block (no strokes): no columns
         return f + (np.arange(n) if idx is None else np.asarray(idx))
 
 
@@ -322,7 +326,7 @@ def build(inst: Instance, formulation: str, solution: Solution | None = None,
         offset = float(r @ r)
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
-                      lo, hi, rows.blocks)
+                      lo, hi, rows.blocks, None if l1 else (Rm.tocsr(), np.asarray(r)))
 
 
 def _qp_polish(inst: Instance, solution: Solution | None, o: dict[str, Any]) -> ArrayModel:

@@ -8,7 +8,21 @@ environment variable ``BENDBENCH_RUNNER_MODULES``.
 import importlib
 import os
 
-from . import cbc, copt, cplex, glpk, greedy, gurobi, highs, scip, smooth_complex, xpress  # noqa: F401  (registration)
+from . import (  # noqa: F401  (registration)
+    alternate,
+    cbc,
+    copt,
+    corner,
+    cplex,
+    glpk,
+    greedy,
+    gurobi,
+    highs,
+    lns,
+    scip,
+    smooth_complex,
+    xpress,
+)
 from .base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
 
 for _mod in filter(None, os.environ.get("BENDBENCH_RUNNER_MODULES", "").split(",")):

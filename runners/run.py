@@ -296,6 +296,17 @@ def _checked_point(inst: Instance, raw: RawResult
     return alpha, beta, pr_i, pu_i
 
 
+def solver_options(runner: Runner, formulation: Any, options: dict[str, Any]) -> dict[str, Any]:
+    """A solver's options resolved: the formulation's (``resolve_options``) and the runner's
+    own (``runner.options``, as ``lns``'s window), each checked and defaulted."""
+    own = {k: v for k, v in options.items() if k in runner.options}
+    rest = {k: v for k, v in options.items() if k not in runner.options}
+    out = resolve_options(formulation, rest)
+    if runner.options:
+        out.update(resolve_choices(runner.options, own, f"solver {runner.name}"))
+    return out
+
+
 def run(inst: Instance, solver: str, formulation: str | None = None,
         options: dict[str, Any] | None = None, time_limit: float = 60.0, threads: int = 1,
         start: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
@@ -320,7 +331,7 @@ def run(inst: Instance, solver: str, formulation: str | None = None,
             accepted = ", ".join(sorted(c.value for c in runner.model_classes))
             raise FormatError(f"solver {solver} does not accept {f.name} ({f.model_class.value}); "
                               f"it accepts {accepted}", "--formulation")
-        opts = resolve_options(f, dict(options or {}))
+        opts = solver_options(runner, f, dict(options or {}))
     req = SolveRequest(inst, formulation, opts, float(time_limit), threads, start)
     why = runner.available()
     if why:

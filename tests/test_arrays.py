@@ -26,7 +26,11 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
 
 
 def instances() -> list[Instance]:
-    return [generate("mixed", 7, seed=3), generate("arcs", 9, 6, seed=2, mask="blob")]
+    none = np.zeros(0)
+    no_strokes = Instance("no-strokes", 4, 3, np.ones((3, 4), bool), none.astype(int),
+                          none.astype(int), none, none)  # a window far from every stroke
+    return [generate("mixed", 7, seed=3), generate("arcs", 9, 6, seed=2, mask="blob"),
+            no_strokes]
 
 
 def columns_of(inst: Instance, model: object, m: pyo.ConcreteModel

@@ -1,0 +1,112 @@
+"""``lns``: windowed improvement (a large-neighbourhood search, ``bendbench.descent.lns``).
+
+Start: ``--start`` (a solution file or a baseline's name) or, without one, the best (lowest
+E_angle after alternating descent) of the ``starts`` option's baselines: ``best`` greedy,
+smooth_complex and corner, ``cheap`` only smooth_complex and corner. Then sweeps of
+overlapping ``window`` x ``window`` windows: each window's exact subproblem (its angles and the
+jumps of its edges free, everything else fixed) built from arrays on the cropped instance and
+solved by ``sub_solver`` (``scip`` for ``miqp_exact``; ``highs`` for ``milp``, whose jumps
+are then polished for E_angle) within ``window_time`` seconds, accepted when E_angle drops;
+an alternating descent after every sweep. Stops at the time limit or when a full sweep
+improves nothing. The record keeps the trajectory (seconds, E_angle) of accepted steps.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+
+import numpy as np
+
+from bendbench.descent import (
+    Trajectory,
+    alternate,
+    corner_start,
+    lns,
+    solve_window_highs,
+    solve_window_scip,
+)
+from bendbench.energy import best_jumps
+from bendbench.models.common import ModelClass, Option
+
+from .base import RawResult, Runner, SolveRequest, Status, register
+
+SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
+
+
+def _starts(req: SolveRequest, deadline: float, which: str
+            ) -> list[tuple[str, tuple[np.ndarray, ...]]]:
+    inst = req.instance
+    out: list[tuple[str, tuple[np.ndarray, ...]]] = []
+    if req.start is not None:
+        return [("the given start", tuple(np.asarray(a) for a in req.start))]
+    from .smooth_complex import solve as smooth
+
+    s = smooth(req)
+    out.append(("smooth_complex", (s.alpha, s.beta, *best_jumps(inst, s.alpha, s.beta))))
+    out.append(("corner", corner_start(inst)))
+    if which == "best":
+        from .greedy import greedy
+
+        a, b, pr, pu, _ = greedy(inst, True, max(1.0, deadline - time.monotonic()), "local", 16)
+        out.append(("greedy", (a, b, pr, pu)))
+    return out
+
+
+def solve(req: SolveRequest) -> RawResult:
+    """Pick the start, run the LNS until the time limit or no improvement."""
+    t = time.perf_counter()
+    t0 = time.monotonic()
+    inst = req.instance
+    o = req.options
+    sub = o["sub_solver"] if o["sub_solver"] != "auto" else SUB_SOLVERS[req.formulation][0]
+    if sub not in SUB_SOLVERS[str(req.formulation)]:
+        raise ValueError(f"{req.formulation} windows are solved by "
+                         f"{' or '.join(SUB_SOLVERS[str(req.formulation)])}, not {sub}")
+    if sub == "scip":
+        import pyscipopt  # noqa: F401  (fail here, with the reason, if it is missing)
+        solver = functools.partial(solve_window_scip, formulation="miqp_exact")
+    else:
+        solver = functools.partial(solve_window_highs, formulation="milp")
+    deadline = t0 + req.remaining()
+    traj = Trajectory([], [])
+    best, e_best, whence, tried = None, math.inf, "", {}
+    for name, pt in _starts(req, deadline, o["starts"]):
+        p, e, _ = alternate(inst, pt, deadline)  # type: ignore[arg-type]
+        tried[name] = e
+        if e < e_best:
+            best, e_best, whence = p, e, name
+    assert best is not None
+    traj.add(time.monotonic() - t0, e_best)
+    point, e, st = lns(inst, best, solver, int(o["window"]), deadline, float(o["window_time"]),
+                       o["order"], traj, t0)
+    alpha, beta, pr, pu = point
+    return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
+                     solve_s=time.perf_counter() - t, solver_version="bendbench",
+                     message=(f"start {whence}; {st.sweeps} sweep(s), {st.windows} windows "
+                              f"({st.proven} proven), {st.accepted} accepted; {st.stopped}"),
+                     extra={"trajectory": {"t": traj.times, "E_angle": traj.energies},
+                            "lns": {"start": whence, "starts": tried, "sub_solver": sub,
+                                    "sweeps": st.sweeps, "windows": st.windows,
+                                    "accepted": st.accepted, "proven": st.proven,
+                                    "stopped": st.stopped, "E_angle": e}})
+
+
+RUNNER = register(Runner(
+    name="lns", summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
+    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
+    is_global=False, accepts_start=True, available=lambda: None, solve=solve, options={
+        "sub_solver": Option("sub_solver", ("auto", "scip", "highs"), "auto",
+                             "window solver: scip for miqp_exact, highs for milp (auto)"),
+        "window": Option("window", (2, 3, 4, 5, 6, 8, 10, 12, 16), 4,
+                         "window side k (pixels); windows overlap by k/2"),
+        "window_time": Option("window_time", (0.2, 0.5, 1, 2, 5, 10, 30, 60), 2,
+                              "seconds a window's subproblem may take"),
+        "order": Option("order", ("sweep", "energy"), "sweep",
+                        "windows row by row, or those of highest energy first"),
+        "starts": Option("starts", ("best", "cheap"), "best",
+                         "without --start: best of greedy, smooth_complex, corner (best) or of "
+                         "the last two (cheap)"),
+    },
+))

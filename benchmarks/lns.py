@@ -1,0 +1,166 @@
+"""LNS against greedy rounding at equal time budgets (issue: windowed improvement).
+
+Usage: python benchmarks/lns.py [--instances NAME ...] [--min-size 16] [--max-size 256]
+       [--sketches] [--budgets 1 3 10] [--methods lns-milp lns-miqp corner] [--out FILE.md]
+
+For every library instance with side between --min-size and --max-size (or the ones named),
+and with --sketches every real sketch in ../shared/sketches at full resolution: greedy runs
+once through the runner framework (child process, verify, polish); its wall seconds T are the
+unit. Then each method runs with time limits b x T for every budget b: ``lns-milp`` (lns,
+milp windows on HiGHS), ``lns-miqp`` (lns, miqp_exact windows on SCIP), both with their
+default windows (4 x 4, 2 s each) and starts (best of greedy, smooth_complex and corner; at a
+budget of 1 x T greedy's share leaves little for the rest), and ``corner`` (corner start and
+alternating descent, which stops by itself). The table gives E_angle(method) / E_angle(greedy)
+for each budget, the cheapest start's ratio (min of smooth_complex and corner, measured once),
+and, where ``results/best.json`` holds a certified optimum (gap <= 1e-4), the gap of lns to it.
+Every energy is the runner framework's verified, polished E_angle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from bendbench.instance import Instance, read_instance
+from bendbench.instances.library import LIBRARY_DIR
+from bendbench.jsonio import write_text
+
+REPO = Path(__file__).resolve().parents[1]
+METHODS = {
+    "lns-milp": ("lns", "milp", {}),
+    "lns-miqp": ("lns", "miqp_exact", {}),
+    "corner": ("corner", None, {}),
+}
+
+
+def _instances(args: argparse.Namespace) -> list[Instance]:
+    out = []
+    if args.instances:
+        out = [read_instance(LIBRARY_DIR / f"{n}.json") for n in args.instances]
+    else:
+        for p in sorted(LIBRARY_DIR.glob("*.json")):
+            inst = read_instance(p)
+            if args.min_size <= max(inst.width, inst.height) <= args.max_size:
+                out.append(inst)
+    if args.sketches:
+        from bendbench.instances import sketch
+
+        root = sketch.sketches_dir()
+        if root is None:
+            print("no ../shared/sketches: sketches left out", file=sys.stderr)
+        else:
+            for ref in sketch.list_layers(root):
+                strokes, mask = sketch.layer_files(root, ref)
+                out.append(sketch.import_sketch(strokes, mask, 1, sketch.layer_name(ref, 1)))
+    return sorted(out, key=lambda i: (i.n_free, i.name))
+
+
+def _run(inst: Instance, solver: str, form: str | None, opts: dict[str, Any], t: float
+         ) -> dict[str, Any]:
+    from bendbench.runners.run import run
+
+    rec = run(inst, solver, form, dict(opts), time_limit=t).record
+    if rec["status"] not in ("optimal", "feasible"):
+        raise RuntimeError(f"{solver} on {inst.name}: {rec['status']} {rec.get('message')}")
+    return rec
+
+
+def measure(inst: Instance, budgets: list[float], methods: list[str], certified: dict
+            ) -> dict[str, Any]:
+    """One row: greedy's time and energy, each method's E_angle at each budget."""
+    g = _run(inst, "greedy", None, {}, 3600)
+    T = max(float(g["wall_s"]), 1.0)
+    row: dict[str, Any] = {"instance": inst.name, "free_pixels": inst.n_free,
+                           "greedy_s": float(g["wall_s"]), "budget_unit_s": T,
+                           "greedy_E": g["polished"]["E_angle"]}
+    cheap = []
+    for s in ("smooth_complex", "corner"):
+        cheap.append(_run(inst, s, None, {}, 3600)["polished"]["E_angle"])
+    row["cheap_E"] = min(cheap)
+    row["certified_E"] = certified.get(inst.name)
+    for m in methods:
+        solver, form, opts = METHODS[m]
+        for b in budgets:
+            if m == "corner" and b != budgets[-1]:
+                continue  # stops by itself: one run at the largest budget
+            t0 = time.perf_counter()
+            rec = _run(inst, solver, form, opts, b * T)
+            row[f"{m}@{b:g}"] = rec["polished"]["E_angle"]
+            row[f"{m}@{b:g}_s"] = time.perf_counter() - t0
+            if "lns" in rec:
+                row[f"{m}@{b:g}_info"] = rec["message"]
+        print(json.dumps({k: v for k, v in row.items() if not k.endswith("_info")}),
+              file=sys.stderr, flush=True)
+    return row
+
+
+def _certified() -> dict[str, float]:
+    p = REPO / "results" / "best.json"
+    if not p.exists():
+        return {}
+    best = json.loads(p.read_text())["instances"]
+    return {k: v["E_angle"] for k, v in best.items()
+            if v.get("gap") is not None and v["gap"] <= 1e-4}
+
+
+def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) -> str:
+    """The Markdown table of ratios to greedy."""
+    head = ["instance", "free px", "greedy s", "greedy E", "cheapest start / greedy"]
+    for m in methods:
+        head += ([f"{m} {b:g}x / greedy" for b in budgets] if m != "corner"
+                 else ["corner / greedy"])
+    head += ["gap of lns to certified"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        g = r["greedy_E"]
+
+        def ratio(e: float | None, g: float = g) -> str:
+            return "" if e is None else ("inf" if g == 0 and e > 0 else
+                                         "1" if g == 0 else f"{e / g:.3f}")
+        cells = [r["instance"], str(r["free_pixels"]), f"{r['greedy_s']:.2f}", f"{g:.4g}",
+                 ratio(r["cheap_E"])]
+        for m in methods:
+            bs = budgets if m != "corner" else budgets[-1:]
+            cells += [ratio(r.get(f"{m}@{b:g}")) for b in bs]
+        c = r.get("certified_E")
+        lns_best = min((r[k] for k in r if k.startswith("lns") and "@" in k
+                        and not k.endswith(("_s", "_info"))), default=None)
+        cells.append("" if c is None or lns_best is None else
+                     f"{(lns_best - c) / max(abs(c), 1e-6):.2%}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    """Run the comparison and write the Markdown report."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--instances", nargs="+")
+    ap.add_argument("--min-size", type=int, default=16)
+    ap.add_argument("--max-size", type=int, default=256)
+    ap.add_argument("--sketches", action="store_true")
+    ap.add_argument("--budgets", type=float, nargs="+", default=[1, 3, 10])
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    ap.add_argument("--out", default="results/lns.md")
+    args = ap.parse_args()
+    cert = _certified()
+    t0 = time.perf_counter()
+    rows = [measure(inst, args.budgets, args.methods, cert) for inst in _instances(args)]
+    cmd = "python benchmarks/lns.py " + " ".join(sys.argv[1:])
+    text = (f"# LNS against greedy at equal time budgets\n\n`{cmd}` ({time.perf_counter() - t0:.0f}"
+            f" s; {platform.processor() or platform.machine()}, Python "
+            f"{platform.python_version()}).\n\nRatios of verified, polished E_angle to greedy's "
+            "(below 1: better than greedy). The budget unit is greedy's own wall time (at "
+            "least 1 s). lns's message per cell (start, sweeps, windows, accepted) is in the "
+            "JSON lines the script prints.\n\n" + table(rows, args.budgets, args.methods) + "\n")
+    write_text(args.out, text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

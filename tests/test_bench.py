@@ -49,7 +49,7 @@ def tiny_instances(k: int) -> list[dict]:
 
 
 def test_shipped_suites_parse_and_expand() -> None:
-    for name in ("smoke", "default", "full"):
+    for name in ("smoke", "default", "full", "certify"):
         s = load_suite(name)
         assert s.name == name and cells(s)
     smoke = cells(load_suite("smoke"))

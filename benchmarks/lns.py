@@ -31,6 +31,8 @@ from bendbench.instances.library import LIBRARY_DIR
 from bendbench.jsonio import write_text
 
 REPO = Path(__file__).resolve().parents[1]
+#: Energies below this count as 0 (the table shows them, not a ratio to them).
+ZERO_E = 1e-9
 METHODS = {
     "lns-milp": ("lns", "milp", {}),
     "lns-miqp": ("lns", "miqp_exact", {}),
@@ -120,8 +122,11 @@ def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) 
         g = r["greedy_E"]
 
         def ratio(e: float | None, g: float = g) -> str:
-            return "" if e is None else ("inf" if g == 0 and e > 0 else
-                                         "1" if g == 0 else f"{e / g:.3f}")
+            if e is None:
+                return ""
+            if g < ZERO_E:  # greedy found the exact 0 (lines): a ratio would mean nothing
+                return f"E {e:.2g}"
+            return f"{e / g:.3f}"
         cells = [r["instance"], str(r["free_pixels"]), f"{r['greedy_s']:.2f}", f"{g:.4g}",
                  ratio(r["cheap_E"])]
         for m in methods:

@@ -303,9 +303,9 @@ def _check_method(solver: str, form: str | None, opts: dict[str, Any], where: st
             if form is None:
                 raise FormatError(f"solver {solver} needs a formulation")
             f = get_formulation(form)
-            if f.model_class not in r.model_classes:
-                raise FormatError(f"solver {solver} does not accept {form} "
-                                  f"({f.model_class.value})")
+            why = r.refuses(f)
+            if why:
+                raise FormatError(why)
             solver_options(r, f, dict(opts))
     except FormatError as exc:
         raise FormatError(exc.problem, where) from None

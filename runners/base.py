@@ -194,6 +194,7 @@ class Runner:
             ``restricted()`` says the installed licence is that edition.
         restricted: () -> whether the installed licence is the size-limited edition.
         options: the runner's own options (``--option KEY=VALUE``), name -> Option.
+        formulations: the formulation names it accepts within its classes (None: all).
     """
 
     name: str
@@ -207,6 +208,18 @@ class Runner:
     edition: SizeLimits | None = None
     restricted: Callable[[], bool] = lambda: False
     options: dict[str, Option] = field(default_factory=dict)
+    formulations: frozenset[str] | None = None
+
+    def refuses(self, formulation: Any) -> str | None:
+        """Why this runner does not take ``formulation`` (a registered Formulation), or None."""
+        if formulation.model_class not in self.model_classes:
+            accepted = ", ".join(sorted(c.value for c in self.model_classes))
+            return (f"solver {self.name} does not accept {formulation.name} "
+                    f"({formulation.model_class.value}); it accepts {accepted}")
+        if self.formulations is not None and formulation.name not in self.formulations:
+            return (f"solver {self.name} does not accept {formulation.name}; it accepts "
+                    f"{', '.join(sorted(self.formulations))}")
+        return None
 
     @property
     def is_baseline(self) -> bool:

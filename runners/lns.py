@@ -96,7 +96,8 @@ def solve(req: SolveRequest) -> RawResult:
 RUNNER = register(Runner(
     name="lns", summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
-    is_global=False, accepts_start=True, available=lambda: None, solve=solve, options={
+    is_global=False, accepts_start=True, available=lambda: None, solve=solve,
+    formulations=frozenset(SUB_SOLVERS), options={
         "sub_solver": Option("sub_solver", ("auto", "scip", "highs"), "auto",
                              "window solver: scip for miqp_exact, highs for milp (auto)"),
         "window": Option("window", (2, 3, 4, 5, 6, 8, 10, 12, 16), 4,

@@ -327,10 +327,9 @@ def run(inst: Instance, solver: str, formulation: str | None = None,
         if formulation is None:
             raise FormatError(f"solver {solver} needs --formulation", "--formulation")
         f = get_formulation(formulation)
-        if f.model_class not in runner.model_classes:
-            accepted = ", ".join(sorted(c.value for c in runner.model_classes))
-            raise FormatError(f"solver {solver} does not accept {f.name} ({f.model_class.value}); "
-                              f"it accepts {accepted}", "--formulation")
+        why = runner.refuses(f)
+        if why:
+            raise FormatError(why, "--formulation")
         opts = solver_options(runner, f, dict(options or {}))
     req = SolveRequest(inst, formulation, opts, float(time_limit), threads, start)
     why = runner.available()

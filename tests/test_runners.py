@@ -28,8 +28,10 @@ def two() -> Instance:
 
 
 REAL = sorted(n for n in RUNNERS if not n.startswith("fake_"))
+#: The exact solvers (the heuristic ``lns`` and the baselines have tests of their own).
 CELLS = [(r, f) for r in REAL for f in FORMULATIONS
-         if RUNNERS[r].model_classes and FORMULATIONS[f].model_class in RUNNERS[r].model_classes]
+         if RUNNERS[r].model_classes and RUNNERS[r].is_global
+         and RUNNERS[r].refuses(FORMULATIONS[f]) is None]
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +171,7 @@ def test_a_solver_child_dies_with_the_process_that_started_it(tmp_path: Path) ->
     assert not [p for p in below if _alive(p)]
 
 
-STARTERS = sorted(n for n in REAL if RUNNERS[n].accepts_start
+STARTERS = sorted(n for n in REAL if RUNNERS[n].accepts_start and RUNNERS[n].is_global
                   and FORMULATIONS["miqp_exact"].model_class in RUNNERS[n].model_classes)
 
 
@@ -202,8 +204,23 @@ def test_highs_accepts_a_start(optimum: object) -> None:
     assert rec["objective"] <= e_l1 + 1e-7
 
 
+@pytest.mark.parametrize("formulation", ["milp", "miqp_exact"])
+def test_lns_keeps_a_start_it_cannot_improve(formulation: str, optimum: object) -> None:
+    start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
+    if formulation == "miqp_exact":
+        pytest.importorskip("pyscipopt")
+    rec = run(two(), "lns", formulation, {"window": 2}, time_limit=30, start=start).record
+    assert rec["status"] == "feasible", rec["message"]
+    assert rec["polished"]["E_angle"] == pytest.approx(optimum.energy, rel=1e-7, abs=1e-12)
+    assert rec["lns"]["start"] == "the given start"
+    assert rec["bound"] is None and rec["bound_of"] is None
+    with pytest.raises(FormatError, match="accepts milp, miqp_exact"):
+        run(two(), "lns", "miqp_mccormick", time_limit=5)
+
+
 @pytest.mark.parametrize("baseline,opts", [("greedy", {}), ("greedy", {"regions": False}),
-                                           ("smooth_complex", {})])
+                                           ("smooth_complex", {}), ("corner", {}),
+                                           ("alternate", {})])
 def test_baselines_give_verified_fields(baseline: str, opts: dict, optimum: object) -> None:
     out = run(two(), baseline, options=opts, time_limit=30)
     rec = out.record

@@ -195,6 +195,8 @@ class Runner:
         restricted: () -> whether the installed licence is the size-limited edition.
         options: the runner's own options (``--option KEY=VALUE``), name -> Option.
         formulations: the formulation names it accepts within its classes (None: all).
+        validate: (formulation name, resolved options) -> why they do not go together, or
+            None; checked with the options, before anything runs.
     """
 
     name: str
@@ -209,6 +211,7 @@ class Runner:
     restricted: Callable[[], bool] = lambda: False
     options: dict[str, Option] = field(default_factory=dict)
     formulations: frozenset[str] | None = None
+    validate: Callable[[str | None, dict[str, Any]], str | None] | None = None
 
     def refuses(self, formulation: Any) -> str | None:
         """Why this runner does not take ``formulation`` (a registered Formulation), or None."""

@@ -54,6 +54,16 @@ def _starts(req: SolveRequest, deadline: float, which: str
     return out
 
 
+def validate(formulation: str | None, options: dict) -> str | None:
+    """Why the sub-solver does not fit the formulation (None when it does)."""
+    sub = options.get("sub_solver", "auto")
+    allowed = SUB_SOLVERS.get(str(formulation), ())
+    if sub != "auto" and sub not in allowed:
+        return (f"{formulation} windows are solved by {' or '.join(allowed)}, not {sub} "
+                "(sub_solver)")
+    return None
+
+
 def solve(req: SolveRequest) -> RawResult:
     """Pick the start, run the LNS until the time limit or no improvement."""
     t = time.perf_counter()
@@ -61,9 +71,9 @@ def solve(req: SolveRequest) -> RawResult:
     inst = req.instance
     o = req.options
     sub = o["sub_solver"] if o["sub_solver"] != "auto" else SUB_SOLVERS[req.formulation][0]
-    if sub not in SUB_SOLVERS[str(req.formulation)]:
-        raise ValueError(f"{req.formulation} windows are solved by "
-                         f"{' or '.join(SUB_SOLVERS[str(req.formulation)])}, not {sub}")
+    why = validate(req.formulation, o)
+    if why:
+        raise ValueError(why)
     if sub == "scip":
         import pyscipopt  # noqa: F401  (fail here, with the reason, if it is missing)
         solver = functools.partial(solve_window_scip, formulation="miqp_exact")
@@ -97,7 +107,7 @@ RUNNER = register(Runner(
     name="lns", summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
     is_global=False, accepts_start=True, available=lambda: None, solve=solve,
-    formulations=frozenset(SUB_SOLVERS), options={
+    formulations=frozenset(SUB_SOLVERS), validate=validate, options={
         "sub_solver": Option("sub_solver", ("auto", "scip", "highs"), "auto",
                              "window solver: scip for miqp_exact, highs for milp (auto)"),
         "window": Option("window", (2, 3, 4, 5, 6, 8, 10, 12, 16), 4,

@@ -304,6 +304,9 @@ def solver_options(runner: Runner, formulation: Any, options: dict[str, Any]) ->
     out = resolve_options(formulation, rest)
     if runner.options:
         out.update(resolve_choices(runner.options, own, f"solver {runner.name}"))
+    why = runner.validate(formulation.name, out) if runner.validate else None
+    if why:
+        raise FormatError(why, "--option")
     return out
 
 

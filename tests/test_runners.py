@@ -216,6 +216,8 @@ def test_lns_keeps_a_start_it_cannot_improve(formulation: str, optimum: object) 
     assert rec["bound"] is None and rec["bound_of"] is None
     with pytest.raises(FormatError, match="accepts milp, miqp_exact"):
         run(two(), "lns", "miqp_mccormick", time_limit=5)
+    with pytest.raises(FormatError, match="milp windows are solved by highs, not scip"):
+        run(two(), "lns", "milp", {"sub_solver": "scip"}, time_limit=5)
 
 
 @pytest.mark.parametrize("baseline,opts", [("greedy", {}), ("greedy", {"regions": False}),

@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -36,22 +37,23 @@ SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
 
 
 def _starts(req: SolveRequest, deadline: float, which: str
-            ) -> list[tuple[str, tuple[np.ndarray, ...]]]:
+            ) -> Iterator[tuple[str, tuple[np.ndarray, ...]]]:
+    """The starts, cheapest first (each is descended before the next is made, so greedy,
+    last, cannot leave the cheap ones undescended when the budget is short)."""
     inst = req.instance
-    out: list[tuple[str, tuple[np.ndarray, ...]]] = []
     if req.start is not None:
-        return [("the given start", tuple(np.asarray(a) for a in req.start))]
+        yield "the given start", tuple(np.asarray(a) for a in req.start)
+        return
     from .smooth_complex import solve as smooth
 
     s = smooth(req)
-    out.append(("smooth_complex", (s.alpha, s.beta, *best_jumps(inst, s.alpha, s.beta))))
-    out.append(("corner", corner_start(inst)))
+    yield "smooth_complex", (s.alpha, s.beta, *best_jumps(inst, s.alpha, s.beta))
+    yield "corner", corner_start(inst)
     if which == "best":
         from .greedy import greedy
 
         a, b, pr, pu, _ = greedy(inst, True, max(1.0, deadline - time.monotonic()), "local", 16)
-        out.append(("greedy", (a, b, pr, pu)))
-    return out
+        yield "greedy", (a, b, pr, pu)
 
 
 def validate(formulation: str | None, options: dict) -> str | None:

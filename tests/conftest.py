@@ -11,6 +11,17 @@ import pytest
 from bendbench.instance import Instance
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
+TESTS = Path(__file__).resolve().parent
+
+
+def fake_runner_env() -> dict[str, str]:
+    """This process's environment plus what makes child processes (bendbench commands, solver
+    children, Dask workers) import the test doubles of ``fake_runners``."""
+    import os
+
+    return {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
+            "PYTHONPATH": os.pathsep.join(filter(None, [str(TESTS),
+                                                        os.environ.get("PYTHONPATH")]))}
 
 
 def tiny(width: int, height: int, strokes: list[tuple[int, int, float, float]],

@@ -33,6 +33,7 @@ from bendbench.report import (
     shifted_geomean,
     tables,
 )
+from conftest import fake_runner_env
 
 TESTS = Path(__file__).resolve().parent
 
@@ -96,10 +97,7 @@ def test_size_caps_and_filters(tmp_path: Path) -> None:
 
 
 def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["BENDBENCH_RUNNER_MODULES"] = "fake_runners"
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(TESTS), env.get("PYTHONPATH")]))
-    return env
+    return fake_runner_env()
 
 
 def test_resume_after_sigkill_loses_no_finished_cell(tmp_path: Path) -> None:

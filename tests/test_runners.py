@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -18,7 +17,7 @@ from bendbench.instance import Instance
 from bendbench.models import FORMULATIONS
 from bendbench.runners import RUNNERS, Status
 from bendbench.runners.run import run
-from conftest import tiny
+from conftest import fake_runner_env, tiny
 
 TESTS = Path(__file__).resolve().parent
 
@@ -110,8 +109,7 @@ def test_wrong_class_and_missing_formulation_are_refused() -> None:
 
 def test_cli_kill_path_has_no_solution_file(tmp_path: Path) -> None:
     two().write(tmp_path / "i.json")
-    env = {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    env = fake_runner_env()
     res = subprocess.run([sys.executable, "-m", "bendbench", "solve", str(tmp_path / "i.json"),
                           "--solver", "fake_hang", "--formulation", "miqp_exact",
                           "--time-limit", "0.5", "-o", str(tmp_path / "s.json"),
@@ -152,8 +150,7 @@ def test_a_solver_child_dies_with_the_process_that_started_it(tmp_path: Path) ->
     # The solver child runs in its own process group, so killing its starter (a bench run, a
     # Dask worker) alone does not reach it: its orphan watch must end it.
     two().write(tmp_path / "i.json")
-    env = {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    env = fake_runner_env()
     proc = subprocess.Popen([sys.executable, "-m", "bendbench", "solve", str(tmp_path / "i.json"),
                              "--solver", "fake_hang", "--formulation", "miqp_exact",
                              "--time-limit", "300", "-o", str(tmp_path / "s.json")],

@@ -6,9 +6,9 @@ this is the exact minimum over the jumps), then polish the angles with those jum
 (the polish QP, warm-started), and repeat while E_angle drops. Each half step is an exact or
 descent minimisation of E_angle over one block of variables, so E_angle never increases.
 
-The *corner start* (FORMULATIONS.md, "Sheared optima"): alpha at the box corner 0 and beta
-carrying the nearest stroke's angle, clipped to its box; from there alternating descent reaches
-the sheared low-energy region that greedy rounding does not.
+The *corner start* (FORMULATIONS.md, "Sheared optima"): every pixel takes its nearest
+stroke's angle as alpha + beta with alpha at a corner of its box (0 or pi/2); from there
+alternating descent reaches the sheared low-energy region that greedy rounding does not.
 
 A *window* (``lns``): the k x k pixels with lower-left corner (x0, y0). Its subproblem frees the
 window's angles and the jumps of every edge with an end in the window, and fixes everything
@@ -243,7 +243,8 @@ def polish_window(win: Window, p_right: np.ndarray, p_up: np.ndarray,
     return alpha, beta
 
 
-SubSolver = Callable[[Window, float], "Point | None"]
+#: A window solver: (window, seconds) -> (the crop's new point or None, what it said).
+SubSolver = Callable[[Window, float], tuple["Point | None", dict]]
 
 
 def window_model(win: Window, formulation: str):  # -> models.arrays.ArrayModel, x0
@@ -255,7 +256,6 @@ def window_model(win: Window, formulation: str):  # -> models.arrays.ArrayModel,
     sub = win.sub
     model = build(sub, formulation, mccormick="hull", jump_bounds="tight")
     x0 = tight_point(sub, model, win.alpha, win.beta, win.p_right, win.p_up)
-    n = sub.n_free
     ring = ~win.inner[sub.mask]
     for kind in ("alpha", "beta"):
         f, _ = model.blocks[kind]
@@ -266,7 +266,6 @@ def window_model(win: Window, formulation: str):  # -> models.arrays.ArrayModel,
         f, _ = model.blocks[kind]
         cols = f + np.flatnonzero(fixed)
         model.lb[cols] = model.ub[cols] = x0[cols]
-    assert n == model.blocks["alpha"][1]
     return model, x0
 
 
@@ -282,8 +281,7 @@ def _crop_point(win: Window, model, x: np.ndarray) -> Point:  # noqa: ANN001
     return a, b, pr, pu
 
 
-def solve_window_highs(win: Window, time_limit: float, formulation: str = "milp"
-                       ) -> tuple[Point | None, dict]:
+def solve_window_highs(win: Window, time_limit: float) -> tuple[Point | None, dict]:
     """The window's ``milp`` on HiGHS (a fresh ``Highs`` each time: a reused one counts its
     time limit across runs), started at the current point; its jumps, with the window's angles
     polished for E_angle. Returns (crop point or None, what the solver said)."""
@@ -291,7 +289,7 @@ def solve_window_highs(win: Window, time_limit: float, formulation: str = "milp"
 
     from .models.arrays import to_highs
 
-    model, x0 = window_model(win, formulation)
+    model, x0 = window_model(win, "milp")
     h = to_highs(model)
     h.setOptionValue("time_limit", max(0.05, float(time_limit)))
     h.setOptionValue("threads", 1)
@@ -315,10 +313,9 @@ def solve_window_highs(win: Window, time_limit: float, formulation: str = "milp"
 def scip_model(model, x0: np.ndarray | None = None):  # noqa: ANN001, ANN201
     """A pyscipopt model of an array model with a quadratic objective, one epigraph variable a
     square (e_k >= (R_k x - r_k)^2, minimise sum e_k): SCIP then cuts each square separately,
-    where one aggregated convex quadratic gets one cut per round (measured on 6x6 windows:
-    the aggregated form stalled at the root for 10 s). Squares of fixed columns only are left
-    out (constants). Returns (model, columns, epigraph vars and their rows); with ``x0`` the
-    point is added as a start."""
+    where one aggregated convex quadratic gets one cut per round. Squares of fixed columns
+    only are left out (constants). Returns (SCIP model, its variables in column order); with
+    ``x0`` the point is added as a start."""
     import pyscipopt
 
     m = pyscipopt.Model()
@@ -367,11 +364,10 @@ def scip_model(model, x0: np.ndarray | None = None):  # noqa: ANN001, ANN201
     return m, cols
 
 
-def solve_window_scip(win: Window, time_limit: float, formulation: str = "miqp_exact"
-                      ) -> tuple[Point | None, dict]:
+def solve_window_scip(win: Window, time_limit: float) -> tuple[Point | None, dict]:
     """The window's exact ``miqp_exact`` on SCIP (:func:`scip_model`, started at the current
     point), the window's angles then polished. Returns (crop point or None, what SCIP said)."""
-    model, x0 = window_model(win, formulation)
+    model, x0 = window_model(win, "miqp_exact")
     m, cols = scip_model(model, x0)
     m.setParam("limits/time", max(0.05, float(time_limit)))
     m.setParam("limits/gap", 1e-4)
@@ -399,8 +395,8 @@ class LnsStats:
     stopped: str = ""
 
 
-def lns(inst: Instance, point: Point, solver: Callable[[Window, float], tuple[Point | None,
-        dict]], k: int, deadline: float, window_time: float, order: str = "sweep",
+def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float,
+        window_time: float, order: str = "sweep",
         trajectory: Trajectory | None = None, t0: float | None = None
         ) -> tuple[Point, float, LnsStats]:
     """Large-neighbourhood search from ``point``: alternating descent, then sweeps of k x k
@@ -412,12 +408,8 @@ def lns(inst: Instance, point: Point, solver: Callable[[Window, float], tuple[Po
     accepted steps. Returns the best point, its E_angle and the statistics."""
     t0 = time.monotonic() if t0 is None else t0
     alpha, beta = point[0], point[1]
-    pr, pu = best_jumps(inst, alpha, beta)
-    cur: Point = (alpha, beta, pr, pu)
+    cur: Point = (alpha, beta, *best_jumps(inst, alpha, beta))  # never worse than the given
     e_cur = energy(inst, *cur).E_angle
-    e_start = energy(inst, *point).E_angle
-    if e_start < e_cur:  # the given jumps were better than the best jumps (never, in theory)
-        cur, e_cur = point, e_start
     st = LnsStats()
     if trajectory is not None:
         trajectory.add(time.monotonic() - t0, e_cur)

@@ -18,8 +18,6 @@ from .base import RawResult, Runner, SolveRequest, Status, register
 
 def solve(req: SolveRequest) -> RawResult:
     """Alternating descent from the request's start within its time limit."""
-    from bendbench.energy import best_jumps
-
     from .smooth_complex import solve as smooth
 
     t = time.perf_counter()
@@ -27,9 +25,8 @@ def solve(req: SolveRequest) -> RawResult:
     if req.start is not None:
         start, whence = tuple(np.asarray(a) for a in req.start), "the given start"
     else:
-        s = smooth(req)
-        pr, pu = best_jumps(inst, s.alpha, s.beta)
-        start, whence = (s.alpha, s.beta, pr, pu), "smooth_complex"
+        s = smooth(req)  # its jumps are the best ones for its angles
+        start, whence = (s.alpha, s.beta, s.p_right, s.p_up), "smooth_complex"
     deadline = time.monotonic() + req.remaining()
     (alpha, beta, pr, pu), e, rounds = alternate(inst, start, deadline)  # type: ignore[arg-type]
     return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,

@@ -13,7 +13,6 @@ improves nothing. The record keeps the trajectory (seconds, E_angle) of accepted
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Iterator
@@ -28,7 +27,6 @@ from bendbench.descent import (
     solve_window_highs,
     solve_window_scip,
 )
-from bendbench.energy import best_jumps
 from bendbench.models.common import ModelClass, Option
 
 from .base import RawResult, Runner, SolveRequest, Status, register
@@ -47,7 +45,7 @@ def _starts(req: SolveRequest, deadline: float, which: str
     from .smooth_complex import solve as smooth
 
     s = smooth(req)
-    yield "smooth_complex", (s.alpha, s.beta, *best_jumps(inst, s.alpha, s.beta))
+    yield "smooth_complex", (s.alpha, s.beta, s.p_right, s.p_up)  # its jumps are the best
     yield "corner", corner_start(inst)
     if which == "best":
         from .greedy import greedy
@@ -78,9 +76,7 @@ def solve(req: SolveRequest) -> RawResult:
         raise ValueError(why)
     if sub == "scip":
         import pyscipopt  # noqa: F401  (fail here, with the reason, if it is missing)
-        solver = functools.partial(solve_window_scip, formulation="miqp_exact")
-    else:
-        solver = functools.partial(solve_window_highs, formulation="milp")
+    solver = solve_window_scip if sub == "scip" else solve_window_highs
     deadline = t0 + req.remaining()
     traj = Trajectory([], [])
     best, e_best, whence, tried = None, math.inf, "", {}

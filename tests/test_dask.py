@@ -64,7 +64,7 @@ def _by_cell(recs: list[dict]) -> dict[str, dict]:
     return {r["cell"]: r for r in recs}
 
 
-def _kill_mid_cell(client, run_id_box: list, solver: str, killed: list) -> None:
+def _kill_mid_cell(client, solver: str, killed: list) -> None:  # noqa: ANN001
     """Wait for a task of a ``solver`` cell to have run for a second on a worker, then
     SIGKILL that worker's process; append (worker address, task key) to ``killed``."""
     suite = load_suite("smoke")
@@ -91,7 +91,7 @@ def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: P
     suite = load_suite("smoke")
     local = run_suite(suite, tmp_path / "local", jobs=2, time_limit=SMOKE_LIMIT, quiet=True)
     killed: list = []
-    killer = threading.Thread(target=_kill_mid_cell, args=(client, [], "scip", killed))
+    killer = threading.Thread(target=_kill_mid_cell, args=(client, "scip", killed))
     killer.start()
     remote = run_suite(suite, tmp_path / "dask", time_limit=SMOKE_LIMIT, quiet=True,
                        scheduler=cl.scheduler_address)

@@ -8,7 +8,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions bench-scale lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions bench-scale bench-certify bench-lns lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -63,6 +63,19 @@ bench-scip: $(STAMP)
 # grids and every real sketch in ../shared/sketches (about 1.5 hours on one core).
 bench-scale: $(STAMP)
 	$(BIN)/python benchmarks/scale.py --sizes 32 64 128 256 512 --repeats 3 --greedy-limit 1200 --out results/scale.md
+
+# Certified optima and what hull McCormick and tight jumps buy: the certify-small suite (4x4
+# and 5x5, 105 cells of at most 10 minutes, about 2 hours on one core), then results/certify.md
+# and the merged results/best.json. The certify suite (8x8 and 16x16, up to 8.5 hours) is best
+# run on a cluster: bendbench bench --suite certify --scheduler ADDRESS --out results/certify.
+bench-certify: $(STAMP)
+	$(BIN)/bendbench bench --suite instances/suites/certify-small.json --jobs 1 --quiet --no-plots --out results/certify-small
+	$(BIN)/python benchmarks/certify.py --out results/certify.md
+
+# LNS against greedy at 1, 3 and 10 times greedy's time (16x16 and 32x32; the README gives the
+# commands of the other tables: 64, 128, 256, the certified instances and the sketches).
+bench-lns: $(STAMP)
+	$(BIN)/python benchmarks/lns.py --min-size 16 --max-size 32 --out results/lns.md
 
 bench-editions: $(STAMP)
 	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md

@@ -1,10 +1,13 @@
 """LNS against greedy rounding at equal time budgets (issue: windowed improvement).
 
 Usage: python benchmarks/lns.py [--instances NAME ...] [--min-size 16] [--max-size 256]
-       [--sketches] [--budgets 1 3 10] [--methods lns-milp lns-miqp corner] [--out FILE.md]
+       [--suite FILE] [--sketches [LAYER ...]] [--budgets 1 3 10]
+       [--methods lns-milp lns-miqp corner] [--out FILE.md]
 
-For every library instance with side between --min-size and --max-size (or the ones named),
-and with --sketches every real sketch in ../shared/sketches at full resolution: greedy runs
+For every library instance with side between --min-size and --max-size (or the ones named, or
+with --suite the instances of that suite file, e.g. instances/suites/certify-small.json), and
+with --sketches every real sketch in ../shared/sketches at full resolution (or the layers named,
+e.g. ``--sketches bag/l2``): greedy runs
 once through the runner framework (child process, verify, polish); its wall seconds T are the
 unit. Then each method runs with time limits b x T for every budget b: ``lns-milp`` (lns,
 milp windows on HiGHS), ``lns-miqp`` (lns, miqp_exact windows on SCIP), both with their
@@ -42,14 +45,18 @@ METHODS = {
 
 def _instances(args: argparse.Namespace) -> list[Instance]:
     out = []
-    if args.instances:
+    if args.suite:
+        from bendbench.bench import load_suite
+
+        out = [spec.load() for spec in load_suite(args.suite).instances]
+    elif args.instances:
         out = [read_instance(LIBRARY_DIR / f"{n}.json") for n in args.instances]
     else:
         for p in sorted(LIBRARY_DIR.glob("*.json")):
             inst = read_instance(p)
             if args.min_size <= max(inst.width, inst.height) <= args.max_size:
                 out.append(inst)
-    if args.sketches:
+    if args.sketches is not None:
         from bendbench.instances import sketch
 
         root = sketch.sketches_dir()
@@ -57,6 +64,8 @@ def _instances(args: argparse.Namespace) -> list[Instance]:
             print("no ../shared/sketches: sketches left out", file=sys.stderr)
         else:
             for ref in sketch.list_layers(root):
+                if args.sketches is not True and ref not in args.sketches:
+                    continue
                 strokes, mask = sketch.layer_files(root, ref)
                 out.append(sketch.import_sketch(strokes, mask, 1, sketch.layer_name(ref, 1)))
     return sorted(out, key=lambda i: (i.n_free, i.name))
@@ -96,8 +105,7 @@ def measure(inst: Instance, budgets: list[float], methods: list[str], certified:
             row[f"{m}@{b:g}_s"] = time.perf_counter() - t0
             if "lns" in rec:
                 row[f"{m}@{b:g}_info"] = rec["message"]
-        print(json.dumps({k: v for k, v in row.items() if not k.endswith("_info")}),
-              file=sys.stderr, flush=True)
+        print(json.dumps(row), file=sys.stderr, flush=True)
     return row
 
 
@@ -147,11 +155,15 @@ def main() -> int:
     ap.add_argument("--instances", nargs="+")
     ap.add_argument("--min-size", type=int, default=16)
     ap.add_argument("--max-size", type=int, default=256)
-    ap.add_argument("--sketches", action="store_true")
+    ap.add_argument("--suite", help="a suite file: its instances instead of the library's")
+    ap.add_argument("--sketches", nargs="*", default=None,
+                    help="every real sketch, or the layers named (e.g. bag/l2)")
     ap.add_argument("--budgets", type=float, nargs="+", default=[1, 3, 10])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     ap.add_argument("--out", default="results/lns.md")
     args = ap.parse_args()
+    if args.sketches == []:
+        args.sketches = True
     cert = _certified()
     t0 = time.perf_counter()
     rows = [measure(inst, args.budgets, args.methods, cert) for inst in _instances(args)]

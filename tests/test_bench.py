@@ -50,7 +50,7 @@ def tiny_instances(k: int) -> list[dict]:
 
 
 def test_shipped_suites_parse_and_expand() -> None:
-    for name in ("smoke", "default", "full", "certify"):
+    for name in ("smoke", "default", "full", "certify", "certify-small"):
         s = load_suite(name)
         assert s.name == name and cells(s)
     smoke = cells(load_suite("smoke"))
@@ -229,3 +229,42 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     _, m2, best2 = tables(recs + [liar])
     assert best2["a"] == {"E_angle": 0.5, "bound": 0.99995}
     assert m2.set_index("method").loc["L", "mismatch"] == 1
+
+
+def _certify_module():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "certify.py"
+    spec = importlib.util.spec_from_file_location("certify_bench", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_certification_report_counts_proofs_and_speedups() -> None:
+    cert = _certify_module()
+
+    def rec(inst: str, solver: str, mc: str, jb: str, e: float, b: float | None, t: float,
+            status: str = "optimal", side: int = 4) -> dict:
+        return dict(_rec(inst, f"{solver}/{mc}+{jb}", e, t, status, solver, bound=b),
+                    options={"mccormick": mc, "jump_bounds": jb}, width=side, height=side,
+                    time_limit=600.0, nodes=10)
+
+    recs = [
+        rec("a", "scip", "hull", "tight", 1.0, 0.99995, 5.0),
+        rec("a", "scip", "paper", "free", 1.0, 0.99995, 50.0),
+        rec("z", "scip", "hull", "tight", 1e-24, -4e-9, 1.0),   # E = 0: 0 is the bound
+        rec("z", "scip", "paper", "free", 1e-24, -4e-9, 2.0),
+        rec("c", "scip", "hull", "tight", 2.0, 1.0, 600.0, "feasible", side=5),
+        rec("d", "scip", "hull", "tight", 2.0, 1.999, 9.0, side=5),  # gap 5e-4: not certified
+    ]
+    assert cert.certified(recs[0]) and cert.certified(recs[2])
+    assert not cert.certified(recs[4]) and not cert.certified(recs[5])
+    text = cert.report(recs)
+    assert "2 of 2 at 4x4, 0 of 2 at 5x5" in text
+    assert "Largest size with every instance certified within the cells' limits: 4x4." in text
+    sgm = {k: math.exp(sum(math.log(t + 10) for t in ts) / 2) - 10
+           for k, ts in (("paper", (50.0, 2.0)), ("hull", (5.0, 1.0)))}
+    row = [ln for ln in text.splitlines() if ln.startswith("| 4 | scip | paper+free |")
+           and ln.count("|") == 8]
+    assert row and row[0].split("|")[7].strip() == f"{sgm['paper'] / sgm['hull']:.3g}"

@@ -79,13 +79,81 @@ class Trajectory:
         self.energies.append(float(e))
 
 
+def stroke_pixels(inst: Instance) -> np.ndarray:
+    """(H, W) bool: the stroke pixels."""
+    out = np.zeros(inst.mask.shape, dtype=bool)
+    out[inst.stroke_y, inst.stroke_x] = True
+    return out
+
+
+def gauge(inst: Instance, point: Point, k: np.ndarray) -> Point:
+    """The same field with pixel i's cross written in branch k_i: alpha_i - (pi/2) k_i, beta_i
+    times (-1)^k_i, and every edge's jump p_ij + k_i - k_j (i its first end). Every edge term
+    (4) and beta term is unchanged; a stroke term is unchanged where k is 0 (a stroke pixel's
+    term names its first direction, alpha + beta, which an odd k swaps for the second).
+
+    ``k``: (H, W) integers (0 off the mask). Returns (alpha, beta, p_right, p_up).
+    """
+    alpha, beta, pr, pu = point
+    k = np.where(inst.mask, k, 0).astype(np.int64)
+    a = np.where(inst.mask, alpha - HALF_PI * k, np.nan)
+    b = np.where(inst.mask, np.where(k % 2 != 0, -beta, beta), np.nan)
+    r = np.where(inst.right_edges, np.asarray(pr) + k[:, :-1] - k[:, 1:], 0).astype(np.int64)
+    u = np.where(inst.up_edges, np.asarray(pu) + k[:-1, :] - k[1:, :], 0).astype(np.int64)
+    return a, b, r, u
+
+
+def unwrapped_polish(inst: Instance, point: Point) -> tuple[Point, float]:
+    """The polish QP over the jumps' gauge class: minimise E_angle over the angles with the
+    jumps fixed, where the box 0 <= alpha_i <= pi/2 is kept at stroke pixels only, then write
+    every cross back in its box (:func:`gauge`, k_i = floor(alpha_i / (pi/2))).
+
+    Off the strokes, moving alpha_i past 0 or pi/2 is the same cross in the next branch (alpha
+    shifted by pi/2, beta negated, the pixel's jumps shifted by one): E_angle does not change
+    (:func:`gauge`). So this QP's optimum is the least E_angle over every field reachable from
+    ``point`` by such moves and the polish of each, at most the plain polish's (whose alpha
+    box stops a pixel at 0 or pi/2 where the field would rotate on: a local minimum that
+    alternating descent cannot leave, since no single edge's jump moves it). The written-back
+    point has exactly that E_angle (jumps may leave {-1, 0, 1}; :func:`best_jumps` brings them
+    back without raising it).
+
+    Returns the point (alpha, beta, p_right, p_up) and its E_angle.
+    """
+    from .polish import COARSE_MIN_PIXELS, coarse_space
+
+    alpha, beta, pr, pu = point
+    f = quadratic(inst, pr, pu)
+    n = inst.n_free
+    off = ~stroke_pixels(inst)[inst.mask]
+    lo, hi = f.lo.copy(), f.hi.copy()
+    lo[:n][off], hi[:n][off] = -np.inf, np.inf
+    g = Quadratic(f.Q, f.c, f.d, lo, hi)
+    x0 = np.clip(np.concatenate([np.nan_to_num(alpha[inst.mask]),
+                                 np.nan_to_num(beta[inst.mask])]), f.lo, f.hi)
+    coarse = coarse_space(inst, pr, pu) if n >= COARSE_MIN_PIXELS else None
+    x, _, _ = _gpcg(g, x0, 1e-8, 10000, coarse=coarse)
+    if not g.value(x) <= g.value(x0):
+        x = x0
+    au = np.full(inst.mask.shape, np.nan)
+    bu = np.full(inst.mask.shape, np.nan)
+    au[inst.mask], bu[inst.mask] = x[:n], x[n:]
+    k = np.where(inst.mask, np.floor(np.nan_to_num(au) / HALF_PI), 0).astype(np.int64)
+    k = np.where(stroke_pixels(inst), 0, k)  # boxed: alpha = pi/2 stays pi/2
+    a, b, r, u = gauge(inst, (au, bu, pr, pu), k)
+    a = np.where(inst.mask, np.clip(a, 0.0, HALF_PI), np.nan)  # round-off at the box's ends
+    out = (a, b, r, u)
+    return out, energy(inst, *out).E_angle
+
+
 def alternate(inst: Instance, point: Point, deadline: float | None = None,
               max_rounds: int = 1000, trajectory: Trajectory | None = None,
-              t0: float | None = None) -> tuple[Point, float, int]:
+              t0: float | None = None, unwrap: bool = True) -> tuple[Point, float, int]:
     """Alternating descent from ``point`` (alpha, beta, p_right, p_up) until E_angle stops
     dropping (relative DESCENT_RTOL), ``max_rounds`` rounds, or ``time.monotonic()`` passes
-    ``deadline``. Returns the best point, its E_angle and the rounds taken; every accepted
-    point's energy goes into ``trajectory`` (time from ``t0``)."""
+    ``deadline``. A round: every edge's best jump for the current angles, then the polish of
+    the angles with those jumps (with ``unwrap``, :func:`unwrapped_polish`: over the jumps'
+    gauge class, then written back in the box). Returns the best point, its E_angle and the
+    rounds taken; every accepted point's energy goes into ``trajectory`` (time from ``t0``)."""
     t0 = time.monotonic() if t0 is None else t0
     alpha, beta, pr, pu = point
     best = (alpha, beta, pr, pu)
@@ -95,13 +163,17 @@ def alternate(inst: Instance, point: Point, deadline: float | None = None,
         rounds += 1
         a, b = best[0], best[1]
         pr, pu = best_jumps(inst, a, b)
-        pol = polish(inst, pr, pu, start=(a, b))
-        e = energy(inst, pol.alpha, pol.beta, pr, pu).E_angle
+        if unwrap:
+            cand, e = unwrapped_polish(inst, (a, b, pr, pu))
+        else:
+            pol = polish(inst, pr, pu, start=(a, b))
+            cand = (pol.alpha, pol.beta, pr, pu)
+            e = energy(inst, *cand).E_angle
         if not e < e_best - DESCENT_RTOL * max(abs(e_best), 1e-12):
             if e <= e_best:
-                best, e_best = (pol.alpha, pol.beta, pr, pu), e
+                best, e_best = cand, e
             break
-        best, e_best = (pol.alpha, pol.beta, pr, pu), e
+        best, e_best = cand, e
         if trajectory is not None:
             trajectory.add(time.monotonic() - t0, e_best)
     return best, e_best, rounds
@@ -397,7 +469,7 @@ class LnsStats:
 
 def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float,
         window_time: float, order: str = "sweep",
-        trajectory: Trajectory | None = None, t0: float | None = None
+        trajectory: Trajectory | None = None, t0: float | None = None, unwrap: bool = True
         ) -> tuple[Point, float, LnsStats]:
     """Large-neighbourhood search from ``point``: alternating descent, then sweeps of k x k
     windows (overlapping by half, row-major, or ``order="energy"``: the windows of highest
@@ -405,7 +477,8 @@ def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float
     seconds and accepted when it lowers E_angle (the subproblem's energy change, which equals
     the full one), an alternating descent after every sweep; stops at ``deadline``
     (``time.monotonic()``) or when a sweep improves nothing. E_angle never increases between
-    accepted steps. Returns the best point, its E_angle and the statistics."""
+    accepted steps. ``unwrap`` is the descent's (:func:`alternate`). Returns the best point,
+    its E_angle and the statistics."""
     t0 = time.monotonic() if t0 is None else t0
     alpha, beta = point[0], point[1]
     cur: Point = (alpha, beta, *best_jumps(inst, alpha, beta))  # never worse than the given
@@ -413,7 +486,8 @@ def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float
     st = LnsStats()
     if trajectory is not None:
         trajectory.add(time.monotonic() - t0, e_cur)
-    cur, e_cur, _ = alternate(inst, cur, deadline, trajectory=trajectory, t0=t0)
+    cur, e_cur, _ = alternate(inst, cur, deadline, trajectory=trajectory, t0=t0,
+                                 unwrap=unwrap)
     st.descents += 1
     while time.monotonic() < deadline:
         st.sweeps += 1
@@ -447,7 +521,8 @@ def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float
         if st.stopped:
             break
         before = e_cur
-        cur, e_cur, _ = alternate(inst, cur, deadline, trajectory=trajectory, t0=t0)
+        cur, e_cur, _ = alternate(inst, cur, deadline, trajectory=trajectory, t0=t0,
+                                 unwrap=unwrap)
         st.descents += 1
         if gain <= 0 and not e_cur < before - DESCENT_RTOL * max(abs(before), 1e-12):
             st.stopped = "a full sweep improved nothing"

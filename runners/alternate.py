@@ -2,7 +2,8 @@
 
 From ``--start`` (a solution file or a baseline's name), or without one from the
 ``smooth_complex`` field: while E_angle drops, each edge takes its best jump for the current
-angles, then the angles are polished with those jumps fixed. E_angle never increases.
+angles, then the angles are polished with those jumps fixed (by default over the jumps' gauge
+class: ``bendbench.descent.unwrapped_polish``). E_angle never increases.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from bendbench.descent import alternate
 
-from .base import RawResult, Runner, SolveRequest, Status, register
+from .base import Option, RawResult, Runner, SolveRequest, Status, register
 
 
 def solve(req: SolveRequest) -> RawResult:
@@ -28,7 +29,8 @@ def solve(req: SolveRequest) -> RawResult:
         s = smooth(req)  # its jumps are the best ones for its angles
         start, whence = (s.alpha, s.beta, s.p_right, s.p_up), "smooth_complex"
     deadline = time.monotonic() + req.remaining()
-    (alpha, beta, pr, pu), e, rounds = alternate(inst, start, deadline)  # type: ignore[arg-type]
+    (alpha, beta, pr, pu), e, rounds = alternate(inst, start, deadline,  # type: ignore[arg-type]
+                                                 unwrap=bool(req.options["unwrap"]))
     return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
                      solve_s=time.perf_counter() - t, solver_version="bendbench",
                      message=f"{rounds} round(s) of alternating descent from {whence}",
@@ -38,5 +40,9 @@ def solve(req: SolveRequest) -> RawResult:
 RUNNER = register(Runner(
     name="alternate", summary="alternating descent: best jumps, polish, repeat (baseline)",
     model_classes=frozenset(), formats=(), is_global=False, accepts_start=True,
-    available=lambda: None, solve=solve,
+    available=lambda: None, solve=solve, options={
+        "unwrap": Option("unwrap", (True, False), True,
+                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
+                           "strokes, then written back in its box); false: the plain polish"),
+    },
 ))

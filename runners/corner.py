@@ -2,7 +2,8 @@
 
 Every free pixel takes its nearest stroke's angle as alpha + beta with alpha at a corner of
 its box (FORMULATIONS.md, "Sheared optima"); then, while E_angle drops, each edge takes its
-best jump for the current angles and the angles are polished with those jumps fixed.
+best jump for the current angles and the angles are polished with those jumps fixed (by
+default over the jumps' gauge class: ``bendbench.descent.unwrapped_polish``).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import time
 
 from bendbench.descent import alternate, corner_start
 
-from .base import RawResult, Runner, SolveRequest, Status, register
+from .base import Option, RawResult, Runner, SolveRequest, Status, register
 
 
 def solve(req: SolveRequest) -> RawResult:
@@ -19,7 +20,7 @@ def solve(req: SolveRequest) -> RawResult:
     t = time.perf_counter()
     deadline = time.monotonic() + req.remaining()
     (alpha, beta, pr, pu), e, rounds = alternate(req.instance, corner_start(req.instance),
-                                                 deadline)
+                                                 deadline, unwrap=bool(req.options["unwrap"]))
     return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
                      solve_s=time.perf_counter() - t, solver_version="bendbench",
                      message=f"corner start, {rounds} round(s) of alternating descent",
@@ -29,5 +30,9 @@ def solve(req: SolveRequest) -> RawResult:
 RUNNER = register(Runner(
     name="corner", summary="corner start (alpha at a box corner), alternating descent (baseline)",
     model_classes=frozenset(), formats=(), is_global=False, accepts_start=False,
-    available=lambda: None, solve=solve,
+    available=lambda: None, solve=solve, options={
+        "unwrap": Option("unwrap", (True, False), True,
+                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
+                           "strokes, then written back in its box); false: the plain polish"),
+    },
 ))

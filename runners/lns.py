@@ -81,14 +81,15 @@ def solve(req: SolveRequest) -> RawResult:
     traj = Trajectory([], [])
     best, e_best, whence, tried = None, math.inf, "", {}
     for name, pt in _starts(req, deadline, o["starts"]):
-        p, e, _ = alternate(inst, pt, deadline)  # type: ignore[arg-type]
+        p, e, _ = alternate(inst, pt, deadline,  # type: ignore[arg-type]
+                            unwrap=bool(o["unwrap"]))
         tried[name] = e
         if e < e_best:
             best, e_best, whence = p, e, name
     assert best is not None
     traj.add(time.monotonic() - t0, e_best)
     point, e, st = lns(inst, best, solver, int(o["window"]), deadline, float(o["window_time"]),
-                       o["order"], traj, t0)
+                       o["order"], traj, t0, bool(o["unwrap"]))
     alpha, beta, pr, pu = point
     return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
                      solve_s=time.perf_counter() - t, solver_version="bendbench",
@@ -114,6 +115,9 @@ RUNNER = register(Runner(
                               "seconds a window's subproblem may take"),
         "order": Option("order", ("sweep", "energy"), "sweep",
                         "windows row by row, or those of highest energy first"),
+        "unwrap": Option("unwrap", (True, False), True,
+                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
+                           "strokes, then written back in its box); false: the plain polish"),
         "starts": Option("starts", ("best", "cheap"), "best",
                          "without --start: best of greedy, smooth_complex, corner (best) or of "
                          "the last two (cheap)"),

@@ -4,6 +4,7 @@ optimum on tiny instances, accepted steps never increase E_angle."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -17,15 +18,19 @@ from bendbench.descent import (
     Trajectory,
     alternate,
     corner_start,
+    gauge,
     lns,
     polish_window,
     solve_window_highs,
     solve_window_scip,
+    stroke_pixels,
+    unwrapped_polish,
     window,
     window_origins,
 )
 from bendbench.energy import best_jumps, energy, stroke_residuals
 from bendbench.instances import generate
+from bendbench.polish import polish
 from bendbench.runners.run import run
 from conftest import random_point, tiny
 
@@ -128,15 +133,19 @@ T23 = tiny(2, 3, [(0, 0, -0.5, 2.0), (1, 2, 2.0, 1.0)], w_beta=0.5, name="t23")
 
 @pytest.mark.skipif(not HAS_SCIP, reason="pyscipopt is not installed")
 def test_lns_reaches_the_brute_force_optimum_on_a_tiny_instance() -> None:
-    # windows of 2 x 2 on a 3 x 2 grid, exact (miqp_exact on SCIP): every start is worse
-    # than the optimum, LNS closes the gap
+    # windows of 2 x 2 on a 3 x 2 grid, exact (miqp_exact on SCIP): with the plain polish in
+    # the descent every start is worse than the optimum, LNS closes the gap
     best = brute_force(T32).energy
-    rec = run(T32, "lns", "miqp_exact", {"window": 2, "window_time": 10}, time_limit=60).record
+    rec = run(T32, "lns", "miqp_exact", {"window": 2, "window_time": 10, "unwrap": False},
+              time_limit=60).record
     assert rec["status"] == "feasible", rec["message"]
     assert min(rec["lns"]["starts"].values()) > best * (1 + 1e-3)
     assert rec["lns"]["accepted"] >= 1
     assert rec["polished"]["E_angle"] == pytest.approx(best, rel=1e-6)
     assert rec["lns"]["stopped"] == "a full sweep improved nothing"
+    # the descent over the gauge class (the default) gets there from the corner start alone
+    rec = run(T32, "corner", None, {}, time_limit=60).record
+    assert rec["polished"]["E_angle"] == pytest.approx(best, rel=1e-6)
 
 
 @pytest.mark.skipif(not HAS_SCIP, reason="pyscipopt is not installed")
@@ -186,3 +195,62 @@ def test_runners_corner_alternate_lns_through_the_framework() -> None:
                                                                            strict=False))
     with pytest.raises(Exception, match="window"):
         run(inst, "lns", "milp", {"window": 7}, time_limit=5)
+
+
+# ---- the polish over the jumps' gauge class ----------------------------------------------------
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), family=st.sampled_from(["mixed", "arcs", "waves"]),
+       mask=st.sampled_from(["full", "blob"]))
+def test_a_gauge_move_off_the_strokes_keeps_every_energy(seed: int, family: str,
+                                                       mask: str) -> None:
+    rng = np.random.default_rng(seed)
+    inst = generate(family, 6, 5, seed=seed % 5, mask=mask)
+    point = random_point(inst, rng)
+    k = np.where(stroke_pixels(inst), 0, rng.integers(-2, 3, inst.mask.shape))
+    moved = gauge(inst, point, k)
+    e0, e1 = energy(inst, *point), energy(inst, *moved)
+    for part in ("E_smooth", "E_strokes", "E_beta", "E_angle"):
+        assert getattr(e1, part) == pytest.approx(getattr(e0, part), rel=1e-12, abs=1e-12)
+    assert np.array_equal(gauge(inst, moved, -k)[2], point[2])  # the inverse move
+    # at a stroke pixel an odd k swaps the stroke's direction: the term is not kept in general
+    if inst.n_strokes:
+        k2 = np.zeros(inst.mask.shape, dtype=np.int64)
+        k2[inst.stroke_y[0], inst.stroke_x[0]] = 1
+        a, b = point[0].copy(), point[1].copy()
+        b[inst.stroke_y[0], inst.stroke_x[0]] = 0.3  # alpha + beta != alpha + pi/2 - beta
+        e_s = energy(inst, *gauge(inst, (a, b, point[2], point[3]), k2)).E_strokes
+        assert e_s != pytest.approx(energy(inst, a, b, point[2], point[3]).E_strokes)
+
+
+def test_unwrapped_polish_is_the_least_polish_over_the_gauge_class() -> None:
+    # 3 x 2 grid, one stroke: five pixels off the stroke, each in branch -1, 0, 1 or 2
+    inst = tiny(3, 2, [(0, 0, 1.3, 1.0)])
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        point = random_point(inst, rng)
+        (a, b, pr, pu), e = unwrapped_polish(inst, point)
+        assert e == pytest.approx(energy(inst, a, b, pr, pu).E_angle, abs=1e-12)
+        assert np.all((a[inst.mask] >= 0) & (a[inst.mask] <= math.pi / 2))
+        assert np.all(np.abs(b[inst.mask]) <= math.pi / 4)
+        plain = polish(inst, point[2], point[3], method="exact").energy
+        assert e <= plain + 1e-9
+        off = [(y, x) for y in range(2) for x in range(3) if (x, y) != (0, 0)]
+        least = math.inf
+        for ks in itertools.product((-1, 0, 1, 2), repeat=len(off)):
+            k = np.zeros((2, 3), dtype=np.int64)
+            for (y, x), v in zip(off, ks, strict=True):
+                k[y, x] = v
+            g = gauge(inst, point, k)
+            least = min(least, polish(inst, g[2], g[3], method="exact").energy)
+        assert e == pytest.approx(least, rel=1e-7, abs=1e-9)
+
+
+def test_unwrapping_frees_a_field_the_box_held() -> None:
+    # mixed-16-s1 from the corner start: the plain descent stops with pixels held at alpha = 0
+    # or pi/2 that the gauge-class polish rotates on
+    inst = generate("mixed", 16, 16, seed=1)
+    _, e_plain, _ = alternate(inst, corner_start(inst), unwrap=False)
+    (a, b, pr, pu), e, _ = alternate(inst, corner_start(inst))
+    assert e < e_plain * (1 - 1e-3)
+    assert e == pytest.approx(energy(inst, a, b, pr, pu).E_angle, rel=1e-12)
+    assert np.all((a[inst.mask] >= 0) & (a[inst.mask] <= math.pi / 2))

@@ -4,9 +4,11 @@ Usage: python benchmarks/certify.py [--records FILE ...] [--best results/best.js
        [--out results/certify.md]
 
 Reads the bench records of the certification suites (default: every record file under
-``results/certify-small/records`` and ``results/certify/records``, made by ``bendbench bench
---suite instances/suites/certify-small.json --out results/certify-small`` and ``--suite
-certify --out results/certify``), merges their verified points and proven bounds into the
+``results/certify-small/records``, ``results/certify-small-commercial/records`` and
+``results/certify/records``, made by ``bendbench bench --suite
+instances/suites/certify-small.json --out results/certify-small`` (here: ``--solvers scip``
+there and ``--solvers cplex gurobi --out results/certify-small-commercial`` beside it, one
+core each) and ``--suite certify --out results/certify``), merges their verified points and proven bounds into the
 best-known file (``bendbench.bench.update_best``: ``results/best.json``) and writes a report:
 
 - per instance: the best verified E_angle, the best proven bound, whether it is certified
@@ -36,7 +38,8 @@ from bendbench.jsonio import write_text
 from bendbench.report import GAP_FLOOR, SOLVED_GAP, cell_time, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records")
+DEFAULT_DIRS = ("results/certify-small/records", "results/certify-small-commercial/records",
+                "results/certify/records")
 VARIANTS = (("hull", "tight"), ("hull", "free"), ("paper", "tight"), ("paper", "free"))
 
 
@@ -72,7 +75,7 @@ def report(records: list[dict[str, Any]]) -> str:
             for r in cells}
     out = ["## Per instance", "",
            "| instance | size | free px | best E_angle | best bound | certified | by | "
-           "seconds |", "|---|---|---|---|---|---|---|---|"]
+           "seconds | note |", "|---|---|---|---|---|---|---|---|---|"]
     cert_at: dict[int, list[bool]] = defaultdict(list)
     for name in sorted(by_inst, key=lambda n: (side[n], n)):
         rs = by_inst[name]
@@ -84,9 +87,14 @@ def report(records: list[dict[str, Any]]) -> str:
         proofs = sorted((r for r in rs if certified(r)), key=lambda r: float(r["total_s"]))
         cert_at[side[name]].append(bool(proofs))
         by = (f"{proofs[0]['solver']} {'+'.join(variant(proofs[0]))}" if proofs else "")
+        note = ""
+        if best is not None and bound is not None and bound > best + 1e-6 * max(1.0, abs(best)):
+            over = [r for r in rs if r.get("bound") == bound][0]
+            note = (f"{over['solver']}'s bound is {bound - best:.2g} above a verified point "
+                    "(its tolerance)")
         out.append(f"| {name} | {side[name]} | {rs[0].get('free_pixels')} | {_f(best, 7)} | "
                    f"{_f(bound, 7)} | {'yes' if proofs else 'no'} | {by} | "
-                   f"{_f(float(proofs[0]['total_s']), 3) if proofs else '-'} |")
+                   f"{_f(float(proofs[0]['total_s']), 3) if proofs else '-'} | {note} |")
     largest = max((s for s, v in cert_at.items() if all(v)
                    and all(all(cert_at[t]) for t in cert_at if t < s)), default=None)
     head = ["", "## Per size, solver and variant", "",

@@ -4,19 +4,18 @@ Usage: python benchmarks/certify.py [--records FILE ...] [--best results/best.js
        [--out results/certify.md]
 
 Reads the bench records of the certification suites (default: every record file under
-``results/certify-small/records``, ``results/certify-small-commercial/records`` and
-``results/certify/records``, made by ``bendbench bench --suite
-instances/suites/certify-small.json --out results/certify-small`` (here: ``--solvers scip``
-there and ``--solvers cplex gurobi --out results/certify-small-commercial`` beside it, one
-core each) and ``--suite certify --out results/certify``), merges their verified points and proven bounds into the
+``results/certify-small/records`` and ``results/certify/records``, made by ``bendbench bench
+--suite instances/suites/certify-small.json --out results/certify-small`` and ``--suite
+certify --out results/certify``), merges their verified points and proven bounds into the
 best-known file (``bendbench.bench.update_best``: ``results/best.json``) and writes a report:
 
 - per instance: the best verified E_angle, the best proven bound, whether it is certified
   (a global solver proved optimality and (E_angle - max(bound, 0)) / max(|E_angle|, 1e-6)
   <= 1e-4 for the project's own polished E_angle of the solver's point; E_angle >= 0 always)
   and by which solver and variant, in how many seconds;
-- per (size, solver, variant): cells run, proofs, the shifted geometric mean of the time
-  (shift 10 s; an unproven cell counts at its time limit, as in ``bendbench report``), nodes;
+- per (size, solver, variant): cells run, the solver's "optimal" statuses, certificates, the
+  shifted geometric mean of the time to certify (shift 10 s; a cell without a certificate
+  counts at its time limit), nodes;
 - per solver: the speed-up of hull McCormick and of tight jumps, SGM(variant) / SGM(hull,
   tight) over the instances where both ran (the paper's statement is paper McCormick, free
   jumps), and the largest size whose every instance was certified within the limit.
@@ -35,11 +34,10 @@ from typing import Any
 
 from bendbench.bench import VERIFIED, all_records, update_best
 from bendbench.jsonio import write_text
-from bendbench.report import GAP_FLOOR, SOLVED_GAP, cell_time, latest_cells, shifted_geomean
+from bendbench.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_DIRS = ("results/certify-small/records", "results/certify-small-commercial/records",
-                "results/certify/records")
+DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records")
 VARIANTS = (("hull", "tight"), ("hull", "free"), ("paper", "tight"), ("paper", "free"))
 
 
@@ -52,6 +50,15 @@ def certified(r: dict[str, Any]) -> bool:
     # E_angle is a sum of squares: 0 is a bound too (the lines instances' optimum is 0, where
     # a solver's bound of -4e-9 would otherwise be a relative gap of 4e-3 with the 1e-6 floor)
     return (e - max(b, 0.0)) / max(abs(e), GAP_FLOOR) <= SOLVED_GAP
+
+
+def certify_time(r: dict[str, Any]) -> float:
+    """Seconds to a certified optimum: the cell's total time if it certified one, else its time
+    limit (a solver's "optimal" on the paper's McCormick is the optimum of a relaxation whose
+    point is worse than its bound: not a certificate, so it counts at the limit)."""
+    if certified(r):
+        return float(r["total_s"])
+    return max(float(r.get("time_limit") or 0.0), float(r.get("total_s") or 0.0))
 
 
 def variant(r: dict[str, Any]) -> tuple[str, str]:
@@ -98,10 +105,12 @@ def report(records: list[dict[str, Any]]) -> str:
     largest = max((s for s, v in cert_at.items() if all(v)
                    and all(all(cert_at[t]) for t in cert_at if t < s)), default=None)
     head = ["", "## Per size, solver and variant", "",
-            "Time: shifted geometric mean (shift 10 s) over the cells, a cell without a proof "
-            "counted at its limit.", "",
-            "| size | solver | mccormick + jumps | cells | proven | SGM time (s) | max proof (s) | "
-            "median nodes |", "|---|---|---|---|---|---|---|---|"]
+            "Solver optimal: the solver's own status; certified: that and a bound within 1e-4 "
+            "of the verified E_angle of its point. Time to certify: shifted geometric mean "
+            "(shift 10 s) over the cells, a cell without a certificate counted at its limit.", "",
+            "| size | solver | mccormick + jumps | cells | solver optimal | certified | "
+            "SGM time to certify (s) | max certified (s) | median nodes |",
+            "|---|---|---|---|---|---|---|---|---|"]
     out += head
     groups: dict[tuple[int, str, tuple[str, str]], list[dict[str, Any]]] = defaultdict(list)
     for r in cells:
@@ -110,14 +119,15 @@ def report(records: list[dict[str, Any]]) -> str:
             kv[0][0], kv[0][1], VARIANTS.index(kv[0][2]) if kv[0][2] in VARIANTS else 9)):
         proofs = [float(r["total_s"]) for r in rs if certified(r)]
         nodes = sorted(int(r["nodes"]) for r in rs if r.get("nodes") is not None)
-        out.append(f"| {s} | {solver} | {'+'.join(v)} | {len(rs)} | {len(proofs)} | "
-                   f"{_f(shifted_geomean([cell_time(r) for r in rs]), 3)} | "
+        opt = sum(r.get("status") == "optimal" for r in rs)
+        out.append(f"| {s} | {solver} | {'+'.join(v)} | {len(rs)} | {opt} | {len(proofs)} | "
+                   f"{_f(shifted_geomean([certify_time(r) for r in rs]), 3)} | "
                    f"{_f(max(proofs), 3) if proofs else '-'} | "
                    f"{nodes[len(nodes) // 2] if nodes else '-'} |")
     out += ["", "## Speed-ups of hull McCormick and tight jumps", "",
-            "SGM time of a variant / SGM time of hull + tight, per solver and size, over the "
-            "instances where both ran (above 1: hull + tight is faster). paper + free is the "
-            "paper's statement.", "",
+            "SGM time to certify of a variant / that of hull + tight, per solver and size, over "
+            "the instances where both ran (above 1: hull + tight is faster). paper + free is "
+            "the paper's statement.", "",
             "| size | solver | variant | instances | SGM variant (s) | SGM hull+tight (s) | "
             "ratio |", "|---|---|---|---|---|---|---|"]
     for (s, solver, v), rs in sorted(groups.items(), key=lambda kv: (
@@ -128,8 +138,8 @@ def report(records: list[dict[str, Any]]) -> str:
         both = [r for r in rs if r["instance"] in ref]
         if not both:
             continue
-        a = shifted_geomean([cell_time(r) for r in both])
-        b = shifted_geomean([cell_time(ref[r["instance"]]) for r in both])
+        a = shifted_geomean([certify_time(r) for r in both])
+        b = shifted_geomean([certify_time(ref[r["instance"]]) for r in both])
         out.append(f"| {s} | {solver} | {'+'.join(v)} | {len(both)} | {_f(a, 3)} | "
                    f"{_f(b, 3)} | {_f(a / b if b > 0 else math.nan, 3)} |")
     summary = ["## Summary", "",

@@ -267,4 +267,7 @@ def test_certification_report_counts_proofs_and_speedups() -> None:
            for k, ts in (("paper", (50.0, 2.0)), ("hull", (5.0, 1.0)))}
     row = [ln for ln in text.splitlines() if ln.startswith("| 4 | scip | paper+free |")
            and ln.count("|") == 8]
+    # the paper's McCormick: "optimal" for the solver, but its point is worse than its bound
+    loose = rec("a", "scip", "paper", "tight", 1.2, 0.9, 3.0)
+    assert not cert.certified(loose) and cert.certify_time(loose) == 600.0
     assert row and row[0].split("|")[7].strip() == f"{sgm['paper'] / sgm['hull']:.3g}"

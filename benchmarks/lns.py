@@ -166,15 +166,21 @@ def main() -> int:
         args.sketches = True
     cert = _certified()
     t0 = time.perf_counter()
-    rows = [measure(inst, args.budgets, args.methods, cert) for inst in _instances(args)]
+    insts = _instances(args)
     cmd = "python benchmarks/lns.py " + " ".join(sys.argv[1:])
-    text = (f"# LNS against greedy at equal time budgets\n\n`{cmd}` ({time.perf_counter() - t0:.0f}"
-            f" s; {platform.processor() or platform.machine()}, Python "
-            f"{platform.python_version()}).\n\nRatios of verified, polished E_angle to greedy's "
-            "(below 1: better than greedy). The budget unit is greedy's own wall time (at "
-            "least 1 s). lns's message per cell (start, sweeps, windows, accepted) is in the "
-            "JSON lines the script prints.\n\n" + table(rows, args.budgets, args.methods) + "\n")
-    write_text(args.out, text)
+    rows: list[dict[str, Any]] = []
+    for inst in insts:  # the table is rewritten after each row: a stopped run keeps its rows
+        rows.append(measure(inst, args.budgets, args.methods, cert))
+        left = len(insts) - len(rows)
+        text = (f"# LNS against greedy at equal time budgets\n\n`{cmd}` "
+                f"({time.perf_counter() - t0:.0f} s; {platform.processor() or platform.machine()}"
+                f", Python {platform.python_version()})"
+                + (f"; partial: {left} of {len(insts)} instances still to run" if left else "")
+                + ".\n\nRatios of verified, polished E_angle to greedy's (below 1: better than "
+                "greedy). The budget unit is greedy's own wall time (at least 1 s). lns's "
+                "message per cell (start, sweeps, windows, accepted) is in the JSON lines the "
+                "script prints.\n\n" + table(rows, args.budgets, args.methods) + "\n")
+        write_text(args.out, text)
     print(text)
     return 0
 

@@ -168,6 +168,9 @@ def main() -> int:
     t0 = time.perf_counter()
     insts = _instances(args)
     cmd = "python benchmarks/lns.py " + " ".join(sys.argv[1:])
+    if not insts:
+        print("no instances to run", file=sys.stderr)
+        return 1
     rows: list[dict[str, Any]] = []
     for inst in insts:  # the table is rewritten after each row: a stopped run keeps its rows
         rows.append(measure(inst, args.budgets, args.methods, cert))

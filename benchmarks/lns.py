@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -125,6 +126,8 @@ def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) 
         head += ([f"{m} {b:g}x / greedy" for b in budgets] if m != "corner"
                  else ["corner / greedy"])
     head += ["gap of lns to certified"]
+    lns_methods = [m for m in methods if m != "corner"]
+    head += [f"{m} {budgets[-1]:g}x: start, windows, accepted" for m in lns_methods]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         g = r["greedy_E"]
@@ -145,8 +148,24 @@ def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) 
                         and not k.endswith(("_s", "_info"))), default=None)
         cells.append("" if c is None or lns_best is None else
                      f"{(lns_best - c) / max(abs(c), 1e-6):.2%}")
+        for m in lns_methods:
+            info = re.match(r"start (.+?); \d+ sweep\(s\), (\d+) windows .*?, (\d+) accepted",
+                            str(r.get(f"{m}@{budgets[-1]:g}_info", "")))
+            cells.append(f"{info[1]}, {info[2]}, {info[3]}" if info else "")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def rerender(log: Path, out: Path, budgets: list[float], methods: list[str]) -> int:
+    """Rewrite the table of ``out`` from the rows in ``log`` (no solver runs)."""
+    rows: dict[str, dict[str, Any]] = {}
+    for line in log.read_text().splitlines():
+        if line.startswith("{"):
+            r = json.loads(line)
+            rows[r["instance"]] = r
+    head = out.read_text().split("\n| instance |")[0].rstrip("\n")
+    write_text(out, head + "\n\n" + table(list(rows.values()), budgets, methods) + "\n")
+    return 0
 
 
 def main() -> int:
@@ -161,7 +180,11 @@ def main() -> int:
     ap.add_argument("--budgets", type=float, nargs="+", default=[1, 3, 10])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     ap.add_argument("--out", default="results/lns.md")
+    ap.add_argument("--from-log", help="re-render --out from the JSON lines a run printed "
+                    "(its last line per instance), keeping the file's first paragraph")
     args = ap.parse_args()
+    if args.from_log:
+        return rerender(Path(args.from_log), Path(args.out), args.budgets, args.methods)
     if args.sketches == []:
         args.sketches = True
     cert = _certified()

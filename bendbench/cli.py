@@ -417,7 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
     v.add_argument("--option", action="append", metavar="KEY=VALUE",
                    help="a runner's own option, e.g. greedy update=full, radius=8, "
-                   "regions=false; lns window_time=5, order=energy, starts=cheap")
+                   "regions=false; lns window_time=5, order=energy, starts=cheap; corner, "
+                   "alternate, lns unwrap=false")
     v.add_argument("--sub-solver", dest="sub_solver", choices=["auto", "scip", "highs"],
                    help="lns: the windows' solver (scip for miqp_exact, highs for milp)")
     v.add_argument("--window", type=int, help="lns: the windows' side in pixels (default 4)")

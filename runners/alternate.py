@@ -14,7 +14,8 @@ import numpy as np
 
 from bendbench.descent import alternate
 
-from .base import Option, RawResult, Runner, SolveRequest, Status, register
+from .base import RawResult, Runner, SolveRequest, Status, register
+from .corner import UNWRAP
 
 
 def solve(req: SolveRequest) -> RawResult:
@@ -41,8 +42,6 @@ RUNNER = register(Runner(
     name="alternate", summary="alternating descent: best jumps, polish, repeat (baseline)",
     model_classes=frozenset(), formats=(), is_global=False, accepts_start=True,
     available=lambda: None, solve=solve, options={
-        "unwrap": Option("unwrap", (True, False), True,
-                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
-                           "strokes, then written back in its box); false: the plain polish"),
+        "unwrap": UNWRAP,
     },
 ))

@@ -27,12 +27,15 @@ def solve(req: SolveRequest) -> RawResult:
                      extra={"descent_rounds": rounds})
 
 
+#: The descent's option, shared by ``corner``, ``alternate`` and ``lns``.
+UNWRAP = Option("unwrap", (True, False), True,
+                "descent polishes over the jumps' gauge class (alpha unboxed off the strokes, "
+                "then written back in its box); false: the plain polish")
+
 RUNNER = register(Runner(
     name="corner", summary="corner start (alpha at a box corner), alternating descent (baseline)",
     model_classes=frozenset(), formats=(), is_global=False, accepts_start=False,
     available=lambda: None, solve=solve, options={
-        "unwrap": Option("unwrap", (True, False), True,
-                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
-                           "strokes, then written back in its box); false: the plain polish"),
+        "unwrap": UNWRAP,
     },
 ))

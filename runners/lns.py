@@ -30,6 +30,7 @@ from bendbench.descent import (
 from bendbench.models.common import ModelClass, Option
 
 from .base import RawResult, Runner, SolveRequest, Status, register
+from .corner import UNWRAP
 
 SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
 
@@ -115,9 +116,7 @@ RUNNER = register(Runner(
                               "seconds a window's subproblem may take"),
         "order": Option("order", ("sweep", "energy"), "sweep",
                         "windows row by row, or those of highest energy first"),
-        "unwrap": Option("unwrap", (True, False), True,
-                           "descent polishes over the jumps' gauge class (alpha unboxed off the "
-                           "strokes, then written back in its box); false: the plain polish"),
+        "unwrap": UNWRAP,
         "starts": Option("starts", ("best", "cheap"), "best",
                          "without --start: best of greedy, smooth_complex, corner (best) or of "
                          "the last two (cheap)"),

@@ -73,8 +73,9 @@ def _f(v: float | None, d: int = 4) -> str:
 
 def report(records: list[dict[str, Any]]) -> str:
     """The Markdown report of the module doc from the (latest per cell) records."""
-    cells = [r for r in latest_cells(records) if r.get("status") != "skipped"]
-    skipped = [r for r in latest_cells(records) if r.get("status") == "skipped"]
+    latest = latest_cells(records)
+    cells = [r for r in latest if r.get("status") != "skipped"]
+    skipped = [r for r in latest if r.get("status") == "skipped"]
     by_inst: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in cells:
         by_inst[r["instance"]].append(r)
@@ -86,8 +87,7 @@ def report(records: list[dict[str, Any]]) -> str:
     cert_at: dict[int, list[bool]] = defaultdict(list)
     for name in sorted(by_inst, key=lambda n: (side[n], n)):
         rs = by_inst[name]
-        pts = [r for r in rs if r.get("E_angle") is not None]
-        best = min((r["E_angle"] for r in pts), default=None)
+        best = min((r["E_angle"] for r in rs if r.get("E_angle") is not None), default=None)
         bounds = [r["bound"] for r in rs if r.get("bound") is not None
                   and r.get("bound_of") == "min E_angle" and r.get("status") in VERIFIED]
         bound = max(bounds, default=None)
@@ -104,19 +104,19 @@ def report(records: list[dict[str, Any]]) -> str:
                    f"{_f(float(proofs[0]['total_s']), 3) if proofs else '-'} | {note} |")
     largest = max((s for s, v in cert_at.items() if all(v)
                    and all(all(cert_at[t]) for t in cert_at if t < s)), default=None)
-    head = ["", "## Per size, solver and variant", "",
+    out += ["", "## Per size, solver and variant", "",
             "Solver optimal: the solver's own status; certified: that and a bound within 1e-4 "
             "of the verified E_angle of its point. Time to certify: shifted geometric mean "
             "(shift 10 s) over the cells, a cell without a certificate counted at its limit.", "",
             "| size | solver | mccormick + jumps | cells | solver optimal | certified | "
             "SGM time to certify (s) | max certified (s) | median nodes |",
             "|---|---|---|---|---|---|---|---|---|"]
-    out += head
     groups: dict[tuple[int, str, tuple[str, str]], list[dict[str, Any]]] = defaultdict(list)
     for r in cells:
         groups[(side[r["instance"]], str(r["solver"]), variant(r))].append(r)
-    for (s, solver, v), rs in sorted(groups.items(), key=lambda kv: (
-            kv[0][0], kv[0][1], VARIANTS.index(kv[0][2]) if kv[0][2] in VARIANTS else 9)):
+    ordered = sorted(groups.items(), key=lambda kv: (
+        kv[0][0], kv[0][1], VARIANTS.index(kv[0][2]) if kv[0][2] in VARIANTS else len(VARIANTS)))
+    for (s, solver, v), rs in ordered:
         proofs = [float(r["total_s"]) for r in rs if certified(r)]
         nodes = sorted(int(r["nodes"]) for r in rs if r.get("nodes") is not None)
         opt = sum(r.get("status") == "optimal" for r in rs)
@@ -130,8 +130,7 @@ def report(records: list[dict[str, Any]]) -> str:
             "the paper's statement.", "",
             "| size | solver | variant | instances | SGM variant (s) | SGM hull+tight (s) | "
             "ratio |", "|---|---|---|---|---|---|---|"]
-    for (s, solver, v), rs in sorted(groups.items(), key=lambda kv: (
-            kv[0][0], kv[0][1], VARIANTS.index(kv[0][2]) if kv[0][2] in VARIANTS else 9)):
+    for (s, solver, v), rs in ordered:
         if v == ("hull", "tight"):
             continue
         ref = {r["instance"]: r for r in groups.get((s, solver, ("hull", "tight")), [])}

@@ -3,8 +3,9 @@
 *Alternating descent* (the ``alternate`` runner, and a step of ``lns``): for the current angles
 take every edge's best jump (:func:`bendbench.energy.best_jumps`: the edge terms separate, so
 this is the exact minimum over the jumps), then polish the angles with those jumps fixed
-(the polish QP, warm-started), and repeat while E_angle drops. Each half step is an exact or
-descent minimisation of E_angle over one block of variables, so E_angle never increases.
+(the polish QP, warm-started; by default over the jumps' gauge class, :func:`unwrapped_polish`),
+and repeat while E_angle drops. Each half step is an exact or descent minimisation of E_angle
+over one block of variables, so E_angle never increases.
 
 The *corner start* (FORMULATIONS.md, "Sheared optima"): every pixel takes its nearest
 stroke's angle as alpha + beta with alpha at a corner of its box (0 or pi/2); from there
@@ -79,13 +80,6 @@ class Trajectory:
         self.energies.append(float(e))
 
 
-def stroke_pixels(inst: Instance) -> np.ndarray:
-    """(H, W) bool: the stroke pixels."""
-    out = np.zeros(inst.mask.shape, dtype=bool)
-    out[inst.stroke_y, inst.stroke_x] = True
-    return out
-
-
 def gauge(inst: Instance, point: Point, k: np.ndarray) -> Point:
     """The same field with pixel i's cross written in branch k_i: alpha_i - (pi/2) k_i, beta_i
     times (-1)^k_i, and every edge's jump p_ij + k_i - k_j (i its first end). Every edge term
@@ -124,21 +118,19 @@ def unwrapped_polish(inst: Instance, point: Point) -> tuple[Point, float]:
     alpha, beta, pr, pu = point
     f = quadratic(inst, pr, pu)
     n = inst.n_free
-    off = ~stroke_pixels(inst)[inst.mask]
+    off = ~inst.stroke_mask[inst.mask]
     lo, hi = f.lo.copy(), f.hi.copy()
     lo[:n][off], hi[:n][off] = -np.inf, np.inf
     g = Quadratic(f.Q, f.c, f.d, lo, hi)
     x0 = np.clip(np.concatenate([np.nan_to_num(alpha[inst.mask]),
                                  np.nan_to_num(beta[inst.mask])]), f.lo, f.hi)
     coarse = coarse_space(inst, pr, pu) if n >= COARSE_MIN_PIXELS else None
-    x, _, _ = _gpcg(g, x0, 1e-8, 10000, coarse=coarse)
-    if not g.value(x) <= g.value(x0):
-        x = x0
+    x, _, _ = _gpcg(g, x0, 1e-8, 10000, coarse=coarse)  # a descent method: never above x0
     au = np.full(inst.mask.shape, np.nan)
     bu = np.full(inst.mask.shape, np.nan)
     au[inst.mask], bu[inst.mask] = x[:n], x[n:]
     k = np.where(inst.mask, np.floor(np.nan_to_num(au) / HALF_PI), 0).astype(np.int64)
-    k = np.where(stroke_pixels(inst), 0, k)  # boxed: alpha = pi/2 stays pi/2
+    k = np.where(inst.stroke_mask, 0, k)  # boxed: alpha = pi/2 stays pi/2
     a, b, r, u = gauge(inst, (au, bu, pr, pu), k)
     a = np.where(inst.mask, np.clip(a, 0.0, HALF_PI), np.nan)  # round-off at the box's ends
     out = (a, b, r, u)

@@ -77,6 +77,13 @@ class Instance:
         """(H-1, W) bool: edge (x, y)-(x, y+1) exists (both pixels free)."""
         return self.mask[:-1, :] & self.mask[1:, :]
 
+    @cached_property
+    def stroke_mask(self) -> np.ndarray:
+        """(H, W) bool: the stroke pixels."""
+        out = np.zeros(self.mask.shape, dtype=bool)
+        out[self.stroke_y, self.stroke_x] = True
+        return out
+
     @property
     def n_free(self) -> int:
         """Number of free pixels |I|."""

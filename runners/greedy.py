@@ -61,9 +61,7 @@ def region_labels(inst: Instance) -> np.ndarray:
     """(H, W) int: the index (y * W + x) of each pixel's nearest stroke pixel (-1: no strokes)."""
     if inst.n_strokes == 0:
         return np.full(inst.mask.shape, -1, dtype=np.int64)
-    stroke = np.zeros(inst.mask.shape, dtype=bool)
-    stroke[inst.stroke_y, inst.stroke_x] = True
-    _, (iy, ix) = ndimage.distance_transform_edt(~stroke, return_indices=True)
+    _, (iy, ix) = ndimage.distance_transform_edt(~inst.stroke_mask, return_indices=True)
     return (iy * inst.width + ix).astype(np.int64)
 
 

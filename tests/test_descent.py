@@ -23,7 +23,6 @@ from bendbench.descent import (
     polish_window,
     solve_window_highs,
     solve_window_scip,
-    stroke_pixels,
     unwrapped_polish,
     window,
     window_origins,
@@ -206,7 +205,7 @@ def test_a_gauge_move_off_the_strokes_keeps_every_energy(seed: int, family: str,
     rng = np.random.default_rng(seed)
     inst = generate(family, 6, 5, seed=seed % 5, mask=mask)
     point = random_point(inst, rng)
-    k = np.where(stroke_pixels(inst), 0, rng.integers(-2, 3, inst.mask.shape))
+    k = np.where(inst.stroke_mask, 0, rng.integers(-2, 3, inst.mask.shape))
     moved = gauge(inst, point, k)
     e0, e1 = energy(inst, *point), energy(inst, *moved)
     for part in ("E_smooth", "E_strokes", "E_beta", "E_angle"):

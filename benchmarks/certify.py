@@ -7,7 +7,8 @@ Reads the bench records of the certification suites (default: every record file 
 ``results/certify-small/records`` and ``results/certify/records``, made by ``bendbench bench
 --suite instances/suites/certify-small.json --out results/certify-small`` and ``--suite
 certify --out results/certify``), merges their verified points and proven bounds into the
-best-known file (``bendbench.bench.update_best``: ``results/best.json``) and writes a report:
+best-known file (``bendbench.harness.bench.update_best``: ``results/best.json``) and writes a
+report:
 
 - per instance: the best verified E_angle, the best proven bound, whether it is certified
   (a global solver proved optimality and (E_angle - max(bound, 0)) / max(|E_angle|, 1e-6)
@@ -32,9 +33,9 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from bendbench.bench import VERIFIED, all_records, update_best
-from bendbench.jsonio import write_text
-from bendbench.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
+from bendbench.ground.jsonio import write_text
+from bendbench.harness.bench import VERIFIED, all_records, update_best
+from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records")

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from bendbench.jsonio import write_text
+from bendbench.ground.jsonio import write_text
 from bendbench.runners import RUNNERS
 
 PROBES: list[tuple[str, Callable[[int], tuple[int, int, bool, bool]]]] = [
@@ -59,7 +59,7 @@ def _version(runner: str) -> str:
 def largest_grids(names: list[str], up_to: int = 16) -> list[str]:
     """Table rows: per formulation, the largest full n x n grid (jumps tight, defaults) whose
     model, by its own counts, each declared edition takes."""
-    from bendbench.instance import Instance
+    from bendbench.ground.instance import Instance
     from bendbench.models import FORMULATIONS
     from bendbench.models.common import model_stats, resolve_options
     from bendbench.runners.base import ModelSize

@@ -4,7 +4,7 @@ Usage: python benchmarks/energy.py [--sizes 64 128 256 512] [--repeats 7] [--out
 
 For each size N it generates the ``mixed`` N x N instance (seed 1, full mask), a random point
 in the box with jumps in {-1, 0, 1}, and reports the median over repeats of: one call of
-``bendbench.energy.energy``; writing the solution file; reading it back (strict validation).
+``bendbench.ground.energy.energy``; writing the solution file; reading it back (strict validation).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bendbench.energy import energy
+from bendbench.ground.energy import energy
+from bendbench.ground.jsonio import write_text
+from bendbench.ground.solution import Solution, read_solution
 from bendbench.instances import generate
-from bendbench.jsonio import write_text
-from bendbench.solution import Solution, read_solution
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:

@@ -17,11 +17,11 @@ import statistics
 import sys
 import time
 
-from bendbench.energy import energy
-from bendbench.instance import read_instance
+from bendbench.algorithms.polish import polish
+from bendbench.ground.energy import energy
+from bendbench.ground.instance import read_instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, spec_name
-from bendbench.jsonio import write_text
-from bendbench.polish import polish
 from bendbench.runners.greedy import greedy
 
 

@@ -30,9 +30,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bendbench.instance import Instance, read_instance
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY_DIR
-from bendbench.jsonio import write_text
 
 REPO = Path(__file__).resolve().parents[1]
 #: Energies below this count as 0 (the table shows them, not a ratio to them).
@@ -47,7 +47,7 @@ METHODS = {
 def _instances(args: argparse.Namespace) -> list[Instance]:
     out = []
     if args.suite:
-        from bendbench.bench import load_suite
+        from bendbench.harness.bench import load_suite
 
         out = [spec.load() for spec in load_suite(args.suite).instances]
     elif args.instances:

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pyomo
 
-from bendbench.instance import read_instance
+from bendbench.ground.instance import read_instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import library_path
-from bendbench.jsonio import write_text
 from bendbench.models import FORMULATIONS
 from bendbench.models.common import (
     FILE_FORMATS,

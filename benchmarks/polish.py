@@ -19,10 +19,10 @@ import sys
 
 import numpy as np
 
-from bendbench.instance import Instance
+from bendbench.algorithms.polish import polish
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances import generate
-from bendbench.jsonio import write_text
-from bendbench.polish import polish
 
 
 def jumps(inst: Instance, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -29,9 +29,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bendbench.instance import Instance
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances import generate
-from bendbench.jsonio import write_text
 
 OPTS = {"mccormick": "hull", "jump_bounds": "tight"}
 
@@ -79,8 +79,8 @@ def peak_mib() -> float:
 
 
 def _baselines_child(inst: Instance, greedy_limit: float, conn: Any) -> None:
-    from bendbench.energy import energy
-    from bendbench.polish import polish
+    from bendbench.algorithms.polish import polish
+    from bendbench.ground.energy import energy
     from bendbench.runners.base import SolveRequest
     from bendbench.runners.greedy import greedy
     from bendbench.runners.smooth_complex import solve as smooth_solve

@@ -19,8 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bendbench.ground.jsonio import write_text
 from bendbench.instances import generate
-from bendbench.jsonio import write_text
 from bendbench.models.export import export
 
 

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bendbench.bruteforce import brute_force
-from bendbench.instance import Instance
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.instance import Instance
 from bendbench.models.export import export
 
 

@@ -16,17 +16,17 @@ import argparse
 import sys
 import time
 
-from bendbench.descent import (
+from bendbench.algorithms.descent import (
     alternate,
     corner_start,
     solve_window_highs,
     solve_window_scip,
     window,
 )
-from bendbench.energy import best_jumps, energy
-from bendbench.instance import read_instance
+from bendbench.ground.energy import best_jumps, energy
+from bendbench.ground.instance import read_instance
+from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY_DIR
-from bendbench.jsonio import write_text
 
 
 def main() -> int:

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from .errors import FormatError, SchedulerError
+from bendbench.ground.errors import FormatError, SchedulerError
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -26,7 +26,7 @@ def _size(text: str) -> tuple[int, int]:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """Write one synthetic instance."""
-    from .instances import generate
+    from bendbench.instances import generate
 
     width, height = args.size
     inst = generate(args.family, width, height, seed=args.seed, mask=args.mask,
@@ -39,9 +39,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Print the energies of a solution."""
-    from .energy import energy
-    from .instance import read_instance
-    from .solution import read_solution
+    from bendbench.ground.energy import energy
+    from bendbench.ground.instance import read_instance
+    from bendbench.ground.solution import read_solution
 
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst)
@@ -58,9 +58,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Draw an instance, and a solution over it."""
-    from .instance import read_instance
-    from .render import render
-    from .solution import read_solution
+    from bendbench.ground.instance import read_instance
+    from bendbench.ground.solution import read_solution
+    from bendbench.harness.render import render
 
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst) if args.solution else None
@@ -73,7 +73,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 def cmd_library(args: argparse.Namespace) -> int:
     """Rebuild the instance library, or check it against its manifest."""
-    from .instances import library
+    from bendbench.instances import library
 
     if args.check:
         problems = library.check()
@@ -102,7 +102,7 @@ def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, ob
     """``export --builder arrays``: the vectorised builder and HiGHS's writer."""
     import time
 
-    from .models.arrays import build, write
+    from bendbench.models.arrays import build, write
 
     if args.format == "nl":
         raise FormatError("the vectorised builder writes mps or lp; .nl comes from Pyomo",
@@ -125,9 +125,9 @@ def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, ob
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a formulation of an instance to a model file and its column map."""
-    from .instance import read_instance
-    from .models.export import export
-    from .solution import read_solution
+    from bendbench.ground.instance import read_instance
+    from bendbench.ground.solution import read_solution
+    from bendbench.models.export import export
 
     inst = read_instance(args.instance)
     options = {k: v for k, v in (("mccormick", args.mccormick),
@@ -148,7 +148,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_export_collection(args: argparse.Namespace) -> int:
     """Write every model of a suite, with column maps and a manifest, into a folder."""
-    from .collection import export_collection
+    from bendbench.harness.collection import export_collection
 
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     out = export_collection(args.suite, args.output, args.formulations, formats, args.gzip,
@@ -163,7 +163,7 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
 
 def cmd_import_solution(args: argparse.Namespace) -> int:
     """Check, polish and record a solution file written by a solver elsewhere."""
-    from .external import import_solution
+    from bendbench.harness.external import import_solution
 
     res = import_solution(args.model, args.solution_file, args.output, args.solver,
                           args.results, args.instance, args.sol_format, args.solve_time,
@@ -207,9 +207,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     """Run one solver (or baseline) under limits, verify, polish, write the solution."""
     from pathlib import Path
 
-    from .instance import read_instance
-    from .runners.run import get_runner, run
-    from .solution import read_solution
+    from bendbench.ground.instance import read_instance
+    from bendbench.ground.solution import read_solution
+    from bendbench.runners.run import get_runner, run
 
     inst = read_instance(args.instance)
     options = {k: v for k, v in (("mccormick", args.mccormick),
@@ -267,7 +267,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_import_sketch(args: argparse.Namespace) -> int:
     """Turn a raster sketch (and its mask) into an instance file."""
-    from .instances.sketch import import_sketch
+    from bendbench.instances.sketch import import_sketch
 
     inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
                          args.rho)
@@ -281,8 +281,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Run a suite's missing cells, then write the report."""
     import shlex
 
-    from .bench import load_suite, run_suite
-    from .report import methods_text, report
+    from bendbench.harness.bench import load_suite, run_suite
+    from bendbench.harness.report import methods_text, report
 
     suite = load_suite(args.suite)
     cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
@@ -304,7 +304,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     import shlex
     from pathlib import Path
 
-    from .report import methods_text, report
+    from bendbench.harness.report import methods_text, report
 
     files = [Path(f) for f in args.records] if args.records else None
     cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
@@ -316,8 +316,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    from .instances import FAMILIES
-    from .instances.geometry import MASKS
+    from bendbench.instances import FAMILIES
+    from bendbench.instances.geometry import MASKS
 
     p = argparse.ArgumentParser(prog="bendbench", description=(
         "Benchmark formulations and solvers on the sketch cross-field problem."))

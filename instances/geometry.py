@@ -200,7 +200,7 @@ def rasterise(curves: list[Curve], width: int, height: int, mask: np.ndarray,
     THETA_DECIMALS decimals. With ``gaps`` > 0 each curve loses that fraction of its length
     in up to three gaps drawn from ``rng``.
     """
-    from bendbench.instance import wrap_theta
+    from bendbench.ground.instance import wrap_theta
 
     xs, ys, txs, tys, order = [], [], [], [], []
     for k, curve in enumerate(curves):

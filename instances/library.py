@@ -15,9 +15,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
-from bendbench.jsonio import atomic_open, dumps_compact_lines
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_open, dumps_compact_lines
 
 from .registry import generate, instance_name
 

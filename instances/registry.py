@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bendbench.errors import FormatError
-from bendbench.instance import W_BETA_DEFAULT, Instance, wrap_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import W_BETA_DEFAULT, Instance, wrap_theta
 
 from .geometry import MASKS, THETA_DECIMALS, Curve, rasterise
 

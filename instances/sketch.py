@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from bendbench.errors import FormatError
-from bendbench.instance import Instance, wrap_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, wrap_theta
 
 STROKE_GREY = 0.95
 SIGMA, RHO = 1.5, 3.0

@@ -8,7 +8,7 @@ from typing import Any
 
 import pyomo.environ as pyo
 
-from bendbench.instance import Instance
+from bendbench.ground.instance import Instance
 
 from . import milp, minlp_cubic, minlp_l1, miqp_exact, miqp_mccormick, qp_polish  # noqa: F401
 from .common import FORMULATIONS, Formulation, ModelClass, get_formulation, resolve_options

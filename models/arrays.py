@@ -11,9 +11,9 @@ Column layout (blocks, in this order; absent blocks are empty):
     alpha[n] beta[n] p1[m] p2[m] s[m] z[m] t[m] q[S] y[S] gamma[S] psi[n]
 
 with n free pixels in row-major order (y, then x), m edges (right edges row-major, then up
-edges, as :func:`bendbench.polish.edge_lists`), S stroke pixels in the instance's order. Rows are
-``lo <= A x <= hi``; the objective is ``0.5 x'Qx + c'x + offset`` (HiGHS's convention), Q
-symmetric.
+edges, as :func:`bendbench.algorithms.polish.edge_lists`), S stroke pixels in the instance's
+order. Rows are ``lo <= A x <= hi``; the objective is ``0.5 x'Qx + c'x + offset`` (HiGHS's
+convention), Q symmetric.
 """
 
 from __future__ import annotations
@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from bendbench.energy import best_stroke_choice, second_theta
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
-from bendbench.jsonio import atomic_write_with, write_json
-from bendbench.polish import edge_lists, pixel_index, polish_system
-from bendbench.solution import Solution
+from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
+from bendbench.ground.energy import best_stroke_choice, second_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_write_with, write_json
+from bendbench.ground.solution import Solution
 
 from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES, resolve_choices
 

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
-from bendbench.energy import second_theta
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
-from bendbench.jsonio import atomic_write_with, write_json
+from bendbench.ground.energy import second_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_write_with, write_json
 
 PI = math.pi
 FILE_FORMATS = ("nl", "mps", "lp")
@@ -422,7 +422,7 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
     better stroke direction with y = q beta, gamma, psi at the absolute values: the point at
     which every formulation's objective equals its energy.
     """
-    from bendbench.energy import best_stroke_choice
+    from bendbench.ground.energy import best_stroke_choice
 
     g = Grid.of(inst)
     for i in g.pixels:

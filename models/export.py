@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
-from bendbench.solution import Solution
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 
 from .common import dump_meta, get_formulation, model_stats, refusal, resolve_options, timed
 from .common import write_model as _write_model

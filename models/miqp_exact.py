@@ -20,7 +20,7 @@ from typing import Any
 
 import pyomo.environ as pyo
 
-from bendbench.instance import Instance
+from bendbench.ground.instance import Instance
 
 from .common import (
     JUMP_BOUNDS,

@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
-from bendbench.energy import best_stroke_choice, second_theta
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
-from bendbench.solution import Solution
+from bendbench.ground.energy import best_stroke_choice, second_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 
 from .common import (
     PI,

@@ -1,9 +1,10 @@
-"""``alternate``: alternating descent from a given start (baseline; ``bendbench.descent``).
+"""``alternate``: alternating descent from a given start (baseline;
+``bendbench.algorithms.descent``).
 
 From ``--start`` (a solution file or a baseline's name), or without one from the
 ``smooth_complex`` field: while E_angle drops, each edge takes its best jump for the current
 angles, then the angles are polished with those jumps fixed (by default over the jumps' gauge
-class: ``bendbench.descent.unwrapped_polish``). E_angle never increases.
+class: ``bendbench.algorithms.descent.unwrapped_polish``). E_angle never increases.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import time
 
 import numpy as np
 
-from bendbench.descent import alternate
+from bendbench.algorithms.descent import alternate
 
 from .base import RawResult, Runner, SolveRequest, Status, register
 from .corner import UNWRAP

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from bendbench.instance import Instance
+from bendbench.ground.instance import Instance
 from bendbench.models.common import ModelClass, Option
 
 

@@ -1,16 +1,17 @@
-"""``corner``: the corner start, then alternating descent (baseline; ``bendbench.descent``).
+"""``corner``: the corner start, then alternating descent (baseline;
+``bendbench.algorithms.descent``).
 
 Every free pixel takes its nearest stroke's angle as alpha + beta with alpha at a corner of
 its box (FORMULATIONS.md, "Sheared optima"); then, while E_angle drops, each edge takes its
 best jump for the current angles and the angles are polished with those jumps fixed (by
-default over the jumps' gauge class: ``bendbench.descent.unwrapped_polish``).
+default over the jumps' gauge class: ``bendbench.algorithms.descent.unwrapped_polish``).
 """
 
 from __future__ import annotations
 
 import time
 
-from bendbench.descent import alternate, corner_start
+from bendbench.algorithms.descent import alternate, corner_start
 
 from .base import Option, RawResult, Runner, SolveRequest, Status, register
 

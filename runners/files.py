@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
-from bendbench.instance import Instance
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 from bendbench.models import get_formulation
 from bendbench.models.common import dump_meta, label, set_point, write_model
-from bendbench.solution import Solution
 
 from .base import RawResult, SolveRequest
 

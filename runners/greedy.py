@@ -38,10 +38,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy import ndimage
 
-from bendbench.energy import sign_of_parity
-from bendbench.instance import Instance
+from bendbench.algorithms.polish import Quadratic, _gpcg, edge_lists, polish_system, unpack
+from bendbench.ground.energy import sign_of_parity
+from bendbench.ground.instance import Instance
 from bendbench.models.common import Option
-from bendbench.polish import Quadratic, _gpcg, edge_lists, polish_system, unpack
 
 from .base import RawResult, Runner, SolveRequest, Status, register
 

@@ -32,8 +32,8 @@ def solve(req: SolveRequest) -> RawResult:
     """Build the model from arrays, solve it with HiGHS under the request's limits."""
     import highspy
 
+    from bendbench.ground.solution import Solution
     from bendbench.models.arrays import build, point_from_blocks, tight_point, to_highs
-    from bendbench.solution import Solution
 
     t = time.perf_counter()
     inst = req.instance

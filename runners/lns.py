@@ -1,4 +1,5 @@
-"""``lns``: windowed improvement (a large-neighbourhood search, ``bendbench.descent.lns``).
+"""``lns``: windowed improvement (a large-neighbourhood search,
+``bendbench.algorithms.descent.lns``).
 
 Start: ``--start`` (a solution file or a baseline's name) or, without one, the best (lowest
 E_angle after alternating descent) of the ``starts`` option's baselines: ``best`` greedy,
@@ -19,7 +20,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from bendbench.descent import (
+from bendbench.algorithms.descent import (
     Trajectory,
     alternate,
     corner_start,

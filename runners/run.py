@@ -23,13 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from bendbench.energy import best_stroke_choice, energy
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
+from bendbench.algorithms.polish import DEFAULT_POLISH, polish
+from bendbench.ground.energy import best_stroke_choice, energy
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 from bendbench.models import get_formulation, resolve_options
 from bendbench.models.common import resolve_choices
-from bendbench.polish import DEFAULT_POLISH, polish
-from bendbench.solution import Solution
 
 from .base import RUNNERS, RawResult, Runner, SolveRequest, Status
 

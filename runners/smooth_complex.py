@@ -20,9 +20,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from bendbench.energy import best_jumps, energy
-from bendbench.instance import Instance
-from bendbench.polish import edge_lists, pixel_index
+from bendbench.algorithms.polish import edge_lists, pixel_index
+from bendbench.ground.energy import best_jumps, energy
+from bendbench.ground.instance import Instance
 
 from .base import RawResult, Runner, SolveRequest, Status, register
 

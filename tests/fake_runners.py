@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from bendbench.energy import energy
+from bendbench.ground.energy import energy
 from bendbench.models.common import ModelClass
 from bendbench.runners.base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
 

@@ -9,13 +9,13 @@ import numpy as np
 import pyomo.environ as pyo
 import pytest
 
-from bendbench.instance import Instance
+from bendbench.algorithms.polish import pixel_index
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
 from bendbench.models.arrays import build, point_from_blocks, tight_point, to_highs, write
 from bendbench.models.common import model_stats, set_point
-from bendbench.polish import pixel_index
-from bendbench.solution import Solution
 from conftest import random_point
 
 CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),

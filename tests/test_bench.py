@@ -15,7 +15,8 @@ import fake_runners  # noqa: F401  (registers fake_slow in this process too)
 import numpy as np
 import pytest
 
-from bendbench.bench import (
+from bendbench.ground.errors import FormatError
+from bendbench.harness.bench import (
     all_records,
     cells,
     load_suite,
@@ -24,8 +25,7 @@ from bendbench.bench import (
     run_suite,
     update_best,
 )
-from bendbench.errors import FormatError
-from bendbench.report import (
+from bendbench.harness.report import (
     latest_cells,
     profile,
     profile_matrices,

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from bendbench.energy import energy
+from bendbench.ground.energy import energy
+from bendbench.ground.solution import Solution
+from bendbench.harness.render import render
 from bendbench.instances import generate
-from bendbench.render import render
-from bendbench.solution import Solution
 from conftest import random_point
 
 
@@ -79,8 +79,8 @@ def test_streamlines_follow_the_field_and_stay_in_the_mask() -> None:
 
     import numpy as np
 
+    from bendbench.harness.render import streamlines
     from bendbench.instances import generate
-    from bendbench.render import streamlines
 
     inst = generate("arcs", 40, seed=1, mask="disc")
     a0 = 0.3

@@ -17,8 +17,8 @@ from pathlib import Path
 import fake_runners  # noqa: F401  (registers the fake runners in this process too)
 import pytest
 
-from bendbench.bench import POINTS, cells, load_suite, read_records, record_files, run_suite
-from bendbench.errors import FormatError
+from bendbench.ground.errors import FormatError
+from bendbench.harness.bench import POINTS, cells, load_suite, read_records, record_files, run_suite
 
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
@@ -38,7 +38,7 @@ def cluster():
     """Two single-slot worker processes on loopback, configured as ``--scheduler dask`` does: a
     lost worker's task is reported at once (bendbench's one retry is the only one) and a worker
     holds only the task it runs."""
-    from bendbench.schedulers import LOCAL_CLUSTER_CONFIG
+    from bendbench.harness.schedulers import LOCAL_CLUSTER_CONFIG
 
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         cl = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -162,7 +162,7 @@ def test_resume_continues_a_local_run_on_dask(tmp_path: Path, cluster) -> None:
 
 
 def test_bad_scheduler_arguments_name_the_option(tmp_path: Path, monkeypatch) -> None:
-    from bendbench import schedulers
+    from bendbench.harness import schedulers
 
     suite = load_suite("smoke")
     with pytest.raises(FormatError, match="--scheduler: unknown scheduler 'slurm'"):

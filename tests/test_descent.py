@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bendbench.bruteforce import brute_force
-from bendbench.descent import (
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.algorithms.descent import (
     Trajectory,
     alternate,
     corner_start,
@@ -27,9 +27,9 @@ from bendbench.descent import (
     window,
     window_origins,
 )
-from bendbench.energy import best_jumps, energy, stroke_residuals
+from bendbench.algorithms.polish import polish
+from bendbench.ground.energy import best_jumps, energy, stroke_residuals
 from bendbench.instances import generate
-from bendbench.polish import polish
 from bendbench.runners.run import run
 from conftest import random_point, tiny
 

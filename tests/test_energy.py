@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bendbench.energy import edge_energies, energy
-from bendbench.instance import Instance, wrap_theta
+from bendbench.ground.energy import edge_energies, energy
+from bendbench.ground.instance import Instance, wrap_theta
 from bendbench.instances.geometry import rasterise
 from bendbench.instances.lines import parallel_lines
 from conftest import random_point, tiny

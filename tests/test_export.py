@@ -14,13 +14,13 @@ import pyomo.environ as pyo
 import pytest
 from scip_files import colmap, scip_solve
 
-from bendbench.bruteforce import brute_force
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import FILE_FORMATS, refusal
 from bendbench.models.export import export
-from bendbench.solution import Solution
 from conftest import tiny
 
 pytest.importorskip("pyscipopt")
@@ -172,7 +172,7 @@ def test_highs_reads_and_agrees(name: str, fmt: str, tmp_path: Path) -> None:
 
 
 def test_qp_polish_file_optimum_is_the_polish_optimum(tmp_path: Path) -> None:
-    from bendbench.polish import polish_exact
+    from bendbench.algorithms.polish import polish_exact
 
     inst = small()
     rng = np.random.default_rng(3)
@@ -253,7 +253,7 @@ def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
     """SCIP's optimum of ``name`` with jump bounds ``jb`` (from .nl) equals the brute-force
     minimum of E_angle, and so does the energy code at SCIP's point; SCIP proves it to
     relative ``gap`` and its bound is valid."""
-    from bendbench.energy import energy
+    from bendbench.ground.energy import energy
 
     best = brute_force(inst)
     assert best.assignments == 3 ** inst.n_edges

@@ -12,11 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bendbench.bench import POINTS, read_records
-from bendbench.collection import export_collection, read_manifest, variant_stem, variants
-from bendbench.energy import energy
-from bendbench.errors import FormatError
-from bendbench.external import (
+from bendbench.ground.energy import energy
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import read_instance
+from bendbench.ground.solution import read_solution
+from bendbench.harness.bench import POINTS, read_records
+from bendbench.harness.collection import export_collection, read_manifest, variant_stem, variants
+from bendbench.harness.external import (
     check_point,
     column_values,
     import_solution,
@@ -24,9 +26,7 @@ from bendbench.external import (
     read_solution_file,
     sha256_of,
 )
-from bendbench.instance import read_instance
 from bendbench.models.common import get_formulation, model_stats, resolve_options
-from bendbench.solution import read_solution
 
 MILP = "milp+jump_bounds=tight+mccormick=hull+strokes=first"
 MIQP = "miqp_exact+jump_bounds=tight+mccormick=hull+strokes=first"
@@ -312,7 +312,7 @@ def test_unreadable_files_are_recorded_with_the_line(collection: Path, tmp_path:
 
 
 def test_reader_formats() -> None:
-    from bendbench.external import _read_highs, _read_miplib
+    from bendbench.harness.external import _read_highs, _read_miplib
 
     gurobi = ["# Solution for model x", "# Objective value = 1.5", "a 1", "b 0.5"]
     s = _read_miplib(gurobi, "g.sol")

@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from bendbench.errors import FormatError
-from bendbench.instance import read_instance
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import read_instance
+from bendbench.ground.jsonio import atomic_open
+from bendbench.ground.solution import Solution, read_solution
 from bendbench.instances import generate
-from bendbench.jsonio import atomic_open
-from bendbench.solution import Solution, read_solution
 from conftest import random_point, tiny
 
 

@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from bendbench.errors import FormatError
-from bendbench.instance import THETA_HI, THETA_LO, read_instance, wrap_theta
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import THETA_HI, THETA_LO, read_instance, wrap_theta
 from bendbench.instances import FAMILIES, generate
 from bendbench.instances.geometry import MASKS, ellipse_arc, rasterise, segment
 from bendbench.instances.library import instance_bytes

@@ -7,7 +7,7 @@ from collections import Counter
 
 import pytest
 
-from bendbench.instance import read_instance
+from bendbench.ground.instance import read_instance
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, check, read_manifest, spec_name
 
 

@@ -11,12 +11,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bendbench.energy import energy
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
+from bendbench.ground.energy import energy
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, ModelClass, build
 from bendbench.models.common import Grid, set_point
-from bendbench.solution import Solution
 from conftest import tiny
 
 PI = math.pi

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_energy import small_instances
 
-from bendbench.energy import best_stroke_choice, energy
-from bendbench.instance import Instance
-from bendbench.polish import polish, polish_system, quadratic, unpack
+from bendbench.algorithms.polish import polish, polish_system, quadratic, unpack
+from bendbench.ground.energy import best_stroke_choice, energy
+from bendbench.ground.instance import Instance
 from conftest import random_point
 
 
@@ -81,8 +81,8 @@ def test_coarse_space_gauge_follows_the_jumps_inside_unfrustrated_blocks(block: 
     """Each free pixel lies in one aggregate (a connected part of its block); the beta coarse
     vector satisfies s_j = (-1)^p s_i on every edge inside a block whose unit squares all have
     an even number of odd jumps (no singularity: the sign field is consistent there)."""
+    from bendbench.algorithms.polish import coarse_space, edge_lists
     from bendbench.instances import generate
-    from bendbench.polish import coarse_space, edge_lists
 
     inst = generate("mixed", 40, seed=2, mask="blob")
     # Jumps of a pure gauge k_j - k_i (consistent everywhere), then a few single odd flips.
@@ -129,8 +129,8 @@ def test_coarse_space_gauge_follows_the_jumps_inside_unfrustrated_blocks(block: 
 def test_coarse_preconditioned_gpcg_reaches_the_same_kkt_point() -> None:
     """With and without the two-level preconditioner GPCG ends at the optimum: KKT to 1e-9,
     the same energy."""
+    from bendbench.algorithms.polish import _gpcg, coarse_space
     from bendbench.instances import generate
-    from bendbench.polish import _gpcg, coarse_space
 
     inst = generate("spiral", 64, seed=4, mask="disc")
     assert inst.n_free >= 2048  # the size at which polish() turns the coarse space on

@@ -11,9 +11,9 @@ import fake_runners  # noqa: F401  (registers the test doubles)
 import numpy as np
 import pytest
 
-from bendbench.bruteforce import brute_force
-from bendbench.errors import FormatError
-from bendbench.instance import Instance
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
 from bendbench.models import FORMULATIONS
 from bendbench.runners import RUNNERS, Status
 from bendbench.runners.run import run
@@ -190,7 +190,7 @@ def test_solver_accepts_a_start(solver: str, optimum: object) -> None:
 def test_highs_accepts_a_start(optimum: object) -> None:
     start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
     inst = two()
-    from bendbench.energy import energy
+    from bendbench.ground.energy import energy
 
     e_l1 = energy(inst, *start).E_L1
     out = run(inst, "highs", "milp", {"jump_bounds": "tight", "mccormick": "hull"},
@@ -329,9 +329,9 @@ def test_greedy_relaxed_system_is_the_energy_without_undecided_beta_terms(
         rng: np.random.Generator) -> None:
     """At integer t, f(x) is E_angle minus the beta terms of the undecided edges; a local block
     changes f exactly as the full system does."""
-    from bendbench.energy import edge_residuals, energy
+    from bendbench.algorithms.polish import edge_lists
+    from bendbench.ground.energy import edge_residuals, energy
     from bendbench.instances import generate
-    from bendbench.polish import edge_lists
     from bendbench.runners.greedy import RelaxedSystem
     from conftest import random_point
 

@@ -10,8 +10,8 @@ import pytest
 from PIL import Image, ImageDraw
 
 from bendbench.cli import main
-from bendbench.errors import FormatError
-from bendbench.instance import read_instance
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import read_instance
 from bendbench.instances.sketch import import_sketch, layer_files, list_layers, sketches_dir
 
 TOL_DEG = 2.5  # degrees; a structure tensor at these scales, on 3 px strokes

@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .instance import Instance
+from bendbench.ground.instance import Instance
 
 HALF_PI = math.pi / 2
 

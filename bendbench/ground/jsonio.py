@@ -17,7 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
-from .errors import FormatError
+from bendbench.ground.errors import FormatError
 
 
 def _reject_constant(name: str) -> Any:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .instance import Instance
-from .polish import polish_exact
+from bendbench.algorithms.polish import polish_exact
+from bendbench.ground.instance import Instance
 
 #: Refuse enumerations larger than this (3^9 polish solves).
 MAX_EDGES = 9

@@ -9,7 +9,7 @@ are (dask-jobqueue's SLURM or PBS clusters among them; README "Sweeps on a clust
 A cell is one Dask task (:func:`run_on_worker`); the instance travels with the task, so workers
 need bendbench installed but not the instance files. Workers return records and solutions and
 never write the results store: the bench process appends each record as its task finishes
-(:func:`bendbench.bench.run_suite`). A task whose worker is lost (a killed or crashed worker
+(:func:`bendbench.harness.bench.run_suite`). A task whose worker is lost (a killed or crashed worker
 process) is submitted once more; lost a second time, the cell is recorded as ``error``. Each
 attempt has its own task key, so a cell can finish only once and is recorded only once.
 
@@ -29,8 +29,8 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any, Protocol
 
-from .bench import CellResult, CellTask, error_record, execute_cell
-from .errors import FormatError, SchedulerError
+from bendbench.ground.errors import FormatError, SchedulerError
+from bendbench.harness.bench import CellResult, CellTask, error_record, execute_cell
 
 #: Attempts of a cell whose worker is lost (the first run and one retry).
 MAX_ATTEMPTS = 2
@@ -106,8 +106,9 @@ class LocalScheduler:
 
 
 def run_on_worker(task: CellTask) -> CellResult:
-    """The Dask task of one cell: run it on this worker (:func:`bendbench.bench.execute_cell`)
-    and return the record, with the worker's address, name and task slots in ``where``."""
+    """The Dask task of one cell: run it on this worker
+    (:func:`bendbench.harness.bench.execute_cell`) and return the record, with the worker's
+    address, name and task slots in ``where``."""
     import multiprocessing as mp
 
     from distributed import get_worker

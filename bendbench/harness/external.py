@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FormatError
-from .instance import Instance, read_instance
-from .jsonio import load_json
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.jsonio import load_json
 
 SOLUTION_FORMATS = ("auto", "miplib", "highs", "ampl")
 #: Largest violation of a bound or constraint accepted (absolute; relative past |rhs| = 1).
@@ -386,7 +386,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
                  jumps: Any) -> Check:
     import pyomo.environ as pyo
 
-    from .models.common import get_formulation, label, resolve_options
+    from bendbench.models.common import get_formulation, label, resolve_options
 
     f = get_formulation(str(colmap["formulation"]))
     kwargs: dict[str, Any] = dict(resolve_options(f, dict(colmap["options"])))
@@ -440,7 +440,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
 
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                   jumps: Any) -> Check:
-    from .models.arrays import build, point_from_blocks
+    from bendbench.models.arrays import build, point_from_blocks
 
     model = build(inst, str(colmap["formulation"]), solution=jumps, **dict(colmap["options"]))
     names = column_names(colmap)
@@ -533,7 +533,7 @@ def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Insta
 def _jumps(colmap: dict[str, Any], mp: Path, inst: Instance) -> Any:
     if colmap["formulation"] != "qp_polish":
         return None
-    from .solution import read_solution
+    from bendbench.ground.solution import read_solution
 
     if not colmap.get("jumps_file"):
         raise FormatError("qp_polish's map names no jumps_file (the fixed jumps)", None, str(mp))
@@ -552,8 +552,15 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     an accepted point is written (polished, ``bendbench.solution/1``) to ``out``. Bad
     arguments (no map, no instance) raise FormatError and record nothing.
     """
-    from .bench import Method, RecordFile, _finite, git_commit, machine, update_best
-    from .runners.base import Status
+    from bendbench.harness.bench import (
+        Method,
+        RecordFile,
+        _finite,
+        git_commit,
+        machine,
+        update_best,
+    )
+    from bendbench.runners.base import Status
 
     t0 = time.perf_counter()
     mp = map_path(model_file)
@@ -627,9 +634,9 @@ def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], ju
             solve_s: float | None, out: str, base: dict[str, Any]
             ) -> tuple[dict[str, Any], bool]:
     """A checked point through the runners' verification and polish; write the solution."""
-    from .runners.base import RawResult, Runner, SolveRequest, Status
-    from .runners.files import point_from_columns
-    from .runners.run import verify_and_polish
+    from bendbench.runners.base import RawResult, Runner, SolveRequest, Status
+    from bendbench.runners.files import point_from_columns
+    from bendbench.runners.run import verify_and_polish
 
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     if check.point is not None:  # the vectorised builder's file: its check built the point

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FormatError
-from .jsonio import is_int, is_number, load_json, write_json
+from bendbench.ground.errors import FormatError
+from bendbench.ground.jsonio import is_int, is_number, load_json, write_json
 
 INSTANCE_FORMAT = "bendbench.instance/1"
 THETA_LO = -math.pi / 4

@@ -22,8 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import lsq_linear
 
-from .energy import second_theta, sign_of_parity
-from .instance import Instance
+from bendbench.ground.energy import second_theta, sign_of_parity
+from bendbench.ground.instance import Instance
 
 
 def pixel_index(inst: Instance) -> np.ndarray:

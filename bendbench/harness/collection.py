@@ -31,9 +31,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import FormatError
-from .external import sha256_of
-from .jsonio import atomic_write_with, load_json, write_json, write_text
+from bendbench.ground.errors import FormatError
+from bendbench.ground.jsonio import atomic_write_with, load_json, write_json, write_text
+from bendbench.harness.external import sha256_of
 
 MANIFEST_COLUMNS = (
     "instance", "free_pixels", "formulation", "model_class", "objective_energy",
@@ -46,7 +46,7 @@ VARIANTS = ("all", "default")
 def variants(formulation: str, which: str = "all") -> list[dict[str, Any]]:
     """The option sets of ``formulation`` to export: every combination of its options' choices
     (``all``, defaults first) or only the defaults (``default``)."""
-    from .models.common import get_formulation, resolve_options
+    from bendbench.models.common import get_formulation, resolve_options
 
     if which not in VARIANTS:
         raise FormatError(f"must be one of {', '.join(VARIANTS)}", "--variants")
@@ -118,8 +118,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         max_free_pixels: leave out larger instances (Pyomo builds them slowly).
         progress: called with one line per model.
     """
-    from .bench import load_suite
-    from .models.common import (
+    from bendbench.harness.bench import load_suite
+    from bendbench.models.common import (
         FILE_FORMATS,
         FORMULATIONS,
         dump_meta,
@@ -210,8 +210,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
 
 def _greedy_jumps(inst: Any) -> Any:
     """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
-    from .runners.greedy import greedy
-    from .solution import Solution
+    from bendbench.ground.solution import Solution
+    from bendbench.runners.greedy import greedy
 
     a, b, pr, pu, _ = greedy(inst)
     return Solution(inst.name, a, b, pr, pu, solver="greedy")

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FormatError
-from .instance import Instance, json_type
-from .jsonio import is_int, is_number, load_json, write_json
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, json_type
+from bendbench.ground.jsonio import is_int, is_number, load_json, write_json
 
 SOLUTION_FORMAT = "bendbench.solution/1"
 ALPHA_LO, ALPHA_HI = 0.0, math.pi / 2

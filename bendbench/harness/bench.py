@@ -34,15 +34,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import instances as _instances
-from .errors import FormatError
-from .instance import Instance, read_instance
-from .jsonio import atomic_open, is_number, load_json, write_json
+import bendbench.instances as _instances
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.jsonio import atomic_open, is_number, load_json, write_json
 
 SUITE_FORMAT = "bendbench.suite/1"
 BEST_FORMAT = "bendbench.best/1"
 SUITES_DIR = Path(_instances.__file__).resolve().parent / "suites"
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: Statuses whose solver claims were checked and held: their points and bounds count.
 VERIFIED = ("optimal", "feasible")
 #: Statuses with a point checked (box, integrality) and re-scored by the energy code: their
@@ -195,7 +195,7 @@ def _with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Callable[
 
 
 def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
-    from .instances.library import LIBRARY_DIR
+    from bendbench.instances.library import LIBRARY_DIR
 
     if not isinstance(entry, dict):
         raise FormatError("must be an object", where)
@@ -217,8 +217,8 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             raise FormatError(f"no such file {str(p)!r}", f"{where}.file")
         base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}")
     elif kind == "generate":
-        from .instances import generate
-        from .instances.registry import instance_name
+        from bendbench.instances import generate
+        from bendbench.instances.registry import instance_name
 
         g = _req(entry, "generate", dict, where)
         _only(g, {"family", "size", "width", "height", "seed", "mask", "noise", "gaps"},
@@ -251,7 +251,7 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
 
 def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec | None:
     """A real sketch from ``../shared/sketches`` (None when that folder is absent)."""
-    from .instances import sketch
+    from bendbench.instances import sketch
 
     ref = _req(entry, "sketch", str, where)
     k = entry.get("downsample", 1)
@@ -289,9 +289,9 @@ def _method(obj: Any, where: str) -> Method:
 
 def _check_method(solver: str, form: str | None, opts: dict[str, Any], where: str) -> None:
     """Unknown solvers, formulations, options and classes are errors of the suite file."""
-    from .models import get_formulation
-    from .models.common import resolve_choices
-    from .runners.run import get_runner, solver_options
+    from bendbench.models import get_formulation
+    from bendbench.models.common import resolve_choices
+    from bendbench.runners.run import get_runner, solver_options
 
     try:
         r = get_runner(solver)
@@ -560,7 +560,7 @@ class CellTask:
 @dataclass
 class CellResult:
     """A finished cell: its flattened record and, when it found one, its polished solution
-    (a :class:`bendbench.solution.Solution`) with the instance it solves."""
+    (a :class:`bendbench.ground.solution.Solution`) with the instance it solves."""
 
     cell: Cell
     record: dict[str, Any]
@@ -576,7 +576,7 @@ def execute_cell(task: CellTask, where: dict[str, Any] | None = None) -> CellRes
     record and writes the solution. ``where`` (worker address, host, ...) goes into the record;
     by default this host and process.
     """
-    from .runners.run import run
+    from bendbench.runners.run import run
 
     cell = task.cell
     place = {"scheduler": task.scheduler, "worker": "local", "host": socket.gethostname(),
@@ -637,7 +637,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
               scheduler: str = "local", threads: int = 1) -> RunSummary:
     """Run the missing cells of ``suite``; return a summary.
 
-    ``scheduler`` says where cells run (:mod:`bendbench.schedulers`): ``local`` (``jobs``
+    ``scheduler`` says where cells run (:mod:`bendbench.harness.schedulers`): ``local`` (``jobs``
     cells at a time on this machine), ``dask`` (a Dask ``LocalCluster`` of ``jobs``
     single-task workers) or the address of a running Dask scheduler. Each cell runs through
     :func:`bendbench.runners.run.run` (a child process with limits, verification and polish)
@@ -647,7 +647,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     is stored in every record. ``--resume`` (``resume``) works whichever scheduler ran the
     earlier cells: it matches records by cell key.
     """
-    from .schedulers import open_scheduler
+    from bendbench.harness.schedulers import open_scheduler
 
     if threads < 1:
         raise FormatError("must be >= 1", "--threads")

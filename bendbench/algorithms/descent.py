@@ -1,7 +1,7 @@
 """Local improvement of a field: the corner start, alternating descent, and window subproblems.
 
 *Alternating descent* (the ``alternate`` runner, and a step of ``lns``): for the current angles
-take every edge's best jump (:func:`bendbench.energy.best_jumps`: the edge terms separate, so
+take every edge's best jump (:func:`bendbench.ground.energy.best_jumps`: the edge terms separate, so
 this is the exact minimum over the jumps), then polish the angles with those jumps fixed
 (the polish QP, warm-started; by default over the jumps' gauge class, :func:`unwrapped_polish`),
 and repeat while E_angle drops. Each half step is an exact or descent minimisation of E_angle
@@ -30,9 +30,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy import ndimage
 
-from .energy import best_jumps, energy
-from .instance import Instance
-from .polish import Quadratic, _gpcg, polish, quadratic
+from bendbench.algorithms.polish import Quadratic, _gpcg, polish, quadratic
+from bendbench.ground.energy import best_jumps, energy
+from bendbench.ground.instance import Instance
 
 HALF_PI = math.pi / 2
 QUARTER_PI = math.pi / 4
@@ -113,7 +113,7 @@ def unwrapped_polish(inst: Instance, point: Point) -> tuple[Point, float]:
 
     Returns the point (alpha, beta, p_right, p_up) and its E_angle.
     """
-    from .polish import COARSE_MIN_PIXELS, coarse_space
+    from bendbench.algorithms.polish import COARSE_MIN_PIXELS, coarse_space
 
     alpha, beta, pr, pu = point
     f = quadratic(inst, pr, pu)
@@ -263,7 +263,7 @@ def window_origins(inst: Instance, k: int, stride: int | None = None) -> list[tu
 def edge_energy_map(inst: Instance, point: Point) -> np.ndarray:
     """(H, W) the energy of each pixel's edges (half of each edge term to each end) plus its
     stroke and beta terms: where a window is most worth re-solving."""
-    from .energy import edge_energies, stroke_residuals
+    from bendbench.ground.energy import edge_energies, stroke_residuals
 
     alpha, beta, pr, pu = point
     er, eu = edge_energies(inst, alpha, beta, pr, pu)
@@ -315,7 +315,7 @@ def window_model(win: Window, formulation: str):  # -> models.arrays.ArrayModel,
     """The window's ``formulation`` (``milp`` or ``miqp_exact``, hull McCormick, tight jump
     bounds) built from arrays on the crop, with the ring's angles and the ring-to-ring jumps
     fixed by their bounds; and the current point as a column vector (a feasible start)."""
-    from .models.arrays import build, tight_point
+    from bendbench.models.arrays import build, tight_point
 
     sub = win.sub
     model = build(sub, formulation, mccormick="hull", jump_bounds="tight")
@@ -334,7 +334,7 @@ def window_model(win: Window, formulation: str):  # -> models.arrays.ArrayModel,
 
 
 def _crop_point(win: Window, model, x: np.ndarray) -> Point:  # noqa: ANN001
-    from .models.arrays import point_from_blocks
+    from bendbench.models.arrays import point_from_blocks
 
     a, b, pr, pu = point_from_blocks(win.sub, model, x)
     pr = np.where(win.sub.right_edges, np.round(np.nan_to_num(pr)), 0).astype(np.int64)
@@ -351,7 +351,7 @@ def solve_window_highs(win: Window, time_limit: float) -> tuple[Point | None, di
     polished for E_angle. Returns (crop point or None, what the solver said)."""
     import highspy
 
-    from .models.arrays import to_highs
+    from bendbench.models.arrays import to_highs
 
     model, x0 = window_model(win, "milp")
     h = to_highs(model)

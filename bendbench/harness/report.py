@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from .bench import POINTS, VERIFIED, all_records, record_files, update_best
-from .jsonio import atomic_write_with, load_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, load_json, write_text
+from bendbench.harness.bench import POINTS, VERIFIED, all_records, record_files, update_best
 
 SHIFT_S = 10.0
 SOLVED_GAP = 1e-4
@@ -273,9 +273,9 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .instances.sketch import import_sketch, layer_files, sketches_dir
-    from .render import draw, draw_hatching
-    from .solution import read_solution
+    from bendbench.ground.solution import read_solution
+    from bendbench.harness.render import draw, draw_hatching
+    from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
 
     root = sketches_dir()
     paths: list[Path] = []
@@ -361,7 +361,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               "max(|best|, 1e-6); solved = gap <= 1e-4; time = build + solve + polish, "
               "counted at the limit unless the method finished its job (optimality proven, "
               "or a baseline done); SGM = shifted geometric mean, shift 10 s. Definitions: "
-              "`bendbench/report.py`.", ""]
+              "`bendbench/harness/report.py`.", ""]
     if cells_df.empty:
         lines.append("No records.")
     else:

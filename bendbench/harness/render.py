@@ -13,10 +13,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from .errors import FormatError  # noqa: E402
-from .instance import Instance  # noqa: E402
-from .jsonio import atomic_write_with  # noqa: E402
-from .solution import Solution  # noqa: E402
+from bendbench.ground.errors import FormatError  # noqa: E402
+from bendbench.ground.instance import Instance  # noqa: E402
+from bendbench.ground.jsonio import atomic_write_with  # noqa: E402
+from bendbench.ground.solution import Solution  # noqa: E402
 
 #: Colours of the two directions of a cross: alpha + beta, and alpha + pi/2 - beta.
 DIR1_COLOUR = "#d62728"

@@ -7,7 +7,7 @@ Reads the bench records of the certification suites (default: every record file 
 ``results/certify-small/records`` and ``results/certify/records``, made by ``bendbench bench
 --suite instances/suites/certify-small.json --out results/certify-small`` and ``--suite
 certify --out results/certify``), merges their verified points and proven bounds into the
-best-known file (``bendbench.harness.bench.update_best``: ``results/best.json``) and writes a
+best-known file (``bendbench.harness.best.update_best``: ``results/best.json``) and writes a
 report:
 
 - per instance: the best verified E_angle, the best proven bound, whether it is certified
@@ -34,7 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.jsonio import write_text
-from bendbench.harness.bench import VERIFIED, all_records, update_best
+from bendbench.harness.best import update_best
+from bendbench.harness.records import VERIFIED, all_records
 from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]

@@ -61,7 +61,7 @@ def largest_grids(names: list[str], up_to: int = 16) -> list[str]:
     model, by its own counts, each declared edition takes."""
     from bendbench.ground.instance import Instance
     from bendbench.models import FORMULATIONS
-    from bendbench.models.common import model_stats, resolve_options
+    from bendbench.models.common import make, model_stats, resolve_options
     from bendbench.runners.base import ModelSize
 
     sizes: dict[str, dict[int, ModelSize]] = {}
@@ -74,7 +74,7 @@ def largest_grids(names: list[str], up_to: int = 16) -> list[str]:
                             np.array([0.4]), np.array([1.0]))
             opts = resolve_options(f, {"jump_bounds": "tight"} if "jump_bounds" in f.options
                                    else {})
-            st = model_stats(f.build(inst, **opts))
+            st = model_stats(make(f, inst, opts))
             sizes[f.name][n] = ModelSize(st["continuous"] + st["binary"] + st["integer"],
                                          st["constraints"], True, f.model_class.value != "MILP")
     rows = ["| formulation | " + " | ".join(names) + " |", "|" + "---|" * (len(names) + 1)]

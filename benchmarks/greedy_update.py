@@ -17,12 +17,12 @@ import statistics
 import sys
 import time
 
+from bendbench.algorithms.greedy import greedy
 from bendbench.algorithms.polish import polish
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, spec_name
-from bendbench.runners.greedy import greedy
 
 
 def main() -> int:

@@ -47,7 +47,7 @@ METHODS = {
 def _instances(args: argparse.Namespace) -> list[Instance]:
     out = []
     if args.suite:
-        from bendbench.harness.bench import load_suite
+        from bendbench.harness.suites import load_suite
 
         out = [spec.load() for spec in load_suite(args.suite).instances]
     elif args.instances:
@@ -74,7 +74,7 @@ def _instances(args: argparse.Namespace) -> list[Instance]:
 
 def _run(inst: Instance, solver: str, form: str | None, opts: dict[str, Any], t: float
          ) -> dict[str, Any]:
-    from bendbench.runners.run import run
+    from bendbench.harness.solve import run_method as run
 
     rec = run(inst, solver, form, dict(opts), time_limit=t).record
     if rec["status"] not in ("optimal", "feasible"):

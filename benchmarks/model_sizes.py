@@ -28,6 +28,7 @@ from bendbench.models import FORMULATIONS
 from bendbench.models.common import (
     FILE_FORMATS,
     dump_meta,
+    make,
     model_stats,
     refusal,
     resolve_options,
@@ -51,7 +52,7 @@ def main() -> int:
                 builds, model = [], None
                 for _ in range(args.repeats):
                     t = time.perf_counter()
-                    model = f.build(inst, **opts)
+                    model = make(f, inst, opts)
                     builds.append(time.perf_counter() - t)
                 stats = model_stats(model)
                 for fmt in FILE_FORMATS:

@@ -49,7 +49,7 @@ def builders(inst: Instance, repeats: int, pyomo: bool) -> dict[str, Any]:
     """Build + write seconds and file sizes of the MILP by Pyomo and by the array builder."""
     from bendbench.models import get_formulation
     from bendbench.models.arrays import build, write
-    from bendbench.models.common import dump_meta, resolve_options, write_model
+    from bendbench.models.common import dump_meta, make, resolve_options, write_model
 
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,7 +62,7 @@ def builders(inst: Instance, repeats: int, pyomo: bool) -> dict[str, Any]:
             o = resolve_options(f, OPTS)
             pp = Path(tmp) / "pyomo.mps"
             out["pyomo_s"] = _median_time(
-                lambda: write_model(f.build(inst, **o), f, "mps", pp, dump_meta(inst, f, o)),
+                lambda: write_model(make(f, inst, o), f, "mps", pp, dump_meta(inst, f, o)),
                 repeats)
             out["pyomo_mb"] = pp.stat().st_size / 1e6
     return out
@@ -79,11 +79,10 @@ def peak_mib() -> float:
 
 
 def _baselines_child(inst: Instance, greedy_limit: float, conn: Any) -> None:
+    from bendbench.algorithms.complex_field import smooth_complex
+    from bendbench.algorithms.greedy import greedy
     from bendbench.algorithms.polish import polish
     from bendbench.ground.energy import energy
-    from bendbench.runners.base import SolveRequest
-    from bendbench.runners.greedy import greedy
-    from bendbench.runners.smooth_complex import solve as smooth_solve
 
     r: dict[str, Any] = {}
     t = time.perf_counter()
@@ -94,12 +93,12 @@ def _baselines_child(inst: Instance, greedy_limit: float, conn: Any) -> None:
     r["polish_converged"] = pol.converged
     r["greedy_E"] = energy(inst, pol.alpha, pol.beta, pr, pu).E_angle
     t = time.perf_counter()
-    raw = smooth_solve(SolveRequest(inst, None, {}, 3600.0))
+    sa, sb, spr, spu = smooth_complex(inst)
     r["smooth_s"] = time.perf_counter() - t
-    sp = polish(inst, raw.p_right, raw.p_up, start=(raw.alpha, raw.beta))
+    sp = polish(inst, spr, spu, start=(sa, sb))
     r["smooth_polish_s"], r["smooth_polish_it"] = sp.seconds, sp.iterations
     r["smooth_converged"] = sp.converged
-    r["smooth_E"] = energy(inst, sp.alpha, sp.beta, raw.p_right, raw.p_up).E_angle
+    r["smooth_E"] = energy(inst, sp.alpha, sp.beta, spr, spu).E_angle
     r["rounds"], r["rushed"] = st["rounds"], st["rushed"]
     r["peak_mib"] = peak_mib()
     conn.send(r)

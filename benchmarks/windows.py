@@ -16,17 +16,13 @@ import argparse
 import sys
 import time
 
-from bendbench.algorithms.descent import (
-    alternate,
-    corner_start,
-    solve_window_highs,
-    solve_window_scip,
-    window,
-)
+from bendbench.algorithms.descent import alternate, corner_start
+from bendbench.algorithms.lns import window
 from bendbench.ground.energy import best_jumps, energy
 from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY_DIR
+from bendbench.runners.windows import solve_window_highs, solve_window_scip
 
 
 def main() -> int:
@@ -42,7 +38,7 @@ def main() -> int:
     args = ap.parse_args()
     inst = read_instance(LIBRARY_DIR / f"{args.instance}.json")
     if args.start == "greedy":
-        from bendbench.runners.run import run
+        from bendbench.harness.solve import run_method as run
 
         sol = run(inst, "greedy", time_limit=600).solution
         point = (sol.alpha, sol.beta, *best_jumps(inst, sol.alpha, sol.beta))

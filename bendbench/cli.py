@@ -1,7 +1,9 @@
-"""The ``bendbench`` command line.
+"""The ``bendbench`` command line: parsing and dispatch to the harness.
 
 Every subcommand reports bad input as one line ``bendbench: error: FILE: FIELD: PROBLEM`` on
-standard error with exit status 2, and writes its output files atomically.
+standard error with exit status 2, and writes its output files atomically. Choice lists come
+from the registries and declarations that own them (families, masks, formulation options,
+file formats, polish methods, solution readers).
 """
 
 from __future__ import annotations
@@ -9,11 +11,28 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import shlex
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from bendbench import __version__
+from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
+from bendbench.ground.energy import STROKE_MODES, energy
 from bendbench.ground.errors import FormatError, SchedulerError
+from bendbench.ground.instance import read_instance
+from bendbench.ground.solution import read_solution
+from bendbench.harness import catalog, collection, external, render
+from bendbench.harness.bench import run_suite
+from bendbench.harness.report import methods_text, report
+from bendbench.harness.solve import given_options, resolve_method, solve_and_record
+from bendbench.harness.suites import load_suite
+from bendbench.instances import FAMILIES, generate, library
+from bendbench.instances.geometry import MASKS
+from bendbench.instances.sketch import import_sketch
+from bendbench.models.common import FILE_FORMATS, JUMP_BOUNDS, MCCORMICK, STROKES
+from bendbench.models.export import BUILDERS, export
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -24,10 +43,17 @@ def _size(text: str) -> tuple[int, int]:
     return w, int(m.group(2) or w)
 
 
+def _command(args: argparse.Namespace) -> str:
+    return "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
+
+
+def _formulation_flags(args: argparse.Namespace) -> dict[str, Any]:
+    return {"mccormick": args.mccormick, "jump_bounds": args.jump_bounds,
+            "strokes": args.strokes, "fully_l1": True if args.fully_l1 else None}
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     """Write one synthetic instance."""
-    from bendbench.instances import generate
-
     width, height = args.size
     inst = generate(args.family, width, height, seed=args.seed, mask=args.mask,
                     noise=args.noise, gaps=args.gaps, w_beta=args.w_beta, name=args.name)
@@ -39,10 +65,6 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Print the energies of a solution."""
-    from bendbench.ground.energy import energy
-    from bendbench.ground.instance import read_instance
-    from bendbench.ground.solution import read_solution
-
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst)
     e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up, strokes=args.strokes)
@@ -58,23 +80,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Draw an instance, and a solution over it."""
-    from bendbench.ground.instance import read_instance
-    from bendbench.ground.solution import read_solution
-    from bendbench.harness.render import render
-
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst) if args.solution else None
     if not args.output.lower().endswith(".png"):
         raise FormatError("output must be a .png file", "-o", args.output)
-    render(inst, args.output, sol, stride=args.stride, style=args.style, spacing=args.spacing)
+    render.render(inst, args.output, sol, stride=args.stride, style=args.style,
+                  spacing=args.spacing)
     print(args.output)
     return 0
 
 
 def cmd_library(args: argparse.Namespace) -> int:
     """Rebuild the instance library, or check it against its manifest."""
-    from bendbench.instances import library
-
     if args.check:
         problems = library.check()
         for p in problems:
@@ -97,50 +114,16 @@ def _print_stats(st: dict[str, Any]) -> None:
     print(f"write_s      {st['write_s']:.3f}")
 
 
-def _export_arrays(args: argparse.Namespace, inst: object, options: dict[str, object],
-                   sol: object) -> int:
-    """``export --builder arrays``: the vectorised builder and HiGHS's writer."""
-    import time
-
-    from bendbench.models.arrays import build, write
-
-    if args.format == "nl":
-        raise FormatError("the vectorised builder writes mps or lp; .nl comes from Pyomo",
-                          "--format")
-    if sol is not None and args.formulation != "qp_polish":
-        raise FormatError("only qp_polish takes a solution", "--solution")
-    t = time.perf_counter()
-    kw = {"solution": sol} if sol is not None else {}
-    model = build(inst, args.formulation, **kw, **options)  # type: ignore[arg-type]
-    build_s = time.perf_counter() - t
-    t = time.perf_counter()
-    write(model, inst, args.format, args.output)  # type: ignore[arg-type]
-    write_s = time.perf_counter() - t
-    print(f"{args.output}: {model.formulation} {model.options} as .{args.format} (vectorised "
-          f"builder), {model.n_cols} columns; map in {args.output}.map.json")
-    if args.stats:
-        _print_stats({**model.stats(), "build_s": build_s, "write_s": write_s})
-    return 0
-
-
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a formulation of an instance to a model file and its column map."""
-    from bendbench.ground.instance import read_instance
-    from bendbench.ground.solution import read_solution
-    from bendbench.models.export import export
-
     inst = read_instance(args.instance)
-    options = {k: v for k, v in (("mccormick", args.mccormick),
-                                 ("jump_bounds", args.jump_bounds),
-                                 ("strokes", args.strokes),
-                                 ("fully_l1", True if args.fully_l1 else None)) if v is not None}
     sol = read_solution(args.solution, inst) if args.solution else None
-    if args.builder == "arrays":
-        return _export_arrays(args, inst, options, sol)
-    out = export(inst, args.formulation, args.format, args.output, options, sol,
-                 stats=args.stats)
-    print(f"{args.output}: {out['formulation']} {out['options']} as .{out['format']}, "
-          f"{out['columns']} columns; map in {args.output}.map.json")
+    out = export(inst, args.formulation, args.format, args.output,
+                 {k: v for k, v in _formulation_flags(args).items() if v is not None}, sol,
+                 stats=args.stats, builder=args.builder)
+    how = " (vectorised builder)" if out["builder"] == "arrays" else ""
+    print(f"{args.output}: {out['formulation']} {dict(out['options'])} as .{out['format']}"
+          f"{how}, {out['columns']} columns; map in {args.output}.map.json")
     if args.stats:
         _print_stats(out)
     return 0
@@ -148,13 +131,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_export_collection(args: argparse.Namespace) -> int:
     """Write every model of a suite, with column maps and a manifest, into a folder."""
-    from bendbench.harness.collection import export_collection
-
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
-    out = export_collection(args.suite, args.output, args.formulations, formats, args.gzip,
-                            args.variants, args.best, args.max_free_pixels,
-                            progress=None if args.quiet else
-                            (lambda line: print(line, file=sys.stderr)))
+    out = collection.export_collection(
+        args.suite, args.output, args.formulations, formats, args.gzip, args.variants,
+        args.best, args.max_free_pixels,
+        progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)))
     print(f"{out.directory}/manifest.csv: {out.rows} rows, {out.written} files written, "
           f"{out.refused} not written (the format cannot hold the model); "
           f"{out.seconds:.1f} s")
@@ -163,11 +144,9 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
 
 def cmd_import_solution(args: argparse.Namespace) -> int:
     """Check, polish and record a solution file written by a solver elsewhere."""
-    from bendbench.harness.external import import_solution
-
-    res = import_solution(args.model, args.solution_file, args.output, args.solver,
-                          args.results, args.instance, args.sol_format, args.solve_time,
-                          record=not args.no_record)
+    res = external.import_solution(args.model, args.solution_file, args.output, args.solver,
+                                   args.results, args.instance, args.sol_format,
+                                   args.solve_time, record=not args.no_record)
     rec = res.record
     if args.json:
         print(json.dumps(rec, allow_nan=False))
@@ -181,73 +160,19 @@ def cmd_import_solution(args: argparse.Namespace) -> int:
     return 0 if res.written else 1
 
 
-def parse_options(pairs: Sequence[str]) -> dict[str, object]:
-    """``KEY=VALUE`` strings to a dict; VALUE true/false becomes a bool, digits an int, a
-    decimal a float, anything else stays a string. A pair without '=' raises FormatError."""
-    out: dict[str, object] = {}
-    for pair in pairs:
-        key, eq, text = pair.partition("=")
-        if not eq or not key:
-            raise FormatError(f"expected KEY=VALUE, got {pair!r}", "--option")
-        value: object = text
-        if text.lower() in ("true", "false"):
-            value = text.lower() == "true"
-        else:
-            for kind in (int, float):
-                try:
-                    value = kind(text)
-                    break
-                except ValueError:
-                    pass
-        out[key] = value
-    return out
-
-
 def cmd_solve(args: argparse.Namespace) -> int:
     """Run one solver (or baseline) under limits, verify, polish, write the solution."""
-    from pathlib import Path
-
-    from bendbench.ground.instance import read_instance
-    from bendbench.ground.solution import read_solution
-    from bendbench.runners.run import get_runner, run
-
     inst = read_instance(args.instance)
-    options = {k: v for k, v in (("mccormick", args.mccormick),
-                                 ("jump_bounds", args.jump_bounds),
-                                 ("strokes", args.strokes),
-                                 ("fully_l1", True if args.fully_l1 else None)) if v is not None}
-    start = None
-    if args.start:
-        if Path(args.start).exists():
-            sol = read_solution(args.start, inst)
-        else:
-            base = get_runner(args.start)
-            if not base.is_baseline:
-                raise FormatError(f"{args.start!r} is neither a solution file nor a baseline",
-                                  "--start")
-            sol = run(inst, args.start, time_limit=args.time_limit).solution
-            if sol is None:
-                raise FormatError(f"baseline {args.start} found no start", "--start")
-        start = (sol.alpha, sol.beta, sol.p_right, sol.p_up)
-    runner_options = parse_options(args.option or [])
-    for key in ("sub_solver", "window"):
-        if getattr(args, key) is not None:
-            runner_options[key] = getattr(args, key)
-    if runner_options:
-        own = get_runner(args.solver).options
-        if not own:
-            raise FormatError(f"solver {args.solver} has no options of its own (formulation "
-                              "options have their own flags)", "--option")
-        options = {**options, **runner_options}
-    out = run(inst, args.solver, args.formulation, options, time_limit=args.time_limit,
-              threads=args.threads, start=start, polish_method=args.polish)
+    words = list(args.option or [])
+    words += [f"{k}={getattr(args, k)}" for k in ("sub_solver", "window")
+              if getattr(args, k) is not None]
+    given = given_options(args.solver, _formulation_flags(args), words)
+    method = resolve_method(args.solver, args.formulation, given)
+    out = solve_and_record(inst, method, given, time_limit=args.time_limit, output=args.output,
+                           threads=args.threads, start=args.start, polish_method=args.polish,
+                           record=args.record, source=f"file:{args.instance}",
+                           command=_command(args))
     rec = out.record
-    if out.solution is not None:
-        out.solution.write(args.output, inst)
-    if args.record:
-        line = json.dumps(rec, allow_nan=False, default=str) + "\n"
-        with open(args.record, "a", encoding="utf-8") as fh:  # one write: an atomic append
-            fh.write(line)
     if args.json:
         print(json.dumps(rec, default=str))
     else:
@@ -267,8 +192,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_import_sketch(args: argparse.Namespace) -> int:
     """Turn a raster sketch (and its mask) into an instance file."""
-    from bendbench.instances.sketch import import_sketch
-
     inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
                          args.rho)
     inst.write(args.output)
@@ -279,13 +202,8 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run a suite's missing cells, then write the report."""
-    import shlex
-
-    from bendbench.harness.bench import load_suite, run_suite
-    from bendbench.harness.report import methods_text, report
-
     suite = load_suite(args.suite)
-    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
+    cmd = _command(args)
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
                   formulations=args.formulations, time_limit=args.time_limit,
                   resume=args.resume, quiet=args.quiet, command=cmd,
@@ -301,27 +219,42 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Tables and plots from the records in a bench output folder."""
-    import shlex
-    from pathlib import Path
-
-    from bendbench.harness.report import methods_text, report
-
     files = [Path(f) for f in args.records] if args.records else None
-    cmd = "bendbench " + " ".join(shlex.quote(a) for a in args.argv)
-    written = report(args.out, files, command=cmd, plots=not args.no_plots)
+    written = report(args.out, files, command=_command(args), plots=not args.no_plots)
     print(methods_text(args.out))
     print(f"report: {written['summary.md']}")
     return 0
 
 
+def cmd_solvers(args: argparse.Namespace) -> int:
+    """List every runner: kind, availability here (or why not), model classes, limits."""
+    rows = catalog.solvers()
+    if args.json:
+        print(json.dumps(rows, allow_nan=False))
+        return 0
+    for r in rows:
+        state = "available" if r["available"] else f"unavailable: {r['reason']}"
+        takes = ", ".join(r["model_classes"]) or "no formulation (its own algorithm)"
+        print(f"{r['name']:<15} {r['kind']:<9} {state}")
+        print(f"{'':<15} {r['summary']}")
+        print(f"{'':<15} takes: {takes}" + (f"; reads {r['reads'][0]}" if r["reads"] else "")
+              + ("; takes a start" if r["accepts_start"] else ""))
+        if r["options"]:
+            print(f"{'':<15} options: " + ", ".join(
+                f"{k}={o['default']} ({o['domain']})" for k, o in r["options"].items()))
+        if r["edition"]:
+            print(f"{'':<15} free edition: {catalog.limits_text(r['edition'])}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    from bendbench.instances import FAMILIES
-    from bendbench.instances.geometry import MASKS
-
     p = argparse.ArgumentParser(prog="bendbench", description=(
         "Benchmark formulations and solvers on the sketch cross-field problem."))
+    p.add_argument("--version", action="version", version=f"bendbench {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    form_flags = [("--mccormick", MCCORMICK), ("--jump-bounds", JUMP_BOUNDS),
+                  ("--strokes", STROKES)]
 
     g = sub.add_parser("generate", help="write a synthetic sketch instance")
     g.add_argument("--family", required=True, choices=sorted(FAMILIES))
@@ -341,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("instance")
     e.add_argument("solution")
     e.add_argument("--json", action="store_true", help="one JSON object on one line")
-    e.add_argument("--strokes", choices=["first", "either"], default="first",
+    e.add_argument("--strokes", choices=list(STROKE_MODES), default=STROKE_MODES[0],
                    help="stroke term: the seed's (first direction) or either direction")
     e.set_defaults(func=cmd_evaluate)
 
@@ -350,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("solution", nargs="?")
     r.add_argument("-o", "--output", required=True)
     r.add_argument("--stride", type=int, help="draw a cross every STRIDE pixels")
-    r.add_argument("--style", choices=["crosses", "hatching"], default="crosses",
+    r.add_argument("--style", choices=list(render.STYLES), default=render.STYLES[0],
                    help="crosses, or curvature lines of both directions (needs a solution)")
     r.add_argument("--spacing", type=float, default=6.0,
                    help="hatching: about one line of each direction per SPACING^2 pixels")
@@ -359,14 +292,13 @@ def build_parser() -> argparse.ArgumentParser:
     x = sub.add_parser("export", help="write a formulation as .nl, .mps or .lp")
     x.add_argument("instance")
     x.add_argument("--formulation", required=True, help="a registered formulation name")
-    x.add_argument("--mccormick", choices=["paper", "hull"])
-    x.add_argument("--jump-bounds", choices=["free", "tight"])
-    x.add_argument("--strokes", choices=["first", "either"])
+    for flag, opt in form_flags:
+        x.add_argument(flag, choices=list(opt.choices), help=opt.description)
     x.add_argument("--fully-l1", action="store_true",
                    help="minlp_l1 only: 1-norm strokes and beta terms too, (18)-(25)")
-    x.add_argument("--solution", help="qp_polish only: take the jumps from this solution")
-    x.add_argument("--format", required=True, choices=["nl", "mps", "lp"])
-    x.add_argument("--builder", choices=["pyomo", "arrays"], default="pyomo",
+    x.add_argument("--solution", help="a fixed-jump formulation (qp_polish): its jumps")
+    x.add_argument("--format", required=True, choices=list(FILE_FORMATS))
+    x.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
                    help="arrays: the vectorised builder (milp, miqp_exact, qp_polish; mps, lp)")
     x.add_argument("-o", "--output", required=True)
     x.add_argument("--stats", action="store_true",
@@ -377,9 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="every model of a suite, with column maps and manifest.csv")
     c.add_argument("--suite", required=True, help="smoke, default, full, or a suite file")
     c.add_argument("--formulations", nargs="+", help="only these (default: all)")
-    c.add_argument("--formats", default="mps,lp,nl", help="comma-separated: nl, mps, lp")
+    c.add_argument("--formats", default=",".join(collection.DEFAULT_FORMATS),
+                   help=f"comma-separated: {', '.join(FILE_FORMATS)}")
     c.add_argument("--gzip", action="store_true", help="compress the model files")
-    c.add_argument("--variants", choices=["all", "default"], default="all",
+    c.add_argument("--variants", choices=list(collection.VARIANTS), default="all",
                    help="every combination of each formulation's options, or the defaults")
     c.add_argument("--best", default="results/best.json",
                    help="best known values for the manifest (bendbench.best/1)")
@@ -394,8 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("solution_file", help=".sol (MIPLIB-style), HiGHS solution, AMPL .sol")
     i.add_argument("--solver", default="external", help="who solved it (for the tables)")
     i.add_argument("--instance", help="the instance (default: the map's instance_file)")
-    i.add_argument("--sol-format", choices=["auto", "miplib", "highs", "ampl"],
-                   default="auto")
+    i.add_argument("--sol-format", choices=list(external.SOLUTION_FORMATS), default="auto")
     i.add_argument("--solve-time", type=float, help="the external solve's wall seconds")
     i.add_argument("--results", default="results",
                    help="results folder: records/external.jsonl and best.json")
@@ -406,24 +338,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("solve", help="run a solver or baseline under limits, verify, polish")
     v.add_argument("instance")
-    v.add_argument("--solver", required=True)
+    v.add_argument("--solver", required=True, help="a runner (bendbench solvers lists them)")
     v.add_argument("--formulation", help="needed for solvers, not for baselines")
-    v.add_argument("--mccormick", choices=["paper", "hull"])
-    v.add_argument("--jump-bounds", choices=["free", "tight"])
-    v.add_argument("--strokes", choices=["first", "either"])
+    for flag, opt in form_flags:
+        v.add_argument(flag, choices=list(opt.choices), help=opt.description)
     v.add_argument("--fully-l1", action="store_true")
     v.add_argument("--time-limit", type=float, required=True, help="seconds")
     v.add_argument("--threads", type=int, default=1)
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
     v.add_argument("--option", action="append", metavar="KEY=VALUE",
-                   help="a runner's own option, e.g. greedy update=full, radius=8, "
-                   "regions=false; lns window_time=5, order=energy, starts=cheap; corner, "
-                   "alternate, lns unwrap=false")
-    v.add_argument("--sub-solver", dest="sub_solver", choices=["auto", "scip", "highs"],
-                   help="lns: the windows' solver (scip for miqp_exact, highs for milp)")
-    v.add_argument("--window", type=int, help="lns: the windows' side in pixels (default 4)")
-    v.add_argument("--polish", default="gpcg",
-                   choices=["gpcg", "nlopt_lbfgs", "scipy_lbfgsb", "highs", "exact"])
+                   help="a runner's own option (bendbench solvers lists them), e.g. greedy "
+                   "update=full, lns window_time=5")
+    v.add_argument("--sub-solver", dest="sub_solver",
+                   help="lns: the windows' solver (its option sub_solver)")
+    v.add_argument("--window", help="lns: the windows' side in pixels (its option window)")
+    v.add_argument("--polish", default=DEFAULT_POLISH, choices=list(POLISH_METHODS))
     v.add_argument("--record", help="append the result record (one JSON line) to this file")
     v.add_argument("--json", action="store_true", help="print the record as JSON")
     v.add_argument("-o", "--output", required=True)
@@ -470,6 +399,10 @@ def build_parser() -> argparse.ArgumentParser:
     lib.add_argument("--check", action="store_true",
                      help="regenerate in memory and compare with the manifest's sha256")
     lib.set_defaults(func=cmd_library)
+
+    s = sub.add_parser("solvers", help="every runner: availability here, model classes, limits")
+    s.add_argument("--json", action="store_true", help="one JSON list")
+    s.set_defaults(func=cmd_solvers)
     return p
 
 

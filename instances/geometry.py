@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bendbench.ground.instance import wrap_theta
+
 #: Samples per pixel of arc length: dense enough that consecutive samples fall in the same or
 #: an adjacent pixel (steps of at most 1/4 pixel), so a rasterised stroke has no holes.
 SAMPLES_PER_PIXEL = 4
@@ -200,8 +202,6 @@ def rasterise(curves: list[Curve], width: int, height: int, mask: np.ndarray,
     THETA_DECIMALS decimals. With ``gaps`` > 0 each curve loses that fraction of its length
     in up to three gaps drawn from ``rng``.
     """
-    from bendbench.ground.instance import wrap_theta
-
     xs, ys, txs, tys, order = [], [], [], [], []
     for k, curve in enumerate(curves):
         n = max(2, int(math.ceil(curve.length * SAMPLES_PER_PIXEL)) + 1)

@@ -23,6 +23,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 from scipy import ndimage
 
 from bendbench.ground.errors import FormatError
@@ -72,8 +73,6 @@ def layer_name(ref: str, downsample: int = 1) -> str:
 def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarray:
     """(rows, cols) grey values in [0, 1] of an image, row 0 on top: composited over white, or
     (``over_white=False``, for masks) of the colour channels alone, ignoring transparency."""
-    from PIL import Image, UnidentifiedImageError
-
     try:
         with Image.open(path) as im:
             rgba = np.asarray(im.convert("RGBA"), dtype=float) / 255.0

@@ -9,15 +9,17 @@ from typing import Any
 import pyomo.environ as pyo
 
 from bendbench.ground.instance import Instance
+from bendbench.ground.solution import Solution
 
 from . import milp, minlp_cubic, minlp_l1, miqp_exact, miqp_mccormick, qp_polish  # noqa: F401
-from .common import FORMULATIONS, Formulation, ModelClass, get_formulation, resolve_options
+from .common import FORMULATIONS, Formulation, get_formulation, make, resolve_options
 
 
-def build(name: str, inst: Instance, **options: Any) -> pyo.ConcreteModel:
-    """Build formulation ``name`` on ``inst`` (options validated, defaults filled in)."""
-    return get_formulation(name).build(inst, **options)
+def build(name: str, inst: Instance, solution: Solution | None = None,
+          **options: Any) -> pyo.ConcreteModel:
+    """Build formulation ``name`` on ``inst`` (options validated, defaults filled in);
+    ``solution`` gives a fixed-jump formulation (``qp_polish``) its jumps."""
+    return make(get_formulation(name), inst, options, solution)
 
 
-__all__ = ["FORMULATIONS", "Formulation", "ModelClass", "build", "get_formulation",
-           "resolve_options"]
+__all__ = ["FORMULATIONS", "Formulation", "build", "get_formulation", "make", "resolve_options"]

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import highspy
 import numpy as np
 import scipy.sparse as sp
 
@@ -32,12 +34,16 @@ from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, write_json
+from bendbench.ground.options import Options, resolve
 from bendbench.ground.solution import Solution
+from bendbench.ground.stdio import silent_stdout
 
-from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES, resolve_choices
+from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES
 
 PI = math.pi
 FORMULATIONS = ("milp", "miqp_exact", "qp_polish")
+#: The files it writes (HiGHS's writer).
+FILE_FORMATS = ("mps", "lp")
 #: Options each formulation takes here (as its Pyomo module).
 OPTIONS = {"milp": {"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
            "miqp_exact": {"mccormick": MCCORMICK_HULL, "jump_bounds": JUMP_BOUNDS,
@@ -108,7 +114,7 @@ class ArrayModel:
         """The ``bendbench.colmap/1`` of a file written from this model, in block form."""
         return {"format": COLMAP_FORMAT, "file": file_name, "file_format": file_format,
                 "instance": inst.name, "formulation": self.formulation,
-                "options": self.options, "width": inst.width, "height": inst.height,
+                "options": dict(self.options), "width": inst.width, "height": inst.height,
                 "order": "file column order",
                 "blocks": [{"kind": k, "first": f, "count": n,
                             "over": "pixels" if k in ("alpha", "beta", "psi") else
@@ -232,15 +238,21 @@ class _Rows:
 
 
 def build(inst: Instance, formulation: str, solution: Solution | None = None,
-          **options: Any) -> ArrayModel:
+          options: Mapping[str, Any] | None = None, **kw: Any) -> ArrayModel:
     """The array model of ``formulation`` (``milp``, ``miqp_exact`` or ``qp_polish``) on
-    ``inst``; ``qp_polish`` takes its jumps from ``solution`` (all 0 without one)."""
+    ``inst`` with ``options`` (or the keywords ``kw``; resolved here unless they already are);
+    ``qp_polish`` takes its jumps from ``solution`` (all 0 without one)."""
     if formulation not in FORMULATIONS:
         raise FormatError(f"the vectorised builder has {', '.join(FORMULATIONS)}, not "
                           f"{formulation!r}", "--formulation")
-    o = resolve_choices(OPTIONS[formulation], options, f"formulation {formulation}")
-    if formulation == "qp_polish":
-        return _qp_polish(inst, solution, o)
+    o = resolve(OPTIONS[formulation], options if options is not None else kw,
+                f"formulation {formulation}")
+    return BUILDERS[formulation](inst, formulation, solution, o)
+
+
+def _mip(inst: Instance, formulation: str, solution: Solution | None, o: Options
+         ) -> ArrayModel:
+    """``milp`` (1-norm, epigraphs) or ``miqp_exact`` (squares), the module doc's blocks."""
     n, S = inst.n_free, inst.n_strokes
     i, j, _ = edge_lists(inst, np.zeros((inst.height, inst.width - 1), int),
                          np.zeros((inst.height - 1, inst.width), int))
@@ -329,7 +341,9 @@ def build(inst: Instance, formulation: str, solution: Solution | None = None,
                       lo, hi, rows.blocks, None if l1 else (Rm.tocsr(), np.asarray(r)))
 
 
-def _qp_polish(inst: Instance, solution: Solution | None, o: dict[str, Any]) -> ArrayModel:
+def _qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
+               ) -> ArrayModel:
+    """``qp_polish``: the polish QP's least-squares system as a box QP."""
     H, W = inst.height, inst.width
     if solution is None:
         pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
@@ -353,14 +367,14 @@ def _qp_polish(inst: Instance, solution: Solution | None, o: dict[str, Any]) -> 
                       float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {})
 
 
-# ---- to HiGHS and to files -------------------------------------------------------------------
+#: The builder of each formulation.
+BUILDERS = {"milp": _mip, "miqp_exact": _mip, "qp_polish": _qp_polish}
+
+
+# ---- to HiGHS, to SCIP and to files ----------------------------------------------------------
 def to_highs(model: ArrayModel) -> Any:
     """A ``highspy.Highs`` holding the model (passModel, then passHessian for a quadratic
     objective), output off."""
-    import highspy
-
-    from bendbench.runners.base import silent_stdout
-
     with silent_stdout():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -395,18 +409,70 @@ def to_highs(model: ArrayModel) -> Any:
     return h
 
 
+def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> tuple[Any, list[Any]]:
+    """A pyscipopt model of an array model with a quadratic objective, one epigraph variable a
+    square (e_k >= (R_k x - r_k)^2, minimise sum e_k): SCIP then cuts each square separately,
+    where one aggregated convex quadratic gets one cut per round. Squares of fixed columns
+    only are left out (constants). Returns (SCIP model, its variables in column order); with
+    ``x0`` the point is added as a start."""
+    import pyscipopt
+
+    m = pyscipopt.Model()
+    m.hideOutput()
+    lb, ub = model.lb, model.ub
+    cols = []
+    for k in range(model.n_cols):
+        integer = bool(model.integer[k])
+        kind = "B" if integer and lb[k] >= 0 and ub[k] <= 1 else "I" if integer else "C"
+        cols.append(m.addVar(name=f"x{k}", vtype=kind,
+                             lb=None if not np.isfinite(lb[k]) else float(lb[k]),
+                             ub=None if not np.isfinite(ub[k]) else float(ub[k])))
+    A = model.A.tocsr()
+    for row in range(A.shape[0]):
+        a, b = A.indptr[row], A.indptr[row + 1]
+        expr = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(A.indices[a:b],
+                                                                       A.data[a:b], strict=True))
+        if np.isfinite(model.lo[row]):
+            m.addCons(expr >= float(model.lo[row]))
+        if np.isfinite(model.hi[row]):
+            m.addCons(expr <= float(model.hi[row]))
+    R, r = model.residuals
+    R = R.tocsr()
+    fixed = lb == ub
+    eps, rows = [], []
+    for row in range(R.shape[0]):
+        a, b = R.indptr[row], R.indptr[row + 1]
+        idx, val = R.indices[a:b], R.data[a:b]
+        if fixed[idx].all():
+            continue
+        lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
+        lin = lin - float(r[row])
+        e = m.addVar(name=f"e{row}", lb=0.0)
+        m.addCons(lin * lin <= e)
+        eps.append(e)
+        rows.append(row)
+    m.setObjective(pyscipopt.quicksum(eps), "minimize")
+    if x0 is not None:
+        s = m.createSol()
+        for k, v in enumerate(cols):
+            m.setSolVal(s, v, float(x0[k]))
+        res = R @ x0 - r
+        for e, row in zip(eps, rows, strict=True):
+            m.setSolVal(s, e, float(res[row] ** 2))
+        m.addSol(s, free=True)
+    return m, cols
+
+
 def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str]
           ) -> dict[str, Any]:
     """Write the model as .mps or .lp with HiGHS's writer (atomically) and its column map
     (``PATH.map.json``, block form, "file column order"); return the map."""
-    if fmt not in ("mps", "lp"):
+    if fmt not in FILE_FORMATS:
         raise FormatError(f"the vectorised builder writes mps or lp, not {fmt!r}", "--format")
     h = to_highs(model)
     target = Path(path)
 
     def go(tmp: str) -> None:
-        import highspy
-
         # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
         if h.writeModel(tmp) == highspy.HighsStatus.kError:
             raise FormatError(f"HiGHS could not write {target.name}", "--output")

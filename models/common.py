@@ -9,63 +9,39 @@ constraint names in written files are ``NAME_INDEX`` with the index joined by ``
 
 from __future__ import annotations
 
-import enum
 import json
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyomo.environ as pyo
+from pyomo.core.expr.visitor import identify_variables
 
-from bendbench.ground.energy import second_theta
+from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, write_json
+from bendbench.ground.options import ModelClass, Option, Options, choice, resolve
 
 PI = math.pi
 FILE_FORMATS = ("nl", "mps", "lp")
 COLMAP_FORMAT = "bendbench.colmap/1"
 
 
-class ModelClass(enum.Enum):
-    """The class of optimisation problem a formulation is (what a solver must accept)."""
-
-    MILP = "MILP"
-    CONVEX_QP = "convex QP"
-    CONVEX_MIQP = "convex MIQP"
-    NONCONVEX_MIQCP = "nonconvex MIQCP"
-    MINLP = "MINLP"
-
-
-#: What the commercial MIQCP solvers take: everything but the cubic MINLP.
-UP_TO_MIQCP = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
-                         ModelClass.NONCONVEX_MIQCP})
-
-
-@dataclass(frozen=True)
-class Option:
-    """A formulation option: its allowed values (the first is not necessarily the default)."""
-
-    name: str
-    choices: tuple[Any, ...]
-    default: Any
-    description: str
-
-
-MCCORMICK = Option("mccormick", ("paper", "hull"), "paper",
+MCCORMICK = choice("mccormick", ("paper", "hull"), "paper",
                    "paper: (26) z >= -pi/4; hull: the convex-hull facet z >= -(pi/4) p1")
-MCCORMICK_HULL = Option("mccormick", ("paper", "hull"), "hull", MCCORMICK.description)
-JUMP_BOUNDS = Option("jump_bounds", ("free", "tight"), "free",
+MCCORMICK_HULL = choice("mccormick", ("paper", "hull"), "hull", MCCORMICK.description)
+JUMP_BOUNDS = choice("jump_bounds", ("free", "tight"), "free",
                      "free: p2 integer unbounded (the paper); tight: p2 in {-1, 0}, p1 + p2 >= 0")
-STROKES = Option("strokes", ("first", "either"), "first",
+STROKES = choice("strokes", ("first", "either"), "first",
                  "first: the seed's (5), aligned with alpha + beta; either: each stroke pixel "
                  "picks its direction with a binary q (hull McCormick on q beta)")
-FULLY_L1 = Option("fully_l1", (False, True), False,
+FULLY_L1 = choice("fully_l1", (False, True), False,
                   "also 1-norm strokes and beta terms, (18)-(25)")
 
 
@@ -78,12 +54,20 @@ class Formulation:
         summary: one line.
         model_class: what a solver must accept to solve it.
         objective_energy: the energy its objective equals at a point with integer p and tight
-            auxiliaries ("E_angle" or "E_L1").
-        exact_for_e_angle: whether its optimum is the optimum of E_angle (so a global solver's
-            bound is a lower bound on E_angle), given its default options.
+            auxiliaries ("E_angle", "E_L1" or "E_mixed"), with its default options.
+        exact_for_e_angle: whether its optimum is the optimum of E_angle, given its default
+            options.
         options: option name -> Option.
-        refuses: file format -> reason it cannot hold the model.
         build: the module's build function.
+        refuses: file format -> reason it cannot hold the model.
+        bounds_e_angle: whether a global solver's proven bound is a lower bound on min E_angle
+            whatever the options (the exact models and their relaxations).
+        fixed_jumps: whether the model takes its jumps from a given solution (no jump
+            columns); a solver's bound then bounds E_angle with those jumps only.
+        objective_energy_if: (option, value, energy) triples: with that option value the
+            objective equals that energy instead.
+        relaxed_if: (option, value) pairs that make the model a relaxation, whose objective at
+            a point may lie below the point's energy (never above).
     """
 
     name: str
@@ -94,6 +78,21 @@ class Formulation:
     options: dict[str, Option]
     build: Callable[..., pyo.ConcreteModel]
     refuses: dict[str, str] = field(default_factory=dict)
+    bounds_e_angle: bool = False
+    fixed_jumps: bool = False
+    objective_energy_if: tuple[tuple[str, Any, str], ...] = ()
+    relaxed_if: tuple[tuple[str, Any], ...] = ()
+
+    def energy_of_objective(self, options: Mapping[str, Any]) -> str:
+        """The energy the objective equals at a tight integer point, with ``options``."""
+        for key, value, energy in self.objective_energy_if:
+            if options.get(key) == value:
+                return energy
+        return self.objective_energy
+
+    def is_relaxation(self, options: Mapping[str, Any]) -> bool:
+        """Whether ``options`` make the model a relaxation of the energy it names."""
+        return any(options.get(k) == v for k, v in self.relaxed_if)
 
 
 FORMULATIONS: dict[str, Formulation] = {}
@@ -115,29 +114,29 @@ def get_formulation(name: str) -> Formulation:
     return FORMULATIONS[name]
 
 
-def resolve_options(f: Formulation, options: dict[str, Any]) -> dict[str, Any]:
-    """Validate ``options`` for ``f`` and fill in defaults; bad input raises FormatError."""
-    return resolve_choices(f.options, options, f"formulation {f.name}")
+def resolve_options(f: Formulation, options: Mapping[str, Any] | None) -> Options:
+    """Validate ``options`` for ``f`` and fill in defaults (:func:`bendbench.ground.options.
+    resolve`); bad input raises FormatError."""
+    return resolve(f.options, options, f"formulation {f.name}")
 
 
-def resolve_choices(spec: dict[str, Option], options: dict[str, Any], owner: str
-                    ) -> dict[str, Any]:
-    """Validate ``options`` against ``spec`` (name -> Option) and fill in defaults; an unknown
-    name or a value outside its choices raises FormatError naming ``owner``."""
-    out = {}
-    for key in options:
-        if key not in spec:
-            known = ", ".join(spec) or "none"
-            raise FormatError(f"{owner} has no option {key!r} (options: {known})", key)
-    for key, opt in spec.items():
-        v = options.get(key, opt.default)
-        if v is None:
-            v = opt.default
-        if v not in opt.choices or isinstance(v, bool) != isinstance(opt.default, bool):
-            raise FormatError(f"must be one of {', '.join(map(str, opt.choices))} for "
-                              f"{owner}, got {v!r}", key)
-        out[key] = v
-    return out
+def make(f: Formulation, inst: Instance, options: Mapping[str, Any] | None = None,
+         solution: Any = None) -> pyo.ConcreteModel:
+    """The Pyomo model of ``f`` on ``inst`` with ``options`` (resolved here unless they already
+    are); ``solution`` (a :class:`bendbench.ground.solution.Solution`) gives the jumps of a
+    formulation with fixed jumps, which no other formulation takes."""
+    o = resolve_options(f, options)
+    if f.fixed_jumps:
+        return f.build(inst, o, solution)
+    if solution is not None:
+        raise FormatError(no_solution_for(f), "--solution")
+    return f.build(inst, o)
+
+
+def no_solution_for(f: Formulation) -> str:
+    """Why ``f`` takes no solution: only the formulations with fixed jumps do (named)."""
+    fixed = ", ".join(n for n, g in FORMULATIONS.items() if g.fixed_jumps)
+    return f"only {fixed} (fixed jumps) takes a solution, not {f.name}"
 
 
 # ---- index sets ---------------------------------------------------------------------------------
@@ -386,8 +385,6 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
 def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:
     """Counts of a built model: variables by type, constraints, constraint nonzeros (distinct
     variables per constraint, summed) and the distinct variables of the objective."""
-    from pyomo.core.expr.visitor import identify_variables
-
     cont = binary = integer = 0
     for v in m.component_data_objects(pyo.Var, descend_into=True):
         if v.is_binary():
@@ -422,8 +419,6 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
     better stroke direction with y = q beta, gamma, psi at the absolute values: the point at
     which every formulation's objective equals its energy.
     """
-    from bendbench.ground.energy import best_stroke_choice
-
     g = Grid.of(inst)
     for i in g.pixels:
         if hasattr(m, "alpha") and i in m.alpha:
@@ -465,5 +460,5 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
 def dump_meta(inst: Instance, f: Formulation, options: dict[str, Any]) -> dict[str, Any]:
     """The metadata written into a column map."""
     return {"instance": inst.name, "formulation": f.name,
-            "options": json.loads(json.dumps(options)), "width": inst.width,
+            "options": json.loads(json.dumps(dict(options))), "width": inst.width,
             "height": inst.height}

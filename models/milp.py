@@ -14,6 +14,7 @@ auxiliaries is E_L1; with the paper's (26) it is a relaxation of that.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import pyomo.environ as pyo
@@ -34,7 +35,7 @@ from .common import (
 )
 
 
-def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The MILP of ``inst``; options ``mccormick``, ``jump_bounds``, ``strokes``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
@@ -48,4 +49,5 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.MILP, objective_energy="E_L1", exact_for_e_angle=False,
     options={"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
     build=build,
+    relaxed_if=(("mccormick", "paper"),),
 ))

@@ -14,6 +14,7 @@ with integer p its objective equals E_angle exactly.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import pyomo.environ as pyo
@@ -36,7 +37,7 @@ from .common import (
 )
 
 
-def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The model (9) of ``inst``; options ``jump_bounds``, ``strokes``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
@@ -64,4 +65,5 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.MINLP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"jump_bounds": JUMP_BOUNDS, "strokes": STROKES}, build=build,
     refuses={"mps": _CUBIC, "lp": _CUBIC},
+    bounds_e_angle=True,
 ))

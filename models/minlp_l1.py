@@ -16,6 +16,7 @@ the mixed energy (1-norm smoothness, squared strokes and beta), or E_L1 when ful
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import pyomo.environ as pyo
@@ -40,7 +41,7 @@ from .common import (
 )
 
 
-def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The model (10)-(17) of ``inst``; options ``jump_bounds``, ``strokes``, ``fully_l1``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
@@ -60,8 +61,9 @@ def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
 
 FORMULATION = register(Formulation(
     name="minlp_l1", summary="1-norm MINLP (10)-(17), bilinear p1 beta in (16), (17)",
-    model_class=ModelClass.NONCONVEX_MIQCP, objective_energy="E_mixed",  # E_L1 if fully_l1
+    model_class=ModelClass.NONCONVEX_MIQCP, objective_energy="E_mixed",
     exact_for_e_angle=False,
     options={"jump_bounds": JUMP_BOUNDS, "strokes": STROKES, "fully_l1": FULLY_L1},
     build=build,
+    objective_energy_if=(("fully_l1", True, "E_L1"),),
 ))

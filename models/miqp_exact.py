@@ -16,6 +16,7 @@ a sum of squares of affine functions: a convex MIQP with the optimum of ``minlp_
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import pyomo.environ as pyo
@@ -40,7 +41,7 @@ from .common import (
 )
 
 
-def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The exact convex MIQP of ``inst``; options ``mccormick``, ``jump_bounds``, ``strokes``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
@@ -58,4 +59,5 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.CONVEX_MIQP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"mccormick": MCCORMICK_HULL, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
     build=build,
+    bounds_e_angle=True, relaxed_if=(("mccormick", "paper"),),
 ))

@@ -15,6 +15,7 @@ quadratic: a convex MIQP. With the paper's (26) it is a relaxation (p1 = 0 lets 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import pyomo.environ as pyo
@@ -35,7 +36,7 @@ from .common import (
 )
 
 
-def build(inst: Instance, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The convex MIQP of ``inst``; options ``mccormick``, ``jump_bounds``, ``strokes``."""
     o = resolve_options(FORMULATION, options)
     m, g = base_model(inst, FORMULATION.name)
@@ -50,4 +51,5 @@ FORMULATION = register(Formulation(
     exact_for_e_angle=False,
     options={"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
     build=build,
+    relaxed_if=(("mccormick", "paper"),),
 ))

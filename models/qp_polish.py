@@ -12,6 +12,7 @@ direction choice q is fixed too, at the better direction for the given solution'
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -34,7 +35,8 @@ from .common import (
 )
 
 
-def build(inst: Instance, solution: Solution | None = None, **options: Any) -> pyo.ConcreteModel:
+def build(inst: Instance, options: Mapping[str, Any] | None = None,
+          solution: Solution | None = None) -> pyo.ConcreteModel:
     """The polish QP of ``inst`` with the jumps (and stroke choices) of ``solution``.
 
     Without a solution every jump is 0 (the field with no period jumps).
@@ -81,4 +83,5 @@ FORMULATION = register(Formulation(
     name="qp_polish", summary="box-constrained convex QP in alpha, beta with p fixed",
     model_class=ModelClass.CONVEX_QP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"strokes": STROKES}, build=build,
+    fixed_jumps=True,
 ))

@@ -1,26 +1,35 @@
 """The runner contract: what a solver or baseline declares, and the typed result it returns.
 
 A runner is one module of this package ending in ``RUNNER = register(Runner(...))``. It declares
-as data the model classes it accepts, the file formats it reads and whether it takes a start;
-``available()`` says why it cannot run here (None when it can); ``solve`` turns a
-:class:`SolveRequest` into a :class:`RawResult`. Runners never verify or polish: ``run.py`` does
-that for all of them, in the parent process, with the project's own energy code.
+as data its kind (baseline, heuristic, exact), the model classes it accepts, the file formats it
+reads (the first is the one it reads), whether it takes a start, its own options and its free
+edition's limits; ``available()`` says why it cannot run here (None when it can); ``solve``
+turns a :class:`SolveRequest` into a :class:`RawResult`. Runners never verify or polish: the
+harness does that for all of them (``bendbench.harness.verify``), in the parent process, with
+the project's own energy code.
 """
 
 from __future__ import annotations
 
-import contextlib
 import enum
-import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from bendbench.ground.instance import Instance
-from bendbench.models.common import ModelClass, Option
+from bendbench.ground.options import ModelClass, Option, Options
+
+
+class Kind(str, enum.Enum):
+    """What a runner is, which decides how its time and its bound are read (the values are
+    what records store as ``solver_kind``)."""
+
+    BASELINE = "baseline"    # solves the problem its own way, no formulation; done when it stops
+    HEURISTIC = "heuristic"  # works on a formulation, proves nothing; done when it stops
+    EXACT = "exact"          # a global solver: done when it proves optimality, its bound valid
 
 
 class Status(str, enum.Enum):
@@ -45,7 +54,7 @@ class SolveRequest:
     Attributes:
         instance: the instance.
         formulation: registered formulation name (None for baselines).
-        options: the formulation's resolved options.
+        options: the formulation's resolved options (empty for baselines).
         time_limit: seconds for the solve.
         threads: solver threads (1 unless asked otherwise).
         start: an optional start (alpha, beta, p_right, p_up) in the grid layout.
@@ -53,16 +62,18 @@ class SolveRequest:
         started: ``time.monotonic()`` when the cell's child was started (set by ``run.py``);
             the time limit is the child's wall budget, model build included, so a solver gets
             :meth:`remaining` seconds.
+        solver_options: the runner's own resolved options.
     """
 
     instance: Instance
     formulation: str | None
-    options: dict[str, Any]
+    options: Options
     time_limit: float
     threads: int = 1
     start: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
     gap: float = 1e-4
     started: float | None = None
+    solver_options: Options = field(default_factory=Options)
 
     def remaining(self, floor: float = 1.0) -> float:
         """Seconds left of the time limit since ``started`` (at least ``floor``, so a solver
@@ -183,10 +194,12 @@ class Runner:
     Attributes:
         name: registry key (the ``--solver`` value).
         summary: one line.
+        kind: baseline, heuristic or exact (:class:`Kind`).
         model_classes: the formulation classes it accepts (empty for baselines).
-        formats: file formats it reads, in order of preference.
-        is_global: whether a proven bound is a valid global bound (for exact formulations).
-        accepts_start: whether ``--start`` is passed on to it.
+        formats: the model inputs it reads, the one it uses first (``arrays``: the vectorised
+            builder's model handed over in process; ``nl``, ``lp``, ``mps``: a model file).
+        accepts_start: whether it takes a start (``--start``); one given to a runner that
+            does not is an error.
         available: () -> None when it can run here, else the reason it cannot.
         solve: SolveRequest -> RawResult.
         edition: the size limits of the solver's free edition (None: no free edition with
@@ -197,13 +210,15 @@ class Runner:
         formulations: the formulation names it accepts within its classes (None: all).
         validate: (formulation name, resolved options) -> why they do not go together, or
             None; checked with the options, before anything runs.
+        reference: whether it is the graphics baseline the report sets every field beside
+            (BendFields' own algorithm, greedy rounding).
     """
 
     name: str
     summary: str
+    kind: Kind
     model_classes: frozenset[ModelClass]
     formats: tuple[str, ...]
-    is_global: bool
     accepts_start: bool
     available: Callable[[], str | None]
     solve: Callable[[SolveRequest], RawResult]
@@ -212,6 +227,7 @@ class Runner:
     options: dict[str, Option] = field(default_factory=dict)
     formulations: frozenset[str] | None = None
     validate: Callable[[str | None, dict[str, Any]], str | None] | None = None
+    reference: bool = False
 
     def refuses(self, formulation: Any) -> str | None:
         """Why this runner does not take ``formulation`` (a registered Formulation), or None."""
@@ -227,7 +243,17 @@ class Runner:
     @property
     def is_baseline(self) -> bool:
         """A baseline needs no formulation (it solves the problem its own way)."""
-        return not self.model_classes
+        return self.kind is Kind.BASELINE
+
+    @property
+    def is_global(self) -> bool:
+        """Whether a bound it proves is a valid global bound of its formulation."""
+        return self.kind is Kind.EXACT
+
+    @property
+    def reads(self) -> str | None:
+        """The model input it reads (the first of ``formats``; None for baselines)."""
+        return self.formats[0] if self.formats else None
 
 
 RUNNERS: dict[str, Runner] = {}
@@ -239,18 +265,3 @@ def register(r: Runner) -> Runner:
         raise ValueError(f"runner {r.name!r} is registered twice")
     RUNNERS[r.name] = r
     return r
-
-
-@contextlib.contextmanager
-def silent_stdout() -> Iterator[None]:
-    """Point file descriptor 1 at /dev/null for the block: for libraries that print banners
-    from C (HiGHS on construction, COPT's licence check), which no option silences."""
-    saved = os.dup(1)
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(null)

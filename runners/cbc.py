@@ -12,9 +12,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from bendbench.models.common import ModelClass
+from bendbench.ground.options import ModelClass
 
-from .base import RawResult, Runner, SolveRequest, Status, register
+from .base import Kind, RawResult, Runner, SolveRequest, Status, register
 from .executables import run_exe, version_of, which_or_reason
 from .files import attach_point, write_for
 
@@ -27,7 +27,7 @@ def available() -> str | None:
 def solve(req: SolveRequest) -> RawResult:
     """Write MPS, run cbc under the limits, read its solution file."""
     with tempfile.TemporaryDirectory(prefix="bendbench-cbc-") as tmp:
-        path, colmap, _, build_s = write_for(req, "mps", tmp)
+        path, colmap, _, build_s = write_for(req, str(RUNNER.reads), tmp)
         sol = Path(tmp) / "cbc.sol"
         t = time.perf_counter()
         left = req.remaining()
@@ -72,7 +72,8 @@ def solve(req: SolveRequest) -> RawResult:
 
 
 RUNNER = register(Runner(
-    name="cbc", summary="COIN-OR CBC executable on MPS (MILP)",
-    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), is_global=True,
+    name="cbc", kind=Kind.EXACT,
+    summary="COIN-OR CBC executable on MPS (MILP)",
+    model_classes=frozenset({ModelClass.MILP}), formats=("mps",),
     accepts_start=False, available=available, solve=solve,
 ))

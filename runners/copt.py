@@ -11,24 +11,22 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata
-import tempfile
-import time
 from typing import Any
 
-from bendbench.models.common import UP_TO_MIQCP
+from bendbench.ground.options import UP_TO_MIQCP
+from bendbench.ground.stdio import silent_stdout
 
 from .base import (
+    Kind,
     Limits,
     ModelSize,
     RawResult,
     Runner,
     SizeLimits,
     SolveRequest,
-    Status,
     register,
-    silent_stdout,
 )
-from .files import OBJECTIVE_KEY, attach_point, write_for
+from .solver import ModelInput, Outcome, solve_with
 
 EDITION = SizeLimits("COPT without licence (size-limited)",
                      Limits(variables=10000, constraints=10000),
@@ -106,75 +104,94 @@ def _incumbent_callback(coptpy: Any, out: list[float]) -> Any:
     return Incumbents()
 
 
+class CoptAdapter:
+    """What COPT does its own way (:class:`bendbench.runners.solver.Adapter`)."""
+
+    infinity = 1e29
+
+    def __init__(self) -> None:
+        import coptpy
+
+        self.coptpy = coptpy
+        self.errors = (coptpy.CoptError,)
+
+    def version(self) -> str:
+        """The coptpy package's version."""
+        return importlib.metadata.version("coptpy")
+
+    def open(self, inp: ModelInput) -> Any:
+        """The LP file read into a new model (logging off)."""
+        m = _model()
+        m.read(str(inp.path))
+        return m
+
+    def size(self, m: Any) -> ModelSize:
+        """Columns, linear + quadratic rows, integrality, quadratic terms."""
+        return ModelSize(int(m.getAttr("Cols")), int(m.getAttr("Rows") + m.getAttr("QConstrs")),
+                         self.is_mip(m), bool(m.getAttr("QElems") > 0
+                                              or m.getAttr("QConstrs") > 0))
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Time limit, threads, relative gap."""
+        m.setParam("TimeLimit", time_limit)
+        m.setParam("Threads", threads)
+        m.setParam("RelGap", gap)
+
+    def is_mip(self, m: Any) -> bool:
+        """``IsMIP``."""
+        return bool(m.getAttr("IsMIP"))
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """A MIP start of the named columns, loaded."""
+        assert isinstance(inp.start, dict)
+        given = [v for v in m.getVars() if v.name in inp.start]
+        m.setMipStart(given, [inp.start[v.name] for v in given])
+        m.loadMipStart()
+        return inp.start_objective
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """An incumbent callback."""
+        m.setCallback(_incumbent_callback(self.coptpy, incumbents),
+                      self.coptpy.COPT.CBCONTEXT_INCUMBENT)
+
+    def optimize(self, m: Any) -> None:
+        """``solve``."""
+        m.solve()
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """Status code, solution flags, MIP bound (a QP's optimum is its own bound)."""
+        copt = self.coptpy.COPT
+        code = int(m.status)
+        optimal = code == copt.OPTIMAL
+        has_sol = bool(m.hasmipsol) if is_mip else bool(m.haslpsol)
+        bound = float(m.getAttr("BestBnd")) if is_mip else (float(m.objval) if optimal
+                                                            else None)
+        return Outcome(optimal, code == copt.INFEASIBLE, has_sol,
+                       objective=float(m.objval) if has_sol else None, bound=bound,
+                       nodes=int(m.getAttr("NodeCnt")) if is_mip else None,
+                       message=f"copt status {code}")
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """Column values by name."""
+        return dict(zip((v.name for v in m.getVars()), m.getValues(), strict=True))
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """The size-limited edition's licence error."""
+        return _SIZE_TEXT in str(exc)
+
+    def close(self, m: Any) -> None:
+        """Nothing to free by hand."""
+
+
 def solve(req: SolveRequest) -> RawResult:
     """Write the model as LP, solve it with COPT under the request's limits."""
-    import coptpy
-
-    version = importlib.metadata.version("coptpy")
-    with tempfile.TemporaryDirectory(prefix="bendbench-copt-") as tmp:
-        path, colmap, start, build_s = write_for(req, "lp", tmp)
-        m = _model()
-        try:
-            return _solve(coptpy, m, req, path, colmap, start, build_s, version)
-        except coptpy.CoptError as exc:
-            status = Status.SKIPPED if _SIZE_TEXT in str(exc) else Status.ERROR
-            return RawResult(status, message=f"copt: {exc}", build_s=build_s,
-                             solver_version=version)
-
-
-def _solve(coptpy: Any, m: Any, req: SolveRequest, path: Any, colmap: dict[str, Any],
-           start: dict[str, float] | None, build_s: float, version: str) -> RawResult:
-    m.read(str(path))
-    is_mip = bool(m.getAttr("IsMIP"))
-    quad = m.getAttr("QElems") > 0 or m.getAttr("QConstrs") > 0
-    size = ModelSize(int(m.getAttr("Cols")), int(m.getAttr("Rows") + m.getAttr("QConstrs")),
-                     is_mip, bool(quad))
-    why = EDITION.refusal(size) if restricted() else None
-    if why:
-        return RawResult(Status.SKIPPED, message=f"copt: {why}", build_s=build_s,
-                         solver_version=version)
-    m.setParam("TimeLimit", req.remaining())
-    m.setParam("Threads", int(req.threads))
-    m.setParam("RelGap", float(req.gap))
-    variables = m.getVars()
-    start_obj = None
-    if start is not None and is_mip:
-        given = [v for v in variables if v.name in start]
-        m.setMipStart(given, [start[v.name] for v in given])
-        m.loadMipStart()
-        start_obj = start[OBJECTIVE_KEY]
-    incumbents: list[float] = []
-    if is_mip and start is not None:
-        m.setCallback(_incumbent_callback(coptpy, incumbents), coptpy.COPT.CBCONTEXT_INCUMBENT)
-    t = time.perf_counter()
-    m.solve()
-    solve_s = time.perf_counter() - t
-    code = int(m.status)
-    has_sol = bool(m.hasmipsol) if is_mip else bool(m.haslpsol)
-    if code == coptpy.COPT.OPTIMAL:
-        status = Status.OPTIMAL
-    elif code == coptpy.COPT.INFEASIBLE:
-        status = Status.INFEASIBLE
-    else:
-        status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
-    bound: float | None = float(m.getAttr("BestBnd")) if is_mip else None
-    if bound is None and status == Status.OPTIMAL:
-        bound = float(m.objval)
-    out = RawResult(status, bound=bound if bound is not None and abs(bound) < 1e29 else None,
-                    nodes=int(m.getAttr("NodeCnt")) if is_mip else None, build_s=build_s,
-                    solve_s=solve_s, solver_version=version, message=f"copt status {code}",
-                    start_objective=start_obj)
-    if incumbents:
-        out.extra["first_incumbent"] = incumbents[0]
-    if has_sol:
-        values = dict(zip((v.name for v in variables), m.getValues(), strict=True))
-        attach_point(out, req, colmap, values, m.objval)
-    return out
+    return solve_with(CoptAdapter(), RUNNER, req)
 
 
 RUNNER = register(Runner(
-    name="copt", summary="COPT (coptpy) on the LP file, MILP to bilinear MIQCP",
+    name="copt", kind=Kind.EXACT,
+    summary="COPT (coptpy) on the LP file, MILP to bilinear MIQCP",
     model_classes=UP_TO_MIQCP,
-    formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
+    formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

@@ -12,14 +12,21 @@ from __future__ import annotations
 import functools
 import io
 import re
-import tempfile
-import time
 from typing import Any
 
-from bendbench.models.common import ModelClass
+from bendbench.ground.options import ModelClass
 
-from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, attach_point, write_for
+from .base import (
+    Kind,
+    Limits,
+    ModelSize,
+    RawResult,
+    Runner,
+    SizeLimits,
+    SolveRequest,
+    register,
+)
+from .solver import ModelInput, Outcome, solve_with
 
 EDITION = SizeLimits("CPLEX Community Edition", Limits(variables=1000, constraints=1000))
 _SIZE_ERROR = 1016  # CPXERR_RESTRICTED_VERSION: "Community Edition. Problem size limits exceeded"
@@ -88,87 +95,105 @@ class _Candidates:
             self.out.append(float(ctx.get_candidate_objective()))
 
 
+class CplexAdapter:
+    """What CPLEX does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
+    (it holds the solve's CPLEX object and its log)."""
+
+    infinity = 1e70
+
+    def __init__(self) -> None:
+        import cplex
+
+        self.cplex = cplex
+        self.errors = (cplex.exceptions.CplexError,)
+        self.log = io.StringIO()
+        self.c = _quiet(self.log)
+        self.started = False
+
+    def version(self) -> str:
+        """CPLEX's version string."""
+        return str(self.c.get_version())
+
+    def open(self, inp: ModelInput) -> Any:
+        """The LP file read."""
+        self.c.read(str(inp.path))
+        return self.c
+
+    def size(self, m: Any) -> ModelSize:
+        """Variables, linear + quadratic constraints, integrality, quadratic terms."""
+        quad = (m.objective.get_num_quadratic_nonzeros() > 0
+                or m.quadratic_constraints.get_num() > 0)
+        return ModelSize(m.variables.get_num(),
+                         m.linear_constraints.get_num() + m.quadratic_constraints.get_num(),
+                         self.is_mip(m), quad)
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Time limit, threads, relative MIP gap."""
+        m.parameters.timelimit.set(time_limit)
+        m.parameters.threads.set(threads)
+        m.parameters.mip.tolerances.mipgap.set(gap)
+
+    def is_mip(self, m: Any) -> bool:
+        """Whether there are integer or binary variables."""
+        return m.variables.get_num_integer() + m.variables.get_num_binary() > 0
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """A MIP start checked for feasibility."""
+        assert isinstance(inp.start, dict)
+        ind = [n for n in m.variables.get_names() if n in inp.start]
+        m.MIP_starts.add(self.cplex.SparsePair(ind=ind, val=[inp.start[n] for n in ind]),
+                         m.MIP_starts.effort_level.check_feasibility, "start")
+        self.started = True
+        return inp.start_objective
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """A generic callback on candidate incumbents."""
+        m.set_callback(_Candidates(incumbents), self.cplex.callbacks.Context.id.candidate)
+
+    def optimize(self, m: Any) -> None:
+        """``solve``."""
+        m.solve()
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """Status code, feasibility, MIP bound (a QP's optimum is its own bound); whether the
+        log says the start defined the initial incumbent."""
+        sol = m.solution
+        code = sol.get_status()
+        st = sol.status
+        optimal = code in (st.optimal, st.MIP_optimal, st.optimal_tolerance)
+        has_sol = sol.is_primal_feasible()
+        bound = float(sol.MIP.get_best_objective()) if is_mip else (
+            float(sol.get_objective_value()) if optimal else None)
+        extra = {"start_accepted": bool(_START.search(self.log.getvalue()))} \
+            if self.started else {}
+        return Outcome(optimal, code in (st.infeasible, st.MIP_infeasible), has_sol,
+                       objective=float(sol.get_objective_value()) if has_sol else None,
+                       bound=bound,
+                       nodes=int(sol.progress.get_num_nodes_processed()) if is_mip else None,
+                       message=sol.get_status_string(), extra=extra)
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """Column values by name."""
+        return dict(zip(m.variables.get_names(), m.solution.get_values(), strict=True))
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """The Community Edition's size-limit error code."""
+        return len(exc.args) > 2 and exc.args[2] == _SIZE_ERROR
+
+    def close(self, m: Any) -> None:
+        """``end``."""
+        m.end()
+
+
 def solve(req: SolveRequest) -> RawResult:
     """Write the model as LP, solve it with CPLEX under the request's limits."""
-    import cplex
-
-    with tempfile.TemporaryDirectory(prefix="bendbench-cplex-") as tmp:
-        path, colmap, start, build_s = write_for(req, "lp", tmp)
-        log = io.StringIO()
-        c = _quiet(log)
-        version = c.get_version()
-        try:
-            return _solve(cplex, c, req, path, colmap, start, build_s, version, log)
-        except cplex.exceptions.CplexError as exc:
-            status = Status.SKIPPED if exc.args[2] == _SIZE_ERROR else Status.ERROR
-            return RawResult(status, message=f"cplex: {exc}", build_s=build_s,
-                             solver_version=version)
-        finally:
-            c.end()
-
-
-def _solve(cplex: Any, c: Any, req: SolveRequest, path: Any, colmap: dict[str, Any],
-           start: dict[str, float] | None, build_s: float, version: str,
-           log: io.StringIO) -> RawResult:
-    c.read(str(path))
-    n_int = c.variables.get_num_integer() + c.variables.get_num_binary()
-    quad = c.objective.get_num_quadratic_nonzeros() > 0 or c.quadratic_constraints.get_num() > 0
-    size = ModelSize(c.variables.get_num(),
-                     c.linear_constraints.get_num() + c.quadratic_constraints.get_num(),
-                     n_int > 0, quad)
-    why = EDITION.refusal(size) if restricted() else None
-    if why:
-        return RawResult(Status.SKIPPED, message=f"cplex: {why}", build_s=build_s,
-                         solver_version=version)
-    c.parameters.timelimit.set(req.remaining())
-    c.parameters.threads.set(int(req.threads))
-    c.parameters.mip.tolerances.mipgap.set(float(req.gap))
-    is_mip = n_int > 0
-    names = c.variables.get_names()
-    start_obj = None
-    if start is not None and is_mip:
-        ind = [n for n in names if n in start]
-        c.MIP_starts.add(cplex.SparsePair(ind=ind, val=[start[n] for n in ind]),
-                         c.MIP_starts.effort_level.check_feasibility, "start")
-        start_obj = start[OBJECTIVE_KEY]
-    incumbents: list[float] = []
-    if is_mip:
-        c.set_callback(_Candidates(incumbents), cplex.callbacks.Context.id.candidate)
-    t = time.perf_counter()
-    c.solve()
-    solve_s = time.perf_counter() - t
-    sol = c.solution
-    code = sol.get_status()
-    has_sol = sol.is_primal_feasible()
-    if code in (sol.status.optimal, sol.status.MIP_optimal, sol.status.optimal_tolerance):
-        status = Status.OPTIMAL
-    elif code in (sol.status.infeasible, sol.status.MIP_infeasible):
-        status = Status.INFEASIBLE
-    else:
-        status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
-    if is_mip:
-        bound = float(sol.MIP.get_best_objective())
-    else:
-        bound = float(sol.get_objective_value()) if status == Status.OPTIMAL else None
-    out = RawResult(status, bound=bound if bound is not None and abs(bound) < 1e70 else None,
-                    nodes=int(sol.progress.get_num_nodes_processed()) if is_mip else None,
-                    build_s=build_s, solve_s=solve_s, solver_version=version,
-                    message=sol.get_status_string(), start_objective=start_obj)
-    if start_obj is not None:
-        # CPLEX logs whether the start defined its initial incumbent; the first candidate the
-        # callback sees is that start (to full precision; the log rounds it).
-        out.extra["start_accepted"] = bool(_START.search(log.getvalue()))
-        if incumbents:
-            out.extra["first_incumbent"] = incumbents[0]
-    if has_sol:
-        values = dict(zip(names, sol.get_values(), strict=True))
-        attach_point(out, req, colmap, values, sol.get_objective_value())
-    return out
+    return solve_with(CplexAdapter(), RUNNER, req)
 
 
 RUNNER = register(Runner(
-    name="cplex", summary="CPLEX (cplex) on the LP file, MILP, convex QP and MIQP",
+    name="cplex", kind=Kind.EXACT,
+    summary="CPLEX (cplex) on the LP file, MILP, convex QP and MIQP",
     model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}),
-    formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
+    formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

@@ -13,7 +13,7 @@ import pyomo.environ as pyo
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.models import get_formulation
-from bendbench.models.common import dump_meta, label, set_point, write_model
+from bendbench.models.common import dump_meta, label, make, set_point, write_model
 
 from .base import RawResult, SolveRequest
 
@@ -23,15 +23,12 @@ OBJECTIVE_KEY = "__objective__"
 
 
 def build_model(req: SolveRequest) -> pyo.ConcreteModel:
-    """The Pyomo model of the request (``qp_polish`` takes its jumps from ``req.start``)."""
+    """The Pyomo model of the request (a fixed-jump formulation takes its jumps from
+    ``req.start``)."""
     f = get_formulation(str(req.formulation))
-    kwargs: dict[str, Any] = dict(req.options)
-    if f.name == "qp_polish":
-        if req.start is None:
-            raise ValueError("qp_polish needs the jumps to polish: pass a start")
-        a, b, pr, pu = req.start
-        kwargs["solution"] = Solution(req.instance.name, a, b, pr, pu)
-    return f.build(req.instance, **kwargs)
+    jumps = (Solution(req.instance.name, *req.start) if f.fixed_jumps and req.start is not None
+             else None)
+    return make(f, req.instance, req.options, jumps)
 
 
 def write_for(req: SolveRequest, fmt: str, directory: str | Path
@@ -62,8 +59,8 @@ def attach_point(out: RawResult, req: SolveRequest, colmap: dict[str, Any],
                  values: dict[str, float], objective: float) -> None:
     """Set ``out``'s point from column values by name (the jumps of ``qp_polish`` come from the
     request's start) and its objective."""
-    fixed = ((req.start[2], req.start[3]) if req.formulation == "qp_polish" and req.start
-             else None)
+    f = get_formulation(str(req.formulation))
+    fixed = (req.start[2], req.start[3]) if f.fixed_jumps and req.start is not None else None
     out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(req.instance, colmap,
                                                                     values, fixed)
     out.objective = float(objective)

@@ -13,9 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from bendbench.models.common import ModelClass
+from bendbench.ground.options import ModelClass
 
-from .base import RawResult, Runner, SolveRequest, Status, register
+from .base import Kind, RawResult, Runner, SolveRequest, Status, register
 from .executables import run_exe, version_of, which_or_reason
 from .files import attach_point, write_for
 
@@ -50,7 +50,7 @@ def mps_columns(text: str) -> list[str]:
 def solve(req: SolveRequest) -> RawResult:
     """Write MPS (without OBJSENSE), run glpsol under the limits, read the raw solution."""
     with tempfile.TemporaryDirectory(prefix="bendbench-glpk-") as tmp:
-        path, colmap, _, build_s = write_for(req, "mps", tmp)
+        path, colmap, _, build_s = write_for(req, str(RUNNER.reads), tmp)
         text = path.read_text()
         path.write_text(text.replace("OBJSENSE\n MIN\n", ""))
         sol = Path(tmp) / "glpk.sol"
@@ -86,7 +86,8 @@ def solve(req: SolveRequest) -> RawResult:
 
 
 RUNNER = register(Runner(
-    name="glpk", summary="GLPK glpsol executable on MPS (MILP)",
-    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), is_global=True,
+    name="glpk", kind=Kind.EXACT,
+    summary="GLPK glpsol executable on MPS (MILP)",
+    model_classes=frozenset({ModelClass.MILP}), formats=("mps",),
     accepts_start=False, available=available, solve=solve,
 ))

@@ -1,248 +1,20 @@
-"""``greedy``: BendFields' greedy rounding of the period jumps (its ``HarmonicCrossField``).
-
-Following FORMULATIONS.md (read from BendFields' code), inside the box (1), (2):
-
-1. Region reduction (default on): every free pixel takes the label of its nearest stroke pixel
-   (each stroke pixel its own label); edges inside one label get p = 0, the others stay
-   undecided.
-2. Relaxed solve: minimise E_angle with the decided jumps fixed and each undecided edge's jump
-   a real t_e in [-1, 1] (its beta term, whose sign (-1)^p has no relaxation, is left out
-   until the edge is decided); a box QP in (alpha, beta, t), solved by GPCG.
-3. Score every undecided edge: with a = (alpha_j - alpha_i) / (pi/2), try floor(a) and ceil(a)
-   (a - 1, a, a + 1 when a is an integer); the cost of a jump is the edge's own energy (4) at
-   the current angles; keep the cheaper.
-4. Fix the cheapest edges until the costs fixed in this round reach 1 (the edge that crosses 1
-   is fixed too); update the relaxed solution locally (below) and repeat from 3 until every
-   edge is decided. The runner framework then solves the final polish QP.
-
-Local update (option ``update="local"``, the default): after a round, only the pixels within
-``radius`` 4-neighbour steps (inside the mask) of the edges just decided, with the undecided
-jumps touching them, are re-solved (GPCG on that block, the rest fixed), as BendFields updates
-locally. BendFields uses Gauss-Seidel, then CG, then a full solve when those fail; here one
-warm-started GPCG per block, and ``update="full"`` re-solves the whole QP every round. Measured
-on the 32x32 and 64x64 library instances (``benchmarks/greedy_update.py``,
-results/greedy_update.md): with radius 16 the local update is 3.2 times faster (geometric
-mean) and its polished E_angle 1.005 times the full re-solve's (geometric mean; from 0.64 to
-1.49 times on single instances: greedy rounding is sensitive to the order it fixes edges in).
-
-When the time limit runs out, the remaining edges are all rounded at once by their best jump
-(the record's message says so).
-"""
+"""``greedy``: BendFields' greedy rounding of the period jumps, inside the box (baseline;
+the algorithm is :mod:`bendbench.algorithms.greedy`)."""
 
 from __future__ import annotations
 
-import math
 import time
 
-import numpy as np
-import scipy.sparse as sp
-from scipy import ndimage
+from bendbench.algorithms.greedy import GREEDY_RADIUS, greedy
+from bendbench.ground.options import Number, Option, choice
 
-from bendbench.algorithms.polish import Quadratic, _gpcg, edge_lists, polish_system, unpack
-from bendbench.ground.energy import sign_of_parity
-from bendbench.ground.instance import Instance
-from bendbench.models.common import Option
-
-from .base import RawResult, Runner, SolveRequest, Status, register
-
-HALF_PI = math.pi / 2
-#: Accuracy of the relaxed solves (projected-gradient norm, iteration cap): rounding decisions
-#: need the angles, not the last digits; the final polish QP is solved tightly.
-GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
-#: Radius (pixels) of the local re-solve after each round.
-GREEDY_RADIUS = 16
-#: CG iterations per GPCG phase of a local re-solve (smaller caps tried were faster but
-#: changed the rounding order, for worse on some instances).
-GREEDY_LOCAL_CG = 200
-GREEDY_CG_ITER = 200
-
-
-def region_labels(inst: Instance) -> np.ndarray:
-    """(H, W) int: the index (y * W + x) of each pixel's nearest stroke pixel (-1: no strokes)."""
-    if inst.n_strokes == 0:
-        return np.full(inst.mask.shape, -1, dtype=np.int64)
-    _, (iy, ix) = ndimage.distance_transform_edt(~inst.stroke_mask, return_indices=True)
-    return (iy * inst.width + ix).astype(np.int64)
-
-
-def stroke_and_beta_rows(inst: Instance) -> tuple[sp.csr_matrix, np.ndarray]:
-    """The stroke and w_beta rows of the polish system, which no rounding changes."""
-    H, W = inst.height, inst.width
-    A0, b0 = polish_system(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
-    keep = np.arange(2 * inst.n_edges, A0.shape[0])
-    return A0[keep], b0[keep]
-
-
-class RelaxedSystem:
-    """The relaxed box QP of step 2 in a fixed layout x = (alpha, beta, t), t one real jump per
-    edge, updated in place as edges are decided.
-
-    f(x) = x'Qx - 2c'x + d is E_angle with each edge's alpha term (alpha_i - alpha_j + pi/2 t_e)^2
-    and, for decided edges only, its beta term ((-1)^p_e beta_i - beta_j)^2; a decided edge has
-    t_e fixed at p_e by its bounds, an undecided one t_e in [-1, 1]. Deciding edges changes four
-    beta entries of Q per edge and two bounds, nothing else: Q keeps every edge's beta entries
-    in its sparsity pattern (as zeros while undecided), so an update is a vectorised write into
-    ``Q.data``.
-    """
-
-    def __init__(self, inst: Instance, i: np.ndarray, j: np.ndarray,
-                 rest: tuple[sp.csr_matrix, np.ndarray] | None = None) -> None:
-        n, m = inst.n_free, i.size
-        self.n, self.m, self.i, self.j = n, m, i, j
-        A_rest, b_rest = stroke_and_beta_rows(inst) if rest is None else rest
-        A_rest = sp.hstack([A_rest, sp.csr_matrix((A_rest.shape[0], m))]).tocsr()
-        q_rest = (A_rest.T @ A_rest).tocoo()
-        e = np.arange(m)
-        t = 2 * n + e
-        # alpha rows r2 (a_i - a_j + pi/2 t_e): Q gets their outer products
-        cols = np.stack([i, j, t])
-        coef = np.stack([np.full(m, 1.0), np.full(m, -1.0), np.full(m, HALF_PI)])
-        ra = np.concatenate([cols[u] for u in range(3) for _ in range(3)])
-        ca = np.concatenate([cols[v] for _ in range(3) for v in range(3)])
-        va = np.concatenate([2.0 * coef[u] * coef[v] for u in range(3) for v in range(3)])
-        # beta entries of every edge, zero until the edge is decided
-        bi, bj = n + i, n + j
-        rb = np.concatenate([bi, bj, bi, bj])
-        cb = np.concatenate([bi, bj, bj, bi])
-        N = 2 * n + m
-        Q = sp.coo_matrix((np.concatenate([va, np.zeros(4 * m), q_rest.data]),
-                           (np.concatenate([ra, rb, q_rest.row]),
-                            np.concatenate([ca, cb, q_rest.col]))), shape=(N, N)).tocsr()
-        Q.sum_duplicates()
-        Q.sort_indices()
-        self.Q = Q
-        keys = np.repeat(np.arange(N, dtype=np.int64), np.diff(Q.indptr)) * N + Q.indices
-        self._pos = {name: np.searchsorted(keys, r.astype(np.int64) * N + c)
-                     for name, r, c in (("ii", bi, bi), ("jj", bj, bj), ("ij", bi, bj),
-                                        ("ji", bj, bi))}
-        self.c = np.concatenate([(A_rest.T @ b_rest)])
-        self.d = float(b_rest @ b_rest)
-        self.lo = np.concatenate([np.zeros(n), np.full(n, -math.pi / 4), np.full(m, -1.0)])
-        self.hi = np.concatenate([np.full(n, HALF_PI), np.full(n, math.pi / 4), np.full(m, 1.0)])
-
-    def decide(self, edges: np.ndarray, p: np.ndarray, x: np.ndarray) -> None:
-        """Fix ``edges`` (indices) at integer jumps ``p`` (same length): add their beta terms,
-        pin t_e = p_e in the bounds and in ``x``."""
-        sgn = sign_of_parity(p).astype(float)
-        data = self.Q.data
-        np.add.at(data, self._pos["ii"][edges], 2.0)
-        np.add.at(data, self._pos["jj"][edges], 2.0)
-        np.add.at(data, self._pos["ij"][edges], -2.0 * sgn)
-        np.add.at(data, self._pos["ji"][edges], -2.0 * sgn)
-        t = 2 * self.n + edges
-        self.lo[t] = self.hi[t] = x[t] = p
-
-    def full(self) -> Quadratic:
-        """The whole relaxed QP (shares Q and the bounds)."""
-        return Quadratic(self.Q, self.c, self.d, self.lo, self.hi)
-
-    def local(self, idx: np.ndarray, x: np.ndarray) -> Quadratic:
-        """The QP in the variables ``idx`` with every other variable fixed at its value in x:
-        Q_SS and c_S - Q_SN x_N (the constant left out)."""
-        rows = self.Q[idx]
-        q_ss = rows[:, idx].tocsr()
-        c_s = self.c[idx] - (rows @ x - q_ss @ x[idx])
-        return Quadratic(q_ss, c_s, 0.0, self.lo[idx], self.hi[idx])
-
-
-def edge_cost(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray, beta_j: np.ndarray,
-              p: np.ndarray) -> np.ndarray:
-    """The edge term (4) for flat arrays of ends and jumps."""
-    return 2.0 * ((alpha_i - alpha_j + HALF_PI * p) ** 2
-                  + (sign_of_parity(p) * beta_i - beta_j) ** 2)
-
-
-def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
-                  beta_j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Step 3: the cheaper of floor(a), ceil(a) (a - 1, a, a + 1 if integral) and its cost."""
-    a = (alpha_j - alpha_i) / HALF_PI
-    lo, hi = np.floor(a), np.ceil(a)
-    integral = lo == hi
-    cands = [np.where(integral, a - 1, lo), np.where(integral, a, hi), np.where(integral, a + 1,
-                                                                               hi)]
-    costs = [edge_cost(alpha_i, alpha_j, beta_i, beta_j, c.astype(np.int64)) for c in cands]
-    pick = np.argmin(np.stack(costs), axis=0)
-    best = np.choose(pick, [c.astype(np.int64) for c in cands])
-    return best, np.choose(pick, costs)
-
-
-def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
-           update: str = "local", radius: int = GREEDY_RADIUS
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
-    """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
-
-    ``update="local"`` re-solves after each round only the pixels within ``radius`` (4-
-    neighbour steps inside the mask) of the edges just decided, with the undecided jumps
-    touching them, everything else fixed; ``"full"`` re-solves the whole relaxed QP.
-    """
-    if update not in ("local", "full"):
-        raise ValueError(f"greedy update must be 'local' or 'full', got {update!r}")
-    t0 = time.perf_counter()
-    H, W = inst.height, inst.width
-    i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
-    m = i.size
-    n = inst.n_free
-    system = RelaxedSystem(inst, i, j)
-    x = np.concatenate([np.full(n, math.pi / 4), np.zeros(n), np.zeros(m)])
-    p = np.zeros(m, dtype=np.int64)
-    decided = np.zeros(m, dtype=bool)
-    if regions:
-        lab = region_labels(inst)[inst.mask]
-        decided = lab[i] == lab[j]
-        system.decide(np.flatnonzero(decided), p[decided], x)
-    initially_undecided = int((~decided).sum())
-    x, _, _ = _gpcg(system.full(), x, GREEDY_TOL, GREEDY_MAX_ITER)
-    py, px = np.nonzero(inst.mask)
-    rounds, rushed, local_vars = 0, False, 0
-    while not decided.all():
-        rounds += 1
-        a, b = x[:n], x[n:2 * n]
-        und = np.flatnonzero(~decided)
-        best, cost = best_rounding(a[i[und]], a[j[und]], b[i[und]], b[j[und]])
-        order = np.argsort(cost, kind="stable")
-        if time.perf_counter() - t0 > time_limit:
-            take, rushed = order, True
-        else:
-            csum = np.cumsum(cost[order])
-            count = int(np.searchsorted(csum, 1.0, side="left")) + 1
-            take = order[:count]
-        edges = und[take]
-        p[edges] = best[take]
-        decided[edges] = True
-        system.decide(edges, p[edges], x)
-        if decided.all():
-            break
-        if update == "full":
-            x, _, _ = _gpcg(system.full(), x, GREEDY_TOL, GREEDY_MAX_ITER)
-            continue
-        seed = np.zeros((H, W), dtype=bool)
-        ends = np.concatenate([i[edges], j[edges]])
-        seed[py[ends], px[ends]] = True
-        near = ndimage.binary_dilation(seed, iterations=radius, mask=inst.mask)[inst.mask]
-        touching = np.flatnonzero(~decided & (near[i] | near[j]))
-        pix = np.flatnonzero(near)
-        idx = np.concatenate([pix, n + pix, 2 * n + touching])
-        local_vars += idx.size
-        xs, _, _ = _gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER,
-                         GREEDY_LOCAL_CG)
-        x[idx] = xs
-    alpha, beta = unpack(inst, x[:2 * n])
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
-    nr = ey.size
-    pr[ey, ex] = p[:nr]
-    pu[fy, fx] = p[nr:]
-    stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
-             "rushed": rushed, "update": update, "radius": radius if update == "local" else None,
-             "mean_local_variables": local_vars / max(rounds, 1) if update == "local" else None}
-    return alpha, beta, pr, pu, stats
+from .base import Kind, RawResult, Runner, SolveRequest, Status, register
 
 
 def solve(req: SolveRequest) -> RawResult:
     """Run the greedy rounding under the request's time limit."""
     t = time.perf_counter()
-    o = req.options
+    o = req.solver_options
     alpha, beta, pr, pu, stats = greedy(req.instance, o["regions"], req.remaining(), o["update"],
                                         o["radius"])
     msg = (f"{stats['rounds']} rounds over {stats['undecided_edges']} undecided of "
@@ -254,14 +26,15 @@ def solve(req: SolveRequest) -> RawResult:
 
 
 RUNNER = register(Runner(
-    name="greedy", summary="BendFields' greedy rounding inside the box (baseline)",
-    model_classes=frozenset(), formats=(), is_global=False, accepts_start=False,
-    available=lambda: None, solve=solve, options={
-        "regions": Option("regions", (True, False), True,
+    name="greedy", kind=Kind.BASELINE,
+    summary="BendFields' greedy rounding inside the box (baseline)",
+    model_classes=frozenset(), formats=(), accepts_start=False,
+    available=lambda: None, solve=solve, reference=True, options={
+        "regions": choice("regions", (True, False), True,
                           "region reduction: edges inside one nearest-stroke label get p = 0"),
-        "update": Option("update", ("local", "full"), "local",
+        "update": choice("update", ("local", "full"), "local",
                          "re-solve after a round: near the decided edges, or the whole QP"),
-        "radius": Option("radius", (4, 8, 12, 16, 24, 32, 64), GREEDY_RADIUS,
+        "radius": Option("radius", GREEDY_RADIUS, Number(int, lo=1),
                          "pixels around the decided edges a local update re-solves"),
     },
 ))

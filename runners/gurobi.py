@@ -10,14 +10,21 @@ QUADOBJ section gurobipy misreads, so the runner reads the LP file.
 from __future__ import annotations
 
 import functools
-import tempfile
-import time
 from typing import Any
 
-from bendbench.models.common import UP_TO_MIQCP
+from bendbench.ground.options import UP_TO_MIQCP
 
-from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, attach_point, write_for
+from .base import (
+    Kind,
+    Limits,
+    ModelSize,
+    RawResult,
+    Runner,
+    SizeLimits,
+    SolveRequest,
+    register,
+)
+from .solver import ModelInput, Outcome, solve_with
 
 EDITION = SizeLimits("gurobipy pip (restricted licence)", Limits(variables=2000, constraints=2000),
                      quadratic=Limits(variables=200))
@@ -74,84 +81,104 @@ def restricted() -> bool:
     return not fits(EDITION.linear.variables + 1, 1, False, False)
 
 
-def solve(req: SolveRequest) -> RawResult:
-    """Write the model as LP, solve it with Gurobi under the request's limits."""
-    import gurobipy as gp
-    from gurobipy import GRB
+class GurobiAdapter:
+    """What Gurobi does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
+    (it holds the solve's environment and incumbent callback)."""
 
-    with tempfile.TemporaryDirectory(prefix="bendbench-gurobi-") as tmp:
-        path, colmap, start, build_s = write_for(req, "lp", tmp)
-        version = ".".join(map(str, gp.gurobi.version()))
-        env = _env(gp)
-        try:
-            m = gp.read(str(path), env)
-        except gp.GurobiError as exc:
-            status = Status.SKIPPED if exc.errno == _SIZE_ERROR else Status.ERROR
-            env.dispose()
-            return RawResult(status, message=f"gurobi: {exc}", build_s=build_s,
-                             solver_version=version)
-        size = ModelSize(m.NumVars, m.NumConstrs + m.NumQConstrs, bool(m.IsMIP),
+    infinity = 1e99
+
+    def __init__(self) -> None:
+        import gurobipy as gp
+
+        self.gp = gp
+        self.errors = (gp.GurobiError,)
+        self.env: Any = None
+        self.callback: Any = None
+
+    def version(self) -> str:
+        """``MAJOR.MINOR.TECHNICAL``."""
+        return ".".join(map(str, self.gp.gurobi.version()))
+
+    def open(self, inp: ModelInput) -> Any:
+        """The LP file read into a new environment (output off)."""
+        self.env = _env(self.gp)
+        return self.gp.read(str(inp.path), self.env)
+
+    def size(self, m: Any) -> ModelSize:
+        """Variables, linear + quadratic constraints, integrality, quadratic terms."""
+        return ModelSize(m.NumVars, m.NumConstrs + m.NumQConstrs, bool(m.IsMIP),
                          bool(m.IsQP or m.IsQCP))
-        why = EDITION.refusal(size) if restricted() else None
-        if why:
-            m.dispose()
-            env.dispose()
-            return RawResult(Status.SKIPPED, message=f"gurobi: {why}", build_s=build_s,
-                             solver_version=version)
-        m.Params.TimeLimit = req.remaining()
-        m.Params.Threads = int(req.threads)
-        m.Params.MIPGap = float(req.gap)
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Limits; NonConvex = 2 for the bilinear constraints of minlp_l1 (solved globally)."""
+        m.Params.TimeLimit = time_limit
+        m.Params.Threads = threads
+        m.Params.MIPGap = gap
         if m.NumQConstrs:
-            m.Params.NonConvex = 2  # the bilinear constraints of minlp_l1, globally
-        is_mip = bool(m.IsMIP)
-        start_obj = None
-        if start is not None and is_mip:
-            for v in m.getVars():
-                if v.VarName in start:
-                    v.Start = start[v.VarName]
-            start_obj = start[OBJECTIVE_KEY]
-        incumbents: list[float] = []
+            m.Params.NonConvex = 2
+
+    def is_mip(self, m: Any) -> bool:
+        """``IsMIP``."""
+        return bool(m.IsMIP)
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """Each named column's ``Start``."""
+        assert isinstance(inp.start, dict)
+        for v in m.getVars():
+            if v.VarName in inp.start:
+                v.Start = inp.start[v.VarName]
+        return inp.start_objective
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """A MIPSOL callback (handed to ``optimize``)."""
+        where_sol = self.gp.GRB.Callback.MIPSOL
+        obj = self.gp.GRB.Callback.MIPSOL_OBJ
 
         def callback(model: Any, where: int) -> None:
-            if where == GRB.Callback.MIPSOL:
-                incumbents.append(float(model.cbGet(GRB.Callback.MIPSOL_OBJ)))
+            if where == where_sol:
+                incumbents.append(float(model.cbGet(obj)))
 
-        t = time.perf_counter()
-        try:
-            m.optimize(callback if is_mip else None)
-        except gp.GurobiError as exc:
-            status = Status.SKIPPED if exc.errno == _SIZE_ERROR else Status.ERROR
-            return RawResult(status, message=f"gurobi: {exc}", build_s=build_s,
-                             solver_version=version)
-        solve_s = time.perf_counter() - t
+        self.callback = callback
+
+    def optimize(self, m: Any) -> None:
+        """``optimize``, with the incumbent callback if one is set."""
+        m.optimize(self.callback)
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """Status code, solution count, MIP bound (a QP's optimum is its own bound)."""
+        grb = self.gp.GRB
+        optimal = m.Status == grb.OPTIMAL
         has_sol = m.SolCount > 0
-        if m.Status == GRB.OPTIMAL:
-            status = Status.OPTIMAL
-        elif m.Status in (GRB.INFEASIBLE, GRB.INF_OR_UNBD):
-            status = Status.INFEASIBLE
-        else:
-            status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
-        bound = None
-        if is_mip:
-            bound = float(m.ObjBound)
-        elif status == Status.OPTIMAL:
-            bound = float(m.ObjVal)
-        out = RawResult(status, bound=bound if bound is not None and abs(bound) < 1e99 else None,
-                        nodes=int(m.NodeCount) if is_mip else None, build_s=build_s,
-                        solve_s=solve_s, solver_version=version,
-                        message=f"gurobi status {m.Status}", start_objective=start_obj)
-        if incumbents:
-            out.extra["first_incumbent"] = incumbents[0]
-        if has_sol:
-            attach_point(out, req, colmap, {v.VarName: float(v.X) for v in m.getVars()}, m.ObjVal)
+        bound = float(m.ObjBound) if is_mip else (float(m.ObjVal) if optimal else None)
+        return Outcome(optimal, m.Status in (grb.INFEASIBLE, grb.INF_OR_UNBD), has_sol,
+                       objective=float(m.ObjVal) if has_sol else None, bound=bound,
+                       nodes=int(m.NodeCount) if is_mip else None,
+                       message=f"gurobi status {m.Status}")
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """Column values by name."""
+        return {v.VarName: float(v.X) for v in m.getVars()}
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """Gurobi's size-limit error code."""
+        return getattr(exc, "errno", None) == _SIZE_ERROR
+
+    def close(self, m: Any) -> None:
+        """Dispose of the model and its environment."""
         m.dispose()
-        env.dispose()
-        return out
+        if self.env is not None:
+            self.env.dispose()
+
+
+def solve(req: SolveRequest) -> RawResult:
+    """Write the model as LP, solve it with Gurobi under the request's limits."""
+    return solve_with(GurobiAdapter(), RUNNER, req)
 
 
 RUNNER = register(Runner(
-    name="gurobi", summary="Gurobi (gurobipy) on the LP file, MILP to bilinear MIQCP, global",
+    name="gurobi", kind=Kind.EXACT,
+    summary="Gurobi (gurobipy) on the LP file, MILP to bilinear MIQCP, global",
     model_classes=UP_TO_MIQCP,
-    formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
+    formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

@@ -1,5 +1,5 @@
-"""``lns``: windowed improvement (a large-neighbourhood search,
-``bendbench.algorithms.descent.lns``).
+"""``lns``: windowed improvement (a large-neighbourhood search; the loop is
+:func:`bendbench.algorithms.lns.lns`, the window solvers :mod:`bendbench.runners.windows`).
 
 Start: ``--start`` (a solution file or a baseline's name) or, without one, the best (lowest
 E_angle after alternating descent) of the ``starts`` option's baselines: ``best`` greedy,
@@ -20,18 +20,14 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from bendbench.algorithms.descent import (
-    Trajectory,
-    alternate,
-    corner_start,
-    lns,
-    solve_window_highs,
-    solve_window_scip,
-)
-from bendbench.models.common import ModelClass, Option
+from bendbench.algorithms.complex_field import smooth_complex
+from bendbench.algorithms.descent import UNWRAP, Trajectory, alternate, corner_start
+from bendbench.algorithms.greedy import greedy
+from bendbench.algorithms.lns import lns
+from bendbench.ground.options import ModelClass, Number, Option, choice
 
-from .base import RawResult, Runner, SolveRequest, Status, register
-from .corner import UNWRAP
+from .base import Kind, RawResult, Runner, SolveRequest, Status, register
+from .windows import solve_window_highs, solve_window_scip
 
 SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
 
@@ -44,14 +40,9 @@ def _starts(req: SolveRequest, deadline: float, which: str
     if req.start is not None:
         yield "the given start", tuple(np.asarray(a) for a in req.start)
         return
-    from .smooth_complex import solve as smooth
-
-    s = smooth(req)
-    yield "smooth_complex", (s.alpha, s.beta, s.p_right, s.p_up)  # its jumps are the best
+    yield "smooth_complex", smooth_complex(inst)  # its jumps are the best for its angles
     yield "corner", corner_start(inst)
     if which == "best":
-        from .greedy import greedy
-
         a, b, pr, pu, _ = greedy(inst, True, max(1.0, deadline - time.monotonic()), "local", 16)
         yield "greedy", (a, b, pr, pu)
 
@@ -71,7 +62,7 @@ def solve(req: SolveRequest) -> RawResult:
     t = time.perf_counter()
     t0 = time.monotonic()
     inst = req.instance
-    o = req.options
+    o = req.solver_options
     sub = o["sub_solver"] if o["sub_solver"] != "auto" else SUB_SOLVERS[req.formulation][0]
     why = validate(req.formulation, o)
     if why:
@@ -105,20 +96,21 @@ def solve(req: SolveRequest) -> RawResult:
 
 
 RUNNER = register(Runner(
-    name="lns", summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
+    name="lns", kind=Kind.HEURISTIC,
+    summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
-    is_global=False, accepts_start=True, available=lambda: None, solve=solve,
+    accepts_start=True, available=lambda: None, solve=solve,
     formulations=frozenset(SUB_SOLVERS), validate=validate, options={
-        "sub_solver": Option("sub_solver", ("auto", "scip", "highs"), "auto",
+        "sub_solver": choice("sub_solver", ("auto", "scip", "highs"), "auto",
                              "window solver: scip for miqp_exact, highs for milp (auto)"),
-        "window": Option("window", (2, 3, 4, 5, 6, 8, 10, 12, 16), 4,
+        "window": Option("window", 4, Number(int, lo=2, hi=64),
                          "window side k (pixels); windows overlap by k/2"),
-        "window_time": Option("window_time", (0.2, 0.5, 1, 2, 5, 10, 30, 60), 2,
+        "window_time": Option("window_time", 2.0, Number(float, lo=0.0, lo_open=True),
                               "seconds a window's subproblem may take"),
-        "order": Option("order", ("sweep", "energy"), "sweep",
+        "order": choice("order", ("sweep", "energy"), "sweep",
                         "windows row by row, or those of highest energy first"),
         "unwrap": UNWRAP,
-        "starts": Option("starts", ("best", "cheap"), "best",
+        "starts": choice("starts", ("best", "cheap"), "best",
                          "without --start: best of greedy, smooth_complex, corner (best) or of "
                          "the last two (cheap)"),
     },

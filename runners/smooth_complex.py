@@ -1,70 +1,29 @@
-"""``smooth_complex``: the globally-optimal-direction-field baseline (Knoeppel et al. 2013).
-
-An orthogonal cross at angle alpha is the complex number u = exp(4 i alpha) (a 4-direction
-field). Minimise the quadratic
-
-    sum_E 2 |u_i - u_j|^2 + sum_S w_i |u_i - exp(4 i theta_i)|^2 + eps sum_I |u_i|^2
-
-(a sparse complex linear system: (2 L + W + eps I) u = W g with L the graph Laplacian of the
-free pixels), read alpha = arg(u) / 4 wrapped into [0, pi/2), set beta = 0, and pick every jump
-as the best one in {-1, 0, 1} for those angles. The runner framework then polishes. eps = 1e-9
-only makes components without strokes solvable (their u is 0 and alpha is 0 there).
-"""
+"""``smooth_complex``: the complex 4-direction field, jumps read off (baseline; the algorithm is
+:mod:`bendbench.algorithms.complex_field`)."""
 
 from __future__ import annotations
 
-import math
 import time
 
-import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from bendbench.algorithms.complex_field import smooth_complex
+from bendbench.ground.energy import energy
 
-from bendbench.algorithms.polish import edge_lists, pixel_index
-from bendbench.ground.energy import best_jumps, energy
-from bendbench.ground.instance import Instance
-
-from .base import RawResult, Runner, SolveRequest, Status, register
-
-EPS = 1e-9
-
-
-def complex_field(inst: Instance) -> np.ndarray:
-    """The minimiser u of the module doc, shape (|I|,) complex, in row-major pixel order."""
-    n = inst.n_free
-    H, W = inst.height, inst.width
-    i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
-    ones = np.ones(i.size)
-    adj = sp.coo_matrix((ones, (i, j)), shape=(n, n))
-    adj = (adj + adj.T).tocsr()
-    deg = np.asarray(adj.sum(axis=1)).ravel()
-    lap = sp.diags(deg) - adj
-    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    wdiag = np.zeros(n)
-    np.add.at(wdiag, sc, inst.weight)
-    rhs = np.zeros(n, dtype=complex)
-    np.add.at(rhs, sc, inst.weight * np.exp(4j * inst.theta))
-    system = (2.0 * lap + sp.diags(wdiag + EPS)).astype(complex).tocsc()
-    return np.asarray(spsolve(system, rhs))
+from .base import Kind, RawResult, Runner, SolveRequest, Status, register
 
 
 def solve(req: SolveRequest) -> RawResult:
     """Solve the complex system, read off angles and jumps."""
-    inst = req.instance
     t = time.perf_counter()
-    u = complex_field(inst)
-    alpha = np.full(inst.mask.shape, np.nan)
-    alpha[inst.mask] = np.mod(np.angle(u) / 4.0, math.pi / 2)
-    beta = np.where(inst.mask, 0.0, np.nan)
-    pr, pu = best_jumps(inst, alpha, beta)
-    e = energy(inst, alpha, beta, pr, pu)
+    alpha, beta, pr, pu = smooth_complex(req.instance)
+    e = energy(req.instance, alpha, beta, pr, pu)
     return RawResult(Status.FEASIBLE, objective=e.E_angle, alpha=alpha, beta=beta, p_right=pr,
                      p_up=pu, solve_s=time.perf_counter() - t, solver_version="bendbench",
                      message="complex 4-RoSy solve, best jumps")
 
 
 RUNNER = register(Runner(
-    name="smooth_complex", summary="complex 4-direction field solve, jumps read off (baseline)",
-    model_classes=frozenset(), formats=(), is_global=False, accepts_start=False,
+    name="smooth_complex", kind=Kind.BASELINE,
+    summary="complex 4-direction field solve, jumps read off (baseline)",
+    model_classes=frozenset(), formats=(), accepts_start=False,
     available=lambda: None, solve=solve,
 ))

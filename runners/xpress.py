@@ -9,15 +9,22 @@ quadratic terms appear); a model over it is skipped with that reason before the 
 from __future__ import annotations
 
 import functools
-import tempfile
-import time
 import warnings
 from typing import Any
 
-from bendbench.models.common import UP_TO_MIQCP
+from bendbench.ground.options import UP_TO_MIQCP
 
-from .base import Limits, ModelSize, RawResult, Runner, SizeLimits, SolveRequest, Status, register
-from .files import OBJECTIVE_KEY, attach_point, write_for
+from .base import (
+    Kind,
+    Limits,
+    ModelSize,
+    RawResult,
+    Runner,
+    SizeLimits,
+    SolveRequest,
+    register,
+)
+from .solver import ModelInput, Outcome, solve_with
 
 EDITION = SizeLimits("Xpress Community licence", Limits(rows_plus_columns=5000),
                      quadratic=Limits(rows_plus_columns=200))
@@ -74,74 +81,96 @@ def restricted() -> bool:
     return not fits(EDITION.linear.rows_plus_columns, 1, False, False)
 
 
+class XpressAdapter:
+    """What Xpress does its own way (:class:`bendbench.runners.solver.Adapter`)."""
+
+    infinity = 1e39
+
+    def __init__(self) -> None:
+        self.xp = _xpress()
+        self.errors = (self.xp.SolverError,)
+
+    def version(self) -> str:
+        """Xpress's version string."""
+        xp = self.xp
+        return str(xp.getVersion() if hasattr(xp, "getVersion") else xp.getversion())
+
+    def open(self, inp: ModelInput) -> Any:
+        """The LP file read into a new problem (output off)."""
+        p = self.xp.problem()
+        p.setOutputEnabled(False)
+        p.readProb(str(inp.path))
+        return p
+
+    def size(self, m: Any) -> ModelSize:
+        """Columns, rows, integrality, quadratic terms."""
+        a = m.attributes
+        return ModelSize(a.cols, a.rows, a.mipents > 0, a.qelems > 0 or a.qconstraints > 0)
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Time limit, threads, relative MIP stop."""
+        m.controls.timelimit = time_limit
+        m.controls.threads = threads
+        m.controls.miprelstop = gap
+
+    def is_mip(self, m: Any) -> bool:
+        """Whether there are MIP entities."""
+        return m.attributes.mipents > 0
+
+    def _names(self, m: Any) -> list[str]:
+        return m.getNameList(self.xp.Namespaces.COLUMN, 0, m.attributes.cols - 1)
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """A MIP solution of the named columns."""
+        assert isinstance(inp.start, dict)
+        names = self._names(m)
+        idx = [j for j, n in enumerate(names) if n in inp.start]
+        m.addMipSol([inp.start[names[j]] for j in idx], idx, "start")
+        return inp.start_objective
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """An integer-solution callback."""
+        m.addIntsolCallback(lambda prob, data: incumbents.append(
+            float(prob.attributes.mipobjval)), None)
+
+    def optimize(self, m: Any) -> None:
+        """``optimize``."""
+        m.optimize()
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """Solution status and best bound (a global solve's bound for quadratic models)."""
+        xp, a = self.xp, m.attributes
+        st = a.solstatus
+        optimal = st == xp.SolStatus.OPTIMAL
+        has_sol = st in (xp.SolStatus.OPTIMAL, xp.SolStatus.FEASIBLE)
+        quad = a.qelems > 0 or a.qconstraints > 0
+        bound = float(a.bestbound) if is_mip or quad else (float(a.objval) if optimal else None)
+        return Outcome(optimal, st == xp.SolStatus.INFEASIBLE, has_sol,
+                       objective=float(a.objval) if has_sol else None, bound=bound,
+                       nodes=int(a.nodes) if is_mip else None,
+                       message=f"xpress {st.name.lower()}")
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """Column values by name."""
+        return dict(zip(self._names(m), m.getSolution(), strict=True))
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """The Community licence's size-limit message."""
+        return _SIZE_TEXT in str(exc)
+
+    def close(self, m: Any) -> None:
+        """Nothing to free by hand."""
+
+
 def solve(req: SolveRequest) -> RawResult:
     """Write the model as LP, solve it with Xpress under the request's limits."""
-    xp = _xpress()
-    version = str(xp.getVersion() if hasattr(xp, "getVersion") else xp.getversion())
-    with tempfile.TemporaryDirectory(prefix="bendbench-xpress-") as tmp:
-        path, colmap, start, build_s = write_for(req, "lp", tmp)
-        p = xp.problem()
-        p.setOutputEnabled(False)
-        try:
-            return _solve(xp, p, req, path, colmap, start, build_s, version)
-        except xp.SolverError as exc:
-            status = Status.SKIPPED if _SIZE_TEXT in str(exc) else Status.ERROR
-            return RawResult(status, message=f"xpress: {exc}", build_s=build_s,
-                             solver_version=version)
-
-
-def _solve(xp: Any, p: Any, req: SolveRequest, path: Any, colmap: dict[str, Any],
-           start: dict[str, float] | None, build_s: float, version: str) -> RawResult:
-    p.readProb(str(path))
-    a = p.attributes
-    quad = a.qelems > 0 or a.qconstraints > 0
-    size = ModelSize(a.cols, a.rows, a.mipents > 0, quad)
-    why = EDITION.refusal(size) if restricted() else None
-    if why:
-        return RawResult(Status.SKIPPED, message=f"xpress: {why}", build_s=build_s,
-                         solver_version=version)
-    p.controls.timelimit = req.remaining()
-    p.controls.threads = int(req.threads)
-    p.controls.miprelstop = float(req.gap)
-    is_mip = a.mipents > 0
-    names = p.getNameList(xp.Namespaces.COLUMN, 0, a.cols - 1)
-    start_obj = None
-    incumbents: list[float] = []
-    if is_mip:
-        p.addIntsolCallback(lambda prob, data: incumbents.append(float(prob.attributes.mipobjval)),
-                            None)
-    if start is not None and is_mip:
-        idx = [j for j, n in enumerate(names) if n in start]
-        p.addMipSol([start[names[j]] for j in idx], idx, "start")
-        start_obj = start[OBJECTIVE_KEY]
-    t = time.perf_counter()
-    p.optimize()
-    solve_s = time.perf_counter() - t
-    sol_status = a.solstatus
-    has_sol = sol_status in (xp.SolStatus.OPTIMAL, xp.SolStatus.FEASIBLE)
-    if sol_status == xp.SolStatus.OPTIMAL:
-        status = Status.OPTIMAL
-    elif sol_status == xp.SolStatus.INFEASIBLE:
-        status = Status.INFEASIBLE
-    else:
-        status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
-    bound: float | None = float(a.bestbound) if is_mip or quad else None
-    if bound is None and status == Status.OPTIMAL:
-        bound = float(a.objval)
-    out = RawResult(status, bound=bound if bound is not None and abs(bound) < 1e39 else None,
-                    nodes=int(a.nodes) if is_mip else None, build_s=build_s, solve_s=solve_s,
-                    solver_version=version, message=f"xpress {sol_status.name.lower()}",
-                    start_objective=start_obj)
-    if incumbents and start_obj is not None:
-        out.extra["first_incumbent"] = incumbents[0]
-    if has_sol:
-        attach_point(out, req, colmap, dict(zip(names, p.getSolution(), strict=True)), a.objval)
-    return out
+    return solve_with(XpressAdapter(), RUNNER, req)
 
 
 RUNNER = register(Runner(
-    name="xpress", summary="FICO Xpress (xpress) on the LP file, MILP to bilinear MIQCP, global",
+    name="xpress", kind=Kind.EXACT,
+    summary="FICO Xpress (xpress) on the LP file, MILP to bilinear MIQCP, global",
     model_classes=UP_TO_MIQCP,
-    formats=("lp", "mps"), is_global=True, accepts_start=True, available=available,
+    formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
 ))

@@ -15,8 +15,8 @@ import time
 import numpy as np
 
 from bendbench.ground.energy import energy
-from bendbench.models.common import ModelClass
-from bendbench.runners.base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
+from bendbench.ground.options import ModelClass
+from bendbench.runners.base import RUNNERS, Kind, RawResult, Runner, SolveRequest, Status, register
 
 
 def _point(req: SolveRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -95,8 +95,9 @@ EXACT = frozenset({ModelClass.MINLP, ModelClass.CONVEX_MIQP})
 for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_raise", raises),
                    ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box)):
     if _name not in RUNNERS:
-        register(Runner(_name, "test double", EXACT, ("nl",), False, False, lambda: None, _fn))
+        register(Runner(_name, "test double", Kind.HEURISTIC, EXACT, ("nl",), False,
+                        lambda: None, _fn))
 for _name, _fn in (("fake_slow", slow), ("fake_kill_worker", kill_worker)):
     if _name not in RUNNERS:
-        register(Runner(_name, "test double baseline", frozenset(), (), False, False,
+        register(Runner(_name, "test double baseline", Kind.BASELINE, frozenset(), (), False,
                         lambda: None, _fn))

@@ -15,7 +15,7 @@ from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
 from bendbench.models.arrays import build, point_from_blocks, tight_point, to_highs, write
-from bendbench.models.common import model_stats, set_point
+from bendbench.models.common import make, model_stats, set_point
 from conftest import random_point
 
 CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
@@ -71,7 +71,7 @@ def test_same_model_as_pyomo(formulation: str, opts: dict, rng: np.random.Genera
         alpha, beta, pr, pu = random_point(inst, rng, p_range=2)
         sol = Solution(inst.name, alpha, beta, pr, pu)
         kw = {"solution": sol} if formulation == "qp_polish" else {}
-        m = get_formulation(formulation).build(inst, **opts, **kw)
+        m = make(get_formulation(formulation), inst, opts, kw.get("solution"))
         a = build(inst, formulation, **opts, **kw)
         assert a.stats() == model_stats(m)
         if opts.get("jump_bounds") == "tight":
@@ -122,7 +122,7 @@ def test_highs_solves_the_array_milp_like_the_file(tmp_path: Path) -> None:
     assert colmap["order"] == "file column order" and (tmp_path / "m.mps.map.json").exists()
     import highspy
 
-    from bendbench.runners.base import silent_stdout
+    from bendbench.ground.stdio import silent_stdout
 
     with silent_stdout():
         h2 = highspy.Highs()
@@ -130,7 +130,7 @@ def test_highs_solves_the_array_milp_like_the_file(tmp_path: Path) -> None:
     assert h2.readModel(str(tmp_path / "m.mps")) == highspy.HighsStatus.kOk
     h2.run()
     assert h2.getInfo().objective_function_value == pytest.approx(obj_arrays, rel=1e-6)
-    m = get_formulation("milp").build(inst, mccormick="hull", jump_bounds="tight")
+    m = make(get_formulation("milp"), inst, {"mccormick": "hull", "jump_bounds": "tight"})
     assert h2.getNumCol() == model_stats(m)["continuous"] + 2 * inst.n_edges
 
 

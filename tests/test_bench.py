@@ -16,15 +16,9 @@ import numpy as np
 import pytest
 
 from bendbench.ground.errors import FormatError
-from bendbench.harness.bench import (
-    all_records,
-    cells,
-    load_suite,
-    read_records,
-    record_files,
-    run_suite,
-    update_best,
-)
+from bendbench.harness.bench import run_suite
+from bendbench.harness.best import update_best
+from bendbench.harness.records import all_records, read_records, record_files
 from bendbench.harness.report import (
     latest_cells,
     profile,
@@ -33,6 +27,7 @@ from bendbench.harness.report import (
     shifted_geomean,
     tables,
 )
+from bendbench.harness.suites import cells, load_suite
 from conftest import fake_runner_env
 
 TESTS = Path(__file__).resolve().parent
@@ -65,7 +60,8 @@ def test_shipped_suites_parse_and_expand() -> None:
     ({"instances": [{"library": "nope-8-s1"}]}, "instances[0].library"),
     ({"methods": [{"solver": "nosuch"}]}, "methods[0]"),
     ({"methods": [{"solver": "highs", "formulation": "minlp_cubic"}]}, "methods[0]"),
-    ({"methods": [{"solver": "greedy", "options": {"radius": 7}}]}, "methods[0]"),
+    ({"methods": [{"solver": "greedy", "options": {"radius": 0}}]}, "methods[0]"),
+    ({"methods": [{"solver": "greedy", "options": {"radius": 2.5}}]}, "methods[0]"),
     ({"methods": [{"solver": "greedy", "speed": 1}]}, "methods[0]"),
     ({"instances": [{"generate": {"family": "arcs", "size": 4}, "w_beta": "x"}]},
      "instances[0].w_beta"),

@@ -18,7 +18,9 @@ import fake_runners  # noqa: F401  (registers the fake runners in this process t
 import pytest
 
 from bendbench.ground.errors import FormatError
-from bendbench.harness.bench import POINTS, cells, load_suite, read_records, record_files, run_suite
+from bendbench.harness.bench import run_suite
+from bendbench.harness.records import POINTS, read_records, record_files
+from bendbench.harness.suites import cells, load_suite
 
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")

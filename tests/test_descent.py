@@ -19,18 +19,15 @@ from bendbench.algorithms.descent import (
     alternate,
     corner_start,
     gauge,
-    lns,
-    polish_window,
-    solve_window_highs,
-    solve_window_scip,
     unwrapped_polish,
-    window,
-    window_origins,
 )
+from bendbench.algorithms.lns import lns, polish_window, window, window_origins
 from bendbench.algorithms.polish import polish
 from bendbench.ground.energy import best_jumps, energy, stroke_residuals
+from bendbench.ground.errors import FormatError
+from bendbench.harness.solve import run_method as run
 from bendbench.instances import generate
-from bendbench.runners.run import run
+from bendbench.runners.windows import solve_window_highs, solve_window_scip
 from conftest import random_point, tiny
 
 HAS_SCIP = True
@@ -192,8 +189,9 @@ def test_runners_corner_alternate_lns_through_the_framework() -> None:
     t, e = rec["trajectory"]["t"], rec["trajectory"]["E_angle"]
     assert len(t) == len(e) >= 1 and all(y <= x + 1e-12 for x, y in zip(e, e[1:],
                                                                            strict=False))
-    with pytest.raises(Exception, match="window"):
-        run(inst, "lns", "milp", {"window": 7}, time_limit=5)
+    for bad in (1, 2.5, 100):  # the window's domain: an integer side of 2 to 64 pixels
+        with pytest.raises(FormatError, match="window"):
+            run(inst, "lns", "milp", {"window": bad}, time_limit=5)
 
 
 # ---- the polish over the jumps' gauge class ----------------------------------------------------

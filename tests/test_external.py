@@ -16,7 +16,6 @@ from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.solution import read_solution
-from bendbench.harness.bench import POINTS, read_records
 from bendbench.harness.collection import export_collection, read_manifest, variant_stem, variants
 from bendbench.harness.external import (
     check_point,
@@ -26,7 +25,8 @@ from bendbench.harness.external import (
     read_solution_file,
     sha256_of,
 )
-from bendbench.models.common import get_formulation, model_stats, resolve_options
+from bendbench.harness.records import POINTS, read_records
+from bendbench.models.common import get_formulation, make, model_stats, resolve_options
 
 MILP = "milp+jump_bounds=tight+mccormick=hull+strokes=first"
 MIQP = "miqp_exact+jump_bounds=tight+mccormick=hull+strokes=first"
@@ -89,7 +89,7 @@ def test_manifest_counts_are_the_models_and_best_values_are_carried(collection: 
     f = get_formulation("milp")
     for r in rows:
         opts = json.loads(r["options"])
-        stats = model_stats(f.build(inst, **resolve_options(f, opts)))
+        stats = model_stats(make(f, inst, opts))
         for k in ("continuous", "binary", "integer", "constraints", "nonzeros"):
             assert int(r[k]) == stats[k], (r["options"], k)
         assert float(r["best_E_angle"]) == 0.9030070314 and float(r["best_bound"]) == 0.903007

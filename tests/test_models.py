@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.ground.options import ModelClass
 from bendbench.ground.solution import Solution
-from bendbench.models import FORMULATIONS, ModelClass, build
+from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import Grid, set_point
 from conftest import tiny
 

@@ -53,7 +53,7 @@ def test_methods_reach_the_exact_optimum(inst: Instance, seed: int) -> None:
     assert g.converged
 
 
-def test_gpcg_kkt_on_a_larger_grid() -> None:
+def testgpcg_kkt_on_a_larger_grid() -> None:
     from bendbench.instances import generate
 
     inst = generate("waves", 40, seed=3, mask="blob")
@@ -126,10 +126,10 @@ def test_coarse_space_gauge_follows_the_jumps_inside_unfrustrated_blocks(block: 
     assert not inside.all()  # the flips made some blocks frustrated: those are left out
 
 
-def test_coarse_preconditioned_gpcg_reaches_the_same_kkt_point() -> None:
+def test_coarse_preconditionedgpcg_reaches_the_same_kkt_point() -> None:
     """With and without the two-level preconditioner GPCG ends at the optimum: KKT to 1e-9,
     the same energy."""
-    from bendbench.algorithms.polish import _gpcg, coarse_space
+    from bendbench.algorithms.polish import coarse_space, gpcg
     from bendbench.instances import generate
 
     inst = generate("spiral", 64, seed=4, mask="disc")
@@ -137,8 +137,8 @@ def test_coarse_preconditioned_gpcg_reaches_the_same_kkt_point() -> None:
     pr, pu = _jumps(inst, 9)
     f = quadratic(inst, pr, pu)
     x0 = np.concatenate([np.full(inst.n_free, np.pi / 4), np.zeros(inst.n_free)])
-    x1, _, ok1 = _gpcg(f, x0, 1e-9, 500)
-    x2, _, ok2 = _gpcg(f, x0, 1e-9, 500, coarse=coarse_space(inst, pr, pu))
+    x1, _, ok1 = gpcg(f, x0, 1e-9, 500)
+    x2, _, ok2 = gpcg(f, x0, 1e-9, 500, coarse=coarse_space(inst, pr, pu))
     assert ok1 and ok2
     assert f.value(x2) == pytest.approx(f.value(x1), rel=1e-10, abs=1e-10)
     assert f.projected_grad_norm(x2, f.grad(x2)) <= 1e-9

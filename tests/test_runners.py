@@ -14,9 +14,9 @@ import pytest
 from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.harness.solve import run_method as run
 from bendbench.models import FORMULATIONS
 from bendbench.runners import RUNNERS, Status
-from bendbench.runners.run import run
 from conftest import fake_runner_env, tiny
 
 TESTS = Path(__file__).resolve().parent
@@ -232,8 +232,8 @@ def test_baselines_give_verified_fields(baseline: str, opts: dict, optimum: obje
 
 
 def test_greedy_regions_fix_edges_inside_labels() -> None:
+    from bendbench.algorithms.greedy import greedy, region_labels
     from bendbench.instances import generate
-    from bendbench.runners.greedy import greedy, region_labels
 
     inst = generate("lines", 16, seed=3)
     lab = region_labels(inst)
@@ -244,8 +244,8 @@ def test_greedy_regions_fix_edges_inside_labels() -> None:
 
 
 def test_smooth_complex_aligns_parallel_strokes() -> None:
+    from bendbench.algorithms.complex_field import complex_field
     from bendbench.instances import generate
-    from bendbench.runners.smooth_complex import complex_field
 
     inst = generate("lines", 24, seed=5)
     u = complex_field(inst)
@@ -329,10 +329,10 @@ def test_greedy_relaxed_system_is_the_energy_without_undecided_beta_terms(
         rng: np.random.Generator) -> None:
     """At integer t, f(x) is E_angle minus the beta terms of the undecided edges; a local block
     changes f exactly as the full system does."""
+    from bendbench.algorithms.greedy import RelaxedSystem
     from bendbench.algorithms.polish import edge_lists
     from bendbench.ground.energy import edge_residuals, energy
     from bendbench.instances import generate
-    from bendbench.runners.greedy import RelaxedSystem
     from conftest import random_point
 
     inst = generate("mixed", 12, seed=4, mask="blob")
@@ -360,8 +360,8 @@ def test_greedy_relaxed_system_is_the_energy_without_undecided_beta_terms(
 
 @pytest.mark.parametrize("update", ["local", "full"])
 def test_greedy_updates_decide_every_edge_in_range(update: str) -> None:
+    from bendbench.algorithms.greedy import greedy
     from bendbench.instances import generate
-    from bendbench.runners.greedy import greedy
 
     inst = generate("crossing", 16, seed=2)
     a, b, pr, pu, stats = greedy(inst, update=update, radius=4)
@@ -378,7 +378,7 @@ def test_cli_passes_baseline_options_and_refuses_bad_ones(tmp_path: Path) -> Non
     assert main([ "solve", str(inst), "--solver", "greedy", "--option", "update=full",
                  "--time-limit", "30", "--json", "-o", str(out)]) == 0
     assert out.exists()
-    for bad in ("radius=7", "bogus=1", "update"):
+    for bad in ("radius=0", "radius=2.5", "bogus=1", "update", "update=sideways"):
         assert main(["solve", str(inst), "--solver", "greedy", "--option", bad, "--time-limit",
                      "30", "-o", str(tmp_path / "bad.json")]) == 2
     assert not (tmp_path / "bad.json").exists()

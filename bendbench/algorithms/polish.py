@@ -15,12 +15,16 @@ and the box (1), (2) on x. Everything is built from index arrays, no Python loop
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
+import highspy
+import nlopt
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import lsq_linear
+from scipy.optimize import lsq_linear, minimize
+from scipy.sparse.linalg import LinearOperator, cg, splu
 
 from bendbench.ground.energy import second_theta, sign_of_parity
 from bendbench.ground.instance import Instance
@@ -218,8 +222,6 @@ def coarse_space(inst: Instance, p_right: np.ndarray, p_up: np.ndarray,
 def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> Any:
     """Jacobi, plus (with ``coarse``, the face's rows of P) the additive coarse correction
     P (P' Q_FF P)^-1 P' on the aggregates that keep a free variable."""
-    from scipy.sparse.linalg import LinearOperator, splu
-
     diag = qff.diagonal()
     inv = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), 1.0)
     if coarse is None:
@@ -234,8 +236,8 @@ def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> An
     return LinearOperator(qff.shape, matvec=lambda v: inv * v + pf @ lu.solve(pt @ v))
 
 
-def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200,
-          coarse: sp.csr_matrix | None = None) -> tuple[np.ndarray, int, bool]:
+def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200,
+         coarse: sp.csr_matrix | None = None) -> tuple[np.ndarray, int, bool]:
     """Gradient projection + conjugate gradients (More and Toraldo 1991) on a convex box QP.
 
     Each outer iteration takes projected-gradient steps (exact step along -g on the free
@@ -249,8 +251,6 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: i
     :func:`coarse_space`) the CG phase is preconditioned by Jacobi plus an additive coarse
     correction on the face (two-level additive Schwarz).
     """
-    from scipy.sparse.linalg import cg
-
     lo, hi = f.lo, f.hi
     x = np.clip(x, lo, hi)
 
@@ -305,8 +305,6 @@ def _gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: i
 
 def _nlopt_lbfgs(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
                  ) -> tuple[np.ndarray, int, bool]:
-    import nlopt
-
     n = x.size
     opt = nlopt.opt(nlopt.LD_LBFGS, n)
     opt.set_lower_bounds(f.lo)
@@ -339,8 +337,6 @@ def _nlopt_lbfgs(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
 
 def _scipy_lbfgsb(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
                   ) -> tuple[np.ndarray, int, bool]:
-    from scipy.optimize import minimize
-
     def fg(v: np.ndarray) -> tuple[float, np.ndarray]:
         qv = f.Q @ v
         return float(v @ qv - 2 * f.c @ v + f.d), 2.0 * (qv - f.c)
@@ -354,8 +350,6 @@ def _scipy_lbfgsb(f: Quadratic, x: np.ndarray, tol: float, max_iter: int
 
 def _highs_qp(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, time_limit: float
               ) -> tuple[np.ndarray, int, bool]:
-    import highspy
-
     n = x.size
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -402,8 +396,6 @@ def polish(inst: Instance, p_right: np.ndarray, p_up: np.ndarray, q: np.ndarray 
         max_iter: iteration (or evaluation) cap of the method.
         time_limit: seconds, for HiGHS.
     """
-    import time
-
     if method not in POLISH_METHODS:
         raise ValueError(f"polish method must be one of {POLISH_METHODS}, got {method!r}")
     t0 = time.perf_counter()
@@ -420,7 +412,7 @@ def polish(inst: Instance, p_right: np.ndarray, p_up: np.ndarray, q: np.ndarray 
     if method == "gpcg":
         coarse = (coarse_space(inst, p_right, p_up) if inst.n_free >= COARSE_MIN_PIXELS
                   else None)
-        x, it, ok = _gpcg(f, x0, tol, max_iter, coarse=coarse)
+        x, it, ok = gpcg(f, x0, tol, max_iter, coarse=coarse)
     elif method == "nlopt_lbfgs":
         x, it, ok = _nlopt_lbfgs(f, x0, tol, max_iter)
     elif method == "scipy_lbfgsb":

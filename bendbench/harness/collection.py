@@ -31,9 +31,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bendbench.algorithms.greedy import greedy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, load_json, write_json, write_text
+from bendbench.ground.solution import Solution
 from bendbench.harness.external import sha256_of
+from bendbench.harness.suites import load_suite
+from bendbench.models.common import (
+    FILE_FORMATS,
+    FORMULATIONS,
+    dump_meta,
+    get_formulation,
+    make,
+    model_stats,
+    refusal,
+    resolve_options,
+    write_model,
+)
 
 MANIFEST_COLUMNS = (
     "instance", "free_pixels", "formulation", "model_class", "objective_energy",
@@ -41,13 +55,13 @@ MANIFEST_COLUMNS = (
     "sha256", "bytes", "continuous", "binary", "integer", "constraints", "nonzeros",
     "best_E_angle", "best_bound", "best_gap")
 VARIANTS = ("all", "default")
+#: The model files written by default, in this order.
+DEFAULT_FORMATS = ("mps", "lp", "nl")
 
 
 def variants(formulation: str, which: str = "all") -> list[dict[str, Any]]:
     """The option sets of ``formulation`` to export: every combination of its options' choices
     (``all``, defaults first) or only the defaults (``default``)."""
-    from bendbench.models.common import get_formulation, resolve_options
-
     if which not in VARIANTS:
         raise FormatError(f"must be one of {', '.join(VARIANTS)}", "--variants")
     f = get_formulation(formulation)
@@ -101,7 +115,7 @@ def _gzip_in_place(path: Path) -> Path:
 
 def export_collection(suite: str, out_dir: str | os.PathLike[str],
                       formulations: list[str] | None = None,
-                      formats: tuple[str, ...] = ("mps", "lp", "nl"), gzip_files: bool = False,
+                      formats: tuple[str, ...] = DEFAULT_FORMATS, gzip_files: bool = False,
                       which: str = "all", best: str | os.PathLike[str] | None = None,
                       max_free_pixels: int | None = None,
                       progress: Callable[[str], None] | None = None) -> CollectionSummary:
@@ -118,17 +132,6 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         max_free_pixels: leave out larger instances (Pyomo builds them slowly).
         progress: called with one line per model.
     """
-    from bendbench.harness.bench import load_suite
-    from bendbench.models.common import (
-        FILE_FORMATS,
-        FORMULATIONS,
-        dump_meta,
-        get_formulation,
-        model_stats,
-        refusal,
-        write_model,
-    )
-
     t0 = time.perf_counter()
     for fmt in formats:
         if fmt not in FILE_FORMATS:
@@ -164,14 +167,12 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         "best_gap": b.get("gap")}
                 meta = dump_meta(inst, f, opts)
                 meta["instance_file"] = os.path.relpath(root / inst_rel, mdir)
-                kwargs: dict[str, Any] = dict(opts)
-                if f.name == "qp_polish":
+                if f.fixed_jumps:
                     if jumps is None:
                         jumps = _greedy_jumps(inst)
                     jf = mdir / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
-                    kwargs["solution"] = jumps
                 model = None
                 stats: dict[str, Any] = {}
                 for fmt in formats:
@@ -181,7 +182,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         rows.append(dict(row, written=False, reason=why))
                         continue
                     if model is None:
-                        model = f.build(inst, **kwargs)
+                        model = make(f, inst, opts, jumps if f.fixed_jumps else None)
                         stats = model_stats(model)
                     path = mdir / f"{stem}.{fmt}"
                     colmap = write_model(model, f, fmt, path, meta)
@@ -210,9 +211,6 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
 
 def _greedy_jumps(inst: Any) -> Any:
     """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
-    from bendbench.ground.solution import Solution
-    from bendbench.runners.greedy import greedy
-
     a, b, pr, pu, _ = greedy(inst)
     return Solution(inst.name, a, b, pr, pu, solver="greedy")
 

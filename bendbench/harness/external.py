@@ -26,24 +26,33 @@ verification and polish as a solver's (``runners/run.py``).
 
 from __future__ import annotations
 
-import datetime as dt
 import gzip
 import hashlib
 import json
 import math
 import os
 import re
-import secrets
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyomo.environ as pyo
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.jsonio import load_json
+from bendbench.ground.solution import read_solution
+from bendbench.harness.best import update_best
+from bendbench.harness.provenance import new_run_id
+from bendbench.harness.records import RecordFile, make_record
+from bendbench.harness.suites import Method
+from bendbench.harness.verify import verify_and_polish
+from bendbench.models.arrays import build, point_from_blocks
+from bendbench.models.common import get_formulation, label, make
+from bendbench.runners.base import RawResult, Status
+from bendbench.runners.files import point_from_columns
 
 SOLUTION_FORMATS = ("auto", "miplib", "highs", "ampl")
 #: Largest violation of a bound or constraint accepted (absolute; relative past |rhs| = 1).
@@ -55,6 +64,9 @@ INT_TOL = 1e-5
 SOLVER_AUXILIARIES = ("nlobjvar", "quadobjvar")
 #: Record file of imported solutions, under the results folder.
 EXTERNAL_RECORDS = "records/external.jsonl"
+#: What an imported solution's records say the solver is (its claims beyond the point are not
+#: checked: no bound is read).
+EXTERNAL_KIND = "external"
 _FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|infinity|nan)$", re.I)
 
 
@@ -384,15 +396,8 @@ def check_point(inst: Instance, colmap: dict[str, Any], values: dict[str, float]
 
 def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                  jumps: Any) -> Check:
-    import pyomo.environ as pyo
-
-    from bendbench.models.common import get_formulation, label, resolve_options
-
     f = get_formulation(str(colmap["formulation"]))
-    kwargs: dict[str, Any] = dict(resolve_options(f, dict(colmap["options"])))
-    if f.name == "qp_polish":
-        kwargs["solution"] = jumps
-    m = f.build(inst, **kwargs)
+    m = make(f, inst, dict(colmap["options"]), jumps)
     by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}
     viol: list[Violation] = []
     for name, x in values.items():
@@ -440,9 +445,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
 
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                   jumps: Any) -> Check:
-    from bendbench.models.arrays import build, point_from_blocks
-
-    model = build(inst, str(colmap["formulation"]), solution=jumps, **dict(colmap["options"]))
+    model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
     names = column_names(colmap)
     if len(names) != model.n_cols:
         raise FormatError(f"the map lists {len(names)} columns, the rebuilt model has "
@@ -531,10 +534,8 @@ def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Insta
 
 
 def _jumps(colmap: dict[str, Any], mp: Path, inst: Instance) -> Any:
-    if colmap["formulation"] != "qp_polish":
+    if not get_formulation(str(colmap["formulation"])).fixed_jumps:
         return None
-    from bendbench.ground.solution import read_solution
-
     if not colmap.get("jumps_file"):
         raise FormatError("qp_polish's map names no jumps_file (the fixed jumps)", None, str(mp))
     return read_solution(mp.parent / str(colmap["jumps_file"]), inst)
@@ -552,16 +553,6 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     an accepted point is written (polished, ``bendbench.solution/1``) to ``out``. Bad
     arguments (no map, no instance) raise FormatError and record nothing.
     """
-    from bendbench.harness.bench import (
-        Method,
-        RecordFile,
-        _finite,
-        git_commit,
-        machine,
-        update_best,
-    )
-    from bendbench.runners.base import Status
-
     t0 = time.perf_counter()
     mp = map_path(model_file)
     colmap = load_map(model_file)
@@ -605,23 +596,12 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
             else:
                 rec, sol_written = _accept(inst, colmap, values, jumps, sol, check, solver,
                                            form, opts, solve_s, out, base)
-    rec.update({
-        "cell": f"{inst.name}|ext:{solver}|{form}|{opt_text}|-",
-        "run_id": "external-" + dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-                  + "-" + secrets.token_hex(2),
-        "suite": "external", "method": label, "source": f"external:{model_file}",
-        "time_limit": None, "solve_s": solve_s,
-        "E_angle_raw": (rec.get("raw") or {}).get("E_angle"),
-        "E_angle": (rec.get("polished") or {}).get("E_angle"),
-        "E_L1": (rec.get("polished") or {}).get("E_L1"),
-        "E_L1_raw": (rec.get("raw") or {}).get("E_L1"),
-        "total_s": float(solve_s or 0.0) + float(rec.get("polish_s") or 0.0),
-        "import_s": time.perf_counter() - t0,
-        "finished_at": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-        "machine": machine(), "git_commit": git_commit(),
-        "solution_file": os.path.abspath(out) if sol_written else None,
-    })
-    rec = _finite(rec)
+    rec["solve_s"] = solve_s
+    rec = make_record(rec, cell=f"{inst.name}|ext:{solver}|{form}|{opt_text}|-",
+                      run_id=new_run_id("external-"), suite="external", method=label,
+                      instance=inst.name, source=f"external:{model_file}", time_limit=None,
+                      inst=inst, import_s=time.perf_counter() - t0,
+                      solution_file=os.path.abspath(out) if sol_written else None)
     if record:
         root = Path(results)
         RecordFile(root / EXTERNAL_RECORDS).append(rec)
@@ -633,25 +613,19 @@ def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], ju
             sol: SolutionFile, check: Check, solver: str, form: str, opts: dict[str, Any],
             solve_s: float | None, out: str, base: dict[str, Any]
             ) -> tuple[dict[str, Any], bool]:
-    """A checked point through the runners' verification and polish; write the solution."""
-    from bendbench.runners.base import RawResult, Runner, SolveRequest, Status
-    from bendbench.runners.files import point_from_columns
-    from bendbench.runners.run import verify_and_polish
-
+    """A checked point through the harness's verification and polish; write the solution."""
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     if check.point is not None:  # the vectorised builder's file: its check built the point
         alpha, beta, pr, pu = check.point
     else:
         alpha, beta, pr, pu = point_from_columns(inst, colmap, values, fixed)
-    stub = Runner(name=solver, summary="an external solver's solution file",
-                  model_classes=frozenset(), formats=(), is_global=False,
-                  accepts_start=False, available=lambda: None, solve=lambda r: None)  # type: ignore[arg-type,return-value]
-    req = SolveRequest(inst, form, opts, math.inf)
     raw = RawResult(Status.FEASIBLE, objective=sol.objective, alpha=alpha, beta=beta,
                     p_right=pr, p_up=pu, solve_s=float(solve_s or 0.0),
                     solver_version="external",
                     message="; ".join(x for x in (sol.message, check.summary()) if x))
-    outcome = verify_and_polish(inst, stub, req, raw, float(solve_s or 0.0))
+    outcome = verify_and_polish(inst, raw, solver=solver, kind=EXTERNAL_KIND,
+                                f=get_formulation(form), options=opts, bound_of=None,
+                                time_limit=None, threads=1, wall=float(solve_s or 0.0))
     rec = {**outcome.record, **base}
     rec["status"] = outcome.record["status"]
     if outcome.solution is None:

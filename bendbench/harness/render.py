@@ -6,18 +6,33 @@ import math
 import os
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_write_with
+from bendbench.ground.solution import Solution
 
-from bendbench.ground.errors import FormatError  # noqa: E402
-from bendbench.ground.instance import Instance  # noqa: E402
-from bendbench.ground.jsonio import atomic_write_with  # noqa: E402
-from bendbench.ground.solution import Solution  # noqa: E402
 
+def pyplot() -> Any:
+    """matplotlib's pyplot on the Agg backend (imported when a picture is drawn: it takes about
+    a second, which commands that draw nothing do not pay)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _lines(segments: Any, **kw: Any) -> Any:
+    from matplotlib.collections import LineCollection
+
+    return LineCollection(segments, **kw)
+
+
+#: The pictures ``render`` draws: crosses at pixels, or curvature lines (hatching).
+STYLES = ("crosses", "hatching")
 #: Colours of the two directions of a cross: alpha + beta, and alpha + pi/2 - beta.
 DIR1_COLOUR = "#d62728"
 DIR2_COLOUR = "#1f77b4"
@@ -125,7 +140,7 @@ def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float = 6.0,
     lines = streamlines(inst, np.nan_to_num(sol.alpha), np.nan_to_num(sol.beta), spacing,
                         seed=seed)
     lw = 0.5 if max(W, H) > 200 else 0.8
-    ax.add_collection(LineCollection(lines, colors="black", linewidths=lw, alpha=0.8))
+    ax.add_collection(_lines(lines, colors="black", linewidths=lw, alpha=0.8))
     ax.set_xlim(0, W)
     ax.set_ylim(0, H)
     ax.set_aspect("equal")
@@ -144,6 +159,7 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     """
     W, H = inst.width, inst.height
     side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(side * W / max(W, H) + 0.6, side * H / max(W, H) + 0.8),
                            dpi=100)
     if style == "hatching":
@@ -177,12 +193,12 @@ def draw(ax: Any, inst: Instance, sol: Solution | None = None, stride: int | Non
         h = 0.45 * max(1.0, step ** 0.5)
         ticks = np.stack([np.stack([sx - h * np.cos(th), sy - h * np.sin(th)], -1),
                           np.stack([sx + h * np.cos(th), sy + h * np.sin(th)], -1)], 1)
-        ax.add_collection(LineCollection(ticks, colors="#ff9900", linewidths=1.2, zorder=3))
+        ax.add_collection(_lines(ticks, colors="#ff9900", linewidths=1.2, zorder=3))
     if sol is not None:
         d1, d2 = cross_segments(inst, sol.alpha, sol.beta, stride)
         lw = 1.0 if max(W, H) > 64 else 1.8
-        ax.add_collection(LineCollection(d1, colors=DIR1_COLOUR, linewidths=lw, zorder=2))
-        ax.add_collection(LineCollection(d2, colors=DIR2_COLOUR, linewidths=lw, zorder=2))
+        ax.add_collection(_lines(d1, colors=DIR1_COLOUR, linewidths=lw, zorder=2))
+        ax.add_collection(_lines(d2, colors=DIR2_COLOUR, linewidths=lw, zorder=2))
     ax.set_xlim(0, W)
     ax.set_ylim(0, H)
     ax.set_aspect("equal")

@@ -31,13 +31,19 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.jsonio import atomic_write_with, load_json, write_text
-from bendbench.harness.bench import POINTS, VERIFIED, all_records, record_files, update_best
+from bendbench.ground.solution import read_solution
+from bendbench.harness.best import update_best
+from bendbench.harness.records import POINTS, VERIFIED, all_records, record_files
+from bendbench.harness.render import draw, draw_hatching, pyplot
+from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
+from bendbench.runners.base import RUNNERS, Kind
 
 SHIFT_S = 10.0
 SOLVED_GAP = 1e-4
 GAP_FLOOR = 1e-6
 ENERGY_EPS = 1e-6
-BASELINES = ("greedy", "smooth_complex")
+#: Kinds of runner whose time is what they took: they stop when their job is done.
+DONE_WHEN_STOPPED = (Kind.BASELINE.value, Kind.HEURISTIC.value, "external")
 
 
 def gap(e: float | None, best: float | None) -> float | None:
@@ -79,13 +85,23 @@ def latest_cells(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(chosen.values())
 
 
+def solver_kind(r: dict[str, Any]) -> str | None:
+    """The kind of runner a record comes from (``baseline``, ``heuristic``, ``exact``,
+    ``external``): as the record states it, or, for records written before they did, as the
+    runner registered under its name declares it."""
+    if r.get("solver_kind"):
+        return str(r["solver_kind"])
+    runner = RUNNERS.get(str(r.get("solver")))
+    return runner.kind.value if runner is not None else None
+
+
 def cell_time(r: dict[str, Any]) -> float:
-    """The time a cell counts for: its total seconds if it finished its job (a baseline done, a
-    solver proving optimality), else its time limit."""
+    """The time a cell counts for: its total seconds if it finished its job (a solver proving
+    optimality; a baseline or heuristic, which stops when it is done), else its time limit."""
     limit = float(r.get("time_limit") or 0.0)
     total = float(r.get("total_s") or 0.0)
     st = r.get("status")
-    if st == "optimal" or (st == "feasible" and r.get("solver") in BASELINES):
+    if st == "optimal" or (st == "feasible" and solver_kind(r) in DONE_WHEN_STOPPED):
         return total
     return max(limit, total) if st != "skipped" else math.nan
 
@@ -93,7 +109,7 @@ def cell_time(r: dict[str, Any]) -> float:
 def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
            ) -> tuple[Any, Any, dict[str, dict[str, Any]]]:
     """(per cell DataFrame, per method DataFrame, best-known per instance)."""
-    import pandas as pd
+    import pandas as pd  # the tables only (it takes most of a second to import)
 
     best_map: dict[str, dict[str, Any]] = {}
     for name, b in ((best or {}).get("instances") or {}).items():
@@ -194,18 +210,14 @@ def profile_matrices(cells_df: Any) -> tuple[list[str], list[str], np.ndarray, n
 
 
 def _savefig(fig: Any, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)
 
 
 def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
     """The two performance profiles (time, final energy) as PNGs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     methods, insts, T, E = profile_matrices(cells_df)
     if not insts:
@@ -235,10 +247,7 @@ def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
 
 def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
     """Polished E_angle and time against free pixels, per method (log-log)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     ok = cells_df[cells_df["status"].isin(POINTS)]
     if ok.empty:
@@ -268,16 +277,10 @@ def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
 def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[Path]:
     """For each real sketch: curvature lines of its best verified field next to those of the
     greedy baseline's field."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from bendbench.ground.solution import read_solution
-    from bendbench.harness.render import draw, draw_hatching
-    from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
+    plt = pyplot()
 
     root = sketches_dir()
+    reference = {name for name, runner in RUNNERS.items() if runner.reference}
     paths: list[Path] = []
     by_inst: dict[str, list[dict[str, Any]]] = {}
     for r in records:
@@ -288,7 +291,7 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
         return paths
     for name, recs in sorted(by_inst.items()):
         best = min(recs, key=lambda r: r["E_angle"])
-        greedy = [r for r in recs if r.get("solver") == "greedy"]
+        greedy = [r for r in recs if r.get("solver") in reference]
         if not greedy:
             continue
         g = min(greedy, key=lambda r: r["E_angle"])

@@ -23,14 +23,18 @@ lost worker takes with it (they are retried too).
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
+import dataclasses
+import multiprocessing as mp
 import re
 import sys
+from collections import deque
 from collections.abc import Callable, Iterator
 from typing import Any, Protocol
 
 from bendbench.ground.errors import FormatError, SchedulerError
-from bendbench.harness.bench import CellResult, CellTask, error_record, execute_cell
+from bendbench.harness.cells import CellResult, CellTask, error_record, execute_cell
 
 #: Attempts of a cell whose worker is lost (the first run and one retry).
 MAX_ATTEMPTS = 2
@@ -93,8 +97,6 @@ class LocalScheduler:
     def run(self, tasks: list[CellTask], started: Callable[[CellTask], Any]
             ) -> Iterator[CellResult]:
         """Yield the cells' results as they finish."""
-        import concurrent.futures as cf
-
         def one(t: CellTask) -> CellResult:
             started(t)
             return execute_cell(t)
@@ -107,10 +109,8 @@ class LocalScheduler:
 
 def run_on_worker(task: CellTask) -> CellResult:
     """The Dask task of one cell: run it on this worker
-    (:func:`bendbench.harness.bench.execute_cell`) and return the record, with the worker's
+    (:func:`bendbench.harness.cells.execute_cell`) and return the record, with the worker's
     address, name and task slots in ``where``."""
-    import multiprocessing as mp
-
     from distributed import get_worker
 
     # Dask's worker processes are daemonic and multiprocessing refuses children to daemonic
@@ -181,9 +181,6 @@ class DaskScheduler:
         worker takes only the cell it was running), each with its instance loaded here, and
         yield their results as they finish; retry a cell once after a lost worker, then record
         it as ``error``."""
-        import dataclasses
-        from collections import deque
-
         from distributed import KilledWorker, wait
 
         where = {"scheduler_address": self.address, "allowed_failures": self.allowed_failures}

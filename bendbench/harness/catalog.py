@@ -1,0 +1,61 @@
+"""What this installation offers: every runner with its kind, availability here (or the reason it
+is unavailable), the model classes and inputs it takes, its options and its free edition's
+limits (``bendbench solvers``, as ``pyomo help --solvers`` and ``benchopt info``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bendbench.runners.base import RUNNERS, Limits, Runner
+
+
+def _limits(t: Limits | None) -> dict[str, int] | None:
+    if t is None:
+        return None
+    out = {"variables": t.variables, "constraints": t.constraints,
+           "rows_plus_columns": t.rows_plus_columns}
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def describe(r: Runner, probe: bool = True) -> dict[str, Any]:
+    """One runner as data: name, summary, kind, availability (``probe``: ask the runner, which
+    imports its package and may start a licence check), model classes, inputs, start, options
+    and edition limits (with whether they apply to the licence found here)."""
+    why = r.available() if probe else None
+    out: dict[str, Any] = {
+        "name": r.name, "summary": r.summary, "kind": r.kind.value,
+        "available": why is None if probe else None, "reason": why,
+        "model_classes": sorted(c.value for c in r.model_classes),
+        "reads": list(r.formats), "accepts_start": r.accepts_start,
+        "formulations": sorted(r.formulations) if r.formulations is not None else None,
+        "options": {k: {"default": o.default, "domain": o.domain.describe(),
+                        "description": o.description} for k, o in r.options.items()},
+        "edition": None,
+    }
+    if r.edition is not None:
+        e = r.edition
+        out["edition"] = {"name": e.edition, "linear": _limits(e.linear),
+                          "integer": _limits(e.integer), "quadratic": _limits(e.quadratic),
+                          "applies": (bool(r.restricted()) if probe and why is None
+                                      else None)}
+    return out
+
+
+def solvers(probe: bool = True) -> list[dict[str, Any]]:
+    """Every registered runner (:func:`describe`), in name order."""
+    return [describe(RUNNERS[n], probe) for n in sorted(RUNNERS)]
+
+
+def limits_text(edition: dict[str, Any] | None) -> str:
+    """An edition's limits in one phrase (``-`` for none)."""
+    if edition is None:
+        return "-"
+    parts = []
+    for tier in ("linear", "integer", "quadratic"):
+        lim = edition.get(tier)
+        if lim:
+            words = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in lim.items())
+            parts.append(words if tier == "linear" else f"{tier}: {words}")
+    applies = {True: "applies here", False: "a full licence is installed", None: ""}
+    tail = applies[edition.get("applies")]
+    return f"{edition['name']}: " + "; ".join(parts) + (f" ({tail})" if tail else "")

@@ -1,0 +1,192 @@
+"""Records: the one module that makes, appends, repairs and reads them.
+
+A record is one JSON object on one line of a ``.jsonl`` file, for one finished run of a method
+on an instance: a bench cell, a ``solve --record``, an imported external solution. It holds the
+verified run record (``bendbench.harness.verify``) and, flattened beside it, what the tables
+read: the cell's identity (``cell``, ``run_id``, ``suite``, ``method``), the instance, the
+energies, the total time and the provenance (machine, commit, time stamp). Files are
+append-only: each record is one ``write`` of one line, then fsync, so a run killed at any moment
+loses only the records not yet written; a torn last line (a write cut short) is dropped when the
+file is read and removed by :func:`repair`. Format: instances/FORMATS.md, "Bench records".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_open
+from bendbench.harness.provenance import git_commit, machine, now
+
+#: Statuses whose solver claims were checked and held: their points and bounds count.
+VERIFIED = ("optimal", "feasible")
+#: Statuses with a point checked (box, integrality) and re-scored by the energy code: their
+#: energies count (a solver whose objective disagreed with its point's energy still returned a
+#: valid point; only its claims, the bound included, are set aside).
+POINTS = ("optimal", "feasible", "objective_mismatch")
+
+
+def _plain(v: Any) -> Any:
+    if hasattr(v, "item"):
+        return v.item()
+    return str(v)
+
+
+def finite(v: Any) -> Any:
+    """NaN and infinities (JSON cannot hold them) become None, recursively."""
+    if isinstance(v, float) and not (v == v and abs(v) != float("inf")):
+        return None
+    if isinstance(v, dict):
+        return {k: finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [finite(x) for x in v]
+    return v
+
+
+def encode(rec: dict[str, Any]) -> str:
+    """One record as one line of JSON (no NaN; numpy scalars become plain numbers)."""
+    return json.dumps(rec, allow_nan=False, default=_plain) + "\n"
+
+
+def method_label(solver: str, formulation: str | None, options: Mapping[str, Any]) -> str:
+    """A method's short name for tables: ``solver/formulation[opt=val,...]`` (the options as
+    given, sorted)."""
+    name = solver + (f"/{formulation}" if formulation else "")
+    if options:
+        name += "[" + ",".join(f"{k}={v}" for k, v in sorted(options.items())) + "]"
+    return name
+
+
+def cell_key(instance: str, solver: str, formulation: str | None, options: Mapping[str, Any],
+             time_limit: float | None) -> str:
+    """A cell's stable identity across runs (what ``--resume`` matches on):
+    ``INSTANCE|SOLVER|FORMULATION|OPTIONS|LIMIT``, options as sorted JSON, ``-`` for none."""
+    opts = json.dumps(dict(options), sort_keys=True)
+    limit = "-" if time_limit is None else f"{time_limit:g}"
+    return f"{instance}|{solver}|{formulation or '-'}|{opts}|{limit}"
+
+
+def make_record(run: dict[str, Any], *, cell: str, run_id: str, suite: str, method: str,
+                instance: str, source: str, time_limit: float | None,
+                inst: Instance | None = None, **extra: Any) -> dict[str, Any]:
+    """A record: the run record ``run`` (:class:`bendbench.harness.verify.RunOutcome`'s)
+    with the identity and the columns the tables read flattened beside it, and provenance.
+
+    Args:
+        run: the verified run record (raw and polished energies, times, status, ...).
+        cell: the cell key (what ``--resume`` and the report match on).
+        run_id: the run the record belongs to.
+        suite: the suite's name (``solve`` for ``bendbench solve``, ``external`` for imports).
+        method: the method label (``Method.label``).
+        instance: the instance's name.
+        source: where the instance came from.
+        time_limit: the run's limit in seconds (None: none, as an external solve).
+        inst: the instance (its size fields), when it was loaded.
+        extra: further fields, set last.
+    """
+    raw = run.get("raw") or {}
+    pol = run.get("polished") or {}
+    out = dict(run)
+    out.update({
+        "cell": cell, "run_id": run_id, "suite": suite, "method": method,
+        "instance": instance, "source": source,
+        "free_pixels": inst.n_free if inst is not None else run.get("free_pixels"),
+        "width": inst.width if inst is not None else run.get("width"),
+        "height": inst.height if inst is not None else run.get("height"),
+        "w_beta": inst.w_beta if inst is not None else run.get("w_beta"),
+        "time_limit": time_limit,
+        "E_angle_raw": raw.get("E_angle"), "E_angle": pol.get("E_angle"),
+        "E_L1": pol.get("E_L1"), "E_L1_raw": raw.get("E_L1"),
+        "total_s": sum(float(run.get(k) or 0.0) for k in ("build_s", "solve_s", "polish_s")),
+        "finished_at": now(), "machine": machine(), "git_commit": git_commit(),
+    })
+    out.update(extra)
+    return finite(out)
+
+
+class RecordFile:
+    """An append-only JSON-lines file; each record one ``write`` of one line, then fsync."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self._lock = threading.Lock()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def append(self, rec: dict[str, Any]) -> None:
+        """Append ``rec`` as one line. A file whose last line lacks its newline (a write cut
+        short) gets one first, so the new record starts a line of its own."""
+        line = encode(rec).encode("utf-8")
+        with self._lock:
+            fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+            try:
+                size = os.fstat(fd).st_size
+                if size and os.pread(fd, 1, size - 1) != b"\n":
+                    line = b"\n" + line
+                os.write(fd, line)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bool]:
+    """The records of one JSON-lines file, and whether a line was torn (a write cut short by a
+    kill: the last line, or one followed by the repaired newline; it is dropped). Any other
+    malformed line raises FormatError."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", None, str(path)) from None
+    except UnicodeDecodeError:
+        raise FormatError("not UTF-8 text", None, str(path)) from None
+    lines = text.split("\n")
+    out, torn = [], False
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except (json.JSONDecodeError, RecursionError):
+            if k >= len(lines) - 2 and not text.endswith("\n"):
+                torn = True
+                continue
+            raise FormatError(f"line {k + 1} is not JSON", None, str(path)) from None
+        if not isinstance(rec, dict) or "cell" not in rec:
+            raise FormatError(f"line {k + 1} is not a record (no cell key)", None, str(path))
+        out.append(rec)
+    return out, torn
+
+
+def repair(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Rewrite a record file without its torn line (atomically); return its records."""
+    recs, torn = read_records(path)
+    if torn:
+        with atomic_open(path) as fh:
+            for r in recs:
+                fh.write(encode(r))
+    return recs
+
+
+def record_files(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Every record file under ``OUT/records``, oldest run first."""
+    d = Path(out_dir) / "records"
+    return sorted(d.glob("*.jsonl"), key=lambda p: (p.stat().st_mtime, p.name))
+
+
+def all_records(paths: list[Path]) -> list[dict[str, Any]]:
+    """Records of several files merged: duplicates (same run and cell) kept once."""
+    seen: set[tuple[str, str]] = set()
+    out = []
+    for p in paths:
+        recs, _ = read_records(p)
+        for r in recs:
+            k = (str(r.get("run_id")), str(r["cell"]))
+            if k not in seen:
+                seen.add(k)
+                out.append(r)
+    return out

@@ -1,0 +1,199 @@
+"""One run of a method on an instance: the method resolved once, run in a child under limits,
+verified and polished.
+
+:func:`resolve_method` is where a method's options are checked (the command line and the suite
+reader call it): the runner, the formulation and every option, with their defaults, become a
+frozen :class:`ResolvedMethod`. :func:`run` takes that object and checks nothing again: it
+hands the request to the runner's child process (:func:`bendbench.runners.run.run_in_child`)
+and the answer to :func:`bendbench.harness.verify.verify_and_polish`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bendbench.algorithms.polish import DEFAULT_POLISH
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.options import Options, parse_words, resolve
+from bendbench.ground.solution import read_solution
+from bendbench.harness.provenance import new_run_id
+from bendbench.harness.records import RecordFile, cell_key, make_record, method_label
+from bendbench.harness.verify import RunOutcome, bound_meaning, verify_and_polish
+from bendbench.models.common import get_formulation, resolve_options
+from bendbench.runners.base import SolveRequest, Status
+from bendbench.runners.run import get_runner, run_in_child
+
+Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class ResolvedMethod:
+    """A method with everything checked: the runner's name, the formulation's (None for a
+    baseline), the formulation's options and the runner's own, defaults filled in."""
+
+    solver: str
+    formulation: str | None
+    options: Options = field(default_factory=Options)
+    solver_options: Options = field(default_factory=Options)
+
+    @property
+    def merged(self) -> dict[str, Any]:
+        """Both sets of options in one dict (what records store as ``options``)."""
+        return {**self.options, **self.solver_options}
+
+
+def given_options(solver: str, flags: Mapping[str, Any], words: Sequence[str]) -> dict[str, Any]:
+    """The options a command line gives a method: the formulation's flags (``--mccormick``
+    ...; None: not given) and the runner's own ``KEY=VALUE`` words (``--option``), each word
+    parsed by its option's declared domain. Words for a runner without options of its own, an
+    unknown key or a value outside its domain are a FormatError naming ``--option``."""
+    out = {k: v for k, v in flags.items() if v is not None}
+    if words:
+        runner = get_runner(solver)
+        if not runner.options:
+            raise FormatError(f"solver {solver} has no options of its own (formulation "
+                              "options have their own flags)", "--option")
+        out.update(parse_words(runner.options, list(words), f"solver {solver}"))
+    return out
+
+
+def resolve_method(solver: str, formulation: str | None,
+                   options: Mapping[str, Any] | None = None) -> ResolvedMethod:
+    """Check a method and resolve its options (the formulation's and the runner's own, told
+    apart by the runner's declaration). An unknown solver or formulation, a formulation of a
+    class the solver does not take, a baseline given a formulation, or a bad option raise
+    FormatError naming the flag."""
+    runner = get_runner(solver)
+    given = dict(options or {})
+    if runner.is_baseline:
+        if formulation is not None:
+            raise FormatError(f"{solver} is a baseline and takes no formulation", "--formulation")
+        own = resolve(runner.options, given, f"baseline {solver}")
+        return ResolvedMethod(solver, None, Options(), own)
+    if formulation is None:
+        raise FormatError(f"solver {solver} needs --formulation", "--formulation")
+    f = get_formulation(formulation)
+    why = runner.refuses(f)
+    if why:
+        raise FormatError(why, "--formulation")
+    own = resolve(runner.options, {k: v for k, v in given.items() if k in runner.options},
+                  f"solver {solver}")
+    opts = resolve_options(f, {k: v for k, v in given.items() if k not in runner.options})
+    why = runner.validate(f.name, {**opts, **own}) if runner.validate else None
+    if why:
+        raise FormatError(why, "--option")
+    return ResolvedMethod(solver, f.name, opts, own)
+
+
+def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, threads: int = 1,
+        start: Point | None = None, grace: float | None = None,
+        polish_method: str = DEFAULT_POLISH) -> RunOutcome:
+    """Run ``method`` on ``inst`` under limits (a child process), verify and polish.
+
+    A start given to a runner that takes none, or a fixed-jump formulation without one, is a
+    FormatError naming ``--start``. An unavailable solver gives a ``skipped`` record with its
+    reason.
+    """
+    runner = get_runner(method.solver)
+    f = get_formulation(method.formulation) if method.formulation else None
+    check_start(method, start is not None)
+    why = runner.available()
+    if why:
+        rec = {"instance": inst.name, "width": inst.width, "height": inst.height,
+               "formulation": method.formulation, "options": method.merged,
+               "solver": runner.name, "solver_kind": runner.kind.value,
+               "status": Status.SKIPPED.value, "message": why}
+        return RunOutcome(rec, None)
+    req = SolveRequest(inst, method.formulation, method.options, float(time_limit), threads,
+                       start, solver_options=method.solver_options)
+    raw, wall = run_in_child(runner, req, grace)
+    return verify_and_polish(inst, raw, solver=runner.name, kind=runner.kind.value, f=f,
+                             options=method.merged,
+                             bound_of=bound_meaning(runner, f, method.options),
+                             time_limit=float(time_limit), threads=threads, wall=wall,
+                             polish_method=polish_method)
+
+
+def run_method(inst: Instance, solver: str, formulation: str | None = None,
+               options: Mapping[str, Any] | None = None, time_limit: float = 60.0,
+               threads: int = 1, start: Point | None = None, grace: float | None = None,
+               polish_method: str = DEFAULT_POLISH) -> RunOutcome:
+    """:func:`run` for Python callers: the method given by names, resolved here (the boundary
+    for them, as the command line and the suite reader are for theirs)."""
+    return run(inst, resolve_method(solver, formulation, options), time_limit, threads, start,
+               grace, polish_method)
+
+
+def check_start(method: ResolvedMethod, given: bool) -> None:
+    """A start given to a runner that takes none, or none given to a formulation that keeps a
+    start's jumps fixed, is a FormatError naming ``--start`` and the runner."""
+    runner = get_runner(method.solver)
+    if given and not runner.accepts_start:
+        raise FormatError(f"solver {runner.name} takes no start", "--start")
+    f = get_formulation(method.formulation) if method.formulation else None
+    if f is not None and f.fixed_jumps and not given:
+        raise FormatError(f"{f.name} keeps the jumps of a start fixed: give one", "--start")
+
+
+def solve_and_record(inst: Instance, method: ResolvedMethod, given: Mapping[str, Any], *,
+                     time_limit: float, output: str, threads: int = 1,
+                     start: str | None = None, polish_method: str = DEFAULT_POLISH,
+                     record: str | None = None, source: str = "",
+                     command: str | None = None) -> RunOutcome:
+    """``bendbench solve``: the start made (:func:`start_point`), the method run
+    (:func:`run`), the polished solution written to ``output``, and with ``record`` the record
+    appended to that file (suite ``solve``, a run id of its own, the cell key a bench run
+    would give it), so that ``bendbench report --records FILE`` tabulates it.
+
+    Args:
+        inst: the instance.
+        method: the resolved method.
+        given: the options as given (what the cell key and the method label show).
+        time_limit: seconds.
+        output: the solution file.
+        threads: solver threads.
+        start: a solution file or a baseline's name.
+        polish_method: the polish QP's method.
+        record: a record file to append to.
+        source: where the instance came from (its file).
+        command: the command line.
+    """
+    check_start(method, start is not None)
+    pt = start_point(inst, start, time_limit) if start else None
+    out = run(inst, method, time_limit, threads, pt, polish_method=polish_method)
+    if out.solution is not None:
+        out.solution.write(output, inst)
+    if record:
+        rec = make_record(out.record, cell=cell_key(inst.name, method.solver,
+                                                    method.formulation, given, time_limit),
+                          run_id=new_run_id("solve-"), suite="solve",
+                          method=method_label(method.solver, method.formulation, given),
+                          instance=inst.name, source=source, time_limit=time_limit, inst=inst,
+                          **({"command": command} if command else {}))
+        RecordFile(record).append(rec)
+    return out
+
+
+def start_point(inst: Instance, spec: str, time_limit: float) -> Point:
+    """The start ``spec`` names: a solution file of ``inst``, or the name of a baseline run
+    here (within ``time_limit``) for its verified, polished field. Anything else is a
+    FormatError naming ``--start``."""
+    if Path(spec).exists():
+        sol = read_solution(spec, inst)
+    else:
+        try:
+            base = get_runner(spec)
+        except FormatError:
+            base = None
+        if base is None or not base.is_baseline:
+            raise FormatError(f"{spec!r} is neither a solution file nor a baseline", "--start")
+        sol = run(inst, resolve_method(spec, None), time_limit).solution
+        if sol is None:
+            raise FormatError(f"baseline {spec} found no start", "--start")
+    return sol.alpha, sol.beta, sol.p_right, sol.p_up

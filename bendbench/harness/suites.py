@@ -1,0 +1,290 @@
+"""Suites (``bendbench.suite/1``): the file read and checked once, its instances and methods,
+and the cells they make.
+
+A suite (``instances/suites/NAME.json``, see instances/FORMATS.md) lists instances and methods;
+a cell is one (instance, method) pair, a method one (solver, formulation, options, time limit).
+Every method is resolved when the file is read (:func:`bendbench.harness.solve.resolve_method`),
+so an unknown solver, formulation or option is an error of the suite file, and a cell carries
+its resolved method. Cells the suite's size caps exclude are not cells at all.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import bendbench.instances as _instances
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.jsonio import is_number, load_json
+from bendbench.harness.records import cell_key, method_label
+from bendbench.harness.solve import ResolvedMethod, resolve_method
+from bendbench.instances import generate, sketch
+from bendbench.instances.library import LIBRARY_DIR
+from bendbench.instances.registry import instance_name
+
+SUITE_FORMAT = "bendbench.suite/1"
+SUITES_DIR = Path(_instances.__file__).resolve().parent / "suites"
+
+
+@dataclass(frozen=True)
+class Method:
+    """One way of solving: a solver (or baseline), its formulation and options.
+
+    Attributes:
+        solver: runner name.
+        formulation: formulation name (None for baselines).
+        options: the options as the suite gives them (the formulation's and the runner's own;
+            what the cell key and the label show).
+        max_free_pixels: instances with more free pixels are not cells of this method.
+        time_limit: seconds (None: the suite's).
+        resolved: the method checked, with every option's value (:meth:`resolve`).
+    """
+
+    solver: str
+    formulation: str | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+    max_free_pixels: int | None = None
+    time_limit: float | None = None
+    resolved: ResolvedMethod | None = None
+
+    def resolve(self) -> ResolvedMethod:
+        """The method resolved (checked when the suite was read; resolved here otherwise)."""
+        return self.resolved or resolve_method(self.solver, self.formulation, self.options)
+
+    @property
+    def label(self) -> str:
+        """A short name for tables: solver/formulation[opt=val,...]."""
+        return method_label(self.solver, self.formulation, self.options)
+
+
+@dataclass(frozen=True)
+class InstanceSpec:
+    """Where one suite instance comes from, resolved lazily (``load``)."""
+
+    name: str
+    load: Callable[[], Instance]
+    source: str
+    free_pixels: int | None = None
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A parsed suite file."""
+
+    name: str
+    description: str
+    time_limit: float
+    instances: tuple[InstanceSpec, ...]
+    methods: tuple[Method, ...]
+    path: Path
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (instance, method) pair of a suite, with its stable key."""
+
+    instance: InstanceSpec
+    method: Method
+    time_limit: float
+
+    @property
+    def key(self) -> str:
+        """Stable identity of the cell across runs (what ``--resume`` matches on)."""
+        m = self.method
+        return cell_key(self.instance.name, m.solver, m.formulation, m.options, self.time_limit)
+
+    @property
+    def digest(self) -> str:
+        """A short hash of the key, for file names."""
+        return hashlib.sha256(self.key.encode()).hexdigest()[:16]
+
+
+def suite_path(name_or_path: str) -> Path:
+    """The file of a suite given by name (``instances/suites/NAME.json``) or by path."""
+    p = Path(name_or_path)
+    if p.suffix == ".json" or p.exists():
+        return p
+    cand = SUITES_DIR / f"{name_or_path}.json"
+    if not cand.exists():
+        known = ", ".join(sorted(q.stem for q in SUITES_DIR.glob("*.json")))
+        raise FormatError(f"unknown suite {name_or_path!r}; known: {known}", "--suite")
+    return cand
+
+
+def _req(obj: dict[str, Any], key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if key not in obj:
+        raise FormatError("missing", f"{where}.{key}")
+    v = obj[key]
+    if not isinstance(v, kind) or (kind is not bool and isinstance(v, bool)):
+        raise FormatError(f"must be {getattr(kind, '__name__', kind)}", f"{where}.{key}")
+    return v
+
+
+def _only(obj: dict[str, Any], allowed: set[str], where: str) -> None:
+    extra = sorted(set(obj) - allowed)
+    if extra:
+        raise FormatError(f"unknown field(s) {', '.join(extra)}; allowed: "
+                          f"{', '.join(sorted(allowed))}", where)
+
+
+def load_suite(name_or_path: str) -> Suite:
+    """Read and check a suite file; a malformed one raises FormatError naming the field."""
+    path = suite_path(name_or_path)
+    obj = load_json(path)
+    try:
+        return _parse_suite(obj, path)
+    except FormatError as exc:
+        raise exc.at(str(path)) from None
+
+
+def _parse_suite(obj: Any, path: Path) -> Suite:
+    if not isinstance(obj, dict):
+        raise FormatError("a suite is a JSON object")
+    _only(obj, {"format", "name", "description", "time_limit", "instances", "methods"}, "suite")
+    if obj.get("format") != SUITE_FORMAT:
+        raise FormatError(f"must be {SUITE_FORMAT!r}", "format")
+    name = _req(obj, "name", str, "suite")
+    t = _req(obj, "time_limit", (int, float), "suite")
+    if not t > 0:
+        raise FormatError("must be > 0", "time_limit")
+    specs: list[InstanceSpec] = []
+    for k, entry in enumerate(_req(obj, "instances", list, "suite")):
+        specs.extend(_instance_specs(entry, f"instances[{k}]", path))
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise FormatError(f"instance(s) listed twice: {', '.join(dup)}", "instances")
+    methods = [_method(m, f"methods[{k}]") for k, m in enumerate(_req(obj, "methods", list,
+                                                                        "suite"))]
+    if not methods:
+        raise FormatError("needs at least one method", "methods")
+    return Suite(name, str(obj.get("description", "")), float(t), tuple(specs), tuple(methods),
+                 path)
+
+
+def _load_with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Instance:
+    return dataclasses.replace(load(), w_beta=w, name=name)
+
+
+def _with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Callable[[], Instance]:
+    # a partial of a module-level function, so that a cell pickles (Dask ships cells)
+    return functools.partial(_load_with_w_beta, load, w, name)
+
+
+def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
+    if not isinstance(entry, dict):
+        raise FormatError("must be an object", where)
+    _only(entry, {"library", "file", "generate", "sketch", "downsample", "w_beta"}, where)
+    kinds = [k for k in ("library", "file", "generate", "sketch") if k in entry]
+    if len(kinds) != 1:
+        raise FormatError("needs exactly one of library, file, generate, sketch", where)
+    kind = kinds[0]
+    if kind == "library":
+        lib = _req(entry, "library", str, where)
+        p = LIBRARY_DIR / f"{lib}.json"
+        if not p.exists():
+            raise FormatError(f"no library instance {lib!r}", f"{where}.library")
+        base = InstanceSpec(lib, functools.partial(read_instance, p), f"library:{lib}")
+    elif kind == "file":
+        p = Path(_req(entry, "file", str, where))
+        p = p if p.is_absolute() else (suite_file.parent / p)
+        if not p.exists():
+            raise FormatError(f"no such file {str(p)!r}", f"{where}.file")
+        base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}")
+    elif kind == "generate":
+        g = _req(entry, "generate", dict, where)
+        _only(g, {"family", "size", "width", "height", "seed", "mask", "noise", "gaps"},
+              f"{where}.generate")
+        w = int(g.get("width", g.get("size", 0)))
+        h = int(g.get("height", w))
+        kw = {k: g[k] for k in ("seed", "mask", "noise", "gaps") if k in g}
+        fam = _req(g, "family", str, f"{where}.generate")
+        nm = instance_name(fam, w, h, kw.get("seed", 0), kw.get("mask", "full"),
+                           kw.get("noise", 0.0), kw.get("gaps", 0.0))
+        base = InstanceSpec(nm, functools.partial(generate, fam, w, h, **kw), f"generate:{nm}")
+    else:
+        base = _sketch_spec(entry, where)
+        if base is None:
+            return []
+    ws = entry.get("w_beta", [None])
+    if not isinstance(ws, list) or not ws or not all(w is None or (is_number(w) and w >= 0)
+                                                     for w in ws):
+        raise FormatError("must be a non-empty list of weights >= 0", f"{where}.w_beta")
+    out = []
+    for w in ws:
+        if w is None:
+            out.append(base)
+        else:
+            nm = f"{base.name}-wb{w:g}"
+            out.append(InstanceSpec(nm, _with_w_beta(base.load, float(w), nm),
+                                    f"{base.source} w_beta={w:g}"))
+    return out
+
+
+def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec | None:
+    """A real sketch from ``../shared/sketches`` (None when that folder is absent)."""
+    ref = _req(entry, "sketch", str, where)
+    k = entry.get("downsample", 1)
+    if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+        raise FormatError("must be an integer >= 1", f"{where}.downsample")
+    root = sketch.sketches_dir()
+    if root is None:
+        return None
+    strokes, mask = sketch.layer_files(root, ref)
+    name = sketch.layer_name(ref, k)
+    return InstanceSpec(name, functools.partial(sketch.import_sketch, strokes, mask, k, name),
+                        f"sketch:{ref}" + (f" downsample {k}" if k > 1 else ""))
+
+
+def _method(obj: Any, where: str) -> Method:
+    if not isinstance(obj, dict):
+        raise FormatError("must be an object", where)
+    _only(obj, {"solver", "formulation", "options", "max_free_pixels", "time_limit"}, where)
+    solver = _req(obj, "solver", str, where)
+    form = obj.get("formulation")
+    if form is not None and not isinstance(form, str):
+        raise FormatError("must be a string", f"{where}.formulation")
+    opts = obj.get("options", {})
+    if not isinstance(opts, dict):
+        raise FormatError("must be an object", f"{where}.options")
+    cap = obj.get("max_free_pixels")
+    if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool) or cap < 1):
+        raise FormatError("must be an integer >= 1", f"{where}.max_free_pixels")
+    t = obj.get("time_limit")
+    if t is not None and (not is_number(t) or t <= 0):
+        raise FormatError("must be a number > 0", f"{where}.time_limit")
+    try:
+        resolved = resolve_method(solver, form, opts)
+    except FormatError as exc:  # an error of the suite file, at this method
+        raise FormatError(exc.problem, where) from None
+    return Method(solver, form, dict(opts), cap, None if t is None else float(t), resolved)
+
+
+def cells(suite: Suite, solvers: list[str] | None = None,
+          formulations: list[str] | None = None, time_limit: float | None = None
+          ) -> list[Cell]:
+    """Every (instance, method) cell of ``suite``, filtered by solver and formulation names
+    (``--solvers``, ``--formulations``; baselines pass a formulation filter), with the
+    methods' size caps applied (which loads each capped instance once to count its pixels)."""
+    out = []
+    sizes: dict[str, int] = {}
+    for m in suite.methods:
+        if solvers and m.solver not in solvers:
+            continue
+        if formulations and m.formulation is not None and m.formulation not in formulations:
+            continue
+        t = time_limit if time_limit is not None else (m.time_limit or suite.time_limit)
+        for spec in suite.instances:
+            if m.max_free_pixels is not None:
+                if spec.name not in sizes:
+                    sizes[spec.name] = spec.load().n_free
+                if sizes[spec.name] > m.max_free_pixels:
+                    continue
+            out.append(Cell(spec, m, float(t)))
+    return out

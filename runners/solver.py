@@ -1,0 +1,238 @@
+"""The solve skeleton every solver adapter shares: the model input, limits, start, the status
+ladder and the result.
+
+A solver adapter (one module per solver) keeps only what differs between solvers: how to read
+the model it is given, count it, set its limits, hand it a start, watch its incumbents, run it
+and read what it says (:class:`Adapter`). :func:`solve_with` does the rest in the same order for
+all of them: the model is prepared in the input the runner declares first (``Runner.reads``:
+the vectorised builder's arrays in process, or a model file with its column map), a free
+edition's size limits are checked on the model the solver read, the limits and the start are
+set, the solver runs, and its outcome becomes a :class:`RawResult` by one status ladder.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from bendbench.ground.solution import Solution
+from bendbench.models import arrays
+from bendbench.models.common import get_formulation
+
+from .base import ModelSize, RawResult, Runner, SolveRequest, Status
+from .files import OBJECTIVE_KEY, point_from_columns, write_for
+
+Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass
+class ModelInput:
+    """The model as a solver is handed it.
+
+    Attributes:
+        fmt: ``arrays`` or a file format (``nl``, ``lp``, ``mps``).
+        build_s: seconds spent building (and writing) it.
+        path, colmap: the model file and its column map (file formats).
+        model: the vectorised builder's model (``arrays``).
+        start: the start as column values: by column name (files; the model's objective there
+            under ``OBJECTIVE_KEY``) or a column vector (arrays); None without a start.
+        start_objective: the model's objective at the start.
+        fixed_jumps: the jumps of a fixed-jump formulation (from the start), else None.
+    """
+
+    fmt: str
+    build_s: float
+    path: Path | None = None
+    colmap: dict[str, Any] | None = None
+    model: arrays.ArrayModel | None = None
+    start: dict[str, float] | np.ndarray | None = None
+    start_objective: float | None = None
+    fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
+
+    def point(self, req: SolveRequest, values: dict[str, float] | np.ndarray) -> Point:
+        """alpha, beta and the (unrounded) jumps of the solver's column values."""
+        if self.model is not None:
+            return arrays.point_from_blocks(req.instance, self.model, np.asarray(values),
+                                            self.fixed_jumps)
+        assert self.colmap is not None and isinstance(values, dict)
+        return point_from_columns(req.instance, self.colmap, values, self.fixed_jumps)
+
+
+def prepare(req: SolveRequest, fmt: str, directory: str | Path) -> ModelInput:
+    """The request's model in ``fmt``: built from arrays, or written as a file into
+    ``directory``, with the start (if any) as column values."""
+    f = get_formulation(str(req.formulation))
+    fixed = (req.start[2], req.start[3]) if f.fixed_jumps and req.start is not None else None
+    if fmt == "arrays":
+        t = time.perf_counter()
+        jumps = Solution(req.instance.name, *req.start) if fixed is not None else None
+        model = arrays.build(req.instance, f.name, jumps, req.options)
+        x0 = obj = None
+        if req.start is not None and fixed is None:
+            x0 = arrays.tight_point(req.instance, model, *req.start)
+            obj = model.objective(x0)
+        return ModelInput(fmt, time.perf_counter() - t, model=model, start=x0,
+                          start_objective=obj, fixed_jumps=fixed)
+    path, colmap, start, build_s = write_for(req, fmt, directory)
+    return ModelInput(fmt, build_s, path=path, colmap=colmap,
+                      start=start if fixed is None else None,
+                      start_objective=start[OBJECTIVE_KEY] if start and fixed is None else None,
+                      fixed_jumps=fixed)
+
+
+@dataclass
+class Outcome:
+    """What a solver says after it ran, read by its adapter.
+
+    Attributes:
+        optimal: it proved optimality (to its gap); infeasible: it proved infeasibility.
+        has_solution: it holds a solution.
+        objective: its objective at that solution; bound: its dual bound (None: none).
+        nodes: branch-and-bound nodes; message: its status in its own words.
+        extra: further figures for the record.
+    """
+
+    optimal: bool
+    infeasible: bool
+    has_solution: bool
+    objective: float | None = None
+    bound: float | None = None
+    nodes: int | None = None
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def ladder(optimal: bool, infeasible: bool, has_solution: bool) -> Status:
+    """The status ladder: proven optimal, proven infeasible, stopped with a solution, without."""
+    if optimal:
+        return Status.OPTIMAL
+    if infeasible:
+        return Status.INFEASIBLE
+    return Status.FEASIBLE if has_solution else Status.NO_SOLUTION
+
+
+def finite(value: float | None, big: float = 1e19) -> float | None:
+    """``value`` if it is a finite number below ``big`` in size (solvers report a missing bound
+    as an infinity or as their own huge number), else None."""
+    if value is None or not math.isfinite(value) or abs(value) >= big:
+        return None
+    return float(value)
+
+
+class Adapter(Protocol):
+    """What differs between solvers (one implementation per solver module)."""
+
+    #: exceptions of the solver's API that end a run (a size-limit error among them)
+    errors: tuple[type[BaseException], ...]
+    #: the size above which a bound means "none" in this solver
+    infinity: float
+
+    def version(self) -> str:
+        """The solver's version string."""
+        ...
+
+    def open(self, inp: ModelInput) -> Any:
+        """The solver's model of ``inp`` (read from its file, or passed as arrays)."""
+        ...
+
+    def size(self, m: Any) -> ModelSize:
+        """What the solver counts in the model it read (for edition limits)."""
+        ...
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Set the time limit (seconds), threads and relative gap, and any setting the model
+        needs."""
+        ...
+
+    def is_mip(self, m: Any) -> bool:
+        """Whether the model has integer variables."""
+        ...
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """Hand the solver the start of ``inp`` (``inp.start``, not None); return the start's
+        objective as the solver took it (``inp.start_objective`` as a rule), None if it
+        refused the start."""
+        ...
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """Append the objective of every new incumbent to ``incumbents`` while it runs."""
+        ...
+
+    def optimize(self, m: Any) -> None:
+        """Run the solver."""
+        ...
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """What the solver says after it ran."""
+        ...
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float] | np.ndarray:
+        """The solution's column values: by name (files) or as a vector (arrays)."""
+        ...
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """Whether ``exc`` is the free edition's size-limit error."""
+        ...
+
+    def close(self, m: Any) -> None:
+        """Free the solver's model."""
+        ...
+
+
+def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult:
+    """Solve ``req`` with ``adapter`` in the input the runner reads (its ``formats[0]``): build,
+    check the edition's limits on the model read, set limits and start, run, read the outcome
+    by the status ladder. A solver error becomes ``error`` (``skipped`` when it is the edition's
+    size limit)."""
+    fmt = runner.reads
+    assert fmt is not None, f"{runner.name} declares no input"
+    with tempfile.TemporaryDirectory(prefix=f"bendbench-{runner.name}-") as tmp:
+        inp = prepare(req, fmt, tmp)
+        version = adapter.version()
+
+        def failed(status: Status, message: str) -> RawResult:
+            return RawResult(status, message=f"{runner.name}: {message}", build_s=inp.build_s,
+                             solver_version=version)
+
+        m = None
+        try:
+            m = adapter.open(inp)
+            why = (runner.edition.refusal(adapter.size(m))
+                   if runner.edition is not None and runner.restricted() else None)
+            if why:
+                return failed(Status.SKIPPED, why)
+            adapter.configure(m, req.remaining(), int(req.threads), float(req.gap))
+            is_mip = adapter.is_mip(m)
+            started = inp.start is not None and is_mip
+            start_objective = adapter.set_start(m, inp) if started else None
+            incumbents: list[float] = []
+            if started:
+                adapter.watch(m, incumbents)
+            t = time.perf_counter()
+            adapter.optimize(m)
+            solve_s = time.perf_counter() - t
+            o = adapter.outcome(m, is_mip)
+            out = RawResult(ladder(o.optimal, o.infeasible, o.has_solution),
+                            bound=finite(o.bound, adapter.infinity), nodes=o.nodes,
+                            build_s=inp.build_s, solve_s=solve_s, solver_version=version,
+                            message=o.message,
+                            start_objective=start_objective)
+            out.extra.update(o.extra)
+            if incumbents:
+                out.extra["first_incumbent"] = incumbents[0]
+            if o.has_solution:
+                out.alpha, out.beta, out.p_right, out.p_up = inp.point(req, adapter.values(m, inp))
+                out.objective = o.objective
+            return out
+        except adapter.errors as exc:
+            return failed(Status.SKIPPED if adapter.is_size_error(exc) else Status.ERROR,
+                          str(exc))
+        finally:
+            if m is not None:
+                adapter.close(m)

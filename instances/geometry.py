@@ -48,11 +48,6 @@ def matan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.array([math.atan2(a, b) for a, b in zip(yy, xx, strict=True)]).reshape(np.shape(y))
 
 
-def msqrt(a: np.ndarray) -> np.ndarray:
-    """Elementwise square root (IEEE correctly rounded, hence reproducible)."""
-    return np.sqrt(np.asarray(a, dtype=np.float64))
-
-
 @dataclass(frozen=True)
 class Curve:
     """A smooth plane curve: ``at(t)`` gives points and tangents for t in [0, 1].

@@ -250,15 +250,26 @@ def build(inst: Instance, formulation: str, solution: Solution | None = None,
     return BUILDERS[formulation](inst, formulation, solution, o)
 
 
-def _mip(inst: Instance, formulation: str, solution: Solution | None, o: Options
-         ) -> ArrayModel:
-    """``milp`` (1-norm, epigraphs) or ``miqp_exact`` (squares), the module doc's blocks."""
+def _milp(inst: Instance, formulation: str, solution: Solution | None, o: Options
+          ) -> ArrayModel:
+    """``milp``: the 1-norm objective with its epigraph rows."""
+    return _mip(inst, formulation, o, l1=True)
+
+
+def _miqp(inst: Instance, formulation: str, solution: Solution | None, o: Options
+          ) -> ArrayModel:
+    """``miqp_exact``: the squares of E_angle's residuals."""
+    return _mip(inst, formulation, o, l1=False)
+
+
+def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
+    """``milp`` (``l1``: 1-norm, epigraphs) or ``miqp_exact`` (squares), the module doc's
+    blocks."""
     n, S = inst.n_free, inst.n_strokes
     i, j, _ = edge_lists(inst, np.zeros((inst.height, inst.width - 1), int),
                          np.zeros((inst.height - 1, inst.width), int))
     m = i.size
     either = o["strokes"] == "either"
-    l1 = formulation == "milp"
     L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
                  "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
                  "gamma": S if l1 else 0, "psi": n if l1 else 0})
@@ -368,7 +379,7 @@ def _qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: O
 
 
 #: The builder of each formulation.
-BUILDERS = {"milp": _mip, "miqp_exact": _mip, "qp_polish": _qp_polish}
+BUILDERS = {"milp": _milp, "miqp_exact": _miqp, "qp_polish": _qp_polish}
 
 
 # ---- to HiGHS, to SCIP and to files ----------------------------------------------------------

@@ -23,9 +23,9 @@ from . import (  # noqa: F401  (registration)
     smooth_complex,
     xpress,
 )
-from .base import RUNNERS, RawResult, Runner, SolveRequest, Status, register
+from .base import RUNNERS, Kind, RawResult, Runner, SolveRequest, Status, register
 
 for _mod in filter(None, os.environ.get("BENDBENCH_RUNNER_MODULES", "").split(",")):
     importlib.import_module(_mod.strip())
 
-__all__ = ["RUNNERS", "RawResult", "Runner", "SolveRequest", "Status", "register"]
+__all__ = ["RUNNERS", "Kind", "RawResult", "Runner", "SolveRequest", "Status", "register"]

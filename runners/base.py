@@ -12,6 +12,7 @@ the project's own energy code.
 from __future__ import annotations
 
 import enum
+import importlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -257,6 +258,28 @@ class Runner:
 
 
 RUNNERS: dict[str, Runner] = {}
+
+
+def availability(package: str, install: str, start: Callable[[Any], object] | None = None,
+                 failure: str = "has no usable licence") -> Callable[[], str | None]:
+    """An ``available()`` for a solver's Python package: None when ``package`` imports and
+    ``start(module)`` (a licence check, optional) raises nothing; else the reason, with how to
+    install it (``install``) or what failed (``failure``)."""
+
+    def available() -> str | None:
+        try:
+            mod = importlib.import_module(package)
+        except ImportError as exc:
+            return f"{package} is not installed ({exc}); {install}"
+        if start is not None:
+            try:
+                start(mod)
+            except Exception as exc:  # noqa: BLE001 - each package has its own licence errors
+                return f"{package} {failure}: {exc}"
+        return None
+
+    available.__doc__ = f"None when {package} imports" + (" and starts" if start else "") + "."
+    return available
 
 
 def register(r: Runner) -> Runner:

@@ -24,6 +24,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    availability,
     register,
 )
 from .solver import ModelInput, Outcome, solve_with
@@ -52,17 +53,8 @@ def _model() -> Any:
     return m
 
 
-def available() -> str | None:
-    """None when coptpy imports and starts an environment (size-limited without a licence)."""
-    try:
-        import coptpy
-    except ImportError as exc:
-        return f"coptpy is not installed ({exc}); pip install coptpy"
-    try:
-        _env()
-    except coptpy.CoptError as exc:
-        return f"coptpy cannot start: {exc}"
-    return None
+#: None when coptpy imports and starts an environment (size-limited without a licence).
+available = availability("coptpy", "pip install coptpy", lambda _: _env(), "cannot start")
 
 
 def fits(variables: int, constraints: int, integer: bool, quadratic: bool) -> bool:

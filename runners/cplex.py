@@ -24,6 +24,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    availability,
     register,
 )
 from .solver import ModelInput, Outcome, solve_with
@@ -33,13 +34,8 @@ _SIZE_ERROR = 1016  # CPXERR_RESTRICTED_VERSION: "Community Edition. Problem siz
 _START = re.compile(r"MIP start '[^']*' defined initial solution")
 
 
-def available() -> str | None:
-    """None when the cplex package imports."""
-    try:
-        import cplex  # noqa: F401
-    except ImportError as exc:
-        return f"cplex is not installed ({exc}); pip install cplex"
-    return None
+#: None when the cplex package imports.
+available = availability("cplex", "pip install cplex")
 
 
 def _quiet(log: io.StringIO | None = None) -> Any:

@@ -22,6 +22,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    availability,
     register,
 )
 from .solver import ModelInput, Outcome, solve_with
@@ -31,17 +32,8 @@ EDITION = SizeLimits("gurobipy pip (restricted licence)", Limits(variables=2000,
 _SIZE_ERROR = 10010  # GRB_ERROR_SIZE_LIMIT_EXCEEDED
 
 
-def available() -> str | None:
-    """None when gurobipy imports and a licence (the pip one included) starts an environment."""
-    try:
-        import gurobipy as gp
-    except ImportError as exc:
-        return f"gurobipy is not installed ({exc}); pip install gurobipy"
-    try:
-        _env(gp).dispose()
-    except gp.GurobiError as exc:
-        return f"gurobipy has no usable licence: {exc}"
-    return None
+#: None when gurobipy imports and a licence (the pip one included) starts an environment.
+available = availability("gurobipy", "pip install gurobipy", lambda gp: _env(gp).dispose())
 
 
 def _env(gp: Any) -> Any:

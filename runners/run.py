@@ -94,7 +94,7 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     """
     ctx = mp.get_context("forkserver")
     # The fork server imports the runners once, so a child does not pay for importing Pyomo
-    # and the solver packages (about 0.9 s a cell, measured in the default suite's records).
+    # and the solver packages again (most of a second, every cell).
     ctx.set_forkserver_preload(["bendbench.runners"])
     parent, child = ctx.Pipe(duplex=False)
     limit = req.time_limit + (GRACE_S + GRACE_FRACTION * req.time_limit if grace is None

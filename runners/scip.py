@@ -14,7 +14,7 @@ from typing import Any
 
 from bendbench.ground.options import ModelClass
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, register
+from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
 from .files import OBJECTIVE_KEY
 from .solver import ModelInput, Outcome, solve_with
 
@@ -127,13 +127,8 @@ def _first_objective(m: Any) -> float | None:
     return float(best) if math.isfinite(best) else None
 
 
-def available() -> str | None:
-    """None when pyscipopt imports."""
-    try:
-        import pyscipopt  # noqa: F401
-    except ImportError as exc:
-        return f"pyscipopt is not installed ({exc}); install the project's [scip] extra"
-    return None
+#: None when pyscipopt imports.
+available = availability("pyscipopt", "install the project's [scip] extra")
 
 
 def solve(req: SolveRequest) -> RawResult:

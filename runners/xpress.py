@@ -22,6 +22,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    availability,
     register,
 )
 from .solver import ModelInput, Outcome, solve_with
@@ -40,15 +41,8 @@ def _xpress() -> Any:
     return xpress
 
 
-def available() -> str | None:
-    """None when the xpress package imports and finds a licence (the Community one included)."""
-    try:
-        _xpress()
-    except ImportError as exc:
-        return f"xpress is not installed ({exc}); pip install xpress"
-    except Exception as exc:  # xpress.InterfaceError / licence errors
-        return f"xpress has no usable licence: {exc}"
-    return None
+#: None when the xpress package imports and finds a licence (the Community one included).
+available = availability("xpress", "pip install xpress", lambda _: _xpress())
 
 
 def fits(variables: int, constraints: int, integer: bool, quadratic: bool) -> bool:

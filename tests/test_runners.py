@@ -46,7 +46,7 @@ def test_contract_on_a_tiny_instance(solver: str, formulation: str, optimum: obj
     start = (optimum.alpha, optimum.beta, optimum.p_right, optimum.p_up)
     out = run(inst, solver, formulation, {"jump_bounds": "tight"}
               if "jump_bounds" in FORMULATIONS[formulation].options else {},
-              time_limit=60, start=start if formulation == "qp_polish" else None)
+              time_limit=60, start=start if FORMULATIONS[formulation].fixed_jumps else None)
     rec = out.record
     assert rec["status"] == "optimal", rec["message"]
     assert out.solution is not None

@@ -19,11 +19,9 @@ Local update (option ``update="local"``, the default): after a round, only the p
 ``radius`` 4-neighbour steps (inside the mask) of the edges just decided, with the undecided
 jumps touching them, are re-solved (GPCG on that block, the rest fixed), as BendFields updates
 locally. BendFields uses Gauss-Seidel, then CG, then a full solve when those fail; here one
-warm-started GPCG per block, and ``update="full"`` re-solves the whole QP every round. Measured
-on the 32x32 and 64x64 library instances (``benchmarks/greedy_update.py``,
-results/greedy_update.md): with radius 16 the local update is 3.2 times faster (geometric
-mean) and its polished E_angle 1.005 times the full re-solve's (geometric mean; from 0.64 to
-1.49 times on single instances: greedy rounding is sensitive to the order it fixes edges in).
+warm-started GPCG per block, and ``update="full"`` re-solves the whole QP every round (the
+two are compared in results/greedy_update.md, ``benchmarks/greedy_update.py``; greedy rounding
+is sensitive to the order it fixes edges in).
 
 When the time limit runs out, the remaining edges are all rounded at once by their best jump
 (the record's message says so).

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import re
 import sys
@@ -72,11 +73,19 @@ def _instances(args: argparse.Namespace) -> list[Instance]:
     return sorted(out, key=lambda i: (i.n_free, i.name))
 
 
+#: Where every run's record goes (the project's record format; ``--records``), so that its
+#: points and bounds merge into results/best.json like a bench run's.
+RECORDS = {"path": REPO / "results" / "records" / "lns-benchmark.jsonl"}
+
+
 def _run(inst: Instance, solver: str, form: str | None, opts: dict[str, Any], t: float
          ) -> dict[str, Any]:
-    from bendbench.harness.solve import run_method as run
+    from bendbench.harness.solve import record_run, resolve_method, run
 
-    rec = run(inst, solver, form, dict(opts), time_limit=t).record
+    method = resolve_method(solver, form, opts)
+    out = run(inst, method, time_limit=t)
+    rec = record_run(RECORDS["path"], out, inst, method, opts, t, "lns-benchmark",
+                     f"benchmarks/lns.py:{inst.name}", " ".join(sys.argv))
     if rec["status"] not in ("optimal", "feasible"):
         raise RuntimeError(f"{solver} on {inst.name}: {rec['status']} {rec.get('message')}")
     return rec
@@ -111,12 +120,10 @@ def measure(inst: Instance, budgets: list[float], methods: list[str], certified:
 
 
 def _certified() -> dict[str, float]:
-    p = REPO / "results" / "best.json"
-    if not p.exists():
-        return {}
-    best = json.loads(p.read_text())["instances"]
-    return {k: v["E_angle"] for k, v in best.items()
-            if v.get("gap") is not None and v["gap"] <= 1e-4}
+    from bendbench.harness.best import load_best
+
+    best = load_best(REPO / "results" / "best.json")["instances"]
+    return {k: v["E_angle"] for k, v in best.items() if v.get("status") == "certified"}
 
 
 def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) -> str:
@@ -180,9 +187,14 @@ def main() -> int:
     ap.add_argument("--budgets", type=float, nargs="+", default=[1, 3, 10])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     ap.add_argument("--out", default="results/lns.md")
+    ap.add_argument("--records", default=str(RECORDS["path"]),
+                    help="record file every run is appended to (merged into --best)")
+    ap.add_argument("--best", default=str(REPO / "results" / "best.json"),
+                    help="the best-known file the records merge into")
     ap.add_argument("--from-log", help="re-render --out from the JSON lines a run printed "
                     "(its last line per instance), keeping the file's first paragraph")
     args = ap.parse_args()
+    RECORDS["path"] = Path(args.records)
     if args.from_log:
         return rerender(Path(args.from_log), Path(args.out), args.budgets, args.methods)
     if args.sketches == []:
@@ -207,6 +219,11 @@ def main() -> int:
                 "message per cell (start, sweeps, windows, accepted) is in the JSON lines the "
                 "script prints.\n\n" + table(rows, args.budgets, args.methods) + "\n")
         write_text(args.out, text)
+    from bendbench.harness.best import update_best
+    from bendbench.harness.records import read_records
+
+    update_best(args.best, read_records(RECORDS["path"])[0],
+                os.path.relpath(RECORDS["path"], Path(args.best).parent))
     print(text)
     return 0
 

@@ -375,7 +375,8 @@ def _qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: O
     Q = (2.0 * (Am.T @ Am)).tocsr()
     c = -2.0 * (Am.T @ b)
     return ArrayModel("qp_polish", o, inst.name, L.blocks, lb, ub, np.zeros(2 * n, bool), c, Q,
-                      float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {})
+                      float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {},
+                      (Am.tocsr(), np.asarray(b)))
 
 
 #: The builder of each formulation.
@@ -420,12 +421,49 @@ def to_highs(model: ArrayModel) -> Any:
     return h
 
 
-def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> tuple[Any, list[Any]]:
-    """A pyscipopt model of an array model with a quadratic objective, one epigraph variable a
-    square (e_k >= (R_k x - r_k)^2, minimise sum e_k): SCIP then cuts each square separately,
-    where one aggregated convex quadratic gets one cut per round. Squares of fixed columns
-    only are left out (constants). Returns (SCIP model, its variables in column order); with
-    ``x0`` the point is added as a start."""
+@dataclass
+class ScipModel:
+    """An array model handed to SCIP (:func:`to_scip`).
+
+    Attributes:
+        scip: the ``pyscipopt.Model``.
+        columns: its variables in the array model's column order.
+        epigraphs: (variable e_k, residual row k) of each square's epigraph.
+        source: the array model.
+    """
+
+    scip: Any
+    columns: list[Any]
+    epigraphs: list[tuple[Any, int]]
+    source: ArrayModel
+
+    def solution(self, x: np.ndarray) -> Any:
+        """A SCIP solution (in the original problem's space, so that it can be made while SCIP
+        solves) of the column vector ``x`` (N,) with every epigraph tight:
+        e_k = (R_k x - r_k)^2, where its objective is the array model's at ``x``."""
+        m = self.scip
+        s = m.createOrigSol()
+        for k, v in enumerate(self.columns):
+            m.setSolVal(s, v, float(x[k]))
+        if self.epigraphs:
+            R, r = self.source.residuals  # type: ignore[misc]
+            res = R @ x - r
+            for e, row in self.epigraphs:
+                m.setSolVal(s, e, float(res[row] ** 2))
+        return s
+
+    def values(self, sol: Any) -> np.ndarray:
+        """The column vector of a SCIP solution."""
+        return np.array([self.scip.getSolVal(sol, v) for v in self.columns])
+
+
+def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
+    """A pyscipopt model of an array model: its columns, rows and linear objective, and for a
+    sum-of-squares objective one epigraph variable a square (e_k >= (R_k x - r_k)^2, minimise
+    c'x + sum e_k): SCIP then checks and cuts each square on its own (a single aggregated
+    quadratic has it compute the eigenvalues of one dense Hessian of every variable before it
+    solves, ignoring its time limit: results/scip_input.md). Squares of fixed columns only are
+    left out (constants). With ``x0`` the point is added as a start."""
     import pyscipopt
 
     m = pyscipopt.Model()
@@ -447,31 +485,30 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> tuple[Any, list[
             m.addCons(expr >= float(model.lo[row]))
         if np.isfinite(model.hi[row]):
             m.addCons(expr <= float(model.hi[row]))
-    R, r = model.residuals
-    R = R.tocsr()
-    fixed = lb == ub
-    eps, rows = [], []
-    for row in range(R.shape[0]):
-        a, b = R.indptr[row], R.indptr[row + 1]
-        idx, val = R.indices[a:b], R.data[a:b]
-        if fixed[idx].all():
-            continue
-        lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
-        lin = lin - float(r[row])
-        e = m.addVar(name=f"e{row}", lb=0.0)
-        m.addCons(lin * lin <= e)
-        eps.append(e)
-        rows.append(row)
-    m.setObjective(pyscipopt.quicksum(eps), "minimize")
+    epigraphs: list[tuple[Any, int]] = []
+    if model.residuals is not None:
+        R, r = model.residuals
+        R = R.tocsr()
+        fixed = lb == ub
+        for row in range(R.shape[0]):
+            a, b = R.indptr[row], R.indptr[row + 1]
+            idx, val = R.indices[a:b], R.data[a:b]
+            if fixed[idx].all():
+                continue
+            lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
+            lin = lin - float(r[row])
+            e = m.addVar(name=f"e{row}", lb=0.0)
+            m.addCons(lin * lin <= e)
+            epigraphs.append((e, row))
+        linear = pyscipopt.quicksum(e for e, _ in epigraphs)
+    else:
+        linear = pyscipopt.quicksum(float(model.c[k]) * cols[k]
+                                    for k in np.flatnonzero(model.c)) + float(model.offset)
+    m.setObjective(linear, "minimize")
+    out = ScipModel(m, cols, epigraphs, model)
     if x0 is not None:
-        s = m.createSol()
-        for k, v in enumerate(cols):
-            m.setSolVal(s, v, float(x0[k]))
-        res = R @ x0 - r
-        for e, row in zip(eps, rows, strict=True):
-            m.setSolVal(s, e, float(res[row] ** 2))
-        m.addSol(s, free=True)
-    return m, cols
+        m.addSol(out.solution(x0), free=True)
+    return out
 
 
 def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str]

@@ -22,6 +22,8 @@ import numpy as np
 
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import ModelClass, Option, Options
+from bendbench.models import arrays
+from bendbench.models.common import refusal
 
 
 class Kind(str, enum.Enum):
@@ -253,11 +255,27 @@ class Runner:
 
     @property
     def reads(self) -> str | None:
-        """The model input it reads (the first of ``formats``; None for baselines)."""
+        """The model input it reads first (the first of ``formats``; None for baselines)."""
         return self.formats[0] if self.formats else None
+
+    def input_for(self, formulation: Any) -> str | None:
+        """The first of its inputs that holds ``formulation`` (a registered Formulation):
+        ``arrays`` the vectorised builder's formulations, a file format what
+        :func:`bendbench.models.common.refusal` lets it hold; None if none does."""
+        for fmt in self.formats:
+            if holds(fmt, formulation):
+                return fmt
+        return None
 
 
 RUNNERS: dict[str, Runner] = {}
+
+
+def holds(fmt: str, formulation: Any) -> bool:
+    """Whether model input ``fmt`` can hold ``formulation`` (a registered Formulation)."""
+    if fmt == "arrays":
+        return formulation.name in arrays.FORMULATIONS
+    return refusal(formulation, fmt) is None
 
 
 def availability(package: str, install: str, start: Callable[[Any], object] | None = None,

@@ -3,16 +3,8 @@
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
-
-
-def which_or_reason(exe: str, package: str) -> str | None:
-    """None when ``exe`` is on PATH, else the reason (naming the Debian package)."""
-    if shutil.which(exe):
-        return None
-    return f"executable {exe!r} not found on PATH (Debian package {package})"
 
 
 def run_exe(args: list[str], time_limit: float, grace: float = 10.0) -> tuple[int | None, str]:

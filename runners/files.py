@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,14 +32,36 @@ def build_model(req: SolveRequest) -> pyo.ConcreteModel:
     return make(f, req.instance, req.options, jumps)
 
 
-def write_for(req: SolveRequest, fmt: str, directory: str | Path
-              ) -> tuple[Path, dict[str, Any], dict[str, float] | None, float]:
-    """Build and write the request's model as ``fmt`` into ``directory``.
+@dataclass
+class Written:
+    """A request's model written as a file.
 
-    Returns (path, column map, start values by column name or None, build + write seconds).
-    The start values are the tight point of ``req.start`` (auxiliaries at their exact values),
-    with the model's objective there under ``OBJECTIVE_KEY``.
+    Attributes:
+        path: the model file; colmap: its column map.
+        start: the start's column values by name (auxiliaries at their tight values, the
+            model's objective there under ``OBJECTIVE_KEY``), None without a start.
+        build_s: build and write seconds.
+        model: the Pyomo model written (for :meth:`objective_at`).
     """
+
+    path: Path
+    colmap: dict[str, Any]
+    start: dict[str, float] | None
+    build_s: float
+    model: pyo.ConcreteModel
+
+    def objective_at(self, values: dict[str, float]) -> float:
+        """The model's objective at column values by name (Pyomo's evaluation): the value a
+        solver's objective variable takes when it is tight."""
+        by_label = {label(v): v for v in self.model.component_data_objects(pyo.Var)}
+        for name, x in values.items():
+            if name in by_label:
+                by_label[name].set_value(float(x), skip_validation=True)
+        return float(pyo.value(self.model.obj))
+
+
+def write_for(req: SolveRequest, fmt: str, directory: str | Path) -> Written:
+    """Build and write the request's model as ``fmt`` into ``directory`` (:class:`Written`)."""
     t = time.perf_counter()
     m = build_model(req)
     f = get_formulation(str(req.formulation))
@@ -52,7 +75,7 @@ def write_for(req: SolveRequest, fmt: str, directory: str | Path
                  for c in colmap["columns"]}
         start = {k: float(v) for k, v in start.items() if v is not None}
         start[OBJECTIVE_KEY] = float(pyo.value(m.obj))
-    return path, colmap, start, time.perf_counter() - t
+    return Written(path, colmap, start, time.perf_counter() - t, m)
 
 
 def attach_point(out: RawResult, req: SolveRequest, colmap: dict[str, Any],

@@ -1,93 +1,125 @@
-"""``glpk``: GLPK's ``glpsol`` on the model's free MPS file (MILP only).
+"""``glpk``: GLPK 5.0 through ``swiglpk`` (its C API from a binary wheel), in process, on the
+model's free MPS file (MILP only).
 
-glpsol's MPS reader does not know the ``OBJSENSE`` section Pyomo writes (minimisation is the
-default, so the section is dropped). ``glpsol --freemps FILE --tmlim T --mipgap GAP -w SOL``
-writes GLPK's raw solution: ``s mip ROWS COLS STATUS OBJ``, then ``j K VALUE`` per column in
-the order the columns first appear in the COLUMNS section.
+GLPK's MPS reader does not know the ``OBJSENSE`` section Pyomo writes (minimisation is the
+default, so the section is dropped). ``glp_intopt`` runs with its presolver, the time limit in
+milliseconds and the relative gap; a stop at that gap (``GLP_EMIPGAP``) is optimal to the gap.
+GLPK's API gives no dual bound but the optimum once it proves one. GLPK takes no start here.
 """
 
 from __future__ import annotations
 
-import math
-import tempfile
-import time
-from pathlib import Path
+from typing import Any
 
 from bendbench.ground.options import ModelClass
 
-from .base import Kind, RawResult, Runner, SolveRequest, Status, register
-from .executables import run_exe, version_of, which_or_reason
-from .files import attach_point, write_for
-
-_STATUS = {"o": Status.OPTIMAL, "f": Status.FEASIBLE, "n": Status.INFEASIBLE,
-           "u": Status.NO_SOLUTION}
+from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
+from .solver import ModelInput, Outcome, solve_with
 
 
-def available() -> str | None:
-    """None when ``glpsol`` is on PATH."""
-    return which_or_reason("glpsol", "glpk-utils")
+class GlpkAdapter:
+    """What GLPK does its own way (:class:`bendbench.runners.solver.Adapter`)."""
+
+    infinity = 1e30
+
+    def __init__(self) -> None:
+        import swiglpk
+
+        self.glp = swiglpk
+        self.errors = (RuntimeError,)
+        self.parm: Any = None
+        self.code = 0
+
+    def version(self) -> str:
+        """GLPK's version."""
+        return str(self.glp.glp_version())
+
+    def open(self, inp: ModelInput) -> Any:
+        """The MPS file (without OBJSENSE) read into a new problem; a file GLPK cannot read
+        is a RuntimeError."""
+        glp = self.glp
+        assert inp.path is not None
+        text = inp.path.read_text()
+        inp.path.write_text(text.replace("OBJSENSE\n MIN\n", ""))
+        glp.glp_term_out(glp.GLP_OFF)
+        lp = glp.glp_create_prob()
+        if glp.glp_read_mps(lp, glp.GLP_MPS_FILE, None, str(inp.path)) != 0:
+            glp.glp_delete_prob(lp)
+            raise RuntimeError(f"GLPK could not read {inp.path.name}")
+        return lp
+
+    def size(self, m: Any) -> ModelSize:
+        """Columns and rows (GLPK has no size limit)."""
+        return ModelSize(self.glp.glp_get_num_cols(m), self.glp.glp_get_num_rows(m),
+                         self.is_mip(m), False)
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """The MIP parameters: presolver on, time limit (ms), relative gap, quiet."""
+        glp = self.glp
+        parm = glp.glp_iocp()
+        glp.glp_init_iocp(parm)
+        parm.presolve = glp.GLP_ON
+        parm.tm_lim = max(1, int(time_limit * 1000))
+        parm.mip_gap = gap
+        parm.msg_lev = glp.GLP_MSG_OFF
+        self.parm = parm
+
+    def is_mip(self, m: Any) -> bool:
+        """Whether a column is integer."""
+        return self.glp.glp_get_num_int(m) > 0
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """GLPK takes no start here (the runner says so)."""
+        return None
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """No incumbent callback is set."""
+
+    def optimize(self, m: Any) -> None:
+        """``glp_intopt``."""
+        self.code = int(self.glp.glp_intopt(m, self.parm))
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """The MIP status; the objective is GLPK's bound only once it is proven optimal."""
+        glp = self.glp
+        st = glp.glp_mip_status(m)
+        # glp_intopt stops with GLP_EMIPGAP once the relative gap is reached: optimal to the
+        # gap asked for, though its status stays "feasible"
+        optimal = st == glp.GLP_OPT or (st == glp.GLP_FEAS and self.code == glp.GLP_EMIPGAP)
+        has_sol = st in (glp.GLP_OPT, glp.GLP_FEAS)
+        obj = float(glp.glp_mip_obj_val(m)) if has_sol else None
+        names = {glp.GLP_OPT: "optimal", glp.GLP_FEAS: "feasible", glp.GLP_NOFEAS:
+                 "infeasible", glp.GLP_UNDEF: "undefined"}
+        return Outcome(optimal, st == glp.GLP_NOFEAS, has_sol, objective=obj,
+                       bound=obj if st == glp.GLP_OPT else None,
+                       message=f"glpk {names.get(st, st)} (glp_intopt returned {self.code})")
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """Column values by name."""
+        glp = self.glp
+        return {glp.glp_get_col_name(m, j): float(glp.glp_mip_col_val(m, j))
+                for j in range(1, glp.glp_get_num_cols(m) + 1)}
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """GLPK has no size limit."""
+        return False
+
+    def close(self, m: Any) -> None:
+        """``glp_delete_prob``."""
+        self.glp.glp_delete_prob(m)
 
 
-def mps_columns(text: str) -> list[str]:
-    """Column names in order of first appearance in an MPS file's COLUMNS section."""
-    names: list[str] = []
-    seen: set[str] = set()
-    section = ""
-    for ln in text.splitlines():
-        if not ln or ln.startswith("*"):
-            continue
-        if not ln[0].isspace():
-            section = ln.split()[0]
-            continue
-        if section == "COLUMNS":
-            name = ln.split()[0]
-            if name not in seen:
-                seen.add(name)
-                names.append(name)
-    return names
+#: None when swiglpk imports.
+available = availability("swiglpk", "pip install swiglpk (the project's [glpk] extra)")
 
 
 def solve(req: SolveRequest) -> RawResult:
-    """Write MPS (without OBJSENSE), run glpsol under the limits, read the raw solution."""
-    with tempfile.TemporaryDirectory(prefix="bendbench-glpk-") as tmp:
-        path, colmap, _, build_s = write_for(req, str(RUNNER.reads), tmp)
-        text = path.read_text()
-        path.write_text(text.replace("OBJSENSE\n MIN\n", ""))
-        sol = Path(tmp) / "glpk.sol"
-        t = time.perf_counter()
-        limit = max(1, math.ceil(req.remaining()))
-        code, log = run_exe(["glpsol", "--freemps", str(path), "--tmlim", str(limit),
-                             "--mipgap", str(req.gap), "-w", str(sol)], limit)
-        solve_s = time.perf_counter() - t
-        version = version_of(["glpsol", "--version"], "GLPSOL")
-        if code is None:
-            return RawResult(Status.TIME_LIMIT_KILLED, message="glpsol ignored --tmlim; killed",
-                             build_s=build_s, solve_s=solve_s, solver_version=version)
-        if not sol.exists():
-            last = log.strip().splitlines()[-1] if log.strip() else ""
-            return RawResult(Status.ERROR, message=f"glpsol wrote no solution: {last}",
-                             build_s=build_s, solve_s=solve_s, solver_version=version)
-        names = mps_columns(path.read_text())
-        values: dict[str, float] = {}
-        status, obj = Status.NO_SOLUTION, None
-        for ln in sol.read_text().splitlines():
-            parts = ln.split()
-            if parts[:2] == ["s", "mip"]:
-                status = _STATUS.get(parts[4], Status.NO_SOLUTION)
-                obj = float(parts[5])
-            elif parts and parts[0] == "j":
-                values[names[int(parts[1]) - 1]] = float(parts[2])
-        out = RawResult(status, build_s=build_s, solve_s=solve_s, solver_version=version,
-                        message=f"glpsol status {status.value}",
-                        bound=obj if status == Status.OPTIMAL else None)
-        if status in (Status.OPTIMAL, Status.FEASIBLE):
-            attach_point(out, req, colmap, values, obj)
-        return out
+    """Write MPS, solve it with GLPK under the request's limits."""
+    return solve_with(GlpkAdapter(), RUNNER, req)
 
 
 RUNNER = register(Runner(
-    name="glpk", kind=Kind.EXACT,
-    summary="GLPK glpsol executable on MPS (MILP)",
-    model_classes=frozenset({ModelClass.MILP}), formats=("mps",),
-    accepts_start=False, available=available, solve=solve,
+    name="glpk", kind=Kind.EXACT, summary="GLPK (swiglpk) on MPS, in process (MILP)",
+    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), accepts_start=False,
+    available=available, solve=solve,
 ))

@@ -1,10 +1,24 @@
-"""``scip``: SCIP through pyscipopt, reading the model's .nl file (every formulation).
+"""``scip``: SCIP through pyscipopt, every formulation, solved globally.
 
-SCIP solves every class here globally. Two settings matter (measured, README and
-results/scip_convexity.md): ``expr/pow/expandmaxexponent = 1`` keeps squares of sums as
-squares, so SCIP recognises the convex objectives of ``miqp_exact`` and ``qp_polish`` (with the
-default 2 it expands them and branches spatially); the .nl format keeps those squares (.lp and
-.mps hold them expanded).
+Two model inputs (option ``read``; ``auto`` takes the first that holds the formulation):
+
+- ``arrays``: the vectorised builder's model (``milp``, ``miqp_exact``, ``qp_polish``) handed
+  to SCIP in process with one epigraph variable per square of E_angle
+  (:func:`bendbench.models.arrays.to_scip`).
+- ``nl``: Pyomo's .nl file, read by SCIP (every formulation; the route a benchmark of the
+  exported files measures). Its objective is one nonlinear function with an epigraph variable
+  ``nlobjvar``. Before it solves, SCIP checks that function's curvature by computing the
+  eigenvalues of its dense Hessian over every variable (LAPACK ``dsyev``), a cubic cost that
+  ignores the time limit: on 1024 free pixels that alone outlasts a 15 s limit
+  (results/scip_input.md, ``benchmarks/scip_input.py``).
+
+``expr/pow/expandmaxexponent = 1`` keeps squares of sums as squares, so SCIP recognises the
+convex objectives (with the default 2 it expands them and branches spatially;
+results/scip_convexity.md). An incumbent SCIP returns may leave its epigraph variables above
+the squares they bound (its trivial heuristic puts them at a bound): the objective it reports
+is then that of the slack point, not of the point's energy. The runner hands SCIP the same
+point with its epigraphs tight (``trySol``, which SCIP checks) and reports SCIP's objective of
+that solution; the slack value is kept as ``incumbent_objective``.
 """
 
 from __future__ import annotations
@@ -12,19 +26,24 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from bendbench.ground.options import ModelClass
+import numpy as np
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
+from bendbench.ground.options import ModelClass, choice
+from bendbench.models.arrays import to_scip
+from bendbench.models.common import get_formulation
+
+from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, holds, register
 from .files import OBJECTIVE_KEY
 from .solver import ModelInput, Outcome, solve_with
 
 #: SCIP's statuses that prove optimality (to the gap asked for).
 OPTIMAL = ("optimal", "gaplimit")
+INPUTS = ("arrays", "nl")
 
 
 class ScipAdapter:
     """What SCIP does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
-    (it maps SCIP's variables of the .nl file to the column map's names)."""
+    (it knows which of its variables stand for which columns and epigraphs)."""
 
     errors = ()
     infinity = 1e19
@@ -33,17 +52,23 @@ class ScipAdapter:
         import pyscipopt
 
         self.scip = pyscipopt
-        self.by_col: dict[str, Any] = {}
-        self.objvar: Any = None
+        self.arrays: Any = None  # the ScipModel of the arrays route
+        self.by_col: dict[str, Any] = {}  # .nl route: column name -> SCIP variable
+        self.objvar: Any = None  # .nl route: nlobjvar
         self.started = False
+        self._inp: ModelInput | None = None
 
     def version(self) -> str:
         """SCIP's version."""
         return str(self.scip.Model().version())
 
     def open(self, inp: ModelInput) -> Any:
-        """The .nl file read (output off); SCIP names column K ``xK``, ``bK`` or ``iK``, and
-        a nonlinear objective's epigraph variable ``nlobjvar``."""
+        """The array model built in SCIP, or the .nl file read (output off). SCIP names the
+        .nl's column K ``xK``, ``bK`` or ``iK`` and the objective's epigraph ``nlobjvar``."""
+        self._inp = inp
+        if inp.model is not None:
+            self.arrays = to_scip(inp.model)
+            return self.arrays.scip
         m = self.scip.Model()
         m.hideOutput()
         m.readProblem(str(inp.path))
@@ -71,16 +96,26 @@ class ScipAdapter:
         """Whether a variable is binary or integer."""
         return any(v.vtype() in ("BINARY", "INTEGER") for v in m.getVars())
 
-    def set_start(self, m: Any, inp: ModelInput) -> float | None:
-        """The start as a SCIP solution (the objective variable at the start's objective),
-        checked when SCIP transforms the problem; its objective, None if SCIP refused it."""
-        assert isinstance(inp.start, dict)
-        sol = m.createSol()
+    def _solution(self, m: Any, inp: ModelInput, values: dict[str, float] | np.ndarray) -> Any:
+        """A SCIP solution of column values with its epigraph variables tight."""
+        if self.arrays is not None:
+            return self.arrays.solution(np.asarray(values))
+        assert isinstance(values, dict) and inp.written is not None
+        sol = m.createOrigSol()
         for name, v in self.by_col.items():
-            if name in inp.start:
-                m.setSolVal(sol, v, inp.start[name])
+            if name in values:
+                m.setSolVal(sol, v, values[name])
         if self.objvar is not None:
-            m.setSolVal(sol, self.objvar, inp.start[OBJECTIVE_KEY])
+            m.setSolVal(sol, self.objvar, inp.written.objective_at(values))
+        return sol
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """The start as a tight SCIP solution, checked when SCIP transforms the problem; its
+        objective, None if SCIP refused it."""
+        assert inp.start is not None
+        start = inp.start if self.arrays is not None else {
+            k: v for k, v in inp.start.items() if k != OBJECTIVE_KEY}  # type: ignore[union-attr]
+        sol = self._solution(m, inp, start)
         obj = float(m.getSolObjVal(sol))
         self.started = bool(m.addSol(sol, free=False))
         return obj if self.started else None
@@ -92,21 +127,45 @@ class ScipAdapter:
         """``optimize``."""
         m.optimize()
 
+    def _tighten(self, m: Any, inp: ModelInput) -> float | None:
+        """Hand SCIP its best point with the epigraphs tight (while it is still in its solving
+        stage, interrupted by a limit; a solve that ended has proved its incumbent within the
+        gap); the slack objective it had before, if SCIP took the tight solution."""
+        if m.getStatus() in OPTIMAL or m.getStatus() == "infeasible":
+            return None
+        before = float(m.getSolObjVal(m.getBestSol()))
+        tight = self._solution(m, inp, self._values(m, m.getBestSol()))
+        if float(m.getSolObjVal(tight)) < before - 1e-9 * max(1.0, abs(before)) \
+                and m.trySol(tight, free=True):
+            return before
+        return None
+
     def outcome(self, m: Any, is_mip: bool) -> Outcome:
-        """Status, stored solutions, dual bound; with a start, the incumbent SCIP began
-        with."""
+        """Status, stored solutions, dual bound (the incumbent's epigraphs tightened first);
+        with a start, the incumbent SCIP began with."""
         status = m.getStatus()
-        extra = {"first_incumbent": _first_objective(m)} if self.started else {}
+        extra: dict[str, Any] = {}
+        if self.started:
+            extra["first_incumbent"] = _first_objective(m)
         has_sol = m.getNSols() > 0
+        if has_sol:
+            assert self._inp is not None
+            slack = self._tighten(m, self._inp)
+            if slack is not None:
+                extra["incumbent_objective"] = slack
         return Outcome(status in OPTIMAL, status == "infeasible", has_sol,
-                       objective=float(m.getObjVal()) if has_sol else None,
+                       objective=float(m.getSolObjVal(m.getBestSol())) if has_sol else None,
                        bound=float(m.getDualbound()), nodes=int(m.getNNodes()),
                        message=status, extra={k: v for k, v in extra.items() if v is not None})
 
-    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
-        """The best solution's values by column name."""
-        best = m.getBestSol()
-        return {name: m.getSolVal(best, v) for name, v in self.by_col.items()}
+    def _values(self, m: Any, sol: Any) -> dict[str, float] | np.ndarray:
+        if self.arrays is not None:
+            return self.arrays.values(sol)
+        return {name: m.getSolVal(sol, v) for name, v in self.by_col.items()}
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float] | np.ndarray:
+        """The best solution's column values."""
+        return self._values(m, m.getBestSol())
 
     def is_size_error(self, exc: BaseException) -> bool:
         """SCIP has no size limit."""
@@ -132,12 +191,27 @@ available = availability("pyscipopt", "install the project's [scip] extra")
 
 
 def solve(req: SolveRequest) -> RawResult:
-    """Write the model as .nl, solve it with SCIP under the request's limits."""
+    """Build the model (arrays or .nl), solve it with SCIP under the request's limits."""
     return solve_with(ScipAdapter(), RUNNER, req)
 
 
+def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
+    """Why ``read`` cannot hold the formulation (None when it can)."""
+    read = options.get("read", "auto")
+    if read != "auto" and formulation and not holds(read, get_formulation(formulation)):
+        return f"scip's read={read} cannot hold {formulation}; use read=nl or read=auto"
+    return None
+
+
 RUNNER = register(Runner(
-    name="scip", kind=Kind.EXACT, summary="SCIP (pyscipopt) on the .nl file, every class, global",
-    model_classes=frozenset(ModelClass), formats=("nl",), accepts_start=True,
-    available=available, solve=solve,
+    name="scip", kind=Kind.EXACT,
+    summary="SCIP (pyscipopt), every class, global: arrays in process (one epigraph per "
+            "square) or the .nl file",
+    model_classes=frozenset(ModelClass), formats=INPUTS, accepts_start=True,
+    available=available, solve=solve, validate=validate, options={
+        "read": choice("read", ("auto", *INPUTS), "auto",
+                       "model input: arrays (in process, the vectorised builder's "
+                       "formulations), nl (Pyomo's file, every formulation), auto (the first "
+                       "that holds it)"),
+    },
 ))

@@ -26,7 +26,7 @@ from bendbench.models import arrays
 from bendbench.models.common import get_formulation
 
 from .base import ModelSize, RawResult, Runner, SolveRequest, Status
-from .files import OBJECTIVE_KEY, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, Written, point_from_columns, write_for
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -44,6 +44,7 @@ class ModelInput:
             under ``OBJECTIVE_KEY``) or a column vector (arrays); None without a start.
         start_objective: the model's objective at the start.
         fixed_jumps: the jumps of a fixed-jump formulation (from the start), else None.
+        written: the written file (files), with the model's objective at column values.
     """
 
     fmt: str
@@ -54,6 +55,7 @@ class ModelInput:
     start: dict[str, float] | np.ndarray | None = None
     start_objective: float | None = None
     fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
+    written: Written | None = None
 
     def point(self, req: SolveRequest, values: dict[str, float] | np.ndarray) -> Point:
         """alpha, beta and the (unrounded) jumps of the solver's column values."""
@@ -79,11 +81,11 @@ def prepare(req: SolveRequest, fmt: str, directory: str | Path) -> ModelInput:
             obj = model.objective(x0)
         return ModelInput(fmt, time.perf_counter() - t, model=model, start=x0,
                           start_objective=obj, fixed_jumps=fixed)
-    path, colmap, start, build_s = write_for(req, fmt, directory)
-    return ModelInput(fmt, build_s, path=path, colmap=colmap,
-                      start=start if fixed is None else None,
-                      start_objective=start[OBJECTIVE_KEY] if start and fixed is None else None,
-                      fixed_jumps=fixed)
+    w = write_for(req, fmt, directory)
+    start = w.start if fixed is None else None
+    return ModelInput(fmt, w.build_s, path=w.path, colmap=w.colmap, start=start,
+                      start_objective=start[OBJECTIVE_KEY] if start else None,
+                      fixed_jumps=fixed, written=w)
 
 
 @dataclass
@@ -96,6 +98,7 @@ class Outcome:
         objective: its objective at that solution; bound: its dual bound (None: none).
         nodes: branch-and-bound nodes; message: its status in its own words.
         extra: further figures for the record.
+        status: a status the ladder cannot tell (a solver program killed at its deadline).
     """
 
     optimal: bool
@@ -106,6 +109,7 @@ class Outcome:
     nodes: int | None = None
     message: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    status: Status | None = None
 
 
 def ladder(optimal: bool, infeasible: bool, has_solution: bool) -> Status:
@@ -185,13 +189,24 @@ class Adapter(Protocol):
         ...
 
 
+def input_of(runner: Runner, req: SolveRequest) -> str:
+    """The model input a solve uses: the runner's ``read`` option where it has one and it is
+    not ``auto``, else the first declared input that holds the formulation."""
+    asked = req.solver_options.get("read", "auto")
+    if asked != "auto":
+        return str(asked)
+    fmt = runner.input_for(get_formulation(str(req.formulation)))
+    if fmt is None:
+        raise ValueError(f"{runner.name} reads no input that holds {req.formulation}")
+    return fmt
+
+
 def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult:
     """Solve ``req`` with ``adapter`` in the input the runner reads (its ``formats[0]``): build,
     check the edition's limits on the model read, set limits and start, run, read the outcome
     by the status ladder. A solver error becomes ``error`` (``skipped`` when it is the edition's
     size limit)."""
-    fmt = runner.reads
-    assert fmt is not None, f"{runner.name} declares no input"
+    fmt = input_of(runner, req)
     with tempfile.TemporaryDirectory(prefix=f"bendbench-{runner.name}-") as tmp:
         inp = prepare(req, fmt, tmp)
         version = adapter.version()
@@ -202,7 +217,9 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
 
         m = None
         try:
+            t = time.perf_counter()
             m = adapter.open(inp)
+            inp.build_s += time.perf_counter() - t  # handing it over is part of the build
             why = (runner.edition.refusal(adapter.size(m))
                    if runner.edition is not None and runner.restricted() else None)
             if why:
@@ -218,7 +235,7 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
             adapter.optimize(m)
             solve_s = time.perf_counter() - t
             o = adapter.outcome(m, is_mip)
-            out = RawResult(ladder(o.optimal, o.infeasible, o.has_solution),
+            out = RawResult(o.status or ladder(o.optimal, o.infeasible, o.has_solution),
                             bound=finite(o.bound, adapter.infinity), nodes=o.nodes,
                             build_s=inp.build_s, solve_s=solve_s, solver_version=version,
                             message=o.message,

@@ -83,7 +83,8 @@ def solve_window_scip(win: Window, time_limit: float) -> tuple[Point | None, dic
     started at the current point), the window's angles then polished. Returns (crop point or
     None, what SCIP said)."""
     model, x0 = window_model(win, "miqp_exact")
-    m, cols = to_scip(model, x0)
+    sm = to_scip(model, x0)
+    m = sm.scip
     m.setParam("limits/time", max(0.05, float(time_limit)))
     m.setParam("limits/gap", 1e-4)
     m.setParam("parallel/maxnthreads", 1)
@@ -92,7 +93,7 @@ def solve_window_scip(win: Window, time_limit: float) -> tuple[Point | None, dic
     if not m.getNSols():
         return None, said
     best = m.getBestSol()
-    x = np.array([m.getSolVal(best, v) for v in cols])
+    x = sm.values(best)
     a, b, pr, pu = _crop_point(win, model, x)
     a, b = polish_window(win, pr, pu, (a, b))
     return (a, b, pr, pu), said

@@ -17,7 +17,7 @@ import pytest
 
 from bendbench.ground.errors import FormatError
 from bendbench.harness.bench import run_suite
-from bendbench.harness.best import update_best
+from bendbench.harness.best import load_best, merge, update_best
 from bendbench.harness.records import all_records, read_records, record_files
 from bendbench.harness.report import (
     latest_cells,
@@ -49,7 +49,17 @@ def test_shipped_suites_parse_and_expand() -> None:
         s = load_suite(name)
         assert s.name == name and cells(s)
     smoke = cells(load_suite("smoke"))
-    assert {c.method.solver for c in smoke} == {"greedy", "smooth_complex", "highs", "scip"}
+    assert {"corner", "greedy", "smooth_complex", "highs", "scip", "cbc", "glpk"} <= {
+        c.method.solver for c in smoke}
+    # the default suite runs every method the project has (lns with both window solvers)
+    default = load_suite("default")
+    from bendbench.runners import RUNNERS
+    assert {m.solver for m in default.methods} == {n for n in RUNNERS
+                                                   if not n.startswith("fake_")}
+    assert {m.resolve().solver_options.get("sub_solver") for m in default.methods
+            if m.solver == "lns"} == {"highs", "scip"}
+    assert any(m.solver == "alternate" and m.options == {"from": "greedy"}
+               for m in default.methods)
     keys = [c.key for c in smoke]
     assert len(keys) == len(set(keys))
     names = {c.instance.name for c in smoke}
@@ -183,15 +193,24 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
         _rec("c", "A", None, 1.0, "error"), _rec("c", "B", 3.0, 2.0),
         _rec("c", "S", None, 0.0, "skipped", "scip"),
     ]
-    cells_df, methods_df, best = tables(recs)
-    assert best["a"] == {"E_angle": 1.0, "bound": 0.99995}
-    assert best["b"] == {"E_angle": 4.0, "bound": 3.0}
+    cells_df, methods_df, best = tables(recs, merge(load_best(tmp_path / "none.json"), recs))
+    assert (best["a"]["E_angle"], best["a"]["bound"], best["a"]["status"]) == (1.0, 0.99995,
+                                                                              "certified")
+    assert (best["b"]["E_angle"], best["b"]["bound"], best["b"]["status"]) == (4.0, 3.0, "open")
     g = cells_df.set_index(["instance", "method"])
     assert g.loc[("a", "B"), "gap_to_best"] == pytest.approx(1.0)
     assert g.loc[("b", "B"), "gap_to_best"] == pytest.approx(5e-5)
     assert bool(g.loc[("b", "B"), "solved"]) and not bool(g.loc[("a", "B"), "solved"])
     assert g.loc[("b", "S"), "bound_gap"] == pytest.approx(0.25)
+    assert g.loc[("b", "S"), "bound_E_angle"] == 3.0 and g.loc[("b", "S"), "instance_status"] \
+        == "open"
+    milp = dict(_rec("b", "M", 4.5, 1.0, "feasible", "highs", bound=4.776), bound_of="min E_L1")
+    c2, _, b2 = tables(recs + [milp], merge(load_best(None), recs + [milp]))
+    row = c2.set_index(["instance", "method"]).loc[("b", "M")]
+    assert row["bound_E_L1"] == 4.776 and math.isnan(row["bound_E_angle"])  # its own column
+    assert b2["b"]["bound"] == 3.0  # an E_L1 bound never bounds E_angle
     m = methods_df.set_index("method")
+    assert (m.loc["A", "best_on"], m.loc["B", "best_on"], m.loc["S", "best_on"]) == (2, 1, 1)
     assert m.loc["A", "solved"] == 2 and m.loc["B", "solved"] == 2 and m.loc["S", "solved"] == 1
     assert m.loc["A", "failed"] == 1 and m.loc["S", "skipped"] == 1
     # SGM: A's error counts at the limit; S's unproven run counts at the limit
@@ -218,13 +237,43 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert b["instances"]["b"]["bound"] == 3.0
     b2 = update_best(best_file, [_rec("b", "C", 3.5, 1.0)])  # merging keeps the old entries
     assert b2["instances"]["b"]["E_angle"] == 3.5 and b2["instances"]["a"]["E_angle"] == 1.0
-    # a solver whose objective disagreed: its checked point counts, its bound does not
-    liar = _rec("a", "L", 0.5, 1.0, "objective_mismatch", "scip", bound=0.9)
+    # a solver whose objective disagreed: its checked point counts, its bound does not; the
+    # point lies below S's proven bound, which is then flagged and certifies nothing
+    liar = _rec("a", "L", 0.5, 1.0, "objective_mismatch", "scip", bound=0.1)
     b3 = update_best(best_file, [liar])
-    assert b3["instances"]["a"]["E_angle"] == 0.5 and b3["instances"]["a"]["bound"] == 0.99995
-    _, m2, best2 = tables(recs + [liar])
-    assert best2["a"] == {"E_angle": 0.5, "bound": 0.99995}
+    a = b3["instances"]["a"]
+    assert a["E_angle"] == 0.5 and a["found_by"]["method"] == "L" and "bound" not in a
+    assert a["status"] == "open" and [f["bound"] for f in a["flags"]] == [0.99995]
+    _, m2, best2 = tables(recs + [liar], merge(load_best(tmp_path / "none.json"), recs + [liar]))
+    assert best2["a"]["E_angle"] == 0.5 and best2["a"]["status"] == "open"
     assert m2.set_index("method").loc["L", "mismatch"] == 1
+
+
+def test_best_merge_keeps_the_better_entry_with_its_provenance(tmp_path: Path) -> None:
+    """Two files, each better at one thing: the merge keeps the better point and the better
+    bound, each with the record and file that gave it; a bound above the point is flagged."""
+    p = tmp_path / "best.json"
+    one = [dict(_rec("x", "A", 2.0, 1.0), git_commit="c1", suite="s1"),
+           dict(_rec("x", "S", 2.5, 9.0, "feasible", "scip", bound=1.0), suite="s1")]
+    two = [dict(_rec("x", "B", 1.5, 1.0), git_commit="c2", suite="s2", run_id="r2"),
+           dict(_rec("x", "T", 3.0, 9.0, "optimal", "cplex", bound=1.4999), run_id="r2")]
+    update_best(p, one, "records/one.jsonl")
+    b = update_best(p, two, "records/two.jsonl")["instances"]["x"]
+    assert b["E_angle"] == 1.5 and b["found_by"] == {
+        "method": "B", "solver": "greedy", "suite": "s2", "run_id": "r2", "cell": "x|B",
+        "git_commit": "c2", "finished_at": "2026-01-01T00:00:00", "total_s": 1.0,
+        "file": "records/two.jsonl"}
+    assert b["bound"] == 1.4999 and b["bound_by"]["method"] == "T"
+    assert b["status"] == "certified" and b["gap"] == pytest.approx(1e-4 / 1.5)
+    assert update_best(p, one, "records/one.jsonl")["instances"]["x"] == b  # idempotent
+    high = dict(_rec("x", "U", 4.0, 9.0, "optimal", "gurobi", bound=1.6), run_id="r3")
+    b = update_best(p, [high], "records/three.jsonl")["instances"]["x"]
+    assert b["bound"] == 1.4999 and b["status"] == "certified"
+    assert [(f["bound"], f["by"]["method"]) for f in b["flags"]] == [(1.6, "U")]
+    lower = _rec("x", "V", 1.0, 1.0)  # a better point than T's bound allows: T is flagged
+    b = update_best(p, [lower])["instances"]["x"]
+    assert b["status"] == "open" and "bound" not in b
+    assert sorted(f["by"]["method"] for f in b["flags"]) == ["T", "U"]
 
 
 def _certify_module():

@@ -30,7 +30,7 @@ from bendbench.instances import FAMILIES, generate
 from bendbench.models import FORMULATIONS
 from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation
 from bendbench.runners import RUNNERS, Kind, Status
-from bendbench.runners.base import ModelSize, RawResult, SolveRequest
+from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with
 
 LIB = REPO / "instances" / "library"
@@ -186,22 +186,42 @@ def _spy_inputs(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     return seen
 
 
-@pytest.mark.parametrize("name", sorted(n for n in RUNNERS if RUNNERS[n].reads
-                                        and not n.startswith("fake_")))
-def test_a_runner_reads_the_format_it_declares_first(name: str,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+CASES = [(n, f) for n in sorted(RUNNERS) if RUNNERS[n].reads and not n.startswith("fake_")
+         for f in sorted(FORMULATIONS) if RUNNERS[n].refuses(FORMULATIONS[f]) is None
+         and not FORMULATIONS[f].fixed_jumps]
+
+
+@pytest.mark.parametrize("name,formulation", CASES)
+def test_a_runner_reads_the_first_declared_input_that_holds_the_model(
+        name: str, formulation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     r = RUNNERS[name]
     if r.available():
         pytest.skip(r.available())
     seen = _spy_inputs(monkeypatch)
-    f = next(FORMULATIONS[n] for n in sorted(FORMULATIONS)
-             if r.refuses(FORMULATIONS[n]) is None and not FORMULATIONS[n].fixed_jumps)
-    method = resolve_method(name, f.name)
-    req = SolveRequest(generate("lines", 3), f.name, method.options, 5.0,
+    method = resolve_method(name, formulation)
+    req = SolveRequest(generate("lines", 3), formulation, method.options, 5.0,
                        solver_options=method.solver_options)
     with pytest.raises(_Stop):
         r.solve(req)
-    assert seen == [r.reads]
+    first = next(fmt for fmt in r.formats if holds(fmt, FORMULATIONS[formulation]))
+    assert seen == [first] == [r.input_for(FORMULATIONS[formulation])]
+
+
+def test_scip_reads_arrays_or_the_nl_file_as_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    r = RUNNERS["scip"]
+    if r.available():
+        pytest.skip(r.available())
+    assert r.formats == ("arrays", "nl")
+    for form, read, expect in (("miqp_exact", "auto", "arrays"), ("miqp_exact", "nl", "nl"),
+                               ("minlp_cubic", "auto", "nl")):
+        seen = _spy_inputs(monkeypatch)
+        method = resolve_method("scip", form, {"read": read})
+        with pytest.raises(_Stop):
+            r.solve(SolveRequest(generate("lines", 3), form, method.options, 5.0,
+                                 solver_options=method.solver_options))
+        assert seen == [expect]
+    with pytest.raises(FormatError, match="cannot hold minlp_cubic"):
+        resolve_method("scip", "minlp_cubic", {"read": "arrays"})
 
 
 def test_file_solvers_declare_only_formats_they_read_right() -> None:

@@ -16,7 +16,13 @@ from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.solution import read_solution
-from bendbench.harness.collection import export_collection, read_manifest, variant_stem, variants
+from bendbench.harness.collection import (
+    SOLU_FILE,
+    export_collection,
+    read_manifest,
+    variant_stem,
+    variants,
+)
 from bendbench.harness.external import (
     check_point,
     column_values,
@@ -44,6 +50,24 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
     export_collection("smoke", root / "c", ["milp", "miqp_exact", "minlp_cubic", "qp_polish"],
                       ("mps", "lp", "nl"), which="all", best=best)
     return root / "c"
+
+
+def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
+    """models.solu: a line per written model file; the exact MIQP of the certified instance
+    is =opt= at its E_angle, the MILP (objective E_L1) unknown, other instances unknown."""
+    lines = (collection / SOLU_FILE).read_text().splitlines()
+    rows = [r for r in read_manifest(collection / "manifest.csv") if r["written"] == "True"]
+    assert len(lines) == len(rows)
+    by_file = {ln.split()[1]: ln.split() for ln in lines}
+    for r in rows:
+        tag = by_file[r["file"]]
+        exact = r["formulation"] in ("miqp_exact", "minlp_cubic") and (
+            r["formulation"] == "minlp_cubic" or '"mccormick": "hull"' in r["options"])
+        if r["instance"] == "arcs-4-s1" and exact:
+            assert tag[0] == "=opt=" and float(tag[2]) == 0.9030070314, r["file"]
+            assert r["model_status"] == "opt"
+        else:
+            assert tag == ["=unkn=", r["file"]], r["file"]
 
 
 def model(collection: Path, stem: str, fmt: str, inst: str = "arcs-4-s1") -> Path:
@@ -93,6 +117,9 @@ def test_manifest_counts_are_the_models_and_best_values_are_carried(collection: 
         for k in ("continuous", "binary", "integer", "constraints", "nonzeros"):
             assert int(r[k]) == stats[k], (r["options"], k)
         assert float(r["best_E_angle"]) == 0.9030070314 and float(r["best_bound"]) == 0.903007
+        assert r["status"] == "certified"
+        # E_L1 is this model's objective: nothing ran on it, so its value is unknown
+        assert r["model_status"] == "unknown" and r["model_objective"] == ""
         assert r["file"].endswith(f"{variant_stem('milp', opts)}.mps")
     other = [r for r in read_manifest(collection / "manifest.csv")
              if r["instance"] != "arcs-4-s1"]

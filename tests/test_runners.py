@@ -255,14 +255,41 @@ def test_smooth_complex_aligns_parallel_strokes() -> None:
     assert d.max() < 1e-6  # a constant field at the strokes' angle mod pi/2
 
 
-@pytest.mark.parametrize("solver,exe", [("cbc", "cbc"), ("glpk", "glpsol")])
-def test_missing_executable_is_skipped_with_reason(solver: str, exe: str,
-                                                   monkeypatch: pytest.MonkeyPatch,
-                                                   tmp_path: Path) -> None:
+@pytest.mark.parametrize("solver,package", [("cbc", "pulp"), ("glpk", "swiglpk")])
+def test_a_missing_solver_is_skipped_with_reason(solver: str, package: str,
+                                                 monkeypatch: pytest.MonkeyPatch,
+                                                 tmp_path: Path) -> None:
+    """No program on PATH and no wheel: a skipped record saying what to install."""
+    import importlib.util
+
     monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setitem(sys.modules, package, None)  # its import fails
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == package else real(name, *a))
     out = run(two(), solver, "milp", time_limit=5)
-    assert out.record["status"] == "skipped" and exe in out.record["message"]
+    assert out.record["status"] == "skipped" and package in out.record["message"]
     assert out.solution is None
+
+
+def test_scip_on_a_32x32_grid_returns_a_verified_point_within_its_limit() -> None:
+    """The .nl route spent its limit in SCIP's dense curvature check at 1024 free pixels and
+    was killed (results/scip_input.md); the default input (arrays) returns a checked point,
+    its objective that point's energy, within the limit plus the default grace."""
+    if RUNNERS["scip"].available():
+        pytest.skip(RUNNERS["scip"].available())
+    from bendbench.ground.instance import read_instance
+    from bendbench.runners.run import GRACE_FRACTION, GRACE_S
+
+    inst = read_instance(TESTS.parent / "instances" / "library" / "mixed-32-s1.json")
+    t = time.perf_counter()
+    out = run(inst, "scip", "miqp_exact", {"jump_bounds": "tight"}, time_limit=10)
+    wall = time.perf_counter() - t
+    rec = out.record
+    assert rec["status"] in ("feasible", "optimal"), rec["message"]
+    assert out.solution is not None and rec["raw"]["E_angle"] >= 0
+    assert rec["wall_s"] <= 10 + GRACE_S + GRACE_FRACTION * 10
+    assert wall <= 10 + GRACE_S + GRACE_FRACTION * 10 + 5  # plus verification and polish
 
 
 EDITIONS = sorted(n for n in REAL if RUNNERS[n].edition is not None)

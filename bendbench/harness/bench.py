@@ -100,7 +100,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
             summary.done += 1
         else:
             summary.failed += 1
-        update_best(out / "best.json", [rec])
+        update_best(out / "best.json", [rec], os.path.relpath(path, out))
         bar("done", rec)
 
     with open_scheduler(scheduler, jobs=jobs, threads=threads) as sched:

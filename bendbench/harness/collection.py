@@ -11,6 +11,7 @@ Layout of DIR::
 
     manifest.csv                      one row per (instance, formulation, options, format)
     README.md                         the layout, the columns, how to import a solution
+    models.solu                       the best known value of each model's objective
     instances/NAME.json               bendbench.instance/1
     models/NAME/FORM+OPT=VAL+....EXT[.gz]   the model (Pyomo's writers)
     models/NAME/FORM+OPT=VAL+....EXT.map.json   its column map (instance_file, jumps_file)
@@ -33,8 +34,9 @@ from typing import Any
 
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, load_json, write_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
 from bendbench.ground.solution import Solution
+from bendbench.harness.best import load_best, model_reference
 from bendbench.harness.external import sha256_of
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
@@ -53,7 +55,7 @@ MANIFEST_COLUMNS = (
     "instance", "free_pixels", "formulation", "model_class", "objective_energy",
     "exact_for_e_angle", "options", "format", "written", "reason", "file", "map_file",
     "sha256", "bytes", "continuous", "binary", "integer", "constraints", "nonzeros",
-    "best_E_angle", "best_bound", "best_gap")
+    "best_E_angle", "best_bound", "best_gap", "status", "model_objective", "model_status")
 VARIANTS = ("all", "default")
 #: The model files written by default, in this order.
 DEFAULT_FORMATS = ("mps", "lp", "nl")
@@ -92,13 +94,20 @@ class CollectionSummary:
     seconds: float
 
 
-def _best(path: str | os.PathLike[str] | None) -> dict[str, Any]:
-    if path is None or not Path(path).exists():
-        return {}
-    obj = load_json(path)
-    if not isinstance(obj, dict) or obj.get("format") != "bendbench.best/1":
-        raise FormatError("not a bendbench.best/1 file", "format", str(path))
-    return dict(obj.get("instances", {}))
+#: The reference values file beside the manifest, one line per written model file, as
+#: MIPLIB's ``.solu``: ``=opt= FILE VALUE``, ``=best= FILE VALUE`` or ``=unkn= FILE``.
+SOLU_FILE = "models.solu"
+_SOLU_TAG = {"opt": "=opt=", "best": "=best=", "unknown": "=unkn="}
+
+
+def _write_solu(path: Path, rows: list[dict[str, Any]]) -> None:
+    lines = []
+    for r in rows:
+        if r["written"]:
+            tag = _SOLU_TAG[r["model_status"]]
+            value = "" if r["model_objective"] is None else f"  {r['model_objective']!r}"
+            lines.append(f"{tag:<7} {r['file']}{value}")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def _gzip_in_place(path: Path) -> Path:
@@ -141,7 +150,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     forms = [get_formulation(n) for n in names]
     plan = {f.name: variants(f.name, which) for f in forms}
     s = load_suite(suite)
-    known = _best(best)
+    known = load_best(best)
     root = Path(out_dir)
     rows: list[dict[str, Any]] = []
     for spec in s.instances:
@@ -153,7 +162,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         inst.write(root / inst_rel)
         mdir = root / "models" / inst.name
         mdir.mkdir(parents=True, exist_ok=True)
-        b = known.get(inst.name, {})
+        b = known["instances"].get(inst.name, {})
         jumps = None
         for f in forms:
             for opts in plan[f.name]:
@@ -164,7 +173,9 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         "exact_for_e_angle": f.exact_for_e_angle,
                         "options": json.dumps(opts, sort_keys=True),
                         "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
-                        "best_gap": b.get("gap")}
+                        "best_gap": b.get("gap"), "status": b.get("status", "open")}
+                ref_value, ref_status = model_reference(known, inst.name, f.name, opts)
+                base.update(model_objective=ref_value, model_status=ref_status)
                 meta = dump_meta(inst, f, opts)
                 meta["instance_file"] = os.path.relpath(root / inst_rel, mdir)
                 if f.fixed_jumps:
@@ -202,6 +213,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                                                               "nonzeros")}))
                     if progress:
                         progress(f"{rows[-1]['file']}")
+    _write_solu(root / SOLU_FILE, rows)
     _write_manifest(root / "manifest.csv", rows)
     write_text(root / "README.md", _readme(s.name, formats, gzip_files, which))
     written = sum(1 for r in rows if r["written"])
@@ -247,8 +259,13 @@ one model per instance, formulation and option set ({which} variants), as
   as stored), `bytes`; `continuous`, `binary`, `integer` variables, `constraints`, `nonzeros`
   (distinct variables per constraint, summed); `objective_energy` (the energy the objective
   equals at a point with tight auxiliaries) and `exact_for_e_angle`; `best_E_angle`,
-  `best_bound` (on min E_angle, by a global solver on an exact formulation) and `best_gap` from
-  bendbench's results at export time.
+  `best_bound` (on min E_angle, by a global solver on an exact formulation), `best_gap` and the
+  instance's `status` (`certified`: a bound within 1e-4 of the best E_angle; `open`) from
+  bendbench's results at export time; `model_objective` and `model_status`: the best known
+  value of *this model's* objective (E_L1 for `milp`, the relaxed objective for the paper's
+  McCormick) with `opt` (proven), `best` (found) or `unknown` (nothing ran).
+- `models.solu`: the same reference values, MIPLIB's way: `=opt= FILE VALUE`, `=best= FILE
+  VALUE`, `=unkn= FILE`, one line per model file.
 - `instances/NAME.json`: the instances (`bendbench.instance/1`).
 - `models/NAME/FORM+OPT=VAL+...`: the models; `.map.json` beside each maps its columns to
   pixels and edges (`bendbench.colmap/1`); `qp_polish` is written at greedy rounding's jumps

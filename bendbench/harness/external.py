@@ -605,7 +605,7 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     if record:
         root = Path(results)
         RecordFile(root / EXTERNAL_RECORDS).append(rec)
-        update_best(root / "best.json", [rec])
+        update_best(root / "best.json", [rec], EXTERNAL_RECORDS)
     return Imported(rec, check, sol_written)
 
 

@@ -30,17 +30,16 @@ from typing import Any
 
 import numpy as np
 
-from bendbench.ground.jsonio import atomic_write_with, load_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
 from bendbench.ground.solution import read_solution
-from bendbench.harness.best import update_best
-from bendbench.harness.records import POINTS, VERIFIED, all_records, record_files
+from bendbench.harness.best import GAP_FLOOR, load_best, merge
+from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot
 from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
 from bendbench.runners.base import RUNNERS, Kind
 
 SHIFT_S = 10.0
 SOLVED_GAP = 1e-4
-GAP_FLOOR = 1e-6
 ENERGY_EPS = 1e-6
 #: Kinds of runner whose time is what they took: they stop when their job is done.
 DONE_WHEN_STOPPED = (Kind.BASELINE.value, Kind.HEURISTIC.value, "external")
@@ -106,41 +105,49 @@ def cell_time(r: dict[str, Any]) -> float:
     return max(limit, total) if st != "skipped" else math.nan
 
 
-def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
+#: Relative tolerance (to max(|best|, 1e-6)) of "the best on an instance" among the cells.
+BEST_ON_RTOL = 1e-9
+
+
+def bound_column(r: dict[str, Any]) -> str | None:
+    """Where a cell's bound goes in the tables, by what it bounds: ``bound_E_angle`` (a bound
+    on min E_angle), ``bound_E_L1`` (on min E_L1, the MILP's), ``bound_other`` (anything else
+    a solver proved: E_mixed, E_angle with fixed jumps), None without one."""
+    of = r.get("bound_of")
+    if r.get("bound") is None or not of:
+        return None
+    return {"min E_angle": "bound_E_angle", "min E_L1": "bound_E_L1"}.get(str(of),
+                                                                        "bound_other")
+
+
+def tables(records: list[dict[str, Any]], best: dict[str, Any]
            ) -> tuple[Any, Any, dict[str, dict[str, Any]]]:
-    """(per cell DataFrame, per method DataFrame, best-known per instance)."""
+    """(per cell DataFrame, per method DataFrame, best-known per instance): ``best`` is the
+    best-known store with every record merged (:func:`bendbench.harness.best.merge`)."""
     import pandas as pd  # the tables only (it takes most of a second to import)
 
-    best_map: dict[str, dict[str, Any]] = {}
-    for name, b in ((best or {}).get("instances") or {}).items():
-        best_map[name] = {"E_angle": b.get("E_angle"), "bound": b.get("bound")}
-    for r in records:
-        if r.get("status") in POINTS and r.get("E_angle") is not None:
-            b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
-            if b["E_angle"] is None or r["E_angle"] < b["E_angle"]:
-                b["E_angle"] = r["E_angle"]
-        if r.get("bound_of") == "min E_angle" and r.get("bound") is not None \
-                and r.get("status") in VERIFIED:
-            b = best_map.setdefault(r["instance"], {"E_angle": None, "bound": None})
-            if b["bound"] is None or r["bound"] > b["bound"]:
-                b["bound"] = r["bound"]
+    best_map: dict[str, dict[str, Any]] = dict(best.get("instances") or {})
     rows = []
     for r in latest_cells(records):
         b = best_map.get(r["instance"], {})
         ok = r.get("status") in POINTS
         e = r.get("E_angle") if ok else None
         g = gap(e, b.get("E_angle"))
+        col = bound_column(r) if r.get("status") in VERIFIED else None
         rows.append({
             "instance": r["instance"], "free_pixels": r.get("free_pixels"),
             "w_beta": r.get("w_beta"), "source": r.get("source"), "method": r["method"],
-            "solver": r.get("solver"), "formulation": r.get("formulation"),
+            "solver": r.get("solver"), "solver_kind": solver_kind(r),
+            "formulation": r.get("formulation"),
             "status": r.get("status"), "E_angle": e, "E_angle_raw": r.get("E_angle_raw")
             if ok else None, "E_L1": r.get("E_L1") if ok else None,
             "shear": r.get("shear") if ok else None,
             "best_known": b.get("E_angle"), "gap_to_best": g,
-            "best_bound": b.get("bound"),
+            "instance_status": b.get("status", "open"), "best_bound": b.get("bound"),
             "bound_gap": bound_gap(b.get("E_angle"), b.get("bound")),
-            "objective": r.get("objective"), "bound": r.get("bound"),
+            "objective": r.get("objective"),
+            **{c: (r.get("bound") if c == col else None)
+               for c in ("bound_E_angle", "bound_E_L1", "bound_other")},
             "bound_of": r.get("bound_of"), "nodes": r.get("nodes"),
             "build_s": r.get("build_s"), "solve_s": r.get("solve_s"),
             "polish_s": r.get("polish_s"), "total_s": r.get("total_s"),
@@ -153,24 +160,31 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any] | None = None
     if cells_df.empty:
         return cells_df, pd.DataFrame(), best_map
     cells_df = cells_df.sort_values(["free_pixels", "instance", "method"], kind="stable")
+    least = cells_df.groupby("instance")["E_angle"].min()
+    cells_df["best_on"] = [
+        e is not None and not (isinstance(e, float) and math.isnan(e))
+        and e <= least[i] + BEST_ON_RTOL * max(abs(least[i]), GAP_FLOOR)
+        for i, e in zip(cells_df["instance"], cells_df["E_angle"], strict=True)]
     per = []
     for method, g in cells_df.groupby("method", sort=True):
         ran = g[g["status"] != "skipped"]
         per.append({
-            "method": method, "cells": len(g), "ran": len(ran),
-            "skipped": int((g["status"] == "skipped").sum()),
+            "method": method, "kind": g["solver_kind"].iloc[0], "cells": len(g),
+            "ran": len(ran), "skipped": int((g["status"] == "skipped").sum()),
             "verified": int(ran["status"].isin(POINTS).sum()),
             "optimal": int((ran["status"] == "optimal").sum()),
             "mismatch": int((ran["status"] == "objective_mismatch").sum()),
+            "killed": int((ran["status"] == "time_limit_killed").sum()),
             "failed": int((~ran["status"].isin(POINTS)).sum()),
+            "best_on": int(ran["best_on"].sum()),
             "solved": int(ran["solved"].sum()),
             "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
                                            if not math.isnan(t)]),
             "median_gap_to_best": float(ran["gap_to_best"].dropna().median())
             if ran["gap_to_best"].notna().any() else None,
         })
-    methods_df = pd.DataFrame(per).sort_values(["solved", "sgm_time_s"],
-                                               ascending=[False, True], kind="stable")
+    methods_df = pd.DataFrame(per).sort_values(["solved", "best_on", "sgm_time_s"],
+                                               ascending=[False, False, True], kind="stable")
     return cells_df, methods_df, best_map
 
 
@@ -336,8 +350,10 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     files = records_from if records_from is not None else record_files(out)
     records = all_records(files)
     best_path = out / "best.json"
-    best = update_best(best_path, records) if records else (
-        load_json(best_path) if best_path.exists() else None)
+    best = load_best(best_path)
+    for p in files:  # each file's records, with the file they came from
+        merge(best, read_records(p)[0], os.path.relpath(p, out))
+    write_json(best_path, best)
     cells_df, methods_df, best_map = tables(records, best)
     written: dict[str, Path] = {}
     if not cells_df.empty:
@@ -361,18 +377,23 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               f"{mach.get('memory_gib', '?')} GiB, {mach.get('system', '?')}, "
               f"Python {mach.get('python', '?')}.", "",
               "E_angle is the polished energy of the verified point; gap = (E - best known) / "
-              "max(|best|, 1e-6); solved = gap <= 1e-4; time = build + solve + polish, "
-              "counted at the limit unless the method finished its job (optimality proven, "
-              "or a baseline done); SGM = shifted geometric mean, shift 10 s. Definitions: "
-              "`bendbench/harness/report.py`.", ""]
+              "max(|best|, 1e-6); solved = gap <= 1e-4; best on = the least E_angle among "
+              "the methods here; time = build + solve + polish, counted at the limit unless "
+              "the method finished its job (optimality proven, or a baseline or heuristic "
+              "stopped: the runner's declared kind); SGM = shifted geometric mean, shift 10 s. "
+              "An instance is certified when a proven bound on min E_angle is within 1e-4 of "
+              "its best verified E_angle (best.json). Bounds appear by what they bound: on "
+              "E_angle, on E_L1 (the MILP's), or other. Definitions: "
+              "`bendbench/harness/report.py`, `bendbench/harness/best.py`.", ""]
     if cells_df.empty:
         lines.append("No records.")
     else:
         lines += ["## Methods", ""]
         lines += _md_table(methods_df, [
-            ("method", "method"), ("cells", "cells"), ("ran", "ran"), ("skipped", "skipped"),
-            ("with a point", "verified"), ("optimal (proven)", "optimal"),
-            ("objective mismatch", "mismatch"), ("failed", "failed"),
+            ("method", "method"), ("kind", "kind"), ("cells", "cells"), ("ran", "ran"),
+            ("skipped", "skipped"), ("with a point", "verified"),
+            ("optimal (proven)", "optimal"), ("objective mismatch", "mismatch"),
+            ("killed", "killed"), ("failed", "failed"), ("best on", "best_on"),
             ("solved (gap <= 1e-4)", "solved"), ("SGM time (s)", "sgm_time_s"),
             ("median gap", "median_gap_to_best")])
         skipped = cells_df[cells_df["status"] == "skipped"]
@@ -383,16 +404,27 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         lines += ["", "## Instances", ""]
         for inst, g in cells_df.groupby("instance", sort=False):
             b = best_map.get(inst, {})
+            found = (b.get("found_by") or {}).get("method")
+            proved = (b.get("bound_by") or {}).get("method")
             lines.append(f"### {inst} ({_fmt(g['free_pixels'].iloc[0])} free pixels, w_beta "
-                         f"{_fmt(g['w_beta'].iloc[0])}): best known {_fmt(b.get('E_angle'), 8)}"
-                         f", best bound {_fmt(b.get('bound'), 8)}"
-                         + (f", bound gap {_fmt(bound_gap(b.get('E_angle'), b.get('bound')))}"
-                            if b.get("bound") is not None else ""))
+                         f"{_fmt(g['w_beta'].iloc[0])}): {b.get('status', 'open')}")
+            lines.append("")
+            lines.append(f"Best known E_angle {_fmt(b.get('E_angle'), 8)}"
+                         + (f" ({found})" if found else "")
+                         + f"; best bound on min E_angle {_fmt(b.get('bound'), 8)}"
+                         + (f" ({proved})" if proved else "")
+                         + (f"; bound gap {_fmt(b.get('gap'))}" if b.get("gap") is not None
+                            else "")
+                         + "".join(f"; flagged: {fl['by'].get('method')}'s bound "
+                                   f"{_fmt(fl['bound'], 8)} lies above a verified point"
+                                   for fl in b.get("flags", [])) + ".")
             lines.append("")
             lines += _md_table(g, [("method", "method"), ("status", "status"),
                                    ("E_angle", "E_angle"), ("gap to best", "gap_to_best"),
                                    ("raw E_angle", "E_angle_raw"), ("shear", "shear"),
-                                   ("bound", "bound"), ("time (s)", "total_s"),
+                                   ("bound on E_angle", "bound_E_angle"),
+                                   ("bound on E_L1", "bound_E_L1"),
+                                   ("other bound", "bound_other"), ("time (s)", "total_s"),
                                    ("solve (s)", "solve_s"), ("nodes", "nodes")])
             lines.append("")
     if plots and not cells_df.empty:

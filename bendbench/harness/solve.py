@@ -170,14 +170,24 @@ def solve_and_record(inst: Instance, method: ResolvedMethod, given: Mapping[str,
     if out.solution is not None:
         out.solution.write(output, inst)
     if record:
-        rec = make_record(out.record, cell=cell_key(inst.name, method.solver,
-                                                    method.formulation, given, time_limit),
-                          run_id=new_run_id("solve-"), suite="solve",
-                          method=method_label(method.solver, method.formulation, given),
-                          instance=inst.name, source=source, time_limit=time_limit, inst=inst,
-                          **({"command": command} if command else {}))
-        RecordFile(record).append(rec)
+        record_run(record, out, inst, method, given, time_limit, "solve", source, command)
     return out
+
+
+def record_run(path: str | Path, out: RunOutcome, inst: Instance, method: ResolvedMethod,
+               given: Mapping[str, Any], time_limit: float, suite: str, source: str = "",
+               command: str | None = None) -> dict[str, Any]:
+    """Append the record of a run made outside a bench (``solve --record``, the benchmarks'
+    scripts) to the record file ``path``: suite ``suite``, a run id of its own, the cell key a
+    bench cell of that method and limit would have. Returns the record."""
+    rec = make_record(out.record, cell=cell_key(inst.name, method.solver, method.formulation,
+                                                given, time_limit),
+                      run_id=new_run_id(f"{suite}-"), suite=suite,
+                      method=method_label(method.solver, method.formulation, given),
+                      instance=inst.name, source=source, time_limit=time_limit, inst=inst,
+                      **({"command": command} if command else {}))
+    RecordFile(path).append(rec)
+    return rec
 
 
 def start_point(inst: Instance, spec: str, time_limit: float) -> Point:

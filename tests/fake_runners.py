@@ -53,6 +53,22 @@ def liar(req: SolveRequest) -> RawResult:
     return RawResult(Status.OPTIMAL, objective=e - 1.0, alpha=a, beta=b, p_right=pr, p_up=pu)
 
 
+def slack(req: SolveRequest) -> RawResult:
+    """Stops (feasible) with an objective 1.0 above its point's energy: slack auxiliaries."""
+    a, b, pr, pu = _point(req)
+    e = energy(req.instance, a, b, pr, pu).E_angle
+    return RawResult(Status.FEASIBLE, objective=e + 1.0, bound=0.0, alpha=a, beta=b,
+                     p_right=pr, p_up=pu)
+
+
+def slack_optimal(req: SolveRequest) -> RawResult:
+    """Claims optimality with an objective 1.0 above its point's energy: its bound lies."""
+    a, b, pr, pu = _point(req)
+    e = energy(req.instance, a, b, pr, pu).E_angle
+    return RawResult(Status.OPTIMAL, objective=e + 1.0, bound=e + 1.0, alpha=a, beta=b,
+                     p_right=pr, p_up=pu)
+
+
 def honest(req: SolveRequest) -> RawResult:
     """Returns the same point with its true energy as objective."""
     a, b, pr, pu = _point(req)
@@ -93,7 +109,8 @@ def kill_worker(req: SolveRequest) -> RawResult:
 
 EXACT = frozenset({ModelClass.MINLP, ModelClass.CONVEX_MIQP})
 for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_raise", raises),
-                   ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box)):
+                   ("fake_liar", liar), ("fake_honest", honest), ("fake_out_of_box", out_of_box),
+                   ("fake_slack", slack), ("fake_slack_optimal", slack_optimal)):
     if _name not in RUNNERS:
         register(Runner(_name, "test double", Kind.HEURISTIC, EXACT, ("nl",), False,
                         lambda: None, _fn))

@@ -87,6 +87,14 @@ def test_raising_solver_becomes_an_error_record() -> None:
 def test_lying_solver_is_flagged() -> None:
     out = run(two(), "fake_liar", "miqp_exact", time_limit=10)
     assert out.record["status"] == "objective_mismatch"
+    # an objective above the point's energy is slack auxiliaries: a valid, suboptimal solution
+    out = run(two(), "fake_slack", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "feasible"
+    assert out.record["objective_slack"] == pytest.approx(1.0)
+    assert "slack auxiliaries" in out.record["message"]
+    # ... unless the solver calls it optimal: its bound then cannot be one
+    out = run(two(), "fake_slack_optimal", "miqp_exact", time_limit=10)
+    assert out.record["status"] == "objective_mismatch"
     assert "E_angle" in out.record["message"]
     honest = run(two(), "fake_honest", "miqp_exact", time_limit=10)
     assert honest.record["status"] == "feasible"

@@ -36,7 +36,16 @@ import numpy as np
 import scipy.sparse as sp
 from scipy import ndimage
 
-from bendbench.algorithms.polish import Quadratic, edge_lists, gpcg, polish_system, unpack
+from bendbench.algorithms.polish import (
+    COARSE_MIN_PIXELS,
+    Quadratic,
+    box_bounds,
+    coarse_space,
+    edge_lists,
+    gpcg,
+    polish_system,
+    unpack,
+)
 from bendbench.ground.energy import sign_of_parity
 from bendbench.ground.instance import Instance
 
@@ -230,4 +239,219 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
              "rushed": rushed, "update": update, "radius": radius if update == "local" else None,
              "mean_local_variables": local_vars / max(rounds, 1) if update == "local" else None}
+    return alpha, beta, pr, pu, stats
+
+
+# ---- the faithful mode: BendFields' HarmonicCrossField::smoothWithIterativeGreedy -------------
+#: BendFields' stitching budget per round (MAXACCUMSTITCH).
+STITCH_BUDGET = 1.0
+#: BendFields' residual threshold of its local Gauss-Seidel (in units of the system A x = b,
+#: A the Hessian of E_angle) and its cap on Gauss-Seidel updates per round.
+GS_THRESHOLD, GS_MAX_UPDATES = 0.1, 25
+#: BendFields' conjugate gradients: relative residual 1e-3 within 1000 iterations (here the
+#: box-constrained GPCG with that tolerance and as many CG iterations at most).
+CG_RTOL, CG_ITER = 1e-3, 1000
+#: The exact solves (the first, the last, and the cascade's last resort): GPCG to a projected
+#: gradient of 1e-8, as the polish.
+EXACT_TOL, EXACT_MAX_ITER = 1e-8, 10000
+
+
+class StitchSystem:
+    """E_angle's quadratic over x = (alpha, beta) with only the decided edges' terms (BendFields'
+    system: an undecided edge is out of it until it is stitched), kept as
+    f(x) = x'Qx - 2c'x + d on the box; BendFields' A x = b is 2Q x = 2c.
+
+    Q holds every edge's alpha and beta entries in its sparsity pattern (zero until the edge is
+    decided), so deciding edges is a vectorised write into ``Q.data``.
+    """
+
+    def __init__(self, inst: Instance, i: np.ndarray, j: np.ndarray) -> None:
+        n = inst.n_free
+        self.n, self.i, self.j = n, i, j
+        A_rest, b_rest = stroke_and_beta_rows(inst)
+        q_rest = (A_rest.T @ A_rest).tocoo()
+        ai, aj, bi, bj = i, j, n + i, n + j
+        rows = np.concatenate([ai, aj, ai, aj, bi, bj, bi, bj])
+        cols = np.concatenate([ai, aj, aj, ai, bi, bj, bj, bi])
+        N = 2 * n
+        Q = sp.coo_matrix((np.concatenate([np.zeros(rows.size), q_rest.data]),
+                           (np.concatenate([rows, q_rest.row]),
+                            np.concatenate([cols, q_rest.col]))), shape=(N, N)).tocsr()
+        Q.sum_duplicates()
+        Q.sort_indices()
+        self.Q = Q
+        keys = np.repeat(np.arange(N, dtype=np.int64), np.diff(Q.indptr)) * N + Q.indices
+        self._pos = {name: np.searchsorted(keys, r.astype(np.int64) * N + c) for name, r, c in (
+            ("aii", ai, ai), ("ajj", aj, aj), ("aij", ai, aj), ("aji", aj, ai),
+            ("bii", bi, bi), ("bjj", bj, bj), ("bij", bi, bj), ("bji", bj, bi))}
+        self.c = np.asarray(A_rest.T @ b_rest, dtype=float)
+        self.d = float(b_rest @ b_rest)
+        self.lo, self.hi = box_bounds(inst)
+
+    def decide(self, edges: np.ndarray, p: np.ndarray) -> None:
+        """Add the terms 2[(alpha_i - alpha_j + pi/2 p)^2 + ((-1)^p beta_i - beta_j)^2] of
+        ``edges`` (indices) with integer jumps ``p`` (same length)."""
+        s = sign_of_parity(p).astype(float)
+        data = self.Q.data
+        for name, v in (("aii", 2.0), ("ajj", 2.0), ("aij", -2.0), ("aji", -2.0),
+                        ("bii", 2.0), ("bjj", 2.0)):
+            np.add.at(data, self._pos[name][edges], v)
+        np.add.at(data, self._pos["bij"][edges], -2.0 * s)
+        np.add.at(data, self._pos["bji"][edges], -2.0 * s)
+        k = HALF_PI * np.asarray(p, dtype=float)
+        np.add.at(self.c, self.i[edges], -2.0 * k)
+        np.add.at(self.c, self.j[edges], 2.0 * k)
+        self.d += float(2.0 * (k @ k))
+
+    def quadratic(self) -> Quadratic:
+        """The box QP as it stands (shares Q and c)."""
+        return Quadratic(self.Q, self.c, self.d, self.lo, self.hi)
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        """BendFields' A x - b = 2 (Q x - c), shape (2|I|,)."""
+        return 2.0 * (self.Q @ x - self.c)
+
+
+def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray) -> np.ndarray:
+    """The box QP solved to a projected gradient of EXACT_TOL (GPCG, the polish's two-level
+    preconditioner from COARSE_MIN_PIXELS free pixels)."""
+    coarse = None
+    if inst.n_free >= COARSE_MIN_PIXELS:
+        H, W = inst.height, inst.width
+        coarse = coarse_space(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
+    out, _, _ = gpcg(system.quadratic(), x, EXACT_TOL, EXACT_MAX_ITER, coarse=coarse)
+    return out
+
+
+def local_gauss_seidel(system: StitchSystem, x: np.ndarray, queue: list[int]
+                       ) -> np.ndarray | None:
+    """BendFields' ``localGaussSeidel``, inside the box: up to GS_MAX_UPDATES variables are
+    taken from the front of ``queue``; one whose residual r_k = b_k - (A x)_k exceeds
+    GS_THRESHOLD moves to clip(x_k + r_k / A_kk) (exact coordinate descent of the box QP) and
+    puts its neighbours in the system at the front of the queue, once each. Returns the
+    updated x if the queue ran empty (converged), None otherwise (x untouched)."""
+    Q, c = system.Q, system.c
+    lo, hi = system.lo, system.hi
+    xa = x.copy()
+    seen = set(queue)
+    queue = list(queue)
+    updates = 0
+    while queue and updates < GS_MAX_UPDATES:
+        updates += 1
+        k = queue.pop(0)
+        a, b = Q.indptr[k], Q.indptr[k + 1]
+        cols, vals = Q.indices[a:b], Q.data[a:b]
+        r = 2.0 * (c[k] - float(vals @ xa[cols]))
+        if abs(r) > GS_THRESHOLD:
+            diag = 2.0 * float(vals[cols == k].sum())
+            if diag > 0:
+                xa[k] = min(max(xa[k] + r / diag, lo[k]), hi[k])
+            for nb in cols[vals != 0]:
+                nb = int(nb)
+                if nb not in seen:
+                    queue.insert(0, nb)
+                    seen.add(nb)
+    return xa if not queue else None
+
+
+def conjugate_gradients(system: StitchSystem, x: np.ndarray) -> np.ndarray | None:
+    """BendFields' fallback CG (relative residual CG_RTOL within CG_ITER iterations), inside
+    the box: GPCG with that tolerance on the projected gradient (relative to |b|) and at most
+    CG_ITER conjugate-gradient iterations in all. Returns x if it converged, else None."""
+    f = system.quadratic()
+    tol = CG_RTOL * max(float(np.abs(2.0 * system.c).max(initial=0.0)), 1e-12)
+    outer = max(1, CG_ITER // GREEDY_LOCAL_CG)
+    out, _, ok = gpcg(f, x, tol, outer, GREEDY_LOCAL_CG)
+    return out if ok else None
+
+
+def cascade(inst: Instance, system: StitchSystem, x: np.ndarray, queue: list[int]
+            ) -> tuple[np.ndarray, str]:
+    """BendFields' update after a round: local Gauss-Seidel, then conjugate gradients if it
+    did not converge, then an exact solve if CG did not either. Returns (x, which of
+    ``gauss-seidel``, ``cg``, ``exact`` gave it)."""
+    out = local_gauss_seidel(system, x, queue)
+    if out is not None:
+        return out, "gauss-seidel"
+    out = conjugate_gradients(system, x)
+    if out is not None:
+        return out, "cg"
+    return exact_solve(inst, system, x), "exact"
+
+
+def stitch_count(costs: np.ndarray, budget: float = STITCH_BUDGET) -> int:
+    """How many of the cheapest edges (``costs`` sorted ascending) one round stitches: while
+    the costs stitched so far are below ``budget``, the next one is stitched (so the edge that
+    crosses the budget is stitched too, and at least one per round)."""
+    csum = np.cumsum(costs)
+    return min(int(np.searchsorted(csum, budget, side="left")) + 1, int(costs.size))
+
+
+def greedy_faithful(inst: Instance, regions: bool = True, time_limit: float = math.inf
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
+    """BendFields' greedy rounding step for step (``smoothWithIterativeGreedy``), every solve
+    inside the box (1), (2) as the seed's energy requires (FORMULATIONS.md).
+
+    1. Label map (:func:`region_labels`): edges inside one label get p = 0 and enter the
+       system; the others stay out of it (undecided).
+    2. An exact solve of that system.
+    3. Each round: every undecided edge's best jump and cost (:func:`best_rounding`: floor
+       and ceil of a = (alpha_j - alpha_i) / (pi/2), or a - 1, a, a + 1 when a is integral;
+       the cost is the edge's energy (4), which is BendFields' ``estimateCost``), sorted by
+       cost (stable: ties keep the edges' order); the cheapest are stitched, their terms
+       added, while the costs stitched this round are below 1 (:func:`stitch_count`).
+    4. The update cascade (:func:`cascade`): local Gauss-Seidel on the variables whose
+       residual changed by more than 0.1, then CG, then an exact solve.
+    5. When every edge is stitched, a last exact solve (the harness then polishes).
+
+    When the time limit runs out the remaining edges are rounded at once by their best jump.
+    Returns alpha, beta (H, W), p_right, p_up and statistics.
+    """
+    t0 = time.perf_counter()
+    H, W = inst.height, inst.width
+    i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
+    m, n = i.size, inst.n_free
+    system = StitchSystem(inst, i, j)
+    p = np.zeros(m, dtype=np.int64)
+    decided = np.zeros(m, dtype=bool)
+    if regions:
+        lab = region_labels(inst)[inst.mask]
+        decided = lab[i] == lab[j]
+        system.decide(np.flatnonzero(decided), p[decided])
+    initially_undecided = int((~decided).sum())
+    x = exact_solve(inst, system, np.concatenate([np.full(n, math.pi / 4), np.zeros(n)]))
+    rounds, rushed = 0, False
+    used = {"gauss-seidel": 0, "cg": 0, "exact": 0}
+    while not decided.all():
+        rounds += 1
+        a, b = x[:n], x[n:]
+        und = np.flatnonzero(~decided)
+        best, cost = best_rounding(a[i[und]], a[j[und]], b[i[und]], b[j[und]])
+        order = np.argsort(cost, kind="stable")
+        if time.perf_counter() - t0 > time_limit:
+            take, rushed = order, True
+        else:
+            take = order[:stitch_count(cost[order])]
+        edges = und[take]
+        before = np.abs(system.residual(x))
+        p[edges] = best[take]
+        decided[edges] = True
+        system.decide(edges, p[edges])
+        if decided.all():
+            break
+        changed = before - np.abs(system.residual(x))
+        modified = dict.fromkeys(np.stack([i[edges], n + i[edges], j[edges], n + j[edges]],
+                                          axis=1).ravel().tolist())
+        queue = [k for k in reversed(list(modified)) if abs(changed[k]) > GS_THRESHOLD]
+        x, how = cascade(inst, system, x, queue)
+        used[how] += 1
+    x = exact_solve(inst, system, x)
+    alpha, beta = unpack(inst, x)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
+    pr[ey, ex] = p[:ey.size]
+    pu[fy, fx] = p[ey.size:]
+    stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
+             "rushed": rushed, "update": "faithful", "updates_by": used}
     return alpha, beta, pr, pu, stats

@@ -6,6 +6,11 @@ code, the solver's objective compared with the energy its formulation's objectiv
 (``OBJ_RTOL``, :func:`objective_atol`), and the jumps polished with the polish QP. Every figure in
 the returned record comes from that check. A solver's run (``bendbench.harness.solve``) and an
 imported external solution (``bendbench.harness.external``) go through the same function.
+
+An objective above the energy of the point is a solution whose auxiliaries (epigraph variables
+of the 1-norm or of the squares) are not at their tight values: valid, and recorded as
+``objective_slack``; an objective below it, or an "optimal" claim whose slack exceeds its gap,
+contradicts the point (``objective_mismatch``: the point still counts, the bound does not).
 """
 
 from __future__ import annotations
@@ -122,12 +127,24 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
         target = e_raw.as_dict()[key]
         tol = objective_atol(inst) + OBJ_RTOL * abs(target)
         relaxed = f is not None and f.is_relaxation(options)
-        # A relaxation (paper McCormick) may report less than the energy, never more.
-        bad = raw.objective > target + tol or (not relaxed and raw.objective < target - tol)
-        if bad:
+        # The model's objective at the solver's whole solution is at least the energy of its
+        # point (auxiliaries at their tight values minimise it); more is slack auxiliaries, a
+        # valid solution, but an "optimal" claim beyond its gap says its bound is not one. Less
+        # contradicts the point, except for a relaxation (the paper's McCormick).
+        slack = raw.objective - target
+        gap_room = raw.gap if raw.gap is not None else 0.0
+        if slack > tol:
+            rec["objective_slack"] = slack
+        below = not relaxed and slack < -tol
+        false_optimum = (raw.status == Status.OPTIMAL and not relaxed
+                         and slack > tol + max(gap_room, 1e-4) * abs(raw.objective))
+        if below or false_optimum:
             rec["status"] = Status.OBJECTIVE_MISMATCH.value
             rec["message"] = (f"solver objective {raw.objective!r} but {key} of its point is "
                               f"{target!r} (tolerance {tol:.2e})")
+        elif slack > tol:
+            rec["message"] = (f"{raw.message}; its objective {raw.objective:.6g} has slack "
+                              f"auxiliaries: {key} of its point is {target:.6g}").lstrip("; ")
     q = best_stroke_choice(inst, alpha, beta) if strokes == "either" else None
     pol = polish(inst, pr, pu, q=q, start=(alpha, beta), method=polish_method)
     rec["polish_s"] = pol.seconds

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from bendbench.algorithms.greedy import GREEDY_RADIUS, greedy
+from bendbench.algorithms.greedy import GREEDY_RADIUS, UPDATES, greedy
 from bendbench.ground.options import Number, Option, choice
 
 from .base import Kind, RawResult, Runner, SolveRequest, Status, register
@@ -32,8 +32,9 @@ RUNNER = register(Runner(
     available=lambda: None, solve=solve, reference=True, options={
         "regions": choice("regions", (True, False), True,
                           "region reduction: edges inside one nearest-stroke label get p = 0"),
-        "update": choice("update", ("local", "full"), "local",
-                         "re-solve after a round: near the decided edges, or the whole QP"),
+        "update": choice("update", UPDATES, "local",
+                         "after a round: re-solve near the decided edges (local), the whole "
+                         "relaxed QP (full), or BendFields' own cascade (faithful)"),
         "radius": Option("radius", GREEDY_RADIUS, Number(int, lo=1),
                          "pixels around the decided edges a local update re-solves"),
     },

@@ -53,6 +53,8 @@ HALF_PI = math.pi / 2
 #: Accuracy of the relaxed solves (projected-gradient norm, iteration cap): rounding decisions
 #: need the angles, not the last digits; the final polish QP is solved tightly.
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
+#: The ways greedy updates its relaxed solution after a round.
+UPDATES = ("local", "full", "faithful")
 #: Radius (pixels) of the local re-solve after each round.
 GREEDY_RADIUS = 16
 #: CG iterations per GPCG phase of a local re-solve (smaller caps tried were faster but
@@ -170,16 +172,19 @@ def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
 
 
 def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
-           update: str = "local", radius: int = GREEDY_RADIUS
+           update: str = "local", radius: int = GREEDY_RADIUS, direct_max: int = 0
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
 
     ``update="local"`` re-solves after each round only the pixels within ``radius`` (4-
     neighbour steps inside the mask) of the edges just decided, with the undecided jumps
-    touching them, everything else fixed; ``"full"`` re-solves the whole relaxed QP.
+    touching them, everything else fixed; ``"full"`` re-solves the whole relaxed QP;
+    ``"faithful"`` is BendFields' own algorithm (:func:`greedy_faithful`).
     """
-    if update not in ("local", "full"):
-        raise ValueError(f"greedy update must be 'local' or 'full', got {update!r}")
+    if update == "faithful":
+        return greedy_faithful(inst, regions, time_limit)
+    if update not in UPDATES:
+        raise ValueError(f"greedy update must be one of {UPDATES}, got {update!r}")
     t0 = time.perf_counter()
     H, W = inst.height, inst.width
     i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
@@ -227,7 +232,7 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
         idx = np.concatenate([pix, n + pix, 2 * n + touching])
         local_vars += idx.size
         xs, _, _ = gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER,
-                         GREEDY_LOCAL_CG)
+                        GREEDY_LOCAL_CG, direct_max=direct_max)
         x[idx] = xs
     alpha, beta = unpack(inst, x[:2 * n])
     ey, ex = np.nonzero(inst.right_edges)
@@ -287,6 +292,7 @@ class StitchSystem:
         self.c = np.asarray(A_rest.T @ b_rest, dtype=float)
         self.d = float(b_rest @ b_rest)
         self.lo, self.hi = box_bounds(inst)
+        self.p = np.zeros(i.size, dtype=np.int64)  # the decided jumps (0 while undecided)
 
     def decide(self, edges: np.ndarray, p: np.ndarray) -> None:
         """Add the terms 2[(alpha_i - alpha_j + pi/2 p)^2 + ((-1)^p beta_i - beta_j)^2] of
@@ -302,6 +308,7 @@ class StitchSystem:
         np.add.at(self.c, self.i[edges], -2.0 * k)
         np.add.at(self.c, self.j[edges], 2.0 * k)
         self.d += float(2.0 * (k @ k))
+        self.p[edges] = p
 
     def quadratic(self) -> Quadratic:
         """The box QP as it stands (shares Q and c)."""
@@ -312,14 +319,25 @@ class StitchSystem:
         return 2.0 * (self.Q @ x - self.c)
 
 
+def _coarse(inst: Instance, system: StitchSystem) -> sp.csr_matrix | None:
+    """The polish's two-level coarse space for the system's jumps (undecided ones as 0), from
+    COARSE_MIN_PIXELS free pixels (None below)."""
+    if inst.n_free < COARSE_MIN_PIXELS:
+        return None
+    H, W = inst.height, inst.width
+    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    pr[ey, ex] = system.p[:ey.size]
+    pu[fy, fx] = system.p[ey.size:]
+    return coarse_space(inst, pr, pu)
+
+
 def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray) -> np.ndarray:
     """The box QP solved to a projected gradient of EXACT_TOL (GPCG, the polish's two-level
     preconditioner from COARSE_MIN_PIXELS free pixels)."""
-    coarse = None
-    if inst.n_free >= COARSE_MIN_PIXELS:
-        H, W = inst.height, inst.width
-        coarse = coarse_space(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
-    out, _, _ = gpcg(system.quadratic(), x, EXACT_TOL, EXACT_MAX_ITER, coarse=coarse)
+    out, _, _ = gpcg(system.quadratic(), x, EXACT_TOL, EXACT_MAX_ITER,
+                     coarse=_coarse(inst, system))
     return out
 
 
@@ -354,14 +372,15 @@ def local_gauss_seidel(system: StitchSystem, x: np.ndarray, queue: list[int]
     return xa if not queue else None
 
 
-def conjugate_gradients(system: StitchSystem, x: np.ndarray) -> np.ndarray | None:
+def conjugate_gradients(inst: Instance, system: StitchSystem, x: np.ndarray
+                        ) -> np.ndarray | None:
     """BendFields' fallback CG (relative residual CG_RTOL within CG_ITER iterations), inside
     the box: GPCG with that tolerance on the projected gradient (relative to |b|) and at most
     CG_ITER conjugate-gradient iterations in all. Returns x if it converged, else None."""
     f = system.quadratic()
     tol = CG_RTOL * max(float(np.abs(2.0 * system.c).max(initial=0.0)), 1e-12)
     outer = max(1, CG_ITER // GREEDY_LOCAL_CG)
-    out, _, ok = gpcg(f, x, tol, outer, GREEDY_LOCAL_CG)
+    out, _, ok = gpcg(f, x, tol, outer, GREEDY_LOCAL_CG, coarse=_coarse(inst, system))
     return out if ok else None
 
 
@@ -373,7 +392,7 @@ def cascade(inst: Instance, system: StitchSystem, x: np.ndarray, queue: list[int
     out = local_gauss_seidel(system, x, queue)
     if out is not None:
         return out, "gauss-seidel"
-    out = conjugate_gradients(system, x)
+    out = conjugate_gradients(inst, system, x)
     if out is not None:
         return out, "cg"
     return exact_solve(inst, system, x), "exact"

@@ -236,8 +236,18 @@ def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> An
     return LinearOperator(qff.shape, matvec=lambda v: inv * v + pf @ lu.solve(pt @ v))
 
 
+def _direct(qff: sp.csr_matrix, rhs: np.ndarray) -> np.ndarray:
+    """The face's Newton step Q_FF d = rhs by sparse LU; a singular face (a part without
+    strokes: a free rotation) gets a tiny diagonal shift."""
+    a = qff.tocsc()
+    shift = 1e-12 * max(float(a.diagonal().max(initial=0.0)), 1.0)
+    return splu(a + sp.identity(a.shape[0], format="csc") * shift,
+                permc_spec="MMD_AT_PLUS_A").solve(rhs)
+
+
 def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200,
-         coarse: sp.csr_matrix | None = None) -> tuple[np.ndarray, int, bool]:
+         coarse: sp.csr_matrix | None = None, direct_max: int = 0
+         ) -> tuple[np.ndarray, int, bool]:
     """Gradient projection + conjugate gradients (More and Toraldo 1991) on a convex box QP.
 
     Each outer iteration takes projected-gradient steps (exact step along -g on the free
@@ -249,7 +259,9 @@ def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: in
     projected gradient's infinity norm is <= tol, or when an iteration no longer moves x.
     ``cg_max_iter`` caps each CG phase. With ``coarse`` (a prolongation from
     :func:`coarse_space`) the CG phase is preconditioned by Jacobi plus an additive coarse
-    correction on the face (two-level additive Schwarz).
+    correction on the face (two-level additive Schwarz). A face of at most ``direct_max``
+    variables is solved exactly instead (a sparse LU factorisation, SuperLU): for the small
+    systems of greedy's local updates, where a factorisation costs less than CG's iterations.
     """
     lo, hi = f.lo, f.hi
     x = np.clip(x, lo, hi)
@@ -291,8 +303,11 @@ def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: in
         if free.any():
             idx = np.flatnonzero(free)
             qff = f.Q[idx][:, idx]
-            prec = _face_preconditioner(qff, None if coarse is None else coarse[idx])
-            d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=cg_max_iter, M=prec)
+            if idx.size <= direct_max:
+                d_f = _direct(qff, -0.5 * g[idx])
+            else:
+                prec = _face_preconditioner(qff, None if coarse is None else coarse[idx])
+                d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=cg_max_iter, M=prec)
             d = np.zeros_like(x)
             d[idx] = d_f
             xn = search(x, g, d, 1.0)

@@ -22,9 +22,12 @@ from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
 from bendbench.ground.energy import STROKE_MODES, energy
 from bendbench.ground.errors import FormatError, SchedulerError
 from bendbench.ground.instance import read_instance
+from bendbench.ground.names import guard_outputs
+from bendbench.ground.options import seconds
 from bendbench.ground.solution import read_solution
 from bendbench.harness import catalog, collection, external, render
 from bendbench.harness.bench import run_suite
+from bendbench.harness.records import encode, finite
 from bendbench.harness.report import methods_text, report
 from bendbench.harness.solve import given_options, resolve_method, solve_and_record
 from bendbench.harness.suites import load_suite
@@ -54,6 +57,7 @@ def _formulation_flags(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """Write one synthetic instance."""
+    guard_outputs({"-o": args.output}, {})
     width, height = args.size
     inst = generate(args.family, width, height, seed=args.seed, mask=args.mask,
                     noise=args.noise, gaps=args.gaps, w_beta=args.w_beta, name=args.name)
@@ -70,8 +74,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up, strokes=args.strokes)
     if args.json:
         d = e.as_dict()
-        print(json.dumps({k: d[k] for k in ("E_angle", "E_smooth", "E_strokes", "E_beta",
-                                            "E_L1")}))
+        print(json.dumps(finite({k: d[k] for k in ("E_angle", "E_smooth", "E_strokes",
+                                                   "E_beta", "E_L1")}), allow_nan=False))
     else:
         for k, v in e.as_dict().items():
             print(f"{k:<13} {v:.10g}")
@@ -80,6 +84,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Draw an instance, and a solution over it."""
+    guard_outputs({"-o": args.output}, {"instance": args.instance, "solution": args.solution})
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst) if args.solution else None
     if not args.output.lower().endswith(".png"):
@@ -116,6 +121,8 @@ def _print_stats(st: dict[str, Any]) -> None:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a formulation of an instance to a model file and its column map."""
+    guard_outputs({"-o": args.output, "-o (its map)": f"{args.output}.map.json"},
+                  {"instance": args.instance, "--solution": args.solution})
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst) if args.solution else None
     out = export(inst, args.formulation, args.format, args.output,
@@ -144,6 +151,9 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
 
 def cmd_import_solution(args: argparse.Namespace) -> int:
     """Check, polish and record a solution file written by a solver elsewhere."""
+    guard_outputs({"-o": args.output}, {"model": args.model, "solution file":
+                                        args.solution_file, "--instance": args.instance,
+                                        "model's map": external.map_path(args.model)})
     res = external.import_solution(args.model, args.solution_file, args.output, args.solver,
                                    args.results, args.instance, args.sol_format,
                                    args.solve_time, record=not args.no_record)
@@ -162,19 +172,24 @@ def cmd_import_solution(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """Run one solver (or baseline) under limits, verify, polish, write the solution."""
+    start_file = args.start if args.start and Path(args.start).exists() else None
+    guard_outputs({"-o": args.output, "--record": args.record},
+                  {"instance": args.instance, "--start": start_file})
+    guard_outputs({"-o": args.output}, {"--record": args.record})
+    time_limit = seconds(args.time_limit, "--time-limit")
     inst = read_instance(args.instance)
     words = list(args.option or [])
     words += [f"{k}={getattr(args, k)}" for k in ("sub_solver", "window")
               if getattr(args, k) is not None]
     given = given_options(args.solver, _formulation_flags(args), words)
     method = resolve_method(args.solver, args.formulation, given)
-    out = solve_and_record(inst, method, given, time_limit=args.time_limit, output=args.output,
+    out = solve_and_record(inst, method, given, time_limit=time_limit, output=args.output,
                            threads=args.threads, start=args.start, polish_method=args.polish,
                            record=args.record, source=f"file:{args.instance}",
                            command=_command(args))
     rec = out.record
     if args.json:
-        print(json.dumps(rec, default=str))
+        print(encode(finite(rec)), end="")
     else:
         pol = rec.get("polished") or {}
         raw = rec.get("raw") or {}
@@ -192,6 +207,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_import_sketch(args: argparse.Namespace) -> int:
     """Turn a raster sketch (and its mask) into an instance file."""
+    guard_outputs({"-o": args.output}, {"strokes": args.strokes, "--mask": args.mask})
     inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
                          args.rho)
     inst.write(args.output)
@@ -204,8 +220,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Run a suite's missing cells, then write the report."""
     suite = load_suite(args.suite)
     cmd = _command(args)
+    limit = None if args.time_limit is None else seconds(args.time_limit, "--time-limit")
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
-                  formulations=args.formulations, time_limit=args.time_limit,
+                  formulations=args.formulations, time_limit=limit,
                   resume=args.resume, quiet=args.quiet, command=cmd,
                   scheduler=args.scheduler, threads=args.threads)
     print(f"{suite.name}: {s.to_run} cell(s) run ({s.done} verified, {s.skipped} skipped, "
@@ -415,6 +432,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except FormatError as exc:
         print(f"bendbench: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file that cannot be written: a folder not writable, a full disk
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"bendbench: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except SchedulerError as exc:
         print(f"bendbench: error: {exc}", file=sys.stderr)

@@ -33,7 +33,7 @@ from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with, write_json
+from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json
 from bendbench.ground.options import Options, resolve
 from bendbench.ground.solution import Solution
 from bendbench.ground.stdio import silent_stdout
@@ -490,6 +490,11 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
         R, r = model.residuals
         R = R.tocsr()
         fixed = lb == ub
+        # |R_k x - r_k| <= sum_j |R_kj| max(|lb_j|, |ub_j|) + |r_k| on the box: a valid upper
+        # bound of each epigraph (infinite where a column is unbounded), with which SCIP's
+        # trivial heuristic has a point at once (all columns at a bound)
+        reach = np.maximum(np.abs(lb), np.abs(ub))
+        top = abs(R) @ reach + np.abs(r)
         for row in range(R.shape[0]):
             a, b = R.indptr[row], R.indptr[row + 1]
             idx, val = R.indices[a:b], R.data[a:b]
@@ -497,7 +502,8 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
                 continue
             lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
             lin = lin - float(r[row])
-            e = m.addVar(name=f"e{row}", lb=0.0)
+            e = m.addVar(name=f"e{row}", lb=0.0,
+                         ub=float(top[row] ** 2) if np.isfinite(top[row]) else None)
             m.addCons(lin * lin <= e)
             epigraphs.append((e, row))
         linear = pyscipopt.quicksum(e for e, _ in epigraphs)
@@ -527,5 +533,6 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
 
     atomic_write_with(target, go)
     colmap = model.column_map(inst, target.name, fmt)
+    colmap["sha256"] = sha256_of(target)
     write_json(f"{target}.map.json", colmap)
     return colmap

@@ -25,7 +25,7 @@ from pyomo.core.expr.visitor import identify_variables
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with, write_json
+from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json
 from bendbench.ground.options import ModelClass, Option, Options, choice, resolve
 
 PI = math.pi
@@ -309,7 +309,8 @@ def label(obj: Any) -> str:
     return "_".join([name, *map(str, parts)])
 
 
-def _column_entry(var: Any) -> dict[str, Any]:
+def column_entry(var: Any) -> dict[str, Any]:
+    """A column map's entry for a variable: name, kind and its edge and pixel."""
     kind = var.parent_component().local_name
     if kind == "ONE_VAR_CONSTANT":  # the LP writer's column for an objective constant
         return {"name": kind, "kind": "constant"}
@@ -358,14 +359,14 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
                 for aux in (col, row):
                     if aux.exists():
                         aux.unlink()
-            columns.extend(_column_entry(by_name[n]) for n in names)
+            columns.extend(column_entry(by_name[n]) for n in names)
         else:
             # The format follows from the suffix (Pyomo warns when both are given).
             _, smap_id = m.write(tmp, io_options={"labeler": label})
             smap = m.solutions.symbol_map[smap_id]
             for obj in smap.bySymbol.values():
                 if getattr(obj, "is_variable_type", lambda: False)():
-                    columns.append(_column_entry(obj))
+                    columns.append(column_entry(obj))
             text = Path(tmp).read_text()
             # Pyomo writes an objective constant as a column fixed at 1.
             if "ONE_VAR_CONSTANT" in text and not any(c["name"] == "ONE_VAR_CONSTANT"
@@ -375,7 +376,8 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
                 Path(tmp).write_text(text.replace(" ^ 2", "^2"))
 
     atomic_write_with(target, write)
-    colmap = {"format": COLMAP_FORMAT, "file": target.name, "file_format": fmt, **meta,
+    colmap = {"format": COLMAP_FORMAT, "file": target.name, "file_format": fmt,
+              "sha256": sha256_of(target), **meta,
               "order": "file column order" if fmt == "nl" else "names as in the file",
               "columns": columns}
     write_json(f"{target}.map.json", colmap)

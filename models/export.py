@@ -4,6 +4,7 @@ through Pyomo's writers or the vectorised builder and HiGHS's writer."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
@@ -42,6 +43,10 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
     opts = resolve_options(f, dict(options or {}))
     if builder not in BUILDERS:
         raise FormatError(f"must be one of {', '.join(BUILDERS)}", "--builder")
+    if Path(path).suffix != f".{fmt}":
+        raise FormatError(f"a .{fmt} model's file name ends in .{fmt}, not "
+                          f"{Path(path).suffix or 'nothing'!r} (solvers choose the format by "
+                          "it)", "-o")
     why = refusal(f, fmt)
     if why:
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")

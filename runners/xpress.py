@@ -83,6 +83,7 @@ class XpressAdapter:
     def __init__(self) -> None:
         self.xp = _xpress()
         self.errors = (self.xp.SolverError,)
+        self.names: list[str] = []
 
     def version(self) -> str:
         """Xpress's version string."""
@@ -94,6 +95,8 @@ class XpressAdapter:
         p = self.xp.problem()
         p.setOutputEnabled(False)
         p.readProb(str(inp.path))
+        # the names now: after optimize the attributes describe the presolved problem
+        self.names = p.getNameList(self.xp.Namespaces.COLUMN, 0, p.attributes.cols - 1)
         return p
 
     def size(self, m: Any) -> ModelSize:
@@ -111,13 +114,10 @@ class XpressAdapter:
         """Whether there are MIP entities."""
         return m.attributes.mipents > 0
 
-    def _names(self, m: Any) -> list[str]:
-        return m.getNameList(self.xp.Namespaces.COLUMN, 0, m.attributes.cols - 1)
-
     def set_start(self, m: Any, inp: ModelInput) -> float | None:
         """A MIP solution of the named columns."""
         assert isinstance(inp.start, dict)
-        names = self._names(m)
+        names = self.names
         idx = [j for j, n in enumerate(names) if n in inp.start]
         m.addMipSol([inp.start[names[j]] for j in idx], idx, "start")
         return inp.start_objective
@@ -146,7 +146,7 @@ class XpressAdapter:
 
     def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
         """Column values by name."""
-        return dict(zip(self._names(m), m.getSolution(), strict=True))
+        return dict(zip(self.names, m.getSolution(), strict=True))
 
     def is_size_error(self, exc: BaseException) -> bool:
         """The Community licence's size-limit message."""

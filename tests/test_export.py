@@ -249,10 +249,13 @@ GLOBAL_VARIANTS = [("minlp_cubic", "tight"), ("minlp_cubic", "free"), ("miqp_exa
 
 
 def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
-                         time_limit: float, gap: float = 1e-7) -> None:
+                         time_limit: float, gap: float = 1e-7,
+                         may_fall_short: str | None = None) -> None:
     """SCIP's optimum of ``name`` with jump bounds ``jb`` (from .nl) equals the brute-force
     minimum of E_angle, and so does the energy code at SCIP's point; SCIP proves it to
-    relative ``gap`` and its bound is valid."""
+    relative ``gap`` and its bound is valid. With ``may_fall_short`` (the measured reason), a
+    run that stops short of a proof is an expected failure, but only after its bound and its
+    point were found valid: a bound above the optimum, or a point below it, still fails."""
     from bendbench.ground.energy import energy
 
     best = brute_force(inst)
@@ -261,6 +264,11 @@ def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
     export(inst, name, "nl", path, {"jump_bounds": jb})
     status, obj, bound, values = scip_solve(path, time_limit=time_limit, gap=gap)
     assert bound <= best.energy + FEASTOL
+    if values:
+        e = energy(inst, *point_of(inst, path, values)).E_angle
+        assert e >= best.energy - 1e-9, (name, jb, e, best.energy)
+    if may_fall_short and status != "optimal":
+        pytest.xfail(may_fall_short)
     assert status == "optimal", (name, jb, status, obj, bound, best.energy)
     assert obj == pytest.approx(best.energy, rel=1e-6, abs=FEASTOL), (name, jb)
     e = energy(inst, *point_of(inst, path, values)).E_angle
@@ -296,12 +304,7 @@ def _global_cases() -> list[Any]:
     cases = []
     for idx, inst in enumerate(masked_instances()):
         for name, jb in GLOBAL_VARIANTS:
-            marks = []
-            if (inst.name, name, jb) in CUBIC_OUT_OF_REACH:
-                marks.append(pytest.mark.xfail(reason="SCIP does not solve minlp_cubic here "
-                                               "within 900 s (measured, see comment)",
-                                               strict=False))
-            cases.append(pytest.param(idx, name, jb, marks=marks, id=f"{inst.name}-{name}-{jb}"))
+            cases.append(pytest.param(idx, name, jb, id=f"{inst.name}-{name}-{jb}"))
     return cases
 
 
@@ -312,9 +315,12 @@ def test_global_optima_agree_up_to_8_edges(idx: int, name: str, jb: str,
     inst = masked_instances()[idx]
     assert inst.n_edges <= 8
     out_of_reach = (inst.name, name, jb) in CUBIC_OUT_OF_REACH
-    # Proven to gap 1e-4 (the 2x3 cubic with tight jumps took 540 s); the cases known
-    # to be out of reach still run, for 300 s, so that a better SCIP shows up as XPASS.
-    check_global_optimum(inst, name, jb, tmp_path, 300 if out_of_reach else 900, gap=1e-4)
+    # Proven to gap 1e-4 (the 2x3 cubic with tight jumps took 540 s); the cases known to be
+    # out of reach still run, for 300 s: a valid bound and point, then an expected failure to
+    # prove (a better SCIP passes them outright).
+    check_global_optimum(inst, name, jb, tmp_path, 300 if out_of_reach else 900, gap=1e-4,
+                         may_fall_short="SCIP does not solve minlp_cubic here within 900 s "
+                         "(measured, see CUBIC_OUT_OF_REACH)" if out_of_reach else None)
 
 
 def test_export_map_is_json_with_meta(tmp_path: Path) -> None:

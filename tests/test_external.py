@@ -15,6 +15,7 @@ import pytest
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
+from bendbench.ground.jsonio import sha256_of
 from bendbench.ground.solution import read_solution
 from bendbench.harness.collection import (
     SOLU_FILE,
@@ -29,7 +30,6 @@ from bendbench.harness.external import (
     import_solution,
     load_map,
     read_solution_file,
-    sha256_of,
 )
 from bendbench.harness.records import POINTS, read_records
 from bendbench.models.common import get_formulation, make, model_stats, resolve_options

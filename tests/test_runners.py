@@ -66,12 +66,20 @@ def test_contract_on_a_tiny_instance(solver: str, formulation: str, optimum: obj
     assert rec["build_s"] > 0 and rec["solve_s"] >= 0 and rec["polish_s"] >= 0
 
 
-def test_hanging_solver_is_killed() -> None:
+def test_hanging_solver_is_killed_within_limit_and_default_grace() -> None:
+    """A child still running at its limit plus the default grace (5 s + 10%) is killed: no
+    earlier than the limit, no later than limit + grace + 2 s."""
+    from bendbench.runners.run import GRACE_FRACTION, GRACE_S
+
+    limit = 1.0
     t = time.perf_counter()
-    out = run(two(), "fake_hang", "miqp_exact", time_limit=1.0, grace=1.0)
+    out = run(two(), "fake_hang", "miqp_exact", time_limit=limit)
+    wall = time.perf_counter() - t
     assert out.record["status"] == Status.TIME_LIMIT_KILLED.value
     assert out.solution is None
-    assert time.perf_counter() - t < 15
+    grace = GRACE_S + GRACE_FRACTION * limit
+    assert limit + grace - 0.5 <= out.record["wall_s"] <= limit + grace + 2
+    assert limit <= wall <= limit + grace + 2
 
 
 def test_segfaulting_solver_becomes_an_error_record() -> None:

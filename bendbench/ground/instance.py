@@ -24,6 +24,11 @@ INSTANCE_FORMAT = "bendbench.instance/1"
 THETA_LO = -math.pi / 4
 THETA_HI = 3 * math.pi / 4
 W_BETA_DEFAULT = 1e-6
+#: Size caps of an instance (FORMATS.md): a grid of at most MAX_CELLS cells, MAX_SIDE a side;
+#: stroke weights and w_beta at most MAX_WEIGHT (larger ones overflow the energy's squares).
+MAX_SIDE = 1 << 14
+MAX_CELLS = 1 << 24
+MAX_WEIGHT = 1e6
 
 
 def wrap_theta(theta: np.ndarray | float) -> np.ndarray:
@@ -135,7 +140,11 @@ def _check(inst: Instance) -> None:
             raise FormatError(f"must be an integer, got {type(v).__name__}", key)
         if v < 1:
             raise FormatError(f"must be at least 1, got {v}", key)
+        if v > MAX_SIDE:
+            raise FormatError(f"must be at most {MAX_SIDE}, got {v}", key)
     W, H = int(inst.width), int(inst.height)
+    if W * H > MAX_CELLS:
+        raise FormatError(f"a {W}x{H} grid has more than the {MAX_CELLS} cells read", "width")
     object.__setattr__(inst, "width", W)
     object.__setattr__(inst, "height", H)
     mask = np.asarray(inst.mask)
@@ -183,14 +192,15 @@ def _check(inst: Instance) -> None:
     if not np.isfinite(w).all():
         raise FormatError(f"stroke {int(np.flatnonzero(~np.isfinite(w))[0])} is not finite",
                           "strokes.weight")
-    bad = np.flatnonzero(w <= 0)
+    bad = np.flatnonzero((w <= 0) | (w > MAX_WEIGHT))
     if bad.size:
         k = int(bad[0])
-        raise FormatError(f"stroke {k} has weight {float(w[k])!r}, must be > 0", "strokes.weight")
+        raise FormatError(f"stroke {k} has weight {float(w[k])!r}, must be in (0, "
+                          f"{MAX_WEIGHT:g}]", "strokes.weight")
     if not is_number(inst.w_beta) and not isinstance(inst.w_beta, np.floating):
         raise FormatError("must be a finite number", "w_beta")
-    if not math.isfinite(inst.w_beta) or inst.w_beta < 0:
-        raise FormatError(f"must be finite and >= 0, got {inst.w_beta!r}", "w_beta")
+    if not math.isfinite(inst.w_beta) or not 0 <= inst.w_beta <= MAX_WEIGHT:
+        raise FormatError(f"must be in [0, {MAX_WEIGHT:g}], got {inst.w_beta!r}", "w_beta")
     object.__setattr__(inst, "w_beta", float(inst.w_beta))
     if not isinstance(inst.source, dict):
         raise FormatError("must be an object", "source")
@@ -217,6 +227,10 @@ def instance_from_json(obj: Any) -> Instance:
             raise FormatError(f"must be an integer, got {json_type(v)}", key)
         if v < 1:
             raise FormatError(f"must be at least 1, got {v}", key)
+        if v > MAX_SIDE:
+            raise FormatError(f"must be at most {MAX_SIDE}, got {v}", key)
+    if W * H > MAX_CELLS:
+        raise FormatError(f"a {W}x{H} grid has more than the {MAX_CELLS} cells read", "width")
     if "mask" in obj:
         rows = obj["mask"]
         if not isinstance(rows, list) or not all(isinstance(r, str) for r in rows):

@@ -8,9 +8,11 @@ partial file under the final name.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
+import re
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -33,40 +35,113 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def load_json(path: str | os.PathLike[str]) -> Any:
-    """Read one JSON document strictly; any problem becomes a :class:`FormatError`."""
+#: The largest input file read (bytes); a larger one is refused before it is read.
+MAX_FILE_BYTES = 1 << 30
+#: The hidden temporary files this process writes: ``.NAME.PID.tmpXXXX`` beside their target.
+_TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.tmp[^/]*$")
+
+
+def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
+    """A UTF-8 text file, at most ``limit`` bytes; any problem is a FormatError."""
     p = str(path)
     try:
+        size = os.path.getsize(p)
+        if size > limit:
+            raise FormatError(f"is {size} bytes, more than the {limit} read", path=p)
         with open(p, encoding="utf-8") as fh:
-            text = fh.read()
+            return fh.read()
     except OSError as exc:
         raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
     except UnicodeDecodeError:
         raise FormatError("not UTF-8 text", path=p) from None
+
+
+def loads(text: str, where: str | None = None) -> Any:
+    """One JSON document, strictly (no NaN, Infinity or duplicate keys; nesting within Python's
+    recursion limit); any problem is a FormatError attributed to ``where``."""
     try:
         return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except FormatError as exc:
-        raise exc.at(p) from None
+        raise exc.at(where) if where else exc from None
     except json.JSONDecodeError as exc:
         raise FormatError(f"bad JSON at line {exc.lineno} column {exc.colno}: {exc.msg}",
-                          path=p) from None
+                          path=where) from None
+    except RecursionError:
+        raise FormatError("nested too deeply to read", path=where) from None
+
+
+def load_json(path: str | os.PathLike[str]) -> Any:
+    """Read one JSON document strictly; any problem becomes a :class:`FormatError`."""
+    return loads(read_text(path), str(path))
+
+
+def _tmp_name(target: Path) -> tuple[str, str]:
+    """(prefix, suffix) of a temporary file beside ``target``: hidden, with this process's
+    id, keeping the target's suffix (writers that choose a format by suffix need it)."""
+    return f".{target.name}.{os.getpid()}.tmp", target.suffix
+
+
+def clean_stale(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporary files in ``folder`` left by writers that were killed (their
+    process no longer runs); return what was removed."""
+    out = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return out
+    for name in names:
+        m = _TMP.match(name)
+        if m is None:
+            continue
+        pid = int(m.group("pid"))
+        if pid == os.getpid() or _alive(pid):
+            continue
+        p = Path(folder) / name
+        try:
+            p.unlink()
+            out.append(p)
+        except OSError:
+            pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _publish(tmp: str, target: Path) -> None:
+    """Give the finished temporary file the mode a plain ``open`` would (0666 less the
+    umask; mkstemp makes it 0600) and rename it over ``target``."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)
+    os.replace(tmp, target)
 
 
 @contextmanager
 def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[TextIO]:
     """Open a temporary file next to ``path``; rename it to ``path`` only on success.
 
-    On any exception the temporary file is removed and ``path`` is left as it was.
+    On any exception the temporary file is removed and ``path`` is left as it was; temporary
+    files of killed writers in the folder are removed first.
     """
     target = Path(path).absolute()  # the rename must not depend on the working directory
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    clean_stale(target.parent)
+    prefix, suffix = _tmp_name(target)
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent)
     try:
         with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8") as fh:
             yield fh  # type: ignore[misc]
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, target)
+        _publish(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)
@@ -79,21 +154,34 @@ def atomic_write_with(path: str | os.PathLike[str], write: Callable[[str], None]
     """Call ``write(tmp_path)`` to produce a file, then rename it to ``path``.
 
     For writers that insist on a file name (Pyomo, HiGHS, matplotlib). The temporary name keeps
-    the target's suffix so writers that choose a format by suffix still work.
+    the target's suffix so writers that choose a format by suffix still work; it is removed if
+    ``write`` fails, and temporary files of killed writers in the folder are removed first.
     """
-    target = Path(path)
+    target = Path(path).absolute()
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
+    clean_stale(target.parent)
+    prefix, suffix = _tmp_name(target)
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent)
     os.close(fd)
     try:
         write(tmp)
-        os.replace(tmp, target)
+        _publish(tmp, target)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        for aux in (tmp, *(str(Path(tmp).with_suffix(s)) for s in (".col", ".row"))):
+            try:
+                os.unlink(aux)
+            except FileNotFoundError:
+                pass
         raise
+
+
+def sha256_of(path: str | os.PathLike[str]) -> str:
+    """Hex sha256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def dumps_compact_lines(obj: dict[str, Any]) -> str:

@@ -150,6 +150,20 @@ class Option:
         return self.domain.values if isinstance(self.domain, Choice) else ()
 
 
+#: Seconds a run may be given: finite, positive, at most a week (a limit of 1e308 s would
+#: overflow the deadline arithmetic of the solvers that take it).
+TIME_LIMIT = Number(float, lo=0.0, hi=7 * 24 * 3600.0, lo_open=True)
+
+
+def seconds(value: Any, what: str) -> float:
+    """``value`` as a time limit in seconds (:data:`TIME_LIMIT`), else a FormatError naming
+    ``what``."""
+    try:
+        return float(TIME_LIMIT.check(value))
+    except ValueError as exc:
+        raise FormatError(f"must be {exc}, got {value!r}", what) from None
+
+
 def choice(name: str, values: tuple[Any, ...], default: Any, description: str) -> Option:
     """An option with a finite domain."""
     return Option(name, default, Choice(tuple(values)), description)

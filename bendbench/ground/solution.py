@@ -20,6 +20,9 @@ from bendbench.ground.instance import Instance, json_type
 from bendbench.ground.jsonio import is_int, is_number, load_json, write_json
 
 SOLUTION_FORMAT = "bendbench.solution/1"
+#: The largest jump a solution file may hold (FORMATS.md; the best jump of an edge is -1, 0 or
+#: 1, and the gauge moves of a descent shift jumps by a few).
+MAX_JUMP = 1 << 20
 ALPHA_LO, ALPHA_HI = 0.0, math.pi / 2
 BETA_LO, BETA_HI = -math.pi / 4, math.pi / 4
 #: Absolute tolerance for the box (1), (2) when a solution file is read.
@@ -195,9 +198,9 @@ def _edges(v: Any, name: str, exists: np.ndarray, w: int, h: int) -> np.ndarray:
     out = np.zeros(w * h, dtype=np.int64)
     for k, (e, m) in enumerate(zip(v, exists.ravel(), strict=True)):
         if m:
-            if not is_int(e):
+            if not is_int(e) or abs(e) > MAX_JUMP:
                 raise FormatError(f"edge at ({k % w}, {k // w}) is {json_type(e)}, must be an "
-                                  "integer", name)
+                                  f"integer of at most {MAX_JUMP} in size", name)
             out[k] = e
         elif e is not None:
             raise FormatError(f"edge at ({k % w}, {k // w}) does not exist, must be null", name)

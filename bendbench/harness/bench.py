@@ -10,19 +10,22 @@ After each cell ``OUT/best.json`` is updated (:mod:`bendbench.harness.best`).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
+from bendbench.ground.names import plain_name
 from bendbench.harness.best import update_best
 from bendbench.harness.cells import CellResult, CellTask
 from bendbench.harness.provenance import new_run_id
-from bendbench.harness.records import POINTS, RecordFile, repair
+from bendbench.harness.records import POINTS, RecordFile, read_records, record_files, repair
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.suites import Suite, cells
 
@@ -41,10 +44,23 @@ class RunSummary:
     scheduler: str = "local"
 
 
-def latest_run(out_dir: Path, suite: str) -> Path | None:
-    """The newest record file of ``suite`` in ``out_dir`` (None if there is none)."""
-    files = sorted((out_dir / "records").glob(f"{suite}-*.jsonl"))
-    return files[-1] if files else None
+#: The lock file a bench run holds in its output folder.
+LOCK_FILE = ".bench.lock"
+
+
+def latest_run(out_dir: Path, suite: str) -> tuple[Path, str] | None:
+    """The newest run of ``suite`` in ``out_dir`` (its record file and run id), found by the
+    suite name and run id its records state, never by a file name's prefix (suite ``certify``
+    and suite ``certify-small`` share one); None if there is none."""
+    runs = []
+    for p in record_files(out_dir):
+        recs, _ = read_records(p)
+        if recs and recs[0].get("suite") == suite and recs[0].get("run_id"):
+            runs.append((str(recs[0]["run_id"]), p))
+    if not runs:
+        return None
+    run_id, path = max(runs)
+    return path, run_id
 
 
 def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
@@ -67,16 +83,47 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     if threads < 1:
         raise FormatError("must be >= 1", "--threads")
     out = Path(out_dir).absolute()
+    with output_lock(out):
+        return _run_suite(suite, out, jobs, solvers, formulations, time_limit, resume, quiet,
+                          progress, command, scheduler, threads)
+
+
+@contextlib.contextmanager
+def output_lock(out: Path) -> Iterator[None]:
+    """Hold ``OUT/.bench.lock`` (an exclusive ``flock``) for a run: a second bench on the same
+    folder is refused at once (FormatError naming ``--out``) instead of running the same
+    missing cells twice. The lock dies with its process, so a killed run leaves none held."""
+    out.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+            raise FormatError(f"another bendbench bench (pid {holder}) is writing {out}; wait "
+                              "for it or use another folder", "--out") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
+               formulations: list[str] | None, time_limit: float | None, resume: bool,
+               quiet: bool, progress: Callable[..., Any] | None, command: str | None,
+               scheduler: str, threads: int) -> RunSummary:
+    """:func:`run_suite` once its folder is locked."""
     todo = cells(suite, solvers, formulations, time_limit)
-    path = latest_run(out, suite.name) if resume else None
+    found = latest_run(out, suite.name) if resume else None
     finished: set[str] = set()
-    if path is not None:
+    if found is not None:
+        path, run_id = found
         recs = repair(path)  # without a torn last line, before appending to it
-        finished = {r["cell"] for r in recs}
-        run_id = recs[0]["run_id"] if recs else path.stem[len(suite.name) + 1:]
+        finished = {r["cell"] for r in recs if r.get("run_id") == run_id}
     else:
         run_id = new_run_id()
-        path = out / "records" / f"{suite.name}-{run_id}.jsonl"
+        path = out / "records" / f"{plain_name(suite.name, 'name')}-{run_id}.jsonl"
     missing = [c for c in todo if c.key not in finished]
     summary = RunSummary(run_id, path, resumed=len(todo) - len(missing), to_run=len(missing),
                          scheduler=scheduler)

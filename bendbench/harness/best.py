@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import load_json, write_json
+from bendbench.ground.jsonio import is_number, load_json, write_json
 from bendbench.harness.records import POINTS, VERIFIED
 from bendbench.models.common import FORMULATIONS, resolve_options
 
@@ -90,11 +90,50 @@ def load_best(path: str | os.PathLike[str] | None) -> dict[str, Any]:
     obj = load_json(path)
     if not isinstance(obj, dict) or obj.get("format") not in READS:
         raise FormatError(f"not one of {', '.join(READS)}", "format", str(path))
+    _check_store(obj, str(path))
     best = {"format": BEST_FORMAT, "instances": dict(obj.get("instances") or {}),
             "models": dict(obj.get("models") or {})}
     for entry in best["instances"].values():  # statuses as this version decides them
         _settle(entry)
     return best
+
+
+#: Numeric fields of an instance entry (finite or null) and of a model entry.
+_ENTRY_NUMBERS = ("free_pixels", "E_angle", "bound", "bound_tolerance", "gap")
+
+
+def _check_store(obj: Mapping[str, Any], path: str) -> None:
+    """The shape :func:`merge` relies on: objects of objects, finite numbers, flags with a
+    bound, model statuses ``opt`` or ``best``; anything else is a FormatError."""
+    def number(v: object, where: str, null: bool = True) -> None:
+        if (v is None and null) or is_number(v):
+            return
+        raise FormatError("must be a finite number" + (" or null" if null else ""), where, path)
+
+    for part in ("instances", "models"):
+        table = obj.get(part, {})
+        if table is None:
+            continue
+        if not isinstance(table, dict):
+            raise FormatError("must be an object", part, path)
+        for name, entry in table.items():
+            where = f"{part}.{name}"
+            if not isinstance(entry, dict):
+                raise FormatError("must be an object", where, path)
+            if part == "models":
+                number(entry.get("objective"), f"{where}.objective", null=False)
+                if entry.get("status") not in ("opt", "best"):
+                    raise FormatError("must be 'opt' or 'best'", f"{where}.status", path)
+                continue
+            for k in _ENTRY_NUMBERS:
+                number(entry.get(k), f"{where}.{k}")
+            flags = entry.get("flags", [])
+            if not isinstance(flags, list) or not all(
+                    isinstance(f, dict) and is_number(f.get("bound")) for f in flags):
+                raise FormatError("must be a list of objects with a finite bound",
+                                  f"{where}.flags", path)
+            if "candidates" in entry:
+                raise FormatError("is not a stored field", f"{where}.candidates", path)
 
 
 def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None

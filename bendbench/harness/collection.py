@@ -34,10 +34,10 @@ from typing import Any
 
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json, write_text
+from bendbench.ground.names import plain_name
 from bendbench.ground.solution import Solution
 from bendbench.harness.best import load_best, model_reference
-from bendbench.harness.external import sha256_of
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -157,10 +157,11 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         inst = spec.load()
         if max_free_pixels is not None and inst.n_free > max_free_pixels:
             continue
-        inst_rel = Path("instances") / f"{inst.name}.json"
+        name = plain_name(inst.name, f"{spec.source}: name")
+        inst_rel = Path("instances") / f"{name}.json"
         (root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
         inst.write(root / inst_rel)
-        mdir = root / "models" / inst.name
+        mdir = root / "models" / name
         mdir.mkdir(parents=True, exist_ok=True)
         b = known["instances"].get(inst.name, {})
         jumps = None
@@ -202,6 +203,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         final = _gzip_in_place(path)
                         colmap["file"] = final.name
                         colmap["compression"] = "gzip"
+                        colmap["sha256"] = sha256_of(final)
                         write_json(f"{path}.map.json", colmap)
                     rows.append(dict(row, written=True, reason="",
                                      file=final.relative_to(root).as_posix(),

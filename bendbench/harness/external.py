@@ -27,12 +27,13 @@ verification and polish as a solver's (``runners/run.py``).
 from __future__ import annotations
 
 import gzip
-import hashlib
+import io
 import json
 import math
 import os
 import re
 import time
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,20 +42,32 @@ import numpy as np
 import pyomo.environ as pyo
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import Instance, read_instance
-from bendbench.ground.jsonio import load_json
+from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
+from bendbench.ground.jsonio import is_int, load_json, sha256_of
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import update_best
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import RecordFile, make_record
 from bendbench.harness.suites import Method
-from bendbench.harness.verify import verify_and_polish
+from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
 from bendbench.models.arrays import build, point_from_blocks
-from bendbench.models.common import get_formulation, label, make
+from bendbench.models.common import (
+    FILE_FORMATS,
+    column_entry,
+    get_formulation,
+    label,
+    make,
+    resolve_options,
+)
 from bendbench.runners.base import RawResult, Status
 from bendbench.runners.files import point_from_columns
 
 SOLUTION_FORMATS = ("auto", "miplib", "highs", "ampl")
+#: Size caps of a solution file (FORMATS.md): bytes as stored, bytes once gunzipped, and the
+#: length of a name or number in it (longer tokens are refused; messages show 60 characters).
+MAX_FILE_BYTES = 1 << 30
+MAX_TEXT_BYTES = 1 << 30
+MAX_TOKEN = 256
 #: Largest violation of a bound or constraint accepted (absolute; relative past |rhs| = 1).
 FEAS_TOL = 1e-6
 #: Largest distance of an integer variable from an integer.
@@ -92,10 +105,27 @@ class SolutionFile:
 
 
 def _open_text(path: str | os.PathLike[str]) -> str:
+    """A solution file's text: at most MAX_FILE_BYTES as stored and MAX_TEXT_BYTES once
+    gunzipped; a truncated or corrupt gzip file is a FormatError."""
     p = Path(path)
-    data = p.read_bytes()
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise FormatError(f"is {size} bytes, more than the {MAX_FILE_BYTES} read", None,
+                              str(p))
+        data = p.read_bytes()
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", None, str(p)) from None
     if data[:2] == b"\x1f\x8b":
-        data = gzip.decompress(data)
+        try:
+            with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
+                data = gz.read(MAX_TEXT_BYTES + 1)
+        except (OSError, EOFError, zlib.error) as exc:
+            raise FormatError(f"not a readable gzip file ({type(exc).__name__}: "
+                              f"{str(exc)[:80] or 'truncated'})", None, str(p)) from None
+        if len(data) > MAX_TEXT_BYTES:
+            raise FormatError(f"unpacks to more than the {MAX_TEXT_BYTES} bytes read", None,
+                              str(p))
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
@@ -104,12 +134,19 @@ def _open_text(path: str | os.PathLike[str]) -> str:
                           str(p)) from None
 
 
+def _short(text: str, limit: int = 300) -> str:
+    """A solver's words as records keep them: at most ``limit`` characters."""
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
 def _float(tok: str, where: str, path: str) -> float:
-    if not _FLOAT.match(tok):
-        raise FormatError(f"expected a number, got {tok!r}", where, path)
+    if len(tok) > MAX_TOKEN or not _FLOAT.match(tok):
+        raise FormatError(f"expected a number, got {tok[:60]!r}"
+                          + (f"... ({len(tok)} characters)" if len(tok) > 60 else ""),
+                          where, path)
     v = float(tok)
     if not math.isfinite(v):
-        raise FormatError(f"value {tok!r} is not finite", where, path)
+        raise FormatError(f"value {tok[:60]!r} is not finite", where, path)
     return v
 
 
@@ -174,10 +211,13 @@ def _read_miplib(lines: list[str], path: str) -> SolutionFile:
         if len(tok) > 2 and not " ".join(tok[2:]).startswith("(obj:"):
             raise FormatError(f"unexpected text after the value: {' '.join(tok[2:])[:40]!r}",
                               where, path)
+        if len(tok[0]) > MAX_TOKEN:
+            raise FormatError(f"a column name of {len(tok[0])} characters: "
+                              f"{tok[0][:60]!r}...", where, path)
         if tok[0] in out.values:
-            raise FormatError(f"column {tok[0]!r} appears twice", where, path)
+            raise FormatError(f"column {tok[0][:60]!r} appears twice", where, path)
         out.values[tok[0]] = _float(tok[1], where, path)
-    out.message = "; ".join(notes)
+    out.message = _short("; ".join(notes))
     if not out.values and out.claim is None:
         raise FormatError("no 'NAME VALUE' line and no =infeas=: not a solution file", None,
                           path)
@@ -193,7 +233,7 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
                           "0 and 4)", None, path)
     k = stripped.index("# Primal solution values")
     status = stripped[1] if len(stripped) > 1 and stripped[0] == "Model status" else ""
-    out.message = f"model status {status}" if status else ""
+    out.message = _short(f"model status {status}") if status else ""
     feas = stripped[k + 1] if k + 1 < len(stripped) else ""
     if feas == "None":
         out.claim = "no_solution"
@@ -209,7 +249,7 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
         elif line.startswith("# Columns"):
             tok = line.split()
             if len(tok) < 3 or not re.fullmatch(r"-?\d+", tok[2]):
-                raise FormatError(f"expected '# Columns N', got {line!r}", where, path)
+                raise FormatError(f"expected '# Columns N', got {line[:60]!r}", where, path)
             count = abs(int(tok[2]))
             k += 1
             break
@@ -225,7 +265,7 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
         if len(tok) not in (2, 3):
             raise FormatError(f"expected 'NAME VALUE', got {stripped[k][:60]!r}", where, path)
         if tok[0] in out.values:
-            raise FormatError(f"column {tok[0]!r} appears twice", where, path)
+            raise FormatError(f"column {tok[0][:60]!r} appears twice", where, path)
         out.values[tok[0]] = _float(tok[1], where, path)
         k += 1
     return out
@@ -258,6 +298,7 @@ def _read_ampl(lines: list[str], path: str) -> SolutionFile:
                           f"{len(body)} lines", None, path)
     nums = body[n_duals:n_duals + n_vars]
     values = [_float(v, f"line {j + n_duals + i + 1}", path) for i, v in enumerate(nums)]
+    msg = _short(msg)
     out = SolutionFile("ampl", by_order=values, message=msg)
     for ln in body[n_duals + n_vars:]:
         m = re.match(r"^objno\s+(-?\d+)\s+(-?\d+)", ln)
@@ -288,10 +329,68 @@ def load_map(model_file: str | os.PathLike[str]) -> dict[str, Any]:
     colmap = load_json(mp)
     if not isinstance(colmap, dict) or colmap.get("format") != "bendbench.colmap/1":
         raise FormatError("not a bendbench.colmap/1 column map", "format", str(mp))
-    for key in ("instance", "formulation", "options", "file_format", "order"):
-        if key not in colmap:
-            raise FormatError("missing", key, str(mp))
+    try:
+        _check_map(colmap)
+        _check_model_file(colmap, Path(model_file))
+    except FormatError as exc:
+        raise exc.at(str(mp)) from None
     return colmap
+
+
+def _check_map(colmap: dict[str, Any]) -> None:
+    """The map's fields have the types and ranges its readers rely on (a tampered map is a
+    FormatError, never a KeyError or an IndexError later)."""
+    for key, kind in (("instance", str), ("formulation", str), ("options", dict),
+                      ("file_format", str), ("order", str), ("sha256", str)):
+        if not isinstance(colmap.get(key), kind):
+            raise FormatError(f"missing or not a {kind.__name__} (a map written by an older "
+                              "bendbench, or edited: export the model again)", key)
+    if colmap["file_format"] not in FILE_FORMATS:
+        raise FormatError(f"must be one of {', '.join(FILE_FORMATS)}", "file_format")
+    resolve_options(get_formulation(colmap["formulation"]), colmap["options"])
+    W, H = colmap.get("width"), colmap.get("height")
+    if not (is_int(W) and is_int(H) and 0 < W <= MAX_SIDE and 0 < H <= MAX_SIDE):
+        raise FormatError("must be integers of the grid's size", "width")
+    if "columns" in colmap:
+        cols = colmap["columns"]
+        if not isinstance(cols, list):
+            raise FormatError("must be a list", "columns")
+        for k, c in enumerate(cols):
+            if not (isinstance(c, dict) and isinstance(c.get("name"), str)
+                    and len(c["name"]) <= MAX_TOKEN and isinstance(c.get("kind"), str)):
+                raise FormatError(f"entry {k} needs a name and a kind", "columns")
+            if "x" in c or "y" in c:
+                if not (is_int(c.get("x")) and is_int(c.get("y")) and 0 <= c["x"] < W
+                        and 0 <= c["y"] < H):
+                    raise FormatError(f"entry {k} ({c['name'][:40]}) lies outside the grid",
+                                      "columns")
+            if "edge" in c and c["edge"] not in ("right", "up"):
+                raise FormatError(f"entry {k} has edge {str(c['edge'])[:20]!r}", "columns")
+    elif isinstance(colmap.get("blocks"), list):
+        for k, b in enumerate(colmap["blocks"]):
+            if not (isinstance(b, dict) and isinstance(b.get("kind"), str)
+                    and is_int(b.get("first")) and is_int(b.get("count"))
+                    and b["first"] >= 0 and 0 <= b["count"] <= 8 * MAX_CELLS):
+                raise FormatError(f"entry {k} needs kind, first and count", "blocks")
+    else:
+        raise FormatError("needs columns or blocks", "columns")
+
+
+def _check_model_file(colmap: dict[str, Any], model_file: Path) -> None:
+    """The model file is the one the map was written with: its format by its name, its bytes
+    by the map's sha256 (a model replaced after its map, or a map from another export, is
+    refused)."""
+    base = model_file.with_suffix("") if model_file.suffix == ".gz" else model_file
+    if base.suffix != f".{colmap['file_format']}":
+        raise FormatError(f"the map is for a .{colmap['file_format']} file, not "
+                          f"{model_file.name!r}", "file_format")
+    if not model_file.exists():
+        raise FormatError(f"no model file {str(model_file)!r}", "file")
+    digest = sha256_of(model_file)
+    if digest != colmap["sha256"]:
+        raise FormatError(f"{model_file.name}'s sha256 is {digest[:12]}..., the map was "
+                          f"written with {colmap['sha256'][:12]}...: not this model's map",
+                          "sha256")
 
 
 def column_names(colmap: dict[str, Any]) -> list[str]:
@@ -333,7 +432,8 @@ def column_values(colmap: dict[str, Any], sol: SolutionFile, where: str) -> dict
     unknown = [n for n in given if n not in known]
     if unknown:
         more = f" and {len(unknown) - 3} more" if len(unknown) > 3 else ""
-        raise FormatError(f"columns not in the model: {', '.join(unknown[:3])}{more}", None,
+        raise FormatError(f"columns not in the model: {', '.join(u[:60] for u in unknown[:3])}"
+                          f"{more}", None,
                           where)
     return {n: float(given.get(n, 0.0)) for n in names}
 
@@ -399,6 +499,12 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
     f = get_formulation(str(colmap["formulation"]))
     m = make(f, inst, dict(colmap["options"]), jumps)
     by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}
+    for c in colmap["columns"]:  # every entry says what the rebuilt model's column is
+        v = by_label.get(c["name"])
+        if v is not None and column_entry(v) != c:
+            raise FormatError(f"column {c['name'][:60]!r} is described as {c}, the model "
+                              f"rebuilt from the map has {column_entry(v)} (was the map "
+                              "edited?)", "columns")
     viol: list[Violation] = []
     for name, x in values.items():
         if name == "ONE_VAR_CONSTANT":
@@ -408,7 +514,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
             continue
         v = by_label.get(name)
         if v is None:
-            raise FormatError(f"column {name!r} of the map is not a variable of the model "
+            raise FormatError(f"column {name[:60]!r} of the map is not a variable of the model "
                               "rebuilt from it (was the map edited?)", "columns")
         v.set_value(float(x), skip_validation=True)
         lb, ub = v.lb, v.ub
@@ -446,6 +552,10 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                   jumps: Any) -> Check:
     model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
+    blocks = model.column_map(inst, "", "")["blocks"]
+    if colmap["blocks"] != blocks:
+        raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
+                          "the map edited?)", "blocks")
     names = column_names(colmap)
     if len(names) != model.n_cols:
         raise FormatError(f"the map lists {len(names)} columns, the rebuilt model has "
@@ -499,15 +609,6 @@ def _row_namer(row_blocks: dict[str, tuple[int, int]]) -> Any:
 
 
 # ---- importing -----------------------------------------------------------------------------
-def sha256_of(path: str | os.PathLike[str]) -> str:
-    """Hex sha256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 @dataclass
 class Imported:
     """The outcome of an import: the appended record, the check (None if the file could not be
@@ -526,10 +627,13 @@ def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Insta
     else:
         raise FormatError("the column map names no instance_file: pass --instance", None,
                           str(mp))
-    if inst.name != colmap["instance"] or (inst.width, inst.height) != (
-            colmap.get("width", inst.width), colmap.get("height", inst.height)):
-        raise FormatError(f"instance {inst.name} ({inst.width}x{inst.height}) is not the "
-                          f"model's {colmap['instance']}", "--instance")
+    if inst.name != colmap["instance"]:
+        raise FormatError(f"instance {inst.name} is not the model's {colmap['instance']}",
+                          "--instance")
+    size = (colmap.get("width", inst.width), colmap.get("height", inst.height))
+    if (inst.width, inst.height) != size:
+        raise FormatError(f"instance {inst.name} is {inst.width}x{inst.height}, the column map "
+                          f"says {size[0]}x{size[1]}", "--instance")
     return inst
 
 
@@ -628,6 +732,15 @@ def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], ju
                                 time_limit=None, threads=1, wall=float(solve_s or 0.0))
     rec = {**outcome.record, **base}
     rec["status"] = outcome.record["status"]
+    if sol.objective is not None and check.objective is not None:
+        # the file's objective must be the model's objective at the file's own values (a
+        # relaxation's objective may lie below the point's energy, never off its own model)
+        tol = objective_atol(inst) + OBJ_RTOL * abs(check.objective)
+        if not abs(sol.objective - check.objective) <= tol:
+            rec["status"] = Status.OBJECTIVE_MISMATCH.value
+            rec["message"] = (f"the file's objective {sol.objective!r} is not the model's "
+                              f"objective at its values, {check.objective!r} (tolerance "
+                              f"{tol:.2e})")
     if outcome.solution is None:
         return rec, False
     outcome.solution.write(out, inst)

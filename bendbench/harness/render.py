@@ -157,6 +157,10 @@ def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = 
     theta; each drawn cross shows its first direction in red and its second in blue. ``stride``
     (default: about 32 crosses across the longer side) sets how many crosses are drawn.
     """
+    if stride is not None and stride < 1:
+        raise FormatError(f"must be at least 1, got {stride}", "--stride")
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise FormatError(f"must be a number > 0, got {spacing}", "--spacing")
     W, H = inst.width, inst.height
     side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
     plt = pyplot()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,8 @@ import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.jsonio import is_number, load_json
+from bendbench.ground.names import plain_name
+from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, method_label
 from bendbench.harness.solve import ResolvedMethod, resolve_method
 from bendbench.instances import generate, sketch
@@ -149,10 +152,8 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
     _only(obj, {"format", "name", "description", "time_limit", "instances", "methods"}, "suite")
     if obj.get("format") != SUITE_FORMAT:
         raise FormatError(f"must be {SUITE_FORMAT!r}", "format")
-    name = _req(obj, "name", str, "suite")
-    t = _req(obj, "time_limit", (int, float), "suite")
-    if not t > 0:
-        raise FormatError("must be > 0", "time_limit")
+    name = plain_name(_req(obj, "name", str, "suite"), "name")
+    t = seconds(_req(obj, "time_limit", (int, float), "suite"), "time_limit")
     specs: list[InstanceSpec] = []
     for k, entry in enumerate(_req(obj, "instances", list, "suite")):
         specs.extend(_instance_specs(entry, f"instances[{k}]", path))
@@ -164,6 +165,13 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
                                                                         "suite"))]
     if not methods:
         raise FormatError("needs at least one method", "methods")
+    seen: dict[tuple[Any, ...], int] = {}
+    for k, m in enumerate(methods):
+        ident = (m.solver, m.formulation, json.dumps(m.options, sort_keys=True), m.time_limit)
+        if ident in seen:
+            raise FormatError(f"the same method as methods[{seen[ident]}] ({m.label})",
+                              f"methods[{k}]")
+        seen[ident] = k
     return Suite(name, str(obj.get("description", "")), float(t), tuple(specs), tuple(methods),
                  path)
 
@@ -186,7 +194,7 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         raise FormatError("needs exactly one of library, file, generate, sketch", where)
     kind = kinds[0]
     if kind == "library":
-        lib = _req(entry, "library", str, where)
+        lib = plain_name(_req(entry, "library", str, where), f"{where}.library")
         p = LIBRARY_DIR / f"{lib}.json"
         if not p.exists():
             raise FormatError(f"no library instance {lib!r}", f"{where}.library")
@@ -257,8 +265,8 @@ def _method(obj: Any, where: str) -> Method:
     if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool) or cap < 1):
         raise FormatError("must be an integer >= 1", f"{where}.max_free_pixels")
     t = obj.get("time_limit")
-    if t is not None and (not is_number(t) or t <= 0):
-        raise FormatError("must be a number > 0", f"{where}.time_limit")
+    if t is not None:
+        t = seconds(t, f"{where}.time_limit")
     try:
         resolved = resolve_method(solver, form, opts)
     except FormatError as exc:  # an error of the suite file, at this method

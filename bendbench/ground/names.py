@@ -1,0 +1,67 @@
+"""Names that become paths: a plain-name check, and a check that a path stays inside its folder.
+
+Any name read from data (a suite's ``name``, an instance's ``name``, a suite's library
+reference) becomes part of a file name only through :func:`plain_name`: letters, digits and
+``. _ - + = @ ,``, starting with a letter or digit, at most ``MAX_NAME`` characters, never
+``..``. So a name can neither climb out of its folder (``../x``), nor name another one
+(``/abs``, ``a/b``, ``a\\b``), nor hide (``.x``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+from .errors import FormatError
+
+#: The longest name a path is made of.
+MAX_NAME = 200
+_PLAIN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=@,-]*")
+
+
+def is_plain(name: object) -> bool:
+    """Whether ``name`` is a plain name (the module doc)."""
+    return (isinstance(name, str) and 0 < len(name) <= MAX_NAME
+            and _PLAIN.fullmatch(name) is not None and ".." not in name)
+
+
+def plain_name(name: object, what: str) -> str:
+    """``name`` if it is a plain name, else a FormatError naming ``what``."""
+    if not is_plain(name):
+        shown = repr(name)[:80]
+        raise FormatError(f"{shown} is not a plain name (letters, digits and . _ - + = @ , "
+                          f"only, at most {MAX_NAME} characters, no path, no '..')", what)
+    return str(name)
+
+
+def inside(folder: str | os.PathLike[str], path: str | os.PathLike[str], what: str) -> Path:
+    """``path`` resolved, if it lies inside ``folder`` (links resolved too), else a
+    FormatError naming ``what``."""
+    base = Path(folder).resolve()
+    p = Path(path).resolve()
+    if p != base and base not in p.parents:
+        raise FormatError(f"{str(path)!r} lies outside {str(folder)!r}", what)
+    return p
+
+
+def guard_outputs(outputs: dict[str, str | os.PathLike[str] | None],
+                  inputs: dict[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse (FormatError, nothing written) an output that is one of the command's own inputs
+    (the same file, through any link or spelling) or a directory. ``outputs`` and ``inputs``
+    map a flag or argument name to a path (None: not given)."""
+    for oflag, out in outputs.items():
+        if out is None:
+            continue
+        o = Path(out)
+        if o.is_dir():
+            raise FormatError(f"{str(o)!r} is a directory, not a file", oflag)
+        for iflag, inp in inputs.items():
+            if inp is None:
+                continue
+            i = Path(inp)
+            same = (o.exists() and i.exists() and os.path.samefile(o, i)) or (
+                o.resolve() == i.resolve())
+            if same:
+                raise FormatError(f"{str(o)!r} is also the {iflag} ({str(i)!r}): it would be "
+                                  "overwritten", oflag)

@@ -1,0 +1,450 @@
+"""Hostile and careless input: names that would climb out of their folder, outputs onto inputs,
+a model and its map that do not belong together, fuzzed files for every reader, values past
+every cap, concurrent and torn runs. Each ends in a one-line error with exit status 2 (or the
+documented record), never a traceback, and nothing is written outside the output folder."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bendbench.cli import main
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import MAX_CELLS, instance_from_json, read_instance
+from bendbench.ground.jsonio import clean_stale, load_json
+from bendbench.ground.solution import read_solution
+from bendbench.harness import external
+from bendbench.harness.bench import LOCK_FILE, output_lock, run_suite
+from bendbench.harness.best import load_best
+from bendbench.harness.collection import export_collection
+from bendbench.harness.external import import_solution, load_map, read_solution_file
+from bendbench.harness.records import read_records
+from bendbench.harness.suites import load_suite
+from bendbench.instances import generate
+from bendbench.models.arrays import build, tight_point, write
+
+REPO = Path(__file__).resolve().parents[1]
+LIB = REPO / "instances" / "library"
+
+
+def suite_file(path: Path, name: str = "t", methods: list | None = None,
+               instances: list | None = None) -> Path:
+    obj = {"format": "bendbench.suite/1", "name": name, "time_limit": 5,
+           "instances": instances or [{"generate": {"family": "arcs", "size": 3, "seed": 1}}],
+           "methods": methods or [{"solver": "smooth_complex"}]}
+    path.write_text(json.dumps(obj))
+    return path
+
+
+def cli(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str]:
+    code = main(list(args))
+    err = capsys.readouterr().err
+    return code, err
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+# ---- names that become paths -----------------------------------------------------------------
+@pytest.mark.parametrize("bad", ["../../escape", "/abs/escape", "a/b", "a\\b", ".hidden", "",
+                                 "x" * 300, "..", "a..b"])
+def test_suite_names_must_be_plain(bad: str, tmp_path: Path) -> None:
+    with pytest.raises(FormatError, match="not a plain name"):
+        load_suite(str(suite_file(tmp_path / "s.json", name=bad)))
+
+
+@pytest.mark.parametrize("bad", ["/abs/path", "../lines-8-s1", "library/../x", "a/b"])
+def test_library_references_must_be_plain(bad: str, tmp_path: Path) -> None:
+    p = suite_file(tmp_path / "s.json", instances=[{"library": bad}])
+    with pytest.raises(FormatError, match="not a plain name"):
+        load_suite(str(p))
+
+
+@pytest.mark.parametrize("bad", ["../../escaped", "/tmp/escaped-abs", "sub/dir"])
+def test_collection_refuses_instance_names_that_are_paths(bad: str, tmp_path: Path) -> None:
+    inst = generate("arcs", 3, seed=1, name="x")
+    obj = inst.to_json()
+    obj["name"] = bad
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "i.json").write_text(json.dumps(obj))
+    p = suite_file(tmp_path / "in" / "s.json", instances=[{"file": "i.json"}])
+    out = tmp_path / "out" / "collection"
+    with pytest.raises(FormatError, match="not a plain name"):
+        export_collection(str(p), out, ["milp"], ("lp",), which="default")
+    written = {str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*") if q.is_file()}
+    assert written == {"in/i.json", "in/s.json"}  # nothing beside or above the collection
+    assert not Path("/tmp/escaped-abs").exists()
+
+
+def test_resume_finds_its_run_by_the_suite_in_the_records(tmp_path: Path) -> None:
+    """Suites certify and certify-small share a file-name prefix: resuming one never touches
+    the other's run."""
+    small = load_suite(str(suite_file(tmp_path / "a.json", name="certify-small")))
+    big = load_suite(str(suite_file(tmp_path / "b.json", name="certify")))
+    out = tmp_path / "out"
+    s1 = run_suite(small, out, quiet=True)
+    before = (s1.records_path).read_text()
+    s2 = run_suite(big, out, resume=True, quiet=True)
+    assert s2.records_path != s1.records_path and s2.resumed == 0 and s2.to_run == 1
+    assert s1.records_path.read_text() == before
+    assert {r["suite"] for r in read_records(s2.records_path)[0]} == {"certify"}
+    s3 = run_suite(big, out, resume=True, quiet=True)  # now it has a run of its own
+    assert s3.records_path == s2.records_path and s3.to_run == 0
+
+
+def test_duplicate_methods_are_refused(tmp_path: Path) -> None:
+    p = suite_file(tmp_path / "s.json", methods=[{"solver": "greedy"}, {"solver": "corner"},
+                                                 {"solver": "greedy"}])
+    with pytest.raises(FormatError, match=r"methods\[2\].*the same method as methods\[0\]"):
+        load_suite(str(p))
+
+
+def test_a_second_bench_on_one_folder_is_refused(tmp_path: Path) -> None:
+    suite = load_suite(str(suite_file(tmp_path / "s.json")))
+    out = tmp_path / "out"
+    with output_lock(out):
+        assert (out / LOCK_FILE).read_text() == str(os.getpid())
+        with pytest.raises(FormatError, match="another bendbench bench"):
+            run_suite(suite, out, quiet=True)
+    assert run_suite(suite, out, quiet=True).to_run == 1  # released with its holder
+
+
+# ---- no output onto an input -----------------------------------------------------------------
+def test_solve_refuses_to_overwrite_its_instance(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    inst = tmp_path / "X.json"
+    generate("arcs", 3, seed=1).write(inst)
+    before = inst.read_bytes()
+    code, err = cli(capsys, "solve", str(inst), "--solver", "greedy", "--time-limit", "5",
+                    "-o", str(inst))
+    assert code == 2 and "-o" in one_line(err) and str(inst) in err
+    assert inst.read_bytes() == before
+    link = tmp_path / "link.json"
+    link.symlink_to(inst)
+    code, err = cli(capsys, "solve", str(link), "--solver", "greedy", "--time-limit", "5",
+                    "-o", str(inst))
+    assert code == 2 and inst.read_bytes() == before
+    code, err = cli(capsys, "solve", str(inst), "--solver", "greedy", "--time-limit", "5",
+                    "-o", str(tmp_path))
+    assert code == 2 and "is a directory" in one_line(err)
+
+
+def _exported(tmp_path: Path, fmt: str = "mps") -> tuple[Path, Path]:
+    inst_path = tmp_path / "i.json"
+    inst = generate("mixed", 4, seed=1)
+    inst.write(inst_path)
+    model = build(inst, "milp", mccormick="hull", jump_bounds="tight")
+    path = tmp_path / f"m.{fmt}"
+    write(model, inst, fmt, path)
+    cm = json.loads((tmp_path / f"m.{fmt}.map.json").read_text())
+    cm["instance_file"] = "i.json"
+    (tmp_path / f"m.{fmt}.map.json").write_text(json.dumps(cm))
+    x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
+                    np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
+    sol = tmp_path / "x.sol"
+    sol.write_text("".join(f"c{k} {float(v)!r}\n" for k, v in enumerate(x)))
+    return path, sol
+
+
+def test_import_solution_refuses_to_overwrite_its_sol(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    model, sol = _exported(tmp_path)
+    before = sol.read_bytes()
+    code, err = cli(capsys, "import-solution", str(model), str(sol), "--no-record", "-o",
+                    str(sol))
+    assert code == 2 and "solution file" in one_line(err) and sol.read_bytes() == before
+
+
+def test_export_refuses_a_file_name_of_another_format(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    inst = tmp_path / "i.json"
+    generate("arcs", 3, seed=1).write(inst)
+    code, err = cli(capsys, "export", str(inst), "--formulation", "milp", "--format", "lp",
+                    "-o", str(tmp_path / "x.mps"))
+    assert code == 2 and "ends in .lp" in one_line(err)
+    assert sorted(os.listdir(tmp_path)) == ["i.json"]
+    code, err = cli(capsys, "export", str(inst), "--formulation", "milp", "--format", "lp",
+                    "-o", str(inst))
+    assert code == 2 and sorted(os.listdir(tmp_path)) == ["i.json"]
+
+
+# ---- a model and its map are one unit --------------------------------------------------------
+def test_the_map_carries_the_model_hash_and_import_checks_it(tmp_path: Path) -> None:
+    model, sol = _exported(tmp_path)
+    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    assert cm["file_format"] == "mps" and len(cm["sha256"]) == 64
+    res = import_solution(str(model), str(sol), str(tmp_path / "o.json"), record=False)
+    assert res.written
+    # a model replaced after its map (a kill between the renames, another export's file)
+    model.write_text(model.read_text().replace("c0 ", "c0  ", 1))
+    with pytest.raises(FormatError, match="sha256.*not this model's map"):
+        import_solution(str(model), str(sol), str(tmp_path / "o2.json"), record=False)
+    assert not (tmp_path / "o2.json").exists()
+
+
+def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
+    inst = generate("mixed", 4, seed=1)
+    inst.write(tmp_path / "i.json")
+    from bendbench.models.export import export
+
+    export(inst, "milp", "lp", tmp_path / "m.lp", {"mccormick": "hull"})
+    mp = tmp_path / "m.lp.map.json"
+    cm = json.loads(mp.read_text())
+    cm["instance_file"] = "i.json"
+    cols = [c for c in cm["columns"] if c["kind"] == "alpha"]
+    cols[0]["x"], cols[1]["x"] = cols[1]["x"], cols[0]["x"]  # two columns' pixels swapped
+    mp.write_text(json.dumps(cm))
+    sol = tmp_path / "x.sol"
+    sol.write_text("alpha_0_0 0.1\n")
+    res = None
+    with pytest.raises(FormatError, match="was the map edited"):
+        res = import_solution(str(tmp_path / "m.lp"), str(sol), str(tmp_path / "o.json"),
+                              record=False)
+    assert res is None and not (tmp_path / "o.json").exists()
+    for bad in ({"columns": "x"}, {"columns": [{"name": 3}]}, {"width": 10**9},
+                {"options": {"mccormick": "nope"}}, {"sha256": None}, {"file_format": "exe"}):
+        mp.write_text(json.dumps({**cm, **bad}))
+        with pytest.raises(FormatError):
+            load_map(tmp_path / "m.lp")
+
+
+def test_stale_temporary_files_of_killed_writers_are_cleaned(tmp_path: Path) -> None:
+    dead = 2 ** 22 + 12345  # above any pid this machine hands out
+    stale = tmp_path / f".m.mps.{dead}.tmpabc123.mps"
+    stale.write_text("half a model")
+    mine = tmp_path / f".m.mps.{os.getpid()}.tmpdef456.mps"
+    mine.write_text("being written")
+    assert clean_stale(tmp_path) == [stale]
+    assert not stale.exists() and mine.exists()
+
+
+def test_outputs_get_the_mode_of_the_umask(tmp_path: Path) -> None:
+    old = os.umask(0o022)
+    try:
+        p = tmp_path / "i.json"
+        generate("arcs", 3, seed=1).write(p)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644
+
+
+# ---- every reader, fuzzed --------------------------------------------------------------------
+def _reads(path: Path, kind: str) -> None:
+    inst = generate("arcs", 3, seed=1)
+    if kind == "instance":
+        read_instance(path)
+    elif kind == "solution":
+        read_solution(path, inst)
+    elif kind == "suite":
+        load_suite(str(path))
+    elif kind == "best":
+        load_best(path)
+    elif kind == "map":
+        path.rename(path.with_name("m.lp.map.json"))
+        (path.parent / "m.lp").write_text("")
+        load_map(path.parent / "m.lp")
+    else:
+        read_solution_file(path, kind)
+
+
+KINDS = ["instance", "solution", "suite", "map", "best", "auto", "miplib", "highs", "ampl"]
+FUZZ = settings(max_examples=25, deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@FUZZ
+@given(data=st.binary(max_size=400))
+def test_random_bytes_end_in_a_format_error(kind: str, data: bytes, tmp_path: Path) -> None:
+    p = tmp_path / f"f-{abs(hash(data))}.json"
+    p.write_bytes(data)
+    try:
+        _reads(p, kind)
+    except FormatError:
+        pass
+
+
+JSONISH = st.recursive(
+    st.none() | st.booleans() | st.integers(min_value=-10**30, max_value=10**30)
+    | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=20),
+    lambda kids: st.lists(kids, max_size=5) | st.dictionaries(st.text(max_size=10), kids,
+                                                              max_size=5), max_leaves=20)
+
+
+@pytest.mark.parametrize("kind", ["instance", "solution", "suite", "map", "best"])
+@FUZZ
+@given(obj=JSONISH)
+def test_random_json_ends_in_a_format_error(kind: str, obj: object, tmp_path: Path) -> None:
+    p = tmp_path / f"f-{abs(hash(repr(obj)))}.json"
+    p.write_text(json.dumps(obj))
+    try:
+        _reads(p, kind)
+    except FormatError:
+        pass
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_deep_nesting_and_huge_values_are_format_errors(kind: str, tmp_path: Path) -> None:
+    p = tmp_path / "deep.json"
+    p.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(FormatError):
+        _reads(p, kind)
+
+
+@pytest.mark.parametrize("store", [
+    {"instances": [1, 2]},
+    {"instances": {"a": 3}},
+    {"instances": {"a": {"E_angle": "1.0"}}},
+    {"instances": {"a": {"E_angle": 1.0, "flags": [{"bound": None}]}}},
+    {"models": {"a|milp|{}": {"objective": 1.0, "status": "proven"}}},
+])
+def test_a_malformed_best_file_is_a_format_error(store: dict, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    p = tmp_path / "best.json"
+    p.write_text(json.dumps({"format": "bendbench.best/2", **store}))
+    with pytest.raises(FormatError):
+        load_best(p)
+    assert main(["export-collection", "--suite", "smoke", "--best", str(p), "--formats",
+                 "lp", "-o", str(tmp_path / "c")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not (tmp_path / "c" / "manifest.csv").exists()
+
+
+def test_instance_size_and_value_caps(tmp_path: Path) -> None:
+    base = generate("arcs", 3, seed=1).to_json()
+    for bad, field in (({"width": 10**9, "height": 1}, "width"),
+                       ({"width": 5000, "height": 5000}, "width"),
+                       ({"w_beta": 1e300}, "w_beta")):
+        with pytest.raises(FormatError, match=field):
+            instance_from_json({**base, **bad})
+    strokes = dict(base["strokes"], weight=[1.7e308] * len(base["strokes"]["x"]))
+    with pytest.raises(FormatError, match="strokes.weight"):
+        instance_from_json({**base, "strokes": strokes})
+    assert MAX_CELLS >= 1024 * 1024  # the real sketches at full resolution fit
+
+
+def test_huge_jumps_are_refused(tmp_path: Path) -> None:
+    inst = generate("arcs", 3, seed=1)
+    from bendbench.algorithms.complex_field import smooth_complex
+    from bendbench.ground.solution import Solution
+
+    p = tmp_path / "s.json"
+    Solution(inst.name, *smooth_complex(inst)).write(p, inst)
+    obj = json.loads(p.read_text())
+    obj["p_right"][0] = 10**19
+    p.write_text(json.dumps(obj))
+    with pytest.raises(FormatError, match="p_right"):
+        read_solution(p, inst)
+
+
+def test_broken_gzip_files_are_format_errors(tmp_path: Path) -> None:
+    good = gzip.compress(b"c0 1.0\nc1 2.0\n" * 100)
+    cases = {"truncated": good[: len(good) // 2],
+             "bad crc": good[:-8] + bytes(8),
+             "not deflate": b"\x1f\x8b" + os.urandom(200)}
+    for what, data in cases.items():
+        p = tmp_path / f"{what}.sol.gz"
+        p.write_bytes(data)
+        with pytest.raises(FormatError, match="not a readable gzip file") as exc:
+            read_solution_file(p)
+        assert "None" not in str(exc.value), what
+
+
+def test_huge_tokens_are_refused_and_never_copied_whole(tmp_path: Path) -> None:
+    p = tmp_path / "x.sol"
+    p.write_text("c0 " + "1" * 10_000_000 + "\n")
+    with pytest.raises(FormatError) as exc:
+        read_solution_file(p)
+    assert len(str(exc.value)) < 400
+    p.write_text("c" * 10_000_000 + " 1.0\n")
+    with pytest.raises(FormatError) as exc:
+        read_solution_file(p)
+    assert len(str(exc.value)) < 400
+
+
+def test_gunzipped_size_is_capped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(external, "MAX_TEXT_BYTES", 1000)
+    p = tmp_path / "big.sol.gz"
+    p.write_bytes(gzip.compress(b"c0 1.0\n" * 1000))
+    with pytest.raises(FormatError, match="unpacks to more than"):
+        read_solution_file(p)
+
+
+def test_an_objective_its_values_do_not_have_is_a_mismatch(tmp_path: Path) -> None:
+    """=obj= -1e300 on the paper's McCormick (a relaxation: its objective may lie below the
+    point's energy, but never off the model's own objective at the file's values)."""
+    inst = generate("mixed", 4, seed=1)
+    inst.write(tmp_path / "i.json")
+    model = build(inst, "milp", mccormick="paper", jump_bounds="tight")
+    write(model, inst, "mps", tmp_path / "m.mps")
+    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    cm["instance_file"] = "i.json"
+    (tmp_path / "m.mps.map.json").write_text(json.dumps(cm))
+    x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
+                    np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
+    lines = "".join(f"c{k} {float(v)!r}\n" for k, v in enumerate(x))
+    for obj, status in ((model.objective(x), "feasible"), (-1e300, "objective_mismatch")):
+        sol = tmp_path / "x.sol"
+        sol.write_text(f"=obj= {obj!r}\n" + lines)
+        res = import_solution(str(tmp_path / "m.mps"), str(sol), str(tmp_path / "o.json"),
+                              record=False)
+        assert res.record["status"] == status, res.record["message"]
+
+
+# ---- the command line's numbers --------------------------------------------------------------
+@pytest.mark.parametrize("limit", ["nan", "inf", "1e308", "-1", "0"])
+def test_time_limits_must_be_finite_and_positive(limit: str, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    inst = tmp_path / "i.json"
+    generate("arcs", 3, seed=1).write(inst)
+    code, err = cli(capsys, "solve", str(inst), "--solver", "greedy", "--time-limit", limit,
+                    "-o", str(tmp_path / "o.json"))
+    assert code == 2 and "--time-limit" in one_line(err)
+    assert not (tmp_path / "o.json").exists()
+    s = json.loads(suite_file(tmp_path / "s.json").read_text())
+    s["time_limit"] = float(limit)
+    (tmp_path / "s.json").write_text(json.dumps(s) if limit not in ("nan", "inf") else
+                                     json.dumps(s).replace(f"{float(limit)}", "1e999"))
+    with pytest.raises(FormatError):
+        load_suite(str(tmp_path / "s.json"))
+
+
+def test_render_stride_and_an_unwritable_out(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture) -> None:
+    inst = tmp_path / "i.json"
+    generate("arcs", 3, seed=1).write(inst)
+    code, err = cli(capsys, "render", str(inst), "--stride", "0", "-o", str(tmp_path / "r.png"))
+    assert code == 2 and "--stride" in one_line(err)
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    code, err = cli(capsys, "bench", "--suite", str(suite_file(tmp_path / "s.json")),
+                    "--out", str(blocker / "sub"), "--quiet", "--no-plots")
+    assert code == 2 and one_line(err)
+
+
+def test_json_outputs_are_strict_json(tmp_path: Path) -> None:
+    inst = tmp_path / "i.json"
+    generate("arcs", 3, seed=1).write(inst)
+    sol = tmp_path / "s.json"
+    out = subprocess.run([sys.executable, "-m", "bendbench", "solve", str(inst), "--solver",
+                          "smooth_complex", "--time-limit", "5", "--json", "-o", str(sol)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0
+    json.loads(out.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
+    ev = subprocess.run([sys.executable, "-m", "bendbench", "evaluate", str(inst), str(sol),
+                         "--json"], capture_output=True, text=True, timeout=120)
+    json.loads(ev.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
+    assert load_json(sol)["format"] == "bendbench.solution/1"

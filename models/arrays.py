@@ -284,6 +284,9 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
     integer[p1] = integer[p2] = True
     if o["jump_bounds"] == "tight":
         lb[p2], ub[p2] = -1.0, 0.0
+    # the products' bounds that their McCormick rows imply (models.common.add_mccormick)
+    zq = np.concatenate([z, L.col("y")])
+    lb[zq], ub[zq] = -PI / 4, PI / 4
     rows = _Rows(N)
     inf = np.inf
     if o["jump_bounds"] == "tight":

@@ -212,8 +212,11 @@ def alpha_residual(m: pyo.ConcreteModel, e: tuple[str, int, int]) -> Any:
 
 
 def add_mccormick(m: pyo.ConcreteModel, mccormick: str) -> None:
-    """z_ij standing for p1_ij beta_i, with (26)-(29); ``hull`` replaces (26) by its facet."""
-    m.z = pyo.Var(m.E)
+    """z_ij standing for p1_ij beta_i, with (26)-(29); ``hull`` replaces (26) by its facet.
+    z carries the bounds [-pi/4, pi/4] that (26)-(29) imply (z <= pi/4 p1 <= pi/4, z >= -pi/4
+    or -pi/4 p1): the same feasible set, but a solver's bound-based heuristics (SCIP's trivial
+    heuristic, which puts every column at a bound) have them before presolve."""
+    m.z = pyo.Var(m.E, bounds=(-PI / 4, PI / 4))
 
     def c26(m: pyo.ConcreteModel, *e: Any) -> Any:
         if mccormick == "hull":
@@ -238,7 +241,7 @@ def add_stroke_choice(m: pyo.ConcreteModel, g: Grid, strokes: str) -> None:
     if strokes != "either":
         return
     m.q = pyo.Var(m.S, domain=pyo.Binary)
-    m.y = pyo.Var(m.S)
+    m.y = pyo.Var(m.S, bounds=(-PI / 4, PI / 4))  # implied by mq26-mq29, as z's
     m.mq26 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] >= -(PI / 4) * m.q[s])
     m.mq27 = pyo.Constraint(m.S, rule=lambda m, *s: m.y[s] <= m.beta[s] - (PI / 4) * m.q[s]
                             + PI / 4)

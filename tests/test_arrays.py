@@ -155,3 +155,27 @@ def test_cli_export_arrays_matches_pyomo_counts(tmp_path: Path,
         assert main(["export", str(inst), *bad, "--builder", "arrays", "-o",
                      str(tmp_path / "bad.x")]) == 2
     assert not list(tmp_path.glob("bad*"))
+
+
+@pytest.mark.parametrize("opts", [{"jump_bounds": "tight"},
+                                  {"jump_bounds": "tight", "strokes": "either"}])
+def test_scip_has_a_point_before_presolve_with_tight_jumps(opts: dict) -> None:
+    """With tight jumps every column is bounded (the products' bounds implied by their
+    McCormick rows are stated), so each square's epigraph gets a finite upper bound and SCIP's
+    trivial heuristic finds a feasible point before presolving: a 64x64 SCIP cell otherwise spent
+    its 10 s in presolve with no point (results/scip_input.md)."""
+    pyscipopt = pytest.importorskip("pyscipopt")
+    from bendbench.models.arrays import to_scip
+
+    inst = generate("spiral", 12, seed=1)
+    model = build(inst, "miqp_exact", **opts)
+    assert np.isfinite(model.lb).all() and np.isfinite(model.ub).all()
+    sm = to_scip(model)
+    assert all(e.getUbOriginal() < math.inf for e, _ in sm.epigraphs)
+    m = sm.scip
+    m.setParam("limits/solutions", 1)  # stop at the first point
+    m.optimize()
+    assert m.getStatus() == "sollimit" and m.getNNodes() == 0  # found before any node
+    x = sm.values(m.getBestSol())
+    assert np.all(x >= model.lb - 1e-9) and np.all(x <= model.ub + 1e-9)
+    del pyscipopt

@@ -316,3 +316,20 @@ def test_certification_report_counts_proofs_and_speedups() -> None:
     loose = rec("a", "scip", "paper", "tight", 1.2, 0.9, 3.0)
     assert not cert.certified(loose) and cert.certify_time(loose) == 600.0
     assert row and row[0].split("|")[7].strip() == f"{sgm['paper'] / sgm['hull']:.3g}"
+
+
+def test_progress_to_a_file_is_one_plain_line_per_cell(tmp_path: Path) -> None:
+    """Not on a terminal, progress is one line per finished cell, no carriage returns."""
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "p", "time_limit": 5,
+        "instances": [{"generate": {"family": "arcs", "size": s, "seed": 1}} for s in (3, 4)],
+        "methods": [{"solver": "smooth_complex"}, {"solver": "greedy"}]}))
+    out = subprocess.run([sys.executable, "-m", "bendbench", "bench", "--suite", str(suite),
+                          "--out", str(tmp_path / "out"), "--no-plots"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    lines = [ln for ln in out.stderr.splitlines() if ln.startswith("[")]
+    assert "\r" not in out.stderr
+    assert [ln.split("]")[0] for ln in lines] == [f"[{k}/4" for k in range(1, 5)]
+    assert all("E_angle" in ln and "left)" in ln for ln in lines)

@@ -301,14 +301,17 @@ CUBIC_OUT_OF_REACH = {("2x3", "minlp_cubic", "free"), ("ring", "minlp_cubic", "t
 
 
 def _global_cases() -> list[Any]:
+    """Every masked instance and variant; the cubic MINLP's are slow (minutes each: the
+    default run keeps the exact MIQP's, proven in under 5 s each, so CI runs them)."""
     cases = []
     for idx, inst in enumerate(masked_instances()):
         for name, jb in GLOBAL_VARIANTS:
-            cases.append(pytest.param(idx, name, jb, id=f"{inst.name}-{name}-{jb}"))
+            marks = [pytest.mark.slow] if name == "minlp_cubic" else []
+            cases.append(pytest.param(idx, name, jb, id=f"{inst.name}-{name}-{jb}",
+                                      marks=marks))
     return cases
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("idx,name,jb", _global_cases())
 def test_global_optima_agree_up_to_8_edges(idx: int, name: str, jb: str,
                                            tmp_path: Path) -> None:

@@ -15,6 +15,7 @@ import fcntl
 import os
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -161,9 +162,13 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
 
 
 def _progress_bar(total: int, already: int, quiet: bool) -> Callable[..., Any]:
-    """A tqdm bar over the cells: the cell running, done / skipped counts, time left."""
+    """Progress on stderr: on a terminal a tqdm bar (the cell running, done / skipped counts,
+    time left); to a file or a CI log, one plain line per finished cell (:func:`_progress_lines`)
+    instead of carriage-return redraws."""
     if quiet:
         return lambda *a: None
+    if not sys.stderr.isatty():
+        return _progress_lines(total, already, sys.stderr)
     from tqdm import tqdm
 
     bar = tqdm(total=total, initial=already, unit="cell", dynamic_ncols=True, file=sys.stderr)
@@ -191,3 +196,36 @@ def _progress_bar(total: int, already: int, quiet: bool) -> Callable[..., Any]:
                                 + (f" | {running[-1]}" if running else ""), refresh=True)
 
     return update
+
+
+def _progress_lines(total: int, already: int, out: Any) -> Callable[..., Any]:
+    """One line per finished cell on ``out``: ``[k/N] INSTANCE METHOD: STATUS E_angle E in
+    S s (elapsed T, about L left)``, the estimate from the mean time per finished cell."""
+    t0 = time.monotonic()
+    state = {"done": already, "new": 0}
+    lock = threading.Lock()
+
+    def update(event: str, what: Any) -> None:
+        if event != "done":
+            return
+        with lock:
+            state["done"] += 1
+            state["new"] += 1
+            elapsed = time.monotonic() - t0
+            left = elapsed / state["new"] * (total - state["done"])
+            e = what.get("E_angle")
+            energy = f" E_angle {e:.6g}" if isinstance(e, int | float) else ""
+            secs = what.get("total_s")
+            took = f" in {secs:.1f} s" if isinstance(secs, int | float) else ""
+            print(f"[{state['done']}/{total}] {what.get('instance')} {what.get('method')}: "
+                  f"{what.get('status')}{energy}{took} (elapsed {_clock(elapsed)}, about "
+                  f"{_clock(left)} left)", file=out, flush=True)
+
+    return update
+
+
+def _clock(seconds: float) -> str:
+    """``seconds`` as ``M:SS`` (or ``H:MM:SS``)."""
+    s = int(round(seconds))
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"

@@ -30,7 +30,7 @@ from bendbench.runners.base import SolveRequest
 from bendbench.runners.files import write_for
 
 DEFAULT = ["lines-8-s1", "arcs-8-s1", "mixed-8-s1", "lines-16-s1", "mixed-16-s1",
-           "crossing-32-disc-s2", "lines-32-s1", "mixed-32-s1", "mixed-64-s1"]
+           "crossing-32-disc-s2", "lines-32-s1", "mixed-32-s1", "mixed-64-s1", "spiral-64-s1"]
 
 
 def _f(v: object, d: int = 4) -> str:

@@ -33,9 +33,11 @@ RUNNER = register(Runner(
         "regions": choice("regions", (True, False), True,
                           "region reduction: edges inside one nearest-stroke label get p = 0"),
         "update": choice("update", UPDATES, "local",
-                         "after a round: re-solve near the decided edges (local), the whole "
-                         "relaxed QP (full), or BendFields' own cascade (faithful)"),
+                         "after a round: an exact solve near the stitched edges (window), "
+                         "the exact relaxed optimum (faithful), BendFields' Gauss-Seidel/CG/"
+                         "exact cascade (cascade); or the relaxed system with real jumps, "
+                         "near the decided edges (local) or whole (full)"),
         "radius": Option("radius", GREEDY_RADIUS, Number(int, lo=1),
-                         "pixels around the decided edges a local update re-solves"),
+                         "pixels around the decided edges a window or local update re-solves"),
     },
 ))

@@ -43,7 +43,7 @@ def _starts(req: SolveRequest, deadline: float, which: str
     yield "smooth_complex", smooth_complex(inst)  # its jumps are the best for its angles
     yield "corner", corner_start(inst)
     if which == "best":
-        a, b, pr, pu, _ = greedy(inst, True, max(1.0, deadline - time.monotonic()), "local", 16)
+        a, b, pr, pu, _ = greedy(inst, True, max(1.0, deadline - time.monotonic()))
         yield "greedy", (a, b, pr, pu)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bendbench.algorithms import greedy as g
-from bendbench.algorithms.polish import edge_lists, gpcg
+from bendbench.algorithms.polish import edge_lists, gpcg, polish
 from bendbench.ground.energy import energy
 from conftest import tiny
 
@@ -32,7 +32,7 @@ def test_label_map_takes_the_nearest_stroke_pixel() -> None:
     i, j, _ = edge_lists(inst, np.zeros((1, 4), int), np.zeros((0, 5), int))
     flat = lab[inst.mask]
     assert int((flat[i] != flat[j]).sum()) == 1  # one edge crosses the labels
-    *_, stats = g.greedy_faithful(inst)
+    *_, stats = g.stitch_greedy(inst)
     assert stats["undecided_edges"] == 1 and stats["edges"] == 4
     no_strokes = tiny(3, 2, [])
     assert (g.region_labels(no_strokes) == -1).all()
@@ -164,12 +164,88 @@ def test_update_cascade_falls_back_gauss_seidel_then_cg_then_exact(
 
 def test_faithful_run_decides_every_edge_inside_the_box() -> None:
     inst = tiny(5, 4, [(0, 0, 0.3, 1.0), (4, 3, 2.1, 1.0), (2, 1, 1.0, 0.5)])
-    a, b, pr, pu, st = g.greedy_faithful(inst)
+    a, b, pr, pu, st = g.stitch_greedy(inst)
     assert st["update"] == "faithful" and st["rounds"] >= 1 and not st["rushed"]
     assert ((a >= 0) & (a <= HALF_PI)).all() and (np.abs(b) <= HALF_PI / 2 + 1e-12).all()
     assert sum(st["updates_by"].values()) <= st["rounds"]
     e = energy(inst, a, b, pr, pu).E_angle
     assert math.isfinite(e)
     # the same run twice: the same field (deterministic)
-    a2, b2, pr2, pu2, _ = g.greedy_faithful(inst)
+    a2, b2, pr2, pu2, _ = g.stitch_greedy(inst)
     assert np.array_equal(pr, pr2) and np.array_equal(pu, pu2) and np.allclose(a, a2)
+
+
+def test_parts_merge_names_the_touched_parts_and_their_solve_is_the_whole_solve() -> None:
+    """Four strokes on a 6x4 grid: the label map cuts it into four parts. Stitching one edge
+    between two parts touches exactly those two; solving only them gives the same point as a
+    solve of the whole system (the QP separates over the parts), and the untouched parts do
+    not move."""
+    inst = tiny(6, 4, [(0, 0, 0.3, 1.0), (5, 0, 1.2, 1.0), (0, 3, 0.9, 1.0),
+                       (5, 3, 2.0, 1.0)])
+    H, W = inst.height, inst.width
+    n = inst.n_free
+    i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
+    lab = g.region_labels(inst)[inst.mask]
+    decided = lab[i] == lab[j]
+    s = _system(inst, decided, np.zeros(i.size, int))
+    parts = g.Parts(n, i, j, decided)
+    assert parts.count == 4
+    label0 = parts.label.copy()
+    x = g.exact_solve(inst, s, np.concatenate([np.full(n, 0.7), np.zeros(n)]))
+    e = int(np.flatnonzero(~decided & (lab[i] != lab[j]))[0])
+    s.decide(np.array([e]), np.array([0]))
+    touched = parts.merge(i[[e]], j[[e]])
+    assert parts.count == 3
+    expect = np.isin(label0, [label0[i[e]], label0[j[e]]])
+    assert np.array_equal(touched, expect)
+    part = g.exact_solve(inst, s, x, touched)
+    whole = g.exact_solve(inst, s, x)
+    f = s.quadratic()
+    assert f.value(part) == pytest.approx(f.value(whole), rel=1e-9, abs=1e-12)
+    assert np.allclose(part, whole, atol=1e-6)
+    still = np.concatenate([~touched, ~touched])
+    assert np.array_equal(part[still], x[still])
+
+
+def test_stitch_modes_agree_where_each_update_is_exact() -> None:
+    """On a row with one undecided edge, the cascade's Gauss-Seidel settles the round exactly
+    and a window of radius 8 covers the row: all three updates decide the same jumps, and
+    after the polish the same E_angle; an unknown mode is refused."""
+    inst = row(6)
+    out = {u: g.stitch_greedy(inst, update=u, radius=8) for u in g.STITCH_UPDATES}
+    for u, res in out.items():
+        assert res[4]["update"] == u
+        assert np.array_equal(res[2], out["faithful"][2])
+    a, b, pr, pu, _ = out["faithful"]
+    e = energy(inst, a, b, pr, pu).E_angle
+    for u in ("cascade", "window"):
+        pol = polish(inst, pr, pu, start=out[u][:2])
+        assert pol.energy == pytest.approx(e, rel=1e-9, abs=1e-12)
+    with pytest.raises(ValueError, match="update"):
+        g.stitch_greedy(inst, update="fast")
+
+
+def test_window_solve_is_exact_on_its_window_and_leaves_the_rest() -> None:
+    """A window solve moves only the window's pixels and ends at the minimiser of the QP in
+    them with the rest fixed (checked against GPCG run to 1e-12 on that sub-QP)."""
+    W = 30
+    inst = tiny(W, 1, [(0, 0, 0.1, 1.0), (W - 1, 0, 1.4, 1.0)])
+    i, j, _ = edge_lists(inst, np.zeros((1, W - 1), int), np.zeros((0, W), int))
+    decided = np.ones(i.size, bool)
+    decided[W // 2] = False
+    s = _system(inst, decided, np.zeros(i.size, int))
+    x = g.exact_solve(inst, s, np.concatenate([np.full(W, 0.7), np.zeros(W)]))
+    e = W // 2
+    s.decide(np.array([e]), np.array([0]))
+    out, size = g.window_solve(inst, s, x, np.array([i[e], j[e]]), 3)
+    assert size == 8  # pixels 15 - 3 .. 16 + 3
+    win = np.zeros(W, bool)
+    win[e - 3:e + 5] = True
+    keep = np.concatenate([~win, ~win])
+    assert np.array_equal(out[keep], x[keep])
+    idx = np.flatnonzero(~keep)
+    rows = s.Q[idx]
+    q_ss = rows[:, idx].tocsr()
+    sub = g.Quadratic(q_ss, s.c[idx] - (rows @ x - q_ss @ x[idx]), 0.0, s.lo[idx], s.hi[idx])
+    best, _, _ = gpcg(sub, x[idx], 1e-12, 10000)
+    assert sub.value(out[idx]) == pytest.approx(sub.value(best), rel=1e-9, abs=1e-12)

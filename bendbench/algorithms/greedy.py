@@ -1,27 +1,28 @@
-"""BendFields' greedy rounding of the period jumps (its ``HarmonicCrossField``).
+"""BendFields' greedy rounding of the period jumps (its ``HarmonicCrossField::
+smoothWithIterativeGreedy``), inside the box (1), (2) of FORMULATIONS.md.
 
-Following FORMULATIONS.md (read from BendFields' code), inside the box (1), (2):
+The modes ``window``, ``faithful`` and ``cascade`` (:func:`stitch_greedy`) follow BendFields'
+released code:
 
-1. Region reduction (default on): every free pixel takes the label of its nearest stroke pixel
-   (each stroke pixel its own label); edges inside one label get p = 0, the others stay
-   undecided.
-2. Relaxed solve: minimise E_angle with the decided jumps fixed and each undecided edge's jump
-   a real t_e in [-1, 1] (its beta term, whose sign (-1)^p has no relaxation, is left out
-   until the edge is decided); a box QP in (alpha, beta, t), solved by GPCG.
-3. Score every undecided edge: with a = (alpha_j - alpha_i) / (pi/2), try floor(a) and ceil(a)
-   (a - 1, a, a + 1 when a is an integer); the cost of a jump is the edge's own energy (4) at
-   the current angles; keep the cheaper.
-4. Fix the cheapest edges until the costs fixed in this round reach 1 (the edge that crosses 1
-   is fixed too); update the relaxed solution locally (below) and repeat from 3 until every
-   edge is decided. The harness then solves the final polish QP.
+1. Label map (default on): every free pixel takes the label of its nearest stroke pixel (each
+   stroke pixel its own label); edges inside one label get p = 0 and enter the system, the
+   others stay out of it (undecided).
+2. An exact solve of that system: E_angle's terms of the decided edges, the strokes and
+   w_beta, minimised in the box.
+3. Each round, every undecided edge's best jump: with a = (alpha_j - alpha_i) / (pi/2),
+   floor(a) or ceil(a) (a - 1, a, a + 1 when a is an integer), the cheaper by the edge's own
+   energy (4) at the current angles. The cheapest are stitched while the costs stitched this
+   round are below 1 (the edge that crosses 1 too).
+4. The relaxed solution is updated (``update``: ``window``, an exact solve near the stitched
+   edges; ``faithful``, the exact optimum of the system; ``cascade``, BendFields'
+   Gauss-Seidel, CG, exact cascade), and 3 repeats until every edge is stitched. The harness
+   then solves the final polish QP.
 
-Local update (option ``update="local"``, the default): after a round, only the pixels within
-``radius`` 4-neighbour steps (inside the mask) of the edges just decided, with the undecided
-jumps touching them, are re-solved (GPCG on that block, the rest fixed), as BendFields updates
-locally. BendFields uses Gauss-Seidel, then CG, then a full solve when those fail; here one
-warm-started GPCG per block, and ``update="full"`` re-solves the whole QP every round (the
-two are compared in results/greedy_update.md, ``benchmarks/greedy_update.py``; greedy rounding
-is sensitive to the order it fixes edges in).
+``benchmarks/greedy_faithful.py`` (results/greedy_faithful.md) measures the modes side by side.
+The older modes ``local`` (the default) and ``full`` (:func:`greedy`) keep each undecided
+edge in the system with a real jump t_e in [-1, 1] (its beta term left out) and re-solve,
+after each round, the pixels within ``radius`` steps of the decided edges (GPCG capped at
+GREEDY_MAX_ITER iterations) or the whole relaxed QP.
 
 When the time limit runs out, the remaining edges are all rounded at once by their best jump
 (the record's message says so).
@@ -35,6 +36,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 from scipy import ndimage
+from scipy.sparse.csgraph import connected_components
 
 from bendbench.algorithms.polish import (
     COARSE_MIN_PIXELS,
@@ -53,8 +55,12 @@ HALF_PI = math.pi / 2
 #: Accuracy of the relaxed solves (projected-gradient norm, iteration cap): rounding decisions
 #: need the angles, not the last digits; the final polish QP is solved tightly.
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
-#: The ways greedy updates its relaxed solution after a round.
-UPDATES = ("local", "full", "faithful")
+#: The ways greedy updates its relaxed solution after a round: BendFields' system (undecided
+#: edges out of it) with a window solve (the default), the exact relaxed optimum (faithful)
+#: or BendFields' cascade; or the older relaxed system with real jumps t (local, full).
+UPDATES = ("window", "faithful", "cascade", "local", "full")
+#: The updates of :func:`stitch_greedy` (BendFields' system).
+STITCH_UPDATES = ("window", "faithful", "cascade")
 #: Radius (pixels) of the local re-solve after each round.
 GREEDY_RADIUS = 16
 #: CG iterations per GPCG phase of a local re-solve (smaller caps tried were faster but
@@ -176,13 +182,14 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
 
-    ``update="local"`` re-solves after each round only the pixels within ``radius`` (4-
+    ``"window"``, ``"faithful"`` and ``"cascade"`` are BendFields' algorithm
+    (:func:`stitch_greedy`). ``update="local"`` (the relaxed system with real jumps t of the
+    undecided edges) re-solves after each round only the pixels within ``radius`` (4-
     neighbour steps inside the mask) of the edges just decided, with the undecided jumps
-    touching them, everything else fixed; ``"full"`` re-solves the whole relaxed QP;
-    ``"faithful"`` is BendFields' own algorithm (:func:`greedy_faithful`).
+    touching them, everything else fixed; ``"full"`` re-solves that whole relaxed QP.
     """
-    if update == "faithful":
-        return greedy_faithful(inst, regions, time_limit)
+    if update in STITCH_UPDATES:
+        return stitch_greedy(inst, regions, time_limit, update, radius)
     if update not in UPDATES:
         raise ValueError(f"greedy update must be one of {UPDATES}, got {update!r}")
     t0 = time.perf_counter()
@@ -333,11 +340,45 @@ def _coarse(inst: Instance, system: StitchSystem) -> sp.csr_matrix | None:
     return coarse_space(inst, pr, pu)
 
 
-def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray) -> np.ndarray:
-    """The box QP solved to a projected gradient of EXACT_TOL (GPCG, the polish's two-level
-    preconditioner from COARSE_MIN_PIXELS free pixels)."""
-    out, _, _ = gpcg(system.quadratic(), x, EXACT_TOL, EXACT_MAX_ITER,
-                     coarse=_coarse(inst, system))
+class Parts:
+    """The connected parts of the free pixels under the stitched edges: the blocks of the
+    system, whose box QP separates over them (the box is per variable, and only stitched
+    edges couple pixels)."""
+
+    def __init__(self, n: int, i: np.ndarray, j: np.ndarray, stitched: np.ndarray) -> None:
+        g = sp.coo_matrix((np.ones(int(stitched.sum())), (i[stitched], j[stitched])),
+                          shape=(n, n))
+        self.count, self.label = connected_components(g, directed=False)
+
+    def merge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Join the parts of the pixel pairs (a_k, b_k) (the ends of edges just stitched);
+        return the boolean mask (n,) of the pixels of every part they touch (the only
+        pixels whose optimum can move)."""
+        la, lb = self.label[a], self.label[b]
+        g = sp.coo_matrix((np.ones(la.size), (la, lb)), shape=(self.count, self.count))
+        self.count, new = connected_components(g, directed=False)
+        self.label = new[self.label]
+        hit = np.zeros(self.count, dtype=bool)
+        hit[new[la]] = True
+        return hit[self.label]
+
+
+def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray,
+                pixels: np.ndarray | None = None) -> np.ndarray:
+    """The box QP solved to a projected gradient of EXACT_TOL (GPCG, every face step a direct
+    sparse solve, :func:`~bendbench.algorithms.polish.gpcg`'s ``direct_max``). With ``pixels``
+    (a boolean mask (n,), a union of parts of :class:`Parts`), only their alpha and beta
+    move: the QP separates over the parts, so this is the whole QP's solve when the other
+    parts were solved already."""
+    if pixels is None:
+        idx = np.arange(x.size)
+    else:
+        pix = np.flatnonzero(pixels)
+        idx = np.concatenate([pix, system.n + pix])
+    rows = system.Q[idx]
+    f = Quadratic(rows[:, idx].tocsr(), system.c[idx], 0.0, system.lo[idx], system.hi[idx])
+    out = x.copy()
+    out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size)
     return out
 
 
@@ -384,18 +425,18 @@ def conjugate_gradients(inst: Instance, system: StitchSystem, x: np.ndarray
     return out if ok else None
 
 
-def cascade(inst: Instance, system: StitchSystem, x: np.ndarray, queue: list[int]
-            ) -> tuple[np.ndarray, str]:
+def cascade(inst: Instance, system: StitchSystem, x: np.ndarray, queue: list[int],
+            pixels: np.ndarray | None = None) -> tuple[np.ndarray, str]:
     """BendFields' update after a round: local Gauss-Seidel, then conjugate gradients if it
-    did not converge, then an exact solve if CG did not either. Returns (x, which of
-    ``gauss-seidel``, ``cg``, ``exact`` gave it)."""
+    did not converge, then an exact solve (of the parts ``pixels``, :func:`exact_solve`) if
+    CG did not either. Returns (x, which of ``gauss-seidel``, ``cg``, ``exact`` gave it)."""
     out = local_gauss_seidel(system, x, queue)
     if out is not None:
         return out, "gauss-seidel"
     out = conjugate_gradients(inst, system, x)
     if out is not None:
         return out, "cg"
-    return exact_solve(inst, system, x), "exact"
+    return exact_solve(inst, system, x, pixels), "exact"
 
 
 def stitch_count(costs: np.ndarray, budget: float = STITCH_BUDGET) -> int:
@@ -406,8 +447,47 @@ def stitch_count(costs: np.ndarray, budget: float = STITCH_BUDGET) -> int:
     return min(int(np.searchsorted(csum, budget, side="left")) + 1, int(costs.size))
 
 
-def greedy_faithful(inst: Instance, regions: bool = True, time_limit: float = math.inf
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
+def window_solve(inst: Instance, system: StitchSystem, x: np.ndarray, seeds: np.ndarray,
+                 radius: int) -> tuple[np.ndarray, int]:
+    """The box QP in the alpha and beta of the pixels within ``radius`` 4-neighbour steps
+    (inside the mask) of the ``seeds`` (pixel indices), every other variable fixed at x:
+    Q_SS and c_S - Q_SN x_N, solved exactly (:func:`exact_solve`'s GPCG). Returns the new x
+    and the window's pixel count."""
+    n = system.n
+    py, px = np.nonzero(inst.mask)
+    seed = np.zeros(inst.mask.shape, dtype=bool)
+    seed[py[seeds], px[seeds]] = True
+    near = ndimage.binary_dilation(seed, iterations=radius, mask=inst.mask)[inst.mask]
+    pix = np.flatnonzero(near)
+    idx = np.concatenate([pix, n + pix])
+    rows = system.Q[idx]
+    q_ss = rows[:, idx].tocsr()
+    c_s = system.c[idx] - (rows @ x - q_ss @ x[idx])
+    f = Quadratic(q_ss, c_s, 0.0, system.lo[idx], system.hi[idx])
+    out = x.copy()
+    out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size)
+    return out, int(pix.size)
+
+
+def label_start(inst: Instance) -> np.ndarray:
+    """A start x = (alpha, beta), shape (2|I|,), for the first solve: each free pixel takes its
+    nearest stroke pixel's theta as alpha + beta with alpha = clip(theta, 0, pi/2) (beta the
+    rest, in its box). On a part of the label map this is the minimiser but for the w_beta
+    term's pull, so GPCG starts next to the optimum (alpha = pi/4, beta = 0 without strokes).
+    The exact solve's point does not depend on it (the system is strictly convex: w_beta)."""
+    n = inst.n_free
+    if inst.n_strokes == 0:
+        return np.concatenate([np.full(n, math.pi / 4), np.zeros(n)])
+    at = np.zeros(inst.height * inst.width)
+    at[inst.stroke_y * inst.width + inst.stroke_x] = inst.theta
+    theta = at[region_labels(inst)[inst.mask]]
+    alpha = np.clip(theta, 0.0, HALF_PI)
+    return np.concatenate([alpha, np.clip(theta - alpha, -math.pi / 4, math.pi / 4)])
+
+
+def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
+                  update: str = "faithful", radius: int = GREEDY_RADIUS
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """BendFields' greedy rounding step for step (``smoothWithIterativeGreedy``), every solve
     inside the box (1), (2) as the seed's energy requires (FORMULATIONS.md).
 
@@ -419,13 +499,25 @@ def greedy_faithful(inst: Instance, regions: bool = True, time_limit: float = ma
        the cost is the edge's energy (4), which is BendFields' ``estimateCost``), sorted by
        cost (stable: ties keep the edges' order); the cheapest are stitched, their terms
        added, while the costs stitched this round are below 1 (:func:`stitch_count`).
-    4. The update cascade (:func:`cascade`): local Gauss-Seidel on the variables whose
-       residual changed by more than 0.1, then CG, then an exact solve.
-    5. When every edge is stitched, a last exact solve (the harness then polishes).
+    4. The relaxed solution after the round, by ``update``:
+
+       - ``"faithful"``: the exact minimiser of the system in the box (:func:`exact_solve`,
+         over the parts the stitched edges touch, :class:`Parts`: the same point as a solve
+         of the whole system, which separates over its parts);
+       - ``"cascade"``: BendFields' update as written (:func:`cascade`): local Gauss-Seidel
+         on the variables whose residual changed by more than 0.1, then CG, then an exact
+         solve; its tolerances decide edges on angles that are not the relaxed optimum's;
+       - ``"window"``: the exact minimiser over the pixels within ``radius`` steps of the
+         stitched edges, the rest fixed (:func:`window_solve`): BendFields' local update
+         made exact on a window. results/greedy_faithful.md compares the three.
+    5. When every edge is stitched, a last exact solve (faithful, cascade; the window mode
+       leaves it to the harness's polish, which is the same QP).
 
     When the time limit runs out the remaining edges are rounded at once by their best jump.
     Returns alpha, beta (H, W), p_right, p_up and statistics.
     """
+    if update not in STITCH_UPDATES:
+        raise ValueError(f"greedy update must be one of {STITCH_UPDATES}, got {update!r}")
     t0 = time.perf_counter()
     H, W = inst.height, inst.width
     i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
@@ -438,9 +530,10 @@ def greedy_faithful(inst: Instance, regions: bool = True, time_limit: float = ma
         decided = lab[i] == lab[j]
         system.decide(np.flatnonzero(decided), p[decided])
     initially_undecided = int((~decided).sum())
-    x = exact_solve(inst, system, np.concatenate([np.full(n, math.pi / 4), np.zeros(n)]))
-    rounds, rushed = 0, False
-    used = {"gauss-seidel": 0, "cg": 0, "exact": 0}
+    parts = Parts(n, i, j, decided)
+    x = exact_solve(inst, system, label_start(inst))
+    rounds, rushed, moved = 0, False, 0
+    used = {"gauss-seidel": 0, "cg": 0, "exact": 0, "window": 0}
     while not decided.all():
         rounds += 1
         a, b = x[:n], x[n:]
@@ -452,25 +545,42 @@ def greedy_faithful(inst: Instance, regions: bool = True, time_limit: float = ma
         else:
             take = order[:stitch_count(cost[order])]
         edges = und[take]
-        before = np.abs(system.residual(x))
+        before = np.abs(system.residual(x)) if update == "cascade" else None
         p[edges] = best[take]
         decided[edges] = True
         system.decide(edges, p[edges])
+        touched = parts.merge(i[edges], j[edges])
         if decided.all():
             break
+        if update == "window":
+            x, size = window_solve(inst, system, x, np.concatenate([i[edges], j[edges]]),
+                                   radius)
+            moved += size
+            used["window"] += 1
+            continue
+        if update == "faithful":
+            moved += int(touched.sum())
+            x = exact_solve(inst, system, x, touched)
+            used["exact"] += 1
+            continue
+        assert before is not None
         changed = before - np.abs(system.residual(x))
         modified = dict.fromkeys(np.stack([i[edges], n + i[edges], j[edges], n + j[edges]],
                                           axis=1).ravel().tolist())
         queue = [k for k in reversed(list(modified)) if abs(changed[k]) > GS_THRESHOLD]
-        x, how = cascade(inst, system, x, queue)
+        x, how = cascade(inst, system, x, queue, touched)
         used[how] += 1
-    x = exact_solve(inst, system, x)
+    if update != "window":
+        x = exact_solve(inst, system, x)
     alpha, beta = unpack(inst, x)
     ey, ex = np.nonzero(inst.right_edges)
     fy, fx = np.nonzero(inst.up_edges)
     pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
     pr[ey, ex] = p[:ey.size]
     pu[fy, fx] = p[ey.size:]
+    solves = used["window"] + used["exact"] if update != "cascade" else 0
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
-             "rushed": rushed, "update": "faithful", "updates_by": used}
+             "rushed": rushed, "update": update, "updates_by": used,
+             "radius": radius if update == "window" else None,
+             "mean_solved_pixels": moved / solves if solves else None}
     return alpha, beta, pr, pu, stats

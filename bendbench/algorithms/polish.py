@@ -26,6 +26,7 @@ import scipy.sparse as sp
 from scipy.optimize import lsq_linear, minimize
 from scipy.sparse.linalg import LinearOperator, cg, splu
 
+from bendbench.algorithms.linsolve import FaceFactor
 from bendbench.ground.energy import second_theta, sign_of_parity
 from bendbench.ground.instance import Instance
 
@@ -236,15 +237,6 @@ def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> An
     return LinearOperator(qff.shape, matvec=lambda v: inv * v + pf @ lu.solve(pt @ v))
 
 
-def _direct(qff: sp.csr_matrix, rhs: np.ndarray) -> np.ndarray:
-    """The face's Newton step Q_FF d = rhs by sparse LU; a singular face (a part without
-    strokes: a free rotation) gets a tiny diagonal shift."""
-    a = qff.tocsc()
-    shift = 1e-12 * max(float(a.diagonal().max(initial=0.0)), 1.0)
-    return splu(a + sp.identity(a.shape[0], format="csc") * shift,
-                permc_spec="MMD_AT_PLUS_A").solve(rhs)
-
-
 def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200,
          coarse: sp.csr_matrix | None = None, direct_max: int = 0
          ) -> tuple[np.ndarray, int, bool]:
@@ -260,9 +252,11 @@ def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: in
     ``cg_max_iter`` caps each CG phase. With ``coarse`` (a prolongation from
     :func:`coarse_space`) the CG phase is preconditioned by Jacobi plus an additive coarse
     correction on the face (two-level additive Schwarz). A face of at most ``direct_max``
-    variables is solved exactly instead (a sparse LU factorisation, SuperLU): for the small
-    systems of greedy's local updates, where a factorisation costs less than CG's iterations.
+    variables is solved exactly instead (:class:`~bendbench.algorithms.linsolve.FaceFactor`:
+    one symbolic analysis of Q, a numeric refactorisation per face): for greedy's relaxed
+    solves, where a factorisation costs less than CG's iterations.
     """
+    face: FaceFactor | None = None
     lo, hi = f.lo, f.hi
     x = np.clip(x, lo, hi)
 
@@ -302,10 +296,11 @@ def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: in
         free = ~((x <= lo) | (x >= hi))
         if free.any():
             idx = np.flatnonzero(free)
-            qff = f.Q[idx][:, idx]
             if idx.size <= direct_max:
-                d_f = _direct(qff, -0.5 * g[idx])
+                face = face or FaceFactor(f.Q)
+                d_f = face.solve(free, -0.5 * g[idx])
             else:
+                qff = f.Q[idx][:, idx]
                 prec = _face_preconditioner(qff, None if coarse is None else coarse[idx])
                 d_f, _ = cg(qff, -0.5 * g[idx], rtol=1e-3, maxiter=cg_max_iter, M=prec)
             d = np.zeros_like(x)

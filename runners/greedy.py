@@ -32,9 +32,10 @@ RUNNER = register(Runner(
     available=lambda: None, solve=solve, reference=True, options={
         "regions": choice("regions", (True, False), True,
                           "region reduction: edges inside one nearest-stroke label get p = 0"),
-        "update": choice("update", UPDATES, "local",
-                         "after a round: an exact solve near the stitched edges (window), "
-                         "the exact relaxed optimum (faithful), BendFields' Gauss-Seidel/CG/"
+        "update": choice("update", UPDATES, "faithful",
+                         "after a round: the exact relaxed optimum (faithful, BendFields' "
+                         "algorithm), an exact solve near the stitched edges (window, faster), "
+                         "BendFields' Gauss-Seidel/CG/"
                          "exact cascade (cascade); or the relaxed system with real jumps, "
                          "near the decided edges (local) or whole (full)"),
         "radius": Option("radius", GREEDY_RADIUS, Number(int, lo=1),

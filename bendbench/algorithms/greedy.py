@@ -1,8 +1,8 @@
 """BendFields' greedy rounding of the period jumps (its ``HarmonicCrossField::
 smoothWithIterativeGreedy``), inside the box (1), (2) of FORMULATIONS.md.
 
-The modes ``window``, ``faithful`` and ``cascade`` (:func:`stitch_greedy`) follow BendFields'
-released code:
+The modes ``faithful`` (the default), ``window`` and ``cascade`` (:func:`stitch_greedy`) follow
+BendFields' released code:
 
 1. Label map (default on): every free pixel takes the label of its nearest stroke pixel (each
    stroke pixel its own label); edges inside one label get p = 0 and enter the system, the
@@ -13,15 +13,17 @@ released code:
    floor(a) or ceil(a) (a - 1, a, a + 1 when a is an integer), the cheaper by the edge's own
    energy (4) at the current angles. The cheapest are stitched while the costs stitched this
    round are below 1 (the edge that crosses 1 too).
-4. The relaxed solution is updated (``update``: ``window``, an exact solve near the stitched
-   edges; ``faithful``, the exact optimum of the system; ``cascade``, BendFields'
+4. The relaxed solution is updated (``update``: ``faithful``, the exact optimum of the system;
+   ``window``, an exact solve near the stitched edges; ``cascade``, BendFields'
    Gauss-Seidel, CG, exact cascade), and 3 repeats until every edge is stitched. The harness
    then solves the final polish QP.
 
-``benchmarks/greedy_faithful.py`` (results/greedy_faithful.md) measures the modes side by side.
-The older modes ``local`` (the default) and ``full`` (:func:`greedy`) keep each undecided
-edge in the system with a real jump t_e in [-1, 1] (its beta term left out) and re-solve,
-after each round, the pixels within ``radius`` steps of the decided edges (GPCG capped at
+``benchmarks/greedy_faithful.py`` (results/greedy_faithful.md) measures the modes side by side:
+greedy's rounding order is sensitive to small changes of the angles, so the faster modes end
+anywhere from 0.74 to 1.29 times the faithful E_angle there. The older modes ``local`` (the
+default until then) and ``full`` (:func:`greedy`) keep each undecided edge in the system
+with a real jump t_e in [-1, 1] (its beta term left out) and re-solve, after each round, the
+pixels within ``radius`` steps of the decided edges (GPCG capped at
 GREEDY_MAX_ITER iterations) or the whole relaxed QP.
 
 When the time limit runs out, the remaining edges are all rounded at once by their best jump
@@ -178,7 +180,7 @@ def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
 
 
 def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
-           update: str = "local", radius: int = GREEDY_RADIUS, direct_max: int = 0
+           update: str = "faithful", radius: int = GREEDY_RADIUS, direct_max: int = 0
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -333,3 +334,35 @@ def test_progress_to_a_file_is_one_plain_line_per_cell(tmp_path: Path) -> None:
     assert "\r" not in out.stderr
     assert [ln.split("]")[0] for ln in lines] == [f"[{k}/4" for k in range(1, 5)]
     assert all("E_angle" in ln and "left)" in ln for ln in lines)
+
+
+def test_git_commit_is_dirty_for_code_changes_not_for_results(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A record's commit names the code: the benchmark's own outputs under results/ (which a
+    rerun rewrites) do not make it dirty; any other tracked change does."""
+    from bendbench.harness import provenance
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    run = lambda *a: subprocess.run(["git", *a], cwd=tmp_path, check=True,  # noqa: E731
+                                    capture_output=True)
+    run("init", "-q")
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "summary.md").write_text("old\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    run("add", ".")
+    run("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    monkeypatch.setattr(provenance, "REPO", tmp_path)
+
+    def commit() -> str:
+        provenance.git_commit.cache_clear()
+        return provenance.git_commit()
+
+    clean = commit()
+    assert clean != "unknown" and not clean.endswith("+dirty")
+    (tmp_path / "results" / "summary.md").write_text("new\n")
+    (tmp_path / "results" / "summary.md").unlink()
+    assert commit() == clean
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert commit() == clean + "+dirty"
+    provenance.git_commit.cache_clear()

@@ -39,12 +39,14 @@ def machine() -> dict[str, Any]:
 
 @functools.cache
 def git_commit() -> str:
-    """The project's git commit (``+dirty`` when the tree has changes), or ``unknown``."""
+    """The project's git commit (``+dirty`` when its code has changes: the benchmark's own
+    outputs under results/ do not count), or ``unknown``."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
                               text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=REPO, capture_output=True, text=True, timeout=10).stdout
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)results"], cwd=REPO, capture_output=True,
+                               text=True, timeout=10).stdout
         return head + ("+dirty" if dirty.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -302,8 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--stride", type=int, help="draw a cross every STRIDE pixels")
     r.add_argument("--style", choices=list(render.STYLES), default=render.STYLES[0],
                    help="crosses, or curvature lines of both directions (needs a solution)")
-    r.add_argument("--spacing", type=float, default=6.0,
-                   help="hatching: about one line of each direction per SPACING^2 pixels")
+    r.add_argument("--spacing", type=float, default=None,
+                   help="hatching: pixels between lines of one direction (default: the mask's "
+                        "longer side / 48, at least 4)")
     r.set_defaults(func=cmd_render)
 
     x = sub.add_parser("export", help="write a formulation as .nl, .mps or .lp")

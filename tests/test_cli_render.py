@@ -87,8 +87,11 @@ def test_streamlines_follow_the_field_and_stay_in_the_mask() -> None:
     alpha = np.where(inst.mask, a0, np.nan)
     beta = np.where(inst.mask, 0.1, np.nan)  # sheared: directions a0 + 0.1 and a0 + pi/2 - 0.1
     lines = streamlines(inst, np.nan_to_num(alpha), np.nan_to_num(beta), spacing=4)
-    assert len(lines) > 20
+    # a disc 40 pixels across, lines 4 apart: about ten long lines of each family
+    assert len(lines) >= 12
+    assert np.median([len(line) for line in lines]) * 0.5 > 15  # long lines, not dashes
     dirs = np.array([a0 + 0.1, a0 + math.pi / 2 - 0.1])
+    family: dict[int, list[np.ndarray]] = {0: [], 1: []}
     for line in lines:
         seg = np.diff(line, axis=0)
         ang = np.arctan2(seg[:, 1], seg[:, 0])
@@ -96,6 +99,16 @@ def test_streamlines_follow_the_field_and_stay_in_the_mask() -> None:
         assert d.min(axis=1).max() < 1e-9  # every step along one of the two directions
         ix, iy = np.floor(line[:, 0]).astype(int), np.floor(line[:, 1]).astype(int)
         assert inst.mask[iy, ix].all()
+        family[int(np.argmin(d[0]))].append(line)
+    # evenly spaced: points of two lines of one family stay at least spacing / 2 apart
+    from scipy.spatial import cKDTree
+
+    for group in family.values():
+        for a in range(len(group)):
+            others = [g for b, g in enumerate(group) if b != a]
+            if others:
+                dist, _ = cKDTree(np.concatenate(others)).query(group[a])
+                assert dist.min() >= 2.0 - 1e-9
 
 
 def test_render_hatching_needs_a_solution(tmp_path: Path) -> None:

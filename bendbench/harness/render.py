@@ -60,78 +60,139 @@ def cross_segments(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
     return out[0], out[1]
 
 
-def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray, spacing: float = 6.0,
-                length: float | None = None, step: float = 0.5, seed: int = 0
-                ) -> list[np.ndarray]:
-    """Curvature lines of the cross field: streamlines of both directions, as polylines.
+def mask_box(inst: Instance, margin: float = 0.02) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) in pixel units: the free pixels' bounding box, widened by ``margin``
+    times its longer side (clipped to the grid); the whole grid without free pixels."""
+    H, W = inst.height, inst.width
+    ys, xs = np.nonzero(inst.mask)
+    if ys.size == 0:
+        return 0.0, float(W), 0.0, float(H)
+    pad = margin * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+    return (max(0.0, xs.min() - pad), min(float(W), xs.max() + 1 + pad),
+            max(0.0, ys.min() - pad), min(float(H), ys.max() + 1 + pad))
 
-    Seeds are drawn uniformly over the free pixels, about one per ``spacing``^2 pixels for each
-    of the two directions; each line is traced both ways from its seed with steps of ``step``
-    pixels, for a random length up to ``length`` (default a quarter of the longer side), and
-    stops where it leaves the mask. At every step the line follows whichever of the four
-    directions +-(alpha + beta), +-(alpha + pi/2 - beta) of the pixel it is on is closest to
-    its heading, so it crosses period jumps and keeps to one family; every point lies on a free
-    pixel. Returns a list of (K, 2) arrays of (x, y) points in pixel units.
+
+#: Hatching lines per longer side of the mask's bounding box, by default.
+HATCH_LINES = 48
+
+
+def auto_spacing(inst: Instance) -> float:
+    """The default hatching spacing (pixels): the mask box's longer side / HATCH_LINES, at
+    least 4, so the picture reads the same at every resolution."""
+    x0, x1, y0, y1 = mask_box(inst, 0.0)
+    return max(4.0, max(x1 - x0, y1 - y0) / HATCH_LINES)
+
+
+def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
+                spacing: float | None = None, length: float | None = None, step: float = 0.5,
+                seed: int = 0) -> list[np.ndarray]:
+    """Evenly spaced curvature lines of the cross field (Jobard and Lefer's evenly spaced
+    streamlines, 1997), for each of the two direction families, as polylines.
+
+    Seeds are taken first one ``spacing`` (default :func:`auto_spacing`) away from the lines
+    already drawn, on either side, then from a jittered grid of cell ``spacing`` over the free
+    pixels in random order; a seed closer than 3/4 ``spacing`` to a line of its family is
+    skipped. A line is traced both ways from its seed
+    with steps of ``step`` pixels, up to ``length`` (default twice the longer side) each way,
+    and stops where it would leave the mask or come closer than ``spacing / 2`` to another
+    line of its family (on a grid of cells spacing / 4 wide). At every step it follows
+    whichever of the four directions +-(alpha + beta), +-(alpha + pi/2 - beta) of its pixel
+    is closest to its
+    heading, so it crosses period jumps and keeps to one family; every point lies on a free
+    pixel. Lines shorter than ``spacing`` are dropped. Returns a list of (K, 2) arrays of
+    (x, y) points in pixel units.
     """
     rng = np.random.default_rng(seed)
     H, W = inst.height, inst.width
+    if spacing is None:
+        spacing = auto_spacing(inst)
     if length is None:
-        length = 0.25 * max(W, H)
-    d1 = np.where(inst.mask, alpha + beta, 0.0)
-    d2 = np.where(inst.mask, alpha + math.pi / 2 - beta, 0.0)
-    fy, fx = np.nonzero(inst.mask)
-    k = max(1, int(fy.size / spacing**2))
+        length = 2.0 * max(W, H)
+    mask = inst.mask
+    dirs = (np.where(mask, alpha + beta, 0.0), np.where(mask, alpha + math.pi / 2 - beta, 0.0))
+    c1 = [(np.cos(d), np.sin(d)) for d in dirs]
+    cell = spacing / 4.0
+    gh, gw = int(math.ceil(H / cell)) + 1, int(math.ceil(W / cell)) + 1
+    n_steps = int(length / step)
+    gy, gx = np.mgrid[0:H:spacing, 0:W:spacing]
     lines: list[np.ndarray] = []
-    for family in (d1, d2):
-        pick = rng.integers(0, fy.size, k)
-        px = fx[pick] + rng.random(k)
-        py = fy[pick] + rng.random(k)
-        ang = family[fy[pick], fx[pick]]
-        steps = (rng.uniform(0.3, 1.0, k) * length / step).astype(int)
-        halves = []
-        for sign in (1.0, -1.0):
-            hx, hy = sign * np.cos(ang), sign * np.sin(ang)
-            x, y = px.copy(), py.copy()
-            alive = np.ones(k, bool)
-            pts = [np.stack([x, y], 1)]
-            for t in range(int(steps.max(initial=0)) // 2):
-                ix, iy = np.floor(x).astype(int), np.floor(y).astype(int)
-                a1, a2 = d1[iy, ix], d2[iy, ix]
-                cand = np.stack([np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)], 1)
-                dots = np.stack([cand[:, 0] * hx + cand[:, 1] * hy,
-                                 cand[:, 2] * hx + cand[:, 3] * hy], 1)
-                best = np.argmax(np.abs(dots), axis=1)
-                sgn = np.sign(dots[np.arange(k), best])
-                sgn[sgn == 0] = 1.0
-                nx = np.where(best == 0, cand[:, 0], cand[:, 2]) * sgn
-                ny = np.where(best == 0, cand[:, 1], cand[:, 3]) * sgn
-                x1, y1 = x + step * nx, y + step * ny
-                jx, jy = np.floor(x1).astype(int), np.floor(y1).astype(int)
-                inside = (jx >= 0) & (jx < W) & (jy >= 0) & (jy < H)
-                inside &= inst.mask[np.clip(jy, 0, H - 1), np.clip(jx, 0, W - 1)]
-                alive &= inside & (t < steps // 2)  # a step leaving the mask is not taken
-                hx, hy = np.where(alive, nx, hx), np.where(alive, ny, hy)
-                x, y = np.where(alive, x1, x), np.where(alive, y1, y)
-                pts.append(np.stack([x, y], 1))
-                if not alive.any():
+    for f in range(2):
+        px = (gx + rng.random(gx.shape) * spacing).ravel()
+        py = (gy + rng.random(gy.shape) * spacing).ravel()
+        ok = (px < W) & (py < H)
+        px, py = px[ok], py[ok]
+        ok = mask[py.astype(int), px.astype(int)]
+        order = rng.permutation(int(ok.sum()))
+        px, py = px[ok][order], py[ok][order]
+        occ = np.zeros((gh, gw), dtype=np.int64)  # 0 free, else the line's number
+
+        def near(x: float, y: float, r: int, own: int, occ: np.ndarray = occ) -> bool:
+            """Whether a cell within r cells of (x, y) holds another line."""
+            cy, cx = int(y / cell), int(x / cell)
+            box = occ[max(0, cy - r):cy + r + 1, max(0, cx - r):cx + r + 1]
+            return bool(((box != 0) & (box != own)).any())
+
+        queue: list[tuple[float, float]] = []
+        grid = iter(zip(px.tolist(), py.tolist(), strict=True))
+        own = 0
+        while True:
+            if queue:
+                sx, sy = queue.pop(0)
+            else:
+                nxt = next(grid, None)
+                if nxt is None:
                     break
-            halves.append(np.stack(pts, 1))  # (k, T, 2)
-        for q in range(k):
-            back = halves[1][q][::-1]
-            fwd = halves[0][q]
-            line = np.concatenate([back[:-1], fwd])
-            # drop the repeated points of a line that stopped early
-            keep = np.concatenate([[True], np.any(np.diff(line, axis=0) != 0, axis=1)])
-            line = line[keep]
-            if line.shape[0] >= 3:
+                sx, sy = nxt
+            if not (0 <= sx < W and 0 <= sy < H) or not mask[int(sy), int(sx)]:
+                continue
+            if near(sx, sy, 3, -1):
+                continue
+            own += 1
+            halves = []
+            for sign in (1.0, -1.0):
+                x, y = sx, sy
+                iy, ix = int(y), int(x)
+                hx, hy = sign * c1[f][0][iy, ix], sign * c1[f][1][iy, ix]
+                pts = [(x, y)]
+                for _ in range(n_steps):
+                    iy, ix = int(y), int(x)
+                    best, bx, by = -1.0, 0.0, 0.0
+                    for cx_, cy_ in ((c1[0][0][iy, ix], c1[0][1][iy, ix]),
+                                     (c1[1][0][iy, ix], c1[1][1][iy, ix])):
+                        dot = cx_ * hx + cy_ * hy
+                        if abs(dot) > best:
+                            best = abs(dot)
+                            sg = 1.0 if dot >= 0 else -1.0
+                            bx, by = sg * cx_, sg * cy_
+                    x1, y1 = x + step * bx, y + step * by
+                    if not (0 <= x1 < W and 0 <= y1 < H) or not mask[int(y1), int(x1)]:
+                        break
+                    if near(x1, y1, 2, own):
+                        break
+                    occ[int(y1 / cell), int(x1 / cell)] = own
+                    x, y, hx, hy = x1, y1, bx, by
+                    pts.append((x, y))
+                halves.append(pts)
+            occ[int(sy / cell), int(sx / cell)] = own
+            line = np.array(halves[1][::-1][:-1] + halves[0])
+            if line.shape[0] >= 3 and (line.shape[0] - 1) * step >= spacing:
                 lines.append(line)
+                # Jobard and Lefer: the next seeds lie one spacing away on either side
+                every = max(1, int(spacing / step))
+                for k in range(0, line.shape[0] - 1, every):
+                    tx, ty = line[k + 1] - line[k]
+                    nrm = math.hypot(tx, ty) or 1.0
+                    for side in (1.0, -1.0):
+                        queue.append((float(line[k, 0] - side * spacing * ty / nrm),
+                                      float(line[k, 1] + side * spacing * tx / nrm)))
     return lines
 
 
-def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float = 6.0,
+def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float | None = None,
                   title: str | None = None, seed: int = 0) -> None:
-    """Curvature lines (:func:`streamlines`) in black over the faded sketch, inside the mask,
-    in the manner of BendFields' hatching images."""
+    """Evenly spaced curvature lines (:func:`streamlines`) in black over the faded sketch,
+    inside the mask, cropped to the mask's box, in the manner of BendFields' hatching
+    images."""
     W, H = inst.width, inst.height
     img = np.where(inst.mask, 1.0, 0.93)
     img[inst.stroke_y, inst.stroke_x] = 1.0 - 0.35 * inst.weight
@@ -139,10 +200,10 @@ def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float = 6.0,
               interpolation="nearest")
     lines = streamlines(inst, np.nan_to_num(sol.alpha), np.nan_to_num(sol.beta), spacing,
                         seed=seed)
-    lw = 0.5 if max(W, H) > 200 else 0.8
-    ax.add_collection(_lines(lines, colors="black", linewidths=lw, alpha=0.8))
-    ax.set_xlim(0, W)
-    ax.set_ylim(0, H)
+    ax.add_collection(_lines(lines, colors="black", linewidths=0.7, alpha=0.85))
+    x0, x1, y0, y1 = mask_box(inst)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_axis_off()
     ax.set_title(title or inst.name, fontsize=9)
@@ -150,18 +211,23 @@ def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float = 6.0,
 
 def render(inst: Instance, path: str | os.PathLike[str], sol: Solution | None = None,
            stride: int | None = None, title: str | None = None, style: str = "crosses",
-           spacing: float = 6.0) -> None:
+           spacing: float | None = None) -> None:
     """Draw the strokes of ``inst`` (and the cross field of ``sol``) to a PNG at ``path``.
 
     Free pixels are white, pixels outside the mask grey, stroke pixels dark with a tick along
     theta; each drawn cross shows its first direction in red and its second in blue. ``stride``
     (default: about 32 crosses across the longer side) sets how many crosses are drawn.
+    ``style="hatching"`` draws evenly spaced curvature lines ``spacing`` pixels apart (default
+    :func:`auto_spacing`), cropped to the mask's box.
     """
     if stride is not None and stride < 1:
         raise FormatError(f"must be at least 1, got {stride}", "--stride")
-    if not (math.isfinite(spacing) and spacing > 0):
+    if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
         raise FormatError(f"must be a number > 0, got {spacing}", "--spacing")
     W, H = inst.width, inst.height
+    if style == "hatching":
+        x0, x1, y0, y1 = mask_box(inst)
+        W, H = max(1, round(x1 - x0)), max(1, round(y1 - y0))
     side = min(12.0, max(6.0, 0.12 * max(W, H)))  # inches for the longer side, at 100 dpi
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(side * W / max(W, H) + 0.6, side * H / max(W, H) + 0.8),

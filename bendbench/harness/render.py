@@ -92,15 +92,14 @@ def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
     Seeds are taken first one ``spacing`` (default :func:`auto_spacing`) away from the lines
     already drawn, on either side, then from a jittered grid of cell ``spacing`` over the free
     pixels in random order; a seed closer than 3/4 ``spacing`` to a line of its family is
-    skipped. A line is traced both ways from its seed
-    with steps of ``step`` pixels, up to ``length`` (default twice the longer side) each way,
-    and stops where it would leave the mask or come closer than ``spacing / 2`` to another
-    line of its family (on a grid of cells spacing / 4 wide). At every step it follows
-    whichever of the four directions +-(alpha + beta), +-(alpha + pi/2 - beta) of its pixel
-    is closest to its
-    heading, so it crosses period jumps and keeps to one family; every point lies on a free
-    pixel. Lines shorter than ``spacing`` are dropped. Returns a list of (K, 2) arrays of
-    (x, y) points in pixel units.
+    skipped. A line is traced both ways from its seed with steps of ``step`` pixels, up to
+    ``length`` (default twice the longer side) each way, and stops where it would leave the
+    mask or come closer than ``spacing / 2`` to another line of its family (on a grid of
+    cells spacing / 4 wide). At every step it follows whichever of the four directions
+    +-(alpha + beta), +-(alpha + pi/2 - beta) of its pixel is closest to its heading, so it
+    crosses period jumps and keeps to one family; every point lies on a free pixel. Lines
+    shorter than ``spacing`` are dropped. Returns a list of (K, 2) arrays of (x, y) points in
+    pixel units.
     """
     rng = np.random.default_rng(seed)
     H, W = inst.height, inst.width

@@ -78,18 +78,9 @@ def instances(sizes: list[int], sketches: bool) -> list[Instance]:
     insts = [read_instance(LIBRARY_DIR / f"{spec_name(s)}.json") for s in LIBRARY
              if s["width"] in sizes]
     if sketches:
-        from bendbench.instances.sketch import (
-            import_sketch,
-            layer_files,
-            layer_name,
-            list_layers,
-            sketches_dir,
-        )
+        from bendbench.instances.sketch import full_size_layers
 
-        root = sketches_dir()
-        if root is not None:
-            insts += [import_sketch(*layer_files(root, ref), 1, layer_name(ref))
-                      for ref in list_layers(root)]
+        insts += full_size_layers()
     return insts
 
 

@@ -26,13 +26,7 @@ from bendbench.algorithms.descent import corner_start
 from bendbench.algorithms.linsolve import Factor, cholmod_available
 from bendbench.algorithms.polish import quadratic
 from bendbench.ground.jsonio import write_text
-from bendbench.instances.sketch import (
-    import_sketch,
-    layer_files,
-    layer_name,
-    list_layers,
-    sketches_dir,
-)
+from bendbench.instances.sketch import full_size_layers
 
 
 def _median(fn: Callable[[], object], repeats: int) -> float:
@@ -51,16 +45,15 @@ def main() -> int:
     ap.add_argument("--out")
     args = ap.parse_args()
     threadpool_limits(1)
-    root = sketches_dir()
-    if root is None:
+    layers = full_size_layers()
+    if not layers:
         print("benchmarks/linsolve.py: no shared sketches here", file=sys.stderr)
         return 2
     backends = ["superlu"] + (["cholmod"] if cholmod_available() else [])
     head = " | ".join(f"{b} first (s) | {b} refactor (s) | {b} solve (s)" for b in backends)
     rows = [f"| sketch | free px | unknowns | nonzeros | {head} |",
             "|---|---:|---:|---:|" + "---:|" * (3 * len(backends))]
-    for ref in list_layers(root):
-        inst = import_sketch(*layer_files(root, ref), 1, layer_name(ref))
+    for inst in layers:
         _, _, pr, pu = corner_start(inst)
         Q = quadratic(inst, pr, pu).Q
         b = np.ones(Q.shape[0])

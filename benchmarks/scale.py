@@ -144,18 +144,9 @@ def main() -> int:
         print(rows1[-1], file=sys.stderr, flush=True)
     sk: list[Instance] = []
     if not args.no_sketches:
-        from bendbench.instances.sketch import (
-            import_sketch,
-            layer_files,
-            layer_name,
-            list_layers,
-            sketches_dir,
-        )
+        from bendbench.instances.sketch import full_size_layers
 
-        root = sketches_dir()
-        if root is not None:
-            sk = [import_sketch(*layer_files(root, ref), 1, layer_name(ref))
-                  for ref in list_layers(root)]
+        sk = full_size_layers()
     rows2 = ["| instance | free pixels | greedy (s) | rounds | polish (s) | polish iterations | "
              "greedy E_angle | smooth_complex (s) | its polish (s) | smooth_complex E_angle | "
              "peak MiB |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]

@@ -141,3 +141,12 @@ def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] 
         grey = _blocks(grey, downsample)
         m = None if m is None else _blocks(m.astype(float), downsample) > 0.5
     return instance_from_grey(grey, m, name or Path(strokes).stem, sigma, rho)
+
+
+def full_size_layers(root: Path | None = None) -> list[Instance]:
+    """Every layer of the shared sketches (``root``, default :func:`sketches_dir`) imported at
+    full resolution, named :func:`layer_name`; [] when there are no sketches."""
+    root = sketches_dir() if root is None else root
+    if root is None:
+        return []
+    return [import_sketch(*layer_files(root, ref), 1, layer_name(ref)) for ref in list_layers(root)]

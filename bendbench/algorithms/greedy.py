@@ -551,7 +551,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         p[edges] = best[take]
         decided[edges] = True
         system.decide(edges, p[edges])
-        touched = parts.merge(i[edges], j[edges])
+        touched = parts.merge(i[edges], j[edges]) if update != "window" else None
         if decided.all():
             break
         if update == "window":
@@ -561,6 +561,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
             used["window"] += 1
             continue
         if update == "faithful":
+            assert touched is not None
             moved += int(touched.sum())
             x = exact_solve(inst, system, x, touched)
             used["exact"] += 1

@@ -228,7 +228,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print(f"{suite.name}: {s.to_run} cell(s) run ({s.done} verified, {s.skipped} skipped, "
           f"{s.failed} failed) on {s.scheduler}, {s.resumed} already done; records "
           f"{s.records_path}")
-    written = report(args.out, command=cmd, plots=not args.no_plots)
+    written = report(args.out, command=cmd, plots=not args.no_plots, site=not args.no_site)
     print(methods_text(args.out))
     print(f"report: {written['summary.md']}")
     return 0
@@ -237,7 +237,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """Tables and plots from the records in a bench output folder."""
     files = [Path(f) for f in args.records] if args.records else None
-    written = report(args.out, files, command=_command(args), plots=not args.no_plots)
+    if args.collection is not None and not (Path(args.collection) / "manifest.csv").is_file():
+        raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
+                          "one)", "--collection", args.collection)
+    written = report(args.out, files, command=_command(args), plots=not args.no_plots,
+                     site=not args.no_site, collection=args.collection)
     print(methods_text(args.out))
     print(f"report: {written['summary.md']}")
     return 0
@@ -404,13 +408,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--resume", action="store_true",
                    help="continue the newest run of the suite in --out: only missing cells")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
-    b.add_argument("--no-plots", action="store_true", help="tables only")
+    b.add_argument("--no-plots", action="store_true",
+                   help="tables only (the site's pages without pictures)")
+    b.add_argument("--no-site", action="store_true", help="no results site (OUT/site/)")
     b.set_defaults(func=cmd_bench)
 
     r = sub.add_parser("report", help="tables and plots from the records of bench runs")
     r.add_argument("--out", default="results", help="bench output folder (default: results)")
     r.add_argument("--records", nargs="+", help="record files (default: OUT/records/*.jsonl)")
-    r.add_argument("--no-plots", action="store_true", help="tables only")
+    r.add_argument("--no-plots", action="store_true",
+                   help="tables only (the site's pages without pictures)")
+    r.add_argument("--no-site", action="store_true", help="no results site (OUT/site/)")
+    r.add_argument("--collection", metavar="DIR",
+                   help="a model collection (bendbench export-collection) whose model files "
+                   "the instance pages link to")
     r.set_defaults(func=cmd_report)
 
     lib = sub.add_parser("library", help="rebuild instances/library, or --check it")

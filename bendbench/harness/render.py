@@ -273,3 +273,60 @@ def draw(ax: Any, inst: Instance, sol: Solution | None = None, stride: int | Non
     ax.set_aspect("equal")
     ax.set_title(title or inst.name, fontsize=9)
     ax.tick_params(labelsize=7)
+
+
+def save_png(fig: Any, path: str | os.PathLike[str], dpi: float = 100,
+             colours: int | None = None) -> None:
+    """Save ``fig`` as a PNG at ``path`` (atomically), cropped to what is drawn so that no
+    title or label is cut off; with ``colours``, reduced to a palette of that many colours
+    (Pillow), which makes line drawings several times smaller."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.05)
+    pyplot().close(fig)
+    buf.seek(0)
+    img = Image.open(buf)
+    if colours is not None:
+        img = img.convert("RGB").quantize(colors=colours, method=Image.Quantize.MEDIANCUT)
+    atomic_write_with(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
+
+
+def draw_instance(ax: Any, inst: Instance, title: str | None = None) -> Any:
+    """The instance alone: free pixels white, the rest grey, each stroke pixel coloured by its
+    direction theta modulo pi (radians, cyclic colour map). Returns the image for a colour
+    bar."""
+    W, H = inst.width, inst.height
+    base = np.where(inst.mask, 1.0, 0.82)
+    ax.imshow(base, cmap="gray", vmin=0, vmax=1, origin="lower", extent=(0, W, 0, H),
+              interpolation="nearest")
+    th = np.full((H, W), np.nan)
+    th[inst.stroke_y, inst.stroke_x] = np.mod(inst.theta, math.pi)
+    im = ax.imshow(np.ma.masked_invalid(th), cmap="twilight", vmin=0.0, vmax=math.pi,
+                   origin="lower", extent=(0, W, 0, H), interpolation="nearest")
+    x0, x1, y0, y1 = mask_box(inst)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_title(title or inst.name, fontsize=9)
+    return im
+
+
+def draw_shear(ax: Any, inst: Instance, sol: Solution, title: str | None = None) -> Any:
+    """The shear |beta_i| of a field at each free pixel (radians, 0 to pi/4: 0 is an orthogonal
+    cross, pi/4 a degenerate one); pixels outside the mask are left blank. Returns the image
+    for a colour bar."""
+    W, H = inst.width, inst.height
+    sh = np.where(inst.mask, np.abs(np.nan_to_num(sol.beta)), np.nan)
+    im = ax.imshow(np.ma.masked_invalid(sh), cmap="viridis", vmin=0.0, vmax=math.pi / 4,
+                   origin="lower", extent=(0, W, 0, H), interpolation="nearest")
+    x0, x1, y0, y1 = mask_box(inst)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_title(title or "shear |beta|", fontsize=9)
+    return im

@@ -35,6 +35,7 @@ from bendbench.ground.solution import read_solution
 from bendbench.harness.best import GAP_FLOOR, load_best, merge
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot
+from bendbench.harness.site import write_site
 from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
 from bendbench.runners.base import RUNNERS, Kind
 
@@ -343,9 +344,12 @@ def _md_table(df: Any, cols: list[tuple[str, str]]) -> list[str]:
 
 
 def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = None,
-           command: str | None = None, plots: bool = True) -> dict[str, Path]:
+           command: str | None = None, plots: bool = True, site: bool = True,
+           collection: str | os.PathLike[str] | None = None) -> dict[str, Path]:
     """Write summary.md, cells.csv, methods.csv and the plots into ``out_dir`` from the records
-    under ``out_dir/records`` (or ``records_from``); update best.json. Returns the paths."""
+    under ``out_dir/records`` (or ``records_from``); update best.json; with ``site``, write the
+    results site ``out_dir/site/`` (:mod:`bendbench.harness.site`; pictures only with
+    ``plots``), linking the model files of ``collection`` when given. Returns the paths."""
     out = Path(out_dir)
     files = records_from if records_from is not None else record_files(out)
     records = all_records(files)
@@ -427,6 +431,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
                                    ("other bound", "bound_other"), ("time (s)", "total_s"),
                                    ("solve (s)", "solve_s"), ("nodes", "nodes")])
             lines.append("")
+    pngs: list[Path] = []
     if plots and not cells_df.empty:
         pngs = plot_profiles(cells_df, out) + plot_sizes(cells_df, out) + plot_sketches(
             records, out, out)
@@ -434,6 +439,10 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             lines += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
         for p in pngs:
             written[p.name] = p
+    if site and not cells_df.empty:
+        written["site"] = write_site(out, latest_cells(records), cells_df, methods_df,
+                                     best_map, pngs, collection, pictures=plots)
+        lines += ["The results site: [site/index.html](site/index.html).", ""]
     write_text(out / "summary.md", "\n".join(lines) + "\n")
     written["summary.md"] = out / "summary.md"
     written["best.json"] = best_path

@@ -1,0 +1,466 @@
+"""The results site: ``OUT/site/``, static HTML that opens from disk and on any static host.
+
+``bendbench report`` writes it beside ``summary.md`` from the same tables
+(:func:`bendbench.harness.report.tables`):
+
+- ``index.html``: the leaderboard (per method: cells, verified, best on, solved, SGM time,
+  median gap; every table sorts by a click), the performance profiles and size plots, the
+  real sketches and the instances with their status;
+- ``instances/NAME.html``: the instance (mask, strokes coloured by theta), the shear of the
+  best field here, every method's field as curvature lines (lowest E_angle first), the records
+  table, the status with best known value, bound and where they come from, and, given a model
+  collection (``--collection``), links to its model files;
+- ``sketches/NAME.html``: for a real sketch, BendFields' ``reference_hatching`` beside the
+  curvature lines of greedy's field and of the best field, with their E_angle and time.
+
+Pictures are palette PNGs (:func:`bendbench.harness.render.save_png`); pages use only
+relative links, one style sheet and one small script (table sorting). The site is built in a
+temporary folder and then swapped in, so a failed report leaves the previous site whole.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import re
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.names import inside, is_plain
+from bendbench.ground.solution import Solution, read_solution
+from bendbench.harness.collection import read_manifest
+from bendbench.harness.records import POINTS
+from bendbench.harness.render import (
+    draw_hatching,
+    draw_instance,
+    draw_shear,
+    pyplot,
+    save_png,
+)
+from bendbench.harness.suites import SUITES_DIR, load_suite
+from bendbench.instances.library import LIBRARY_DIR
+from bendbench.instances.sketch import import_sketch, layer_files, load_grey, sketches_dir
+from bendbench.runners.base import RUNNERS
+
+TEMPLATES = Path(__file__).with_name("site_files")
+#: Colours kept in a site picture (palette PNG).
+PALETTE = 64
+#: Most fields drawn on an instance page (lowest E_angle first).
+MAX_FIELDS = 12
+#: Hatching lines per longer side of the mask box in the small pictures of instance pages.
+PANEL_LINES = 24
+
+
+def _env() -> Any:
+    import jinja2
+
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+                              autoescape=True, undefined=jinja2.StrictUndefined,
+                              keep_trailing_newline=True)
+
+
+def _num(v: Any) -> float | None:
+    if v is None:
+        return None
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(f) else f
+
+
+def _fmt(v: Any, digits: int = 4) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    f = _num(v)
+    if f is None:
+        return "-"
+    if f.is_integer() and abs(f) < 1e7:
+        return str(int(f))
+    return f"{f:.{digits}g}"
+
+
+def _cell(v: Any, digits: int = 4, cls: str | None = None) -> dict[str, Any]:
+    f = _num(v) if not isinstance(v, (str, bool)) else None
+    return {"text": _fmt(v, digits), "v": "" if f is None and not isinstance(v, str)
+            else (repr(f) if f is not None else v), "cls": cls}
+
+
+def _ref_text(ref: dict[str, Any] | None) -> str:
+    if not ref:
+        return "-"
+    bits = [str(ref.get("method", "?"))]
+    if ref.get("suite") or ref.get("run_id"):
+        bits.append(f"suite {ref.get('suite', '?')}, run {ref.get('run_id', '?')}")
+    if ref.get("git_commit"):
+        bits.append(f"commit {str(ref['git_commit'])[:12]}")
+    if ref.get("file"):
+        bits.append(f"record file {ref['file']}")
+    return "; ".join(bits)
+
+
+def _image(src: str, path: Path, alt: str) -> dict[str, Any]:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        w, h = im.size
+    return {"src": src, "alt": alt, "w": w, "h": h}
+
+
+# ---- where instances come from --------------------------------------------------------------
+def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], Instance]]:
+    """Instance name -> loader, from the suites the records name (registered suites only, read
+    with the suite reader's checks) and, for records of other suites, from ``library:NAME``
+    and ``sketch:OBJECT/LAYER [downsample K]`` sources. Names no source explains are left
+    out (their pages have no pictures)."""
+    out: dict[str, Callable[[], Instance]] = {}
+    for suite in sorted({str(r.get("suite")) for r in records if is_plain(r.get("suite"))}):
+        if not (SUITES_DIR / f"{suite}.json").is_file():
+            continue  # only the shipped suites: a record's text never names a file to read
+        try:
+            s = load_suite(str(SUITES_DIR / f"{suite}.json"))
+        except (FormatError, OSError):
+            continue
+        for spec in s.instances:
+            out.setdefault(spec.name, spec.load)
+    root = sketches_dir()
+    for r in records:
+        name, src = r.get("instance"), str(r.get("source") or "")
+        if name in out or not is_plain(name) or " w_beta=" in src:
+            continue
+        kind, _, what = src.partition(":")
+        if kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
+            out[name] = functools.partial(read_instance, LIBRARY_DIR / f"{what}.json")
+        elif kind == "sketch" and root is not None:
+            ref, _, k = what.partition(" downsample ")
+            try:
+                strokes, mask = layer_files(root, ref)
+            except FormatError:
+                continue
+            out[name] = functools.partial(import_sketch, strokes, mask,
+                                          int(k) if k.isdigit() else 1, name)
+    return out
+
+
+def _solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | None:
+    """The record's solution file (inside OUT only), or None when it is gone or unreadable."""
+    f = r.get("solution_file")
+    if not isinstance(f, str):
+        return None
+    try:
+        p = inside(out, out / f, "solution_file")
+        return read_solution(p, inst) if p.is_file() else None
+    except (FormatError, OSError, ValueError):
+        return None
+
+
+# ---- pictures ---------------------------------------------------------------------------------
+def _panel_spacing(inst: Instance) -> float:
+    from bendbench.harness.render import mask_box
+
+    x0, x1, y0, y1 = mask_box(inst, 0.0)
+    return max(1.0, max(x1 - x0, y1 - y0) / PANEL_LINES)
+
+
+def _label(method: str, width: int = 30) -> str:
+    """``method`` on lines of at most about ``width`` characters, broken after ``/ [ ,``."""
+    lines = [""]
+    for tok in re.split(r"(?<=[/\[,])", method):
+        if lines[-1] and len(lines[-1]) + len(tok) > width:
+            lines.append("")
+        lines[-1] += tok
+    return "\n".join(lines)
+
+
+def picture_instance(inst: Instance, best: tuple[dict[str, Any], Solution] | None,
+                     path: Path) -> None:
+    """The instance (strokes coloured by theta) and, when there is one, the best field's shear
+    map, each with its colour bar (radians)."""
+    plt = pyplot()
+    n = 2 if best else 1
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.0), squeeze=False)
+    im = draw_instance(axes[0, 0], inst, "strokes, coloured by theta")
+    cb = fig.colorbar(im, ax=axes[0, 0], fraction=0.046, pad=0.04, ticks=[0, math.pi / 2,
+                                                                           math.pi])
+    cb.ax.set_yticklabels(["0", "pi/2", "pi"])
+    cb.set_label("theta mod pi (radians)", fontsize=8)
+    if best:
+        r, sol = best
+        im = draw_shear(axes[0, 1], inst, sol, f"shear |beta| of the best field\n"
+                        f"({_label(r['method'], 40)})")
+        cb = fig.colorbar(im, ax=axes[0, 1], fraction=0.046, pad=0.04,
+                          ticks=[0, math.pi / 8, math.pi / 4])
+        cb.ax.set_yticklabels(["0", "pi/8", "pi/4"])
+        cb.set_label("|beta| (radians)", fontsize=8)
+    fig.tight_layout()
+    save_png(fig, path, dpi=80, colours=256)
+
+
+def picture_fields(inst: Instance, fields: list[tuple[dict[str, Any], Solution]],
+                   path: Path) -> None:
+    """Every field's curvature lines, lowest E_angle first, each titled with its method and
+    E_angle."""
+    plt = pyplot()
+    cols = min(4, len(fields))
+    rows = math.ceil(len(fields) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 3.2 * rows), squeeze=False)
+    spacing = _panel_spacing(inst)
+    for k, ax in enumerate(axes.ravel()):
+        if k >= len(fields):
+            ax.set_axis_off()
+            continue
+        r, sol = fields[k]
+        head = "best here: " if k == 0 else ""
+        draw_hatching(ax, inst, sol, spacing,
+                      f"{head}{_label(r['method'])}\nE_angle {_fmt(r.get('E_angle'), 6)}")
+    fig.tight_layout()
+    save_png(fig, path, dpi=72, colours=PALETTE)
+
+
+def picture_sketch(inst: Instance, reference: Path | None,
+                   shown: list[tuple[str, dict[str, Any], Solution]], path: Path) -> None:
+    """BendFields' reference hatching (when it exists) beside the curvature lines of the given
+    fields, each titled with what it is, its E_angle and time."""
+    plt = pyplot()
+    n = len(shown) + (1 if reference else 0)
+    fig, axes = plt.subplots(1, n, figsize=(5.0 * n, 5.4), squeeze=False)
+    k = 0
+    if reference:
+        ax = axes[0, 0]
+        ax.imshow(load_grey(reference), cmap="gray", vmin=0, vmax=1)
+        ax.set_axis_off()
+        ax.set_title("BendFields' reference hatching\n(full resolution)", fontsize=9)
+        k = 1
+    for what, r, sol in shown:
+        draw_hatching(axes[0, k], inst, sol, None,
+                      f"{what}: {_label(r['method'], 40)}\nE_angle "
+                      f"{_fmt(r.get('E_angle'), 6)} in {_fmt(r.get('total_s'), 3)} s")
+        k += 1
+    fig.tight_layout()
+    save_png(fig, path, dpi=80, colours=PALETTE)
+
+
+# ---- pages --------------------------------------------------------------------------------------
+RECORD_COLS = [("method", "method", 4), ("status", "status", 4), ("E_angle", "E_angle", 8),
+               ("gap to best", "gap_to_best", 3), ("raw E_angle", "E_angle_raw", 6),
+               ("shear", "shear", 3), ("bound on E_angle", "bound_E_angle", 8),
+               ("bound on E_L1", "bound_E_L1", 6), ("other bound", "bound_other", 6),
+               ("time (s)", "total_s", 3), ("solve (s)", "solve_s", 3),
+               ("nodes", "nodes", 6), ("message", "message", 4)]
+METHOD_COLS = [("method", "method", 4), ("kind", "kind", 4), ("cells", "cells", 4),
+               ("ran", "ran", 4), ("with a point", "verified", 4),
+               ("optimal (proven)", "optimal", 4), ("killed", "killed", 4),
+               ("failed", "failed", 4), ("best on", "best_on", 4), ("solved", "solved", 4),
+               ("SGM time (s)", "sgm_time_s", 3), ("median gap", "median_gap_to_best", 3)]
+
+
+def _model_rows(collection: Path | None, name: str, page_dir: Path, site: Path,
+                final: Path) -> list[dict[str, Any]]:
+    """The collection's manifest rows of instance ``name``, with links relative to the page
+    (as the page will sit at ``final``, the site's published folder)."""
+    if collection is None:
+        return []
+    out = []
+    for m in read_manifest(collection / "manifest.csv"):
+        if m.get("instance") != name:
+            continue
+        row = {"formulation": m.get("formulation"), "options": m.get("options"),
+               "format": m.get("format"), "file": m.get("file"), "reason": m.get("reason"),
+               "href": None, "map_href": None,
+               "vars": f"{m.get('continuous') or '-'} / {m.get('binary') or '-'} / "
+                       f"{m.get('integer') or '-'}", "constraints": m.get("constraints")}
+        for key, col in (("href", "file"), ("map_href", "map_file")):
+            f = m.get(col)
+            if m.get("written") in ("True", "true", "1") and f:
+                try:
+                    p = inside(collection, collection / f, "manifest.file")
+                except FormatError:
+                    continue
+                if p.is_file():
+                    where = final / page_dir.relative_to(site)
+                    row[key] = Path(os.path.relpath(p, where)).as_posix()
+        out.append(row)
+    return out
+
+
+def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], cells_df: Any,
+               methods_df: Any, best_map: dict[str, dict[str, Any]], plots: list[Path],
+               collection: str | os.PathLike[str] | None = None,
+               pictures: bool = True) -> Path:
+    """Write ``OUT/site/`` (the module doc) and return its index page. ``records`` are the
+    latest record of each cell (what ``cells_df`` was made from); ``plots`` are the
+    report's profile and size PNGs (copied in); ``collection`` a model collection folder
+    (``bendbench export-collection``) to link model files from; ``pictures=False`` writes the
+    pages without field pictures."""
+    out = Path(out_dir)
+    final = (out / "site").absolute()
+    coll = Path(collection).absolute() if collection is not None else None
+    if coll is not None and not (coll / "manifest.csv").is_file():
+        raise FormatError("no manifest.csv in this folder", "--collection", str(coll))
+    env = _env()
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".site-", dir=out))
+    tmp.chmod(0o755)  # mkdtemp makes it private; a site is for reading
+    try:
+        _build(tmp, final, out, env, records, cells_df, methods_df, best_map, plots, coll,
+               pictures)
+        old = None
+        if final.exists():
+            old = Path(tempfile.mkdtemp(prefix=".site-old-", dir=out))
+            final.rename(old / "site")
+        tmp.rename(final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return final / "index.html"
+
+
+def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str, Any]],
+           cells_df: Any, methods_df: Any, best_map: dict[str, dict[str, Any]],
+           plots: list[Path], coll: Path | None, pictures: bool) -> None:
+    from PIL import Image
+
+    for d in ("img", "instances", "sketches"):
+        (site / d).mkdir()
+    for f in ("site.css", "site.js"):
+        shutil.copyfile(TEMPLATES / f, site / f)
+    runs = sorted({str(r.get("run_id")) for r in records})
+    commits = sorted({str(r.get("git_commit"))[:12] for r in records})
+    suites = sorted({str(r.get("suite")) for r in records})
+    made = (f"suite {', '.join(suites)} · run {', '.join(runs)} · commit "
+            f"{', '.join(commits)}")
+    latest = {(r["instance"], r["method"]): r for r in records}
+    loaders = instance_loaders(records) if pictures else {}
+    reference = {n for n, runner in RUNNERS.items() if runner.reference}
+
+    def page(template: str, path: Path, root: str, **kw: Any) -> None:
+        path.write_text(env.get_template(template).render(root=root, made=made, **kw))
+
+    # instance pages
+    index_rows, sketch_rows = [], []
+    for name, g in cells_df.groupby("instance", sort=False):
+        if not is_plain(name):
+            continue
+        b = best_map.get(name, {})
+        recs = [latest[(name, m)] for m in g["method"] if (name, m) in latest]
+        inst = None
+        if name in loaders:
+            try:
+                inst = loaders[name]()
+            except (FormatError, OSError, ValueError):
+                inst = None
+        fields: list[tuple[dict[str, Any], Solution]] = []
+        if inst is not None:
+            for r in sorted((r for r in recs if r.get("status") in POINTS
+                             and _num(r.get("E_angle")) is not None),
+                            key=lambda r: float(r["E_angle"])):
+                sol = _solution(out, r, inst)
+                if sol is not None:
+                    fields.append((r, sol))
+        pics = []
+        if inst is not None:
+            p = site / "img" / f"{name}-instance.png"
+            picture_instance(inst, fields[0] if fields else None, p)
+            pics.append(_image(f"../img/{p.name}", p, "the instance and the best field's "
+                               "shear (radians)"))
+            if fields:
+                p = site / "img" / f"{name}-fields.png"
+                picture_fields(inst, fields[:MAX_FIELDS], p)
+                more = len(fields) - MAX_FIELDS
+                pics.append(_image(f"../img/{p.name}", p, "curvature lines of each method's "
+                                   "field, lowest E_angle first"
+                                   + (f" ({more} more not drawn)" if more > 0 else "")))
+        rows = []
+        for _, r in g.iterrows():
+            rows.append([_cell(r[c], d, "failed" if c == "status"
+                               and r["status"] not in POINTS else None)
+                         if c != "message" else _cell(str(r[c])[:160] if isinstance(r[c], str)
+                                                      else None)
+                         for _, c, d in RECORD_COLS])
+        facts = {
+            "grid": f"{inst.width} x {inst.height}" if inst is not None else "-",
+            "pixels": f"{_fmt(g['free_pixels'].iloc[0])} / "
+                      f"{inst.n_strokes if inst is not None else '-'}",
+            "w_beta": _fmt(g["w_beta"].iloc[0]), "source": _fmt(g["source"].iloc[0]),
+            "best": _fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
+            "bound": _fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
+            "gap": _fmt(b.get("gap"), 4),
+            "flags": [f"{_ref_text(fl.get('by'))}: bound {_fmt(fl.get('bound'), 8)} lies "
+                      f"above a verified point" for fl in b.get("flags", [])],
+        }
+        pdir = site / "instances"
+        page("instance.html", pdir / f"{name}.html", "../", title=name, name=name,
+             status=b.get("status", "open"), facts=facts, pictures=pics,
+             no_pictures="No pictures: the instance's source is not available here."
+             if inst is None else "No verified field of this instance kept its solution file.",
+             record_cols=[h for h, _, _ in RECORD_COLS], records=rows,
+             models=_model_rows(coll, name, pdir, site, final))
+        index_rows.append({
+            "name": name, "href": f"instances/{name}.html",
+            "pixels": _fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
+            "best": _fmt(b.get("E_angle"), 8), "best_v": _cell(b.get("E_angle"))["v"],
+            "bound": _fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
+            "gap": _fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
+            "found": (b.get("found_by") or {}).get("method", "-"),
+            "n_solved": int(g["solved"].sum())})
+        src = str(g["source"].iloc[0] or "")
+        if src.startswith("sketch:") and inst is not None and fields:
+            sketch_rows.append(_sketch_page(site, page, name, src, inst, fields, reference,
+                                            Image))
+    # the leaderboard
+    mrows = [[_cell(r[c], d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
+    plot_imgs = []
+    for p in plots:
+        if p.name.startswith(("profile_", "size_")) and p.is_file():
+            dst = site / "img" / p.name
+            with Image.open(p) as im:
+                im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT
+                                           ).save(dst, format="PNG", optimize=True)
+            plot_imgs.append(_image(f"img/{p.name}", dst, p.stem.replace("_", " ")))
+    skipped = []
+    sk = cells_df[cells_df["status"] == "skipped"]
+    for (m, msg), g in sk.groupby(["method", "message"]):
+        skipped.append(f"{m}: {len(g)} cell(s): {msg}")
+    n_cert = sum(1 for r in index_rows if r["status"] == "certified")
+    summary = (f"{len(cells_df)} cells of {len(index_rows)} instances and {len(methods_df)} "
+               f"methods; {n_cert} instance(s) certified optimal.")
+    page("index.html", site / "index.html", "", title="leaderboard", summary=summary,
+         method_cols=[h for h, _, _ in METHOD_COLS], methods=mrows, skipped=skipped,
+         plots=plot_imgs,
+         sketches=sketch_rows, instances=index_rows)
+
+
+def _sketch_page(site: Path, page: Callable[..., None], name: str, src: str, inst: Instance,
+                 fields: list[tuple[dict[str, Any], Solution]], reference_solvers: set[str],
+                 Image: Any) -> dict[str, Any]:
+    ref, _, k = src[len("sketch:"):].partition(" downsample ")
+    obj, _, layer = ref.partition("/")
+    root = sketches_dir()
+    refimg = None
+    if root is not None and is_plain(obj) and is_plain(layer):
+        cand = root / "bendfields" / obj / f"reference_hatching_{layer}.png"
+        refimg = cand if cand.is_file() else None
+    greedy = [f for f in fields if f[0].get("solver") in reference_solvers]
+    shown = [("best", *fields[0])]
+    if greedy and greedy[0][0] is not fields[0][0]:
+        shown.append(("greedy", *greedy[0]))
+    p = site / "img" / f"{name}-sketch.png"
+    picture_sketch(inst, refimg, shown, p)
+    rows = [{"what": w, "method": r["method"], "e": _fmt(r.get("E_angle"), 6),
+             "t": _fmt(r.get("total_s"), 3)} for w, r, _ in shown]
+    page("sketch.html", site / "sketches" / f"{name}.html", "../", title=name, name=name,
+         layer=ref, downsample=int(k) if k.isdigit() else 1, pixels=inst.n_free,
+         instance_href=f"../instances/{name}.html", has_reference=refimg is not None,
+         pictures=[_image(f"../img/{p.name}", p, "BendFields' reference, the best field and "
+                          "greedy's, as curvature lines")], rows=rows)
+    return {"name": name, "href": f"sketches/{name}.html", "pixels": inst.n_free}

@@ -1,0 +1,170 @@
+"""The results site (``bendbench report`` -> OUT/site/): every link and picture resolves inside
+the site, a failed build leaves the previous site whole, and a real browser (headless
+Chromium) loads the smoke suite's site without errors."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import numpy as np
+import pytest
+
+from bendbench.harness import site as site_mod
+from bendbench.harness.bench import run_suite
+from bendbench.harness.report import report
+from bendbench.harness.suites import load_suite
+
+#: The smoke suite's methods that need no external solver and finish in seconds.
+QUICK = ["greedy", "corner", "smooth_complex", "highs"]
+
+
+class Links(HTMLParser):
+    """Every href and src of a page, and the text of its table cells."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.targets: list[str] = []
+        self.cells: list[str] = []
+        self._in_td = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        for k, v in attrs:
+            if k in ("href", "src") and v:
+                self.targets.append(v)
+        self._in_td = tag == "td"
+        if self._in_td:
+            self.cells.append("")
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "td":
+            self._in_td = False
+
+    def handle_data(self, data: str) -> None:
+        if self._in_td:
+            self.cells[-1] += data
+
+
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The smoke suite's quick methods, run once, reported with the site."""
+    out = tmp_path_factory.mktemp("smoke")
+    run_suite(load_suite("smoke"), out, jobs=2, solvers=QUICK, quiet=True)
+    report(out)
+    return out
+
+
+def _pages(site: Path) -> list[Path]:
+    return sorted(site.rglob("*.html"))
+
+
+def test_every_link_and_picture_resolves_inside_the_site(smoke_out: Path) -> None:
+    site = (smoke_out / "site").resolve()
+    pages = _pages(site)
+    names = {p.stem for p in (site / "instances").glob("*.html")}
+    assert "index.html" in {p.name for p in pages}
+    # one page per instance of the run, each reachable from the index
+    index = Links()
+    index.feed((site / "index.html").read_text())
+    assert names == {Path(t).stem for t in index.targets if t.startswith("instances/")}
+    assert len(names) == 4
+    for page in pages:
+        links = Links()
+        links.feed(page.read_text())
+        for t in links.targets:
+            u = urlparse(t)
+            assert not u.scheme and not u.netloc, f"{page.name}: non-local link {t}"
+            target = (page.parent / unquote(u.path)).resolve()
+            assert target.is_file(), f"{page.name}: broken link {t}"
+            assert site in target.parents, f"{page.name}: {t} leaves the site"
+
+
+def test_instance_page_lists_every_method_and_the_status(smoke_out: Path) -> None:
+    page = smoke_out / "site" / "instances" / "mixed-8-s1-wb1e-06.html"
+    links = Links()
+    links.feed(page.read_text())
+    for m in ("greedy", "corner", "smooth_complex"):
+        assert m in links.cells
+    assert any(c.startswith("highs/milp") for c in links.cells)
+    text = page.read_text()
+    assert "best known E_angle" in text and ("certified" in text or "open" in text)
+    assert (smoke_out / "site" / "img" / "mixed-8-s1-wb1e-06-fields.png").stat().st_size > 1000
+
+
+def test_failed_build_keeps_the_previous_site(smoke_out: Path, tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    shutil.copytree(smoke_out, out)
+    before = {p.relative_to(out): p.read_bytes() for p in (out / "site").rglob("*")
+              if p.is_file()}
+
+    def broken(*args: object, **kw: object) -> None:
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(site_mod, "picture_fields", broken)
+    with pytest.raises(RuntimeError):
+        report(out)
+    after = {p.relative_to(out): p.read_bytes() for p in (out / "site").rglob("*")
+             if p.is_file()}
+    assert after == before
+    assert not [p for p in out.iterdir() if p.name.startswith(".site-")]
+
+
+def test_sort_labels_and_numbers() -> None:
+    assert site_mod._label("highs/milp[jump_bounds=tight,mccormick=hull]", 20).split("\n") == [
+        "highs/milp[", "jump_bounds=tight,", "mccormick=hull]"]
+    assert site_mod._fmt(16384.0) == "16384" and site_mod._fmt(0.123456, 3) == "0.123"
+    assert site_mod._fmt(float("nan")) == "-" and site_mod._fmt(None) == "-"
+
+
+def _chromium() -> str | None:
+    return os.environ.get("BENDBENCH_CHROMIUM") or shutil.which("chromium") or shutil.which(
+        "chromium-browser")
+
+
+def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
+    exe = _chromium()
+    if exe is None:
+        pytest.skip("no Chromium here (Debian package chromium; .ci/run installs it)")
+    sync_api = pytest.importorskip("playwright.sync_api",
+                                   reason="playwright is not installed (the dev extra)")
+    from PIL import Image
+
+    site = (smoke_out / "site").resolve()
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=exe, headless=True,
+                                     args=["--no-sandbox", "--disable-gpu"])
+        try:
+            for rel in ("index.html", "instances/mixed-8-s1-wb1e-06.html"):
+                page = browser.new_page(viewport={"width": 1280, "height": 900})
+                errors: list[str] = []
+                page.on("console", lambda m, e=errors: e.append(m.text)
+                        if m.type == "error" else None)
+                page.on("pageerror", lambda exc, e=errors: e.append(str(exc)))
+                page.on("requestfailed", lambda r, e=errors: e.append(f"failed: {r.url}"))
+                page.goto((site / rel).as_uri())
+                page.wait_for_load_state("load")
+                assert errors == [], f"{rel}: {errors}"
+                broken = page.evaluate(
+                    "Array.from(document.images).filter(i => !i.complete || "
+                    "i.naturalWidth === 0).map(i => i.src)")
+                assert broken == [], f"{rel}: images that did not load: {broken}"
+                hrefs = page.evaluate("Array.from(document.links).map(a => a.href)")
+                for h in hrefs:
+                    assert h.startswith("file://") and Path(unquote(urlparse(h).path)).is_file(), h
+                assert page.evaluate("document.images.length") >= 2
+                # the sort script runs: a click on a header orders the first table
+                page.click("table.sortable thead th:nth-child(1)")
+                assert page.evaluate("document.querySelector('table.sortable th').className"
+                                     ) == "asc"
+                shot = tmp_path / (rel.replace("/", "_") + ".png")
+                page.screenshot(path=str(shot), full_page=True)
+                img = np.asarray(Image.open(shot).convert("L"), dtype=float)
+                drawn = float((img < 235).mean())
+                assert drawn > 0.03, f"{rel}: only {drawn:.1%} of the screenshot is not blank"
+                page.close()
+        finally:
+            browser.close()

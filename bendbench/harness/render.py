@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -280,10 +282,6 @@ def save_png(fig: Any, path: str | os.PathLike[str], dpi: float = 100,
     """Save ``fig`` as a PNG at ``path`` (atomically), cropped to what is drawn so that no
     title or label is cut off; with ``colours``, reduced to a palette of that many colours
     (Pillow), which makes line drawings several times smaller."""
-    import io
-
-    from PIL import Image
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.05)
     pyplot().close(fig)

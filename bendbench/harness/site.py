@@ -30,6 +30,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from PIL import Image
+
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.names import inside, is_plain
@@ -40,6 +43,7 @@ from bendbench.harness.render import (
     draw_hatching,
     draw_instance,
     draw_shear,
+    mask_box,
     pyplot,
     save_png,
 )
@@ -108,8 +112,6 @@ def _ref_text(ref: dict[str, Any] | None) -> str:
 
 
 def _image(src: str, path: Path, alt: str) -> dict[str, Any]:
-    from PIL import Image
-
     with Image.open(path) as im:
         w, h = im.size
     return {"src": src, "alt": alt, "w": w, "h": h}
@@ -164,8 +166,6 @@ def _solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | None:
 
 # ---- pictures ---------------------------------------------------------------------------------
 def _panel_spacing(inst: Instance) -> float:
-    from bendbench.harness.render import mask_box
-
     x0, x1, y0, y1 = mask_box(inst, 0.0)
     return max(1.0, max(x1 - x0, y1 - y0) / PANEL_LINES)
 
@@ -235,7 +235,13 @@ def picture_sketch(inst: Instance, reference: Path | None,
     k = 0
     if reference:
         ax = axes[0, 0]
-        ax.imshow(load_grey(reference), cmap="gray", vmin=0, vmax=1)
+        grey = load_grey(reference)
+        ys, xs = np.nonzero(grey < 0.9)  # crop to what is drawn, as the other panels
+        if ys.size:
+            pad = int(0.03 * max(np.ptp(ys), np.ptp(xs)))
+            grey = grey[max(0, ys.min() - pad):ys.max() + pad + 1,
+                        max(0, xs.min() - pad):xs.max() + pad + 1]
+        ax.imshow(grey, cmap="gray", vmin=0, vmax=1)
         ax.set_axis_off()
         ax.set_title("BendFields' reference hatching\n(full resolution)", fontsize=9)
         k = 1
@@ -328,8 +334,6 @@ def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], c
 def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str, Any]],
            cells_df: Any, methods_df: Any, best_map: dict[str, dict[str, Any]],
            plots: list[Path], coll: Path | None, pictures: bool) -> None:
-    from PIL import Image
-
     for d in ("img", "instances", "sketches"):
         (site / d).mkdir()
     for f in ("site.css", "site.js"):
@@ -415,8 +419,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             "n_solved": int(g["solved"].sum())})
         src = str(g["source"].iloc[0] or "")
         if src.startswith("sketch:") and inst is not None and fields:
-            sketch_rows.append(_sketch_page(site, page, name, src, inst, fields, reference,
-                                            Image))
+            sketch_rows.append(_sketch_page(site, page, name, src, inst, fields, reference))
     # the leaderboard
     mrows = [[_cell(r[c], d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
     plot_imgs = []
@@ -441,8 +444,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
 
 
 def _sketch_page(site: Path, page: Callable[..., None], name: str, src: str, inst: Instance,
-                 fields: list[tuple[dict[str, Any], Solution]], reference_solvers: set[str],
-                 Image: Any) -> dict[str, Any]:
+                 fields: list[tuple[dict[str, Any], Solution]], reference_solvers: set[str]
+                 ) -> dict[str, Any]:
     ref, _, k = src[len("sketch:"):].partition(" downsample ")
     obj, _, layer = ref.partition("/")
     root = sketches_dir()

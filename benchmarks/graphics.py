@@ -26,7 +26,7 @@ from pathlib import Path
 
 from bendbench.ground.jsonio import write_text
 from bendbench.ground.solution import read_solution
-from bendbench.harness.render import draw_hatching, pyplot
+from bendbench.harness.render import draw_hatching, draw_reference, pyplot, save_png
 from bendbench.instances.sketch import (
     import_sketch,
     layer_files,
@@ -75,17 +75,16 @@ def main() -> int:
                             f"{rec['total_s']:.1f} |")
                 print(rows[-1], file=sys.stderr, flush=True)
         panels = 1 + len(METHODS)
-        fig, axes = plt.subplots(1, panels, figsize=(5.2 * panels, 5.6), dpi=110)
+        fig, axes = plt.subplots(1, panels, figsize=(5.2 * panels, 5.6))
         if reference.exists():
-            axes[0].imshow(load_grey(reference), cmap="gray", vmin=0, vmax=1)
-            axes[0].set_title("BendFields' reference hatching", fontsize=10)
-        axes[0].set_axis_off()
+            draw_reference(axes[0], load_grey(reference), "BendFields' reference hatching")
+        else:
+            axes[0].set_axis_off()
         for ax, m in zip(axes[1:], METHODS, strict=True):
             sol, e, t = fields[m]
             draw_hatching(ax, inst, sol, title=f"{m}: E_angle {e:.4g}, {t:.1f} s")
         fig.tight_layout()
-        fig.savefig(out / f"{inst.name}.png")
-        plt.close(fig)
+        save_png(fig, out / f"{inst.name}.png", dpi=110, colours=64)
     cmd = " ".join(["python benchmarks/graphics.py", *sys.argv[1:]])
     text = "\n".join([
         "# Real sketches: BendFields' hatching, greedy and corner", "",

@@ -15,6 +15,7 @@ import pytest
 
 from bendbench.harness import site as site_mod
 from bendbench.harness.bench import run_suite
+from bendbench.harness.collection import export_collection
 from bendbench.harness.report import report
 from bendbench.harness.suites import load_suite
 
@@ -111,6 +112,41 @@ def test_failed_build_keeps_the_previous_site(smoke_out: Path, tmp_path: Path,
              if p.is_file()}
     assert after == before
     assert not [p for p in out.iterdir() if p.name.startswith(".site-")]
+
+
+def test_pictures_survive_a_report_without_solution_files(smoke_out: Path,
+                                                         tmp_path: Path) -> None:
+    """A clean checkout has the records and the site but not the solution files: a report
+    there keeps the pictures the site had, and says so."""
+    out = tmp_path / "out"
+    shutil.copytree(smoke_out, out)
+    shutil.rmtree(out / "solutions")
+    before = (out / "site" / "img" / "arcs-4-s1-fields.png").read_bytes()
+    report(out)
+    assert (out / "site" / "img" / "arcs-4-s1-fields.png").read_bytes() == before
+    assert "drawn by an earlier report" in (out / "site" / "instances" / "arcs-4-s1.html"
+                                           ).read_text()
+
+
+def test_instance_pages_link_the_collection_model_files(smoke_out: Path,
+                                                        tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    shutil.copytree(smoke_out, out)
+    coll = tmp_path / "collection"
+    export_collection("smoke", coll, formulations=["milp"], formats=("lp",), which="default",
+                      max_free_pixels=16)
+    report(out, collection=coll)
+    page = out / "site" / "instances" / "arcs-4-s1.html"
+    links = Links()
+    links.feed(page.read_text())
+    models = [t for t in links.targets if t.endswith(".lp")]
+    assert models, "no model file linked"
+    for t in models:
+        assert (page.parent / t).resolve().is_file()
+        assert coll.resolve() in (page.parent / t).resolve().parents
+    # a larger instance, left out of the collection, links none
+    other = (out / "site" / "instances" / "mixed-8-s1-wb1.html").read_text()
+    assert ".lp\"" not in other
 
 
 def test_sort_labels_and_numbers() -> None:

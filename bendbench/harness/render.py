@@ -328,3 +328,17 @@ def draw_shear(ax: Any, inst: Instance, sol: Solution, title: str | None = None)
     ax.tick_params(labelsize=7)
     ax.set_title(title or "shear |beta|", fontsize=9)
     return im
+
+
+def draw_reference(ax: Any, grey: np.ndarray, title: str) -> None:
+    """A reference picture (a grey image, 0 black to 1 white, e.g. BendFields'
+    ``reference_hatching``), cropped to what it draws (pixels darker than 0.9) with a margin of
+    3% of its longer side, as :func:`draw_hatching` crops to the mask."""
+    ys, xs = np.nonzero(grey < 0.9)
+    if ys.size:
+        pad = int(0.03 * max(np.ptp(ys), np.ptp(xs)))
+        grey = grey[max(0, ys.min() - pad):ys.max() + pad + 1,
+                    max(0, xs.min() - pad):xs.max() + pad + 1]
+    ax.imshow(grey, cmap="gray", vmin=0, vmax=1)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=9)

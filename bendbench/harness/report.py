@@ -34,7 +34,7 @@ from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import GAP_FLOOR, load_best, merge
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
-from bendbench.harness.render import draw, draw_hatching, pyplot
+from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import write_site
 from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
 from bendbench.runners.base import RUNNERS, Kind
@@ -225,9 +225,7 @@ def profile_matrices(cells_df: Any) -> tuple[list[str], list[str], np.ndarray, n
 
 
 def _savefig(fig: Any, path: Path) -> None:
-    plt = pyplot()
-    atomic_write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def plot_profiles(cells_df: Any, out: Path) -> list[Path]:

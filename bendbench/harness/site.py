@@ -30,7 +30,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from PIL import Image
 
 from bendbench.ground.errors import FormatError
@@ -42,6 +41,7 @@ from bendbench.harness.records import POINTS
 from bendbench.harness.render import (
     draw_hatching,
     draw_instance,
+    draw_reference,
     draw_shear,
     mask_box,
     pyplot,
@@ -57,6 +57,8 @@ TEMPLATES = Path(__file__).with_name("site_files")
 PALETTE = 64
 #: Most fields drawn on an instance page (lowest E_angle first).
 MAX_FIELDS = 12
+#: What a picture copied from the previous site says of itself.
+CARRIED = "drawn by an earlier report of these records: their solution files are not here"
 #: Hatching lines per longer side of the mask box in the small pictures of instance pages.
 PANEL_LINES = 24
 
@@ -234,16 +236,8 @@ def picture_sketch(inst: Instance, reference: Path | None,
     fig, axes = plt.subplots(1, n, figsize=(5.0 * n, 5.4), squeeze=False)
     k = 0
     if reference:
-        ax = axes[0, 0]
-        grey = load_grey(reference)
-        ys, xs = np.nonzero(grey < 0.9)  # crop to what is drawn, as the other panels
-        if ys.size:
-            pad = int(0.03 * max(np.ptp(ys), np.ptp(xs)))
-            grey = grey[max(0, ys.min() - pad):ys.max() + pad + 1,
-                        max(0, xs.min() - pad):xs.max() + pad + 1]
-        ax.imshow(grey, cmap="gray", vmin=0, vmax=1)
-        ax.set_axis_off()
-        ax.set_title("BendFields' reference hatching\n(full resolution)", fontsize=9)
+        draw_reference(axes[0, 0], load_grey(reference),
+                       "BendFields' reference hatching\n(full resolution)")
         k = 1
     for what, r, sol in shown:
         draw_hatching(axes[0, k], inst, sol, None,
@@ -372,7 +366,13 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
                 if sol is not None:
                     fields.append((r, sol))
         pics = []
-        if inst is not None:
+        carried = _carry(final, site, [f"{name}-instance.png", f"{name}-fields.png"]) \
+            if not fields and any(r.get("status") in POINTS for r in recs) else []
+        alts = ("the instance and the best field's shear (radians)",
+                "curvature lines of each method's field, lowest E_angle first")
+        for p, alt in zip(carried, alts[:len(carried)], strict=True):
+            pics.append(_image(f"../img/{p.name}", p, f"{alt} ({CARRIED})"))
+        if inst is not None and not carried:
             p = site / "img" / f"{name}-instance.png"
             picture_instance(inst, fields[0] if fields else None, p)
             pics.append(_image(f"../img/{p.name}", p, "the instance and the best field's "
@@ -418,8 +418,11 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             "found": (b.get("found_by") or {}).get("method", "-"),
             "n_solved": int(g["solved"].sum())})
         src = str(g["source"].iloc[0] or "")
-        if src.startswith("sketch:") and inst is not None and fields:
-            sketch_rows.append(_sketch_page(site, page, name, src, inst, fields, reference))
+        if src.startswith("sketch:"):
+            row = _sketch_page(site, final, page, name, src, int(g["free_pixels"].iloc[0]),
+                               recs, inst, fields, reference)
+            if row is not None:
+                sketch_rows.append(row)
     # the leaderboard
     mrows = [[_cell(r[c], d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
     plot_imgs = []
@@ -443,9 +446,27 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
          sketches=sketch_rows, instances=index_rows)
 
 
-def _sketch_page(site: Path, page: Callable[..., None], name: str, src: str, inst: Instance,
+def _carry(final: Path, site: Path, names: list[str]) -> list[Path]:
+    """Copy pictures ``names`` of the previous site (``final``) into the new one, when every
+    one of them is there; the copies (else [])."""
+    old = [final / "img" / n for n in names]
+    if not all(p.is_file() for p in old):
+        return []
+    for p in old:
+        shutil.copyfile(p, site / "img" / p.name)
+    return [site / "img" / n for n in names]
+
+
+def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, src: str,
+                 n_free: int, recs: list[dict[str, Any]], inst: Instance | None,
                  fields: list[tuple[dict[str, Any], Solution]], reference_solvers: set[str]
-                 ) -> dict[str, Any]:
+                 ) -> dict[str, Any] | None:
+    """The page of a real sketch: its best record's field and greedy's beside BendFields'
+    reference (None when no record has a verified point)."""
+    ok = sorted((r for r in recs if r.get("status") in POINTS
+                 and _num(r.get("E_angle")) is not None), key=lambda r: float(r["E_angle"]))
+    if not ok:
+        return None
     ref, _, k = src[len("sketch:"):].partition(" downsample ")
     obj, _, layer = ref.partition("/")
     root = sketches_dir()
@@ -453,17 +474,22 @@ def _sketch_page(site: Path, page: Callable[..., None], name: str, src: str, ins
     if root is not None and is_plain(obj) and is_plain(layer):
         cand = root / "bendfields" / obj / f"reference_hatching_{layer}.png"
         refimg = cand if cand.is_file() else None
-    greedy = [f for f in fields if f[0].get("solver") in reference_solvers]
-    shown = [("best", *fields[0])]
-    if greedy and greedy[0][0] is not fields[0][0]:
-        shown.append(("greedy", *greedy[0]))
+    greedy = [r for r in ok if r.get("solver") in reference_solvers]
+    shown = [("best", ok[0])] + ([("greedy", greedy[0])] if greedy and greedy[0] is not ok[0]
+                                 else [])
+    sols = {id(r): s for r, s in fields}
+    alt = "BendFields' reference, the best field and greedy's, as curvature lines"
     p = site / "img" / f"{name}-sketch.png"
-    picture_sketch(inst, refimg, shown, p)
+    if inst is not None and all(id(r) in sols for _, r in shown):
+        picture_sketch(inst, refimg, [(w, r, sols[id(r)]) for w, r in shown], p)
+        pictures = [_image(f"../img/{p.name}", p, alt)]
+    else:
+        pictures = [_image(f"../img/{q.name}", q, f"{alt} ({CARRIED})")
+                    for q in _carry(final, site, [p.name])]
     rows = [{"what": w, "method": r["method"], "e": _fmt(r.get("E_angle"), 6),
-             "t": _fmt(r.get("total_s"), 3)} for w, r, _ in shown]
+             "t": _fmt(r.get("total_s"), 3)} for w, r in shown]
     page("sketch.html", site / "sketches" / f"{name}.html", "../", title=name, name=name,
-         layer=ref, downsample=int(k) if k.isdigit() else 1, pixels=inst.n_free,
+         layer=ref, downsample=int(k) if k.isdigit() else 1, pixels=n_free,
          instance_href=f"../instances/{name}.html", has_reference=refimg is not None,
-         pictures=[_image(f"../img/{p.name}", p, "BendFields' reference, the best field and "
-                          "greedy's, as curvature lines")], rows=rows)
-    return {"name": name, "href": f"sketches/{name}.html", "pixels": inst.n_free}
+         pictures=pictures, rows=rows)
+    return {"name": name, "href": f"sketches/{name}.html", "pixels": n_free}

@@ -213,7 +213,7 @@ def picture_fields(inst: Instance, fields: list[tuple[dict[str, Any], Solution]]
     plt = pyplot()
     cols = min(4, len(fields))
     rows = math.ceil(len(fields) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 3.2 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 3.6 * rows), squeeze=False)
     spacing = _panel_spacing(inst)
     for k, ax in enumerate(axes.ravel()):
         if k >= len(fields):
@@ -224,7 +224,7 @@ def picture_fields(inst: Instance, fields: list[tuple[dict[str, Any], Solution]]
         draw_hatching(ax, inst, sol, spacing,
                       f"{head}{_label(r['method'])}\nE_angle {_fmt(r.get('E_angle'), 6)}")
     fig.tight_layout()
-    save_png(fig, path, dpi=72, colours=PALETTE)
+    save_png(fig, path, dpi=72, colours=16)
 
 
 def picture_sketch(inst: Instance, reference: Path | None,
@@ -478,7 +478,8 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
     shown = [("best", ok[0])] + ([("greedy", greedy[0])] if greedy and greedy[0] is not ok[0]
                                  else [])
     sols = {id(r): s for r, s in fields}
-    alt = "BendFields' reference, the best field and greedy's, as curvature lines"
+    alt = (("BendFields' reference, " if refimg else "")
+           + "the best field and greedy's, as curvature lines")
     p = site / "img" / f"{name}-sketch.png"
     if inst is not None and all(id(r) in sols for _, r in shown):
         picture_sketch(inst, refimg, [(w, r, sols[id(r)]) for w, r in shown], p)

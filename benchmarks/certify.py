@@ -39,8 +39,10 @@ from bendbench.harness.records import VERIFIED, all_records
 from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records")
-VARIANTS = (("hull", "tight"), ("hull", "free"), ("paper", "tight"), ("paper", "free"))
+DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records",
+                "results/certify-gauge/records")
+VARIANTS = (("hull", "tight"), ("hull", "free"), ("paper", "tight"), ("paper", "free"),
+            ("gauge", "forest"))
 
 
 def certified(r: dict[str, Any]) -> bool:
@@ -64,9 +66,17 @@ def certify_time(r: dict[str, Any]) -> float:
 
 
 def variant(r: dict[str, Any]) -> tuple[str, str]:
-    """(mccormick, jump_bounds) of a record's formulation options."""
+    """(mccormick, jump_bounds) of a record's formulation options; ("gauge", "forest") for
+    ``miqp_gauge`` (hull McCormick on the cycle edges, the gauge fixed on a forest)."""
+    if r.get("formulation") == "miqp_gauge":
+        return "gauge", "forest"
     o = r.get("options") or {}
     return str(o.get("mccormick", "paper")), str(o.get("jump_bounds", "free"))
+
+
+def vlabel(v: tuple[str, str]) -> str:
+    """A variant as the tables print it."""
+    return "miqp_gauge" if v == ("gauge", "forest") else "+".join(v)
 
 
 def _f(v: float | None, d: int = 4) -> str:
@@ -95,7 +105,7 @@ def report(records: list[dict[str, Any]]) -> str:
         bound = max(bounds, default=None)
         proofs = sorted((r for r in rs if certified(r)), key=lambda r: float(r["total_s"]))
         cert_at[side[name]].append(bool(proofs))
-        by = (f"{proofs[0]['solver']} {'+'.join(variant(proofs[0]))}" if proofs else "")
+        by = (f"{proofs[0]['solver']} {vlabel(variant(proofs[0]))}" if proofs else "")
         note = ""
         if best is not None and bound is not None and bound > best + 1e-6 * max(1.0, abs(best)):
             over = [r for r in rs if r.get("bound") == bound][0]
@@ -122,14 +132,15 @@ def report(records: list[dict[str, Any]]) -> str:
         proofs = [float(r["total_s"]) for r in rs if certified(r)]
         nodes = sorted(int(r["nodes"]) for r in rs if r.get("nodes") is not None)
         opt = sum(r.get("status") == "optimal" for r in rs)
-        out.append(f"| {s} | {solver} | {'+'.join(v)} | {len(rs)} | {opt} | {len(proofs)} | "
+        out.append(f"| {s} | {solver} | {vlabel(v)} | {len(rs)} | {opt} | {len(proofs)} | "
                    f"{_f(shifted_geomean([certify_time(r) for r in rs]), 3)} | "
                    f"{_f(max(proofs), 3) if proofs else '-'} | "
                    f"{nodes[len(nodes) // 2] if nodes else '-'} |")
-    out += ["", "## Speed-ups of hull McCormick and tight jumps", "",
+    out += ["", "## Speed-ups of hull McCormick, tight jumps and the gauge-fixed model", "",
             "SGM time to certify of a variant / that of hull + tight, per solver and size, over "
             "the instances where both ran (above 1: hull + tight is faster). paper + free is "
-            "the paper's statement.", "",
+            "the paper's statement; miqp_gauge is the gauge-fixed model (below 1: it is "
+            "faster).", "",
             "| size | solver | variant | instances | SGM variant (s) | SGM hull+tight (s) | "
             "ratio |", "|---|---|---|---|---|---|---|"]
     for (s, solver, v), rs in ordered:
@@ -141,7 +152,7 @@ def report(records: list[dict[str, Any]]) -> str:
             continue
         a = shifted_geomean([certify_time(r) for r in both])
         b = shifted_geomean([certify_time(ref[r["instance"]]) for r in both])
-        out.append(f"| {s} | {solver} | {'+'.join(v)} | {len(both)} | {_f(a, 3)} | "
+        out.append(f"| {s} | {solver} | {vlabel(v)} | {len(both)} | {_f(a, 3)} | "
                    f"{_f(b, 3)} | {_f(a / b if b > 0 else math.nan, 3)} |")
     summary = ["## Summary", "",
                f"Certified (relative gap <= {SOLVED_GAP:g}): "

@@ -11,7 +11,15 @@ import pyomo.environ as pyo
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
-from . import milp, minlp_cubic, minlp_l1, miqp_exact, miqp_mccormick, qp_polish  # noqa: F401
+from . import (  # noqa: F401
+    milp,
+    minlp_cubic,
+    minlp_l1,
+    miqp_exact,
+    miqp_gauge,
+    miqp_mccormick,
+    qp_polish,
+)
 from .common import FORMULATIONS, Formulation, get_formulation, make, resolve_options
 
 

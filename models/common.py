@@ -24,6 +24,7 @@ from pyomo.core.expr.visitor import identify_variables
 
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
+from bendbench.ground.gauge import box_to_forest
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json
 from bendbench.ground.options import ModelClass, Option, Options, choice, resolve
@@ -68,6 +69,11 @@ class Formulation:
             objective equals that energy instead.
         relaxed_if: (option, value) pairs that make the model a relaxation, whose objective at
             a point may lie below the point's energy (never above).
+        gauge_free: whether alpha is unboxed off the strokes (the gauge fixed otherwise,
+            :mod:`bendbench.ground.gauge`): a point read from its columns is mapped into the
+            box (1) before it is checked.
+        bound_valid_below: an option U such that a solver's bound bounds min E_angle only if
+            the model's point has E_angle <= U (the model holds only such points).
     """
 
     name: str
@@ -82,6 +88,8 @@ class Formulation:
     fixed_jumps: bool = False
     objective_energy_if: tuple[tuple[str, Any, str], ...] = ()
     relaxed_if: tuple[tuple[str, Any], ...] = ()
+    gauge_free: bool = False
+    bound_valid_below: str | None = None
 
     def energy_of_objective(self, options: Mapping[str, Any]) -> str:
         """The energy the objective equals at a tight integer point, with ``options``."""
@@ -424,6 +432,8 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
     better stroke direction with y = q beta, gamma, psi at the absolute values: the point at
     which every formulation's objective equals its energy.
     """
+    if getattr(m, "gauge_forest", False):  # the model's gauge: every tree edge's jump 0
+        alpha, beta, p_right, p_up = box_to_forest(inst, alpha, beta, p_right, p_up)
     g = Grid.of(inst)
     for i in g.pixels:
         if hasattr(m, "alpha") and i in m.alpha:
@@ -433,12 +443,12 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
         d, x, y = e
         p = int(p_right[y, x] if d == "right" else p_up[y, x])
         p1 = p % 2
-        if hasattr(m, "p1"):
+        if hasattr(m, "p1") and e in m.p1:
             m.p1[e].set_value(p1, skip_validation=True)
             m.p2[e].set_value((p - p1) // 2, skip_validation=True)
         i, j = (x, y), second_end(e)
         bi, bj = float(beta[y, x]), float(beta[j[1], j[0]])
-        if hasattr(m, "z"):
+        if hasattr(m, "z") and e in m.z:
             m.z[e].set_value(p1 * bi, skip_validation=True)
         if hasattr(m, "s"):
             ai, aj = float(alpha[y, x]), float(alpha[j[1], j[0]])

@@ -11,9 +11,10 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from bendbench.ground.gauge import gauge_to_box
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
-from bendbench.models import get_formulation
+from bendbench.models import FORMULATIONS, get_formulation
 from bendbench.models.common import dump_meta, label, make, set_point, write_model
 
 from .base import RawResult, SolveRequest
@@ -113,4 +114,7 @@ def point_from_columns(inst: Instance, colmap: dict[str, Any], values: dict[str,
             arr[c["y"], c["x"]] += v if kind == "p1" else 2 * v
     if fixed_jumps is not None:
         pr, pu = (np.asarray(a, dtype=float) for a in fixed_jumps)
+    name = colmap.get("formulation")
+    if isinstance(name, str) and name in FORMULATIONS and FORMULATIONS[name].gauge_free:
+        alpha, beta, pr, pu = gauge_to_box(inst, alpha, beta, pr, pu)
     return alpha, beta, pr, pu

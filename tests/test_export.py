@@ -16,10 +16,11 @@ from scip_files import colmap, scip_solve
 
 from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.errors import FormatError
+from bendbench.ground.gauge import forest
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, build
-from bendbench.models.common import FILE_FORMATS, refusal
+from bendbench.models.common import FILE_FORMATS, Grid, refusal
 from bendbench.models.export import export
 from conftest import tiny
 
@@ -102,7 +103,12 @@ def test_export_is_deterministic_and_mapped(name: str, fmt: str, tmp_path: Path)
         assert all(c["name"] in text for c in cols)
     if name != "qp_polish":
         p1 = {(c["edge"], c["x"], c["y"]) for c in cols if c["kind"] == "p1"}
-        assert len(p1) == inst.n_edges and ("right", 0, 0) in p1
+        edges = Grid.of(inst).edges
+        if FORMULATIONS[name].gauge_free:  # jumps only off the forest (tree edges p = 0)
+            tree = forest(inst).tree
+            assert p1 == {e for k, e in enumerate(edges) if not tree[k]}
+        else:
+            assert p1 == set(edges) and ("right", 0, 0) in p1
 
 
 def test_export_stats_cli(tmp_path: Path) -> None:

@@ -123,6 +123,15 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
         return RunOutcome(rec, None)
     e_raw = energy(inst, alpha, beta, pr, pu, strokes=strokes)
     rec["raw"] = e_raw.as_dict()
+    cap = float(options.get(f.bound_valid_below) or 0.0) if f is not None \
+        and f.bound_valid_below else 0.0
+    if cap > 0 and rec["bound"] is not None and e_raw.E_angle > cap * (1 + 1e-9) \
+            + objective_atol(inst):
+        # the model holds only points with E_angle <= cap: above it, its bound bounds nothing
+        rec["bound"], rec["bound_of"] = None, None
+        rec["message"] = (f"{raw.message}; its point's E_angle {e_raw.E_angle:.6g} is above "
+                          f"{f.bound_valid_below}={cap:g}, so its bound is not one on min "
+                          "E_angle").lstrip("; ")
     if raw.objective is not None:
         target = e_raw.as_dict()[key]
         tol = objective_atol(inst) + OBJ_RTOL * abs(target)

@@ -450,9 +450,11 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
         bi, bj = float(beta[y, x]), float(beta[j[1], j[0]])
         if hasattr(m, "z") and e in m.z:
             m.z[e].set_value(p1 * bi, skip_validation=True)
+        ai, aj = float(alpha[y, x]), float(alpha[j[1], j[0]])
         if hasattr(m, "s"):
-            ai, aj = float(alpha[y, x]), float(alpha[j[1], j[0]])
             m.s[e].set_value(abs(ai - aj + PI / 2 * p), skip_validation=True)
+        if hasattr(m, "r"):  # miqp_gauge's residual variable
+            m.r[e].set_value(ai - aj + PI / 2 * p, skip_validation=True)
         if hasattr(m, "t"):
             m.t[e].set_value(abs((1 - 2 * p1) * bi - bj), skip_validation=True)
     if hasattr(m, "q"):

@@ -19,12 +19,17 @@ Every point of ``miqp_exact`` maps to one of this model with the same energy
 box, valid for every point with E_angle <= U (``upper_bound``; by default the energy of the
 jumps-0 polish, a feasible point, so U >= the optimum):
 
-- each edge's term alone is at most U: -s <= alpha_i - alpha_j + pi/2 p_ij <= s with
-  s = sqrt(U / 2), on every edge (linear cuts);
-- along the tree path from its root (in the box) to c, d_c edges with p = 0 and
-  sum 2 (alpha_i - alpha_j)^2 <= U give |alpha_c - alpha_root| <= sqrt(d_c U / 2), so
-  alpha_c in [-sqrt(d_c U / 2), pi/2 + sqrt(d_c U / 2)];
-- on a cycle edge, those alpha bounds and s bound pi/2 p, so p1 + 2 p2 in [p_lo, p_hi].
+- the residual r_ij = alpha_i - alpha_j + pi/2 p_ij of an edge is the same in every gauge,
+  and moving p_ij by 2 keeps the beta term (same parity) while the nearest p of a parity has
+  |r_ij| <= pi/2: some optimum has |r_ij| <= pi/2 on every edge (the argument behind
+  ``miqp_exact``'s tight jumps); each edge's term alone is at most U, so |r_ij| <= s too, with
+  s = sqrt(U / 2). Hence -c <= r_ij <= c, c = min(pi/2, s), on every edge: r_ij is a
+  variable of the model (r_ij = alpha_i - alpha_j + pi/2 p_ij, a linear constraint) with
+  those bounds, and the objective squares r_ij;
+- along the tree path from its root (in the box) to c, d_c edges with p = 0 give
+  |alpha_c - alpha_root| <= min(d_c c, sqrt(d_c U / 2)) (the second by Cauchy-Schwarz on
+  sum 2 r^2 <= U), which bounds alpha_c around [0, pi/2];
+- on a cycle edge, those alpha bounds and c bound pi/2 p, so p1 + 2 p2 in [p_lo, p_hi].
 
 A given ``upper_bound`` below the optimum would cut the optimum off: a solver's bound on this
 model bounds min E_angle only when the model's point has E_angle <= U, which the verification
@@ -75,12 +80,12 @@ def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.Concr
     o = resolve_options(FORMULATION, options)
     U = o["upper_bound"] if o["upper_bound"] > 0 else default_upper_bound(inst)
     U = max(float(U), 0.0) * (1 + 1e-9) + 1e-12  # round-off must not cut the optimum
-    s = math.sqrt(U / 2)
+    s = min(PI / 2, math.sqrt(U / 2))
     g = Grid.of(inst)
     f = forest(inst)
     pix = {c: k for k, c in enumerate(g.pixels)}
     boxed = f.stroke | (f.depth == 0)
-    r = np.sqrt(f.depth * U / 2)
+    r = np.minimum(f.depth * s, np.sqrt(f.depth * U / 2))
     lo = np.where(boxed, 0.0, -r)
     hi = np.where(boxed, PI / 2, PI / 2 + r)
     tree = [e for k, e in enumerate(g.edges) if f.tree[k]]
@@ -126,9 +131,14 @@ def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.Concr
         d = m.beta[e[1:]] - m.beta[second_end(e)]
         return d - 2 * m.z[e] if e in m.N else d
 
-    m.cut_lo = pyo.Constraint(m.E, rule=lambda m, *e: a_res(m, e) >= -s)
-    m.cut_hi = pyo.Constraint(m.E, rule=lambda m, *e: a_res(m, e) <= s)
-    m.obj = pyo.Objective(expr=sum(2 * (a_res(m, e) ** 2 + b_res(m, e) ** 2) for e in g.edges)
+    # r_ij = alpha_i - alpha_j + pi/2 p_ij as a variable in [-c, c] (the cuts as its bounds):
+    # the objective then squares continuous variables only, with no product of a jump and an
+    # unboxed alpha (CPLEX linearises such products from the variables' bounds, which are
+    # wide here: with (alpha_i - alpha_j + pi/2 p)^2 written out its root bound on
+    # ellipse-5-s1 was -483)
+    m.r = pyo.Var(m.E, bounds=(-s, s))
+    m.r_def = pyo.Constraint(m.E, rule=lambda m, *e: m.r[e] == a_res(m, e))
+    m.obj = pyo.Objective(expr=sum(2 * (m.r[e] ** 2 + b_res(m, e) ** 2) for e in g.edges)
                           + squared_stroke_and_beta_terms(m, g, o["strokes"]))
     m.upper_bound = U
     return m

@@ -83,6 +83,39 @@ def _f(v: float | None, d: int = 4) -> str:
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{d}g}"
 
 
+def gauge_table(groups: dict[tuple[int, str, tuple[str, str]], list[dict[str, Any]]],
+                side: dict[str, int]) -> list[str]:
+    """Per instance and solver: miqp_gauge's time to certify beside miqp_exact's (hull +
+    tight), their ratio, and whether the two certified optima agree (within 1e-4)."""
+    rows = []
+    for (s, solver, v), rs in sorted(groups.items()):
+        if v != ("gauge", "forest"):
+            continue
+        ref = {r["instance"]: r for r in groups.get((s, solver, ("hull", "tight")), [])}
+        for r in sorted(rs, key=lambda r: r["instance"]):
+            x = ref.get(r["instance"])
+            if x is None:
+                continue
+            tg, tx = certify_time(r), certify_time(x)
+            agree = "-"
+            if certified(r) and certified(x):
+                e1, e2 = float(r["E_angle"]), float(x["E_angle"])
+                agree = "yes" if abs(e1 - e2) <= SOLVED_GAP * max(abs(e1), abs(e2), GAP_FLOOR) \
+                    else f"no ({e1:.7g} vs {e2:.7g})"
+            rows.append(f"| {r['instance']} | {side[r['instance']]} | {solver} | "
+                        f"{_f(tx, 3)}{'' if certified(x) else ' (not certified)'} | "
+                        f"{_f(tg, 3)}{'' if certified(r) else ' (not certified)'} | "
+                        f"{_f(tx / tg if tg > 0 else math.nan, 3)} | {agree} |")
+    if not rows:
+        return []
+    return ["", "## miqp_gauge beside miqp_exact, per instance", "",
+            "Seconds to certify (the cell's limit when it did not), the ratio exact / gauge "
+            "(above 1: the gauge-fixed model is faster), and whether both certified the same "
+            "optimum (relative 1e-4).", "",
+            "| instance | size | solver | miqp_exact hull+tight (s) | miqp_gauge (s) | ratio | "
+            "same optimum |", "|---|---|---|---|---|---|---|", *rows]
+
+
 def report(records: list[dict[str, Any]]) -> str:
     """The Markdown report of the module doc from the (latest per cell) records."""
     latest = latest_cells(records)
@@ -154,6 +187,7 @@ def report(records: list[dict[str, Any]]) -> str:
         b = shifted_geomean([certify_time(ref[r["instance"]]) for r in both])
         out.append(f"| {s} | {solver} | {vlabel(v)} | {len(both)} | {_f(a, 3)} | "
                    f"{_f(b, 3)} | {_f(a / b if b > 0 else math.nan, 3)} |")
+    out += gauge_table(groups, side)
     summary = ["## Summary", "",
                f"Certified (relative gap <= {SOLVED_GAP:g}): "
                + ", ".join(f"{sum(v)} of {len(v)} at {s}x{s}" for s, v in sorted(cert_at.items()))

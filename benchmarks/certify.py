@@ -40,7 +40,7 @@ from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifte
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records",
-                "results/certify-gauge/records")
+                "results/certify-gauge/records", "results/certify-gauge-scip/records")
 VARIANTS = (("hull", "tight"), ("hull", "free"), ("paper", "tight"), ("paper", "free"),
             ("gauge", "forest"))
 

@@ -70,6 +70,8 @@ bench-scale: $(STAMP)
 # run on a cluster: bendbench bench --suite certify --scheduler ADDRESS --out results/certify.
 bench-certify: $(STAMP)
 	$(BIN)/bendbench bench --suite instances/suites/certify-small.json --jobs 1 --quiet --no-plots --out results/certify-small
+	$(BIN)/bendbench bench --suite certify-gauge --solvers cplex --jobs 1 --quiet --no-plots --out results/certify-gauge
+	$(BIN)/bendbench bench --suite certify-gauge --solvers scip --jobs 1 --quiet --no-plots --out results/certify-gauge-scip
 	$(BIN)/python benchmarks/certify.py --out results/certify.md
 
 # LNS against greedy at 1, 3 and 10 times greedy's time (16x16 and 32x32; the README gives the

@@ -224,7 +224,8 @@ def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> An
     """Jacobi, plus (with ``coarse``, the face's rows of P) the additive coarse correction
     P (P' Q_FF P)^-1 P' on the aggregates that keep a free variable."""
     diag = qff.diagonal()
-    inv = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), 1.0)
+    ok = diag > np.finfo(float).tiny  # a denormal diagonal is no term: 1 / it would overflow
+    inv = np.where(ok, 1.0 / np.where(ok, diag, 1.0), 1.0)
     if coarse is None:
         return LinearOperator(qff.shape, matvec=lambda v: inv * v)
     pf = coarse[:, np.flatnonzero(coarse.getnnz(axis=0) > 0)].tocsr()

@@ -32,6 +32,7 @@ from bendbench.instances.sketch import (
     layer_files,
     layer_name,
     load_grey,
+    reference_hatching,
     sketches_dir,
 )
 
@@ -57,8 +58,7 @@ def main() -> int:
             "|---|---:|---|---:|---:|"]
     plt = pyplot()
     for ref in args.sketches:
-        obj, _, layer = ref.partition("/")
-        reference = root / "bendfields" / obj / f"reference_hatching_{layer}.png"
+        reference = reference_hatching(root, ref)
         inst = import_sketch(*layer_files(root, ref), 1, layer_name(ref))
         fields = {}
         with tempfile.TemporaryDirectory() as tmp:
@@ -76,7 +76,7 @@ def main() -> int:
                 print(rows[-1], file=sys.stderr, flush=True)
         panels = 1 + len(METHODS)
         fig, axes = plt.subplots(1, panels, figsize=(5.2 * panels, 5.6))
-        if reference.exists():
+        if reference is not None:
             draw_reference(axes[0], load_grey(reference), "BendFields' reference hatching")
         else:
             axes[0].set_axis_off()

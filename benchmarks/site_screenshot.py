@@ -10,6 +10,7 @@ shot (the top of the page).
 from __future__ import annotations
 
 import argparse
+import io
 import shutil
 import sys
 from pathlib import Path
@@ -46,8 +47,6 @@ def main(argv: list[str] | None = None) -> int:
         tab.wait_for_load_state("load")
         shot = tab.screenshot(full_page=False)
         browser.close()
-    import io
-
     img = Image.open(io.BytesIO(shot)).convert("RGB").quantize(colors=128)
     atomic_write_with(args.output, lambda tmp: img.save(tmp, format="PNG", optimize=True))
     print(args.output)

@@ -237,9 +237,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """Tables and plots from the records in a bench output folder."""
     files = [Path(f) for f in args.records] if args.records else None
-    if args.collection is not None and not (Path(args.collection) / "manifest.csv").is_file():
-        raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
-                          "one)", "--collection", args.collection)
     written = report(args.out, files, command=_command(args), plots=not args.no_plots,
                      site=not args.no_site, collection=args.collection)
     print(methods_text(args.out))

@@ -28,6 +28,7 @@ from scipy import ndimage
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, wrap_theta
+from bendbench.ground.names import is_plain
 
 STROKE_GREY = 0.95
 SIGMA, RHO = 1.5, 3.0
@@ -68,6 +69,29 @@ def list_layers(root: Path) -> list[str]:
 def layer_name(ref: str, downsample: int = 1) -> str:
     """Instance name of a layer: ``sketch-bag-l1`` (``-d2`` when downsampled by 2)."""
     return "sketch-" + ref.replace("/", "-") + (f"-d{downsample}" if downsample > 1 else "")
+
+
+def sketch_source(ref: str, downsample: int = 1) -> str:
+    """A record's ``source`` for a layer: ``sketch:OBJECT/LAYER`` (`` downsample K``)."""
+    return f"sketch:{ref}" + (f" downsample {downsample}" if downsample > 1 else "")
+
+
+def parse_sketch_source(source: str) -> tuple[str, int] | None:
+    """(ref, downsample) of a :func:`sketch_source` string, None for any other source."""
+    if not source.startswith("sketch:"):
+        return None
+    ref, _, k = source[len("sketch:"):].partition(" downsample ")
+    return ref, int(k) if k.isdigit() else 1
+
+
+def reference_hatching(root: Path, ref: str) -> Path | None:
+    """BendFields' ``reference_hatching_LAYER.png`` of ``ref`` under ``root``, if it has one
+    (None also for a ref that is not OBJECT/LAYER of plain names)."""
+    obj, _, layer = ref.partition("/")
+    if not (is_plain(obj) and is_plain(layer)):
+        return None
+    p = root / "bendfields" / obj / f"reference_hatching_{layer}.png"
+    return p if p.is_file() else None
 
 
 def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarray:

@@ -113,19 +113,16 @@ def shift(alpha: np.ndarray, beta: np.ndarray, p: np.ndarray, f: Forest, k: np.n
 
 def to_forest_gauge(alpha: np.ndarray, beta: np.ndarray, p: np.ndarray, f: Forest
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The same field with every tree edge's jump 0: each non-root pixel, parents first, is
-    shifted by the k that zeroes its parent edge (flat arrays as :func:`shift`)."""
-    alpha, beta, p = (np.array(alpha, dtype=float), np.array(beta, dtype=float),
-                      np.array(p, dtype=np.int64))
+    """The same field with every tree edge's jump 0, by one :func:`shift` (flat arrays as
+    there): a tree edge e = (i, j) gets p_e - k_i + k_j = 0, so with the roots at k = 0 each
+    pixel, parents first, takes k_j = k_i - p_e (child j) or k_i = k_j + p_e (child i)."""
+    p = np.asarray(p, dtype=np.int64)
+    k = np.zeros(f.stroke.size, dtype=np.int64)
     for c in f.order.tolist():
         e = int(f.parent_edge[c])
-        if e < 0 or p[e] == 0:
-            continue
-        k = -int(p[e]) if int(f.j[e]) == c else int(p[e])
-        one = np.zeros(alpha.size, dtype=np.int64)
-        one[c] = k
-        alpha, beta, p = shift(alpha, beta, p, f, one)
-    return alpha, beta, p
+        if e >= 0:
+            k[c] = k[f.i[e]] - p[e] if int(f.j[e]) == c else k[f.j[e]] + p[e]
+    return shift(np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float), p, f, k)
 
 
 def to_box(alpha: np.ndarray, beta: np.ndarray, p: np.ndarray, f: Forest

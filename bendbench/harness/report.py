@@ -30,13 +30,19 @@ from typing import Any
 
 import numpy as np
 
+from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import GAP_FLOOR, load_best, merge
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import write_site
-from bendbench.instances.sketch import import_sketch, layer_files, sketches_dir
+from bendbench.instances.sketch import (
+    import_sketch,
+    layer_files,
+    parse_sketch_source,
+    sketches_dir,
+)
 from bendbench.runners.base import RUNNERS, Kind
 
 SHIFT_S = 10.0
@@ -308,8 +314,8 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
         if not greedy:
             continue
         g = min(greedy, key=lambda r: r["E_angle"])
-        ref, _, k = str(best["source"])[len("sketch:"):].partition(" downsample ")
-        inst = import_sketch(*layer_files(root, ref), int(k or 1), name)
+        ref, k = parse_sketch_source(str(best["source"])) or ("", 1)
+        inst = import_sketch(*layer_files(root, ref), k, name)
         fig, axes = plt.subplots(1, 2, figsize=(12, 6.5))
         for ax, r, what in ((axes[0], best, "best"), (axes[1], g, "greedy")):
             p = base / r["solution_file"]
@@ -349,6 +355,9 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     results site ``out_dir/site/`` (:mod:`bendbench.harness.site`; pictures only with
     ``plots``), linking the model files of ``collection`` when given. Returns the paths."""
     out = Path(out_dir)
+    if collection is not None and not (Path(collection) / "manifest.csv").is_file():
+        raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
+                          "one)", "--collection", str(collection))
     files = records_from if records_from is not None else record_files(out)
     records = all_records(files)
     best_path = out / "best.json"

@@ -49,7 +49,14 @@ from bendbench.harness.render import (
 )
 from bendbench.harness.suites import SUITES_DIR, load_suite
 from bendbench.instances.library import LIBRARY_DIR
-from bendbench.instances.sketch import import_sketch, layer_files, load_grey, sketches_dir
+from bendbench.instances.sketch import (
+    import_sketch,
+    layer_files,
+    load_grey,
+    parse_sketch_source,
+    reference_hatching,
+    sketches_dir,
+)
 from bendbench.runners.base import RUNNERS
 
 TEMPLATES = Path(__file__).with_name("site_files")
@@ -95,9 +102,14 @@ def _fmt(v: Any, digits: int = 4) -> str:
 
 
 def _cell(v: Any, digits: int = 4, cls: str | None = None) -> dict[str, Any]:
-    f = _num(v) if not isinstance(v, (str, bool)) else None
-    return {"text": _fmt(v, digits), "v": "" if f is None and not isinstance(v, str)
-            else (repr(f) if f is not None else v), "cls": cls}
+    """A table cell: its text and the value the sort script orders by (``v``: the number,
+    the text itself for a string, empty for a missing value)."""
+    if isinstance(v, str):
+        key = v
+    else:
+        f = None if isinstance(v, bool) else _num(v)
+        key = "" if f is None else repr(f)
+    return {"text": _fmt(v, digits), "v": key, "cls": cls}
 
 
 def _ref_text(ref: dict[str, Any] | None) -> str:
@@ -141,16 +153,15 @@ def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], In
         if name in out or not is_plain(name) or " w_beta=" in src:
             continue
         kind, _, what = src.partition(":")
+        layer = parse_sketch_source(src)
         if kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
             out[name] = functools.partial(read_instance, LIBRARY_DIR / f"{what}.json")
-        elif kind == "sketch" and root is not None:
-            ref, _, k = what.partition(" downsample ")
+        elif layer is not None and root is not None:
             try:
-                strokes, mask = layer_files(root, ref)
+                strokes, mask = layer_files(root, layer[0])
             except FormatError:
                 continue
-            out[name] = functools.partial(import_sketch, strokes, mask,
-                                          int(k) if k.isdigit() else 1, name)
+            out[name] = functools.partial(import_sketch, strokes, mask, layer[1], name)
     return out
 
 
@@ -303,8 +314,6 @@ def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], c
     out = Path(out_dir)
     final = (out / "site").absolute()
     coll = Path(collection).absolute() if collection is not None else None
-    if coll is not None and not (coll / "manifest.csv").is_file():
-        raise FormatError("no manifest.csv in this folder", "--collection", str(coll))
     env = _env()
     out.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".site-", dir=out))
@@ -418,7 +427,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             "found": (b.get("found_by") or {}).get("method", "-"),
             "n_solved": int(g["solved"].sum())})
         src = str(g["source"].iloc[0] or "")
-        if src.startswith("sketch:"):
+        if parse_sketch_source(src) is not None:
             row = _sketch_page(site, final, page, name, src, int(g["free_pixels"].iloc[0]),
                                recs, inst, fields, reference)
             if row is not None:
@@ -467,13 +476,9 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
                  and _num(r.get("E_angle")) is not None), key=lambda r: float(r["E_angle"]))
     if not ok:
         return None
-    ref, _, k = src[len("sketch:"):].partition(" downsample ")
-    obj, _, layer = ref.partition("/")
+    ref, k = parse_sketch_source(src) or ("", 1)
     root = sketches_dir()
-    refimg = None
-    if root is not None and is_plain(obj) and is_plain(layer):
-        cand = root / "bendfields" / obj / f"reference_hatching_{layer}.png"
-        refimg = cand if cand.is_file() else None
+    refimg = reference_hatching(root, ref) if root is not None else None
     greedy = [r for r in ok if r.get("solver") in reference_solvers]
     shown = [("best", ok[0])] + ([("greedy", greedy[0])] if greedy and greedy[0] is not ok[0]
                                  else [])
@@ -490,7 +495,7 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
     rows = [{"what": w, "method": r["method"], "e": _fmt(r.get("E_angle"), 6),
              "t": _fmt(r.get("total_s"), 3)} for w, r in shown]
     page("sketch.html", site / "sketches" / f"{name}.html", "../", title=name, name=name,
-         layer=ref, downsample=int(k) if k.isdigit() else 1, pixels=n_free,
+         layer=ref, downsample=k, pixels=n_free,
          instance_href=f"../instances/{name}.html", has_reference=refimg is not None,
          pictures=pictures, rows=rows)
     return {"name": name, "href": f"sketches/{name}.html", "pixels": n_free}

@@ -247,7 +247,7 @@ def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec | None:
     strokes, mask = sketch.layer_files(root, ref)
     name = sketch.layer_name(ref, k)
     return InstanceSpec(name, functools.partial(sketch.import_sketch, strokes, mask, k, name),
-                        f"sketch:{ref}" + (f" downsample {k}" if k > 1 else ""))
+                        sketch.sketch_source(ref, k))
 
 
 def _method(obj: Any, where: str) -> Method:

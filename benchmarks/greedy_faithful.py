@@ -2,7 +2,13 @@
 and the fast modes, on the library instances and the real sketches.
 
 Usage: python benchmarks/greedy_faithful.py [--sizes 32 64 128 256] [--no-sketches]
-       [--modes faithful cascade local ...] [--time-limit 3600] [--out FILE.md]
+       [--modes faithful cascade local ...] [--only NAME ...] [--time-limit 3600]
+       [--out FILE.md]
+
+``faithful-fresh`` is faithful with a new symbolic analysis for every exact solve (the path
+before the analysis was kept across rounds: same points, the seconds compare the two);
+``faithful-noise9`` / ``faithful-noise6`` run faithful on theta perturbed by 1e-9 / 1e-6 rad
+(MODES).
 
 Each (instance, mode) runs once in a fresh child process with one BLAS thread: the greedy
 rounding (``bendbench.algorithms.greedy.greedy`` with the mode's options), then the polish of
@@ -29,9 +35,15 @@ from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, spec_name
 
-#: Modes by name: keyword arguments of ``greedy``.
+#: Modes by name: keyword arguments of ``greedy``; ``noise`` (not an argument) runs greedy on
+#: the instance with theta + noise * N(0, 1) (radians, a fixed seed) and scores its jumps on
+#: the instance itself: how far faithful's own result moves under a perturbation far below
+#: any sketch's precision.
 MODES: dict[str, dict[str, Any]] = {
     "faithful": {"update": "faithful"},
+    "faithful-fresh": {"update": "faithful", "exact": "fresh"},
+    "faithful-noise9": {"update": "faithful", "noise": 1e-9},
+    "faithful-noise6": {"update": "faithful", "noise": 1e-6},
     "cascade": {"update": "cascade"},
     "window": {"update": "window"},
     "window8": {"update": "window", "radius": 8},
@@ -49,8 +61,19 @@ def _child(inst: Instance, mode: str, limit: float, conn: Any) -> None:
     from bendbench.algorithms.polish import polish
     from bendbench.ground.energy import energy
 
+    opts = dict(MODES[mode])
+    noise = float(opts.pop("noise", 0.0))
+    run_on = inst
+    if noise:
+        import dataclasses
+
+        import numpy as np
+
+        rng = np.random.default_rng(1)
+        run_on = dataclasses.replace(inst, theta=inst.theta + noise * rng.standard_normal(
+            inst.theta.size))
     t = time.perf_counter()
-    a, b, pr, pu, st = greedy(inst, time_limit=limit, **MODES[mode])
+    a, b, pr, pu, st = greedy(run_on, time_limit=limit, **opts)
     out: dict[str, Any] = {"greedy_s": time.perf_counter() - t, "rounds": st["rounds"],
                            "rushed": st["rushed"],
                            "raw_E": energy(inst, a, b, pr, pu).E_angle}
@@ -89,6 +112,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256])
     ap.add_argument("--no-sketches", action="store_true")
+    ap.add_argument("--only", nargs="+", metavar="NAME",
+                    help="run only the instances of these names (library names or sketch-...)")
     ap.add_argument("--modes", nargs="+", default=["faithful", "window", "local", "cascade"],
                     choices=sorted(MODES))
     ap.add_argument("--time-limit", type=float, default=3600.0,
@@ -106,6 +131,8 @@ def main() -> int:
     ratios: dict[str, list[float]] = {m: [] for m in modes[1:]}
     speed: dict[str, list[float]] = {m: [] for m in modes[1:]}
     for inst in instances(args.sizes, not args.no_sketches):
+        if args.only and inst.name not in args.only:
+            continue
         res = {m: run(inst, m, args.time_limit) for m in modes}
         base = res[modes[0]]
         cells = []

@@ -207,6 +207,35 @@ def test_parts_merge_names_the_touched_parts_and_their_solve_is_the_whole_solve(
     assert np.array_equal(part[still], x[still])
 
 
+def test_exact_solves_keep_their_analysis_and_reach_the_same_points() -> None:
+    """Solving the same pixels again after stitching edges inside them reuses the system's
+    factor (one symbolic analysis) and gives the point of a fresh analysis; other pixels get a
+    new factor; an unknown method is refused."""
+    inst = tiny(5, 4, [(0, 0, 0.2, 1.0), (4, 3, 1.3, 1.0), (2, 1, 0.7, 0.5)], name="reuse")
+    H, W = inst.height, inst.width
+    n = inst.n_free
+    i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
+    s_reuse = _system(inst, np.ones(i.size, bool), np.zeros(i.size, int))
+    s_fresh = _system(inst, np.ones(i.size, bool), np.zeros(i.size, int))
+    x0 = np.concatenate([np.full(n, 0.7), np.zeros(n)])
+    a = g.exact_solve(inst, s_reuse, x0, method="reuse")
+    face = s_reuse.face
+    assert face is not None
+    for s in (s_reuse, s_fresh):
+        s.decide(np.array([0, 3]), np.array([1, 2]))  # jumps change values, not the pattern
+    a = g.exact_solve(inst, s_reuse, a, method="reuse")
+    b = g.exact_solve(inst, s_fresh, x0, method="fresh")
+    assert s_reuse.face is face and s_fresh.face is None
+    f = s_fresh.quadratic()
+    assert f.value(a) == pytest.approx(f.value(b), rel=1e-10, abs=1e-12)
+    half = np.zeros(n, bool)
+    half[: n // 2] = True
+    g.exact_solve(inst, s_reuse, a, half, method="reuse")
+    assert s_reuse.face is not face
+    with pytest.raises(ValueError, match="exact solve method"):
+        g.exact_solve(inst, s_reuse, a, method="direct")
+
+
 def test_stitch_modes_agree_where_each_update_is_exact() -> None:
     """On a row with one undecided edge, the cascade's Gauss-Seidel settles the round exactly
     and a window of radius 8 covers the row: all three updates decide the same jumps, and

@@ -84,3 +84,30 @@ def test_face_factor_solves_each_face_and_refactors_only_on_a_new_face(name: str
         d = ff.solve(free, r)
         assert np.allclose(d, np.linalg.solve(dense[np.ix_(free, free)], r), atol=1e-8)
     assert ff.factorisations == 3
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_face_factor_takes_new_values_of_its_pattern(name: str) -> None:
+    """After set_values the faces solve the new matrix (against dense solves); a matrix of
+    another pattern is refused."""
+    L1 = _laplacian(6, 0.5)
+    Q = (sp.kron(L1, sp.identity(6)) + sp.kron(sp.identity(6), L1)).tocsr()
+    Q.sort_indices()
+    rng = np.random.default_rng(3)
+    ff = ls.FaceFactor(Q, name)
+    free = rng.random(36) < 0.8
+    r = rng.normal(size=int(free.sum()))
+    ff.solve(free, r)
+    Q2 = Q.copy()
+    Q2.data = Q2.data * (1.0 + rng.random(Q2.data.size))  # same pattern, other values
+    Q2 = ((Q2 + Q2.T) * 0.5 + sp.identity(36) * 4.0).tocsr()
+    Q2.sort_indices()
+    assert ff.same_pattern(Q2)
+    ff.set_values(Q2)
+    d = ff.solve(free, r)
+    assert np.allclose(d, np.linalg.solve(Q2.toarray()[np.ix_(free, free)], r), atol=1e-8)
+    assert ff.factorisations == 2
+    other = sp.identity(36, format="csr")
+    assert not ff.same_pattern(other)
+    with pytest.raises(ValueError, match="pattern"):
+        ff.set_values(other)

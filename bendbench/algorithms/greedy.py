@@ -40,6 +40,7 @@ import scipy.sparse as sp
 from scipy import ndimage
 from scipy.sparse.csgraph import connected_components
 
+from bendbench.algorithms.linsolve import FaceFactor
 from bendbench.algorithms.polish import (
     COARSE_MIN_PIXELS,
     Quadratic,
@@ -180,7 +181,8 @@ def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
 
 
 def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
-           update: str = "faithful", radius: int = GREEDY_RADIUS, direct_max: int = 0
+           update: str = "faithful", radius: int = GREEDY_RADIUS, direct_max: int = 0,
+           exact: str = "reuse"
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
 
@@ -191,7 +193,7 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
     touching them, everything else fixed; ``"full"`` re-solves that whole relaxed QP.
     """
     if update in STITCH_UPDATES:
-        return stitch_greedy(inst, regions, time_limit, update, radius)
+        return stitch_greedy(inst, regions, time_limit, update, radius, exact)
     if update not in UPDATES:
         raise ValueError(f"greedy update must be one of {UPDATES}, got {update!r}")
     t0 = time.perf_counter()
@@ -268,6 +270,8 @@ CG_RTOL, CG_ITER = 1e-3, 1000
 #: The exact solves (the first, the last, and the cascade's last resort): GPCG to a projected
 #: gradient of 1e-8, as the polish.
 EXACT_TOL, EXACT_MAX_ITER = 1e-8, 10000
+#: How the exact solves are computed (:func:`exact_solve`).
+EXACT_METHODS = ("reuse", "fresh")
 
 
 class StitchSystem:
@@ -302,6 +306,9 @@ class StitchSystem:
         self.d = float(b_rest @ b_rest)
         self.lo, self.hi = box_bounds(inst)
         self.p = np.zeros(i.size, dtype=np.int64)  # the decided jumps (0 while undecided)
+        # the exact solves' factor of the last pixels solved (:func:`exact_solve`)
+        self.face: FaceFactor | None = None
+        self.face_key: bytes | None = None
 
     def decide(self, edges: np.ndarray, p: np.ndarray) -> None:
         """Add the terms 2[(alpha_i - alpha_j + pi/2 p)^2 + ((-1)^p beta_i - beta_j)^2] of
@@ -366,21 +373,38 @@ class Parts:
 
 
 def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray,
-                pixels: np.ndarray | None = None) -> np.ndarray:
-    """The box QP solved to a projected gradient of EXACT_TOL (GPCG, every face step a direct
-    sparse solve, :func:`~bendbench.algorithms.polish.gpcg`'s ``direct_max``). With ``pixels``
-    (a boolean mask (n,), a union of parts of :class:`Parts`), only their alpha and beta
-    move: the QP separates over the parts, so this is the whole QP's solve when the other
-    parts were solved already."""
+                pixels: np.ndarray | None = None, method: str = "reuse") -> np.ndarray:
+    """The box QP solved to a projected gradient of EXACT_TOL. With ``pixels`` (a boolean mask
+    (n,), a union of parts of :class:`Parts`), only their alpha and beta move: the QP separates
+    over the parts, so this is the whole QP's solve when the other parts were solved already.
+
+    Both ``method`` s (EXACT_METHODS) run GPCG with a direct solve per face
+    (:func:`~bendbench.algorithms.polish.gpcg`'s ``direct_max``, a
+    :class:`~bendbench.algorithms.linsolve.FaceFactor`). ``"reuse"`` keeps the factor's
+    symbolic analysis on the system while the same pixels are solved again (a round whose
+    stitched edges all lie inside parts already joined changes the values, not the pattern:
+    the system's pattern holds every edge); ``"fresh"`` analyses every solve anew (the path
+    before; same points)."""
+    if method not in EXACT_METHODS:
+        raise ValueError(f"exact solve method must be one of {EXACT_METHODS}, got {method!r}")
     if pixels is None:
         idx = np.arange(x.size)
     else:
         pix = np.flatnonzero(pixels)
         idx = np.concatenate([pix, system.n + pix])
     rows = system.Q[idx]
-    f = Quadratic(rows[:, idx].tocsr(), system.c[idx], 0.0, system.lo[idx], system.hi[idx])
+    q = rows[:, idx].tocsr()
+    q.sort_indices()
+    f = Quadratic(q, system.c[idx], 0.0, system.lo[idx], system.hi[idx])
     out = x.copy()
-    out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size)
+    face = system.face if method == "reuse" and system.face_key == idx.tobytes() else None
+    if face is not None and face.same_pattern(q):
+        face.set_values(q)
+    else:
+        face = FaceFactor(q)
+    if method == "reuse":
+        system.face, system.face_key = face, idx.tobytes()
+    out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size, face=face)
     return out
 
 
@@ -488,7 +512,8 @@ def label_start(inst: Instance) -> np.ndarray:
 
 
 def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
-                  update: str = "faithful", radius: int = GREEDY_RADIUS
+                  update: str = "faithful", radius: int = GREEDY_RADIUS,
+                  exact: str = "reuse"
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """BendFields' greedy rounding step for step (``smoothWithIterativeGreedy``), every solve
     inside the box (1), (2) as the seed's energy requires (FORMULATIONS.md).
@@ -533,7 +558,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         system.decide(np.flatnonzero(decided), p[decided])
     initially_undecided = int((~decided).sum())
     parts = Parts(n, i, j, decided)
-    x = exact_solve(inst, system, label_start(inst))
+    x = exact_solve(inst, system, label_start(inst), method=exact)
     rounds, rushed, moved = 0, False, 0
     used = {"gauss-seidel": 0, "cg": 0, "exact": 0, "window": 0}
     while not decided.all():
@@ -563,7 +588,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         if update == "faithful":
             assert touched is not None
             moved += int(touched.sum())
-            x = exact_solve(inst, system, x, touched)
+            x = exact_solve(inst, system, x, touched, method=exact)
             used["exact"] += 1
             continue
         assert before is not None
@@ -574,7 +599,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         x, how = cascade(inst, system, x, queue, touched)
         used[how] += 1
     if update != "window":
-        x = exact_solve(inst, system, x)
+        x = exact_solve(inst, system, x, method=exact)
     alpha, beta = unpack(inst, x)
     ey, ex = np.nonzero(inst.right_edges)
     fy, fx = np.nonzero(inst.up_edges)

@@ -155,6 +155,20 @@ class FaceFactor:
         self._free: np.ndarray | None = None
         self.factorisations = 0
 
+    def same_pattern(self, Q: sp.csr_matrix) -> bool:
+        """Whether Q (CSR, sorted indices) has this factor's pattern, explicit zeros included."""
+        return (Q.shape == self.Q.shape and np.array_equal(Q.indptr, self.Q.indptr)
+                and np.array_equal(Q.indices, self.Q.indices))
+
+    def set_values(self, Q: sp.csr_matrix) -> None:
+        """Take the values of Q, a matrix of this factor's pattern (:meth:`same_pattern`): the
+        next face is refactored numerically from them, the symbolic analysis kept."""
+        if not self.same_pattern(Q):
+            raise ValueError("FaceFactor.set_values: the matrix's pattern changed")
+        self.Q = sp.csr_matrix((np.array(Q.data, dtype=float), self.Q.indices, self.Q.indptr),
+                               shape=self.Q.shape)
+        self._free = None
+
     def solve(self, free: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """d_F with Q_FF d_F = rhs (``free`` a boolean mask (N,), ``rhs`` (|F|,))."""
         if self._free is None or not np.array_equal(free, self._free):

@@ -239,8 +239,8 @@ def _face_preconditioner(qff: sp.csr_matrix, coarse: sp.csr_matrix | None) -> An
 
 
 def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: int = 200,
-         coarse: sp.csr_matrix | None = None, direct_max: int = 0
-         ) -> tuple[np.ndarray, int, bool]:
+         coarse: sp.csr_matrix | None = None, direct_max: int = 0,
+         face: FaceFactor | None = None) -> tuple[np.ndarray, int, bool]:
     """Gradient projection + conjugate gradients (More and Toraldo 1991) on a convex box QP.
 
     Each outer iteration takes projected-gradient steps (exact step along -g on the free
@@ -254,10 +254,10 @@ def gpcg(f: Quadratic, x: np.ndarray, tol: float, max_iter: int, cg_max_iter: in
     :func:`coarse_space`) the CG phase is preconditioned by Jacobi plus an additive coarse
     correction on the face (two-level additive Schwarz). A face of at most ``direct_max``
     variables is solved exactly instead (:class:`~bendbench.algorithms.linsolve.FaceFactor`:
-    one symbolic analysis of Q, a numeric refactorisation per face): for greedy's relaxed
-    solves, where a factorisation costs less than CG's iterations.
+    one symbolic analysis of Q, a numeric refactorisation per face; ``face``, one made by the
+    caller for this Q): for greedy's relaxed solves, where a factorisation costs less than CG's
+    iterations.
     """
-    face: FaceFactor | None = None
     lo, hi = f.lo, f.hi
     x = np.clip(x, lo, hi)
 

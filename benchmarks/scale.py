@@ -92,6 +92,10 @@ def _baselines_child(inst: Instance, greedy_limit: float, conn: Any) -> None:
     r["polish_s"], r["polish_it"] = pol.seconds, pol.iterations
     r["polish_converged"] = pol.converged
     r["greedy_E"] = energy(inst, pol.alpha, pol.beta, pr, pu).E_angle
+    # the same QP from the default start (alpha = pi/4, beta = 0): the polish's own speed
+    # (greedy's faithful mode ends at this QP's optimum, so the warm polish only confirms it)
+    cold = polish(inst, pr, pu)
+    r["cold_polish_s"], r["cold_polish_it"] = cold.seconds, cold.iterations
     t = time.perf_counter()
     sa, sb, spr, spu = smooth_complex(inst)
     r["smooth_s"] = time.perf_counter() - t
@@ -148,18 +152,21 @@ def main() -> int:
 
         sk = full_size_layers()
     rows2 = ["| instance | free pixels | greedy (s) | rounds | polish (s) | polish iterations | "
-             "greedy E_angle | smooth_complex (s) | its polish (s) | smooth_complex E_angle | "
-             "peak MiB |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "cold polish (s) | greedy E_angle | smooth_complex (s) | its polish (s) | "
+             "smooth_complex E_angle | peak MiB |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for inst in insts + sk:
         reps = 1 if inst.n_free > 20000 else args.repeats
         runs = [baselines(inst, args.greedy_limit) for _ in range(reps)]
         med = {k: statistics.median(r[k] for r in runs) for k in
-               ("greedy_s", "polish_s", "smooth_s", "smooth_polish_s", "peak_mib")}
+               ("greedy_s", "polish_s", "cold_polish_s", "smooth_s", "smooth_polish_s",
+                "peak_mib")}
         r = runs[0]
         flag = lambda ok: "" if ok else " (not converged)"  # noqa: E731
         rows2.append(f"| {inst.name} | {inst.n_free} | {med['greedy_s']:.2f} | {r['rounds']}"
                      f"{' (rushed)' if r['rushed'] else ''} | {med['polish_s']:.2f} | "
-                     f"{r['polish_it']}{flag(r['polish_converged'])} | {r['greedy_E']:.6g} | "
+                     f"{r['polish_it']}{flag(r['polish_converged'])} | "
+                     f"{med['cold_polish_s']:.2f} | {r['greedy_E']:.6g} | "
                      f"{med['smooth_s']:.2f} | {med['smooth_polish_s']:.2f}"
                      f"{flag(r['smooth_converged'])} | {r['smooth_E']:.6g} | "
                      f"{med['peak_mib']:.0f} |")
@@ -173,7 +180,8 @@ def main() -> int:
         "Pyomo was not run (above --pyomo-up-to). Part 2: one child process per run (one BLAS "
         "thread) runs greedy (limit "
         f"{args.greedy_limit:g} s), the polish of its jumps from its angles (GPCG, projected "
-        "gradient 1e-8), smooth_complex and the polish of its jumps; medians over the repeats "
+        "gradient 1e-8; cold polish: the same QP from alpha = pi/4, beta = 0), smooth_complex "
+        "and the polish of its jumps; medians over the repeats "
         "(one run above 20000 pixels); E_angle after the polish; peak MiB is that child's "
         "maximum resident memory, imports included.", "", "## Building and writing the MILP",
         "", *rows1, "",

@@ -204,3 +204,23 @@ def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
                 page.close()
         finally:
             browser.close()
+
+
+def test_a_record_solution_is_read_inside_out_only(tmp_path: Path) -> None:
+    """A record's solution_file is read only when it resolves inside OUT: the same valid
+    solution one folder up (``../s.json``) or absolute is not read; a missing one is None."""
+    from bendbench.ground.jsonio import write_json
+    from bendbench.ground.solution import Solution
+    from conftest import tiny
+
+    inst = tiny(3, 2, [(0, 0, 0.3, 1.0)], name="t")
+    sol = Solution("t", np.full((2, 3), 0.4), np.zeros((2, 3)), np.zeros((2, 2), int),
+                   np.zeros((1, 3), int))
+    out = tmp_path / "out"
+    out.mkdir()
+    write_json(out / "s.json", sol.to_json(inst))
+    write_json(tmp_path / "s.json", sol.to_json(inst))
+    got = site_mod.record_solution(out, {"solution_file": "s.json"}, inst)
+    assert got is not None and np.allclose(got.alpha, 0.4)
+    for f in ("../s.json", str(tmp_path / "s.json"), "gone.json", 7):
+        assert site_mod.record_solution(out, {"solution_file": f}, inst) is None

@@ -49,9 +49,9 @@ from bendbench.algorithms.polish import (
     edge_lists,
     gpcg,
     polish_system,
-    unpack,
 )
 from bendbench.ground.energy import sign_of_parity
+from bendbench.ground.gauge import grid
 from bendbench.ground.instance import Instance
 
 HALF_PI = math.pi / 2
@@ -245,13 +245,7 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
         xs, _, _ = gpcg(system.local(idx, x), x[idx], GREEDY_TOL, GREEDY_MAX_ITER,
                         GREEDY_LOCAL_CG, direct_max=direct_max)
         x[idx] = xs
-    alpha, beta = unpack(inst, x[:2 * n])
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
-    nr = ey.size
-    pr[ey, ex] = p[:nr]
-    pu[fy, fx] = p[nr:]
+    alpha, beta, pr, pu = grid(inst, x[:n], x[n:2 * n], p)
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
              "rushed": rushed, "update": update, "radius": radius if update == "local" else None,
              "mean_local_variables": local_vars / max(rounds, 1) if update == "local" else None}
@@ -340,12 +334,7 @@ def _coarse(inst: Instance, system: StitchSystem) -> sp.csr_matrix | None:
     COARSE_MIN_PIXELS free pixels (None below)."""
     if inst.n_free < COARSE_MIN_PIXELS:
         return None
-    H, W = inst.height, inst.width
-    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    pr[ey, ex] = system.p[:ey.size]
-    pu[fy, fx] = system.p[ey.size:]
+    _, _, pr, pu = grid(inst, np.zeros(inst.n_free), np.zeros(inst.n_free), system.p)
     return coarse_space(inst, pr, pu)
 
 
@@ -600,12 +589,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         used[how] += 1
     if update != "window":
         x = exact_solve(inst, system, x, method=exact)
-    alpha, beta = unpack(inst, x)
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
-    pr[ey, ex] = p[:ey.size]
-    pu[fy, fx] = p[ey.size:]
+    alpha, beta, pr, pu = grid(inst, x[:n], x[n:], p)
     solves = used["window"] + used["exact"] if update != "cascade" else 0
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
              "rushed": rushed, "update": update, "updates_by": used,

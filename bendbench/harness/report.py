@@ -32,11 +32,10 @@ import numpy as np
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
-from bendbench.ground.solution import read_solution
 from bendbench.harness.best import GAP_FLOOR, load_best, merge
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
-from bendbench.harness.site import write_site
+from bendbench.harness.site import record_solution, write_site
 from bendbench.instances.sketch import (
     import_sketch,
     layer_files,
@@ -318,10 +317,10 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
         inst = import_sketch(*layer_files(root, ref), k, name)
         fig, axes = plt.subplots(1, 2, figsize=(12, 6.5))
         for ax, r, what in ((axes[0], best, "best"), (axes[1], g, "greedy")):
-            p = base / r["solution_file"]
             title = f"{what}: {r['method']}, E_angle {r['E_angle']:.4g}"
-            if p.exists():
-                draw_hatching(ax, inst, read_solution(p, inst), title=title)
+            sol = record_solution(base, r, inst)  # read inside OUT only
+            if sol is not None:
+                draw_hatching(ax, inst, sol, title=title)
             else:
                 draw(ax, inst, None, title=title + " (solution file missing)")
         fig.tight_layout()

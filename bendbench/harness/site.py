@@ -165,7 +165,7 @@ def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], In
     return out
 
 
-def _solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | None:
+def record_solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | None:
     """The record's solution file (inside OUT only), or None when it is gone or unreadable."""
     f = r.get("solution_file")
     if not isinstance(f, str):
@@ -371,7 +371,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             for r in sorted((r for r in recs if r.get("status") in POINTS
                              and _num(r.get("E_angle")) is not None),
                             key=lambda r: float(r["E_angle"])):
-                sol = _solution(out, r, inst)
+                sol = record_solution(out, r, inst)
                 if sol is not None:
                     fields.append((r, sol))
         pics = []

@@ -181,7 +181,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     words = list(args.option or [])
     words += [f"{k}={getattr(args, k)}" for k in ("sub_solver", "window")
               if getattr(args, k) is not None]
-    given = given_options(args.solver, _formulation_flags(args), words)
+    given = given_options(args.solver, _formulation_flags(args), words, args.formulation)
     method = resolve_method(args.solver, args.formulation, given)
     out = solve_and_record(inst, method, given, time_limit=time_limit, output=args.output,
                            threads=args.threads, start=args.start, polish_method=args.polish,
@@ -367,7 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
     v.add_argument("--option", action="append", metavar="KEY=VALUE",
                    help="a runner's own option (bendbench solvers lists them), e.g. greedy "
-                   "update=full, lns window_time=5")
+                   "update=full, lns window_time=5, or one of the formulation's options "
+                   "without a flag, e.g. miqp_gauge upper_bound=2.5")
     v.add_argument("--sub-solver", dest="sub_solver",
                    help="lns: the windows' solver (its option sub_solver)")
     v.add_argument("--window", help="lns: the windows' side in pixels (its option window)")

@@ -425,3 +425,22 @@ def test_cli_passes_baseline_options_and_refuses_bad_ones(tmp_path: Path) -> Non
         assert main(["solve", str(inst), "--solver", "greedy", "--option", bad, "--time-limit",
                      "30", "-o", str(tmp_path / "bad.json")]) == 2
     assert not (tmp_path / "bad.json").exists()
+
+
+def test_option_words_reach_a_formulation_option_without_a_flag() -> None:
+    """``--option upper_bound=2.5`` with miqp_gauge resolves into the formulation's options
+    (checked by its domain); a bad value, a key neither declares, a word repeating a flag's
+    option and formulation words without the formulation are refused."""
+    from bendbench.ground.errors import FormatError
+    from bendbench.harness.solve import given_options, resolve_method
+
+    given = given_options("scip", {"strokes": None}, ["upper_bound=2.5"], "miqp_gauge")
+    assert given == {"upper_bound": 2.5}
+    method = resolve_method("scip", "miqp_gauge", given)
+    assert method.options["upper_bound"] == 2.5 and "upper_bound" not in method.solver_options
+    for flags, words, form in (({}, ["upper_bound=-1"], "miqp_gauge"),
+                               ({}, ["bogus=1"], "miqp_gauge"),
+                               ({"strokes": "first"}, ["strokes=first"], "miqp_gauge"),
+                               ({}, ["upper_bound=2.5"], None)):
+        with pytest.raises(FormatError):
+            given_options("scip", flags, words, form)

@@ -48,18 +48,29 @@ class ResolvedMethod:
         return {**self.options, **self.solver_options}
 
 
-def given_options(solver: str, flags: Mapping[str, Any], words: Sequence[str]) -> dict[str, Any]:
+def given_options(solver: str, flags: Mapping[str, Any], words: Sequence[str],
+                  formulation: str | None = None) -> dict[str, Any]:
     """The options a command line gives a method: the formulation's flags (``--mccormick``
-    ...; None: not given) and the runner's own ``KEY=VALUE`` words (``--option``), each word
-    parsed by its option's declared domain. Words for a runner without options of its own, an
-    unknown key or a value outside its domain are a FormatError naming ``--option``."""
+    ...; None: not given) and ``KEY=VALUE`` words (``--option``) for the runner's own options
+    or, with ``formulation``, the formulation's (as miqp_gauge's numeric ``upper_bound``, which
+    has no flag), each word parsed by its option's declared domain (the runner's first where
+    both declare a key). Words when neither declares options, an unknown key, a value outside
+    its domain, or a word repeating a flag's option are a FormatError naming ``--option``."""
     out = {k: v for k, v in flags.items() if v is not None}
     if words:
         runner = get_runner(solver)
-        if not runner.options:
-            raise FormatError(f"solver {solver} has no options of its own (formulation "
-                              "options have their own flags)", "--option")
-        out.update(parse_words(runner.options, list(words), f"solver {solver}"))
+        spec = dict(get_formulation(formulation).options) if formulation else {}
+        spec.update(runner.options)
+        owner = f"solver {solver}" + (f" with formulation {formulation}" if formulation else "")
+        if not spec:
+            raise FormatError(f"{owner} has no options of its own (formulation options have "
+                              "their own flags)", "--option")
+        parsed = parse_words(spec, list(words), owner)
+        again = sorted(set(parsed) & set(out))
+        if again:
+            raise FormatError(f"{', '.join(again)} given twice (by its flag and by --option)",
+                              "--option")
+        out.update(parsed)
     return out
 
 

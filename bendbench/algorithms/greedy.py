@@ -378,21 +378,24 @@ def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray,
         raise ValueError(f"exact solve method must be one of {EXACT_METHODS}, got {method!r}")
     if pixels is None:
         idx = np.arange(x.size)
+        q = system.Q  # canonical (sorted, summed) already: no copy of the whole system
     else:
         pix = np.flatnonzero(pixels)
         idx = np.concatenate([pix, system.n + pix])
-    rows = system.Q[idx]
-    q = rows[:, idx].tocsr()
-    q.sort_indices()
+        q = system.Q[idx][:, idx].tocsr()
+        q.sort_indices()
     f = Quadratic(q, system.c[idx], 0.0, system.lo[idx], system.hi[idx])
     out = x.copy()
-    face = system.face if method == "reuse" and system.face_key == idx.tobytes() else None
+    key = idx.tobytes()
+    face = system.face if method == "reuse" and system.face_key == key else None
     if face is not None and face.same_pattern(q):
         face.set_values(q)
     else:
+        # drop the last factor before making the next: two alive at once was the peak memory
+        system.face = system.face_key = face = None
         face = FaceFactor(q)
     if method == "reuse":
-        system.face, system.face_key = face, idx.tobytes()
+        system.face, system.face_key = face, key
     out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size, face=face)
     return out
 

@@ -19,8 +19,13 @@ BendFields' released code:
    then solves the final polish QP.
 
 ``benchmarks/greedy_faithful.py`` (results/greedy_faithful.md) measures the modes side by side:
-greedy's rounding order is sensitive to small changes of the angles, so the faster modes end
-anywhere from 0.74 to 1.29 times the faithful E_angle there. The older modes ``local`` (the
+the window mode's inexact angles change greedy's order of rounding, so it ends anywhere from
+0.74 to 1.29 times the faithful E_angle there, whereas faithful's own result does not move
+when theta is perturbed by 1e-9 or 1e-6 rad (modes ``faithful-noise9``, ``-noise6``: the same
+E_angle on 24 of the 25 library instances, 0.3% lower on spiral-256-s1; bag l2 and chair l1
+unchanged). The cost of fidelity is one exact solve per round over the touched parts (278
+rounds on chair l1), each at least one numeric Cholesky factorisation of the giant part. The
+older modes ``local`` (the
 default until then) and ``full`` (:func:`greedy`) keep each undecided edge in the system
 with a real jump t_e in [-1, 1] (its beta term left out) and re-solve, after each round, the
 pixels within ``radius`` steps of the decided edges (GPCG capped at

@@ -298,7 +298,8 @@ class StitchSystem:
         Q.sort_indices()
         self.Q = Q
         keys = np.repeat(np.arange(N, dtype=np.int64), np.diff(Q.indptr)) * N + Q.indices
-        self._pos = {name: np.searchsorted(keys, r.astype(np.int64) * N + c) for name, r, c in (
+        self._pos = {name: np.searchsorted(keys, r.astype(np.int64) * N + c).astype(
+            Q.indices.dtype) for name, r, c in (
             ("aii", ai, ai), ("ajj", aj, aj), ("aij", ai, aj), ("aji", aj, ai),
             ("bii", bi, bi), ("bjj", bj, bj), ("bij", bi, bj), ("bji", bj, bi))}
         self.c = np.asarray(A_rest.T @ b_rest, dtype=float)

@@ -65,8 +65,8 @@ class Factor:
         import cvxopt
 
         n = A.shape[0]
-        rows = np.repeat(np.arange(n), np.diff(A.indptr))
-        low = np.flatnonzero(rows >= A.indices)
+        rows = np.repeat(np.arange(n, dtype=A.indices.dtype), np.diff(A.indptr))
+        low = np.flatnonzero(rows >= A.indices).astype(A.indices.dtype)
         on = rows[low] == A.indices[low]
         has = np.zeros(n, dtype=bool)
         has[rows[low][on]] = True
@@ -76,6 +76,8 @@ class Factor:
         order = np.lexsort((I, J))  # CHOLMOD's compressed-column order: M.V is written in it
         M = cvxopt.spmatrix(cvxopt.matrix(np.ones(I.size)), cvxopt.matrix(I[order].astype(int)),
                             cvxopt.matrix(J[order].astype(int)), (n, n))
+        del rows, I, J
+        order = order.astype(low.dtype)
         return A.indptr.copy(), A.indices.copy(), low, on, missing.size, order, M
 
     def refactor(self, A: sp.spmatrix) -> None:
@@ -144,12 +146,17 @@ class FaceFactor:
     copied: later changes to it are not seen."""
 
     def __init__(self, Q: sp.spmatrix, name: str = "auto") -> None:
-        Q = sp.csr_matrix(Q, copy=True)
-        Q.sort_indices()
-        self.Q = Q
+        Q = sp.csr_matrix(Q)
+        if not Q.has_sorted_indices:
+            Q = Q.copy()
+            Q.sort_indices()
+        # the values are copied, the index arrays shared (nothing rewrites them in place)
+        self.Q = sp.csr_matrix((np.array(Q.data, dtype=float), Q.indices, Q.indptr),
+                               shape=Q.shape)
+        Q = self.Q
         self.name = backend(name)
         n = Q.shape[0]
-        self._rows = np.repeat(np.arange(n), np.diff(Q.indptr))
+        self._rows = np.repeat(np.arange(n, dtype=Q.indices.dtype), np.diff(Q.indptr))
         self._diag = self._rows == Q.indices
         self._factor: Factor | None = None
         self._free: np.ndarray | None = None

@@ -24,12 +24,12 @@ the window mode's inexact angles change greedy's order of rounding, so it ends a
 when theta is perturbed by 1e-9 or 1e-6 rad (modes ``faithful-noise9``, ``-noise6``: the same
 E_angle on 24 of the 25 library instances, 0.3% lower on spiral-256-s1; bag l2 and chair l1
 unchanged). The cost of fidelity is one exact solve per round over the touched parts (278
-rounds on chair l1), each at least one numeric Cholesky factorisation of the giant part. The
-older modes ``local`` (the
-default until then) and ``full`` (:func:`greedy`) keep each undecided edge in the system
-with a real jump t_e in [-1, 1] (its beta term left out) and re-solve, after each round, the
-pixels within ``radius`` steps of the decided edges (GPCG capped at
-GREEDY_MAX_ITER iterations) or the whole relaxed QP.
+rounds on chair l1), each at least one numeric Cholesky factorisation of the giant part.
+
+The older modes ``local`` (the default until then) and ``full`` (:func:`greedy`) keep each
+undecided edge in the system with a real jump t_e in [-1, 1] (its beta term left out) and
+re-solve, after each round, the pixels within ``radius`` steps of the decided edges (GPCG
+capped at GREEDY_MAX_ITER iterations) or the whole relaxed QP.
 
 When the time limit runs out, the remaining edges are all rounded at once by their best jump
 (the record's message says so).
@@ -393,15 +393,15 @@ def exact_solve(inst: Instance, system: StitchSystem, x: np.ndarray,
     f = Quadratic(q, system.c[idx], 0.0, system.lo[idx], system.hi[idx])
     out = x.copy()
     key = idx.tobytes()
-    face = system.face if method == "reuse" and system.face_key == key else None
-    if face is not None and face.same_pattern(q):
+    if method == "reuse" and system.face is not None and system.face_key == key:
+        face = system.face  # the same pixels: the same pattern (set_values checks it)
         face.set_values(q)
     else:
         # drop the last factor before making the next: two alive at once was the peak memory
-        system.face = system.face_key = face = None
+        system.face = system.face_key = None
         face = FaceFactor(q)
-    if method == "reuse":
-        system.face, system.face_key = face, key
+        if method == "reuse":
+            system.face, system.face_key = face, key
     out[idx], _, _ = gpcg(f, x[idx], EXACT_TOL, EXACT_MAX_ITER, direct_max=idx.size, face=face)
     return out
 

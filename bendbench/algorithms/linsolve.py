@@ -142,8 +142,9 @@ class FaceFactor:
     """Exact face steps Q_FF d = r of a box QP (F the free variables, a boolean mask) from
     one factorisation pattern: the *pinned* matrix (Q with the rows and columns of the fixed
     variables replaced by the identity) has Q's pattern whatever the face, so a new face is
-    a numeric refactorisation only (CHOLMOD keeps its symbolic analysis). Q (N, N), CSR, is
-    copied: later changes to it are not seen."""
+    a numeric refactorisation only (CHOLMOD keeps its symbolic analysis). Q (N, N), CSR: its
+    values are copied (later changes to them are not seen, :meth:`set_values` takes new
+    ones), its index arrays shared."""
 
     def __init__(self, Q: sp.spmatrix, name: str = "auto") -> None:
         Q = sp.csr_matrix(Q)

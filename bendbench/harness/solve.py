@@ -63,8 +63,8 @@ def given_options(solver: str, flags: Mapping[str, Any], words: Sequence[str],
         spec.update(runner.options)
         owner = f"solver {solver}" + (f" with formulation {formulation}" if formulation else "")
         if not spec:
-            raise FormatError(f"{owner} has no options of its own (formulation options have "
-                              "their own flags)", "--option")
+            raise FormatError(f"{owner} has no options of its own (a formulation's options "
+                              "come with --formulation)", "--option")
         parsed = parse_words(spec, list(words), owner)
         again = sorted(set(parsed) & set(out))
         if again:

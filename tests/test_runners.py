@@ -271,6 +271,36 @@ def test_smooth_complex_aligns_parallel_strokes() -> None:
     assert d.max() < 1e-6  # a constant field at the strokes' angle mod pi/2
 
 
+def test_complex_field_minimises_its_quadratic() -> None:
+    """u is the minimiser of the module doc's quadratic, written here from the mask's
+    neighbour pairs: the quadratic is convex, so f(u + h v) - f(u) is h^2 f(v)'s quadratic part
+    alone (no first-order term) for every direction v."""
+    from bendbench.algorithms.complex_field import EPS, complex_field
+    from bendbench.instances import generate
+
+    inst = generate("mixed", 20, seed=3)
+    idx = -np.ones(inst.mask.shape, dtype=int)
+    idx[inst.mask] = np.arange(inst.n_free)
+    a = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    b = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    a, b = a[(a >= 0) & (b >= 0)], b[(a >= 0) & (b >= 0)]
+    s = idx[inst.stroke_y, inst.stroke_x]
+    g = np.exp(4j * inst.theta)
+
+    def f(u: np.ndarray, target: bool = True) -> float:
+        fit = u[s] - (g if target else 0.0)
+        return float(2 * np.sum(np.abs(u[a] - u[b]) ** 2) + np.sum(inst.weight * np.abs(fit) ** 2)
+                     + EPS * np.sum(np.abs(u) ** 2))
+
+    u = complex_field(inst)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        v = rng.normal(size=u.size) + 1j * rng.normal(size=u.size)
+        for h in (1e-3, 1.0):
+            second = h * h * f(v, target=False)  # the quadratic part along v
+            assert f(u + h * v) - f(u) == pytest.approx(second, rel=1e-6, abs=1e-9)
+
+
 @pytest.mark.parametrize("solver,package", [("cbc", "pulp"), ("glpk", "swiglpk")])
 def test_a_missing_solver_is_skipped_with_reason(solver: str, package: str,
                                                  monkeypatch: pytest.MonkeyPatch,

@@ -5,9 +5,11 @@ field). Minimise the quadratic
 
     sum_E 2 |u_i - u_j|^2 + sum_S w_i |u_i - exp(4 i theta_i)|^2 + eps sum_I |u_i|^2
 
-(a sparse complex linear system: (2 L + W + eps I) u = W g with L the graph Laplacian of the
-free pixels), read alpha = arg(u) / 4 wrapped into [0, pi/2), set beta = 0, and pick every jump
-as the best one in {-1, 0, 1} for those angles. eps = 1e-9 only makes components without
+(a sparse linear system (2 L + W + eps I) u = W g with L the graph Laplacian of the free
+pixels; its matrix is real, symmetric and positive definite, so one real Cholesky
+factorisation, :class:`bendbench.algorithms.linsolve.Factor`, solves for the real and the
+imaginary part), read alpha = arg(u) / 4 wrapped into [0, pi/2), set beta = 0, and pick every
+jump as the best one in {-1, 0, 1} for those angles. eps = 1e-9 only makes components without
 strokes solvable (their u is 0 and alpha is 0 there).
 """
 
@@ -17,8 +19,8 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
 
+from bendbench.algorithms.linsolve import Factor
 from bendbench.algorithms.polish import edge_lists, pixel_index
 from bendbench.ground.energy import best_jumps
 from bendbench.ground.instance import Instance
@@ -43,8 +45,8 @@ def complex_field(inst: Instance) -> np.ndarray:
     np.add.at(wdiag, sc, inst.weight)
     rhs = np.zeros(n, dtype=complex)
     np.add.at(rhs, sc, inst.weight * np.exp(4j * inst.theta))
-    system = (2.0 * lap + sp.diags(wdiag + EPS)).astype(complex).tocsc()
-    return np.asarray(spsolve(system, rhs))
+    factor = Factor((2.0 * lap + sp.diags(wdiag + EPS)).tocsr())
+    return factor.solve(rhs.real) + 1j * factor.solve(rhs.imag)
 
 
 def smooth_complex(inst: Instance) -> Point:

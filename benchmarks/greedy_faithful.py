@@ -8,7 +8,8 @@ Usage: python benchmarks/greedy_faithful.py [--sizes 32 64 128 256] [--no-sketch
 ``faithful-fresh`` is faithful with a new symbolic analysis for every exact solve (the path
 before the analysis was kept across rounds: same points, the seconds compare the two);
 ``faithful-noise9`` / ``faithful-noise6`` run faithful on theta perturbed by 1e-9 / 1e-6 rad
-(MODES).
+(MODES); ``faithful-b4`` / ``faithful-b16`` stitch edges of energy 4 / 16 per round instead of
+BendFields' 1 (fewer rounds).
 
 Each (instance, mode) runs once in a fresh child process with one BLAS thread: the greedy
 rounding (``bendbench.algorithms.greedy.greedy`` with the mode's options), then the polish of
@@ -44,6 +45,8 @@ MODES: dict[str, dict[str, Any]] = {
     "faithful-fresh": {"update": "faithful", "exact": "fresh"},
     "faithful-noise9": {"update": "faithful", "noise": 1e-9},
     "faithful-noise6": {"update": "faithful", "noise": 1e-6},
+    "faithful-b4": {"update": "faithful", "budget": 4.0},
+    "faithful-b16": {"update": "faithful", "budget": 16.0},
     "cascade": {"update": "cascade"},
     "window": {"update": "window"},
     "window8": {"update": "window", "radius": 8},

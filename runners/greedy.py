@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from bendbench.algorithms.greedy import GREEDY_RADIUS, UPDATES, greedy
+from bendbench.algorithms.greedy import GREEDY_RADIUS, STITCH_BUDGET, UPDATES, greedy
 from bendbench.ground.options import Number, Option, choice
 
 from .base import Kind, RawResult, Runner, SolveRequest, Status, register
@@ -16,7 +16,7 @@ def solve(req: SolveRequest) -> RawResult:
     t = time.perf_counter()
     o = req.solver_options
     alpha, beta, pr, pu, stats = greedy(req.instance, o["regions"], req.remaining(), o["update"],
-                                        o["radius"])
+                                        o["radius"], budget=o["budget"])
     msg = (f"{stats['rounds']} rounds over {stats['undecided_edges']} undecided of "
            f"{stats['edges']} edges" + ("; time limit: the rest rounded at once"
                                         if stats["rushed"] else ""))
@@ -40,5 +40,8 @@ RUNNER = register(Runner(
                          "near the decided edges (local) or whole (full)"),
         "radius": Option("radius", GREEDY_RADIUS, Number(int, lo=1),
                          "pixels around the decided edges a window or local update re-solves"),
+        "budget": Option("budget", STITCH_BUDGET, Number(float, lo=0.0, lo_open=True),
+                         "edge energy stitched per round (BendFields' 1; faithful, window, "
+                         "cascade): larger is fewer rounds on less current angles"),
     },
 ))

@@ -73,6 +73,20 @@ def test_stitch_budget_fixes_the_edge_that_crosses_it() -> None:
     assert g.stitch_count(np.array([1.5, 0.1])) == 1           # at least one a round
     assert g.stitch_count(np.array([0.1, 0.2])) == 2           # all, when they fit
     assert g.STITCH_BUDGET == 1.0
+    assert g.stitch_count(np.array([0.2, 0.3, 0.5, 0.9]), 0.6) == 3  # 0.2, 0.5 < 0.6: 1.0 too
+
+
+def test_a_budget_above_every_cost_stitches_all_in_the_first_round() -> None:
+    """One round stitches every undecided edge: the same jumps as rounding them all at once
+    from the label map's solve (what a spent time limit does); budget 0 is refused."""
+    inst = tiny(6, 5, [(0, 0, 0.3, 1.0), (5, 4, 2.1, 1.0), (2, 1, 1.0, 0.5), (4, 0, 0.2, 1.0)])
+    *_, pr1, pu1, st1 = g.stitch_greedy(inst)
+    *_, pr, pu, st = g.stitch_greedy(inst, budget=1e9)
+    *_, prt, put, stt = g.stitch_greedy(inst, time_limit=0.0)
+    assert st1["rounds"] > 1 and st["rounds"] == 1 and not st["rushed"] and stt["rushed"]
+    assert np.array_equal(pr, prt) and np.array_equal(pu, put)
+    with pytest.raises(ValueError, match="budget"):
+        g.stitch_greedy(inst, budget=0.0)
 
 
 def _system(inst: object, decided: np.ndarray, p: np.ndarray) -> g.StitchSystem:

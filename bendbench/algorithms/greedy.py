@@ -71,6 +71,8 @@ UPDATES = ("window", "faithful", "cascade", "local", "full")
 STITCH_UPDATES = ("window", "faithful", "cascade")
 #: Radius (pixels) of the local re-solve after each round.
 GREEDY_RADIUS = 16
+#: BendFields' stitching budget per round (MAXACCUMSTITCH).
+STITCH_BUDGET = 1.0
 #: CG iterations per GPCG phase of a local re-solve (smaller caps tried were faster but
 #: changed the rounding order, for worse on some instances).
 GREEDY_LOCAL_CG = 200
@@ -187,18 +189,19 @@ def best_rounding(alpha_i: np.ndarray, alpha_j: np.ndarray, beta_i: np.ndarray,
 
 def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
            update: str = "faithful", radius: int = GREEDY_RADIUS, direct_max: int = 0,
-           exact: str = "reuse"
+           exact: str = "reuse", budget: float = STITCH_BUDGET
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """Run the greedy rounding; return alpha, beta (H, W), p_right, p_up and statistics.
 
     ``"window"``, ``"faithful"`` and ``"cascade"`` are BendFields' algorithm
-    (:func:`stitch_greedy`). ``update="local"`` (the relaxed system with real jumps t of the
-    undecided edges) re-solves after each round only the pixels within ``radius`` (4-
-    neighbour steps inside the mask) of the edges just decided, with the undecided jumps
-    touching them, everything else fixed; ``"full"`` re-solves that whole relaxed QP.
+    (:func:`stitch_greedy`, which alone reads ``budget``). ``update="local"`` (the relaxed
+    system with real jumps t of the undecided edges) re-solves after each round only the
+    pixels within ``radius`` (4-neighbour steps inside the mask) of the edges just decided,
+    with the undecided jumps touching them, everything else fixed; ``"full"`` re-solves that
+    whole relaxed QP.
     """
     if update in STITCH_UPDATES:
-        return stitch_greedy(inst, regions, time_limit, update, radius, exact)
+        return stitch_greedy(inst, regions, time_limit, update, radius, exact, budget)
     if update not in UPDATES:
         raise ValueError(f"greedy update must be one of {UPDATES}, got {update!r}")
     t0 = time.perf_counter()
@@ -258,8 +261,6 @@ def greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
 
 
 # ---- the faithful mode: BendFields' HarmonicCrossField::smoothWithIterativeGreedy -------------
-#: BendFields' stitching budget per round (MAXACCUMSTITCH).
-STITCH_BUDGET = 1.0
 #: BendFields' residual threshold of its local Gauss-Seidel (in units of the system A x = b,
 #: A the Hessian of E_angle) and its cap on Gauss-Seidel updates per round.
 GS_THRESHOLD, GS_MAX_UPDATES = 0.1, 25
@@ -511,7 +512,7 @@ def label_start(inst: Instance) -> np.ndarray:
 
 def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math.inf,
                   update: str = "faithful", radius: int = GREEDY_RADIUS,
-                  exact: str = "reuse"
+                  exact: str = "reuse", budget: float = STITCH_BUDGET
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """BendFields' greedy rounding step for step (``smoothWithIterativeGreedy``), every solve
     inside the box (1), (2) as the seed's energy requires (FORMULATIONS.md).
@@ -523,7 +524,9 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
        and ceil of a = (alpha_j - alpha_i) / (pi/2), or a - 1, a, a + 1 when a is integral;
        the cost is the edge's energy (4), which is BendFields' ``estimateCost``), sorted by
        cost (stable: ties keep the edges' order); the cheapest are stitched, their terms
-       added, while the costs stitched this round are below 1 (:func:`stitch_count`).
+       added, while the costs stitched this round are below ``budget`` (BendFields' 1,
+       :func:`stitch_count`; a larger budget makes fewer rounds, each on less current
+       angles: results/greedy_faithful.md's ``faithful-b4`` and ``-b16``).
     4. The relaxed solution after the round, by ``update``:
 
        - ``"faithful"``: the exact minimiser of the system in the box (:func:`exact_solve`,
@@ -543,6 +546,8 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
     """
     if update not in STITCH_UPDATES:
         raise ValueError(f"greedy update must be one of {STITCH_UPDATES}, got {update!r}")
+    if not budget > 0:
+        raise ValueError(f"greedy's stitching budget must be positive, got {budget!r}")
     t0 = time.perf_counter()
     H, W = inst.height, inst.width
     i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
@@ -568,7 +573,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
         if time.perf_counter() - t0 > time_limit:
             take, rushed = order, True
         else:
-            take = order[:stitch_count(cost[order])]
+            take = order[:stitch_count(cost[order], budget)]
         edges = und[take]
         before = np.abs(system.residual(x)) if update == "cascade" else None
         p[edges] = best[take]
@@ -601,7 +606,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
     alpha, beta, pr, pu = grid(inst, x[:n], x[n:], p)
     solves = used["window"] + used["exact"] if update != "cascade" else 0
     stats = {"rounds": rounds, "undecided_edges": initially_undecided, "edges": m,
-             "rushed": rushed, "update": update, "updates_by": used,
+             "rushed": rushed, "update": update, "updates_by": used, "budget": budget,
              "radius": radius if update == "window" else None,
              "mean_solved_pixels": moved / solves if solves else None}
     return alpha, beta, pr, pu, stats

@@ -18,8 +18,8 @@ import sys
 from collections.abc import Callable
 
 import numpy as np
+from benchkit import publish
 
-from bendbench.ground.jsonio import write_text
 from bendbench.runners import RUNNERS
 
 PROBES: list[tuple[str, Callable[[int], tuple[int, int, bool, bool]]]] = [
@@ -131,10 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         "on the Pyomo model, as the runners check the model the solver read):",
         "",
         *largest_grids(names), ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

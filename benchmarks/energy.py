@@ -20,9 +20,9 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from benchkit import publish
 
 from bendbench.ground.energy import energy
-from bendbench.ground.jsonio import write_text
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.instances import generate
 
@@ -75,10 +75,7 @@ def main() -> int:
     for n, free, edges, te, tw, tr in rows:
         lines.append(f"| {n}x{n} | {free} | {edges} | {te:.4f} | {tw:.3f} | {tr:.3f} |")
     text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

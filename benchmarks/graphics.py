@@ -18,11 +18,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from benchkit import made_by
 
 from bendbench.ground.jsonio import write_text
 from bendbench.ground.solution import read_solution
@@ -85,11 +86,9 @@ def main() -> int:
             draw_hatching(ax, inst, sol, title=f"{m}: E_angle {e:.4g}, {t:.1f} s")
         fig.tight_layout()
         save_png(fig, out / f"{inst.name}.png", dpi=110, colours=64)
-    cmd = " ".join(["python benchmarks/graphics.py", *sys.argv[1:]])
     text = "\n".join([
         "# Real sketches: BendFields' hatching, greedy and corner", "",
-        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}; one BLAS thread per solve. E_angle is the verified, "
+        f"{made_by()}; one BLAS thread per solve. E_angle is the verified, "
         "polished energy of `bendbench solve`'s record; the pictures are `render --style "
         "hatching` of each field beside BendFields' `reference_hatching` image.", "", *rows,
         "", *[f"![{layer_name(r)}]({layer_name(r)}.png)" for r in args.sketches], ""])

@@ -26,14 +26,14 @@ import argparse
 import math
 import multiprocessing as mp
 import os
-import platform
 import statistics
 import sys
 import time
 from typing import Any
 
+from benchkit import made_by, publish
+
 from bendbench.ground.instance import Instance, read_instance
-from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, spec_name
 
 #: Modes by name: keyword arguments of ``greedy``; ``noise`` (not an argument) runs greedy on
@@ -160,19 +160,14 @@ def main() -> int:
     summary = [f"- {m}: polished E_angle / {modes[0]}'s: geometric mean {gmean(ratios[m]):.3f}"
                f", max {max(ratios[m], default=math.nan):.3f}; {modes[0]}'s seconds / {m}'s: "
                f"geometric mean {gmean(speed[m]):.2f}" for m in modes[1:]]
-    cmd = " ".join(["python benchmarks/greedy_faithful.py", *sys.argv[1:]])
     text = "\n".join([
         "# Greedy: BendFields' algorithm and the fast modes", "",
-        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}. One run per cell in a fresh child (one BLAS thread); "
+        f"{made_by()}. One run per cell in a fresh child (one BLAS thread); "
         "s = seconds of the rounding alone; raw E = E_angle of greedy's own field; E = "
         "E_angle after the polish of its jumps (polish s its seconds); the ratio is the "
         f"polished E_angle over {modes[0]}'s (left out where that is below 1e-9).",
         "", *summary, "", *rows, ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -17,11 +17,12 @@ import statistics
 import sys
 import time
 
+from benchkit import publish
+
 from bendbench.algorithms.greedy import greedy
 from bendbench.algorithms.polish import polish
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import read_instance
-from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import LIBRARY, LIBRARY_DIR, spec_name
 
 
@@ -76,10 +77,7 @@ def main() -> int:
         "the repeats of the rounding alone; E is the polished E_angle of its jumps. Instances "
         "with E = 0 (parallel lines) are left out of the ratios.",
         "", *summary, "", *rows, ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -12,20 +12,18 @@ medians over the repeats, one BLAS thread, in this process.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import time
 from collections.abc import Callable
 
 import numpy as np
+from benchkit import made_by, publish
 from threadpoolctl import threadpool_limits
 
 from bendbench.algorithms.descent import corner_start
 from bendbench.algorithms.linsolve import Factor, cholmod_available
 from bendbench.algorithms.polish import quadratic
-from bendbench.ground.jsonio import write_text
 from bendbench.instances.sketch import full_size_layers
 
 
@@ -67,18 +65,13 @@ def main() -> int:
         rows.append(f"| {inst.name} | {inst.n_free} | {Q.shape[0]} | {Q.nnz} | "
                     + " | ".join(cells) + " |")
         print(rows[-1], file=sys.stderr, flush=True)
-    cmd = " ".join(["python benchmarks/linsolve.py", *sys.argv[1:]])
     text = "\n".join([
         "# Sparse SPD backends on the sketches' polish systems", "",
-        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, one BLAS thread. Medians over {args.repeats} repeats: "
+        f"{made_by()}, one BLAS thread. Medians over {args.repeats} repeats: "
         "first = a new factorisation (CHOLMOD: symbolic + numeric), refactor = the same "
         "pattern again (CHOLMOD: numeric only; SuperLU factors afresh), solve = one right "
         "side.", "", *rows, ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

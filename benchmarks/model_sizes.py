@@ -20,9 +20,9 @@ import time
 from pathlib import Path
 
 import pyomo
+from benchkit import publish
 
 from bendbench.ground.instance import read_instance
-from bendbench.ground.jsonio import write_text
 from bendbench.instances.library import library_path
 from bendbench.models import FORMULATIONS
 from bendbench.models.common import (
@@ -92,10 +92,7 @@ def main() -> int:
                      f"{st['objective_vars']} | {tb:.2f} | "
                      f"{w} | {mb} |")
     text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

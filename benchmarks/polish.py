@@ -18,10 +18,10 @@ import statistics
 import sys
 
 import numpy as np
+from benchkit import publish
 
 from bendbench.algorithms.polish import polish
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import write_text
 from bendbench.instances import generate
 
 
@@ -82,10 +82,7 @@ def main() -> int:
         lines.append(f"| {n}x{n} | {free} | {m} | {t:.3f} | {reps} | {e:.9g} | {ex:.2e} | "
                      f"{'yes' if ok else 'no'} |")
     text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
-import platform
 import resource
 import statistics
 import sys
@@ -29,8 +28,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from benchkit import made_by, publish
+
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import write_text
 from bendbench.instances import generate
 
 OPTS = {"mccormick": "hull", "jump_bounds": "tight"}
@@ -171,11 +171,9 @@ def main() -> int:
                      f"{flag(r['smooth_converged'])} | {r['smooth_E']:.6g} | "
                      f"{med['peak_mib']:.0f} |")
         print(rows2[-1], file=sys.stderr, flush=True)
-    cmd = " ".join(["python benchmarks/scale.py", *sys.argv[1:]])
     text = "\n".join([
         "# Scale: model building, baselines and polish at real size", "",
-        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}. Part 1: `milp` (hull, tight jumps) built and written as "
+        f"{made_by()}. Part 1: `milp` (hull, tight jumps) built and written as "
         ".mps, median seconds over the repeats; ratio = Pyomo / arrays in the same run; - where "
         "Pyomo was not run (above --pyomo-up-to). Part 2: one child process per run (one BLAS "
         "thread) runs greedy (limit "
@@ -186,10 +184,7 @@ def main() -> int:
         "maximum resident memory, imports included.", "", "## Building and writing the MILP",
         "", *rows1, "",
         "## Baselines and polish", "", *rows2, ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from bendbench.ground.jsonio import write_text
+from benchkit import publish
+
 from bendbench.instances import generate
 from bendbench.models.export import export
 
@@ -70,10 +71,7 @@ def main() -> int:
     for grid, fmt, expand, status, obj, nodes, t in rows:
         lines.append(f"| {grid} | {fmt} | {expand} | {status} | {obj:.7f} | {nodes} | {t:.2f} |")
     text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -21,18 +21,16 @@ here: ``apt-get install libsuitesparse-dev`` and ``pip install scikit-sparse==0.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import time
 
 import numpy as np
 import scipy.sparse as sp
+from benchkit import made_by, publish
 from threadpoolctl import threadpool_limits
 
 from bendbench.algorithms.polish import edge_lists, quadratic
-from bendbench.ground.jsonio import write_text
 from bendbench.instances.sketch import full_size_layers
 
 #: Each edge term 2 (u_i - u_j)^2 is the rank-1 term c c' with c = sqrt(2) (e_i - e_j).
@@ -91,17 +89,12 @@ def main() -> int:
         u, f = statistics.median(upd), statistics.median(ref)
         rows.append(f"| {k} | {2 * k} | {u:.3f} | {f:.3f} | {u / f:.2f} | {diff:.1e} |")
         print(rows[-1], file=sys.stderr, flush=True)
-    cmd = " ".join(["python benchmarks/updown.py", *sys.argv[1:]])
     text = "\n".join([
         "# CHOLMOD rank-k update against refactorisation", "",
-        f"Made by `{cmd}` on {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, one BLAS thread; {args.sketch}'s polish system "
+        f"{made_by()}, one BLAS thread; {args.sketch}'s polish system "
         f"({N} unknowns); medians over {args.repeats} repeats (see the script's docstring).",
         "", *rows, ""])
-    print(text)
-    if args.out:
-        write_text(args.out, text)
-    return 0
+    return publish(text, args.out)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -64,8 +64,8 @@ HALF_PI = math.pi / 2
 #: need the angles, not the last digits; the final polish QP is solved tightly.
 GREEDY_TOL, GREEDY_MAX_ITER = 1e-5, 10
 #: The ways greedy updates its relaxed solution after a round: BendFields' system (undecided
-#: edges out of it) with a window solve (the default), the exact relaxed optimum (faithful)
-#: or BendFields' cascade; or the older relaxed system with real jumps t (local, full).
+#: edges out of it) with a window solve, the exact relaxed optimum (faithful, the default) or
+#: BendFields' cascade; or the older relaxed system with real jumps t (local, full).
 UPDATES = ("window", "faithful", "cascade", "local", "full")
 #: The updates of :func:`stitch_greedy` (BendFields' system).
 STITCH_UPDATES = ("window", "faithful", "cascade")

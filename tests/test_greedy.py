@@ -80,7 +80,7 @@ def test_a_budget_above_every_cost_stitches_all_in_the_first_round() -> None:
     """One round stitches every undecided edge: the same jumps as rounding them all at once
     from the label map's solve (what a spent time limit does); budget 0 is refused."""
     inst = tiny(6, 5, [(0, 0, 0.3, 1.0), (5, 4, 2.1, 1.0), (2, 1, 1.0, 0.5), (4, 0, 0.2, 1.0)])
-    *_, pr1, pu1, st1 = g.stitch_greedy(inst)
+    *_, st1 = g.stitch_greedy(inst)
     *_, pr, pu, st = g.stitch_greedy(inst, budget=1e9)
     *_, prt, put, stt = g.stitch_greedy(inst, time_limit=0.0)
     assert st1["rounds"] > 1 and st["rounds"] == 1 and not st["rushed"] and stt["rushed"]

@@ -283,7 +283,8 @@ def test_complex_field_minimises_its_quadratic() -> None:
     idx[inst.mask] = np.arange(inst.n_free)
     a = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
     b = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
-    a, b = a[(a >= 0) & (b >= 0)], b[(a >= 0) & (b >= 0)]
+    keep = (a >= 0) & (b >= 0)  # both ends free
+    a, b = a[keep], b[keep]
     s = idx[inst.stroke_y, inst.stroke_x]
     g = np.exp(4j * inst.theta)
 

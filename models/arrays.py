@@ -67,7 +67,10 @@ class ArrayModel:
         A: (M, N) CSR; lo, hi: (M,) row bounds; row_blocks: constraint name -> (first, count).
         residuals: for the quadratic objectives, (R, r) with R (K, N) CSR and r (K,): the
             objective is sum_k (R_k x - r_k)^2 (weights folded in), one square per term of
-            E_angle; None for the MILP.
+            E_angle, plus ``linear``; None for the MILP.
+        linear, linear_offset: with ``residuals``, the objective's terms beyond the squares,
+            linear'x + linear_offset (a block subproblem's tilt, ``models/blocks.py``); None
+            and 0 for the formulations, whose objectives are sums of squares.
     """
 
     formulation: str
@@ -85,6 +88,8 @@ class ArrayModel:
     hi: np.ndarray
     row_blocks: dict[str, tuple[int, int]] = field(default_factory=dict)
     residuals: tuple[sp.csr_matrix, np.ndarray] | None = None
+    linear: np.ndarray | None = None
+    linear_offset: float = 0.0
 
     @property
     def n_cols(self) -> int:
@@ -187,10 +192,10 @@ def tight_point(inst: Instance, model: ArrayModel, alpha: np.ndarray, beta: np.n
 class _Layout:
     """Column blocks assigned in BLOCK_ORDER."""
 
-    def __init__(self, sizes: dict[str, int]) -> None:
+    def __init__(self, sizes: dict[str, int], order: tuple[str, ...] = BLOCK_ORDER) -> None:
         self.blocks: dict[str, tuple[int, int]] = {}
         k = 0
-        for kind in BLOCK_ORDER:
+        for kind in order:
             if sizes.get(kind):
                 self.blocks[kind] = (k, sizes[kind])
                 k += sizes[kind]
@@ -226,6 +231,15 @@ class _Rows:
         self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (k,)))
         self.blocks[name] = (self.count, k)
         self.count += k
+
+    def extend(self, name: str, which: np.ndarray, cols: np.ndarray,
+               coef: np.ndarray | float) -> None:
+        """Add coef * x[cols] to the rows ``which`` (positions within block ``name``)."""
+        first, _ = self.blocks[name]
+        which = np.asarray(which)
+        self.r.append(first + which)
+        self.c.append(np.asarray(cols))
+        self.v.append(np.broadcast_to(np.asarray(coef, dtype=float), which.shape))
 
     def matrix(self) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
         if not self.r:
@@ -424,6 +438,45 @@ def to_highs(model: ArrayModel) -> Any:
     return h
 
 
+def to_cplex(model: ArrayModel) -> Any:
+    """A ``cplex.Cplex`` holding the model (columns with bounds and types, rows lo <= Ax <= hi
+    as CPLEX's equality, one-sided or ranged rows, the objective 0.5 x'Qx + c'x + offset:
+    CPLEX's own convention), every output stream off."""
+    import cplex
+
+    c = cplex.Cplex()
+    for stream in (c.set_log_stream, c.set_results_stream, c.set_warning_stream,
+                   c.set_error_stream):
+        stream(None)
+    inf = cplex.infinity
+    lb = np.where(np.isfinite(model.lb), model.lb, -inf)
+    ub = np.where(np.isfinite(model.ub), model.ub, inf)
+    binary = model.integer & (model.lb >= 0) & (model.ub <= 1)
+    types = "".join("B" if b else "I" if i else "C"
+                    for b, i in zip(binary.tolist(), model.integer.tolist(), strict=True))
+    c.variables.add(obj=model.c.tolist(), lb=lb.tolist(), ub=ub.tolist(), types=types)
+    A = model.A.tocsr()
+    lo, hi = model.lo, model.hi
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+    senses = np.where(lo == hi, "E", np.where(~fin_hi, "G", np.where(~fin_lo, "L", "R")))
+    rhs = np.where(fin_lo, lo, hi)
+    rng = np.where(senses == "R", np.where(fin_hi, hi, 0.0) - np.where(fin_lo, lo, 0.0), 0.0)
+    rows = [cplex.SparsePair(A.indices[A.indptr[k]:A.indptr[k + 1]].tolist(),
+                             A.data[A.indptr[k]:A.indptr[k + 1]].tolist())
+            for k in range(A.shape[0])]
+    if rows:
+        c.linear_constraints.add(lin_expr=rows, senses="".join(senses.tolist()),
+                                 rhs=rhs.tolist(), range_values=rng.tolist())
+    if model.Q.nnz:
+        Qc = model.Q.tocsc()
+        c.objective.set_quadratic([
+            cplex.SparsePair(Qc.indices[Qc.indptr[k]:Qc.indptr[k + 1]].tolist(),
+                             Qc.data[Qc.indptr[k]:Qc.indptr[k + 1]].tolist())
+            for k in range(model.n_cols)])
+    c.objective.set_offset(float(model.offset))
+    return c
+
+
 @dataclass
 class ScipModel:
     """An array model handed to SCIP (:func:`to_scip`).
@@ -510,6 +563,10 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
             m.addCons(lin * lin <= e)
             epigraphs.append((e, row))
         linear = pyscipopt.quicksum(e for e, _ in epigraphs)
+        if model.linear is not None:
+            linear = linear + pyscipopt.quicksum(
+                float(model.linear[k]) * cols[k] for k in np.flatnonzero(model.linear)) \
+                + float(model.linear_offset)
     else:
         linear = pyscipopt.quicksum(float(model.c[k]) * cols[k]
                                     for k in np.flatnonzero(model.c)) + float(model.offset)

@@ -92,46 +92,92 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     started threads in the caller (HiGHS does) is broken in a plain fork of it (measured: HiGHS
     then returned "Not Set" without solving).
     """
+    limit = req.time_limit + (grace_for(req.time_limit) if grace is None else grace)
+    req = dataclasses.replace(req, started=time.monotonic())
+    result, wall, why = _in_child(_child, (runner.name, runner.solve.__module__, req), limit,
+                                  runner.name)
+    if result is None:
+        status = Status.TIME_LIMIT_KILLED if why.startswith("killed") else Status.ERROR
+        if status is Status.TIME_LIMIT_KILLED:
+            why = (f"{runner.name} still running {wall:.1f} s after the start (limit "
+                   f"{req.time_limit:g} s + grace); killed")
+        return RawResult(status, message=why), wall
+    return result, wall
+
+
+def grace_for(time_limit: float) -> float:
+    """Seconds past ``time_limit`` before a child is killed: GRACE_S + GRACE_FRACTION of it."""
+    return GRACE_S + GRACE_FRACTION * time_limit
+
+
+def _call(conn: Any, module: str, function: str, args: tuple[Any, ...], threads: int) -> None:
+    os.setpgrp()
+    faulthandler.disable()
+    sent = _die_with_parent(conn)
+    try:
+        threadpool_limits(limits=max(1, int(threads)))
+        out: Any = (True, getattr(importlib.import_module(module), function)(*args))
+    except BaseException as exc:  # noqa: BLE001 - the caller gets the error as text
+        out = (False, traceback.format_exception_only(type(exc), exc)[-1].strip())
+    try:
+        conn.send(out)
+        sent.set()
+        conn.close()
+    except OSError:
+        pass
+
+
+def call_in_child(module: str, function: str, args: tuple[Any, ...], time_limit: float,
+                  threads: int = 1, grace: float | None = None) -> tuple[Any, float, str]:
+    """``module.function(*args)`` in a child process (from the fork server, own process group,
+    BLAS threads ``threads``) killed at ``time_limit`` + grace (:func:`grace_for`):
+    (its return value, wall seconds, "") or (None, wall seconds, why: ``killed ...``, the
+    exception it raised, or how it died)."""
+    limit = time_limit + (grace_for(time_limit) if grace is None else grace)
+    out, wall, why = _in_child(_call, (module, function, args, threads), limit, function)
+    if out is None:
+        return None, wall, why
+    ok, value = out
+    return (value, wall, "") if ok else (None, wall, f"{function} raised {value}")
+
+
+def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
+              ) -> tuple[Any, float, str]:
+    """Run ``target(conn, *args)`` in a fork-server child and wait ``limit`` seconds for what
+    it sends: (that, wall s, "") or (None, wall s, why)."""
     ctx = mp.get_context("forkserver")
     # The fork server imports the runners once, so a child does not pay for importing Pyomo
     # and the solver packages again (most of a second, every cell).
     ctx.set_forkserver_preload(["bendbench.runners"])
     parent, child = ctx.Pipe(duplex=False)
-    limit = req.time_limit + (GRACE_S + GRACE_FRACTION * req.time_limit if grace is None
-                              else grace)
     t0 = time.perf_counter()
-    req = dataclasses.replace(req, started=time.monotonic())
-    proc = ctx.Process(target=_child, args=(child, runner.name, runner.solve.__module__, req),
-                       daemon=True)
+    proc = ctx.Process(target=target, args=(child, *args), daemon=True)
     proc.start()
     child.close()
-    result: RawResult | None = None
+    result: Any = None
+    got = False
     ready = parent.poll(limit)
     if ready:
         try:
-            result = parent.recv()
+            result, got = parent.recv(), True
         except (EOFError, OSError):
-            result = None  # the child closed the pipe: it died; wait below for its status
+            pass  # the child closed the pipe: it died; wait below for its status
     wall = time.perf_counter() - t0
-    if result is None:
+    if not got:
         if ready:
             proc.join(10)
         if proc.is_alive():
             _kill_group(proc.pid)
             proc.join(5)
             if not ready:
-                return RawResult(Status.TIME_LIMIT_KILLED, message=(
-                    f"{runner.name} still running {wall:.1f} s after the start (limit "
-                    f"{req.time_limit:g} s + grace); killed")), wall
+                return None, wall, f"killed: {what} still running {wall:.1f} s after the start"
         code = proc.exitcode
         if code is not None and code < 0:
-            msg = f"{runner.name} died from signal {signal.Signals(-code).name}"
-        else:
-            msg = f"{runner.name} exited with status {code} without a result"
-        return RawResult(Status.ERROR, message=msg), wall
+            return None, wall, f"{what} died from signal {signal.Signals(-code).name}"
+        return None, wall, f"{what} exited with status {code} without a result"
     proc.join(10)
     _kill_group(proc.pid)  # anything the solver left behind
-    return result, wall
+    return result, wall, ""
 
 
 def _kill_group(pid: int | None) -> None:

@@ -26,11 +26,13 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import dataclasses
+import importlib
 import multiprocessing as mp
 import re
 import sys
 from collections import deque
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 from bendbench.ground.errors import FormatError, SchedulerError
@@ -49,14 +51,39 @@ LOCAL_CLUSTER_CONFIG = {"distributed.scheduler.allowed-failures": 0,
 _ADDRESS = re.compile(r"^([a-z]+://)?[\w.\-\[\]:]+:\d+$")
 
 
+@dataclass(frozen=True)
+class Call:
+    """A task that is not a cell: ``module.function(*args)`` (importable where it runs, with
+    picklable arguments and result), named ``key`` (unique in its batch); a block solve of the
+    decomposition bound is one."""
+
+    module: str
+    function: str
+    args: tuple[Any, ...]
+    key: str
+
+
+def run_call(call: Call) -> Any:
+    """Run a :class:`Call` here (a local thread or a Dask worker) and return its value. A Dask
+    worker's process is daemonic; the call may start a child (the block solves do, killed at
+    their limits), as a cell's does (:func:`run_on_worker`)."""
+    mp.current_process().daemon = False
+    return getattr(importlib.import_module(call.module), call.function)(*call.args)
+
+
 class Scheduler(Protocol):
-    """Runs cell tasks and yields their results as they finish (in any order)."""
+    """Runs cell tasks and calls, and yields their results as they finish (in any order)."""
 
     label: str
 
     def run(self, tasks: list[CellTask], started: Callable[[CellTask], Any]
             ) -> Iterator[CellResult]:
         """Yield one result per task; ``started(task)`` when a task is handed out."""
+        ...
+
+    def map(self, calls: list[Call]) -> Iterator[tuple[int, Any, str]]:
+        """Yield (index in ``calls``, value, "") per call as it finishes, or (index, None,
+        why) for a call that raised or whose worker was lost twice."""
         ...
 
 
@@ -105,6 +132,17 @@ class LocalScheduler:
             futures = [pool.submit(one, t) for t in tasks]
             for fut in cf.as_completed(futures):
                 yield fut.result()
+
+    def map(self, calls: list[Call]) -> Iterator[tuple[int, Any, str]]:
+        """The calls ``jobs`` at a time in threads of this process (each call runs its heavy
+        part in child processes of its own)."""
+        with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            futures = {pool.submit(run_call, c): k for k, c in enumerate(calls)}
+            for fut in cf.as_completed(futures):
+                try:
+                    yield futures[fut], fut.result(), ""
+                except Exception as exc:  # noqa: BLE001 - the call's own error, reported
+                    yield futures[fut], None, f"{type(exc).__name__}: {exc}"
 
 
 def run_on_worker(task: CellTask) -> CellResult:
@@ -235,6 +273,42 @@ class DaskScheduler:
                     {k: v for k, v in where.items() if v is not None})
                 res.instance = res.instance or t.instance
                 yield res
+
+
+    def map(self, calls: list[Call]) -> Iterator[tuple[int, Any, str]]:
+        """The calls as Dask tasks, no more at a time than the cluster has slots; a call whose
+        worker is lost is submitted once more."""
+        from distributed import KilledWorker, wait
+
+        queue: deque[tuple[int, int]] = deque((k, 1) for k in range(len(calls)))
+        active: dict[Any, tuple[int, int]] = {}
+        while queue or active:
+            while queue and len(active) < self._slots():
+                k, attempt = queue.popleft()
+                fut = self.client.submit(run_call, calls[k], key=f"{calls[k].key}-a{attempt}",
+                                         pure=False)
+                active[fut] = (k, attempt)
+            try:
+                done, _ = wait(list(active), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for fut in done:
+                k, attempt = active.pop(fut)
+                try:
+                    value, why = fut.result(), ""
+                except KilledWorker as exc:
+                    if attempt < MAX_ATTEMPTS:
+                        queue.appendleft((k, attempt + 1))
+                        fut.release()
+                        continue
+                    value, why = None, f"worker lost on {attempt} attempts ({exc})"
+                except Exception as exc:  # noqa: BLE001 - the call raised
+                    if fut.status == "cancelled":
+                        raise SchedulerError(f"lost the Dask scheduler at {self.address} "
+                                             f"({exc})") from None
+                    value, why = None, f"{type(exc).__name__}: {exc}"
+                fut.release()
+                yield k, value, why
 
 
 def _scheduler_allowed_failures(dask_scheduler: Any) -> int:

@@ -1,0 +1,322 @@
+"""``bendbench bound``: the project's own proven lower bound on min E_angle, by decomposition.
+
+The method (:mod:`bendbench.algorithms.decompose`): the grid cut into size x size blocks, each
+block's subproblem solved by an exact solver (:mod:`bendbench.runners.blocks`), the proven
+block bounds summed (:math:`L(\\mu) \\le \\min E_{angle}` for every multiplier :math:`\\mu`).
+Method ``blocks`` stops after the plain bound (mu = 0, each block's residuals capped by its
+share of a reference point's energy); method ``lagrange`` then raises L by supergradient steps
+on mu (Polyak's step towards the reference's E_angle), keeping the best L met. Each iteration's
+block solves are independent tasks of a scheduler (:mod:`bendbench.harness.schedulers`: here,
+``jobs`` at a time, or on a Dask cluster), each in a child process killed at its limit plus
+grace; a block whose solver gives no bound counts with the trivial bound of its signs.
+
+A run's record (suite ``bounds``, solver ``bound``, kind ``bound``) holds the reference point
+(verified and polished like any solver's) with the bound on "min E_angle" and how it was made:
+the plain bound, every iteration's L with its time, the blocks' statuses. Records go to
+``OUT/records/bounds-RUNID.jsonl`` and their bounds into ``OUT/best.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bendbench.algorithms.decompose import (
+    Block,
+    Decomposition,
+    Multipliers,
+    Point,
+    build_block,
+    decompose,
+    from_block,
+    supergradient,
+    tile_blocks,
+    to_block,
+)
+from bendbench.algorithms.descent import alternate, corner_start
+from bendbench.ground.energy import energy
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.solution import read_solution
+from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
+from bendbench.ground.subproblem import violation as sub_violation
+from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
+from bendbench.harness.records import RecordFile, cell_key, make_record, record_files
+from bendbench.harness.records import read_records as read_record_file
+from bendbench.harness.schedulers import Call, Scheduler
+from bendbench.harness.verify import verify_and_polish
+from bendbench.runners.base import RawResult, Status
+from bendbench.runners.blocks import SOLVERS, BlockAnswer, choose
+
+METHODS = ("blocks", "lagrange")
+SOLVER, KIND, SUITE = "bound", "bound", "bounds"
+
+
+@dataclass(frozen=True)
+class BoundOptions:
+    """How a bound is made (every field checked by :meth:`check`).
+
+    Attributes:
+        block: the blocks' side in pixels (a side at least the grid's: one block, the exact
+            problem).
+        method: ``blocks`` (the plain bound) or ``lagrange`` (then supergradient steps).
+        block_solver: ``auto`` (CPLEX where the block fits its edition, else SCIP), ``cplex``,
+            ``scip``.
+        block_time: seconds per block solve (None: the time limit for a single block, 60 s
+            otherwise).
+        iterations: supergradient steps at most (``lagrange``).
+        step: Polyak's factor: mu += step (U - L) / |g|^2 g.
+        time_limit: seconds for the whole bound (blocks stop being started after it).
+    """
+
+    block: int = 8
+    method: str = "lagrange"
+    block_solver: str = "auto"
+    block_time: float | None = None
+    iterations: int = 30
+    step: float = 0.1
+    time_limit: float = 3600.0
+
+    def check(self) -> BoundOptions:
+        """Self, or a FormatError naming the flag whose value is out of its domain."""
+        if not isinstance(self.block, int) or self.block < 1:
+            raise FormatError(f"must be an integer >= 1, got {self.block!r}", "--block")
+        if self.method not in METHODS:
+            raise FormatError(f"must be one of {', '.join(METHODS)}", "--method")
+        if self.block_solver not in SOLVERS:
+            raise FormatError(f"must be one of {', '.join(SOLVERS)}", "--block-solver")
+        for flag, v in (("--block-time", self.block_time), ("--time-limit", self.time_limit)):
+            if v is not None and not (math.isfinite(v) and 0 < v <= 7 * 86400):
+                raise FormatError(f"must be in (0, 604800] seconds, got {v!r}", flag)
+        if not isinstance(self.iterations, int) or not 0 <= self.iterations <= 100000:
+            raise FormatError(f"must be an integer in [0, 100000], got {self.iterations!r}",
+                              "--iterations")
+        if not (math.isfinite(self.step) and 0 < self.step <= 2):
+            raise FormatError(f"must be in (0, 2], got {self.step!r}", "--step")
+        return self
+
+    def as_dict(self) -> dict[str, Any]:
+        """The options as a record stores them."""
+        return asdict(self)
+
+
+@dataclass
+class BoundRun:
+    """One bound: the best L met and how.
+
+    Attributes:
+        bound: the best proven L (sum of block bounds) over the iterations.
+        plain: the plain bound (iteration 0, mu = 0).
+        history: (seconds since the start, L) of every iteration.
+        blocks: how many blocks; statuses: block statuses (optimal, stopped, failed) of the
+            iteration that gave the bound; solvers: block solvers used, with counts.
+        reference, reference_energy: the point the charts and the caps come from, its E_angle.
+        seconds: wall time.
+    """
+
+    bound: float
+    plain: float
+    history: list[tuple[float, float]]
+    blocks: int
+    statuses: dict[str, int]
+    solvers: dict[str, int]
+    reference: Point
+    reference_energy: float
+    seconds: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def reference_point(inst: Instance, start: Point | None = None,
+                    deadline: float | None = None) -> tuple[Point, float]:
+    """The best of the corner start and ``start`` (if given), each after alternating descent
+    (:mod:`bendbench.algorithms.descent`): the point whose energy caps the blocks and whose
+    field centres the charts; with its E_angle."""
+    cands = [corner_start(inst)] + ([start] if start is not None else [])
+    best: tuple[Point, float] | None = None
+    for c in cands:
+        pt, e, _ = alternate(inst, c, deadline=deadline)
+        e = energy(inst, *pt).E_angle
+        if best is None or e < best[1]:
+            best = (pt, e)
+    assert best is not None
+    return best
+
+
+def _solve_all(sched: Scheduler, dec: Decomposition, blocks: dict[int, Block],
+               starts: dict[int, SubPoint | None], solver: str, limit: float
+               ) -> dict[int, BlockAnswer]:
+    """Every block's answer, the solves handed to ``sched`` as calls."""
+    keys = sorted(blocks)
+    calls = [Call("bendbench.runners.blocks", "solve_in_child",
+                  (blocks[k].sub, choose(blocks[k].sub, solver), limit, 1, starts.get(k)),
+                  f"bound-{dec.inst.name}-{k}-{time.monotonic_ns()}") for k in keys]
+    out: dict[int, BlockAnswer] = {}
+    for idx, value, why in sched.map(calls):
+        k = keys[idx]
+        if value is None:
+            value = BlockAnswer("failed", lower_bound_trivial(blocks[k].sub), None, None, None,
+                                solver, 0.0, why)
+        out[k] = value
+    return out
+
+
+def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | None = None,
+          progress: Callable[[str], None] | None = None) -> BoundRun:
+    """The decomposition bound of ``inst`` (module doc) with ``opts``, its block solves run by
+    ``sched``; ``start`` joins the reference candidates; ``progress`` gets a line per
+    iteration."""
+    opts.check()
+    t0 = time.monotonic()
+    deadline = t0 + opts.time_limit
+    ref, U = reference_point(inst, start, deadline=t0 + 0.1 * opts.time_limit)
+    blk = tile_blocks(inst, opts.block)
+    dec = decompose(inst, blk, ref)
+    K = dec.n_blocks
+    block_time = opts.block_time or (opts.time_limit if K == 1 else 60.0)
+    mapped = {}
+    blocks: dict[int, Block] = {}
+    for k in range(K):
+        b0 = build_block(dec, k)
+        pt = to_block(dec, b0, ref)
+        share = sub_energy(b0.sub, pt)
+        blocks[k] = build_block(dec, k, upper=share * (1 + 1e-9) + 1e-12)
+        mapped[k] = to_block(dec, blocks[k], ref)
+
+    def remaining() -> float:
+        return deadline - time.monotonic()
+
+    def iteration(bl: dict[int, Block], starts: dict[int, SubPoint | None]
+                  ) -> tuple[float, dict[int, BlockAnswer]]:
+        ans = _solve_all(sched, dec, bl, starts, opts.block_solver,
+                         max(1.0, min(block_time, remaining())))
+        return float(sum(a.bound for a in ans.values())), ans
+
+    L0, ans = iteration(blocks, dict(mapped))
+    history = [(time.monotonic() - t0, L0)]
+    if K == 1 and ans[0].point is not None:  # the exact problem: its incumbent is a point
+        cand = from_block(dec, blocks[0], ans[0].point)
+        e = energy(inst, *cand).E_angle
+        if e < U:
+            ref, U = cand, e
+    best, best_ans = L0, ans
+    if progress:
+        progress(f"{inst.name}: plain bound {L0:.6g} ({K} blocks) against E_angle {U:.6g}")
+    if opts.method == "lagrange" and K > 1:
+        mu: Multipliers = np.zeros((dec.i.size, 2, 2))
+        free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
+        points = _points(free_blocks, ans, dec, ref)
+        L, last = L0, 0.0
+        for it in range(opts.iterations):
+            if remaining() < max(1.0, last) or relative_gap(U, best) <= CERTIFY_GAP:
+                break
+            g = supergradient(dec, free_blocks, points)
+            gn = float((g**2).sum())
+            if gn < 1e-18:
+                break
+            mu = mu + opts.step * max(U - L, 0.0) / gn * g
+            free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
+            t1 = time.monotonic()
+            L, ans = iteration(free_blocks, points)
+            last = time.monotonic() - t1
+            history.append((time.monotonic() - t0, L))
+            if L > best:
+                best, best_ans = L, ans
+            points = _points(free_blocks, ans, dec, ref)
+            if progress:
+                progress(f"{inst.name}: iteration {it + 1}: L {L:.6g}, best {best:.6g} "
+                         f"({best / max(U, 1e-12):.3f} of E_angle) in {last:.1f} s")
+    statuses: dict[str, int] = {}
+    solvers: dict[str, int] = {}
+    for a in best_ans.values():
+        statuses[a.status] = statuses.get(a.status, 0) + 1
+        solvers[a.solver] = solvers.get(a.solver, 0) + 1
+    return BoundRun(best, L0, history, K, statuses, solvers, ref, U, time.monotonic() - t0)
+
+
+def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decomposition,
+            ref: Point) -> dict[int, SubPoint]:
+    """Each block's minimiser for the supergradient: its solver's incumbent, or the reference
+    mapped into the block where it has none that is a point of the block."""
+    out = {}
+    for k, b in blocks.items():
+        pt = ans[k].point if k in ans else None
+        if pt is None or sub_violation(b.sub, pt) is not None:
+            pt = to_block(dec, b, ref)
+        out[k] = pt
+    return out
+
+
+def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str, source: str,
+                 command: str | None = None) -> dict[str, Any]:
+    """The record of a bound: the reference point verified and polished as a solver's is,
+    the bound on "min E_angle" (status ``optimal`` when it certifies the point), and the
+    method's figures."""
+    alpha, beta, pr, pu = run.reference
+    certified = relative_gap(run.reference_energy, run.bound) <= CERTIFY_GAP
+    raw = RawResult(Status.OPTIMAL if certified else Status.FEASIBLE, objective=None,
+                    bound=run.bound, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
+                    solve_s=run.seconds, message=f"{opts.method} bound over {run.blocks} "
+                    f"blocks of {opts.block}x{opts.block}", solver_version="bendbench")
+    out = verify_and_polish(inst, raw, solver=SOLVER, kind=KIND, f=None,
+                            options=opts.as_dict(), bound_of="min E_angle",
+                            time_limit=opts.time_limit, threads=1, wall=run.seconds)
+    given = {k: v for k, v in opts.as_dict().items() if k != "time_limit"}
+    extra = {"bound_method": {
+        "method": opts.method, "block": opts.block, "blocks": run.blocks,
+        "plain_bound": run.plain, "iterations": len(run.history) - 1,
+        "history": [[round(t, 3), v] for t, v in run.history],
+        "block_statuses": run.statuses, "block_solvers": run.solvers,
+        "reference_E_angle": run.reference_energy}}
+    if command:
+        extra["command"] = command
+    return make_record(out.record, cell=cell_key(inst.name, SOLVER, None, given,
+                                                 opts.time_limit),
+                       run_id=run_id, suite=SUITE,
+                       method=f"bound/{opts.method}-{opts.block}", instance=inst.name,
+                       source=source, time_limit=opts.time_limit, inst=inst, **extra)
+
+
+def done_cells(out_dir: str | Path) -> set[str]:
+    """Cell keys of the bound records already in ``OUT/records`` (what ``--resume`` skips)."""
+    keys: set[str] = set()
+    for p in record_files(out_dir):
+        if p.name.startswith(f"{SUITE}-"):
+            recs, _ = read_record_file(p)
+            keys.update(str(r["cell"]) for r in recs if r.get("status") in ("optimal",
+                                                                           "feasible"))
+    return keys
+
+
+def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str) -> Path:
+    """Append ``rec`` to ``OUT/records/bounds-RUNID.jsonl`` and merge it into
+    ``OUT/best.json``; the record file."""
+    path = Path(out_dir) / "records" / f"{SUITE}-{run_id}.jsonl"
+    RecordFile(path).append(rec)
+    update_best(Path(out_dir) / "best.json", [rec], file=str(path.relative_to(out_dir)))
+    return path
+
+
+def start_from(inst: Instance, path: str | None) -> Point | None:
+    """The point of a solution file (``--start``), or None."""
+    if path is None:
+        return None
+    sol = read_solution(path, inst)
+    return sol.alpha, sol.beta, sol.p_right, sol.p_up
+
+
+def summary_line(rec: dict[str, Any]) -> str:
+    """One line: instance, bound, E_angle and their ratio, the method, the time."""
+    e, b = rec.get("E_angle"), rec.get("bound")
+    ratio = "" if not e or b is None else f" ({b / e:.3f} of it)"
+    bm = rec.get("bound_method") or {}
+    return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "
+            f"{bm.get('method')} over {bm.get('blocks')} blocks, plain "
+            f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
+            f"{rec.get('total_s', 0):.0f} s; " + json.dumps(bm.get("block_statuses")))

@@ -1,0 +1,189 @@
+"""Exact solves of block subproblems (:mod:`bendbench.ground.subproblem`), for the
+decomposition bound: CPLEX (its Community Edition where the block fits its 1000 variables and
+1000 rows) or SCIP, on the MIQP of :mod:`bendbench.models.blocks`, in process or in a child
+process killed at its limit plus grace (:func:`solve_in_child`).
+
+What comes back is a :class:`BlockAnswer`: the solver's proven lower bound of the block's
+minimum (its dual bound, valid whatever its status: a solve stopped by its time limit still
+proves its best bound; an incumbent objective never stands in for it) and its incumbent,
+re-scored by :func:`bendbench.ground.subproblem.sub_energy`, never by the solver's objective.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bendbench.ground.subproblem import SubPoint, Subproblem, lower_bound_trivial, sub_energy
+from bendbench.ground.subproblem import violation as sub_violation
+from bendbench.models import blocks as block_model
+from bendbench.models.arrays import to_cplex, to_scip
+
+from . import cplex as cplex_runner
+from . import scip as scip_runner
+from .base import ModelSize
+from .run import call_in_child
+
+SOLVERS = ("auto", "cplex", "scip")
+#: Relative gap at which a block solve stops (its bound, not its incumbent, is what counts).
+BLOCK_GAP = 1e-6
+#: What a block's bound is lowered by, absolute and per squared term: a solver proves its bound
+#: up to its feasibility tolerances (1e-6 on each row), which let each residual column sit a
+#: little off the row that defines it.
+BOUND_MARGIN, BOUND_MARGIN_PER_TERM = 1e-6, 1e-7
+
+
+@dataclass
+class BlockAnswer:
+    """One block solve.
+
+    Attributes:
+        status: ``optimal`` (proved to the gap), ``stopped`` (limit reached), ``failed``
+            (no bound from the solver: error, kill, crash).
+        bound: a proven lower bound of the block's minimum, lowered by the tolerance margin
+            (the trivial bound of its signs when the solver gave none).
+        solver_bound: the solver's own bound (None if it gave none).
+        energy: E_sub of the incumbent (None without one).
+        point: the incumbent (None without one).
+        solver: which solver ran; seconds: wall time; message: the solver's status or error.
+        nodes: branch-and-bound nodes.
+    """
+
+    status: str
+    bound: float
+    solver_bound: float | None
+    energy: float | None
+    point: SubPoint | None
+    solver: str
+    seconds: float
+    message: str = ""
+    nodes: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def cplex_fits(sub: Subproblem) -> bool:
+    """Whether the block's MIQP fits the installed CPLEX (its Community Edition's size limits
+    when that is what is installed)."""
+    if cplex_runner.available() is not None:
+        return False
+    if not cplex_runner.restricted():
+        return True
+    model = block_model.build(sub)
+    size = ModelSize(model.n_cols, int(model.A.shape[0]), bool(model.integer.any()), True)
+    return cplex_runner.EDITION.refusal(size) is None
+
+
+def choose(sub: Subproblem, solver: str = "auto") -> str:
+    """The solver a block goes to: ``solver`` itself, or for ``auto`` CPLEX where it fits and
+    SCIP elsewhere; a ValueError when the one named cannot run here."""
+    if solver not in SOLVERS:
+        raise ValueError(f"block solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if solver == "auto":
+        return "cplex" if cplex_fits(sub) else "scip"
+    why = (cplex_runner.available() if solver == "cplex" else scip_runner.available())
+    if why:
+        raise ValueError(f"block solver {solver} cannot run here: {why}")
+    return solver
+
+
+def solve_block(sub: Subproblem, solver: str, time_limit: float, threads: int = 1,
+                start: SubPoint | None = None, gap: float = BLOCK_GAP) -> BlockAnswer:
+    """Solve block ``sub`` with ``solver`` (``cplex`` or ``scip``) within ``time_limit``
+    seconds, from ``start`` if given; the answer's bound is the solver's, lowered by the
+    tolerance margin."""
+    t0 = time.perf_counter()
+    model = block_model.build(sub)
+    x0 = block_model.columns(model, sub, start) if start is not None \
+        and sub_violation(sub, start) is None else None
+    if solver == "cplex":
+        status, bound, x, msg, nodes = _cplex(model, time_limit, threads, gap, x0)
+    elif solver == "scip":
+        status, bound, x, msg, nodes = _scip(model, time_limit, threads, gap, x0)
+    else:
+        raise ValueError(f"unknown block solver {solver!r}")
+    return answer(sub, model, solver, status, bound, x, msg, nodes, time.perf_counter() - t0)
+
+
+def answer(sub: Subproblem, model: Any, solver: str, status: str, bound: float | None,
+           x: np.ndarray | None, message: str, nodes: int | None, seconds: float
+           ) -> BlockAnswer:
+    """A :class:`BlockAnswer` from a solver's raw outcome: the incumbent rounded, checked and
+    re-scored; the bound lowered by the margin, or the trivial bound without one."""
+    pt = energy = None
+    if x is not None:
+        cand = block_model.point(model, sub, x)
+        if sub_violation(sub, cand) is None:
+            pt, energy = cand, sub_energy(sub, cand)
+        else:
+            message = f"{message}; incumbent dropped: {sub_violation(sub, cand)}"
+    if bound is None or not math.isfinite(bound):
+        return BlockAnswer("failed", lower_bound_trivial(sub), None, energy, pt, solver,
+                           seconds, message, nodes)
+    lowered = bound - BOUND_MARGIN - BOUND_MARGIN_PER_TERM * sub.n_terms()
+    return BlockAnswer(status, max(lowered, lower_bound_trivial(sub)), bound, energy, pt,
+                       solver, seconds, message, nodes)
+
+
+def _cplex(model: Any, time_limit: float, threads: int, gap: float, x0: np.ndarray | None
+           ) -> tuple[str, float | None, np.ndarray | None, str, int | None]:
+    import cplex
+
+    c = to_cplex(model)
+    try:
+        c.parameters.threads.set(max(1, threads))
+        c.parameters.timelimit.set(max(0.1, time_limit))
+        c.parameters.mip.tolerances.mipgap.set(gap)
+        c.parameters.mip.tolerances.absmipgap.set(gap)
+        if x0 is not None:
+            c.MIP_starts.add(cplex.SparsePair(list(range(x0.size)), x0.tolist()),
+                             c.MIP_starts.effort_level.check_feasibility)
+        c.solve()
+        sol = c.solution
+        code = sol.get_status()
+        msg = sol.get_status_string()
+        optimal = code in (sol.status.MIP_optimal, sol.status.optimal_tolerance)
+        try:
+            bound: float | None = float(sol.MIP.get_best_objective())
+        except cplex.exceptions.CplexError:  # a continuous block: its optimum is proven
+            bound = float(sol.get_objective_value()) if code == sol.status.optimal else None
+        try:
+            x: np.ndarray | None = np.array(sol.get_values())
+        except cplex.exceptions.CplexError:
+            x = None
+        nodes = int(sol.progress.get_num_nodes_processed())
+        return ("optimal" if optimal else "stopped"), bound, x, msg, nodes
+    finally:
+        c.end()
+
+
+def _scip(model: Any, time_limit: float, threads: int, gap: float, x0: np.ndarray | None
+          ) -> tuple[str, float | None, np.ndarray | None, str, int | None]:
+    sm = to_scip(model, x0)
+    m = sm.scip
+    m.setParam("limits/time", max(0.1, time_limit))
+    m.setParam("limits/gap", gap)
+    m.setParam("limits/absgap", gap)
+    m.setParam("parallel/maxnthreads", max(1, threads))
+    m.setParam("expr/pow/expandmaxexponent", 1)
+    m.optimize()
+    status = m.getStatus()
+    bound = float(m.getDualbound())
+    x = sm.values(m.getBestSol()) if m.getNSols() > 0 else None
+    return ("optimal" if status in scip_runner.OPTIMAL else "stopped"), bound, x, status, \
+        int(m.getNNodes())
+
+
+def solve_in_child(sub: Subproblem, solver: str, time_limit: float, threads: int = 1,
+                   start: SubPoint | None = None) -> BlockAnswer:
+    """:func:`solve_block` in a child process killed at its limit plus grace; a kill, a crash
+    or an exception is a ``failed`` answer with the block's trivial bound."""
+    out, wall, why = call_in_child(__name__, "solve_block", (sub, solver, time_limit, threads,
+                                                              start), time_limit, threads)
+    if out is None:
+        return BlockAnswer("failed", lower_bound_trivial(sub), None, None, None, solver, wall,
+                           why)
+    return out

@@ -34,7 +34,8 @@ def _spec(family: str, size: int, seed: int = 1, mask: str = "full", noise: floa
 
 _FAMILIES = ["lines", "arcs", "ellipse", "waves", "crossing", "spiral", "mixed"]
 
-#: Every family at 8, 16, 32 and 64, then masked, noisy and gapped variants, then 128 and 256.
+#: Every family at 8, 16, 32 and 64, then masked, noisy and gapped variants, then 128 and 256,
+#: then every family at 10 and 12 (the sizes certified by ``bendbench bound``'s exact block).
 LIBRARY: list[dict[str, Any]] = (
     [_spec(f, n) for n in (8, 16, 32, 64) for f in _FAMILIES]
     + [
@@ -52,6 +53,7 @@ LIBRARY: list[dict[str, Any]] = (
         _spec("spiral", 256),
         _spec("mixed", 256, mask="blob", noise=0.05),
     ]
+    + [_spec(f, n) for n in (10, 12) for f in _FAMILIES]
 )
 
 

@@ -53,7 +53,7 @@ def build(sub: Subproblem) -> ArrayModel:
     a_, b_, r_ = L.col("alpha"), L.col("beta"), L.col("r")
     lb[a_], ub[a_] = sub.alpha_lo, sub.alpha_hi
     lb[b_], ub[b_] = -QUARTER_PI, QUARTER_PI
-    lb[r_], ub[r_] = -sub.r_cap, sub.r_cap
+    lb[r_], ub[r_] = -sub.r_cap[free], sub.r_cap[free]
     p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
     lb[p1], ub[p1] = 0.0, 1.0
     lb[p2], ub[p2] = 0.0, span[wide] // 2

@@ -34,7 +34,8 @@ pixel in a chart that leaves the box keeps its seed stroke term through the bran
 Bounds that hold for some minimiser (so the subproblem keeps its optimum): every jump the best
 of its parity, so |alpha_i - alpha_j + pi/2 p| <= pi/2 on every edge; without multipliers
 (every term >= 0) and with U >= min E_k (the energy of a feasible point of the block), also
-<= sqrt(U / 2) on every edge and sqrt(d U / 2) along a tree path of d edges (Cauchy-Schwarz).
+<= sqrt(U / w) on an edge of weight w and sqrt(d U / 2) along a tree path of d edges of weight
+2 (Cauchy-Schwarz).
 :func:`to_block` maps any point with best jumps into every block's coordinates within those
 bounds, with (I) exact: the tests check both.
 """
@@ -163,10 +164,10 @@ class Block:
 
 
 def jump_range(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray,
-               cap: float) -> tuple[np.ndarray, np.ndarray]:
+               cap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(p_lo, p_hi) int arrays: every jump p with |alpha_a - alpha_b + pi/2 p| <= cap for some
-    alpha_a in [lo_a, hi_a], alpha_b in [lo_b, hi_b] (cap <= pi/2: so every best jump of its
-    parity is in the range)."""
+    alpha_a in [lo_a, hi_a], alpha_b in [lo_b, hi_b] (cap <= pi/2, per edge: so every best
+    jump of its parity is in the range)."""
     v_lo = -(hi_a - lo_b) / HALF_PI
     v_hi = -(lo_a - hi_b) / HALF_PI
     c = cap / HALF_PI
@@ -191,7 +192,11 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
     li = np.array([local[int(g)] for g in dec.i[touch]], dtype=np.int64)
     lj = np.array([local[int(g)] for g in dec.j[touch]], dtype=np.int64)
     cut = dec.cut[touch]
-    cap = HALF_PI if upper is None else min(HALF_PI, math.sqrt(max(upper, 0.0) / 2))
+    w = np.where(cut, 1.0, 2.0)
+    u = None if upper is None else max(upper, 0.0)
+    # each term w r^2 alone is at most U: |r| <= sqrt(U / w), on each edge with its weight
+    cap = np.full(touch.size, HALF_PI) if u is None else np.minimum(HALF_PI, np.sqrt(u / w))
+    inner = HALF_PI if u is None else min(HALF_PI, math.sqrt(u / 2))  # internal edges
     chart = np.zeros(n, bool)
     chart[:no] = dec.boundary[own]
     chart[no:] = True
@@ -225,7 +230,7 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
         if depth[q] < 0:  # a part of the block with no chart pixel and no stroke
             grow([q])
     d = depth[:no].astype(float)
-    reach = d * cap if upper is None else np.minimum(d * cap, np.sqrt(d * max(upper, 0.0) / 2))
+    reach = d * inner if u is None else np.minimum(d * inner, np.sqrt(d * u / 2))
     lo[:no] = np.where(d > 0, lo[root[:no]] - reach, lo[:no])
     hi[:no] = np.where(d > 0, hi[root[:no]] + reach, hi[:no])
     tree = np.zeros(touch.size, bool)
@@ -253,8 +258,7 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
     sub = Subproblem(
         name=f"{inst.name}:block{k}", alpha_lo=lo, alpha_hi=hi, stroke=sq.astype(np.int64),
         theta=dec.theta[own[sq]], weight=dec.weight[own[sq]], shift=shift, beta_weight=wb,
-        tilt=tilt, edge_i=li, edge_j=lj, edge_weight=np.where(cut, 1.0, 2.0), p_lo=p_lo,
-        p_hi=p_hi, r_cap=cap)
+        tilt=tilt, edge_i=li, edge_j=lj, edge_weight=w, p_lo=p_lo, p_hi=p_hi, r_cap=cap)
     return Block(k, sub, pixels, no, touch, np.asarray(order, dtype=np.int64), parent, chart)
 
 

@@ -11,9 +11,9 @@ A subproblem has n pixels and m edges (local indices). Pixel k carries alpha_k i
           + sum_k (t_k^alpha alpha_k + t_k^beta beta_k) + offset,
 
 with p_e in [p_lo_e, p_hi_e] (``p_lo == p_hi``: a fixed jump) and
-|alpha_i - alpha_j + pi/2 p_e| <= r_cap on every edge with a free jump. A stroke term (5) names
-the first direction of the cross in its box representative (a_s, b_s) (FORMULATIONS.md (1),
-(2)): a
+|alpha_i - alpha_j + pi/2 p_e| <= r_cap_e on every edge with a free jump. A stroke term (5)
+names the first direction of the cross in its box representative (a_s, b_s)
+(FORMULATIONS.md (1), (2)): a
 stroke pixel whose alpha range leaves the box [0, pi/2] on one side has a branch q_s, and
 (a_s, b_s) = (alpha_s + shift_s q_s, (1 - 2 q_s) beta_s) with shift_s = +pi/2 below the box
 (q_s = 1: alpha_s in [alpha_lo, 0]) and -pi/2 above it (q_s = 1: alpha_s in [pi/2, alpha_hi]);
@@ -51,8 +51,8 @@ class Subproblem:
         edge_i, edge_j: (m,) ends of every edge (local indices), i the first end.
         edge_weight: (m,) w_e > 0.
         p_lo, p_hi: (m,) int, the jump range of every edge.
-        r_cap: the bound on the alpha residual of every edge with a free jump, radians (pi/2
-            at most).
+        r_cap: (m,) the bound on every edge's alpha residual, radians (pi/2 at most), held on
+            the edges with a free jump.
         offset: a constant added to the energy.
     """
 
@@ -70,7 +70,7 @@ class Subproblem:
     edge_weight: np.ndarray
     p_lo: np.ndarray
     p_hi: np.ndarray
-    r_cap: float = HALF_PI
+    r_cap: np.ndarray
     offset: float = 0.0
 
     @property

@@ -1,0 +1,253 @@
+"""The decomposition bound (``bendbench bound``): the identity it rests on (every point maps into
+every block within the block's bounds, the block energies summing to E_angle, whatever the
+multipliers), the block MIQP equal to the block energy, bounds below brute-force and certified
+optima, and deliberately broken variants caught by these checks."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_gauge import cases, small
+
+from bendbench.algorithms import decompose as dc
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.algorithms.descent import alternate, corner_start
+from bendbench.ground.energy import best_jumps, energy
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.subproblem import sub_energy, violation
+from bendbench.harness.schedulers import Call, LocalScheduler
+from bendbench.models import blocks as block_model
+from bendbench.runners import blocks as block_runner
+from conftest import random_point
+
+REPO = Path(__file__).resolve().parents[1]
+HAS_SOLVER = block_runner.cplex_runner.available() is None \
+    or block_runner.scip_runner.available() is None
+needs_solver = pytest.mark.skipif(not HAS_SOLVER, reason="neither CPLEX nor SCIP is installed")
+
+
+def e_angle(inst: Instance, pt: dc.Point) -> float:
+    """E_angle of a point with its best jumps (what every block point stands for)."""
+    pr, pu = best_jumps(inst, pt[0], pt[1])
+    return energy(inst, pt[0], pt[1], pr, pu).E_angle
+
+
+def blocks_of(dec: dc.Decomposition, mu: np.ndarray | None,
+              builder=dc.build_block) -> list[dc.Block]:
+    return [builder(dec, k, mu) for k in range(dec.n_blocks)]
+
+
+def identity_gap(dec: dc.Decomposition, pt: dc.Point, mu: np.ndarray | None,
+                 builder=dc.build_block) -> float:
+    """|sum of the block energies of pt's images - E_angle(pt)|, after checking every image is
+    a point of its block (the two facts the bound's validity rests on)."""
+    total = 0.0
+    for b in blocks_of(dec, mu, builder):
+        sp = dc.to_block(dec, b, pt)
+        assert violation(b.sub, sp) is None, (b.index, violation(b.sub, sp))
+        total += sub_energy(b.sub, sp)
+    return abs(total - e_angle(dec.inst, pt))
+
+
+def random_multipliers(dec: dc.Decomposition, rng: np.random.Generator) -> np.ndarray:
+    return rng.normal(0.0, 0.5, (dec.i.size, 2, 2)) * dec.cut[:, None, None]
+
+
+@pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
+def test_every_point_maps_into_every_block_and_the_energies_sum_to_e_angle(
+        inst: Instance, rng: np.random.Generator) -> None:
+    for size in (1, 2, 3):
+        for offset in ((0, 0), (1, 0), (1, 2)):
+            ref = random_point(inst, rng)
+            dec = dc.decompose(inst, dc.tile_blocks(inst, size, offset), ref)
+            for _ in range(3):
+                pt = random_point(inst, rng)
+                assert identity_gap(dec, pt, None) < 1e-9
+                assert identity_gap(dec, pt, random_multipliers(dec, rng)) < 1e-9
+                # with each block's residuals capped by the point's own share of it
+                for b in blocks_of(dec, None):
+                    share = sub_energy(b.sub, dc.to_block(dec, b, pt))
+                    capped = dc.build_block(dec, b.index, upper=share)
+                    assert violation(capped.sub, dc.to_block(dec, capped, pt)) is None
+
+
+@pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
+def test_block_model_objective_is_the_block_energy(inst: Instance,
+                                                   rng: np.random.Generator) -> None:
+    ref = random_point(inst, rng)
+    dec = dc.decompose(inst, dc.tile_blocks(inst, 2, (1, 1)), ref)
+    mu = random_multipliers(dec, rng)
+    for b in blocks_of(dec, mu):
+        model = block_model.build(b.sub)
+        for _ in range(4):
+            sp = dc.to_block(dec, b, random_point(inst, rng))
+            x = block_model.columns(model, b.sub, sp)
+            assert block_model.row_violation(model, x) < 1e-9
+            assert model.objective(x) == pytest.approx(sub_energy(b.sub, sp), abs=1e-9)
+            back = block_model.point(model, b.sub, x)
+            assert np.array_equal(back.p, sp.p) and np.array_equal(back.q, sp.q)
+
+
+def test_one_block_maps_back_to_the_same_energies(rng: np.random.Generator) -> None:
+    for inst in cases():
+        ref = random_point(inst, rng)
+        dec = dc.decompose(inst, np.zeros(inst.n_free, np.int64), ref)
+        b = dc.build_block(dec, 0)
+        pt = random_point(inst, rng)
+        back = dc.from_block(dec, b, dc.to_block(dec, b, pt))
+        assert energy(inst, *back).E_angle == pytest.approx(e_angle(inst, pt), abs=1e-12)
+
+
+def test_an_edge_counted_twice_breaks_the_identity(rng: np.random.Generator) -> None:
+    inst = cases()[-1]
+
+    def twice(dec: dc.Decomposition, k: int, mu: np.ndarray | None = None,
+              upper: float | None = None) -> dc.Block:
+        b = dc.build_block(dec, k, mu, upper)
+        object.__setattr__(b.sub, "edge_weight", np.full_like(b.sub.edge_weight, 2.0))
+        return b
+
+    dec = dc.decompose(inst, dc.tile_blocks(inst, 2), random_point(inst, rng))
+    pt = random_point(inst, rng)
+    assert identity_gap(dec, pt, None) < 1e-9
+    assert identity_gap(dec, pt, None, twice) > 1e-3
+
+
+def plain_bound(inst: Instance, size: int, mu_scale: float = 0.0,
+                rng: np.random.Generator | None = None, limit: float = 60.0) -> float:
+    """The decomposition bound with blocks of ``size``, in process: each block capped by the
+    reference's share (no multipliers), or with random multipliers of scale ``mu_scale``."""
+    ref, _, _ = alternate(inst, corner_start(inst))
+    dec = dc.decompose(inst, dc.tile_blocks(inst, size), ref)
+    total = 0.0
+    for k in range(dec.n_blocks):
+        if mu_scale:
+            assert rng is not None
+            b = dc.build_block(dec, k, mu_scale * random_multipliers(dec, rng))
+        else:
+            b0 = dc.build_block(dec, k)
+            b = dc.build_block(dec, k, upper=sub_energy(b0.sub, dc.to_block(dec, b0, ref)))
+        a = block_runner.solve_block(b.sub, block_runner.choose(b.sub), limit,
+                                     start=dc.to_block(dec, b, ref))
+        total += a.bound
+    return total
+
+
+@needs_solver
+@pytest.mark.parametrize("inst", small(), ids=lambda i: i.name)
+def test_bound_is_at_most_the_brute_force_optimum(inst: Instance,
+                                                  rng: np.random.Generator) -> None:
+    opt = brute_force(inst).energy
+    for size in (1, 2):
+        assert plain_bound(inst, size) <= opt + 1e-7
+        assert plain_bound(inst, size, 0.5, rng) <= opt + 1e-7
+    whole = plain_bound(inst, max(inst.width, inst.height))
+    assert whole <= opt + 1e-7
+    assert whole >= opt - 1e-4 * max(opt, 1.0)  # one block is the exact problem
+
+
+def certified() -> list[tuple[str, float]]:
+    """The certified instances of results/best.json up to 8x8 (their E_angle is a verified
+    point's, so any valid bound is at most it)."""
+    best = json.loads((REPO / "results" / "best.json").read_text())["instances"]
+    return sorted((name, float(v["E_angle"])) for name, v in best.items()
+                  if v.get("status") == "certified" and (v.get("free_pixels") or 0) <= 64)
+
+
+def certified_instance(name: str) -> Instance:
+    path = REPO / "instances" / "library" / f"{name}.json"
+    if path.exists():
+        return read_instance(path)
+    from bendbench.instances import generate
+    family, size, seed = name.split("-")
+    return generate(family, int(size), int(size), seed=int(seed[1:]))
+
+
+def _certified_cases(sizes: tuple[int, ...]) -> list[tuple[str, float]]:
+    return [c for c in certified() if int(c[0].split("-")[1]) in sizes]
+
+
+@needs_solver
+@pytest.mark.parametrize("name,value", _certified_cases((4, 8)), ids=lambda v: str(v))
+def test_bound_is_at_most_the_certified_optimum(name: str, value: float) -> None:
+    assert plain_bound(certified_instance(name), 4) <= value + 1e-7
+
+
+@pytest.mark.slow
+@needs_solver
+@pytest.mark.parametrize("name,value", _certified_cases((5, 6, 7)), ids=lambda v: str(v))
+def test_bound_is_at_most_the_certified_optimum_5_to_7(name: str, value: float) -> None:
+    assert plain_bound(certified_instance(name), 4) <= value + 1e-7
+
+
+def test_there_are_29_certified_instances_to_check() -> None:
+    assert len(certified()) == 29
+
+
+@needs_solver
+def test_an_incumbent_taken_for_a_bound_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A block stopped by its limit proves only its dual bound; a variant that reports its
+    incumbent instead bounds spiral-6-s1 above its certified optimum, which the check above
+    catches. The real producer stays below it at the same limit."""
+    inst = certified_instance("spiral-6-s1")
+    value = dict(certified())["spiral-6-s1"]
+    quick = plain_bound(inst, 6, limit=0.05)
+    assert quick <= value + 1e-7
+    real = block_runner.answer
+
+    def incumbent(sub, model, solver, status, bound, x, message, nodes, seconds):
+        a = real(sub, model, solver, status, bound, x, message, nodes, seconds)
+        if a.status == "stopped" and a.energy is not None:
+            a.bound = a.energy
+        return a
+
+    monkeypatch.setattr(block_runner, "answer", incumbent)
+    assert plain_bound(inst, 6, limit=0.05) > value + 1e-3
+
+
+def test_local_scheduler_runs_calls() -> None:
+    calls = [Call("math", "sqrt", (float(k * k),), f"k{k}") for k in range(5)]
+    got = {k: v for k, v, why in LocalScheduler(2).map(calls) if not why}
+    assert got == {k: float(k) for k in range(5)}
+    bad = list(LocalScheduler(1).map([Call("math", "sqrt", (-1.0,), "bad")]))
+    assert bad[0][1] is None and "ValueError" in bad[0][2]
+
+
+@needs_solver
+def test_bound_command_records_and_merges(tmp_path: Path) -> None:
+    inst = small()[0]
+    f = tmp_path / "inst.json"
+    inst.write(f)
+    out = tmp_path / "res"
+    run = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block", "2",
+                          "--iterations", "2", "--time-limit", "60", "--out", str(out),
+                          "--quiet"], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    recs = [json.loads(line) for p in (out / "records").glob("bounds-*.jsonl")
+            for line in p.read_text().splitlines()]
+    assert len(recs) == 1 and recs[0]["bound_of"] == "min E_angle"
+    assert recs[0]["bound"] <= brute_force(inst).energy + 1e-7
+    best = json.loads((out / "best.json").read_text())["instances"][inst.name]
+    assert best["bound_by"]["method"] == "bound/lagrange-2"
+    bad = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block",
+                          "0", "--out", str(out)], capture_output=True, text=True, check=False)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--block" in bad.stderr
+
+
+def test_trivial_bound_is_below_every_point(rng: np.random.Generator) -> None:
+    from bendbench.ground.subproblem import lower_bound_trivial
+
+    inst = cases()[-1]
+    dec = dc.decompose(inst, dc.tile_blocks(inst, 2), random_point(inst, rng))
+    mu = random_multipliers(dec, rng)
+    for b in blocks_of(dec, mu):
+        for _ in range(5):
+            sp = dc.to_block(dec, b, random_point(inst, rng))
+            assert lower_bound_trivial(b.sub) <= sub_energy(b.sub, sp) + 1e-12
+        assert math.isfinite(lower_bound_trivial(b.sub))

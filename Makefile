@@ -8,7 +8,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions bench-scale bench-certify bench-lns lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -73,6 +73,20 @@ bench-certify: $(STAMP)
 	$(BIN)/bendbench bench --suite certify-gauge --solvers cplex --jobs 1 --quiet --no-plots --out results/certify-gauge
 	$(BIN)/bendbench bench --suite certify-gauge --solvers scip --jobs 1 --quiet --no-plots --out results/certify-gauge-scip
 	$(BIN)/python benchmarks/certify.py --out results/certify.md
+
+# Proven lower bounds (bendbench bound, results/bounds.md): the 10x10 and 12x12 library grids as
+# one exact block each (certified optima), the plain 8x8 block bound of every default-suite
+# instance from 16x16 up and of bag l2 at full resolution, the Lagrangian steps on the 16x16
+# grids; at most an hour an instance, most of a day on 2 cores (--resume continues).
+BOUND := $(BIN)/bendbench bound --out results --quiet --resume
+bench-bounds: $(STAMP)
+	$(BOUND) --suite certify-12 --block 12 --method blocks --time-limit 3600
+	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method lagrange --block-time 60 --time-limit 3600 --jobs 2
+	$(BOUND) --suite default --min-free-pixels 257 --block 8 --method blocks --block-time 30 --time-limit 3600 --jobs 2
+	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results
+	$(BOUND) --suite sketches-full --block 8 --method blocks --block-time 10 --time-limit 3600 --jobs 2
+	$(BIN)/python benchmarks/bounds.py --out results/bounds.md
+	$(BIN)/bendbench report --out results
 
 # LNS against greedy at 1, 3 and 10 times greedy's time (16x16 and 32x32; the README gives the
 # commands of the other tables: 64, 128, 256, the certified instances and the sketches).

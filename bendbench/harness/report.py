@@ -48,7 +48,7 @@ SHIFT_S = 10.0
 SOLVED_GAP = 1e-4
 ENERGY_EPS = 1e-6
 #: Kinds of runner whose time is what they took: they stop when their job is done.
-DONE_WHEN_STOPPED = (Kind.BASELINE.value, Kind.HEURISTIC.value, "external")
+DONE_WHEN_STOPPED = (Kind.BASELINE.value, Kind.HEURISTIC.value, "external", "bound")
 
 
 def gap(e: float | None, best: float | None) -> float | None:

@@ -1,0 +1,178 @@
+"""Proven lower bounds on min E_angle (``bendbench bound``): how close they come to the best
+known points, and the optima they certify.
+
+Usage: python benchmarks/bounds.py [--records FILE ...] [--best results/best.json]
+       [--out results/bounds.md]
+
+Reads the bound records (default: every ``results/records/bounds-*.jsonl``, made by the
+commands of ``make bench-bounds``), merges them into the best-known file
+(``bendbench.harness.best.update_best``) and writes, from the records alone:
+
+- per instance: the best bound of each method (the plain block bound, and after the
+  Lagrangian steps), over the best known E_angle (best.json, verified points only), with the
+  blocks, the iterations and the seconds;
+- the issue's targets by group (16x16, 32x32, 64x64 grids and the downsampled sketches of the
+  default suite): the least ratio and how many instances reach it;
+- the instances the single exact block certifies (10x10, 12x12): certified or not, seconds;
+- for the sketches at full resolution, greedy's E_angle (its records) over the bound: how far
+  BendFields' algorithm is at most from the optimum.
+
+Nothing is rerun.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchkit  # noqa: E402
+
+from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best  # noqa: E402
+from bendbench.harness.records import POINTS, VERIFIED, all_records  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+#: The issue's targets: (group, what it holds, least bound / best known).
+TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
+           ("32x32", "its 32x32 grids", 0.8),
+           ("64x64", "its 64x64 grids", 0.7),
+           ("sketch-d4", "its two sketches downsampled by 4", 0.7))
+
+
+def group(rec: dict[str, Any]) -> str | None:
+    """The target group of a record's instance (None: none)."""
+    name = str(rec.get("instance"))
+    if name.startswith("sketch-"):
+        return "sketch-d4" if name.endswith("-d4") else "sketch-full"
+    w, h = rec.get("width"), rec.get("height")
+    if w == h and w in (16, 32, 64):
+        return f"{w}x{w}"
+    if w == h and w in (10, 12):
+        return "certify"
+    return None
+
+
+def best_bounds(recs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per instance, the bound records that count (verified, bounding min E_angle), the best
+    of each method kept."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in recs:
+        if r.get("solver") != "bound" or r.get("status") not in VERIFIED \
+                or r.get("bound_of") != "min E_angle" or r.get("bound") is None:
+            continue
+        per = out.setdefault(str(r["instance"]), {})
+        m = str(r.get("method"))
+        if m not in per or r["bound"] > per[m]["bound"]:
+            per[m] = r
+    return out
+
+
+def ratio_of(bound: float, e: float | None) -> float | None:
+    """bound / e, 1 where e is 0 (a zero energy is optimal, every bound >= 0 certifies it),
+    None without e."""
+    if e is None:
+        return None
+    return 1.0 if abs(e) <= 1e-9 and bound >= -1e-9 else bound / e
+
+
+def fmt(v: float | None, d: int = 4) -> str:
+    """A number for the tables."""
+    return "-" if v is None else f"{v:.{d}g}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the report (module doc)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--records", nargs="+", type=Path, help="record files (default: "
+                    "results/records/bounds-*.jsonl)")
+    ap.add_argument("--best", type=Path, default=REPO / "results" / "best.json")
+    ap.add_argument("--greedy-records", nargs="*", type=Path,
+                    default=sorted((REPO / "results" / "records").glob("*.jsonl")),
+                    help="records with greedy's runs of the full-size sketches")
+    ap.add_argument("--out")
+    args = ap.parse_args(argv)
+    files = args.records or sorted((REPO / "results" / "records").glob("bounds-*.jsonl"))
+    recs = all_records(files)
+    best = update_best(args.best, recs)["instances"]
+    bounds = best_bounds(recs)
+    lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
+             f"{len(recs)} bound records in {len(files)} file(s).", "",
+             "A bound is the sum of exact block bounds (`bendbench/algorithms/decompose.py`): "
+             "every block's minimum proven by CPLEX (its free edition, where the block fits) "
+             "or SCIP, the solver's dual bound lowered by 1e-6 + 1e-7 per term; `blocks` is "
+             "the plain bound (the cut edges' copies free), `lagrange` the best after "
+             "supergradient steps on the multipliers of the copies. ratio = bound / best known "
+             "E_angle (best.json); an instance is certified at ratio >= 1 - 1e-4.", ""]
+    rows = []
+    for name, per in sorted(bounds.items(), key=lambda kv: (
+            next(iter(kv[1].values())).get("free_pixels") or 0, kv[0])):
+        e = (best.get(name) or {}).get("E_angle")
+        for m, r in sorted(per.items()):
+            bm = r.get("bound_method") or {}
+            rows.append((name, r, m, e, bm))
+    lines += ["## Every instance", "",
+              "| instance | free px | best known E_angle | method | blocks | plain bound | "
+              "bound | ratio | iterations | seconds | block statuses |",
+              "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"]
+    for name, r, m, e, bm in rows:
+        ratio = ratio_of(r["bound"], e)
+        st = ", ".join(f"{k} {v}" for k, v in sorted((bm.get("block_statuses") or {}).items()))
+        lines.append(f"| {name} | {r.get('free_pixels')} | {fmt(e, 6)} | {m} | "
+                     f"{bm.get('blocks')} | {fmt(bm.get('plain_bound'), 6)} | "
+                     f"{fmt(r['bound'], 6)} | {fmt(ratio, 3)} | {bm.get('iterations')} | "
+                     f"{fmt(r.get('total_s'), 4)} | {st} |")
+    lines += ["", "## Targets", "",
+              "| group | instances | target ratio | bounded | reaching it | least ratio |",
+              "|---|---|---:|---:|---:|---:|"]
+    for g, what, target in TARGETS:
+        ratios = []
+        for name, per in bounds.items():
+            r0 = next(iter(per.values()))
+            e = (best.get(name) or {}).get("E_angle")
+            ratio = ratio_of(max(r["bound"] for r in per.values()), e)
+            if group(r0) == g and ratio is not None:
+                ratios.append(ratio)
+        lines.append(f"| {g} | {what} | {target} | {len(ratios)} | "
+                     f"{sum(x >= target for x in ratios)} | "
+                     f"{fmt(min(ratios), 3) if ratios else '-'} |")
+    cert = [(n, per) for n, per in bounds.items() if group(next(iter(per.values()))) ==
+            "certify"]
+    if cert:
+        lines += ["", "## Certified optima at 10x10 and 12x12 (one exact block)", "",
+                  "| instance | E_angle | bound | certified | seconds | block solver |",
+                  "|---|---:|---:|---|---:|---|"]
+        for name, per in sorted(cert, key=lambda kv: (next(iter(kv[1].values()))["width"],
+                                                       kv[0])):
+            r = max(per.values(), key=lambda x: x["bound"])
+            e = (best.get(name) or {}).get("E_angle")
+            ok = e is not None and relative_gap(e, r["bound"]) <= CERTIFY_GAP
+            solvers = ", ".join((r.get("bound_method") or {}).get("block_solvers") or {})
+            lines.append(f"| {name} | {fmt(e, 8)} | {fmt(r['bound'], 8)} | "
+                         f"{'yes' if ok else 'no'} | {fmt(r.get('total_s'), 4)} | {solvers} |")
+    full = [(n, per) for n, per in bounds.items()
+            if group(next(iter(per.values()))) == "sketch-full"]
+    if full:
+        greedy: dict[str, float] = {}
+        for r in all_records(list(args.greedy_records)):
+            if r.get("solver") == "greedy" and r.get("status") in POINTS \
+                    and r.get("E_angle") is not None:
+                n = str(r["instance"])
+                greedy[n] = min(greedy.get(n, float("inf")), float(r["E_angle"]))
+        lines += ["", "## Real sketches at full resolution", "",
+                  "| sketch | free px | greedy's E_angle | best known | bound | greedy / bound "
+                  "(greedy is at most this many times the optimum) |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for name, per in sorted(full):
+            b = max(r["bound"] for r in per.values())
+            g = greedy.get(name)
+            e = (best.get(name) or {}).get("E_angle")
+            lines.append(f"| {name} | {next(iter(per.values())).get('free_pixels')} | "
+                         f"{fmt(g, 6)} | {fmt(e, 6)} | {fmt(b, 6)} | "
+                         f"{fmt(g / b if g and b > 0 else None, 4)} |")
+    return benchkit.publish("\n".join(lines) + "\n", args.out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

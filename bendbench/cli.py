@@ -482,8 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("--suite", help="the instances of a suite (smoke, default, ... or a file)")
     bd.add_argument("--block", type=int, default=8, help="block side in pixels (default 8)")
     bd.add_argument("--method", choices=list(bounds.METHODS), default="lagrange",
-                    help="blocks: the plain block bound; lagrange: then supergradient steps "
-                    "on the multipliers (default)")
+                    help="fold: the fold bound alone (a second); blocks: the larger of it and "
+                    "the plain block bound; lagrange: then supergradient steps on the "
+                    "multipliers (default)")
     bd.add_argument("--block-solver", choices=list(SOLVERS), default="auto",
                     help="exact solver of the blocks: auto (CPLEX where a block fits its "
                     "edition, else SCIP), cplex, scip")

@@ -251,3 +251,71 @@ def test_trivial_bound_is_below_every_point(rng: np.random.Generator) -> None:
             sp = dc.to_block(dec, b, random_point(inst, rng))
             assert lower_bound_trivial(b.sub) <= sub_energy(b.sub, sp) + 1e-12
         assert math.isfinite(lower_bound_trivial(b.sub))
+
+
+# ---- the fold bound ------------------------------------------------------------------------
+def seam_points(inst: Instance, rng: np.random.Generator) -> list[dc.Point]:
+    """Random points, and points on the box's ends (the seam alpha = 0 ~ pi/2, the band's
+    edges beta = +-pi/4), each with random jumps in +-2."""
+    out = []
+    for k in range(6):
+        a, b, pr, pu = random_point(inst, rng, p_range=2)
+        if k % 3 == 1:
+            a = np.where(rng.random(a.shape) < 0.5, 0.0, math.pi / 2)
+        if k % 3 == 2:
+            b = np.where(rng.random(b.shape) < 0.5, -math.pi / 4, math.pi / 4)
+        out.append((np.where(inst.mask, a, np.nan), np.where(inst.mask, b, np.nan), pr, pu))
+    return out
+
+
+@pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
+def test_every_term_is_above_its_fold_term(inst: Instance, rng: np.random.Generator) -> None:
+    from bendbench.algorithms.foldbound import fold_terms, point_terms
+    from bendbench.ground.energy import edge_energies, stroke_residuals
+
+    for pt in seam_points(inst, rng):
+        er, eu = edge_energies(inst, *pt)
+        ys, xs = np.nonzero(inst.right_edges)
+        yu, xu = np.nonzero(inst.up_edges)
+        edge = np.concatenate([er[ys, xs], eu[yu, xu]])  # gauge.edge_ends' order
+        tau = point_terms(inst, pt[0], pt[1])
+        fe, fs = fold_terms(inst, tau)
+        assert (edge >= fe - 1e-12).all()
+        stroke = inst.weight * stroke_residuals(inst, pt[0], pt[1]) ** 2
+        assert (stroke >= fs - 1e-12).all()
+
+
+@pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
+def test_fold_bound_is_the_minimum_of_its_quadratic(inst: Instance,
+                                                    rng: np.random.Generator) -> None:
+    from bendbench.algorithms.foldbound import fold_bound, fold_terms
+
+    fb = fold_bound(inst)
+    fe, fs = fold_terms(inst, fb.tau)
+    assert fb.bound == pytest.approx(fe.sum() + fs.sum(), abs=1e-9)
+    for _ in range(5):  # no other tau is lower
+        t = fb.tau + rng.normal(0, 0.1, fb.tau.size)
+        fe, fs = fold_terms(inst, t)
+        assert fb.bound <= fe.sum() + fs.sum() + 1e-12
+
+
+@pytest.mark.parametrize("inst", small(), ids=lambda i: i.name)
+def test_fold_bound_is_at_most_the_brute_force_optimum(inst: Instance) -> None:
+    from bendbench.algorithms.foldbound import fold_bound
+
+    assert fold_bound(inst).bound <= brute_force(inst).energy + 1e-9
+
+
+def test_fold_bound_is_at_most_every_certified_optimum() -> None:
+    """Every one of the 29; and a fold bound that claims twice the edge terms (2 (tau_i -
+    tau_j)^2, as if tau were 1-Lipschitz without the sqrt(2)) lies above some of them: the
+    check catches it."""
+    from bendbench.algorithms.foldbound import fold_bound
+
+    over = 0
+    for name, value in certified():
+        inst = certified_instance(name)
+        assert fold_bound(inst).bound <= value + 1e-9, name
+        twice = fold_bound(inst, edge_weight=np.full(inst.n_edges, 2.0)).bound
+        over += twice > value + 1e-6
+    assert over > 0

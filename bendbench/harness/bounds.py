@@ -41,6 +41,7 @@ from bendbench.algorithms.decompose import (
     to_block,
 )
 from bendbench.algorithms.descent import alternate, corner_start
+from bendbench.algorithms.foldbound import fold_bound
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -55,7 +56,7 @@ from bendbench.harness.verify import verify_and_polish
 from bendbench.runners.base import RawResult, Status
 from bendbench.runners.blocks import SOLVERS, BlockAnswer, choose
 
-METHODS = ("blocks", "lagrange")
+METHODS = ("fold", "blocks", "lagrange")
 SOLVER, KIND, SUITE = "bound", "bound", "bounds"
 
 
@@ -112,8 +113,10 @@ class BoundRun:
     """One bound: the best L met and how.
 
     Attributes:
-        bound: the best proven L (sum of block bounds) over the iterations.
-        plain: the plain bound (iteration 0, mu = 0).
+        bound: the best bound: the fold bound or the best L (sum of block bounds) over the
+            iterations, whichever is larger.
+        fold: the fold bound.
+        plain: the plain block bound (iteration 0, mu = 0; None for method ``fold``).
         history: (seconds since the start, L) of every iteration.
         blocks: how many blocks; statuses: block statuses (optimal, stopped, failed) of the
             iteration that gave the bound; solvers: block solvers used, with counts.
@@ -122,7 +125,8 @@ class BoundRun:
     """
 
     bound: float
-    plain: float
+    fold: float
+    plain: float | None
     history: list[tuple[float, float]]
     blocks: int
     statuses: dict[str, int]
@@ -176,6 +180,12 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     t0 = time.monotonic()
     deadline = t0 + opts.time_limit
     ref, U = reference_point(inst, start, deadline=t0 + 0.1 * opts.time_limit)
+    fb = fold_bound(inst).bound
+    if progress:
+        progress(f"{inst.name}: fold bound {fb:.6g} against E_angle {U:.6g}")
+    if opts.method == "fold":
+        return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
+                        time.monotonic() - t0)
     blk = tile_blocks(inst, opts.block)
     dec = decompose(inst, blk, ref)
     K = dec.n_blocks
@@ -237,7 +247,8 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     for a in best_ans.values():
         statuses[a.status] = statuses.get(a.status, 0) + 1
         solvers[a.solver] = solvers.get(a.solver, 0) + 1
-    return BoundRun(best, L0, history, K, statuses, solvers, ref, U, time.monotonic() - t0)
+    return BoundRun(max(best, fb), fb, L0, history, K, statuses, solvers, ref, U,
+                    time.monotonic() - t0)
 
 
 def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decomposition,
@@ -262,15 +273,18 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
     certified = relative_gap(run.reference_energy, run.bound) <= CERTIFY_GAP
     raw = RawResult(Status.OPTIMAL if certified else Status.FEASIBLE, objective=None,
                     bound=run.bound, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
-                    solve_s=run.seconds, message=f"{opts.method} bound over {run.blocks} "
-                    f"blocks of {opts.block}x{opts.block}", solver_version="bendbench")
+                    solve_s=run.seconds, message=f"{opts.method} bound: fold {run.fold:.6g}"
+                    + (f", blocks of {opts.block}x{opts.block} ({run.blocks})"
+                       if run.blocks else ""), solver_version="bendbench")
     out = verify_and_polish(inst, raw, solver=SOLVER, kind=KIND, f=None,
                             options=opts.as_dict(), bound_of="min E_angle",
                             time_limit=opts.time_limit, threads=1, wall=run.seconds)
     given = {k: v for k, v in opts.as_dict().items() if k != "time_limit"}
     extra = {"bound_method": {
         "method": opts.method, "block": opts.block, "blocks": run.blocks,
-        "plain_bound": run.plain, "iterations": len(run.history) - 1,
+        "fold_bound": run.fold, "plain_bound": run.plain,
+        "block_bound": max((v for _, v in run.history), default=None) if run.blocks else None,
+        "iterations": len(run.history) - 1,
         "history": [[round(t, 3), v] for t, v in run.history],
         "block_statuses": run.statuses, "block_solvers": run.solvers,
         "reference_E_angle": run.reference_energy}}
@@ -316,7 +330,10 @@ def summary_line(rec: dict[str, Any]) -> str:
     e, b = rec.get("E_angle"), rec.get("bound")
     ratio = "" if not e or b is None else f" ({b / e:.3f} of it)"
     bm = rec.get("bound_method") or {}
+    blocks = "" if not bm.get("blocks") else (
+        f", blocks {bm.get('block_bound'):.6g} ({bm.get('blocks')} blocks, plain "
+        f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
+        + json.dumps(bm.get("block_statuses")) + ")")
     return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "
-            f"{bm.get('method')} over {bm.get('blocks')} blocks, plain "
-            f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
-            f"{rec.get('total_s', 0):.0f} s; " + json.dumps(bm.get("block_statuses")))
+            f"{bm.get('method')}: fold {bm.get('fold_bound'):.6g}{blocks}; "
+            f"{rec.get('total_s', 0):.0f} s")

@@ -319,3 +319,43 @@ def test_fold_bound_is_at_most_every_certified_optimum() -> None:
         twice = fold_bound(inst, edge_weight=np.full(inst.n_edges, 2.0)).bound
         over += twice > value + 1e-6
     assert over > 0
+
+
+def test_fold_and_block_shares_add_up_to_every_term(rng: np.random.Generator) -> None:
+    """For every lambda, the fold's share of each term plus the blocks' shares (block k holds
+    its terms at weight (1 - lambda_k) times its subproblem's weight over the term's own)
+    make exactly the term: the identity the combined bound rests on."""
+    from bendbench.algorithms.foldbound import fold_shares
+
+    for inst in cases():
+        dec = dc.decompose(inst, dc.tile_blocks(inst, 2, (1, 0)), random_point(inst, rng))
+        lam = rng.random(dec.n_blocks)
+        ew, sw = fold_shares(inst, dec.block, lam)
+        edge = ew.copy()
+        stroke = sw.copy()
+        index = np.full(inst.mask.shape, -1, dtype=np.int64)
+        index[inst.mask] = np.arange(inst.n_free)
+        where = {int(p): k for k, p in enumerate(index[inst.stroke_y, inst.stroke_x])}
+        for b in blocks_of(dec, None):
+            edge[b.edges] += (1 - lam[b.index]) * b.sub.edge_weight / 2.0
+            for q in b.sub.stroke.tolist():
+                stroke[where[int(b.pixels[q])]] += 1 - lam[b.index]
+        assert np.allclose(edge, 1.0) and np.allclose(stroke, 1.0)
+
+
+@needs_solver
+def test_combined_bound_is_at_most_the_optimum() -> None:
+    from bendbench.algorithms.foldbound import fold_bound, split_bound
+
+    for inst, opt in [(i, brute_force(i).energy) for i in small()] + [
+            (certified_instance(n), v) for n, v in _certified_cases((8,))]:
+        ref, _, _ = alternate(inst, corner_start(inst))
+        dec = dc.decompose(inst, dc.tile_blocks(inst, 4 if inst.n_free > 16 else 2), ref)
+        L = []
+        for k in range(dec.n_blocks):
+            b0 = dc.build_block(dec, k)
+            b = dc.build_block(dec, k, upper=sub_energy(b0.sub, dc.to_block(dec, b0, ref)))
+            L.append(block_runner.solve_block(b.sub, block_runner.choose(b.sub), 60).bound)
+        sb = split_bound(inst, dec.block, np.array(L))
+        assert sb.bound <= opt + 1e-7, inst.name
+        assert sb.bound >= max(fold_bound(inst).bound, sum(L)) - 1e-9

@@ -27,7 +27,8 @@ Q(tau) = tau'A tau - 2 b'tau + c with A = L + W positive definite on each part o
 that holds a stroke (the others contribute 0), so min Q = Q(t) - r'A^-1 r for the computed
 t and its residual r = A t - b: the bound is evaluated with that correction (one more solve),
 so a solver's round-off cannot lift it. Edge and stroke weights other than 1 (``edge_weight``,
-``stroke_weight``: a share of each term) bound the same share of E_angle.
+``stroke_weight``: a share of each term) bound the same share of E_angle, which lets the fold
+bound and exact block bounds share the terms between them (:func:`split_bound`).
 """
 
 from __future__ import annotations
@@ -133,3 +134,79 @@ def fold_bound(inst: Instance, edge_weight: np.ndarray | None = None,
     # the exact minimum is value - correction; round-off in the sums is below 1e-15 of them
     bound = value - 2.0 * correction - 1e-14 * max(value, 1.0) * (i.size + s.size)
     return FoldBound(max(bound, 0.0), tau, correction, time.perf_counter() - t0)
+
+
+def fold_shares(inst: Instance, block: np.ndarray, lam: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The fold's share of every edge term (m,) and stroke term (S,) when block k gives it
+    lambda_k (K,) of its own: lambda_k inside block k, (lambda_k + lambda_l) / 2 on a cut
+    edge between k and l (each block holds half of it)."""
+    i, j = edge_ends(inst)
+    bi, bj = block[i], block[j]
+    return (np.where(bi != bj, 0.5 * (lam[bi] + lam[bj]), lam[bi]),
+            lam[block[_stroke_index(inst)]])
+
+
+@dataclass(frozen=True)
+class SplitBound:
+    """The fold bound and block bounds combined (:func:`split_bound`): the bound, the share
+    lambda (K,) of each block's terms given to the fold, and how many fold solves it took."""
+
+    bound: float
+    lam: np.ndarray
+    evaluations: int
+
+
+def split_bound(inst: Instance, block: np.ndarray, block_bounds: np.ndarray,
+                iterations: int = 200) -> SplitBound:
+    """max over lambda in [0, 1]^K of F(lambda) = fold(lambda) + sum_k (1 - lambda_k) L_k.
+
+    ``block`` (n,) is each pixel's block and ``block_bounds`` (K,) a proven lower bound L_k of
+    each block's plain subproblem (:mod:`bendbench.algorithms.decompose` with no multipliers:
+    its own pixels' stroke and beta terms, its internal edges, half of each of its cut edges).
+    Every term of E_angle is shared: a block's terms (1 - lambda_k) to that block, lambda_k to
+    the fold, a cut edge between k and l (lambda_k + lambda_l) / 2 to the fold, and as every
+    share's bound is below that share of E_angle (the fold's by the module doc, the block's as
+    L_k scales with its terms), F(lambda) <= min E_angle for every lambda. F is concave
+    (the fold's part is a minimum of functions linear in lambda) with supergradient
+    Q_k - L_k, Q_k the fold terms of block k's share at the fold's minimiser; projected
+    steps, halved when F falls, keep the best F met (lambda = 1: the fold bound; lambda = 0:
+    the block bound)."""
+    i, j = edge_ends(inst)
+    bi, bj = block[i], block[j]
+    cut = bi != bj
+    sb = block[_stroke_index(inst)]
+    K = int(block_bounds.size)
+    L = np.asarray(block_bounds, dtype=float)
+
+    def value(lam: np.ndarray) -> tuple[float, np.ndarray]:
+        ew, sw = fold_shares(inst, block, lam)
+        fb = fold_bound(inst, edge_weight=ew, stroke_weight=sw)
+        fe, fs = fold_terms(inst, fb.tau)
+        q = np.zeros(K)
+        np.add.at(q, bi[~cut], fe[~cut])
+        np.add.at(q, bi[cut], 0.5 * fe[cut])
+        np.add.at(q, bj[cut], 0.5 * fe[cut])
+        np.add.at(q, sb, fs)
+        return fb.bound + float(((1.0 - lam) * L).sum()), q - L
+
+    ones, zeros = np.ones(K), np.zeros(K)
+    f1, g1 = value(ones)
+    f0, g0 = value(zeros)
+    lam, f, g = (ones, f1, g1) if f1 >= f0 else (zeros, f0, g0)
+    best, best_lam, evals, step = f, lam, 2, 0.5
+    for _ in range(iterations):
+        norm = float(np.abs(g).max())
+        if norm < 1e-15 or step < 1e-6:
+            break
+        cand = np.clip(lam + step * g / norm, 0.0, 1.0)
+        fc, gc = value(cand)
+        evals += 1
+        if fc > f:
+            lam, f, g = cand, fc, gc
+            step *= 1.2
+            if f > best:
+                best, best_lam = f, lam
+        else:
+            step *= 0.5
+    return SplitBound(best, best_lam, evals)

@@ -41,7 +41,7 @@ from bendbench.algorithms.decompose import (
     to_block,
 )
 from bendbench.algorithms.descent import alternate, corner_start
-from bendbench.algorithms.foldbound import fold_bound
+from bendbench.algorithms.foldbound import fold_bound, split_bound
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -113,8 +113,8 @@ class BoundRun:
     """One bound: the best L met and how.
 
     Attributes:
-        bound: the best bound: the fold bound or the best L (sum of block bounds) over the
-            iterations, whichever is larger.
+        bound: the best bound: the fold bound, the best L (sum of block bounds) over the
+            iterations, or the two combined, whichever is largest.
         fold: the fold bound.
         plain: the plain block bound (iteration 0, mu = 0; None for method ``fold``).
         history: (seconds since the start, L) of every iteration.
@@ -210,6 +210,10 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
 
     L0, ans = iteration(blocks, dict(mapped))
     history = [(time.monotonic() - t0, L0)]
+    split = split_bound(inst, blk, np.array([ans[k].bound for k in range(K)]))
+    if progress:
+        progress(f"{inst.name}: plain block bound {L0:.6g}, fold and blocks combined "
+                 f"{split.bound:.6g}")
     if K == 1 and ans[0].point is not None:  # the exact problem: its incumbent is a point
         cand = from_block(dec, blocks[0], ans[0].point)
         e = energy(inst, *cand).E_angle
@@ -247,8 +251,9 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     for a in best_ans.values():
         statuses[a.status] = statuses.get(a.status, 0) + 1
         solvers[a.solver] = solvers.get(a.solver, 0) + 1
-    return BoundRun(max(best, fb), fb, L0, history, K, statuses, solvers, ref, U,
-                    time.monotonic() - t0)
+    return BoundRun(max(best, fb, split.bound), fb, L0, history, K, statuses, solvers, ref, U,
+                    time.monotonic() - t0, {"split_bound": split.bound,
+                                            "split_fold_share": float(split.lam.mean())})
 
 
 def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decomposition,
@@ -282,7 +287,7 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
     given = {k: v for k, v in opts.as_dict().items() if k != "time_limit"}
     extra = {"bound_method": {
         "method": opts.method, "block": opts.block, "blocks": run.blocks,
-        "fold_bound": run.fold, "plain_bound": run.plain,
+        "fold_bound": run.fold, "plain_bound": run.plain, **run.extra,
         "block_bound": max((v for _, v in run.history), default=None) if run.blocks else None,
         "iterations": len(run.history) - 1,
         "history": [[round(t, 3), v] for t, v in run.history],
@@ -331,7 +336,8 @@ def summary_line(rec: dict[str, Any]) -> str:
     ratio = "" if not e or b is None else f" ({b / e:.3f} of it)"
     bm = rec.get("bound_method") or {}
     blocks = "" if not bm.get("blocks") else (
-        f", blocks {bm.get('block_bound'):.6g} ({bm.get('blocks')} blocks, plain "
+        f", combined {bm.get('split_bound'):.6g}, blocks {bm.get('block_bound'):.6g} "
+        f"({bm.get('blocks')} blocks, plain "
         f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
         + json.dumps(bm.get("block_statuses")) + ")")
     return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "

@@ -32,6 +32,16 @@ HAS_SOLVER = block_runner.cplex_runner.available() is None \
 needs_solver = pytest.mark.skipif(not HAS_SOLVER, reason="neither CPLEX nor SCIP is installed")
 
 
+_OPTIMA: dict[str, float] = {}
+
+
+def optimum(inst: Instance) -> float:
+    """The brute-force optimum of a small instance (enumerated once per test session)."""
+    if inst.name not in _OPTIMA:
+        _OPTIMA[inst.name] = brute_force(inst).energy
+    return _OPTIMA[inst.name]
+
+
 def e_angle(inst: Instance, pt: dc.Point) -> float:
     """E_angle of a point with its best jumps (what every block point stands for)."""
     pr, pu = best_jumps(inst, pt[0], pt[1])
@@ -143,7 +153,7 @@ def plain_bound(inst: Instance, size: int, mu_scale: float = 0.0,
 @pytest.mark.parametrize("inst", small(), ids=lambda i: i.name)
 def test_bound_is_at_most_the_brute_force_optimum(inst: Instance,
                                                   rng: np.random.Generator) -> None:
-    opt = brute_force(inst).energy
+    opt = optimum(inst)
     for size in (1, 2):
         assert plain_bound(inst, size) <= opt + 1e-7
         assert plain_bound(inst, size, 0.5, rng) <= opt + 1e-7
@@ -232,7 +242,7 @@ def test_bound_command_records_and_merges(tmp_path: Path) -> None:
     recs = [json.loads(line) for p in (out / "records").glob("bounds-*.jsonl")
             for line in p.read_text().splitlines()]
     assert len(recs) == 1 and recs[0]["bound_of"] == "min E_angle"
-    assert recs[0]["bound"] <= brute_force(inst).energy + 1e-7
+    assert recs[0]["bound"] <= optimum(inst) + 1e-7
     best = json.loads((out / "best.json").read_text())["instances"][inst.name]
     assert best["bound_by"]["method"] == "bound/lagrange-2"
     bad = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block",
@@ -303,7 +313,7 @@ def test_fold_bound_is_the_minimum_of_its_quadratic(inst: Instance,
 def test_fold_bound_is_at_most_the_brute_force_optimum(inst: Instance) -> None:
     from bendbench.algorithms.foldbound import fold_bound
 
-    assert fold_bound(inst).bound <= brute_force(inst).energy + 1e-9
+    assert fold_bound(inst).bound <= optimum(inst) + 1e-9
 
 
 def test_fold_bound_is_at_most_every_certified_optimum() -> None:
@@ -343,12 +353,18 @@ def test_fold_and_block_shares_add_up_to_every_term(rng: np.random.Generator) ->
         assert np.allclose(edge, 1.0) and np.allclose(stroke, 1.0)
 
 
+def _combined_cases(slow: bool) -> list[tuple[Instance, float]]:
+    if slow:
+        return [(certified_instance(n), v) for n, v in _certified_cases((8,))]
+    return [(i, optimum(i)) for i in small()]
+
+
 @needs_solver
-def test_combined_bound_is_at_most_the_optimum() -> None:
+@pytest.mark.parametrize("slow", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_combined_bound_is_at_most_the_optimum(slow: bool) -> None:
     from bendbench.algorithms.foldbound import fold_bound, split_bound
 
-    for inst, opt in [(i, brute_force(i).energy) for i in small()] + [
-            (certified_instance(n), v) for n, v in _certified_cases((8,))]:
+    for inst, opt in _combined_cases(slow):
         ref, _, _ = alternate(inst, corner_start(inst))
         dec = dc.decompose(inst, dc.tile_blocks(inst, 4 if inst.n_free > 16 else 2), ref)
         L = []

@@ -191,3 +191,31 @@ def test_cli_scheduler_dask_starts_its_own_local_cluster(tmp_path: Path) -> None
     assert {r["scheduler"] for r in recs.values()} == {"dask-local"}
     assert {r["where"]["allowed_failures"] for r in recs.values()} == {0}
     assert len({r["where"]["worker"] for r in recs.values()}) <= 2
+
+
+def test_calls_run_as_dask_tasks(cluster) -> None:
+    """What bendbench bound hands a scheduler: calls, here a block solve of the decomposition
+    bound on a worker, with the same answer as in this process."""
+    import numpy as np
+
+    from bendbench.algorithms import decompose as dc
+    from bendbench.harness.schedulers import Call, DaskScheduler
+    from bendbench.runners import blocks as block_runner
+    from conftest import tiny
+
+    cl, _ = cluster
+    sched = DaskScheduler(cl.scheduler_address, 2, 1)
+    try:
+        calls = [Call("math", "sqrt", (float(k * k),), f"test-sqrt-{k}") for k in range(4)]
+        assert {k: v for k, v, _ in sched.map(calls)} == {k: float(k) for k in range(4)}
+        inst = tiny(3, 2, [(0, 0, 0.3, 1.0), (2, 1, 1.2, 1.0)], name="3x2")
+        dec = dc.decompose(inst, np.zeros(inst.n_free, np.int64))
+        sub = dc.build_block(dec, 0).sub
+        solver = block_runner.choose(sub)
+        [(_, ans, why)] = list(sched.map([Call("bendbench.runners.blocks", "solve_in_child",
+                                               (sub, solver, 30.0, 1, None), "test-block")]))
+        here = block_runner.solve_block(sub, solver, 30.0)
+        assert why == "" and ans.status == "optimal"
+        assert ans.bound == pytest.approx(here.bound, abs=1e-6)
+    finally:
+        sched.close()

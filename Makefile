@@ -75,13 +75,13 @@ bench-certify: $(STAMP)
 	$(BIN)/python benchmarks/certify.py --out results/certify.md
 
 # Proven lower bounds (bendbench bound, results/bounds.md): the 10x10 and 12x12 library grids as
-# one exact block each (certified optima), the plain 8x8 block bound of every default-suite
-# instance from 16x16 up and of bag l2 at full resolution, the Lagrangian steps on the 16x16
-# grids; at most an hour an instance, most of a day on 2 cores (--resume continues).
+# one exact block each (certified optima), the fold bound, the 8x8 block bound and the two
+# combined for every default-suite instance from 16x16 up and for bag l2 at full resolution;
+# at most an hour an instance, most of a day on 2 cores (--resume continues).
 BOUND := $(BIN)/bendbench bound --out results --quiet --resume
 bench-bounds: $(STAMP)
 	$(BOUND) --suite certify-12 --block 12 --method blocks --time-limit 3600
-	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method lagrange --block-time 60 --time-limit 3600 --jobs 2
+	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method blocks --block-time 60 --time-limit 3600 --jobs 2
 	$(BOUND) --suite default --min-free-pixels 257 --block 8 --method blocks --block-time 30 --time-limit 3600 --jobs 2
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results
 	$(BOUND) --suite sketches-full --block 8 --method blocks --block-time 10 --time-limit 3600 --jobs 2

@@ -481,10 +481,10 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("instances", nargs="*", help="instance files (or --suite)")
     bd.add_argument("--suite", help="the instances of a suite (smoke, default, ... or a file)")
     bd.add_argument("--block", type=int, default=8, help="block side in pixels (default 8)")
-    bd.add_argument("--method", choices=list(bounds.METHODS), default="lagrange",
-                    help="fold: the fold bound alone (a second); blocks: the larger of it and "
-                    "the plain block bound; lagrange: then supergradient steps on the "
-                    "multipliers (default)")
+    bd.add_argument("--method", choices=list(bounds.METHODS), default="blocks",
+                    help="fold: the fold bound alone (a second); blocks (default): the largest "
+                    "of it, the plain block bound and the two combined; lagrange: then "
+                    "supergradient steps on the copies' multipliers")
     bd.add_argument("--block-solver", choices=list(SOLVERS), default="auto",
                     help="exact solver of the blocks: auto (CPLEX where a block fits its "
                     "edition, else SCIP), cplex, scip")

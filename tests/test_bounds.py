@@ -236,15 +236,15 @@ def test_bound_command_records_and_merges(tmp_path: Path) -> None:
     inst.write(f)
     out = tmp_path / "res"
     run = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block", "2",
-                          "--iterations", "2", "--time-limit", "60", "--out", str(out),
-                          "--quiet"], capture_output=True, text=True, check=False)
+                          "--time-limit", "60", "--out", str(out), "--quiet"],
+                         capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     recs = [json.loads(line) for p in (out / "records").glob("bounds-*.jsonl")
             for line in p.read_text().splitlines()]
     assert len(recs) == 1 and recs[0]["bound_of"] == "min E_angle"
     assert recs[0]["bound"] <= optimum(inst) + 1e-7
     best = json.loads((out / "best.json").read_text())["instances"][inst.name]
-    assert best["bound_by"]["method"] == "bound/lagrange-2"
+    assert best["bound_by"]["method"] == "bound/blocks-2"
     bad = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block",
                           "0", "--out", str(out)], capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--block" in bad.stderr

@@ -67,7 +67,8 @@ class BoundOptions:
     Attributes:
         block: the blocks' side in pixels (a side at least the grid's: one block, the exact
             problem).
-        method: ``blocks`` (the plain bound) or ``lagrange`` (then supergradient steps).
+        method: ``fold`` (the fold bound alone), ``blocks`` (and the plain block bound, and
+            both combined) or ``lagrange`` (then supergradient steps on the multipliers).
         block_solver: ``auto`` (CPLEX where the block fits its edition, else SCIP), ``cplex``,
             ``scip``.
         block_time: seconds per block solve (None: the time limit for a single block, 60 s
@@ -78,7 +79,7 @@ class BoundOptions:
     """
 
     block: int = 8
-    method: str = "lagrange"
+    method: str = "blocks"
     block_solver: str = "auto"
     block_time: float | None = None
     iterations: int = 30

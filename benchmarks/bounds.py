@@ -8,11 +8,12 @@ Reads the bound records (default: every ``results/records/bounds-*.jsonl``, made
 commands of ``make bench-bounds``), merges them into the best-known file
 (``bendbench.harness.best.update_best``) and writes, from the records alone:
 
-- per instance: the best bound of each method (the plain block bound, and after the
-  Lagrangian steps), over the best known E_angle (best.json, verified points only), with the
-  blocks, the iterations and the seconds;
+- per instance and method: the fold bound, the plain block bound and the two combined (the
+  bound is the largest, or after the Lagrangian steps), over the best known E_angle (best.json,
+  verified points only), with the blocks, the block statuses and the seconds;
 - the issue's targets by group (16x16, 32x32, 64x64 grids and the downsampled sketches of the
-  default suite): the least ratio and how many instances reach it;
+  default suite): the least ratio and how many instances reach it, and the same for each
+  bound of the records alone (fold, plain blocks, combined);
 - the instances the single exact block certifies (10x10, 12x12): certified or not, seconds;
 - for the sketches at full resolution, greedy's E_angle (its records) over the bound: how far
   BendFields' algorithm is at most from the optimum.
@@ -39,6 +40,8 @@ TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
            ("32x32", "its 32x32 grids", 0.8),
            ("64x64", "its 64x64 grids", 0.7),
            ("sketch-d4", "its two sketches downsampled by 4", 0.7))
+#: The parts of a bound record (``bound_method``) measured alone in the targets' table.
+PARTS = ("fold_bound", "plain_bound", "split_bound")
 
 
 def group(rec: dict[str, Any]) -> str | None:
@@ -82,6 +85,13 @@ def fmt(v: float | None, d: int = 4) -> str:
     return "-" if v is None else f"{v:.{d}g}"
 
 
+def reached(ratios: list[float], target: float) -> str:
+    """'K/N, least R': how many of the ratios reach the target, of how many, and the least."""
+    if not ratios:
+        return "-"
+    return f"{sum(x >= target for x in ratios)}/{len(ratios)}, least {fmt(min(ratios), 3)}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write the report (module doc)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -99,11 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     bounds = best_bounds(recs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
              f"{len(recs)} bound records in {len(files)} file(s).", "",
-             "A bound is the sum of exact block bounds (`bendbench/algorithms/decompose.py`): "
-             "every block's minimum proven by CPLEX (its free edition, where the block fits) "
-             "or SCIP, the solver's dual bound lowered by 1e-6 + 1e-7 per term; `blocks` is "
-             "the plain bound (the cut edges' copies free), `lagrange` the best after "
-             "supergradient steps on the multipliers of the copies. ratio = bound / best known "
+             "Every bound is a proof of min E_angle >= bound. `fold`: tau = fold(alpha + "
+             "beta) / sqrt(2) is 1-Lipschitz on the band of crosses, so every term of E_angle "
+             "is at least its term in tau and the minimum of that Laplacian system bounds min "
+             "E_angle (`bendbench/algorithms/foldbound.py`). `plain blocks`: the sum of exact "
+             "block bounds (`bendbench/algorithms/decompose.py`), every block's minimum proven "
+             "by CPLEX (its free edition, where the block fits) or SCIP, the solver's dual "
+             "bound lowered by 1e-6 + 1e-7 per term, the cut edges' copies free. `combined`: "
+             "each block's terms shared between the fold and its block bound "
+             "(`foldbound.split_bound`). The record's bound is the largest; `lagrange` the best "
+             "after supergradient steps on the copies' multipliers. ratio = bound / best known "
              "E_angle (best.json); an instance is certified at ratio >= 1 - 1e-4.", ""]
     rows = []
     for name, per in sorted(bounds.items(), key=lambda kv: (
@@ -113,30 +128,40 @@ def main(argv: list[str] | None = None) -> int:
             bm = r.get("bound_method") or {}
             rows.append((name, r, m, e, bm))
     lines += ["## Every instance", "",
-              "| instance | free px | best known E_angle | method | blocks | plain bound | "
-              "bound | ratio | iterations | seconds | block statuses |",
-              "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"]
+              "| instance | free px | best known E_angle | method | blocks | fold | plain "
+              "blocks | combined | bound | ratio | seconds | block statuses |",
+              "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for name, r, m, e, bm in rows:
         ratio = ratio_of(r["bound"], e)
         st = ", ".join(f"{k} {v}" for k, v in sorted((bm.get("block_statuses") or {}).items()))
         lines.append(f"| {name} | {r.get('free_pixels')} | {fmt(e, 6)} | {m} | "
-                     f"{bm.get('blocks')} | {fmt(bm.get('plain_bound'), 6)} | "
-                     f"{fmt(r['bound'], 6)} | {fmt(ratio, 3)} | {bm.get('iterations')} | "
+                     f"{bm.get('blocks')} | {fmt(bm.get('fold_bound'), 6)} | "
+                     f"{fmt(bm.get('plain_bound'), 6)} | {fmt(bm.get('split_bound'), 6)} | "
+                     f"{fmt(r['bound'], 6)} | {fmt(ratio, 3)} | "
                      f"{fmt(r.get('total_s'), 4)} | {st} |")
     lines += ["", "## Targets", "",
-              "| group | instances | target ratio | bounded | reaching it | least ratio |",
-              "|---|---|---:|---:|---:|---:|"]
+              "Per group: how many instances reach the target ratio and the least ratio, with "
+              "the bound, and with each of its parts alone (the same records).", "",
+              "| group | instances | target ratio | bounded | reaching it | least ratio | "
+              "fold alone | plain blocks alone | combined alone |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for g, what, target in TARGETS:
-        ratios = []
+        ratios: dict[str, list[float]] = {k: [] for k in ("bound", *PARTS)}
         for name, per in bounds.items():
             r0 = next(iter(per.values()))
             e = (best.get(name) or {}).get("E_angle")
-            ratio = ratio_of(max(r["bound"] for r in per.values()), e)
-            if group(r0) == g and ratio is not None:
-                ratios.append(ratio)
-        lines.append(f"| {g} | {what} | {target} | {len(ratios)} | "
-                     f"{sum(x >= target for x in ratios)} | "
-                     f"{fmt(min(ratios), 3) if ratios else '-'} |")
+            if group(r0) != g or e is None:
+                continue
+            ratios["bound"].append(ratio_of(max(r["bound"] for r in per.values()), e))
+            for k in PARTS:
+                vals = [(r.get("bound_method") or {}).get(k) for r in per.values()]
+                vals = [v for v in vals if v is not None]
+                if vals:
+                    ratios[k].append(ratio_of(max(vals), e))
+        b = ratios["bound"]
+        lines.append(f"| {g} | {what} | {target} | {len(b)} | "
+                     f"{sum(x >= target for x in b)} | {fmt(min(b), 3) if b else '-'} | "
+                     + " | ".join(reached(ratios[k], target) for k in PARTS) + " |")
     cert = [(n, per) for n, per in bounds.items() if group(next(iter(per.values()))) ==
             "certify"]
     if cert:

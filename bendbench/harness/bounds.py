@@ -1,14 +1,25 @@
-"""``bendbench bound``: the project's own proven lower bound on min E_angle, by decomposition.
+"""``bendbench bound``: the project's own proven lower bound on min E_angle.
 
-The method (:mod:`bendbench.algorithms.decompose`): the grid cut into size x size blocks, each
-block's subproblem solved by an exact solver (:mod:`bendbench.runners.blocks`), the proven
-block bounds summed (:math:`L(\\mu) \\le \\min E_{angle}` for every multiplier :math:`\\mu`).
-Method ``blocks`` stops after the plain bound (mu = 0, each block's residuals capped by its
-share of a reference point's energy); method ``lagrange`` then raises L by supergradient steps
-on mu (Polyak's step towards the reference's E_angle), keeping the best L met. Each iteration's
-block solves are independent tasks of a scheduler (:mod:`bendbench.harness.schedulers`: here,
-``jobs`` at a time, or on a Dask cluster), each in a child process killed at its limit plus
-grace; a block whose solver gives no bound counts with the trivial bound of its signs.
+Three bounds, each a proof of min E_angle >= L:
+
+- the fold bound (:mod:`bendbench.algorithms.foldbound`): with tau = fold(alpha + beta)
+  (tau / sqrt(2) is 1-Lipschitz on the band of crosses), every edge term is at least
+  (tau_i - tau_j)^2 and every stroke term w (tau - fold(theta))^2, so the minimum of that
+  Laplacian system bounds min E_angle (one sparse solve; method ``fold`` stops there);
+- the block bound (:mod:`bendbench.algorithms.decompose`): the grid cut into size x size
+  blocks, each block's subproblem solved by an exact solver (:mod:`bendbench.runners.blocks`),
+  the proven block bounds summed (:math:`L(\\mu) \\le \\min E_{angle}` for every multiplier
+  :math:`\\mu`); the plain bound has mu = 0, each block's residuals capped by an upper bound of
+  its own minimum (the reference point's share, mapped into the block);
+- the two combined (:func:`bendbench.algorithms.foldbound.split_bound`): each block's terms
+  shared between the fold and its exact block bound.
+
+Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
+raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
+E_angle), keeping the best L met. Each round of block solves is a set of independent tasks of
+a scheduler (:mod:`bendbench.harness.schedulers`: here, ``jobs`` at a time, or on a Dask
+cluster), each in a child process killed at its limit plus grace; a block whose solver gives
+no bound counts with the trivial bound of its signs.
 
 A run's record (suite ``bounds``, solver ``bound``, kind ``bound``) holds the reference point
 (verified and polished like any solver's) with the bound on "min E_angle" and how it was made:

@@ -425,6 +425,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             "bound": _fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
             "gap": _fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
             "found": (b.get("found_by") or {}).get("method", "-"),
+            "proved": (b.get("bound_by") or {}).get("method", "-"),
             "n_solved": int(g["solved"].sum())})
         src = str(g["source"].iloc[0] or "")
         if parse_sketch_source(src) is not None:

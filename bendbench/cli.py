@@ -247,6 +247,11 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _block_size(text: str) -> int | str:
+    """``--block``'s value: a side B as an int, WxH as the string (checked by BoundOptions)."""
+    return int(text) if text.isdigit() else text
+
+
 def cmd_bound(args: argparse.Namespace) -> int:
     """Prove a lower bound on min E_angle by decomposition; record it, merge it into
     best.json."""
@@ -480,7 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "into blocks (exact block solves, Lagrange multipliers)")
     bd.add_argument("instances", nargs="*", help="instance files (or --suite)")
     bd.add_argument("--suite", help="the instances of a suite (smoke, default, ... or a file)")
-    bd.add_argument("--block", type=int, default=8, help="block side in pixels (default 8)")
+    bd.add_argument("--block", type=_block_size, default=8,
+                    help="block side B in pixels (default 8), or WxH: W wide, H high")
     bd.add_argument("--method", choices=list(bounds.METHODS), default="blocks",
                     help="fold: the fold bound alone (a second); blocks (default): the largest "
                     "of it, the plain block bound and the two combined; lagrange: then "

@@ -21,7 +21,9 @@ from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.ground.energy import best_jumps, energy
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.subproblem import sub_energy, violation
+from bendbench.harness import bounds
 from bendbench.harness.schedulers import Call, LocalScheduler
+from bendbench.instances import generate
 from bendbench.models import blocks as block_model
 from bendbench.runners import blocks as block_runner
 from conftest import random_point
@@ -72,7 +74,7 @@ def random_multipliers(dec: dc.Decomposition, rng: np.random.Generator) -> np.nd
 @pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
 def test_every_point_maps_into_every_block_and_the_energies_sum_to_e_angle(
         inst: Instance, rng: np.random.Generator) -> None:
-    for size in (1, 2, 3):
+    for size in (1, 2, 3, (3, 1)):
         for offset in ((0, 0), (1, 0), (1, 2)):
             ref = random_point(inst, rng)
             dec = dc.decompose(inst, dc.tile_blocks(inst, size, offset), ref)
@@ -129,7 +131,7 @@ def test_an_edge_counted_twice_breaks_the_identity(rng: np.random.Generator) -> 
     assert identity_gap(dec, pt, None, twice) > 1e-3
 
 
-def plain_bound(inst: Instance, size: int, mu_scale: float = 0.0,
+def plain_bound(inst: Instance, size: int | tuple[int, int], mu_scale: float = 0.0,
                 rng: np.random.Generator | None = None, limit: float = 60.0) -> float:
     """The decomposition bound with blocks of ``size``, in process: each block capped by the
     reference's share (no multipliers), or with random multipliers of scale ``mu_scale``."""
@@ -154,7 +156,7 @@ def plain_bound(inst: Instance, size: int, mu_scale: float = 0.0,
 def test_bound_is_at_most_the_brute_force_optimum(inst: Instance,
                                                   rng: np.random.Generator) -> None:
     opt = optimum(inst)
-    for size in (1, 2):
+    for size in (1, 2, (2, 1), (1, 3)):  # square and oblong blocks
         assert plain_bound(inst, size) <= opt + 1e-7
         assert plain_bound(inst, size, 0.5, rng) <= opt + 1e-7
     whole = plain_bound(inst, max(inst.width, inst.height))
@@ -174,7 +176,6 @@ def certified_instance(name: str) -> Instance:
     path = REPO / "instances" / "library" / f"{name}.json"
     if path.exists():
         return read_instance(path)
-    from bendbench.instances import generate
     family, size, seed = name.split("-")
     return generate(family, int(size), int(size), seed=int(seed[1:]))
 
@@ -375,3 +376,15 @@ def test_combined_bound_is_at_most_the_optimum(slow: bool) -> None:
         sb = split_bound(inst, dec.block, np.array(L))
         assert sb.bound <= opt + 1e-7, inst.name
         assert sb.bound >= max(fold_bound(inst).bound, sum(L)) - 1e-9
+
+
+def test_oblong_blocks_tile_as_asked() -> None:
+    inst = generate("waves", 6, 4, seed=1)
+    blk = dc.tile_blocks(inst, (3, 2))
+    ys, xs = np.nonzero(inst.mask)
+    assert blk.max() + 1 == 4  # 2 x 2 tiles, 3 wide and 2 high
+    for k in range(4):
+        assert np.ptp(xs[blk == k]) == 2 and np.ptp(ys[blk == k]) == 1
+    assert bounds.BoundOptions(block="3x2").shape() == (3, 2)
+    assert bounds.BoundOptions(block="3x2").label == "3x2"
+    assert bounds.BoundOptions(block=5).label == "5"

@@ -59,15 +59,17 @@ Multipliers = np.ndarray
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-def tile_blocks(inst: Instance, size: int, offset: tuple[int, int] = (0, 0)) -> np.ndarray:
+def tile_blocks(inst: Instance, size: int | tuple[int, int],
+                offset: tuple[int, int] = (0, 0)) -> np.ndarray:
     """(n,) block id of every free pixel (row-major order of the mask): the size x size tiles
-    of the grid shifted by ``offset`` (x, y) pixels, numbered 0.. in row-major order of the
-    tiles that hold a free pixel."""
-    if size < 1:
+    of the grid (``size`` (w, h): w wide, h high) shifted by ``offset`` (x, y) pixels,
+    numbered 0.. in row-major order of the tiles that hold a free pixel."""
+    w, h = (size, size) if isinstance(size, int) else size
+    if w < 1 or h < 1:
         raise ValueError(f"block size must be >= 1, got {size}")
     ys, xs = np.nonzero(inst.mask)
-    tx, ty = (xs + offset[0]) // size, (ys + offset[1]) // size
-    key = ty * (inst.width // size + 2) + tx
+    tx, ty = (xs + offset[0]) // w, (ys + offset[1]) // h
+    key = ty * (inst.width // w + 2) + tx
     _, ids = np.unique(key, return_inverse=True)
     return ids.astype(np.int64)
 

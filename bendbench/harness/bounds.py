@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -76,8 +77,8 @@ class BoundOptions:
     """How a bound is made (every field checked by :meth:`check`).
 
     Attributes:
-        block: the blocks' side in pixels (a side at least the grid's: one block, the exact
-            problem).
+        block: the blocks' side B in pixels, or "WxH" for blocks W wide and H high (a block at
+            least the grid: one block, the exact problem).
         method: ``fold`` (the fold bound alone), ``blocks`` (and the plain block bound, and
             both combined) or ``lagrange`` (then supergradient steps on the multipliers).
         block_solver: ``auto`` (CPLEX where the block fits its edition, else SCIP), ``cplex``,
@@ -89,7 +90,7 @@ class BoundOptions:
         time_limit: seconds for the whole bound (blocks stop being started after it).
     """
 
-    block: int = 8
+    block: int | str = 8
     method: str = "blocks"
     block_solver: str = "auto"
     block_time: float | None = None
@@ -99,8 +100,7 @@ class BoundOptions:
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
-        if not isinstance(self.block, int) or self.block < 1:
-            raise FormatError(f"must be an integer >= 1, got {self.block!r}", "--block")
+        self.shape()
         if self.method not in METHODS:
             raise FormatError(f"must be one of {', '.join(METHODS)}", "--method")
         if self.block_solver not in SOLVERS:
@@ -114,6 +114,27 @@ class BoundOptions:
         if not (math.isfinite(self.step) and 0 < self.step <= 2):
             raise FormatError(f"must be in (0, 2], got {self.step!r}", "--step")
         return self
+
+    def shape(self) -> tuple[int, int]:
+        """(w, h): the blocks' width and height in pixels (``block`` B: B x B; "WxH": W wide,
+        H high); a FormatError for anything else."""
+        b = self.block
+        if isinstance(b, int) and not isinstance(b, bool):
+            w = h = b
+        elif isinstance(b, str) and re.fullmatch(r"[1-9][0-9]{0,4}(x[1-9][0-9]{0,4})?", b):
+            w, _, rest = b.partition("x")
+            w, h = int(w), int(rest or w)
+        else:
+            raise FormatError(f"must be a side B >= 1 or WxH, got {b!r}", "--block")
+        if w < 1 or h < 1:
+            raise FormatError(f"must be a side B >= 1 or WxH, got {b!r}", "--block")
+        return w, h
+
+    @property
+    def label(self) -> str:
+        """The blocks' size as the method name spells it: B for B x B blocks, else WxH."""
+        w, h = self.shape()
+        return str(w) if w == h else f"{w}x{h}"
 
     def as_dict(self) -> dict[str, Any]:
         """The options as a record stores them."""
@@ -198,7 +219,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     if opts.method == "fold":
         return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
                         time.monotonic() - t0)
-    blk = tile_blocks(inst, opts.block)
+    blk = tile_blocks(inst, opts.shape())
     dec = decompose(inst, blk, ref)
     K = dec.n_blocks
     block_time = opts.block_time or (opts.time_limit if K == 1 else 60.0)
@@ -291,7 +312,7 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
     raw = RawResult(Status.OPTIMAL if certified else Status.FEASIBLE, objective=None,
                     bound=run.bound, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
                     solve_s=run.seconds, message=f"{opts.method} bound: fold {run.fold:.6g}"
-                    + (f", blocks of {opts.block}x{opts.block} ({run.blocks})"
+                    + (f", blocks of {'x'.join(map(str, opts.shape()))} ({run.blocks})"
                        if run.blocks else ""), solver_version="bendbench")
     out = verify_and_polish(inst, raw, solver=SOLVER, kind=KIND, f=None,
                             options=opts.as_dict(), bound_of="min E_angle",
@@ -310,7 +331,7 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
     return make_record(out.record, cell=cell_key(inst.name, SOLVER, None, given,
                                                  opts.time_limit),
                        run_id=run_id, suite=SUITE,
-                       method=f"bound/{opts.method}-{opts.block}", instance=inst.name,
+                       method=f"bound/{opts.method}-{opts.label}", instance=inst.name,
                        source=source, time_limit=opts.time_limit, inst=inst, **extra)
 
 

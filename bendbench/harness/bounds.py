@@ -331,8 +331,14 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
     return make_record(out.record, cell=cell_key(inst.name, SOLVER, None, given,
                                                  opts.time_limit),
                        run_id=run_id, suite=SUITE,
-                       method=f"bound/{opts.method}-{opts.label}", instance=inst.name,
+                       method=method_name(opts), instance=inst.name,
                        source=source, time_limit=opts.time_limit, inst=inst, **extra)
+
+
+def method_name(opts: BoundOptions) -> str:
+    """The record's method: ``bound/fold`` (no blocks), else ``bound/METHOD-B`` (B x B blocks)
+    or ``bound/METHOD-WxH``."""
+    return "bound/fold" if opts.method == "fold" else f"bound/{opts.method}-{opts.label}"
 
 
 def done_cells(out_dir: str | Path) -> set[str]:

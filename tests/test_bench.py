@@ -46,9 +46,13 @@ def tiny_instances(k: int) -> list[dict]:
 
 
 def test_shipped_suites_parse_and_expand() -> None:
-    for name in ("smoke", "default", "full", "certify", "certify-small"):
+    for name in ("smoke", "default", "full", "certify", "certify-small", "certify-12",
+                 "lagrange-16"):
         s = load_suite(name)
         assert s.name == name and cells(s)
+    # the bounds' Lagrangian steps run on instances of the default suite (same names)
+    assert {c.instance.name for c in cells(load_suite("lagrange-16"))} <= {
+        c.instance.name for c in cells(load_suite("default"))}
     smoke = cells(load_suite("smoke"))
     assert {"corner", "greedy", "smooth_complex", "highs", "scip", "cbc", "glpk"} <= {
         c.method.solver for c in smoke}

@@ -388,3 +388,17 @@ def test_oblong_blocks_tile_as_asked() -> None:
     assert bounds.BoundOptions(block="3x2").shape() == (3, 2)
     assert bounds.BoundOptions(block="3x2").label == "3x2"
     assert bounds.BoundOptions(block=5).label == "5"
+
+
+@needs_solver
+@pytest.mark.parametrize("inst", small()[:3], ids=lambda i: i.name)
+def test_lagrangian_steps_only_raise_a_valid_bound(inst: Instance) -> None:
+    run = bounds.bound(inst, bounds.BoundOptions(block=2, method="lagrange", iterations=6,
+                                                 block_time=20, time_limit=300),
+                       LocalScheduler(1))
+    assert run.plain is not None and len(run.history) > 1  # steps were taken
+    block_best = max(v for _, v in run.history)
+    # serious steps move, null steps halve: the best L met is at least the plain bound and,
+    # like every L(mu), below the optimum
+    assert run.plain - 1e-12 <= block_best <= optimum(inst) + 1e-7
+    assert run.bound <= optimum(inst) + 1e-7

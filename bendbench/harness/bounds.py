@@ -16,10 +16,11 @@ Three bounds, each a proof of min E_angle >= L:
 
 Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
 raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
-E_angle), keeping the best L met. Each round of block solves is a set of independent tasks of
-a scheduler (:mod:`bendbench.harness.schedulers`: here, ``jobs`` at a time, or on a Dask
-cluster), each in a child process killed at its limit plus grace; a block whose solver gives
-no bound counts with the trivial bound of its signs.
+E_angle, from the best mu met; a step that does not raise L halves the next one). Each round
+of block solves is a set of independent tasks of a scheduler
+(:mod:`bendbench.harness.schedulers`: here, ``jobs`` at a time, or on a Dask cluster), each in
+a child process killed at its limit plus grace; a block whose solver gives no bound counts
+with the trivial bound of its signs.
 
 A run's record (suite ``bounds``, solver ``bound``, kind ``bound``) holds the reference point
 (verified and polished like any solver's) with the bound on "min E_angle" and how it was made:
@@ -86,7 +87,9 @@ class BoundOptions:
         block_time: seconds per block solve (None: the time limit for a single block, 60 s
             otherwise).
         iterations: supergradient steps at most (``lagrange``).
-        step: Polyak's factor: mu += step (U - L) / |g|^2 g.
+        step: Polyak's factor theta of mu += theta (U - L) / |g|^2 g, from the best multipliers
+            met (L their bound, g its supergradient); a step that does not raise L is not
+            taken and halves theta.
         time_limit: seconds for the whole bound (blocks stop being started after it).
     """
 
@@ -259,23 +262,26 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
         mu: Multipliers = np.zeros((dec.i.size, 2, 2))
         free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
         points = _points(free_blocks, ans, dec, ref)
-        L, last = L0, 0.0
+        L, last, theta = L0, 0.0, opts.step
+        g = supergradient(dec, free_blocks, points)  # at the best multipliers met
         for it in range(opts.iterations):
             if remaining() < max(1.0, last) or relative_gap(U, best) <= CERTIFY_GAP:
                 break
-            g = supergradient(dec, free_blocks, points)
             gn = float((g**2).sum())
             if gn < 1e-18:
                 break
-            mu = mu + opts.step * max(U - L, 0.0) / gn * g
-            free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
+            trial = mu + theta * max(U - best, 0.0) / gn * g
+            trial_blocks = {k: build_block(dec, k, trial) for k in range(K)}
             t1 = time.monotonic()
-            L, ans = iteration(free_blocks, points)
+            L, ans = iteration(trial_blocks, points)
             last = time.monotonic() - t1
             history.append((time.monotonic() - t0, L))
-            if L > best:
-                best, best_ans = L, ans
-            points = _points(free_blocks, ans, dec, ref)
+            if L > best:  # a serious step: move there
+                best, best_ans, mu, free_blocks = L, ans, trial, trial_blocks
+                points = _points(free_blocks, ans, dec, ref)
+                g = supergradient(dec, free_blocks, points)
+            else:  # a null step: stay at the best multipliers, halve the step
+                theta *= 0.5
             if progress:
                 progress(f"{inst.name}: iteration {it + 1}: L {L:.6g}, best {best:.6g} "
                          f"({best / max(U, 1e-12):.3f} of E_angle) in {last:.1f} s")

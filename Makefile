@@ -90,7 +90,7 @@ bench-bounds: $(STAMP)
 	$(BOUND) $(CERTIFY_SCIP) --block 12 --method blocks --time-limit 300
 	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method blocks --block-time 60 --time-limit 3600 --jobs 2
 	$(BOUND) --suite default --min-free-pixels 257 --max-free-pixels 1024 --block 8 --method blocks --block-time 30 --time-limit 3600 --jobs 2
-	$(BOUND) --suite lagrange-16 --block 8 --method lagrange --iterations 20 --block-time 60 --time-limit 3600 --jobs 2
+	$(BOUND) --suite lagrange-16 --block 8 --method lagrange --iterations 8 --block-time 60 --time-limit 3600 --jobs 2
 	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600

@@ -109,16 +109,20 @@ def main(argv: list[str] | None = None) -> int:
     bounds = best_bounds(recs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
              f"{len(recs)} bound records in {len(files)} file(s).", "",
-             "Every bound is a proof of min E_angle >= bound. `fold`: tau = fold(alpha + "
-             "beta) / sqrt(2) is 1-Lipschitz on the band of crosses, so every term of E_angle "
-             "is at least its term in tau and the minimum of that Laplacian system bounds min "
-             "E_angle (`bendbench/algorithms/foldbound.py`). `plain blocks`: the sum of exact "
+             "Every bound is a proof of min E_angle >= bound. `fold`: with tau = fold(alpha "
+             "+ beta) (tau / sqrt(2) is 1-Lipschitz on the band of crosses), every edge term "
+             "is at least (tau_i - tau_j)^2 and every stroke term w (tau - fold(theta))^2, so "
+             "the minimum of that Laplacian system bounds min E_angle "
+             "(`bendbench/algorithms/foldbound.py`). `plain blocks`: the sum of exact "
              "block bounds (`bendbench/algorithms/decompose.py`), every block's minimum proven "
              "by CPLEX (its free edition, where the block fits) or SCIP, the solver's dual "
              "bound lowered by 1e-6 + 1e-7 per term, the cut edges' copies free. `combined`: "
              "each block's terms shared between the fold and its block bound "
-             "(`foldbound.split_bound`). The record's bound is the largest; `lagrange` the best "
-             "after supergradient steps on the copies' multipliers. ratio = bound / best known "
+             "(`foldbound.split_bound`). The record's bound is the largest of the three; "
+             "`lagrange` raises the block bound by supergradient steps on the copies' "
+             "multipliers. Seconds are wall seconds of the whole bound on this 2-core "
+             "machine, its blocks solved one at a time beside other bound runs. "
+             "ratio = bound / best known "
              "E_angle (best.json); an instance is certified at ratio >= 1 - 1e-4.", ""]
     rows = []
     for name, per in sorted(bounds.items(), key=lambda kv: (

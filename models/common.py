@@ -357,20 +357,18 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
 
     def write(tmp: str) -> None:
         if fmt == "nl":
-            # Symbolic labels make Pyomo write TMP.col with the column order; presolve off so
-            # every variable of the model is a column of the file.
-            m.write(tmp, io_options={"symbolic_solver_labels": True,
+            # No symbolic labels: they put comments in the file, which readers other than
+            # AMPL's (casadi's import_nl) reject; the symbol map names column K "vK". Presolve
+            # off so every variable of the model is a column of the file.
+            _, smap_id = m.write(tmp, io_options={"symbolic_solver_labels": False,
                                                   "linear_presolve": False})
-            col = Path(tmp).with_suffix(".col")
-            row = Path(tmp).with_suffix(".row")
-            by_name = {v.name: v for v in m.component_data_objects(pyo.Var, descend_into=True)}
-            try:
-                names = col.read_text().split()
-            finally:
-                for aux in (col, row):
-                    if aux.exists():
-                        aux.unlink()
-            columns.extend(column_entry(by_name[n]) for n in names)
+            smap = m.solutions.symbol_map[smap_id]
+            cols = {int(sym[1:]): obj for sym, obj in smap.bySymbol.items()
+                    if sym[:1] == "v" and sym[1:].isdigit()}
+            if sorted(cols) != list(range(len(cols))):
+                raise FormatError("Pyomo's .nl symbol map does not number the columns 0..n-1",
+                                  "--format")
+            columns.extend(column_entry(cols[k]) for k in range(len(cols)))
         else:
             # The format follows from the suffix (Pyomo warns when both are given).
             _, smap_id = m.write(tmp, io_options={"labeler": label})

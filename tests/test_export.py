@@ -362,3 +362,18 @@ def test_same_call_same_bytes_across_processes(fmt: str, tmp_path: Path) -> None
         assert res.returncode == 0, res.stderr
         outs.append((out.read_bytes(), colmap(out)["columns"]))
     assert outs[0] == outs[1]
+
+
+@pytest.mark.parametrize("name", [n for n, f in WRITABLE if f == "nl"])
+def test_nl_files_carry_no_labels_and_casadi_reads_them(name: str, tmp_path: Path) -> None:
+    path = tmp_path / "m.nl"
+    export(small(), name, "nl", path, {})
+    text = path.read_text()
+    # labels put AMPL comments ("#x[1]") after the ten header lines, which casadi rejects
+    assert not any("#" in line for line in text.splitlines()[10:])
+    n_cols = int(text.splitlines()[1].split()[0])
+    assert len(colmap(path)["columns"]) == n_cols
+    casadi = pytest.importorskip("casadi")
+    nl = casadi.NlpBuilder()
+    nl.import_nl(str(path), {"verbose": False})
+    assert len(nl.x) == n_cols

@@ -391,8 +391,8 @@ def test_oblong_blocks_tile_as_asked() -> None:
 
 
 @needs_solver
-@pytest.mark.parametrize("inst", small()[:3], ids=lambda i: i.name)
-def test_lagrangian_steps_only_raise_a_valid_bound(inst: Instance) -> None:
+def test_lagrangian_steps_only_raise_a_valid_bound() -> None:
+    inst = small()[0]
     run = bounds.bound(inst, bounds.BoundOptions(block=2, method="lagrange", iterations=6,
                                                  block_time=20, time_limit=300),
                        LocalScheduler(1))

@@ -291,8 +291,8 @@ def cmd_bound(args: argparse.Namespace) -> int:
             start = bounds.start_from(inst, args.start)
             progress = None if args.quiet else (lambda line: print(line, file=sys.stderr))
             res = bounds.bound(inst, opts, sched, start, progress)
-            rec = bounds.bound_record(inst, res, opts, run_id, source, cmd)
-            path = bounds.record_bound(args.out, rec, run_id)
+            rec, sol = bounds.bound_record(inst, res, opts, run_id, source, cmd)
+            path = bounds.record_bound(args.out, rec, run_id, sol, inst)
             print(encode(finite(rec)), end="") if args.json else print(
                 f"{bounds.summary_line(rec)} -> {path}")
     return 0

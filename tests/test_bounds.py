@@ -20,6 +20,7 @@ from bendbench.algorithms.bruteforce import brute_force
 from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.ground.energy import best_jumps, energy
 from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.solution import read_solution
 from bendbench.ground.subproblem import sub_energy, violation
 from bendbench.harness import bounds
 from bendbench.harness.schedulers import Call, LocalScheduler
@@ -244,6 +245,10 @@ def test_bound_command_records_and_merges(tmp_path: Path) -> None:
             for line in p.read_text().splitlines()]
     assert len(recs) == 1 and recs[0]["bound_of"] == "min E_angle"
     assert recs[0]["bound"] <= optimum(inst) + 1e-7
+    # the record's point is kept, and the energy code gives its E_angle again
+    sol = read_solution(out / recs[0]["solution_file"], inst)
+    assert energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle == \
+        pytest.approx(recs[0]["E_angle"], rel=1e-9, abs=1e-12)
     best = json.loads((out / "best.json").read_text())["instances"][inst.name]
     assert best["bound_by"]["method"] == "bound/blocks-2"
     bad = subprocess.run([sys.executable, "-m", "bendbench.cli", "bound", str(f), "--block",

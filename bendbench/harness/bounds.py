@@ -30,8 +30,10 @@ the plain bound, every iteration's L with its time, the blocks' statuses. Record
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
 import re
 import time
 from collections.abc import Callable
@@ -58,7 +60,7 @@ from bendbench.algorithms.foldbound import fold_bound, split_bound
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.solution import read_solution
+from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
@@ -309,10 +311,10 @@ def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decompos
 
 
 def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str, source: str,
-                 command: str | None = None) -> dict[str, Any]:
+                 command: str | None = None) -> tuple[dict[str, Any], Solution | None]:
     """The record of a bound: the reference point verified and polished as a solver's is,
     the bound on "min E_angle" (status ``optimal`` when it certifies the point), and the
-    method's figures."""
+    method's figures; with the polished point (None if it failed verification)."""
     alpha, beta, pr, pu = run.reference
     certified = relative_gap(run.reference_energy, run.bound) <= CERTIFY_GAP
     raw = RawResult(Status.OPTIMAL if certified else Status.FEASIBLE, objective=None,
@@ -338,7 +340,8 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
                                                  opts.time_limit),
                        run_id=run_id, suite=SUITE,
                        method=method_name(opts), instance=inst.name,
-                       source=source, time_limit=opts.time_limit, inst=inst, **extra)
+                       source=source, time_limit=opts.time_limit, inst=inst,
+                       **extra), out.solution
 
 
 def method_name(opts: BoundOptions) -> str:
@@ -358,10 +361,18 @@ def done_cells(out_dir: str | Path) -> set[str]:
     return keys
 
 
-def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str) -> Path:
-    """Append ``rec`` to ``OUT/records/bounds-RUNID.jsonl`` and merge it into
-    ``OUT/best.json``; the record file."""
+def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str,
+                 solution: Solution | None = None, inst: Instance | None = None) -> Path:
+    """Append ``rec`` to ``OUT/records/bounds-RUNID.jsonl`` (its point, when given with its
+    instance, written first to ``OUT/solutions/RUNID/DIGEST.json`` and named by the record's
+    ``solution_file``, as a bench cell's) and merge it into ``OUT/best.json``; the record
+    file."""
     path = Path(out_dir) / "records" / f"{SUITE}-{run_id}.jsonl"
+    if solution is not None and inst is not None:
+        digest = hashlib.sha256(str(rec["cell"]).encode()).hexdigest()[:16]
+        sol = Path(out_dir) / "solutions" / run_id / f"{digest}.json"
+        solution.write(sol, inst)
+        rec = {**rec, "solution_file": os.path.relpath(sol, out_dir)}
     RecordFile(path).append(rec)
     update_best(Path(out_dir) / "best.json", [rec], file=str(path.relative_to(out_dir)))
     return path

@@ -79,21 +79,23 @@ bench-certify: $(STAMP)
 # free edition and get SCIP for 5 minutes), the fold bound, the 8x8 block bound and the two
 # combined on every default-suite instance up to 32x32, the Lagrangian steps on the 16x16 grids
 # where the blocks beat the fold bound, the fold bound from 64x64 up and on bag l2 at full
-# resolution beside greedy's run; at most an hour an instance, about 2 hours on 2 cores.
-BOUND := $(BIN)/bendbench bound --out results --quiet --resume
+# resolution beside greedy's run; at most an hour an instance, about 2 hours on 2 cores. Records
+# in results/certify-12, results/bounds and results/sketches-full; bounds.py merges them into
+# results/best.json, and the report shows them beside the benchmark's own.
+BOUND := $(BIN)/bendbench bound --quiet --resume
 LIB   := instances/library
 CERTIFY_CPLEX := $(foreach f,lines mixed arcs ellipse waves spiral crossing,$(LIB)/$(f)-10-s1.json) \
 	$(foreach f,lines mixed waves ellipse,$(LIB)/$(f)-12-s1.json)
 CERTIFY_SCIP := $(foreach f,arcs spiral crossing,$(LIB)/$(f)-12-s1.json)
 bench-bounds: $(STAMP)
-	$(BOUND) $(CERTIFY_CPLEX) --block 12 --method blocks --time-limit 3600
-	$(BOUND) $(CERTIFY_SCIP) --block 12 --method blocks --time-limit 300
-	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method blocks --block-time 60 --time-limit 3600 --jobs 2
-	$(BOUND) --suite default --min-free-pixels 257 --max-free-pixels 1024 --block 8 --method blocks --block-time 30 --time-limit 3600 --jobs 2
-	$(BOUND) --suite lagrange-16 --block 8 --method lagrange --iterations 8 --block-time 60 --time-limit 3600 --jobs 2
-	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600
-	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results
-	$(BOUND) --suite sketches-full --method fold --time-limit 3600
+	$(BOUND) $(CERTIFY_CPLEX) --block 12 --method blocks --time-limit 3600 --out results/certify-12
+	$(BOUND) $(CERTIFY_SCIP) --block 12 --method blocks --time-limit 300 --out results/certify-12
+	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --block 8 --method blocks --block-time 60 --time-limit 3600 --jobs 2 --out results/bounds
+	$(BOUND) --suite default --min-free-pixels 257 --max-free-pixels 1024 --block 8 --method blocks --block-time 30 --time-limit 3600 --jobs 2 --out results/bounds
+	$(BOUND) --suite lagrange-16 --block 8 --method lagrange --iterations 8 --block-time 60 --time-limit 3600 --jobs 2 --out results/bounds
+	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600 --out results/bounds
+	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
+	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/bounds.py --out results/bounds.md
 	$(BIN)/bendbench report --out results
 

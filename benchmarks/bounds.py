@@ -4,8 +4,9 @@ known points, and the optima they certify.
 Usage: python benchmarks/bounds.py [--records FILE ...] [--best results/best.json]
        [--out results/bounds.md]
 
-Reads the bound records (default: every ``results/records/bounds-*.jsonl``, made by the
-commands of ``make bench-bounds``), merges them into the best-known file
+Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/certify-12/records``,
+``results/bounds/records`` and ``results/sketches-full/records``, made by the commands of
+``make bench-bounds``), merges them into the best-known file
 (``bendbench.harness.best.update_best``) and writes, from the records alone:
 
 - per instance and method: the fold bound, the plain block bound and the two combined (the
@@ -40,6 +41,8 @@ TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
            ("32x32", "its 32x32 grids", 0.8),
            ("64x64", "its 64x64 grids", 0.7),
            ("sketch-d4", "its two sketches downsampled by 4", 0.7))
+#: Where make bench-bounds writes its bound records (under results/).
+RECORD_DIRS = ("certify-12", "bounds", "sketches-full")
 #: The parts of a bound record (``bound_method``) measured alone in the targets' table.
 PARTS = ("fold_bound", "plain_bound", "split_bound")
 
@@ -96,14 +99,17 @@ def main(argv: list[str] | None = None) -> int:
     """Write the report (module doc)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", nargs="+", type=Path, help="record files (default: "
-                    "results/records/bounds-*.jsonl)")
+                    "results/{certify-12,bounds,sketches-full}/records/bounds-*.jsonl)")
     ap.add_argument("--best", type=Path, default=REPO / "results" / "best.json")
     ap.add_argument("--greedy-records", nargs="*", type=Path,
-                    default=sorted((REPO / "results" / "records").glob("*.jsonl")),
+                    default=sorted((REPO / "results" / "sketches-full" / "records"
+                                    ).glob("sketches-full-*.jsonl")),
                     help="records with greedy's runs of the full-size sketches")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
-    files = args.records or sorted((REPO / "results" / "records").glob("bounds-*.jsonl"))
+    files = args.records or sorted(p for d in RECORD_DIRS
+                                   for p in (REPO / "results" / d / "records").glob(
+                                       "bounds-*.jsonl"))
     recs = all_records(files)
     best = update_best(args.best, recs)["instances"]
     bounds = best_bounds(recs)

@@ -77,11 +77,11 @@ bench-certify: $(STAMP)
 # Proven lower bounds (bendbench bound, results/bounds.md): the 10x10 and 12x12 library grids as
 # one exact block each (certified optima; arcs, spiral and crossing at 12x12 do not fit CPLEX's
 # free edition and get SCIP for 5 minutes), the fold bound, the 8x8 block bound and the two
-# combined on every default-suite instance up to 32x32, the Lagrangian steps on the 16x16 grids
-# where the blocks beat the fold bound, the fold bound from 64x64 up and on bag l2 at full
-# resolution beside greedy's run; at most an hour an instance, about 2 hours on 2 cores. Records
-# in results/certify-12, results/bounds and results/sketches-full; bounds.py merges them into
-# results/best.json, and the report shows them beside the benchmark's own.
+# combined on every default-suite instance up to 32x32, the Lagrangian steps on suite
+# lagrange-16 (the 16x16 grids within 3% of the target), the fold bound from 64x64 up and on bag
+# l2 at full resolution beside greedy's run. At most an hour an instance; the records' wall
+# seconds add up to about 2.7 hours here. Records in results/certify-12, results/bounds and
+# results/sketches-full; bounds.py merges them into results/best.json, the report shows them.
 BOUND := $(BIN)/bendbench bound --quiet --resume
 LIB   := instances/library
 CERTIFY_CPLEX := $(foreach f,lines mixed arcs ellipse waves spiral crossing,$(LIB)/$(f)-10-s1.json) \

@@ -1,13 +1,15 @@
 """Proven lower bounds on min E_angle (``bendbench bound``): how close they come to the best
 known points, and the optima they certify.
 
-Usage: python benchmarks/bounds.py [--records FILE ...] [--best results/best.json]
+Usage: python benchmarks/bounds.py [--records FILE ...] [--greedy-records FILE ...]
+       [--best results/best.json]
        [--out results/bounds.md]
 
 Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/certify-12/records``,
 ``results/bounds/records`` and ``results/sketches-full/records``, made by the commands of
-``make bench-bounds``), merges them into the best-known file
-(``bendbench.harness.best.update_best``) and writes, from the records alone:
+``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
+them into the best-known file (``bendbench.harness.best.update_best``, each file named by its
+path) and writes, from the records alone:
 
 - per instance and method: the fold bound, the plain block bound and the two combined (the
   bound is the largest, or after the Lagrangian steps), over the best known E_angle (best.json,
@@ -25,6 +27,7 @@ Nothing is rerun.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,7 +35,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
-from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best  # noqa: E402
+from bendbench.harness.best import CERTIFY_GAP, load_best, relative_gap, update_best  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -111,7 +114,10 @@ def main(argv: list[str] | None = None) -> int:
                                    for p in (REPO / "results" / d / "records").glob(
                                        "bounds-*.jsonl"))
     recs = all_records(files)
-    best = update_best(args.best, recs)["instances"]
+    for p in [*files, *args.greedy_records]:  # each file's records, named by its path
+        best = update_best(args.best, all_records([p]),
+                           file=os.path.relpath(p, args.best.parent))["instances"]
+    best = load_best(args.best)["instances"]
     bounds = best_bounds(recs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
              f"{len(recs)} bound records in {len(files)} file(s).", "",

@@ -254,6 +254,17 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert m2.set_index("method").loc["L", "mismatch"] == 1
 
 
+def test_best_merge_keeps_the_first_finder_of_a_tie(tmp_path: Path) -> None:
+    """The same field re-scored by a later run (last bits apart) keeps its first finder; a
+    point better by more than the tie tolerance takes over."""
+    p = tmp_path / "best.json"
+    update_best(p, [_rec("x", "A", 2.0, 1.0)])
+    b = update_best(p, [_rec("x", "B", 2.0 * (1 - 1e-15), 1.0)])["instances"]["x"]
+    assert b["found_by"]["method"] == "A" and b["E_angle"] == 2.0
+    b = update_best(p, [_rec("x", "C", 2.0 * (1 - 1e-9), 1.0)])["instances"]["x"]
+    assert b["found_by"]["method"] == "C"
+
+
 def test_best_merge_keeps_the_better_entry_with_its_provenance(tmp_path: Path) -> None:
     """Two files, each better at one thing: the merge keeps the better point and the better
     bound, each with the record and file that gave it; a bound above the point is flagged."""

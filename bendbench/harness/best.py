@@ -48,6 +48,9 @@ READS = (BEST_FORMAT, "bendbench.best/1")
 #: Relative gap (to max(|E|, GAP_FLOOR)) within which a bound certifies a point.
 CERTIFY_GAP = 1e-4
 GAP_FLOOR = 1e-6
+#: A point improves on the best known only by more than this (relative to max(1, |E|)): the
+#: same field re-scored by another run differs in the last bits and keeps its first finder.
+TIE = 1e-12
 #: A bound may exceed a verified point by a solver's objective tolerance: absolute, plus this
 #: much relative (the verification's own, bendbench.harness.verify).
 BOUND_ATOL, BOUND_RTOL = 1e-5, 1e-5
@@ -149,7 +152,8 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
         e = r.get("E_angle")
         if st in POINTS and e is not None:
             entry = table.setdefault(name, {"free_pixels": r.get("free_pixels")})
-            if entry.get("E_angle") is None or e < entry["E_angle"]:
+            old = entry.get("E_angle")
+            if old is None or e < old - TIE * max(1.0, abs(old)):  # a tie keeps its finder
                 entry["E_angle"] = e
                 entry["found_by"] = ref(r, file)
         if st in VERIFIED and r.get("bound") is not None and r.get("bound_of") == "min E_angle":

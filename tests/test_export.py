@@ -217,7 +217,14 @@ def two_by_two() -> Instance:
     return tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
 
 
-@pytest.mark.parametrize("name,fmt", [(n, f) for n, f in WRITABLE
+#: The cases SCIP needs 30-135 s for on a 2-core machine (the expanded quadratics of .lp and
+#: .mps, the cubic .nl): slow, out of make test's 10 minutes.
+SLOW_READS = {("miqp_exact", "lp"), ("miqp_exact", "mps"), ("minlp_cubic", "nl")}
+
+
+@pytest.mark.parametrize("name,fmt", [pytest.param(n, f, marks=pytest.mark.slow)
+                                      if (n, f) in SLOW_READS else (n, f)
+                                      for n, f in WRITABLE
                                       if n in ("minlp_l1", "miqp_mccormick", "miqp_exact",
                                                "minlp_cubic")])
 def test_scip_reads_every_file_of_the_nonlinear_formulations(name: str, fmt: str,
@@ -281,7 +288,11 @@ def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
     assert best.energy - 1e-9 <= e <= best.energy * (1 + 1e-6) + FEASTOL, (name, jb)
 
 
-@pytest.mark.parametrize("name,jb", GLOBAL_VARIANTS)
+# SCIP on the cubic MINLP takes 35-55 s here even at 2x2: slow (make test-slow); the exact MIQP
+# runs in the default tests.
+@pytest.mark.parametrize("name,jb", [pytest.param(n, j, marks=pytest.mark.slow)
+                                     if n == "minlp_cubic" else (n, j)
+                                     for n, j in GLOBAL_VARIANTS])
 def test_global_optima_agree_2x2(name: str, jb: str, tmp_path: Path) -> None:
     check_global_optimum(two_by_two(), name, jb, tmp_path, 120)
 

@@ -38,7 +38,13 @@ def optimum() -> object:
     return brute_force(two())
 
 
-@pytest.mark.parametrize("solver,formulation", CELLS)
+#: SCIP on the cubic MINLP of the 2x2 grid: 31 s here, a slow test (make test-slow).
+SLOW_CELLS = {("scip", "minlp_cubic")}
+
+
+@pytest.mark.parametrize("solver,formulation", [
+    pytest.param(r, f, marks=pytest.mark.slow) if (r, f) in SLOW_CELLS else (r, f)
+    for r, f in CELLS])
 def test_contract_on_a_tiny_instance(solver: str, formulation: str, optimum: object) -> None:
     inst = two()
     if RUNNERS[solver].available():

@@ -8,7 +8,7 @@ Usage: python benchmarks/bounds.py [--records FILE ...] [--greedy-records FILE .
 Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/certify-12/records``,
 ``results/bounds/records`` and ``results/sketches-full/records``, made by the commands of
 ``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
-them into the best-known file (``bendbench.harness.best.update_best``, each file named by its
+them into the best-known file (``bendbench.harness.best.merge``, each file named by its
 path) and writes, from the records alone:
 
 - per instance and method: the fold bound, the plain block bound and the two combined (the
@@ -35,7 +35,8 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
-from bendbench.harness.best import CERTIFY_GAP, load_best, relative_gap, update_best  # noqa: E402
+from bendbench.ground.jsonio import write_json  # noqa: E402
+from bendbench.harness.best import CERTIFY_GAP, load_best, merge, relative_gap  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -113,11 +114,13 @@ def main(argv: list[str] | None = None) -> int:
     files = args.records or sorted(p for d in RECORD_DIRS
                                    for p in (REPO / "results" / d / "records").glob(
                                        "bounds-*.jsonl"))
-    recs = all_records(files)
-    for p in [*files, *args.greedy_records]:  # each file's records, named by its path
-        best = update_best(args.best, all_records([p]),
-                           file=os.path.relpath(p, args.best.parent))["instances"]
-    best = load_best(args.best)["instances"]
+    read = {p: all_records([p]) for p in [*files, *args.greedy_records]}  # each file once
+    recs = [r for p in files for r in read[p]]
+    merged = load_best(args.best)
+    for p, rs in read.items():  # each file's records, named by its path
+        merge(merged, rs, os.path.relpath(p, args.best.parent))
+    write_json(args.best, merged)
+    best = merged["instances"]
     bounds = best_bounds(recs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
              f"{len(recs)} bound records in {len(files)} file(s).", "",
@@ -196,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
             if group(next(iter(per.values()))) == "sketch-full"]
     if full:
         greedy: dict[str, float] = {}
-        for r in all_records(list(args.greedy_records)):
+        for r in (r for p in args.greedy_records for r in read[p]):
             if r.get("solver") == "greedy" and r.get("status") in POINTS \
                     and r.get("E_angle") is not None:
                 n = str(r["instance"])

@@ -45,6 +45,7 @@ from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
 from .linsolve import Factor
+from .polish import pixel_index
 
 QUARTER_PI = math.pi / 4
 
@@ -81,9 +82,7 @@ def point_terms(inst: Instance, alpha: np.ndarray, beta: np.ndarray) -> np.ndarr
 
 
 def _stroke_index(inst: Instance) -> np.ndarray:
-    index = np.full(inst.mask.shape, -1, dtype=np.int64)
-    index[inst.mask] = np.arange(inst.n_free)
-    return index[inst.stroke_y, inst.stroke_x]
+    return pixel_index(inst)[inst.stroke_y, inst.stroke_x]
 
 
 def fold_bound(inst: Instance, edge_weight: np.ndarray | None = None,

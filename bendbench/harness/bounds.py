@@ -30,7 +30,6 @@ the plain bound, every iteration's L with its time, the blocks' statuses. Record
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -64,7 +63,13 @@ from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
-from bendbench.harness.records import RecordFile, cell_key, make_record, record_files
+from bendbench.harness.records import (
+    RecordFile,
+    cell_key,
+    key_digest,
+    make_record,
+    record_files,
+)
 from bendbench.harness.records import read_records as read_record_file
 from bendbench.harness.schedulers import Call, Scheduler
 from bendbench.harness.verify import verify_and_polish
@@ -369,8 +374,7 @@ def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str,
     file."""
     path = Path(out_dir) / "records" / f"{SUITE}-{run_id}.jsonl"
     if solution is not None and inst is not None:
-        digest = hashlib.sha256(str(rec["cell"]).encode()).hexdigest()[:16]
-        sol = Path(out_dir) / "solutions" / run_id / f"{digest}.json"
+        sol = Path(out_dir) / "solutions" / run_id / f"{key_digest(str(rec['cell']))}.json"
         solution.write(sol, inst)
         rec = {**rec, "solution_file": os.path.relpath(sol, out_dir)}
     RecordFile(path).append(rec)

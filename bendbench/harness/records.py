@@ -12,6 +12,7 @@ file is read and removed by :func:`repair`. Format: instances/FORMATS.md, "Bench
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import threading
@@ -70,6 +71,11 @@ def cell_key(instance: str, solver: str, formulation: str | None, options: Mappi
     opts = json.dumps(dict(options), sort_keys=True)
     limit = "-" if time_limit is None else f"{time_limit:g}"
     return f"{instance}|{solver}|{formulation or '-'}|{opts}|{limit}"
+
+
+def key_digest(key: str) -> str:
+    """A short hash of a cell key, for the file names of its solutions."""
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
 def make_record(run: dict[str, Any], *, cell: str, run_id: str, suite: str, method: str,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,7 +24,7 @@ from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.jsonio import is_number, load_json
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
-from bendbench.harness.records import cell_key, method_label
+from bendbench.harness.records import cell_key, key_digest, method_label
 from bendbench.harness.solve import ResolvedMethod, resolve_method
 from bendbench.instances import generate, sketch
 from bendbench.instances.library import LIBRARY_DIR
@@ -105,7 +104,7 @@ class Cell:
     @property
     def digest(self) -> str:
         """A short hash of the key, for file names."""
-        return hashlib.sha256(self.key.encode()).hexdigest()[:16]
+        return key_digest(self.key)
 
 
 def suite_path(name_or_path: str) -> Path:

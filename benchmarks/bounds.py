@@ -122,8 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     write_json(args.best, merged)
     best = merged["instances"]
     bounds = best_bounds(recs)
+    wall = sum(float(r.get("total_s") or 0) for rs in read.values() for r in rs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
-             f"{len(recs)} bound records in {len(files)} file(s).", "",
+             f"{len(recs)} bound records in {len(files)} file(s); the wall seconds of these "
+             f"and of the full sketches' bench records add up to {wall / 3600:.2f} hours.", "",
              "Every bound is a proof of min E_angle >= bound. `fold`: with tau = fold(alpha "
              "+ beta) (tau / sqrt(2) is 1-Lipschitz on the band of crosses), every edge term "
              "is at least (tau_i - tau_j)^2 and every stroke term w (tau - fold(theta))^2, so "

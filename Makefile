@@ -80,8 +80,9 @@ bench-certify: $(STAMP)
 # combined on every default-suite instance up to 32x32, the Lagrangian steps on suite
 # lagrange-16 (the 16x16 grids within 3% of the target), the fold bound from 64x64 up and on bag
 # l2 at full resolution beside greedy's run. At most an hour an instance; the records' wall
-# seconds add up to 2.6 hours here (results/bounds.md). Records in results/certify-12, results/bounds and
-# results/sketches-full; bounds.py merges them into results/best.json, the report shows them.
+# seconds add up to 2.6 hours here (results/bounds.md). Records in results/certify-12,
+# results/bounds and results/sketches-full; bounds.py merges them into results/best.json, the
+# report shows them.
 BOUND := $(BIN)/bendbench bound --quiet --resume
 LIB   := instances/library
 CERTIFY_CPLEX := $(foreach f,lines mixed arcs ellipse waves spiral crossing,$(LIB)/$(f)-10-s1.json) \

@@ -1,9 +1,10 @@
 # Each target creates .venv and installs the project (with the solver and dev extras) when that
 # has not happened yet or pyproject.toml changed, so on a fresh clone one command is enough.
-# EXTRAS=scip,dev leaves out the commercial solvers' free editions, CHOLMOD (cvxopt, GPL-3:
-# SuperLU then serves) and Dask (their tests then skip).
+# EXTRAS=scip,dev leaves out the commercial solvers' free editions, Bonmin, Ipopt and SHOT
+# (casadi, shotpy), CHOLMOD (cvxopt, GPL-3: SuperLU then serves) and Dask (their tests then
+# skip).
 PYTHON ?= python3
-EXTRAS ?= solvers,fast,dask,dev
+EXTRAS ?= solvers,minlp,fast,dask,dev
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

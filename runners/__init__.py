@@ -10,6 +10,7 @@ import os
 
 from . import (  # noqa: F401  (registration)
     alternate,
+    bonmin,
     cbc,
     copt,
     corner,
@@ -18,8 +19,10 @@ from . import (  # noqa: F401  (registration)
     greedy,
     gurobi,
     highs,
+    ipopt,
     lns,
     scip,
+    shot,
     smooth_complex,
     xpress,
 )

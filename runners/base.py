@@ -215,6 +215,10 @@ class Runner:
             None; checked with the options, before anything runs.
         reference: whether it is the graphics baseline the report sets every field beside
             (BendFields' own algorithm, greedy rounding).
+        exact_on: for an exact runner, the model classes on which it proves global optima
+            (None: all it accepts); on its other classes it is a heuristic (Bonmin and SHOT
+            are exact on convex MINLPs only), its bound counts for nothing and its
+            "optimal" is a local optimum (:meth:`kind_for`).
     """
 
     name: str
@@ -231,6 +235,15 @@ class Runner:
     formulations: frozenset[str] | None = None
     validate: Callable[[str | None, dict[str, Any]], str | None] | None = None
     reference: bool = False
+    exact_on: frozenset[ModelClass] | None = None
+
+    def kind_for(self, formulation: Any) -> Kind:
+        """Its kind on ``formulation`` (a registered Formulation, None for a baseline's run):
+        an exact runner is a heuristic on the classes outside ``exact_on``."""
+        if self.kind is Kind.EXACT and self.exact_on is not None and formulation is not None \
+                and formulation.model_class not in self.exact_on:
+            return Kind.HEURISTIC
+        return self.kind
 
     def refuses(self, formulation: Any) -> str | None:
         """Why this runner does not take ``formulation`` (a registered Formulation), or None."""
@@ -250,8 +263,13 @@ class Runner:
 
     @property
     def is_global(self) -> bool:
-        """Whether a bound it proves is a valid global bound of its formulation."""
+        """Whether a bound it proves is a valid global bound of its formulation on some of its
+        classes (:meth:`kind_for` says on which)."""
         return self.kind is Kind.EXACT
+
+    def is_global_for(self, formulation: Any) -> bool:
+        """Whether a bound it proves on ``formulation`` is a valid global bound of it."""
+        return self.kind_for(formulation) is Kind.EXACT
 
     @property
     def reads(self) -> str | None:

@@ -29,7 +29,7 @@ def two() -> Instance:
 REAL = sorted(n for n in RUNNERS if not n.startswith("fake_"))
 #: The exact solvers (the heuristic ``lns`` and the baselines have tests of their own).
 CELLS = [(r, f) for r in REAL for f in FORMULATIONS
-         if RUNNERS[r].model_classes and RUNNERS[r].is_global
+         if RUNNERS[r].model_classes and RUNNERS[r].is_global_for(FORMULATIONS[f])
          and RUNNERS[r].refuses(FORMULATIONS[f]) is None]
 
 

@@ -25,8 +25,8 @@ from bendbench.ground.solution import read_solution
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import RecordFile, cell_key, make_record, method_label
 from bendbench.harness.verify import RunOutcome, bound_meaning, verify_and_polish
-from bendbench.models.common import get_formulation, resolve_options
-from bendbench.runners.base import SolveRequest, Status
+from bendbench.models.common import Formulation, get_formulation, resolve_options
+from bendbench.runners.base import RawResult, Runner, SolveRequest, Status
 from bendbench.runners.run import get_runner, run_in_child
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -118,13 +118,16 @@ def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, thread
     if why:
         rec = {"instance": inst.name, "width": inst.width, "height": inst.height,
                "formulation": method.formulation, "options": method.merged,
-               "solver": runner.name, "solver_kind": runner.kind.value,
+               "solver": runner.name, "solver_kind": runner.kind_for(f).value,
                "status": Status.SKIPPED.value, "message": why}
         return RunOutcome(rec, None)
     req = SolveRequest(inst, method.formulation, method.options, float(time_limit), threads,
                        start, solver_options=method.solver_options)
     raw, wall = run_in_child(runner, req, grace)
-    return verify_and_polish(inst, raw, solver=runner.name, kind=runner.kind.value, f=f,
+    kind = runner.kind_for(f)
+    if kind is not runner.kind:
+        local_only(runner, f, raw)
+    return verify_and_polish(inst, raw, solver=runner.name, kind=kind.value, f=f,
                              options=method.merged,
                              bound_of=bound_meaning(runner, f, method.options),
                              time_limit=float(time_limit), threads=threads, wall=wall,
@@ -139,6 +142,23 @@ def run_method(inst: Instance, solver: str, formulation: str | None = None,
     for them, as the command line and the suite reader are for theirs)."""
     return run(inst, resolve_method(solver, formulation, options), time_limit, threads, start,
                grace, polish_method)
+
+
+def local_only(runner: Runner, f: Formulation | None, raw: RawResult) -> None:
+    """Read ``raw`` as a heuristic's answer: an exact runner outside the classes it proves
+    global optima on (``Runner.exact_on``) claims only a local optimum, so ``optimal`` becomes
+    ``feasible`` and its bound is dropped, both said in the message."""
+    said = []
+    if raw.status is Status.OPTIMAL:
+        raw.status = Status.FEASIBLE
+        said.append("its optimum is a local one")
+    if raw.bound is not None:
+        said.append(f"its bound {raw.bound:.6g} is not a global one")
+        raw.bound = None
+    if said and f is not None:
+        raw.message = (f"{raw.message}; {runner.name} is exact only on "
+                       f"{', '.join(sorted(c.value for c in runner.exact_on or ()))}, not on "
+                       f"{f.model_class.value}: {' and '.join(said)}").lstrip("; ")
 
 
 def check_start(method: ResolvedMethod, given: bool) -> None:

@@ -58,12 +58,12 @@ def bound_meaning(runner: Runner, f: Formulation | None, options: Mapping[str, A
     """What the solver's bound is a lower bound of, read from the runner's kind and the
     formulation's flags, or None when it bounds nothing we report.
 
-    A global solver's bound on a formulation that ``bounds_e_angle`` (the exact models, and
-    their relaxations such as the paper's McCormick (26)) bounds min E_angle; on one with fixed
-    jumps only the energy with those jumps; on the others the minimum of their own objective's
-    energy (E_L1 for the MILP).
+    A global solver's bound (global on ``f``'s class: :meth:`Runner.kind_for`) on a
+    formulation that ``bounds_e_angle`` (the exact models, and their relaxations such as the
+    paper's McCormick (26)) bounds min E_angle; on one with fixed jumps only the energy with
+    those jumps; on the others the minimum of their own objective's energy (E_L1 for the MILP).
     """
-    if f is None or not runner.is_global:
+    if f is None or not runner.is_global_for(f):
         return None
     if f.fixed_jumps:
         return "min E_angle with the given jumps"

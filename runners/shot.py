@@ -1,0 +1,136 @@
+"""``shot``: the SHOT convex MINLP solver (shotpy) on the .nl file, in process.
+
+SHOT (supporting hyperplane optimisation) builds a polyhedral outer approximation of the convex
+constraints and objective, solved as MILPs by HiGHS or Cbc (option ``mip``), while its primal
+heuristics (fixed-integer NLPs by Ipopt) find points. On convex MINLPs its dual bound is global;
+on the nonconvex models its cuts may cut off optima, so it is a heuristic there
+(``exact_on``). shotpy is a pre-release wheel (``pip install --pre shotpy``); it reads the .nl
+file itself and stops on time (``Termination.TimeLimit``), measured within 0.01 s of 60 s on
+spiral-4-s1. It takes no start.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from typing import Any
+
+import numpy as np
+
+from bendbench.ground.options import ModelClass, choice
+from bendbench.ground.stdio import silent_stdout
+
+from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
+from .solver import ModelInput, Outcome, solve_with
+
+MIP_SOLVERS = {"highs": 3, "cbc": 2}
+CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
+#: SHOT's absolute objective gap (its default 1e-3 stops at 0.2 % on a 0.45 optimum).
+ABS_GAP = 1e-6
+
+
+class ShotAdapter:
+    """What SHOT does its own way (:class:`bendbench.runners.solver.Adapter`)."""
+
+    infinity = 1e300
+
+    def __init__(self, mip: str) -> None:
+        import SHOTpy
+
+        self.shot = SHOTpy
+        self.mip = mip
+        self.errors: tuple[type[BaseException], ...] = (RuntimeError,)
+        self.names: list[str] = []
+        self.path = ""
+
+    def version(self) -> str:
+        """shotpy's version."""
+        return f"SHOT (shotpy {importlib.metadata.version('shotpy')})"
+
+    def open(self, inp: ModelInput) -> Any:
+        """A SHOT solver with its settings made before it reads the .nl file (most are fixed
+        once it has read it); logs off."""
+        assert inp.path is not None and inp.colmap is not None
+        self.names = [str(c["name"]) for c in inp.colmap["columns"]]
+        s = self.shot.Solver()
+        s.updateSetting("Output.Console.LogLevel", 6)
+        s.updateSetting("Output.File.LogLevel", 6)
+        s.updateSetting("Output.OutputDirectory", 0)  # its files, if any, beside the model
+        s.updateSetting("Dual.MIP.Solver", MIP_SOLVERS[self.mip])
+        self.path = str(inp.path)
+        return s
+
+    def size(self, m: Any) -> ModelSize:
+        """Columns (no size limit)."""
+        return ModelSize(len(self.names), 0, True, True)
+
+    def configure(self, m: Any, time_limit: float, threads: int, gap: float) -> None:
+        """Time limit, relative and absolute gap, MIP threads; then the file is read."""
+        m.updateSetting("Termination.TimeLimit", float(time_limit))
+        m.updateSetting("Termination.ObjectiveGap.Relative", float(gap))
+        m.updateSetting("Termination.ObjectiveGap.Absolute", ABS_GAP)
+        m.updateSetting("Dual.MIP.NumberOfThreads", int(threads))
+        with silent_stdout():
+            if not m.setProblem(self.path):
+                raise RuntimeError(f"SHOT could not read {self.path}")
+
+    def is_mip(self, m: Any) -> bool:
+        """SHOT is handed the MINLPs (it takes no start, so this decides nothing)."""
+        return True
+
+    def set_start(self, m: Any, inp: ModelInput) -> float | None:
+        """SHOT takes no start (the runner declares none)."""
+        return None
+
+    def watch(self, m: Any, incumbents: list[float]) -> None:
+        """Nothing while it runs."""
+
+    def optimize(self, m: Any) -> None:
+        """``solveProblem`` (stdout silenced: HiGHS prints its banner from C)."""
+        with silent_stdout():
+            m.solveProblem()
+
+    def outcome(self, m: Any, is_mip: bool) -> Outcome:
+        """Return status, termination reason, primal and global dual bounds."""
+        st = m.getModelReturnStatus()
+        S = self.shot.ModelReturnStatus
+        has = bool(m.hasPrimalSolution())
+        return Outcome(st == S.OptimalGlobal, st == S.InfeasibleGlobal, has,
+                       objective=float(m.getPrimalBound()) if has else None,
+                       bound=float(m.getGlobalDualBound()),
+                       message=f"{st.name}, {m.getTerminationReason().name}")
+
+    def values(self, m: Any, inp: ModelInput) -> dict[str, float]:
+        """The best point by column name (SHOT keeps the file's column order)."""
+        x = np.asarray(m.getPrimalSolution().point, dtype=float)
+        if x.size != len(self.names):
+            raise RuntimeError(f"SHOT returned {x.size} values for {len(self.names)} columns")
+        return dict(zip(self.names, x.tolist(), strict=True))
+
+    def is_size_error(self, exc: BaseException) -> bool:
+        """No size limit."""
+        return False
+
+    def close(self, m: Any) -> None:
+        """Nothing to free by hand."""
+
+
+#: None when shotpy imports.
+available = availability("SHOTpy", "install the project's [minlp] extra (shotpy is a "
+                         "pre-release: pip install --pre shotpy)")
+
+
+def solve(req: SolveRequest) -> RawResult:
+    """Write the .nl file, solve it with SHOT under the request's limits."""
+    return solve_with(ShotAdapter(str(req.solver_options.get("mip", "highs"))), RUNNER, req)
+
+
+RUNNER = register(Runner(
+    name="shot", kind=Kind.EXACT, exact_on=CONVEX,
+    summary="SHOT (shotpy) on the .nl file: exact on convex MINLPs, a heuristic on the "
+            "nonconvex ones",
+    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
+                             ModelClass.MINLP}),
+    formats=("nl",), accepts_start=False, available=available, solve=solve, options={
+        "mip": choice("mip", tuple(MIP_SOLVERS), "highs", "SHOT's MILP solver"),
+    },
+))

@@ -300,6 +300,15 @@ def cmd_bound(args: argparse.Namespace) -> int:
 
 def cmd_solvers(args: argparse.Namespace) -> int:
     """List every runner: kind, availability here (or why not), model classes, limits."""
+    if args.elsewhere:
+        rows = catalog.elsewhere()
+        if args.json:
+            print(json.dumps(rows, allow_nan=False))
+            return 0
+        for e in rows:
+            print(f"{e['name']:<15} {e['summary']}\n{'':<15} why: {e['reason']}\n"
+                  f"{'':<15} use: {e['use']}")
+        return 0
     rows = catalog.solvers()
     if args.json:
         print(json.dumps(rows, allow_nan=False))
@@ -314,8 +323,13 @@ def cmd_solvers(args: argparse.Namespace) -> int:
         if r["options"]:
             print(f"{'':<15} options: " + ", ".join(
                 f"{k}={o['default']} ({o['domain']})" for k, o in r["options"].items()))
+        if r["exact_on"] is not None:
+            print(f"{'':<15} exact on: {', '.join(r['exact_on'])}; a heuristic on the others")
         if r["edition"]:
             print(f"{'':<15} free edition: {catalog.limits_text(r['edition'])}")
+    print("\nNot runnable here (bendbench solvers --elsewhere):")
+    for e in catalog.elsewhere():
+        print(f"{e['name']:<15} {e['reason']}")
     return 0
 
 
@@ -516,6 +530,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("solvers", help="every runner: availability here, model classes, limits")
     s.add_argument("--json", action="store_true", help="one JSON list")
+    s.add_argument("--elsewhere", action="store_true",
+                   help="the solvers not runnable here instead: why, and how to use the "
+                        "exported files with them")
     s.set_defaults(func=cmd_solvers)
     return p
 

@@ -101,7 +101,7 @@ RUNNER = register(Runner(
             "nonconvex ones",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
                              ModelClass.MINLP}),
-    formats=("nl",), accepts_start=True, available=available, solve=solve, validate=validate,
+    formats=("nl",), accepts_start=False, available=available, solve=solve, validate=validate,
     options={
         "algorithm": choice("algorithm", ALGORITHMS, "B-BB",
                             "B-BB: NLP branch and bound; B-OA, B-QG, B-Hyb: outer "

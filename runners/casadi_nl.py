@@ -91,8 +91,9 @@ class CasadiAdapter:
         return any(m.nl.discrete)
 
     def set_start(self, m: CasadiModel, inp: ModelInput) -> float | None:
-        """The start as the initial point. The plugins take it as the point their first NLP
-        starts from, not as an incumbent: None (no incumbent objective)."""
+        """The start as the initial point of the first NLP, not an incumbent (so Bonmin
+        declares no start; Ipopt's start gives the polish QP its jumps, and a QP is no MIP, so
+        this is not called for it): None, no incumbent objective."""
         assert isinstance(inp.start, dict)
         x0 = np.asarray(m.x0, dtype=float).copy()
         for k, name in enumerate(m.names):

@@ -8,6 +8,31 @@ from typing import Any
 
 from bendbench.runners.base import RUNNERS, Limits, Runner
 
+#: Solvers the seed paper or MINLP benchmarks use that cannot run here, each with the reason
+#: measured on this project's machine (fresh venv, December 2026) and how to use the exported
+#: files with them where a licence exists. All three MINLP solvers read AMPL's .nl, which
+#: ``bendbench export --format nl`` and ``export-collection`` write; their .sol answers go back
+#: through ``bendbench import-solution``, which re-checks the point on the model.
+ELSEWHERE: tuple[dict[str, str], ...] = (
+    {"name": "baron", "summary": "BARON, global MINLP (the seed paper's solver)",
+     "reason": "its only wheel here is GAMSPy's, whose bundled demo licence stops with "
+               "\"Time-limited license expired\"",
+     "use": "with a licence: baron MODEL.nl -AMPL (BARON's AMPL driver) writes MODEL.sol"},
+    {"name": "knitro", "summary": "Artelys Knitro, local MINLP/NLP",
+     "reason": "the knitro wheel stops with \"Could not find a valid license\"",
+     "use": "with a licence: knitroampl MODEL.nl -AMPL writes MODEL.sol"},
+    {"name": "couenne", "summary": "Couenne, global MINLP (COIN-OR)",
+     "reason": "no wheel on PyPI ships a Couenne library or executable",
+     "use": "build it from COIN-OR (coinbrew) or take AMPL's binary: couenne MODEL.nl -AMPL "
+            "writes MODEL.sol"},
+    {"name": "gams", "summary": "the GAMS solvers (BARON, DICOPT, LINDOGLOBAL, ANTIGONE, ...)",
+     "reason": "GAMSPy's bundled demo licence has expired (\"Time-limited license "
+               "expired\")",
+     "use": "Pyomo writes .gms (model.write('MODEL.gms')); the collection keeps .nl, .lp and "
+            ".mps, since p2 free has no bound GAMS's integer default can hold (Pyomo "
+            "warns) and no GAMS here could check a file"},
+)
+
 
 def _limits(t: Limits | None) -> dict[str, int] | None:
     if t is None:
@@ -24,6 +49,8 @@ def describe(r: Runner, probe: bool = True) -> dict[str, Any]:
     why = r.available() if probe else None
     out: dict[str, Any] = {
         "name": r.name, "summary": r.summary, "kind": r.kind.value,
+        "exact_on": (sorted(c.value for c in r.exact_on & r.model_classes)
+                     if r.exact_on is not None else None),
         "available": why is None if probe else None, "reason": why,
         "model_classes": sorted(c.value for c in r.model_classes),
         "reads": list(r.formats), "accepts_start": r.accepts_start,
@@ -44,6 +71,12 @@ def describe(r: Runner, probe: bool = True) -> dict[str, Any]:
 def solvers(probe: bool = True) -> list[dict[str, Any]]:
     """Every registered runner (:func:`describe`), in name order."""
     return [describe(RUNNERS[n], probe) for n in sorted(RUNNERS)]
+
+
+def elsewhere() -> list[dict[str, str]]:
+    """The solvers not runnable here (:data:`ELSEWHERE`): name, summary, measured reason, how
+    to use the exported files with them."""
+    return [dict(e) for e in ELSEWHERE]
 
 
 def limits_text(edition: dict[str, Any] | None) -> str:

@@ -1,0 +1,94 @@
+"""Bonmin, Ipopt (casadi) and SHOT (shotpy): labels by model class, limits that hold, and the
+refusals their algorithms need. Their contract on the 2x2 grid is in ``test_runners.py``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import read_instance
+from bendbench.harness.solve import resolve_method
+from bendbench.harness.solve import run_method as run
+from bendbench.models import FORMULATIONS
+from bendbench.runners import RUNNERS, Kind
+from bendbench.runners.run import grace_for
+from conftest import tiny
+
+LIBRARY = Path(__file__).resolve().parents[1] / "instances" / "library"
+MINLP_RUNNERS = ("bonmin", "shot")
+
+
+def _need(solver: str) -> None:
+    why = RUNNERS[solver].available()
+    if why:
+        pytest.skip(why)
+
+
+def test_kind_follows_the_model_class() -> None:
+    """Bonmin and SHOT are exact on the convex classes and heuristics on the nonconvex ones;
+    a runner without ``exact_on`` keeps its kind on every class."""
+    for name in MINLP_RUNNERS:
+        r = RUNNERS[name]
+        assert r.kind_for(FORMULATIONS["miqp_exact"]) is Kind.EXACT
+        assert r.kind_for(FORMULATIONS["minlp_cubic"]) is Kind.HEURISTIC
+        assert r.kind_for(FORMULATIONS["minlp_l1"]) is Kind.HEURISTIC
+    assert RUNNERS["scip"].kind_for(FORMULATIONS["minlp_cubic"]) is Kind.EXACT
+
+
+@pytest.mark.parametrize("solver", MINLP_RUNNERS)
+def test_nonconvex_runs_are_heuristic_records(solver: str) -> None:
+    """On the cubic MINLP (9) the record says heuristic, never optimal, and has no bound;
+    the point is still verified (E_angle at least the brute-force optimum)."""
+    _need(solver)
+    inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
+    best = brute_force(inst).energy
+    rec = run(inst, solver, "minlp_cubic", {"jump_bounds": "tight"}, time_limit=20).record
+    assert rec["solver_kind"] == "heuristic"
+    assert rec["status"] in ("feasible", "no_solution"), rec["message"]
+    assert rec["bound"] is None and rec["bound_of"] is None
+    if rec["status"] == "feasible":
+        assert rec["polished"]["E_angle"] >= best - 1e-7
+
+
+def test_bonmin_outer_approximation_needs_bounded_jumps() -> None:
+    """B-OA with p2 free is refused before anything runs (Cbc calls it infeasible)."""
+    with pytest.raises(FormatError, match="jump_bounds=tight"):
+        resolve_method("bonmin", "miqp_exact", {"algorithm": "B-OA"})
+    resolve_method("bonmin", "miqp_exact", {"algorithm": "B-OA", "jump_bounds": "tight"})
+
+
+@pytest.mark.parametrize("solver,options", [
+    ("bonmin", {}), ("bonmin", {"algorithm": "B-OA", "jump_bounds": "tight"}), ("shot", {}),
+])
+def test_time_limit_holds_within_the_default_grace(solver: str, options: dict) -> None:
+    """On crossing-16-s1's exact MIQP (none of them finishes in 4 s) the run stops by itself:
+    it is not killed, and its wall time stays within the limit plus the default grace."""
+    _need(solver)
+    limit = 4.0
+    inst = read_instance(LIBRARY / "crossing-16-s1.json")
+    rec = run(inst, solver, "miqp_exact", options, time_limit=limit).record
+    assert rec["status"] in ("feasible", "no_solution", "optimal"), rec["message"]
+    assert rec["wall_s"] <= limit + grace_for(limit)
+
+
+def test_solvers_lists_the_ones_not_runnable_here() -> None:
+    """``bendbench solvers --elsewhere --json``: BARON, Knitro, Couenne and GAMS, each with a
+    reason and a way to use the exported .nl (or .gms) files; none of them is a runner."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "bendbench", "solvers", "--elsewhere",
+                          "--json"], capture_output=True, text=True, check=True).stdout
+    rows = {r["name"]: r for r in json.loads(out)}
+    assert set(rows) == {"baron", "knitro", "couenne", "gams"}
+    for name, r in rows.items():
+        assert name not in RUNNERS and r["reason"] and r["use"]
+    assert all(".nl" in rows[n]["use"] for n in ("baron", "knitro", "couenne"))
+    listed = json.loads(subprocess.run([sys.executable, "-m", "bendbench", "solvers", "--json"],
+                                       capture_output=True, text=True, check=True).stdout)
+    bonmin = next(r for r in listed if r["name"] == "bonmin")
+    assert bonmin["exact_on"] == ["convex MIQP"]

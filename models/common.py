@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 import pyomo.environ as pyo
+from pyomo.core.expr import PowExpression, ProductExpression, SumExpression
 from pyomo.core.expr.visitor import identify_variables
 
 from bendbench.ground.energy import best_stroke_choice, second_theta
@@ -309,6 +310,95 @@ def add_l1_mccormick_smoothness(m: pyo.ConcreteModel, g: Grid, o: dict[str, Any]
     return sum(2 * (m.s[e] + m.t[e]) for e in g.edges)
 
 
+# ---- the epigraph form of .nl files ----------------------------------------------------------
+#: ``objective_form`` of a column map: the model's own objective, or MINLPLib's epigraph form.
+OBJECTIVE_FORMS = ("objective", "epigraph")
+
+
+def _degree(e: Any) -> int | None:
+    """The polynomial degree of an expression (0 for a number, None if not a polynomial)."""
+    return e.polynomial_degree() if hasattr(e, "polynomial_degree") else 0
+
+
+def _variable(e: Any) -> bool:
+    return hasattr(e, "is_potentially_variable") and e.is_potentially_variable()
+
+
+def _is_square(e: Any) -> bool:
+    return isinstance(e, PowExpression) and not _variable(e.args[1]) \
+        and pyo.value(e.args[1]) == 2
+
+
+def _linear(e: Any) -> bool:
+    return _degree(e) in (0, 1)
+
+
+def _terms(expr: Any, coef: float = 1.0) -> list[tuple[float, Any]]:
+    """``expr`` as a sum of (coefficient, term): sums split, a positive constant times a sum
+    of squares and linear parts distributed over it (2 [(..)^2 + (..)^2] gives two squares);
+    any other product stays one term (the cubic model's edge block, whose bilinear parts
+    have either sign, is one term: its whole value is a sum of squares)."""
+    if isinstance(expr, SumExpression):
+        return [t for a in expr.args for t in _terms(a, coef)]
+    if isinstance(expr, ProductExpression):
+        k, e = expr.args
+        if _variable(k):
+            k, e = e, k
+        if not _variable(k):
+            c = coef * float(pyo.value(k))
+            if c > 0 and isinstance(e, SumExpression) and all(
+                    _is_square(a) or _linear(a) for a in e.args):
+                return _terms(e, c)
+            return [(c, e)]
+    return [(coef, expr)]
+
+
+def epigraph_form(m: pyo.ConcreteModel, on: bool) -> None:
+    """Switch ``m`` between its own objective and the epigraph form (in place; idempotent).
+
+    The epigraph form is MINLPLib's habit: one variable ``epi_k`` per nonlinear term of the
+    objective (each square of (9)'s sum of squares; an edge block of the cubic (9)), a row
+    ``epidef_k``: term_k - epi_k <= 0, and the linear objective sum_k c_k epi_k plus the
+    objective's linear part. With every c_k > 0 the minimum, and the objective at a point whose
+    epi_k equal their terms, are the model's own: the file states the same model, while a
+    solver sees small nonlinear rows instead of one dense nonlinear objective (SCIP checks the
+    curvature of that one with a dense eigenvalue decomposition; results/scip_input.md). Off,
+    the epigraph parts are deactivated and ``obj`` is active again (a model written as .nl
+    and then as .lp keeps its quadratic objective in the .lp).
+    """
+    if not hasattr(m, "epi"):
+        if not on:
+            return
+        terms = _terms(m.obj.expr)
+        nonlin = [(c, e) for c, e in terms if not _linear(e)]
+        linear = sum(c * e for c, e in terms if _linear(e))
+        if any(c <= 0 for c, _ in nonlin):
+            raise ValueError("epigraph form needs positive coefficients on nonlinear terms")
+        m.EPI = pyo.RangeSet(0, len(nonlin) - 1)
+        m.epi_term = pyo.Expression(m.EPI, rule=lambda m, k: nonlin[k][1])
+        m.epi = pyo.Var(m.EPI, bounds=lambda m, k: (0, None) if _is_square(nonlin[k][1])
+                        else (None, None))
+        m.epidef = pyo.Constraint(m.EPI, rule=lambda m, k: m.epi_term[k] - m.epi[k] <= 0)
+        m.epi_obj = pyo.Objective(expr=sum(c * m.epi[k] for k, (c, _) in enumerate(nonlin))
+                                  + linear)
+    for comp in (m.epidef, m.epi_obj):
+        comp.activate() if on else comp.deactivate()
+    m.obj.deactivate() if on else m.obj.activate()
+
+
+def tighten_epigraphs(m: pyo.ConcreteModel) -> None:
+    """Set every epigraph variable of ``m`` (if it has any) to its term's value at the current
+    point: the tight value, at which the epigraph objective equals the model's own."""
+    if hasattr(m, "epi"):
+        for k in m.EPI:
+            m.epi[k].set_value(float(pyo.value(m.epi_term[k])), skip_validation=True)
+
+
+def active_objective(m: pyo.ConcreteModel) -> Any:
+    """The objective ``m`` has active (``obj``, or ``epi_obj`` in the epigraph form)."""
+    return next(iter(m.component_data_objects(pyo.Objective, active=True)))
+
+
 # ---- writing ------------------------------------------------------------------------------------
 def label(obj: Any) -> str:
     """File name of a variable or constraint: component name, then its index joined by ``_``."""
@@ -346,14 +436,18 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
     """Write ``m`` as ``fmt`` to ``path`` and its column map to ``path + '.map.json'``.
 
     Refuses (FormatError, nothing written) a format that cannot hold the formulation. Both
-    files are written atomically. LP files spell squares ``x^2`` (SCIP's LP reader rejects
-    Pyomo's ``x ^ 2``; HiGHS reads both). Returns the column map.
+    files are written atomically. An .nl file states the model in its epigraph form
+    (:func:`epigraph_form`, switched on in ``m``; the map says ``objective_form``). LP files
+    spell squares ``x^2`` (SCIP's LP reader rejects Pyomo's ``x ^ 2``; HiGHS reads both).
+    Returns the column map.
     """
     why = refusal(f, fmt)
     if why:
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
     target = Path(path)
     columns: list[dict[str, Any]] = []
+    form = "epigraph" if fmt == "nl" else "objective"
+    epigraph_form(m, form == "epigraph")
 
     def write(tmp: str) -> None:
         if fmt == "nl":
@@ -388,7 +482,7 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
     colmap = {"format": COLMAP_FORMAT, "file": target.name, "file_format": fmt,
               "sha256": sha256_of(target), **meta,
               "order": "file column order" if fmt == "nl" else "names as in the file",
-              "columns": columns}
+              "objective_form": form, "columns": columns}
     write_json(f"{target}.map.json", colmap)
     return colmap
 
@@ -470,6 +564,7 @@ def set_point(m: pyo.ConcreteModel, inst: Instance, alpha: np.ndarray, beta: np.
     if hasattr(m, "psi"):
         for i in g.pixels:
             m.psi[i].set_value(abs(float(beta[i[1], i[0]])), skip_validation=True)
+    tighten_epigraphs(m)
 
 
 def dump_meta(inst: Instance, f: Formulation, options: dict[str, Any]) -> dict[str, Any]:

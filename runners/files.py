@@ -15,7 +15,15 @@ from bendbench.ground.gauge import gauge_to_box
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, get_formulation
-from bendbench.models.common import dump_meta, label, make, set_point, write_model
+from bendbench.models.common import (
+    active_objective,
+    dump_meta,
+    label,
+    make,
+    set_point,
+    tighten_epigraphs,
+    write_model,
+)
 
 from .base import RawResult, SolveRequest
 
@@ -51,14 +59,27 @@ class Written:
     build_s: float
     model: pyo.ConcreteModel
 
-    def objective_at(self, values: dict[str, float]) -> float:
-        """The model's objective at column values by name (Pyomo's evaluation): the value a
-        solver's objective variable takes when it is tight."""
+    def _set(self, values: dict[str, float]) -> dict[str, Any]:
         by_label = {label(v): v for v in self.model.component_data_objects(pyo.Var)}
         for name, x in values.items():
             if name in by_label:
                 by_label[name].set_value(float(x), skip_validation=True)
-        return float(pyo.value(self.model.obj))
+        return by_label
+
+    def objective_at(self, values: dict[str, float]) -> float:
+        """The written model's objective at column values by name (Pyomo's evaluation): the
+        value a solver's objective variable takes when it is tight."""
+        self._set(values)
+        return float(pyo.value(active_objective(self.model).expr))
+
+    def tight(self, values: dict[str, float]) -> dict[str, float]:
+        """``values`` with the epigraph columns (an .nl file's ``epi_k``) at their tight values,
+        the terms at the point: a solver's incumbent whose epigraphs sit above their terms
+        has the same point at a lower objective."""
+        by_label = self._set(values)
+        tighten_epigraphs(self.model)
+        return {name: (float(by_label[name].value) if name.startswith("epi_")
+                       and name in by_label else x) for name, x in values.items()}
 
 
 def write_for(req: SolveRequest, fmt: str, directory: str | Path) -> Written:
@@ -75,7 +96,7 @@ def write_for(req: SolveRequest, fmt: str, directory: str | Path) -> Written:
         start = {c["name"]: (1.0 if c["kind"] == "constant" else values.get(c["name"]))
                  for c in colmap["columns"]}
         start = {k: float(v) for k, v in start.items() if v is not None}
-        start[OBJECTIVE_KEY] = float(pyo.value(m.obj))
+        start[OBJECTIVE_KEY] = float(pyo.value(active_objective(m).expr))
     return Written(path, colmap, start, time.perf_counter() - t, m)
 
 

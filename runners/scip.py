@@ -101,6 +101,7 @@ class ScipAdapter:
         if self.arrays is not None:
             return self.arrays.solution(np.asarray(values))
         assert isinstance(values, dict) and inp.written is not None
+        values = inp.written.tight(values)
         sol = m.createOrigSol()
         for name, v in self.by_col.items():
             if name in values:

@@ -147,7 +147,7 @@ def in_memory_objective(name: str, inst: Instance, path: Path, values: dict[str,
     for v in m.component_data_objects(pyo.Var):
         by_label[label(v)] = v
     for c in colmap(path)["columns"]:
-        if c["kind"] != "constant":
+        if c["kind"] not in ("constant", "epi"):  # epi: an .nl file's epigraph columns
             by_label[c["name"]].set_value(values[c["name"]], skip_validation=True)
     return pyo.value(m.obj)
 
@@ -208,9 +208,17 @@ def test_scip_reads_all_formats_and_agrees(name: str, opts: dict, tmp_path: Path
         status, obj, _, values = scip_solve(path)
         assert status == "optimal", fmt
         mem = in_memory_objective(name, inst, path, values, **opts)
-        assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)
+        assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL * epigraph_rows(path))
         objs.append(obj)
-    assert max(objs) - min(objs) <= 1e-6 * max(1.0, abs(objs[0]))
+    rows = epigraph_rows(tmp_path / "m.nl")
+    assert max(objs) - min(objs) <= 1e-6 * max(1.0, abs(objs[0])) + FEASTOL * rows
+
+
+def epigraph_rows(path: Path) -> int:
+    """How many rows of SCIP's feasibility tolerance the objective of a model file may sit
+    below the energy of its point: one per epigraph row of an .nl file (one per square), one
+    for the other formats."""
+    return max(1, sum(c["kind"] == "epi" for c in colmap(path)["columns"]))
 
 
 def two_by_two() -> Instance:
@@ -236,7 +244,7 @@ def test_scip_reads_every_file_of_the_nonlinear_formulations(name: str, fmt: str
     status, obj, _, values = scip_solve(path, time_limit=300, gap=1e-6)
     assert status == "optimal"
     mem = in_memory_objective(name, inst, path, values, jump_bounds="tight")
-    assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL)
+    assert mem == pytest.approx(obj, rel=1e-6, abs=FEASTOL * epigraph_rows(path))
 
 
 def point_of(inst: Instance, path: Path, values: dict[str, float]
@@ -283,9 +291,12 @@ def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
     if may_fall_short and status != "optimal":
         pytest.xfail(may_fall_short)
     assert status == "optimal", (name, jb, status, obj, bound, best.energy)
-    assert obj == pytest.approx(best.energy, rel=1e-6, abs=FEASTOL), (name, jb)
+    # each epigraph row of the .nl (one per square) may sit SCIP's feasibility tolerance
+    # below its term, and the objective with it
+    rows = epigraph_rows(path)
+    assert obj == pytest.approx(best.energy, rel=1e-6, abs=FEASTOL * rows), (name, jb)
     e = energy(inst, *point_of(inst, path, values)).E_angle
-    assert best.energy - 1e-9 <= e <= best.energy * (1 + 1e-6) + FEASTOL, (name, jb)
+    assert best.energy - 1e-9 <= e <= best.energy * (1 + 1e-6) + FEASTOL * rows, (name, jb)
 
 
 # SCIP on the cubic MINLP takes 35-55 s here even at 2x2: slow (make test-slow); the exact MIQP

@@ -53,7 +53,9 @@ from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
 from bendbench.models.arrays import build, point_from_blocks
 from bendbench.models.common import (
     FILE_FORMATS,
+    OBJECTIVE_FORMS,
     column_entry,
+    epigraph_form,
     get_formulation,
     label,
     make,
@@ -347,6 +349,8 @@ def _check_map(colmap: dict[str, Any]) -> None:
                               "bendbench, or edited: export the model again)", key)
     if colmap["file_format"] not in FILE_FORMATS:
         raise FormatError(f"must be one of {', '.join(FILE_FORMATS)}", "file_format")
+    if colmap.get("objective_form", "objective") not in OBJECTIVE_FORMS:
+        raise FormatError(f"must be one of {', '.join(OBJECTIVE_FORMS)}", "objective_form")
     resolve_options(get_formulation(colmap["formulation"]), colmap["options"])
     W, H = colmap.get("width"), colmap.get("height")
     if not (is_int(W) and is_int(H) and 0 < W <= MAX_SIDE and 0 < H <= MAX_SIDE):
@@ -498,6 +502,8 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
                  jumps: Any) -> Check:
     f = get_formulation(str(colmap["formulation"]))
     m = make(f, inst, dict(colmap["options"]), jumps)
+    # a map without the key was written before .nl files took the epigraph form
+    epigraph_form(m, colmap.get("objective_form", "objective") == "epigraph")
     by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}
     for c in colmap["columns"]:  # every entry says what the rebuilt model's column is
         v = by_label.get(c["name"])

@@ -560,7 +560,10 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
             lin = lin - float(r[row])
             e = m.addVar(name=f"e{row}", lb=0.0,
                          ub=float(top[row] ** 2) if np.isfinite(top[row]) else None)
-            m.addCons(lin * lin <= e)
+            # a power of the sum, not its expansion (``lin * lin`` multiplies out into
+            # monomials): SCIP then sees the square of one linear form, as in the .nl file,
+            # and proves spiral-4-s1 where the expanded rows left it at bound 0.24 in 120 s
+            m.addCons(pyscipopt.scip.buildGenExprObj(lin) ** 2 <= e)
             epigraphs.append((e, row))
         linear = pyscipopt.quicksum(e for e, _ in epigraphs)
         if model.linear is not None:

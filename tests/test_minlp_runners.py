@@ -92,3 +92,20 @@ def test_solvers_lists_the_ones_not_runnable_here() -> None:
                                        capture_output=True, text=True, check=True).stdout)
     bonmin = next(r for r in listed if r["name"] == "bonmin")
     assert bonmin["exact_on"] == ["convex MIQP"]
+
+
+@pytest.mark.slow
+def test_scip_proves_spiral_4_with_its_default_options() -> None:
+    """SCIP at full strength: spiral-4-s1's exact MIQP proven optimal within 120 s by
+    ``bendbench solve --solver scip --formulation miqp_exact`` with no option (37 s here;
+    before the squares were handed over as powers, 120 s ended at bound 0.24)."""
+    _need("scip")
+    from bendbench.instances.registry import generate
+
+    inst = generate("spiral", 4, seed=1)
+    assert inst.name == "spiral-4-s1"
+    rec = run(inst, "scip", "miqp_exact", {}, time_limit=120).record
+    assert rec["status"] == "optimal", rec["message"]
+    assert rec["bound_of"] == "min E_angle"
+    e = rec["polished"]["E_angle"]
+    assert e - rec["bound"] <= 1e-4 * e + rec["tolerances"]["objective_abs"]

@@ -509,6 +509,18 @@ def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:
             "nonzeros": nnz, "objective_vars": obj_vars}
 
 
+def epigraph_counts(m: pyo.ConcreteModel) -> dict[str, int]:
+    """What the epigraph form (:func:`epigraph_form`) adds to :func:`model_stats`' counts of
+    the model's own form: a continuous column and a row per epigraph, and each row's
+    nonzeros (its term's variables and its epigraph column). Zeros without the form."""
+    if not hasattr(m, "epi"):
+        return {"continuous": 0, "constraints": 0, "nonzeros": 0}
+    nnz = sum(len({id(v) for v in identify_variables(m.epi_term[k].expr,
+                                                      include_fixed=False)}) + 1
+              for k in m.EPI)
+    return {"continuous": len(m.EPI), "constraints": len(m.EPI), "nonzeros": nnz}
+
+
 def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
     """Run ``fn()``; return its value and the wall seconds it took."""
     t = time.perf_counter()

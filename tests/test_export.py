@@ -399,3 +399,35 @@ def test_nl_files_carry_no_labels_and_casadi_reads_them(name: str, tmp_path: Pat
     nl = casadi.NlpBuilder()
     nl.import_nl(str(path), {"verbose": False})
     assert len(nl.x) == n_cols
+
+
+@pytest.mark.parametrize("name", sorted(n for n in FORMULATIONS if not FORMULATIONS[n].fixed_jumps))
+def test_nl_epigraph_form_states_the_same_model(name: str, tmp_path: Path) -> None:
+    """The .nl file's epigraph form: at a random integer point with tight auxiliaries, every
+    epigraph row holds with equality and the linear objective equals the model's own (so the
+    minimum is the same: each epi_k only bounds its term from above, with coefficient > 0);
+    the file's columns are the model's plus one ``epi`` per nonlinear term, and the map says
+    so."""
+    from bendbench.models.common import active_objective, epigraph_form, set_point
+
+    inst = small()
+    rng = np.random.default_rng(7)
+    H, W = inst.height, inst.width
+    point = (rng.uniform(0, np.pi / 2, (H, W)), rng.uniform(-np.pi / 4, np.pi / 4, (H, W)),
+             rng.integers(-1, 1, (H, W - 1)), rng.integers(-1, 1, (H - 1, W)))
+    m = build(name, inst)
+    set_point(m, inst, *point)
+    own = pyo.value(m.obj)
+    path = tmp_path / "m.nl"
+    export(inst, name, "nl", path)
+    cmap = colmap(path)
+    assert cmap["objective_form"] == "epigraph"
+    epigraph_form(m, True)
+    set_point(m, inst, *point)
+    assert pyo.value(active_objective(m).expr) == pytest.approx(own, rel=1e-12, abs=1e-12)
+    for k in m.EPI:
+        assert pyo.value(m.epidef[k].body) == pytest.approx(0.0, abs=1e-12)
+    assert sum(c["kind"] == "epi" for c in cmap["columns"]) == len(m.EPI)
+    assert (len(m.EPI) == 0) == (FORMULATIONS[name].model_class.value == "MILP")
+    epigraph_form(m, False)  # back to its own objective, as the .lp writer wants it
+    assert m.obj.active and not m.epi_obj.active and not m.epidef.active

@@ -43,6 +43,7 @@ from bendbench.models.common import (
     FILE_FORMATS,
     FORMULATIONS,
     dump_meta,
+    epigraph_counts,
     get_formulation,
     make,
     model_stats,
@@ -205,14 +206,17 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         colmap["compression"] = "gzip"
                         colmap["sha256"] = sha256_of(final)
                         write_json(f"{path}.map.json", colmap)
+                    counts = {k: stats[k] for k in ("continuous", "binary", "integer",
+                                                    "constraints", "nonzeros")}
+                    if colmap.get("objective_form") == "epigraph":
+                        for k, v in epigraph_counts(model).items():
+                            counts[k] += v
                     rows.append(dict(row, written=True, reason="",
                                      file=final.relative_to(root).as_posix(),
                                      map_file=Path(f"{path}.map.json").relative_to(root)
                                      .as_posix(),
                                      sha256=sha256_of(final), bytes=final.stat().st_size,
-                                     **{k: stats[k] for k in ("continuous", "binary",
-                                                              "integer", "constraints",
-                                                              "nonzeros")}))
+                                     **counts))
                     if progress:
                         progress(f"{rows[-1]['file']}")
     _write_solu(root / SOLU_FILE, rows)

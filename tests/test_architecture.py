@@ -36,8 +36,8 @@ MAY_IMPORT = {
 }
 #: Packages a function may import: optional extras (solvers, Dask, executables' wrappers) and
 #: the plotting and progress libraries only some commands need.
-OPTIONAL = {"pyscipopt", "gurobipy", "cplex", "xpress", "coptpy", "dask", "distributed",
-            "matplotlib", "pandas", "tqdm", "pulp", "swiglpk", "cvxopt", "jinja2"}
+OPTIONAL = {"pyscipopt", "gurobipy", "cplex", "xpress", "coptpy", "casadi", "SHOTpy", "dask",
+            "distributed", "matplotlib", "pandas", "tqdm", "pulp", "swiglpk", "cvxopt", "jinja2"}
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -59,6 +59,16 @@ bench-polish: $(STAMP)
 
 bench-scip: $(STAMP)
 	$(BIN)/python benchmarks/scip_convexity.py --repeats 3 --time-limit 30 --out results/scip_convexity.md
+
+# SCIP's inputs (arrays in process, the .nl file) and the .nl file's two forms side by side,
+# and the 4x4 instances with its default options (about 20 minutes).
+bench-scip-input: $(STAMP)
+	$(BIN)/python benchmarks/scip_input.py --out results/scip_input.md
+
+# Which solver ran on what and proved what, from make bench's records, with Ipopt and HiGHS on
+# the polish QP (run make bench first).
+bench-solvers: $(STAMP)
+	$(BIN)/python benchmarks/solvers.py --records-from results --out results/solvers.md
 
 # Real size: Pyomo against the vectorised builder, greedy / smooth_complex / polish on 32..512
 # grids and every real sketch in ../shared/sketches (about 1.5 hours on one core).

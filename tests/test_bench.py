@@ -80,6 +80,12 @@ def test_shipped_suites_parse_and_expand() -> None:
     ({"methods": [{"solver": "greedy", "speed": 1}]}, "methods[0]"),
     ({"instances": [{"generate": {"family": "arcs", "size": 4}, "w_beta": "x"}]},
      "instances[0].w_beta"),
+    ({"methods": [{"solver": "highs", "formulation": "qp_polish", "start": "nosuch"}]},
+     "methods[0].start"),
+    ({"methods": [{"solver": "highs", "formulation": "qp_polish", "start": "highs"}]},
+     "methods[0].start"),
+    ({"methods": [{"solver": "highs", "formulation": "qp_polish"}]}, "methods[0]"),
+    ({"methods": [{"solver": "cbc", "formulation": "milp", "start": "greedy"}]}, "methods[0]"),
     ({"time_limit": -1}, "time_limit"),
     ({"format": "bendbench.suite/9"}, "format"),
 ])
@@ -93,6 +99,24 @@ def test_malformed_suites_name_the_field(bad: dict, field: str, tmp_path: Path) 
     with pytest.raises(FormatError) as exc:
         load_suite(str(p))
     assert field in str(exc.value)
+
+
+def test_a_method_with_a_start_runs_from_the_baselines_field(tmp_path: Path) -> None:
+    """``"start": "greedy"``: each cell polishes greedy's jumps (the polish QP), its label and
+    key say so, and its record names the start; its E_angle is at most greedy's own."""
+    from bendbench.harness.cells import CellTask, execute_cell
+
+    p = write_suite(tmp_path / "s.json", tiny_instances(1),
+                    [{"solver": "greedy"},
+                     {"solver": "highs", "formulation": "qp_polish", "start": "greedy"}])
+    s = load_suite(str(p))
+    polish, = [c for c in cells(s) if c.method.solver == "highs"]
+    greedy, = [c for c in cells(s) if c.method.solver == "greedy"]
+    assert polish.method.label == "highs/qp_polish[start=greedy]"
+    assert '"start": "greedy"' in polish.key
+    recs = {c.method.solver: execute_cell(CellTask(c, "s", "r")).record for c in (polish, greedy)}
+    assert recs["highs"]["status"] == "optimal" and recs["highs"]["start"] == "greedy"
+    assert recs["highs"]["E_angle"] <= recs["greedy"]["E_angle"] + 1e-9
 
 
 def test_size_caps_and_filters(tmp_path: Path) -> None:

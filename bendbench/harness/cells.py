@@ -11,7 +11,7 @@ from typing import Any
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.harness.records import make_record
-from bendbench.harness.solve import run
+from bendbench.harness.solve import run, start_point
 from bendbench.harness.suites import Cell
 
 
@@ -78,7 +78,10 @@ def execute_cell(task: CellTask, where: dict[str, Any] | None = None) -> CellRes
             return CellResult(cell, error_record(task, f"instance not loadable: {exc}", None,
                                                        place))
     try:
-        res = run(inst, cell.method.resolve(), time_limit=cell.time_limit, threads=task.threads)
+        start = (start_point(inst, cell.method.start, cell.time_limit)
+                 if cell.method.start else None)
+        res = run(inst, cell.method.resolve(), time_limit=cell.time_limit, threads=task.threads,
+                  start=start)
     except FormatError as exc:
         return CellResult(cell, error_record(task, str(exc), inst, place), None, inst)
     return CellResult(cell, cell_record(res.record, task, inst, place), res.solution, inst)
@@ -105,6 +108,8 @@ def cell_record(run_rec: dict[str, Any], task: CellTask, inst: Instance | None,
         extra["retried_after"] = task.retried_after
     if task.command:
         extra["command"] = task.command
+    if cell.method.start:
+        extra["start"] = cell.method.start
     return make_record(run_rec, cell=cell.key, run_id=task.run_id, suite=task.suite,
                        method=cell.method.label, instance=cell.instance.name,
                        source=cell.instance.source, time_limit=cell.time_limit, inst=inst,

@@ -25,10 +25,11 @@ from bendbench.ground.jsonio import is_number, load_json
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
-from bendbench.harness.solve import ResolvedMethod, resolve_method
+from bendbench.harness.solve import ResolvedMethod, check_start, resolve_method
 from bendbench.instances import generate, sketch
 from bendbench.instances.library import LIBRARY_DIR
 from bendbench.instances.registry import instance_name
+from bendbench.runners.base import RUNNERS
 
 SUITE_FORMAT = "bendbench.suite/1"
 SUITES_DIR = Path(_instances.__file__).resolve().parent / "suites"
@@ -46,6 +47,9 @@ class Method:
         max_free_pixels: instances with more free pixels are not cells of this method.
         time_limit: seconds (None: the suite's).
         resolved: the method checked, with every option's value (:meth:`resolve`).
+        start: a baseline whose verified, polished field each cell starts from (``bendbench
+            solve --start NAME``; the polish QP takes its jumps), run before the cell within
+            the cell's limit; None: no start.
     """
 
     solver: str
@@ -54,6 +58,13 @@ class Method:
     max_free_pixels: int | None = None
     time_limit: float | None = None
     resolved: ResolvedMethod | None = None
+    start: str | None = None
+
+    @property
+    def named_options(self) -> dict[str, Any]:
+        """The options as given, with the start as ``start`` (what the label and the cell key
+        show: a method from another start is another method)."""
+        return {**self.options, "start": self.start} if self.start else dict(self.options)
 
     def resolve(self) -> ResolvedMethod:
         """The method resolved (checked when the suite was read; resolved here otherwise)."""
@@ -62,7 +73,7 @@ class Method:
     @property
     def label(self) -> str:
         """A short name for tables: solver/formulation[opt=val,...]."""
-        return method_label(self.solver, self.formulation, self.options)
+        return method_label(self.solver, self.formulation, self.named_options)
 
 
 @dataclass(frozen=True)
@@ -99,7 +110,8 @@ class Cell:
     def key(self) -> str:
         """Stable identity of the cell across runs (what ``--resume`` matches on)."""
         m = self.method
-        return cell_key(self.instance.name, m.solver, m.formulation, m.options, self.time_limit)
+        return cell_key(self.instance.name, m.solver, m.formulation, m.named_options,
+                        self.time_limit)
 
     @property
     def digest(self) -> str:
@@ -252,7 +264,8 @@ def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec | None:
 def _method(obj: Any, where: str) -> Method:
     if not isinstance(obj, dict):
         raise FormatError("must be an object", where)
-    _only(obj, {"solver", "formulation", "options", "max_free_pixels", "time_limit"}, where)
+    _only(obj, {"solver", "formulation", "options", "max_free_pixels", "time_limit", "start"},
+          where)
     solver = _req(obj, "solver", str, where)
     form = obj.get("formulation")
     if form is not None and not isinstance(form, str):
@@ -266,11 +279,17 @@ def _method(obj: Any, where: str) -> Method:
     t = obj.get("time_limit")
     if t is not None:
         t = seconds(t, f"{where}.time_limit")
+    start = obj.get("start")
+    if start is not None and not (isinstance(start, str) and start in RUNNERS
+                                  and RUNNERS[start].is_baseline):
+        raise FormatError("must name a baseline (greedy, smooth_complex, ...)", f"{where}.start")
     try:
         resolved = resolve_method(solver, form, opts)
+        check_start(resolved, start is not None)
     except FormatError as exc:  # an error of the suite file, at this method
         raise FormatError(exc.problem, where) from None
-    return Method(solver, form, dict(opts), cap, None if t is None else float(t), resolved)
+    return Method(solver, form, dict(opts), cap, None if t is None else float(t), resolved,
+                  start)
 
 
 def cells(suite: Suite, solvers: list[str] | None = None,

@@ -109,3 +109,18 @@ def test_scip_proves_spiral_4_with_its_default_options() -> None:
     assert rec["bound_of"] == "min E_angle"
     e = rec["polished"]["E_angle"]
     assert e - rec["bound"] <= 1e-4 * e + rec["tolerances"]["objective_abs"]
+
+
+def test_an_optimum_outside_exact_on_is_read_as_a_local_one() -> None:
+    """``local_only``: an "optimal" from a runner outside its exact classes becomes
+    ``feasible`` and its bound is dropped, both said in the message (no solver needed)."""
+    from bendbench.harness.solve import local_only
+    from bendbench.runners.base import RawResult, Status
+
+    raw = RawResult(Status.OPTIMAL, objective=1.5, bound=1.4, message="SUCCESS")
+    local_only(RUNNERS["bonmin"], FORMULATIONS["minlp_cubic"], raw)
+    assert raw.status is Status.FEASIBLE and raw.bound is None
+    assert "local" in raw.message and "1.4" in raw.message and "MINLP" in raw.message
+    raw = RawResult(Status.FEASIBLE, objective=1.5, message="LIMIT_EXCEEDED")
+    local_only(RUNNERS["shot"], FORMULATIONS["minlp_l1"], raw)
+    assert raw.status is Status.FEASIBLE and raw.message == "LIMIT_EXCEEDED"

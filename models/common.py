@@ -375,10 +375,11 @@ def epigraph_form(m: pyo.ConcreteModel, on: bool) -> None:
         if any(c <= 0 for c, _ in nonlin):
             raise ValueError("epigraph form needs positive coefficients on nonlinear terms")
         m.EPI = pyo.RangeSet(0, len(nonlin) - 1)
-        m.epi_term = pyo.Expression(m.EPI, rule=lambda m, k: nonlin[k][1])
         m.epi = pyo.Var(m.EPI, bounds=lambda m, k: (0, None) if _is_square(nonlin[k][1])
                         else (None, None))
-        m.epidef = pyo.Constraint(m.EPI, rule=lambda m, k: m.epi_term[k] - m.epi[k] <= 0)
+        # the term inline, not a named Expression: those become .nl "common expressions",
+        # which SHOT's reader refuses ("unsupported: common expression")
+        m.epidef = pyo.Constraint(m.EPI, rule=lambda m, k: nonlin[k][1] - m.epi[k] <= 0)
         m.epi_obj = pyo.Objective(expr=sum(c * m.epi[k] for k, (c, _) in enumerate(nonlin))
                                   + linear)
     for comp in (m.epidef, m.epi_obj):
@@ -390,8 +391,9 @@ def tighten_epigraphs(m: pyo.ConcreteModel) -> None:
     """Set every epigraph variable of ``m`` (if it has any) to its term's value at the current
     point: the tight value, at which the epigraph objective equals the model's own."""
     if hasattr(m, "epi"):
-        for k in m.EPI:
-            m.epi[k].set_value(float(pyo.value(m.epi_term[k])), skip_validation=True)
+        for k in m.EPI:  # epidef's body is term_k - epi_k
+            m.epi[k].set_value(0.0, skip_validation=True)
+            m.epi[k].set_value(float(pyo.value(m.epidef[k].body)), skip_validation=True)
 
 
 def active_objective(m: pyo.ConcreteModel) -> Any:
@@ -515,8 +517,7 @@ def epigraph_counts(m: pyo.ConcreteModel) -> dict[str, int]:
     nonzeros (its term's variables and its epigraph column). Zeros without the form."""
     if not hasattr(m, "epi"):
         return {"continuous": 0, "constraints": 0, "nonzeros": 0}
-    nnz = sum(len({id(v) for v in identify_variables(m.epi_term[k].expr,
-                                                      include_fixed=False)}) + 1
+    nnz = sum(len({id(v) for v in identify_variables(m.epidef[k].body, include_fixed=False)})
               for k in m.EPI)
     return {"continuous": len(m.EPI), "constraints": len(m.EPI), "nonzeros": nnz}
 

@@ -24,6 +24,8 @@ from .solver import ModelInput, Outcome, solve_with
 
 MIP_SOLVERS = {"highs": 3, "cbc": 2}
 CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
+#: SHOT's tolerance on nonlinear rows when it accepts a point (its default 1e-5).
+NONLINEAR_TOL = 1e-6
 #: SHOT's absolute objective gap (its default 1e-3 stops at 0.2 % on a 0.45 optimum).
 ABS_GAP = 1e-6
 
@@ -69,6 +71,9 @@ class ShotAdapter:
         m.updateSetting("Termination.ObjectiveGap.Relative", float(gap))
         m.updateSetting("Termination.ObjectiveGap.Absolute", ABS_GAP)
         m.updateSetting("Dual.MIP.NumberOfThreads", int(threads))
+        # its 1e-5 let each epigraph row of the .nl sit that far below its square, the
+        # objective with them: the verifier allows a solver 1e-6 a term (OBJ_ATOL_PER_TERM)
+        m.updateSetting("Primal.Tolerance.NonlinearConstraint", NONLINEAR_TOL)
         with silent_stdout():
             if not m.setProblem(self.path):
                 raise RuntimeError(f"SHOT could not read {self.path}")

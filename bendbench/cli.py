@@ -36,7 +36,7 @@ from bendbench.harness.suites import load_suite
 from bendbench.instances import FAMILIES, generate, library
 from bendbench.instances.geometry import MASKS
 from bendbench.instances.sketch import import_sketch
-from bendbench.models.common import FILE_FORMATS, JUMP_BOUNDS, MCCORMICK, STROKES
+from bendbench.models.common import FILE_FORMATS, JUMP_BOUNDS, MCCORMICK, OBJECTIVE_FORMS, STROKES
 from bendbench.models.export import BUILDERS, export
 from bendbench.runners.blocks import SOLVERS
 
@@ -130,7 +130,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     sol = read_solution(args.solution, inst) if args.solution else None
     out = export(inst, args.formulation, args.format, args.output,
                  {k: v for k, v in _formulation_flags(args).items() if v is not None}, sol,
-                 stats=args.stats, builder=args.builder)
+                 stats=args.stats, builder=args.builder, nl_form=args.nl_form)
     how = " (vectorised builder)" if out["builder"] == "arrays" else ""
     print(f"{args.output}: {out['formulation']} {dict(out['options'])} as .{out['format']}"
           f"{how}, {out['columns']} columns; map in {args.output}.map.json")
@@ -387,6 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--format", required=True, choices=list(FILE_FORMATS))
     x.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
                    help="arrays: the vectorised builder (milp, miqp_exact, qp_polish; mps, lp)")
+    x.add_argument("--nl-form", choices=list(OBJECTIVE_FORMS), default="epigraph",
+                   help=".nl only: epigraph (one variable and row per square, a linear "
+                        "objective: MINLPLib's form, what SCIP reads) or objective (the "
+                        "model's own nonlinear objective: what Ipopt, Bonmin and SHOT read)")
     x.add_argument("-o", "--output", required=True)
     x.add_argument("--stats", action="store_true",
                    help="print variables, constraints, nonzeros, build and write seconds")

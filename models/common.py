@@ -434,12 +434,14 @@ def refusal(f: Formulation, fmt: str) -> str | None:
 
 
 def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.PathLike[str],
-                meta: dict[str, Any]) -> dict[str, Any]:
+                meta: dict[str, Any], nl_form: str = "epigraph") -> dict[str, Any]:
     """Write ``m`` as ``fmt`` to ``path`` and its column map to ``path + '.map.json'``.
 
     Refuses (FormatError, nothing written) a format that cannot hold the formulation. Both
     files are written atomically. An .nl file states the model in its epigraph form
-    (:func:`epigraph_form`, switched on in ``m``; the map says ``objective_form``). LP files
+    (:func:`epigraph_form`, switched on in ``m``; the map says ``objective_form``), or with
+    ``nl_form="objective"`` in the model's own form (one nonlinear objective: what an NLP
+    solver such as Ipopt is fastest on). LP files
     spell squares ``x^2`` (SCIP's LP reader rejects Pyomo's ``x ^ 2``; HiGHS reads both).
     Returns the column map.
     """
@@ -448,7 +450,9 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
     target = Path(path)
     columns: list[dict[str, Any]] = []
-    form = "epigraph" if fmt == "nl" else "objective"
+    if nl_form not in OBJECTIVE_FORMS:
+        raise FormatError(f"must be one of {', '.join(OBJECTIVE_FORMS)}", "--nl-form")
+    form = nl_form if fmt == "nl" else "objective"
     epigraph_form(m, form == "epigraph")
 
     def write(tmp: str) -> None:

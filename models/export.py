@@ -31,13 +31,14 @@ BUILDERS = ("pyomo", "arrays")
 
 def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[str],
            options: dict[str, Any] | None = None, solution: Solution | None = None,
-           stats: bool = False, builder: str = "pyomo") -> dict[str, Any]:
+           stats: bool = False, builder: str = "pyomo", nl_form: str = "epigraph"
+           ) -> dict[str, Any]:
     """Write formulation ``formulation`` of ``inst`` as ``fmt`` to ``path`` (+ ``.map.json``).
 
     Checks the options, the builder, and that the format can hold the model before building
     anything. Returns a dict with ``build_s`` and ``write_s`` (wall seconds), the resolved
     ``options``, the number of ``columns``, and with ``stats`` the counts of
-    :func:`model_stats`.
+    :func:`model_stats`. An .nl file is written in ``nl_form`` (:func:`write_model`).
     """
     f = get_formulation(formulation)
     opts = resolve_options(f, dict(options or {}))
@@ -62,7 +63,7 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
     else:
         model, build_s = timed(lambda: make(f, inst, opts, solution))
         colmap, write_s = timed(lambda: _write_model(model, f, fmt, path,
-                                                     dump_meta(inst, f, opts)))
+                                                     dump_meta(inst, f, opts), nl_form))
         columns, counts = len(colmap["columns"]), (model_stats(model) if stats else {})
     return {"formulation": f.name, "format": fmt, "options": opts, "builder": builder,
             "build_s": build_s, "write_s": write_s, "columns": columns, **counts}

@@ -219,6 +219,8 @@ class Runner:
             (None: all it accepts); on its other classes it is a heuristic (Bonmin and SHOT
             are exact on convex MINLPs only), its bound counts for nothing and its
             "optimal" is a local optimum (:meth:`kind_for`).
+        nl_form: the form of the .nl file it reads: ``epigraph`` (MINLPLib's, one row per
+            square) or ``objective`` (the model's own nonlinear objective).
     """
 
     name: str
@@ -236,6 +238,7 @@ class Runner:
     validate: Callable[[str | None, dict[str, Any]], str | None] | None = None
     reference: bool = False
     exact_on: frozenset[ModelClass] | None = None
+    nl_form: str = "epigraph"
 
     def kind_for(self, formulation: Any) -> Kind:
         """Its kind on ``formulation`` (a registered Formulation, None for a baseline's run):

@@ -12,12 +12,16 @@ once (measured with casadi 3.8.2); ``validate`` refuses them without ``jump_boun
 Its time limit (``time_limit``) is checked between nodes, and the limit it is given keeps a
 margin of the budget back (:func:`limit_for`). Its root diving heuristics (``DiveMIPFractional``
 and ``DiveFractional``, each step an NLP) do not look at the clock. Measured with a 10 s limit
-on crossing-N-s1's miqp_exact (``heuristic_dive_*`` on, Bonmin's default): 10.8 s at 8x8 (464
-columns, a point of 2.21 where dives off find none), 26.9 s at 10x10 (740), 61.9 s at 12x12
-(1080); at 16x16 with 5 s, 191.8 s (then 10.775, near the best known 10.770). With them off it
-stopped at 10.1 s on each. Option ``dives``: ``auto`` (the default) keeps them up to
-``DIVE_COLUMNS`` columns, where the overshoot stays within the grace; ``yes`` always (a run may
-then be killed at its limit plus grace), ``no`` never.
+on crossing-N-s1's miqp_exact (dives on, Bonmin's default): 26.9 s at 10x10 (740 columns),
+61.9 s at 12x12 (1080); at 16x16 with 5 s, 191.8 s (then 10.775, near the best known 10.770).
+On the seven 8x8 grids of the default suite (464 columns, the objective form of the .nl file)
+they found a point on 3 of 7 and ended after 9.3 to 16.4 s of wall time, one past the limit
+plus grace. With them off Bonmin stopped within 0.3 s of its limit on each. Option ``dives``:
+``auto`` (the default) keeps them up to ``DIVE_COLUMNS`` columns, where they stayed within the
+limit; ``yes`` always (a run may then be killed at its limit plus grace), ``no`` never.
+
+Bonmin reads the .nl file in its objective form (``nl_form``): on the 8x8 grids it found points
+from it where the epigraph form, one NLP row per square, left it without any in 10 s.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ NEEDS_BOUNDED = ("B-OA", "B-QG", "B-Hyb")
 #: Bonmin is given its budget less MARGIN_S seconds and MARGIN_FRACTION of it.
 MARGIN_S, MARGIN_FRACTION = 1.0, 0.1
 #: Up to this many columns ``dives=auto`` keeps Bonmin's diving heuristics on.
-DIVE_COLUMNS = 500
+DIVE_COLUMNS = 200
 CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
 
 
@@ -101,7 +105,8 @@ RUNNER = register(Runner(
             "nonconvex ones",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
                              ModelClass.MINLP}),
-    formats=("nl",), accepts_start=False, available=available, solve=solve, validate=validate,
+    formats=("nl",), nl_form="objective", accepts_start=False, available=available,
+    solve=solve, validate=validate,
     options={
         "algorithm": choice("algorithm", ALGORITHMS, "B-BB",
                             "B-BB: NLP branch and bound; B-OA, B-QG, B-Hyb: outer "

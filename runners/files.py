@@ -82,13 +82,15 @@ class Written:
                        and name in by_label else x) for name, x in values.items()}
 
 
-def write_for(req: SolveRequest, fmt: str, directory: str | Path) -> Written:
-    """Build and write the request's model as ``fmt`` into ``directory`` (:class:`Written`)."""
+def write_for(req: SolveRequest, fmt: str, directory: str | Path,
+              nl_form: str = "epigraph") -> Written:
+    """Build and write the request's model as ``fmt`` into ``directory`` (:class:`Written`);
+    an .nl file in ``nl_form`` (:func:`bendbench.models.common.write_model`)."""
     t = time.perf_counter()
     m = build_model(req)
     f = get_formulation(str(req.formulation))
     path = Path(directory) / f"model.{fmt}"
-    colmap = write_model(m, f, fmt, path, dump_meta(req.instance, f, req.options))
+    colmap = write_model(m, f, fmt, path, dump_meta(req.instance, f, req.options), nl_form)
     start = None
     if req.start is not None:
         set_point(m, req.instance, *req.start)

@@ -2,7 +2,9 @@
 
 Ipopt is an interior-point NLP solver: it takes the polish QP (``qp_polish``, the paper's last
 step, integers fixed), where the model is convex and its KKT point is the global optimum.
-Its limits are ``max_wall_time`` (the budget less ``MARGIN_S``) and ``tol``.
+Its limits are ``max_wall_time`` (the budget less ``MARGIN_S``) and ``tol``. It reads the .nl
+file in its objective form (``nl_form``): on waves-64-s1's polish QP it took 3.7 s from it and
+9.9 s from the epigraph form, whose rows are each a nonlinear constraint for it.
 """
 
 from __future__ import annotations
@@ -49,6 +51,6 @@ def solve(req: SolveRequest) -> RawResult:
 RUNNER = register(Runner(
     name="ipopt", kind=Kind.EXACT,
     summary="Ipopt (casadi) on the .nl file: the polish QP, a convex QP solved to its KKT point",
-    model_classes=frozenset({ModelClass.CONVEX_QP}), formats=("nl",), accepts_start=True,
-    available=available, solve=solve,
+    model_classes=frozenset({ModelClass.CONVEX_QP}), formats=("nl",), nl_form="objective",
+    accepts_start=True, available=available, solve=solve,
 ))

@@ -6,7 +6,9 @@ heuristics (fixed-integer NLPs by Ipopt) find points. On convex MINLPs its dual 
 on the nonconvex models its cuts may cut off optima, so it is a heuristic there
 (``exact_on``). shotpy is a pre-release wheel (``pip install --pre shotpy``); it reads the .nl
 file itself and stops on time (``Termination.TimeLimit``), measured within 0.01 s of 60 s on
-spiral-4-s1. It takes no start.
+spiral-4-s1. It takes no start. It reads the .nl file in its objective form (``nl_form``): in
+10 s it reached 5.43 on arcs-8-s1 and 49.96 on crossing-16-s1 from it, 10.84 and 172.6 from
+the epigraph form.
 """
 
 from __future__ import annotations
@@ -135,7 +137,8 @@ RUNNER = register(Runner(
             "nonconvex ones",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
                              ModelClass.MINLP}),
-    formats=("nl",), accepts_start=False, available=available, solve=solve, options={
+    formats=("nl",), nl_form="objective", accepts_start=False, available=available, solve=solve,
+    options={
         "mip": choice("mip", tuple(MIP_SOLVERS), "highs", "SHOT's MILP solver"),
     },
 ))

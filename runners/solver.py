@@ -66,9 +66,10 @@ class ModelInput:
         return point_from_columns(req.instance, self.colmap, values, self.fixed_jumps)
 
 
-def prepare(req: SolveRequest, fmt: str, directory: str | Path) -> ModelInput:
+def prepare(req: SolveRequest, fmt: str, directory: str | Path,
+            nl_form: str = "epigraph") -> ModelInput:
     """The request's model in ``fmt``: built from arrays, or written as a file into
-    ``directory``, with the start (if any) as column values."""
+    ``directory`` (an .nl file in ``nl_form``), with the start (if any) as column values."""
     f = get_formulation(str(req.formulation))
     fixed = (req.start[2], req.start[3]) if f.fixed_jumps and req.start is not None else None
     if fmt == "arrays":
@@ -81,7 +82,7 @@ def prepare(req: SolveRequest, fmt: str, directory: str | Path) -> ModelInput:
             obj = model.objective(x0)
         return ModelInput(fmt, time.perf_counter() - t, model=model, start=x0,
                           start_objective=obj, fixed_jumps=fixed)
-    w = write_for(req, fmt, directory)
+    w = write_for(req, fmt, directory, nl_form)
     start = w.start if fixed is None else None
     return ModelInput(fmt, w.build_s, path=w.path, colmap=w.colmap, start=start,
                       start_objective=start[OBJECTIVE_KEY] if start else None,
@@ -208,7 +209,7 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
     size limit)."""
     fmt = input_of(runner, req)
     with tempfile.TemporaryDirectory(prefix=f"bendbench-{runner.name}-") as tmp:
-        inp = prepare(req, fmt, tmp)
+        inp = prepare(req, fmt, tmp, runner.nl_form)
         version = adapter.version()
 
         def failed(status: Status, message: str) -> RawResult:

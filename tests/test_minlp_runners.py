@@ -124,3 +124,26 @@ def test_an_optimum_outside_exact_on_is_read_as_a_local_one() -> None:
     raw = RawResult(Status.FEASIBLE, objective=1.5, message="LIMIT_EXCEEDED")
     local_only(RUNNERS["shot"], FORMULATIONS["minlp_l1"], raw)
     assert raw.status is Status.FEASIBLE and raw.message == "LIMIT_EXCEEDED"
+
+
+def test_each_runner_reads_the_nl_form_it_declares(tmp_path: Path) -> None:
+    """SCIP reads the epigraph form, Bonmin, Ipopt and SHOT the objective form; the file the
+    solve writes says which (``objective_form`` of its map), and both forms hold the same
+    columns but the epigraphs."""
+    from bendbench.models.common import OBJECTIVE_FORMS
+    from bendbench.runners.base import SolveRequest
+    from bendbench.runners.files import write_for
+
+    assert {n: RUNNERS[n].nl_form for n in ("scip", "bonmin", "ipopt", "shot")} == {
+        "scip": "epigraph", "bonmin": "objective", "ipopt": "objective", "shot": "objective"}
+    inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
+    req = SolveRequest(inst, "miqp_exact", resolve_method("scip", "miqp_exact").options, 10.0)
+    cols = {}
+    for form in OBJECTIVE_FORMS:
+        (tmp_path / form).mkdir()
+        w = write_for(req, "nl", tmp_path / form, form)
+        assert w.colmap["objective_form"] == form
+        cols[form] = [c["name"] for c in w.colmap["columns"]]
+    assert sorted(cols["objective"]) == sorted(c for c in cols["epigraph"]
+                                               if not c.startswith("epi_"))
+    assert len(cols["epigraph"]) > len(cols["objective"])

@@ -323,6 +323,8 @@ def cmd_solvers(args: argparse.Namespace) -> int:
         if r["options"]:
             print(f"{'':<15} options: " + ", ".join(
                 f"{k}={o['default']} ({o['domain']})" for k, o in r["options"].items()))
+        if r["relaxes"]:
+            print(f"{'':<15} relaxes: {', '.join(r['relaxes'])} (a bound, no point)")
         if r["exact_on"] is not None:
             print(f"{'':<15} exact on: {', '.join(r['exact_on'])}; a heuristic on the others")
         if r["edition"]:

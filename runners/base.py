@@ -221,6 +221,8 @@ class Runner:
             "optimal" is a local optimum (:meth:`kind_for`).
         nl_form: the form of the .nl file it reads: ``epigraph`` (MINLPLib's, one row per
             square) or ``objective`` (the model's own nonlinear objective).
+        relaxes: the classes among ``model_classes`` it solves as their continuous
+            relaxations (integrality dropped): a run gives a bound and no point.
     """
 
     name: str
@@ -239,6 +241,7 @@ class Runner:
     reference: bool = False
     exact_on: frozenset[ModelClass] | None = None
     nl_form: str = "epigraph"
+    relaxes: frozenset[ModelClass] = frozenset()
 
     def kind_for(self, formulation: Any) -> Kind:
         """Its kind on ``formulation`` (a registered Formulation, None for a baseline's run):

@@ -174,7 +174,7 @@ def _spy_inputs(monkeypatch: pytest.MonkeyPatch) -> list[str]:
 
     seen: list[str] = []
 
-    def spy(req: Any, fmt: str, directory: Any) -> Any:
+    def spy(req: Any, fmt: str, directory: Any, *form: Any) -> Any:
         seen.append(fmt)
         raise _Stop
 

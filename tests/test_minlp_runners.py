@@ -147,3 +147,15 @@ def test_each_runner_reads_the_nl_form_it_declares(tmp_path: Path) -> None:
     assert sorted(cols["objective"]) == sorted(c for c in cols["epigraph"]
                                                if not c.startswith("epi_"))
     assert len(cols["epigraph"]) > len(cols["objective"])
+
+
+def test_ipopt_bounds_a_miqp_by_its_continuous_relaxation() -> None:
+    """Ipopt on miqp_exact solves the continuous relaxation: no point, and a bound on min
+    E_angle at most the brute-force optimum (the relaxation's minimum is below it)."""
+    _need("ipopt")
+    inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
+    best = brute_force(inst).energy
+    rec = run(inst, "ipopt", "miqp_exact", {}, time_limit=20).record
+    assert rec["status"] == "no_solution" and "relaxation" in rec["message"]
+    assert rec["bound_of"] == "min E_angle" and rec["bound"] <= best
+    assert RUNNERS["ipopt"].relaxes == frozenset({FORMULATIONS["miqp_exact"].model_class})

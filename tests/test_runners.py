@@ -30,7 +30,8 @@ REAL = sorted(n for n in RUNNERS if not n.startswith("fake_"))
 #: The exact solvers (the heuristic ``lns`` and the baselines have tests of their own).
 CELLS = [(r, f) for r in REAL for f in FORMULATIONS
          if RUNNERS[r].model_classes and RUNNERS[r].is_global_for(FORMULATIONS[f])
-         and RUNNERS[r].refuses(FORMULATIONS[f]) is None]
+         and RUNNERS[r].refuses(FORMULATIONS[f]) is None
+         and FORMULATIONS[f].model_class not in RUNNERS[r].relaxes]
 
 
 @pytest.fixture(scope="module")
@@ -191,7 +192,8 @@ def test_a_solver_child_dies_with_the_process_that_started_it(tmp_path: Path) ->
 
 
 STARTERS = sorted(n for n in REAL if RUNNERS[n].accepts_start and RUNNERS[n].is_global
-                  and FORMULATIONS["miqp_exact"].model_class in RUNNERS[n].model_classes)
+                  and FORMULATIONS["miqp_exact"].model_class in RUNNERS[n].model_classes
+                  and FORMULATIONS["miqp_exact"].model_class not in RUNNERS[n].relaxes)
 
 
 @pytest.mark.parametrize("solver", STARTERS)

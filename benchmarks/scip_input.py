@@ -6,14 +6,15 @@ Usage: python benchmarks/scip_input.py [--instances NAME ...] [--time-limit 10]
        [--small NAME ...] [--small-limit 120] [--out results/scip_input.md]
 
 Each cell is ``bendbench solve INSTANCE --solver scip --formulation miqp_exact --jump-bounds
-tight --option read=arrays|nl --time-limit T`` run in its child process (build, solve, verify,
-polish): status, wall seconds (a child still running at T + grace is killed), build seconds,
-SCIP's own solve seconds, the objective it reports, the verified E_angle of its point (raw and
-polished), its dual bound. A second table runs SCIP in this process on the two forms of the
-same .nl file: ``objective`` (Pyomo's own, one nonlinear objective, which SCIP turns into one
-epigraph row whose dense Hessian it hands to LAPACK's ``dsyev`` before it solves: seen with
-``py-spy dump --native``) and ``epigraph`` (one row per square, what ``write_model`` writes):
-Pyomo build and write, SCIP's read, its presolve, the whole ``optimize`` against the limit.
+tight --option read=arrays|nl [--option squares=expanded] --time-limit T`` run in its child
+process (build, solve, verify, polish): status, wall seconds (a child still running at T +
+grace is killed), build seconds, SCIP's own solve seconds, the objective it reports, the
+verified E_angle of its point (raw and polished), its dual bound. A second table runs SCIP in
+this process on the two forms of the same .nl file: ``objective`` (Pyomo's own, one nonlinear
+objective, which SCIP turns into one epigraph row whose dense Hessian it hands to LAPACK's
+``dsyev`` before it solves: seen with ``py-spy dump --native``) and ``epigraph`` (one row per
+square, what ``write_model`` writes): Pyomo build and write, SCIP's read, its presolve, the
+whole ``optimize`` against the limit.
 A third table gives the small instances (``--small``) to SCIP with its default options, both
 inputs, ``--small-limit`` seconds, ``miqp_exact`` with p2 free (the paper's (7)), beside the
 certified optimum in results/best.json.
@@ -53,8 +54,10 @@ def cells(names: list[str], limit: float) -> list[str]:
     rows = []
     for name in names:
         inst = read_instance(LIBRARY_DIR / f"{name}.json")
-        for read in ("arrays", "nl"):
-            m = resolve_method("scip", "miqp_exact", {"jump_bounds": "tight", "read": read})
+        for read, squares in (("arrays", "power"), ("arrays", "expanded"), ("nl", "power")):
+            m = resolve_method("scip", "miqp_exact", {"jump_bounds": "tight", "read": read,
+                                                      "squares": squares})
+            read = read if read == "nl" else f"arrays, squares={squares}"
             t = time.perf_counter()
             r = run(inst, m, time_limit=limit).record
             wall = time.perf_counter() - t

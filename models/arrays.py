@@ -513,13 +513,15 @@ class ScipModel:
         return np.array([self.scip.getSolVal(sol, v) for v in self.columns])
 
 
-def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
+def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "power"
+            ) -> ScipModel:
     """A pyscipopt model of an array model: its columns, rows and linear objective, and for a
     sum-of-squares objective one epigraph variable a square (e_k >= (R_k x - r_k)^2, minimise
     c'x + sum e_k): SCIP then checks and cuts each square on its own (a single aggregated
     quadratic has it compute the eigenvalues of one dense Hessian of every variable before it
     solves, ignoring its time limit: results/scip_input.md). Squares of fixed columns only are
-    left out (constants). With ``x0`` the point is added as a start."""
+    left out (constants). With ``x0`` the point is added as a start. ``squares``: ``power``
+    hands each square over as a power of its linear form, ``expanded`` multiplied out."""
     import pyscipopt
 
     m = pyscipopt.Model()
@@ -563,7 +565,8 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None) -> ScipModel:
             # a power of the sum, not its expansion (``lin * lin`` multiplies out into
             # monomials): SCIP then sees the square of one linear form, as in the .nl file,
             # and proves spiral-4-s1 where the expanded rows left it at bound 0.24 in 120 s
-            m.addCons(pyscipopt.scip.buildGenExprObj(lin) ** 2 <= e)
+            m.addCons((pyscipopt.scip.buildGenExprObj(lin) ** 2 if squares == "power"
+                       else lin * lin) <= e)
             epigraphs.append((e, row))
         linear = pyscipopt.quicksum(e for e, _ in epigraphs)
         if model.linear is not None:

@@ -48,9 +48,10 @@ class ScipAdapter:
     errors = ()
     infinity = 1e19
 
-    def __init__(self) -> None:
+    def __init__(self, squares: str = "power") -> None:
         import pyscipopt
 
+        self.squares = squares
         self.scip = pyscipopt
         self.arrays: Any = None  # the ScipModel of the arrays route
         self.by_col: dict[str, Any] = {}  # .nl route: column name -> SCIP variable
@@ -67,7 +68,7 @@ class ScipAdapter:
         .nl's column K ``xK``, ``bK`` or ``iK`` and the objective's epigraph ``nlobjvar``."""
         self._inp = inp
         if inp.model is not None:
-            self.arrays = to_scip(inp.model)
+            self.arrays = to_scip(inp.model, squares=self.squares)
             return self.arrays.scip
         m = self.scip.Model()
         m.hideOutput()
@@ -193,7 +194,7 @@ available = availability("pyscipopt", "install the project's [scip] extra")
 
 def solve(req: SolveRequest) -> RawResult:
     """Build the model (arrays or .nl), solve it with SCIP under the request's limits."""
-    return solve_with(ScipAdapter(), RUNNER, req)
+    return solve_with(ScipAdapter(str(req.solver_options.get("squares", "power"))), RUNNER, req)
 
 
 def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
@@ -214,5 +215,8 @@ RUNNER = register(Runner(
                        "model input: arrays (in process, the vectorised builder's "
                        "formulations), nl (Pyomo's file, every formulation), auto (the first "
                        "that holds it)"),
+        "squares": choice("squares", ("power", "expanded"), "power",
+                          "arrays input: each square a power of its linear form, or multiplied "
+                          "out into monomials"),
     },
 ))

@@ -45,7 +45,7 @@ def test_nonconvex_runs_are_heuristic_records(solver: str) -> None:
     _need(solver)
     inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
     best = brute_force(inst).energy
-    rec = run(inst, solver, "minlp_cubic", {"jump_bounds": "tight"}, time_limit=20).record
+    rec = run(inst, solver, "minlp_cubic", {"jump_bounds": "tight"}, time_limit=5).record
     assert rec["solver_kind"] == "heuristic"
     assert rec["status"] in ("feasible", "no_solution"), rec["message"]
     assert rec["bound"] is None and rec["bound_of"] is None

@@ -14,6 +14,13 @@ def colmap(path: Path) -> dict[str, Any]:
     return json.loads(Path(f"{path}.map.json").read_text())
 
 
+def epigraph_rows(path: Path) -> int:
+    """How many rows of SCIP's feasibility tolerance the objective of a model file may sit
+    below the energy of its point: one per epigraph row of an .nl file (one per square), one
+    for the other formats."""
+    return max(1, sum(c["kind"] == "epi" for c in colmap(path)["columns"]))
+
+
 def scip_solve(path: Path, time_limit: float = 60.0, gap: float = 1e-7
                ) -> tuple[str, float, float, dict[str, float]]:
     """Solve a model file with SCIP to relative ``gap``: (status, objective, dual bound, values).

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 import pytest
-from scip_files import colmap, scip_solve
+from scip_files import colmap, epigraph_rows, scip_solve
 
 from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.errors import FormatError
@@ -212,13 +212,6 @@ def test_scip_reads_all_formats_and_agrees(name: str, opts: dict, tmp_path: Path
         objs.append(obj)
     rows = epigraph_rows(tmp_path / "m.nl")
     assert max(objs) - min(objs) <= 1e-6 * max(1.0, abs(objs[0])) + FEASTOL * rows
-
-
-def epigraph_rows(path: Path) -> int:
-    """How many rows of SCIP's feasibility tolerance the objective of a model file may sit
-    below the energy of its point: one per epigraph row of an .nl file (one per square), one
-    for the other formats."""
-    return max(1, sum(c["kind"] == "epi" for c in colmap(path)["columns"]))
 
 
 def two_by_two() -> Instance:

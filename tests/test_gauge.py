@@ -113,7 +113,7 @@ def test_objective_equals_energy_and_the_optimum_is_feasible(inst: Instance) -> 
 @pytest.mark.parametrize("inst", small(), ids=lambda i: i.name)
 def test_scip_optimum_is_the_brute_force_optimum(inst: Instance, tmp_path: Path) -> None:
     pytest.importorskip("pyscipopt")
-    from scip_files import colmap, scip_solve
+    from scip_files import colmap, epigraph_rows, scip_solve
 
     best = brute_force(inst)
     path = tmp_path / "m.nl"
@@ -121,11 +121,13 @@ def test_scip_optimum_is_the_brute_force_optimum(inst: Instance, tmp_path: Path)
     status, obj, bound, values = scip_solve(path, time_limit=300, gap=1e-7)
     assert status == "optimal"
     assert bound <= best.energy + 1e-6
-    assert obj == pytest.approx(best.energy, rel=1e-6, abs=1e-6)
+    # each epigraph row of the .nl may sit SCIP's feasibility tolerance (1e-6) off its square
+    tol = 1e-6 * epigraph_rows(path)
+    assert obj == pytest.approx(best.energy, rel=1e-6, abs=tol)
     alpha, beta, pr, pu = point_from_columns(inst, colmap(path), values)
     assert np.nanmin(alpha) >= -1e-7 and np.nanmax(alpha) <= PI / 2 + 1e-7  # mapped back
     assert energy(inst, alpha, beta, np.rint(pr), np.rint(pu)).E_angle == pytest.approx(
-        best.energy, rel=1e-6, abs=1e-6)
+        best.energy, rel=1e-6, abs=tol)
 
 
 @pytest.mark.parametrize("cap_factor,kept", [(2.0, True), (0.5, False)])

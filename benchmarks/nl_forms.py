@@ -36,8 +36,8 @@ from bendbench.runners.solver import solve_with  # noqa: E402
 CASES = [
     ("ipopt", "crossing-32-s1", "qp_polish", {}, True),
     ("ipopt", "waves-64-s1", "qp_polish", {}, True),
-    ("bonmin", "lines-8-s1", "miqp_exact", {"jump_bounds": "tight"}, False),
-    ("bonmin", "arcs-8-s1", "miqp_exact", {"jump_bounds": "tight"}, False),
+    ("bonmin", "lines-8-s1", "miqp_exact", {"jump_bounds": "tight", "dives": "yes"}, False),
+    ("bonmin", "arcs-8-s1", "miqp_exact", {"jump_bounds": "tight", "dives": "yes"}, False),
     ("shot", "arcs-8-s1", "miqp_exact", {"jump_bounds": "tight"}, False),
     ("shot", "crossing-16-s1", "miqp_exact", {"jump_bounds": "tight"}, False),
     ("scip", "spiral-8-s1", "miqp_exact", {"jump_bounds": "tight", "read": "nl"}, False),

@@ -15,13 +15,15 @@ and ``DiveFractional``, each step an NLP) do not look at the clock. Measured wit
 on crossing-N-s1's miqp_exact (dives on, Bonmin's default): 26.9 s at 10x10 (740 columns),
 61.9 s at 12x12 (1080); at 16x16 with 5 s, 191.8 s (then 10.775, near the best known 10.770).
 On the seven 8x8 grids of the default suite (464 columns, the objective form of the .nl file)
-they found a point on 3 of 7 and ended after 9.3 to 16.4 s of wall time, one past the limit
-plus grace. With them off Bonmin stopped within 0.3 s of its limit on each. Option ``dives``:
+they found a point on 5 of 7 and ran to 15.8 s of wall time (the committed run's
+``bonmin/miqp_exact[dives=yes,...]`` cells); with them off Bonmin found none and stopped
+within 1 s of the limit it was given on each. Option ``dives``:
 ``auto`` (the default) keeps them up to ``DIVE_COLUMNS`` columns, where they stayed within the
 limit; ``yes`` always (a run may then be killed at its limit plus grace), ``no`` never.
 
-Bonmin reads the .nl file in its objective form (``nl_form``): on the 8x8 grids it found points
-from it where the epigraph form, one NLP row per square, left it without any in 10 s.
+Bonmin reads the .nl file in its objective form (``nl_form``): with its dives, on lines-8-s1
+and arcs-8-s1, it found points from it where the epigraph form, one NLP row per square, left it
+without any in 10 s (results/nl_forms.md).
 """
 
 from __future__ import annotations

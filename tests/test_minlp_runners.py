@@ -97,7 +97,7 @@ def test_solvers_lists_the_ones_not_runnable_here() -> None:
 @pytest.mark.slow
 def test_scip_proves_spiral_4_with_its_default_options() -> None:
     """SCIP at full strength: spiral-4-s1's exact MIQP proven optimal within 120 s by
-    ``bendbench solve --solver scip --formulation miqp_exact`` with no option (37 s here;
+    ``bendbench solve --solver scip --formulation miqp_exact`` with no option (34 s here;
     before the squares were handed over as powers, 120 s ended at bound 0.24)."""
     _need("scip")
     from bendbench.instances.registry import generate

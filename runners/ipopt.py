@@ -8,8 +8,8 @@ less the gap asked for and a feasibility allowance (``RELAX_ATOL``) as a bound o
 That bound is weak: fractional jumps can zero every edge term (2e-7 on spiral-4-s1, whose
 optimum is 0.4456).
 Its limits are ``max_wall_time`` (the budget less ``MARGIN_S``) and ``tol``. It reads the .nl
-file in its objective form (``nl_form``): on waves-64-s1's polish QP it took 4.9 s from it and
-11.3 s from the epigraph form, whose rows are each a nonlinear constraint for it
+file in its objective form (``nl_form``): on waves-64-s1's polish QP it took 4.0 s from it and
+10.7 s from the epigraph form, whose rows are each a nonlinear constraint for it
 (results/nl_forms.md).
 """
 

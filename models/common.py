@@ -375,8 +375,11 @@ def epigraph_form(m: pyo.ConcreteModel, on: bool) -> None:
         if any(c <= 0 for c, _ in nonlin):
             raise ValueError("epigraph form needs positive coefficients on nonlinear terms")
         m.EPI = pyo.RangeSet(0, len(nonlin) - 1)
-        m.epi = pyo.Var(m.EPI, bounds=lambda m, k: (0, None) if _is_square(nonlin[k][1])
-                        else (None, None))
+        # epi_k >= 0: every term is nonnegative at the model's feasible points (a square; the
+        # cubic's edge block, a sum of two squares once p1 is 0 or 1), and a solver without
+        # that bound has none on the epigraph of a nonconvex term (SCIP reported a dual bound
+        # of -1e20 on the 2x2 cubic with p2 free)
+        m.epi = pyo.Var(m.EPI, bounds=(0, None))
         # the term inline, not a named Expression: those become .nl "common expressions",
         # which SHOT's reader refuses ("unsupported: common expression")
         m.epidef = pyo.Constraint(m.EPI, rule=lambda m, k: nonlin[k][1] - m.epi[k] <= 0)

@@ -100,7 +100,9 @@ def polish_rows(up_to: int, limit: float) -> tuple[list[str], dict[str, list[Any
             line += [r["status"], "-" if e is None else f"{e:.8g}", f"{r.get('wall_s', 0):.2f}"]
         a, b = energies["ipopt"], energies["highs"]
         rel = abs(a - b) / max(abs(b), 1e-12) if a is not None and b is not None else None
-        stats["rel"].append(rel)
+        both = stats["ipopt"][-1][0] == stats["highs"][-1][0] == "optimal"
+        # a relative difference means something where both proved the QP and E is not ~0
+        stats["rel"].append(rel if both and b is not None and abs(b) > 1e-6 else None)
         line.append("-" if rel is None else f"{rel:.2g}")
         rows.append("| " + " | ".join(line) + " |")
         print(rows[-1], file=sys.stderr, flush=True)
@@ -123,8 +125,8 @@ def main() -> int:
              f"`{args.records_from}/records` ({len(cells)} cells: "
              f"{', '.join(p.name for p in files)}). \"proved E_angle\": optimal with a bound on "
              "min E_angle; \"proved own\": optimal for its formulation's objective only (E_L1 "
-             "of the MILP); \"best on\": its verified, polished E_angle the least of all "
-             "methods on that instance.", "",
+             "of the MILP, E_angle with the start's jumps for the polish QP); \"best on\": its "
+             "verified, polished E_angle the least of all methods on that instance.", "",
              "| solver | seed paper | kind | runs here | formulations | cells | largest (px) | "
              "verified points | proved E_angle | proved own | killed | best on |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -154,6 +156,7 @@ def main() -> int:
               f"The polish QP of greedy's jumps, {args.time_limit:g} s a run, on the default "
               f"suite's library instances up to {args.polish_up_to} free pixels. "
               + "; ".join(summary) + "; largest relative difference of their raw E_angle "
+              "where both proved the optimum and it is above 1e-6: "
               + (f"{max(rel):.2g}." if rel else "-."), "",
               "| instance | free px | ipopt | E_angle | wall (s) | highs | E_angle | wall (s) | "
               "rel. diff |", "|---|---|---|---|---|---|---|---|---|", *rows, ""]

@@ -78,8 +78,10 @@ class Written:
         has the same point at a lower objective."""
         by_label = self._set(values)
         tighten_epigraphs(self.model)
-        return {name: (float(by_label[name].value) if name.startswith("epi_")
-                       and name in by_label else x) for name, x in values.items()}
+        epi = getattr(self.model, "epi", None)
+        return {name: (float(by_label[name].value) if name in by_label
+                       and by_label[name].parent_component() is epi else x)
+                for name, x in values.items()}
 
 
 def write_for(req: SolveRequest, fmt: str, directory: str | Path,

@@ -54,6 +54,7 @@ from bendbench.models.arrays import build, point_from_blocks
 from bendbench.models.common import (
     FILE_FORMATS,
     OBJECTIVE_FORMS,
+    active_objective,
     column_entry,
     epigraph_form,
     get_formulation,
@@ -550,7 +551,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
         if hi is not None and body > hi + _tol(hi):
             viol.append(Violation("constraint", name, body - hi,
                                   f"body {body:.10g} > {hi:.10g} by {body - hi:.3g}"))
-    obj = next(iter(m.component_data_objects(pyo.Objective, active=True)))
+    obj = active_objective(m)
     viol.sort(key=_order)
     return Check(viol, float(pyo.value(obj.expr)), len(by_label), ncons)
 

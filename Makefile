@@ -71,7 +71,7 @@ bench-solvers: $(STAMP)
 	$(BIN)/python benchmarks/solvers.py --records-from results --out results/solvers.md
 
 # Real size: Pyomo against the vectorised builder, greedy / smooth_complex / polish on 32..512
-# grids and every real sketch in ../shared/sketches (about 1.5 hours on one core).
+# grids and every real sketch in instances/sketches (about 1.5 hours on one core).
 bench-scale: $(STAMP)
 	$(BIN)/python benchmarks/scale.py --sizes 32 64 128 256 512 --repeats 3 --greedy-limit 1200 --out results/scale.md
 

@@ -4,7 +4,7 @@ the corner start's curvature lines, each with its E_angle and time.
 Usage: python benchmarks/graphics.py [--sketches chair/l1 coffee/l2 stool/l1]
        [--out-dir results/graphics]
 
-For every named layer of ``../shared/sketches`` that has BendFields' ``reference_hatching``
+For every named layer of ``instances/sketches`` that has BendFields' ``reference_hatching``
 image: the layer at full resolution (``import-sketch``'s reading), then ``bendbench solve``'s
 runners ``greedy`` (BendFields' algorithm, the default faithful mode) and ``corner`` (the
 corner start with the gauge-class descent), each in a child process with one BLAS thread and
@@ -48,9 +48,6 @@ def main() -> int:
     ap.add_argument("--out-dir", default="results/graphics")
     args = ap.parse_args()
     root = sketches_dir()
-    if root is None:
-        print("benchmarks/graphics.py: no shared sketches here", file=sys.stderr)
-        return 2
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")

@@ -100,7 +100,7 @@ def run(inst: Instance, mode: str, limit: float) -> dict[str, Any]:
 
 
 def instances(sizes: list[int], sketches: bool) -> list[Instance]:
-    """The library instances of the given widths, then every shared sketch at full size."""
+    """The library instances of the given widths, then every real sketch at full size."""
     insts = [read_instance(LIBRARY_DIR / f"{spec_name(s)}.json") for s in LIBRARY
              if s["width"] in sizes]
     if sketches:

@@ -11,7 +11,7 @@ not move when theta is perturbed by 1e-6 rad on 24 of the 25 library instances a
 measured (results/greedy_faithful.md, ``faithful-noise6``), while the window mode's inexact
 angles move it by up to 29%: an update that stopped where the change falls below 1e-6 would
 still have to cover the share of the touched pixels in the > 1e-6 column. The instances are the
-library's (names as in instances/library) and the shared sketches (``sketch-...``).
+library's (names as in instances/library) and the real sketches (``sketch-...``).
 """
 
 from __future__ import annotations

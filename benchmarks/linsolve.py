@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/linsolve.py [--repeats 3] [--out FILE.md]
 
-For every shared sketch at full resolution: the polish QP's Hessian Q (alpha and beta of every
+For every real sketch at full resolution: the polish QP's Hessian Q (alpha and beta of every
 free pixel; the jumps of the corner start), all variables free. Per backend of
 ``bendbench.algorithms.linsolve``: the first factorisation (CHOLMOD: symbolic analysis and
 numeric factorisation), a refactorisation of the same pattern (numeric only) and one solve;
@@ -45,7 +45,7 @@ def main() -> int:
     threadpool_limits(1)
     layers = full_size_layers()
     if not layers:
-        print("benchmarks/linsolve.py: no shared sketches here", file=sys.stderr)
+        print("benchmarks/linsolve.py: no sketches", file=sys.stderr)
         return 2
     backends = ["superlu"] + (["cholmod"] if cholmod_available() else [])
     head = " | ".join(f"{b} first (s) | {b} refactor (s) | {b} solve (s)" for b in backends)

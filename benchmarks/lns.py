@@ -6,7 +6,7 @@ Usage: python benchmarks/lns.py [--instances NAME ...] [--min-size 16] [--max-si
 
 For every library instance with side between --min-size and --max-size (or the ones named, or
 with --suite the instances of that suite file, e.g. instances/suites/certify-small.json), and
-with --sketches every real sketch in ../shared/sketches at full resolution (or the layers named,
+with --sketches every real sketch in instances/sketches at full resolution (or the layers named,
 e.g. ``--sketches bag/l2``): greedy runs
 once through the runner framework (child process, verify, polish); its wall seconds T are the
 unit. Then each method runs with time limits b x T for every budget b: ``lns-milp`` (lns,
@@ -62,14 +62,11 @@ def _instances(args: argparse.Namespace) -> list[Instance]:
         from bendbench.instances import sketch
 
         root = sketch.sketches_dir()
-        if root is None:
-            print("no ../shared/sketches: sketches left out", file=sys.stderr)
-        else:
-            for ref in sketch.list_layers(root):
-                if args.sketches is not True and ref not in args.sketches:
-                    continue
-                strokes, mask = sketch.layer_files(root, ref)
-                out.append(sketch.import_sketch(strokes, mask, 1, sketch.layer_name(ref, 1)))
+        for ref in sketch.list_layers(root):
+            if args.sketches is not True and ref not in args.sketches:
+                continue
+            strokes, mask = sketch.layer_files(root, ref)
+            out.append(sketch.import_sketch(strokes, mask, 1, sketch.layer_name(ref, 1)))
     return sorted(out, key=lambda i: (i.n_free, i.name))
 
 

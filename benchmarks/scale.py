@@ -6,7 +6,7 @@ Usage: python benchmarks/scale.py [--sizes 32 64 128 256 512] [--pyomo-up-to 128
 Part 1, for ``mixed`` N x N synthetic instances (seed 1) and ``milp`` (hull, tight jumps): the
 wall seconds to build the model and write it as .mps, by Pyomo and by the vectorised builder
 (``models/arrays.py``, HiGHS's writer), their ratio measured in the same run, and the file sizes.
-Part 2, for the same grids and every real sketch in ``../shared/sketches`` at full resolution:
+Part 2, for the same grids and every real sketch in ``instances/sketches`` at full resolution:
 greedy, smooth_complex and the polish of greedy's jumps (GPCG), seconds and E_angle, and the
 peak resident memory of a child process running the three (VmHWM). Times are medians
 over the repeats (part 2 runs once per instance when the instance has more than 20000 pixels).

@@ -53,7 +53,7 @@ def main() -> int:
     threadpool_limits(1)
     layers = [i for i in full_size_layers() if i.name == args.sketch]
     if not layers:
-        print(f"updown.py: no shared sketch {args.sketch!r}", file=sys.stderr)
+        print(f"updown.py: no sketch layer {args.sketch!r}", file=sys.stderr)
         return 2
     inst = layers[0]
     H, W = inst.height, inst.width

@@ -1,6 +1,6 @@
 """bendbench: a solver benchmark for sketch cross fields.
 
-The package's floors (../shared/ARCHITECTURE.md): ``ground`` (errors, JSON, instances,
+The package's floors (README, "Where things are"): ``ground`` (errors, JSON, instances,
 solutions, the energy, option types), ``algorithms`` (polish, descent, greedy, the complex
 field, LNS, brute force), ``models`` (formulations, the vectorised builder), ``runners`` (one
 adapter per solver or baseline, child-process isolation), ``harness`` (suites, cells, records,

@@ -1,4 +1,4 @@
-"""Raster sketches to instances, the way BendFields did (FORMULATIONS.md, "Real sketches").
+"""Raster sketches to instances, the way BendFields did (models/FORMULATIONS.md, "Real sketches").
 
 - The image is composited over white and turned to grey I in [0, 1] (Rec. 601 luma).
 - Stroke pixels: I < 0.95 inside the mask; weight w = ((1 - I) - 0.05) / 0.95 (so 0 < w <= 1).
@@ -35,16 +35,24 @@ SIGMA, RHO = 1.5, 3.0
 W_BETA = 1e-6
 
 
-def sketches_dir() -> Path | None:
-    """The real sketches: ``$BENDBENCH_SKETCHES``, else ``../shared/sketches`` beside the
-    repository; None when neither exists."""
+SKETCHES = Path(__file__).resolve().parent / "sketches"
+# The credit the sketches' source asks for wherever they are shown (sketches/README.md).
+CREDIT = ("E. Iarussi, D. Bommes, A. Bousseau, \"BendFields: Regularized curvature fields from "
+          "rough concept sketches\", ACM Transactions on Graphics 34(3), 2015, "
+          "doi:10.1145/2710026")
+
+
+def sketches_dir() -> Path:
+    """The real sketches: ``$BENDBENCH_SKETCHES`` when set (a folder with ``bendfields/`` in
+    the layout of ``instances/sketches/README.md``), else the copy shipped in the package,
+    ``instances/sketches``."""
     env = os.environ.get("BENDBENCH_SKETCHES")
-    cands = [Path(env)] if env else []
-    cands.append(Path(__file__).resolve().parents[2] / "shared" / "sketches")
-    for c in cands:
-        if (c / "bendfields").is_dir():
-            return c
-    return None
+    if env:
+        if not (Path(env) / "bendfields").is_dir():
+            raise FormatError(f"{env!r} has no bendfields/ folder of sketches",
+                              "BENDBENCH_SKETCHES")
+        return Path(env)
+    return SKETCHES
 
 
 def layer_files(root: Path, ref: str) -> tuple[Path, Path]:
@@ -168,9 +176,7 @@ def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] 
 
 
 def full_size_layers(root: Path | None = None) -> list[Instance]:
-    """Every layer of the shared sketches (``root``, default :func:`sketches_dir`) imported at
-    full resolution, named :func:`layer_name`; [] when there are no sketches."""
+    """Every layer of the real sketches (``root``, default :func:`sketches_dir`) imported at
+    full resolution, named :func:`layer_name`."""
     root = sketches_dir() if root is None else root
-    if root is None:
-        return []
     return [import_sketch(*layer_files(root, ref), 1, layer_name(ref)) for ref in list_layers(root)]

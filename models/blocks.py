@@ -8,7 +8,7 @@ over the n pixels, the v edges with a free jump and the s strokes with a branch.
 jump is p = p_lo + p1 + 2 p2 with p1 binary and p2 in [0, (p_hi - p_lo) // 2], a column only on
 the w edges whose range has three values or more (a row keeps p1 + 2 p2 <= p_hi - p_lo where
 the range is odd-sized). Its parity is p_lo's flipped by p1, so with z = p1 beta_i (made exact
-by the hull McCormick rows: FORMULATIONS.md, the convex hull of z = p1 beta at binary p1) and
+by the hull McCormick rows: models/FORMULATIONS.md, the convex hull of z = p1 beta at binary p1) and
 s = (-1)^p_lo, (-1)^p beta_i - beta_j = s (beta_i - 2 z) - beta_j. r_e = alpha_i - alpha_j +
 pi/2 p is a column bounded by the cap (its square is the objective's, so no product of a jump
 and an alpha reaches the solver, as in ``miqp_gauge``). A fixed edge is two squares of affine

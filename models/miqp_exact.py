@@ -1,4 +1,4 @@
-"""``miqp_exact``: the exact convex MIQP reformulation of (9) (FORMULATIONS.md).
+"""``miqp_exact``: the exact convex MIQP reformulation of (9) (models/FORMULATIONS.md).
 
 With z_ij = p1_ij beta_i enforced exactly by the hull McCormick inequalities
 

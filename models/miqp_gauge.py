@@ -1,4 +1,5 @@
-"""``miqp_gauge``: ``miqp_exact`` with the gauge fixed on a spanning forest (FORMULATIONS.md).
+"""``miqp_gauge``: ``miqp_exact`` with the gauge fixed on a spanning forest
+(models/FORMULATIONS.md, "Gauge").
 
 Off the strokes, the box 0 <= alpha <= pi/2 of (1) is a choice of gauge
 (:mod:`bendbench.ground.gauge`): shifting alpha_c by k pi/2, negating beta_c when k is odd

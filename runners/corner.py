@@ -2,7 +2,7 @@
 ``corner_start`` and ``alternate`` of :mod:`bendbench.algorithms.descent`).
 
 Every free pixel takes its nearest stroke's angle as alpha + beta with alpha at a corner of
-its box (FORMULATIONS.md, "Sheared optima"); then, while E_angle drops, each edge takes its
+its box (models/FORMULATIONS.md, "Sheared optima"); then, while E_angle drops, each edge takes its
 best jump for the current angles and the angles are polished with those jumps fixed (by
 default over the jumps' gauge class).
 """

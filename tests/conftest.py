@@ -10,7 +10,6 @@ import pytest
 
 from bendbench.ground.instance import Instance
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
 TESTS = Path(__file__).resolve().parent
 
 

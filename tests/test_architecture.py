@@ -1,5 +1,5 @@
-"""The floors of ../shared/ARCHITECTURE.md hold: every import of the package, read with ``ast``,
-goes to its own floor or one below; no two modules import each other (directly or round a
+"""The floors of the README ("Where things are") hold: every import of the package, read with
+``ast``, goes to its own floor or one below; no two modules import each other (directly or round a
 cycle); function-level imports are for optional packages only."""
 
 from __future__ import annotations

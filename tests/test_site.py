@@ -224,3 +224,28 @@ def test_a_record_solution_is_read_inside_out_only(tmp_path: Path) -> None:
     assert got is not None and np.allclose(got.alpha, 0.4)
     for f in ("../s.json", str(tmp_path / "s.json"), "gone.json", 7):
         assert site_mod.record_solution(out, {"solution_file": f}, inst) is None
+
+
+def test_pages_showing_a_sketch_carry_bendfields_citation(tmp_path: Path) -> None:
+    """The chair layer downsampled by 16 under greedy: its sketch page (with BendFields'
+    reference hatching), its instance page and the leaderboard cite BendFields, and
+    summary.md credits its sketch picture."""
+    import json
+
+    from bendbench.instances.sketch import CREDIT
+
+    suite = tmp_path / "one-sketch.json"
+    suite.write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "one-sketch", "description": "chair at 1/16",
+        "time_limit": 30, "instances": [{"sketch": "chair/l1", "downsample": 16}],
+        "methods": [{"solver": "greedy"}]}))
+    out = tmp_path / "out"
+    run_suite(load_suite(str(suite)), out, jobs=1, quiet=True)
+    report(out)
+    site = out / "site"
+    for page in (site / "sketches" / "sketch-chair-l1-d16.html",
+                 site / "instances" / "sketch-chair-l1-d16.html", site / "index.html"):
+        text = page.read_text()
+        assert "doi:10.1145/2710026" in text and "Iarussi" in text, page
+    assert CREDIT in (out / "summary.md").read_text()
+    assert "BendFields&#39; reference" in (site / "sketches" / "sketch-chair-l1-d16.html").read_text()

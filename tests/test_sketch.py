@@ -89,8 +89,6 @@ def test_cli_import_sketch_and_bad_input(tmp_path: Path) -> None:
 
 def test_real_sketches_import_with_the_documented_pixel_counts() -> None:
     root = sketches_dir()
-    if root is None:
-        pytest.skip("../shared/sketches is not present")
     counts = {"bag/l1": 95779, "bag/l2": 49086, "bracelet/l1": 134593, "chair/l1": 60625,
               "coffee/l2": 67579, "stool/l1": 118124}  # sketches/README.md
     assert set(counts) <= set(list_layers(root))
@@ -98,3 +96,35 @@ def test_real_sketches_import_with_the_documented_pixel_counts() -> None:
         inst = import_sketch(*layer_files(root, ref))
         assert inst.n_free == n
         assert 0 < inst.n_strokes < n
+
+
+def test_the_repository_carries_its_sketches_and_reads_nothing_outside_it(monkeypatch) -> None:
+    """A clone anywhere has the same instance set: the sketches ship in the package, the default
+    suite has both of its sketch instances without any environment, and no tracked file refers
+    to a folder beside the checkout."""
+    import subprocess
+
+    from bendbench.harness.suites import load_suite
+
+    monkeypatch.delenv("BENDBENCH_SKETCHES", raising=False)
+    root = sketches_dir()
+    assert root == Path(__file__).resolve().parents[1] / "instances" / "sketches"
+    assert "sketches/bendfields/*/*.png" in (root.parents[1] / "pyproject.toml").read_text()
+    names = {s.name for s in load_suite("default").instances}
+    assert {"sketch-chair-l1-d4", "sketch-bag-l2-d4"} <= names
+    repo = root.parents[1]
+    tracked = subprocess.run(["git", "ls-files"], cwd=repo, capture_output=True, text=True)
+    if tracked.returncode != 0:
+        pytest.skip("not a git checkout")
+    outside = "../" + "shared"  # split so that this file does not match itself
+    hits = [f for f in tracked.stdout.split() if not f.startswith("results/")
+            and (repo / f).is_file() and (repo / f).suffix in {".py", ".json", ".md", ".toml",
+                                                               ".cff", ".html", ""}
+            and outside in (repo / f).read_text(errors="replace")]
+    assert hits == []
+
+
+def test_an_unusable_sketch_folder_is_a_clear_error(monkeypatch, tmp_path) -> None:
+    monkeypatch.setenv("BENDBENCH_SKETCHES", str(tmp_path))
+    with pytest.raises(FormatError, match="bendfields"):
+        sketches_dir()

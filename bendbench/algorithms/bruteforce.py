@@ -1,6 +1,6 @@
 """Exact global optimum of E_angle on tiny instances by enumeration (a test oracle).
 
-By the bounded-jumps fact of FORMULATIONS.md, for any fixed alpha, beta the best jump of each
+By the bounded-jumps fact of models/FORMULATIONS.md, for any fixed alpha, beta the best jump of each
 edge lies in {-1, 0, 1}; so the global minimum of E_angle over the box and all integer jumps is
 the minimum, over the 3^|E| assignments of jumps in {-1, 0, 1}, of the polish QP's optimum.
 """

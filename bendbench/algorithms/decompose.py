@@ -20,8 +20,8 @@ concave L is (copy - owner) at the blocks' minimisers (:func:`supergradient`).
 
 Coordinates. A copy and its owner must name the same cross by the same numbers, and a
 multiplier needs numbers that do not jump around the Mobius band (off the strokes, (alpha,
-beta) and (alpha + pi/2, -beta) are the same cross, FORMULATIONS.md). Every pixel i has a chart
-centre c_i (taken from a reference point, any value is valid): the pixels on a block's
+beta) and (alpha + pi/2, -beta) are the same cross, models/FORMULATIONS.md). Every pixel i has
+a chart centre c_i (taken from a reference point, any value is valid): the pixels on a block's
 boundary (own pixels with a cut edge, and the ring copies) take alpha in the chart [c_i - pi/4,
 c_i + pi/4], a fundamental domain of the band, so every cross has exactly one chart
 representative in both blocks; their cut edges keep free jumps. Inside a block the gauge is

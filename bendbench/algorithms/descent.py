@@ -7,7 +7,7 @@ fixed (the polish QP, warm-started; by default over the jumps' gauge class,
 :func:`unwrapped_polish`), and repeat while E_angle drops. Each half step is an exact or descent
 minimisation of E_angle over one block of variables, so E_angle never increases.
 
-The *corner start* (FORMULATIONS.md, "Sheared optima"): every pixel takes its nearest
+The *corner start* (models/FORMULATIONS.md, "Sheared optima"): every pixel takes its nearest
 stroke's angle as alpha + beta with alpha at a corner of its box (0 or pi/2); from there
 alternating descent reaches the sheared low-energy region that greedy rounding does not.
 """

@@ -1,7 +1,7 @@
 """A lower bound of min E_angle from a 1-Lipschitz function on the crosses: the fold bound.
 
 The crosses form a flat Mobius band M: the box (1), (2) with (0, beta) ~ (pi/2, -beta), and
-the edge term with its best jump is 2 d_M(x_i, x_j)^2 (FORMULATIONS.md (4): the jumps are the
+the edge term with its best jump is 2 d_M(x_i, x_j)^2 (models/FORMULATIONS.md (4): the jumps are the
 glide reflections (alpha, beta) -> (alpha + pi/2, -beta) of the strip's universal cover,
 whose straight segments are M's geodesics). Let d1 = alpha + beta, the cross's first
 direction, in [-pi/4, 3pi/4], and

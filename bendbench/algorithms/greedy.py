@@ -1,5 +1,5 @@
 """BendFields' greedy rounding of the period jumps (its ``HarmonicCrossField::
-smoothWithIterativeGreedy``), inside the box (1), (2) of FORMULATIONS.md.
+smoothWithIterativeGreedy``), inside the box (1), (2) of models/FORMULATIONS.md.
 
 The modes ``faithful`` (the default), ``window`` and ``cascade`` (:func:`stitch_greedy`) follow
 BendFields' released code:
@@ -515,7 +515,7 @@ def stitch_greedy(inst: Instance, regions: bool = True, time_limit: float = math
                   exact: str = "reuse", budget: float = STITCH_BUDGET
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, object]]:
     """BendFields' greedy rounding step for step (``smoothWithIterativeGreedy``), every solve
-    inside the box (1), (2) as the seed's energy requires (FORMULATIONS.md).
+    inside the box (1), (2) as the seed's energy requires (models/FORMULATIONS.md).
 
     1. Label map (:func:`region_labels`): edges inside one label get p = 0 and enter the
        system; the others stay out of it (undecided).

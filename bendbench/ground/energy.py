@@ -17,7 +17,7 @@ For edge (i, j), i is the first end: the left pixel of a right edge, the lower o
 The functions accept any real angles; only files are checked against the box (1), (2).
 Everything is vectorised over the grid.
 
-``strokes="either"`` scores the variant of FORMULATIONS.md in which each stroke pixel aligns
+``strokes="either"`` scores the variant of models/FORMULATIONS.md in which each stroke pixel aligns
 whichever direction of its cross fits better: the residual is the smaller in magnitude of
 r1 = alpha + beta - theta (first direction) and r2 = alpha + pi/2 - beta - theta2 (second),
 with theta2 = theta + pi when theta < pi/4, else theta. The shift puts theta2 in [pi/4, 5pi/4),
@@ -154,7 +154,7 @@ def best_jumps(inst: Instance, alpha: np.ndarray, beta: np.ndarray
     """For fixed angles, the jump in {-1, 0, 1} minimising each edge's term (4).
 
     Returns p_right (H, W-1) and p_up (H-1, W), int64, 0 where no edge; ties go to the jump of
-    smallest magnitude. By the bounded-jumps fact of FORMULATIONS.md no other integer does
+    smallest magnitude. By the bounded-jumps fact of models/FORMULATIONS.md no other integer does
     better when alpha lies in [0, pi/2].
     """
     H, W = inst.height, inst.width

@@ -2,7 +2,7 @@
 
 At a free pixel c without a stroke, the shift alpha_c += k pi/2, beta_c *= (-1)^k, with
 p_e -= k on every edge e = (c, j) and p_e += k on every edge e = (i, c), leaves every term of
-E_angle unchanged (FORMULATIONS.md (4); the w_beta term is even in beta; the stroke term (5),
+E_angle unchanged (models/FORMULATIONS.md (4); the w_beta term is even in beta; the stroke term (5),
 which is not invariant, lives only on stroke pixels):
 
     alpha_c + k pi/2 - alpha_j + pi/2 (p - k) = alpha_c - alpha_j + pi/2 p,

@@ -13,7 +13,7 @@ A subproblem has n pixels and m edges (local indices). Pixel k carries alpha_k i
 with p_e in [p_lo_e, p_hi_e] (``p_lo == p_hi``: a fixed jump) and
 |alpha_i - alpha_j + pi/2 p_e| <= r_cap_e on every edge with a free jump. A stroke term (5)
 names the first direction of the cross in its box representative (a_s, b_s)
-(FORMULATIONS.md (1), (2)): a
+(models/FORMULATIONS.md (1), (2)): a
 stroke pixel whose alpha range leaves the box [0, pi/2] on one side has a branch q_s, and
 (a_s, b_s) = (alpha_s + shift_s q_s, (1 - 2 q_s) beta_s) with shift_s = +pi/2 below the box
 (q_s = 1: alpha_s in [alpha_lo, 0]) and -pi/2 above it (q_s = 1: alpha_s in [pi/2, alpha_hi]);

@@ -23,7 +23,7 @@ best known value of the model's objective (E_L1 for ``milp``, the relaxed object
 paper's McCormick, E_angle for the exact MIQP) from the solvers that ran that model: ``opt``
 when a global solver proved it optimal, else ``best``; for a model whose objective is E_angle
 exactly, a certified instance gives ``opt`` at its certified E_angle (tight jump bounds keep the
-optimum, FORMULATIONS.md; :func:`model_reference`).
+optimum, models/FORMULATIONS.md; :func:`model_reference`).
 
 A ref names the record: ``method``, ``solver``, ``suite``, ``run_id``, ``cell``,
 ``git_commit``, ``finished_at``, ``total_s`` and the record ``file`` when known.

@@ -36,6 +36,7 @@ from bendbench.harness.best import GAP_FLOOR, load_best, merge
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import record_solution, write_site
+from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
 from bendbench.instances.sketch import (
     import_sketch,
     layer_files,
@@ -305,8 +306,6 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
         if str(r.get("source", "")).startswith("sketch:") and r.get("status") in POINTS \
                 and r.get("solution_file"):
             by_inst.setdefault(r["instance"], []).append(r)
-    if root is None:
-        return paths
     for name, recs in sorted(by_inst.items()):
         best = min(recs, key=lambda r: r["E_angle"])
         greedy = [r for r in recs if r.get("solver") in reference]
@@ -443,6 +442,9 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             records, out, out)
         if pngs:
             lines += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+            if any(p.name.startswith("sketch_") for p in pngs):
+                lines += [f"The sketch_*.png pictures show sketches from {SKETCH_CREDIT} "
+                          "(instances/sketches/README.md).", ""]
         for p in pngs:
             written[p.name] = p
     if site and not cells_df.empty:

@@ -49,6 +49,7 @@ from bendbench.harness.render import (
 )
 from bendbench.harness.suites import SUITES_DIR, load_suite
 from bendbench.instances.library import LIBRARY_DIR
+from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
 from bendbench.instances.sketch import (
     import_sketch,
     layer_files,
@@ -156,7 +157,7 @@ def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], In
         layer = parse_sketch_source(src)
         if kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
             out[name] = functools.partial(read_instance, LIBRARY_DIR / f"{what}.json")
-        elif layer is not None and root is not None:
+        elif layer is not None:
             try:
                 strokes, mask = layer_files(root, layer[0])
             except FormatError:
@@ -351,6 +352,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     reference = {n for n, runner in RUNNERS.items() if runner.reference}
 
     def page(template: str, path: Path, root: str, **kw: Any) -> None:
+        kw.setdefault("credit", None)
         path.write_text(env.get_template(template).render(root=root, made=made, **kw))
 
     # instance pages
@@ -417,7 +419,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
              no_pictures="No pictures: the instance's source is not available here."
              if inst is None else "No verified field of this instance kept its solution file.",
              record_cols=[h for h, _, _ in RECORD_COLS], records=rows,
-             models=_model_rows(coll, name, pdir, site, final))
+             models=_model_rows(coll, name, pdir, site, final),
+             credit=SKETCH_CREDIT if str(g["source"].iloc[0]).startswith("sketch:") else None)
         index_rows.append({
             "name": name, "href": f"instances/{name}.html",
             "pixels": _fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
@@ -453,7 +456,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     page("index.html", site / "index.html", "", title="leaderboard", summary=summary,
          method_cols=[h for h, _, _ in METHOD_COLS], methods=mrows, skipped=skipped,
          plots=plot_imgs,
-         sketches=sketch_rows, instances=index_rows)
+         sketches=sketch_rows, instances=index_rows,
+         credit=SKETCH_CREDIT if sketch_rows else None)
 
 
 def _carry(final: Path, site: Path, names: list[str]) -> list[Path]:
@@ -479,7 +483,7 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
         return None
     ref, k = parse_sketch_source(src) or ("", 1)
     root = sketches_dir()
-    refimg = reference_hatching(root, ref) if root is not None else None
+    refimg = reference_hatching(root, ref)
     greedy = [r for r in ok if r.get("solver") in reference_solvers]
     shown = [("best", ok[0])] + ([("greedy", greedy[0])] if greedy and greedy[0] is not ok[0]
                                  else [])
@@ -498,5 +502,5 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
     page("sketch.html", site / "sketches" / f"{name}.html", "../", title=name, name=name,
          layer=ref, downsample=k, pixels=n_free,
          instance_href=f"../instances/{name}.html", has_reference=refimg is not None,
-         pictures=pictures, rows=rows)
+         pictures=pictures, rows=rows, credit=SKETCH_CREDIT)
     return {"name": name, "href": f"sketches/{name}.html", "pixels": n_free}

@@ -229,8 +229,6 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         base = InstanceSpec(nm, functools.partial(generate, fam, w, h, **kw), f"generate:{nm}")
     else:
         base = _sketch_spec(entry, where)
-        if base is None:
-            return []
     ws = entry.get("w_beta", [None])
     if not isinstance(ws, list) or not ws or not all(w is None or (is_number(w) and w >= 0)
                                                      for w in ws):
@@ -246,15 +244,13 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
     return out
 
 
-def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec | None:
-    """A real sketch from ``../shared/sketches`` (None when that folder is absent)."""
+def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec:
+    """A real sketch of :func:`sketch.sketches_dir` (the copy in ``instances/sketches``)."""
     ref = _req(entry, "sketch", str, where)
     k = entry.get("downsample", 1)
     if not isinstance(k, int) or isinstance(k, bool) or k < 1:
         raise FormatError("must be an integer >= 1", f"{where}.downsample")
     root = sketch.sketches_dir()
-    if root is None:
-        return None
     strokes, mask = sketch.layer_files(root, ref)
     name = sketch.layer_name(ref, k)
     return InstanceSpec(name, functools.partial(sketch.import_sketch, strokes, mask, k, name),

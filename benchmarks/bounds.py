@@ -36,7 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
 from bendbench.ground.jsonio import write_json  # noqa: E402
-from bendbench.harness.best import CERTIFY_GAP, load_best, merge, relative_gap  # noqa: E402
+from bendbench.harness.best import CERTIFY_GAP, merge, open_store, relative_gap  # noqa: E402
+from bendbench.harness.identity import Digests  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -116,9 +117,10 @@ def main(argv: list[str] | None = None) -> int:
                                        "bounds-*.jsonl"))
     read = {p: all_records([p]) for p in [*files, *args.greedy_records]}  # each file once
     recs = [r for p in files for r in read[p]]
-    merged = load_best(args.best)
+    digests = Digests([r for rs in read.values() for r in rs])
+    merged, _ = open_store(args.best, digests.of_name)
     for p, rs in read.items():  # each file's records, named by its path
-        merge(merged, rs, os.path.relpath(p, args.best.parent))
+        merge(merged, rs, os.path.relpath(p, args.best.parent), digests)
     write_json(args.best, merged)
     best = merged["instances"]
     bounds = best_bounds(recs)

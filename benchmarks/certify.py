@@ -35,6 +35,7 @@ from typing import Any
 
 from bendbench.ground.jsonio import write_text
 from bendbench.harness.best import update_best
+from bendbench.harness.identity import Digests
 from bendbench.harness.records import VERIFIED, all_records
 from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
@@ -212,7 +213,7 @@ def main() -> int:
     if not records:
         print("no certification records found", file=sys.stderr)
         return 1
-    update_best(Path(args.best), records)
+    update_best(Path(args.best), records, digests=Digests(records))
     cmd = "python benchmarks/certify.py " + " ".join(sys.argv[1:])
     text = (f"# Certified optima\n\n`{cmd}`, from {len(records)} records in "
             + ", ".join(f"`{f.relative_to(REPO) if f.is_relative_to(REPO) else f}`"

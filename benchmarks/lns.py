@@ -100,7 +100,7 @@ def measure(inst: Instance, budgets: list[float], methods: list[str], certified:
     for s in ("smooth_complex", "corner"):
         cheap.append(_run(inst, s, None, {}, 3600)["polished"]["E_angle"])
     row["cheap_E"] = min(cheap)
-    row["certified_E"] = certified.get(inst.name)
+    row["certified_E"] = certified.get(inst.content_sha256)
     for m in methods:
         solver, form, opts = METHODS[m]
         for b in budgets:
@@ -117,10 +117,12 @@ def measure(inst: Instance, budgets: list[float], methods: list[str], certified:
 
 
 def _certified() -> dict[str, float]:
+    """Content digest -> certified optimum, from the committed best.json."""
     from bendbench.harness.best import load_best
 
     best = load_best(REPO / "results" / "best.json")["instances"]
-    return {k: v["E_angle"] for k, v in best.items() if v.get("status") == "certified"}
+    return {v["sha256"]: v["E_angle"] for v in best.values()
+            if v.get("status") == "certified" and v.get("sha256")}
 
 
 def table(rows: list[dict[str, Any]], budgets: list[float], methods: list[str]) -> str:

@@ -30,7 +30,7 @@ import time
 
 from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import write_text
-from bendbench.harness.best import load_best
+from bendbench.harness.best import entry_for, load_best
 from bendbench.harness.solve import resolve_method, run
 from bendbench.instances.library import LIBRARY_DIR
 from bendbench.instances.registry import generate
@@ -105,12 +105,12 @@ def phases(name: str, limit: float, form: str) -> str:
 
 def small(names: list[str], limit: float, best_file: str) -> list[str]:
     """Rows of the small instances: SCIP's default options, both inputs, against best.json."""
-    best = load_best(best_file)["instances"]
+    best = load_best(best_file, must_exist=True)
     rows = []
     for name in names:
         family, n, seed = name.split("-")
         inst = generate(family, int(n), seed=int(seed[1:]))
-        ref = best.get(name, {})
+        _, ref = entry_for(best, inst.content_sha256)
         for read in ("arrays", "nl"):
             opts = {} if read == "arrays" else {"read": "nl"}
             r = run(inst, resolve_method("scip", "miqp_exact", opts), time_limit=limit).record

@@ -148,7 +148,9 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
         progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)))
     print(f"{out.directory}/manifest.csv: {out.rows} rows, {out.written} files written, "
           f"{out.refused} not written (the format cannot hold the model); "
-          f"{out.seconds:.1f} s")
+          f"{out.seconds:.1f} s; reference values from "
+          + (out.best_file or "nowhere (no committed results/best.json here: every model "
+             "=unkn=)"))
     return 0
 
 
@@ -407,8 +409,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--gzip", action="store_true", help="compress the model files")
     c.add_argument("--variants", choices=list(collection.VARIANTS), default="all",
                    help="every combination of each formulation's options, or the defaults")
-    c.add_argument("--best", default="results/best.json",
-                   help="best known values for the manifest (bendbench.best/1)")
+    c.add_argument("--best", help="best known values for the manifest and .solu "
+                   "(default: the repository's committed results/best.json)")
     c.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
     c.add_argument("--quiet", action="store_true", help="no line per file")
     c.add_argument("-o", "--output", required=True, help="the collection folder")

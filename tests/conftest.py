@@ -13,6 +13,14 @@ from bendbench.ground.instance import Instance
 TESTS = Path(__file__).resolve().parent
 
 
+def committed_e_angle(inst: Instance) -> float | None:
+    """The committed results/best.json's E_angle of ``inst`` (matched by content), if any."""
+    from bendbench.harness.best import committed_path, entry_for, load_best
+
+    _, entry = entry_for(load_best(committed_path()), inst.content_sha256)
+    return entry.get("E_angle")
+
+
 def fake_runner_env() -> dict[str, str]:
     """This process's environment plus what makes child processes (bendbench commands, solver
     children, Dask workers) import the test doubles of ``fake_runners``."""

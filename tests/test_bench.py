@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -166,7 +167,8 @@ def test_resume_after_sigkill_loses_no_finished_cell(tmp_path: Path) -> None:
     assert {r["run_id"] for r in after} == {before[0]["run_id"]}
     assert all(r["status"] == "feasible" for r in after)
     best = json.loads((out / "best.json").read_text())
-    assert set(best["instances"]) == {f"arcs-4-s{s}" for s in range(6)}
+    # every instance of the run has its entry (beside the committed bests the store starts from)
+    assert {f"arcs-4-s{s}" for s in range(6)} <= set(best["instances"])
 
 
 def test_torn_last_line_is_dropped_and_rewritten(tmp_path: Path) -> None:
@@ -208,6 +210,7 @@ def test_two_runs_merge_without_loss_and_report_takes_the_latest(tmp_path: Path)
 def _rec(inst: str, method: str, e: float | None, t: float, status: str = "feasible",
          solver: str = "greedy", bound: float | None = None, n: int = 16) -> dict:
     return {"cell": f"{inst}|{method}", "run_id": "r", "instance": inst, "method": method,
+            "instance_sha256": hashlib.sha256(inst.encode()).hexdigest(),
             "solver": solver, "status": status, "E_angle": e, "total_s": t,
             "time_limit": 60.0, "free_pixels": n, "finished_at": "2026-01-01T00:00:00",
             "bound": bound, "bound_of": "min E_angle" if bound is not None else None}

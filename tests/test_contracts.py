@@ -20,6 +20,7 @@ import bendbench
 from bendbench.algorithms.polish import POLISH_METHODS
 from bendbench.cli import build_parser, main
 from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import read_instance
 from bendbench.ground.options import Choice, Number, Option, Options, resolve
 from bendbench.harness import external
 from bendbench.harness.records import RecordFile, read_records, repair
@@ -32,6 +33,7 @@ from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation
 from bendbench.runners import RUNNERS, Kind, Status
 from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with
+from conftest import committed_e_angle
 
 LIB = REPO / "instances" / "library"
 
@@ -55,7 +57,10 @@ def test_solve_record_then_report_records(tmp_path: Path, capsys: pytest.Capture
     with open(out / "cells.csv", newline="") as fh:
         assert [r["instance"] for r in csv.DictReader(fh)] == ["mixed-8-s1"] * 2
     best = json.loads((out / "best.json").read_text())
-    assert best["instances"]["mixed-8-s1"]["E_angle"] == min(r["E_angle"] for r in recs)
+    known = committed_e_angle(read_instance(inst))  # the committed bests are merged in
+    assert best["instances"]["mixed-8-s1"]["E_angle"] == min(
+        [r["E_angle"] for r in recs] + ([known] if known is not None else []))
+    assert "the committed bests" in (out / "summary.md").read_text()
 
 
 def test_an_append_repairs_a_missing_final_newline(tmp_path: Path) -> None:

@@ -124,7 +124,8 @@ def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: P
     for r in b.values():  # every solution file the records name was written by this process
         assert (tmp_path / "dask" / r["solution_file"]).exists()
     best = json.loads((tmp_path / "dask" / "best.json").read_text())
-    assert set(best["instances"]) == {r["instance"] for r in b.values()}
+    names = {a for k, e in best["instances"].items() for a in [k, *e.get("aliases", [])]}
+    assert {r["instance"] for r in b.values()} <= names  # beside the committed bests
 
 
 def test_a_cell_that_loses_its_worker_twice_is_an_error(tmp_path: Path, cluster) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -33,6 +34,7 @@ from bendbench.harness.external import (
 )
 from bendbench.harness.records import POINTS, read_records
 from bendbench.models.common import get_formulation, make, model_stats, resolve_options
+from conftest import committed_e_angle
 
 MILP = "milp+jump_bounds=tight+mccormick=hull+strokes=first"
 MIQP = "miqp_exact+jump_bounds=tight+mccormick=hull+strokes=first"
@@ -54,15 +56,18 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
     """models.solu: a line per written model file; the exact MIQP of the certified instance
-    is =opt= at its E_angle, the MILP (objective E_L1) unknown, other instances unknown."""
+    is =opt= at its E_angle under the seed's stroke rule (strokes=either is another energy:
+    unknown), the MILP (objective E_L1) unknown, other instances unknown."""
     lines = (collection / SOLU_FILE).read_text().splitlines()
     rows = [r for r in read_manifest(collection / "manifest.csv") if r["written"] == "True"]
     assert len(lines) == len(rows)
     by_file = {ln.split()[1]: ln.split() for ln in lines}
     for r in rows:
         tag = by_file[r["file"]]
+        # E_angle under the seed's stroke rule only: strokes=either is another energy
         exact = r["formulation"] in ("miqp_exact", "minlp_cubic") and (
-            r["formulation"] == "minlp_cubic" or '"mccormick": "hull"' in r["options"])
+            r["formulation"] == "minlp_cubic" or '"mccormick": "hull"' in r["options"]) \
+            and '"strokes": "either"' not in r["options"]
         if r["instance"] == "arcs-4-s1" and exact:
             assert tag[0] == "=opt=" and float(tag[2]) == 0.9030070314, r["file"]
             assert r["model_status"] == "opt"
@@ -173,7 +178,9 @@ def test_highs_round_trip(collection: Path, tmp_path: Path, fmt: str, style: int
     recs, _ = read_records(tmp_path / "res" / "records" / "external.jsonl")
     assert [r["cell"] for r in recs] == [rec["cell"]]
     best = json.loads((tmp_path / "res" / "best.json").read_text())
-    assert best["instances"]["arcs-4-s1"]["E_angle"] == pytest.approx(rec["E_angle"])
+    known = committed_e_angle(inst)  # a new results folder starts from the committed bests
+    assert best["instances"]["arcs-4-s1"]["E_angle"] == pytest.approx(
+        min(rec["E_angle"], known if known is not None else math.inf))
 
 
 @pytest.mark.parametrize("fmt", ["lp", "mps", "nl"])
@@ -296,8 +303,10 @@ def test_infeasible_solution_names_the_violated_constraint(collection: Path,
     assert worst.amount > 1e-3 and worst.name in res.record["message"]
     recs, _ = read_records(tmp_path / "res" / "records" / "external.jsonl")
     assert recs[-1]["status"] == "rejected" and recs[-1]["check"]["violations"] >= 1
-    assert not (tmp_path / "res" / "best.json").exists() or "arcs-4-s1" not in json.loads(
-        (tmp_path / "res" / "best.json").read_text())["instances"]
+    if (tmp_path / "res" / "best.json").exists():  # the rejected point is nobody's best
+        entry = json.loads((tmp_path / "res" / "best.json").read_text())["instances"].get(
+            "arcs-4-s1", {})
+        assert (entry.get("found_by") or {}).get("suite") != "external"
 
 
 def test_check_catches_bounds_and_integrality(collection: Path, tmp_path: Path) -> None:

@@ -248,4 +248,5 @@ def test_pages_showing_a_sketch_carry_bendfields_citation(tmp_path: Path) -> Non
         text = page.read_text()
         assert "doi:10.1145/2710026" in text and "Iarussi" in text, page
     assert CREDIT in (out / "summary.md").read_text()
-    assert "BendFields&#39; reference" in (site / "sketches" / "sketch-chair-l1-d16.html").read_text()
+    page = (site / "sketches" / "sketch-chair-l1-d16.html").read_text()
+    assert "BendFields&#39; reference" in page

@@ -9,6 +9,7 @@ of alpha + beta over the box (1), (2).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from dataclasses import dataclass, field
@@ -103,6 +104,22 @@ class Instance:
     def n_edges(self) -> int:
         """Number of edges |E| (right plus up)."""
         return int(self.right_edges.sum() + self.up_edges.sum())
+
+    @cached_property
+    def content_sha256(self) -> str:
+        """Hex sha256 of what defines the problem, not of its name or source: the grid, the
+        mask, w_beta and the strokes (x, y, theta, weight) in (y, x) order. Two instances
+        with the same digest have the same E_angle at every point (the benchmark's identity
+        of an instance: ``best.json`` matches bests by it)."""
+        order = np.lexsort((self.stroke_x, self.stroke_y))
+        h = hashlib.sha256()
+        h.update(f"bendbench.instance-content/1 {self.width} {self.height} "
+                 f"{float(self.w_beta).hex()}\n".encode())
+        h.update(np.packbits(self.mask.astype(bool), axis=None).tobytes())
+        for a, dt in ((self.stroke_x, "<i8"), (self.stroke_y, "<i8"), (self.theta, "<f8"),
+                      (self.weight, "<f8")):
+            h.update(np.ascontiguousarray(a[order], dtype=dt).tobytes())
+        return h.hexdigest()
 
     # ---- (de)serialisation ---------------------------------------------------------------
     def to_json(self) -> dict[str, Any]:

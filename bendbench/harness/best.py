@@ -1,7 +1,19 @@
-"""The best-known store (``best.json``, ``bendbench.best/2``): per instance the best verified
+"""The best-known store (``best.json``, ``bendbench.best/3``): per instance the best verified
 E_angle and the best proven bound on min E_angle, with the records that gave them and a status
 in the way MIPLIB labels its collection; per model (instance, formulation, options) the best
 known value of that model's own objective.
+
+Identity. An instance is its content, not its name: every entry holds the instance's
+``sha256`` (:attr:`bendbench.ground.instance.Instance.content_sha256`) and a record joins the
+entry of its digest (:class:`bendbench.harness.identity.Digests`), whatever name it ran under
+(other names are listed in ``aliases``). Entries score the seed's energy: E_angle with the
+stroke rule ``first`` (5); a record of another rule (``strokes=either``) never changes an
+instance's point or bound, only the values of its own models. A record with no digest enters
+nothing.
+
+The committed store. ``results/best.json`` of the repository (:func:`committed_path`) is the
+reference every command starts from: a store elsewhere is merged with it when it is opened for
+an update (:func:`open_store`), so a new results folder never forgets a certified optimum.
 
 Every kind of run merges into it through :func:`update_best`: bench cells, ``solve --record``,
 the benchmarks' scripts (which write records) and imported external solutions (``bendbench
@@ -33,7 +45,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -42,9 +54,14 @@ from bendbench.ground.jsonio import is_number, load_json, write_json
 from bendbench.harness.records import POINTS, VERIFIED
 from bendbench.models.common import FORMULATIONS, resolve_options
 
-BEST_FORMAT = "bendbench.best/2"
-#: Earlier files this module reads (and rewrites in the current format).
-READS = (BEST_FORMAT, "bendbench.best/1")
+BEST_FORMAT = "bendbench.best/3"
+#: Earlier files this module reads (and rewrites in the current format; their entries have no
+#: digest until :func:`attach_digests` gives them one).
+READS = (BEST_FORMAT, "bendbench.best/2", "bendbench.best/1")
+#: The stroke rule of the energy the instance entries score (the seed's (5)).
+SEED_RULE = "first"
+#: The repository's committed store (absent in an installation without the repository).
+COMMITTED = Path(__file__).resolve().parents[2] / "results" / "best.json"
 #: Relative gap (to max(|E|, GAP_FLOOR)) within which a bound certifies a point.
 CERTIFY_GAP = 1e-4
 GAP_FLOOR = 1e-6
@@ -78,18 +95,40 @@ def ref(r: Mapping[str, Any], file: str | None = None) -> dict[str, Any]:
     return out
 
 
+def record_rule(r: Mapping[str, Any]) -> str:
+    """The stroke rule of the energy a record's E_angle was scored with."""
+    rule = r.get("stroke_rule") or (r.get("options") or {}).get("strokes") or SEED_RULE
+    return str(rule)
+
+
+def committed_path() -> Path | None:
+    """The repository's ``results/best.json``, or None when it is not there."""
+    return COMMITTED if COMMITTED.is_file() else None
+
+
 def model_key(instance: str, formulation: str, options: Mapping[str, Any]) -> str:
-    """``INSTANCE|FORMULATION|OPTIONS``: the formulation's options resolved, sorted JSON."""
+    """``INSTANCE|FORMULATION|OPTIONS``: the instance's key in the store, the formulation's
+    options resolved, sorted JSON."""
     f = FORMULATIONS[formulation]
     opts = dict(resolve_options(f, {k: v for k, v in options.items() if k in f.options}))
     return f"{instance}|{formulation}|{json.dumps(opts, sort_keys=True)}"
 
 
-def load_best(path: str | os.PathLike[str] | None) -> dict[str, Any]:
-    """A best-known file (an empty store for None or a missing file); an unknown format is a
-    FormatError."""
-    if path is None or not Path(path).exists():
-        return {"format": BEST_FORMAT, "instances": {}, "models": {}}
+def empty_store() -> dict[str, Any]:
+    """A store with nothing in it."""
+    return {"format": BEST_FORMAT, "instances": {}, "models": {}}
+
+
+def load_best(path: str | os.PathLike[str] | None, must_exist: bool = False
+              ) -> dict[str, Any]:
+    """A best-known file (an empty store for None or, unless ``must_exist``, a missing file:
+    then a FormatError); an unknown format or a malformed entry is a FormatError."""
+    if path is None:
+        return empty_store()
+    if not Path(path).exists():
+        if must_exist:
+            raise FormatError("no such best-known file", "--best", str(path))
+        return empty_store()
     obj = load_json(path)
     if not isinstance(obj, dict) or obj.get("format") not in READS:
         raise FormatError(f"not one of {', '.join(READS)}", "format", str(path))
@@ -98,6 +137,133 @@ def load_best(path: str | os.PathLike[str] | None) -> dict[str, Any]:
             "models": dict(obj.get("models") or {})}
     for entry in best["instances"].values():  # statuses as this version decides them
         _settle(entry)
+    return best
+
+
+def open_store(path: str | os.PathLike[str], digest: Callable[[str], str | None] | None = None
+               ) -> tuple[dict[str, Any], list[str]]:
+    """The store at ``path`` merged with the committed one (unless it is that file), and the
+    sources it was made from (for the tables to name). ``digest`` (instance name -> content
+    digest) gives old entries without one their digest."""
+    best = load_best(path)
+    used = [str(path)] if Path(path).exists() else []
+    ref = committed_path()
+    if ref is not None and (not Path(path).exists() or not Path(path).samefile(ref)):
+        src = load_best(ref)
+        if digest is not None:
+            attach_digests(src, digest)
+        merge_stores(best, src, str(ref))
+        used.append(f"{ref} (the committed bests)")
+    if digest is not None:
+        attach_digests(best, digest)
+    return best, used
+
+
+def attach_digests(best: dict[str, Any], digest: Callable[[str], str | None]) -> int:
+    """Give each instance entry without a ``sha256`` the digest of the instance its name
+    resolves to (an old file's entries); return how many are still without one (they match
+    no record)."""
+    left = 0
+    for name, entry in best["instances"].items():
+        if not entry.get("sha256"):
+            sha = digest(name)
+            if sha:
+                entry["sha256"] = sha
+                entry.setdefault("stroke_rule", SEED_RULE)
+            else:
+                left += 1
+    _rekey_models(best)
+    return left
+
+
+def entry_for(best: Mapping[str, Any], sha256: str | None) -> tuple[str | None, dict[str, Any]]:
+    """(key, entry) of the instance with this content digest, or (None, {})."""
+    if sha256:
+        for key, entry in (best.get("instances") or {}).items():
+            if entry.get("sha256") == sha256:
+                return key, entry
+    return None, {}
+
+
+def by_digest(best: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Content digest -> instance entry (entries with a digest only)."""
+    return {e["sha256"]: e for e in (best.get("instances") or {}).values() if e.get("sha256")}
+
+
+def _key_for(table: dict[str, Any], index: dict[str, str], name: str, sha: str,
+             free_pixels: Any) -> str:
+    """The key of the entry of digest ``sha`` (created under ``name`` if new; under
+    ``name@SHA8`` if that name belongs to other content); ``name`` joins its aliases."""
+    key = index.get(sha)
+    if key is None:
+        key = name if name not in table else f"{name}@{sha[:8]}"
+        table[key] = {"sha256": sha, "stroke_rule": SEED_RULE, "free_pixels": free_pixels}
+        index[sha] = key
+    entry = table[key]
+    if name != key and name not in entry.get("aliases", []):
+        entry["aliases"] = sorted(entry.get("aliases", []) + [name])
+    return key
+
+
+def _rekey_models(best: dict[str, Any]) -> None:
+    """Model entries keyed by the key of their instance's entry (an alias's models join the
+    entry's); of two entries for one model the better is kept."""
+    alias = {a: k for k, e in best["instances"].items() for a in e.get("aliases", [])}
+    models: dict[str, Any] = {}
+    for m in best["models"].values():
+        inst = alias.get(m["instance"], m["instance"])
+        key = model_key(inst, m["formulation"], m.get("options") or {})
+        m = dict(m, instance=inst)
+        old = models.get(key)
+        if old is None or _better_model(m["objective"], m["status"] == "opt", old):
+            models[key] = m
+    best["models"] = dict(sorted(models.items()))
+
+
+def _better_model(value: float, proven: bool, old: Mapping[str, Any] | None) -> bool:
+    return old is None or (proven and old["status"] != "opt") or (
+        proven == (old["status"] == "opt") and value < old["objective"])
+
+
+def merge_stores(best: dict[str, Any], other: Mapping[str, Any], label: str) -> dict[str, Any]:
+    """Merge the store ``other`` (read from ``label``) into ``best`` (in place, and returned):
+    per digest the better point and every bound, each ref marked with ``best_file`` =
+    ``label``; entries of ``other`` without a digest are left out."""
+    def mark(r: Any) -> Any:
+        return dict(r, best_file=r.get("best_file", label)) if isinstance(r, dict) else r
+
+    table = best["instances"]
+    index = {e["sha256"]: k for k, e in table.items() if e.get("sha256")}
+    keys: dict[str, str] = {}
+    for name, src in (other.get("instances") or {}).items():
+        sha = src.get("sha256")
+        if not sha or src.get("stroke_rule", SEED_RULE) != SEED_RULE:
+            continue
+        key = _key_for(table, index, name, sha, src.get("free_pixels"))
+        keys[name] = key
+        for a in src.get("aliases", []):
+            keys[a] = _key_for(table, index, a, sha, src.get("free_pixels"))
+        entry = table[key]
+        e, old = src.get("E_angle"), entry.get("E_angle")
+        if e is not None and (old is None or e < old - TIE * max(1.0, abs(old))):
+            entry["E_angle"], entry["found_by"] = e, mark(src.get("found_by"))
+        if src.get("bound") is not None:
+            entry.setdefault("candidates", []).append(
+                {"bound": float(src["bound"]), "by": mark(src.get("bound_by")),
+                 "tolerance": src.get("bound_tolerance", bound_tolerance(float(e or 0.0)))})
+        entry["flags"] = entry.get("flags", []) + [dict(f, by=mark(f.get("by")))
+                                                   for f in src.get("flags", [])]
+    for m in (other.get("models") or {}).values():
+        if m.get("instance") not in keys:
+            continue
+        inst = keys[m["instance"]]
+        key = model_key(inst, m["formulation"], m.get("options") or {})
+        if _better_model(float(m["objective"]), m["status"] == "opt", best["models"].get(key)):
+            best["models"][key] = dict(m, instance=inst, by=mark(m.get("by")))
+    for entry in table.values():
+        _settle(entry)
+    best["instances"] = dict(sorted(table.items()))
+    best["models"] = dict(sorted(best["models"].items()))
     return best
 
 
@@ -130,6 +296,13 @@ def _check_store(obj: Mapping[str, Any], path: str) -> None:
                 continue
             for k in _ENTRY_NUMBERS:
                 number(entry.get(k), f"{where}.{k}")
+            sha = entry.get("sha256")
+            if sha is not None and not (isinstance(sha, str) and len(sha) == 64
+                                        and all(c in "0123456789abcdef" for c in sha)):
+                raise FormatError("must be a hex sha256", f"{where}.sha256", path)
+            aliases = entry.get("aliases", [])
+            if not isinstance(aliases, list) or not all(isinstance(a, str) for a in aliases):
+                raise FormatError("must be a list of names", f"{where}.aliases", path)
             flags = entry.get("flags", [])
             if not isinstance(flags, list) or not all(
                     isinstance(f, dict) and is_number(f.get("bound")) for f in flags):
@@ -139,29 +312,36 @@ def _check_store(obj: Mapping[str, Any], path: str) -> None:
                 raise FormatError("is not a stored field", f"{where}.candidates", path)
 
 
-def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None
-          ) -> dict[str, Any]:
+def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None,
+          digest: Callable[[dict[str, Any]], str | None] | None = None) -> dict[str, Any]:
     """Merge records into ``best`` (in place, and returned): better points and bounds replace
-    the stored ones with their provenance; statuses and flags are recomputed."""
+    the stored ones with their provenance; statuses and flags are recomputed. A record joins
+    the entry of its instance's digest (``digest(record)``, default its ``instance_sha256``);
+    one without a digest is left out, one scored under another stroke rule reaches only its
+    model's entry."""
     table, models = best["instances"], best["models"]
+    index = {e["sha256"]: k for k, e in table.items() if e.get("sha256")}
     for r in recs:
         name = r.get("instance")
-        if not name:
+        sha = digest(r) if digest is not None else r.get("instance_sha256")
+        if not name or not isinstance(sha, str) or not sha:
             continue
-        st = r.get("status")
-        e = r.get("E_angle")
-        if st in POINTS and e is not None:
-            entry = table.setdefault(name, {"free_pixels": r.get("free_pixels")})
-            old = entry.get("E_angle")
-            if old is None or e < old - TIE * max(1.0, abs(old)):  # a tie keeps its finder
-                entry["E_angle"] = e
-                entry["found_by"] = ref(r, file)
-        if st in VERIFIED and r.get("bound") is not None and r.get("bound_of") == "min E_angle":
-            entry = table.setdefault(name, {"free_pixels": r.get("free_pixels")})
-            entry.setdefault("candidates", []).append(
-                {"bound": float(r["bound"]), "by": ref(r, file),
-                 "tolerance": bound_tolerance(float(e if e is not None else r["bound"]), r)})
-        _merge_model(models, r, file)
+        key = _key_for(table, index, str(name), sha, r.get("free_pixels"))
+        if record_rule(r) == SEED_RULE:
+            entry = table[key]
+            st = r.get("status")
+            e = r.get("E_angle")
+            if st in POINTS and e is not None:
+                old = entry.get("E_angle")
+                if old is None or e < old - TIE * max(1.0, abs(old)):  # a tie keeps its finder
+                    entry["E_angle"] = e
+                    entry["found_by"] = ref(r, file)
+            if st in VERIFIED and r.get("bound") is not None \
+                    and r.get("bound_of") == "min E_angle":
+                entry.setdefault("candidates", []).append(
+                    {"bound": float(r["bound"]), "by": ref(r, file),
+                     "tolerance": bound_tolerance(float(e if e is not None else r["bound"]), r)})
+        _merge_model(models, r, key, file)
     for entry in table.values():
         _settle(entry)
     best["instances"] = dict(sorted(table.items()))
@@ -169,18 +349,21 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
     return best
 
 
-def model_reference(best: Mapping[str, Any], instance: str, formulation: str,
+def model_reference(best: Mapping[str, Any], sha256: str, formulation: str,
                     options: Mapping[str, Any]) -> tuple[float | None, str]:
-    """The best known value of a model's objective and its status, ``.solu``-style:
-    (value, ``opt``) when it is proven, (value, ``best``) when a solver found it, (None,
-    ``unknown``) when nothing ran. A model whose objective is E_angle exactly (no relaxation,
-    jumps free to move) takes its instance's certified E_angle as ``opt``."""
+    """The best known value of a model's objective and its status, ``.solu``-style, for the
+    instance of content digest ``sha256``: (value, ``opt``) when it is proven, (value,
+    ``best``) when a solver found it, (None, ``unknown``) when nothing ran. A model whose
+    objective is the seed's E_angle exactly (no relaxation, jumps free to move, the stroke rule
+    ``first``) takes its instance's certified E_angle as ``opt``."""
     f = FORMULATIONS[formulation]
-    m = (best.get("models") or {}).get(model_key(instance, formulation, options))
-    inst = (best.get("instances") or {}).get(instance, {})
+    key, inst = entry_for(best, sha256)
+    if key is None:
+        return None, "unknown"
+    m = (best.get("models") or {}).get(model_key(key, formulation, options))
     opts = resolve_options(f, {k: v for k, v in options.items() if k in f.options})
     exact = (f.energy_of_objective(opts) == "E_angle" and not f.is_relaxation(opts)
-             and not f.fixed_jumps)
+             and not f.fixed_jumps and opts.get("strokes", SEED_RULE) == SEED_RULE)
     if exact and inst.get("status") == "certified":
         return float(inst["E_angle"]), "opt"
     if m is not None:
@@ -188,21 +371,20 @@ def model_reference(best: Mapping[str, Any], instance: str, formulation: str,
     return None, "unknown"
 
 
-def _merge_model(models: dict[str, Any], r: Mapping[str, Any], file: str | None) -> None:
-    """A solver's objective at its verified point, as a value of the model it solved."""
+def _merge_model(models: dict[str, Any], r: Mapping[str, Any], instance_key: str,
+                 file: str | None) -> None:
+    """A solver's objective at its verified point, as a value of the model it solved (its
+    instance named by the store's key)."""
     form = r.get("formulation")
     if form not in FORMULATIONS or r.get("status") not in VERIFIED \
             or r.get("objective") is None or FORMULATIONS[form].fixed_jumps:
         return
-    key = model_key(str(r["instance"]), str(form), r.get("options") or {})
+    key = model_key(instance_key, str(form), r.get("options") or {})
     proven = r.get("status") == "optimal" and r.get("bound_of") is not None
     value = float(r["objective"])
-    old = models.get(key)
-    better = old is None or (proven and old["status"] != "opt") or (
-        proven == (old["status"] == "opt") and value < old["objective"])
-    if better:
+    if _better_model(value, proven, models.get(key)):
         opts = json.loads(key.split("|", 2)[2])
-        models[key] = {"instance": r["instance"], "formulation": form, "options": opts,
+        models[key] = {"instance": instance_key, "formulation": form, "options": opts,
                        "objective": value, "status": "opt" if proven else "best",
                        "by": ref(r, file)}
 
@@ -246,9 +428,13 @@ def _settle(entry: dict[str, Any]) -> None:
 
 
 def update_best(path: str | os.PathLike[str], recs: list[dict[str, Any]],
-                file: str | None = None) -> dict[str, Any]:
+                file: str | None = None, digests: Any = None) -> dict[str, Any]:
     """Merge ``recs`` (from the record file ``file``, if known) into the best-known file at
-    ``path`` and rewrite it atomically; return its contents."""
-    best = merge(load_best(path), recs, file)
+    ``path`` (opened with :func:`open_store`: the committed bests merged in) and rewrite it
+    atomically; return its contents. ``digests`` (a
+    :class:`bendbench.harness.identity.Digests`) resolves records and entries written before
+    they carried their instance's digest."""
+    best, _ = open_store(path, digests.of_name if digests is not None else None)
+    best = merge(best, recs, file, digests)
     write_json(path, best)
     return best

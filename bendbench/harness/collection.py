@@ -37,7 +37,14 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json, write_text
 from bendbench.ground.names import plain_name
 from bendbench.ground.solution import Solution
-from bendbench.harness.best import load_best, model_reference
+from bendbench.harness.best import (
+    attach_digests,
+    committed_path,
+    entry_for,
+    load_best,
+    model_reference,
+)
+from bendbench.harness.identity import Digests
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -93,6 +100,7 @@ class CollectionSummary:
     written: int
     refused: int
     seconds: float
+    best_file: str | None = None
 
 
 #: The reference values file beside the manifest, one line per written model file, as
@@ -138,7 +146,9 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         formats: model file formats among ``nl``, ``mps``, ``lp``.
         gzip_files: compress the model files (``.gz``; sha256 of the compressed bytes).
         which: ``all`` option combinations or only the ``default`` ones.
-        best: a ``bendbench.best/1`` file for the best known E_angle and bound columns.
+        best: a best-known file for the reference columns and ``.solu`` (default: the
+            repository's committed ``results/best.json``; a file given that does not exist
+            is a FormatError).
         max_free_pixels: leave out larger instances (Pyomo builds them slowly).
         progress: called with one line per model.
     """
@@ -151,7 +161,9 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     forms = [get_formulation(n) for n in names]
     plan = {f.name: variants(f.name, which) for f in forms}
     s = load_suite(suite)
-    known = load_best(best)
+    best_file = committed_path() if best is None else Path(best)
+    known = load_best(best_file, must_exist=best is not None)
+    attach_digests(known, Digests([]).of_name)  # an older file's entries, by their names
     root = Path(out_dir)
     rows: list[dict[str, Any]] = []
     for spec in s.instances:
@@ -164,7 +176,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         inst.write(root / inst_rel)
         mdir = root / "models" / name
         mdir.mkdir(parents=True, exist_ok=True)
-        b = known["instances"].get(inst.name, {})
+        _, b = entry_for(known, inst.content_sha256)
         jumps = None
         for f in forms:
             for opts in plan[f.name]:
@@ -176,7 +188,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         "options": json.dumps(opts, sort_keys=True),
                         "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
                         "best_gap": b.get("gap"), "status": b.get("status", "open")}
-                ref_value, ref_status = model_reference(known, inst.name, f.name, opts)
+                ref_value, ref_status = model_reference(known, inst.content_sha256, f.name,
+                                                       opts)
                 base.update(model_objective=ref_value, model_status=ref_status)
                 meta = dump_meta(inst, f, opts)
                 meta["instance_file"] = os.path.relpath(root / inst_rel, mdir)
@@ -224,7 +237,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     write_text(root / "README.md", _readme(s.name, formats, gzip_files, which))
     written = sum(1 for r in rows if r["written"])
     return CollectionSummary(root, len(rows), written, len(rows) - written,
-                             time.perf_counter() - t0)
+                             time.perf_counter() - t0,
+                             str(best_file) if best_file is not None else None)
 
 
 def _greedy_jumps(inst: Any) -> Any:

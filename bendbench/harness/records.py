@@ -106,6 +106,9 @@ def make_record(run: dict[str, Any], *, cell: str, run_id: str, suite: str, meth
         "width": inst.width if inst is not None else run.get("width"),
         "height": inst.height if inst is not None else run.get("height"),
         "w_beta": inst.w_beta if inst is not None else run.get("w_beta"),
+        "instance_sha256": inst.content_sha256 if inst is not None
+        else run.get("instance_sha256"),
+        "stroke_rule": str((run.get("options") or {}).get("strokes", "first")),
         "time_limit": time_limit,
         "E_angle_raw": raw.get("E_angle"), "E_angle": pol.get("E_angle"),
         "E_L1": pol.get("E_L1"), "E_L1_raw": raw.get("E_L1"),

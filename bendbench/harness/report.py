@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,8 @@ import numpy as np
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
-from bendbench.harness.best import GAP_FLOOR, load_best, merge
+from bendbench.harness.best import GAP_FLOOR, SEED_RULE, by_digest, merge, open_store, record_rule
+from bendbench.harness.identity import Digests
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import record_solution, write_site
@@ -127,16 +129,23 @@ def bound_column(r: dict[str, Any]) -> str | None:
                                                                         "bound_other")
 
 
-def tables(records: list[dict[str, Any]], best: dict[str, Any]
+def tables(records: list[dict[str, Any]], best: dict[str, Any],
+           digest: Callable[[dict[str, Any]], str | None] | None = None
            ) -> tuple[Any, Any, dict[str, dict[str, Any]]]:
-    """(per cell DataFrame, per method DataFrame, best-known per instance): ``best`` is the
-    best-known store with every record merged (:func:`bendbench.harness.best.merge`)."""
+    """(per cell DataFrame, per method DataFrame, best-known per instance name): ``best`` is
+    the best-known store with every record merged (:func:`bendbench.harness.best.merge`); a
+    record finds its entry by its instance's digest (``digest``, default the record's
+    ``instance_sha256``), and a record scored under another stroke rule has no best known."""
     import pandas as pd  # the tables only (it takes most of a second to import)
 
-    best_map: dict[str, dict[str, Any]] = dict(best.get("instances") or {})
+    digest = digest or (lambda r: r.get("instance_sha256"))
+    entries = by_digest(best)
+    best_map: dict[str, dict[str, Any]] = {}
     rows = []
     for r in latest_cells(records):
-        b = best_map.get(r["instance"], {})
+        b = entries.get(digest(r) or "", {}) if record_rule(r) == SEED_RULE else {}
+        if b:
+            best_map.setdefault(r["instance"], b)
         ok = r.get("status") in POINTS
         e = r.get("E_angle") if ok else None
         g = gap(e, b.get("E_angle"))
@@ -359,11 +368,12 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     files = records_from if records_from is not None else record_files(out)
     records = all_records(files)
     best_path = out / "best.json"
-    best = load_best(best_path)
+    digests = Digests(records)
+    best, used = open_store(best_path, digests.of_name)
     for p in files:  # each file's records, with the file they came from
-        merge(best, read_records(p)[0], os.path.relpath(p, out))
+        merge(best, read_records(p)[0], os.path.relpath(p, out), digests)
     write_json(best_path, best)
-    cells_df, methods_df, best_map = tables(records, best)
+    cells_df, methods_df, best_map = tables(records, best, digests)
     written: dict[str, Path] = {}
     if not cells_df.empty:
         for df, name in ((cells_df, "cells.csv"), (methods_df, "methods.csv")):
@@ -393,7 +403,11 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               "An instance is certified when a proven bound on min E_angle is within 1e-4 of "
               "its best verified E_angle (best.json). Bounds appear by what they bound: on "
               "E_angle, on E_L1 (the MILP's), or other. Definitions: "
-              "`bendbench/harness/report.py`, `bendbench/harness/best.py`.", ""]
+              "`bendbench/harness/report.py`, `bendbench/harness/best.py`.", "",
+              f"Best known values: `{best_path}`, made from "
+              + (", ".join(f"`{u}`" for u in used) if used else "these records alone")
+              + "; a record meets its instance's entry by the digest of the instance's "
+              "content, and the entries score the seed's E_angle (stroke rule `first`).", ""]
     if cells_df.empty:
         lines.append("No records.")
     else:
@@ -449,7 +463,8 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             written[p.name] = p
     if site and not cells_df.empty:
         written["site"] = write_site(out, latest_cells(records), cells_df, methods_df,
-                                     best_map, pngs, collection, pictures=plots)
+                                     best_map, pngs, collection, pictures=plots,
+                                     best_sources=tuple(used))
         lines += ["The results site: [site/index.html](site/index.html).", ""]
     write_text(out / "summary.md", "\n".join(lines) + "\n")
     written["summary.md"] = out / "summary.md"

@@ -20,7 +20,6 @@ temporary folder and then swapped in, so a failed report leaves the previous sit
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import re
@@ -33,10 +32,11 @@ from typing import Any
 from PIL import Image
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.instance import Instance
 from bendbench.ground.names import inside, is_plain
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.harness.collection import read_manifest
+from bendbench.harness.identity import instance_loaders
 from bendbench.harness.records import POINTS
 from bendbench.harness.render import (
     draw_hatching,
@@ -47,12 +47,8 @@ from bendbench.harness.render import (
     pyplot,
     save_png,
 )
-from bendbench.harness.suites import SUITES_DIR, load_suite
-from bendbench.instances.library import LIBRARY_DIR
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
 from bendbench.instances.sketch import (
-    import_sketch,
-    layer_files,
     load_grey,
     parse_sketch_source,
     reference_hatching,
@@ -130,40 +126,6 @@ def _image(src: str, path: Path, alt: str) -> dict[str, Any]:
     with Image.open(path) as im:
         w, h = im.size
     return {"src": src, "alt": alt, "w": w, "h": h}
-
-
-# ---- where instances come from --------------------------------------------------------------
-def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], Instance]]:
-    """Instance name -> loader, from the suites the records name (registered suites only, read
-    with the suite reader's checks) and, for records of other suites, from ``library:NAME``
-    and ``sketch:OBJECT/LAYER [downsample K]`` sources. Names no source explains are left
-    out (their pages have no pictures)."""
-    out: dict[str, Callable[[], Instance]] = {}
-    for suite in sorted({str(r.get("suite")) for r in records if is_plain(r.get("suite"))}):
-        if not (SUITES_DIR / f"{suite}.json").is_file():
-            continue  # only the shipped suites: a record's text never names a file to read
-        try:
-            s = load_suite(str(SUITES_DIR / f"{suite}.json"))
-        except (FormatError, OSError):
-            continue
-        for spec in s.instances:
-            out.setdefault(spec.name, spec.load)
-    root = sketches_dir()
-    for r in records:
-        name, src = r.get("instance"), str(r.get("source") or "")
-        if name in out or not is_plain(name) or " w_beta=" in src:
-            continue
-        kind, _, what = src.partition(":")
-        layer = parse_sketch_source(src)
-        if kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
-            out[name] = functools.partial(read_instance, LIBRARY_DIR / f"{what}.json")
-        elif layer is not None:
-            try:
-                strokes, mask = layer_files(root, layer[0])
-            except FormatError:
-                continue
-            out[name] = functools.partial(import_sketch, strokes, mask, layer[1], name)
-    return out
 
 
 def record_solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | None:
@@ -306,12 +268,13 @@ def _model_rows(collection: Path | None, name: str, page_dir: Path, site: Path,
 def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], cells_df: Any,
                methods_df: Any, best_map: dict[str, dict[str, Any]], plots: list[Path],
                collection: str | os.PathLike[str] | None = None,
-               pictures: bool = True) -> Path:
+               pictures: bool = True, best_sources: tuple[str, ...] = ()) -> Path:
     """Write ``OUT/site/`` (the module doc) and return its index page. ``records`` are the
     latest record of each cell (what ``cells_df`` was made from); ``plots`` are the
     report's profile and size PNGs (copied in); ``collection`` a model collection folder
     (``bendbench export-collection``) to link model files from; ``pictures=False`` writes the
-    pages without field pictures."""
+    pages without field pictures; ``best_sources`` the best-known files the values came from
+    (the leaderboard names them)."""
     out = Path(out_dir)
     final = (out / "site").absolute()
     coll = Path(collection).absolute() if collection is not None else None
@@ -321,7 +284,7 @@ def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], c
     tmp.chmod(0o755)  # mkdtemp makes it private; a site is for reading
     try:
         _build(tmp, final, out, env, records, cells_df, methods_df, best_map, plots, coll,
-               pictures)
+               pictures, best_sources)
         old = None
         if final.exists():
             old = Path(tempfile.mkdtemp(prefix=".site-old-", dir=out))
@@ -337,7 +300,8 @@ def write_site(out_dir: str | os.PathLike[str], records: list[dict[str, Any]], c
 
 def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str, Any]],
            cells_df: Any, methods_df: Any, best_map: dict[str, dict[str, Any]],
-           plots: list[Path], coll: Path | None, pictures: bool) -> None:
+           plots: list[Path], coll: Path | None, pictures: bool,
+           best_sources: tuple[str, ...] = ()) -> None:
     for d in ("img", "instances", "sketches"):
         (site / d).mkdir()
     for f in ("site.css", "site.js"):
@@ -457,6 +421,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
          method_cols=[h for h, _, _ in METHOD_COLS], methods=mrows, skipped=skipped,
          plots=plot_imgs,
          sketches=sketch_rows, instances=index_rows,
+         best_sources=", ".join(best_sources) or "these records alone",
          credit=SKETCH_CREDIT if sketch_rows else None)
 
 

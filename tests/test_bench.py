@@ -19,7 +19,7 @@ import pytest
 
 from bendbench.ground.errors import FormatError
 from bendbench.harness.bench import run_suite
-from bendbench.harness.best import load_best, merge, update_best
+from bendbench.harness.best import TRIVIAL_BOUND_BY, load_best, merge, update_best
 from bendbench.harness.records import all_records, read_records, record_files
 from bendbench.harness.report import (
     latest_cells,
@@ -69,7 +69,8 @@ def test_shipped_suites_parse_and_expand() -> None:
     keys = [c.key for c in smoke]
     assert len(keys) == len(set(keys))
     names = {c.instance.name for c in smoke}
-    assert {"mixed-8-s1-wb1e-06", "mixed-8-s1-wb1"} <= names  # the w_beta variants
+    # the w_beta variants: the instance's own weight keeps its name (one instance, one name)
+    assert {"mixed-8-s1", "mixed-8-s1-wb1"} <= names and "mixed-8-s1-wb1e-06" not in names
 
 
 @pytest.mark.parametrize("bad,field", [
@@ -242,7 +243,10 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert row["bound_E_L1"] == 4.776 and math.isnan(row["bound_E_angle"])  # its own column
     assert b2["b"]["bound"] == 3.0  # an E_L1 bound never bounds E_angle
     m = methods_df.set_index("method")
-    assert (m.loc["A", "best_on"], m.loc["B", "best_on"], m.loc["S", "best_on"]) == (2, 1, 1)
+    # best on counts where another method has a point too: B alone on c is best on nothing
+    assert (m.loc["A", "best_on"], m.loc["B", "best_on"], m.loc["S", "best_on"]) == (2, 0, 1)
+    assert (m.loc["A", "compared_on"], m.loc["B", "compared_on"], m.loc["S", "compared_on"]
+            ) == (2, 2, 2)
     assert m.loc["A", "solved"] == 2 and m.loc["B", "solved"] == 2 and m.loc["S", "solved"] == 1
     assert m.loc["A", "failed"] == 1 and m.loc["S", "skipped"] == 1
     # SGM: A's error counts at the limit; S's unproven run counts at the limit
@@ -274,7 +278,8 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     liar = _rec("a", "L", 0.5, 1.0, "objective_mismatch", "scip", bound=0.1)
     b3 = update_best(best_file, [liar])
     a = b3["instances"]["a"]
-    assert a["E_angle"] == 0.5 and a["found_by"]["method"] == "L" and "bound" not in a
+    assert a["E_angle"] == 0.5 and a["found_by"]["method"] == "L"
+    assert a["bound"] == 0.0 and a["bound_by"] == TRIVIAL_BOUND_BY  # only the trivial bound
     assert a["status"] == "open" and [f["bound"] for f in a["flags"]] == [0.99995]
     _, m2, best2 = tables(recs + [liar], merge(load_best(tmp_path / "none.json"), recs + [liar]))
     assert best2["a"]["E_angle"] == 0.5 and best2["a"]["status"] == "open"
@@ -315,7 +320,7 @@ def test_best_merge_keeps_the_better_entry_with_its_provenance(tmp_path: Path) -
     assert [(f["bound"], f["by"]["method"]) for f in b["flags"]] == [(1.6, "U")]
     lower = _rec("x", "V", 1.0, 1.0)  # a better point than T's bound allows: T is flagged
     b = update_best(p, [lower])["instances"]["x"]
-    assert b["status"] == "open" and "bound" not in b
+    assert b["status"] == "open" and b["bound_by"] == TRIVIAL_BOUND_BY
     assert sorted(f["by"]["method"] for f in b["flags"]) == ["T", "U"]
 
 

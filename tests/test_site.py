@@ -84,7 +84,7 @@ def test_every_link_and_picture_resolves_inside_the_site(smoke_out: Path) -> Non
 
 
 def test_instance_page_lists_every_method_and_the_status(smoke_out: Path) -> None:
-    page = smoke_out / "site" / "instances" / "mixed-8-s1-wb1e-06.html"
+    page = smoke_out / "site" / "instances" / "mixed-8-s1.html"
     links = Links()
     links.feed(page.read_text())
     for m in ("greedy", "corner", "smooth_complex"):
@@ -92,7 +92,7 @@ def test_instance_page_lists_every_method_and_the_status(smoke_out: Path) -> Non
     assert any(c.startswith("highs/milp") for c in links.cells)
     text = page.read_text()
     assert "best known E_angle" in text and ("certified" in text or "open" in text)
-    assert (smoke_out / "site" / "img" / "mixed-8-s1-wb1e-06-fields.png").stat().st_size > 1000
+    assert (smoke_out / "site" / "img" / "mixed-8-s1-fields.png").stat().st_size > 1000
 
 
 def test_failed_build_keeps_the_previous_site(smoke_out: Path, tmp_path: Path,
@@ -174,7 +174,7 @@ def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
         browser = pw.chromium.launch(executable_path=exe, headless=True,
                                      args=["--no-sandbox", "--disable-gpu"])
         try:
-            for rel in ("index.html", "instances/mixed-8-s1-wb1e-06.html"):
+            for rel in ("index.html", "instances/mixed-8-s1.html"):
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
                 errors: list[str] = []
                 page.on("console", lambda m, e=errors: e.append(m.text)
@@ -202,6 +202,14 @@ def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
                 drawn = float((img < 235).mean())
                 assert drawn > 0.03, f"{rel}: only {drawn:.1%} of the screenshot is not blank"
                 page.close()
+                # a phone's viewport: the page never scrolls sideways (wide tables scroll
+                # inside themselves)
+                narrow = browser.new_page(viewport={"width": 420, "height": 800})
+                narrow.goto((site / rel).as_uri())
+                narrow.wait_for_load_state("load")
+                width = narrow.evaluate("document.documentElement.scrollWidth")
+                assert width <= 420, f"{rel}: {width} px wide in a 420 px viewport"
+                narrow.close()
         finally:
             browser.close()
 

@@ -27,8 +27,11 @@ Instances:
   claims held (optimal or feasible) that does not lie above ``E_angle``; a bound above it by
   more than the solver's tolerance (:func:`bound_tolerance`) contradicts a verified point, is
   never used and is listed in ``flags`` with its record;
-- ``status``: ``certified`` when (E_angle - max(bound, 0)) / max(|E_angle|, 1e-6) <= 1e-4
-  (E_angle is a sum of squares: 0 bounds it too), else ``open``; ``gap`` that ratio.
+- ``status``: ``certified`` when (E_angle - max(bound, 0)) / max(|E_angle|, 1e-6) <= 1e-4,
+  else ``open``. E_angle is a sum of squares, so 0 bounds every instance
+  (:data:`TRIVIAL_BOUND_BY`, the bound when no solver proved more) and E_angle 0 is
+  certified; ``gap``, ``gap_kind``: :func:`gap_of` of E_angle and the bound (absolute when the
+  best is 0).
 
 Models (key ``INSTANCE|FORMULATION|OPTIONS``, the formulation's options as sorted JSON): the
 best known value of the model's objective (E_L1 for ``milp``, the relaxed objective for the
@@ -44,6 +47,7 @@ A ref names the record: ``method``, ``solver``, ``suite``, ``run_id``, ``cell``,
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -76,6 +80,33 @@ BOUND_ATOL, BOUND_RTOL = 1e-5, 1e-5
 def relative_gap(e: float, b: float) -> float:
     """(e - max(b, 0)) / max(|e|, 1e-6): how far a bound leaves a point from proven optimal."""
     return (e - max(b, 0.0)) / max(abs(e), GAP_FLOOR)
+
+
+def gap_of(value: float, ref: float, scale: float) -> tuple[float, str]:
+    """How far ``value`` lies above ``ref``, as (gap, kind): ``relative``, (value - ref) /
+    |scale|, when |scale| >= 1e-6; ``absolute``, value - ref, when the scale is 0 (a best known
+    0: a ratio to it means nothing). A difference below 0 (a bound above a point within the
+    solver's tolerance) or within rounding (1e-12 of the scale) is 0."""
+    d = value - ref
+    if abs(scale) < GAP_FLOOR:
+        return (d if d > 1e-15 else 0.0), "absolute"
+    return (d / abs(scale) if d > 1e-12 * abs(scale) else 0.0), "relative"
+
+
+def gap_text(g: float | None, kind: str | None = "relative") -> str:
+    """A gap for the tables: a percentage with three significant digits (``0%`` exactly at
+    0), or ``abs X`` for an absolute one; ``-`` when missing."""
+    if g is None or (isinstance(g, float) and math.isnan(g)):
+        return "-"
+    if kind == "absolute":
+        return "0 (abs)" if g == 0 else f"{g:.3g} (abs)"
+    if math.isinf(g):
+        return "inf"
+    return "0%" if g == 0 else f"{100 * g:.3g}%"
+
+
+#: The bound every instance has: E_angle is a sum of squares, so min E_angle >= 0.
+TRIVIAL_BOUND_BY = {"method": "E_angle >= 0", "note": "every term of E_angle is a square"}
 
 
 def bound_tolerance(e: float, rec: Mapping[str, Any] | None = None) -> float:
@@ -397,6 +428,7 @@ def _settle(entry: dict[str, Any]) -> None:
         cands.append({"bound": entry["bound"], "by": entry.get("bound_by"),
                       "tolerance": entry.get("bound_tolerance",
                                              bound_tolerance(float(e or 0.0)))})
+    cands.append({"bound": 0.0, "by": TRIVIAL_BOUND_BY, "tolerance": 0.0})  # last: ties lose
     flags = list(entry.get("flags", []))  # a flagged bound stays flagged: E_angle only drops
     valid = []
     for c in cands:
@@ -406,7 +438,7 @@ def _settle(entry: dict[str, Any]) -> None:
         else:
             valid.append(c)
     best = max(valid, key=lambda c: c["bound"], default=None)
-    for k in ("bound", "bound_by", "bound_tolerance", "gap"):
+    for k in ("bound", "bound_by", "bound_tolerance", "gap", "gap_kind"):
         entry.pop(k, None)
     if best is not None:
         entry.update(bound=best["bound"], bound_by=best["by"],
@@ -421,10 +453,11 @@ def _settle(entry: dict[str, Any]) -> None:
         entry["flags"] = unique
     else:
         entry.pop("flags", None)
+    certified = False
     if e is not None and best is not None:
-        entry["gap"] = relative_gap(e, best["bound"])
-    entry["status"] = ("certified" if e is not None and best is not None
-                       and entry["gap"] <= CERTIFY_GAP else "open")
+        certified = relative_gap(e, best["bound"]) <= CERTIFY_GAP
+        entry["gap"], entry["gap_kind"] = gap_of(e, max(best["bound"], 0.0), e)
+    entry["status"] = "certified" if certified else "open"
 
 
 def update_best(path: str | os.PathLike[str], recs: list[dict[str, Any]],

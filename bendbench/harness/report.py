@@ -33,11 +33,20 @@ import numpy as np
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
-from bendbench.harness.best import GAP_FLOOR, SEED_RULE, by_digest, merge, open_store, record_rule
+from bendbench.harness.best import (
+    GAP_FLOOR,
+    SEED_RULE,
+    by_digest,
+    gap_of,
+    gap_text,
+    merge,
+    open_store,
+    record_rule,
+)
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
-from bendbench.harness.site import record_solution, write_site
+from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
 from bendbench.instances.sketch import (
     import_sketch,
@@ -54,18 +63,30 @@ ENERGY_EPS = 1e-6
 DONE_WHEN_STOPPED = (Kind.BASELINE.value, Kind.HEURISTIC.value, "external", "bound")
 
 
-def gap(e: float | None, best: float | None) -> float | None:
-    """(e - best) / max(|best|, 1e-6), None when either is missing."""
+def gap(e: float | None, best: float | None) -> tuple[float | None, str | None]:
+    """(gap, kind) of a point's E_angle to the best known: (e - best) / |best| (``relative``),
+    or e - best (``absolute``) when the best is 0; (None, None) when either is missing."""
     if e is None or best is None or (isinstance(e, float) and math.isnan(e)):
-        return None
-    return (e - best) / max(abs(best), GAP_FLOOR)
+        return None, None
+    return gap_of(e, best, best)
 
 
-def bound_gap(best: float | None, bound: float | None) -> float | None:
-    """(best - bound) / max(|best|, 1e-6), None when either is missing."""
-    if best is None or bound is None:
-        return None
-    return (best - bound) / max(abs(best), GAP_FLOOR)
+def bound_gap(best: float | None, bound: float | None) -> tuple[float | None, str | None]:
+    """(gap, kind) of the best known E_angle to the bound (clamped at 0, a bound every
+    instance has): (best - bound) / |best|, or absolute when the best is 0."""
+    if best is None:
+        return None, None
+    return gap_of(best, max(bound or 0.0, 0.0), best)
+
+
+def is_solved(g: float | None, kind: str | None) -> bool:
+    """Within 1e-4 of the best known: relatively, or within 1e-10 of a best known 0."""
+    if g is None:
+        return False
+    return g <= (SOLVED_GAP if kind == "relative" else SOLVED_GAP * GAP_FLOOR)
+
+
+pct = gap_text  # the tables' name for it
 
 
 def shifted_geomean(times: list[float], shift: float = SHIFT_S) -> float:
@@ -148,7 +169,8 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             best_map.setdefault(r["instance"], b)
         ok = r.get("status") in POINTS
         e = r.get("E_angle") if ok else None
-        g = gap(e, b.get("E_angle"))
+        g, kind = gap(e, b.get("E_angle"))
+        bg, bkind = bound_gap(b.get("E_angle"), b.get("bound"))
         col = bound_column(r) if r.get("status") in VERIFIED else None
         rows.append({
             "instance": r["instance"], "free_pixels": r.get("free_pixels"),
@@ -158,9 +180,11 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "status": r.get("status"), "E_angle": e, "E_angle_raw": r.get("E_angle_raw")
             if ok else None, "E_L1": r.get("E_L1") if ok else None,
             "shear": r.get("shear") if ok else None,
-            "best_known": b.get("E_angle"), "gap_to_best": g,
+            "best_known": b.get("E_angle"), "gap_to_best": g, "gap_kind": kind,
             "instance_status": b.get("status", "open"), "best_bound": b.get("bound"),
-            "bound_gap": bound_gap(b.get("E_angle"), b.get("bound")),
+            "bound_gap": bg, "bound_gap_kind": bkind,
+            "energy": "E_angle" if record_rule(r) == SEED_RULE
+            else f"E_angle, strokes={record_rule(r)}",
             "objective": r.get("objective"),
             **{c: (r.get("bound") if c == col else None)
                for c in ("bound_E_angle", "bound_E_L1", "bound_other")},
@@ -168,7 +192,7 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "build_s": r.get("build_s"), "solve_s": r.get("solve_s"),
             "polish_s": r.get("polish_s"), "total_s": r.get("total_s"),
             "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
-            "solved": bool(g is not None and g <= SOLVED_GAP),
+            "solved": is_solved(g, kind),
             "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
             "message": r.get("message"),
         })
@@ -176,11 +200,15 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
     if cells_df.empty:
         return cells_df, pd.DataFrame(), best_map
     cells_df = cells_df.sort_values(["free_pixels", "instance", "method"], kind="stable")
-    least = cells_df.groupby("instance")["E_angle"].min()
+    seed = cells_df["energy"] == "E_angle"  # "best on" compares one energy
+    least = cells_df[seed].groupby("instance")["E_angle"].min()
     cells_df["best_on"] = [
-        e is not None and not (isinstance(e, float) and math.isnan(e))
+        bool(sd) and e is not None and not (isinstance(e, float) and math.isnan(e))
         and e <= least[i] + BEST_ON_RTOL * max(abs(least[i]), GAP_FLOOR)
-        for i, e in zip(cells_df["instance"], cells_df["E_angle"], strict=True)]
+        for i, e, sd in zip(cells_df["instance"], cells_df["E_angle"], seed, strict=True)]
+    # an instance counts for "best on" when at least two methods have a point on it
+    pointed = cells_df[seed & cells_df["status"].isin(POINTS)].groupby("instance")["method"]
+    contested = set(pointed.nunique()[lambda c: c >= 2].index)
     per = []
     for method, g in cells_df.groupby("method", sort=True):
         ran = g[g["status"] != "skipped"]
@@ -188,20 +216,36 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "method": method, "kind": g["solver_kind"].iloc[0], "cells": len(g),
             "ran": len(ran), "skipped": int((g["status"] == "skipped").sum()),
             "verified": int(ran["status"].isin(POINTS).sum()),
-            "optimal": int((ran["status"] == "optimal").sum()),
+            "optimal_E_angle": int(((ran["status"] == "optimal")
+                                    & (ran["bound_of"] == "min E_angle")).sum()),
+            "optimal_own": int(((ran["status"] == "optimal")
+                                & (ran["bound_of"] != "min E_angle")).sum()),
             "mismatch": int((ran["status"] == "objective_mismatch").sum()),
             "killed": int((ran["status"] == "time_limit_killed").sum()),
             "failed": int((~ran["status"].isin(POINTS)).sum()),
-            "best_on": int(ran["best_on"].sum()),
+            "best_on": int((ran["best_on"] & ran["instance"].isin(contested)).sum()),
+            "compared_on": int((ran["status"].isin(POINTS) & (ran["energy"] == "E_angle")
+                                & ran["instance"].isin(contested)).sum()),
             "solved": int(ran["solved"].sum()),
             "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
                                            if not math.isnan(t)]),
-            "median_gap_to_best": float(ran["gap_to_best"].dropna().median())
-            if ran["gap_to_best"].notna().any() else None,
+            "median_gap_to_best": _median_gap(ran),
         })
     methods_df = pd.DataFrame(per).sort_values(["solved", "best_on", "sgm_time_s"],
                                                ascending=[False, False, True], kind="stable")
     return cells_df, methods_df, best_map
+
+
+def _median_gap(ran: Any) -> float | None:
+    """The median relative gap to the best known over a method's points; a point on an
+    instance whose best is 0 counts as 0 when solved and as infinitely far otherwise."""
+    vals = []
+    for g, kind in zip(ran["gap_to_best"], ran["gap_kind"], strict=True):
+        if g is None or (isinstance(g, float) and math.isnan(g)):
+            continue
+        vals.append(float(g) if kind == "relative" else (0.0 if is_solved(g, kind)
+                                                         else math.inf))
+    return float(np.median(vals)) if vals else None
 
 
 # ---- plots ------------------------------------------------------------------------------------
@@ -243,6 +287,22 @@ def _savefig(fig: Any, path: Path) -> None:
     save_png(fig, path, dpi=110)
 
 
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">")
+_LINES = ("-", "--", ":", "-.")
+
+
+def method_styles(methods: list[str]) -> dict[str, dict[str, Any]]:
+    """A distinct (colour, marker, line style) per method, the same in every plot: 20
+    colours of tab20, ten markers and four line styles, so that no two of up to 200 methods
+    look alike."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    return {m: {"color": cmap(k % 20), "marker": _MARKERS[k % len(_MARKERS)],
+                "linestyle": _LINES[(k // 20) % len(_LINES)]}
+            for k, m in enumerate(sorted(methods))}
+
+
 def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
     """The two performance profiles (time, final energy) as PNGs."""
     plt = pyplot()
@@ -257,17 +317,22 @@ def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
         top = max(2.0, float(finite.max()) * 1.5) if finite.size else 2.0
         taus = np.logspace(0, math.log10(top), 200)
         rho = profile(M, taus)
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        styles = method_styles(list(cells_df["method"].unique()))
+        fig, ax = plt.subplots(figsize=(10, 5))
         for k, m in enumerate(methods):
-            ax.step(taus, rho[:, k], where="post", label=m)
+            st = styles[m]
+            ax.step(taus, rho[:, k], where="post", label=m, color=st["color"],
+                    linestyle=st["linestyle"], marker=st["marker"], markevery=(k % 7, 25),
+                    markersize=4)
         ax.set_xscale("log")
         ax.set_ylim(0, 1.02)
         ax.set_xlabel(f"ratio to the best method, tau ({what})")
         ax.set_ylabel("share of instances with ratio <= tau")
         ax.set_title(f"Performance profile, {what}: {len(insts)} instances every method ran",
                      fontsize=9)
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         ax.grid(alpha=0.3)
+        fig.tight_layout()
         _savefig(fig, out / fname)
         paths.append(out / fname)
     return paths
@@ -283,20 +348,24 @@ def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
     paths = []
     for col, label, fname in (("E_angle", "polished E_angle (+1e-6)", "size_energy.png"),
                               ("total_s", "build + solve + polish, s", "size_time.png")):
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        styles = method_styles(list(cells_df["method"].unique()))
+        fig, ax = plt.subplots(figsize=(10, 5))
         for m, g in ok.groupby("method"):
+            st = styles[m]
             x = g["free_pixels"].astype(float)
             y = g[col].astype(float) + (ENERGY_EPS if col == "E_angle" else 0.0)
-            ax.scatter(x, y, s=10, alpha=0.6)
+            ax.scatter(x, y, s=14, alpha=0.6, color=st["color"], marker=st["marker"])
             med = g.assign(y=y).groupby("free_pixels")["y"].median()
-            ax.plot(med.index.astype(float), med.values, label=m)
+            ax.plot(med.index.astype(float), med.values, label=m, color=st["color"],
+                    linestyle=st["linestyle"], marker=st["marker"], markersize=4)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("free pixels")
         ax.set_ylabel(label)
         ax.set_title(f"{label} against size (dots: instances, lines: medians)", fontsize=9)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         ax.grid(alpha=0.3, which="both")
+        fig.tight_layout()
         _savefig(fig, out / fname)
         paths.append(out / fname)
     return paths
@@ -346,12 +415,32 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return str(v)
 
 
-def _md_table(df: Any, cols: list[tuple[str, str]]) -> list[str]:
+def _md_table(df: Any, cols: list[tuple[str, Any]]) -> list[str]:
+    """A Markdown table: each column a (header, field) with the field a column name
+    (formatted by :func:`_fmt`) or a function of the row giving the text."""
     head = "| " + " | ".join(h for h, _ in cols) + " |"
     out = [head, "|" + "---|" * len(cols)]
     for _, r in df.iterrows():
-        out.append("| " + " | ".join(_fmt(r[c]) for _, c in cols) + " |")
+        out.append("| " + " | ".join(c(r) if callable(c) else _fmt(r[c]) for _, c in cols)
+                   + " |")
     return out
+
+
+def best_on_text(r: Any) -> str:
+    """``k / n``: best on k of the n instances where the method and another had a point."""
+    return f"{int(r['best_on'])} / {int(r['compared_on'])}"
+
+
+#: The methods table's columns (summary.md; the site has its own with the same fields).
+METHOD_TABLE: list[tuple[str, Any]] = [
+    ("method", "method"), ("kind", "kind"), ("cells", "cells"), ("ran", "ran"),
+    ("skipped", "skipped"), ("with a point", "verified"),
+    ("proven optimal: E_angle", "optimal_E_angle"),
+    ("proven optimal: own objective only", "optimal_own"),
+    ("objective mismatch", "mismatch"), ("killed", "killed"), ("failed", "failed"),
+    ("best on", best_on_text), ("solved (gap <= 1e-4)", "solved"),
+    ("SGM time (s)", "sgm_time_s"),
+    ("median gap", lambda r: pct(r["median_gap_to_best"]))]
 
 
 def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = None,
@@ -396,12 +485,14 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               f"{mach.get('memory_gib', '?')} GiB, {mach.get('system', '?')}, "
               f"Python {mach.get('python', '?')}.", "",
               "E_angle is the polished energy of the verified point; gap = (E - best known) / "
-              "max(|best|, 1e-6); solved = gap <= 1e-4; best on = the least E_angle among "
-              "the methods here; time = build + solve + polish, counted at the limit unless "
-              "the method finished its job (optimality proven, or a baseline or heuristic "
-              "stopped: the runner's declared kind); SGM = shifted geometric mean, shift 10 s. "
-              "An instance is certified when a proven bound on min E_angle is within 1e-4 of "
-              "its best verified E_angle (best.json). Bounds appear by what they bound: on "
+              "|best known| as a percentage (absolute, marked abs, when the best known is 0); "
+              "solved = gap <= 1e-4 (or within 1e-10 of a best known 0); best on = the least "
+              "E_angle among the methods here; time = build + solve + polish, counted at the "
+              "limit unless the method finished its job (optimality proven, or a baseline or "
+              "heuristic stopped: the runner's declared kind); SGM = shifted geometric mean, "
+              "shift 10 s. An instance is certified when a proven bound on min E_angle is "
+              "within 1e-4 of its best verified E_angle (best.json; 0 bounds every instance, "
+              "E_angle being a sum of squares). Bounds appear by what they bound: on "
               "E_angle, on E_L1 (the MILP's), or other. Definitions: "
               "`bendbench/harness/report.py`, `bendbench/harness/best.py`.", "",
               f"Best known values: `{best_path}`, made from "
@@ -412,13 +503,15 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         lines.append("No records.")
     else:
         lines += ["## Methods", ""]
-        lines += _md_table(methods_df, [
-            ("method", "method"), ("kind", "kind"), ("cells", "cells"), ("ran", "ran"),
-            ("skipped", "skipped"), ("with a point", "verified"),
-            ("optimal (proven)", "optimal"), ("objective mismatch", "mismatch"),
-            ("killed", "killed"), ("failed", "failed"), ("best on", "best_on"),
-            ("solved (gap <= 1e-4)", "solved"), ("SGM time (s)", "sgm_time_s"),
-            ("median gap", "median_gap_to_best")])
+        lines += _md_table(methods_df, METHOD_TABLE)
+        lines += ["", "Proven optimal: E_angle counts the cells whose solver proved min E_angle "
+                  "(an exact formulation); own objective only, those that proved their model's "
+                  "own objective optimal (E_L1 for the MILP, E_mixed, a relaxation, E_angle "
+                  "with the jumps fixed), which proves nothing about E_angle. Best on k / n: "
+                  "the least E_angle among the methods here on k of the n instances where "
+                  "this method and at least one other have a point (the seed's stroke rule "
+                  "only). Median gap: over the method's points; on an instance whose best is "
+                  "0, a point counts 0 when solved, else as infinitely far."]
         skipped = cells_df[cells_df["status"] == "skipped"]
         if not skipped.empty:
             lines += ["", "Skipped (with the reason the runner gave):", ""]
@@ -436,14 +529,16 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
                          + (f" ({found})" if found else "")
                          + f"; best bound on min E_angle {_fmt(b.get('bound'), 8)}"
                          + (f" ({proved})" if proved else "")
-                         + (f"; bound gap {_fmt(b.get('gap'))}" if b.get("gap") is not None
-                            else "")
+                         + (f"; bound gap {pct(b.get('gap'), b.get('gap_kind'))}"
+                            if b.get("gap") is not None else "")
                          + "".join(f"; flagged: {fl['by'].get('method')}'s bound "
                                    f"{_fmt(fl['bound'], 8)} lies above a verified point"
                                    for fl in b.get("flags", [])) + ".")
             lines.append("")
             lines += _md_table(g, [("method", "method"), ("status", "status"),
-                                   ("E_angle", "E_angle"), ("gap to best", "gap_to_best"),
+                                   ("E_angle", "E_angle"),
+                                   ("gap to best", lambda r: pct(r["gap_to_best"],
+                                                                 r["gap_kind"])),
                                    ("raw E_angle", "E_angle_raw"), ("shear", "shear"),
                                    ("bound on E_angle", "bound_E_angle"),
                                    ("bound on E_L1", "bound_E_L1"),
@@ -455,7 +550,9 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         pngs = plot_profiles(cells_df, out) + plot_sizes(cells_df, out) + plot_sketches(
             records, out, out)
         if pngs:
-            lines += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+            lines += ["## Plots", ""] + [
+                f"![{PLOT_CAPTIONS.get(p.stem, p.stem)}]({p.name})\n\n"
+                f"{PLOT_CAPTIONS.get(p.stem, p.stem.replace('_', ' '))}\n" for p in pngs] + [""]
             if any(p.name.startswith("sketch_") for p in pngs):
                 lines += [f"The sketch_*.png pictures show sketches from {SKETCH_CREDIT} "
                           "(instances/sketches/README.md).", ""]

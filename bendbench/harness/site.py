@@ -35,6 +35,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.names import inside, is_plain
 from bendbench.ground.solution import Solution, read_solution
+from bendbench.harness.best import gap_text
 from bendbench.harness.collection import read_manifest
 from bendbench.harness.identity import instance_loaders
 from bendbench.harness.records import POINTS
@@ -222,18 +223,48 @@ def picture_sketch(inst: Instance, reference: Path | None,
     save_png(fig, path, dpi=80, colours=PALETTE)
 
 
+#: What each plot shows, in words (the site's captions and summary.md's alt text).
+PLOT_CAPTIONS = {
+    "profile_time": "Performance profile of time: for each method, the share of the instances "
+                    "every method ran that it solved (within 1e-4 of the best known) in at most "
+                    "tau times the fastest solving method's time.",
+    "profile_energy": "Performance profile of energy: for each method, the share of those "
+                      "instances on which its E_angle is at most tau times the least E_angle "
+                      "found there (plus 1e-6).",
+    "size_energy": "E_angle of each verified point against the number of free pixels, one "
+                   "colour and marker per method; the lines join each method's medians.",
+    "size_time": "Time (build + solve + polish) of each verified point against the number "
+                 "of free pixels, one colour and marker per method; lines join the medians.",
+}
 # ---- pages --------------------------------------------------------------------------------------
-RECORD_COLS = [("method", "method", 4), ("status", "status", 4), ("E_angle", "E_angle", 8),
-               ("gap to best", "gap_to_best", 3), ("raw E_angle", "E_angle_raw", 6),
-               ("shear", "shear", 3), ("bound on E_angle", "bound_E_angle", 8),
-               ("bound on E_L1", "bound_E_L1", 6), ("other bound", "bound_other", 6),
-               ("time (s)", "total_s", 3), ("solve (s)", "solve_s", 3),
-               ("nodes", "nodes", 6), ("message", "message", 4)]
-METHOD_COLS = [("method", "method", 4), ("kind", "kind", 4), ("cells", "cells", 4),
-               ("ran", "ran", 4), ("with a point", "verified", 4),
-               ("optimal (proven)", "optimal", 4), ("killed", "killed", 4),
-               ("failed", "failed", 4), ("best on", "best_on", 4), ("solved", "solved", 4),
-               ("SGM time (s)", "sgm_time_s", 3), ("median gap", "median_gap_to_best", 3)]
+#: (header, field, digits or a function of the row giving (text, sort value)).
+RECORD_COLS: list[tuple[str, str, Any]] = [
+    ("method", "method", 4), ("status", "status", 4), ("E_angle", "E_angle", 8),
+    ("gap to best", "gap_to_best",
+     lambda r: (gap_text(_num(r["gap_to_best"]), r["gap_kind"]), _num(r["gap_to_best"]))),
+    ("energy", "energy", 4), ("raw E_angle", "E_angle_raw", 6), ("shear", "shear", 3),
+    ("bound on E_angle", "bound_E_angle", 8), ("bound on E_L1", "bound_E_L1", 6),
+    ("other bound", "bound_other", 6), ("time (s)", "total_s", 3), ("solve (s)", "solve_s", 3),
+    ("nodes", "nodes", 6), ("solver version", "solver_version", 4), ("message", "message", 4)]
+METHOD_COLS: list[tuple[str, str, Any]] = [
+    ("method", "method", 4), ("kind", "kind", 4), ("cells", "cells", 4), ("ran", "ran", 4),
+    ("with a point", "verified", 4), ("proven optimal: E_angle", "optimal_E_angle", 4),
+    ("proven optimal: own objective only", "optimal_own", 4),
+    ("objective mismatch", "mismatch", 4), ("killed", "killed", 4), ("failed", "failed", 4),
+    ("best on", "best_on", lambda r: (f"{int(r['best_on'])} / {int(r['compared_on'])}",
+                                      r["best_on"] / max(int(r["compared_on"]), 1))),
+    ("solved", "solved", 4), ("SGM time (s)", "sgm_time_s", 3),
+    ("median gap", "median_gap_to_best",
+     lambda r: (gap_text(_num(r["median_gap_to_best"])), _num(r["median_gap_to_best"])))]
+
+
+def _col(r: Any, c: str, d: Any, cls: str | None = None) -> dict[str, Any]:
+    """The cell of column ``c`` of row ``r`` (``d``: digits, or a function giving the text
+    and the sort value)."""
+    if callable(d):
+        text, v = d(r)
+        return {"text": text, "v": "" if v is None else repr(float(v)), "cls": cls}
+    return _cell(r[c], d, cls)
 
 
 def _model_rows(collection: Path | None, name: str, page_dir: Path, site: Path,
@@ -361,8 +392,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
                                    + (f" ({more} more not drawn)" if more > 0 else "")))
         rows = []
         for _, r in g.iterrows():
-            rows.append([_cell(r[c], d, "failed" if c == "status"
-                               and r["status"] not in POINTS else None)
+            rows.append([_col(r, c, d, "failed" if c == "status"
+                              and r["status"] not in POINTS else None)
                          if c != "message" else _cell(str(r[c])[:160] if isinstance(r[c], str)
                                                       else None)
                          for _, c, d in RECORD_COLS])
@@ -373,7 +404,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             "w_beta": _fmt(g["w_beta"].iloc[0]), "source": _fmt(g["source"].iloc[0]),
             "best": _fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
             "bound": _fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
-            "gap": _fmt(b.get("gap"), 4),
+            "gap": gap_text(b.get("gap"), b.get("gap_kind")) if b.get("gap") is not None
+            else "-",
             "flags": [f"{_ref_text(fl.get('by'))}: bound {_fmt(fl.get('bound'), 8)} lies "
                       f"above a verified point" for fl in b.get("flags", [])],
         }
@@ -401,7 +433,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             if row is not None:
                 sketch_rows.append(row)
     # the leaderboard
-    mrows = [[_cell(r[c], d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
+    mrows = [[_col(r, c, d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
     plot_imgs = []
     for p in plots:
         if p.name.startswith(("profile_", "size_")) and p.is_file():
@@ -409,7 +441,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             with Image.open(p) as im:
                 im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT
                                            ).save(dst, format="PNG", optimize=True)
-            plot_imgs.append(_image(f"img/{p.name}", dst, p.stem.replace("_", " ")))
+            plot_imgs.append(_image(f"img/{p.name}", dst,
+                                    PLOT_CAPTIONS.get(p.stem, p.stem.replace("_", " "))))
     skipped = []
     sk = cells_df[cells_df["status"] == "skipped"]
     for (m, msg), g in sk.groupby(["method", "message"]):

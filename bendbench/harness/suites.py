@@ -20,7 +20,7 @@ from typing import Any
 
 import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
 from bendbench.ground.jsonio import is_number, load_json
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
@@ -233,9 +233,12 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
     if not isinstance(ws, list) or not ws or not all(w is None or (is_number(w) and w >= 0)
                                                      for w in ws):
         raise FormatError("must be a non-empty list of weights >= 0", f"{where}.w_beta")
+    # the instance's own weight: a w_beta entry that repeats it is the instance itself, under
+    # its own name (one instance, one name)
+    own = read_instance(p).w_beta if kind in ("library", "file") else W_BETA_DEFAULT
     out = []
     for w in ws:
-        if w is None:
+        if w is None or float(w) == own:
             out.append(base)
         else:
             nm = f"{base.name}-wb{w:g}"

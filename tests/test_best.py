@@ -1,0 +1,164 @@
+"""The best-known store's identity and labels: entries by instance content, the seed's stroke
+rule only, the committed bests as every store's starting point, 0 as every instance's bound,
+gaps that mean something when the best is 0."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from bendbench.cli import main
+from bendbench.harness.best import (
+    TRIVIAL_BOUND_BY,
+    committed_path,
+    empty_store,
+    entry_for,
+    gap_of,
+    gap_text,
+    load_best,
+    merge,
+    merge_stores,
+    model_reference,
+    open_store,
+)
+from bendbench.harness.identity import Digests
+from bendbench.instances.library import LIBRARY_DIR
+from conftest import tiny
+
+
+def _rec(name: str, sha: str, e: float, **kw: object) -> dict:
+    base = {"cell": f"{name}|m", "instance": name, "instance_sha256": sha, "method": "m",
+            "solver": "greedy", "status": "feasible", "E_angle": e, "free_pixels": 16,
+            "bound": None, "bound_of": None}
+    return {**base, **kw}
+
+
+SHA_A, SHA_B = "a" * 64, "b" * 64
+
+
+def test_one_content_is_one_entry_whatever_its_names() -> None:
+    best = merge(empty_store(), [_rec("x", SHA_A, 2.0), _rec("x-wb1e-06", SHA_A, 1.5)])
+    assert list(best["instances"]) == ["x"]
+    entry = best["instances"]["x"]
+    assert entry["E_angle"] == 1.5 and entry["aliases"] == ["x-wb1e-06"]
+    assert entry_for(best, SHA_A) == ("x", entry)
+
+
+def test_one_name_for_two_contents_is_two_entries() -> None:
+    best = merge(empty_store(), [_rec("x", SHA_A, 2.0), _rec("x", SHA_B, 0.5)])
+    assert entry_for(best, SHA_A)[1]["E_angle"] == 2.0  # the other content never lowers it
+    key, other = entry_for(best, SHA_B)
+    assert key == f"x@{SHA_B[:8]}" and other["E_angle"] == 0.5
+
+
+def test_a_point_of_another_stroke_rule_never_becomes_the_best() -> None:
+    """SCIP's E_angle under strokes=either lies below the seed's optimum: it keeps its own
+    model's value and leaves the instance's point and certificate alone."""
+    seed = _rec("x", SHA_A, 0.5, status="optimal", solver="scip", bound=0.5,
+                bound_of="min E_angle", formulation="miqp_exact", objective=0.5,
+                options={"mccormick": "hull", "strokes": "first"})
+    either = _rec("x", SHA_A, 0.39, status="optimal", solver="scip", bound=0.39,
+                  bound_of="min E_angle", formulation="miqp_exact", objective=0.39,
+                  options={"mccormick": "hull", "strokes": "either"}, stroke_rule="either")
+    best = merge(empty_store(), [seed, either])
+    entry = best["instances"]["x"]
+    assert (entry["E_angle"], entry["bound"], entry["status"]) == (0.5, 0.5, "certified")
+    assert model_reference(best, SHA_A, "miqp_exact", {"mccormick": "hull"}) == (0.5, "opt")
+    assert model_reference(best, SHA_A, "miqp_exact",
+                           {"mccormick": "hull", "strokes": "either"}) == (0.39, "opt")
+    assert model_reference(best, SHA_B, "miqp_exact", {}) == (None, "unknown")
+
+
+def test_zero_is_every_instance_s_bound_and_zero_energy_is_certified() -> None:
+    best = merge(empty_store(), [_rec("flat", SHA_A, 0.0), _rec("x", SHA_B, 3.0)])
+    flat, x = best["instances"]["flat"], best["instances"]["x"]
+    assert flat["status"] == "certified" and flat["bound"] == 0.0
+    assert flat["bound_by"] == TRIVIAL_BOUND_BY and flat["gap_kind"] == "absolute"
+    assert x["status"] == "open" and x["bound"] == 0.0 and x["gap"] == pytest.approx(1.0)
+
+
+def test_gaps_to_a_zero_best_are_absolute_and_noise_is_zero() -> None:
+    assert gap_of(0.0066, 0.0, 0.0) == (pytest.approx(0.0066), "absolute")
+    assert gap_of(1.0 + 1.5e-16, 1.0, 1.0) == (0.0, "relative")
+    assert gap_of(0.9999, 1.0, 1.0) == (0.0, "relative")  # a bound above within tolerance
+    assert gap_of(1.5, 1.0, 1.0) == (pytest.approx(0.5), "relative")
+    assert gap_text(0.5) == "50%" and gap_text(0.0) == "0%" and gap_text(1.234e-3) == "0.123%"
+    assert gap_text(0.0066, "absolute") == "0.0066 (abs)" and gap_text(None) == "-"
+    assert gap_text(math.inf) == "inf"
+
+
+def test_a_store_elsewhere_starts_from_the_committed_bests(tmp_path: Path) -> None:
+    ref = committed_path()
+    if ref is None:
+        pytest.skip("no committed results/best.json")
+    committed = load_best(ref)
+    best, used = open_store(tmp_path / "best.json")
+    assert used == [f"{ref} (the committed bests)"]
+    for key, e in committed["instances"].items():
+        if e.get("E_angle") is not None:
+            assert entry_for(best, e["sha256"])[1]["E_angle"] == e["E_angle"], key
+    # a worse point does not replace a committed one; the committed ref says where it came from
+    name, entry = next((k, e) for k, e in committed["instances"].items()
+                       if e["status"] == "certified" and e["E_angle"] > 0)
+    merge(best, [_rec(name, entry["sha256"], entry["E_angle"] * 1.1)])
+    kept = entry_for(best, entry["sha256"])[1]
+    assert kept["E_angle"] == entry["E_angle"] and kept["status"] == "certified"
+    assert kept["found_by"]["best_file"] == str(ref)
+    again = merge_stores(json.loads(json.dumps(best)), committed, str(ref))
+    assert again["instances"] == best["instances"]  # merging it twice changes nothing
+
+
+def test_every_committed_entry_carries_the_digest_of_its_instance() -> None:
+    """Nothing read back is believed: each committed entry's sha256 is recomputed from the
+    instance its name resolves to (the shipped suites and library)."""
+    ref = committed_path()
+    if ref is None:
+        pytest.skip("no committed results/best.json")
+    best = load_best(ref)
+    d = Digests([])
+    for name, entry in best["instances"].items():
+        assert entry.get("sha256") == d.of_name(name), name
+        assert entry.get("stroke_rule") == "first" and entry.get("bound") is not None, name
+
+
+def test_content_digest_ignores_name_and_stroke_order() -> None:
+    a = tiny(3, 3, [(0, 0, 0.1, 1.0), (2, 1, 0.7, 0.5)], name="one")
+    b = tiny(3, 3, [(2, 1, 0.7, 0.5), (0, 0, 0.1, 1.0)], name="two")
+    c = tiny(3, 3, [(0, 0, 0.1, 1.0), (2, 1, 0.7, 0.5)], name="one", w_beta=1e-2)
+    d = tiny(3, 3, [(0, 0, 0.1, 1.0), (2, 1, 0.70000001, 0.5)], name="one")
+    assert a.content_sha256 == b.content_sha256
+    assert len({a.content_sha256, c.content_sha256, d.content_sha256}) == 3
+
+
+def test_an_explicit_best_file_that_is_missing_is_an_error(tmp_path: Path, capsys) -> None:
+    code = main(["export-collection", "--suite", "smoke", "--best", str(tmp_path / "no.json"),
+                 "--max-free-pixels", "16", "-o", str(tmp_path / "c")])
+    assert code == 2 and "no such best-known file" in capsys.readouterr().err
+    assert not (tmp_path / "c" / "manifest.csv").exists()
+
+
+def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: Path,
+                                                                       monkeypatch) -> None:
+    """Run from a folder outside the checkout, with no --best: a certified instance's exact
+    model is =opt= at its certified E_angle."""
+    ref = committed_path()
+    if ref is None:
+        pytest.skip("no committed results/best.json")
+    from bendbench.ground.instance import read_instance
+
+    inst = read_instance(LIBRARY_DIR / "arcs-8-s1.json")
+    _, entry = entry_for(load_best(ref), inst.content_sha256)
+    assert entry.get("status") == "certified"
+    suite = tmp_path / "one.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "one",
+                                 "description": "arcs-8-s1", "time_limit": 5,
+                                 "instances": [{"library": "arcs-8-s1"}],
+                                 "methods": [{"solver": "greedy"}]}))
+    monkeypatch.chdir(tmp_path)
+    assert main(["export-collection", "--suite", str(suite), "--formulations", "miqp_exact",
+                 "--variants", "default", "--formats", "lp", "--quiet", "-o", "c"]) == 0
+    solu = (tmp_path / "c" / "models.solu").read_text().split()
+    assert solu[0] == "=opt=" and float(solu[2]) == pytest.approx(entry["E_angle"], rel=1e-12)

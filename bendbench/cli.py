@@ -207,7 +207,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
               + (f" -> {args.output}" if out.solution is not None else ""))
         if rec.get("message") and rec["status"] not in ("optimal", "feasible"):
             print(f"  {rec['message']}")
+        _print_reference(inst, pol.get("E_angle"), rec.get("stroke_rule", "first"))
     return 0 if out.solution is not None and rec["status"] in ("optimal", "feasible") else 1
+
+
+def _print_reference(inst: Any, e: float | None, rule: str) -> None:
+    """One line: the committed best known E_angle of ``inst`` (matched by its content) and
+    the gap of ``e`` to it, when there is one and ``e`` scores the same energy."""
+    from bendbench.harness.best import committed_path, entry_for, gap_of, gap_text, load_best
+
+    ref = committed_path()
+    if ref is None or e is None or rule != "first":
+        return
+    _, b = entry_for(load_best(ref), inst.content_sha256)
+    if b.get("E_angle") is None:
+        return
+    g, kind = gap_of(float(e), float(b["E_angle"]), float(b["E_angle"]))
+    print(f"  best known E_angle {b['E_angle']:.6g} ({b['status']}; {ref}); this point's gap "
+          f"to it: {gap_text(g, kind)}")
 
 
 def cmd_import_sketch(args: argparse.Namespace) -> int:

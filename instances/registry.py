@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +57,33 @@ def instance_name(family: str, width: int, height: int, seed: int, mask: str = "
         parts.append(f"wb{w_beta:g}")
     parts.append(f"s{seed}")
     return "-".join(parts)
+
+
+def parse_instance_name(name: str) -> dict[str, Any] | None:
+    """The parameters (family, width, height, seed, mask, noise, gaps, w_beta) of a canonical
+    :func:`instance_name`, or None for any other name (the result spells ``name`` again)."""
+    parts = name.split("-")
+    if len(parts) < 3 or parts[0] not in FAMILIES or not parts[-1][1:].isdigit() \
+            or not parts[-1].startswith("s"):
+        return None
+    size = parts[1].split("x")
+    if not all(t.isdigit() for t in size) or len(size) > 2:
+        return None
+    w, h = int(size[0]), int(size[-1])
+    kw: dict[str, Any] = {"family": parts[0], "width": w, "height": h, "seed": int(parts[-1][1:])}
+    try:
+        for t in parts[2:-1]:
+            if t.startswith("wb"):
+                kw["w_beta"] = float(t[2:])
+            elif t.startswith("n") and t[1:2].isdigit():
+                kw["noise"] = float(t[1:])
+            elif t.startswith("g") and t[1:2].isdigit():
+                kw["gaps"] = float(t[1:])
+            else:
+                kw["mask"] = t
+    except ValueError:
+        return None
+    return kw if instance_name(**kw) == name else None
 
 
 def generate(family: str, width: int, height: int | None = None, seed: int = 0,

@@ -49,7 +49,7 @@ import pyomo.environ as pyo
 from bendbench.algorithms.polish import polish
 from bendbench.ground.gauge import forest
 from bendbench.ground.instance import Instance
-from bendbench.ground.options import Number, Option
+from bendbench.ground.options import AUTO, AutoOr, Number, Option
 
 from .common import (
     PI,
@@ -64,9 +64,10 @@ from .common import (
     squared_stroke_and_beta_terms,
 )
 
-UPPER_BOUND = Option("upper_bound", 0.0, Number(float, lo=0.0), "U: an E_angle some point "
-                     "reaches (0, the default: the jumps-0 polish's); bounds and cuts hold for "
-                     "points with E_angle <= U")
+UPPER_BOUND = Option("upper_bound", AUTO, AutoOr(Number(float, lo=0.0, lo_open=True), 0.0),
+                     "U: an E_angle some point reaches (auto, the default: the jumps-0 "
+                     "polish's; 0, as earlier versions wrote auto, reads as auto); bounds and "
+                     "cuts hold for points with E_angle <= U")
 
 
 def default_upper_bound(inst: Instance) -> float:
@@ -79,7 +80,7 @@ def default_upper_bound(inst: Instance) -> float:
 def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The gauge-fixed exact MIQP of ``inst``; options ``strokes``, ``upper_bound``."""
     o = resolve_options(FORMULATION, options)
-    U = o["upper_bound"] if o["upper_bound"] > 0 else default_upper_bound(inst)
+    U = default_upper_bound(inst) if o["upper_bound"] == AUTO else float(o["upper_bound"])
     U = max(float(U), 0.0) * (1 + 1e-9) + 1e-12  # round-off must not cut the optimum
     s = min(PI / 2, math.sqrt(U / 2))
     g = Grid.of(inst)

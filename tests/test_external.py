@@ -21,8 +21,8 @@ from bendbench.ground.solution import read_solution
 from bendbench.harness.collection import (
     SOLU_FILE,
     export_collection,
+    model_name,
     read_manifest,
-    variant_stem,
     variants,
 )
 from bendbench.harness.external import (
@@ -36,8 +36,8 @@ from bendbench.harness.records import POINTS, read_records
 from bendbench.models.common import get_formulation, make, model_stats, resolve_options
 from conftest import committed_e_angle
 
-MILP = "milp+jump_bounds=tight+mccormick=hull+strokes=first"
-MIQP = "miqp_exact+jump_bounds=tight+mccormick=hull+strokes=first"
+MILP = "milp_jt-mch-sf"
+MIQP = "miqp_exact_jt-mch-sf"
 
 
 @pytest.fixture(scope="module")
@@ -55,28 +55,50 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
-    """models.solu: a line per written model file; the exact MIQP of the certified instance
-    is =opt= at its E_angle under the seed's stroke rule (strokes=either is another energy:
-    unknown), the MILP (objective E_L1) unknown, other instances unknown."""
+    """collection.solu: one line per model name (not per file); the exact MIQP of the
+    certified instance is =opt= at its E_angle under the seed's stroke rule (strokes=either is
+    another energy: unknown), the MILP (objective E_L1) unknown, other instances unknown."""
     lines = (collection / SOLU_FILE).read_text().splitlines()
     rows = [r for r in read_manifest(collection / "manifest.csv") if r["written"] == "True"]
-    assert len(lines) == len(rows)
-    by_file = {ln.split()[1]: ln.split() for ln in lines}
+    names = {r["name"] for r in rows}
+    by_name = {ln.split()[1]: ln.split() for ln in lines}
+    assert len(lines) == len(names) == len(by_name) and set(by_name) == names
+    assert len({r["name"] for r in read_manifest(collection / "manifest.csv")}) * 3 == len(
+        read_manifest(collection / "manifest.csv"))  # one name, three formats
     for r in rows:
-        tag = by_file[r["file"]]
+        tag = by_name[r["name"]]
+        assert r["file"].startswith(f"models/{r['name']}.")
         # E_angle under the seed's stroke rule only: strokes=either is another energy
         exact = r["formulation"] in ("miqp_exact", "minlp_cubic") and (
             r["formulation"] == "minlp_cubic" or '"mccormick": "hull"' in r["options"]) \
             and '"strokes": "either"' not in r["options"]
         if r["instance"] == "arcs-4-s1" and exact:
-            assert tag[0] == "=opt=" and float(tag[2]) == 0.9030070314, r["file"]
+            assert tag[0] == "=opt=" and float(tag[2]) == 0.9030070314, r["name"]
             assert r["model_status"] == "opt"
         else:
-            assert tag == ["=unkn=", r["file"]], r["file"]
+            assert tag == ["=unkn=", r["name"]], r["name"]
+
+
+def test_model_names_are_unique_and_shell_safe(collection: Path) -> None:
+    import re
+
+    from bendbench.harness.collection import VARIANT_TAGS, variant_tag
+    from bendbench.models import FORMULATIONS
+
+    rows = read_manifest(collection / "manifest.csv")
+    names = {(r["instance"], r["formulation"], r["options"]): r["name"] for r in rows}
+    assert len(set(names.values())) == len(names)
+    assert all(re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", n) for n in names.values())
+    for f in FORMULATIONS.values():  # every choice of every option has its tag
+        for k, opt in f.options.items():
+            for v in opt.choices:
+                assert variant_tag({k: v}) == VARIANT_TAGS[k][v]
+    assert variant_tag({"upper_bound": "auto"}) == "ua"
 
 
 def model(collection: Path, stem: str, fmt: str, inst: str = "arcs-4-s1") -> Path:
-    return collection / "models" / inst / f"{stem}.{fmt}"
+    """The model file ``INSTANCE_STEM.FMT`` of the collection (STEM: formulation and tags)."""
+    return collection / "models" / f"{inst}_{stem}.{fmt}"
 
 
 def _highs_solve(path: Path, sol: Path, style: int) -> float:
@@ -125,7 +147,8 @@ def test_manifest_counts_are_the_models_and_best_values_are_carried(collection: 
         assert r["status"] == "certified"
         # E_L1 is this model's objective: nothing ran on it, so its value is unknown
         assert r["model_status"] == "unknown" and r["model_objective"] == ""
-        assert r["file"].endswith(f"{variant_stem('milp', opts)}.mps")
+        assert r["file"] == f"models/{model_name('arcs-4-s1', 'milp', opts)}.mps"
+        assert r["name"] == model_name("arcs-4-s1", "milp", opts)
     other = [r for r in read_manifest(collection / "manifest.csv")
              if r["instance"] != "arcs-4-s1"]
     assert all(r["best_E_angle"] == "" for r in other)
@@ -231,7 +254,7 @@ def test_hand_written_ampl_sol_for_nl(collection: Path, tmp_path: Path) -> None:
 
 
 def test_qp_polish_round_trip_at_the_exported_jumps(collection: Path, tmp_path: Path) -> None:
-    path = model(collection, "qp_polish+strokes=first", "mps")
+    path = model(collection, "qp_polish_sf", "mps")
     _highs_solve(path, tmp_path / "q.sol", 0)
     res = import_solution(str(path), str(tmp_path / "q.sol"), str(tmp_path / "q.json"),
                           "highs", str(tmp_path / "res"))

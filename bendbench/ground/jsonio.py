@@ -8,7 +8,9 @@ partial file under the final name.
 
 from __future__ import annotations
 
+import gzip
 import hashlib
+import io
 import json
 import math
 import os
@@ -42,16 +44,24 @@ _TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.tmp[^/]*$")
 
 
 def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
-    """A UTF-8 text file, at most ``limit`` bytes; any problem is a FormatError."""
+    """A UTF-8 text file, at most ``limit`` bytes, or a gzip file of one (read by its magic
+    bytes, at most ``limit`` bytes once decompressed); any problem is a FormatError."""
     p = str(path)
     try:
         size = os.path.getsize(p)
         if size > limit:
             raise FormatError(f"is {size} bytes, more than the {limit} read", path=p)
-        with open(p, encoding="utf-8") as fh:
-            return fh.read()
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+        with open(p, "rb") as fh:
+            data = fh.read()
+        if data[:2] == b"\x1f\x8b":
+            with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
+                data = gz.read(limit + 1)
+            if len(data) > limit:
+                raise FormatError(f"decompresses to more than the {limit} bytes read", path=p)
+        return data.decode("utf-8")
+    except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        raise FormatError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
+                          path=p) from None
     except UnicodeDecodeError:
         raise FormatError("not UTF-8 text", path=p) from None
 

@@ -7,8 +7,9 @@ the defaults and returns :class:`Options`, an immutable mapping. Code below that
 receives the resolved object and does not check again: :func:`resolve` returns an
 :class:`Options` resolved by the same declaration unchanged.
 
-Domains: :class:`Choice` (a finite set of values, as the formulation switches) and
-:class:`Number` (an int or float range, as a time in seconds or a radius in pixels).
+Domains: :class:`Choice` (a finite set of values, as the formulation switches),
+:class:`Number` (an int or float range, as a time in seconds or a radius in pixels) and
+:class:`AutoOr` (``"auto"``, the value chosen for the instance, or a number).
 """
 
 from __future__ import annotations
@@ -132,6 +133,34 @@ class Number:
         if self.hi is not None:
             return f"{what} <= {self.hi:g}"
         return what
+
+
+AUTO = "auto"
+
+
+@dataclass(frozen=True)
+class AutoOr:
+    """``"auto"`` (the code chooses the value for the instance) or a number of ``number``.
+    ``legacy_auto``: a number that earlier versions wrote to mean auto, read as ``"auto"``."""
+
+    number: Number
+    legacy_auto: float | None = None
+
+    def check(self, value: Any) -> Any:
+        """``"auto"`` for ``"auto"`` (or the legacy number), else the checked number."""
+        if value == AUTO or (self.legacy_auto is not None and not isinstance(value, bool)
+                             and isinstance(value, int | float) and value == self.legacy_auto):
+            return AUTO
+        return self.number.check(value)
+
+    def parse(self, text: str) -> Any:
+        """``auto`` or a number's spelling."""
+        return AUTO if text == AUTO else self.check(self.number.parse(text)) \
+            if self.legacy_auto is not None else self.number.parse(text)
+
+    def describe(self) -> str:
+        """``auto or a number > 0``."""
+        return f"auto or {self.number.describe()}"
 
 
 @dataclass(frozen=True)

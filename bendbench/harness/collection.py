@@ -7,15 +7,21 @@ file: what it is, its sha256, its size by variable type, and the best known E_an
 from ``results/best.json``. A model a format cannot hold is a manifest row marked not written,
 with the reason. Every file is written atomically; the manifest last.
 
+Names follow MIPLIB's conventions: every model has one shell-safe name, unique in the
+collection, ``INSTANCE_FORMULATION_VARIANT`` (:func:`model_name`; the variant is the short
+tags of its options, :data:`VARIANT_TAGS`, which the README lists), and its files are that name
+with the format's extension. ``collection.solu`` gives, MIPLIB's way, the reference value of
+each model's own objective, one line per model name.
+
 Layout of DIR::
 
-    manifest.csv                      one row per (instance, formulation, options, format)
-    README.md                         the layout, the columns, how to import a solution
-    models.solu                       the best known value of each model's objective
-    instances/NAME.json               bendbench.instance/1
-    models/NAME/FORM+OPT=VAL+....EXT[.gz]   the model (Pyomo's writers)
-    models/NAME/FORM+OPT=VAL+....EXT.map.json   its column map (instance_file, jumps_file)
-    models/NAME/qp_polish+....jumps.json     the jumps qp_polish is written at (greedy's)
+    manifest.csv                   one row per (model, format)
+    README.md                      the layout, the columns, the tags, how to import a solution
+    collection.solu                =opt= / =best= / =bestdual= / =unkn= NAME [VALUE] per model
+    instances/INSTANCE.json        bendbench.instance/1
+    models/NAME.EXT[.gz]           the model (Pyomo's writers)
+    models/NAME.EXT.map.json       its column map (instance_file, jumps_file)
+    models/NAME.jumps.json         the jumps a qp_polish model is written at (greedy's)
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import io
 import itertools
 import json
 import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -42,6 +49,7 @@ from bendbench.harness.best import (
     committed_path,
     entry_for,
     load_best,
+    model_dual_bound,
     model_reference,
 )
 from bendbench.harness.identity import Digests
@@ -60,10 +68,27 @@ from bendbench.models.common import (
 )
 
 MANIFEST_COLUMNS = (
-    "instance", "free_pixels", "formulation", "model_class", "objective_energy",
+    "name", "instance", "instance_sha256", "family", "mask", "noise", "w_beta", "free_pixels",
+    "formulation", "variant", "model_class", "convexity", "objective_energy",
     "exact_for_e_angle", "options", "format", "written", "reason", "file", "map_file",
     "sha256", "bytes", "continuous", "binary", "integer", "constraints", "nonzeros",
-    "best_E_angle", "best_bound", "best_gap", "status", "model_objective", "model_status")
+    "best_E_angle", "best_bound", "best_gap", "best_gap_kind", "status", "model_objective",
+    "model_status", "model_bound")
+
+#: The short tag of each option value in a model's name (every choice of every formulation's
+#: options has one; a test checks). ``upper_bound`` is ``ua`` (auto) or ``u`` and its number.
+VARIANT_TAGS: dict[str, dict[Any, str]] = {
+    "mccormick": {"paper": "mcp", "hull": "mch"},
+    "jump_bounds": {"free": "jf", "tight": "jt"},
+    "strokes": {"first": "sf", "either": "se"},
+    "fully_l1": {False: "sq", True: "l1"},
+}
+#: What a model name may contain: shell-safe, no character a solver or a file system reads
+#: specially.
+_SAFE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+#: The convexity of each model class's continuous relaxation.
+CONVEXITY = {"MILP": "convex", "convex QP": "convex", "convex MIQP": "convex",
+             "nonconvex MIQCP": "nonconvex", "MINLP": "nonconvex"}
 VARIANTS = ("all", "default")
 #: The model files written by default, in this order.
 DEFAULT_FORMATS = ("mps", "lp", "nl")
@@ -85,10 +110,30 @@ def variants(formulation: str, which: str = "all") -> list[dict[str, Any]]:
     return combos
 
 
-def variant_stem(formulation: str, options: dict[str, Any]) -> str:
-    """File stem of a variant: ``FORM+OPT=VAL+...`` in the options' sorted order."""
-    parts = [formulation] + [f"{k}={str(v).lower()}" for k, v in sorted(options.items())]
-    return "+".join(parts)
+def variant_tag(options: dict[str, Any]) -> str:
+    """The short tags of a variant's options in sorted option order, joined by ``-``:
+    ``jt-mch-sf`` for jump_bounds=tight, mccormick=hull, strokes=first."""
+    tags = []
+    for k, v in sorted(options.items()):
+        if k == "upper_bound":
+            tags.append("ua" if v == "auto" else f"u{float(v):g}")
+        elif k in VARIANT_TAGS and v in VARIANT_TAGS[k] \
+                and isinstance(v, bool) == isinstance(next(iter(VARIANT_TAGS[k])), bool):
+            tags.append(VARIANT_TAGS[k][v])
+        else:
+            raise FormatError(f"no variant tag for {k}={v!r}", "options")
+    return "-".join(tags)
+
+
+def model_name(instance: str, formulation: str, options: dict[str, Any]) -> str:
+    """``INSTANCE_FORMULATION_VARIANT``: the model's name in a collection, shell-safe (an
+    instance name with other characters is a FormatError)."""
+    tag = variant_tag(options)
+    name = f"{instance}_{formulation}" + (f"_{tag}" if tag else "")
+    if not _SAFE.fullmatch(name):
+        raise FormatError(f"{name!r} is not shell-safe (letters, digits, . _ - only)",
+                          "instance name")
+    return name
 
 
 @dataclass
@@ -103,20 +148,35 @@ class CollectionSummary:
     best_file: str | None = None
 
 
-#: The reference values file beside the manifest, one line per written model file, as
-#: MIPLIB's ``.solu``: ``=opt= FILE VALUE``, ``=best= FILE VALUE`` or ``=unkn= FILE``.
-SOLU_FILE = "models.solu"
-_SOLU_TAG = {"opt": "=opt=", "best": "=best=", "unknown": "=unkn="}
+#: The reference values file beside the manifest, MIPLIB's ``.solu`` (:func:`solu_lines`).
+SOLU_FILE = "collection.solu"
+
+
+def solu_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """MIPLIB's ``.solu`` lines of the models of ``rows`` (one per model name, whatever its
+    formats): ``=opt= NAME VALUE`` when proven; ``=best= NAME VALUE`` when found, followed by
+    ``=bestdual= NAME BOUND`` when a bound above 0 on that objective is proven; ``=unkn= NAME``
+    when nothing is known. Values in full precision (``repr``)."""
+    out, seen = [], set()
+    for r in rows:
+        if r["name"] in seen:
+            continue
+        seen.add(r["name"])
+        st, v, d = r["model_status"], r["model_objective"], r.get("model_bound")
+        if st == "opt":
+            out.append(f"=opt=  {r['name']}  {v!r}")
+            continue
+        if st == "best":
+            out.append(f"=best=  {r['name']}  {v!r}")
+        if d is not None and d > 0:
+            out.append(f"=bestdual=  {r['name']}  {d!r}")
+        if st != "best" and not (d is not None and d > 0):
+            out.append(f"=unkn=  {r['name']}")
+    return out
 
 
 def _write_solu(path: Path, rows: list[dict[str, Any]]) -> None:
-    lines = []
-    for r in rows:
-        if r["written"]:
-            tag = _SOLU_TAG[r["model_status"]]
-            value = "" if r["model_objective"] is None else f"  {r['model_objective']!r}"
-            lines.append(f"{tag:<7} {r['file']}{value}")
-    write_text(path, "\n".join(lines) + "\n")
+    write_text(path, "\n".join(solu_lines(rows)) + "\n")
 
 
 def _gzip_in_place(path: Path) -> Path:
@@ -174,25 +234,37 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         inst_rel = Path("instances") / f"{name}.json"
         (root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
         inst.write(root / inst_rel)
-        mdir = root / "models" / name
+        mdir = root / "models"
         mdir.mkdir(parents=True, exist_ok=True)
         _, b = entry_for(known, inst.content_sha256)
+        src = inst.source or {}
+        tags = {"instance_sha256": inst.content_sha256,
+                "family": src.get("family") or spec.source.partition(":")[0],
+                "mask": src.get("mask") or ("sketch mask" if spec.source.startswith("sketch:")
+                                            else "full" if inst.mask.all() else "given"),
+                "noise": src.get("noise", 0.0), "w_beta": inst.w_beta}
         jumps = None
         for f in forms:
             for opts in plan[f.name]:
-                stem = variant_stem(f.name, opts)
-                base = {"instance": inst.name, "free_pixels": inst.n_free,
-                        "formulation": f.name, "model_class": f.model_class.value,
-                        "objective_energy": f.objective_energy,
+                stem = model_name(name, f.name, opts)
+                ref_value, ref_status = model_reference(known, inst.content_sha256, f.name,
+                                                       opts)
+                base = {"name": stem, "instance": inst.name, "free_pixels": inst.n_free,
+                        **tags, "formulation": f.name, "variant": variant_tag(opts),
+                        "model_class": f.model_class.value,
+                        "convexity": CONVEXITY[f.model_class.value],
+                        "objective_energy": f.energy_of_objective(opts),
                         "exact_for_e_angle": f.exact_for_e_angle,
                         "options": json.dumps(opts, sort_keys=True),
                         "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
-                        "best_gap": b.get("gap"), "status": b.get("status", "open")}
-                ref_value, ref_status = model_reference(known, inst.content_sha256, f.name,
-                                                       opts)
-                base.update(model_objective=ref_value, model_status=ref_status)
+                        "best_gap": b.get("gap"), "best_gap_kind": b.get("gap_kind"),
+                        "status": b.get("status", "open"),
+                        "model_objective": ref_value, "model_status": ref_status,
+                        "model_bound": model_dual_bound(known, inst.content_sha256, f.name,
+                                                        opts)}
                 meta = dump_meta(inst, f, opts)
                 meta["instance_file"] = os.path.relpath(root / inst_rel, mdir)
+                meta["model_name"] = stem
                 if f.fixed_jumps:
                     if jumps is None:
                         jumps = _greedy_jumps(inst)
@@ -268,33 +340,46 @@ def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, str]]:
 
 def _readme(suite: str, formats: tuple[str, ...], gz: bool, which: str) -> str:
     ext = ".gz" if gz else ""
+    tags = "\n".join(f"  - `{k}`: " + ", ".join(f"`{t}` = {str(v).lower()}"
+                                               for v, t in vals.items())
+                     for k, vals in VARIANT_TAGS.items())
     return f"""# bendbench collection: suite `{suite}`
 
 Cross-field models of "extrapolating curvature lines in rough concept sketches" (bendbench),
 one model per instance, formulation and option set ({which} variants), as
 {", ".join("." + f + ext for f in formats)}.
 
-- `manifest.csv`: one row per (instance, formulation, options, format): `written` false with
-  the `reason` when the format cannot hold the model; `file`, `map_file`, `sha256` (of the file
-  as stored), `bytes`; `continuous`, `binary`, `integer` variables, `constraints`, `nonzeros`
-  (distinct variables per constraint, summed); `objective_energy` (the energy the objective
-  equals at a point with tight auxiliaries) and `exact_for_e_angle`; `best_E_angle`,
-  `best_bound` (on min E_angle, by a global solver on an exact formulation), `best_gap` and the
-  instance's `status` (`certified`: a bound within 1e-4 of the best E_angle; `open`) from
-  bendbench's results at export time; `model_objective` and `model_status`: the best known
-  value of *this model's* objective (E_L1 for `milp`, the relaxed objective for the paper's
-  McCormick) with `opt` (proven), `best` (found) or `unknown` (nothing ran).
-- `models.solu`: the same reference values, MIPLIB's way: `=opt= FILE VALUE`, `=best= FILE
-  VALUE`, `=unkn= FILE`, one line per model file.
-- `instances/NAME.json`: the instances (`bendbench.instance/1`).
-- `models/NAME/FORM+OPT=VAL+...`: the models; `.map.json` beside each maps its columns to
-  pixels and edges (`bendbench.colmap/1`); `qp_polish` is written at greedy rounding's jumps
-  (`.jumps.json`).
+Every model has one name, `INSTANCE_FORMULATION_VARIANT`, unique and shell-safe (letters,
+digits, `.`, `_`, `-`); its files are `models/NAME.EXT`. The variant is the short tags of the
+model's options in their sorted order, joined by `-`:
+
+{tags}
+  - `upper_bound` (miqp_gauge): `ua` = auto (the jumps-0 polish's E_angle), `uX` = X
+
+- `manifest.csv`: one row per (model, format): `name`; the instance with its `instance_sha256`
+  (of its content), `family`, `mask`, `noise`, `w_beta`, `free_pixels`; `formulation`,
+  `variant`, `model_class`, `convexity` (of the continuous relaxation), `objective_energy`
+  (what the objective equals at a point with tight auxiliaries), `exact_for_e_angle`,
+  `options` (JSON); `written` false with the `reason` when the format cannot hold the model;
+  `file`, `map_file`, `sha256` (of the file as stored), `bytes`; `continuous`, `binary`,
+  `integer` variables, `constraints`, `nonzeros`; `best_E_angle`, `best_bound` (on min E_angle;
+  0 at least: E_angle is a sum of squares), `best_gap` with `best_gap_kind` (relative, or
+  absolute when the best is 0) and the instance's `status` (`certified`: a bound within 1e-4
+  of the best E_angle; `open`) from bendbench's results at export time; `model_objective`,
+  `model_status` and `model_bound`: the best known value of *this model's* objective (E_L1
+  for `milp`, the relaxed objective for the paper's McCormick) with `opt` (proven), `best`
+  (found) or `unknown`, and a proven bound on it when one is known.
+- `collection.solu`: the same reference values, MIPLIB's way, one line per model name:
+  `=opt= NAME VALUE`, `=best= NAME VALUE`, `=bestdual= NAME BOUND`, `=unkn= NAME`.
+- `instances/INSTANCE.json`: the instances (`bendbench.instance/1`).
+- `models/NAME.EXT{ext}` with `models/NAME.EXT.map.json` beside it: the model and the map of
+  its columns to pixels and edges (`bendbench.colmap/1`); `qp_polish` models are written at
+  greedy rounding's jumps (`models/NAME.jumps.json`).
 
 Solve a model anywhere, write its solution (MIPLIB-style `NAME VALUE` lines, HiGHS's solution
 file, or AMPL's text `.sol` for `.nl`), then check, polish and record it with
 
-    bendbench import-solution models/NAME/FILE SOLUTION --solver NAME -o polished.json
+    bendbench import-solution models/NAME.EXT{ext} SOLUTION --solver NAME -o polished.json
 
 and `bendbench report` puts it in the tables.
 """

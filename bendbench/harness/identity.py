@@ -17,7 +17,9 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.names import is_plain
 from bendbench.harness.suites import SUITES_DIR, load_suite
+from bendbench.instances import generate
 from bendbench.instances.library import LIBRARY_DIR
+from bendbench.instances.registry import parse_instance_name
 from bendbench.instances.sketch import (
     import_sketch,
     layer_files,
@@ -25,12 +27,16 @@ from bendbench.instances.sketch import (
     sketches_dir,
 )
 
+#: The largest grid a record's ``generate:NAME`` source is regenerated at (pixels).
+MAX_GENERATED_PIXELS = 1024 * 1024
+
 
 def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], Instance]]:
     """Instance name -> loader, from the suites the records name (registered suites only, read
     with the suite reader's checks) and, for records of other suites, from ``library:NAME``,
-    ``file:.../library/NAME.json`` (the shipped library's file of that name, never the path)
-    and ``sketch:OBJECT/LAYER [downsample K]`` sources. Names no source explains are left
+    ``file:.../library/NAME.json`` (the shipped library's file of that name, never the path),
+    ``generate:NAME`` (a canonical generated name, regenerated from its parameters) and
+    ``sketch:OBJECT/LAYER [downsample K]`` sources. Names no source explains are left
     out (their pages have no pictures)."""
     out: dict[str, Callable[[], Instance]] = {}
     for suite in sorted({str(r.get("suite")) for r in records if is_plain(r.get("suite"))}):
@@ -54,7 +60,10 @@ def instance_loaders(records: list[dict[str, Any]]) -> dict[str, Callable[[], In
             what = parts[-1][:-len(".json")] if parts[-2:-1] == ["library"] \
                 and parts[-1].endswith(".json") else ""
             kind = "library"
-        if kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
+        gen = parse_instance_name(what) if kind == "generate" and what == name else None
+        if gen is not None and gen["width"] * gen["height"] <= MAX_GENERATED_PIXELS:
+            out[name] = functools.partial(generate, **gen)
+        elif kind == "library" and is_plain(what) and (LIBRARY_DIR / f"{what}.json").exists():
             out[name] = functools.partial(read_instance, LIBRARY_DIR / f"{what}.json")
         elif layer is not None:
             try:
@@ -101,6 +110,16 @@ class Digests:
         if isinstance(sha, str) and len(sha) == 64:
             return sha
         return self.of_name(r.get("instance"))
+
+    def instance(self, name: str) -> Instance | None:
+        """The instance the records name ``name`` (None when nothing explains it)."""
+        if self._loaders is None:
+            self._loaders = instance_loaders(self._records)
+        load = self._loaders.get(name) or self._shipped().get(name)
+        try:
+            return load() if load is not None else None
+        except (FormatError, OSError, ValueError):
+            return None
 
     def of_name(self, name: Any) -> str | None:
         """The digest of the instance the records name ``name`` (None if none resolves)."""

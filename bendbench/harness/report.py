@@ -44,6 +44,7 @@ from bendbench.harness.best import (
     record_rule,
 )
 from bendbench.harness.identity import Digests
+from bendbench.harness.points import POINTS_DIR, ship_points
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
@@ -461,6 +462,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     best, used = open_store(best_path, digests.of_name)
     for p in files:  # each file's records, with the file they came from
         merge(best, read_records(p)[0], os.path.relpath(p, out), digests)
+    no_point = ship_points(out, best, records, digests, digests.instance)
     write_json(best_path, best)
     cells_df, methods_df, best_map = tables(records, best, digests)
     written: dict[str, Path] = {}
@@ -498,7 +500,11 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               f"Best known values: `{best_path}`, made from "
               + (", ".join(f"`{u}`" for u in used) if used else "these records alone")
               + "; a record meets its instance's entry by the digest of the instance's "
-              "content, and the entries score the seed's E_angle (stroke rule `first`).", ""]
+              "content, and the entries score the seed's E_angle (stroke rule `first`). "
+              f"The best point of each instance is in `{POINTS_DIR}/` (re-scored before it "
+              "was written)"
+              + (f"; {len(no_point)} instance(s) have none here: {', '.join(no_point)}"
+                 if no_point else "") + ".", ""]
     if cells_df.empty:
         lines.append("No records.")
     else:

@@ -26,6 +26,7 @@ from bendbench.algorithms.polish import DEFAULT_POLISH, polish
 from bendbench.ground.energy import best_stroke_choice, energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import is_number
 from bendbench.ground.solution import Solution
 from bendbench.models.common import Formulation
 from bendbench.runners.base import RawResult, Runner, Status
@@ -123,8 +124,9 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
         return RunOutcome(rec, None)
     e_raw = energy(inst, alpha, beta, pr, pu, strokes=strokes)
     rec["raw"] = e_raw.as_dict()
-    cap = float(options.get(f.bound_valid_below) or 0.0) if f is not None \
-        and f.bound_valid_below else 0.0
+    given = options.get(f.bound_valid_below) if f is not None and f.bound_valid_below else None
+    # a number the caller chose (auto: the model's own feasible point, never below the optimum)
+    cap = float(given) if is_number(given) else 0.0
     if cap > 0 and rec["bound"] is not None and e_raw.E_angle > cap * (1 + 1e-9) \
             + objective_atol(inst):
         # the model holds only points with E_angle <= cap: above it, its bound bounds nothing

@@ -1,0 +1,104 @@
+"""Best-known points shipped beside ``best.json``, as MIPLIB ships a solution per instance.
+
+For every instance entry of the store, the verified point behind its best E_angle is kept as
+``OUT/best-points/KEY.best.json.gz``: the polished ``bendbench.solution/1`` of a record of that
+instance (matched by content digest) whose E_angle is the entry's, gzipped (deterministic bytes:
+no time stamp). Before it is written, the point is read back and re-scored by the energy code;
+it is shipped only when its E_angle is the entry's within :data:`POINT_RTOL`. The entry's
+``point`` says where it is, its sha256, its re-scored E_angle and the record it came from. A
+point is never believed because a file says so: :func:`check_point_file` scores it again.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from bendbench.ground.energy import energy
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_write_with, dumps_compact_lines, load_json
+from bendbench.ground.names import inside, is_plain
+from bendbench.ground.solution import read_solution
+from bendbench.harness.best import SEED_RULE, record_rule, ref
+from bendbench.harness.records import POINTS
+
+POINTS_DIR = "best-points"
+#: How close (relative to max(1, |E|)) a point's re-scored E_angle must be to the entry's.
+POINT_RTOL = 1e-9
+
+
+def point_path(key: str) -> str:
+    """The shipped point of entry ``key``, relative to the store's folder."""
+    return f"{POINTS_DIR}/{key}.best.json.gz"
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= POINT_RTOL * max(1.0, abs(b))
+
+
+def check_point_file(path: Path, inst: Instance) -> float:
+    """The E_angle of the solution file at ``path`` (gzipped or not) on ``inst``, re-scored
+    by the energy code after the solution reader's checks (box, integers, shapes)."""
+    sol = read_solution(path, inst)
+    return float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
+
+
+def ship_points(out: Path, best: dict[str, Any], records: list[dict[str, Any]],
+                digest: Callable[[dict[str, Any]], str | None],
+                load: Callable[[str], Instance | None]) -> list[str]:
+    """Write the best point of every entry of ``best`` that a record under ``out`` holds
+    (updating the entries' ``point`` in place); return the keys left without one.
+
+    Args:
+        out: the results folder (records' solution files are read inside it only).
+        best: the store, merged.
+        records: the records to find the points in.
+        digest: record -> its instance's content digest.
+        load: instance key -> the instance (None when it cannot be loaded).
+    """
+    by_sha: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        sha = digest(r)
+        if sha and r.get("status") in POINTS and r.get("E_angle") is not None \
+                and record_rule(r) == SEED_RULE and isinstance(r.get("solution_file"), str):
+            by_sha.setdefault(sha, []).append(r)
+    missing = []
+    for key, entry in best["instances"].items():
+        e = entry.get("E_angle")
+        if e is None:
+            continue
+        have = entry.get("point") or {}
+        if have.get("E_angle") is not None and _close(float(have["E_angle"]), e) \
+                and "best_file" not in have and (out / str(have.get("file"))).is_file():
+            continue  # shipped here already (checked again by the tests, not trusted here)
+        cands = [r for r in by_sha.get(entry.get("sha256") or "", [])
+                 if _close(float(r["E_angle"]), e)]
+        inst = load(key) if cands and is_plain(key) else None
+        shipped = False
+        for r in sorted(cands, key=lambda r: str(r.get("finished_at", ""))):
+            if inst is None:
+                break
+            try:
+                src = inside(out, out / r["solution_file"], "solution_file")
+                value = check_point_file(src, inst)
+            except (FormatError, OSError, ValueError):
+                continue
+            if not _close(value, e):
+                continue
+            data = gzip.compress(dumps_compact_lines(load_json(src)).encode(), mtime=0)
+            dst = out / point_path(key)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_with(dst, lambda tmp, data=data: Path(tmp).write_bytes(data))
+            entry["point"] = {"file": point_path(key),
+                              "sha256": hashlib.sha256(data).hexdigest(),
+                              "E_angle": value, "from": ref(r)}
+            shipped = True
+            break
+        elsewhere = have.get("E_angle") is not None and _close(float(have["E_angle"]), e)
+        if not shipped and not elsewhere:  # (a committed point: in the committed folder)
+            missing.append(key)
+    return missing

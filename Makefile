@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -115,6 +115,13 @@ bench-bounds: $(STAMP)
 # commands of the other tables: 64, 128, 256, the certified instances and the sketches).
 bench-lns: $(STAMP)
 	$(BIN)/python benchmarks/lns.py --min-size 16 --max-size 32 --out results/lns.md
+
+# The best point of every instance of results/best.json in results/best-points/: the methods
+# that found the points no record here holds run again (same limits, at most 15 minutes a cell),
+# then the report ships every point that re-scores to its instance's best E_angle.
+bench-points: $(STAMP)
+	$(BIN)/python benchmarks/best_points.py --results results --jobs 2
+	$(BIN)/bendbench report --out results
 
 bench-editions: $(STAMP)
 	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md

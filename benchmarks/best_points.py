@@ -9,7 +9,9 @@ read from the entry's ``found_by`` cell key (``INSTANCE|SOLVER|FORMULATION|OPTIO
 and run again, under the same limit (at most ``--max-limit`` seconds), as a bench suite named
 ``best-points-...`` whose records and solutions go into RESULTS like any run's. A bound
 record's point (``bound/...``) is the corner start after descent: the ``corner`` baseline is
-run instead. Then ``bendbench report`` (run it after this) merges the records: a point that
+run instead; an exact MIQP's point on a grid of at most 64 pixels is found again by CPLEX on
+``miqp_gauge`` (the same optima, certified in under a minute where ``miqp_exact`` took up to
+600 s). Then ``bendbench report`` (run it after this) merges the records: a point that
 re-scores to the entry's E_angle is shipped; a better one becomes the new best; a worse one
 (a solver that did not find the same optimum again within the limit) leaves the instance
 listed as without a point in summary.md.
@@ -74,6 +76,10 @@ def plan(results: Path, max_limit: float) -> dict[str, dict[str, Any]]:
         _, solver, form, opts, limit = parts
         if solver == "bound":
             solver, form, opts = "corner", "-", "{}"
+        elif form in ("miqp_exact", "miqp_gauge") and (e.get("free_pixels") or 0) <= 64:
+            # the gauge-fixed MIQP has the same optima and CPLEX certifies up to 8x8 with it
+            # in under a minute (results/certify.md), where miqp_exact took up to 600 s
+            solver, form, opts = "cplex", "miqp_gauge", "{}"
         entry = instance_entry(key)
         if entry is None:
             print(f"{key}: cannot tell how to make it", file=sys.stderr)

@@ -162,3 +162,47 @@ def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: 
                  "--variants", "default", "--formats", "lp", "--quiet", "-o", "c"]) == 0
     solu = (tmp_path / "c" / "models.solu").read_text().split()
     assert solu[0] == "=opt=" and float(solu[2]) == pytest.approx(entry["E_angle"], rel=1e-12)
+
+
+def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> None:
+    """MIPLIB's promise: the .sol shipped with a model, read back by import-solution, has the
+    model's .solu value as its objective and the instance's best E_angle as its energy (the
+    smallest certified instance with a committed point, every exact variant, every format)."""
+    from bendbench.harness.collection import SOLU_FILE, export_collection, read_manifest
+    from bendbench.harness.external import import_solution
+
+    ref = committed_path()
+    if ref is None:
+        pytest.skip("no committed results/best.json")
+    best = load_best(ref)
+    cands = sorted((e["free_pixels"], k) for k, e in best["instances"].items()
+                   if e["status"] == "certified" and e.get("point") and e["E_angle"] > 0)
+    assert cands, "the committed best.json ships no certified point"
+    key = cands[0][1]
+    entry = best["instances"][key]
+    inst = Digests([]).instance(key)
+    assert inst is not None and inst.content_sha256 == entry["sha256"]
+    inst.write(tmp_path / f"{key}.json")
+    suite = tmp_path / "one.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "one",
+                                 "description": key, "time_limit": 5,
+                                 "instances": [{"file": f"{key}.json"}],
+                                 "methods": [{"solver": "greedy"}]}))
+    export_collection(str(suite), tmp_path / "c", ["miqp_exact", "miqp_gauge", "minlp_cubic"],
+                      ("lp", "mps", "nl"), which="all")
+    solu = {ln.split()[1]: ln.split() for ln in (tmp_path / "c" / SOLU_FILE).read_text()
+            .splitlines()}
+    rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["sol_file"]]
+    assert {r["format"] for r in rows} == {"lp", "mps", "nl"}
+    assert {r["formulation"] for r in rows} == {"miqp_exact", "miqp_gauge", "minlp_cubic"}
+    for r in rows:
+        tag = solu[r["name"]]
+        assert tag[0] == "=opt=", r["name"]
+        res = import_solution(str(tmp_path / "c" / r["file"]), str(tmp_path / "c" /
+                                                                   r["sol_file"]),
+                              str(tmp_path / "p.json"), "shipped", str(tmp_path / "res"),
+                              record=False)
+        assert res.record["status"] in ("feasible", "optimal"), (r["file"], res.record)
+        assert res.check is not None and res.check.objective == pytest.approx(
+            float(tag[2]), rel=1e-7, abs=1e-9), r["file"]
+        assert res.record["E_angle"] == pytest.approx(entry["E_angle"], rel=1e-9, abs=1e-12)

@@ -39,11 +39,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import pyomo.environ as pyo
+
 from bendbench.algorithms.greedy import greedy
+from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json, write_text
-from bendbench.ground.names import plain_name
-from bendbench.ground.solution import Solution
+from bendbench.ground.names import inside, plain_name
+from bendbench.ground.solution import Solution, read_solution
 from bendbench.harness.best import (
     attach_digests,
     committed_path,
@@ -51,19 +55,24 @@ from bendbench.harness.best import (
     load_best,
     model_dual_bound,
     model_reference,
+    scores_seed_energy,
 )
 from bendbench.harness.identity import Digests
+from bendbench.harness.points import POINT_RTOL
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
     FORMULATIONS,
+    active_objective,
     dump_meta,
     epigraph_counts,
     get_formulation,
+    label,
     make,
     model_stats,
     refusal,
     resolve_options,
+    set_point,
     write_model,
 )
 
@@ -73,7 +82,7 @@ MANIFEST_COLUMNS = (
     "exact_for_e_angle", "options", "format", "written", "reason", "file", "map_file",
     "sha256", "bytes", "continuous", "binary", "integer", "constraints", "nonzeros",
     "best_E_angle", "best_bound", "best_gap", "best_gap_kind", "status", "model_objective",
-    "model_status", "model_bound")
+    "model_status", "model_bound", "sol_file")
 
 #: The short tag of each option value in a model's name (every choice of every formulation's
 #: options has one; a test checks). ``upper_bound`` is ``ua`` (auto) or ``u`` and its number.
@@ -237,6 +246,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         mdir = root / "models"
         mdir.mkdir(parents=True, exist_ok=True)
         _, b = entry_for(known, inst.content_sha256)
+        point = shipped_point(b, best_file, inst)
         src = inst.source or {}
         tags = {"instance_sha256": inst.content_sha256,
                 "family": src.get("family") or spec.source.partition(":")[0],
@@ -273,6 +283,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                     meta["jumps_file"] = jf.name
                 model = None
                 stats: dict[str, Any] = {}
+                written: list[tuple[dict[str, Any], dict[str, Any], Path]] = []
                 for fmt in formats:
                     row = dict(base, format=fmt)
                     why = refusal(f, fmt)
@@ -302,8 +313,11 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                                      .as_posix(),
                                      sha256=sha256_of(final), bytes=final.stat().st_size,
                                      **counts))
+                    written.append((rows[-1], colmap, path))
                     if progress:
                         progress(f"{rows[-1]['file']}")
+                if model is not None and point is not None and scores_seed_energy(f, opts):
+                    _write_sols(model, inst, f, opts, point, written, root)
     _write_solu(root / SOLU_FILE, rows)
     _write_manifest(root / "manifest.csv", rows)
     write_text(root / "README.md", _readme(s.name, formats, gzip_files, which))
@@ -311,6 +325,50 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     return CollectionSummary(root, len(rows), written, len(rows) - written,
                              time.perf_counter() - t0,
                              str(best_file) if best_file is not None else None)
+
+
+def shipped_point(entry: dict[str, Any], best_file: Path | None, inst: Any
+                  ) -> tuple[np.ndarray, ...] | None:
+    """(alpha, beta, p_right, p_up) of the entry's shipped best point, read inside its store's
+    folder and re-scored: None when there is none or it does not score the entry's E_angle."""
+    pt = entry.get("point") or {}
+    if best_file is None or not pt.get("file") or entry.get("E_angle") is None:
+        return None
+    base = Path(pt.get("best_file") or best_file).parent
+    try:
+        path = inside(base, base / str(pt["file"]), "point.file")
+        sol = read_solution(path, inst)
+    except (FormatError, OSError):
+        return None
+    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle
+    if abs(e - float(entry["E_angle"])) > POINT_RTOL * max(1.0, abs(float(entry["E_angle"]))):
+        return None
+    return sol.alpha, sol.beta, sol.p_right, sol.p_up
+
+
+def _write_sols(model: Any, inst: Any, f: Any, opts: dict[str, Any],
+                point: tuple[np.ndarray, ...], written: list[tuple[dict[str, Any],
+                                                                   dict[str, Any], Path]],
+                root: Path) -> None:
+    """Beside each written file of a model whose objective is E_angle, the best point in its
+    columns as MIPLIB's ``.sol`` (``=obj= VALUE``, then ``NAME VALUE`` per column), named in
+    the row's ``sol_file``. Left out when the point's jumps leave the model's bounds."""
+    alpha, beta, pr, pu = point
+    if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
+                                               or np.abs(pu).max(initial=0) > 1):
+        return
+    set_point(model, inst, alpha, beta, pr, pu)
+    values = {label(v): v.value for v in model.component_data_objects(pyo.Var)}
+    for row, colmap, path in written:
+        lines = [f"=obj= {pyo.value(active_objective(model))!r}"]
+        for c in colmap["columns"]:
+            v = 1.0 if c.get("kind") == "constant" else values.get(c["name"])
+            if v is None:
+                return
+            lines.append(f"{c['name']} {float(v)!r}")
+        sol = Path(f"{path}.sol")
+        write_text(sol, "\n".join(lines) + "\n")
+        row["sol_file"] = sol.relative_to(root).as_posix()
 
 
 def _greedy_jumps(inst: Any) -> Any:

@@ -27,6 +27,7 @@ from bendbench.ground.options import seconds
 from bendbench.ground.solution import read_solution
 from bendbench.harness import bounds, catalog, collection, external, render
 from bendbench.harness.bench import run_suite
+from bendbench.harness.best import committed_path, entry_for, gap_of, gap_text, load_best
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import cell_key, encode, finite
 from bendbench.harness.report import methods_text, report
@@ -214,8 +215,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def _print_reference(inst: Any, e: float | None, rule: str) -> None:
     """One line: the committed best known E_angle of ``inst`` (matched by its content) and
     the gap of ``e`` to it, when there is one and ``e`` scores the same energy."""
-    from bendbench.harness.best import committed_path, entry_for, gap_of, gap_text, load_best
-
     ref = committed_path()
     if ref is None or e is None or rule != "first":
         return

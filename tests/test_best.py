@@ -160,7 +160,7 @@ def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: 
     monkeypatch.chdir(tmp_path)
     assert main(["export-collection", "--suite", str(suite), "--formulations", "miqp_exact",
                  "--variants", "default", "--formats", "lp", "--quiet", "-o", "c"]) == 0
-    solu = (tmp_path / "c" / "models.solu").read_text().split()
+    solu = (tmp_path / "c" / "collection.solu").read_text().split()
     assert solu[0] == "=opt=" and float(solu[2]) == pytest.approx(entry["E_angle"], rel=1e-12)
 
 

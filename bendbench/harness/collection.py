@@ -105,7 +105,8 @@ DEFAULT_FORMATS = ("mps", "lp", "nl")
 
 def variants(formulation: str, which: str = "all") -> list[dict[str, Any]]:
     """The option sets of ``formulation`` to export: every combination of its options' choices
-    (``all``, defaults first) or only the defaults (``default``)."""
+    (``all``, defaults first; a numeric option at its default) or only the defaults
+    (``default``)."""
     if which not in VARIANTS:
         raise FormatError(f"must be one of {', '.join(VARIANTS)}", "--variants")
     f = get_formulation(formulation)
@@ -113,8 +114,10 @@ def variants(formulation: str, which: str = "all") -> list[dict[str, Any]]:
     if which == "default" or not f.options:
         return [default]
     names = list(f.options)
+    # an option with no finite choices (a number, as miqp_gauge's upper_bound) keeps its default
     combos = [dict(zip(names, vals, strict=True))
-              for vals in itertools.product(*(f.options[n].choices for n in names))]
+              for vals in itertools.product(*(f.options[n].choices or (default[n],)
+                                              for n in names))]
     combos.sort(key=lambda o: o != default)
     return combos
 

@@ -122,6 +122,8 @@ bench-lns: $(STAMP)
 bench-points: $(STAMP)
 	$(BIN)/python benchmarks/best_points.py --results results --jobs 2
 	$(BIN)/bendbench report --out results
+	$(BIN)/python benchmarks/best_points.py --results results --jobs 2 --rerun-bounds
+	$(BIN)/bendbench report --out results
 
 bench-editions: $(STAMP)
 	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md

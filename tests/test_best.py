@@ -87,7 +87,7 @@ def test_gaps_to_a_zero_best_are_absolute_and_noise_is_zero() -> None:
     assert gap_of(1.5, 1.0, 1.0) == (pytest.approx(0.5), "relative")
     assert gap_text(0.5) == "50%" and gap_text(0.0) == "0%" and gap_text(1.234e-3) == "0.123%"
     assert gap_text(0.0066, "absolute") == "0.0066 (abs)" and gap_text(None) == "-"
-    assert gap_text(math.inf) == "inf"
+    assert gap_text(math.inf) == "inf" and gap_text(15.87) == "1,587%"
 
 
 def test_a_store_elsewhere_starts_from_the_committed_bests(tmp_path: Path) -> None:

@@ -94,15 +94,18 @@ def gap_of(value: float, ref: float, scale: float) -> tuple[float, str]:
 
 
 def gap_text(g: float | None, kind: str | None = "relative") -> str:
-    """A gap for the tables: a percentage with three significant digits (``0%`` exactly at
-    0), or ``abs X`` for an absolute one; ``-`` when missing."""
+    """A gap for the tables: a percentage with three significant digits (whole percents from
+    1000% up, ``0%`` exactly at 0), or ``X (abs)`` for an absolute one; ``-`` when
+    missing."""
     if g is None or (isinstance(g, float) and math.isnan(g)):
         return "-"
     if kind == "absolute":
         return "0 (abs)" if g == 0 else f"{g:.3g} (abs)"
     if math.isinf(g):
         return "inf"
-    return "0%" if g == 0 else f"{100 * g:.3g}%"
+    if g == 0:
+        return "0%"
+    return f"{100 * g:,.0f}%" if abs(g) >= 10 else f"{100 * g:.3g}%"
 
 
 #: The bound every instance has: E_angle is a sum of squares, so min E_angle >= 0.

@@ -27,6 +27,8 @@ from bendbench.harness.best import SEED_RULE, record_rule, ref
 from bendbench.harness.records import POINTS
 
 POINTS_DIR = "best-points"
+#: Where the runs that reproduce points keep their records and solutions (under OUT).
+POINT_RUNS = f"{POINTS_DIR}/run"
 #: How close (relative to max(1, |E|)) a point's re-scored E_angle must be to the entry's.
 POINT_RTOL = 1e-9
 
@@ -47,25 +49,28 @@ def check_point_file(path: Path, inst: Instance) -> float:
     return float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
 
 
-def ship_points(out: Path, best: dict[str, Any], records: list[dict[str, Any]],
+def ship_points(out: Path, best: dict[str, Any],
+                runs: list[tuple[Path, list[dict[str, Any]]]],
                 digest: Callable[[dict[str, Any]], str | None],
                 load: Callable[[str], Instance | None]) -> list[str]:
-    """Write the best point of every entry of ``best`` that a record under ``out`` holds
-    (updating the entries' ``point`` in place); return the keys left without one.
+    """Write the best point of every entry of ``best`` that a record holds (updating the
+    entries' ``point`` in place) into ``out/best-points/``; return the keys left without one.
 
     Args:
-        out: the results folder (records' solution files are read inside it only).
+        out: the results folder the store belongs to.
         best: the store, merged.
-        records: the records to find the points in.
+        runs: (folder, its records): each record's solution file is read inside its folder
+            only (``out`` itself, or ``out/best-points/run`` for the reproduction runs).
         digest: record -> its instance's content digest.
         load: instance key -> the instance (None when it cannot be loaded).
     """
-    by_sha: dict[str, list[dict[str, Any]]] = {}
-    for r in records:
-        sha = digest(r)
-        if sha and r.get("status") in POINTS and r.get("E_angle") is not None \
-                and record_rule(r) == SEED_RULE and isinstance(r.get("solution_file"), str):
-            by_sha.setdefault(sha, []).append(r)
+    by_sha: dict[str, list[tuple[Path, dict[str, Any]]]] = {}
+    for base, records in runs:
+        for r in records:
+            sha = digest(r)
+            if sha and r.get("status") in POINTS and r.get("E_angle") is not None \
+                    and record_rule(r) == SEED_RULE and isinstance(r.get("solution_file"), str):
+                by_sha.setdefault(sha, []).append((base, r))
     missing = []
     for key, entry in best["instances"].items():
         e = entry.get("E_angle")
@@ -75,15 +80,15 @@ def ship_points(out: Path, best: dict[str, Any], records: list[dict[str, Any]],
         if have.get("E_angle") is not None and _close(float(have["E_angle"]), e) \
                 and "best_file" not in have and (out / str(have.get("file"))).is_file():
             continue  # shipped here already (checked again by the tests, not trusted here)
-        cands = [r for r in by_sha.get(entry.get("sha256") or "", [])
+        cands = [(b, r) for b, r in by_sha.get(entry.get("sha256") or "", [])
                  if _close(float(r["E_angle"]), e)]
         inst = load(key) if cands and is_plain(key) else None
         shipped = False
-        for r in sorted(cands, key=lambda r: str(r.get("finished_at", ""))):
+        for base, r in sorted(cands, key=lambda c: str(c[1].get("finished_at", ""))):
             if inst is None:
                 break
             try:
-                src = inside(out, out / r["solution_file"], "solution_file")
+                src = inside(base, base / r["solution_file"], "solution_file")
                 value = check_point_file(src, inst)
             except (FormatError, OSError, ValueError):
                 continue

@@ -44,7 +44,7 @@ from bendbench.harness.best import (
     record_rule,
 )
 from bendbench.harness.identity import Digests
-from bendbench.harness.points import POINTS_DIR, ship_points
+from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
@@ -462,7 +462,17 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     best, used = open_store(best_path, digests.of_name)
     for p in files:  # each file's records, with the file they came from
         merge(best, read_records(p)[0], os.path.relpath(p, out), digests)
-    no_point = ship_points(out, best, records, digests, digests.instance)
+    # the runs that reproduce best points (benchmarks/best_points.py): their points and
+    # values count, their cells are not the benchmark's and stay out of the tables
+    point_runs = out / POINT_RUNS
+    extra = record_files(point_runs) if (point_runs / "records").is_dir() else []
+    extra_recs = []
+    for p in extra:
+        recs = read_records(p)[0]
+        merge(best, recs, os.path.relpath(p, out), digests)
+        extra_recs += recs
+    no_point = ship_points(out, best, [(out, records), (point_runs, extra_recs)], digests,
+                           digests.instance)
     write_json(best_path, best)
     cells_df, methods_df, best_map = tables(records, best, digests)
     written: dict[str, Path] = {}

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import W_BETA_DEFAULT, Instance, wrap_theta
+from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, W_BETA_DEFAULT, Instance, wrap_theta
 
 from .geometry import MASKS, THETA_DECIMALS, Curve, rasterise
 
@@ -102,6 +102,13 @@ def generate(family: str, width: int, height: int | None = None, seed: int = 0,
         w_beta: the weight of E_beta.
         name: instance name (default: :func:`instance_name`).
     """
+    h = width if height is None else height
+    for key, v in (("width", width), ("height", h)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SIDE:
+            raise FormatError(f"must be an integer in [1, {MAX_SIDE}], got {v!r}", key)
+    if width * h > MAX_CELLS:
+        raise FormatError(f"{width} x {h} is more than the {MAX_CELLS} cells an instance may "
+                          "have", "size")
     height = width if height is None else height
     if family not in FAMILIES:
         raise FormatError(f"unknown family {family!r}; known: {', '.join(sorted(FAMILIES))}",

@@ -27,11 +27,14 @@ from PIL import Image, UnidentifiedImageError
 from scipy import ndimage
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import Instance, wrap_theta
+from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, wrap_theta
+from bendbench.ground.jsonio import open_regular
 from bendbench.ground.names import is_plain
 
 STROKE_GREY = 0.95
 SIGMA, RHO = 1.5, 3.0
+#: The largest Gaussian scale (pixels) of the structure tensor.
+MAX_SCALE = 64.0
 W_BETA = 1e-6
 
 
@@ -106,10 +109,14 @@ def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarr
     """(rows, cols) grey values in [0, 1] of an image, row 0 on top: composited over white, or
     (``over_white=False``, for masks) of the colour channels alone, ignoring transparency."""
     try:
-        with Image.open(path) as im:
+        with open_regular(path) as fh, Image.open(fh) as im:
+            w, h = im.size  # from the header: checked before anything is decoded
+            if w > MAX_SIDE or h > MAX_SIDE or w * h > MAX_CELLS:
+                raise FormatError(f"is {w} x {h} pixels, more than the {MAX_SIDE} a side and "
+                                  f"{MAX_CELLS} in all an instance may have", str(path))
             rgba = np.asarray(im.convert("RGBA"), dtype=float) / 255.0
-    except (OSError, UnidentifiedImageError) as exc:
-        raise FormatError(f"not a readable image ({exc})", str(path)) from None
+    except (OSError, UnidentifiedImageError, Image.DecompressionBombError) as exc:
+        raise FormatError(f"not a readable image ({type(exc).__name__})", str(path)) from None
     rgb, a = rgba[..., :3], rgba[..., 3:4]
     if over_white:
         rgb = rgb * a + (1.0 - a)
@@ -164,6 +171,9 @@ def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] 
     integer factor; see the module docstring for every step."""
     if not isinstance(downsample, int) or downsample < 1:
         raise FormatError(f"must be an integer >= 1, got {downsample!r}", "--downsample")
+    for key, v in (("--sigma", sigma), ("--rho", rho)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= MAX_SCALE:
+            raise FormatError(f"must be a number in (0, {MAX_SCALE:g}] pixels, got {v!r}", key)
     grey = load_grey(strokes)
     m = None if mask is None else load_grey(mask, over_white=False) > 0.5
     if m is not None and m.shape != grey.shape:

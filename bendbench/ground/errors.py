@@ -2,6 +2,21 @@
 
 from __future__ import annotations
 
+#: The longest problem text and file or field name an error line quotes (characters).
+MAX_PROBLEM, MAX_PART = 400, 200
+
+
+def shorten(text: str, limit: int) -> str:
+    """``text`` with its middle cut out (``...``) when it is longer than ``limit`` characters,
+    and any character that cannot be printed (a lone surrogate, a control character) escaped:
+    an error line quotes values of any size from any file."""
+    text = str(text)
+    if len(text) > limit:
+        text = f"{text[:limit * 2 // 3]}...({len(text) - limit} characters)...{text[-limit // 4:]}"
+    if not text.isprintable():
+        text = text.encode("unicode_escape", "backslashreplace").decode("ascii")
+    return text
+
 
 class FormatError(ValueError):
     """A malformed file or argument.
@@ -11,9 +26,9 @@ class FormatError(ValueError):
     """
 
     def __init__(self, problem: str, field: str | None = None, path: str | None = None) -> None:
-        self.problem = problem
-        self.field = field
-        self.path = path
+        self.problem = shorten(problem, MAX_PROBLEM)
+        self.field = shorten(field, MAX_PART) if field is not None else None
+        self.path = shorten(str(path), MAX_PART) if path is not None else None
         super().__init__(self._line())
 
     def _line(self) -> str:

@@ -15,11 +15,13 @@ import json
 import math
 import os
 import re
+import stat
 import tempfile
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, BinaryIO, TextIO
 
 from bendbench.ground.errors import FormatError
 
@@ -43,34 +45,84 @@ MAX_FILE_BYTES = 1 << 30
 _TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.tmp[^/]*$")
 
 
-def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
-    """A UTF-8 text file, at most ``limit`` bytes, or a gzip file of one (read by its magic
-    bytes, at most ``limit`` bytes once decompressed); any problem is a FormatError."""
+def open_regular(path: str | os.PathLike[str]) -> BinaryIO:
+    """``path`` opened for reading in binary, only if it is (or a symlink resolves to) a
+    regular file: a folder, a device (``/dev/zero``) or a FIFO is a FormatError, and a FIFO
+    is never waited on (opened non-blocking, checked with ``fstat`` before any read)."""
     p = str(path)
     try:
-        size = os.path.getsize(p)
-        if size > limit:
-            raise FormatError(f"is {size} bytes, more than the {limit} read", path=p)
-        with open(p, "rb") as fh:
-            data = fh.read()
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket")
+            raise FormatError(f"is {kind}, not a regular file", path=p)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_bytes(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> bytes:
+    """A regular file's bytes (:func:`open_regular`), at most ``limit``: the cap holds as the
+    bytes are read, whatever the file's stated size."""
+    p = str(path)
+    try:
+        with open_regular(p) as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+    if len(data) > limit:
+        raise FormatError(f"is more than the {limit} bytes read", path=p)
+    return data
+
+
+def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
+    """A UTF-8 text file (:func:`read_bytes`), or a gzip file of one (read by its magic
+    bytes, at most ``limit`` bytes once decompressed, capped while decompressing); any
+    problem is a FormatError."""
+    p = str(path)
+    data = read_bytes(p, limit)
+    try:
         if data[:2] == b"\x1f\x8b":
             with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
                 data = gz.read(limit + 1)
             if len(data) > limit:
                 raise FormatError(f"decompresses to more than the {limit} bytes read", path=p)
         return data.decode("utf-8")
-    except (OSError, EOFError, gzip.BadGzipFile) as exc:
-        raise FormatError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
-                          path=p) from None
+    except (OSError, EOFError, zlib.error) as exc:
+        raise FormatError(f"not a readable gzip file ({type(exc).__name__})", path=p) from None
     except UnicodeDecodeError:
         raise FormatError("not UTF-8 text", path=p) from None
+
+
+#: The longest number token a JSON file may hold (characters): 64-bit integers and floats in
+#: full precision fit; Python's own limits (4300 digits, float overflow) are never reached.
+MAX_NUMBER_CHARS = 40
+
+
+def _bounded_int(token: str) -> int:
+    if len(token) > 20:  # a sign and 19 digits: every 64-bit integer
+        raise FormatError(f"an integer of {len(token)} characters is more than a 64-bit one")
+    return int(token)
+
+
+def _bounded_float(token: str) -> float:
+    if len(token) > MAX_NUMBER_CHARS:
+        raise FormatError(f"a number of {len(token)} characters is longer than the "
+                          f"{MAX_NUMBER_CHARS} read")
+    return float(token)  # a short token that overflows is inf: the field's check names it
 
 
 def loads(text: str, where: str | None = None) -> Any:
     """One JSON document, strictly (no NaN, Infinity or duplicate keys; nesting within Python's
     recursion limit); any problem is a FormatError attributed to ``where``."""
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates,
+                          parse_int=_bounded_int, parse_float=_bounded_float)
     except FormatError as exc:
         raise exc.at(where) if where else exc from None
     except json.JSONDecodeError as exc:
@@ -186,9 +238,9 @@ def atomic_write_with(path: str | os.PathLike[str], write: Callable[[str], None]
 
 
 def sha256_of(path: str | os.PathLike[str]) -> str:
-    """Hex sha256 of a file's bytes."""
+    """Hex sha256 of a regular file's bytes (:func:`open_regular`: never a device or FIFO)."""
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular(path) as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()

@@ -43,7 +43,7 @@ import pyomo.environ as pyo
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
-from bendbench.ground.jsonio import is_int, load_json, sha256_of
+from bendbench.ground.jsonio import is_int, load_json, read_bytes, sha256_of
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import update_best
 from bendbench.harness.provenance import new_run_id
@@ -111,14 +111,7 @@ def _open_text(path: str | os.PathLike[str]) -> str:
     """A solution file's text: at most MAX_FILE_BYTES as stored and MAX_TEXT_BYTES once
     gunzipped; a truncated or corrupt gzip file is a FormatError."""
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise FormatError(f"is {size} bytes, more than the {MAX_FILE_BYTES} read", None,
-                              str(p))
-        data = p.read_bytes()
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", None, str(p)) from None
+    data = read_bytes(p, MAX_FILE_BYTES)  # a regular file, capped as it is read
     if data[:2] == b"\x1f\x8b":
         try:
             with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:

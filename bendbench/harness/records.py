@@ -22,7 +22,7 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_open
+from bendbench.ground.jsonio import atomic_open, read_text
 from bendbench.harness.provenance import git_commit, machine, now
 
 #: Statuses whose solver claims were checked and held: their points and bounds count.
@@ -147,12 +147,7 @@ def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bo
     """The records of one JSON-lines file, and whether a line was torn (a write cut short by a
     kill: the last line, or one followed by the repaired newline; it is dropped). Any other
     malformed line raises FormatError."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", None, str(path)) from None
-    except UnicodeDecodeError:
-        raise FormatError("not UTF-8 text", None, str(path)) from None
+    text = read_text(path)  # a regular file, capped as it is read
     lines = text.split("\n")
     out, torn = [], False
     for k, line in enumerate(lines):

@@ -22,7 +22,7 @@ from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
 from bendbench.ground.energy import STROKE_MODES, energy
 from bendbench.ground.errors import FormatError, SchedulerError
 from bendbench.ground.instance import read_instance
-from bendbench.ground.names import guard_outputs
+from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.ground.options import seconds
 from bendbench.ground.solution import read_solution
 from bendbench.harness import bounds, catalog, collection, external, render
@@ -30,10 +30,10 @@ from bendbench.harness.bench import run_suite
 from bendbench.harness.best import committed_path, entry_for, gap_of, gap_text, load_best
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import cell_key, encode, finite
-from bendbench.harness.report import methods_text, report
+from bendbench.harness.report import guard_report_outputs, methods_text, report
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.solve import given_options, resolve_method, solve_and_record
-from bendbench.harness.suites import load_suite
+from bendbench.harness.suites import load_suite, suite_path
 from bendbench.instances import FAMILIES, generate, library
 from bendbench.instances.geometry import MASKS
 from bendbench.instances.sketch import import_sketch
@@ -143,6 +143,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_export_collection(args: argparse.Namespace) -> int:
     """Write every model of a suite, with column maps and a manifest, into a folder."""
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
+    inputs = {"--suite": suite_path(args.suite), "--best": args.best}
+    o = Path(args.output)
+    guard_outputs({f"-o ({n})": str(o / n) for n in collection.FIXED_OUTPUTS}, inputs)
+    guard_trees({"-o (models/)": o / "models", "-o (instances/)": o / "instances"}, inputs)
     out = collection.export_collection(
         args.suite, args.output, args.formulations, formats, args.gzip, args.variants,
         args.best, args.max_free_pixels,
@@ -240,6 +244,7 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run a suite's missing cells, then write the report."""
     suite = load_suite(args.suite)
+    guard_report_outputs(args.out, {"--suite": suite_path(args.suite)})
     cmd = _command(args)
     limit = None if args.time_limit is None else seconds(args.time_limit, "--time-limit")
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,

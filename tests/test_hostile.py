@@ -448,3 +448,55 @@ def test_json_outputs_are_strict_json(tmp_path: Path) -> None:
                          "--json"], capture_output=True, text=True, timeout=120)
     json.loads(ev.stdout, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
     assert load_json(sol)["format"] == "bendbench.solution/1"
+
+
+def test_no_command_writes_over_one_of_its_inputs(tmp_path: Path, capsys) -> None:
+    """The fixed names a command writes (summary.md, manifest.csv, ...) and the folders it
+    rewrites are compared with every input, by resolved path: a match is exit 2 with the
+    input untouched."""
+    from bendbench.cli import main as cli
+
+    out = tmp_path / "out"
+    out.mkdir()
+    suite = out / "summary.md"  # a suite file named like the report's summary
+    suite.write_text('{"format": "bendbench.suite/1", "name": "s", "description": "x", '
+                     '"time_limit": 5, "instances": [{"library": "arcs-8-s1"}], '
+                     '"methods": [{"solver": "greedy"}]}')
+    before = suite.read_text()
+    assert cli(["bench", "--suite", str(suite), "--out", str(out), "--quiet"]) == 2
+    assert "summary.md" in capsys.readouterr().err and suite.read_text() == before
+    recs = out / "cells.csv"
+    recs.write_text("{}\n")
+    assert cli(["report", "--out", str(out), "--records", str(recs)]) == 2
+    assert recs.read_text() == "{}\n"
+    site = out / "site"
+    site.mkdir()
+    (site / "r.jsonl").write_text("")
+    assert cli(["report", "--out", str(out), "--records", str(site / "r.jsonl")]) == 2
+    coll = tmp_path / "c"
+    coll.mkdir()
+    best = coll / "manifest.csv"
+    best.write_text('{"format": "bendbench.best/3", "instances": {}, "models": {}}')
+    assert cli(["export-collection", "--suite", "smoke", "--best", str(best), "-o",
+                str(coll)]) == 2
+    assert best.read_text().startswith('{"format"')
+    err = capsys.readouterr().err
+    assert err.count("\n") == 3 and "would be overwritten" in err and "rewrites" in err
+
+
+@pytest.mark.parametrize("run_id", ["../ESCAPE", "/tmp/abs-escape", "20261218T000000Z-00zz"])
+def test_a_planted_run_id_never_becomes_a_path(run_id: str, tmp_path: Path, capsys) -> None:
+    from bendbench.cli import main as cli
+
+    out = tmp_path / "out"
+    (out / "records").mkdir(parents=True)
+    suite = tmp_path / "s.json"
+    suite.write_text('{"format": "bendbench.suite/1", "name": "s", "description": "x", '
+                     '"time_limit": 5, "instances": [{"library": "arcs-8-s1"}], '
+                     '"methods": [{"solver": "greedy"}, {"solver": "corner"}]}')
+    (out / "records" / "s-planted.jsonl").write_text(json.dumps(
+        {"cell": "x", "suite": "s", "run_id": run_id}) + "\n")
+    assert cli(["bench", "--suite", str(suite), "--out", str(out), "--resume", "--quiet"]) == 2
+    assert "run_id" in capsys.readouterr().err
+    assert not (tmp_path / "ESCAPE").exists() and not Path("/tmp/abs-escape").exists()
+    assert not (out / "solutions").exists()

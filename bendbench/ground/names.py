@@ -65,3 +65,19 @@ def guard_outputs(outputs: dict[str, str | os.PathLike[str] | None],
             if same:
                 raise FormatError(f"{str(o)!r} is also the {iflag} ({str(i)!r}): it would be "
                                   "overwritten", oflag)
+
+
+def guard_trees(trees: dict[str, str | os.PathLike[str]],
+                inputs: dict[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse (FormatError) an input that lies inside a folder the command replaces or fills
+    (a results site, a collection's models): ``trees`` maps a name to the folder."""
+    for tflag, tree in trees.items():
+        t = Path(tree).resolve()
+        for iflag, inp in inputs.items():
+            if inp is None:
+                continue
+            i = Path(inp).resolve()
+            if i == t or t in i.parents:
+                raise FormatError(f"{str(inp)!r} lies inside {str(tree)!r} ({tflag}), which "
+                                  "this command rewrites", iflag)
+

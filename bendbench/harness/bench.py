@@ -25,7 +25,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.names import plain_name
 from bendbench.harness.best import update_best
 from bendbench.harness.cells import CellResult, CellTask
-from bendbench.harness.provenance import new_run_id
+from bendbench.harness.provenance import is_run_id, new_run_id
 from bendbench.harness.records import POINTS, RecordFile, read_records, record_files, repair
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.suites import Suite, cells
@@ -57,7 +57,12 @@ def latest_run(out_dir: Path, suite: str) -> tuple[Path, str] | None:
     for p in record_files(out_dir):
         recs, _ = read_records(p)
         if recs and recs[0].get("suite") == suite and recs[0].get("run_id"):
-            runs.append((str(recs[0]["run_id"]), p))
+            run_id = recs[0]["run_id"]
+            if not is_run_id(run_id):  # it names the run's solution folder: never a path
+                raise FormatError(f"run_id {str(run_id)[:60]!r} is not a run id this program "
+                                  "writes; move the file away or start a new run", "run_id",
+                                  str(p))
+            runs.append((str(run_id), p))
     if not runs:
         return None
     run_id, path = max(runs)

@@ -162,6 +162,8 @@ class CollectionSummary:
 
 #: The reference values file beside the manifest, MIPLIB's ``.solu`` (:func:`solu_lines`).
 SOLU_FILE = "collection.solu"
+#: The files an export writes into DIR under fixed names.
+FIXED_OUTPUTS = ("manifest.csv", SOLU_FILE, "README.md")
 
 
 def solu_lines(rows: list[dict[str, Any]]) -> list[str]:

@@ -6,6 +6,7 @@ import datetime as dt
 import functools
 import os
 import platform
+import re
 import secrets
 import subprocess
 from pathlib import Path
@@ -56,6 +57,16 @@ def new_run_id(prefix: str = "") -> str:
     """A sortable, unique run id: ``PREFIX`` + UTC time stamp and 4 random hex digits."""
     return (prefix + dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ") + "-"
             + secrets.token_hex(2))
+
+
+#: What :func:`new_run_id` makes (with any prefix of plain characters).
+RUN_ID = re.compile(r"[A-Za-z0-9_-]{0,40}\d{8}T\d{6}Z-[0-9a-f]{4}")
+
+
+def is_run_id(value: object) -> bool:
+    """Whether ``value`` is a run id :func:`new_run_id` could have made (and so a safe folder
+    name: no separator, no ``..``)."""
+    return isinstance(value, str) and RUN_ID.fullmatch(value) is not None
 
 
 def now() -> str:

@@ -33,6 +33,7 @@ import numpy as np
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
+from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.harness.best import (
     GAP_FLOOR,
     SEED_RULE,
@@ -444,6 +445,20 @@ METHOD_TABLE: list[tuple[str, Any]] = [
     ("median gap", lambda r: pct(r["median_gap_to_best"]))]
 
 
+#: The files the report writes into OUT under fixed names (the plots' PNGs besides).
+FIXED_OUTPUTS = ("summary.md", "cells.csv", "methods.csv", "best.json", "profile_time.png",
+                 "profile_energy.png", "size_energy.png", "size_time.png")
+
+
+def guard_report_outputs(out_dir: str | os.PathLike[str],
+                         inputs: dict[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse (FormatError, before anything is written) inputs that the report into
+    ``out_dir`` would overwrite: its fixed files and anything under its site folder."""
+    out = Path(out_dir)
+    guard_outputs({f"--out ({n})": str(out / n) for n in FIXED_OUTPUTS}, inputs)
+    guard_trees({"--out (site/)": out / "site"}, inputs)
+
+
 def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = None,
            command: str | None = None, plots: bool = True, site: bool = True,
            collection: str | os.PathLike[str] | None = None) -> dict[str, Path]:
@@ -452,6 +467,10 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     results site ``out_dir/site/`` (:mod:`bendbench.harness.site`; pictures only with
     ``plots``), linking the model files of ``collection`` when given. Returns the paths."""
     out = Path(out_dir)
+    guard_report_outputs(out, {f"--records {k + 1}": p for k, p in
+                               enumerate(records_from or [])}
+                         | {"--collection (manifest.csv)": Path(collection) / "manifest.csv"
+                            if collection is not None else None})
     if collection is not None and not (Path(collection) / "manifest.csv").is_file():
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", "--collection", str(collection))

@@ -206,3 +206,81 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> 
         assert res.check is not None and res.check.objective == pytest.approx(
             float(tag[2]), rel=1e-7, abs=1e-9), r["file"]
         assert res.record["E_angle"] == pytest.approx(entry["E_angle"], rel=1e-9, abs=1e-12)
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """arcs-4-s2 under greedy and corner, reported (its best point shipped)."""
+    root = tmp_path_factory.mktemp("run")
+    suite = root / "s.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "s",
+                                 "description": "tamper", "time_limit": 10,
+                                 "instances": [{"generate": {"family": "arcs", "size": 4,
+                                                             "seed": 2}}],
+                                 "methods": [{"solver": "greedy"}, {"solver": "corner"}]}))
+    assert main(["bench", "--suite", str(suite), "--out", str(root / "out"), "--quiet",
+                 "--no-plots", "--no-site"]) == 0
+    return root / "out"
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _records(out: Path) -> Path:
+    return next((out / "records").glob("*.jsonl"))
+
+
+def test_a_record_with_a_negative_energy_is_refused(small_run: Path, tmp_path: Path,
+                                                    capsys) -> None:
+    out = _copy(small_run, tmp_path / "o")
+    f = _records(out)
+    recs = [json.loads(x) for x in f.read_text().splitlines()]
+    recs[0]["E_angle"] = -1.0
+    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
+    err = capsys.readouterr().err
+    assert "below 0" in err and recs[0]["cell"][:20] in err
+
+
+def test_a_baseline_record_claiming_a_proof_certifies_nothing(small_run: Path,
+                                                              tmp_path: Path) -> None:
+    out = _copy(small_run, tmp_path / "o")
+    f = _records(out)
+    recs = [json.loads(x) for x in f.read_text().splitlines()]
+    corner = next(r for r in recs if r["solver"] == "corner")
+    corner.update(status="optimal", bound=corner["E_angle"], bound_of="min E_angle")
+    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    (out / "best.json").unlink()
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+    best = load_best(out / "best.json")
+    _, entry = entry_for(best, corner["instance_sha256"])
+    assert (entry["bound_by"] or {}).get("solver") != "corner"
+
+
+@pytest.mark.parametrize("edit, what", [
+    (lambda e: e.update(E_angle=-5.0, bound=-5.0), "below 0"),
+    (lambda e: e.update(bound=0.1, bound_by={"method": "oracle", "solver": "oracle"}),
+     "proves no bound"),
+    (lambda e: e.update(bound=0.1, bound_by={"method": "scip", "solver": "scip"},
+                        bound_tolerance=1e300), "bound_tolerance"),
+    (lambda e: e.update(E_angle=e["E_angle"] * 0.5), "shipped point scores"),
+])
+def test_a_tampered_store_is_refused_by_report_and_export(edit, what: str, small_run: Path,
+                                                          tmp_path: Path, capsys) -> None:
+    out = _copy(small_run, tmp_path / "o")
+    raw = json.loads((out / "best.json").read_text())
+    key = next(k for k, e in raw["instances"].items() if e.get("point")
+               and "best_file" not in e["point"])
+    edit(raw["instances"][key])
+    (out / "best.json").write_text(json.dumps(raw))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
+    err = capsys.readouterr().err
+    assert what in err and key in err and err.count("\n") == 1
+    if what != "shipped point scores":  # export reads the store the same way
+        assert main(["export-collection", "--suite", "smoke", "--best", str(out / "best.json"),
+                     "--max-free-pixels", "16", "-o", str(tmp_path / "c")]) == 2
+        assert what in capsys.readouterr().err

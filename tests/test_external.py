@@ -48,7 +48,8 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
     best = root / "best.json"
     best.write_text(json.dumps({"format": "bendbench.best/1", "instances": {
         "arcs-4-s1": {"free_pixels": 16, "E_angle": 0.9030070314, "bound": 0.9030070,
-                      "gap": 3e-8}}}))
+                      "gap": 3e-8, "found_by": {"method": "greedy", "solver": "greedy"},
+                      "bound_by": {"method": "scip/miqp_exact", "solver": "scip"}}}}))
     export_collection("smoke", root / "c", ["milp", "miqp_exact", "minlp_cubic", "qp_polish"],
                       ("mps", "lp", "nl"), which="all", best=best)
     return root / "c"

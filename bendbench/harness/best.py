@@ -54,9 +54,11 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import MAX_CELLS
 from bendbench.ground.jsonio import is_number, load_json, write_json
 from bendbench.harness.records import POINTS, VERIFIED
 from bendbench.models.common import FORMULATIONS, resolve_options
+from bendbench.runners.base import RUNNERS, Kind
 
 BEST_FORMAT = "bendbench.best/3"
 #: Earlier files this module reads (and rewrites in the current format; their entries have no
@@ -112,12 +114,36 @@ def gap_text(g: float | None, kind: str | None = "relative") -> str:
 TRIVIAL_BOUND_BY = {"method": "E_angle >= 0", "note": "every term of E_angle is a square"}
 
 
+def max_bound_tolerance(e: float, free_pixels: Any) -> float:
+    """The most a bound may lie above a verified E_angle ``e`` on a grid of ``free_pixels``:
+    the verification's absolute tolerance with every term counted (2|E| + |S| + |I| <= 6|I|),
+    plus BOUND_RTOL relative. Computed here, never read from a file."""
+    n = float(free_pixels) if is_number(free_pixels) and 0 < free_pixels <= MAX_CELLS else 1.0
+    return BOUND_ATOL + 6e-6 * n + BOUND_RTOL * abs(e)
+
+
 def bound_tolerance(e: float, rec: Mapping[str, Any] | None = None) -> float:
     """How far above a verified E_angle ``e`` a proven bound may lie before it contradicts the
     point: the record's absolute objective tolerance (per term, as verified) or BOUND_ATOL,
-    plus BOUND_RTOL relative."""
-    tol = (rec or {}).get("tolerances") or {}
-    return float(tol.get("objective_abs", BOUND_ATOL)) + BOUND_RTOL * abs(e)
+    plus BOUND_RTOL relative, at most :func:`max_bound_tolerance` of the record's grid."""
+    rec = rec or {}
+    tol = rec.get("tolerances") or {}
+    stated = tol.get("objective_abs", BOUND_ATOL) if isinstance(tol, dict) else BOUND_ATOL
+    stated = float(stated) if is_number(stated) and stated >= 0 else BOUND_ATOL
+    return min(stated + BOUND_RTOL * abs(e), max_bound_tolerance(e, rec.get("free_pixels")))
+
+
+#: Who may prove a bound on min E_angle: a registered runner of the exact kind, or the
+#: project's own bound producer (``bendbench bound``); a record naming anyone else proves
+#: nothing, whatever it says.
+BOUND_PRODUCER = "bound"
+
+
+def proves_bounds(solver: Any) -> bool:
+    """Whether records of ``solver`` may carry a bound on min E_angle (capabilities as data:
+    the runner's declared kind)."""
+    runner = RUNNERS.get(str(solver))
+    return solver == BOUND_PRODUCER or (runner is not None and runner.kind is Kind.EXACT)
 
 
 def ref(r: Mapping[str, Any], file: str | None = None) -> dict[str, Any]:
@@ -333,6 +359,7 @@ def _check_store(obj: Mapping[str, Any], path: str) -> None:
                 continue
             for k in _ENTRY_NUMBERS:
                 number(entry.get(k), f"{where}.{k}")
+            _check_entry(entry, where, path)
             sha = entry.get("sha256")
             if sha is not None and not (isinstance(sha, str) and len(sha) == 64
                                         and all(c in "0123456789abcdef" for c in sha)):
@@ -349,6 +376,42 @@ def _check_store(obj: Mapping[str, Any], path: str) -> None:
                 raise FormatError("is not a stored field", f"{where}.candidates", path)
 
 
+def _check_entry(entry: Mapping[str, Any], where: str, path: str) -> None:
+    """What no store this program wrote holds, a FormatError naming the entry: an E_angle
+    below 0, a bound credited to no prover (a runner that proves nothing, a method that does
+    not exist), a bound tolerance above what the project allows, a bound above the point
+    beyond its tolerance that is not flagged."""
+    e, b = entry.get("E_angle"), entry.get("bound")
+    if e is not None and e < 0:
+        raise FormatError(f"E_angle {e!r} is below 0: E_angle is a sum of squares",
+                          f"{where}.E_angle", path)
+    by = entry.get("found_by")
+    known = isinstance(by, dict) and (by.get("solver") in RUNNERS
+                                      or by.get("solver") == BOUND_PRODUCER
+                                      or by.get("suite") == "external")  # import-solution's
+    if e is not None and not known:
+        raise FormatError("a best E_angle with no record of a known method behind it",
+                          f"{where}.found_by", path)
+    if b is None:
+        return
+    by = entry.get("bound_by") or {}
+    trivial = b == 0 and by.get("method") == TRIVIAL_BOUND_BY["method"]
+    if not trivial and not (isinstance(by, dict) and proves_bounds(by.get("solver"))):
+        raise FormatError(f"a bound credited to {str(by.get('solver'))[:60]!r}, which proves "
+                          "no bound on min E_angle", f"{where}.bound_by", path)
+    ref_e = float(e) if e is not None else float(b)
+    cap = max_bound_tolerance(ref_e, entry.get("free_pixels"))
+    tol = entry.get("bound_tolerance", 0.0)
+    # a stored tolerance is capped to the project's own when it is used (_settle); one larger
+    # than the point itself no version of this program wrote
+    if not is_number(tol) or tol < 0 or tol > max(1.0, abs(ref_e)):
+        raise FormatError(f"bound_tolerance {tol!r} is not in [0, max(1, |E_angle|)]",
+                          f"{where}.bound_tolerance", path)
+    if e is not None and b > e + max(cap, min(tol, max(1.0, abs(ref_e)))):
+        raise FormatError(f"bound {b!r} lies above the best point {e!r}", f"{where}.bound",
+                          path)
+
+
 def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None,
           digest: Callable[[dict[str, Any]], str | None] | None = None) -> dict[str, Any]:
     """Merge records into ``best`` (in place, and returned): better points and bounds replace
@@ -363,6 +426,7 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
         sha = digest(r) if digest is not None else r.get("instance_sha256")
         if not name or not isinstance(sha, str) or not sha:
             continue
+        _check_record(r, file)
         key = _key_for(table, index, str(name), sha, r.get("free_pixels"))
         if record_rule(r) == SEED_RULE:
             entry = table[key]
@@ -375,7 +439,7 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
                     entry["found_by"] = ref(r, file)
                     entry.pop("point", None)  # the shipped point was of the old best
             if st in VERIFIED and r.get("bound") is not None \
-                    and r.get("bound_of") == "min E_angle":
+                    and r.get("bound_of") == "min E_angle" and proves_bounds(r.get("solver")):
                 entry.setdefault("candidates", []).append(
                     {"bound": float(r["bound"]), "by": ref(r, file),
                      "tolerance": bound_tolerance(float(e if e is not None else r["bound"]), r)})
@@ -424,6 +488,20 @@ def model_reference(best: Mapping[str, Any], sha256: str, formulation: str,
     return None, "unknown"
 
 
+def _check_record(r: Mapping[str, Any], file: str | None) -> None:
+    """A record's numbers as only a tampered file could have them are a FormatError naming
+    the record: E_angle below 0 (a sum of squares) or not a number, a bound that is not a
+    number."""
+    where = f"cell {str(r.get('cell'))[:120]}"
+    for k in ("E_angle", "bound", "objective"):
+        v = r.get(k)
+        if v is not None and not is_number(v):
+            raise FormatError(f"{k} must be a finite number or null", where, file)
+    e = r.get("E_angle")
+    if e is not None and r.get("status") in POINTS and e < 0:
+        raise FormatError(f"E_angle {e!r} is below 0: E_angle is a sum of squares", where, file)
+
+
 def model_dual_bound(best: Mapping[str, Any], sha256: str, formulation: str,
                      options: Mapping[str, Any]) -> float | None:
     """A proven lower bound on the optimum of a model's own objective: its instance's bound
@@ -456,10 +534,10 @@ def _settle(entry: dict[str, Any]) -> None:
     """The entry's bound, status, gap and flags from its point and every bound it has."""
     e = entry.get("E_angle")
     cands = entry.pop("candidates", [])
+    cap = max_bound_tolerance(float(e or 0.0), entry.get("free_pixels"))
     if entry.get("bound") is not None:
         cands.append({"bound": entry["bound"], "by": entry.get("bound_by"),
-                      "tolerance": entry.get("bound_tolerance",
-                                             bound_tolerance(float(e or 0.0)))})
+                      "tolerance": min(float(entry.get("bound_tolerance", cap)), cap)})
     cands.append({"bound": 0.0, "by": TRIVIAL_BOUND_BY, "tolerance": 0.0})  # last: ties lose
     flags = list(entry.get("flags", []))  # a flagged bound stays flagged: E_angle only drops
     valid = []

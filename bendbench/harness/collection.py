@@ -335,19 +335,18 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
 def shipped_point(entry: dict[str, Any], best_file: Path | None, inst: Any
                   ) -> tuple[np.ndarray, ...] | None:
     """(alpha, beta, p_right, p_up) of the entry's shipped best point, read inside its store's
-    folder and re-scored: None when there is none or it does not score the entry's E_angle."""
+    folder and re-scored: None when there is none; a point that is unreadable or does not
+    score the entry's E_angle is a FormatError (a tampered store or point)."""
     pt = entry.get("point") or {}
     if best_file is None or not pt.get("file") or entry.get("E_angle") is None:
         return None
     base = Path(pt.get("best_file") or best_file).parent
-    try:
-        path = inside(base, base / str(pt["file"]), "point.file")
-        sol = read_solution(path, inst)
-    except (FormatError, OSError):
-        return None
+    path = inside(base, base / str(pt["file"]), "point.file")
+    sol = read_solution(path, inst)
     e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle
     if abs(e - float(entry["E_angle"])) > POINT_RTOL * max(1.0, abs(float(entry["E_angle"]))):
-        return None
+        raise FormatError(f"the shipped point scores E_angle {e!r}, the best-known file says "
+                          f"{entry['E_angle']!r}", f"{inst.name}.point", str(best_file))
     return sol.alpha, sol.beta, sol.p_right, sol.p_up
 
 

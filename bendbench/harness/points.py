@@ -107,3 +107,29 @@ def ship_points(out: Path, best: dict[str, Any],
         if not shipped and not elsewhere:  # (a committed point: in the committed folder)
             missing.append(key)
     return missing
+
+
+def check_shipped(out: Path, best: dict[str, Any], load: Callable[[str], Instance | None]
+                  ) -> int:
+    """Re-score every point shipped in ``out`` (entries whose ``point`` has no
+    ``best_file``): a point file that is missing, unreadable or scores another E_angle than
+    its entry is a FormatError naming the entry (a tampered store or point). Returns how many
+    were checked."""
+    n = 0
+    for key, entry in best["instances"].items():
+        pt = entry.get("point") or {}
+        if not pt or "best_file" in pt or entry.get("E_angle") is None:
+            continue
+        where = f"instances.{key}.point"
+        inst = load(key) if is_plain(key) else None
+        if inst is None or inst.content_sha256 != entry.get("sha256"):
+            raise FormatError("its instance cannot be rebuilt to score the point", where,
+                              str(out / "best.json"))
+        path = inside(out, out / str(pt.get("file")), "point.file")
+        value = check_point_file(path, inst)
+        if not _close(value, float(entry["E_angle"])):
+            raise FormatError(f"the shipped point scores E_angle {value!r}, the entry says "
+                              f"{entry['E_angle']!r}", where, str(out / "best.json"))
+        n += 1
+    return n
+

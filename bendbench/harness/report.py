@@ -45,7 +45,7 @@ from bendbench.harness.best import (
     record_rule,
 )
 from bendbench.harness.identity import Digests
-from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
+from bendbench.harness.points import POINT_RUNS, POINTS_DIR, check_shipped, ship_points
 from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
@@ -490,6 +490,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         recs = read_records(p)[0]
         merge(best, recs, os.path.relpath(p, out), digests)
         extra_recs += recs
+    check_shipped(out, best, digests.instance)  # nothing read back is believed
     no_point = ship_points(out, best, [(out, records), (point_runs, extra_recs)], digests,
                            digests.instance)
     write_json(best_path, best)

@@ -270,6 +270,13 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    """A count given on the command line: a whole number from 1 to 1024."""
+    if not text.isdigit() or not 1 <= int(text) <= 1024:
+        raise argparse.ArgumentTypeError(f"must be a whole number from 1 to 1024, got {text!r}")
+    return int(text)
+
+
 def _block_size(text: str) -> int | str:
     """``--block``'s value: a side B as an int, WxH as the string (checked by BoundOptions)."""
     return int(text) if text.isdigit() else text
@@ -460,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
         v.add_argument(flag, choices=list(opt.choices), help=opt.description)
     v.add_argument("--fully-l1", action="store_true")
     v.add_argument("--time-limit", type=float, required=True, help="seconds")
-    v.add_argument("--threads", type=int, default=1)
+    v.add_argument("--threads", type=_positive_int, default=1)
     v.add_argument("--start", help="a solution file, or a baseline's name (greedy, ...)")
     v.add_argument("--option", action="append", metavar="KEY=VALUE",
                    help="a runner's own option (bendbench solvers lists them), e.g. greedy "
@@ -492,12 +499,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--solvers", nargs="+", help="only these solvers / baselines")
     b.add_argument("--formulations", nargs="+", help="only these formulations")
     b.add_argument("--time-limit", type=float, help="seconds per cell (default: the suite's)")
-    b.add_argument("--jobs", type=int, default=1,
+    b.add_argument("--jobs", type=_positive_int, default=1,
                    help="cells run at the same time (local), or the workers of --scheduler dask")
     b.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                    help="where cells run: here (default), a new Dask LocalCluster, or the "
                    "Dask scheduler at ADDRESS (tcp://HOST:8786)")
-    b.add_argument("--threads", type=int, default=1,
+    b.add_argument("--threads", type=_positive_int, default=1,
                    help="solver (and BLAS) threads per cell (default 1)")
     b.add_argument("--out", default="results", help="output folder (default: results)")
     b.add_argument("--resume", action="store_true",
@@ -546,7 +553,8 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("--start", help="a solution file joining the reference candidates")
     bd.add_argument("--min-free-pixels", type=int, help="leave out smaller instances")
     bd.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
-    bd.add_argument("--jobs", type=int, default=1, help="block solves at the same time")
+    bd.add_argument("--jobs", type=_positive_int, default=1,
+                    help="block solves at the same time")
     bd.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                     help="where block solves run (as bench's --scheduler)")
     bd.add_argument("--out", default="results",

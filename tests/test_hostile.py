@@ -500,3 +500,37 @@ def test_a_planted_run_id_never_becomes_a_path(run_id: str, tmp_path: Path, caps
     assert "run_id" in capsys.readouterr().err
     assert not (tmp_path / "ESCAPE").exists() and not Path("/tmp/abs-escape").exists()
     assert not (out / "solutions").exists()
+
+
+def test_resume_refuses_a_run_of_a_changed_suite(tmp_path: Path, capsys) -> None:
+    from bendbench.cli import main as cli
+
+    suite = tmp_path / "s.json"
+    body = {"format": "bendbench.suite/1", "name": "s", "description": "x", "time_limit": 5,
+            "instances": [{"library": "arcs-8-s1"}], "methods": [{"solver": "greedy"}]}
+    suite.write_text(json.dumps(body))
+    out = tmp_path / "out"
+    assert cli(["bench", "--suite", str(suite), "--out", str(out), "--quiet", "--no-plots",
+                "--no-site"]) == 0
+    body["methods"].append({"solver": "corner"})
+    suite.write_text(json.dumps(body))
+    capsys.readouterr()
+    assert cli(["bench", "--suite", str(suite), "--out", str(out), "--resume", "--quiet"]) == 2
+    assert "suite file changed" in capsys.readouterr().err
+    recs = [json.loads(x) for f in (out / "records").glob("*.jsonl")
+            for x in f.read_text().splitlines()]
+    assert [r["solver"] for r in recs] == ["greedy"]
+
+
+def test_methods_equal_after_defaults_are_one_method(tmp_path: Path) -> None:
+    from bendbench.harness.suites import load_suite
+
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "s", "description": "x", "time_limit": 5,
+        "instances": [{"library": "arcs-8-s1"}],
+        "methods": [{"solver": "highs", "formulation": "milp"},
+                    {"solver": "highs", "formulation": "milp",
+                     "options": {"mccormick": "paper"}, "time_limit": 5}]}))
+    with pytest.raises(FormatError, match="the same method as methods"):
+        load_suite(str(suite))

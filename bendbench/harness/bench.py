@@ -89,6 +89,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     if threads < 1:
         raise FormatError("must be >= 1", "--threads")
     out = Path(out_dir).absolute()
+    cells(suite, solvers, formulations, time_limit)  # bad filters refused before --out is made
     with output_lock(out):
         return _run_suite(suite, out, jobs, solvers, formulations, time_limit, resume, quiet,
                           progress, command, scheduler, threads)
@@ -126,6 +127,10 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
     if found is not None:
         path, run_id = found
         recs = repair(path)  # without a torn last line, before appending to it
+        stated = {r.get("suite_sha256") for r in recs} - {None}
+        if suite.digest and stated and stated != {suite.digest}:
+            raise FormatError(f"the suite file changed since run {run_id} (its sha256 is not "
+                              "the run's): start a new run, without --resume", "--resume")
         finished = {r["cell"] for r in recs if r.get("run_id") == run_id}
     else:
         run_id = new_run_id()
@@ -141,6 +146,8 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
 
     def finish(res: CellResult) -> None:
         rec = res.record
+        if suite.digest:
+            rec["suite_sha256"] = suite.digest
         if res.solution is not None and res.instance is not None:
             p = sol_dir / f"{res.cell.digest}.json"
             res.solution.write(p, res.instance)

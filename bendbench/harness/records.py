@@ -22,7 +22,7 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_open, read_text
+from bendbench.ground.jsonio import atomic_open, loads, read_text
 from bendbench.harness.provenance import git_commit, machine, now
 
 #: Statuses whose solver claims were checked and held: their points and bounds count.
@@ -144,19 +144,20 @@ class RecordFile:
 
 
 def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bool]:
-    """The records of one JSON-lines file, and whether a line was torn (a write cut short by a
-    kill: the last line, or one followed by the repaired newline; it is dropped). Any other
-    malformed line raises FormatError."""
+    """The records of one JSON-lines file, and whether its last line was torn (a write cut
+    short by a kill, with or without a newline after it; it is dropped). Any other malformed
+    line raises FormatError."""
     text = read_text(path)  # a regular file, capped as it is read
     lines = text.split("\n")
+    last = max((k for k, line in enumerate(lines) if line.strip()), default=-1)
     out, torn = [], False
     for k, line in enumerate(lines):
         if not line.strip():
             continue
         try:
-            rec = json.loads(line)
-        except (json.JSONDecodeError, RecursionError):
-            if k >= len(lines) - 2 and not text.endswith("\n"):
+            rec = loads(line)  # strict, numbers capped (a FormatError for anything else)
+        except FormatError:
+            if k == last:  # cut short by a kill, with or without the newline after it
                 torn = True
                 continue
             raise FormatError(f"line {k + 1} is not JSON", None, str(path)) from None

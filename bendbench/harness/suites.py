@@ -21,7 +21,7 @@ from typing import Any
 import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
-from bendbench.ground.jsonio import is_number, load_json
+from bendbench.ground.jsonio import is_number, load_json, sha256_of
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
@@ -29,6 +29,7 @@ from bendbench.harness.solve import ResolvedMethod, check_start, resolve_method
 from bendbench.instances import generate, sketch
 from bendbench.instances.library import LIBRARY_DIR
 from bendbench.instances.registry import instance_name
+from bendbench.models.common import FORMULATIONS
 from bendbench.runners.base import RUNNERS
 
 SUITE_FORMAT = "bendbench.suite/1"
@@ -96,6 +97,8 @@ class Suite:
     instances: tuple[InstanceSpec, ...]
     methods: tuple[Method, ...]
     path: Path
+    #: sha256 of the suite file's bytes: what ``--resume`` checks a run against.
+    digest: str = ""
 
 
 @dataclass(frozen=True)
@@ -152,9 +155,10 @@ def load_suite(name_or_path: str) -> Suite:
     path = suite_path(name_or_path)
     obj = load_json(path)
     try:
-        return _parse_suite(obj, path)
+        suite = _parse_suite(obj, path)
     except FormatError as exc:
         raise exc.at(str(path)) from None
+    return dataclasses.replace(suite, digest=sha256_of(path))
 
 
 def _parse_suite(obj: Any, path: Path) -> Suite:
@@ -178,7 +182,11 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
         raise FormatError("needs at least one method", "methods")
     seen: dict[tuple[Any, ...], int] = {}
     for k, m in enumerate(methods):
-        ident = (m.solver, m.formulation, json.dumps(m.options, sort_keys=True), m.time_limit)
+        # compared after the defaults are filled in: an option given at its default value, or
+        # a time limit equal to the suite's, is the same method
+        r = m.resolve()
+        ident = (m.solver, m.formulation, json.dumps(r.merged, sort_keys=True, default=str),
+                 m.start, m.max_free_pixels, float(m.time_limit or t))
         if ident in seen:
             raise FormatError(f"the same method as methods[{seen[ident]}] ({m.label})",
                               f"methods[{k}]")
@@ -297,6 +305,14 @@ def cells(suite: Suite, solvers: list[str] | None = None,
     """Every (instance, method) cell of ``suite``, filtered by solver and formulation names
     (``--solvers``, ``--formulations``; baselines pass a formulation filter), with the
     methods' size caps applied (which loads each capped instance once to count its pixels)."""
+    for name in solvers or []:
+        if name not in RUNNERS:
+            raise FormatError(f"unknown solver {name!r}; known: {', '.join(sorted(RUNNERS))}",
+                              "--solvers")
+    for name in formulations or []:
+        if name not in FORMULATIONS:
+            raise FormatError(f"unknown formulation {name!r}; known: "
+                              f"{', '.join(sorted(FORMULATIONS))}", "--formulations")
     out = []
     sizes: dict[str, int] = {}
     for m in suite.methods:

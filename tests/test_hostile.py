@@ -534,3 +534,19 @@ def test_methods_equal_after_defaults_are_one_method(tmp_path: Path) -> None:
                      "options": {"mccormick": "paper"}, "time_limit": 5}]}))
     with pytest.raises(FormatError, match="the same method as methods"):
         load_suite(str(suite))
+
+
+def test_a_point_with_a_jump_past_the_solution_cap_is_rejected() -> None:
+    """A model point may be feasible with a jump of 2^21 (p2 unbounded); the polished
+    solution could not be read back, so the point is rejected before anything is written."""
+    from bendbench.harness.verify import checked_point
+    from bendbench.runners.base import RawResult, Status
+    from conftest import tiny
+
+    inst = tiny(3, 2, [(0, 0, 0.3, 1.0)])
+    pr = np.zeros((2, 2))
+    pr[0, 0] = 2.0 ** 21
+    raw = RawResult(Status.FEASIBLE, alpha=np.full((2, 3), 0.5), beta=np.zeros((2, 3)),
+                    p_right=pr, p_up=np.zeros((1, 3)))
+    with pytest.raises(FormatError, match="more than the 1048576"):
+        checked_point(inst, raw)

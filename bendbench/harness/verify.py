@@ -27,7 +27,7 @@ from bendbench.ground.energy import best_stroke_choice, energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import is_number
-from bendbench.ground.solution import Solution
+from bendbench.ground.solution import MAX_JUMP, Solution
 from bendbench.models.common import Formulation
 from bendbench.runners.base import RawResult, Runner, Status
 
@@ -200,6 +200,10 @@ def checked_point(inst: Instance, raw: RawResult
         off = float(np.abs(v - np.round(v)).max(initial=0.0))
         if off > INT_TOL:
             raise FormatError(f"{off:.3g} away from an integer", name)
+        big = float(np.abs(v).max(initial=0.0))
+        if big > MAX_JUMP:  # what a solution file may hold: the polished point is written
+            raise FormatError(f"a jump of {big:.3g}, more than the {MAX_JUMP} a solution "
+                              "holds", name)
     alpha = np.where(m, np.clip(alpha, 0.0, math.pi / 2), np.nan)
     beta = np.where(m, np.clip(beta, -math.pi / 4, math.pi / 4), np.nan)
     pr_i = np.where(inst.right_edges, np.round(np.nan_to_num(pr)), 0).astype(np.int64)

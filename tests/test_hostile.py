@@ -550,3 +550,23 @@ def test_a_point_with_a_jump_past_the_solution_cap_is_rejected() -> None:
                     p_right=pr, p_up=np.zeros((1, 3)))
     with pytest.raises(FormatError, match="more than the 1048576"):
         checked_point(inst, raw)
+
+
+@pytest.mark.parametrize("gen, field", [
+    ({"family": "arcs", "size": "4x4"}, "generate.size"),
+    ({"family": "arcs", "size": None}, "generate.size"),
+    ({"family": "arcs", "size": 1e999}, "generate.size"),
+    ({"family": "arcs", "size": 4, "seed": "x"}, "generate.seed"),
+    ({"family": "arcs", "size": 4, "noise": "big"}, "generate.noise"),
+    ({"family": "arcs"}, "generate"),
+])
+def test_a_suite_s_generate_entry_is_typed(gen: dict, field: str, tmp_path: Path) -> None:
+    from bendbench.harness.suites import load_suite
+
+    suite = tmp_path / "s.json"
+    text = json.dumps({"format": "bendbench.suite/1", "name": "s", "description": "x",
+                       "time_limit": 5, "instances": [{"generate": gen}],
+                       "methods": [{"solver": "greedy"}]}).replace("Infinity", "1e999")
+    suite.write_text(text)
+    with pytest.raises(FormatError, match=field.replace(".", r"\.")):
+        load_suite(str(suite))

@@ -21,7 +21,7 @@ from typing import Any
 import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
-from bendbench.ground.jsonio import is_number, load_json, sha256_of
+from bendbench.ground.jsonio import is_int, is_number, load_json, sha256_of
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
@@ -228,6 +228,17 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         g = _req(entry, "generate", dict, where)
         _only(g, {"family", "size", "width", "height", "seed", "mask", "noise", "gaps"},
               f"{where}.generate")
+        for key in ("size", "width", "height", "seed"):
+            if key in g and not is_int(g[key]):
+                raise FormatError(f"must be an integer, got {str(g[key])[:40]!r}",
+                                  f"{where}.generate.{key}")
+        for key in ("noise", "gaps"):
+            if key in g and not is_number(g[key]):
+                raise FormatError("must be a finite number", f"{where}.generate.{key}")
+        if "mask" in g and not isinstance(g["mask"], str):
+            raise FormatError("must be a string", f"{where}.generate.mask")
+        if "size" not in g and "width" not in g:
+            raise FormatError("needs size (or width and height)", f"{where}.generate")
         w = int(g.get("width", g.get("size", 0)))
         h = int(g.get("height", w))
         kw = {k: g[k] for k in ("seed", "mask", "noise", "gaps") if k in g}

@@ -570,3 +570,33 @@ def test_a_suite_s_generate_entry_is_typed(gen: dict, field: str, tmp_path: Path
     suite.write_text(text)
     with pytest.raises(FormatError, match=field.replace(".", r"\.")):
         load_suite(str(suite))
+
+
+@pytest.mark.parametrize("rec, field", [
+    ({"cell": "x", "instance": 5, "method": "m"}, "instance"),
+    ({"cell": "x", "instance": ["a"], "method": "m"}, "instance"),
+    ({"cell": "x"}, "instance"),
+    ({"cell": ["x"], "instance": "a", "method": "m"}, "cell"),
+    ({"cell": "x", "instance": "a", "method": "m", "E_angle": "abc"}, "E_angle"),
+])
+def test_report_refuses_records_of_the_wrong_shape(rec: dict, field: str, tmp_path: Path,
+                                                   capsys) -> None:
+    from bendbench.cli import main as cli
+
+    (tmp_path / "records").mkdir()
+    (tmp_path / "records" / "a.jsonl").write_text(json.dumps(rec) + "\n")
+    assert cli(["report", "--out", str(tmp_path), "--no-plots", "--no-site"]) == 2
+    err = capsys.readouterr().err
+    assert f"record 1.{field}" in err and err.count("\n") == 1
+
+
+def test_a_method_label_with_math_text_is_plotted_as_it_is(tmp_path: Path) -> None:
+    from bendbench.cli import main as cli
+
+    (tmp_path / "records").mkdir()
+    recs = [{"cell": f"arcs-4-s1|{m}", "instance": "arcs-4-s1", "method": m,
+             "status": "feasible", "E_angle": e, "free_pixels": 16, "total_s": 1.0,
+             "solver": "greedy", "time_limit": 10}
+            for m, e in (("$\\foo{$", 1.0), ("plain", 2.0), ("$x", 3.0))]
+    (tmp_path / "records" / "a.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    assert cli(["report", "--out", str(tmp_path), "--no-site"]) == 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import threading
 from collections.abc import Mapping
@@ -141,6 +142,31 @@ class RecordFile:
                 os.fsync(fd)
             finally:
                 os.close(fd)
+
+
+#: Fields every reader of records relies on: name -> what it must be (``str``: a string of at
+#: most 2000 characters; ``number``: a finite number or null).
+_SHAPE = {"cell": "str", "instance": "str", "method": "str", "status": "str?",
+          "suite": "str?", "run_id": "str?", "solver": "str?", "E_angle": "number",
+          "E_angle_raw": "number", "bound": "number", "total_s": "number",
+          "free_pixels": "number", "time_limit": "number", "w_beta": "number"}
+
+
+def check_shape(rec: dict[str, Any], where: str, path: str) -> None:
+    """A record's fields of the types the tables read (:data:`_SHAPE`), else a FormatError
+    naming the line and the field: a hand-edited or planted record never reaches them."""
+    for key, kind in _SHAPE.items():
+        v = rec.get(key)
+        if kind.startswith("str"):
+            if v is None and kind.endswith("?"):
+                continue
+            if not isinstance(v, str) or not v or len(v) > 2000:
+                raise FormatError("must be a non-empty string"
+                                  + (" (the record has none)" if v is None else ""),
+                                  f"{where}.{key}", path)
+        elif v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
+                                    and math.isfinite(v)):
+            raise FormatError("must be a finite number or null", f"{where}.{key}", path)
 
 
 def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bool]:

@@ -46,7 +46,14 @@ from bendbench.harness.best import (
 )
 from bendbench.harness.identity import Digests
 from bendbench.harness.points import POINT_RUNS, POINTS_DIR, check_shipped, ship_points
-from bendbench.harness.records import POINTS, VERIFIED, all_records, read_records, record_files
+from bendbench.harness.records import (
+    POINTS,
+    VERIFIED,
+    all_records,
+    check_shape,
+    read_records,
+    record_files,
+)
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
@@ -293,6 +300,11 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">")
 _LINES = ("-", "--", ":", "-.")
 
 
+def _tex_safe(label: str) -> str:
+    """A method label as matplotlib draws it literally (a ``$`` would start its math text)."""
+    return label.replace("$", r"\$")
+
+
 def method_styles(methods: list[str]) -> dict[str, dict[str, Any]]:
     """A distinct (colour, marker, line style) per method, the same in every plot: 20
     colours of tab20, ten markers and four line styles, so that no two of up to 200 methods
@@ -323,7 +335,7 @@ def plot_profiles(cells_df: Any, out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(10, 5))
         for k, m in enumerate(methods):
             st = styles[m]
-            ax.step(taus, rho[:, k], where="post", label=m, color=st["color"],
+            ax.step(taus, rho[:, k], where="post", label=_tex_safe(m), color=st["color"],
                     linestyle=st["linestyle"], marker=st["marker"], markevery=(k % 7, 25),
                     markersize=4)
         ax.set_xscale("log")
@@ -358,7 +370,7 @@ def plot_sizes(cells_df: Any, out: Path) -> list[Path]:
             y = g[col].astype(float) + (ENERGY_EPS if col == "E_angle" else 0.0)
             ax.scatter(x, y, s=14, alpha=0.6, color=st["color"], marker=st["marker"])
             med = g.assign(y=y).groupby("free_pixels")["y"].median()
-            ax.plot(med.index.astype(float), med.values, label=m, color=st["color"],
+            ax.plot(med.index.astype(float), med.values, label=_tex_safe(m), color=st["color"],
                     linestyle=st["linestyle"], marker=st["marker"], markersize=4)
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -475,6 +487,9 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", "--collection", str(collection))
     files = records_from if records_from is not None else record_files(out)
+    for p in files:  # the fields the tables read, of their types (a planted record stops here)
+        for k, r in enumerate(read_records(p)[0]):
+            check_shape(r, f"record {k + 1}", str(p))
     records = all_records(files)
     best_path = out / "best.json"
     digests = Digests(records)

@@ -148,9 +148,10 @@ def _panel_spacing(inst: Instance) -> float:
 
 
 def _label(method: str, width: int = 30) -> str:
-    """``method`` on lines of at most about ``width`` characters, broken after ``/ [ ,``."""
+    """``method`` on lines of at most about ``width`` characters, broken after ``/ [ ,``, with
+    ``$`` escaped (matplotlib would read math text)."""
     lines = [""]
-    for tok in re.split(r"(?<=[/\[,])", method):
+    for tok in re.split(r"(?<=[/\[,])", method.replace("$", r"\$")):
         if lines[-1] and len(lines[-1]) + len(tok) > width:
             lines.append("")
         lines[-1] += tok

@@ -28,7 +28,7 @@ from bendbench.harness.cells import CellResult, CellTask
 from bendbench.harness.provenance import is_run_id, new_run_id
 from bendbench.harness.records import POINTS, RecordFile, read_records, record_files, repair
 from bendbench.harness.schedulers import open_scheduler
-from bendbench.harness.suites import Suite, cells
+from bendbench.harness.suites import Suite, cells, check_filters
 
 
 @dataclass
@@ -89,7 +89,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     if threads < 1:
         raise FormatError("must be >= 1", "--threads")
     out = Path(out_dir).absolute()
-    cells(suite, solvers, formulations, time_limit)  # bad filters refused before --out is made
+    check_filters(solvers, formulations)  # refused before --out is made
     with output_lock(out):
         return _run_suite(suite, out, jobs, solvers, formulations, time_limit, resume, quiet,
                           progress, command, scheduler, threads)

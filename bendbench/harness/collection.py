@@ -43,11 +43,10 @@ import numpy as np
 import pyomo.environ as pyo
 
 from bendbench.algorithms.greedy import greedy
-from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
-from bendbench.ground.solution import Solution, read_solution
+from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
     attach_digests,
     committed_path,
@@ -58,7 +57,7 @@ from bendbench.harness.best import (
     scores_seed_energy,
 )
 from bendbench.harness.identity import Digests
-from bendbench.harness.points import POINT_RTOL
+from bendbench.harness.points import read_point, same_energy
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -341,10 +340,8 @@ def shipped_point(entry: dict[str, Any], best_file: Path | None, inst: Any
     if best_file is None or not pt.get("file") or entry.get("E_angle") is None:
         return None
     base = Path(pt.get("best_file") or best_file).parent
-    path = inside(base, base / str(pt["file"]), "point.file")
-    sol = read_solution(path, inst)
-    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle
-    if abs(e - float(entry["E_angle"])) > POINT_RTOL * max(1.0, abs(float(entry["E_angle"]))):
+    sol, e = read_point(inside(base, base / str(pt["file"]), "point.file"), inst)
+    if not same_energy(e, float(entry["E_angle"])):
         raise FormatError(f"the shipped point scores E_angle {e!r}, the best-known file says "
                           f"{entry['E_angle']!r}", f"{inst.name}.point", str(best_file))
     return sol.alpha, sol.beta, sol.p_right, sol.p_up

@@ -92,18 +92,13 @@ def shipped_loaders() -> dict[str, Callable[[], Instance]]:
 class Digests:
     """Record -> instance content digest: the record's own ``instance_sha256``, else the digest
     of the instance its name and source resolve to (:func:`instance_loaders`, then
-    :func:`shipped_loaders`; each loaded once), else None."""
+    :func:`shipped_loaders`), else None. Each instance is loaded at most once."""
 
     def __init__(self, records: list[dict[str, Any]]) -> None:
         self._records = records
         self._loaders: dict[str, Callable[[], Instance]] | None = None
         self._all: dict[str, Callable[[], Instance]] | None = None
-        self._known: dict[str, str | None] = {}
-
-    def _shipped(self) -> dict[str, Callable[[], Instance]]:
-        if self._all is None:
-            self._all = shipped_loaders()
-        return self._all
+        self._loaded: dict[str, Instance | None] = {}
 
     def __call__(self, r: dict[str, Any]) -> str | None:
         sha = r.get("instance_sha256")
@@ -113,24 +108,21 @@ class Digests:
 
     def instance(self, name: str) -> Instance | None:
         """The instance the records name ``name`` (None when nothing explains it)."""
-        if self._loaders is None:
-            self._loaders = instance_loaders(self._records)
-        load = self._loaders.get(name) or self._shipped().get(name)
-        try:
-            return load() if load is not None else None
-        except (FormatError, OSError, ValueError):
-            return None
+        if name not in self._loaded:
+            if self._loaders is None:
+                self._loaders = instance_loaders(self._records)
+            load = self._loaders.get(name)
+            if load is None:
+                if self._all is None:
+                    self._all = shipped_loaders()
+                load = self._all.get(name)
+            try:
+                self._loaded[name] = load() if load is not None else None
+            except (FormatError, OSError, ValueError):
+                self._loaded[name] = None
+        return self._loaded[name]
 
     def of_name(self, name: Any) -> str | None:
         """The digest of the instance the records name ``name`` (None if none resolves)."""
-        if not isinstance(name, str):
-            return None
-        if name not in self._known:
-            if self._loaders is None:
-                self._loaders = instance_loaders(self._records)
-            load = self._loaders.get(name) or self._shipped().get(name)
-            try:
-                self._known[name] = load().content_sha256 if load is not None else None
-            except (FormatError, OSError, ValueError):
-                self._known[name] = None
-        return self._known[name]
+        inst = self.instance(name) if isinstance(name, str) else None
+        return inst.content_sha256 if inst is not None else None

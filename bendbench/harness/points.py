@@ -22,7 +22,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, dumps_compact_lines, load_json
 from bendbench.ground.names import inside, is_plain
-from bendbench.ground.solution import read_solution
+from bendbench.ground.solution import Solution, read_solution
 from bendbench.harness.best import SEED_RULE, record_rule, ref
 from bendbench.harness.records import POINTS
 
@@ -38,15 +38,21 @@ def point_path(key: str) -> str:
     return f"{POINTS_DIR}/{key}.best.json.gz"
 
 
-def _close(a: float, b: float) -> bool:
-    return abs(a - b) <= POINT_RTOL * max(1.0, abs(b))
+def same_energy(value: float, e: float) -> bool:
+    """Whether a re-scored E_angle ``value`` is the entry's ``e`` (within POINT_RTOL)."""
+    return abs(value - e) <= POINT_RTOL * max(1.0, abs(e))
+
+
+def read_point(path: Path, inst: Instance) -> tuple[Solution, float]:
+    """The solution file at ``path`` (gzipped or not) on ``inst`` and its E_angle, re-scored
+    by the energy code after the solution reader's checks (box, integers, shapes)."""
+    sol = read_solution(path, inst)
+    return sol, float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
 
 
 def check_point_file(path: Path, inst: Instance) -> float:
-    """The E_angle of the solution file at ``path`` (gzipped or not) on ``inst``, re-scored
-    by the energy code after the solution reader's checks (box, integers, shapes)."""
-    sol = read_solution(path, inst)
-    return float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
+    """The re-scored E_angle of the solution file at ``path`` on ``inst``."""
+    return read_point(path, inst)[1]
 
 
 def ship_points(out: Path, best: dict[str, Any],
@@ -77,11 +83,11 @@ def ship_points(out: Path, best: dict[str, Any],
         if e is None:
             continue
         have = entry.get("point") or {}
-        if have.get("E_angle") is not None and _close(float(have["E_angle"]), e) \
-                and "best_file" not in have and (out / str(have.get("file"))).is_file():
-            continue  # shipped here already (checked again by the tests, not trusted here)
+        known = have.get("E_angle") is not None and same_energy(float(have["E_angle"]), e)
+        if known and "best_file" not in have and (out / str(have.get("file"))).is_file():
+            continue  # shipped here already (check_shipped scores it again)
         cands = [(b, r) for b, r in by_sha.get(entry.get("sha256") or "", [])
-                 if _close(float(r["E_angle"]), e)]
+                 if same_energy(float(r["E_angle"]), e)]
         inst = load(key) if cands and is_plain(key) else None
         shipped = False
         for base, r in sorted(cands, key=lambda c: str(c[1].get("finished_at", ""))):
@@ -92,7 +98,7 @@ def ship_points(out: Path, best: dict[str, Any],
                 value = check_point_file(src, inst)
             except (FormatError, OSError, ValueError):
                 continue
-            if not _close(value, e):
+            if not same_energy(value, e):
                 continue
             data = gzip.compress(dumps_compact_lines(load_json(src)).encode(), mtime=0)
             dst = out / point_path(key)
@@ -103,8 +109,7 @@ def ship_points(out: Path, best: dict[str, Any],
                               "E_angle": value, "from": ref(r)}
             shipped = True
             break
-        elsewhere = have.get("E_angle") is not None and _close(float(have["E_angle"]), e)
-        if not shipped and not elsewhere:  # (a committed point: in the committed folder)
+        if not shipped and not known:  # a known point elsewhere: in the committed folder
             missing.append(key)
     return missing
 
@@ -127,7 +132,7 @@ def check_shipped(out: Path, best: dict[str, Any], load: Callable[[str], Instanc
                               str(out / "best.json"))
         path = inside(out, out / str(pt.get("file")), "point.file")
         value = check_point_file(path, inst)
-        if not _close(value, float(entry["E_angle"])):
+        if not same_energy(value, float(entry["E_angle"])):
             raise FormatError(f"the shipped point scores E_angle {value!r}, the entry says "
                               f"{entry['E_angle']!r}", where, str(out / "best.json"))
         n += 1

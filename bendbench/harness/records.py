@@ -17,7 +17,7 @@ import json
 import math
 import os
 import threading
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -211,10 +211,14 @@ def record_files(out_dir: str | os.PathLike[str]) -> list[Path]:
 
 def all_records(paths: list[Path]) -> list[dict[str, Any]]:
     """Records of several files merged: duplicates (same run and cell) kept once."""
+    return unique_records(read_records(p)[0] for p in paths)
+
+
+def unique_records(groups: Iterable[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Groups of records (one per file) merged, duplicates (same run and cell) kept once."""
     seen: set[tuple[str, str]] = set()
     out = []
-    for p in paths:
-        recs, _ = read_records(p)
+    for recs in groups:
         for r in recs:
             k = (str(r.get("run_id")), str(r["cell"]))
             if k not in seen:

@@ -49,10 +49,10 @@ from bendbench.harness.points import POINT_RUNS, POINTS_DIR, check_shipped, ship
 from bendbench.harness.records import (
     POINTS,
     VERIFIED,
-    all_records,
     check_shape,
     read_records,
     record_files,
+    unique_records,
 )
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
 from bendbench.harness.site import PLOT_CAPTIONS, record_solution, write_site
@@ -95,7 +95,6 @@ def is_solved(g: float | None, kind: str | None) -> bool:
     return g <= (SOLVED_GAP if kind == "relative" else SOLVED_GAP * GAP_FLOOR)
 
 
-pct = gap_text  # the tables' name for it
 
 
 def shifted_geomean(times: list[float], shift: float = SHIFT_S) -> float:
@@ -454,7 +453,7 @@ METHOD_TABLE: list[tuple[str, Any]] = [
     ("objective mismatch", "mismatch"), ("killed", "killed"), ("failed", "failed"),
     ("best on", best_on_text), ("solved (gap <= 1e-4)", "solved"),
     ("SGM time (s)", "sgm_time_s"),
-    ("median gap", lambda r: pct(r["median_gap_to_best"]))]
+    ("median gap", lambda r: gap_text(r["median_gap_to_best"]))]
 
 
 #: The files the report writes into OUT under fixed names (the plots' PNGs besides).
@@ -487,15 +486,16 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", "--collection", str(collection))
     files = records_from if records_from is not None else record_files(out)
-    for p in files:  # the fields the tables read, of their types (a planted record stops here)
-        for k, r in enumerate(read_records(p)[0]):
+    per_file = {p: read_records(p)[0] for p in files}  # each file read once
+    for p, recs in per_file.items():  # the fields the tables read, of their types
+        for k, r in enumerate(recs):
             check_shape(r, f"record {k + 1}", str(p))
-    records = all_records(files)
+    records = unique_records(per_file.values())
     best_path = out / "best.json"
     digests = Digests(records)
     best, used = open_store(best_path, digests.of_name)
-    for p in files:  # each file's records, with the file they came from
-        merge(best, read_records(p)[0], os.path.relpath(p, out), digests)
+    for p, recs in per_file.items():  # each file's records, with the file they came from
+        merge(best, recs, os.path.relpath(p, out), digests)
     # the runs that reproduce best points (benchmarks/best_points.py): their points and
     # values count, their cells are not the benchmark's and stay out of the tables
     point_runs = out / POINT_RUNS
@@ -580,7 +580,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
                          + (f" ({found})" if found else "")
                          + f"; best bound on min E_angle {_fmt(b.get('bound'), 8)}"
                          + (f" ({proved})" if proved else "")
-                         + (f"; bound gap {pct(b.get('gap'), b.get('gap_kind'))}"
+                         + (f"; bound gap {gap_text(b.get('gap'), b.get('gap_kind'))}"
                             if b.get("gap") is not None else "")
                          + "".join(f"; flagged: {fl['by'].get('method')}'s bound "
                                    f"{_fmt(fl['bound'], 8)} lies above a verified point"
@@ -588,7 +588,7 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             lines.append("")
             lines += _md_table(g, [("method", "method"), ("status", "status"),
                                    ("E_angle", "E_angle"),
-                                   ("gap to best", lambda r: pct(r["gap_to_best"],
+                                   ("gap to best", lambda r: gap_text(r["gap_to_best"],
                                                                  r["gap_kind"])),
                                    ("raw E_angle", "E_angle_raw"), ("shear", "shear"),
                                    ("bound on E_angle", "bound_E_angle"),

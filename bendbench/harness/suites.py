@@ -310,12 +310,9 @@ def _method(obj: Any, where: str) -> Method:
                   start)
 
 
-def cells(suite: Suite, solvers: list[str] | None = None,
-          formulations: list[str] | None = None, time_limit: float | None = None
-          ) -> list[Cell]:
-    """Every (instance, method) cell of ``suite``, filtered by solver and formulation names
-    (``--solvers``, ``--formulations``; baselines pass a formulation filter), with the
-    methods' size caps applied (which loads each capped instance once to count its pixels)."""
+def check_filters(solvers: list[str] | None, formulations: list[str] | None) -> None:
+    """``--solvers`` and ``--formulations`` name registered runners and formulations, else a
+    FormatError (a misspelt filter would select no cell and exit 0)."""
     for name in solvers or []:
         if name not in RUNNERS:
             raise FormatError(f"unknown solver {name!r}; known: {', '.join(sorted(RUNNERS))}",
@@ -324,6 +321,15 @@ def cells(suite: Suite, solvers: list[str] | None = None,
         if name not in FORMULATIONS:
             raise FormatError(f"unknown formulation {name!r}; known: "
                               f"{', '.join(sorted(FORMULATIONS))}", "--formulations")
+
+
+def cells(suite: Suite, solvers: list[str] | None = None,
+          formulations: list[str] | None = None, time_limit: float | None = None
+          ) -> list[Cell]:
+    """Every (instance, method) cell of ``suite``, filtered by solver and formulation names
+    (``--solvers``, ``--formulations``; baselines pass a formulation filter), with the
+    methods' size caps applied (which loads each capped instance once to count its pixels)."""
+    check_filters(solvers, formulations)
     out = []
     sizes: dict[str, int] = {}
     for m in suite.methods:

@@ -156,6 +156,8 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
           f"{out.seconds:.1f} s; reference values from "
           + (out.best_file or "nowhere (no committed results/best.json here: every model "
              "=unkn=)"))
+    for note in out.notes:  # values not believed: their points are not here
+        print(f"note: {note}", file=sys.stderr)
     return 0
 
 

@@ -33,12 +33,12 @@ from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json
+from bendbench.ground.jsonio import atomic_write_with, sha256_of
 from bendbench.ground.options import Options, resolve
 from bendbench.ground.solution import Solution
 from bendbench.ground.stdio import silent_stdout
 
-from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES
+from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES, seal_map
 
 PI = math.pi
 FORMULATIONS = ("milp", "miqp_exact", "qp_polish")
@@ -600,5 +600,4 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
     atomic_write_with(target, go)
     colmap = model.column_map(inst, target.name, fmt)
     colmap["sha256"] = sha256_of(target)
-    write_json(f"{target}.map.json", colmap)
-    return colmap
+    return seal_map(colmap, f"{target}.map.json")

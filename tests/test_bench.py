@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from bendbench.ground.errors import FormatError
+from bendbench.ground.jsonio import write_json
 from bendbench.harness.bench import run_suite
-from bendbench.harness.best import TRIVIAL_BOUND_BY, load_best, merge, update_best
+from bendbench.harness.best import TRIVIAL_BOUND_BY, empty_store, load_best, merge, update_best
 from bendbench.harness.records import all_records, read_records, record_files
 from bendbench.harness.report import (
     latest_cells,
@@ -268,15 +269,20 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert rho[:, k["A"]].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])
     assert rho[:, k["B"]].tolist() == pytest.approx([2 / 3, 2 / 3, 2 / 3])
     best_file = tmp_path / "best.json"
-    b = update_best(best_file, [dict(r, status=r["status"]) for r in recs])
+    # a value read from a file counts only when its point re-scores to it: these records
+    # name no solution file, so the store keeps their bounds and none of their values
+    stored = update_best(best_file, recs)
+    assert stored["instances"]["a"].get("E_angle") is None
+    assert stored["instances"]["b"]["bound"] == 3.0
+    b = merge(empty_store(), [dict(r, status=r["status"]) for r in recs])
     assert b["instances"]["a"]["found_by"]["method"] in ("A", "S")
     assert b["instances"]["b"]["bound"] == 3.0
-    b2 = update_best(best_file, [_rec("b", "C", 3.5, 1.0)])  # merging keeps the old entries
+    b2 = merge(b, [_rec("b", "C", 3.5, 1.0)])  # merging keeps the old entries
     assert b2["instances"]["b"]["E_angle"] == 3.5 and b2["instances"]["a"]["E_angle"] == 1.0
     # a solver whose objective disagreed: its checked point counts, its bound does not; the
     # point lies below S's proven bound, which is then flagged and certifies nothing
     liar = _rec("a", "L", 0.5, 1.0, "objective_mismatch", "scip", bound=0.1)
-    b3 = update_best(best_file, [liar])
+    b3 = merge(b2, [liar])
     a = b3["instances"]["a"]
     assert a["E_angle"] == 0.5 and a["found_by"]["method"] == "L"
     assert a["bound"] == 0.0 and a["bound_by"] == TRIVIAL_BOUND_BY  # only the trivial bound
@@ -286,14 +292,22 @@ def test_report_figures_on_hand_made_records(tmp_path: Path) -> None:
     assert m2.set_index("method").loc["L", "mismatch"] == 1
 
 
+def _update(p: Path, recs: list[dict], file: str | None = None) -> dict:
+    """update_best's merge without its re-scoring (these records have no points): load,
+    merge, write, as the store is kept between runs."""
+    best = merge(load_best(p), recs, file)
+    write_json(p, best)
+    return best
+
+
 def test_best_merge_keeps_the_first_finder_of_a_tie(tmp_path: Path) -> None:
     """The same field re-scored by a later run (last bits apart) keeps its first finder; a
     point better by more than the tie tolerance takes over."""
     p = tmp_path / "best.json"
-    update_best(p, [_rec("x", "A", 2.0, 1.0)])
-    b = update_best(p, [_rec("x", "B", 2.0 * (1 - 1e-15), 1.0)])["instances"]["x"]
+    _update(p, [_rec("x", "A", 2.0, 1.0)])
+    b = _update(p, [_rec("x", "B", 2.0 * (1 - 1e-15), 1.0)])["instances"]["x"]
     assert b["found_by"]["method"] == "A" and b["E_angle"] == 2.0
-    b = update_best(p, [_rec("x", "C", 2.0 * (1 - 1e-9), 1.0)])["instances"]["x"]
+    b = _update(p, [_rec("x", "C", 2.0 * (1 - 1e-9), 1.0)])["instances"]["x"]
     assert b["found_by"]["method"] == "C"
 
 
@@ -305,21 +319,21 @@ def test_best_merge_keeps_the_better_entry_with_its_provenance(tmp_path: Path) -
            dict(_rec("x", "S", 2.5, 9.0, "feasible", "scip", bound=1.0), suite="s1")]
     two = [dict(_rec("x", "B", 1.5, 1.0), git_commit="c2", suite="s2", run_id="r2"),
            dict(_rec("x", "T", 3.0, 9.0, "optimal", "cplex", bound=1.4999), run_id="r2")]
-    update_best(p, one, "records/one.jsonl")
-    b = update_best(p, two, "records/two.jsonl")["instances"]["x"]
+    _update(p, one, "records/one.jsonl")
+    b = _update(p, two, "records/two.jsonl")["instances"]["x"]
     assert b["E_angle"] == 1.5 and b["found_by"] == {
         "method": "B", "solver": "greedy", "suite": "s2", "run_id": "r2", "cell": "x|B",
         "git_commit": "c2", "finished_at": "2026-01-01T00:00:00", "total_s": 1.0,
         "file": "records/two.jsonl"}
     assert b["bound"] == 1.4999 and b["bound_by"]["method"] == "T"
     assert b["status"] == "certified" and b["gap"] == pytest.approx(1e-4 / 1.5)
-    assert update_best(p, one, "records/one.jsonl")["instances"]["x"] == b  # idempotent
+    assert _update(p, one, "records/one.jsonl")["instances"]["x"] == b  # idempotent
     high = dict(_rec("x", "U", 4.0, 9.0, "optimal", "gurobi", bound=1.6), run_id="r3")
-    b = update_best(p, [high], "records/three.jsonl")["instances"]["x"]
+    b = _update(p, [high], "records/three.jsonl")["instances"]["x"]
     assert b["bound"] == 1.4999 and b["status"] == "certified"
     assert [(f["bound"], f["by"]["method"]) for f in b["flags"]] == [(1.6, "U")]
     lower = _rec("x", "V", 1.0, 1.0)  # a better point than T's bound allows: T is flagged
-    b = update_best(p, [lower])["instances"]["x"]
+    b = _update(p, [lower])["instances"]["x"]
     assert b["status"] == "open" and b["bound_by"] == TRIVIAL_BOUND_BY
     assert sorted(f["by"]["method"] for f in b["flags"]) == ["T", "U"]
 

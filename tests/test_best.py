@@ -267,7 +267,7 @@ def test_a_baseline_record_claiming_a_proof_certifies_nothing(small_run: Path,
      "proves no bound"),
     (lambda e: e.update(bound=0.1, bound_by={"method": "scip", "solver": "scip"},
                         bound_tolerance=1e300), "bound_tolerance"),
-    (lambda e: e.update(E_angle=e["E_angle"] * 0.5), "shipped point scores"),
+    (lambda e: e.update(E_angle=e["E_angle"] * 0.5), "its point scores"),
 ])
 def test_a_tampered_store_is_refused_by_report_and_export(edit, what: str, small_run: Path,
                                                           tmp_path: Path, capsys) -> None:
@@ -280,7 +280,88 @@ def test_a_tampered_store_is_refused_by_report_and_export(edit, what: str, small
     assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
     err = capsys.readouterr().err
     assert what in err and key in err and err.count("\n") == 1
-    if what != "shipped point scores":  # export reads the store the same way
-        assert main(["export-collection", "--suite", "smoke", "--best", str(out / "best.json"),
-                     "--max-free-pixels", "16", "-o", str(tmp_path / "c")]) == 2
-        assert what in capsys.readouterr().err
+    # export reads the store the same way (its point re-scored before it is believed)
+    assert main(["export-collection", "--suite", "smoke", "--best", str(out / "best.json"),
+                 "--max-free-pixels", "16", "-o", str(tmp_path / "c")]) == 2
+    assert what in capsys.readouterr().err
+
+
+# ---- nothing read back is believed: values re-scored from their points ---------------------
+def test_a_record_edited_below_its_point_is_refused(small_run: Path, tmp_path: Path,
+                                                    capsys) -> None:
+    """A record's E_angle lowered (still >= 0) would become the best: its solution file is
+    re-scored first, disagrees, and report refuses naming the record."""
+    out = _copy(small_run, tmp_path / "o")
+    f = _records(out)
+    recs = [json.loads(x) for x in f.read_text().splitlines()]
+    r = min((r for r in recs if r.get("E_angle") is not None), key=lambda r: r["E_angle"])
+    r["E_angle"] *= 0.5
+    f.write_text("".join(json.dumps(x) + "\n" for x in recs))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
+    err = capsys.readouterr().err
+    assert "its point scores" in err and r["cell"][:20] in err and err.count("\n") == 1
+
+
+def test_a_value_with_no_point_behind_it_is_dropped_with_a_note(small_run: Path,
+                                                                tmp_path: Path) -> None:
+    """A stored E_angle whose point is not in the folder (no shipped point, no solution file
+    of its record) is dropped with a note; the records that have points give the value
+    again."""
+    out = _copy(small_run, tmp_path / "o")
+    raw = json.loads((out / "best.json").read_text())
+    key = next(k for k, e in raw["instances"].items() if e.get("point")
+               and "best_file" not in e["point"])
+    true_e = raw["instances"][key]["E_angle"]
+    raw["instances"][key]["E_angle"] = true_e * 0.25
+    raw["instances"][key].pop("point")
+    raw["instances"][key]["found_by"] = {"method": "greedy", "solver": "greedy"}
+    (out / "best.json").write_text(json.dumps(raw))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+    entry = load_best(out / "best.json")["instances"][key]
+    assert entry["E_angle"] == true_e  # the records' re-scored best, not the planted value
+    summary = (out / "summary.md").read_text()
+    assert "Not counted in the best known values: 1 value" in summary and key in summary
+
+
+def test_records_without_their_points_give_no_best(small_run: Path, tmp_path: Path) -> None:
+    """Solution files gone (records copied without them): the records' values do not enter
+    best.json, and the report says why."""
+    import shutil
+
+    out = _copy(small_run, tmp_path / "o")
+    shutil.rmtree(out / "solutions")
+    shutil.rmtree(out / "best-points")
+    (out / "best.json").unlink()
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+    recs = [json.loads(x) for x in _records(out).read_text().splitlines()]
+    sha = recs[0]["instance_sha256"]
+    _, entry = entry_for(load_best(out / "best.json"), sha)
+    _, committed = entry_for(load_best(committed_path()), sha)
+    assert entry.get("E_angle") == committed.get("E_angle")  # the committed point's, or none
+    assert "cannot be re-scored here" in (out / "summary.md").read_text()
+
+
+def test_a_suite_of_the_user_s_own_instances_keeps_them_to_rescore_on(tmp_path: Path) -> None:
+    """An instance file beside a suite (no shipped source rebuilds it): bench keeps it by
+    digest under OUT/instances/, so its value survives every later update and report."""
+    from bendbench.instances import generate
+
+    inst = generate("waves", 4, seed=7)
+    import dataclasses
+
+    inst = dataclasses.replace(inst, name="my-own")
+    inst.write(tmp_path / "my-own.json")
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "mine",
+                                 "time_limit": 10, "instances": [{"file": "my-own.json"}],
+                                 "methods": [{"solver": "greedy"}, {"solver": "corner"}]}))
+    out = tmp_path / "out"
+    assert main(["bench", "--suite", str(suite), "--out", str(out), "--quiet", "--no-plots",
+                 "--no-site"]) == 0
+    assert (out / "instances" / f"{inst.content_sha256}.json.gz").is_file()
+    recs = [json.loads(x) for x in _records(out).read_text().splitlines()]
+    best_e = min(r["E_angle"] for r in recs if r.get("E_angle") is not None)
+    for _ in range(2):  # a report, and a report of the report's store
+        assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+        _, entry = entry_for(load_best(out / "best.json"), inst.content_sha256)
+        assert entry["E_angle"] == best_e

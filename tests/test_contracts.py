@@ -29,7 +29,7 @@ from bendbench.harness.solve import resolve_method
 from bendbench.harness.verify import bound_meaning
 from bendbench.instances import FAMILIES, generate
 from bendbench.models import FORMULATIONS
-from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation
+from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation, seal_map
 from bendbench.runners import RUNNERS, Kind, Status
 from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with
@@ -128,7 +128,7 @@ def test_import_solution_goes_through_the_harness_verification(
     write(model, inst, "mps", mps)
     colmap = json.loads((tmp_path / "m.mps.map.json").read_text())
     colmap["instance_file"] = str(inst_path)
-    (tmp_path / "m.mps.map.json").write_text(json.dumps(colmap))
+    seal_map(colmap, tmp_path / "m.mps.map.json")
     from bendbench.models.arrays import tight_point
 
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),

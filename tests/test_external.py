@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +19,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import sha256_of
 from bendbench.ground.solution import read_solution
+from bendbench.harness.best import committed_path, load_best
 from bendbench.harness.collection import (
     SOLU_FILE,
     export_collection,
@@ -33,11 +35,20 @@ from bendbench.harness.external import (
     read_solution_file,
 )
 from bendbench.harness.records import POINTS, read_records
-from bendbench.models.common import get_formulation, make, model_stats, resolve_options
+from bendbench.models.common import (
+    get_formulation,
+    make,
+    model_stats,
+    resolve_options,
+    seal_map,
+)
 from conftest import committed_e_angle
 
 MILP = "milp_jt-mch-sf"
 MIQP = "miqp_exact_jt-mch-sf"
+#: arcs-4-s1's certified optimum and bound, as the committed results/best.json has them
+_REF = load_best(committed_path())["instances"]["arcs-4-s1"]
+E_REF, B_REF = float(_REF["E_angle"]), float(_REF["bound"])
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +57,14 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
     the tight-jump hull variants, in all three formats, with a best.json for one instance."""
     root = tmp_path_factory.mktemp("col")
     best = root / "best.json"
+    # a value counts only with its point (re-scored): the committed point of arcs-4-s1
+    (root / "best-points").mkdir()
+    shutil.copy(committed_path().parent / "best-points" / "arcs-4-s1.best.json.gz",
+                root / "best-points")
     best.write_text(json.dumps({"format": "bendbench.best/1", "instances": {
-        "arcs-4-s1": {"free_pixels": 16, "E_angle": 0.9030070314, "bound": 0.9030070,
+        "arcs-4-s1": {"free_pixels": 16, "E_angle": E_REF, "bound": B_REF,
                       "gap": 3e-8, "found_by": {"method": "greedy", "solver": "greedy"},
+                      "point": {"file": "best-points/arcs-4-s1.best.json.gz"},
                       "bound_by": {"method": "scip/miqp_exact", "solver": "scip"}}}}))
     export_collection("smoke", root / "c", ["milp", "miqp_exact", "minlp_cubic", "qp_polish"],
                       ("mps", "lp", "nl"), which="all", best=best)
@@ -74,7 +90,7 @@ def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
             r["formulation"] == "minlp_cubic" or '"mccormick": "hull"' in r["options"]) \
             and '"strokes": "either"' not in r["options"]
         if r["instance"] == "arcs-4-s1" and exact:
-            assert tag[0] == "=opt=" and float(tag[2]) == 0.9030070314, r["name"]
+            assert tag[0] == "=opt=" and float(tag[2]) == E_REF, r["name"]
             assert r["model_status"] == "opt"
         else:
             assert tag == ["=unkn=", r["name"]], r["name"]
@@ -144,7 +160,7 @@ def test_manifest_counts_are_the_models_and_best_values_are_carried(collection: 
         stats = model_stats(make(f, inst, opts))
         for k in ("continuous", "binary", "integer", "constraints", "nonzeros"):
             assert int(r[k]) == stats[k], (r["options"], k)
-        assert float(r["best_E_angle"]) == 0.9030070314 and float(r["best_bound"]) == 0.903007
+        assert float(r["best_E_angle"]) == E_REF and float(r["best_bound"]) == B_REF
         assert r["status"] == "certified"
         # E_L1 is this model's objective: nothing ran on it, so its value is unknown
         assert r["model_status"] == "unknown" and r["model_objective"] == ""
@@ -433,3 +449,48 @@ def test_cli_export_collection(tmp_path: Path) -> None:
                           "smoke", "--formats", "xls", "-o", str(tmp_path / "d")],
                          capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and "xls" in bad.stderr and not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("edit", [
+    {"options": {"mccormick": "paper", "jump_bounds": "tight", "strokes": "first"}},
+    {"options": {"mccormick": "hull", "jump_bounds": "free", "strokes": "first"}},
+])
+def test_a_map_whose_options_were_edited_is_refused_even_resealed(
+        collection: Path, tmp_path: Path, edit: dict) -> None:
+    """The map's options are checked against the model file: the model is written again from
+    them and compared byte for byte, so a tamperer who edits the options and recomputes the
+    map's own hash is still refused (mccormick paper and hull have the same columns)."""
+    for fmt in ("lp", "mps", "nl"):
+        src = model(collection, MIQP, fmt)
+        dst = tmp_path / fmt
+        dst.mkdir()
+        for f in (src, Path(f"{src}.map.json")):
+            shutil.copy(f, dst / f.name)
+        cm = json.loads((dst / f"{src.name}.map.json").read_text())
+        assert cm["options"] != edit["options"]
+        cm["options"] = edit["options"]
+        cm["instance_file"] = str(collection / "instances" / "arcs-4-s1.json")
+        seal_map(cm, dst / f"{src.name}.map.json")
+        sol = tmp_path / f"{fmt}.sol"
+        sol.write_text("")
+        with pytest.raises(FormatError, match="is not what miqp_exact with options"):
+            import_solution(str(dst / src.name), str(sol), str(tmp_path / "o.json"),
+                            record=False)
+        assert not (tmp_path / "o.json").exists()
+
+
+def test_an_accepted_import_keeps_its_point_in_the_results_folder(collection: Path,
+                                                                  tmp_path: Path) -> None:
+    """The record names a copy inside RESULTS (solutions/external/), so its value is
+    re-scored there later; the -o file may move or go."""
+    path = model(collection, MILP, "mps")
+    _highs_solve(path, tmp_path / "h.sol", 0)
+    res = import_solution(str(path), str(tmp_path / "h.sol"), str(tmp_path / "h.json"),
+                          "highs", str(tmp_path / "res"))
+    rec = res.record
+    assert res.written and rec["model_regenerated"] is True
+    kept = tmp_path / "res" / rec["solution_file"]
+    assert kept.read_bytes() == (tmp_path / "h.json").read_bytes()
+    (tmp_path / "h.json").unlink()
+    inst = read_instance(collection / "instances" / "arcs-4-s1.json")
+    assert (tmp_path / "res" / "instances" / f"{inst.content_sha256}.json.gz").is_file()

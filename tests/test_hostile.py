@@ -32,6 +32,7 @@ from bendbench.harness.records import read_records
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
 from bendbench.models.arrays import build, tight_point, write
+from bendbench.models.common import seal_map
 
 REPO = Path(__file__).resolve().parents[1]
 LIB = REPO / "instances" / "library"
@@ -151,7 +152,7 @@ def _exported(tmp_path: Path, fmt: str = "mps") -> tuple[Path, Path]:
     write(model, inst, fmt, path)
     cm = json.loads((tmp_path / f"m.{fmt}.map.json").read_text())
     cm["instance_file"] = "i.json"
-    (tmp_path / f"m.{fmt}.map.json").write_text(json.dumps(cm))
+    seal_map(cm, tmp_path / f"m.{fmt}.map.json")  # the map's own hash follows the edit
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
                     np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
     sol = tmp_path / "x.sol"
@@ -207,6 +208,9 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
     cols = [c for c in cm["columns"] if c["kind"] == "alpha"]
     cols[0]["x"], cols[1]["x"] = cols[1]["x"], cols[0]["x"]  # two columns' pixels swapped
     mp.write_text(json.dumps(cm))
+    with pytest.raises(FormatError, match="map_sha256"):  # the map's own hash: edited
+        load_map(tmp_path / "m.lp")
+    seal_map(cm, mp)  # a tamperer who recomputes the hash: the columns still give it away
     sol = tmp_path / "x.sol"
     sol.write_text("alpha_0_0 0.1\n")
     res = None
@@ -216,7 +220,7 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
     assert res is None and not (tmp_path / "o.json").exists()
     for bad in ({"columns": "x"}, {"columns": [{"name": 3}]}, {"width": 10**9},
                 {"options": {"mccormick": "nope"}}, {"sha256": None}, {"file_format": "exe"}):
-        mp.write_text(json.dumps({**cm, **bad}))
+        seal_map({k: v for k, v in {**cm, **bad}.items() if k != "map_sha256"}, mp)
         with pytest.raises(FormatError):
             load_map(tmp_path / "m.lp")
 
@@ -392,7 +396,7 @@ def test_an_objective_its_values_do_not_have_is_a_mismatch(tmp_path: Path) -> No
     write(model, inst, "mps", tmp_path / "m.mps")
     cm = json.loads((tmp_path / "m.mps.map.json").read_text())
     cm["instance_file"] = "i.json"
-    (tmp_path / "m.mps.map.json").write_text(json.dumps(cm))
+    seal_map(cm, tmp_path / "m.mps.map.json")
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
                     np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
     lines = "".join(f"c{k} {float(v)!r}\n" for k, v in enumerate(x))
@@ -600,3 +604,70 @@ def test_a_method_label_with_math_text_is_plotted_as_it_is(tmp_path: Path) -> No
             for m, e in (("$\\foo{$", 1.0), ("plain", 2.0), ("$x", 3.0))]
     (tmp_path / "records" / "a.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     assert cli(["report", "--out", str(tmp_path), "--no-site"]) == 0
+
+
+@pytest.mark.parametrize("entry, field", [
+    ({"file": "/etc/passwd"}, "lies outside the suite's folder"),
+    ({"file": "../outside.json"}, "lies outside the suite's folder"),
+    ({"file": "/dev/null"}, "lies outside the suite's folder"),
+    ({"file": "link.json"}, "lies outside the suite's folder"),  # a link out of the folder
+    ({"generate": {"family": "arcs", "size": 4}, "downsample": 2}, "downsample"),
+    ({"generate": {"family": "arcs", "size": 4}, "w_beta": [1e7]}, "w_beta"),
+    ({"generate": {"family": "arcs", "size": 4}, "w_beta": [0.0] * 65}, "w_beta"),
+    ({"generate": {"family": "arcs", "size": 1}}, "generate.size"),
+    ({"generate": {"family": "arcs", "size": 100000}}, "generate.size"),
+    ({"generate": {"family": "arcs", "width": 8192, "height": 4096}}, "generate.size"),
+    ({"generate": {"family": "nosuch", "size": 4}}, "generate.family"),
+    ({"generate": {"family": "arcs", "size": 4, "noise": 2}}, "generate.noise"),
+    ({"generate": {"family": "arcs", "size": 4, "gaps": 1}}, "generate.gaps"),
+    ({"generate": {"family": "arcs", "size": 4, "seed": -1}}, "generate.seed"),
+    ({"generate": {"family": "arcs", "size": 4, "mask": "moon"}}, "generate.mask"),
+])
+def test_a_suite_s_instance_entries_are_checked_by_the_schema(entry: dict, field: str,
+                                                             tmp_path: Path) -> None:
+    """Every instance field has a type and a range, checked when the suite is read (before
+    anything is generated or opened); file entries only beside the suite or in the
+    library."""
+    from bendbench.harness.suites import load_suite
+
+    d = tmp_path / "suite"
+    d.mkdir()
+    (tmp_path / "outside.json").write_text("{}")
+    (d / "link.json").symlink_to(tmp_path / "outside.json")
+    suite = suite_file(d / "s.json", instances=[entry])
+    with pytest.raises(FormatError, match=field.replace(".", r"\.")) as exc:
+        load_suite(str(suite))
+    assert len(str(exc.value).splitlines()) == 1
+
+
+def test_a_suite_reads_files_beside_it_and_in_the_library(tmp_path: Path) -> None:
+    from bendbench.harness.suites import load_suite
+
+    d = tmp_path / "suite"
+    (d / "sub").mkdir(parents=True)
+    generate("arcs", 3, seed=1).write(d / "sub" / "mine.json")
+    s = load_suite(str(suite_file(d / "s.json", instances=[
+        {"file": "sub/mine.json"}, {"file": str(LIB / "arcs-10-s1.json")}])))
+    assert [spec.name for spec in s.instances] == ["mine", "arcs-10-s1"]
+    bad = {"format": "bendbench.suite/1", "name": "t", "time_limit": 5, "description": 5,
+           "instances": [{"library": "arcs-4-s1"}], "methods": [{"solver": "greedy"}]}
+    (d / "bad.json").write_text(json.dumps(bad))
+    with pytest.raises(FormatError, match="description"):
+        load_suite(str(d / "bad.json"))
+
+
+def test_a_manifest_that_is_not_utf8_or_has_a_huge_field_is_one_line(tmp_path: Path,
+                                                                     capsys) -> None:
+    from bendbench.harness.collection import MANIFEST_COLUMNS
+
+    head = ",".join(MANIFEST_COLUMNS) + "\n"
+    for body in (b"\xff\xfe not utf-8\n", ("x" * 200_000 + "\n").encode(),
+                 head.encode() + b'"' + b"y" * 200_000 + b'"\n', head.encode() + b"a,b\n"):
+        c = tmp_path / "c"
+        c.mkdir(exist_ok=True)
+        (c / "manifest.csv").write_bytes(body)
+        out = tmp_path / "o"
+        out.mkdir(exist_ok=True)
+        code, err = cli(capsys, "report", "--out", str(out), "--no-plots", "--collection",
+                        str(c))
+        assert code == 2 and "manifest.csv" in one_line(err)

@@ -483,3 +483,19 @@ def test_option_words_reach_a_formulation_option_without_a_flag() -> None:
                                ({}, ["upper_bound=2.5"], None)):
         with pytest.raises(FormatError):
             given_options("scip", flags, words, form)
+
+
+def test_cbc_solves_an_instance_with_a_300_character_name() -> None:
+    """CBC 2.10 crashed (SIGSEGV) on an MPS file whose NAME line held the model's full name;
+    files state at most MAX_FILE_MODEL_NAME characters of it."""
+    import dataclasses
+
+    from bendbench.models.common import MAX_FILE_MODEL_NAME, file_model_name
+
+    if RUNNERS["cbc"].available():
+        pytest.skip(RUNNERS["cbc"].available())
+    inst = dataclasses.replace(two(), name="n" * 300)
+    out = run(inst, "cbc", "milp", time_limit=20)
+    assert out.record["status"] in ("optimal", "feasible"), out.record["message"]
+    short = file_model_name("milp:" + "n" * 300)
+    assert len(short) == MAX_FILE_MODEL_NAME and short != file_model_name("milp:" + "n" * 299)

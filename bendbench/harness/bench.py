@@ -25,6 +25,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.names import plain_name
 from bendbench.harness.best import update_best
 from bendbench.harness.cells import CellResult, CellTask
+from bendbench.harness.identity import Digests, keep_instance
 from bendbench.harness.provenance import is_run_id, new_run_id
 from bendbench.harness.records import POINTS, RecordFile, read_records, record_files, repair
 from bendbench.harness.schedulers import open_scheduler
@@ -144,10 +145,15 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
     sol_dir = out / "solutions" / run_id
     bar = _progress_bar(len(todo), summary.resumed, quiet) if progress is None else progress
 
+    digests = Digests([], folders=[out])  # the store's values are re-scored on these
+
     def finish(res: CellResult) -> None:
         rec = res.record
         if suite.digest:
             rec["suite_sha256"] = suite.digest
+        if res.instance is not None:  # kept by digest: the point is re-scored on it later
+            keep_instance(out, res.instance)
+            digests.add(res.instance)
         if res.solution is not None and res.instance is not None:
             p = sol_dir / f"{res.cell.digest}.json"
             res.solution.write(p, res.instance)
@@ -160,7 +166,7 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
             summary.done += 1
         else:
             summary.failed += 1
-        update_best(out / "best.json", [rec], os.path.relpath(path, out))
+        update_best(out / "best.json", [rec], os.path.relpath(path, out), digests)
         bar("done", rec)
 
     with open_scheduler(scheduler, jobs=jobs, threads=threads) as sched:

@@ -49,13 +49,18 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import MAX_CELLS
+from bendbench.ground.instance import MAX_CELLS, Instance
 from bendbench.ground.jsonio import is_number, load_json, write_json
+from bendbench.ground.names import inside
+from bendbench.ground.solution import Solution, read_solution
+from bendbench.harness.identity import Digests
 from bendbench.harness.records import POINTS, VERIFIED
 from bendbench.models.common import FORMULATIONS, resolve_options
 from bendbench.runners.base import RUNNERS, Kind
@@ -146,12 +151,17 @@ def proves_bounds(solver: Any) -> bool:
     return solver == BOUND_PRODUCER or (runner is not None and runner.kind is Kind.EXACT)
 
 
-def ref(r: Mapping[str, Any], file: str | None = None) -> dict[str, Any]:
-    """The provenance of a record, as best.json stores it."""
+def ref(r: Mapping[str, Any], file: str | None = None, base: str = "") -> dict[str, Any]:
+    """The provenance of a record, as best.json stores it; ``solution_file`` is the record's
+    point relative to the store's folder (``base``: the folder the record's own
+    ``solution_file`` is relative to, relative to the store's)."""
     out = {k: r.get(k) for k in ("method", "solver", "suite", "run_id", "cell", "git_commit",
                                  "finished_at", "total_s")}
     if file:
         out["file"] = file
+    sol = r.get("solution_file")
+    if isinstance(sol, str) and sol and not os.path.isabs(sol):
+        out["solution_file"] = os.path.normpath(os.path.join(base, sol)) if base else sol
     return out
 
 
@@ -159,6 +169,131 @@ def record_rule(r: Mapping[str, Any]) -> str:
     """The stroke rule of the energy a record's E_angle was scored with."""
     rule = r.get("stroke_rule") or (r.get("options") or {}).get("strokes") or SEED_RULE
     return str(rule)
+
+
+#: How close (relative to max(1, |E|)) a re-scored E_angle must be to the value stated for it.
+POINT_RTOL = 1e-9
+
+
+def same_energy(value: float, e: float) -> bool:
+    """Whether a re-scored E_angle ``value`` is the stated ``e`` (within POINT_RTOL)."""
+    return abs(value - e) <= POINT_RTOL * max(1.0, abs(e))
+
+
+def score_point(path: str | os.PathLike[str], inst: Instance) -> tuple[Solution, float]:
+    """The solution file at ``path`` (gzipped or not) on ``inst`` and its E_angle (radians
+    squared, the seed's energy), re-scored by the energy code after the solution reader's
+    checks (box, integers, shapes, bounded reads)."""
+    sol = read_solution(path, inst)
+    return sol, float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
+
+
+#: (file identity, instance digest) -> the E_angle re-scored there: a process scores a file
+#: once however often it opens the store (a bench merges after every cell).
+_SCORED: dict[tuple[Any, ...], float] = {}
+
+#: (content digest, names it may go by) -> the instance of that digest, or None.
+InstanceOf = Callable[[str, list[str]], Instance | None]
+
+
+class Rescorer:
+    """Re-scores the points behind a store's values with the energy code before they count.
+
+    ``folder`` is the store's folder: every path a store entry or a record gives is read
+    inside it (a ``best_file`` ref inside the committed store's folder, and only when it names
+    the committed store), through the bounded readers; ``instance(sha, names)`` rebuilds the
+    instance of a content digest (None when it cannot). ``notes`` collects what did not count
+    and why.
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], instance: InstanceOf) -> None:
+        self.folder = Path(folder)
+        self.instance = instance
+        self.notes: list[str] = []
+
+    def base_of(self, src: Mapping[str, Any]) -> Path | None:
+        """The folder a ref's paths are relative to: the committed store's for a ref merged
+        from it, the store's own otherwise; None for a ref from any other store."""
+        label = src.get("best_file")
+        if label is None:
+            return self.folder
+        ref_path = committed_path()
+        if ref_path is not None and isinstance(label, str) and label.split(" (")[0] in (
+                str(ref_path), str(COMMITTED)):
+            return ref_path.parent
+        return None
+
+    def score(self, rel: Any, base: Path | None, sha: Any, names: list[str]) -> float | None:
+        """The E_angle of the solution file ``rel`` (inside ``base``) on the instance of
+        digest ``sha``: None when the file or the instance is not here (or the path leaves
+        ``base``), a FormatError when the file is there but is no solution of it."""
+        if base is None or not isinstance(rel, str) or not rel or os.path.isabs(rel) \
+                or not isinstance(sha, str):
+            return None
+        try:
+            path = inside(base, base / rel, "solution_file")
+            st = path.stat()
+        except (FormatError, OSError, ValueError):
+            return None
+        if not stat.S_ISREG(st.st_mode):
+            return None
+        key = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, sha)
+        if key not in _SCORED:
+            inst = self.instance(sha, names)
+            if inst is None or inst.content_sha256 != sha:
+                return None
+            _SCORED[key] = score_point(path, inst)[1]
+        return _SCORED[key]
+
+    def entry_point(self, entry: Mapping[str, Any]) -> tuple[Any, Path | None]:
+        """(path, folder) of the point behind an entry's E_angle: its shipped point, else the
+        solution file of the record that found it."""
+        pt = entry.get("point")
+        if isinstance(pt, dict) and pt.get("file"):
+            return pt["file"], self.base_of(pt)
+        by = entry.get("found_by")
+        by = by if isinstance(by, dict) else {}
+        return by.get("solution_file"), self.base_of(by)
+
+
+def drop_value(entry: dict[str, Any]) -> None:
+    """Take an entry's E_angle out (its point could not be re-scored): bounds stay."""
+    for k in ("E_angle", "found_by", "point"):
+        entry.pop(k, None)
+    _settle(entry)
+
+
+def verify_entry(key: str, entry: dict[str, Any], rescorer: Rescorer, path: str) -> bool:
+    """Re-score one instance entry's E_angle from its point (:meth:`Rescorer.entry_point`):
+    True when it holds (or the entry has none); an entry whose point is not here is dropped
+    (its bounds stay) with a note and False; a point that is no solution of the instance, or
+    scores another E_angle, is a FormatError naming the entry (a tampered store)."""
+    e = entry.get("E_angle")
+    if e is None:
+        return True
+    rel, base = rescorer.entry_point(entry)
+    names = [key, *[a for a in entry.get("aliases", []) if isinstance(a, str)]]
+    where = f"instances.{key}"
+    try:
+        value = rescorer.score(rel, base, entry.get("sha256"), names)
+    except FormatError as exc:
+        raise FormatError(f"its point {str(rel)[:80]!r} is no solution of the instance "
+                          f"({exc})", where, path) from None
+    if value is None:
+        drop_value(entry)
+        rescorer.notes.append(f"{path}: {key}'s E_angle {e!r} dropped: its point "
+                              f"{str(rel)[:80]!r} cannot be re-scored here")
+        return False
+    if not same_energy(value, float(e)):
+        raise FormatError(f"its point scores E_angle {value!r}, the entry says {e!r}",
+                          where, path)
+    return True
+
+
+def verify_entries(best: dict[str, Any], rescorer: Rescorer, path: str) -> list[str]:
+    """:func:`verify_entry` on every instance entry of ``best``; returns the keys dropped."""
+    return [key for key, entry in best["instances"].items()
+            if not verify_entry(key, entry, rescorer, path)]
 
 
 def committed_path() -> Path | None:
@@ -200,22 +335,28 @@ def load_best(path: str | os.PathLike[str] | None, must_exist: bool = False
     return best
 
 
-def open_store(path: str | os.PathLike[str], digest: Callable[[str], str | None] | None = None
-               ) -> tuple[dict[str, Any], list[str]]:
+def open_store(path: str | os.PathLike[str], digest: Callable[[str], str | None] | None = None,
+               rescorer: Rescorer | None = None) -> tuple[dict[str, Any], list[str]]:
     """The store at ``path`` merged with the committed one (unless it is that file), and the
     sources it was made from (for the tables to name). ``digest`` (instance name -> content
-    digest) gives old entries without one their digest."""
+    digest) gives old entries without one their digest. With ``rescorer`` (whose folder is
+    ``path``'s), every entry of both stores is re-scored from its point first
+    (:func:`verify_entries`: nothing read back is believed)."""
     best = load_best(path)
     used = [str(path)] if Path(path).exists() else []
+    if digest is not None:
+        attach_digests(best, digest)
+    if rescorer is not None:
+        verify_entries(best, rescorer, str(path))
     ref = committed_path()
     if ref is not None and (not Path(path).exists() or not Path(path).samefile(ref)):
         src = load_best(ref)
         if digest is not None:
             attach_digests(src, digest)
+        if rescorer is not None:
+            verify_entries(src, Rescorer(ref.parent, rescorer.instance), str(ref))
         merge_stores(best, src, str(ref))
         used.append(f"{ref} (the committed bests)")
-    if digest is not None:
-        attach_digests(best, digest)
     return best, used
 
 
@@ -413,12 +554,18 @@ def _check_entry(entry: Mapping[str, Any], where: str, path: str) -> None:
 
 
 def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None,
-          digest: Callable[[dict[str, Any]], str | None] | None = None) -> dict[str, Any]:
+          digest: Callable[[dict[str, Any]], str | None] | None = None,
+          rescorer: Rescorer | None = None, base: str = "") -> dict[str, Any]:
     """Merge records into ``best`` (in place, and returned): better points and bounds replace
     the stored ones with their provenance; statuses and flags are recomputed. A record joins
     the entry of its instance's digest (``digest(record)``, default its ``instance_sha256``);
     one without a digest is left out, one scored under another stroke rule reaches only its
-    model's entry."""
+    model's entry.
+
+    With ``rescorer``, a record's E_angle replaces the entry's only after its solution file
+    (relative to ``rescorer.folder / base``) is re-scored to it: a record whose point is not
+    here does not enter (a note says so), one whose point scores another value is a
+    FormatError naming the record."""
     table, models = best["instances"], best["models"]
     index = {e["sha256"]: k for k, e in table.items() if e.get("sha256")}
     for r in recs:
@@ -434,9 +581,10 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
             e = r.get("E_angle")
             if st in POINTS and e is not None:
                 old = entry.get("E_angle")
-                if old is None or e < old - TIE * max(1.0, abs(old)):  # a tie keeps its finder
+                if (old is None or e < old - TIE * max(1.0, abs(old))) \
+                        and _rescored(r, sha, file, rescorer, base):  # a tie keeps its finder
                     entry["E_angle"] = e
-                    entry["found_by"] = ref(r, file)
+                    entry["found_by"] = ref(r, file, base)
                     entry.pop("point", None)  # the shipped point was of the old best
             if st in VERIFIED and r.get("bound") is not None \
                     and r.get("bound_of") == "min E_angle" and proves_bounds(r.get("solver")):
@@ -449,6 +597,29 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
     best["instances"] = dict(sorted(table.items()))
     best["models"] = dict(sorted(models.items()))
     return best
+
+
+def _rescored(r: Mapping[str, Any], sha: str, file: str | None, rescorer: Rescorer | None,
+              base: str) -> bool:
+    """Whether a record's E_angle may enter: its point re-scores to it (always, without a
+    rescorer); a FormatError naming the record when its point scores another value."""
+    if rescorer is None:
+        return True
+    where = f"cell {str(r.get('cell'))[:120]}"
+    root = rescorer.folder / base if base else rescorer.folder
+    try:
+        value = rescorer.score(r.get("solution_file"), root, sha, [str(r.get("instance"))])
+    except FormatError as exc:
+        raise FormatError(f"its solution file is no solution of its instance ({exc})", where,
+                          file) from None
+    if value is None:
+        rescorer.notes.append(f"{file or 'a record'}: {where[:80]}: E_angle {r['E_angle']!r} "
+                              "not counted: its point cannot be re-scored here")
+        return False
+    if not same_energy(value, float(r["E_angle"])):
+        raise FormatError(f"its point scores E_angle {value!r}, the record says "
+                          f"{r['E_angle']!r}", where, file)
+    return True
 
 
 def scores_seed_energy(f: Any, options: Mapping[str, Any]) -> bool:
@@ -571,13 +742,18 @@ def _settle(entry: dict[str, Any]) -> None:
 
 
 def update_best(path: str | os.PathLike[str], recs: list[dict[str, Any]],
-                file: str | None = None, digests: Any = None) -> dict[str, Any]:
+                file: str | None = None, digests: Any = None, base: str = "") -> dict[str, Any]:
     """Merge ``recs`` (from the record file ``file``, if known) into the best-known file at
     ``path`` (opened with :func:`open_store`: the committed bests merged in) and rewrite it
-    atomically; return its contents. ``digests`` (a
-    :class:`bendbench.harness.identity.Digests`) resolves records and entries written before
-    they carried their instance's digest."""
-    best, _ = open_store(path, digests.of_name if digests is not None else None)
-    best = merge(best, recs, file, digests)
+    atomically; return its contents. Every value is re-scored from its point first, the
+    stored entries' and the records' (solution files relative to ``path``'s folder /
+    ``base``): what cannot be re-scored is left out. ``digests`` (a
+    :class:`bendbench.harness.identity.Digests`, by default one over ``recs`` and the
+    store's folder) rebuilds instances and resolves records and entries written before they
+    carried their instance's digest."""
+    d = digests if digests is not None else Digests(recs, folders=[Path(path).parent])
+    rescorer = Rescorer(Path(path).parent, d.instance_of)
+    best, _ = open_store(path, d.of_name, rescorer)
+    best = merge(best, recs, file, d, rescorer, base)
     write_json(path, best)
     return best

@@ -63,6 +63,7 @@ from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
+from bendbench.harness.identity import Digests, keep_instance
 from bendbench.harness.records import (
     RecordFile,
     cell_key,
@@ -378,7 +379,12 @@ def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str,
         solution.write(sol, inst)
         rec = {**rec, "solution_file": os.path.relpath(sol, out_dir)}
     RecordFile(path).append(rec)
-    update_best(Path(out_dir) / "best.json", [rec], file=str(path.relative_to(out_dir)))
+    digests = Digests([rec], folders=[Path(out_dir)])
+    if inst is not None:  # kept by digest: the point is re-scored on it
+        keep_instance(out_dir, inst)
+        digests.add(inst)
+    update_best(Path(out_dir) / "best.json", [rec], file=str(path.relative_to(out_dir)),
+                digests=digests)
     return path
 
 

@@ -35,7 +35,7 @@ import os
 import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -44,20 +44,23 @@ import pyomo.environ as pyo
 
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, read_text, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
+    Rescorer,
     attach_digests,
     committed_path,
     entry_for,
     load_best,
     model_dual_bound,
     model_reference,
+    same_energy,
+    score_point,
     scores_seed_energy,
+    verify_entries,
 )
 from bendbench.harness.identity import Digests
-from bendbench.harness.points import read_point, same_energy
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -71,6 +74,7 @@ from bendbench.models.common import (
     model_stats,
     refusal,
     resolve_options,
+    seal_map,
     set_point,
     write_model,
 )
@@ -157,6 +161,8 @@ class CollectionSummary:
     refused: int
     seconds: float
     best_file: str | None = None
+    #: values of the best-known file left out because their point cannot be re-scored here
+    notes: list[str] = field(default_factory=list)
 
 
 #: The reference values file beside the manifest, MIPLIB's ``.solu`` (:func:`solu_lines`).
@@ -236,13 +242,21 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     s = load_suite(suite)
     best_file = committed_path() if best is None else Path(best)
     known = load_best(best_file, must_exist=best is not None)
-    attach_digests(known, Digests([]).of_name)  # an older file's entries, by their names
-    root = Path(out_dir)
-    rows: list[dict[str, Any]] = []
+    digests = Digests([])
+    attach_digests(known, digests.of_name)  # an older file's entries, by their names
+    loaded = []
     for spec in s.instances:
         inst = spec.load()
-        if max_free_pixels is not None and inst.n_free > max_free_pixels:
-            continue
+        if max_free_pixels is None or inst.n_free <= max_free_pixels:
+            loaded.append((spec, inst))
+            digests.add(inst)
+    rescorer = None
+    if best_file is not None:  # every value re-scored from its point before it is believed
+        rescorer = Rescorer(best_file.parent, digests.instance_of)
+        verify_entries(known, rescorer, str(best_file))
+    root = Path(out_dir)
+    rows: list[dict[str, Any]] = []
+    for spec, inst in loaded:
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
         (root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
@@ -250,7 +264,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         mdir = root / "models"
         mdir.mkdir(parents=True, exist_ok=True)
         _, b = entry_for(known, inst.content_sha256)
-        point = shipped_point(b, best_file, inst)
+        point = shipped_point(b, rescorer, inst)
         src = inst.source or {}
         tags = {"instance_sha256": inst.content_sha256,
                 "family": src.get("family") or spec.source.partition(":")[0],
@@ -305,7 +319,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                         colmap["file"] = final.name
                         colmap["compression"] = "gzip"
                         colmap["sha256"] = sha256_of(final)
-                        write_json(f"{path}.map.json", colmap)
+                        seal_map(colmap, f"{path}.map.json")
                     counts = {k: stats[k] for k in ("continuous", "binary", "integer",
                                                     "constraints", "nonzeros")}
                     if colmap.get("objective_form") == "epigraph":
@@ -328,22 +342,26 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     written = sum(1 for r in rows if r["written"])
     return CollectionSummary(root, len(rows), written, len(rows) - written,
                              time.perf_counter() - t0,
-                             str(best_file) if best_file is not None else None)
+                             str(best_file) if best_file is not None else None,
+                             rescorer.notes if rescorer is not None else [])
 
 
-def shipped_point(entry: dict[str, Any], best_file: Path | None, inst: Any
+def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
                   ) -> tuple[np.ndarray, ...] | None:
     """(alpha, beta, p_right, p_up) of the entry's shipped best point, read inside its store's
-    folder and re-scored: None when there is none; a point that is unreadable or does not
-    score the entry's E_angle is a FormatError (a tampered store or point)."""
+    folder (:meth:`Rescorer.base_of`: never a folder a file names) and re-scored: None when
+    there is none; a point that is unreadable or does not score the entry's E_angle is a
+    FormatError (a tampered store or point)."""
     pt = entry.get("point") or {}
-    if best_file is None or not pt.get("file") or entry.get("E_angle") is None:
+    if rescorer is None or not pt.get("file") or entry.get("E_angle") is None:
         return None
-    base = Path(pt.get("best_file") or best_file).parent
-    sol, e = read_point(inside(base, base / str(pt["file"]), "point.file"), inst)
+    base = rescorer.base_of(pt)
+    if base is None:
+        return None
+    sol, e = score_point(inside(base, base / str(pt["file"]), "point.file"), inst)
     if not same_energy(e, float(entry["E_angle"])):
         raise FormatError(f"the shipped point scores E_angle {e!r}, the best-known file says "
-                          f"{entry['E_angle']!r}", f"{inst.name}.point", str(best_file))
+                          f"{entry['E_angle']!r}", f"{inst.name}.point", str(rescorer.folder))
     return sol.alpha, sol.beta, sol.p_right, sol.p_up
 
 
@@ -387,13 +405,34 @@ def _write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
     write_text(path, buf.getvalue())
 
 
+#: The longest field a manifest may hold (characters): Python's csv limit, said in one line.
+MAX_MANIFEST_FIELD = 1 << 16
+
+
 def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, str]]:
-    """The rows of a collection's ``manifest.csv`` (strings, as written)."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    if rows and set(rows[0]) != set(MANIFEST_COLUMNS):
-        raise FormatError("not a bendbench collection manifest (columns differ)", None,
-                          str(path))
+    """The rows of a collection's ``manifest.csv`` (strings, as written): read through the
+    bounded reader (UTF-8, a regular file); a field longer than MAX_MANIFEST_FIELD, a row
+    with more or fewer fields than the header, or other columns than the manifest's are a
+    FormatError naming the line."""
+    text = read_text(path)
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    rows = []
+    old = csv.field_size_limit(MAX_MANIFEST_FIELD)
+    try:
+        if reader.fieldnames is None or set(reader.fieldnames) != set(MANIFEST_COLUMNS):
+            raise FormatError("not a bendbench collection manifest (columns differ)", None,
+                              str(path))
+        for row in reader:
+            if None in row or None in row.values():
+                more = "more" if None in row else "fewer"
+                raise FormatError(f"line {reader.line_num} has {more} fields than the header",
+                                  None, str(path))
+            rows.append(row)
+    except csv.Error as exc:
+        raise FormatError(f"line {reader.line_num}: {str(exc)[:100]}", None,
+                          str(path)) from None
+    finally:
+        csv.field_size_limit(old)
     return rows
 
 

@@ -27,11 +27,13 @@ verification and polish as a solver's (``runners/run.py``).
 from __future__ import annotations
 
 import gzip
+import hashlib
 import io
 import json
 import math
 import os
 import re
+import tempfile
 import time
 import zlib
 from dataclasses import dataclass, field
@@ -43,14 +45,24 @@ import pyomo.environ as pyo
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
-from bendbench.ground.jsonio import is_int, load_json, read_bytes, sha256_of
+from bendbench.ground.jsonio import (
+    atomic_write_with,
+    is_int,
+    load_json,
+    read_bytes,
+    read_text,
+    sha256_of,
+)
 from bendbench.ground.solution import read_solution
+from bendbench.ground.stdio import silent_stdout
 from bendbench.harness.best import update_best
+from bendbench.harness.identity import Digests, keep_instance
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import RecordFile, make_record
 from bendbench.harness.suites import Method
 from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
 from bendbench.models.arrays import build, point_from_blocks
+from bendbench.models.arrays import write as write_arrays
 from bendbench.models.common import (
     FILE_FORMATS,
     OBJECTIVE_FORMS,
@@ -60,7 +72,10 @@ from bendbench.models.common import (
     get_formulation,
     label,
     make,
+    map_digest,
     resolve_options,
+    write_model,
+    writer_versions,
 )
 from bendbench.runners.base import RawResult, Status
 from bendbench.runners.files import point_from_columns
@@ -326,11 +341,69 @@ def load_map(model_file: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(colmap, dict) or colmap.get("format") != "bendbench.colmap/1":
         raise FormatError("not a bendbench.colmap/1 column map", "format", str(mp))
     try:
+        _check_seal(colmap)
         _check_map(colmap)
         _check_model_file(colmap, Path(model_file))
     except FormatError as exc:
         raise exc.at(str(mp)) from None
     return colmap
+
+
+def _check_seal(colmap: dict[str, Any]) -> None:
+    """The map is the one written: its ``map_sha256`` is the digest of its own content
+    (:func:`bendbench.models.common.map_digest`)."""
+    stated = colmap.get("map_sha256")
+    if not isinstance(stated, str):
+        raise FormatError("the map has no map_sha256 (written by an older bendbench, or "
+                          "edited): export the model again", "map_sha256")
+    try:
+        digest = map_digest(colmap)
+    except (TypeError, ValueError):
+        digest = ""
+    if digest != stated:
+        raise FormatError("the map's content is not what was written (its map_sha256 "
+                          "differs): it was edited; export the model again", "map_sha256")
+
+
+def content_sha256(path: str | os.PathLike[str]) -> str:
+    """The sha256 of a model file's content: its bytes, decompressed when gzipped (bounded
+    reads, the decompressed size capped while decompressing)."""
+    data = read_bytes(path)
+    if data[:2] == b"\x1f\x8b":
+        data = read_text(path).encode()
+    return hashlib.sha256(data).hexdigest()
+
+
+def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | os.PathLike[str],
+                      jumps: Any = None) -> str | None:
+    """Whether ``model_file`` is what the map's formulation and options write on ``inst``:
+    the model is rebuilt and written again (same writer, same form) into a temporary folder
+    and its content compared byte for byte with the file's; a FormatError when they differ
+    (a map whose options were edited, or a model file replaced by another with the map's
+    sha256 edited too). Returns None, or a note when the file was written by other writer
+    versions (then no byte comparison means anything, and only the columns are checked)."""
+    stated = colmap.get("writer")
+    here = writer_versions()
+    if stated != here:
+        return (f"the model file was not regenerated to compare: it was written by "
+                f"{json.dumps(stated)[:120]}, this is {json.dumps(here)}")
+    form, opts, fmt = str(colmap["formulation"]), dict(colmap["options"]), colmap["file_format"]
+    f = get_formulation(form)
+    with tempfile.TemporaryDirectory(prefix="bendbench-regen-") as tmp:
+        out = Path(tmp) / f"model.{fmt}"
+        with silent_stdout():
+            if "blocks" in colmap:
+                write_arrays(build(inst, form, jumps, opts), inst, fmt, out)
+            else:
+                write_model(make(f, inst, opts, jumps), f, fmt, out, {},
+                            nl_form=str(colmap.get("objective_form", "objective")))
+        fresh = hashlib.sha256(read_bytes(out)).hexdigest()
+    if fresh != content_sha256(model_file):
+        raise FormatError(f"the model file is not what {form} with options "
+                          f"{json.dumps(opts, sort_keys=True)[:160]} writes on "
+                          f"{inst.name[:60]} (was the map or the file edited?): export the "
+                          "model again", "options")
+    return None
 
 
 def _check_map(colmap: dict[str, Any]) -> None:
@@ -662,6 +735,10 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     colmap = load_map(model_file)
     inst = _find_instance(colmap, mp, instance)
     jumps = _jumps(colmap, mp, inst)
+    try:  # the map's options are the file's: the model is written again and compared
+        regen_note = check_regenerates(inst, colmap, model_file, jumps)
+    except FormatError as exc:
+        raise exc.at(str(mp)) from None
     form, opts = str(colmap["formulation"]), dict(colmap["options"])
     opt_text = json.dumps(opts, sort_keys=True)
     label = Method(f"ext:{solver}", form, opts).label
@@ -671,6 +748,8 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
         "formulation": form, "options": opts, "solver": solver, "external": True,
         "model_file": str(model_file), "model_sha256": sha256_of(model_file)
         if Path(model_file).exists() else None,
+        # whether the file was written again from the map's options and compared byte for byte
+        "model_regenerated": regen_note is None, "model_note": regen_note,
         "solution_in": str(solution_file), "solution_in_sha256": sha256_of(solution_file)
         if Path(solution_file).exists() else None,
     }
@@ -705,11 +784,21 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
                       run_id=new_run_id("external-"), suite="external", method=label,
                       instance=inst.name, source=f"external:{model_file}", time_limit=None,
                       inst=inst, import_s=time.perf_counter() - t0,
-                      solution_file=os.path.abspath(out) if sol_written else None)
+                      solution_file=None, solution_out=os.path.abspath(out) if sol_written
+                      else None)
     if record:
         root = Path(results)
+        if sol_written:  # the results folder keeps the point its record names
+            kept = root / "solutions" / "external" / f"{rec['run_id']}.json"
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            data = read_bytes(out)
+            atomic_write_with(kept, lambda tmp: Path(tmp).write_bytes(data))
+            rec["solution_file"] = os.path.relpath(kept, root)
+        keep_instance(root, inst)
+        digests = Digests([rec], folders=[root])
+        digests.add(inst)
         RecordFile(root / EXTERNAL_RECORDS).append(rec)
-        update_best(root / "best.json", [rec], EXTERNAL_RECORDS)
+        update_best(root / "best.json", [rec], EXTERNAL_RECORDS, digests)
     return Imported(rec, check, sol_written)
 
 

@@ -10,11 +10,16 @@ nothing explains has no digest and enters no best-known entry.
 from __future__ import annotations
 
 import functools
+import gzip
+import json
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.jsonio import atomic_write_with
 from bendbench.ground.names import is_plain
 from bendbench.harness.suites import SUITES_DIR, load_suite
 from bendbench.instances import generate
@@ -89,16 +94,74 @@ def shipped_loaders() -> dict[str, Callable[[], Instance]]:
     return out
 
 
+#: Where a results folder keeps the instances its runs used, by content digest
+#: (``OUT/instances/SHA.json.gz``): what a record's point is re-scored on when no shipped
+#: source rebuilds its instance (a suite file of the user's own).
+INSTANCES_DIR = "instances"
+
+
+def instance_file(folder: str | os.PathLike[str], sha: str) -> Path:
+    """``folder/instances/SHA.json.gz``: the kept instance of content digest ``sha``."""
+    return Path(folder) / INSTANCES_DIR / f"{sha}.json.gz"
+
+
+def keep_instance(folder: str | os.PathLike[str], inst: Instance) -> Path:
+    """Keep ``inst`` in ``folder/instances/`` under its content digest (once: an existing
+    file is left as it is; deterministic gzip bytes, written atomically)."""
+    path = instance_file(folder, inst.content_sha256)
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = gzip.compress(json.dumps(inst.to_json(), sort_keys=True).encode(), mtime=0)
+        atomic_write_with(path, lambda tmp: Path(tmp).write_bytes(data))
+    return path
+
+
 class Digests:
     """Record -> instance content digest: the record's own ``instance_sha256``, else the digest
     of the instance its name and source resolve to (:func:`instance_loaders`, then
-    :func:`shipped_loaders`), else None. Each instance is loaded at most once."""
+    :func:`shipped_loaders`), else None. Each instance is loaded at most once.
 
-    def __init__(self, records: list[dict[str, Any]]) -> None:
+    :meth:`instance_of` rebuilds the instance of a digest: one given with :meth:`add`, one
+    kept under a results folder of ``folders`` (``instances/SHA.json.gz``, believed only when
+    its content hashes to its name), or one its names load."""
+
+    def __init__(self, records: list[dict[str, Any]],
+                 folders: list[Path] | None = None) -> None:
         self._records = records
         self._loaders: dict[str, Callable[[], Instance]] | None = None
         self._all: dict[str, Callable[[], Instance]] | None = None
         self._loaded: dict[str, Instance | None] = {}
+        self._by_sha: dict[str, Instance] = {}
+        self._folders = list(folders or [])
+
+    def add(self, inst: Instance) -> None:
+        """Know ``inst`` by its content digest (a bench's own instances)."""
+        self._by_sha[inst.content_sha256] = inst
+
+    def instance_of(self, sha: str, names: list[str]) -> Instance | None:
+        """The instance whose content digest is ``sha`` (hex), or None when nothing here
+        rebuilds it."""
+        if not (isinstance(sha, str) and len(sha) == 64
+                and all(c in "0123456789abcdef" for c in sha)):
+            return None
+        if sha in self._by_sha:
+            return self._by_sha[sha]
+        for folder in self._folders:
+            path = instance_file(folder, sha)
+            if path.is_file():
+                try:
+                    inst = read_instance(path)
+                except (FormatError, OSError, ValueError):
+                    continue
+                if inst.content_sha256 == sha:
+                    self._by_sha[sha] = inst
+                    return inst
+        for name in names:
+            inst = self.instance(name) if is_plain(name) else None
+            if inst is not None and inst.content_sha256 == sha:
+                self._by_sha[sha] = inst
+                return inst
+        return None
 
     def __call__(self, r: dict[str, Any]) -> str | None:
         sha = r.get("instance_sha256")

@@ -4,9 +4,11 @@ For every instance entry of the store, the verified point behind its best E_angl
 ``OUT/best-points/KEY.best.json.gz``: the polished ``bendbench.solution/1`` of a record of that
 instance (matched by content digest) whose E_angle is the entry's, gzipped (deterministic bytes:
 no time stamp). Before it is written, the point is read back and re-scored by the energy code;
-it is shipped only when its E_angle is the entry's within :data:`POINT_RTOL`. The entry's
-``point`` says where it is, its sha256, its re-scored E_angle and the record it came from. A
-point is never believed because a file says so: :func:`check_point_file` scores it again.
+it is shipped only when its E_angle is the entry's within
+:data:`bendbench.harness.best.POINT_RTOL`. The entry's ``point`` says where it is, its sha256,
+its re-scored E_angle and the record it came from. A point is never believed because a file
+says so: :func:`bendbench.harness.best.verify_entries` scores it again whenever the store is
+opened.
 """
 
 from __future__ import annotations
@@ -17,42 +19,21 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, dumps_compact_lines, load_json
 from bendbench.ground.names import inside, is_plain
-from bendbench.ground.solution import Solution, read_solution
-from bendbench.harness.best import SEED_RULE, record_rule, ref
+from bendbench.harness.best import SEED_RULE, record_rule, ref, same_energy, score_point
 from bendbench.harness.records import POINTS
 
 POINTS_DIR = "best-points"
 #: Where the runs that reproduce points keep their records and solutions (under OUT).
 POINT_RUNS = f"{POINTS_DIR}/run"
-#: How close (relative to max(1, |E|)) a point's re-scored E_angle must be to the entry's.
-POINT_RTOL = 1e-9
 
 
 def point_path(key: str) -> str:
     """The shipped point of entry ``key``, relative to the store's folder."""
     return f"{POINTS_DIR}/{key}.best.json.gz"
-
-
-def same_energy(value: float, e: float) -> bool:
-    """Whether a re-scored E_angle ``value`` is the entry's ``e`` (within POINT_RTOL)."""
-    return abs(value - e) <= POINT_RTOL * max(1.0, abs(e))
-
-
-def read_point(path: Path, inst: Instance) -> tuple[Solution, float]:
-    """The solution file at ``path`` (gzipped or not) on ``inst`` and its E_angle, re-scored
-    by the energy code after the solution reader's checks (box, integers, shapes)."""
-    sol = read_solution(path, inst)
-    return sol, float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
-
-
-def check_point_file(path: Path, inst: Instance) -> float:
-    """The re-scored E_angle of the solution file at ``path`` on ``inst``."""
-    return read_point(path, inst)[1]
 
 
 def ship_points(out: Path, best: dict[str, Any],
@@ -85,7 +66,7 @@ def ship_points(out: Path, best: dict[str, Any],
         have = entry.get("point") or {}
         known = have.get("E_angle") is not None and same_energy(float(have["E_angle"]), e)
         if known and "best_file" not in have and (out / str(have.get("file"))).is_file():
-            continue  # shipped here already (check_shipped scores it again)
+            continue  # shipped here already (verify_entries scored it)
         cands = [(b, r) for b, r in by_sha.get(entry.get("sha256") or "", [])
                  if same_energy(float(r["E_angle"]), e)]
         inst = load(key) if cands and is_plain(key) else None
@@ -95,7 +76,7 @@ def ship_points(out: Path, best: dict[str, Any],
                 break
             try:
                 src = inside(base, base / r["solution_file"], "solution_file")
-                value = check_point_file(src, inst)
+                value = score_point(src, inst)[1]
             except (FormatError, OSError, ValueError):
                 continue
             if not same_energy(value, e):
@@ -112,29 +93,3 @@ def ship_points(out: Path, best: dict[str, Any],
         if not shipped and not known:  # a known point elsewhere: in the committed folder
             missing.append(key)
     return missing
-
-
-def check_shipped(out: Path, best: dict[str, Any], load: Callable[[str], Instance | None]
-                  ) -> int:
-    """Re-score every point shipped in ``out`` (entries whose ``point`` has no
-    ``best_file``): a point file that is missing, unreadable or scores another E_angle than
-    its entry is a FormatError naming the entry (a tampered store or point). Returns how many
-    were checked."""
-    n = 0
-    for key, entry in best["instances"].items():
-        pt = entry.get("point") or {}
-        if not pt or "best_file" in pt or entry.get("E_angle") is None:
-            continue
-        where = f"instances.{key}.point"
-        inst = load(key) if is_plain(key) else None
-        if inst is None or inst.content_sha256 != entry.get("sha256"):
-            raise FormatError("its instance cannot be rebuilt to score the point", where,
-                              str(out / "best.json"))
-        path = inside(out, out / str(pt.get("file")), "point.file")
-        value = check_point_file(path, inst)
-        if not same_energy(value, float(entry["E_angle"])):
-            raise FormatError(f"the shipped point scores E_angle {value!r}, the entry says "
-                              f"{entry['E_angle']!r}", where, str(out / "best.json"))
-        n += 1
-    return n
-

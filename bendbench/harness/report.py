@@ -37,6 +37,7 @@ from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.harness.best import (
     GAP_FLOOR,
     SEED_RULE,
+    Rescorer,
     by_digest,
     gap_of,
     gap_text,
@@ -44,8 +45,9 @@ from bendbench.harness.best import (
     open_store,
     record_rule,
 )
+from bendbench.harness.collection import read_manifest
 from bendbench.harness.identity import Digests
-from bendbench.harness.points import POINT_RUNS, POINTS_DIR, check_shipped, ship_points
+from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
 from bendbench.harness.records import (
     POINTS,
     VERIFIED,
@@ -485,6 +487,8 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     if collection is not None and not (Path(collection) / "manifest.csv").is_file():
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", "--collection", str(collection))
+    if collection is not None:  # read (and checked) before anything is written
+        read_manifest(Path(collection) / "manifest.csv")
     files = records_from if records_from is not None else record_files(out)
     per_file = {p: read_records(p)[0] for p in files}  # each file read once
     for p, recs in per_file.items():  # the fields the tables read, of their types
@@ -492,20 +496,22 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             check_shape(r, f"record {k + 1}", str(p))
     records = unique_records(per_file.values())
     best_path = out / "best.json"
-    digests = Digests(records)
-    best, used = open_store(best_path, digests.of_name)
+    point_runs = out / POINT_RUNS
+    digests = Digests(records, folders=[out, point_runs])
+    # nothing read back is believed: every stored value and every record's value that would
+    # become a best is re-scored from its point first
+    rescorer = Rescorer(out, digests.instance_of)
+    best, used = open_store(best_path, digests.of_name, rescorer)
     for p, recs in per_file.items():  # each file's records, with the file they came from
-        merge(best, recs, os.path.relpath(p, out), digests)
+        merge(best, recs, os.path.relpath(p, out), digests, rescorer)
     # the runs that reproduce best points (benchmarks/best_points.py): their points and
     # values count, their cells are not the benchmark's and stay out of the tables
-    point_runs = out / POINT_RUNS
     extra = record_files(point_runs) if (point_runs / "records").is_dir() else []
     extra_recs = []
     for p in extra:
         recs = read_records(p)[0]
-        merge(best, recs, os.path.relpath(p, out), digests)
+        merge(best, recs, os.path.relpath(p, out), digests, rescorer, POINT_RUNS)
         extra_recs += recs
-    check_shipped(out, best, digests.instance)  # nothing read back is believed
     no_point = ship_points(out, best, [(out, records), (point_runs, extra_recs)], digests,
                            digests.instance)
     write_json(best_path, best)
@@ -550,6 +556,12 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
               "was written)"
               + (f"; {len(no_point)} instance(s) have none here: {', '.join(no_point)}"
                  if no_point else "") + ".", ""]
+    if rescorer.notes:  # what was not believed, and why
+        lines += [f"Not counted in the best known values: {len(rescorer.notes)} value(s) whose "
+                  "point cannot be re-scored here (no solution file in this folder, or no "
+                  "instance to score it on); the first: "
+                  + "; ".join("`" + n.replace("`", "'") + "`" for n in rescorer.notes[:3])
+                  + ".", ""]
     if cells_df.empty:
         lines.append("No records.")
     else:

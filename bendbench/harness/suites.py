@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,15 +21,16 @@ from typing import Any
 
 import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
+from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, W_BETA_DEFAULT, Instance, read_instance
 from bendbench.ground.jsonio import is_int, is_number, load_json, sha256_of
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
 from bendbench.harness.solve import ResolvedMethod, check_start, resolve_method
 from bendbench.instances import generate, sketch
+from bendbench.instances.geometry import MASKS
 from bendbench.instances.library import LIBRARY_DIR
-from bendbench.instances.registry import instance_name
+from bendbench.instances.registry import FAMILIES, instance_name
 from bendbench.models.common import FORMULATIONS
 from bendbench.runners.base import RUNNERS
 
@@ -169,6 +171,10 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
         raise FormatError(f"must be {SUITE_FORMAT!r}", "format")
     name = plain_name(_req(obj, "name", str, "suite"), "name")
     t = seconds(_req(obj, "time_limit", (int, float), "suite"), "time_limit")
+    desc = obj.get("description", "")
+    if not isinstance(desc, str) or len(desc) > MAX_DESCRIPTION:
+        raise FormatError(f"must be a string of at most {MAX_DESCRIPTION} characters",
+                          "description")
     specs: list[InstanceSpec] = []
     for k, entry in enumerate(_req(obj, "instances", list, "suite")):
         specs.extend(_instance_specs(entry, f"instances[{k}]", path))
@@ -191,7 +197,7 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
             raise FormatError(f"the same method as methods[{seen[ident]}] ({m.label})",
                               f"methods[{k}]")
         seen[ident] = k
-    return Suite(name, str(obj.get("description", "")), float(t), tuple(specs), tuple(methods),
+    return Suite(name, desc, float(t), tuple(specs), tuple(methods),
                  path)
 
 
@@ -202,6 +208,21 @@ def _load_with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Inst
 def _with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Callable[[], Instance]:
     # a partial of a module-level function, so that a cell pickles (Dask ships cells)
     return functools.partial(_load_with_w_beta, load, w, name)
+
+
+#: The longest suite description (characters).
+MAX_DESCRIPTION = 10_000
+#: A suite entry's w_beta list: at most this many weights, each at most this large.
+MAX_W_BETAS, MAX_W_BETA = 64, 1e6
+
+
+def _within(path: Path, root: Path) -> bool:
+    """Whether ``path`` (links resolved) lies inside ``root``."""
+    try:
+        p, r = path.resolve(), root.resolve()
+    except (OSError, RuntimeError):
+        return False
+    return p == r or r in p.parents
 
 
 def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
@@ -219,10 +240,16 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             raise FormatError(f"no library instance {lib!r}", f"{where}.library")
         base = InstanceSpec(lib, functools.partial(read_instance, p), f"library:{lib}")
     elif kind == "file":
-        p = Path(_req(entry, "file", str, where))
+        given = _req(entry, "file", str, where)
+        p = Path(given)
         p = p if p.is_absolute() else (suite_file.parent / p)
-        if not p.exists():
-            raise FormatError(f"no such file {str(p)!r}", f"{where}.file")
+        # only an instance beside the suite (its folder or below) or one of the library: a
+        # suite never makes this program open /etc/passwd or a device
+        if not any(_within(p, root) for root in (suite_file.parent, LIBRARY_DIR)):
+            raise FormatError(f"{given[:80]!r} lies outside the suite's folder and the "
+                              "library", f"{where}.file")
+        if not p.is_file():
+            raise FormatError(f"no such file {given[:80]!r}", f"{where}.file")
         base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}")
     elif kind == "generate":
         g = _req(entry, "generate", dict, where)
@@ -232,26 +259,44 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             if key in g and not is_int(g[key]):
                 raise FormatError(f"must be an integer, got {str(g[key])[:40]!r}",
                                   f"{where}.generate.{key}")
-        for key in ("noise", "gaps"):
-            if key in g and not is_number(g[key]):
-                raise FormatError("must be a finite number", f"{where}.generate.{key}")
-        if "mask" in g and not isinstance(g["mask"], str):
-            raise FormatError("must be a string", f"{where}.generate.mask")
+        if "noise" in g and not (is_number(g["noise"]) and 0 <= g["noise"] <= math.pi / 2):
+            raise FormatError(f"must be a number in [0, pi/2], got {str(g['noise'])[:40]!r}",
+                              f"{where}.generate.noise")
+        if "gaps" in g and not (is_number(g["gaps"]) and 0 <= g["gaps"] < 1):
+            raise FormatError(f"must be a number in [0, 1), got {str(g['gaps'])[:40]!r}",
+                              f"{where}.generate.gaps")
+        if "mask" in g and g["mask"] not in MASKS:
+            raise FormatError(f"must be one of {', '.join(MASKS)}", f"{where}.generate.mask")
         if "size" not in g and "width" not in g:
             raise FormatError("needs size (or width and height)", f"{where}.generate")
         w = int(g.get("width", g.get("size", 0)))
         h = int(g.get("height", w))
+        for key, v in (("width", w), ("height", h)):
+            if not 2 <= v <= MAX_SIDE:
+                raise FormatError(f"must be in [2, {MAX_SIDE}], got {v}",
+                                  f"{where}.generate.{key if key in g else 'size'}")
+        if w * h > MAX_CELLS:
+            raise FormatError(f"{w} x {h} is more than the {MAX_CELLS} cells an instance may "
+                              "have", f"{where}.generate.size")
+        if not 0 <= int(g.get("seed", 0)) < 2 ** 63:
+            raise FormatError("must be in [0, 2^63)", f"{where}.generate.seed")
         kw = {k: g[k] for k in ("seed", "mask", "noise", "gaps") if k in g}
         fam = _req(g, "family", str, f"{where}.generate")
+        if fam not in FAMILIES:
+            raise FormatError(f"unknown family {fam[:40]!r}; known: {', '.join(sorted(FAMILIES))}",
+                              f"{where}.generate.family")
         nm = instance_name(fam, w, h, kw.get("seed", 0), kw.get("mask", "full"),
                            kw.get("noise", 0.0), kw.get("gaps", 0.0))
         base = InstanceSpec(nm, functools.partial(generate, fam, w, h, **kw), f"generate:{nm}")
     else:
         base = _sketch_spec(entry, where)
+    if "downsample" in entry and kind != "sketch":
+        raise FormatError("only a sketch entry is downsampled", f"{where}.downsample")
     ws = entry.get("w_beta", [None])
-    if not isinstance(ws, list) or not ws or not all(w is None or (is_number(w) and w >= 0)
-                                                     for w in ws):
-        raise FormatError("must be a non-empty list of weights >= 0", f"{where}.w_beta")
+    if not isinstance(ws, list) or not 0 < len(ws) <= MAX_W_BETAS or not all(
+            w is None or (is_number(w) and 0 <= w <= MAX_W_BETA) for w in ws):
+        raise FormatError(f"must be a list of 1 to {MAX_W_BETAS} weights in [0, "
+                          f"{MAX_W_BETA:g}]", f"{where}.w_beta")
     # the instance's own weight: a w_beta entry that repeats it is the instance itself, under
     # its own name (one instance, one name)
     own = read_instance(p).w_beta if kind in ("library", "file") else W_BETA_DEFAULT

@@ -190,7 +190,7 @@ def second_end(e: tuple[str, int, int]) -> tuple[int, int]:
 def base_model(inst: Instance, name: str) -> tuple[pyo.ConcreteModel, Grid]:
     """A model with the sets P, E, S and the cross variables alpha, beta in the box (1), (2)."""
     g = Grid.of(inst)
-    m = pyo.ConcreteModel(name=f"{name}:{inst.name}")
+    m = pyo.ConcreteModel(name=file_model_name(f"{name}:{inst.name}"))
     m.P = pyo.Set(initialize=g.pixels, dimen=2, ordered=True)
     m.E = pyo.Set(initialize=g.edges, dimen=3, ordered=True)
     m.S = pyo.Set(initialize=g.strokes, dimen=2, ordered=True)
@@ -502,12 +502,7 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
             if fmt == "lp":
                 Path(tmp).write_text(text.replace(" ^ 2", "^2"))
 
-    full = m.name
-    m.name = file_model_name(full)  # what the file calls the model: short (CBC crashes on 300)
-    try:
-        atomic_write_with(target, write)
-    finally:
-        m.name = full
+    atomic_write_with(target, write)
     colmap = {"format": COLMAP_FORMAT, "file": target.name, "file_format": fmt,
               "sha256": sha256_of(target), **meta,
               "order": "file column order" if fmt == "nl" else "names as in the file",

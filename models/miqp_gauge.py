@@ -58,6 +58,7 @@ from .common import (
     Grid,
     ModelClass,
     add_stroke_choice,
+    file_model_name,
     register,
     resolve_options,
     second_end,
@@ -92,7 +93,7 @@ def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.Concr
     hi = np.where(boxed, PI / 2, PI / 2 + r)
     tree = [e for k, e in enumerate(g.edges) if f.tree[k]]
     cyc = [e for k, e in enumerate(g.edges) if not f.tree[k]]
-    m = pyo.ConcreteModel(name=f"{FORMULATION.name}:{inst.name}")
+    m = pyo.ConcreteModel(name=file_model_name(f"{FORMULATION.name}:{inst.name}"))
     m.P = pyo.Set(initialize=g.pixels, dimen=2, ordered=True)
     m.E = pyo.Set(initialize=g.edges, dimen=3, ordered=True)
     m.T = pyo.Set(initialize=tree, dimen=3, ordered=True)

@@ -90,7 +90,9 @@ def test_export_is_deterministic_and_mapped(name: str, fmt: str, tmp_path: Path)
     export(inst, name, fmt, b)
     assert a.read_bytes() == b.read_bytes()
     ma, mb = colmap(a), colmap(b)
-    assert ma.pop("file") == a.name and mb.pop("file") == b.name and ma == mb
+    assert ma.pop("file") == a.name and mb.pop("file") == b.name
+    # the map's own digest covers its file's name: the rest is equal
+    assert ma.pop("map_sha256") != mb.pop("map_sha256") and ma == mb
     cols = ma["columns"]
     kinds = {c["kind"] for c in cols}
     assert {"alpha", "beta"} <= kinds

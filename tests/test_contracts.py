@@ -76,7 +76,7 @@ def test_an_append_repairs_a_missing_final_newline(tmp_path: Path) -> None:
     f.append({"cell": "c", "x": 3})
     lines = p.read_text().splitlines()
     assert lines[1] == '{"cell": "b", "x"' and json.loads(lines[2])["cell"] == "c"
-    with pytest.raises(FormatError, match="line 2 is not JSON"):
+    with pytest.raises(FormatError, match="line 2: bad JSON"):
         read_records(p)  # the torn line is no longer last: the file says so
     p.write_text(p.read_text().replace('{"cell": "b", "x"\n', ""))
     f.append({"cell": "d"})
@@ -447,3 +447,13 @@ def test_the_skeleton_runs_every_adapter_the_same_way() -> None:
         out = solve_with(a, r, req)  # type: ignore[arg-type]
         assert out.status is Status.SKIPPED and "optimize" not in a.asked
     assert isinstance(RawResult(Status.FEASIBLE).extra, dict)
+
+
+def test_a_whole_hostile_last_line_is_refused_not_dropped_as_torn(tmp_path: Path) -> None:
+    """Only a line whose JSON ends too early is a torn write; a whole line the strict parser
+    refuses (a 5000-digit number, a lone surrogate) is an error naming the line."""
+    for bad in ('{"cell": "b", "x": ' + "9" * 5000 + "}", '{"cell": "\\ud800"}'):
+        p = tmp_path / "r.jsonl"
+        p.write_text('{"cell": "a"}\n' + bad + "\n")
+        with pytest.raises(FormatError, match="line 2"):
+            read_records(p)

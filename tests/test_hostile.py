@@ -383,7 +383,7 @@ def test_gunzipped_size_is_capped(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     monkeypatch.setattr(external, "MAX_TEXT_BYTES", 1000)
     p = tmp_path / "big.sol.gz"
     p.write_bytes(gzip.compress(b"c0 1.0\n" * 1000))
-    with pytest.raises(FormatError, match="unpacks to more than"):
+    with pytest.raises(FormatError, match="decompresses to more than the 1000 bytes"):
         read_solution_file(p)
 
 

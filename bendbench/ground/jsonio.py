@@ -23,7 +23,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO, TextIO
 
-from bendbench.ground.errors import FormatError
+from bendbench.ground.errors import FormatError, shorten
 
 
 def _reject_constant(name: str) -> Any:
@@ -39,8 +39,10 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-#: The largest input file read (bytes); a larger one is refused before it is read.
-MAX_FILE_BYTES = 1 << 30
+#: The largest input file read (bytes), as stored and once decompressed: a larger one is
+#: refused as it is read. 256 MiB holds a 2048 x 2048 grid's solution with room to spare and
+#: keeps a read (bytes, decompressed bytes and text) well below 1 GiB.
+MAX_FILE_BYTES = 1 << 28
 #: The hidden temporary files this process writes: ``.NAME.PID.tmpXXXX`` beside their target.
 _TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.tmp[^/]*$")
 
@@ -117,12 +119,39 @@ def _bounded_float(token: str) -> float:
     return float(token)  # a short token that overflows is inf: the field's check names it
 
 
+#: A surrogate escape (``\\uD800``-``\\uDFFF``) in JSON text: the only way a lone surrogate gets
+#: into a parsed string (UTF-8 text cannot hold one).
+_SURROGATE_ESCAPE = re.compile(r"\\u[dD][89a-fA-F]")
+
+
+def _no_lone_surrogates(obj: Any) -> None:
+    """A FormatError when a string of ``obj`` (a key or a value) holds a lone surrogate,
+    which no file name, label or UTF-8 output can carry."""
+    if isinstance(obj, str):
+        try:
+            obj.encode("utf-8")
+        except UnicodeEncodeError:
+            raise FormatError(f"a string holds a lone surrogate ({shorten(obj, 40)})") from None
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            _no_lone_surrogates(k)
+            _no_lone_surrogates(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            if isinstance(v, (str, dict, list)):
+                _no_lone_surrogates(v)
+
+
 def loads(text: str, where: str | None = None) -> Any:
-    """One JSON document, strictly (no NaN, Infinity or duplicate keys; nesting within Python's
-    recursion limit); any problem is a FormatError attributed to ``where``."""
+    """One JSON document, strictly (no NaN, Infinity or duplicate keys, no lone surrogates;
+    nesting within Python's recursion limit); any problem is a FormatError attributed to
+    ``where``."""
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates,
-                          parse_int=_bounded_int, parse_float=_bounded_float)
+        obj = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates,
+                         parse_int=_bounded_int, parse_float=_bounded_float)
+        if _SURROGATE_ESCAPE.search(text):  # only then can a string hold one
+            _no_lone_surrogates(obj)
+        return obj
     except FormatError as exc:
         raise exc.at(where) if where else exc from None
     except json.JSONDecodeError as exc:

@@ -55,7 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.energy import energy
-from bendbench.ground.errors import FormatError
+from bendbench.ground.errors import FormatError, shorten
 from bendbench.ground.instance import MAX_CELLS, Instance
 from bendbench.ground.jsonio import is_number, load_json, write_json
 from bendbench.ground.names import inside
@@ -482,6 +482,11 @@ def _check_store(obj: Mapping[str, Any], path: str) -> None:
         if (v is None and null) or is_number(v):
             return
         raise FormatError("must be a finite number" + (" or null" if null else ""), where, path)
+
+    extra = sorted(set(obj) - {"format", "instances", "models"})
+    if extra:
+        raise FormatError(f"not a field of a best-known file (format, instances, models): "
+                          f"{shorten(str(extra[0]), 40)}", None, path)
 
     for part in ("instances", "models"):
         table = obj.get(part, {})

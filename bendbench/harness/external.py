@@ -26,16 +26,13 @@ verification and polish as a solver's (``runners/run.py``).
 
 from __future__ import annotations
 
-import gzip
 import hashlib
-import io
 import json
 import math
 import os
 import re
 import tempfile
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +43,7 @@ import pyomo.environ as pyo
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
 from bendbench.ground.jsonio import (
+    MAX_FILE_BYTES,
     atomic_write_with,
     is_int,
     load_json,
@@ -81,10 +79,9 @@ from bendbench.runners.base import RawResult, Status
 from bendbench.runners.files import point_from_columns
 
 SOLUTION_FORMATS = ("auto", "miplib", "highs", "ampl")
-#: Size caps of a solution file (FORMATS.md): bytes as stored, bytes once gunzipped, and the
+#: Size caps of a solution file (FORMATS.md): bytes as stored and once gunzipped, and the
 #: length of a name or number in it (longer tokens are refused; messages show 60 characters).
-MAX_FILE_BYTES = 1 << 30
-MAX_TEXT_BYTES = 1 << 30
+MAX_TEXT_BYTES = MAX_FILE_BYTES
 MAX_TOKEN = 256
 #: Largest violation of a bound or constraint accepted (absolute; relative past |rhs| = 1).
 FEAS_TOL = 1e-6
@@ -123,26 +120,17 @@ class SolutionFile:
 
 
 def _open_text(path: str | os.PathLike[str]) -> str:
-    """A solution file's text: at most MAX_FILE_BYTES as stored and MAX_TEXT_BYTES once
-    gunzipped; a truncated or corrupt gzip file is a FormatError."""
-    p = Path(path)
-    data = read_bytes(p, MAX_FILE_BYTES)  # a regular file, capped as it is read
-    if data[:2] == b"\x1f\x8b":
-        try:
-            with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
-                data = gz.read(MAX_TEXT_BYTES + 1)
-        except (OSError, EOFError, zlib.error) as exc:
-            raise FormatError(f"not a readable gzip file ({type(exc).__name__}: "
-                              f"{str(exc)[:80] or 'truncated'})", None, str(p)) from None
-        if len(data) > MAX_TEXT_BYTES:
-            raise FormatError(f"unpacks to more than the {MAX_TEXT_BYTES} bytes read", None,
-                              str(p))
+    """A solution file's text (:func:`bendbench.ground.jsonio.read_text`: a regular file, at
+    most MAX_TEXT_BYTES as stored and once gunzipped, capped while reading); a file that is
+    not UTF-8 text is a FormatError that says how to get a text one."""
     try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise FormatError("not a text file (binary AMPL .sol files are not read: ask the "
-                          "solver for a text one, e.g. wantsol=1 / -AMPL text)", None,
-                          str(p)) from None
+        return read_text(path, MAX_TEXT_BYTES)
+    except FormatError as exc:
+        if "not UTF-8" in str(exc):
+            raise FormatError("not a text file (binary AMPL .sol files are not read: ask the "
+                              "solver for a text one, e.g. wantsol=1 / -AMPL text)", None,
+                              str(path)) from None
+        raise
 
 
 def _short(text: str, limit: int = 300) -> str:
@@ -282,6 +270,16 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
     return out
 
 
+def _bounded_count(token: str, most: int) -> int:
+    """An AMPL header count: an integer in [0, most], else ValueError (a malformed block)."""
+    if len(token) > 20:
+        raise ValueError(token[:20])
+    n = int(token)
+    if not 0 <= n <= most:
+        raise ValueError(token)
+    return n
+
+
 def _read_ampl(lines: list[str], path: str) -> SolutionFile:
     stripped = [ln.strip() for ln in lines]
     if "Options" not in stripped:
@@ -290,12 +288,12 @@ def _read_ampl(lines: list[str], path: str) -> SolutionFile:
     msg = " ".join(ln for ln in stripped[:k] if ln)
     j = k + 1
     try:
-        nopts = int(stripped[j])
+        nopts = _bounded_count(stripped[j], 64)
         j += 1
         vbtol = nopts > 4  # AMPL's writer: two extra entries and a float tolerance
         if vbtol:
             nopts -= 2
-        ints = [int(stripped[j + i]) for i in range(nopts + 4)]
+        ints = [_bounded_count(stripped[j + i], 8 * MAX_CELLS) for i in range(nopts + 4)]
         j += nopts + 4
         if vbtol:
             float(stripped[j])

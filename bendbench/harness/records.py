@@ -169,6 +169,19 @@ def check_shape(rec: dict[str, Any], where: str, path: str) -> None:
             raise FormatError("must be a finite number or null", f"{where}.{key}", path)
 
 
+def _cut_short(line: str) -> bool:
+    """Whether a line that is not a record is a write cut short (its JSON syntax ends too
+    early), not a whole line of something else (a number past the caps, a lone surrogate,
+    nesting too deep: those are refused, never dropped as torn)."""
+    try:
+        json.loads(line)
+    except json.JSONDecodeError:
+        return True
+    except (ValueError, RecursionError):
+        return False
+    return False
+
+
 def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bool]:
     """The records of one JSON-lines file, and whether its last line was torn (a write cut
     short by a kill, with or without a newline after it; it is dropped). Any other malformed
@@ -182,11 +195,11 @@ def read_records(path: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], bo
             continue
         try:
             rec = loads(line)  # strict, numbers capped (a FormatError for anything else)
-        except FormatError:
-            if k == last:  # cut short by a kill, with or without the newline after it
+        except FormatError as exc:
+            if k == last and _cut_short(line):  # by a kill, with or without the newline
                 torn = True
                 continue
-            raise FormatError(f"line {k + 1} is not JSON", None, str(path)) from None
+            raise FormatError(f"line {k + 1}: {exc.problem}", None, str(path)) from None
         if not isinstance(rec, dict) or "cell" not in rec:
             raise FormatError(f"line {k + 1} is not a record (no cell key)", None, str(path))
         out.append(rec)

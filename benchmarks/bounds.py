@@ -36,9 +36,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
 from bendbench.ground.jsonio import write_json  # noqa: E402
-from bendbench.harness.best import CERTIFY_GAP, merge, open_store, relative_gap  # noqa: E402
+from bendbench.harness.best import (  # noqa: E402
+    CERTIFY_GAP,
+    Rescorer,
+    merge,
+    open_store,
+    relative_gap,
+)
 from bendbench.harness.identity import Digests  # noqa: E402
-from bendbench.harness.records import POINTS, VERIFIED, all_records  # noqa: E402
+from bendbench.harness.records import POINTS, VERIFIED, all_records, results_root  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 #: The issue's targets: (group, what it holds, least bound / best known).
@@ -117,12 +123,18 @@ def main(argv: list[str] | None = None) -> int:
                                        "bounds-*.jsonl"))
     read = {p: all_records([p]) for p in [*files, *args.greedy_records]}  # each file once
     recs = [r for p in files for r in read[p]]
-    digests = Digests([r for rs in read.values() for r in rs])
-    merged, _ = open_store(args.best, digests.of_name)
+    digests = Digests([r for rs in read.values() for r in rs],
+                      folders=[results_root(p) for p in read])
+    rescorer = Rescorer(args.best.parent, digests.instance_of)  # values re-scored first
+    merged, _ = open_store(args.best, digests.of_name, rescorer)
     for p, rs in read.items():  # each file's records, named by its path
-        merge(merged, rs, os.path.relpath(p, args.best.parent), digests)
+        merge(merged, rs, os.path.relpath(p, args.best.parent), digests, rescorer,
+              os.path.relpath(results_root(p), args.best.parent))
     write_json(args.best, merged)
-    best = merged["instances"]
+    best = dict(merged["instances"])  # by name and by every alias of an entry
+    for entry in merged["instances"].values():
+        for alias in entry.get("aliases", []):
+            best.setdefault(alias, entry)
     bounds = best_bounds(recs)
     wall = sum(float(r.get("total_s") or 0) for rs in read.values() for r in rs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "

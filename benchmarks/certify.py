@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -36,7 +37,7 @@ from typing import Any
 from bendbench.ground.jsonio import write_text
 from bendbench.harness.best import update_best
 from bendbench.harness.identity import Digests
-from bendbench.harness.records import VERIFIED, all_records
+from bendbench.harness.records import VERIFIED, all_records, results_root
 from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
@@ -213,7 +214,10 @@ def main() -> int:
     if not records:
         print("no certification records found", file=sys.stderr)
         return 1
-    update_best(Path(args.best), records, digests=Digests(records))
+    digests = Digests(records, folders=[results_root(f) for f in files])
+    for f in files:  # each file's points are read inside its own results folder
+        update_best(Path(args.best), all_records([f]), os.path.relpath(f, Path(args.best).parent),
+                    digests, os.path.relpath(results_root(f), Path(args.best).parent))
     cmd = "python benchmarks/certify.py " + " ".join(sys.argv[1:])
     text = (f"# Certified optima\n\n`{cmd}`, from {len(records)} records in "
             + ", ".join(f"`{f.relative_to(REPO) if f.is_relative_to(REPO) else f}`"

@@ -219,10 +219,11 @@ def main() -> int:
                 "script prints.\n\n" + table(rows, args.budgets, args.methods) + "\n")
         write_text(args.out, text)
     from bendbench.harness.best import update_best
-    from bendbench.harness.records import read_records
+    from bendbench.harness.records import read_records, results_root
 
     update_best(args.best, read_records(RECORDS["path"])[0],
-                os.path.relpath(RECORDS["path"], Path(args.best).parent))
+                os.path.relpath(RECORDS["path"], Path(args.best).parent),
+                base=os.path.relpath(results_root(RECORDS["path"]), Path(args.best).parent))
     print(text)
     return 0
 

@@ -25,9 +25,16 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.names import plain_name
 from bendbench.harness.best import update_best
 from bendbench.harness.cells import CellResult, CellTask
-from bendbench.harness.identity import Digests, keep_instance
+from bendbench.harness.identity import Digests
 from bendbench.harness.provenance import is_run_id, new_run_id
-from bendbench.harness.records import POINTS, RecordFile, read_records, record_files, repair
+from bendbench.harness.records import (
+    POINTS,
+    RecordFile,
+    keep_instance,
+    read_records,
+    record_files,
+    repair,
+)
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.suites import Suite, cells, check_filters
 

@@ -63,10 +63,11 @@ from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
-from bendbench.harness.identity import Digests, keep_instance
+from bendbench.harness.identity import Digests
 from bendbench.harness.records import (
     RecordFile,
     cell_key,
+    keep_instance,
     key_digest,
     make_record,
     record_files,

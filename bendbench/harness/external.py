@@ -54,9 +54,9 @@ from bendbench.ground.jsonio import (
 from bendbench.ground.solution import read_solution
 from bendbench.ground.stdio import silent_stdout
 from bendbench.harness.best import update_best
-from bendbench.harness.identity import Digests, keep_instance
+from bendbench.harness.identity import Digests
 from bendbench.harness.provenance import new_run_id
-from bendbench.harness.records import RecordFile, make_record
+from bendbench.harness.records import RecordFile, keep_instance, make_record
 from bendbench.harness.suites import Method
 from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
 from bendbench.models.arrays import build, point_from_blocks

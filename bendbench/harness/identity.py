@@ -10,17 +10,14 @@ nothing explains has no digest and enters no best-known entry.
 from __future__ import annotations
 
 import functools
-import gzip
-import json
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance, read_instance
-from bendbench.ground.jsonio import atomic_write_with
 from bendbench.ground.names import is_plain
+from bendbench.harness.records import instance_file
 from bendbench.harness.suites import SUITES_DIR, load_suite
 from bendbench.instances import generate
 from bendbench.instances.library import LIBRARY_DIR
@@ -92,28 +89,6 @@ def shipped_loaders() -> dict[str, Callable[[], Instance]]:
         for spec in s.instances:
             out.setdefault(spec.name, spec.load)
     return out
-
-
-#: Where a results folder keeps the instances its runs used, by content digest
-#: (``OUT/instances/SHA.json.gz``): what a record's point is re-scored on when no shipped
-#: source rebuilds its instance (a suite file of the user's own).
-INSTANCES_DIR = "instances"
-
-
-def instance_file(folder: str | os.PathLike[str], sha: str) -> Path:
-    """``folder/instances/SHA.json.gz``: the kept instance of content digest ``sha``."""
-    return Path(folder) / INSTANCES_DIR / f"{sha}.json.gz"
-
-
-def keep_instance(folder: str | os.PathLike[str], inst: Instance) -> Path:
-    """Keep ``inst`` in ``folder/instances/`` under its content digest (once: an existing
-    file is left as it is; deterministic gzip bytes, written atomically)."""
-    path = instance_file(folder, inst.content_sha256)
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        data = gzip.compress(json.dumps(inst.to_json(), sort_keys=True).encode(), mtime=0)
-        atomic_write_with(path, lambda tmp: Path(tmp).write_bytes(data))
-    return path
 
 
 class Digests:

@@ -12,6 +12,7 @@ file is read and removed by :func:`repair`. Format: instances/FORMATS.md, "Bench
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import json
 import math
@@ -23,7 +24,7 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_open, loads, read_text
+from bendbench.ground.jsonio import atomic_open, atomic_write_with, loads, read_text
 from bendbench.harness.provenance import git_commit, machine, now
 
 #: Statuses whose solver claims were checked and held: their points and bounds count.
@@ -167,6 +168,35 @@ def check_shape(rec: dict[str, Any], where: str, path: str) -> None:
         elif v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
                                     and math.isfinite(v)):
             raise FormatError("must be a finite number or null", f"{where}.{key}", path)
+
+
+#: Where a results folder keeps the instances its runs used, by content digest
+#: (``OUT/instances/SHA.json.gz``): what a record's point is re-scored on when no shipped
+#: source rebuilds its instance (a suite file of the user's own).
+INSTANCES_DIR = "instances"
+
+
+def results_root(record_file: str | os.PathLike[str]) -> Path:
+    """The results folder a record file belongs to (the folder above ``records/``, or the
+    file's own folder): what its records' ``solution_file`` paths are relative to."""
+    p = Path(record_file)
+    return p.parent.parent if p.parent.name == "records" else p.parent
+
+
+def instance_file(folder: str | os.PathLike[str], sha: str) -> Path:
+    """``folder/instances/SHA.json.gz``: the kept instance of content digest ``sha``."""
+    return Path(folder) / INSTANCES_DIR / f"{sha}.json.gz"
+
+
+def keep_instance(folder: str | os.PathLike[str], inst: Instance) -> Path:
+    """Keep ``inst`` in ``folder/instances/`` under its content digest (once: an existing
+    file is left as it is; deterministic gzip bytes, written atomically)."""
+    path = instance_file(folder, inst.content_sha256)
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = gzip.compress(json.dumps(inst.to_json(), sort_keys=True).encode(), mtime=0)
+        atomic_write_with(path, lambda tmp: Path(tmp).write_bytes(data))
+    return path
 
 
 def _cut_short(line: str) -> bool:

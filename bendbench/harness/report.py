@@ -54,6 +54,7 @@ from bendbench.harness.records import (
     check_shape,
     read_records,
     record_files,
+    results_root,
     unique_records,
 )
 from bendbench.harness.render import draw, draw_hatching, pyplot, save_png
@@ -503,14 +504,16 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     rescorer = Rescorer(out, digests.instance_of)
     best, used = open_store(best_path, digests.of_name, rescorer)
     for p, recs in per_file.items():  # each file's records, with the file they came from
-        merge(best, recs, os.path.relpath(p, out), digests, rescorer)
+        merge(best, recs, os.path.relpath(p, out), digests, rescorer,
+              os.path.relpath(results_root(p), out))
     # the runs that reproduce best points (benchmarks/best_points.py): their points and
     # values count, their cells are not the benchmark's and stay out of the tables
     extra = record_files(point_runs) if (point_runs / "records").is_dir() else []
     extra_recs = []
     for p in extra:
         recs = read_records(p)[0]
-        merge(best, recs, os.path.relpath(p, out), digests, rescorer, POINT_RUNS)
+        merge(best, recs, os.path.relpath(p, out), digests, rescorer,
+              os.path.relpath(results_root(p), out))
         extra_recs += recs
     no_point = ship_points(out, best, [(out, records), (point_runs, extra_recs)], digests,
                            digests.instance)

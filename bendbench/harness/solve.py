@@ -10,6 +10,7 @@ and the answer to :func:`bendbench.harness.verify.verify_and_polish`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +24,15 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.options import Options, parse_words, resolve
 from bendbench.ground.solution import read_solution
 from bendbench.harness.provenance import new_run_id
-from bendbench.harness.records import RecordFile, cell_key, make_record, method_label
+from bendbench.harness.records import (
+    RecordFile,
+    cell_key,
+    keep_instance,
+    key_digest,
+    make_record,
+    method_label,
+    results_root,
+)
 from bendbench.harness.verify import RunOutcome, bound_meaning, verify_and_polish
 from bendbench.models.common import Formulation, get_formulation, resolve_options
 from bendbench.runners.base import RawResult, Runner, SolveRequest, Status
@@ -210,13 +219,25 @@ def record_run(path: str | Path, out: RunOutcome, inst: Instance, method: Resolv
                command: str | None = None) -> dict[str, Any]:
     """Append the record of a run made outside a bench (``solve --record``, the benchmarks'
     scripts) to the record file ``path``: suite ``suite``, a run id of its own, the cell key a
-    bench cell of that method and limit would have. Returns the record."""
-    rec = make_record(out.record, cell=cell_key(inst.name, method.solver, method.formulation,
-                                                given, time_limit),
-                      run_id=new_run_id(f"{suite}-"), suite=suite,
+    bench cell of that method and limit would have. In a results folder (``path`` inside a
+    ``records/`` folder) the verified point is kept as a bench keeps its cells':
+    ``ROOT/solutions/RUNID/DIGEST.json``, named by the record's ``solution_file``, and the
+    instance under ``ROOT/instances/`` (what best.json re-scores the point on). Returns the
+    record."""
+    path = Path(path)
+    cell = cell_key(inst.name, method.solver, method.formulation, given, time_limit)
+    run_id = new_run_id(f"{suite}-")
+    root = results_root(path)
+    extra: dict[str, Any] = {"command": command} if command else {}
+    if out.solution is not None and path.parent.name == "records":
+        sol = root / "solutions" / run_id / f"{key_digest(cell)}.json"
+        out.solution.write(sol, inst)
+        keep_instance(root, inst)
+        extra["solution_file"] = os.path.relpath(sol, root)
+    rec = make_record(out.record, cell=cell, run_id=run_id, suite=suite,
                       method=method_label(method.solver, method.formulation, given),
                       instance=inst.name, source=source, time_limit=time_limit, inst=inst,
-                      **({"command": command} if command else {}))
+                      **extra)
     RecordFile(path).append(rec)
     return rec
 

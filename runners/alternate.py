@@ -56,4 +56,5 @@ RUNNER = register(Runner(
         "from": choice("from", tuple(FROM), "smooth_complex",
                        "without --start: the field descended (made within the time limit)"),
     },
+    deterministic=True,
 ))

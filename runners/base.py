@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.instance import Instance
-from bendbench.ground.options import ModelClass, Option, Options
+from bendbench.ground.options import DEFAULT, OFF, ModelClass, Number, Option, Options, WordOr
 from bendbench.models import arrays
 from bendbench.models.common import refusal
 
@@ -191,6 +191,26 @@ class SizeLimits:
 
 
 @dataclass(frozen=True)
+class WorkLimit:
+    """A solver's deterministic limit (MIPLIB's and Mittelmann's work units where a solver has
+    them): on one machine, the same cell under the same work limit gives the same answer.
+
+    Attributes:
+        unit: what it counts (``ticks``, ``work units``, ``nodes``).
+        parameter: the solver's own name of the limit.
+        note: what one unit is, in words.
+    """
+
+    unit: str
+    parameter: str
+    note: str
+
+
+#: The runner options a work limit and a seed add (:func:`register`).
+WORK_OPTION, SEED_OPTION = "work_limit", "seed"
+
+
+@dataclass(frozen=True)
 class Runner:
     """A registered solver or baseline.
 
@@ -223,6 +243,13 @@ class Runner:
             square) or ``objective`` (the model's own nonlinear objective).
         relaxes: the classes among ``model_classes`` it solves as their continuous
             relaxations (integrality dropped): a run gives a bound and no point.
+        work: its deterministic limit (None: it has none, only the wall time); registering
+            adds the option ``work_limit`` (``off``, the default, or an amount in its unit).
+        seed: the solver's random-seed parameter (None: it takes none); registering adds the
+            option ``seed`` (``default``, the solver's own, or an integer); a suite's repeats
+            set it to the repeat's number.
+        deterministic: whatever the limit, the same cell gives the same answer on one machine
+            (the project's own algorithms that run no clock: greedy, corner, ...).
     """
 
     name: str
@@ -242,6 +269,15 @@ class Runner:
     exact_on: frozenset[ModelClass] | None = None
     nl_form: str = "epigraph"
     relaxes: frozenset[ModelClass] = frozenset()
+    work: WorkLimit | None = None
+    seed: str | None = None
+    deterministic: bool = False
+
+    @property
+    def repeatable(self) -> bool:
+        """Whether a cell of it can be made to give the same answer on one machine: it is
+        deterministic, or it has a work limit."""
+        return self.deterministic or self.work is not None
 
     def kind_for(self, formulation: Any) -> Kind:
         """Its kind on ``formulation`` (a registered Formulation, None for a baseline's run):
@@ -325,8 +361,19 @@ def availability(package: str, install: str, start: Callable[[Any], object] | No
 
 
 def register(r: Runner) -> Runner:
-    """Add ``r`` to the registry; a duplicate name is refused."""
+    """Add ``r`` to the registry; a duplicate name is refused. A runner with a work limit gets
+    the option ``work_limit``, one with a seed the option ``seed`` (capabilities as data: the
+    options follow from what it declares)."""
     if r.name in RUNNERS:
         raise ValueError(f"runner {r.name!r} is registered twice")
+    if r.work is not None:
+        r.options.setdefault(WORK_OPTION, Option(
+            WORK_OPTION, OFF, WordOr(OFF, Number(float, lo=0.0, lo_open=True)),
+            f"deterministic limit in {r.work.unit} ({r.work.parameter}: {r.work.note}); off: "
+            "the wall-time limit alone"))
+    if r.seed is not None:
+        r.options.setdefault(SEED_OPTION, Option(
+            SEED_OPTION, DEFAULT, WordOr(DEFAULT, Number(int, lo=0, hi=2**31 - 1)),
+            f"random seed ({r.seed}); default: the solver's own"))
     RUNNERS[r.name] = r
     return r

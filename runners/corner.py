@@ -34,4 +34,5 @@ RUNNER = register(Runner(
     summary="corner start (alpha at a box corner), alternating descent (baseline)",
     model_classes=frozenset(), formats=(), accepts_start=False,
     available=lambda: None, solve=solve, options={"unwrap": UNWRAP},
+    deterministic=True,
 ))

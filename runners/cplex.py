@@ -24,6 +24,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    WorkLimit,
     availability,
     register,
 )
@@ -129,6 +130,14 @@ class CplexAdapter:
         m.parameters.threads.set(threads)
         m.parameters.mip.tolerances.mipgap.set(gap)
 
+    def set_work(self, m: Any, work: float) -> None:
+        """CPLEX's deterministic time limit, in ticks."""
+        m.parameters.dettimelimit.set(work)
+
+    def set_seed(self, m: Any, seed: int) -> None:
+        """CPLEX's random seed."""
+        m.parameters.randomseed.set(seed)
+
     def is_mip(self, m: Any) -> bool:
         """Whether there are integer or binary variables."""
         return m.variables.get_num_integer() + m.variables.get_num_binary() > 0
@@ -192,4 +201,6 @@ RUNNER = register(Runner(
     model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}),
     formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
+    work=WorkLimit("ticks", "dettimelimit", "CPLEX's deterministic time, a fixed count of its "
+                   "own operations"), seed="randomseed",
 ))

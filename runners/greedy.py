@@ -44,4 +44,5 @@ RUNNER = register(Runner(
                          "edge energy stitched per round (BendFields' 1; faithful, window, "
                          "cascade): larger is fewer rounds on less current angles"),
     },
+    deterministic=True,
 ))

@@ -22,6 +22,7 @@ from .base import (
     Runner,
     SizeLimits,
     SolveRequest,
+    WorkLimit,
     availability,
     register,
 )
@@ -109,6 +110,14 @@ class GurobiAdapter:
         if m.NumQConstrs:
             m.Params.NonConvex = 2
 
+    def set_work(self, m: Any, work: float) -> None:
+        """Gurobi's work limit, in work units."""
+        m.Params.WorkLimit = work
+
+    def set_seed(self, m: Any, seed: int) -> None:
+        """Gurobi's random seed."""
+        m.Params.Seed = seed
+
     def is_mip(self, m: Any) -> bool:
         """``IsMIP``."""
         return bool(m.IsMIP)
@@ -173,4 +182,6 @@ RUNNER = register(Runner(
     model_classes=UP_TO_MIQCP,
     formats=("lp",), accepts_start=True, available=available,
     solve=solve, edition=EDITION, restricted=restricted,
+    work=WorkLimit("work units", "WorkLimit", "Gurobi's deterministic work, about a second of "
+                   "one thread"), seed="Seed",
 ))

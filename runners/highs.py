@@ -18,7 +18,7 @@ import numpy as np
 from bendbench.ground.options import ModelClass
 from bendbench.models.arrays import to_highs
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, register
+from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, WorkLimit, register
 from .solver import ModelInput, Outcome, solve_with
 
 
@@ -47,6 +47,14 @@ class HighsAdapter:
         m.setOptionValue("time_limit", time_limit)
         m.setOptionValue("threads", threads)
         m.setOptionValue("mip_rel_gap", gap)
+
+    def set_work(self, m: Any, work: float) -> None:
+        """HiGHS's limit on branch-and-bound nodes (it has no deterministic time)."""
+        m.setOptionValue("mip_max_nodes", max(1, int(work)))
+
+    def set_seed(self, m: Any, seed: int) -> None:
+        """HiGHS's random seed."""
+        m.setOptionValue("random_seed", seed)
 
     def is_mip(self, m: Any) -> bool:
         """Whether a column is integer."""
@@ -110,4 +118,6 @@ RUNNER = register(Runner(
     summary="HiGHS (highspy), MILP and convex QP, built from arrays, in process",
     model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP}), formats=("arrays",),
     accepts_start=True, available=available, solve=solve,
+    work=WorkLimit("nodes", "mip_max_nodes", "a branch-and-bound node (HiGHS has no "
+                   "deterministic time)"), seed="random_seed",
 ))

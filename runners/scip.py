@@ -32,7 +32,17 @@ from bendbench.ground.options import ModelClass, choice
 from bendbench.models.arrays import to_scip
 from bendbench.models.common import get_formulation
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, holds, register
+from .base import (
+    Kind,
+    ModelSize,
+    RawResult,
+    Runner,
+    SolveRequest,
+    WorkLimit,
+    availability,
+    holds,
+    register,
+)
 from .files import OBJECTIVE_KEY
 from .solver import ModelInput, Outcome, solve_with
 
@@ -92,6 +102,14 @@ class ScipAdapter:
         m.setParam("limits/gap", gap)
         m.setParam("parallel/maxnthreads", threads)
         m.setParam("expr/pow/expandmaxexponent", 1)
+
+    def set_work(self, m: Any, work: float) -> None:
+        """SCIP's limit on branch-and-bound nodes, restarts included (``limits/totalnodes``)."""
+        m.setParam("limits/totalnodes", max(1, int(work)))
+
+    def set_seed(self, m: Any, seed: int) -> None:
+        """SCIP's global seed shift (every random stream it draws from)."""
+        m.setParam("randomization/randomseedshift", seed)
 
     def is_mip(self, m: Any) -> bool:
         """Whether a variable is binary or integer."""
@@ -219,4 +237,6 @@ RUNNER = register(Runner(
                           "arrays input: each square a power of its linear form, or multiplied "
                           "out into monomials"),
     },
+    work=WorkLimit("nodes", "limits/totalnodes", "a branch-and-bound node, restarts "
+                   "included"), seed="randomization/randomseedshift",
 ))

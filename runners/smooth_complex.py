@@ -26,4 +26,5 @@ RUNNER = register(Runner(
     summary="complex 4-direction field solve, jumps read off (baseline)",
     model_classes=frozenset(), formats=(), accepts_start=False,
     available=lambda: None, solve=solve,
+    deterministic=True,
 ))

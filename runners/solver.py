@@ -21,11 +21,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from bendbench.ground.options import DEFAULT, OFF
 from bendbench.ground.solution import Solution
 from bendbench.models import arrays
 from bendbench.models.common import get_formulation
 
-from .base import ModelSize, RawResult, Runner, SolveRequest, Status
+from .base import SEED_OPTION, WORK_OPTION, ModelSize, RawResult, Runner, SolveRequest, Status
 from .files import OBJECTIVE_KEY, Written, point_from_columns, write_for
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -155,6 +156,15 @@ class Adapter(Protocol):
         needs."""
         ...
 
+    def set_work(self, m: Any, work: float) -> None:
+        """Set the deterministic limit (in the runner's ``work.unit``); only adapters of
+        runners that declare one are asked."""
+        ...
+
+    def set_seed(self, m: Any, seed: int) -> None:
+        """Set the random seed; only adapters of runners that declare one are asked."""
+        ...
+
     def is_mip(self, m: Any) -> bool:
         """Whether the model has integer variables."""
         ...
@@ -226,6 +236,12 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
             if why:
                 return failed(Status.SKIPPED, why)
             adapter.configure(m, req.remaining(), int(req.threads), float(req.gap))
+            work = req.solver_options.get(WORK_OPTION, OFF)
+            if runner.work is not None and work != OFF:
+                adapter.set_work(m, float(work))
+            seed = req.solver_options.get(SEED_OPTION, DEFAULT)
+            if runner.seed is not None and seed != DEFAULT:
+                adapter.set_seed(m, int(seed))
             is_mip = adapter.is_mip(m)
             started = inp.start is not None and is_mip
             start_objective = adapter.set_start(m, inp) if started else None

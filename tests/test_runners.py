@@ -499,3 +499,52 @@ def test_cbc_solves_an_instance_with_a_300_character_name() -> None:
     assert out.record["status"] in ("optimal", "feasible"), out.record["message"]
     short = file_model_name("milp:" + "n" * 300)
     assert len(short) == MAX_FILE_MODEL_NAME and short != file_model_name("milp:" + "n" * 299)
+
+
+#: A small amount of each unit a work limit counts: the runs stop on it, well before a proof.
+WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3}
+
+
+@pytest.mark.parametrize("name", sorted(n for n, r in RUNNERS.items() if r.work is not None))
+def test_a_work_limit_gives_the_same_answer_twice(name: str) -> None:
+    """Every runner that declares a work limit: the same cell twice under it (one thread)
+    gives the same status, point, objective and bound, and it stopped on the work limit,
+    not on the clock."""
+    from bendbench.instances import generate
+
+    runner = RUNNERS[name]
+    if runner.available():
+        pytest.skip(runner.available())
+    assert runner.work is not None and "work_limit" in runner.options
+    inst = generate("waves", 6, seed=1)
+    opts = {"work_limit": WORK_AMOUNT[runner.work.unit], "jump_bounds": "tight"}
+    a, b = (run(inst, name, "milp", opts, time_limit=60) for _ in range(2))
+    ra, rb = a.record, b.record
+    assert ra["status"] == rb["status"] == "feasible", (ra["status"], ra.get("message"))
+    for key in ("objective", "bound", "nodes", "message"):
+        assert ra.get(key) == rb.get(key), key
+    assert ra["raw"]["E_angle"] == rb["raw"]["E_angle"]
+    assert ra["polished"]["E_angle"] == rb["polished"]["E_angle"]
+    assert a.solution is not None and b.solution is not None
+    assert (a.solution.p_right == b.solution.p_right).all()
+    assert (a.solution.p_up == b.solution.p_up).all()
+    assert ra["solve_s"] < 30  # the work limit stopped it, not the 60 s clock
+
+
+def test_a_seed_or_a_work_limit_is_an_option_only_where_declared() -> None:
+    """The options follow from the runner's data: a runner without a work limit refuses
+    ``work_limit``, one without a seed refuses ``seed``."""
+    from bendbench.harness.solve import resolve_method
+
+    for name, r in RUNNERS.items():
+        if name.startswith("fake_") or r.is_baseline:
+            continue
+        form = "milp" if any(c.value == "MILP" for c in r.model_classes) else None
+        if form is None or r.refuses(FORMULATIONS[form]):
+            continue
+        for opt, declared in (("work_limit", r.work), ("seed", r.seed)):
+            if declared is None:
+                with pytest.raises(FormatError):
+                    resolve_method(name, form, {opt: 3})
+            else:
+                assert resolve_method(name, form, {opt: 3}).merged[opt] == 3

@@ -136,6 +136,28 @@ class Number:
 
 
 AUTO = "auto"
+#: An option's word for "no such limit" (a work limit) and for "the solver's own" (a seed).
+OFF, DEFAULT = "off", "default"
+
+
+@dataclass(frozen=True)
+class WordOr:
+    """A word (``off``, ``default``: leave the solver as it is) or a number of ``number``."""
+
+    word: str
+    number: Number
+
+    def check(self, value: Any) -> Any:
+        """The word, or the checked number."""
+        return self.word if value == self.word else self.number.check(value)
+
+    def parse(self, text: str) -> Any:
+        """The word, or a number's spelling."""
+        return self.word if text == self.word else self.number.parse(text)
+
+    def describe(self) -> str:
+        """``off or a number > 0``."""
+        return f"{self.word} or {self.number.describe()}"
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import fake_runners  # noqa: F401  (registers fake_slow in this process too)
 import numpy as np
 import pytest
 
+from bendbench.cli import main
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import write_json
 from bendbench.harness.bench import run_suite
@@ -427,3 +428,65 @@ def test_git_commit_is_dirty_for_code_changes_not_for_results(
     (tmp_path / "code.py").write_text("x = 2\n")
     assert commit() == clean + "+dirty"
     provenance.git_commit.cache_clear()
+
+
+def test_a_cell_run_k_times_counts_as_its_median_run() -> None:
+    """Three repeats: solved and best on follow the median run, so one lucky run (or one
+    unlucky) does not decide them; the spread says how far the runs were apart."""
+    from bendbench.harness.report import median_repeat, spread
+
+    def rep(inst: str, method: str, e: float | None, k: int, t: float = 1.0) -> dict:
+        return dict(_rec(inst, method, e, t, "feasible" if e is not None else "error"),
+                    cell=f"{inst}|{method}|r{k}", repeat=k, repeats=3)
+
+    lucky = [rep("a", "L", 1.0, 0), rep("a", "L", 3.0, 1), rep("a", "L", 3.0, 2)]
+    steady = [rep("a", "S", 2.0, k) for k in range(3)]
+    assert median_repeat(lucky)["E_angle"] == 3.0
+    assert median_repeat([rep("a", "U", None, 0), rep("a", "U", 2.0, 1),
+                          rep("a", "U", 2.5, 2)])["E_angle"] == 2.5
+    assert median_repeat(lucky[:2])["E_angle"] == 3.0  # even k: the upper median
+    s = spread(lucky)
+    assert (s["repeats"], s["outcomes"], s["E_angle_min"], s["E_angle_max"]) == (3, 2, 1.0, 3.0)
+    assert spread(steady)["outcomes"] == 1
+    recs = lucky + steady
+    cells_df, methods_df, _ = tables(recs, merge(empty_store(), recs))
+    m = methods_df.set_index("method")
+    # L's one run at 1.0 would be best on a and solved; its median run (3.0) is neither
+    assert m.loc["S", "best_on"] == 1 and m.loc["L", "best_on"] == 0
+    assert m.loc["L", "unstable"] == 1 and m.loc["S", "unstable"] == 0
+    assert m.loc["L", "repeats"] == 3 and len(cells_df) == 2
+
+
+def test_repeats_run_every_cell_k_times_with_seeds(tmp_path: Path) -> None:
+    """A suite's repeats: k records per cell (keys ``|rK``), repeat r > 0 with seed r on a
+    runner that takes one, none on one that does not; the report shows one row per cell and
+    the repeats, a work limit from the suite's work_limits in the method."""
+    from bendbench.runners import RUNNERS
+
+    methods = [{"solver": "greedy"}]
+    if not RUNNERS["highs"].available():
+        methods.append({"solver": "highs", "formulation": "milp",
+                        "options": {"jump_bounds": "tight"}})
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "rep", "time_limit": 30, "repeats": 3,
+        "work_limits": {"highs": 50},
+        "instances": [{"generate": {"family": "arcs", "size": 3, "seed": 1}}],
+        "methods": methods}))
+    out = tmp_path / "out"
+    assert main(["bench", "--suite", str(suite), "--out", str(out), "--quiet", "--no-plots",
+                 "--no-site"]) == 0
+    recs, _ = read_records(next((out / "records").glob("*.jsonl")))
+    assert len(recs) == 3 * len(methods)
+    for r in recs:
+        assert r["cell"].endswith(f"|r{r['repeat']}") and r["repeats"] == 3
+        if r["solver"] == "highs":
+            assert r.get("seed") == (r["repeat"] or None)
+            assert r["method"] == "highs/milp[jump_bounds=tight,work_limit=50]"
+        else:
+            assert "seed" not in r
+    import pandas as pd
+
+    cells = pd.read_csv(out / "cells.csv")
+    assert len(cells) == len(methods) and set(cells["repeats"]) == {3}
+    assert "Repeats: each cell ran k times" in (out / "summary.md").read_text()

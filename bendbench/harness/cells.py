@@ -80,7 +80,7 @@ def execute_cell(task: CellTask, where: dict[str, Any] | None = None) -> CellRes
     try:
         start = (start_point(inst, cell.method.start, cell.time_limit)
                  if cell.method.start else None)
-        res = run(inst, cell.method.resolve(), time_limit=cell.time_limit, threads=task.threads,
+        res = run(inst, cell.run_method(), time_limit=cell.time_limit, threads=task.threads,
                   start=start)
     except FormatError as exc:
         return CellResult(cell, error_record(task, str(exc), inst, place), None, inst)
@@ -110,6 +110,10 @@ def cell_record(run_rec: dict[str, Any], task: CellTask, inst: Instance | None,
         extra["command"] = task.command
     if cell.method.start:
         extra["start"] = cell.method.start
+    if cell.repeats > 1:
+        extra["repeat"], extra["repeats"] = cell.repeat, cell.repeats
+    if cell.seed is not None:
+        extra["seed"] = cell.seed
     return make_record(run_rec, cell=cell.key, run_id=task.run_id, suite=task.suite,
                        method=cell.method.label, instance=cell.instance.name,
                        source=cell.instance.source, time_limit=cell.time_limit, inst=inst,

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, is_int, is_number, write_json, write_text
 from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.harness.best import (
     GAP_FLOOR,
@@ -114,15 +114,48 @@ def profile(ratios: np.ndarray, taus: np.ndarray) -> np.ndarray:
 
 
 def latest_cells(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One record per (instance, method): the latest finished, skipped ones left out when a
-    non-skipped record of the cell exists."""
-    chosen: dict[tuple[str, str], dict[str, Any]] = {}
+    """One record per (instance, method, repeat): the latest finished, skipped ones left out
+    when a non-skipped record of the cell exists."""
+    chosen: dict[tuple[str, str, int], dict[str, Any]] = {}
     for r in sorted(records, key=lambda r: str(r.get("finished_at", ""))):
-        k = (str(r.get("instance")), str(r.get("method")))
+        rep = r.get("repeat")
+        k = (str(r.get("instance")), str(r.get("method")), rep if is_int(rep) else 0)
         if k in chosen and r.get("status") == "skipped" and chosen[k].get("status") != "skipped":
             continue
         chosen[k] = r
     return list(chosen.values())
+
+
+def _rank(r: dict[str, Any]) -> tuple[bool, float, float]:
+    """How good a run is: a point before none, then less E_angle, then less time."""
+    e = r.get("E_angle") if r.get("status") in POINTS else None
+    return (e is None, float(e) if is_number(e) else math.inf, cell_time(r))
+
+
+def median_repeat(group: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run that stands for a cell run k times: the median by :func:`_rank` (the upper
+    one for even k), so one lucky or one unlucky run never decides it (MIPLIB's way of
+    reading performance variability). A single run stands for itself."""
+    return sorted(group, key=_rank)[len(group) // 2]
+
+
+def outcome(r: dict[str, Any]) -> tuple[Any, ...]:
+    """What a run gave, as repeats are compared: its status, whether it proved min E_angle,
+    and its E_angle to 9 significant digits."""
+    e = r.get("E_angle") if r.get("status") in POINTS else None
+    return (r.get("status"), r.get("status") == "optimal" and r.get("bound_of") == "min E_angle",
+            float(f"{e:.9g}") if is_number(e) else None)
+
+
+def spread(group: list[dict[str, Any]]) -> dict[str, Any]:
+    """A cell's spread over its repeats: how many, how many distinct outcomes
+    (:func:`outcome`), the least and greatest E_angle and counted time."""
+    es = [float(r["E_angle"]) for r in group
+          if r.get("status") in POINTS and is_number(r.get("E_angle"))]
+    ts = [cell_time(r) for r in group]
+    return {"repeats": len(group), "outcomes": len({outcome(r) for r in group}),
+            "E_angle_min": min(es, default=None), "E_angle_max": max(es, default=None),
+            "time_min_s": min(ts), "time_max_s": max(ts)}
 
 
 def solver_kind(r: dict[str, Any]) -> str | None:
@@ -174,7 +207,11 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
     entries = by_digest(best)
     best_map: dict[str, dict[str, Any]] = {}
     rows = []
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in latest_cells(records):
+        groups.setdefault((str(r["instance"]), str(r["method"])), []).append(r)
+    for group in groups.values():  # a cell run k times counts as its median run
+        r = median_repeat(group)
         b = entries.get(digest(r) or "", {}) if record_rule(r) == SEED_RULE else {}
         if b:
             best_map.setdefault(r["instance"], b)
@@ -205,7 +242,7 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
             "solved": is_solved(g, kind),
             "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
-            "message": r.get("message"),
+            "message": r.get("message"), **spread(group),
         })
     cells_df = pd.DataFrame(rows)
     if cells_df.empty:
@@ -241,6 +278,8 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
                                            if not math.isnan(t)]),
             "median_gap_to_best": _median_gap(ran),
+            "repeats": int(g["repeats"].max()),
+            "unstable": int((ran["outcomes"] > 1).sum()),
         })
     methods_df = pd.DataFrame(per).sort_values(["solved", "best_on", "sgm_time_s"],
                                                ascending=[False, False, True], kind="stable")
@@ -459,6 +498,10 @@ METHOD_TABLE: list[tuple[str, Any]] = [
     ("median gap", lambda r: gap_text(r["median_gap_to_best"]))]
 
 
+#: Columns the methods table gains when cells ran more than once.
+REPEAT_COLUMNS: list[tuple[str, Any]] = [("repeats", "repeats"), ("unstable cells", "unstable")]
+
+
 #: The files the report writes into OUT under fixed names (the plots' PNGs besides).
 FIXED_OUTPUTS = ("summary.md", "cells.csv", "methods.csv", "best.json", "profile_time.png",
                  "profile_energy.png", "size_energy.png", "size_time.png")
@@ -569,7 +612,16 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
         lines.append("No records.")
     else:
         lines += ["## Methods", ""]
-        lines += _md_table(methods_df, METHOD_TABLE)
+        repeated = int(methods_df["repeats"].max()) > 1
+        lines += _md_table(methods_df, METHOD_TABLE + (REPEAT_COLUMNS if repeated else []))
+        if repeated:
+            lines += ["", "Repeats: each cell ran k times (repeat r > 0 with seed r where the "
+                      "solver takes one); a cell counts as its median run, ranked by having a "
+                      "point, then E_angle, then time (the upper median for even k), so "
+                      "solved, best on, proofs and times hold for a majority of the runs and "
+                      "no single lucky or unlucky one decides them. Unstable: cells whose "
+                      "runs gave more than one outcome (status, proof, E_angle to 9 digits); "
+                      "cells.csv has each cell's E_angle_min/max and time_min_s/max_s."]
         lines += ["", "Proven optimal: E_angle counts the cells whose solver proved min E_angle "
                   "(an exact formulation); own objective only, those that proved their model's "
                   "own objective optimal (E_L1 for the MILP, E_mixed, a relaxation, E_angle "

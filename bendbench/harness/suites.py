@@ -101,22 +101,47 @@ class Suite:
     path: Path
     #: sha256 of the suite file's bytes: what ``--resume`` checks a run against.
     digest: str = ""
+    #: runs of every cell (MIPLIB's performance-variability repeats); repeat 0 is the cell as
+    #: it runs alone, repeat r > 0 sets seed r where the runner takes one.
+    repeats: int = 1
 
 
 @dataclass(frozen=True)
 class Cell:
-    """One (instance, method) pair of a suite, with its stable key."""
+    """One (instance, method) pair of a suite, with its stable key; with repeats, one run of
+    it (``repeat`` of ``repeats``)."""
 
     instance: InstanceSpec
     method: Method
     time_limit: float
+    repeat: int = 0
+    repeats: int = 1
 
     @property
     def key(self) -> str:
-        """Stable identity of the cell across runs (what ``--resume`` matches on)."""
+        """Stable identity of the cell across runs (what ``--resume`` matches on); a repeat
+        adds ``|rK``."""
         m = self.method
-        return cell_key(self.instance.name, m.solver, m.formulation, m.named_options,
-                        self.time_limit)
+        key = cell_key(self.instance.name, m.solver, m.formulation, m.named_options,
+                       self.time_limit)
+        return f"{key}|r{self.repeat}" if self.repeats > 1 else key
+
+    @property
+    def seed(self) -> int | None:
+        """The seed this repeat sets: its number, for repeat r > 0 of a runner that takes a
+        seed and a method that does not fix one; else None (the solver's own)."""
+        runner = RUNNERS.get(self.method.solver)
+        if self.repeat == 0 or runner is None or runner.seed is None \
+                or "seed" in self.method.options:
+            return None
+        return self.repeat
+
+    def run_method(self) -> ResolvedMethod:
+        """The method this run resolves to: the suite's, with the repeat's seed."""
+        if self.seed is None:
+            return self.method.resolve()
+        return resolve_method(self.method.solver, self.method.formulation,
+                              {**self.method.options, "seed": self.seed})
 
     @property
     def digest(self) -> str:
@@ -166,11 +191,16 @@ def load_suite(name_or_path: str) -> Suite:
 def _parse_suite(obj: Any, path: Path) -> Suite:
     if not isinstance(obj, dict):
         raise FormatError("a suite is a JSON object")
-    _only(obj, {"format", "name", "description", "time_limit", "instances", "methods"}, "suite")
+    _only(obj, {"format", "name", "description", "time_limit", "instances", "methods",
+                "repeats", "work_limits"}, "suite")
     if obj.get("format") != SUITE_FORMAT:
         raise FormatError(f"must be {SUITE_FORMAT!r}", "format")
     name = plain_name(_req(obj, "name", str, "suite"), "name")
     t = seconds(_req(obj, "time_limit", (int, float), "suite"), "time_limit")
+    repeats = obj.get("repeats", 1)
+    if not is_int(repeats) or not 1 <= repeats <= MAX_REPEATS:
+        raise FormatError(f"must be an integer in [1, {MAX_REPEATS}]", "repeats")
+    work = _work_limits(obj.get("work_limits", {}))
     desc = obj.get("description", "")
     if not isinstance(desc, str) or len(desc) > MAX_DESCRIPTION:
         raise FormatError(f"must be a string of at most {MAX_DESCRIPTION} characters",
@@ -182,8 +212,8 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise FormatError(f"instance(s) listed twice: {', '.join(dup)}", "instances")
-    methods = [_method(m, f"methods[{k}]") for k, m in enumerate(_req(obj, "methods", list,
-                                                                        "suite"))]
+    methods = [_method(_with_work(m, work), f"methods[{k}]")
+               for k, m in enumerate(_req(obj, "methods", list, "suite"))]
     if not methods:
         raise FormatError("needs at least one method", "methods")
     seen: dict[tuple[Any, ...], int] = {}
@@ -198,7 +228,31 @@ def _parse_suite(obj: Any, path: Path) -> Suite:
                               f"methods[{k}]")
         seen[ident] = k
     return Suite(name, desc, float(t), tuple(specs), tuple(methods),
-                 path)
+                 path, repeats=int(repeats))
+
+
+def _work_limits(obj: Any) -> dict[str, Any]:
+    """A suite's ``work_limits``: runner name -> its deterministic limit (in the unit the
+    runner declares); only runners that declare one."""
+    if not isinstance(obj, dict):
+        raise FormatError("must be an object of solver names and amounts", "work_limits")
+    for name in obj:
+        runner = RUNNERS.get(name)
+        if runner is None or runner.work is None:
+            have = ", ".join(sorted(n for n, r in RUNNERS.items() if r.work is not None))
+            raise FormatError(f"{str(name)[:40]!r} declares no work limit; those that do: "
+                              f"{have}", "work_limits")
+    return dict(obj)
+
+
+def _with_work(method: Any, work: dict[str, Any]) -> Any:
+    """A method entry with the suite's work limit of its solver, unless it sets its own."""
+    if not isinstance(method, dict) or method.get("solver") not in work:
+        return method
+    opts = method.get("options", {})
+    if not isinstance(opts, dict) or "work_limit" in opts:
+        return method
+    return {**method, "options": {**opts, "work_limit": work[method["solver"]]}}
 
 
 def _load_with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Instance:
@@ -210,6 +264,8 @@ def _with_w_beta(load: Callable[[], Instance], w: float, name: str) -> Callable[
     return functools.partial(_load_with_w_beta, load, w, name)
 
 
+#: The most repeats a suite may ask for.
+MAX_REPEATS = 100
 #: The longest suite description (characters).
 MAX_DESCRIPTION = 10_000
 #: A suite entry's w_beta list: at most this many weights, each at most this large.
@@ -389,5 +445,5 @@ def cells(suite: Suite, solvers: list[str] | None = None,
                     sizes[spec.name] = spec.load().n_free
                 if sizes[spec.name] > m.max_free_pixels:
                     continue
-            out.append(Cell(spec, m, float(t)))
+            out.extend(Cell(spec, m, float(t), r, suite.repeats) for r in range(suite.repeats))
     return out

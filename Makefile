@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -119,6 +119,9 @@ bench-lns: $(STAMP)
 # The best point of every instance of results/best.json in results/best-points/: the methods
 # that found the points no record here holds run again (same limits, at most 15 minutes a cell),
 # then the report ships every point that re-scores to its instance's best E_angle.
+bench-variability: $(STAMP)
+	$(BIN)/python benchmarks/variability.py --out results/variability --md results/variability.md --jobs 2
+
 bench-points: $(STAMP)
 	$(BIN)/python benchmarks/best_points.py --results results --jobs 2
 	$(BIN)/bendbench report --out results

@@ -12,7 +12,7 @@ default's size caps apply), written into OUT/suites/ and run by ``bench`` into O
   solver takes one (MIPLIB varies the seed; the others vary only by timing);
 - ``variability-work``: the solvers that declare a deterministic limit under one
   (:data:`WORK_LIMITS`, the wall limit a safety cap of 60 s), ``--work-repeats`` times with
-  the solver's default seed: these should never change.
+  the solver's default seed in every repeat (``seed=default``): these should never change.
 
 The table (``--md``) gives per method and grid size: cells, runs, unstable cells (more than
 one outcome: status, proof, E_angle to 9 digits), cells whose status changed, whose proof
@@ -43,7 +43,7 @@ INSTANCES = [{"library": "mixed-8-s1"}, {"library": "crossing-8-s1"},
              {"library": "mixed-16-s1"}]
 #: The deterministic limits of the work suite, in each solver's unit (small enough that the
 #: runs stop on them within seconds on these grids).
-WORK_LIMITS = {"cplex": 2000.0, "gurobi": 2.0, "scip": 30, "highs": 200}
+WORK_LIMITS = {"cplex": 2000.0, "gurobi": 2.0, "scip": 5, "highs": 200}
 
 
 def exact_methods() -> list[dict[str, Any]]:
@@ -66,7 +66,9 @@ def write_suites(out: Path, repeats: int, work_repeats: int) -> list[Path]:
             "repeats": work_repeats, "work_limits": WORK_LIMITS,
             "description": "the solvers with a deterministic limit, under it, repeated",
             "instances": INSTANCES,
-            "methods": [m for m in methods if m["solver"] in WORK_LIMITS]}
+            # the solver's own seed in every repeat: the same run, which should never change
+            "methods": [{**m, "options": {**m.get("options", {}), "seed": "default"}}
+                        for m in methods if m["solver"] in WORK_LIMITS]}
     paths = []
     for obj in (wall, work):
         p = d / f"{obj['name']}.json"

@@ -14,9 +14,11 @@ improves nothing. The record keeps the trajectory (seconds, E_angle) of accepted
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -24,12 +26,14 @@ from bendbench.algorithms.complex_field import smooth_complex
 from bendbench.algorithms.descent import UNWRAP, Trajectory, alternate, corner_start
 from bendbench.algorithms.greedy import greedy
 from bendbench.algorithms.lns import lns
-from bendbench.ground.options import ModelClass, Number, Option, choice
+from bendbench.ground.options import OFF, ModelClass, Number, Option, choice
 
-from .base import Kind, RawResult, Runner, SolveRequest, Status, register
+from .base import WORK_OPTION, Kind, RawResult, Runner, SolveRequest, Status, WorkLimit, register
 from .windows import solve_window_highs, solve_window_scip
 
 SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
+#: Under a work limit (a budget of windows), each window's solve stops at this many nodes.
+WINDOW_NODES = 200
 
 
 def _starts(req: SolveRequest, deadline: float, which: str
@@ -69,7 +73,14 @@ def solve(req: SolveRequest) -> RawResult:
         raise ValueError(why)
     if sub == "scip":
         import pyscipopt  # noqa: F401  (fail here, with the reason, if it is missing)
-    solver = solve_window_scip if sub == "scip" else solve_window_highs
+    solver: Any = solve_window_scip if sub == "scip" else solve_window_highs
+    budget = o.get(WORK_OPTION, OFF)
+    max_windows = None
+    window_time = float(o["window_time"])
+    if budget != OFF:  # a work limit: so many windows, each to a node limit, no window clock
+        max_windows = max(1, int(budget))
+        solver = functools.partial(solver, nodes=WINDOW_NODES)
+        window_time = math.inf
     deadline = t0 + req.remaining()
     traj = Trajectory([], [])
     best, e_best, whence, tried = None, math.inf, "", {}
@@ -81,8 +92,8 @@ def solve(req: SolveRequest) -> RawResult:
             best, e_best, whence = p, e, name
     assert best is not None
     traj.add(time.monotonic() - t0, e_best)
-    point, e, st = lns(inst, best, solver, int(o["window"]), deadline, float(o["window_time"]),
-                       o["order"], traj, t0, bool(o["unwrap"]))
+    point, e, st = lns(inst, best, solver, int(o["window"]), deadline, window_time,
+                       o["order"], traj, t0, bool(o["unwrap"]), max_windows)
     alpha, beta, pr, pu = point
     return RawResult(Status.FEASIBLE, alpha=alpha, beta=beta, p_right=pr, p_up=pu,
                      solve_s=time.perf_counter() - t, solver_version="bendbench",
@@ -100,7 +111,10 @@ RUNNER = register(Runner(
     summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
     accepts_start=True, available=lambda: None, solve=solve,
-    formulations=frozenset(SUB_SOLVERS), validate=validate, options={
+    formulations=frozenset(SUB_SOLVERS), validate=validate,
+    work=WorkLimit("windows", "windows", f"a window subproblem, solved to at most "
+                   f"{WINDOW_NODES} branch-and-bound nodes with no window clock"),
+    options={
         "sub_solver": choice("sub_solver", ("auto", "scip", "highs"), "auto",
                              "window solver: scip for miqp_exact, highs for milp (auto)"),
         "window": Option("window", 4, Number(int, lo=2, hi=64),

@@ -53,13 +53,18 @@ def _crop_point(win: Window, model: ArrayModel, x: np.ndarray) -> Point:
     return a, b, pr, pu
 
 
-def solve_window_highs(win: Window, time_limit: float) -> tuple[Point | None, dict]:
+def solve_window_highs(win: Window, time_limit: float, nodes: int | None = None
+                       ) -> tuple[Point | None, dict]:
     """The window's ``milp`` on HiGHS (a fresh ``Highs`` each time: a reused one counts its
-    time limit across runs), started at the current point; its jumps, with the window's angles
-    polished for E_angle. Returns (crop point or None, what the solver said)."""
+    time limit across runs), started at the current point, within ``time_limit`` seconds and
+    at most ``nodes`` branch-and-bound nodes (None: no node limit); its jumps, with the
+    window's angles polished for E_angle. Returns (crop point or None, what the solver
+    said)."""
     model, x0 = window_model(win, "milp")
     h = to_highs(model)
     h.setOptionValue("time_limit", max(0.05, float(time_limit)))
+    if nodes is not None:
+        h.setOptionValue("mip_max_nodes", int(nodes))
     h.setOptionValue("threads", 1)
     h.setOptionValue("mip_rel_gap", 1e-4)
     sol = highspy.HighsSolution()
@@ -78,14 +83,18 @@ def solve_window_highs(win: Window, time_limit: float) -> tuple[Point | None, di
     return (a, b, pr, pu), said
 
 
-def solve_window_scip(win: Window, time_limit: float) -> tuple[Point | None, dict]:
+def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None
+                      ) -> tuple[Point | None, dict]:
     """The window's exact ``miqp_exact`` on SCIP (:func:`bendbench.models.arrays.to_scip`,
-    started at the current point), the window's angles then polished. Returns (crop point or
-    None, what SCIP said)."""
+    started at the current point), within ``time_limit`` seconds and at most ``nodes``
+    branch-and-bound nodes (None: no node limit), the window's angles then polished. Returns
+    (crop point or None, what SCIP said)."""
     model, x0 = window_model(win, "miqp_exact")
     sm = to_scip(model, x0)
     m = sm.scip
     m.setParam("limits/time", max(0.05, float(time_limit)))
+    if nodes is not None:
+        m.setParam("limits/totalnodes", int(nodes))
     m.setParam("limits/gap", 1e-4)
     m.setParam("parallel/maxnthreads", 1)
     m.optimize()

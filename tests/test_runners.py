@@ -502,7 +502,7 @@ def test_cbc_solves_an_instance_with_a_300_character_name() -> None:
 
 
 #: A small amount of each unit a work limit counts: the runs stop on it, well before a proof.
-WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3}
+WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3, "windows": 2}
 
 
 @pytest.mark.parametrize("name", sorted(n for n, r in RUNNERS.items() if r.work is not None))
@@ -529,6 +529,8 @@ def test_a_work_limit_gives_the_same_answer_twice(name: str) -> None:
     assert (a.solution.p_right == b.solution.p_right).all()
     assert (a.solution.p_up == b.solution.p_up).all()
     assert ra["solve_s"] < 30  # the work limit stopped it, not the 60 s clock
+    if runner.work.unit == "windows":
+        assert "window budget" in ra["message"], ra["message"]
 
 
 def test_a_seed_or_a_work_limit_is_an_option_only_where_declared() -> None:

@@ -182,15 +182,17 @@ class LnsStats:
 
 def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float,
         window_time: float, order: str = "sweep",
-        trajectory: Trajectory | None = None, t0: float | None = None, unwrap: bool = True
-        ) -> tuple[Point, float, LnsStats]:
+        trajectory: Trajectory | None = None, t0: float | None = None, unwrap: bool = True,
+        max_windows: int | None = None) -> tuple[Point, float, LnsStats]:
     """Large-neighbourhood search from ``point``: alternating descent, then sweeps of k x k
     windows (overlapping by half, row-major, or ``order="energy"``: the windows of highest
     energy first), each window's subproblem solved by ``solver`` within ``window_time``
     seconds and accepted when it lowers E_angle (the subproblem's energy change, which equals
     the full one), an alternating descent after every sweep; stops at ``deadline``
-    (``time.monotonic()``) or when a sweep improves nothing. E_angle never increases between
-    accepted steps. ``unwrap`` is the descent's (:func:`alternate`). Returns the best point,
+    (``time.monotonic()``), after ``max_windows`` windows (a budget of work, not of time:
+    with sub-solves that stop on node limits the run is the same every time), or when a sweep
+    improves nothing. E_angle never increases between accepted steps. ``unwrap`` is the
+    descent's (:func:`alternate`). Returns the best point,
     its E_angle and the statistics."""
     t0 = time.monotonic() if t0 is None else t0
     alpha, beta = point[0], point[1]
@@ -213,6 +215,9 @@ def lns(inst: Instance, point: Point, solver: SubSolver, k: int, deadline: float
             left = deadline - time.monotonic()
             if left <= 0:
                 st.stopped = "time limit"
+                break
+            if max_windows is not None and st.windows >= max_windows:
+                st.stopped = "window budget"
                 break
             win = window(inst, cur, x0, y0, k)
             if win.n_inner == 0:

@@ -455,6 +455,8 @@ def test_a_cell_run_k_times_counts_as_its_median_run() -> None:
     assert m.loc["S", "best_on"] == 1 and m.loc["L", "best_on"] == 0
     assert m.loc["L", "unstable"] == 1 and m.loc["S", "unstable"] == 0
     assert m.loc["L", "repeats"] == 3 and len(cells_df) == 2
+    assert m.loc["L", "E_angle_spread"] == pytest.approx(2.0)  # (3 - 1) / 1
+    assert m.loc["S", "E_angle_spread"] == 0.0 and m.loc["S", "time_spread"] == 1.0
 
 
 def test_repeats_run_every_cell_k_times_with_seeds(tmp_path: Path) -> None:

@@ -280,10 +280,24 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
             "median_gap_to_best": _median_gap(ran),
             "repeats": int(g["repeats"].max()),
             "unstable": int((ran["outcomes"] > 1).sum()),
+            **_spreads(ran),
         })
     methods_df = pd.DataFrame(per).sort_values(["solved", "best_on", "sgm_time_s"],
                                                ascending=[False, False, True], kind="stable")
     return cells_df, methods_df, best_map
+
+
+def _spreads(ran: Any) -> dict[str, float | None]:
+    """A method's spread over repeats: the medians over its cells of the relative E_angle
+    spread (max - min) / max(min, 1e-6) and of the time spread max / min (None without
+    points or times)."""
+    es = [(hi - lo) / max(lo, GAP_FLOOR) for lo, hi in zip(ran["E_angle_min"], ran["E_angle_max"],
+                                                         strict=True)
+          if is_number(lo) and is_number(hi) and not (math.isnan(lo) or math.isnan(hi))]
+    ts = [hi / max(lo, 1e-3) for lo, hi in zip(ran["time_min_s"], ran["time_max_s"], strict=True)
+          if is_number(lo) and is_number(hi) and not (math.isnan(lo) or math.isnan(hi))]
+    return {"E_angle_spread": float(np.median(es)) if es else None,
+            "time_spread": float(np.median(ts)) if ts else None}
 
 
 def _median_gap(ran: Any) -> float | None:
@@ -499,7 +513,10 @@ METHOD_TABLE: list[tuple[str, Any]] = [
 
 
 #: Columns the methods table gains when cells ran more than once.
-REPEAT_COLUMNS: list[tuple[str, Any]] = [("repeats", "repeats"), ("unstable cells", "unstable")]
+REPEAT_COLUMNS: list[tuple[str, Any]] = [
+    ("repeats", "repeats"), ("unstable cells", "unstable"),
+    ("E_angle spread (median)", lambda r: gap_text(r["E_angle_spread"])),
+    ("time spread (median, max/min)", "time_spread")]
 
 
 #: The files the report writes into OUT under fixed names (the plots' PNGs besides).
@@ -620,8 +637,10 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
                       "point, then E_angle, then time (the upper median for even k), so "
                       "solved, best on, proofs and times hold for a majority of the runs and "
                       "no single lucky or unlucky one decides them. Unstable: cells whose "
-                      "runs gave more than one outcome (status, proof, E_angle to 9 digits); "
-                      "cells.csv has each cell's E_angle_min/max and time_min_s/max_s."]
+                      "runs gave more than one outcome (status, proof, E_angle to 9 digits). "
+                      "Spreads: medians over the method's cells of (max - min) / min of "
+                      "E_angle and of max / min of the counted time; cells.csv has each "
+                      "cell's E_angle_min/max and time_min_s/max_s."]
         lines += ["", "Proven optimal: E_angle counts the cells whose solver proved min E_angle "
                   "(an exact formulation); own objective only, those that proved their model's "
                   "own objective optimal (E_L1 for the MILP, E_mixed, a relaxation, E_angle "

@@ -58,25 +58,24 @@ def _run(args: list[str], cwd: Path) -> tuple[int, str, int]:
 @pytest.fixture(scope="module")
 def world(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """A good instance, solution and exported model to put beside each hostile input."""
+    from bendbench.cli import main
+
     root = tmp_path_factory.mktemp("world")
     inst = generate("arcs", 3, seed=1)
     inst.write(root / "i.json")
-    assert subprocess.run([sys.executable, "-m", "bendbench.cli", "solve", str(root / "i.json"),
-                           "--solver", "greedy", "--time-limit", "10", "-o", str(root / "s.json")],
-                          capture_output=True).returncode == 0
-    assert subprocess.run([sys.executable, "-m", "bendbench.cli", "export", str(root / "i.json"),
-                           "--formulation", "milp", "--format", "mps", "-o",
-                           str(root / "m.mps")], capture_output=True).returncode == 0
+    assert main(["solve", str(root / "i.json"), "--solver", "greedy", "--time-limit", "10",
+                 "-o", str(root / "s.json")]) == 0
+    assert main(["export", str(root / "i.json"), "--formulation", "milp", "--format", "mps",
+                 "-o", str(root / "m.mps")]) == 0
     return {"root": root, "instance": root / "i.json", "solution": root / "s.json",
             "model": root / "m.mps"}
 
 
 def _bomb(path: Path) -> None:
-    """A gzip file of about 300 KiB that decompresses to past the read cap."""
-    block = b" " * (1 << 20)
-    with gzip.GzipFile(path, "wb", compresslevel=9, mtime=0) as fh:
-        for _ in range((MAX_FILE_BYTES >> 20) + 8):
-            fh.write(block)
+    """A gzip file of a few hundred KiB that decompresses to past the read cap: one member of
+    a MiB of spaces, repeated (gzip readers decompress concatenated members as one stream)."""
+    member = gzip.compress(b" " * (1 << 20), compresslevel=9, mtime=0)
+    path.write_bytes(member * ((MAX_FILE_BYTES >> 20) + 8))
 
 
 HOSTILE = ("device", "fifo", "link-to-device", "gzip-bomb", "huge-int", "huge-float",

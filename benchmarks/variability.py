@@ -16,8 +16,9 @@ default's size caps apply), written into OUT/suites/ and run by ``bench`` into O
 
 The table (``--md``) gives per method and grid size: cells, runs, unstable cells (more than
 one outcome: status, proof, E_angle to 9 digits), cells whose status changed, whose proof
-changed, the median relative E_angle spread (max - min) / max(min, 1e-6) and the median
-time spread max / min of the counted time. Then ``bendbench report --out OUT`` gives the
+changed, the median relative E_angle spread (max - min) / max(min, 1e-6), the median
+time spread max / min of the counted time and the range of the solver's own seconds. Then
+``bendbench report --out OUT`` gives the
 summary with the median runs.
 """
 
@@ -87,7 +88,8 @@ def table(records: list[dict[str, Any]]) -> list[str]:
     rows: dict[tuple[str, str, int], dict[str, Any]] = {}
     for (suite, method, side, _), g in sorted(groups.items()):
         row = rows.setdefault((suite, method, side), {"cells": 0, "runs": 0, "unstable": 0,
-                                                     "status": 0, "proof": 0, "e": [], "t": []})
+                                                     "status": 0, "proof": 0, "e": [], "t": [],
+                                                     "solve": []})
         outs = {outcome(r) for r in g}
         row["cells"] += 1
         row["runs"] += len(g)
@@ -99,14 +101,16 @@ def table(records: list[dict[str, Any]]) -> list[str]:
             row["e"].append((max(es) - min(es)) / max(min(es), 1e-6))
         ts = [cell_time(r) for r in g]
         row["t"].append(max(ts) / max(min(ts), 1e-3))
+        row["solve"] += [float(r["solve_s"]) for r in g if r.get("solve_s") is not None]
     lines = ["| suite | method | grid | cells | runs | unstable cells | status changed | "
-             "proof changed | median E_angle spread | median time spread |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "proof changed | median E_angle spread | median time spread | solve (s), min-max |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for (suite, method, side), row in rows.items():
         e = f"{statistics.median(row['e']):.3g}" if row["e"] else "-"
         t = f"{statistics.median(row['t']):.3g}"
+        s = (f"{min(row['solve']):.3g}-{max(row['solve']):.3g}" if row["solve"] else "-")
         lines.append(f"| {suite} | {method} | {side}x{side} | {row['cells']} | {row['runs']} | "
-                     f"{row['unstable']} | {row['status']} | {row['proof']} | {e} | {t} |")
+                     f"{row['unstable']} | {row['status']} | {row['proof']} | {e} | {t} | {s} |")
     return lines
 
 
@@ -141,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         f"({limits}; the default seed). An unstable cell gave more than one outcome (status, "
         "proof of min E_angle, E_angle to 9 digits); E_angle spread (max - min) / max(min, "
         "1e-6) over a cell's runs; time spread max / min of the counted time. Medians over "
-        "the cells.",
+        "the cells; solve: the least and most seconds the solver itself took in any run.",
         "", *table(records), ""])
     return benchkit.publish(text, args.md)
 

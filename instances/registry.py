@@ -86,6 +86,36 @@ def parse_instance_name(name: str) -> dict[str, Any] | None:
     return kw if instance_name(**kw) == name else None
 
 
+def check_parameters(family: str, width: int, height: int, seed: int = 0, mask: str = "full",
+                     noise: float = 0.0, gaps: float = 0.0,
+                     w_beta: float = W_BETA_DEFAULT) -> None:
+    """The ranges :func:`generate` takes (checked before anything is allocated): a FormatError
+    naming the parameter (``width``, ``height``, ``size``, ``--family``, ``--mask``,
+    ``--size``, ``--noise``, ``--gaps``, ``--seed``, ``--w-beta``) otherwise. The suite reader
+    checks a suite's generate entries with it too."""
+    for key, v in (("width", width), ("height", height)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SIDE:
+            raise FormatError(f"must be an integer in [1, {MAX_SIDE}], got {v!r}", key)
+    if width * height > MAX_CELLS:
+        raise FormatError(f"{width} x {height} is more than the {MAX_CELLS} cells an instance "
+                          "may have", "size")
+    if family not in FAMILIES:
+        raise FormatError(f"unknown family {family!r}; known: {', '.join(sorted(FAMILIES))}",
+                          "--family")
+    if mask not in MASKS:
+        raise FormatError(f"unknown mask {mask!r}; known: {', '.join(MASKS)}", "--mask")
+    if width < 2 or height < 2:
+        raise FormatError(f"grid must be at least 2x2, got {width}x{height}", "--size")
+    if not (math.isfinite(noise) and 0 <= noise <= math.pi / 2):
+        raise FormatError(f"must be in [0, pi/2], got {noise}", "--noise")
+    if not (math.isfinite(gaps) and 0 <= gaps < 1):
+        raise FormatError(f"must be in [0, 1), got {gaps}", "--gaps")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
+        raise FormatError(f"must be an integer in [0, 2^63), got {seed!r}", "--seed")
+    if not (math.isfinite(w_beta) and w_beta >= 0):
+        raise FormatError(f"must be >= 0, got {w_beta}", "--w-beta")
+
+
 def generate(family: str, width: int, height: int | None = None, seed: int = 0,
              mask: str = "full", noise: float = 0.0, gaps: float = 0.0,
              w_beta: float = W_BETA_DEFAULT, name: str | None = None) -> Instance:
@@ -102,27 +132,8 @@ def generate(family: str, width: int, height: int | None = None, seed: int = 0,
         w_beta: the weight of E_beta.
         name: instance name (default: :func:`instance_name`).
     """
-    h = width if height is None else height
-    for key, v in (("width", width), ("height", h)):
-        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SIDE:
-            raise FormatError(f"must be an integer in [1, {MAX_SIDE}], got {v!r}", key)
-    if width * h > MAX_CELLS:
-        raise FormatError(f"{width} x {h} is more than the {MAX_CELLS} cells an instance may "
-                          "have", "size")
     height = width if height is None else height
-    if family not in FAMILIES:
-        raise FormatError(f"unknown family {family!r}; known: {', '.join(sorted(FAMILIES))}",
-                          "--family")
-    if mask not in MASKS:
-        raise FormatError(f"unknown mask {mask!r}; known: {', '.join(MASKS)}", "--mask")
-    if width < 2 or height < 2:
-        raise FormatError(f"grid must be at least 2x2, got {width}x{height}", "--size")
-    if not (math.isfinite(noise) and 0 <= noise <= math.pi / 2):
-        raise FormatError(f"must be in [0, pi/2], got {noise}", "--noise")
-    if not (math.isfinite(gaps) and 0 <= gaps < 1):
-        raise FormatError(f"must be in [0, 1), got {gaps}", "--gaps")
-    if not (math.isfinite(w_beta) and w_beta >= 0):
-        raise FormatError(f"must be >= 0, got {w_beta}", "--w-beta")
+    check_parameters(family, width, height, seed, mask, noise, gaps, w_beta)
     # Independent streams per stage, so that e.g. adding gaps leaves the curves unchanged.
     seq = np.random.SeedSequence([seed, GENERATOR_VERSION])
     rng_curves, rng_mask, rng_gaps, rng_noise = (np.random.Generator(np.random.PCG64(s))

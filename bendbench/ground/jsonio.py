@@ -82,21 +82,28 @@ def read_bytes(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> byt
     return data
 
 
-def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
-    """A UTF-8 text file (:func:`read_bytes`), or a gzip file of one (read by its magic
-    bytes, at most ``limit`` bytes once decompressed, capped while decompressing); any
-    problem is a FormatError."""
-    p = str(path)
-    data = read_bytes(p, limit)
+def gunzipped(data: bytes, path: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """``data`` decompressed when it is gzip (by its magic bytes; at most ``limit`` bytes,
+    capped while decompressing), else ``data``; a broken or oversized stream is a
+    FormatError naming ``path``."""
+    if data[:2] != b"\x1f\x8b":
+        return data
     try:
-        if data[:2] == b"\x1f\x8b":
-            with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
-                data = gz.read(limit + 1)
-            if len(data) > limit:
-                raise FormatError(f"decompresses to more than the {limit} bytes read", path=p)
-        return data.decode("utf-8")
+        with gzip.GzipFile(fileobj=io.BytesIO(data)) as gz:
+            out = gz.read(limit + 1)
     except (OSError, EOFError, zlib.error) as exc:
-        raise FormatError(f"not a readable gzip file ({type(exc).__name__})", path=p) from None
+        raise FormatError(f"not a readable gzip file ({type(exc).__name__})", path=path) from None
+    if len(out) > limit:
+        raise FormatError(f"decompresses to more than the {limit} bytes read", path=path)
+    return out
+
+
+def read_text(path: str | os.PathLike[str], limit: int = MAX_FILE_BYTES) -> str:
+    """A UTF-8 text file (:func:`read_bytes`), or a gzip file of one (:func:`gunzipped`);
+    any problem is a FormatError."""
+    p = str(path)
+    try:
+        return gunzipped(read_bytes(p, limit), p, limit).decode("utf-8")
     except UnicodeDecodeError:
         raise FormatError("not UTF-8 text", path=p) from None
 

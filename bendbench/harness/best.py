@@ -217,11 +217,8 @@ class Rescorer:
         label = src.get("best_file")
         if label is None:
             return self.folder
-        ref_path = committed_path()
-        if ref_path is not None and isinstance(label, str) and label.split(" (")[0] in (
-                str(ref_path), str(COMMITTED)):
-            return ref_path.parent
-        return None
+        ref_path = committed_path()  # merge_stores marks refs with its path
+        return ref_path.parent if ref_path is not None and label == str(ref_path) else None
 
     def score(self, rel: Any, base: Path | None, sha: Any, names: list[str]) -> float | None:
         """The E_angle of the solution file ``rel`` (inside ``base``) on the instance of
@@ -244,6 +241,24 @@ class Rescorer:
                 return None
             _SCORED[key] = score_point(path, inst)[1]
         return _SCORED[key]
+
+    def check(self, rel: Any, base: Path | None, sha: Any, names: list[str], stated: float,
+              where: str, path: str | None, whose: str) -> bool:
+        """Whether the point ``rel`` (inside ``base``, on the instance of ``sha``) re-scores
+        to the E_angle ``stated``: True; False when it cannot be re-scored here; a
+        FormatError naming ``where`` in ``path`` when it is no solution of the instance or
+        scores another E_angle than ``whose`` (``the entry``, ``the record``) says."""
+        try:
+            value = self.score(rel, base, sha, names)
+        except FormatError as exc:
+            raise FormatError(f"its point {str(rel)[:80]!r} is no solution of the instance "
+                              f"({exc})", where, path) from None
+        if value is None:
+            return False
+        if not same_energy(value, stated):
+            raise FormatError(f"its point scores E_angle {value!r}, {whose} says {stated!r}",
+                              where, path)
+        return True
 
     def entry_point(self, entry: Mapping[str, Any]) -> tuple[Any, Path | None]:
         """(path, folder) of the point behind an entry's E_angle: its shipped point, else the
@@ -273,21 +288,13 @@ def verify_entry(key: str, entry: dict[str, Any], rescorer: Rescorer, path: str)
         return True
     rel, base = rescorer.entry_point(entry)
     names = [key, *[a for a in entry.get("aliases", []) if isinstance(a, str)]]
-    where = f"instances.{key}"
-    try:
-        value = rescorer.score(rel, base, entry.get("sha256"), names)
-    except FormatError as exc:
-        raise FormatError(f"its point {str(rel)[:80]!r} is no solution of the instance "
-                          f"({exc})", where, path) from None
-    if value is None:
-        drop_value(entry)
-        rescorer.notes.append(f"{path}: {key}'s E_angle {e!r} dropped: its point "
-                              f"{str(rel)[:80]!r} cannot be re-scored here")
-        return False
-    if not same_energy(value, float(e)):
-        raise FormatError(f"its point scores E_angle {value!r}, the entry says {e!r}",
-                          where, path)
-    return True
+    if rescorer.check(rel, base, entry.get("sha256"), names, float(e), f"instances.{key}",
+                      path, "the entry"):
+        return True
+    drop_value(entry)
+    rescorer.notes.append(f"{path}: {key}'s E_angle {e!r} dropped: its point "
+                          f"{str(rel)[:80]!r} cannot be re-scored here")
+    return False
 
 
 def verify_entries(best: dict[str, Any], rescorer: Rescorer, path: str) -> list[str]:
@@ -612,19 +619,12 @@ def _rescored(r: Mapping[str, Any], sha: str, file: str | None, rescorer: Rescor
         return True
     where = f"cell {str(r.get('cell'))[:120]}"
     root = rescorer.folder / base if base else rescorer.folder
-    try:
-        value = rescorer.score(r.get("solution_file"), root, sha, [str(r.get("instance"))])
-    except FormatError as exc:
-        raise FormatError(f"its solution file is no solution of its instance ({exc})", where,
-                          file) from None
-    if value is None:
-        rescorer.notes.append(f"{file or 'a record'}: {where[:80]}: E_angle {r['E_angle']!r} "
-                              "not counted: its point cannot be re-scored here")
-        return False
-    if not same_energy(value, float(r["E_angle"])):
-        raise FormatError(f"its point scores E_angle {value!r}, the record says "
-                          f"{r['E_angle']!r}", where, file)
-    return True
+    if rescorer.check(r.get("solution_file"), root, sha, [str(r.get("instance"))],
+                      float(r["E_angle"]), where, file, "the record"):
+        return True
+    rescorer.notes.append(f"{file or 'a record'}: {where[:80]}: E_angle {r['E_angle']!r} "
+                          "not counted: its point cannot be re-scored here")
+    return False
 
 
 def scores_seed_energy(f: Any, options: Mapping[str, Any]) -> bool:

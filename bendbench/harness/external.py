@@ -45,6 +45,7 @@ from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instan
 from bendbench.ground.jsonio import (
     MAX_FILE_BYTES,
     atomic_write_with,
+    gunzipped,
     is_int,
     load_json,
     read_bytes,
@@ -366,10 +367,7 @@ def _check_seal(colmap: dict[str, Any]) -> None:
 def content_sha256(path: str | os.PathLike[str]) -> str:
     """The sha256 of a model file's content: its bytes, decompressed when gzipped (bounded
     reads, the decompressed size capped while decompressing)."""
-    data = read_bytes(path)
-    if data[:2] == b"\x1f\x8b":
-        data = read_text(path).encode()
-    return hashlib.sha256(data).hexdigest()
+    return hashlib.sha256(gunzipped(read_bytes(path), str(path))).hexdigest()
 
 
 def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | os.PathLike[str],

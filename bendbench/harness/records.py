@@ -208,7 +208,7 @@ def _cut_short(line: str) -> bool:
     except json.JSONDecodeError:
         return True
     except (ValueError, RecursionError):
-        return False
+        pass
     return False
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,16 +20,15 @@ from typing import Any
 
 import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, W_BETA_DEFAULT, Instance, read_instance
+from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
 from bendbench.ground.jsonio import is_int, is_number, load_json, sha256_of
-from bendbench.ground.names import plain_name
+from bendbench.ground.names import inside, plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
 from bendbench.harness.solve import ResolvedMethod, check_start, resolve_method
 from bendbench.instances import generate, sketch
-from bendbench.instances.geometry import MASKS
 from bendbench.instances.library import LIBRARY_DIR
-from bendbench.instances.registry import FAMILIES, instance_name
+from bendbench.instances.registry import check_parameters, instance_name
 from bendbench.models.common import FORMULATIONS
 from bendbench.runners.base import RUNNERS
 
@@ -273,12 +271,12 @@ MAX_W_BETAS, MAX_W_BETA = 64, 1e6
 
 
 def _within(path: Path, root: Path) -> bool:
-    """Whether ``path`` (links resolved) lies inside ``root``."""
+    """Whether ``path`` (links resolved) lies inside ``root`` (:func:`names.inside`)."""
     try:
-        p, r = path.resolve(), root.resolve()
-    except (OSError, RuntimeError):
+        inside(root, path, "file")
+    except (FormatError, OSError, RuntimeError):
         return False
-    return p == r or r in p.parents
+    return True
 
 
 def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
@@ -315,32 +313,23 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             if key in g and not is_int(g[key]):
                 raise FormatError(f"must be an integer, got {str(g[key])[:40]!r}",
                                   f"{where}.generate.{key}")
-        if "noise" in g and not (is_number(g["noise"]) and 0 <= g["noise"] <= math.pi / 2):
-            raise FormatError(f"must be a number in [0, pi/2], got {str(g['noise'])[:40]!r}",
-                              f"{where}.generate.noise")
-        if "gaps" in g and not (is_number(g["gaps"]) and 0 <= g["gaps"] < 1):
-            raise FormatError(f"must be a number in [0, 1), got {str(g['gaps'])[:40]!r}",
-                              f"{where}.generate.gaps")
-        if "mask" in g and g["mask"] not in MASKS:
-            raise FormatError(f"must be one of {', '.join(MASKS)}", f"{where}.generate.mask")
+        for key in ("noise", "gaps"):
+            if key in g and not is_number(g[key]):
+                raise FormatError("must be a finite number", f"{where}.generate.{key}")
+        if "mask" in g and not isinstance(g["mask"], str):
+            raise FormatError("must be a string", f"{where}.generate.mask")
         if "size" not in g and "width" not in g:
             raise FormatError("needs size (or width and height)", f"{where}.generate")
         w = int(g.get("width", g.get("size", 0)))
         h = int(g.get("height", w))
-        for key, v in (("width", w), ("height", h)):
-            if not 2 <= v <= MAX_SIDE:
-                raise FormatError(f"must be in [2, {MAX_SIDE}], got {v}",
-                                  f"{where}.generate.{key if key in g else 'size'}")
-        if w * h > MAX_CELLS:
-            raise FormatError(f"{w} x {h} is more than the {MAX_CELLS} cells an instance may "
-                              "have", f"{where}.generate.size")
-        if not 0 <= int(g.get("seed", 0)) < 2 ** 63:
-            raise FormatError("must be in [0, 2^63)", f"{where}.generate.seed")
         kw = {k: g[k] for k in ("seed", "mask", "noise", "gaps") if k in g}
         fam = _req(g, "family", str, f"{where}.generate")
-        if fam not in FAMILIES:
-            raise FormatError(f"unknown family {fam[:40]!r}; known: {', '.join(sorted(FAMILIES))}",
-                              f"{where}.generate.family")
+        try:  # generate's own ranges, checked before anything is generated
+            check_parameters(fam, w, h, **kw)
+        except FormatError as exc:
+            key = exc.field.lstrip("-") if exc.field else "size"
+            key = key if key in g or key not in ("width", "height") else "size"
+            raise FormatError(exc.problem, f"{where}.generate.{key}") from None
         nm = instance_name(fam, w, h, kw.get("seed", 0), kw.get("mask", "full"),
                            kw.get("noise", 0.0), kw.get("gaps", 0.0))
         base = InstanceSpec(nm, functools.partial(generate, fam, w, h, **kw), f"generate:{nm}")

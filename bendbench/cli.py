@@ -19,6 +19,7 @@ from typing import Any
 
 from bendbench import __version__
 from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
+from bendbench.ground.colmap import map_path
 from bendbench.ground.energy import STROKE_MODES, energy
 from bendbench.ground.errors import FormatError, SchedulerError
 from bendbench.ground.instance import read_instance
@@ -125,7 +126,7 @@ def _print_stats(st: dict[str, Any]) -> None:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a formulation of an instance to a model file and its column map."""
-    guard_outputs({"-o": args.output, "-o (its map)": f"{args.output}.map.json"},
+    guard_outputs({"-o": args.output, "-o (its map)": str(map_path(args.output))},
                   {"instance": args.instance, "--solution": args.solution})
     inst = read_instance(args.instance)
     sol = read_solution(args.solution, inst) if args.solution else None
@@ -134,7 +135,7 @@ def cmd_export(args: argparse.Namespace) -> int:
                  stats=args.stats, builder=args.builder, nl_form=args.nl_form)
     how = " (vectorised builder)" if out["builder"] == "arrays" else ""
     print(f"{args.output}: {out['formulation']} {dict(out['options'])} as .{out['format']}"
-          f"{how}, {out['columns']} columns; map in {args.output}.map.json")
+          f"{how}, {out['columns']} columns; map in {map_path(args.output)}")
     if args.stats:
         _print_stats(out)
     return 0
@@ -165,7 +166,7 @@ def cmd_import_solution(args: argparse.Namespace) -> int:
     """Check, polish and record a solution file written by a solver elsewhere."""
     guard_outputs({"-o": args.output}, {"model": args.model, "solution file":
                                         args.solution_file, "--instance": args.instance,
-                                        "model's map": external.map_path(args.model)})
+                                        "model's map": map_path(args.model)})
     res = external.import_solution(args.model, args.solution_file, args.output, args.solver,
                                    args.results, args.instance, args.sol_format,
                                    args.solve_time, record=not args.no_record)

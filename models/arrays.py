@@ -30,15 +30,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
+from bendbench.ground import colmap
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with, sha256_of
+from bendbench.ground.jsonio import atomic_write_with
 from bendbench.ground.options import Options, resolve
 from bendbench.ground.solution import Solution
 from bendbench.ground.stdio import silent_stdout
 
-from .common import COLMAP_FORMAT, JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES, seal_map
+from .common import JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES
 
 PI = math.pi
 FORMULATIONS = ("milp", "miqp_exact", "qp_polish")
@@ -115,41 +116,10 @@ class ArrayModel:
                 "integer": integer, "constraints": int(A.shape[0]), "nonzeros": int(A.nnz),
                 "objective_vars": int(used.sum())}
 
-    def column_map(self, inst: Instance, file_name: str, file_format: str) -> dict[str, Any]:
-        """The ``bendbench.colmap/1`` of a file written from this model, in block form."""
-        return {"format": COLMAP_FORMAT, "file": file_name, "file_format": file_format,
-                "instance": inst.name, "formulation": self.formulation,
-                "options": dict(self.options), "width": inst.width, "height": inst.height,
-                "order": "file column order",
-                "blocks": [{"kind": k, "first": f, "count": n,
-                            "over": "pixels" if k in ("alpha", "beta", "psi") else
-                            "strokes" if k in ("q", "y", "gamma") else "edges"}
-                           for k, (f, n) in self.blocks.items()]}
-
-
-def point_from_blocks(inst: Instance, model: ArrayModel, x: np.ndarray,
-                      fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """alpha, beta (H, W) and the (unrounded) jumps p1 + 2 p2 from a column vector x."""
-    H, W = inst.height, inst.width
-    n = inst.n_free
-    f, _ = model.blocks["alpha"]
-    alpha = np.full((H, W), np.nan)
-    beta = np.full((H, W), np.nan)
-    alpha[inst.mask] = x[f:f + n]
-    fb, _ = model.blocks["beta"]
-    beta[inst.mask] = x[fb:fb + n]
-    if fixed_jumps is not None:
-        return alpha, beta, *(np.asarray(a, dtype=float) for a in fixed_jumps)
-    f1, m = model.blocks["p1"]
-    f2, _ = model.blocks["p2"]
-    p = x[f1:f1 + m] + 2 * x[f2:f2 + m]
-    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    pr[ey, ex] = p[:ey.size]
-    pu[fy, fx] = p[ey.size:]
-    return alpha, beta, pr, pu
+    def map_meta(self, inst: Instance) -> dict[str, Any]:
+        """The fields a column map of a file written from this model states about it."""
+        return {"instance": inst.name, "formulation": self.formulation,
+                "options": dict(self.options), "width": inst.width, "height": inst.height}
 
 
 def tight_point(inst: Instance, model: ArrayModel, alpha: np.ndarray, beta: np.ndarray,
@@ -598,6 +568,4 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
 
     atomic_write_with(target, go)
-    colmap = model.column_map(inst, target.name, fmt)
-    colmap["sha256"] = sha256_of(target)
-    return seal_map(colmap, f"{target}.map.json")
+    return colmap.in_blocks(target, fmt, model.map_meta(inst), model.blocks)

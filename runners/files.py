@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pyomo.environ as pyo
 
-from bendbench.ground.gauge import gauge_to_box
-from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
-from bendbench.models import FORMULATIONS, get_formulation
+from bendbench.models import get_formulation
 from bendbench.models.common import (
     active_objective,
     dump_meta,
@@ -25,7 +21,7 @@ from bendbench.models.common import (
     write_model,
 )
 
-from .base import RawResult, SolveRequest
+from .base import SolveRequest
 
 #: Key of the start's objective value among the start values (for solvers whose readers add
 #: an objective variable, such as SCIP's ``nlobjvar`` for a nonlinear objective in .nl).
@@ -102,44 +98,3 @@ def write_for(req: SolveRequest, fmt: str, directory: str | Path,
         start = {k: float(v) for k, v in start.items() if v is not None}
         start[OBJECTIVE_KEY] = float(pyo.value(active_objective(m).expr))
     return Written(path, colmap, start, time.perf_counter() - t, m)
-
-
-def attach_point(out: RawResult, req: SolveRequest, colmap: dict[str, Any],
-                 values: dict[str, float], objective: float) -> None:
-    """Set ``out``'s point from column values by name (the jumps of ``qp_polish`` come from the
-    request's start) and its objective."""
-    f = get_formulation(str(req.formulation))
-    fixed = (req.start[2], req.start[3]) if f.fixed_jumps and req.start is not None else None
-    out.alpha, out.beta, out.p_right, out.p_up = point_from_columns(req.instance, colmap,
-                                                                    values, fixed)
-    out.objective = float(objective)
-
-
-def point_from_columns(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
-                       fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """alpha, beta (H, W) and jumps p = p1 + 2 p2 (float, unrounded) from column values.
-
-    ``fixed_jumps`` supplies the jumps of models without jump columns (``qp_polish``).
-    """
-    H, W = inst.height, inst.width
-    alpha, beta = np.full((H, W), np.nan), np.full((H, W), np.nan)
-    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
-    for c in colmap["columns"]:
-        kind = c["kind"]
-        if kind not in ("alpha", "beta", "p1", "p2"):
-            continue
-        v = values.get(c["name"], math.nan)
-        if kind == "alpha":
-            alpha[c["y"], c["x"]] = v
-        elif kind == "beta":
-            beta[c["y"], c["x"]] = v
-        else:
-            arr = pr if c["edge"] == "right" else pu
-            arr[c["y"], c["x"]] += v if kind == "p1" else 2 * v
-    if fixed_jumps is not None:
-        pr, pu = (np.asarray(a, dtype=float) for a in fixed_jumps)
-    name = colmap.get("formulation")
-    if isinstance(name, str) and name in FORMULATIONS and FORMULATIONS[name].gauge_free:
-        alpha, beta, pr, pu = gauge_to_box(inst, alpha, beta, pr, pu)
-    return alpha, beta, pr, pu

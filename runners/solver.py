@@ -21,13 +21,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from bendbench.ground import colmap
 from bendbench.ground.options import DEFAULT, OFF
 from bendbench.ground.solution import Solution
 from bendbench.models import arrays
 from bendbench.models.common import get_formulation
 
 from .base import SEED_OPTION, WORK_OPTION, ModelSize, RawResult, Runner, SolveRequest, Status
-from .files import OBJECTIVE_KEY, Written, point_from_columns, write_for
+from .files import OBJECTIVE_KEY, Written, write_for
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -61,10 +62,12 @@ class ModelInput:
     def point(self, req: SolveRequest, values: dict[str, float] | np.ndarray) -> Point:
         """alpha, beta and the (unrounded) jumps of the solver's column values."""
         if self.model is not None:
-            return arrays.point_from_blocks(req.instance, self.model, np.asarray(values),
-                                            self.fixed_jumps)
+            return colmap.point_from_blocks(req.instance, self.model.blocks,
+                                            np.asarray(values), self.fixed_jumps)
         assert self.colmap is not None and isinstance(values, dict)
-        return point_from_columns(req.instance, self.colmap, values, self.fixed_jumps)
+        gauge_free = get_formulation(str(req.formulation)).gauge_free
+        return colmap.point_from_columns(req.instance, self.colmap, values, self.fixed_jumps,
+                                         gauge_free)
 
 
 def prepare(req: SolveRequest, fmt: str, directory: str | Path,

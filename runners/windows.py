@@ -9,10 +9,10 @@ import highspy
 import numpy as np
 
 from bendbench.algorithms.lns import Point, Window, polish_window
+from bendbench.ground import colmap
 from bendbench.models.arrays import (
     ArrayModel,
     build,
-    point_from_blocks,
     tight_point,
     to_highs,
     to_scip,
@@ -44,7 +44,7 @@ def window_model(win: Window, formulation: str) -> tuple[ArrayModel, np.ndarray]
 
 def _crop_point(win: Window, model: ArrayModel, x: np.ndarray) -> Point:
     """The crop's point of a solver's column vector: jumps rounded, ring as it was."""
-    a, b, pr, pu = point_from_blocks(win.sub, model, x)
+    a, b, pr, pu = colmap.point_from_blocks(win.sub, model.blocks, x)
     pr = np.where(win.sub.right_edges, np.round(np.nan_to_num(pr)), 0).astype(np.int64)
     pu = np.where(win.sub.up_edges, np.round(np.nan_to_num(pu)), 0).astype(np.int64)
     # the solver's angles to its tolerance; the ring exactly as it was

@@ -217,6 +217,35 @@ def test_every_module_says_what_it_is_for(graph: tuple[dict[str, Path], list[Imp
     assert not bad, f"modules without a first-line docstring: {bad}"
 
 
+#: The strings only the column-map module may spell: its format, its file suffix, its seal.
+COLMAP_WORDS = {"bendbench.colmap/1", ".map.json", "map_sha256"}
+COLMAP_MODULE = "bendbench.ground.colmap"
+
+
+def code_strings(tree: ast.AST) -> list[tuple[int, str]]:
+    """Every string constant of code (f-string pieces included), docstrings left out."""
+    docs = {id(n.body[0].value) for n in ast.walk(tree)
+            if isinstance(n, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
+            and n.body and isinstance(n.body[0], ast.Expr)
+            and isinstance(n.body[0].value, ast.Constant)}
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
+
+
+def test_only_the_ground_writes_column_maps(graph: tuple[dict[str, Path], list[Import]]
+                                            ) -> None:
+    """A column map's format, its ``.map.json`` name and its seal are spelled in
+    ``bendbench.ground.colmap`` alone: every writer and reader goes through it."""
+    mods, _ = graph
+    assert {w for _, w in code_strings(ast.parse(mods[COLMAP_MODULE].read_text()))
+            } >= COLMAP_WORDS  # the rule looks at the real spellings
+    bad = [f"{mods[name].relative_to(REPO)}:{line}: {text!r}"
+           for name, path in mods.items() if name != COLMAP_MODULE
+           for line, text in code_strings(ast.parse(path.read_text()))
+           if text in COLMAP_WORDS or text.endswith(".map.json")]
+    assert not bad, "column maps spelled outside the ground:\n" + "\n".join(bad)
+
+
 if __name__ == "__main__":  # a quick listing: python tests/test_architecture.py
     ms = modules()
     for imp in (i for n, p in ms.items() for i in _imports(n, p, set(ms))):

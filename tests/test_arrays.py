@@ -10,11 +10,12 @@ import pyomo.environ as pyo
 import pytest
 
 from bendbench.algorithms.polish import pixel_index
+from bendbench.ground.colmap import point_from_blocks
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
-from bendbench.models.arrays import build, point_from_blocks, tight_point, to_highs, write
+from bendbench.models.arrays import build, tight_point, to_highs, write
 from bendbench.models.common import make, model_stats, set_point
 from conftest import random_point
 
@@ -107,7 +108,7 @@ def test_same_model_as_pyomo(formulation: str, opts: dict, rng: np.random.Genera
             x_tight, *_ = columns_of(inst, a, m)
             np.testing.assert_allclose(tight_point(inst, a, alpha, beta, pr, pu), x_tight,
                                        atol=1e-12)
-        alpha2, beta2, *_ = point_from_blocks(inst, a, x, (pr, pu))
+        alpha2, beta2, *_ = point_from_blocks(inst, a.blocks, x, (pr, pu))
         np.testing.assert_allclose(alpha2[inst.mask], alpha[inst.mask])
 
 

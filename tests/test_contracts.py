@@ -19,6 +19,7 @@ from test_architecture import REPO, modules
 import bendbench
 from bendbench.algorithms.polish import POLISH_METHODS
 from bendbench.cli import build_parser, main
+from bendbench.ground.colmap import seal
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.options import Choice, Number, Option, Options, resolve
@@ -29,7 +30,7 @@ from bendbench.harness.solve import resolve_method
 from bendbench.harness.verify import bound_meaning
 from bendbench.instances import FAMILIES, generate
 from bendbench.models import FORMULATIONS
-from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation, seal_map
+from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation
 from bendbench.runners import RUNNERS, Kind, Status
 from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with
@@ -128,7 +129,7 @@ def test_import_solution_goes_through_the_harness_verification(
     write(model, inst, "mps", mps)
     colmap = json.loads((tmp_path / "m.mps.map.json").read_text())
     colmap["instance_file"] = str(inst_path)
-    seal_map(colmap, tmp_path / "m.mps.map.json")
+    seal(colmap, mps)
     from bendbench.models.arrays import tight_point
 
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),

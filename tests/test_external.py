@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bendbench.ground.colmap import seal
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
@@ -40,7 +41,6 @@ from bendbench.models.common import (
     make,
     model_stats,
     resolve_options,
-    seal_map,
 )
 from conftest import committed_e_angle
 
@@ -470,7 +470,7 @@ def test_a_map_whose_options_were_edited_is_refused_even_resealed(
         assert cm["options"] != edit["options"]
         cm["options"] = edit["options"]
         cm["instance_file"] = str(collection / "instances" / "arcs-4-s1.json")
-        seal_map(cm, dst / f"{src.name}.map.json")
+        seal(cm, dst / src.name)
         sol = tmp_path / f"{fmt}.sol"
         sol.write_text("")
         with pytest.raises(FormatError, match="is not what miqp_exact with options"):

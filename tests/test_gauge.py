@@ -14,6 +14,7 @@ from test_export import masked_instances, two_by_two
 from test_models import max_violation, random_integer_point
 
 from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.colmap import point_from_columns
 from bendbench.ground.energy import energy
 from bendbench.ground.gauge import (
     box_to_forest,
@@ -27,7 +28,6 @@ from bendbench.ground.instance import Instance
 from bendbench.models import build
 from bendbench.models.common import set_point
 from bendbench.models.export import export
-from bendbench.runners.files import point_from_columns
 from conftest import tiny
 
 PI = math.pi
@@ -124,7 +124,7 @@ def test_scip_optimum_is_the_brute_force_optimum(inst: Instance, tmp_path: Path)
     # each epigraph row of the .nl may sit SCIP's feasibility tolerance (1e-6) off its square
     tol = 1e-6 * epigraph_rows(path)
     assert obj == pytest.approx(best.energy, rel=1e-6, abs=tol)
-    alpha, beta, pr, pu = point_from_columns(inst, colmap(path), values)
+    alpha, beta, pr, pu = point_from_columns(inst, colmap(path), values, gauge_free=True)
     assert np.nanmin(alpha) >= -1e-7 and np.nanmax(alpha) <= PI / 2 + 1e-7  # mapped back
     assert energy(inst, alpha, beta, np.rint(pr), np.rint(pu)).E_angle == pytest.approx(
         best.energy, rel=1e-6, abs=tol)

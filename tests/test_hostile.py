@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bendbench.cli import main
+from bendbench.ground.colmap import seal
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, instance_from_json, read_instance
 from bendbench.ground.jsonio import clean_stale, load_json
@@ -32,7 +33,6 @@ from bendbench.harness.records import read_records
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
 from bendbench.models.arrays import build, tight_point, write
-from bendbench.models.common import seal_map
 
 REPO = Path(__file__).resolve().parents[1]
 LIB = REPO / "instances" / "library"
@@ -152,7 +152,7 @@ def _exported(tmp_path: Path, fmt: str = "mps") -> tuple[Path, Path]:
     write(model, inst, fmt, path)
     cm = json.loads((tmp_path / f"m.{fmt}.map.json").read_text())
     cm["instance_file"] = "i.json"
-    seal_map(cm, tmp_path / f"m.{fmt}.map.json")  # the map's own hash follows the edit
+    seal(cm, tmp_path / f"m.{fmt}")  # the map's own hash follows the edit
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
                     np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
     sol = tmp_path / "x.sol"
@@ -210,7 +210,7 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
     mp.write_text(json.dumps(cm))
     with pytest.raises(FormatError, match="map_sha256"):  # the map's own hash: edited
         load_map(tmp_path / "m.lp")
-    seal_map(cm, mp)  # a tamperer who recomputes the hash: the columns still give it away
+    seal(cm, tmp_path / "m.lp")  # the hash recomputed: the columns give it away
     sol = tmp_path / "x.sol"
     sol.write_text("alpha_0_0 0.1\n")
     res = None
@@ -220,7 +220,7 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
     assert res is None and not (tmp_path / "o.json").exists()
     for bad in ({"columns": "x"}, {"columns": [{"name": 3}]}, {"width": 10**9},
                 {"options": {"mccormick": "nope"}}, {"sha256": None}, {"file_format": "exe"}):
-        seal_map({k: v for k, v in {**cm, **bad}.items() if k != "map_sha256"}, mp)
+        seal({k: v for k, v in {**cm, **bad}.items() if k != "map_sha256"}, tmp_path / "m.lp")
         with pytest.raises(FormatError):
             load_map(tmp_path / "m.lp")
 
@@ -396,7 +396,7 @@ def test_an_objective_its_values_do_not_have_is_a_mismatch(tmp_path: Path) -> No
     write(model, inst, "mps", tmp_path / "m.mps")
     cm = json.loads((tmp_path / "m.mps.map.json").read_text())
     cm["instance_file"] = "i.json"
-    seal_map(cm, tmp_path / "m.mps.map.json")
+    seal(cm, tmp_path / "m.mps")
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
                     np.where(inst.mask, 0.0, np.nan), np.zeros((4, 3), int), np.zeros((3, 4), int))
     lines = "".join(f"c{k} {float(v)!r}\n" for k, v in enumerate(x))

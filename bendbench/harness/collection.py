@@ -43,6 +43,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from bendbench.algorithms.greedy import greedy
+from bendbench.ground.colmap import map_path, seal_gzipped
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, read_text, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
@@ -74,7 +75,6 @@ from bendbench.models.common import (
     model_stats,
     refusal,
     resolve_options,
-    seal_map,
     set_point,
     write_model,
 )
@@ -316,10 +316,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                     final = path
                     if gzip_files:
                         final = _gzip_in_place(path)
-                        colmap["file"] = final.name
-                        colmap["compression"] = "gzip"
-                        colmap["sha256"] = sha256_of(final)
-                        seal_map(colmap, f"{path}.map.json")
+                        seal_gzipped(colmap, final)
                     counts = {k: stats[k] for k in ("continuous", "binary", "integer",
                                                     "constraints", "nonzeros")}
                     if colmap.get("objective_form") == "epigraph":
@@ -327,7 +324,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                             counts[k] += v
                     rows.append(dict(row, written=True, reason="",
                                      file=final.relative_to(root).as_posix(),
-                                     map_file=Path(f"{path}.map.json").relative_to(root)
+                                     map_file=map_path(path).relative_to(root)
                                      .as_posix(),
                                      sha256=sha256_of(final), bytes=final.stat().st_size,
                                      **counts))

@@ -40,14 +40,21 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from bendbench.ground.colmap import (
+    block_entries,
+    column_names,
+    content_sha256,
+    map_path,
+    point_from_blocks,
+    point_from_columns,
+    writer_versions,
+)
+from bendbench.ground.colmap import read as read_map
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
+from bendbench.ground.instance import MAX_CELLS, Instance, read_instance
 from bendbench.ground.jsonio import (
     MAX_FILE_BYTES,
     atomic_write_with,
-    gunzipped,
-    is_int,
-    load_json,
     read_bytes,
     read_text,
     sha256_of,
@@ -60,24 +67,19 @@ from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import RecordFile, keep_instance, make_record
 from bendbench.harness.suites import Method
 from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
-from bendbench.models.arrays import build, point_from_blocks
+from bendbench.models.arrays import build
 from bendbench.models.arrays import write as write_arrays
 from bendbench.models.common import (
-    FILE_FORMATS,
-    OBJECTIVE_FORMS,
     active_objective,
     column_entry,
     epigraph_form,
     get_formulation,
     label,
     make,
-    map_digest,
     resolve_options,
     write_model,
-    writer_versions,
 )
 from bendbench.runners.base import RawResult, Status
-from bendbench.runners.files import point_from_columns
 
 SOLUTION_FORMATS = ("auto", "miplib", "highs", "ampl")
 #: Size caps of a solution file (FORMATS.md): bytes as stored and once gunzipped, and the
@@ -323,51 +325,15 @@ def _read_ampl(lines: list[str], path: str) -> SolutionFile:
 
 
 # ---- the model behind a file ---------------------------------------------------------------
-def map_path(model_file: str | os.PathLike[str]) -> Path:
-    """The column map of a model file: ``FILE.map.json`` (``FILE`` without a ``.gz``)."""
-    p = Path(model_file)
-    base = p.with_suffix("") if p.suffix == ".gz" else p
-    return base.with_name(base.name + ".map.json")
-
-
 def load_map(model_file: str | os.PathLike[str]) -> dict[str, Any]:
-    """The column map (``bendbench.colmap/1``) written beside ``model_file``."""
-    mp = map_path(model_file)
-    if not mp.exists():
-        raise FormatError(f"no column map beside the model (expected {mp})", None,
-                          str(model_file))
-    colmap = load_json(mp)
-    if not isinstance(colmap, dict) or colmap.get("format") != "bendbench.colmap/1":
-        raise FormatError("not a bendbench.colmap/1 column map", "format", str(mp))
+    """The column map (``bendbench.colmap/1``) written beside ``model_file``, checked
+    (:func:`bendbench.ground.colmap.read`) and its formulation's options resolved."""
+    cm = read_map(model_file)
     try:
-        _check_seal(colmap)
-        _check_map(colmap)
-        _check_model_file(colmap, Path(model_file))
+        resolve_options(get_formulation(cm["formulation"]), cm["options"])
     except FormatError as exc:
-        raise exc.at(str(mp)) from None
-    return colmap
-
-
-def _check_seal(colmap: dict[str, Any]) -> None:
-    """The map is the one written: its ``map_sha256`` is the digest of its own content
-    (:func:`bendbench.models.common.map_digest`)."""
-    stated = colmap.get("map_sha256")
-    if not isinstance(stated, str):
-        raise FormatError("the map has no map_sha256 (written by an older bendbench, or "
-                          "edited): export the model again", "map_sha256")
-    try:
-        digest = map_digest(colmap)
-    except (TypeError, ValueError):
-        digest = ""
-    if digest != stated:
-        raise FormatError("the map's content is not what was written (its map_sha256 "
-                          "differs): it was edited; export the model again", "map_sha256")
-
-
-def content_sha256(path: str | os.PathLike[str]) -> str:
-    """The sha256 of a model file's content: its bytes, decompressed when gzipped (bounded
-    reads, the decompressed size capped while decompressing)."""
-    return hashlib.sha256(gunzipped(read_bytes(path), str(path))).hexdigest()
+        raise exc.at(str(map_path(model_file))) from None
+    return cm
 
 
 def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | os.PathLike[str],
@@ -400,72 +366,6 @@ def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | 
                           f"{inst.name[:60]} (was the map or the file edited?): export the "
                           "model again", "options")
     return None
-
-
-def _check_map(colmap: dict[str, Any]) -> None:
-    """The map's fields have the types and ranges its readers rely on (a tampered map is a
-    FormatError, never a KeyError or an IndexError later)."""
-    for key, kind in (("instance", str), ("formulation", str), ("options", dict),
-                      ("file_format", str), ("order", str), ("sha256", str)):
-        if not isinstance(colmap.get(key), kind):
-            raise FormatError(f"missing or not a {kind.__name__} (a map written by an older "
-                              "bendbench, or edited: export the model again)", key)
-    if colmap["file_format"] not in FILE_FORMATS:
-        raise FormatError(f"must be one of {', '.join(FILE_FORMATS)}", "file_format")
-    if colmap.get("objective_form", "objective") not in OBJECTIVE_FORMS:
-        raise FormatError(f"must be one of {', '.join(OBJECTIVE_FORMS)}", "objective_form")
-    resolve_options(get_formulation(colmap["formulation"]), colmap["options"])
-    W, H = colmap.get("width"), colmap.get("height")
-    if not (is_int(W) and is_int(H) and 0 < W <= MAX_SIDE and 0 < H <= MAX_SIDE):
-        raise FormatError("must be integers of the grid's size", "width")
-    if "columns" in colmap:
-        cols = colmap["columns"]
-        if not isinstance(cols, list):
-            raise FormatError("must be a list", "columns")
-        for k, c in enumerate(cols):
-            if not (isinstance(c, dict) and isinstance(c.get("name"), str)
-                    and len(c["name"]) <= MAX_TOKEN and isinstance(c.get("kind"), str)):
-                raise FormatError(f"entry {k} needs a name and a kind", "columns")
-            if "x" in c or "y" in c:
-                if not (is_int(c.get("x")) and is_int(c.get("y")) and 0 <= c["x"] < W
-                        and 0 <= c["y"] < H):
-                    raise FormatError(f"entry {k} ({c['name'][:40]}) lies outside the grid",
-                                      "columns")
-            if "edge" in c and c["edge"] not in ("right", "up"):
-                raise FormatError(f"entry {k} has edge {str(c['edge'])[:20]!r}", "columns")
-    elif isinstance(colmap.get("blocks"), list):
-        for k, b in enumerate(colmap["blocks"]):
-            if not (isinstance(b, dict) and isinstance(b.get("kind"), str)
-                    and is_int(b.get("first")) and is_int(b.get("count"))
-                    and b["first"] >= 0 and 0 <= b["count"] <= 8 * MAX_CELLS):
-                raise FormatError(f"entry {k} needs kind, first and count", "blocks")
-    else:
-        raise FormatError("needs columns or blocks", "columns")
-
-
-def _check_model_file(colmap: dict[str, Any], model_file: Path) -> None:
-    """The model file is the one the map was written with: its format by its name, its bytes
-    by the map's sha256 (a model replaced after its map, or a map from another export, is
-    refused)."""
-    base = model_file.with_suffix("") if model_file.suffix == ".gz" else model_file
-    if base.suffix != f".{colmap['file_format']}":
-        raise FormatError(f"the map is for a .{colmap['file_format']} file, not "
-                          f"{model_file.name!r}", "file_format")
-    if not model_file.exists():
-        raise FormatError(f"no model file {str(model_file)!r}", "file")
-    digest = sha256_of(model_file)
-    if digest != colmap["sha256"]:
-        raise FormatError(f"{model_file.name}'s sha256 is {digest[:12]}..., the map was "
-                          f"written with {colmap['sha256'][:12]}...: not this model's map",
-                          "sha256")
-
-
-def column_names(colmap: dict[str, Any]) -> list[str]:
-    """Column names in the map's order (``c0, c1, ...`` for the vectorised builder's files)."""
-    if "columns" in colmap:
-        return [str(c["name"]) for c in colmap["columns"]]
-    total = sum(int(b["count"]) for b in colmap.get("blocks", []))
-    return [f"c{k}" for k in range(total)]
 
 
 def column_values(colmap: dict[str, Any], sol: SolutionFile, where: str) -> dict[str, float]:
@@ -621,8 +521,7 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                   jumps: Any) -> Check:
     model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
-    blocks = model.column_map(inst, "", "")["blocks"]
-    if colmap["blocks"] != blocks:
+    if colmap["blocks"] != block_entries(model.blocks):
         raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
                           "the map edited?)", "blocks")
     names = column_names(colmap)
@@ -657,7 +556,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     viol.sort(key=_order)
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     return Check(viol, model.objective(x), model.n_cols, int(model.A.shape[0]),
-                 point_from_blocks(inst, model, x, fixed))
+                 point_from_blocks(inst, model.blocks, x, fixed))
 
 
 def _order(v: Violation) -> tuple[int, float]:
@@ -807,7 +706,8 @@ def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], ju
     if check.point is not None:  # the vectorised builder's file: its check built the point
         alpha, beta, pr, pu = check.point
     else:
-        alpha, beta, pr, pu = point_from_columns(inst, colmap, values, fixed)
+        alpha, beta, pr, pu = point_from_columns(inst, colmap, values, fixed,
+                                                 get_formulation(form).gauge_free)
     raw = RawResult(Status.FEASIBLE, objective=sol.objective, alpha=alpha, beta=beta,
                     p_right=pr, p_up=pu, solve_s=float(solve_s or 0.0),
                     solver_version="external",

@@ -246,6 +246,36 @@ def test_only_the_ground_writes_column_maps(graph: tuple[dict[str, Path], list[I
     assert not bad, "column maps spelled outside the ground:\n" + "\n".join(bad)
 
 
+#: Keys only a run record has (its energies before and after the polish): a dict display with
+#: one of them is a record built by hand.
+RECORD_KEYS = {"raw", "polished"}
+RECORDS_MODULE = "bendbench.harness.records"
+RECORD_BUILDERS = {"run_record", "make_record"}
+
+
+def test_only_the_harness_builds_records(graph: tuple[dict[str, Path], list[Import]]) -> None:
+    """A record is built by ``records.run_record`` and ``records.make_record`` alone, and
+    those are called from the harness only: no other module spells a record as a dict."""
+    mods, _ = graph
+    bad = []
+    seen_calls = 0
+    for name, path in mods.items():
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Dict) and name != RECORDS_MODULE and RECORD_KEYS & {
+                    k.value for k in node.keys if isinstance(k, ast.Constant)}:
+                bad.append(f"{mods[name].relative_to(REPO)}:{node.lineno}: a record by hand")
+            if isinstance(node, ast.Call):
+                fn = node.func
+                called = fn.attr if isinstance(fn, ast.Attribute) else getattr(fn, "id", "")
+                if called in RECORD_BUILDERS:
+                    seen_calls += 1
+                    if floor(name) != "harness":
+                        bad.append(f"{mods[name].relative_to(REPO)}:{node.lineno}: {called}")
+    assert seen_calls >= 6  # verify, solve (twice), cells (twice), external, bounds
+    assert not bad, "records built outside the records module:\n" + "\n".join(bad)
+
+
 if __name__ == "__main__":  # a quick listing: python tests/test_architecture.py
     ms = modules()
     for imp in (i for n, p in ms.items() for i in _imports(n, p, set(ms))):

@@ -10,7 +10,7 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.harness.records import make_record
+from bendbench.harness.records import Record, RunRecord, make_record, run_record
 from bendbench.harness.solve import run, start_point
 from bendbench.harness.suites import Cell
 
@@ -54,7 +54,7 @@ class CellResult:
     (a :class:`bendbench.ground.solution.Solution`) with the instance it solves."""
 
     cell: Cell
-    record: dict[str, Any]
+    record: Record
     solution: Any = None
     instance: Instance | None = None
 
@@ -88,16 +88,16 @@ def execute_cell(task: CellTask, where: dict[str, Any] | None = None) -> CellRes
 
 
 def error_record(task: CellTask, message: str, inst: Instance | None,
-                 where: dict[str, Any] | None = None) -> dict[str, Any]:
+                 where: dict[str, Any] | None = None) -> Record:
     """The record of a cell that ended without a run record (status ``error``)."""
     m = task.cell.method
-    rec = {"status": "error", "message": message, "solver": m.solver,
-           "formulation": m.formulation, "options": m.options, "threads": task.threads}
+    rec = run_record(inst, solver=m.solver, formulation=m.formulation, options=m.options,
+                     status="error", message=message, threads=task.threads)
     return cell_record(rec, task, inst, where or {"scheduler": task.scheduler})
 
 
-def cell_record(run_rec: dict[str, Any], task: CellTask, inst: Instance | None,
-                where: dict[str, Any]) -> dict[str, Any]:
+def cell_record(run_rec: RunRecord, task: CellTask, inst: Instance | None,
+                where: dict[str, Any]) -> Record:
     """The record of a cell: the run record with the cell's identity, the task's fields
     (where it ran, attempt, command) and provenance (:func:`bendbench.harness.records.
     make_record`)."""

@@ -21,7 +21,7 @@ values are put on its variables, and every bound, every integrality and every co
 evaluated. Tolerances: a bound or a constraint may be violated by at most ``FEAS_TOL`` (1e-6,
 absolute, relative beyond |rhs| = 1; MIPLIB's solchecker uses 1e-4 absolute by default), an
 integer variable may sit ``INT_TOL`` (1e-5) from an integer. The point then goes through the same
-verification and polish as a solver's (``runners/run.py``).
+verification and polish as a solver's (:func:`bendbench.harness.verify.verify_and_polish`).
 """
 
 from __future__ import annotations
@@ -64,7 +64,14 @@ from bendbench.ground.stdio import silent_stdout
 from bendbench.harness.best import update_best
 from bendbench.harness.identity import Digests
 from bendbench.harness.provenance import new_run_id
-from bendbench.harness.records import RecordFile, keep_instance, make_record
+from bendbench.harness.records import (
+    RecordFile,
+    RunRecord,
+    cell_key,
+    keep_instance,
+    make_record,
+    run_record,
+)
 from bendbench.harness.suites import Method
 from bendbench.harness.verify import OBJ_RTOL, objective_atol, verify_and_polish
 from bendbench.models.arrays import build
@@ -635,12 +642,9 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     except FormatError as exc:
         raise exc.at(str(mp)) from None
     form, opts = str(colmap["formulation"]), dict(colmap["options"])
-    opt_text = json.dumps(opts, sort_keys=True)
     label = Method(f"ext:{solver}", form, opts).label
-    base: dict[str, Any] = {
-        "instance": inst.name, "width": inst.width, "height": inst.height,
-        "free_pixels": inst.n_free, "edges": inst.n_edges, "w_beta": inst.w_beta,
-        "formulation": form, "options": opts, "solver": solver, "external": True,
+    base: dict[str, Any] = {  # the import's own fields, beside the run record's
+        "external": True,
         "model_file": str(model_file), "model_sha256": sha256_of(model_file)
         if Path(model_file).exists() else None,
         # whether the file was written again from the map's options and compared byte for byte
@@ -655,27 +659,26 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
         base["solution_format"] = sol.format
         values = column_values(colmap, sol, str(solution_file)) if sol.claim is None else None
     except FormatError as exc:
-        rec = {**base, "status": Status.UNREADABLE.value, "message": str(exc), "raw": None,
-               "polished": None, "objective": None}
+        rec = _unsolved(inst, solver, form, opts, Status.UNREADABLE, str(exc), None, base)
     except OSError as exc:
         raise FormatError(f"cannot read: {exc.strerror}", None, str(solution_file)) from None
     else:
         if values is None:
-            rec = {**base, "status": Status.NO_SOLUTION.value, "raw": None, "polished": None,
-                   "objective": None, "message": sol.message or "the file holds no solution"}
+            rec = _unsolved(inst, solver, form, opts, Status.NO_SOLUTION,
+                            sol.message or "the file holds no solution", None, base)
         else:
             check = check_point(inst, colmap, values, jumps)
             base["check"] = {"feasible": check.feasible, "violations": len(check.violations),
                              "worst": [str(v) for v in check.violations[:5]],
                              "model_objective": check.objective, **check.tolerances}
             if not check.feasible:
-                rec = {**base, "status": Status.REJECTED.value, "message": check.summary(),
-                       "raw": None, "polished": None, "objective": sol.objective}
+                rec = _unsolved(inst, solver, form, opts, Status.REJECTED, check.summary(),
+                                sol.objective, base)
             else:
                 rec, sol_written = _accept(inst, colmap, values, jumps, sol, check, solver,
                                            form, opts, solve_s, out, base)
     rec["solve_s"] = solve_s
-    rec = make_record(rec, cell=f"{inst.name}|ext:{solver}|{form}|{opt_text}|-",
+    rec = make_record(rec, cell=cell_key(inst.name, f"ext:{solver}", form, opts, None),
                       run_id=new_run_id("external-"), suite="external", method=label,
                       instance=inst.name, source=f"external:{model_file}", time_limit=None,
                       inst=inst, import_s=time.perf_counter() - t0,
@@ -697,10 +700,18 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     return Imported(rec, check, sol_written)
 
 
+def _unsolved(inst: Instance, solver: str, form: str, opts: dict[str, Any], status: Status,
+              message: str, objective: float | None, base: dict[str, Any]) -> RunRecord:
+    """The run record of an import that gives no point to verify (unreadable, no solution,
+    rejected by the check)."""
+    return run_record(inst, solver=solver, formulation=form, options=opts, status=status.value,
+                      message=message, raw=None, polished=None, objective=objective, **base)
+
+
 def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], jumps: Any,
             sol: SolutionFile, check: Check, solver: str, form: str, opts: dict[str, Any],
             solve_s: float | None, out: str, base: dict[str, Any]
-            ) -> tuple[dict[str, Any], bool]:
+            ) -> tuple[RunRecord, bool]:
     """A checked point through the harness's verification and polish; write the solution."""
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     if check.point is not None:  # the vectorised builder's file: its check built the point
@@ -715,8 +726,8 @@ def _accept(inst: Instance, colmap: dict[str, Any], values: dict[str, float], ju
     outcome = verify_and_polish(inst, raw, solver=solver, kind=EXTERNAL_KIND,
                                 f=get_formulation(form), options=opts, bound_of=None,
                                 time_limit=None, threads=1, wall=float(solve_s or 0.0))
-    rec = {**outcome.record, **base}
-    rec["status"] = outcome.record["status"]
+    rec = outcome.record
+    rec.update(base)  # the import's own fields
     if sol.objective is not None and check.objective is not None:
         # the file's objective must be the model's objective at the file's own values (a
         # relaxation's objective may lie below the point's energy, never off its own model)

@@ -20,7 +20,7 @@ import os
 import threading
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict, cast
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -80,9 +80,84 @@ def key_digest(key: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
-def make_record(run: dict[str, Any], *, cell: str, run_id: str, suite: str, method: str,
+class RunRecord(TypedDict, total=False):
+    """What one run of a method on an instance says (:func:`run_record`): the instance's size,
+    the method, the status with its message, and for a run that ended with a point its
+    energies (``raw``: the solver's point, ``polished``: after the polish QP), objective,
+    bound and times (seconds). Runners and verification add further fields of their own."""
+
+    instance: str
+    width: int
+    height: int
+    free_pixels: int
+    edges: int
+    w_beta: float
+    formulation: str | None
+    options: dict[str, Any]
+    solver: str
+    solver_kind: str
+    status: str
+    message: str | None
+    objective: float | None
+    bound: float | None
+    raw: dict[str, Any] | None
+    polished: dict[str, Any] | None
+    build_s: float | None
+    solve_s: float | None
+    polish_s: float | None
+    solver_version: str | None
+    time_limit: float | None
+    threads: int
+    objective_energy: str | None
+    gap: float | None
+    bound_of: str | None
+    nodes: int | None
+    wall_s: float | None
+    start_objective: float | None
+    tolerances: dict[str, float]
+    shear: float | None
+
+
+class Record(RunRecord, total=False):
+    """A record as written (:func:`make_record`): the run record with the cell's identity, the
+    columns the tables read and provenance."""
+
+    cell: str
+    run_id: str
+    suite: str
+    method: str
+    source: str
+    instance_sha256: str | None
+    stroke_rule: str
+    E_angle_raw: float | None
+    E_angle: float | None
+    E_L1: float | None
+    E_L1_raw: float | None
+    total_s: float
+    finished_at: str
+    machine: dict[str, Any]
+    git_commit: str | None
+
+
+def run_record(inst: Instance | None, *, solver: str, formulation: str | None,
+               options: Mapping[str, Any], status: str, **fields: Any) -> RunRecord:
+    """The one constructor of a run record: the instance's fields (name, width, height,
+    free_pixels, edges, w_beta; when it was loaded), the method (formulation, options,
+    solver), the status, then ``fields`` (message, solver_kind, energies, times, ...) in
+    their order. Verification, a skipped or failed cell and an imported solution all build
+    theirs here."""
+    rec: dict[str, Any] = {}
+    if inst is not None:
+        rec.update(instance=inst.name, width=inst.width, height=inst.height,
+                   free_pixels=inst.n_free, edges=inst.n_edges, w_beta=inst.w_beta)
+    rec.update(formulation=formulation, options=dict(options), solver=solver, status=status)
+    rec.update(fields)
+    return cast(RunRecord, rec)
+
+
+def make_record(run: RunRecord, *, cell: str, run_id: str, suite: str, method: str,
                 instance: str, source: str, time_limit: float | None,
-                inst: Instance | None = None, **extra: Any) -> dict[str, Any]:
+                inst: Instance | None = None, **extra: Any) -> Record:
     """A record: the run record ``run`` (:class:`bendbench.harness.verify.RunOutcome`'s)
     with the identity and the columns the tables read flattened beside it, and provenance.
 
@@ -118,7 +193,7 @@ def make_record(run: dict[str, Any], *, cell: str, run_id: str, suite: str, meth
         "finished_at": now(), "machine": machine(), "git_commit": git_commit(),
     })
     out.update(extra)
-    return finite(out)
+    return cast(Record, finite(out))
 
 
 class RecordFile:

@@ -32,6 +32,7 @@ from bendbench.harness.records import (
     make_record,
     method_label,
     results_root,
+    run_record,
 )
 from bendbench.harness.verify import RunOutcome, bound_meaning, verify_and_polish
 from bendbench.models.common import Formulation, get_formulation, resolve_options
@@ -125,11 +126,9 @@ def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, thread
     check_start(method, start is not None)
     why = runner.available()
     if why:
-        rec = {"instance": inst.name, "width": inst.width, "height": inst.height,
-               "formulation": method.formulation, "options": method.merged,
-               "solver": runner.name, "solver_kind": runner.kind_for(f).value,
-               "status": Status.SKIPPED.value, "message": why}
-        return RunOutcome(rec, None)
+        return RunOutcome(run_record(inst, solver=runner.name, formulation=method.formulation,
+                                     options=method.merged, status=Status.SKIPPED.value,
+                                     solver_kind=runner.kind_for(f).value, message=why), None)
     req = SolveRequest(inst, method.formulation, method.options, float(time_limit), threads,
                        start, solver_options=method.solver_options)
     raw, wall = run_in_child(runner, req, grace)

@@ -28,6 +28,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import is_number
 from bendbench.ground.solution import MAX_JUMP, Solution
+from bendbench.harness.records import RunRecord, run_record
 from bendbench.models.common import Formulation
 from bendbench.runners.base import RawResult, Runner, Status
 
@@ -44,7 +45,7 @@ OBJ_ATOL_PER_TERM = 1e-6
 class RunOutcome:
     """The verified record of one run and the polished solution (None without one)."""
 
-    record: dict[str, Any]
+    record: RunRecord
     solution: Solution | None
 
 
@@ -99,21 +100,18 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
     """
     strokes = options.get("strokes", "first")
     key = objective_energy_key(f, options)
-    rec: dict[str, Any] = {
-        "instance": inst.name, "width": inst.width, "height": inst.height,
-        "free_pixels": inst.n_free, "edges": inst.n_edges, "w_beta": inst.w_beta,
-        "formulation": f.name if f is not None else None, "options": dict(options),
-        "solver": solver, "solver_kind": kind,
-        "solver_version": raw.solver_version, "status": raw.status.value,
-        "time_limit": time_limit, "threads": threads,
-        "objective": raw.objective, "objective_energy": key, "bound": raw.bound,
-        "gap": raw.gap, "bound_of": bound_of if raw.bound is not None else None,
-        "nodes": raw.nodes, "build_s": raw.build_s, "solve_s": raw.solve_s, "polish_s": None,
-        "wall_s": wall, "message": raw.message, "start_objective": raw.start_objective,
-        "tolerances": {"box": BOX_TOL, "integer": INT_TOL, "objective_rel": OBJ_RTOL,
-                       "objective_abs": objective_atol(inst)},
-        "raw": None, "polished": None, "shear": None, **raw.extra,
-    }
+    rec = run_record(
+        inst, solver=solver, formulation=f.name if f is not None else None, options=options,
+        status=raw.status.value, solver_kind=kind, solver_version=raw.solver_version,
+        time_limit=time_limit, threads=threads, objective=raw.objective,
+        objective_energy=key, bound=raw.bound, gap=raw.gap,
+        bound_of=bound_of if raw.bound is not None else None, nodes=raw.nodes,
+        build_s=raw.build_s, solve_s=raw.solve_s, polish_s=None, wall_s=wall,
+        message=raw.message, start_objective=raw.start_objective,
+        tolerances={"box": BOX_TOL, "integer": INT_TOL, "objective_rel": OBJ_RTOL,
+                    "objective_abs": objective_atol(inst)},
+        raw=None, polished=None, shear=None)
+    rec.update(raw.extra)  # a runner's own fields
     if raw.alpha is None or raw.status in (Status.ERROR, Status.TIME_LIMIT_KILLED):
         return RunOutcome(rec, None)
     try:

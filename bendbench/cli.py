@@ -33,6 +33,7 @@ from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import cell_key, encode, finite
 from bendbench.harness.report import guard_report_outputs, methods_text, report
 from bendbench.harness.schedulers import open_scheduler
+from bendbench.harness.solution_files import SOLUTION_FORMATS
 from bendbench.harness.solve import given_options, resolve_method, solve_and_record
 from bendbench.harness.suites import load_suite, suite_path
 from bendbench.instances import FAMILIES, generate, library
@@ -453,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("solution_file", help=".sol (MIPLIB-style), HiGHS solution, AMPL .sol")
     i.add_argument("--solver", default="external", help="who solved it (for the tables)")
     i.add_argument("--instance", help="the instance (default: the map's instance_file)")
-    i.add_argument("--sol-format", choices=list(external.SOLUTION_FORMATS), default="auto")
+    i.add_argument("--sol-format", choices=list(SOLUTION_FORMATS), default="auto")
     i.add_argument("--solve-time", type=float, help="the external solve's wall seconds")
     i.add_argument("--results", default="results",
                    help="results folder: records/external.jsonl and best.json")

@@ -352,7 +352,7 @@ def _choices(parser: Any, command: str, flag: str) -> list[Any]:
 
 
 def test_choice_lists_come_from_the_registries() -> None:
-    from bendbench.harness.external import SOLUTION_FORMATS
+    from bendbench.harness.solution_files import SOLUTION_FORMATS
     from bendbench.models.common import JUMP_BOUNDS, STROKES
 
     p = build_parser()

@@ -28,14 +28,10 @@ from bendbench.harness.collection import (
     read_manifest,
     variants,
 )
-from bendbench.harness.external import (
-    check_point,
-    column_values,
-    import_solution,
-    load_map,
-    read_solution_file,
-)
+from bendbench.harness.external import import_solution
+from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.records import POINTS, read_records
+from bendbench.harness.solution_files import column_values, read_solution_file
 from bendbench.models.common import (
     get_formulation,
     make,
@@ -388,7 +384,7 @@ def test_unreadable_files_are_recorded_with_the_line(collection: Path, tmp_path:
 
 
 def test_reader_formats() -> None:
-    from bendbench.harness.external import _read_highs, _read_miplib
+    from bendbench.harness.solution_files import _read_highs, _read_miplib
 
     gurobi = ["# Solution for model x", "# Objective value = 1.5", "a 1", "b 0.5"]
     s = _read_miplib(gurobi, "g.sol")

@@ -26,7 +26,7 @@ from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import MAX_FILE_BYTES, load_json
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import load_best
-from bendbench.harness.external import read_solution_file
+from bendbench.harness.solution_files import read_solution_file
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
 

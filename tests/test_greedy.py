@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from bendbench.algorithms import greedy as g
+from bendbench.algorithms import greedy_stitch as g
+from bendbench.algorithms import rounding as rnd
 from bendbench.algorithms.polish import edge_lists, gpcg, polish
 from bendbench.ground.energy import energy
 from conftest import tiny
@@ -24,7 +25,7 @@ def row(width: int = 4) -> object:
 
 def test_label_map_takes_the_nearest_stroke_pixel() -> None:
     inst = row(5)
-    lab = g.region_labels(inst)
+    lab = rnd.region_labels(inst)
     # pixels 0, 1 are nearest to the left stroke (0), 3, 4 to the right one (4); pixel 2 is at
     # distance 2 from both: the distance transform's tie goes to one of them
     assert lab[0, :2].tolist() == [0, 0] and lab[0, 3:].tolist() == [4, 4]
@@ -35,12 +36,12 @@ def test_label_map_takes_the_nearest_stroke_pixel() -> None:
     *_, stats = g.stitch_greedy(inst)
     assert stats["undecided_edges"] == 1 and stats["edges"] == 4
     no_strokes = tiny(3, 2, [])
-    assert (g.region_labels(no_strokes) == -1).all()
+    assert (rnd.region_labels(no_strokes) == -1).all()
 
 
 def test_rounding_candidates_floor_and_ceil_and_the_integral_case() -> None:
     def pick(ai: float, aj: float, bi: float = 0.0, bj: float = 0.0) -> tuple[int, float]:
-        best, cost = g.best_rounding(np.array([ai]), np.array([aj]), np.array([bi]),
+        best, cost = rnd.best_rounding(np.array([ai]), np.array([aj]), np.array([bi]),
                                      np.array([bj]))
         return int(best[0]), float(cost[0])
 
@@ -62,18 +63,18 @@ def test_rounding_candidates_floor_and_ceil_and_the_integral_case() -> None:
     p, c = pick(0.0, HALF_PI, 1.0, 1.0)
     assert p == 0 and c == pytest.approx(2 * HALF_PI ** 2)
     # the cost is the edge's own energy (4), BendFields' estimateCost
-    e = g.edge_cost(np.array([0.1]), np.array([0.9]), np.array([0.2]), np.array([-0.1]),
+    e = rnd.edge_cost(np.array([0.1]), np.array([0.9]), np.array([0.2]), np.array([-0.1]),
                     np.array([1]))
     assert e[0] == pytest.approx(2 * ((0.1 - 0.9 + HALF_PI) ** 2 + (-0.2 + 0.1) ** 2))
 
 
 def test_stitch_budget_fixes_the_edge_that_crosses_it() -> None:
-    assert g.stitch_count(np.array([0.2, 0.3, 0.4, 0.5])) == 4  # 0.2, 0.5, 0.9 < 1: 1.4 too
-    assert g.stitch_count(np.array([0.2, 0.3, 0.5, 0.9])) == 3  # 0.2, 0.5 < 1; 1.0 is fixed
-    assert g.stitch_count(np.array([1.5, 0.1])) == 1           # at least one a round
-    assert g.stitch_count(np.array([0.1, 0.2])) == 2           # all, when they fit
-    assert g.STITCH_BUDGET == 1.0
-    assert g.stitch_count(np.array([0.2, 0.3, 0.5, 0.9]), 0.6) == 3  # 0.2, 0.5 < 0.6: 1.0 too
+    assert rnd.stitch_count(np.array([0.2, 0.3, 0.4, 0.5])) == 4  # 0.2, 0.5, 0.9 < 1: 1.4 too
+    assert rnd.stitch_count(np.array([0.2, 0.3, 0.5, 0.9])) == 3  # 0.2, 0.5 < 1; 1.0 is fixed
+    assert rnd.stitch_count(np.array([1.5, 0.1])) == 1           # at least one a round
+    assert rnd.stitch_count(np.array([0.1, 0.2])) == 2           # all, when they fit
+    assert rnd.STITCH_BUDGET == 1.0
+    assert rnd.stitch_count(np.array([0.2, 0.3, 0.5, 0.9]), 0.6) == 3  # 0.2, 0.5 < 0.6: 1.0 too
 
 
 def test_a_budget_above_every_cost_stitches_all_in_the_first_round() -> None:
@@ -199,7 +200,7 @@ def test_parts_merge_names_the_touched_parts_and_their_solve_is_the_whole_solve(
     H, W = inst.height, inst.width
     n = inst.n_free
     i, j, _ = edge_lists(inst, np.zeros((H, W - 1), int), np.zeros((H - 1, W), int))
-    lab = g.region_labels(inst)[inst.mask]
+    lab = rnd.region_labels(inst)[inst.mask]
     decided = lab[i] == lab[j]
     s = _system(inst, decided, np.zeros(i.size, int))
     parts = g.Parts(n, i, j, decided)

@@ -28,8 +28,10 @@ from bendbench.harness import external
 from bendbench.harness.bench import LOCK_FILE, output_lock, run_suite
 from bendbench.harness.best import load_best
 from bendbench.harness.collection import export_collection
-from bendbench.harness.external import import_solution, load_map, read_solution_file
+from bendbench.harness.external import import_solution
+from bendbench.harness.feasibility import load_map
 from bendbench.harness.records import read_records
+from bendbench.harness.solution_files import read_solution_file
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
 from bendbench.models.arrays import build, tight_point, write

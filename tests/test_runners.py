@@ -256,7 +256,8 @@ def test_baselines_give_verified_fields(baseline: str, opts: dict, optimum: obje
 
 
 def test_greedy_regions_fix_edges_inside_labels() -> None:
-    from bendbench.algorithms.greedy import greedy, region_labels
+    from bendbench.algorithms.greedy import greedy
+    from bendbench.algorithms.rounding import region_labels
     from bendbench.instances import generate
 
     inst = generate("lines", 16, seed=3)
@@ -411,7 +412,7 @@ def test_greedy_relaxed_system_is_the_energy_without_undecided_beta_terms(
         rng: np.random.Generator) -> None:
     """At integer t, f(x) is E_angle minus the beta terms of the undecided edges; a local block
     changes f exactly as the full system does."""
-    from bendbench.algorithms.greedy import RelaxedSystem
+    from bendbench.algorithms.greedy_relaxed import RelaxedSystem
     from bendbench.algorithms.polish import edge_lists
     from bendbench.ground.energy import edge_residuals, energy
     from bendbench.instances import generate

@@ -1,0 +1,273 @@
+"""The check of an external point against the model it claims to solve.
+
+The model behind a file (:func:`load_map`, :func:`check_regenerates`): its column map, checked,
+and the file written again from the map's formulation and options and compared byte for byte.
+
+The check (:func:`check_point`) is MIPLIB's solution checker's, in floating point, for every
+formulation: the model is rebuilt from its column map (instance, formulation, options), the
+values are put on its variables, and every bound, every integrality and every constraint is
+evaluated. Tolerances: a bound or a constraint may be violated by at most ``FEAS_TOL`` (1e-6,
+absolute, relative beyond |rhs| = 1; MIPLIB's solchecker uses 1e-4 absolute by default), an
+integer variable may sit ``INT_TOL`` (1e-5) from an integer.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pyo
+
+from bendbench.ground.colmap import (
+    block_entries,
+    column_names,
+    content_sha256,
+    map_path,
+    point_from_blocks,
+    writer_versions,
+)
+from bendbench.ground.colmap import read as read_map
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import (
+    read_bytes,
+)
+from bendbench.ground.stdio import silent_stdout
+from bendbench.models.arrays import build
+from bendbench.models.arrays import write as write_arrays
+from bendbench.models.common import (
+    active_objective,
+    column_entry,
+    epigraph_form,
+    get_formulation,
+    label,
+    make,
+    resolve_options,
+    write_model,
+)
+
+#: Largest violation of a bound or constraint accepted (absolute; relative past |rhs| = 1).
+FEAS_TOL = 1e-6
+#: Largest distance of an integer variable from an integer.
+INT_TOL = 1e-5
+
+
+# ---- the model behind a file ---------------------------------------------------------------
+def load_map(model_file: str | os.PathLike[str]) -> dict[str, Any]:
+    """The column map (``bendbench.colmap/1``) written beside ``model_file``, checked
+    (:func:`bendbench.ground.colmap.read`) and its formulation's options resolved."""
+    cm = read_map(model_file)
+    try:
+        resolve_options(get_formulation(cm["formulation"]), cm["options"])
+    except FormatError as exc:
+        raise exc.at(str(map_path(model_file))) from None
+    return cm
+
+
+def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | os.PathLike[str],
+                      jumps: Any = None) -> str | None:
+    """Whether ``model_file`` is what the map's formulation and options write on ``inst``:
+    the model is rebuilt and written again (same writer, same form) into a temporary folder
+    and its content compared byte for byte with the file's; a FormatError when they differ
+    (a map whose options were edited, or a model file replaced by another with the map's
+    sha256 edited too). Returns None, or a note when the file was written by other writer
+    versions (then no byte comparison means anything, and only the columns are checked)."""
+    stated = colmap.get("writer")
+    here = writer_versions()
+    if stated != here:
+        return (f"the model file was not regenerated to compare: it was written by "
+                f"{json.dumps(stated)[:120]}, this is {json.dumps(here)}")
+    form, opts, fmt = str(colmap["formulation"]), dict(colmap["options"]), colmap["file_format"]
+    f = get_formulation(form)
+    with tempfile.TemporaryDirectory(prefix="bendbench-regen-") as tmp:
+        out = Path(tmp) / f"model.{fmt}"
+        with silent_stdout():
+            if "blocks" in colmap:
+                write_arrays(build(inst, form, jumps, opts), inst, fmt, out)
+            else:
+                write_model(make(f, inst, opts, jumps), f, fmt, out, {},
+                            nl_form=str(colmap.get("objective_form", "objective")))
+        fresh = hashlib.sha256(read_bytes(out)).hexdigest()
+    if fresh != content_sha256(model_file):
+        raise FormatError(f"the model file is not what {form} with options "
+                          f"{json.dumps(opts, sort_keys=True)[:160]} writes on "
+                          f"{inst.name[:60]} (was the map or the file edited?): export the "
+                          "model again", "options")
+    return None
+
+
+@dataclass
+class Violation:
+    """One failed test of the check: what, by how much."""
+
+    kind: str      # "bound", "integrality", "constraint", "column"
+    name: str      # variable or constraint name as in the model file
+    amount: float  # how far outside (radians or model units)
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.name}: {self.detail}"
+
+
+@dataclass
+class Check:
+    """The check of a point against its model: its violations (bounds and integrality first,
+    then constraints, largest first), its objective value, how much was checked, and (for the
+    vectorised builder's files) the grid point alpha, beta, p_right, p_up it read."""
+
+    violations: list[Violation]
+    objective: float
+    variables: int
+    constraints: int
+    point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    tolerances: dict[str, float] = field(default_factory=lambda: {
+        "feasibility": FEAS_TOL, "integrality": INT_TOL})
+
+    @property
+    def feasible(self) -> bool:
+        """No violation."""
+        return not self.violations
+
+    def summary(self) -> str:
+        """One line: checked counts, and the worst violations."""
+        head = (f"checked {self.variables} variables and {self.constraints} constraints "
+                f"(tolerances: feasibility {FEAS_TOL:g}, integrality {INT_TOL:g})")
+        if self.feasible:
+            return head + ": feasible"
+        worst = "; ".join(str(v) for v in self.violations[:3])
+        more = f" (and {len(self.violations) - 3} more)" if len(self.violations) > 3 else ""
+        return f"{head}: {len(self.violations)} violated: {worst}{more}"
+
+
+def _tol(bound: float) -> float:
+    return FEAS_TOL * max(1.0, abs(bound))
+
+
+def check_point(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
+                jumps: Any = None) -> Check:
+    """Check column values against the model the map describes (rebuilt here): every bound,
+    integrality and constraint. ``jumps`` (a Solution) gives qp_polish its fixed jumps."""
+    if "blocks" in colmap:
+        return _check_arrays(inst, colmap, values, jumps)
+    return _check_pyomo(inst, colmap, values, jumps)
+
+
+def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
+                 jumps: Any) -> Check:
+    f = get_formulation(str(colmap["formulation"]))
+    m = make(f, inst, dict(colmap["options"]), jumps)
+    # a map without the key was written before .nl files took the epigraph form
+    epigraph_form(m, colmap.get("objective_form", "objective") == "epigraph")
+    by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}
+    for c in colmap["columns"]:  # every entry says what the rebuilt model's column is
+        v = by_label.get(c["name"])
+        if v is not None and column_entry(v) != c:
+            raise FormatError(f"column {c['name'][:60]!r} is described as {c}, the model "
+                              f"rebuilt from the map has {column_entry(v)} (was the map "
+                              "edited?)", "columns")
+    viol: list[Violation] = []
+    for name, x in values.items():
+        if name == "ONE_VAR_CONSTANT":
+            if abs(x - 1.0) > FEAS_TOL:
+                viol.append(Violation("bound", name, abs(x - 1.0),
+                                      f"the objective constant's column is {x!r}, not 1"))
+            continue
+        v = by_label.get(name)
+        if v is None:
+            raise FormatError(f"column {name[:60]!r} of the map is not a variable of the model "
+                              "rebuilt from it (was the map edited?)", "columns")
+        v.set_value(float(x), skip_validation=True)
+        lb, ub = v.lb, v.ub
+        if lb is not None and x < lb - _tol(lb):
+            viol.append(Violation("bound", name, lb - x, f"{x!r} < lower bound {lb!r}"))
+        if ub is not None and x > ub + _tol(ub):
+            viol.append(Violation("bound", name, x - ub, f"{x!r} > upper bound {ub!r}"))
+        if v.is_integer() or v.is_binary():
+            off = abs(x - round(x))
+            if off > INT_TOL:
+                viol.append(Violation("integrality", name, off,
+                                      f"{x!r} is {off:.3g} from an integer"))
+    missing = [n for n, v in by_label.items() if v.value is None and not v.fixed]
+    if missing:
+        raise FormatError(f"the model has variables the map does not list: {missing[:3]}",
+                          "columns")
+    ncons = 0
+    for c in m.component_data_objects(pyo.Constraint, active=True, descend_into=True):
+        ncons += 1
+        body = float(pyo.value(c.body))
+        lo = None if c.lower is None else float(pyo.value(c.lower))
+        hi = None if c.upper is None else float(pyo.value(c.upper))
+        name = label(c)
+        if lo is not None and body < lo - _tol(lo):
+            viol.append(Violation("constraint", name, lo - body,
+                                  f"body {body:.10g} < {lo:.10g} by {lo - body:.3g}"))
+        if hi is not None and body > hi + _tol(hi):
+            viol.append(Violation("constraint", name, body - hi,
+                                  f"body {body:.10g} > {hi:.10g} by {body - hi:.3g}"))
+    obj = active_objective(m)
+    viol.sort(key=_order)
+    return Check(viol, float(pyo.value(obj.expr)), len(by_label), ncons)
+
+
+def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
+                  jumps: Any) -> Check:
+    model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
+    if colmap["blocks"] != block_entries(model.blocks):
+        raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
+                          "the map edited?)", "blocks")
+    names = column_names(colmap)
+    if len(names) != model.n_cols:
+        raise FormatError(f"the map lists {len(names)} columns, the rebuilt model has "
+                          f"{model.n_cols}", "blocks")
+    x = np.array([values[n] for n in names], dtype=float)
+    viol: list[Violation] = []
+    tol_l = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(model.lb, posinf=0, neginf=0)))
+    tol_u = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(model.ub, posinf=0, neginf=0)))
+    for k in np.flatnonzero(x < model.lb - tol_l):
+        viol.append(Violation("bound", names[k], float(model.lb[k] - x[k]),
+                              f"{x[k]!r} < lower bound {model.lb[k]!r}"))
+    for k in np.flatnonzero(x > model.ub + tol_u):
+        viol.append(Violation("bound", names[k], float(x[k] - model.ub[k]),
+                              f"{x[k]!r} > upper bound {model.ub[k]!r}"))
+    off = np.abs(x - np.round(x))
+    for k in np.flatnonzero(model.integer & (off > INT_TOL)):
+        viol.append(Violation("integrality", names[k], float(off[k]),
+                              f"{x[k]!r} is {off[k]:.3g} from an integer"))
+    ax = model.A @ x
+    row_name = _row_namer(model.row_blocks)
+    lo, hi = model.lo, model.hi
+    tl = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(lo, posinf=0, neginf=0)))
+    th = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(hi, posinf=0, neginf=0)))
+    for r in np.flatnonzero(ax < lo - tl):
+        viol.append(Violation("constraint", row_name(int(r)), float(lo[r] - ax[r]),
+                              f"row value {ax[r]:.10g} < {lo[r]:.10g} by {lo[r] - ax[r]:.3g}"))
+    for r in np.flatnonzero(ax > hi + th):
+        viol.append(Violation("constraint", row_name(int(r)), float(ax[r] - hi[r]),
+                              f"row value {ax[r]:.10g} > {hi[r]:.10g} by {ax[r] - hi[r]:.3g}"))
+    viol.sort(key=_order)
+    fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
+    return Check(viol, model.objective(x), model.n_cols, int(model.A.shape[0]),
+                 point_from_blocks(inst, model.blocks, x, fixed))
+
+
+def _order(v: Violation) -> tuple[int, float]:
+    """Bounds and integrality first (as MIPLIB's checker reports them), then constraints;
+    largest violation first within each."""
+    return (v.kind == "constraint", -v.amount)
+
+
+def _row_namer(row_blocks: dict[str, tuple[int, int]]) -> Any:
+    spans = sorted((first, count, name) for name, (first, count) in row_blocks.items())
+
+    def name(r: int) -> str:
+        for first, count, nm in spans:
+            if first <= r < first + count:
+                return f"r{r} ({nm} row {r - first})"
+        return f"r{r}"
+    return name

@@ -50,10 +50,10 @@ def main() -> int:
     for k in args.sizes:
         win = window(inst, point, args.x, args.y, k)
         base = energy(win.sub, win.alpha, win.beta, win.p_right, win.p_up).E_angle
-        for name, fn in (("scip miqp_exact", solve_window_scip), ("highs milp",
-                                                                  solve_window_highs)):
+        for name, fn, form in (("scip miqp_exact", solve_window_scip, "miqp_exact"),
+                               ("highs milp", solve_window_highs, "milp")):
             t = time.perf_counter()
-            part, said = fn(win, args.time_limit)
+            part, said = fn(win, args.time_limit, formulation=form)
             dt = time.perf_counter() - t
             d = "" if part is None else f"{energy(win.sub, *part).E_angle - base:.3g}"
             rows.append(f"| {k}x{k} at ({args.x}, {args.y}) | {win.n_inner} | {name} | "

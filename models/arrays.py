@@ -39,17 +39,11 @@ from bendbench.ground.options import Options, resolve
 from bendbench.ground.solution import Solution
 from bendbench.ground.stdio import silent_stdout
 
-from .common import JUMP_BOUNDS, MCCORMICK, MCCORMICK_HULL, STROKES
+from .common import FORMULATIONS, get_formulation
 
 PI = math.pi
-FORMULATIONS = ("milp", "miqp_exact", "qp_polish")
 #: The files it writes (HiGHS's writer).
 FILE_FORMATS = ("mps", "lp")
-#: Options each formulation takes here (as its Pyomo module).
-OPTIONS = {"milp": {"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
-           "miqp_exact": {"mccormick": MCCORMICK_HULL, "jump_bounds": JUMP_BOUNDS,
-                          "strokes": STROKES},
-           "qp_polish": {"strokes": STROKES}}
 BLOCK_ORDER = ("alpha", "beta", "p1", "p2", "s", "z", "t", "q", "y", "gamma", "psi")
 INTEGER_KINDS = {"p1": "binary", "q": "binary", "p2": "integer"}
 
@@ -223,25 +217,28 @@ class _Rows:
 
 def build(inst: Instance, formulation: str, solution: Solution | None = None,
           options: Mapping[str, Any] | None = None, **kw: Any) -> ArrayModel:
-    """The array model of ``formulation`` (``milp``, ``miqp_exact`` or ``qp_polish``) on
-    ``inst`` with ``options`` (or the keywords ``kw``; resolved here unless they already are);
-    ``qp_polish`` takes its jumps from ``solution`` (all 0 without one)."""
-    if formulation not in FORMULATIONS:
-        raise FormatError(f"the vectorised builder has {', '.join(FORMULATIONS)}, not "
+    """The array model of ``formulation`` (one whose :class:`~bendbench.models.common.
+    Formulation` declares an ``arrays`` builder) on ``inst`` with ``options`` (or the keywords
+    ``kw``; resolved here unless they already are); a fixed-jump model takes its jumps from
+    ``solution`` (all 0 without one)."""
+    f = get_formulation(formulation)
+    if f.arrays is None:
+        have = [g.name for g in FORMULATIONS.values() if g.arrays is not None]
+        raise FormatError(f"the vectorised builder has {', '.join(have)}, not "
                           f"{formulation!r}", "--formulation")
-    o = resolve(OPTIONS[formulation], options if options is not None else kw,
+    o = resolve(f.options, options if options is not None else kw,
                 f"formulation {formulation}")
-    return BUILDERS[formulation](inst, formulation, solution, o)
+    return f.arrays(inst, formulation, solution, o)
 
 
-def _milp(inst: Instance, formulation: str, solution: Solution | None, o: Options
-          ) -> ArrayModel:
+def build_milp(inst: Instance, formulation: str, solution: Solution | None, o: Options
+               ) -> ArrayModel:
     """``milp``: the 1-norm objective with its epigraph rows."""
     return _mip(inst, formulation, o, l1=True)
 
 
-def _miqp(inst: Instance, formulation: str, solution: Solution | None, o: Options
-          ) -> ArrayModel:
+def build_miqp(inst: Instance, formulation: str, solution: Solution | None, o: Options
+               ) -> ArrayModel:
     """``miqp_exact``: the squares of E_angle's residuals."""
     return _mip(inst, formulation, o, l1=False)
 
@@ -339,8 +336,8 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
                       lo, hi, rows.blocks, None if l1 else (Rm.tocsr(), np.asarray(r)))
 
 
-def _qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
-               ) -> ArrayModel:
+def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
+                    ) -> ArrayModel:
     """``qp_polish``: the polish QP's least-squares system as a box QP."""
     H, W = inst.height, inst.width
     if solution is None:
@@ -366,8 +363,6 @@ def _qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: O
                       (Am.tocsr(), np.asarray(b)))
 
 
-#: The builder of each formulation.
-BUILDERS = {"milp": _milp, "miqp_exact": _miqp, "qp_polish": _qp_polish}
 
 
 # ---- to HiGHS, to SCIP and to files ----------------------------------------------------------

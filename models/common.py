@@ -76,6 +76,9 @@ class Formulation:
             box (1) before it is checked.
         bound_valid_below: an option U such that a solver's bound bounds min E_angle only if
             the model's point has E_angle <= U (the model holds only such points).
+        arrays: the vectorised builder's function of the same model
+            (:mod:`bendbench.models.arrays`; called with the instance, the name, the jumps
+            of a fixed-jump model and the resolved options), None where it has none.
     """
 
     name: str
@@ -92,6 +95,12 @@ class Formulation:
     relaxed_if: tuple[tuple[str, Any], ...] = ()
     gauge_free: bool = False
     bound_valid_below: str | None = None
+    arrays: Callable[..., Any] | None = None
+
+    @property
+    def builders(self) -> tuple[str, ...]:
+        """The builders that make this model: ``pyomo`` always, ``arrays`` when declared."""
+        return ("pyomo", "arrays") if self.arrays is not None else ("pyomo",)
 
     def energy_of_objective(self, options: Mapping[str, Any]) -> str:
         """The energy the objective equals at a tight integer point, with ``options``."""

@@ -21,6 +21,7 @@ import pyomo.environ as pyo
 
 from bendbench.ground.instance import Instance
 
+from .arrays import build_milp
 from .common import (
     JUMP_BOUNDS,
     MCCORMICK,
@@ -48,6 +49,6 @@ FORMULATION = register(Formulation(
     name="milp", summary="MILP of section 5 (1-norm everywhere, McCormick z)",
     model_class=ModelClass.MILP, objective_energy="E_L1", exact_for_e_angle=False,
     options={"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
-    build=build,
+    build=build, arrays=build_milp,
     relaxed_if=(("mccormick", "paper"),),
 ))

@@ -23,6 +23,7 @@ import pyomo.environ as pyo
 
 from bendbench.ground.instance import Instance
 
+from .arrays import build_miqp
 from .common import (
     JUMP_BOUNDS,
     MCCORMICK_HULL,
@@ -58,6 +59,6 @@ FORMULATION = register(Formulation(
     name="miqp_exact", summary="exact convex MIQP of (9): squares, hull McCormick z = p1 beta",
     model_class=ModelClass.CONVEX_MIQP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"mccormick": MCCORMICK_HULL, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
-    build=build,
+    build=build, arrays=build_miqp,
     bounds_e_angle=True, relaxed_if=(("mccormick", "paper"),),
 ))

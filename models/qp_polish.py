@@ -23,6 +23,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
+from .arrays import build_qp_polish
 from .common import (
     PI,
     STROKES,
@@ -82,6 +83,6 @@ def build(inst: Instance, options: Mapping[str, Any] | None = None,
 FORMULATION = register(Formulation(
     name="qp_polish", summary="box-constrained convex QP in alpha, beta with p fixed",
     model_class=ModelClass.CONVEX_QP, objective_energy="E_angle", exact_for_e_angle=True,
-    options={"strokes": STROKES}, build=build,
+    options={"strokes": STROKES}, build=build, arrays=build_qp_polish,
     fixed_jumps=True,
 ))

@@ -22,7 +22,6 @@ import numpy as np
 
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import DEFAULT, OFF, ModelClass, Number, Option, Options, WordOr
-from bendbench.models import arrays
 from bendbench.models.common import refusal
 
 
@@ -334,7 +333,7 @@ RUNNERS: dict[str, Runner] = {}
 def holds(fmt: str, formulation: Any) -> bool:
     """Whether model input ``fmt`` can hold ``formulation`` (a registered Formulation)."""
     if fmt == "arrays":
-        return formulation.name in arrays.FORMULATIONS
+        return formulation.arrays is not None
     return refusal(formulation, fmt) is None
 
 

@@ -15,6 +15,7 @@ improves nothing. The record keeps the trajectory (seconds, E_angle) of accepted
 from __future__ import annotations
 
 import functools
+import importlib
 import math
 import time
 from collections.abc import Iterator
@@ -27,11 +28,11 @@ from bendbench.algorithms.descent import UNWRAP, Trajectory, alternate, corner_s
 from bendbench.algorithms.greedy import greedy
 from bendbench.algorithms.lns import lns
 from bendbench.ground.options import OFF, ModelClass, Number, Option, choice
+from bendbench.models import FORMULATIONS
 
 from .base import WORK_OPTION, Kind, RawResult, Runner, SolveRequest, Status, WorkLimit, register
-from .windows import solve_window_highs, solve_window_scip
+from .windows import WINDOW_SOLVERS, window_solvers
 
-SUB_SOLVERS = {"miqp_exact": ("scip",), "milp": ("highs",)}
 #: Under a work limit (a budget of windows), each window's solve stops at this many nodes.
 WINDOW_NODES = 200
 
@@ -54,7 +55,8 @@ def _starts(req: SolveRequest, deadline: float, which: str
 def validate(formulation: str | None, options: dict) -> str | None:
     """Why the sub-solver does not fit the formulation (None when it does)."""
     sub = options.get("sub_solver", "auto")
-    allowed = SUB_SOLVERS.get(str(formulation), ())
+    allowed = (window_solvers(FORMULATIONS[formulation]) if formulation in FORMULATIONS
+               else ())
     if sub != "auto" and sub not in allowed:
         return (f"{formulation} windows are solved by {' or '.join(allowed)}, not {sub} "
                 "(sub_solver)")
@@ -67,13 +69,16 @@ def solve(req: SolveRequest) -> RawResult:
     t0 = time.monotonic()
     inst = req.instance
     o = req.solver_options
-    sub = o["sub_solver"] if o["sub_solver"] != "auto" else SUB_SOLVERS[req.formulation][0]
     why = validate(req.formulation, o)
     if why:
         raise ValueError(why)
-    if sub == "scip":
-        import pyscipopt  # noqa: F401  (fail here, with the reason, if it is missing)
-    solver: Any = solve_window_scip if sub == "scip" else solve_window_highs
+    form = str(req.formulation)
+    sub = o["sub_solver"] if o["sub_solver"] != "auto" else window_solvers(
+        FORMULATIONS[form])[0]
+    window = WINDOW_SOLVERS[sub]
+    if window.package:  # fail here, with the reason, if it is missing
+        importlib.import_module(window.package)
+    solver: Any = functools.partial(window.solve, formulation=form)
     budget = o.get(WORK_OPTION, OFF)
     max_windows = None
     window_time = float(o["window_time"])
@@ -111,11 +116,12 @@ RUNNER = register(Runner(
     summary="windowed exact subproblems (SCIP miqp_exact or HiGHS milp) + descent",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.MILP}), formats=(),
     accepts_start=True, available=lambda: None, solve=solve,
-    formulations=frozenset(SUB_SOLVERS), validate=validate,
+    formulations=frozenset(n for n, f in FORMULATIONS.items() if window_solvers(f)),
+    validate=validate,
     work=WorkLimit("windows", "windows", f"a window subproblem, solved to at most "
                    f"{WINDOW_NODES} branch-and-bound nodes with no window clock"),
     options={
-        "sub_solver": choice("sub_solver", ("auto", "scip", "highs"), "auto",
+        "sub_solver": choice("sub_solver", ("auto", *WINDOW_SOLVERS), "auto",
                              "window solver: scip for miqp_exact, highs for milp (auto)"),
         "window": Option("window", 4, Number(int, lo=2, hi=64),
                          "window side k (pixels); windows overlap by k/2"),

@@ -4,12 +4,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import highspy
 import numpy as np
 
 from bendbench.algorithms.lns import Point, Window, polish_window
 from bendbench.ground import colmap
+from bendbench.ground.options import ModelClass
 from bendbench.models.arrays import (
     ArrayModel,
     build,
@@ -17,6 +20,20 @@ from bendbench.models.arrays import (
     to_highs,
     to_scip,
 )
+from bendbench.models.common import Formulation
+
+
+@dataclass(frozen=True)
+class WindowSolver:
+    """A solver of window subproblems: the model class it takes, the optional package it
+    needs (None: a base dependency) and its solve function ``(window, time_limit, nodes, *,
+    formulation) -> (crop point or None, what the solver said)``."""
+
+    name: str
+    model_class: ModelClass
+    package: str | None
+    solve: Callable[..., tuple[Point | None, dict]]
+
 
 HALF_PI = math.pi / 2
 QUARTER_PI = math.pi / 4
@@ -53,14 +70,14 @@ def _crop_point(win: Window, model: ArrayModel, x: np.ndarray) -> Point:
     return a, b, pr, pu
 
 
-def solve_window_highs(win: Window, time_limit: float, nodes: int | None = None
-                       ) -> tuple[Point | None, dict]:
-    """The window's ``milp`` on HiGHS (a fresh ``Highs`` each time: a reused one counts its
-    time limit across runs), started at the current point, within ``time_limit`` seconds and
-    at most ``nodes`` branch-and-bound nodes (None: no node limit); its jumps, with the
-    window's angles polished for E_angle. Returns (crop point or None, what the solver
-    said)."""
-    model, x0 = window_model(win, "milp")
+def solve_window_highs(win: Window, time_limit: float, nodes: int | None = None, *,
+                       formulation: str) -> tuple[Point | None, dict]:
+    """The window's ``formulation`` (a MILP: ``milp``) on HiGHS (a fresh ``Highs`` each
+    time: a reused one counts its time limit across runs), started at the current point,
+    within ``time_limit`` seconds and at most ``nodes`` branch-and-bound nodes (None: no node
+    limit); its jumps, with the window's angles polished for E_angle. Returns (crop point or
+    None, what the solver said)."""
+    model, x0 = window_model(win, formulation)
     h = to_highs(model)
     h.setOptionValue("time_limit", max(0.05, float(time_limit)))
     if nodes is not None:
@@ -83,13 +100,13 @@ def solve_window_highs(win: Window, time_limit: float, nodes: int | None = None
     return (a, b, pr, pu), said
 
 
-def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None
-                      ) -> tuple[Point | None, dict]:
-    """The window's exact ``miqp_exact`` on SCIP (:func:`bendbench.models.arrays.to_scip`,
-    started at the current point), within ``time_limit`` seconds and at most ``nodes``
-    branch-and-bound nodes (None: no node limit), the window's angles then polished. Returns
-    (crop point or None, what SCIP said)."""
-    model, x0 = window_model(win, "miqp_exact")
+def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None, *,
+                      formulation: str) -> tuple[Point | None, dict]:
+    """The window's ``formulation`` (a convex MIQP: ``miqp_exact``) on SCIP
+    (:func:`bendbench.models.arrays.to_scip`, started at the current point), within
+    ``time_limit`` seconds and at most ``nodes`` branch-and-bound nodes (None: no node limit),
+    the window's angles then polished. Returns (crop point or None, what SCIP said)."""
+    model, x0 = window_model(win, formulation)
     sm = to_scip(model, x0)
     m = sm.scip
     m.setParam("limits/time", max(0.05, float(time_limit)))
@@ -106,3 +123,18 @@ def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None
     a, b, pr, pu = _crop_point(win, model, x)
     a, b = polish_window(win, pr, pu, (a, b))
     return (a, b, pr, pu), said
+
+
+#: The window solvers, by name (the lns runner's ``sub_solver``).
+WINDOW_SOLVERS = {
+    "scip": WindowSolver("scip", ModelClass.CONVEX_MIQP, "pyscipopt", solve_window_scip),
+    "highs": WindowSolver("highs", ModelClass.MILP, None, solve_window_highs),
+}
+
+
+def window_solvers(f: Formulation) -> tuple[str, ...]:
+    """The window solvers of formulation ``f``: those taking its model class, when the
+    vectorised builder makes it and it has jumps to choose (none otherwise)."""
+    if f.arrays is None or f.fixed_jumps:
+        return ()
+    return tuple(n for n, w in WINDOW_SOLVERS.items() if w.model_class is f.model_class)

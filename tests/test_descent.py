@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from functools import partial
 
 import numpy as np
 import pytest
@@ -152,8 +153,8 @@ def test_a_window_over_the_whole_grid_is_the_exact_problem(inst) -> None:  # noq
     start = (np.where(inst.mask, math.pi / 4, np.nan), np.where(inst.mask, 0.0, np.nan),
              np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64))
     traj = Trajectory([], [])
-    _, e, stats = lns(inst, start, solve_window_scip, max(H, W), time.monotonic() + 60, 30.0,
-                      "sweep", traj)
+    scip = partial(solve_window_scip, formulation="miqp_exact")
+    _, e, stats = lns(inst, start, scip, max(H, W), time.monotonic() + 60, 30.0, "sweep", traj)
     assert e == pytest.approx(best, rel=1e-6, abs=1e-9), stats
     assert stats.proven >= 1
 
@@ -165,8 +166,8 @@ def test_lns_accepted_steps_never_increase_energy(seed: int, k: int) -> None:
     inst = generate("crossing", 6, seed=seed % 4)
     start = random_point(inst, rng)
     traj = Trajectory([], [])
-    point, e, stats = lns(inst, start, solve_window_highs, k, time.monotonic() + 1.5, 0.3,
-                          "energy", traj)
+    highs = partial(solve_window_highs, formulation="milp")
+    point, e, stats = lns(inst, start, highs, k, time.monotonic() + 1.5, 0.3, "energy", traj)
     es = traj.energies
     assert es and all(y <= x + 1e-12 for x, y in zip(es, es[1:], strict=False))
     assert e <= energy(inst, *start).E_angle + 1e-12

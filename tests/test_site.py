@@ -16,6 +16,8 @@ import pytest
 from bendbench.harness import site as site_mod
 from bendbench.harness.bench import run_suite
 from bendbench.harness.collection import export_collection
+from bendbench.harness.columns import fmt
+from bendbench.harness.pictures import label
 from bendbench.harness.report import report
 from bendbench.harness.suites import load_suite
 
@@ -150,10 +152,10 @@ def test_instance_pages_link_the_collection_model_files(smoke_out: Path,
 
 
 def test_sort_labels_and_numbers() -> None:
-    assert site_mod._label("highs/milp[jump_bounds=tight,mccormick=hull]", 20).split("\n") == [
+    assert label("highs/milp[jump_bounds=tight,mccormick=hull]", 20).split("\n") == [
         "highs/milp[", "jump_bounds=tight,", "mccormick=hull]"]
-    assert site_mod._fmt(16384.0) == "16384" and site_mod._fmt(0.123456, 3) == "0.123"
-    assert site_mod._fmt(float("nan")) == "-" and site_mod._fmt(None) == "-"
+    assert fmt(16384.0) == "16384" and fmt(0.123456, 3) == "0.123"
+    assert fmt(float("nan")) == "-" and fmt(None) == "-"
 
 
 def _chromium() -> str | None:

@@ -46,6 +46,15 @@ from bendbench.harness.best import (
     record_rule,
 )
 from bendbench.harness.collection import read_manifest
+from bendbench.harness.columns import (
+    METHOD_COLUMNS,
+    RECORD_COLUMNS,
+    REPEAT_COLUMNS,
+    SUMMARY,
+    fmt,
+    markdown_table,
+    where,
+)
 from bendbench.harness.identity import Digests
 from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
 from bendbench.harness.records import (
@@ -476,49 +485,6 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
 
 
 # ---- the report -------------------------------------------------------------------------------
-def _fmt(v: Any, digits: int = 4) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.{digits}g}"
-    return str(v)
-
-
-def _md_table(df: Any, cols: list[tuple[str, Any]]) -> list[str]:
-    """A Markdown table: each column a (header, field) with the field a column name
-    (formatted by :func:`_fmt`) or a function of the row giving the text."""
-    head = "| " + " | ".join(h for h, _ in cols) + " |"
-    out = [head, "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        out.append("| " + " | ".join(c(r) if callable(c) else _fmt(r[c]) for _, c in cols)
-                   + " |")
-    return out
-
-
-def best_on_text(r: Any) -> str:
-    """``k / n``: best on k of the n instances where the method and another had a point."""
-    return f"{int(r['best_on'])} / {int(r['compared_on'])}"
-
-
-#: The methods table's columns (summary.md; the site has its own with the same fields).
-METHOD_TABLE: list[tuple[str, Any]] = [
-    ("method", "method"), ("kind", "kind"), ("cells", "cells"), ("ran", "ran"),
-    ("skipped", "skipped"), ("with a point", "verified"),
-    ("proven optimal: E_angle", "optimal_E_angle"),
-    ("proven optimal: own objective only", "optimal_own"),
-    ("objective mismatch", "mismatch"), ("killed", "killed"), ("failed", "failed"),
-    ("best on", best_on_text), ("solved (gap <= 1e-4)", "solved"),
-    ("SGM time (s)", "sgm_time_s"),
-    ("median gap", lambda r: gap_text(r["median_gap_to_best"]))]
-
-
-#: Columns the methods table gains when cells ran more than once.
-REPEAT_COLUMNS: list[tuple[str, Any]] = [
-    ("repeats", "repeats"), ("unstable cells", "unstable"),
-    ("E_angle spread (median)", lambda r: gap_text(r["E_angle_spread"])),
-    ("time spread (median, max/min)", "time_spread")]
-
-
 #: The files the report writes into OUT under fixed names (the plots' PNGs besides).
 FIXED_OUTPUTS = ("summary.md", "cells.csv", "methods.csv", "best.json", "profile_time.png",
                  "profile_energy.png", "size_energy.png", "size_time.png")
@@ -630,7 +596,8 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
     else:
         lines += ["## Methods", ""]
         repeated = int(methods_df["repeats"].max()) > 1
-        lines += _md_table(methods_df, METHOD_TABLE + (REPEAT_COLUMNS if repeated else []))
+        lines += markdown_table(methods_df, where(METHOD_COLUMNS, SUMMARY)
+                                 + (REPEAT_COLUMNS if repeated else []))
         if repeated:
             lines += ["", "Repeats: each cell ran k times (repeat r > 0 with seed r where the "
                       "solver takes one); a cell counts as its median run, ranked by having a "
@@ -659,28 +626,20 @@ def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = No
             b = best_map.get(inst, {})
             found = (b.get("found_by") or {}).get("method")
             proved = (b.get("bound_by") or {}).get("method")
-            lines.append(f"### {inst} ({_fmt(g['free_pixels'].iloc[0])} free pixels, w_beta "
-                         f"{_fmt(g['w_beta'].iloc[0])}): {b.get('status', 'open')}")
+            lines.append(f"### {inst} ({fmt(g['free_pixels'].iloc[0])} free pixels, w_beta "
+                         f"{fmt(g['w_beta'].iloc[0])}): {b.get('status', 'open')}")
             lines.append("")
-            lines.append(f"Best known E_angle {_fmt(b.get('E_angle'), 8)}"
+            lines.append(f"Best known E_angle {fmt(b.get('E_angle'), 8)}"
                          + (f" ({found})" if found else "")
-                         + f"; best bound on min E_angle {_fmt(b.get('bound'), 8)}"
+                         + f"; best bound on min E_angle {fmt(b.get('bound'), 8)}"
                          + (f" ({proved})" if proved else "")
                          + (f"; bound gap {gap_text(b.get('gap'), b.get('gap_kind'))}"
                             if b.get("gap") is not None else "")
                          + "".join(f"; flagged: {fl['by'].get('method')}'s bound "
-                                   f"{_fmt(fl['bound'], 8)} lies above a verified point"
+                                   f"{fmt(fl['bound'], 8)} lies above a verified point"
                                    for fl in b.get("flags", [])) + ".")
             lines.append("")
-            lines += _md_table(g, [("method", "method"), ("status", "status"),
-                                   ("E_angle", "E_angle"),
-                                   ("gap to best", lambda r: gap_text(r["gap_to_best"],
-                                                                 r["gap_kind"])),
-                                   ("raw E_angle", "E_angle_raw"), ("shear", "shear"),
-                                   ("bound on E_angle", "bound_E_angle"),
-                                   ("bound on E_L1", "bound_E_L1"),
-                                   ("other bound", "bound_other"), ("time (s)", "total_s"),
-                                   ("solve (s)", "solve_s"), ("nodes", "nodes")])
+            lines += markdown_table(g, where(RECORD_COLUMNS, SUMMARY))
             lines.append("")
     pngs: list[Path] = []
     if plots and not cells_df.empty:

@@ -20,9 +20,7 @@ temporary folder and then swapped in, so a failed report leaves the previous sit
 
 from __future__ import annotations
 
-import math
 import os
-import re
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -37,20 +35,20 @@ from bendbench.ground.names import inside, is_plain
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.harness.best import gap_text
 from bendbench.harness.collection import read_manifest
-from bendbench.harness.identity import instance_loaders
-from bendbench.harness.records import POINTS
-from bendbench.harness.render import (
-    draw_hatching,
-    draw_instance,
-    draw_reference,
-    draw_shear,
-    mask_box,
-    pyplot,
-    save_png,
+from bendbench.harness.columns import (
+    METHOD_COLUMNS,
+    RECORD_COLUMNS,
+    SITE,
+    Column,
+    fmt,
+    num,
+    where,
 )
+from bendbench.harness.identity import instance_loaders
+from bendbench.harness.pictures import PALETTE, picture_fields, picture_instance, picture_sketch
+from bendbench.harness.records import POINTS
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT
 from bendbench.instances.sketch import (
-    load_grey,
     parse_sketch_source,
     reference_hatching,
     sketches_dir,
@@ -58,14 +56,10 @@ from bendbench.instances.sketch import (
 from bendbench.runners.base import RUNNERS
 
 TEMPLATES = Path(__file__).with_name("site_files")
-#: Colours kept in a site picture (palette PNG).
-PALETTE = 64
 #: Most fields drawn on an instance page (lowest E_angle first).
 MAX_FIELDS = 12
 #: What a picture copied from the previous site says of itself.
 CARRIED = "drawn by an earlier report of these records: their solution files are not here"
-#: Hatching lines per longer side of the mask box in the small pictures of instance pages.
-PANEL_LINES = 24
 
 
 def _env() -> Any:
@@ -76,38 +70,9 @@ def _env() -> Any:
                               keep_trailing_newline=True)
 
 
-def _num(v: Any) -> float | None:
-    if v is None:
-        return None
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return None
-    return None if math.isnan(f) else f
-
-
-def _fmt(v: Any, digits: int = 4) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, str):
-        return v
-    f = _num(v)
-    if f is None:
-        return "-"
-    if f.is_integer() and abs(f) < 1e7:
-        return str(int(f))
-    return f"{f:.{digits}g}"
-
-
-def _cell(v: Any, digits: int = 4, cls: str | None = None) -> dict[str, Any]:
-    """A table cell: its text and the value the sort script orders by (``v``: the number,
-    the text itself for a string, empty for a missing value)."""
-    if isinstance(v, str):
-        key = v
-    else:
-        f = None if isinstance(v, bool) else _num(v)
-        key = "" if f is None else repr(f)
-    return {"text": _fmt(v, digits), "v": key, "cls": cls}
+def _cell(v: Any) -> dict[str, Any]:
+    """A table cell of a value: its text and the key the sort script orders by."""
+    return _col({"v": v}, Column("", "v"))
 
 
 def _ref_text(ref: dict[str, Any] | None) -> str:
@@ -141,89 +106,6 @@ def record_solution(out: Path, r: dict[str, Any], inst: Instance) -> Solution | 
         return None
 
 
-# ---- pictures ---------------------------------------------------------------------------------
-def _panel_spacing(inst: Instance) -> float:
-    x0, x1, y0, y1 = mask_box(inst, 0.0)
-    return max(1.0, max(x1 - x0, y1 - y0) / PANEL_LINES)
-
-
-def _label(method: str, width: int = 30) -> str:
-    """``method`` on lines of at most about ``width`` characters, broken after ``/ [ ,``, with
-    ``$`` escaped (matplotlib would read math text)."""
-    lines = [""]
-    for tok in re.split(r"(?<=[/\[,])", method.replace("$", r"\$")):
-        if lines[-1] and len(lines[-1]) + len(tok) > width:
-            lines.append("")
-        lines[-1] += tok
-    return "\n".join(lines)
-
-
-def picture_instance(inst: Instance, best: tuple[dict[str, Any], Solution] | None,
-                     path: Path) -> None:
-    """The instance (strokes coloured by theta) and, when there is one, the best field's shear
-    map, each with its colour bar (radians)."""
-    plt = pyplot()
-    n = 2 if best else 1
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.0), squeeze=False)
-    im = draw_instance(axes[0, 0], inst, "strokes, coloured by theta")
-    cb = fig.colorbar(im, ax=axes[0, 0], fraction=0.046, pad=0.04, ticks=[0, math.pi / 2,
-                                                                           math.pi])
-    cb.ax.set_yticklabels(["0", "pi/2", "pi"])
-    cb.set_label("theta mod pi (radians)", fontsize=8)
-    if best:
-        r, sol = best
-        im = draw_shear(axes[0, 1], inst, sol, f"shear |beta| of the best field\n"
-                        f"({_label(r['method'], 40)})")
-        cb = fig.colorbar(im, ax=axes[0, 1], fraction=0.046, pad=0.04,
-                          ticks=[0, math.pi / 8, math.pi / 4])
-        cb.ax.set_yticklabels(["0", "pi/8", "pi/4"])
-        cb.set_label("|beta| (radians)", fontsize=8)
-    fig.tight_layout()
-    save_png(fig, path, dpi=80, colours=256)
-
-
-def picture_fields(inst: Instance, fields: list[tuple[dict[str, Any], Solution]],
-                   path: Path) -> None:
-    """Every field's curvature lines, lowest E_angle first, each titled with its method and
-    E_angle."""
-    plt = pyplot()
-    cols = min(4, len(fields))
-    rows = math.ceil(len(fields) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 3.6 * rows), squeeze=False)
-    spacing = _panel_spacing(inst)
-    for k, ax in enumerate(axes.ravel()):
-        if k >= len(fields):
-            ax.set_axis_off()
-            continue
-        r, sol = fields[k]
-        head = "best here: " if k == 0 else ""
-        draw_hatching(ax, inst, sol, spacing,
-                      f"{head}{_label(r['method'])}\nE_angle {_fmt(r.get('E_angle'), 6)}")
-    fig.tight_layout()
-    save_png(fig, path, dpi=72, colours=16)
-
-
-def picture_sketch(inst: Instance, reference: Path | None,
-                   shown: list[tuple[str, dict[str, Any], Solution]], path: Path) -> None:
-    """BendFields' reference hatching (when it exists) beside the curvature lines of the given
-    fields, each titled with what it is, its E_angle and time."""
-    plt = pyplot()
-    n = len(shown) + (1 if reference else 0)
-    fig, axes = plt.subplots(1, n, figsize=(5.0 * n, 5.4), squeeze=False)
-    k = 0
-    if reference:
-        draw_reference(axes[0, 0], load_grey(reference),
-                       "BendFields' reference hatching\n(full resolution)")
-        k = 1
-    for what, r, sol in shown:
-        draw_hatching(axes[0, k], inst, sol, None,
-                      f"{what}: {_label(r['method'], 40)}\nE_angle "
-                      f"{_fmt(r.get('E_angle'), 6)} in {_fmt(r.get('total_s'), 3)} s")
-        k += 1
-    fig.tight_layout()
-    save_png(fig, path, dpi=80, colours=PALETTE)
-
-
 #: What each plot shows, in words (the site's captions and summary.md's alt text).
 PLOT_CAPTIONS = {
     "profile_time": "Performance profile of time: for each method, the share of the instances "
@@ -237,35 +119,16 @@ PLOT_CAPTIONS = {
     "size_time": "Time (build + solve + polish) of each verified point against the number "
                  "of free pixels, one colour and marker per method; lines join the medians.",
 }
+
+
 # ---- pages --------------------------------------------------------------------------------------
-#: (header, field, digits or a function of the row giving (text, sort value)).
-RECORD_COLS: list[tuple[str, str, Any]] = [
-    ("method", "method", 4), ("status", "status", 4), ("E_angle", "E_angle", 8),
-    ("gap to best", "gap_to_best",
-     lambda r: (gap_text(_num(r["gap_to_best"]), r["gap_kind"]), _num(r["gap_to_best"]))),
-    ("energy", "energy", 4), ("raw E_angle", "E_angle_raw", 6), ("shear", "shear", 3),
-    ("bound on E_angle", "bound_E_angle", 8), ("bound on E_L1", "bound_E_L1", 6),
-    ("other bound", "bound_other", 6), ("time (s)", "total_s", 3), ("solve (s)", "solve_s", 3),
-    ("nodes", "nodes", 6), ("solver version", "solver_version", 4), ("message", "message", 4)]
-METHOD_COLS: list[tuple[str, str, Any]] = [
-    ("method", "method", 4), ("kind", "kind", 4), ("cells", "cells", 4), ("ran", "ran", 4),
-    ("with a point", "verified", 4), ("proven optimal: E_angle", "optimal_E_angle", 4),
-    ("proven optimal: own objective only", "optimal_own", 4),
-    ("objective mismatch", "mismatch", 4), ("killed", "killed", 4), ("failed", "failed", 4),
-    ("best on", "best_on", lambda r: (f"{int(r['best_on'])} / {int(r['compared_on'])}",
-                                      r["best_on"] / max(int(r["compared_on"]), 1))),
-    ("solved", "solved", 4), ("SGM time (s)", "sgm_time_s", 3),
-    ("median gap", "median_gap_to_best",
-     lambda r: (gap_text(_num(r["median_gap_to_best"])), _num(r["median_gap_to_best"])))]
+def _col(r: Any, c: Column, cls: str | None = None) -> dict[str, Any]:
+    """The cell of column ``c`` in row ``r``: its text, its sort key and its CSS class."""
+    return {"text": c.render(r), "v": c.sort_key(r), "cls": cls}
 
 
-def _col(r: Any, c: str, d: Any, cls: str | None = None) -> dict[str, Any]:
-    """The cell of column ``c`` of row ``r`` (``d``: digits, or a function giving the text
-    and the sort value)."""
-    if callable(d):
-        text, v = d(r)
-        return {"text": text, "v": "" if v is None else repr(float(v)), "cls": cls}
-    return _cell(r[c], d, cls)
+def _headers(columns: list[Column]) -> list[str]:
+    return [c.short or c.header for c in columns]
 
 
 def _model_rows(collection: Path | None, name: str, page_dir: Path, site: Path,
@@ -367,7 +230,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
         fields: list[tuple[dict[str, Any], Solution]] = []
         if inst is not None:
             for r in sorted((r for r in recs if r.get("status") in POINTS
-                             and _num(r.get("E_angle")) is not None),
+                             and num(r.get("E_angle")) is not None),
                             key=lambda r: float(r["E_angle"])):
                 sol = record_solution(out, r, inst)
                 if sol is not None:
@@ -391,23 +254,18 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
                 pics.append(_image(f"../img/{p.name}", p, "curvature lines of each method's "
                                    "field, lowest E_angle first"
                                    + (f" ({more} more not drawn)" if more > 0 else "")))
-        rows = []
-        for _, r in g.iterrows():
-            rows.append([_col(r, c, d, "failed" if c == "status"
-                              and r["status"] not in POINTS else None)
-                         if c != "message" else _cell(str(r[c])[:160] if isinstance(r[c], str)
-                                                      else None)
-                         for _, c, d in RECORD_COLS])
+        rows = [[_col(r, c, "failed" if c.field == "status" and r["status"] not in POINTS
+                      else None) for c in where(RECORD_COLUMNS, SITE)] for _, r in g.iterrows()]
         facts = {
             "grid": f"{inst.width} x {inst.height}" if inst is not None else "-",
-            "pixels": f"{_fmt(g['free_pixels'].iloc[0])} / "
+            "pixels": f"{fmt(g['free_pixels'].iloc[0])} / "
                       f"{inst.n_strokes if inst is not None else '-'}",
-            "w_beta": _fmt(g["w_beta"].iloc[0]), "source": _fmt(g["source"].iloc[0]),
-            "best": _fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
-            "bound": _fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
+            "w_beta": fmt(g["w_beta"].iloc[0]), "source": fmt(g["source"].iloc[0]),
+            "best": fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
+            "bound": fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
             "gap": gap_text(b.get("gap"), b.get("gap_kind")) if b.get("gap") is not None
             else "-",
-            "flags": [f"{_ref_text(fl.get('by'))}: bound {_fmt(fl.get('bound'), 8)} lies "
+            "flags": [f"{_ref_text(fl.get('by'))}: bound {fmt(fl.get('bound'), 8)} lies "
                       f"above a verified point" for fl in b.get("flags", [])],
         }
         pdir = site / "instances"
@@ -415,15 +273,15 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
              status=b.get("status", "open"), facts=facts, pictures=pics,
              no_pictures="No pictures: the instance's source is not available here."
              if inst is None else "No verified field of this instance kept its solution file.",
-             record_cols=[h for h, _, _ in RECORD_COLS], records=rows,
+             record_cols=_headers(where(RECORD_COLUMNS, SITE)), records=rows,
              models=_model_rows(coll, name, pdir, site, final),
              credit=SKETCH_CREDIT if str(g["source"].iloc[0]).startswith("sketch:") else None)
         index_rows.append({
             "name": name, "href": f"instances/{name}.html",
-            "pixels": _fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
-            "best": _fmt(b.get("E_angle"), 8), "best_v": _cell(b.get("E_angle"))["v"],
-            "bound": _fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
-            "gap": _fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
+            "pixels": fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
+            "best": fmt(b.get("E_angle"), 8), "best_v": _cell(b.get("E_angle"))["v"],
+            "bound": fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
+            "gap": fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
             "found": (b.get("found_by") or {}).get("method", "-"),
             "proved": (b.get("bound_by") or {}).get("method", "-"),
             "n_solved": int(g["solved"].sum())})
@@ -434,7 +292,8 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
             if row is not None:
                 sketch_rows.append(row)
     # the leaderboard
-    mrows = [[_col(r, c, d) for _, c, d in METHOD_COLS] for _, r in methods_df.iterrows()]
+    mrows = [[_col(r, c) for c in where(METHOD_COLUMNS, SITE)]
+             for _, r in methods_df.iterrows()]
     plot_imgs = []
     for p in plots:
         if p.name.startswith(("profile_", "size_")) and p.is_file():
@@ -452,7 +311,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     summary = (f"{len(cells_df)} cells of {len(index_rows)} instances and {len(methods_df)} "
                f"methods; {n_cert} instance(s) certified optimal.")
     page("index.html", site / "index.html", "", title="leaderboard", summary=summary,
-         method_cols=[h for h, _, _ in METHOD_COLS], methods=mrows, skipped=skipped,
+         method_cols=_headers(where(METHOD_COLUMNS, SITE)), methods=mrows, skipped=skipped,
          plots=plot_imgs,
          sketches=sketch_rows, instances=index_rows,
          best_sources=", ".join(best_sources) or "these records alone",
@@ -477,7 +336,7 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
     """The page of a real sketch: its best record's field and greedy's beside BendFields'
     reference (None when no record has a verified point)."""
     ok = sorted((r for r in recs if r.get("status") in POINTS
-                 and _num(r.get("E_angle")) is not None), key=lambda r: float(r["E_angle"]))
+                 and num(r.get("E_angle")) is not None), key=lambda r: float(r["E_angle"]))
     if not ok:
         return None
     ref, k = parse_sketch_source(src) or ("", 1)
@@ -496,8 +355,8 @@ def _sketch_page(site: Path, final: Path, page: Callable[..., None], name: str, 
     else:
         pictures = [_image(f"../img/{q.name}", q, f"{alt} ({CARRIED})")
                     for q in _carry(final, site, [p.name])]
-    rows = [{"what": w, "method": r["method"], "e": _fmt(r.get("E_angle"), 6),
-             "t": _fmt(r.get("total_s"), 3)} for w, r in shown]
+    rows = [{"what": w, "method": r["method"], "e": fmt(r.get("E_angle"), 6),
+             "t": fmt(r.get("total_s"), 3)} for w, r in shown]
     page("sketch.html", site / "sketches" / f"{name}.html", "../", title=name, name=name,
          layer=ref, downsample=k, pixels=n_free,
          instance_href=f"../instances/{name}.html", has_reference=refimg is not None,

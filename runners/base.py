@@ -1,12 +1,17 @@
 """The runner contract: what a solver or baseline declares, and the typed result it returns.
 
-A runner is one module of this package ending in ``RUNNER = register(Runner(...))``. It declares
-as data its kind (baseline, heuristic, exact), the model classes it accepts, the file formats it
-reads (the first is the one it reads), whether it takes a start, its own options and its free
-edition's limits; ``available()`` says why it cannot run here (None when it can); ``solve``
-turns a :class:`SolveRequest` into a :class:`RawResult`. Runners never verify or polish: the
-harness does that for all of them (``bendbench.harness.verify``), in the parent process, with
-the project's own energy code.
+A runner is one module of this package. A solver's module is its adapter class (what the
+solver does its own way, :class:`bendbench.runners.solver.Adapter`) under
+``@solver_adapter(Runner(...))``, which registers the declared data with the shared solve
+skeleton; a baseline's module ends in ``RUNNER = register(Runner(...))`` with its own
+``solve``. A runner declares as data its kind (baseline, heuristic, exact), the model classes
+it accepts, the file formats it reads (the first is the one it reads), whether it takes a
+start, its own options and its free edition's limits; ``available()`` says why it cannot run
+here. One question, :meth:`Runner.can_run`, asks everything that decides whether it runs what
+it is asked (the method, its options, the start, this machine, the edition's limits) and
+answers with a :class:`Refusal` or None. ``solve`` turns a :class:`SolveRequest` into a
+:class:`RawResult`. Runners never verify or polish: the harness does that for all of them
+(``bendbench.harness.verify``), in the parent process, with the project's own energy code.
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ from __future__ import annotations
 import enum
 import importlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,7 +27,7 @@ import numpy as np
 
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import DEFAULT, OFF, ModelClass, Number, Option, Options, WordOr
-from bendbench.models.common import refusal
+from bendbench.models.common import get_formulation, refusal
 
 
 class Kind(str, enum.Enum):
@@ -205,6 +210,48 @@ class WorkLimit:
     note: str
 
 
+@dataclass(frozen=True)
+class Ask:
+    """What :meth:`Runner.can_run` is asked about: each field left at its default is not
+    asked.
+
+    Attributes:
+        formulation: the formulation's name (None: a baseline's run); with ``method=False``
+            nothing about the method is asked.
+        options: the resolved options (the formulation's and the runner's own), for the
+            runner's own check (``Runner.validate``).
+        start: whether a start is given.
+        size: the size of the model it read, for its free edition's limits.
+        here: whether it can run on this machine (package, licence).
+    """
+
+    formulation: str | None = None
+    options: Mapping[str, Any] | None = None
+    start: bool | None = None
+    size: ModelSize | None = None
+    here: bool = False
+    method: bool = True
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """Why a runner cannot run what it was asked (:meth:`Runner.can_run`): the reason, and
+    what it is about: the command-line flag (``--formulation``, ``--option``, ``--start``: the
+    method is wrong) or ``here`` / ``size`` (this machine, the free edition: the cell is
+    skipped, with the reason)."""
+
+    reason: str
+    about: str
+
+    @property
+    def skips(self) -> bool:
+        """A refusal of this machine or edition: the cell is skipped, not wrong."""
+        return self.about in ("here", "size")
+
+    def __str__(self) -> str:
+        return self.reason
+
+
 #: The runner options a work limit and a seed add (:func:`register`).
 WORK_OPTION, SEED_OPTION = "work_limit", "seed"
 
@@ -223,7 +270,8 @@ class Runner:
         accepts_start: whether it takes a start (``--start``); one given to a runner that
             does not is an error.
         available: () -> None when it can run here, else the reason it cannot.
-        solve: SolveRequest -> RawResult.
+        solve: SolveRequest -> RawResult (set by :func:`bendbench.runners.solver.adapter`
+            for a solver adapter).
         edition: the size limits of the solver's free edition (None: no free edition with
             limits); ``solve`` checks them on the model it read, before optimising, when
             ``restricted()`` says the installed licence is that edition.
@@ -258,7 +306,7 @@ class Runner:
     formats: tuple[str, ...]
     accepts_start: bool
     available: Callable[[], str | None]
-    solve: Callable[[SolveRequest], RawResult]
+    solve: Callable[[SolveRequest], RawResult] | None = None
     edition: SizeLimits | None = None
     restricted: Callable[[], bool] = lambda: False
     options: dict[str, Option] = field(default_factory=dict)
@@ -285,6 +333,46 @@ class Runner:
                 and formulation.model_class not in self.exact_on:
             return Kind.HEURISTIC
         return self.kind
+
+    def can_run(self, ask: Ask) -> Refusal | None:
+        """The one question before a run: why this runner cannot run what ``ask`` says (None
+        when it can). Asked in order, each only when ``ask`` gives what it needs: the method
+        (a baseline takes no formulation, a solver needs one of its classes and names, held
+        by one of its inputs), the runner's own check of the options, the start (one given
+        to a runner that takes none, none given to a fixed-jump formulation), this machine,
+        the free edition's size limits."""
+        if ask.method:
+            if self.is_baseline and ask.formulation is not None:
+                return Refusal(f"{self.name} is a baseline and takes no formulation",
+                               "--formulation")
+            if not self.is_baseline and ask.formulation is None:
+                return Refusal(f"solver {self.name} needs --formulation", "--formulation")
+        f = get_formulation(ask.formulation) if ask.formulation is not None else None
+        if ask.method:
+            why = self.refuses(f) if f is not None else None
+            if why is None and f is not None and self.formats and self.input_for(f) is None:
+                why = f"{self.name} reads no input that holds {f.name}"
+            if why:
+                return Refusal(why, "--formulation")
+        if ask.options is not None and self.validate is not None:
+            why = self.validate(ask.formulation, dict(ask.options))
+            if why:
+                return Refusal(why, "--option")
+        if ask.start is not None:
+            if ask.start and not self.accepts_start:
+                return Refusal(f"solver {self.name} takes no start", "--start")
+            if f is not None and f.fixed_jumps and not ask.start:
+                return Refusal(f"{f.name} keeps the jumps of a start fixed: give one",
+                               "--start")
+        if ask.here:
+            why = self.available()
+            if why:
+                return Refusal(why, "here")
+        if ask.size is not None and self.edition is not None and self.restricted():
+            why = self.edition.refusal(ask.size)
+            if why:
+                return Refusal(why, "size")
+        return None
 
     def refuses(self, formulation: Any) -> str | None:
         """Why this runner does not take ``formulation`` (a registered Formulation), or None."""
@@ -365,6 +453,8 @@ def register(r: Runner) -> Runner:
     options follow from what it declares)."""
     if r.name in RUNNERS:
         raise ValueError(f"runner {r.name!r} is registered twice")
+    if r.solve is None:
+        raise ValueError(f"runner {r.name!r} has no solve")
     if r.work is not None:
         r.options.setdefault(WORK_OPTION, Option(
             WORK_OPTION, OFF, WordOr(OFF, Number(float, lo=0.0, lo_open=True)),

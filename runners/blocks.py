@@ -23,9 +23,8 @@ from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.models import blocks as block_model
 from bendbench.models.arrays import to_cplex, to_scip
 
-from . import cplex as cplex_runner
 from . import scip as scip_runner
-from .base import ModelSize
+from .base import RUNNERS, Ask, ModelSize
 from .run import call_in_child
 
 SOLVERS = ("auto", "cplex", "scip")
@@ -68,13 +67,14 @@ class BlockAnswer:
 def cplex_fits(sub: Subproblem) -> bool:
     """Whether the block's MIQP fits the installed CPLEX (its Community Edition's size limits
     when that is what is installed)."""
-    if cplex_runner.available() is not None:
+    cplex = RUNNERS["cplex"]
+    if cplex.can_run(Ask(method=False, here=True)) is not None:
         return False
-    if not cplex_runner.restricted():
+    if not cplex.restricted():  # the full edition: no model to build to know
         return True
     model = block_model.build(sub)
     size = ModelSize(model.n_cols, int(model.A.shape[0]), bool(model.integer.any()), True)
-    return cplex_runner.EDITION.refusal(size) is None
+    return cplex.can_run(Ask(method=False, size=size)) is None
 
 
 def choose(sub: Subproblem, solver: str = "auto") -> str:
@@ -84,7 +84,8 @@ def choose(sub: Subproblem, solver: str = "auto") -> str:
         raise ValueError(f"block solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     if solver == "auto":
         return "cplex" if cplex_fits(sub) else "scip"
-    why = (cplex_runner.available() if solver == "cplex" else scip_runner.available())
+    runner = RUNNERS[solver]
+    why = runner.can_run(Ask(method=False, here=True))
     if why:
         raise ValueError(f"block solver {solver} cannot run here: {why}")
     return solver

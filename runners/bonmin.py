@@ -33,9 +33,9 @@ from typing import Any
 from bendbench.ground.options import ModelClass, choice
 from bendbench.models.common import get_formulation
 
-from .base import Kind, RawResult, Runner, SolveRequest, register
+from .base import Kind, Runner, SolveRequest
 from .casadi_nl import CasadiAdapter, CasadiModel, casadi_plugin_available
-from .solver import solve_with
+from .solver import solver_adapter
 
 ALGORITHMS = ("B-BB", "B-OA", "B-QG", "B-Hyb")
 #: The outer-approximation algorithms (Cbc on MILPs): bounded integers only.
@@ -52,6 +52,38 @@ def limit_for(seconds: float) -> float:
     return max(0.5, seconds * (1.0 - MARGIN_FRACTION) - MARGIN_S)
 
 
+def available() -> str | None:
+    """None when casadi imports and carries Bonmin."""
+    return casadi_plugin_available("bonmin")
+
+
+def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
+    """Why the algorithm cannot go with the formulation's options (None when it can)."""
+    alg = options.get("algorithm", "B-BB")
+    if alg in NEEDS_BOUNDED and formulation and "jump_bounds" in get_formulation(
+            formulation).options and options.get("jump_bounds") != "tight":
+        return (f"bonmin's {alg} needs bounded integers: give jump_bounds=tight (with p2 free "
+                "Cbc has no box and Bonmin calls the model infeasible)")
+    return None
+
+
+@solver_adapter(Runner(
+    name="bonmin", kind=Kind.EXACT, exact_on=CONVEX,
+    summary="Bonmin (casadi) on the .nl file: exact on convex MINLPs, a heuristic on the "
+            "nonconvex ones",
+    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
+                             ModelClass.MINLP}),
+    formats=("nl",), nl_form="objective", accepts_start=False, available=available,
+    validate=validate,
+    options={
+        "algorithm": choice("algorithm", ALGORITHMS, "B-BB",
+                            "B-BB: NLP branch and bound; B-OA, B-QG, B-Hyb: outer "
+                            "approximation (need jump_bounds=tight)"),
+        "dives": choice("dives", ("auto", "yes", "no"), "auto",
+                        f"root diving heuristics (they ignore the time limit): auto keeps them "
+                        f"up to {DIVE_COLUMNS} columns"),
+    },
+))
 class BonminAdapter(CasadiAdapter):
     """Bonmin's limits and statuses (:class:`bendbench.runners.casadi_nl.CasadiAdapter`)."""
 
@@ -60,6 +92,12 @@ class BonminAdapter(CasadiAdapter):
     def __init__(self, algorithm: str, dives: str) -> None:
         super().__init__()
         self.algorithm, self.dives = algorithm, dives
+
+    @classmethod
+    def for_request(cls, req: SolveRequest) -> BonminAdapter:
+        """The adapter with the request's ``algorithm`` and ``dives``."""
+        o = req.solver_options
+        return cls(str(o.get("algorithm", "B-BB")), str(o.get("dives", "auto")))
 
     def configure_plugin(self, m: CasadiModel, time_limit: float, threads: int,
                          gap: float) -> None:
@@ -77,44 +115,3 @@ class BonminAdapter(CasadiAdapter):
     def read_status(self, status: str, is_mip: bool) -> tuple[bool, bool]:
         """``SUCCESS`` proves optimality (to the gap), ``INFEASIBLE`` infeasibility."""
         return status == "SUCCESS", status == "INFEASIBLE"
-
-
-def available() -> str | None:
-    """None when casadi imports and carries Bonmin."""
-    return casadi_plugin_available("bonmin")
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the .nl file, solve it with Bonmin under the request's limits."""
-    o = req.solver_options
-    return solve_with(BonminAdapter(str(o.get("algorithm", "B-BB")), str(o.get("dives", "auto"))),
-                      RUNNER, req)
-
-
-def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
-    """Why the algorithm cannot go with the formulation's options (None when it can)."""
-    alg = options.get("algorithm", "B-BB")
-    if alg in NEEDS_BOUNDED and formulation and "jump_bounds" in get_formulation(
-            formulation).options and options.get("jump_bounds") != "tight":
-        return (f"bonmin's {alg} needs bounded integers: give jump_bounds=tight (with p2 free "
-                "Cbc has no box and Bonmin calls the model infeasible)")
-    return None
-
-
-RUNNER = register(Runner(
-    name="bonmin", kind=Kind.EXACT, exact_on=CONVEX,
-    summary="Bonmin (casadi) on the .nl file: exact on convex MINLPs, a heuristic on the "
-            "nonconvex ones",
-    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
-                             ModelClass.MINLP}),
-    formats=("nl",), nl_form="objective", accepts_start=False, available=available,
-    solve=solve, validate=validate,
-    options={
-        "algorithm": choice("algorithm", ALGORITHMS, "B-BB",
-                            "B-BB: NLP branch and bound; B-OA, B-QG, B-Hyb: outer "
-                            "approximation (need jump_bounds=tight)"),
-        "dives": choice("dives", ("auto", "yes", "no"), "auto",
-                        f"root diving heuristics (they ignore the time limit): auto keeps them "
-                        f"up to {DIVE_COLUMNS} columns"),
-    },
-))

@@ -21,9 +21,9 @@ from typing import Any
 
 from bendbench.ground.options import ModelClass
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, Status, register
+from .base import Kind, ModelSize, Runner, Status
 from .executables import run_exe, version_of
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 #: PuLP's folder for this machine's CBC build, by ``platform.machine()``.
 _PULP_ARCH = {"x86_64": "i64", "AMD64": "i64", "aarch64": "arm64", "arm64": "arm64"}
@@ -51,6 +51,11 @@ def available() -> str | None:
     return None
 
 
+@solver_adapter(Runner(
+    name="cbc", kind=Kind.EXACT,
+    summary="COIN-OR CBC program on MPS (MILP; PATH or PuLP's wheel)",
+    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), accepts_start=False,
+    available=available, ))
 class CbcAdapter:
     """What the CBC program does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -140,16 +145,3 @@ class CbcAdapter:
 
     def close(self, m: Any) -> None:
         """Nothing to free."""
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write MPS, run cbc under the limits, read its solution file."""
-    return solve_with(CbcAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="cbc", kind=Kind.EXACT,
-    summary="COIN-OR CBC program on MPS (MILP; PATH or PuLP's wheel)",
-    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), accepts_start=False,
-    available=available, solve=solve,
-))

@@ -20,14 +20,11 @@ from .base import (
     Kind,
     Limits,
     ModelSize,
-    RawResult,
     Runner,
     SizeLimits,
-    SolveRequest,
     availability,
-    register,
 )
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 EDITION = SizeLimits("COPT without licence (size-limited)",
                      Limits(variables=10000, constraints=10000),
@@ -96,6 +93,13 @@ def _incumbent_callback(coptpy: Any, out: list[float]) -> Any:
     return Incumbents()
 
 
+@solver_adapter(Runner(
+    name="copt", kind=Kind.EXACT,
+    summary="COPT (coptpy) on the LP file, MILP to bilinear MIQCP",
+    model_classes=UP_TO_MIQCP,
+    formats=("lp",), accepts_start=True, available=available,
+    edition=EDITION, restricted=restricted,
+))
 class CoptAdapter:
     """What COPT does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -173,17 +177,3 @@ class CoptAdapter:
 
     def close(self, m: Any) -> None:
         """Nothing to free by hand."""
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the model as LP, solve it with COPT under the request's limits."""
-    return solve_with(CoptAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="copt", kind=Kind.EXACT,
-    summary="COPT (coptpy) on the LP file, MILP to bilinear MIQCP",
-    model_classes=UP_TO_MIQCP,
-    formats=("lp",), accepts_start=True, available=available,
-    solve=solve, edition=EDITION, restricted=restricted,
-))

@@ -20,15 +20,12 @@ from .base import (
     Kind,
     Limits,
     ModelSize,
-    RawResult,
     Runner,
     SizeLimits,
-    SolveRequest,
     WorkLimit,
     availability,
-    register,
 )
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 EDITION = SizeLimits("CPLEX Community Edition", Limits(variables=1000, constraints=1000))
 _SIZE_ERROR = 1016  # CPXERR_RESTRICTED_VERSION: "Community Edition. Problem size limits exceeded"
@@ -92,6 +89,15 @@ class _Candidates:
             self.out.append(float(ctx.get_candidate_objective()))
 
 
+@solver_adapter(Runner(
+    name="cplex", kind=Kind.EXACT,
+    summary="CPLEX (cplex) on the LP file, MILP, convex QP and MIQP",
+    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}),
+    formats=("lp",), accepts_start=True, available=available,
+    edition=EDITION, restricted=restricted,
+    work=WorkLimit("ticks", "dettimelimit", "CPLEX's deterministic time, a fixed count of its "
+                   "own operations"), seed="randomseed",
+))
 class CplexAdapter:
     """What CPLEX does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
     (it holds the solve's CPLEX object and its log)."""
@@ -188,19 +194,3 @@ class CplexAdapter:
     def close(self, m: Any) -> None:
         """``end``."""
         m.end()
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the model as LP, solve it with CPLEX under the request's limits."""
-    return solve_with(CplexAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="cplex", kind=Kind.EXACT,
-    summary="CPLEX (cplex) on the LP file, MILP, convex QP and MIQP",
-    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}),
-    formats=("lp",), accepts_start=True, available=available,
-    solve=solve, edition=EDITION, restricted=restricted,
-    work=WorkLimit("ticks", "dettimelimit", "CPLEX's deterministic time, a fixed count of its "
-                   "own operations"), seed="randomseed",
-))

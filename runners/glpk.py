@@ -13,10 +13,17 @@ from typing import Any
 
 from bendbench.ground.options import ModelClass
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
-from .solver import ModelInput, Outcome, solve_with
+from .base import Kind, ModelSize, Runner, availability
+from .solver import ModelInput, Outcome, solver_adapter
+
+#: None when swiglpk imports.
+available = availability("swiglpk", "pip install swiglpk (the project's [glpk] extra)")
 
 
+@solver_adapter(Runner(
+    name="glpk", kind=Kind.EXACT, summary="GLPK (swiglpk) on MPS, in process (MILP)",
+    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), accepts_start=False,
+    available=available, ))
 class GlpkAdapter:
     """What GLPK does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -107,19 +114,3 @@ class GlpkAdapter:
     def close(self, m: Any) -> None:
         """``glp_delete_prob``."""
         self.glp.glp_delete_prob(m)
-
-
-#: None when swiglpk imports.
-available = availability("swiglpk", "pip install swiglpk (the project's [glpk] extra)")
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write MPS, solve it with GLPK under the request's limits."""
-    return solve_with(GlpkAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="glpk", kind=Kind.EXACT, summary="GLPK (swiglpk) on MPS, in process (MILP)",
-    model_classes=frozenset({ModelClass.MILP}), formats=("mps",), accepts_start=False,
-    available=available, solve=solve,
-))

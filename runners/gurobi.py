@@ -18,15 +18,12 @@ from .base import (
     Kind,
     Limits,
     ModelSize,
-    RawResult,
     Runner,
     SizeLimits,
-    SolveRequest,
     WorkLimit,
     availability,
-    register,
 )
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 EDITION = SizeLimits("gurobipy pip (restricted licence)", Limits(variables=2000, constraints=2000),
                      quadratic=Limits(variables=200))
@@ -74,6 +71,15 @@ def restricted() -> bool:
     return not fits(EDITION.linear.variables + 1, 1, False, False)
 
 
+@solver_adapter(Runner(
+    name="gurobi", kind=Kind.EXACT,
+    summary="Gurobi (gurobipy) on the LP file, MILP to bilinear MIQCP, global",
+    model_classes=UP_TO_MIQCP,
+    formats=("lp",), accepts_start=True, available=available,
+    edition=EDITION, restricted=restricted,
+    work=WorkLimit("work units", "WorkLimit", "Gurobi's deterministic work, about a second of "
+                   "one thread"), seed="Seed",
+))
 class GurobiAdapter:
     """What Gurobi does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
     (it holds the solve's environment and incumbent callback)."""
@@ -169,19 +175,3 @@ class GurobiAdapter:
         m.dispose()
         if self.env is not None:
             self.env.dispose()
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the model as LP, solve it with Gurobi under the request's limits."""
-    return solve_with(GurobiAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="gurobi", kind=Kind.EXACT,
-    summary="Gurobi (gurobipy) on the LP file, MILP to bilinear MIQCP, global",
-    model_classes=UP_TO_MIQCP,
-    formats=("lp",), accepts_start=True, available=available,
-    solve=solve, edition=EDITION, restricted=restricted,
-    work=WorkLimit("work units", "WorkLimit", "Gurobi's deterministic work, about a second of "
-                   "one thread"), seed="Seed",
-))

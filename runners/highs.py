@@ -18,10 +18,23 @@ import numpy as np
 from bendbench.ground.options import ModelClass
 from bendbench.models.arrays import to_highs
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, WorkLimit, register
-from .solver import ModelInput, Outcome, solve_with
+from .base import Kind, ModelSize, Runner, WorkLimit
+from .solver import ModelInput, Outcome, solver_adapter
 
 
+def available() -> str | None:
+    """None: highspy is a base dependency."""
+    return None
+
+
+@solver_adapter(Runner(
+    name="highs", kind=Kind.EXACT,
+    summary="HiGHS (highspy), MILP and convex QP, built from arrays, in process",
+    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP}), formats=("arrays",),
+    accepts_start=True, available=available,
+    work=WorkLimit("nodes", "mip_max_nodes", "a branch-and-bound node (HiGHS has no "
+                   "deterministic time)"), seed="random_seed",
+))
 class HighsAdapter:
     """What HiGHS does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -101,23 +114,3 @@ class HighsAdapter:
 
     def close(self, m: Any) -> None:
         """Nothing to free by hand."""
-
-
-def available() -> str | None:
-    """None: highspy is a base dependency."""
-    return None
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Build the model from arrays, solve it with HiGHS under the request's limits."""
-    return solve_with(HighsAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="highs", kind=Kind.EXACT,
-    summary="HiGHS (highspy), MILP and convex QP, built from arrays, in process",
-    model_classes=frozenset({ModelClass.MILP, ModelClass.CONVEX_QP}), formats=("arrays",),
-    accepts_start=True, available=available, solve=solve,
-    work=WorkLimit("nodes", "mip_max_nodes", "a branch-and-bound node (HiGHS has no "
-                   "deterministic time)"), seed="random_seed",
-))

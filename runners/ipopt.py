@@ -19,9 +19,9 @@ import math
 
 from bendbench.ground.options import ModelClass
 
-from .base import Kind, RawResult, Runner, SolveRequest, register
+from .base import Kind, Runner
 from .casadi_nl import CasadiAdapter, CasadiModel, casadi_plugin_available
-from .solver import Outcome, solve_with
+from .solver import Outcome, solver_adapter
 
 #: Ipopt checks its wall time once an iteration; it is given the budget less MARGIN_S.
 MARGIN_S = 0.5
@@ -33,6 +33,18 @@ INFEASIBLE = ("Infeasible_Problem_Detected",)
 RELAX_ATOL = 1e-6
 
 
+def available() -> str | None:
+    """None when casadi imports and carries Ipopt."""
+    return casadi_plugin_available("ipopt")
+
+
+@solver_adapter(Runner(
+    name="ipopt", kind=Kind.EXACT,
+    summary="Ipopt (casadi) on the .nl file: the polish QP, and the convex MIQPs' continuous "
+            "relaxations (a bound, no point)",
+    model_classes=frozenset({ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}), formats=("nl",),
+    nl_form="objective", relaxes=frozenset({ModelClass.CONVEX_MIQP}), accepts_start=True,
+    available=available, ))
 class IpoptAdapter(CasadiAdapter):
     """Ipopt's limits and statuses (:class:`bendbench.runners.casadi_nl.CasadiAdapter`)."""
 
@@ -65,23 +77,3 @@ class IpoptAdapter(CasadiAdapter):
         bound = (f - m.gap * abs(f) - RELAX_ATOL if converged and math.isfinite(f) else None)
         return Outcome(False, infeasible, False, bound=bound,
                        message=f"{status}; the continuous relaxation: a bound, no point")
-
-
-def available() -> str | None:
-    """None when casadi imports and carries Ipopt."""
-    return casadi_plugin_available("ipopt")
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the .nl file, solve it with Ipopt under the request's limits."""
-    return solve_with(IpoptAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="ipopt", kind=Kind.EXACT,
-    summary="Ipopt (casadi) on the .nl file: the polish QP, and the convex MIQPs' continuous "
-            "relaxations (a bound, no point)",
-    model_classes=frozenset({ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP}), formats=("nl",),
-    nl_form="objective", relaxes=frozenset({ModelClass.CONVEX_MIQP}), accepts_start=True,
-    available=available, solve=solve,
-))

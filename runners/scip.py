@@ -35,22 +35,49 @@ from bendbench.models.common import get_formulation
 from .base import (
     Kind,
     ModelSize,
-    RawResult,
     Runner,
     SolveRequest,
     WorkLimit,
     availability,
     holds,
-    register,
 )
 from .files import OBJECTIVE_KEY
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 #: SCIP's statuses that prove optimality (to the gap asked for).
 OPTIMAL = ("optimal", "gaplimit")
 INPUTS = ("arrays", "nl")
 
 
+#: None when pyscipopt imports.
+available = availability("pyscipopt", "install the project's [scip] extra")
+
+
+def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
+    """Why ``read`` cannot hold the formulation (None when it can)."""
+    read = options.get("read", "auto")
+    if read != "auto" and formulation and not holds(read, get_formulation(formulation)):
+        return f"scip's read={read} cannot hold {formulation}; use read=nl or read=auto"
+    return None
+
+
+@solver_adapter(Runner(
+    name="scip", kind=Kind.EXACT,
+    summary="SCIP (pyscipopt), every class, global: arrays in process (one epigraph per "
+            "square) or the .nl file",
+    model_classes=frozenset(ModelClass), formats=INPUTS, accepts_start=True,
+    available=available, validate=validate, options={
+        "read": choice("read", ("auto", *INPUTS), "auto",
+                       "model input: arrays (in process, the vectorised builder's "
+                       "formulations), nl (Pyomo's file, every formulation), auto (the first "
+                       "that holds it)"),
+        "squares": choice("squares", ("power", "expanded"), "power",
+                          "arrays input: each square a power of its linear form, or multiplied "
+                          "out into monomials"),
+    },
+    work=WorkLimit("nodes", "limits/totalnodes", "a branch-and-bound node, restarts "
+                   "included"), seed="randomization/randomseedshift",
+))
 class ScipAdapter:
     """What SCIP does its own way (:class:`bendbench.runners.solver.Adapter`); one per solve
     (it knows which of its variables stand for which columns and epigraphs)."""
@@ -68,6 +95,11 @@ class ScipAdapter:
         self.objvar: Any = None  # .nl route: nlobjvar
         self.started = False
         self._inp: ModelInput | None = None
+
+    @classmethod
+    def for_request(cls, req: SolveRequest) -> ScipAdapter:
+        """The adapter with the request's ``squares``."""
+        return cls(str(req.solver_options.get("squares", "power")))
 
     def version(self) -> str:
         """SCIP's version."""
@@ -204,39 +236,3 @@ def _first_objective(m: Any) -> float | None:
     t0 = min(m.getSolTime(s) for s in sols)
     best = min(m.getSolObjVal(s) for s in sols if m.getSolTime(s) <= t0)
     return float(best) if math.isfinite(best) else None
-
-
-#: None when pyscipopt imports.
-available = availability("pyscipopt", "install the project's [scip] extra")
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Build the model (arrays or .nl), solve it with SCIP under the request's limits."""
-    return solve_with(ScipAdapter(str(req.solver_options.get("squares", "power"))), RUNNER, req)
-
-
-def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
-    """Why ``read`` cannot hold the formulation (None when it can)."""
-    read = options.get("read", "auto")
-    if read != "auto" and formulation and not holds(read, get_formulation(formulation)):
-        return f"scip's read={read} cannot hold {formulation}; use read=nl or read=auto"
-    return None
-
-
-RUNNER = register(Runner(
-    name="scip", kind=Kind.EXACT,
-    summary="SCIP (pyscipopt), every class, global: arrays in process (one epigraph per "
-            "square) or the .nl file",
-    model_classes=frozenset(ModelClass), formats=INPUTS, accepts_start=True,
-    available=available, solve=solve, validate=validate, options={
-        "read": choice("read", ("auto", *INPUTS), "auto",
-                       "model input: arrays (in process, the vectorised builder's "
-                       "formulations), nl (Pyomo's file, every formulation), auto (the first "
-                       "that holds it)"),
-        "squares": choice("squares", ("power", "expanded"), "power",
-                          "arrays input: each square a power of its linear form, or multiplied "
-                          "out into monomials"),
-    },
-    work=WorkLimit("nodes", "limits/totalnodes", "a branch-and-bound node, restarts "
-                   "included"), seed="randomization/randomseedshift",
-))

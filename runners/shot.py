@@ -21,8 +21,8 @@ import numpy as np
 from bendbench.ground.options import ModelClass, choice
 from bendbench.ground.stdio import silent_stdout
 
-from .base import Kind, ModelSize, RawResult, Runner, SolveRequest, availability, register
-from .solver import ModelInput, Outcome, solve_with
+from .base import Kind, ModelSize, Runner, SolveRequest, availability
+from .solver import ModelInput, Outcome, solver_adapter
 
 MIP_SOLVERS = {"highs": 3, "cbc": 2}
 CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
@@ -32,6 +32,21 @@ NONLINEAR_TOL = 1e-6
 ABS_GAP = 1e-6
 
 
+#: None when shotpy imports.
+available = availability("SHOTpy", "install the project's [minlp] extra (shotpy is a "
+                         "pre-release: pip install --pre shotpy)")
+
+
+@solver_adapter(Runner(
+    name="shot", kind=Kind.EXACT, exact_on=CONVEX,
+    summary="SHOT (shotpy) on the .nl file: exact on convex MINLPs, a heuristic on the "
+            "nonconvex ones",
+    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
+                             ModelClass.MINLP}),
+    formats=("nl",), nl_form="objective", accepts_start=False, available=available, options={
+        "mip": choice("mip", tuple(MIP_SOLVERS), "highs", "SHOT's MILP solver"),
+    },
+))
 class ShotAdapter:
     """What SHOT does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -45,6 +60,11 @@ class ShotAdapter:
         self.errors: tuple[type[BaseException], ...] = (RuntimeError,)
         self.names: list[str] = []
         self.path = ""
+
+    @classmethod
+    def for_request(cls, req: SolveRequest) -> ShotAdapter:
+        """The adapter with the request's ``mip`` solver."""
+        return cls(str(req.solver_options.get("mip", "highs")))
 
     def version(self) -> str:
         """shotpy's version."""
@@ -119,26 +139,3 @@ class ShotAdapter:
 
     def close(self, m: Any) -> None:
         """Nothing to free by hand."""
-
-
-#: None when shotpy imports.
-available = availability("SHOTpy", "install the project's [minlp] extra (shotpy is a "
-                         "pre-release: pip install --pre shotpy)")
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the .nl file, solve it with SHOT under the request's limits."""
-    return solve_with(ShotAdapter(str(req.solver_options.get("mip", "highs"))), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="shot", kind=Kind.EXACT, exact_on=CONVEX,
-    summary="SHOT (shotpy) on the .nl file: exact on convex MINLPs, a heuristic on the "
-            "nonconvex ones",
-    model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,
-                             ModelClass.MINLP}),
-    formats=("nl",), nl_form="objective", accepts_start=False, available=available, solve=solve,
-    options={
-        "mip": choice("mip", tuple(MIP_SOLVERS), "highs", "SHOT's MILP solver"),
-    },
-))

@@ -12,12 +12,14 @@ set, the solver runs, and its outcome becomes a :class:`RawResult` by one status
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -27,10 +29,21 @@ from bendbench.ground.solution import Solution
 from bendbench.models import arrays
 from bendbench.models.common import get_formulation
 
-from .base import SEED_OPTION, WORK_OPTION, ModelSize, RawResult, Runner, SolveRequest, Status
+from .base import (
+    SEED_OPTION,
+    WORK_OPTION,
+    Ask,
+    ModelSize,
+    RawResult,
+    Runner,
+    SolveRequest,
+    Status,
+    register,
+)
 from .files import OBJECTIVE_KEY, Written, write_for
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+T = TypeVar("T")
 
 
 @dataclass
@@ -234,10 +247,10 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
             t = time.perf_counter()
             m = adapter.open(inp)
             inp.build_s += time.perf_counter() - t  # handing it over is part of the build
-            why = (runner.edition.refusal(adapter.size(m))
-                   if runner.edition is not None and runner.restricted() else None)
+            why = (runner.can_run(Ask(method=False, size=adapter.size(m)))
+                   if runner.edition is not None else None)
             if why:
-                return failed(Status.SKIPPED, why)
+                return failed(Status.SKIPPED, why.reason)
             adapter.configure(m, req.remaining(), int(req.threads), float(req.gap))
             work = req.solver_options.get(WORK_OPTION, OFF)
             if runner.work is not None and work != OFF:
@@ -273,3 +286,24 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
         finally:
             if m is not None:
                 adapter.close(m)
+
+
+def solver_adapter(runner: Runner) -> Callable[[type[T]], type[T]]:
+    """Register ``runner`` (its declared data) with the decorated adapter class as its solver:
+    its ``solve(req)`` is :func:`solve_with` on ``cls.for_request(req)`` where the class has
+    that (an adapter that reads the request's options), else on ``cls()``. The class keeps the
+    registered runner as ``RUNNER``."""
+
+    def register_class(cls: type[T]) -> type[T]:
+        make = getattr(cls, "for_request", None)
+
+        def solve(req: SolveRequest) -> RawResult:
+            return solve_with(make(req) if make is not None else cls(), registered, req)
+
+        solve.__doc__ = f"Solve ``req`` with {runner.name} (:func:`solve_with`)."
+        solve.__module__ = cls.__module__  # what a child process imports to register it
+        registered = register(dataclasses.replace(runner, solve=solve))
+        cls.RUNNER = registered  # type: ignore[attr-defined]
+        return cls
+
+    return register_class

@@ -18,14 +18,11 @@ from .base import (
     Kind,
     Limits,
     ModelSize,
-    RawResult,
     Runner,
     SizeLimits,
-    SolveRequest,
     availability,
-    register,
 )
-from .solver import ModelInput, Outcome, solve_with
+from .solver import ModelInput, Outcome, solver_adapter
 
 EDITION = SizeLimits("Xpress Community licence", Limits(rows_plus_columns=5000),
                      quadratic=Limits(rows_plus_columns=200))
@@ -75,6 +72,13 @@ def restricted() -> bool:
     return not fits(EDITION.linear.rows_plus_columns, 1, False, False)
 
 
+@solver_adapter(Runner(
+    name="xpress", kind=Kind.EXACT,
+    summary="FICO Xpress (xpress) on the LP file, MILP to bilinear MIQCP, global",
+    model_classes=UP_TO_MIQCP,
+    formats=("lp",), accepts_start=True, available=available,
+    edition=EDITION, restricted=restricted,
+))
 class XpressAdapter:
     """What Xpress does its own way (:class:`bendbench.runners.solver.Adapter`)."""
 
@@ -154,17 +158,3 @@ class XpressAdapter:
 
     def close(self, m: Any) -> None:
         """Nothing to free by hand."""
-
-
-def solve(req: SolveRequest) -> RawResult:
-    """Write the model as LP, solve it with Xpress under the request's limits."""
-    return solve_with(XpressAdapter(), RUNNER, req)
-
-
-RUNNER = register(Runner(
-    name="xpress", kind=Kind.EXACT,
-    summary="FICO Xpress (xpress) on the LP file, MILP to bilinear MIQCP, global",
-    model_classes=UP_TO_MIQCP,
-    formats=("lp",), accepts_start=True, available=available,
-    solve=solve, edition=EDITION, restricted=restricted,
-))

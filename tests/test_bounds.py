@@ -26,12 +26,14 @@ from bendbench.harness import bounds
 from bendbench.harness.schedulers import Call, LocalScheduler
 from bendbench.instances import generate
 from bendbench.models import blocks as block_model
+from bendbench.runners import RUNNERS
 from bendbench.runners import blocks as block_runner
+from bendbench.runners.base import Ask
 from conftest import random_point
 
 REPO = Path(__file__).resolve().parents[1]
-HAS_SOLVER = block_runner.cplex_runner.available() is None \
-    or block_runner.scip_runner.available() is None
+HAS_SOLVER = any(RUNNERS[s].can_run(Ask(method=False, here=True)) is None
+                 for s in ("cplex", "scip"))
 needs_solver = pytest.mark.skipif(not HAS_SOLVER, reason="neither CPLEX nor SCIP is installed")
 
 

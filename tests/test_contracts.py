@@ -458,3 +458,74 @@ def test_a_whole_hostile_last_line_is_refused_not_dropped_as_torn(tmp_path: Path
         p.write_text('{"cell": "a"}\n' + bad + "\n")
         with pytest.raises(FormatError, match="line 2"):
             read_records(p)
+
+
+# ---- one question before a run -------------------------------------------------------------
+def test_can_run_answers_every_question_with_what_it_is_about() -> None:
+    """``Runner.can_run`` refuses each wrong request with the flag it concerns (the method's
+    errors) or as a skip (this machine, the edition), and lets a right one through."""
+    from dataclasses import replace
+
+    from bendbench.runners.base import Ask, ModelSize
+
+    def about(runner: str, ask: Ask) -> str | None:
+        why = RUNNERS[runner].can_run(ask)
+        return None if why is None else why.about
+
+    assert about("greedy", Ask("milp")) == "--formulation"          # a baseline: none
+    assert about("highs", Ask(None)) == "--formulation"             # a solver needs one
+    assert about("highs", Ask("minlp_cubic")) == "--formulation"    # not its class
+    assert about("highs", Ask("milp")) is None
+    lns = resolve_method("lns", "milp")
+    assert about("lns", Ask("milp", {**lns.merged, "sub_solver": "scip"})) == "--option"
+    assert about("lns", Ask("milp", lns.merged)) is None
+    assert about("glpk", Ask("milp", start=True)) == "--start"      # takes no start
+    assert about("highs", Ask("qp_polish", start=False)) == "--start"  # needs one
+    assert about("highs", Ask("qp_polish", start=True)) is None
+    gone = replace(RUNNERS["highs"], available=lambda: "not installed here")
+    why = gone.can_run(Ask("milp", here=True))
+    assert why is not None and why.about == "here" and why.skips and str(why) == \
+        "not installed here"
+    assert gone.can_run(Ask("milp")) is None  # this machine is asked only when asked
+    small = replace(RUNNERS["cplex"], restricted=lambda: True)
+    big = ModelSize(5000, 5000, True, True)
+    why = small.can_run(Ask(method=False, size=big))
+    assert why is not None and why.about == "size" and why.skips and "5000" in why.reason
+    assert small.can_run(Ask(method=False, size=ModelSize(10, 10, True, True))) is None
+    for r in RUNNERS.values():  # every registered runner answers the bare question
+        assert r.can_run(Ask(method=False)) is None
+
+
+def test_a_solver_adapter_is_one_class_under_its_declaration() -> None:
+    """Every solver module that has an adapter class registers it with ``@solver_adapter``
+    (no module-level ``solve`` or ``RUNNER = register(...)`` repeats the skeleton), and
+    outside the runner contract nothing asks ``available``, ``refuses``, ``validate`` or an
+    edition's ``refusal`` itself: ``can_run`` is the one question."""
+    bad = []
+    adapters = 0
+    trees = {mod: ast.parse(path.read_text()) for mod, path in modules().items()}
+    # the protocol and the bases other adapters extend are not solvers themselves
+    bases = {"Protocol"} | {getattr(b, "id", "") for t in trees.values() for n in t.body
+                            if isinstance(n, ast.ClassDef) for b in n.bases}
+    for mod, tree in trees.items():
+        classes = [n for n in tree.body if isinstance(n, ast.ClassDef)
+                   and n.name.endswith("Adapter") and mod.startswith("bendbench.runners.")
+                   and n.name not in bases
+                   and not any(getattr(b, "id", "") == "Protocol" for b in n.bases)]
+        for c in classes:
+            decos = [d for d in c.decorator_list if isinstance(d, ast.Call)
+                     and getattr(d.func, "id", "") == "solver_adapter"]
+            if not decos:
+                bad.append(f"{mod}: {c.name} is not registered by @solver_adapter")
+            adapters += bool(decos)
+            if decos and any(isinstance(n, ast.FunctionDef) and n.name == "solve"
+                             for n in tree.body):
+                bad.append(f"{mod}: a module-level solve beside the adapter")
+        if mod == "bendbench.runners.base":
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and \
+                    node.func.attr in ("available", "refuses", "validate", "refusal"):
+                bad.append(f"{mod}:{node.lineno}: .{node.func.attr}(...)")
+    assert adapters >= 11, adapters
+    assert not bad, "\n".join(bad)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bendbench.runners.base import RUNNERS, Limits, Runner
+from bendbench.runners.base import RUNNERS, Ask, Limits, Runner
 
 #: Solvers the seed paper or MINLP benchmarks use that cannot run here, each with the reason
 #: measured on this project's machine (fresh venv, December 2026) and how to use the exported
@@ -46,7 +46,8 @@ def describe(r: Runner, probe: bool = True) -> dict[str, Any]:
     """One runner as data: name, summary, kind, availability (``probe``: ask the runner, which
     imports its package and may start a licence check), model classes, inputs, start, options
     and edition limits (with whether they apply to the licence found here)."""
-    why = r.available() if probe else None
+    refusal = r.can_run(Ask(method=False, here=True)) if probe else None
+    why = refusal.reason if refusal is not None else None
     out: dict[str, Any] = {
         "name": r.name, "summary": r.summary, "kind": r.kind.value,
         "exact_on": (sorted(c.value for c in r.exact_on & r.model_classes)

@@ -36,7 +36,7 @@ from bendbench.harness.records import (
 )
 from bendbench.harness.verify import RunOutcome, bound_meaning, verify_and_polish
 from bendbench.models.common import Formulation, get_formulation, resolve_options
-from bendbench.runners.base import RawResult, Runner, SolveRequest, Status
+from bendbench.runners.base import Ask, RawResult, Refusal, Runner, SolveRequest, Status
 from bendbench.runners.run import get_runner, run_in_child
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -92,24 +92,22 @@ def resolve_method(solver: str, formulation: str | None,
     FormatError naming the flag."""
     runner = get_runner(solver)
     given = dict(options or {})
+    _refuse(runner.can_run(Ask(formulation)))
     if runner.is_baseline:
-        if formulation is not None:
-            raise FormatError(f"{solver} is a baseline and takes no formulation", "--formulation")
         own = resolve(runner.options, given, f"baseline {solver}")
         return ResolvedMethod(solver, None, Options(), own)
-    if formulation is None:
-        raise FormatError(f"solver {solver} needs --formulation", "--formulation")
-    f = get_formulation(formulation)
-    why = runner.refuses(f)
-    if why:
-        raise FormatError(why, "--formulation")
+    f = get_formulation(str(formulation))
     own = resolve(runner.options, {k: v for k, v in given.items() if k in runner.options},
                   f"solver {solver}")
     opts = resolve_options(f, {k: v for k, v in given.items() if k not in runner.options})
-    why = runner.validate(f.name, {**opts, **own}) if runner.validate else None
-    if why:
-        raise FormatError(why, "--option")
+    _refuse(runner.can_run(Ask(f.name, {**opts, **own})))
     return ResolvedMethod(solver, f.name, opts, own)
+
+
+def _refuse(why: Refusal | None) -> None:
+    """A refusal of the method as a FormatError naming what it is about."""
+    if why is not None:
+        raise FormatError(why.reason, why.about)
 
 
 def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, threads: int = 1,
@@ -123,12 +121,13 @@ def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, thread
     """
     runner = get_runner(method.solver)
     f = get_formulation(method.formulation) if method.formulation else None
-    check_start(method, start is not None)
-    why = runner.available()
-    if why:
+    why = runner.can_run(Ask(method.formulation, start=start is not None, here=True))
+    if why is not None and why.skips:
         return RunOutcome(run_record(inst, solver=runner.name, formulation=method.formulation,
                                      options=method.merged, status=Status.SKIPPED.value,
-                                     solver_kind=runner.kind_for(f).value, message=why), None)
+                                     solver_kind=runner.kind_for(f).value, message=why.reason),
+                          None)
+    _refuse(why)
     req = SolveRequest(inst, method.formulation, method.options, float(time_limit), threads,
                        start, solver_options=method.solver_options)
     raw, wall = run_in_child(runner, req, grace)
@@ -172,12 +171,8 @@ def local_only(runner: Runner, f: Formulation | None, raw: RawResult) -> None:
 def check_start(method: ResolvedMethod, given: bool) -> None:
     """A start given to a runner that takes none, or none given to a formulation that keeps a
     start's jumps fixed, is a FormatError naming ``--start`` and the runner."""
-    runner = get_runner(method.solver)
-    if given and not runner.accepts_start:
-        raise FormatError(f"solver {runner.name} takes no start", "--start")
-    f = get_formulation(method.formulation) if method.formulation else None
-    if f is not None and f.fixed_jumps and not given:
-        raise FormatError(f"{f.name} keeps the jumps of a start fixed: give one", "--start")
+    _refuse(get_runner(method.solver).can_run(Ask(method.formulation, start=given,
+                                                  method=False)))
 
 
 def solve_and_record(inst: Instance, method: ResolvedMethod, given: Mapping[str, Any], *,

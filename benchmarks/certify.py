@@ -35,10 +35,10 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.jsonio import write_text
-from bendbench.harness.best import update_best
+from bendbench.harness.best import GAP_FLOOR, update_best
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import VERIFIED, all_records, results_root
-from bendbench.harness.report import GAP_FLOOR, SOLVED_GAP, latest_cells, shifted_geomean
+from bendbench.harness.tables import SOLVED_GAP, latest_cells, shifted_geomean
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DIRS = ("results/certify-small/records", "results/certify/records",

@@ -32,9 +32,9 @@ import benchkit  # noqa: E402
 
 from bendbench.harness.catalog import elsewhere, solvers  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records, record_files  # noqa: E402
-from bendbench.harness.report import latest_cells  # noqa: E402
 from bendbench.harness.solve import resolve_method, run, start_point  # noqa: E402
 from bendbench.harness.suites import load_suite  # noqa: E402
+from bendbench.harness.tables import latest_cells  # noqa: E402
 
 #: The solvers the seed paper (D'Ambrosio, Lee, Liberti, Ovsjanikov 2018) names.
 SEED = {"baron": "MINLP", "bonmin": "MINLP", "cplex": "MILP", "gurobi": "MILP",

@@ -35,8 +35,9 @@ import benchkit
 
 from bendbench.harness.bench import run_suite
 from bendbench.harness.records import read_records, record_files
-from bendbench.harness.report import cell_time, latest_cells, outcome, report
+from bendbench.harness.report import report
 from bendbench.harness.suites import load_suite
+from bendbench.harness.tables import cell_time, latest_cells, outcome
 from bendbench.runners import RUNNERS, Kind
 
 REPO = Path(__file__).resolve().parents[1]

@@ -23,15 +23,15 @@ from bendbench.ground.jsonio import write_json
 from bendbench.harness.bench import run_suite
 from bendbench.harness.best import TRIVIAL_BOUND_BY, empty_store, load_best, merge, update_best
 from bendbench.harness.records import all_records, read_records, record_files
-from bendbench.harness.report import (
+from bendbench.harness.report import report
+from bendbench.harness.suites import cells, load_suite
+from bendbench.harness.tables import (
     latest_cells,
     profile,
     profile_matrices,
-    report,
     shifted_geomean,
     tables,
 )
-from bendbench.harness.suites import cells, load_suite
 from conftest import fake_runner_env
 
 TESTS = Path(__file__).resolve().parent
@@ -433,7 +433,7 @@ def test_git_commit_is_dirty_for_code_changes_not_for_results(
 def test_a_cell_run_k_times_counts_as_its_median_run() -> None:
     """Three repeats: solved and best on follow the median run, so one lucky run (or one
     unlucky) does not decide them; the spread says how far the runs were apart."""
-    from bendbench.harness.report import median_repeat, spread
+    from bendbench.harness.tables import median_repeat, spread
 
     def rep(inst: str, method: str, e: float | None, k: int, t: float = 1.0) -> dict:
         return dict(_rec(inst, method, e, t, "feasible" if e is not None else "error"),

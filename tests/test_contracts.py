@@ -25,8 +25,8 @@ from bendbench.ground.instance import read_instance
 from bendbench.ground.options import Choice, Number, Option, Options, resolve
 from bendbench.harness import external
 from bendbench.harness.records import RecordFile, read_records, repair
-from bendbench.harness.report import cell_time
 from bendbench.harness.solve import resolve_method
+from bendbench.harness.tables import cell_time
 from bendbench.harness.verify import bound_meaning
 from bendbench.instances import FAMILIES, generate
 from bendbench.models import FORMULATIONS

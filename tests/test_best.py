@@ -168,8 +168,9 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> 
     """MIPLIB's promise: the .sol shipped with a model, read back by import-solution, has the
     model's .solu value as its objective and the instance's best E_angle as its energy (the
     smallest certified instance with a committed point, every exact variant, every format)."""
-    from bendbench.harness.collection import SOLU_FILE, export_collection, read_manifest
+    from bendbench.harness.collection import export_collection
     from bendbench.harness.external import import_solution
+    from bendbench.harness.manifest import SOLU_FILE, read_manifest
 
     ref = committed_path()
     if ref is None:

@@ -24,7 +24,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, instance_from_json, read_instance
 from bendbench.ground.jsonio import clean_stale, load_json
 from bendbench.ground.solution import read_solution
-from bendbench.harness import external
+from bendbench.harness import solution_files
 from bendbench.harness.bench import LOCK_FILE, output_lock, run_suite
 from bendbench.harness.best import load_best
 from bendbench.harness.collection import export_collection
@@ -382,7 +382,7 @@ def test_huge_tokens_are_refused_and_never_copied_whole(tmp_path: Path) -> None:
 
 
 def test_gunzipped_size_is_capped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(external, "MAX_TEXT_BYTES", 1000)
+    monkeypatch.setattr(solution_files, "MAX_TEXT_BYTES", 1000)
     p = tmp_path / "big.sol.gz"
     p.write_bytes(gzip.compress(b"c0 1.0\n" * 1000))
     with pytest.raises(FormatError, match="decompresses to more than the 1000 bytes"):
@@ -660,7 +660,7 @@ def test_a_suite_reads_files_beside_it_and_in_the_library(tmp_path: Path) -> Non
 
 def test_a_manifest_that_is_not_utf8_or_has_a_huge_field_is_one_line(tmp_path: Path,
                                                                      capsys) -> None:
-    from bendbench.harness.collection import MANIFEST_COLUMNS
+    from bendbench.harness.manifest import MANIFEST_COLUMNS
 
     head = ",".join(MANIFEST_COLUMNS) + "\n"
     for body in (b"\xff\xfe not utf-8\n", ("x" * 200_000 + "\n").encode(),

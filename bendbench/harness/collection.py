@@ -26,9 +26,7 @@ Layout of DIR::
 
 from __future__ import annotations
 
-import csv
 import gzip
-import io
 import itertools
 import json
 import os
@@ -45,7 +43,7 @@ import pyomo.environ as pyo
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.colmap import map_path, seal_gzipped
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, read_text, sha256_of, write_text
+from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
@@ -62,6 +60,7 @@ from bendbench.harness.best import (
     verify_entries,
 )
 from bendbench.harness.identity import Digests
+from bendbench.harness.manifest import SOLU_FILE, write_manifest, write_solu
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,
@@ -78,14 +77,6 @@ from bendbench.models.common import (
     set_point,
     write_model,
 )
-
-MANIFEST_COLUMNS = (
-    "name", "instance", "instance_sha256", "family", "mask", "noise", "w_beta", "free_pixels",
-    "formulation", "variant", "model_class", "convexity", "objective_energy",
-    "exact_for_e_angle", "options", "format", "written", "reason", "file", "map_file",
-    "sha256", "bytes", "continuous", "binary", "integer", "constraints", "nonzeros",
-    "best_E_angle", "best_bound", "best_gap", "best_gap_kind", "status", "model_objective",
-    "model_status", "model_bound", "sol_file")
 
 #: The short tag of each option value in a model's name (every choice of every formulation's
 #: options has one; a test checks). ``upper_bound`` is ``ua`` (auto) or ``u`` and its number.
@@ -165,37 +156,8 @@ class CollectionSummary:
     notes: list[str] = field(default_factory=list)
 
 
-#: The reference values file beside the manifest, MIPLIB's ``.solu`` (:func:`solu_lines`).
-SOLU_FILE = "collection.solu"
 #: The files an export writes into DIR under fixed names.
 FIXED_OUTPUTS = ("manifest.csv", SOLU_FILE, "README.md")
-
-
-def solu_lines(rows: list[dict[str, Any]]) -> list[str]:
-    """MIPLIB's ``.solu`` lines of the models of ``rows`` (one per model name, whatever its
-    formats): ``=opt= NAME VALUE`` when proven; ``=best= NAME VALUE`` when found, followed by
-    ``=bestdual= NAME BOUND`` when a bound above 0 on that objective is proven; ``=unkn= NAME``
-    when nothing is known. Values in full precision (``repr``)."""
-    out, seen = [], set()
-    for r in rows:
-        if r["name"] in seen:
-            continue
-        seen.add(r["name"])
-        st, v, d = r["model_status"], r["model_objective"], r.get("model_bound")
-        if st == "opt":
-            out.append(f"=opt=  {r['name']}  {v!r}")
-            continue
-        if st == "best":
-            out.append(f"=best=  {r['name']}  {v!r}")
-        if d is not None and d > 0:
-            out.append(f"=bestdual=  {r['name']}  {d!r}")
-        if st != "best" and not (d is not None and d > 0):
-            out.append(f"=unkn=  {r['name']}")
-    return out
-
-
-def _write_solu(path: Path, rows: list[dict[str, Any]]) -> None:
-    write_text(path, "\n".join(solu_lines(rows)) + "\n")
 
 
 def _gzip_in_place(path: Path) -> Path:
@@ -236,8 +198,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         if fmt not in FILE_FORMATS:
             raise FormatError(f"unknown format {fmt!r}; known: {', '.join(FILE_FORMATS)}",
                               "--formats")
-    names = list(formulations) if formulations else list(FORMULATIONS)
-    forms = [get_formulation(n) for n in names]
+    forms = [get_formulation(n) for n in (list(formulations) if formulations else FORMULATIONS)]
     plan = {f.name: variants(f.name, which) for f in forms}
     s = load_suite(suite)
     best_file = committed_path() if best is None else Path(best)
@@ -254,93 +215,126 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     if best_file is not None:  # every value re-scored from its point before it is believed
         rescorer = Rescorer(best_file.parent, digests.instance_of)
         verify_entries(known, rescorer, str(best_file))
-    root = Path(out_dir)
-    rows: list[dict[str, Any]] = []
+    out = _Out(Path(out_dir), formats, gzip_files, progress)
     for spec, inst in loaded:
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
-        (root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
-        inst.write(root / inst_rel)
-        mdir = root / "models"
-        mdir.mkdir(parents=True, exist_ok=True)
+        (out.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
+        inst.write(out.root / inst_rel)
+        out.models.mkdir(parents=True, exist_ok=True)
         _, b = entry_for(known, inst.content_sha256)
         point = shipped_point(b, rescorer, inst)
-        src = inst.source or {}
-        tags = {"instance_sha256": inst.content_sha256,
-                "family": src.get("family") or spec.source.partition(":")[0],
-                "mask": src.get("mask") or ("sketch mask" if spec.source.startswith("sketch:")
-                                            else "full" if inst.mask.all() else "given"),
-                "noise": src.get("noise", 0.0), "w_beta": inst.w_beta}
         jumps = None
         for f in forms:
             for opts in plan[f.name]:
                 stem = model_name(name, f.name, opts)
-                ref_value, ref_status = model_reference(known, inst.content_sha256, f.name,
-                                                       opts)
                 base = {"name": stem, "instance": inst.name, "free_pixels": inst.n_free,
-                        **tags, "formulation": f.name, "variant": variant_tag(opts),
-                        "model_class": f.model_class.value,
-                        "convexity": CONVEXITY[f.model_class.value],
-                        "objective_energy": f.energy_of_objective(opts),
-                        "exact_for_e_angle": f.exact_for_e_angle,
-                        "options": json.dumps(opts, sort_keys=True),
-                        "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
-                        "best_gap": b.get("gap"), "best_gap_kind": b.get("gap_kind"),
-                        "status": b.get("status", "open"),
-                        "model_objective": ref_value, "model_status": ref_status,
-                        "model_bound": model_dual_bound(known, inst.content_sha256, f.name,
-                                                        opts)}
+                        **_tags(spec, inst), **_model_columns(f, opts, known, inst, b)}
                 meta = dump_meta(inst, f, opts)
-                meta["instance_file"] = os.path.relpath(root / inst_rel, mdir)
+                meta["instance_file"] = os.path.relpath(out.root / inst_rel, out.models)
                 meta["model_name"] = stem
                 if f.fixed_jumps:
                     if jumps is None:
                         jumps = _greedy_jumps(inst)
-                    jf = mdir / f"{stem}.jumps.json"
+                    jf = out.models / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
-                model = None
-                stats: dict[str, Any] = {}
-                written: list[tuple[dict[str, Any], dict[str, Any], Path]] = []
-                for fmt in formats:
-                    row = dict(base, format=fmt)
-                    why = refusal(f, fmt)
-                    if why:
-                        rows.append(dict(row, written=False, reason=why))
-                        continue
-                    if model is None:
-                        model = make(f, inst, opts, jumps if f.fixed_jumps else None)
-                        stats = model_stats(model)
-                    path = mdir / f"{stem}.{fmt}"
-                    colmap = write_model(model, f, fmt, path, meta)
-                    final = path
-                    if gzip_files:
-                        final = _gzip_in_place(path)
-                        seal_gzipped(colmap, final)
-                    counts = {k: stats[k] for k in ("continuous", "binary", "integer",
-                                                    "constraints", "nonzeros")}
-                    if colmap.get("objective_form") == "epigraph":
-                        for k, v in epigraph_counts(model).items():
-                            counts[k] += v
-                    rows.append(dict(row, written=True, reason="",
-                                     file=final.relative_to(root).as_posix(),
-                                     map_file=map_path(path).relative_to(root)
-                                     .as_posix(),
-                                     sha256=sha256_of(final), bytes=final.stat().st_size,
-                                     **counts))
-                    written.append((rows[-1], colmap, path))
-                    if progress:
-                        progress(f"{rows[-1]['file']}")
+                model, written = out.variant(inst, f, opts, jumps if f.fixed_jumps else None,
+                                             stem, base, meta)
                 if model is not None and point is not None and scores_seed_energy(f, opts):
-                    _write_sols(model, inst, f, opts, point, written, root)
-    _write_solu(root / SOLU_FILE, rows)
-    _write_manifest(root / "manifest.csv", rows)
-    write_text(root / "README.md", _readme(s.name, formats, gzip_files, which))
-    written = sum(1 for r in rows if r["written"])
-    return CollectionSummary(root, len(rows), written, len(rows) - written,
+                    _write_sols(model, inst, f, opts, point, written, out.root)
+    rows = out.rows
+    write_solu(out.root / SOLU_FILE, rows)
+    write_manifest(out.root / "manifest.csv", rows)
+    write_text(out.root / "README.md", _readme(s.name, formats, gzip_files, which))
+    n_written = sum(1 for r in rows if r["written"])
+    return CollectionSummary(out.root, len(rows), n_written, len(rows) - n_written,
                              time.perf_counter() - t0,
                              str(best_file) if best_file is not None else None,
                              rescorer.notes if rescorer is not None else [])
+
+
+def _tags(spec: Any, inst: Any) -> dict[str, Any]:
+    """The manifest's columns of an instance: digest, family, mask, noise, w_beta."""
+    src = inst.source or {}
+    return {"instance_sha256": inst.content_sha256,
+            "family": src.get("family") or spec.source.partition(":")[0],
+            "mask": src.get("mask") or ("sketch mask" if spec.source.startswith("sketch:")
+                                        else "full" if inst.mask.all() else "given"),
+            "noise": src.get("noise", 0.0), "w_beta": inst.w_beta}
+
+
+def _model_columns(f: Any, opts: dict[str, Any], known: dict[str, Any], inst: Any,
+                   b: dict[str, Any]) -> dict[str, Any]:
+    """The manifest's columns of a model: the formulation's declared data and the instance's
+    and the model's reference values (``b``: the instance's best-known entry)."""
+    ref_value, ref_status = model_reference(known, inst.content_sha256, f.name, opts)
+    return {"formulation": f.name, "variant": variant_tag(opts),
+            "model_class": f.model_class.value,
+            "convexity": CONVEXITY[f.model_class.value],
+            "objective_energy": f.energy_of_objective(opts),
+            "exact_for_e_angle": f.exact_for_e_angle,
+            "options": json.dumps(opts, sort_keys=True),
+            "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
+            "best_gap": b.get("gap"), "best_gap_kind": b.get("gap_kind"),
+            "status": b.get("status", "open"),
+            "model_objective": ref_value, "model_status": ref_status,
+            "model_bound": model_dual_bound(known, inst.content_sha256, f.name, opts)}
+
+
+@dataclass
+class _Out:
+    """Where the collection is written, how, and the manifest's rows so far."""
+
+    root: Path
+    formats: tuple[str, ...]
+    gzip_files: bool
+    progress: Callable[[str], None] | None
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def models(self) -> Path:
+        """The models' folder."""
+        return self.root / "models"
+
+    def variant(self, inst: Any, f: Any, opts: dict[str, Any], jumps: Any, stem: str,
+                base: dict[str, Any], meta: dict[str, Any]
+                ) -> tuple[Any, list[tuple[dict[str, Any], dict[str, Any], Path]]]:
+        """Write one model (formulation ``f`` with ``opts``) in every format that holds it,
+        one manifest row per format; return the Pyomo model (None: no format held it) and
+        the (row, column map, path) of each file written."""
+        model = None
+        stats: dict[str, Any] = {}
+        written: list[tuple[dict[str, Any], dict[str, Any], Path]] = []
+        for fmt in self.formats:
+            row = dict(base, format=fmt)
+            why = refusal(f, fmt)
+            if why:
+                self.rows.append(dict(row, written=False, reason=why))
+                continue
+            if model is None:
+                model = make(f, inst, opts, jumps)
+                stats = model_stats(model)
+            path = self.models / f"{stem}.{fmt}"
+            colmap = write_model(model, f, fmt, path, meta)
+            final = path
+            if self.gzip_files:
+                final = _gzip_in_place(path)
+                seal_gzipped(colmap, final)
+            counts = {k: stats[k] for k in ("continuous", "binary", "integer",
+                                            "constraints", "nonzeros")}
+            if colmap.get("objective_form") == "epigraph":
+                for k, v in epigraph_counts(model).items():
+                    counts[k] += v
+            self.rows.append(dict(row, written=True, reason="",
+                                  file=final.relative_to(self.root).as_posix(),
+                                  map_file=map_path(path).relative_to(self.root).as_posix(),
+                                  sha256=sha256_of(final), bytes=final.stat().st_size,
+                                  **counts))
+            written.append((self.rows[-1], colmap, path))
+            if self.progress:
+                self.progress(f"{self.rows[-1]['file']}")
+        return model, written
 
 
 def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
@@ -391,46 +385,6 @@ def _greedy_jumps(inst: Any) -> Any:
     """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
     a, b, pr, pu, _ = greedy(inst)
     return Solution(inst.name, a, b, pr, pu, solver="greedy")
-
-
-def _write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(MANIFEST_COLUMNS), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in MANIFEST_COLUMNS})
-    write_text(path, buf.getvalue())
-
-
-#: The longest field a manifest may hold (characters): Python's csv limit, said in one line.
-MAX_MANIFEST_FIELD = 1 << 16
-
-
-def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, str]]:
-    """The rows of a collection's ``manifest.csv`` (strings, as written): read through the
-    bounded reader (UTF-8, a regular file); a field longer than MAX_MANIFEST_FIELD, a row
-    with more or fewer fields than the header, or other columns than the manifest's are a
-    FormatError naming the line."""
-    text = read_text(path)
-    reader = csv.DictReader(io.StringIO(text, newline=""))
-    rows = []
-    old = csv.field_size_limit(MAX_MANIFEST_FIELD)
-    try:
-        if reader.fieldnames is None or set(reader.fieldnames) != set(MANIFEST_COLUMNS):
-            raise FormatError("not a bendbench collection manifest (columns differ)", None,
-                              str(path))
-        for row in reader:
-            if None in row or None in row.values():
-                more = "more" if None in row else "fewer"
-                raise FormatError(f"line {reader.line_num} has {more} fields than the header",
-                                  None, str(path))
-            rows.append(row)
-    except csv.Error as exc:
-        raise FormatError(f"line {reader.line_num}: {str(exc)[:100]}", None,
-                          str(path)) from None
-    finally:
-        csv.field_size_limit(old)
-    return rows
 
 
 def _readme(suite: str, formats: tuple[str, ...], gz: bool, which: str) -> str:

@@ -37,7 +37,6 @@ from bendbench.harness.best import (
     merge,
     open_store,
 )
-from bendbench.harness.collection import read_manifest
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
     RECORD_COLUMNS,
@@ -48,6 +47,7 @@ from bendbench.harness.columns import (
     where,
 )
 from bendbench.harness.identity import Digests
+from bendbench.harness.manifest import read_manifest
 from bendbench.harness.plots import plot_profiles, plot_sizes, plot_sketches
 from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
 from bendbench.harness.records import (

@@ -34,7 +34,6 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.names import inside, is_plain
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.harness.best import gap_text
-from bendbench.harness.collection import read_manifest
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
     RECORD_COLUMNS,
@@ -45,6 +44,7 @@ from bendbench.harness.columns import (
     where,
 )
 from bendbench.harness.identity import instance_loaders
+from bendbench.harness.manifest import read_manifest
 from bendbench.harness.pictures import PALETTE, picture_fields, picture_instance, picture_sketch
 from bendbench.harness.records import POINTS
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT

@@ -112,9 +112,6 @@ def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
     mask = inst.mask
     dirs = (np.where(mask, alpha + beta, 0.0), np.where(mask, alpha + math.pi / 2 - beta, 0.0))
     c1 = [(np.cos(d), np.sin(d)) for d in dirs]
-    cell = spacing / 4.0
-    gh, gw = int(math.ceil(H / cell)) + 1, int(math.ceil(W / cell)) + 1
-    n_steps = int(length / step)
     gy, gx = np.mgrid[0:H:spacing, 0:W:spacing]
     lines: list[np.ndarray] = []
     for f in range(2):
@@ -125,17 +122,9 @@ def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
         ok = mask[py.astype(int), px.astype(int)]
         order = rng.permutation(int(ok.sum()))
         px, py = px[ok][order], py[ok][order]
-        occ = np.zeros((gh, gw), dtype=np.int64)  # 0 free, else the line's number
-
-        def near(x: float, y: float, r: int, own: int, occ: np.ndarray = occ) -> bool:
-            """Whether a cell within r cells of (x, y) holds another line."""
-            cy, cx = int(y / cell), int(x / cell)
-            box = occ[max(0, cy - r):cy + r + 1, max(0, cx - r):cx + r + 1]
-            return bool(((box != 0) & (box != own)).any())
-
+        tracer = _Tracer(mask, c1, f, spacing / 4.0, step, int(length / step))
         queue: list[tuple[float, float]] = []
         grid = iter(zip(px.tolist(), py.tolist(), strict=True))
-        own = 0
         while True:
             if queue:
                 sx, sy = queue.pop(0)
@@ -144,49 +133,86 @@ def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
                 if nxt is None:
                     break
                 sx, sy = nxt
-            if not (0 <= sx < W and 0 <= sy < H) or not mask[int(sy), int(sx)]:
-                continue
-            if near(sx, sy, 3, -1):
-                continue
-            own += 1
-            halves = []
-            for sign in (1.0, -1.0):
-                x, y = sx, sy
-                iy, ix = int(y), int(x)
-                hx, hy = sign * c1[f][0][iy, ix], sign * c1[f][1][iy, ix]
-                pts = [(x, y)]
-                for _ in range(n_steps):
-                    iy, ix = int(y), int(x)
-                    best, bx, by = -1.0, 0.0, 0.0
-                    for cx_, cy_ in ((c1[0][0][iy, ix], c1[0][1][iy, ix]),
-                                     (c1[1][0][iy, ix], c1[1][1][iy, ix])):
-                        dot = cx_ * hx + cy_ * hy
-                        if abs(dot) > best:
-                            best = abs(dot)
-                            sg = 1.0 if dot >= 0 else -1.0
-                            bx, by = sg * cx_, sg * cy_
-                    x1, y1 = x + step * bx, y + step * by
-                    if not (0 <= x1 < W and 0 <= y1 < H) or not mask[int(y1), int(x1)]:
-                        break
-                    if near(x1, y1, 2, own):
-                        break
-                    occ[int(y1 / cell), int(x1 / cell)] = own
-                    x, y, hx, hy = x1, y1, bx, by
-                    pts.append((x, y))
-                halves.append(pts)
-            occ[int(sy / cell), int(sx / cell)] = own
-            line = np.array(halves[1][::-1][:-1] + halves[0])
-            if line.shape[0] >= 3 and (line.shape[0] - 1) * step >= spacing:
+            line = tracer.line(sx, sy)
+            if line is not None and line.shape[0] >= 3 and (line.shape[0] - 1) * step >= spacing:
                 lines.append(line)
-                # Jobard and Lefer: the next seeds lie one spacing away on either side
-                every = max(1, int(spacing / step))
-                for k in range(0, line.shape[0] - 1, every):
-                    tx, ty = line[k + 1] - line[k]
-                    nrm = math.hypot(tx, ty) or 1.0
-                    for side in (1.0, -1.0):
-                        queue.append((float(line[k, 0] - side * spacing * ty / nrm),
-                                      float(line[k, 1] + side * spacing * tx / nrm)))
+                queue += _side_seeds(line, spacing, step)
     return lines
+
+
+class _Tracer:
+    """Traces the lines of one direction family ``f`` (0: alpha + beta, 1: alpha + pi/2 -
+    beta) of :func:`streamlines`, keeping the occupancy grid (cells ``cell`` pixels wide) of
+    the lines drawn so far."""
+
+    def __init__(self, mask: np.ndarray, c1: list[tuple[np.ndarray, np.ndarray]], f: int,
+                 cell: float, step: float, n_steps: int) -> None:
+        H, W = mask.shape
+        self.mask, self.c1, self.f, self.cell = mask, c1, f, cell
+        self.step, self.n_steps, self.W, self.H = step, n_steps, W, H
+        self.occ = np.zeros((int(math.ceil(H / cell)) + 1, int(math.ceil(W / cell)) + 1),
+                            dtype=np.int64)  # 0 free, else the line's number
+        self.own = 0
+
+    def inside(self, x: float, y: float) -> bool:
+        """Whether (x, y) lies on a free pixel."""
+        return 0 <= x < self.W and 0 <= y < self.H and bool(self.mask[int(y), int(x)])
+
+    def near(self, x: float, y: float, r: int, own: int) -> bool:
+        """Whether a cell within r cells of (x, y) holds another line than ``own``."""
+        cy, cx = int(y / self.cell), int(x / self.cell)
+        box = self.occ[max(0, cy - r):cy + r + 1, max(0, cx - r):cx + r + 1]
+        return bool(((box != 0) & (box != own)).any())
+
+    def line(self, sx: float, sy: float) -> np.ndarray | None:
+        """The line through the seed (sx, sy), traced both ways, as (K, 2) points; None when
+        the seed is off the mask or too close to a line of the family."""
+        if not self.inside(sx, sy) or self.near(sx, sy, 3, -1):
+            return None
+        self.own += 1
+        halves = [self.half(sx, sy, sign) for sign in (1.0, -1.0)]
+        self.occ[int(sy / self.cell), int(sx / self.cell)] = self.own
+        return np.array(halves[1][::-1][:-1] + halves[0])
+
+    def half(self, x: float, y: float, sign: float) -> list[tuple[float, float]]:
+        """The points from (x, y) along the family's direction times ``sign``: each step
+        follows whichever of the pixel's four directions is closest to the heading, until it
+        would leave the mask or come near another line."""
+        c1 = self.c1
+        iy, ix = int(y), int(x)
+        hx, hy = sign * c1[self.f][0][iy, ix], sign * c1[self.f][1][iy, ix]
+        pts = [(x, y)]
+        for _ in range(self.n_steps):
+            iy, ix = int(y), int(x)
+            best, bx, by = -1.0, 0.0, 0.0
+            for cx_, cy_ in ((c1[0][0][iy, ix], c1[0][1][iy, ix]),
+                             (c1[1][0][iy, ix], c1[1][1][iy, ix])):
+                dot = cx_ * hx + cy_ * hy
+                if abs(dot) > best:
+                    best = abs(dot)
+                    sg = 1.0 if dot >= 0 else -1.0
+                    bx, by = sg * cx_, sg * cy_
+            x1, y1 = x + self.step * bx, y + self.step * by
+            if not self.inside(x1, y1) or self.near(x1, y1, 2, self.own):
+                break
+            self.occ[int(y1 / self.cell), int(x1 / self.cell)] = self.own
+            x, y, hx, hy = x1, y1, bx, by
+            pts.append((x, y))
+        return pts
+
+
+def _side_seeds(line: np.ndarray, spacing: float, step: float) -> list[tuple[float, float]]:
+    """Jobard and Lefer: the next seeds lie one ``spacing`` away on either side of ``line``,
+    every ``spacing`` along it."""
+    out = []
+    every = max(1, int(spacing / step))
+    for k in range(0, line.shape[0] - 1, every):
+        tx, ty = line[k + 1] - line[k]
+        nrm = math.hypot(tx, ty) or 1.0
+        for side in (1.0, -1.0):
+            out.append((float(line[k, 0] - side * spacing * ty / nrm),
+                        float(line[k, 1] + side * spacing * tx / nrm)))
+    return out
 
 
 def draw_hatching(ax: Any, inst: Instance, sol: Solution, spacing: float | None = None,

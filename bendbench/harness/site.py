@@ -227,47 +227,11 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
                 inst = loaders[name]()
             except (FormatError, OSError, ValueError):
                 inst = None
-        fields: list[tuple[dict[str, Any], Solution]] = []
-        if inst is not None:
-            for r in sorted((r for r in recs if r.get("status") in POINTS
-                             and num(r.get("E_angle")) is not None),
-                            key=lambda r: float(r["E_angle"])):
-                sol = record_solution(out, r, inst)
-                if sol is not None:
-                    fields.append((r, sol))
-        pics = []
-        carried = _carry(final, site, [f"{name}-instance.png", f"{name}-fields.png"]) \
-            if not fields and any(r.get("status") in POINTS for r in recs) else []
-        alts = ("the instance and the best field's shear (radians)",
-                "curvature lines of each method's field, lowest E_angle first")
-        for p, alt in zip(carried, alts[:len(carried)], strict=True):
-            pics.append(_image(f"../img/{p.name}", p, f"{alt} ({CARRIED})"))
-        if inst is not None and not carried:
-            p = site / "img" / f"{name}-instance.png"
-            picture_instance(inst, fields[0] if fields else None, p)
-            pics.append(_image(f"../img/{p.name}", p, "the instance and the best field's "
-                               "shear (radians)"))
-            if fields:
-                p = site / "img" / f"{name}-fields.png"
-                picture_fields(inst, fields[:MAX_FIELDS], p)
-                more = len(fields) - MAX_FIELDS
-                pics.append(_image(f"../img/{p.name}", p, "curvature lines of each method's "
-                                   "field, lowest E_angle first"
-                                   + (f" ({more} more not drawn)" if more > 0 else "")))
+        fields = _fields(out, recs, inst)
+        pics = _instance_pictures(site, final, name, inst, recs, fields)
         rows = [[_col(r, c, "failed" if c.field == "status" and r["status"] not in POINTS
                       else None) for c in where(RECORD_COLUMNS, SITE)] for _, r in g.iterrows()]
-        facts = {
-            "grid": f"{inst.width} x {inst.height}" if inst is not None else "-",
-            "pixels": f"{fmt(g['free_pixels'].iloc[0])} / "
-                      f"{inst.n_strokes if inst is not None else '-'}",
-            "w_beta": fmt(g["w_beta"].iloc[0]), "source": fmt(g["source"].iloc[0]),
-            "best": fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
-            "bound": fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
-            "gap": gap_text(b.get("gap"), b.get("gap_kind")) if b.get("gap") is not None
-            else "-",
-            "flags": [f"{_ref_text(fl.get('by'))}: bound {fmt(fl.get('bound'), 8)} lies "
-                      f"above a verified point" for fl in b.get("flags", [])],
-        }
+        facts = _facts(g, b, inst)
         pdir = site / "instances"
         page("instance.html", pdir / f"{name}.html", "../", title=name, name=name,
              status=b.get("status", "open"), facts=facts, pictures=pics,
@@ -276,15 +240,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
              record_cols=_headers(where(RECORD_COLUMNS, SITE)), records=rows,
              models=_model_rows(coll, name, pdir, site, final),
              credit=SKETCH_CREDIT if str(g["source"].iloc[0]).startswith("sketch:") else None)
-        index_rows.append({
-            "name": name, "href": f"instances/{name}.html",
-            "pixels": fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
-            "best": fmt(b.get("E_angle"), 8), "best_v": _cell(b.get("E_angle"))["v"],
-            "bound": fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
-            "gap": fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
-            "found": (b.get("found_by") or {}).get("method", "-"),
-            "proved": (b.get("bound_by") or {}).get("method", "-"),
-            "n_solved": int(g["solved"].sum())})
+        index_rows.append(_index_row(name, g, b))
         src = str(g["source"].iloc[0] or "")
         if parse_sketch_source(src) is not None:
             row = _sketch_page(site, final, page, name, src, int(g["free_pixels"].iloc[0]),
@@ -294,15 +250,7 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     # the leaderboard
     mrows = [[_col(r, c) for c in where(METHOD_COLUMNS, SITE)]
              for _, r in methods_df.iterrows()]
-    plot_imgs = []
-    for p in plots:
-        if p.name.startswith(("profile_", "size_")) and p.is_file():
-            dst = site / "img" / p.name
-            with Image.open(p) as im:
-                im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT
-                                           ).save(dst, format="PNG", optimize=True)
-            plot_imgs.append(_image(f"img/{p.name}", dst,
-                                    PLOT_CAPTIONS.get(p.stem, p.stem.replace("_", " "))))
+    plot_imgs = _plots(site, plots)
     skipped = []
     sk = cells_df[cells_df["status"] == "skipped"]
     for (m, msg), g in sk.groupby(["method", "message"]):
@@ -316,6 +264,92 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
          sketches=sketch_rows, instances=index_rows,
          best_sources=", ".join(best_sources) or "these records alone",
          credit=SKETCH_CREDIT if sketch_rows else None)
+
+
+def _fields(out: Path, recs: list[dict[str, Any]], inst: Instance | None
+            ) -> list[tuple[dict[str, Any], Solution]]:
+    """The records of an instance with a point whose solution file is here, lowest E_angle
+    first, each with its solution (none without the instance)."""
+    fields: list[tuple[dict[str, Any], Solution]] = []
+    if inst is not None:
+        for r in sorted((r for r in recs if r.get("status") in POINTS
+                         and num(r.get("E_angle")) is not None),
+                        key=lambda r: float(r["E_angle"])):
+            sol = record_solution(out, r, inst)
+            if sol is not None:
+                fields.append((r, sol))
+    return fields
+
+
+def _instance_pictures(site: Path, final: Path, name: str, inst: Instance | None,
+                       recs: list[dict[str, Any]],
+                       fields: list[tuple[dict[str, Any], Solution]]) -> list[dict[str, Any]]:
+    """An instance page's pictures: drawn from the fields here, or carried over from the
+    previous site when their solution files are gone."""
+    pics = []
+    carried = _carry(final, site, [f"{name}-instance.png", f"{name}-fields.png"]) \
+        if not fields and any(r.get("status") in POINTS for r in recs) else []
+    alts = ("the instance and the best field's shear (radians)",
+            "curvature lines of each method's field, lowest E_angle first")
+    for p, alt in zip(carried, alts[:len(carried)], strict=True):
+        pics.append(_image(f"../img/{p.name}", p, f"{alt} ({CARRIED})"))
+    if inst is not None and not carried:
+        p = site / "img" / f"{name}-instance.png"
+        picture_instance(inst, fields[0] if fields else None, p)
+        pics.append(_image(f"../img/{p.name}", p, "the instance and the best field's "
+                           "shear (radians)"))
+        if fields:
+            p = site / "img" / f"{name}-fields.png"
+            picture_fields(inst, fields[:MAX_FIELDS], p)
+            more = len(fields) - MAX_FIELDS
+            pics.append(_image(f"../img/{p.name}", p, "curvature lines of each method's "
+                               "field, lowest E_angle first"
+                               + (f" ({more} more not drawn)" if more > 0 else "")))
+    return pics
+
+
+def _facts(g: Any, b: dict[str, Any], inst: Instance | None) -> dict[str, Any]:
+    """An instance page's facts: grid, pixels, w_beta, source, best value and bound, who
+    found and proved them, the gap and any flags."""
+    return {
+        "grid": f"{inst.width} x {inst.height}" if inst is not None else "-",
+        "pixels": f"{fmt(g['free_pixels'].iloc[0])} / "
+                  f"{inst.n_strokes if inst is not None else '-'}",
+        "w_beta": fmt(g["w_beta"].iloc[0]), "source": fmt(g["source"].iloc[0]),
+        "best": fmt(b.get("E_angle"), 10), "found": _ref_text(b.get("found_by")),
+        "bound": fmt(b.get("bound"), 10), "proved": _ref_text(b.get("bound_by")),
+        "gap": gap_text(b.get("gap"), b.get("gap_kind")) if b.get("gap") is not None
+        else "-",
+        "flags": [f"{_ref_text(fl.get('by'))}: bound {fmt(fl.get('bound'), 8)} lies "
+                  f"above a verified point" for fl in b.get("flags", [])],
+    }
+
+
+def _index_row(name: str, g: Any, b: dict[str, Any]) -> dict[str, Any]:
+    """An instance's row of the leaderboard's instance table."""
+    return {
+        "name": name, "href": f"instances/{name}.html",
+        "pixels": fmt(g["free_pixels"].iloc[0]), "status": b.get("status", "open"),
+        "best": fmt(b.get("E_angle"), 8), "best_v": _cell(b.get("E_angle"))["v"],
+        "bound": fmt(b.get("bound"), 8), "bound_v": _cell(b.get("bound"))["v"],
+        "gap": fmt(b.get("gap"), 3), "gap_v": _cell(b.get("gap"))["v"],
+        "found": (b.get("found_by") or {}).get("method", "-"),
+        "proved": (b.get("bound_by") or {}).get("method", "-"),
+        "n_solved": int(g["solved"].sum())}
+
+
+def _plots(site: Path, plots: list[Path]) -> list[dict[str, Any]]:
+    """The report's profile and size plots, quantised into the site's images."""
+    plot_imgs = []
+    for p in plots:
+        if p.name.startswith(("profile_", "size_")) and p.is_file():
+            dst = site / "img" / p.name
+            with Image.open(p) as im:
+                im.convert("RGB").quantize(colors=PALETTE, method=Image.Quantize.MEDIANCUT
+                                           ).save(dst, format="PNG", optimize=True)
+            plot_imgs.append(_image(f"img/{p.name}", dst,
+                                    PLOT_CAPTIONS.get(p.stem, p.stem.replace("_", " "))))
+    return plot_imgs
 
 
 def _carry(final: Path, site: Path, names: list[str]) -> list[Path]:

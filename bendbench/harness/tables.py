@@ -171,35 +171,7 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
         b = entries.get(digest(r) or "", {}) if record_rule(r) == SEED_RULE else {}
         if b:
             best_map.setdefault(r["instance"], b)
-        ok = r.get("status") in POINTS
-        e = r.get("E_angle") if ok else None
-        g, kind = gap(e, b.get("E_angle"))
-        bg, bkind = bound_gap(b.get("E_angle"), b.get("bound"))
-        col = bound_column(r) if r.get("status") in VERIFIED else None
-        rows.append({
-            "instance": r["instance"], "free_pixels": r.get("free_pixels"),
-            "w_beta": r.get("w_beta"), "source": r.get("source"), "method": r["method"],
-            "solver": r.get("solver"), "solver_kind": solver_kind(r),
-            "formulation": r.get("formulation"),
-            "status": r.get("status"), "E_angle": e, "E_angle_raw": r.get("E_angle_raw")
-            if ok else None, "E_L1": r.get("E_L1") if ok else None,
-            "shear": r.get("shear") if ok else None,
-            "best_known": b.get("E_angle"), "gap_to_best": g, "gap_kind": kind,
-            "instance_status": b.get("status", "open"), "best_bound": b.get("bound"),
-            "bound_gap": bg, "bound_gap_kind": bkind,
-            "energy": "E_angle" if record_rule(r) == SEED_RULE
-            else f"E_angle, strokes={record_rule(r)}",
-            "objective": r.get("objective"),
-            **{c: (r.get("bound") if c == col else None)
-               for c in ("bound_E_angle", "bound_E_L1", "bound_other")},
-            "bound_of": r.get("bound_of"), "nodes": r.get("nodes"),
-            "build_s": r.get("build_s"), "solve_s": r.get("solve_s"),
-            "polish_s": r.get("polish_s"), "total_s": r.get("total_s"),
-            "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
-            "solved": is_solved(g, kind),
-            "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
-            "message": r.get("message"), **spread(group),
-        })
+        rows.append(_cell_row(r, b, group))
     cells_df = pd.DataFrame(rows)
     if cells_df.empty:
         return cells_df, pd.DataFrame(), best_map
@@ -213,34 +185,74 @@ def tables(records: list[dict[str, Any]], best: dict[str, Any],
     # an instance counts for "best on" when at least two methods have a point on it
     pointed = cells_df[seed & cells_df["status"].isin(POINTS)].groupby("instance")["method"]
     contested = set(pointed.nunique()[lambda c: c >= 2].index)
-    per = []
-    for method, g in cells_df.groupby("method", sort=True):
-        ran = g[g["status"] != "skipped"]
-        per.append({
-            "method": method, "kind": g["solver_kind"].iloc[0], "cells": len(g),
-            "ran": len(ran), "skipped": int((g["status"] == "skipped").sum()),
-            "verified": int(ran["status"].isin(POINTS).sum()),
-            "optimal_E_angle": int(((ran["status"] == "optimal")
-                                    & (ran["bound_of"] == "min E_angle")).sum()),
-            "optimal_own": int(((ran["status"] == "optimal")
-                                & (ran["bound_of"] != "min E_angle")).sum()),
-            "mismatch": int((ran["status"] == "objective_mismatch").sum()),
-            "killed": int((ran["status"] == "time_limit_killed").sum()),
-            "failed": int((~ran["status"].isin(POINTS)).sum()),
-            "best_on": int((ran["best_on"] & ran["instance"].isin(contested)).sum()),
-            "compared_on": int((ran["status"].isin(POINTS) & (ran["energy"] == "E_angle")
-                                & ran["instance"].isin(contested)).sum()),
-            "solved": int(ran["solved"].sum()),
-            "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
-                                           if not math.isnan(t)]),
-            "median_gap_to_best": _median_gap(ran),
-            "repeats": int(g["repeats"].max()),
-            "unstable": int((ran["outcomes"] > 1).sum()),
-            **_spreads(ran),
-        })
+    per = [_method_row(method, g, contested)
+           for method, g in cells_df.groupby("method", sort=True)]
     methods_df = pd.DataFrame(per).sort_values(["solved", "best_on", "sgm_time_s"],
                                                ascending=[False, False, True], kind="stable")
     return cells_df, methods_df, best_map
+
+
+def _cell_row(r: dict[str, Any], b: dict[str, Any], group: list[dict[str, Any]]
+              ) -> dict[str, Any]:
+    """The cells table's row of the cell whose median run is ``r`` (``group``: its runs; ``b``:
+    its instance's best-known entry)."""
+    ok = r.get("status") in POINTS
+    e = r.get("E_angle") if ok else None
+    g, kind = gap(e, b.get("E_angle"))
+    bg, bkind = bound_gap(b.get("E_angle"), b.get("bound"))
+    col = bound_column(r) if r.get("status") in VERIFIED else None
+    return {
+        "instance": r["instance"], "free_pixels": r.get("free_pixels"),
+        "w_beta": r.get("w_beta"), "source": r.get("source"), "method": r["method"],
+        "solver": r.get("solver"), "solver_kind": solver_kind(r),
+        "formulation": r.get("formulation"),
+        "status": r.get("status"), "E_angle": e, "E_angle_raw": r.get("E_angle_raw")
+        if ok else None, "E_L1": r.get("E_L1") if ok else None,
+        "shear": r.get("shear") if ok else None,
+        "best_known": b.get("E_angle"), "gap_to_best": g, "gap_kind": kind,
+        "instance_status": b.get("status", "open"), "best_bound": b.get("bound"),
+        "bound_gap": bg, "bound_gap_kind": bkind,
+        "energy": "E_angle" if record_rule(r) == SEED_RULE
+        else f"E_angle, strokes={record_rule(r)}",
+        "objective": r.get("objective"),
+        **{c: (r.get("bound") if c == col else None)
+           for c in ("bound_E_angle", "bound_E_L1", "bound_other")},
+        "bound_of": r.get("bound_of"), "nodes": r.get("nodes"),
+        "build_s": r.get("build_s"), "solve_s": r.get("solve_s"),
+        "polish_s": r.get("polish_s"), "total_s": r.get("total_s"),
+        "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
+        "solved": is_solved(g, kind),
+        "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
+        "message": r.get("message"), **spread(group),
+    }
+
+
+def _method_row(method: str, g: Any, contested: set[str]) -> dict[str, Any]:
+    """The methods table's row of ``method`` from its cells ``g`` (``contested``: the
+    instances where at least two methods have a point)."""
+    ran = g[g["status"] != "skipped"]
+    return {
+        "method": method, "kind": g["solver_kind"].iloc[0], "cells": len(g),
+        "ran": len(ran), "skipped": int((g["status"] == "skipped").sum()),
+        "verified": int(ran["status"].isin(POINTS).sum()),
+        "optimal_E_angle": int(((ran["status"] == "optimal")
+                                & (ran["bound_of"] == "min E_angle")).sum()),
+        "optimal_own": int(((ran["status"] == "optimal")
+                            & (ran["bound_of"] != "min E_angle")).sum()),
+        "mismatch": int((ran["status"] == "objective_mismatch").sum()),
+        "killed": int((ran["status"] == "time_limit_killed").sum()),
+        "failed": int((~ran["status"].isin(POINTS)).sum()),
+        "best_on": int((ran["best_on"] & ran["instance"].isin(contested)).sum()),
+        "compared_on": int((ran["status"].isin(POINTS) & (ran["energy"] == "E_angle")
+                            & ran["instance"].isin(contested)).sum()),
+        "solved": int(ran["solved"].sum()),
+        "sgm_time_s": shifted_geomean([float(t) for t in ran["time_counted_s"]
+                                       if not math.isnan(t)]),
+        "median_gap_to_best": _median_gap(ran),
+        "repeats": int(g["repeats"].max()),
+        "unstable": int((ran["outcomes"] > 1).sum()),
+        **_spreads(ran),
+    }
 
 
 def _spreads(ran: Any) -> dict[str, float | None]:

@@ -122,38 +122,9 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
         return RunOutcome(rec, None)
     e_raw = energy(inst, alpha, beta, pr, pu, strokes=strokes)
     rec["raw"] = e_raw.as_dict()
-    given = options.get(f.bound_valid_below) if f is not None and f.bound_valid_below else None
-    # a number the caller chose (auto: the model's own feasible point, never below the optimum)
-    cap = float(given) if is_number(given) else 0.0
-    if cap > 0 and rec["bound"] is not None and e_raw.E_angle > cap * (1 + 1e-9) \
-            + objective_atol(inst):
-        # the model holds only points with E_angle <= cap: above it, its bound bounds nothing
-        rec["bound"], rec["bound_of"] = None, None
-        rec["message"] = (f"{raw.message}; its point's E_angle {e_raw.E_angle:.6g} is above "
-                          f"{f.bound_valid_below}={cap:g}, so its bound is not one on min "
-                          "E_angle").lstrip("; ")
+    _cap_bound(rec, inst, raw, f, options, e_raw.E_angle)
     if raw.objective is not None:
-        target = e_raw.as_dict()[key]
-        tol = objective_atol(inst) + OBJ_RTOL * abs(target)
-        relaxed = f is not None and f.is_relaxation(options)
-        # The model's objective at the solver's whole solution is at least the energy of its
-        # point (auxiliaries at their tight values minimise it); more is slack auxiliaries, a
-        # valid solution, but an "optimal" claim beyond its gap says its bound is not one. Less
-        # contradicts the point, except for a relaxation (the paper's McCormick).
-        slack = raw.objective - target
-        gap_room = raw.gap if raw.gap is not None else 0.0
-        if slack > tol:
-            rec["objective_slack"] = slack
-        below = not relaxed and slack < -tol
-        false_optimum = (raw.status == Status.OPTIMAL and not relaxed
-                         and slack > tol + max(gap_room, 1e-4) * abs(raw.objective))
-        if below or false_optimum:
-            rec["status"] = Status.OBJECTIVE_MISMATCH.value
-            rec["message"] = (f"solver objective {raw.objective!r} but {key} of its point is "
-                              f"{target!r} (tolerance {tol:.2e})")
-        elif slack > tol:
-            rec["message"] = (f"{raw.message}; its objective {raw.objective:.6g} has slack "
-                              f"auxiliaries: {key} of its point is {target:.6g}").lstrip("; ")
+        _check_objective(rec, inst, raw, f, options, key, e_raw.as_dict()[key])
     q = best_stroke_choice(inst, alpha, beta) if strokes == "either" else None
     pol = polish(inst, pr, pu, q=q, start=(alpha, beta), method=polish_method)
     rec["polish_s"] = pol.seconds
@@ -167,6 +138,51 @@ def verify_and_polish(inst: Instance, raw: RawResult, *, solver: str, kind: str,
                    extra={"E_angle_raw": e_raw.E_angle, "E_angle": e_pol.E_angle,
                           "options": rec["options"]})
     return RunOutcome(rec, sol)
+
+
+def _cap_bound(rec: RunRecord, inst: Instance, raw: RawResult, f: Formulation | None,
+               options: Mapping[str, Any], e_angle: float) -> None:
+    """Drop the bound of a model that holds only points with E_angle <= U (its option
+    ``f.bound_valid_below``) when the point's ``e_angle`` lies above U: there it bounds
+    nothing."""
+    given = options.get(f.bound_valid_below) if f is not None and f.bound_valid_below else None
+    # a number the caller chose (auto: the model's own feasible point, never below the optimum)
+    cap = float(given) if is_number(given) else 0.0
+    if cap > 0 and rec["bound"] is not None and e_angle > cap * (1 + 1e-9) \
+            + objective_atol(inst):
+        # the model holds only points with E_angle <= cap: above it, its bound bounds nothing
+        rec["bound"], rec["bound_of"] = None, None
+        rec["message"] = (f"{raw.message}; its point's E_angle {e_angle:.6g} is above "
+                          f"{f.bound_valid_below}={cap:g}, so its bound is not one on min "
+                          "E_angle").lstrip("; ")
+
+
+def _check_objective(rec: RunRecord, inst: Instance, raw: RawResult, f: Formulation | None,
+                     options: Mapping[str, Any], key: str, target: float) -> None:
+    """Hold the solver's objective against ``target``, the energy ``key`` of its point: an
+    objective below it (not a relaxation) or an "optimal" far above it is a mismatch; above it
+    within the claim, slack auxiliaries (said in the message)."""
+    assert raw.objective is not None
+    tol = objective_atol(inst) + OBJ_RTOL * abs(target)
+    relaxed = f is not None and f.is_relaxation(options)
+    # The model's objective at the solver's whole solution is at least the energy of its
+    # point (auxiliaries at their tight values minimise it); more is slack auxiliaries, a
+    # valid solution, but an "optimal" claim beyond its gap says its bound is not one. Less
+    # contradicts the point, except for a relaxation (the paper's McCormick).
+    slack = raw.objective - target
+    gap_room = raw.gap if raw.gap is not None else 0.0
+    if slack > tol:
+        rec["objective_slack"] = slack
+    below = not relaxed and slack < -tol
+    false_optimum = (raw.status == Status.OPTIMAL and not relaxed
+                     and slack > tol + max(gap_room, 1e-4) * abs(raw.objective))
+    if below or false_optimum:
+        rec["status"] = Status.OBJECTIVE_MISMATCH.value
+        rec["message"] = (f"solver objective {raw.objective!r} but {key} of its point is "
+                          f"{target!r} (tolerance {tol:.2e})")
+    elif slack > tol:
+        rec["message"] = (f"{raw.message}; its objective {raw.objective:.6g} has slack "
+                          f"auxiliaries: {key} of its point is {target:.6g}").lstrip("; ")
 
 
 def checked_point(inst: Instance, raw: RawResult

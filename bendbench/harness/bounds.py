@@ -235,14 +235,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     dec = decompose(inst, blk, ref)
     K = dec.n_blocks
     block_time = opts.block_time or (opts.time_limit if K == 1 else 60.0)
-    mapped = {}
-    blocks: dict[int, Block] = {}
-    for k in range(K):
-        b0 = build_block(dec, k)
-        pt = to_block(dec, b0, ref)
-        share = sub_energy(b0.sub, pt)
-        blocks[k] = build_block(dec, k, upper=share * (1 + 1e-9) + 1e-12)
-        mapped[k] = to_block(dec, blocks[k], ref)
+    blocks, mapped = _capped_blocks(dec, ref)
 
     def remaining() -> float:
         return deadline - time.monotonic()
@@ -268,32 +261,9 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     if progress:
         progress(f"{inst.name}: plain bound {L0:.6g} ({K} blocks) against E_angle {U:.6g}")
     if opts.method == "lagrange" and K > 1:
-        mu: Multipliers = np.zeros((dec.i.size, 2, 2))
-        free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
-        points = _points(free_blocks, ans, dec, ref)
-        L, last, theta = L0, 0.0, opts.step
-        g = supergradient(dec, free_blocks, points)  # at the best multipliers met
-        for it in range(opts.iterations):
-            if remaining() < max(1.0, last) or relative_gap(U, best) <= CERTIFY_GAP:
-                break
-            gn = float((g**2).sum())
-            if gn < 1e-18:
-                break
-            trial = mu + theta * max(U - best, 0.0) / gn * g
-            trial_blocks = {k: build_block(dec, k, trial) for k in range(K)}
-            t1 = time.monotonic()
-            L, ans = iteration(trial_blocks, points)
-            last = time.monotonic() - t1
-            history.append((time.monotonic() - t0, L))
-            if L > best:  # a serious step: move there
-                best, best_ans, mu, free_blocks = L, ans, trial, trial_blocks
-                points = _points(free_blocks, ans, dec, ref)
-                g = supergradient(dec, free_blocks, points)
-            else:  # a null step: stay at the best multipliers, halve the step
-                theta *= 0.5
-            if progress:
-                progress(f"{inst.name}: iteration {it + 1}: L {L:.6g}, best {best:.6g} "
-                         f"({best / max(U, 1e-12):.3f} of E_angle) in {last:.1f} s")
+        best, best_ans = _lagrange(inst.name, dec, ans, ref, U, L0, opts, iteration, remaining,
+                                   lambda L: history.append((time.monotonic() - t0, L)),
+                                   progress)
     statuses: dict[str, int] = {}
     solvers: dict[str, int] = {}
     for a in best_ans.values():
@@ -302,6 +272,63 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     return BoundRun(max(best, fb, split.bound), fb, L0, history, K, statuses, solvers, ref, U,
                     time.monotonic() - t0, {"split_bound": split.bound,
                                             "split_fold_share": float(split.lam.mean())})
+
+
+def _capped_blocks(dec: Decomposition, ref: Point
+                   ) -> tuple[dict[int, Block], dict[int, SubPoint]]:
+    """Each block built with an upper bound of its minimum, the reference's energy on the
+    block (its residual caps, :func:`~bendbench.algorithms.decompose.build_block`), and the
+    reference mapped into each block (a feasible start)."""
+    mapped = {}
+    blocks: dict[int, Block] = {}
+    for k in range(dec.n_blocks):
+        b0 = build_block(dec, k)
+        pt = to_block(dec, b0, ref)
+        share = sub_energy(b0.sub, pt)
+        blocks[k] = build_block(dec, k, upper=share * (1 + 1e-9) + 1e-12)
+        mapped[k] = to_block(dec, blocks[k], ref)
+    return blocks, mapped
+
+
+def _lagrange(name: str, dec: Decomposition, ans: dict[int, BlockAnswer], ref: Point, U: float,
+              L0: float, opts: BoundOptions,
+              iteration: Callable[[dict[int, Block], dict[int, SubPoint | None]],
+                                  tuple[float, dict[int, BlockAnswer]]],
+              remaining: Callable[[], float], record: Callable[[float], None],
+              progress: Callable[[str], None] | None) -> tuple[float, dict[int, BlockAnswer]]:
+    """Supergradient steps on the copies' multipliers from the plain bound ``L0`` (its block
+    answers ``ans``): a step that raises the bound moves there, another halves the step; each
+    trial's bound is ``record``-ed. Stops at the iteration cap, the time left or a certified
+    gap to ``U``. Returns the best bound and its block answers."""
+    K = dec.n_blocks
+    best, best_ans = L0, ans
+    mu: Multipliers = np.zeros((dec.i.size, 2, 2))
+    free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
+    points = _points(free_blocks, ans, dec, ref)
+    L, last, theta = L0, 0.0, opts.step
+    g = supergradient(dec, free_blocks, points)  # at the best multipliers met
+    for it in range(opts.iterations):
+        if remaining() < max(1.0, last) or relative_gap(U, best) <= CERTIFY_GAP:
+            break
+        gn = float((g**2).sum())
+        if gn < 1e-18:
+            break
+        trial = mu + theta * max(U - best, 0.0) / gn * g
+        trial_blocks = {k: build_block(dec, k, trial) for k in range(K)}
+        t1 = time.monotonic()
+        L, ans = iteration(trial_blocks, points)
+        last = time.monotonic() - t1
+        record(L)
+        if L > best:  # a serious step: move there
+            best, best_ans, mu, free_blocks = L, ans, trial, trial_blocks
+            points = _points(free_blocks, ans, dec, ref)
+            g = supergradient(dec, free_blocks, points)
+        else:  # a null step: stay at the best multipliers, halve the step
+            theta *= 0.5
+        if progress:
+            progress(f"{name}: iteration {it + 1}: L {L:.6g}, best {best:.6g} "
+                     f"({best / max(U, 1e-12):.3f} of E_angle) in {last:.1f} s")
+    return best, best_ans
 
 
 def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decomposition,

@@ -251,24 +251,10 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
                          np.zeros((inst.height - 1, inst.width), int))
     m = i.size
     either = o["strokes"] == "either"
-    L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
-                 "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
-                 "gamma": S if l1 else 0, "psi": n if l1 else 0})
-    N = L.N
-    lb, ub = np.full(N, -np.inf), np.full(N, np.inf)
-    integer = np.zeros(N, bool)
+    L, lb, ub, integer = _mip_columns(n, m, S, o, l1)
     a_, b_ = L.col("alpha"), L.col("beta")
-    lb[a_], ub[a_] = 0.0, PI / 2
-    lb[b_], ub[b_] = -PI / 4, PI / 4
     p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
-    lb[p1], ub[p1] = 0.0, 1.0
-    integer[p1] = integer[p2] = True
-    if o["jump_bounds"] == "tight":
-        lb[p2], ub[p2] = -1.0, 0.0
-    # the products' bounds that their McCormick rows imply (models.common.add_mccormick)
-    zq = np.concatenate([z, L.col("y")])
-    lb[zq], ub[zq] = -PI / 4, PI / 4
-    rows = _Rows(N)
+    rows = _Rows(L.N)
     inf = np.inf
     if o["jump_bounds"] == "tight":
         rows.add("jump_tight", [(p1, 1.0), (p2, 1.0)], 0.0, inf, m)
@@ -288,52 +274,98 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
         s, t = L.col("s"), L.col("t")
         rows.add("c14", [(s, 1.0)] + [(c, -v) for c, v in ra], 0.0, inf, m)
         rows.add("c15", [(s, 1.0)] + ra, 0.0, inf, m)
-    hull = o["mccormick"] == "hull"
-    if hull:
-        rows.add("mc26", [(z, 1.0), (p1, PI / 4)], 0.0, inf, m)
-    else:
-        rows.add("mc26", [(z, 1.0)], -PI / 4, inf, m)
-    rows.add("mc27", [(z, 1.0), (bi, -1.0), (p1, PI / 4)], -inf, PI / 4, m)
-    rows.add("mc28", [(z, 1.0), (p1, -PI / 4)], -inf, 0.0, m)
-    rows.add("mc29", [(z, 1.0), (bi, -1.0), (p1, -PI / 4)], -PI / 4, inf, m)
+    _mccormick_rows(rows, "mc", z, bi, p1, m, hull=o["mccormick"] == "hull")
     if l1:
         rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
         rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
     if either:
-        bs = b_[sc]
-        rows.add("mq26", [(y, 1.0), (q, PI / 4)], 0.0, inf, S)
-        rows.add("mq27", [(y, 1.0), (bs, -1.0), (q, PI / 4)], -inf, PI / 4, S)
-        rows.add("mq28", [(y, 1.0), (q, -PI / 4)], -inf, 0.0, S)
-        rows.add("mq29", [(y, 1.0), (bs, -1.0), (q, -PI / 4)], -PI / 4, inf, S)
-    c = np.zeros(N)
-    offset = 0.0
+        _mccormick_rows(rows, "mq", L.col("y"), b_[sc], L.col("q"), S, hull=True)
     if l1:
-        gamma, psi = L.col("gamma"), L.col("psi")
-        # gamma >= +-(r_s - theta): gamma - r_s >= -theta, gamma + r_s >= theta
-        rows.add("c22", [(gamma, 1.0)] + [(cc, -np.asarray(v)) for cc, v in rs], -theta, inf, S)
-        rows.add("c23", [(gamma, 1.0)] + rs, theta, inf, S)
-        rows.add("c24", [(psi, 1.0), (b_, -1.0)], 0.0, inf, n)
-        rows.add("c25", [(psi, 1.0), (b_, 1.0)], 0.0, inf, n)
-        c[L.col("s")] = 2.0
-        c[L.col("t")] = 2.0
-        c[gamma] = inst.weight
-        c[psi] = inst.w_beta
-        Q = sp.csr_matrix((N, N))
+        c, Q, offset, residuals = _l1_objective(inst, L, rows, rs, theta)
     else:
-        # squares: 2 r_a^2 + 2 r_b^2 per edge, w (r_s - theta)^2 per stroke, w_beta b^2
-        R = _Rows(N)
-        R.add("alpha", [(cc, math.sqrt(2) * v) for cc, v in ra], 0.0, 0.0, m)
-        R.add("beta", [(cc, math.sqrt(2) * v) for cc, v in rb], 0.0, 0.0, m)
-        sw = np.sqrt(inst.weight)
-        R.add("strokes", [(cc, sw * v) for cc, v in rs], sw * theta, sw * theta, S)
-        R.add("w_beta", [(b_, math.sqrt(inst.w_beta))], 0.0, 0.0, n)
-        Rm, r, _ = R.matrix()
-        Q = (2.0 * (Rm.T @ Rm)).tocsr()
-        c = -2.0 * (Rm.T @ r)
-        offset = float(r @ r)
+        c, Q, offset, residuals = _squares_objective(inst, L, ra, rb, rs, theta, m)
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
-                      lo, hi, rows.blocks, None if l1 else (Rm.tocsr(), np.asarray(r)))
+                      lo, hi, rows.blocks, residuals)
+
+
+def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool
+                 ) -> tuple[_Layout, np.ndarray, np.ndarray, np.ndarray]:
+    """The columns of ``milp`` / ``miqp_exact`` on n free pixels, m edges, S stroke pixels:
+    the layout, the box (1), (2), the jumps' bounds and integrality, and the bounds the
+    McCormick rows imply on the products."""
+    either = o["strokes"] == "either"
+    L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
+                 "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
+                 "gamma": S if l1 else 0, "psi": n if l1 else 0})
+    N = L.N
+    lb, ub = np.full(N, -np.inf), np.full(N, np.inf)
+    integer = np.zeros(N, bool)
+    a_, b_ = L.col("alpha"), L.col("beta")
+    lb[a_], ub[a_] = 0.0, PI / 2
+    lb[b_], ub[b_] = -PI / 4, PI / 4
+    p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
+    lb[p1], ub[p1] = 0.0, 1.0
+    integer[p1] = integer[p2] = True
+    if o["jump_bounds"] == "tight":
+        lb[p2], ub[p2] = -1.0, 0.0
+    # the products' bounds that their McCormick rows imply (models.common.add_mccormick)
+    zq = np.concatenate([z, L.col("y")])
+    lb[zq], ub[zq] = -PI / 4, PI / 4
+    return L, lb, ub, integer
+
+
+def _mccormick_rows(rows: _Rows, tag: str, z: np.ndarray, b: np.ndarray, p: np.ndarray,
+                    count: int, hull: bool) -> None:
+    """McCormick (26)-(29) for the products z = p b (p binary, b in [-pi/4, pi/4]), rows
+    ``TAG26`` to ``TAG29``; ``hull``: (26) as the convex-hull facet z >= -(pi/4) p."""
+    inf = np.inf
+    if hull:
+        rows.add(f"{tag}26", [(z, 1.0), (p, PI / 4)], 0.0, inf, count)
+    else:
+        rows.add(f"{tag}26", [(z, 1.0)], -PI / 4, inf, count)
+    rows.add(f"{tag}27", [(z, 1.0), (b, -1.0), (p, PI / 4)], -inf, PI / 4, count)
+    rows.add(f"{tag}28", [(z, 1.0), (p, -PI / 4)], -inf, 0.0, count)
+    rows.add(f"{tag}29", [(z, 1.0), (b, -1.0), (p, -PI / 4)], -PI / 4, inf, count)
+
+
+def _l1_objective(inst: Instance, L: _Layout, rows: _Rows, rs: list[Any], theta: np.ndarray
+                  ) -> tuple[np.ndarray, sp.csr_matrix, float, None]:
+    """The MILP's objective: sum 2 (s + t) + w gamma + w_beta psi, with the stroke and beta
+    epigraph rows (22)-(25) added to ``rows``."""
+    n, S, N, inf = inst.n_free, inst.n_strokes, L.N, np.inf
+    b_, gamma, psi = L.col("beta"), L.col("gamma"), L.col("psi")
+    # gamma >= +-(r_s - theta): gamma - r_s >= -theta, gamma + r_s >= theta
+    rows.add("c22", [(gamma, 1.0)] + [(cc, -np.asarray(v)) for cc, v in rs], -theta, inf, S)
+    rows.add("c23", [(gamma, 1.0)] + rs, theta, inf, S)
+    rows.add("c24", [(psi, 1.0), (b_, -1.0)], 0.0, inf, n)
+    rows.add("c25", [(psi, 1.0), (b_, 1.0)], 0.0, inf, n)
+    c = np.zeros(N)
+    c[L.col("s")] = 2.0
+    c[L.col("t")] = 2.0
+    c[gamma] = inst.weight
+    c[psi] = inst.w_beta
+    return c, sp.csr_matrix((N, N)), 0.0, None
+
+
+def _squares_objective(inst: Instance, L: _Layout, ra: list[Any], rb: list[Any],
+                       rs: list[Any], theta: np.ndarray, m: int
+                       ) -> tuple[np.ndarray, sp.csr_matrix, float,
+                                  tuple[sp.csr_matrix, np.ndarray]]:
+    """The MIQP's objective 0.5 x'Qx + c'x + offset = ||R x - r||^2: 2 r_a^2 + 2 r_b^2 per
+    edge, w (r_s - theta)^2 per stroke, w_beta b^2; with the residual rows (R, r)."""
+    n, S, N = inst.n_free, inst.n_strokes, L.N
+    b_ = L.col("beta")
+    R = _Rows(N)
+    R.add("alpha", [(cc, math.sqrt(2) * v) for cc, v in ra], 0.0, 0.0, m)
+    R.add("beta", [(cc, math.sqrt(2) * v) for cc, v in rb], 0.0, 0.0, m)
+    sw = np.sqrt(inst.weight)
+    R.add("strokes", [(cc, sw * v) for cc, v in rs], sw * theta, sw * theta, S)
+    R.add("w_beta", [(b_, math.sqrt(inst.w_beta))], 0.0, 0.0, n)
+    Rm, r, _ = R.matrix()
+    Q = (2.0 * (Rm.T @ Rm)).tocsr()
+    c = -2.0 * (Rm.T @ r)
+    return c, Q, float(r @ r), (Rm.tocsr(), np.asarray(r))
 
 
 def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options

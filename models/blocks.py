@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
 from bendbench.ground.subproblem import HALF_PI, QUARTER_PI, SubPoint, Subproblem
 
@@ -86,9 +87,28 @@ def build(sub: Subproblem) -> ArrayModel:
                  np.where(below, 0.0, lo), INF, br.size)
         rows.add("branch_hi", [(a_[s], 1.0), (q, np.where(below, hi, -(hi - HALF_PI)))],
                  -INF, np.where(below, hi, HALF_PI), br.size)
-    # the squares: per edge w (alpha residual)^2 and w (beta residual)^2, w_s (stroke
-    # residual)^2, wb beta^2
-    R = _Rows(N)
+    Rm, rv = _squares(sub, L, free, fixed, br)
+    Rm = Rm.tocsr()
+    tilt = np.zeros(N)
+    tilt[a_], tilt[b_] = sub.tilt[:, 0], sub.tilt[:, 1]
+    Q = (2.0 * (Rm.T @ Rm)).tocsr()
+    c = -2.0 * (Rm.T @ rv) + tilt
+    A, lo_, hi_ = rows.matrix()
+    return ArrayModel("block", {}, sub.name, L.blocks, lb, ub, integer, c, Q,
+                      float(rv @ rv) + sub.offset, A, lo_, hi_, rows.blocks,
+                      (Rm, np.asarray(rv)), linear=tilt, linear_offset=float(sub.offset))
+
+
+def _squares(sub: Subproblem, L: _Layout, free: np.ndarray, fixed: np.ndarray,
+             br: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The residual rows (R, r) of the block's squares: per edge w (alpha residual)^2 and
+    w (beta residual)^2 (``fixed`` edges at their jumps, ``free`` ones through r and z),
+    w_s (stroke residual)^2 (``br``: the strokes whose direction a binary q picks), wb beta^2."""
+    a_, b_, r_, z = L.col("alpha"), L.col("beta"), L.col("r"), L.col("z")
+    q, y = L.col("q"), L.col("y")
+    i, j = sub.edge_i, sub.edge_j
+    fi, fj = i[free], j[free]
+    R = _Rows(L.N)
     sw = np.sqrt(sub.edge_weight)
     xi, xj, pf = i[fixed], j[fixed], sub.p_lo[fixed]
     R.add("alpha_fixed", [(a_[xi], sw[fixed]), (a_[xj], -sw[fixed])],
@@ -111,15 +131,7 @@ def build(sub: Subproblem) -> ArrayModel:
     wb = np.flatnonzero(sub.beta_weight > 0)
     R.add("beta", [(b_[wb], np.sqrt(sub.beta_weight[wb]))], 0.0, 0.0, wb.size)
     Rm, rv, _ = R.matrix()
-    Rm = Rm.tocsr()
-    tilt = np.zeros(N)
-    tilt[a_], tilt[b_] = sub.tilt[:, 0], sub.tilt[:, 1]
-    Q = (2.0 * (Rm.T @ Rm)).tocsr()
-    c = -2.0 * (Rm.T @ rv) + tilt
-    A, lo_, hi_ = rows.matrix()
-    return ArrayModel("block", {}, sub.name, L.blocks, lb, ub, integer, c, Q,
-                      float(rv @ rv) + sub.offset, A, lo_, hi_, rows.blocks,
-                      (Rm, np.asarray(rv)), linear=tilt, linear_offset=float(sub.offset))
+    return Rm, rv
 
 
 def _hull(rows: _Rows, name: str, w: np.ndarray, b: np.ndarray, beta: np.ndarray,

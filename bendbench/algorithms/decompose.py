@@ -206,6 +206,37 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
     lo = np.where(chart, c - QUARTER_PI, 0.0)
     hi = np.where(chart, c + QUARTER_PI, HALF_PI)
     # the block's forest over its internal edges, grown from the chart pixels and the strokes
+    depth, root, parent, order = _forest(no, n, li, lj, cut,
+                                         [q for q in range(no) if chart[q]
+                                          or dec.stroke[pixels[q]]])
+    d = depth[:no].astype(float)
+    reach = d * inner if u is None else np.minimum(d * inner, np.sqrt(d * u / 2))
+    lo[:no] = np.where(d > 0, lo[root[:no]] - reach, lo[:no])
+    hi[:no] = np.where(d > 0, hi[root[:no]] + reach, hi[:no])
+    tree = np.zeros(touch.size, bool)
+    tree[parent[parent >= 0]] = True
+    p_lo, p_hi = jump_range(lo[li], hi[li], lo[lj], hi[lj], cap)
+    p_lo, p_hi = np.where(tree, 0, p_lo), np.where(tree, 0, p_hi)
+    sq = np.flatnonzero(dec.stroke[own])
+    sc = c[sq]
+    shift = np.where(~chart[sq], 0.0,
+                     np.where(sc - QUARTER_PI < -1e-12, HALF_PI,
+                              np.where(sc + QUARTER_PI > HALF_PI + 1e-12, -HALF_PI, 0.0)))
+    tilt = _tilt(mu, touch, cut, li, lj, no, n)
+    wb = np.zeros(n)
+    wb[:no] = inst.w_beta
+    sub = Subproblem(
+        name=f"{inst.name}:block{k}", alpha_lo=lo, alpha_hi=hi, stroke=sq.astype(np.int64),
+        theta=dec.theta[own[sq]], weight=dec.weight[own[sq]], shift=shift, beta_weight=wb,
+        tilt=tilt, edge_i=li, edge_j=lj, edge_weight=w, p_lo=p_lo, p_hi=p_hi, r_cap=cap)
+    return Block(k, sub, pixels, no, touch, np.asarray(order, dtype=np.int64), parent, chart)
+
+
+def _forest(no: int, n: int, li: np.ndarray, lj: np.ndarray, cut: np.ndarray,
+            seeds: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """A breadth-first forest over the block's internal edges (ends ``li``, ``lj`` among its
+    ``no`` own pixels of ``n``), grown from ``seeds`` and then from each part they do not
+    reach: each pixel's depth (-1: not in it), root and parent edge, and the order met."""
     nbr: list[list[tuple[int, int]]] = [[] for _ in range(no)]
     for e in np.flatnonzero(~cut).tolist():
         nbr[int(li[e])].append((int(lj[e]), e))
@@ -227,23 +258,17 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
                     depth[v], root[v], parent[v] = depth[u] + 1, root[u], e
                     queue.append(v)
 
-    grow([q for q in range(no) if chart[q] or dec.stroke[pixels[q]]])
+    grow(seeds)
     for q in range(no):
         if depth[q] < 0:  # a part of the block with no chart pixel and no stroke
             grow([q])
-    d = depth[:no].astype(float)
-    reach = d * inner if u is None else np.minimum(d * inner, np.sqrt(d * u / 2))
-    lo[:no] = np.where(d > 0, lo[root[:no]] - reach, lo[:no])
-    hi[:no] = np.where(d > 0, hi[root[:no]] + reach, hi[:no])
-    tree = np.zeros(touch.size, bool)
-    tree[parent[parent >= 0]] = True
-    p_lo, p_hi = jump_range(lo[li], hi[li], lo[lj], hi[lj], cap)
-    p_lo, p_hi = np.where(tree, 0, p_lo), np.where(tree, 0, p_hi)
-    sq = np.flatnonzero(dec.stroke[own])
-    sc = c[sq]
-    shift = np.where(~chart[sq], 0.0,
-                     np.where(sc - QUARTER_PI < -1e-12, HALF_PI,
-                              np.where(sc + QUARTER_PI > HALF_PI + 1e-12, -HALF_PI, 0.0)))
+    return depth, root, parent, order
+
+
+def _tilt(mu: Multipliers | None, touch: np.ndarray, cut: np.ndarray, li: np.ndarray,
+          lj: np.ndarray, no: int, n: int) -> np.ndarray:
+    """The (n, 2) linear tilt of the block's (alpha, beta) by the multipliers ``mu`` of its
+    cut edges: the copy held here gains the multiplier, the own end pays for its copy there."""
     tilt = np.zeros((n, 2))
     if mu is not None:
         for e in np.flatnonzero(cut).tolist():
@@ -255,13 +280,7 @@ def build_block(dec: Decomposition, k: int, mu: Multipliers | None = None,
             else:
                 tilt[a] += mu[g, 0]
                 tilt[b] -= mu[g, 1]
-    wb = np.zeros(n)
-    wb[:no] = inst.w_beta
-    sub = Subproblem(
-        name=f"{inst.name}:block{k}", alpha_lo=lo, alpha_hi=hi, stroke=sq.astype(np.int64),
-        theta=dec.theta[own[sq]], weight=dec.weight[own[sq]], shift=shift, beta_weight=wb,
-        tilt=tilt, edge_i=li, edge_j=lj, edge_weight=w, p_lo=p_lo, p_hi=p_hi, r_cap=cap)
-    return Block(k, sub, pixels, no, touch, np.asarray(order, dtype=np.int64), parent, chart)
+    return tilt
 
 
 def to_block(dec: Decomposition, blk: Block, point: Point) -> SubPoint:

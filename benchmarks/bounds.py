@@ -36,15 +36,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
 from bendbench.ground.jsonio import write_json  # noqa: E402
-from bendbench.harness.best import (  # noqa: E402
-    CERTIFY_GAP,
-    Rescorer,
-    merge,
-    open_store,
-    relative_gap,
-)
+from bendbench.harness.best import merge, open_store  # noqa: E402
+from bendbench.harness.gaps import CERTIFY_GAP, relative_gap  # noqa: E402
 from bendbench.harness.identity import Digests  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records, results_root  # noqa: E402
+from bendbench.harness.rescore import Rescorer  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 #: The issue's targets: (group, what it holds, least bound / best known).

@@ -35,7 +35,8 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.jsonio import write_text
-from bendbench.harness.best import GAP_FLOOR, update_best
+from bendbench.harness.best import update_best
+from bendbench.harness.gaps import GAP_FLOOR
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import VERIFIED, all_records, results_root
 from bendbench.harness.tables import SOLVED_GAP, latest_cells, shifted_geomean

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bendbench.harness.best import gap_text
+from bendbench.harness.gaps import gap_text
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,10 +26,12 @@ from bendbench.ground.options import seconds
 from bendbench.ground.solution import read_solution
 from bendbench.harness import bounds, catalog, collection, external, render
 from bendbench.harness.bench import run_suite
-from bendbench.harness.best import committed_path, entry_for, gap_of, gap_text, load_best
+from bendbench.harness.best import entry_for, load_best
+from bendbench.harness.gaps import gap_of, gap_text
 from bendbench.harness.provenance import new_run_id
 from bendbench.harness.records import cell_key, encode, finite
 from bendbench.harness.report import guard_report_outputs, methods_text, report
+from bendbench.harness.rescore import committed_path
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.solve import given_options, resolve_method, solve_and_record
 from bendbench.harness.suites import load_suite, suite_path

@@ -15,7 +15,8 @@ TESTS = Path(__file__).resolve().parent
 
 def committed_e_angle(inst: Instance) -> float | None:
     """The committed results/best.json's E_angle of ``inst`` (matched by content), if any."""
-    from bendbench.harness.best import committed_path, entry_for, load_best
+    from bendbench.harness.best import entry_for, load_best
+    from bendbench.harness.rescore import committed_path
 
     _, entry = entry_for(load_best(committed_path()), inst.content_sha256)
     return entry.get("E_angle")

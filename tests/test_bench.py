@@ -21,7 +21,8 @@ from bendbench.cli import main
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import write_json
 from bendbench.harness.bench import run_suite
-from bendbench.harness.best import TRIVIAL_BOUND_BY, empty_store, load_best, merge, update_best
+from bendbench.harness.best import empty_store, load_best, merge, update_best
+from bendbench.harness.gaps import TRIVIAL_BOUND_BY
 from bendbench.harness.records import all_records, read_records, record_files
 from bendbench.harness.report import report
 from bendbench.harness.suites import cells, load_suite

@@ -12,19 +12,17 @@ import pytest
 
 from bendbench.cli import main
 from bendbench.harness.best import (
-    TRIVIAL_BOUND_BY,
-    committed_path,
     empty_store,
     entry_for,
-    gap_of,
-    gap_text,
     load_best,
     merge,
     merge_stores,
     model_reference,
     open_store,
 )
+from bendbench.harness.gaps import TRIVIAL_BOUND_BY, gap_of, gap_text
 from bendbench.harness.identity import Digests
+from bendbench.harness.rescore import committed_path
 from bendbench.instances.library import LIBRARY_DIR
 from conftest import tiny
 

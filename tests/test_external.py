@@ -20,12 +20,13 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import sha256_of
 from bendbench.ground.solution import read_solution
-from bendbench.harness.best import committed_path, load_best
+from bendbench.harness.best import load_best
 from bendbench.harness.collection import export_collection, model_name, variants
 from bendbench.harness.external import import_solution
 from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.manifest import SOLU_FILE, read_manifest
 from bendbench.harness.records import POINTS, read_records
+from bendbench.harness.rescore import committed_path
 from bendbench.harness.solution_files import column_values, read_solution_file
 from bendbench.models.common import (
     get_formulation,

@@ -47,23 +47,27 @@ A ref names the record: ``method``, ``solver``, ``suite``, ``run_id``, ``cell``,
 from __future__ import annotations
 
 import json
-import math
 import os
-import stat
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from bendbench.ground.energy import energy
-from bendbench.ground.errors import FormatError, shorten
-from bendbench.ground.instance import MAX_CELLS, Instance
+from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import is_number, load_json, write_json
-from bendbench.ground.names import inside
-from bendbench.ground.solution import Solution, read_solution
+from bendbench.harness.gaps import (
+    CERTIFY_GAP,
+    TIE,
+    TRIVIAL_BOUND_BY,
+    bound_tolerance,
+    gap_of,
+    max_bound_tolerance,
+    relative_gap,
+)
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import POINTS, VERIFIED
+from bendbench.harness.rescore import Rescorer, committed_path
+from bendbench.harness.store_checks import check_record, check_store, proves_bounds
 from bendbench.models.common import FORMULATIONS, resolve_options
-from bendbench.runners.base import RUNNERS, Kind
 
 BEST_FORMAT = "bendbench.best/3"
 #: Earlier files this module reads (and rewrites in the current format; their entries have no
@@ -71,84 +75,6 @@ BEST_FORMAT = "bendbench.best/3"
 READS = (BEST_FORMAT, "bendbench.best/2", "bendbench.best/1")
 #: The stroke rule of the energy the instance entries score (the seed's (5)).
 SEED_RULE = "first"
-#: The repository's committed store (absent in an installation without the repository).
-COMMITTED = Path(__file__).resolve().parents[2] / "results" / "best.json"
-#: Relative gap (to max(|E|, GAP_FLOOR)) within which a bound certifies a point.
-CERTIFY_GAP = 1e-4
-GAP_FLOOR = 1e-6
-#: A point improves on the best known only by more than this (relative to max(1, |E|)): the
-#: same field re-scored by another run differs in the last bits and keeps its first finder.
-TIE = 1e-12
-#: A bound may exceed a verified point by a solver's objective tolerance: absolute, plus this
-#: much relative (the verification's own, bendbench.harness.verify).
-BOUND_ATOL, BOUND_RTOL = 1e-5, 1e-5
-
-
-def relative_gap(e: float, b: float) -> float:
-    """(e - max(b, 0)) / max(|e|, 1e-6): how far a bound leaves a point from proven optimal."""
-    return (e - max(b, 0.0)) / max(abs(e), GAP_FLOOR)
-
-
-def gap_of(value: float, ref: float, scale: float) -> tuple[float, str]:
-    """How far ``value`` lies above ``ref``, as (gap, kind): ``relative``, (value - ref) /
-    |scale|, when |scale| >= 1e-6; ``absolute``, value - ref, when the scale is 0 (a best known
-    0: a ratio to it means nothing). A difference below 0 (a bound above a point within the
-    solver's tolerance) or within rounding (1e-12 of the scale) is 0."""
-    d = value - ref
-    if abs(scale) < GAP_FLOOR:
-        return (d if d > 1e-15 else 0.0), "absolute"
-    return (d / abs(scale) if d > 1e-12 * abs(scale) else 0.0), "relative"
-
-
-def gap_text(g: float | None, kind: str | None = "relative") -> str:
-    """A gap for the tables: a percentage with three significant digits (whole percents from
-    1000% up, ``0%`` exactly at 0), or ``X (abs)`` for an absolute one; ``-`` when
-    missing."""
-    if g is None or (isinstance(g, float) and math.isnan(g)):
-        return "-"
-    if kind == "absolute":
-        return "0 (abs)" if g == 0 else f"{g:.3g} (abs)"
-    if math.isinf(g):
-        return "inf"
-    if g == 0:
-        return "0%"
-    return f"{100 * g:,.0f}%" if abs(g) >= 10 else f"{100 * g:.3g}%"
-
-
-#: The bound every instance has: E_angle is a sum of squares, so min E_angle >= 0.
-TRIVIAL_BOUND_BY = {"method": "E_angle >= 0", "note": "every term of E_angle is a square"}
-
-
-def max_bound_tolerance(e: float, free_pixels: Any) -> float:
-    """The most a bound may lie above a verified E_angle ``e`` on a grid of ``free_pixels``:
-    the verification's absolute tolerance with every term counted (2|E| + |S| + |I| <= 6|I|),
-    plus BOUND_RTOL relative. Computed here, never read from a file."""
-    n = float(free_pixels) if is_number(free_pixels) and 0 < free_pixels <= MAX_CELLS else 1.0
-    return BOUND_ATOL + 6e-6 * n + BOUND_RTOL * abs(e)
-
-
-def bound_tolerance(e: float, rec: Mapping[str, Any] | None = None) -> float:
-    """How far above a verified E_angle ``e`` a proven bound may lie before it contradicts the
-    point: the record's absolute objective tolerance (per term, as verified) or BOUND_ATOL,
-    plus BOUND_RTOL relative, at most :func:`max_bound_tolerance` of the record's grid."""
-    rec = rec or {}
-    tol = rec.get("tolerances") or {}
-    stated = tol.get("objective_abs", BOUND_ATOL) if isinstance(tol, dict) else BOUND_ATOL
-    stated = float(stated) if is_number(stated) and stated >= 0 else BOUND_ATOL
-    return min(stated + BOUND_RTOL * abs(e), max_bound_tolerance(e, rec.get("free_pixels")))
-
-
-#: Who may prove a bound on min E_angle: a registered runner of the exact kind, or the
-#: project's own bound producer (``bendbench bound``); a record naming anyone else proves
-#: nothing, whatever it says.
-BOUND_PRODUCER = "bound"
-
-
-def proves_bounds(solver: Any) -> bool:
-    """Whether records of ``solver`` may carry a bound on min E_angle (capabilities as data:
-    the runner's declared kind)."""
-    runner = RUNNERS.get(str(solver))
-    return solver == BOUND_PRODUCER or (runner is not None and runner.kind is Kind.EXACT)
 
 
 def ref(r: Mapping[str, Any], file: str | None = None, base: str = "") -> dict[str, Any]:
@@ -171,104 +97,38 @@ def record_rule(r: Mapping[str, Any]) -> str:
     return str(rule)
 
 
-#: How close (relative to max(1, |E|)) a re-scored E_angle must be to the value stated for it.
-POINT_RTOL = 1e-9
+def model_key(instance: str, formulation: str, options: Mapping[str, Any]) -> str:
+    """``INSTANCE|FORMULATION|OPTIONS``: the instance's key in the store, the formulation's
+    options resolved, sorted JSON."""
+    f = FORMULATIONS[formulation]
+    opts = dict(resolve_options(f, {k: v for k, v in options.items() if k in f.options}))
+    return f"{instance}|{formulation}|{json.dumps(opts, sort_keys=True)}"
 
 
-def same_energy(value: float, e: float) -> bool:
-    """Whether a re-scored E_angle ``value`` is the stated ``e`` (within POINT_RTOL)."""
-    return abs(value - e) <= POINT_RTOL * max(1.0, abs(e))
+def empty_store() -> dict[str, Any]:
+    """A store with nothing in it."""
+    return {"format": BEST_FORMAT, "instances": {}, "models": {}}
 
 
-def score_point(path: str | os.PathLike[str], inst: Instance) -> tuple[Solution, float]:
-    """The solution file at ``path`` (gzipped or not) on ``inst`` and its E_angle (radians
-    squared, the seed's energy), re-scored by the energy code after the solution reader's
-    checks (box, integers, shapes, bounded reads)."""
-    sol = read_solution(path, inst)
-    return sol, float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
-
-
-#: (file identity, instance digest) -> the E_angle re-scored there: a process scores a file
-#: once however often it opens the store (a bench merges after every cell).
-_SCORED: dict[tuple[Any, ...], float] = {}
-
-#: (content digest, names it may go by) -> the instance of that digest, or None.
-InstanceOf = Callable[[str, list[str]], Instance | None]
-
-
-class Rescorer:
-    """Re-scores the points behind a store's values with the energy code before they count.
-
-    ``folder`` is the store's folder: every path a store entry or a record gives is read
-    inside it (a ``best_file`` ref inside the committed store's folder, and only when it names
-    the committed store), through the bounded readers; ``instance(sha, names)`` rebuilds the
-    instance of a content digest (None when it cannot). ``notes`` collects what did not count
-    and why.
-    """
-
-    def __init__(self, folder: str | os.PathLike[str], instance: InstanceOf) -> None:
-        self.folder = Path(folder)
-        self.instance = instance
-        self.notes: list[str] = []
-
-    def base_of(self, src: Mapping[str, Any]) -> Path | None:
-        """The folder a ref's paths are relative to: the committed store's for a ref merged
-        from it, the store's own otherwise; None for a ref from any other store."""
-        label = src.get("best_file")
-        if label is None:
-            return self.folder
-        ref_path = committed_path()  # merge_stores marks refs with its path
-        return ref_path.parent if ref_path is not None and label == str(ref_path) else None
-
-    def score(self, rel: Any, base: Path | None, sha: Any, names: list[str]) -> float | None:
-        """The E_angle of the solution file ``rel`` (inside ``base``) on the instance of
-        digest ``sha``: None when the file or the instance is not here (or the path leaves
-        ``base``), a FormatError when the file is there but is no solution of it."""
-        if base is None or not isinstance(rel, str) or not rel or os.path.isabs(rel) \
-                or not isinstance(sha, str):
-            return None
-        try:
-            path = inside(base, base / rel, "solution_file")
-            st = path.stat()
-        except (FormatError, OSError, ValueError):
-            return None
-        if not stat.S_ISREG(st.st_mode):
-            return None
-        key = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, sha)
-        if key not in _SCORED:
-            inst = self.instance(sha, names)
-            if inst is None or inst.content_sha256 != sha:
-                return None
-            _SCORED[key] = score_point(path, inst)[1]
-        return _SCORED[key]
-
-    def check(self, rel: Any, base: Path | None, sha: Any, names: list[str], stated: float,
-              where: str, path: str | None, whose: str) -> bool:
-        """Whether the point ``rel`` (inside ``base``, on the instance of ``sha``) re-scores
-        to the E_angle ``stated``: True; False when it cannot be re-scored here; a
-        FormatError naming ``where`` in ``path`` when it is no solution of the instance or
-        scores another E_angle than ``whose`` (``the entry``, ``the record``) says."""
-        try:
-            value = self.score(rel, base, sha, names)
-        except FormatError as exc:
-            raise FormatError(f"its point {str(rel)[:80]!r} is no solution of the instance "
-                              f"({exc})", where, path) from None
-        if value is None:
-            return False
-        if not same_energy(value, stated):
-            raise FormatError(f"its point scores E_angle {value!r}, {whose} says {stated!r}",
-                              where, path)
-        return True
-
-    def entry_point(self, entry: Mapping[str, Any]) -> tuple[Any, Path | None]:
-        """(path, folder) of the point behind an entry's E_angle: its shipped point, else the
-        solution file of the record that found it."""
-        pt = entry.get("point")
-        if isinstance(pt, dict) and pt.get("file"):
-            return pt["file"], self.base_of(pt)
-        by = entry.get("found_by")
-        by = by if isinstance(by, dict) else {}
-        return by.get("solution_file"), self.base_of(by)
+def load_best(path: str | os.PathLike[str] | None, must_exist: bool = False
+              ) -> dict[str, Any]:
+    """A best-known file (an empty store for None or, unless ``must_exist``, a missing file:
+    then a FormatError); an unknown format or a malformed entry is a FormatError."""
+    if path is None:
+        return empty_store()
+    if not Path(path).exists():
+        if must_exist:
+            raise FormatError("no such best-known file", "--best", str(path))
+        return empty_store()
+    obj = load_json(path)
+    if not isinstance(obj, dict) or obj.get("format") not in READS:
+        raise FormatError(f"not one of {', '.join(READS)}", "format", str(path))
+    check_store(obj, str(path))
+    best = {"format": BEST_FORMAT, "instances": dict(obj.get("instances") or {}),
+            "models": dict(obj.get("models") or {})}
+    for entry in best["instances"].values():  # statuses as this version decides them
+        _settle(entry)
+    return best
 
 
 def drop_value(entry: dict[str, Any]) -> None:
@@ -301,45 +161,6 @@ def verify_entries(best: dict[str, Any], rescorer: Rescorer, path: str) -> list[
     """:func:`verify_entry` on every instance entry of ``best``; returns the keys dropped."""
     return [key for key, entry in best["instances"].items()
             if not verify_entry(key, entry, rescorer, path)]
-
-
-def committed_path() -> Path | None:
-    """The repository's ``results/best.json``, or None when it is not there."""
-    return COMMITTED if COMMITTED.is_file() else None
-
-
-def model_key(instance: str, formulation: str, options: Mapping[str, Any]) -> str:
-    """``INSTANCE|FORMULATION|OPTIONS``: the instance's key in the store, the formulation's
-    options resolved, sorted JSON."""
-    f = FORMULATIONS[formulation]
-    opts = dict(resolve_options(f, {k: v for k, v in options.items() if k in f.options}))
-    return f"{instance}|{formulation}|{json.dumps(opts, sort_keys=True)}"
-
-
-def empty_store() -> dict[str, Any]:
-    """A store with nothing in it."""
-    return {"format": BEST_FORMAT, "instances": {}, "models": {}}
-
-
-def load_best(path: str | os.PathLike[str] | None, must_exist: bool = False
-              ) -> dict[str, Any]:
-    """A best-known file (an empty store for None or, unless ``must_exist``, a missing file:
-    then a FormatError); an unknown format or a malformed entry is a FormatError."""
-    if path is None:
-        return empty_store()
-    if not Path(path).exists():
-        if must_exist:
-            raise FormatError("no such best-known file", "--best", str(path))
-        return empty_store()
-    obj = load_json(path)
-    if not isinstance(obj, dict) or obj.get("format") not in READS:
-        raise FormatError(f"not one of {', '.join(READS)}", "format", str(path))
-    _check_store(obj, str(path))
-    best = {"format": BEST_FORMAT, "instances": dict(obj.get("instances") or {}),
-            "models": dict(obj.get("models") or {})}
-    for entry in best["instances"].values():  # statuses as this version decides them
-        _settle(entry)
-    return best
 
 
 def open_store(path: str | os.PathLike[str], digest: Callable[[str], str | None] | None = None,
@@ -478,93 +299,6 @@ def merge_stores(best: dict[str, Any], other: Mapping[str, Any], label: str) -> 
     return best
 
 
-#: Numeric fields of an instance entry (finite or null) and of a model entry.
-_ENTRY_NUMBERS = ("free_pixels", "E_angle", "bound", "bound_tolerance", "gap")
-
-
-def _check_store(obj: Mapping[str, Any], path: str) -> None:
-    """The shape :func:`merge` relies on: objects of objects, finite numbers, flags with a
-    bound, model statuses ``opt`` or ``best``; anything else is a FormatError."""
-    def number(v: object, where: str, null: bool = True) -> None:
-        if (v is None and null) or is_number(v):
-            return
-        raise FormatError("must be a finite number" + (" or null" if null else ""), where, path)
-
-    extra = sorted(set(obj) - {"format", "instances", "models"})
-    if extra:
-        raise FormatError(f"not a field of a best-known file (format, instances, models): "
-                          f"{shorten(str(extra[0]), 40)}", None, path)
-
-    for part in ("instances", "models"):
-        table = obj.get(part, {})
-        if table is None:
-            continue
-        if not isinstance(table, dict):
-            raise FormatError("must be an object", part, path)
-        for name, entry in table.items():
-            where = f"{part}.{name}"
-            if not isinstance(entry, dict):
-                raise FormatError("must be an object", where, path)
-            if part == "models":
-                number(entry.get("objective"), f"{where}.objective", null=False)
-                if entry.get("status") not in ("opt", "best"):
-                    raise FormatError("must be 'opt' or 'best'", f"{where}.status", path)
-                continue
-            for k in _ENTRY_NUMBERS:
-                number(entry.get(k), f"{where}.{k}")
-            _check_entry(entry, where, path)
-            sha = entry.get("sha256")
-            if sha is not None and not (isinstance(sha, str) and len(sha) == 64
-                                        and all(c in "0123456789abcdef" for c in sha)):
-                raise FormatError("must be a hex sha256", f"{where}.sha256", path)
-            aliases = entry.get("aliases", [])
-            if not isinstance(aliases, list) or not all(isinstance(a, str) for a in aliases):
-                raise FormatError("must be a list of names", f"{where}.aliases", path)
-            flags = entry.get("flags", [])
-            if not isinstance(flags, list) or not all(
-                    isinstance(f, dict) and is_number(f.get("bound")) for f in flags):
-                raise FormatError("must be a list of objects with a finite bound",
-                                  f"{where}.flags", path)
-            if "candidates" in entry:
-                raise FormatError("is not a stored field", f"{where}.candidates", path)
-
-
-def _check_entry(entry: Mapping[str, Any], where: str, path: str) -> None:
-    """What no store this program wrote holds, a FormatError naming the entry: an E_angle
-    below 0, a bound credited to no prover (a runner that proves nothing, a method that does
-    not exist), a bound tolerance above what the project allows, a bound above the point
-    beyond its tolerance that is not flagged."""
-    e, b = entry.get("E_angle"), entry.get("bound")
-    if e is not None and e < 0:
-        raise FormatError(f"E_angle {e!r} is below 0: E_angle is a sum of squares",
-                          f"{where}.E_angle", path)
-    by = entry.get("found_by")
-    known = isinstance(by, dict) and (by.get("solver") in RUNNERS
-                                      or by.get("solver") == BOUND_PRODUCER
-                                      or by.get("suite") == "external")  # import-solution's
-    if e is not None and not known:
-        raise FormatError("a best E_angle with no record of a known method behind it",
-                          f"{where}.found_by", path)
-    if b is None:
-        return
-    by = entry.get("bound_by") or {}
-    trivial = b == 0 and by.get("method") == TRIVIAL_BOUND_BY["method"]
-    if not trivial and not (isinstance(by, dict) and proves_bounds(by.get("solver"))):
-        raise FormatError(f"a bound credited to {str(by.get('solver'))[:60]!r}, which proves "
-                          "no bound on min E_angle", f"{where}.bound_by", path)
-    ref_e = float(e) if e is not None else float(b)
-    cap = max_bound_tolerance(ref_e, entry.get("free_pixels"))
-    tol = entry.get("bound_tolerance", 0.0)
-    # a stored tolerance is capped to the project's own when it is used (_settle); one larger
-    # than the point itself no version of this program wrote
-    if not is_number(tol) or tol < 0 or tol > max(1.0, abs(ref_e)):
-        raise FormatError(f"bound_tolerance {tol!r} is not in [0, max(1, |E_angle|)]",
-                          f"{where}.bound_tolerance", path)
-    if e is not None and b > e + max(cap, min(tol, max(1.0, abs(ref_e)))):
-        raise FormatError(f"bound {b!r} lies above the best point {e!r}", f"{where}.bound",
-                          path)
-
-
 def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = None,
           digest: Callable[[dict[str, Any]], str | None] | None = None,
           rescorer: Rescorer | None = None, base: str = "") -> dict[str, Any]:
@@ -585,7 +319,7 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
         sha = digest(r) if digest is not None else r.get("instance_sha256")
         if not name or not isinstance(sha, str) or not sha:
             continue
-        _check_record(r, file)
+        check_record(r, file)
         key = _key_for(table, index, str(name), sha, r.get("free_pixels"))
         if record_rule(r) == SEED_RULE:
             entry = table[key]
@@ -662,20 +396,6 @@ def model_reference(best: Mapping[str, Any], sha256: str, formulation: str,
     if m is not None:
         return float(m["objective"]), str(m["status"])
     return None, "unknown"
-
-
-def _check_record(r: Mapping[str, Any], file: str | None) -> None:
-    """A record's numbers as only a tampered file could have them are a FormatError naming
-    the record: E_angle below 0 (a sum of squares) or not a number, a bound that is not a
-    number."""
-    where = f"cell {str(r.get('cell'))[:120]}"
-    for k in ("E_angle", "bound", "objective"):
-        v = r.get(k)
-        if v is not None and not is_number(v):
-            raise FormatError(f"{k} must be a finite number or null", where, file)
-    e = r.get("E_angle")
-    if e is not None and r.get("status") in POINTS and e < 0:
-        raise FormatError(f"E_angle {e!r} is below 0: E_angle is a sum of squares", where, file)
 
 
 def model_dual_bound(best: Mapping[str, Any], sha256: str, formulation: str,

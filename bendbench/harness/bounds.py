@@ -62,7 +62,8 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
-from bendbench.harness.best import CERTIFY_GAP, relative_gap, update_best
+from bendbench.harness.best import update_best
+from bendbench.harness.gaps import CERTIFY_GAP, relative_gap
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import (
     RecordFile,

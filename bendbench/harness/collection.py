@@ -47,20 +47,17 @@ from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
-    Rescorer,
     attach_digests,
-    committed_path,
     entry_for,
     load_best,
     model_dual_bound,
     model_reference,
-    same_energy,
-    score_point,
     scores_seed_energy,
     verify_entries,
 )
 from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import SOLU_FILE, write_manifest, write_solu
+from bendbench.harness.rescore import Rescorer, committed_path, same_energy, score_point
 from bendbench.harness.suites import load_suite
 from bendbench.models.common import (
     FILE_FORMATS,

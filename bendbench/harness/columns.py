@@ -9,7 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from bendbench.harness.best import gap_text
+from bendbench.harness.gaps import gap_text
 
 #: Significant digits of every number in summary.md's tables (the site states its own per
 #: column, :attr:`Column.digits`).

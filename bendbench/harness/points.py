@@ -23,8 +23,9 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with, dumps_compact_lines, load_json
 from bendbench.ground.names import inside, is_plain
-from bendbench.harness.best import SEED_RULE, record_rule, ref, same_energy, score_point
+from bendbench.harness.best import SEED_RULE, record_rule, ref
 from bendbench.harness.records import POINTS
+from bendbench.harness.rescore import same_energy, score_point
 
 POINTS_DIR = "best-points"
 #: Where the runs that reproduce points keep their records and solutions (under OUT).

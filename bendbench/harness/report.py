@@ -31,12 +31,7 @@ from typing import Any
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
 from bendbench.ground.names import guard_outputs, guard_trees
-from bendbench.harness.best import (
-    Rescorer,
-    gap_text,
-    merge,
-    open_store,
-)
+from bendbench.harness.best import merge, open_store
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
     RECORD_COLUMNS,
@@ -46,6 +41,7 @@ from bendbench.harness.columns import (
     markdown_table,
     where,
 )
+from bendbench.harness.gaps import gap_text
 from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import read_manifest
 from bendbench.harness.plots import plot_profiles, plot_sizes, plot_sketches
@@ -57,6 +53,7 @@ from bendbench.harness.records import (
     results_root,
     unique_records,
 )
+from bendbench.harness.rescore import Rescorer
 from bendbench.harness.site import PLOT_CAPTIONS, write_site
 from bendbench.harness.tables import latest_cells, tables
 from bendbench.instances.sketch import CREDIT as SKETCH_CREDIT

@@ -33,7 +33,6 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.names import inside, is_plain
 from bendbench.ground.solution import Solution, read_solution
-from bendbench.harness.best import gap_text
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
     RECORD_COLUMNS,
@@ -43,6 +42,7 @@ from bendbench.harness.columns import (
     num,
     where,
 )
+from bendbench.harness.gaps import gap_text
 from bendbench.harness.identity import instance_loaders
 from bendbench.harness.manifest import read_manifest
 from bendbench.harness.pictures import PALETTE, picture_fields, picture_instance, picture_sketch

@@ -13,13 +13,8 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.jsonio import is_int, is_number
-from bendbench.harness.best import (
-    GAP_FLOOR,
-    SEED_RULE,
-    by_digest,
-    gap_of,
-    record_rule,
-)
+from bendbench.harness.best import SEED_RULE, by_digest, record_rule
+from bendbench.harness.gaps import GAP_FLOOR, gap_of
 from bendbench.harness.records import (
     POINTS,
     VERIFIED,

@@ -61,7 +61,8 @@ def largest_grids(names: list[str], up_to: int = 16) -> list[str]:
     model, by its own counts, each declared edition takes."""
     from bendbench.ground.instance import Instance
     from bendbench.models import FORMULATIONS
-    from bendbench.models.common import make, model_stats, resolve_options
+    from bendbench.models.common import make, resolve_options
+    from bendbench.models.writer import model_stats
     from bendbench.runners.base import ModelSize
 
     sizes: dict[str, dict[int, ModelSize]] = {}

@@ -22,18 +22,12 @@ from pathlib import Path
 import pyomo
 from benchkit import publish
 
+from bendbench.ground.colmap import FILE_FORMATS
 from bendbench.ground.instance import read_instance
 from bendbench.instances.library import library_path
 from bendbench.models import FORMULATIONS
-from bendbench.models.common import (
-    FILE_FORMATS,
-    dump_meta,
-    make,
-    model_stats,
-    refusal,
-    resolve_options,
-    write_model,
-)
+from bendbench.models.common import make, resolve_options
+from bendbench.models.writer import dump_meta, model_stats, refusal, write_model
 
 
 def main() -> int:

@@ -23,11 +23,11 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchkit  # noqa: E402
 
+from bendbench.ground.colmap import OBJECTIVE_FORMS  # noqa: E402
 from bendbench.ground.energy import energy  # noqa: E402
 from bendbench.ground.instance import read_instance  # noqa: E402
 from bendbench.harness.solve import resolve_method, start_point  # noqa: E402
 from bendbench.instances.library import LIBRARY_DIR  # noqa: E402
-from bendbench.models.common import OBJECTIVE_FORMS  # noqa: E402
 from bendbench.runners import RUNNERS  # noqa: E402
 from bendbench.runners.base import SolveRequest  # noqa: E402
 from bendbench.runners.solver import solve_with  # noqa: E402

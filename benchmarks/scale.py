@@ -49,7 +49,8 @@ def builders(inst: Instance, repeats: int, pyomo: bool) -> dict[str, Any]:
     """Build + write seconds and file sizes of the MILP by Pyomo and by the array builder."""
     from bendbench.models import get_formulation
     from bendbench.models.arrays import build, write
-    from bendbench.models.common import dump_meta, make, resolve_options, write_model
+    from bendbench.models.common import make, resolve_options
+    from bendbench.models.writer import dump_meta, write_model
 
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -34,7 +34,7 @@ from bendbench.harness.best import entry_for, load_best
 from bendbench.harness.solve import resolve_method, run
 from bendbench.instances.library import LIBRARY_DIR
 from bendbench.instances.registry import generate
-from bendbench.models.common import epigraph_form
+from bendbench.models.writer import epigraph_form
 from bendbench.runners.base import SolveRequest
 from bendbench.runners.files import write_for
 

@@ -10,12 +10,13 @@ from typing import Any
 
 from bendbench import __version__
 from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
+from bendbench.ground.colmap import FILE_FORMATS, OBJECTIVE_FORMS
 from bendbench.ground.energy import STROKE_MODES
 from bendbench.harness import bounds, collection, render
 from bendbench.harness.solution_files import SOLUTION_FORMATS
 from bendbench.instances import FAMILIES
 from bendbench.instances.geometry import MASKS
-from bendbench.models.common import FILE_FORMATS, JUMP_BOUNDS, MCCORMICK, OBJECTIVE_FORMS, STROKES
+from bendbench.models.common import JUMP_BOUNDS, MCCORMICK, STROKES
 from bendbench.models.export import BUILDERS
 from bendbench.runners.blocks import SOLVERS
 

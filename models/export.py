@@ -12,17 +12,9 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
 from . import arrays
-from .common import (
-    dump_meta,
-    get_formulation,
-    make,
-    model_stats,
-    no_solution_for,
-    refusal,
-    resolve_options,
-    timed,
-)
-from .common import write_model as _write_model
+from .common import get_formulation, make, no_solution_for, resolve_options
+from .writer import dump_meta, model_stats, refusal, timed
+from .writer import write_model as _write_model
 
 #: The builders ``export`` can use: Pyomo (every formulation and format) or the vectorised
 #: builder (its formulations, .mps and .lp).

@@ -27,7 +27,8 @@ import numpy as np
 
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import DEFAULT, OFF, ModelClass, Number, Option, Options, WordOr
-from bendbench.models.common import get_formulation, refusal
+from bendbench.models.common import get_formulation
+from bendbench.models.writer import refusal
 
 
 class Kind(str, enum.Enum):

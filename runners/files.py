@@ -11,11 +11,11 @@ import pyomo.environ as pyo
 
 from bendbench.ground.solution import Solution
 from bendbench.models import get_formulation
-from bendbench.models.common import (
+from bendbench.models.common import make
+from bendbench.models.writer import (
     active_objective,
     dump_meta,
     label,
-    make,
     set_point,
     tighten_epigraphs,
     write_model,

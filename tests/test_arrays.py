@@ -16,7 +16,8 @@ from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
 from bendbench.models.arrays import build, tight_point, to_highs, write
-from bendbench.models.common import make, model_stats, set_point
+from bendbench.models.common import make
+from bendbench.models.writer import model_stats, set_point
 from conftest import random_point
 
 CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),

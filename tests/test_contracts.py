@@ -19,7 +19,7 @@ from test_architecture import REPO, modules
 import bendbench
 from bendbench.algorithms.polish import POLISH_METHODS
 from bendbench.cli import build_parser, main
-from bendbench.ground.colmap import seal
+from bendbench.ground.colmap import FILE_FORMATS, seal
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.ground.options import Choice, Number, Option, Options, resolve
@@ -30,7 +30,7 @@ from bendbench.harness.tables import cell_time
 from bendbench.harness.verify import bound_meaning
 from bendbench.instances import FAMILIES, generate
 from bendbench.models import FORMULATIONS
-from bendbench.models.common import FILE_FORMATS, MCCORMICK, Formulation
+from bendbench.models.common import MCCORMICK, Formulation
 from bendbench.runners import RUNNERS, Kind, Status
 from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with

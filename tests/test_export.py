@@ -15,13 +15,15 @@ import pytest
 from scip_files import colmap, epigraph_rows, scip_solve
 
 from bendbench.algorithms.bruteforce import brute_force
+from bendbench.ground.colmap import FILE_FORMATS
 from bendbench.ground.errors import FormatError
 from bendbench.ground.gauge import forest
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, build
-from bendbench.models.common import FILE_FORMATS, Grid, refusal
+from bendbench.models.common import Grid
 from bendbench.models.export import export
+from bendbench.models.writer import refusal
 from conftest import tiny
 
 pytest.importorskip("pyscipopt")
@@ -144,7 +146,7 @@ def in_memory_objective(name: str, inst: Instance, path: Path, values: dict[str,
     """The Pyomo model's objective at a file solution, mapped back through the column map."""
     m = build(name, inst, **opts)
     by_label = {}
-    from bendbench.models.common import label
+    from bendbench.models.writer import label
 
     for v in m.component_data_objects(pyo.Var):
         by_label[label(v)] = v
@@ -403,7 +405,7 @@ def test_nl_epigraph_form_states_the_same_model(name: str, tmp_path: Path) -> No
     minimum is the same: each epi_k only bounds its term from above, with coefficient > 0);
     the file's columns are the model's plus one ``epi`` per nonlinear term, and the map says
     so."""
-    from bendbench.models.common import active_objective, epigraph_form, set_point
+    from bendbench.models.writer import active_objective, epigraph_form, set_point
 
     inst = small()
     rng = np.random.default_rng(7)

@@ -28,12 +28,8 @@ from bendbench.harness.manifest import SOLU_FILE, read_manifest
 from bendbench.harness.records import POINTS, read_records
 from bendbench.harness.rescore import committed_path
 from bendbench.harness.solution_files import column_values, read_solution_file
-from bendbench.models.common import (
-    get_formulation,
-    make,
-    model_stats,
-    resolve_options,
-)
+from bendbench.models.common import get_formulation, make, resolve_options
+from bendbench.models.writer import model_stats
 from conftest import committed_e_angle
 
 MILP = "milp_jt-mch-sf"

@@ -26,8 +26,8 @@ from bendbench.ground.gauge import (
 )
 from bendbench.ground.instance import Instance
 from bendbench.models import build
-from bendbench.models.common import set_point
 from bendbench.models.export import export
+from bendbench.models.writer import set_point
 from conftest import tiny
 
 PI = math.pi

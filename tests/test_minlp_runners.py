@@ -130,7 +130,7 @@ def test_each_runner_reads_the_nl_form_it_declares(tmp_path: Path) -> None:
     """SCIP reads the epigraph form, Bonmin, Ipopt and SHOT the objective form; the file the
     solve writes says which (``objective_form`` of its map), and both forms hold the same
     columns but the epigraphs."""
-    from bendbench.models.common import OBJECTIVE_FORMS
+    from bendbench.ground.colmap import OBJECTIVE_FORMS
     from bendbench.runners.base import SolveRequest
     from bendbench.runners.files import write_for
 

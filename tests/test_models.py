@@ -17,7 +17,8 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.options import ModelClass
 from bendbench.ground.solution import Solution
 from bendbench.models import FORMULATIONS, build
-from bendbench.models.common import Grid, set_point
+from bendbench.models.common import Grid
+from bendbench.models.writer import set_point
 from conftest import tiny
 
 PI = math.pi

@@ -41,7 +41,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from bendbench.algorithms.greedy import greedy
-from bendbench.ground.colmap import map_path, seal_gzipped
+from bendbench.ground.colmap import FILE_FORMATS, map_path, seal_gzipped
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
@@ -59,18 +59,14 @@ from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import SOLU_FILE, write_manifest, write_solu
 from bendbench.harness.rescore import Rescorer, committed_path, same_energy, score_point
 from bendbench.harness.suites import load_suite
-from bendbench.models.common import (
-    FILE_FORMATS,
-    FORMULATIONS,
+from bendbench.models.common import FORMULATIONS, get_formulation, make, resolve_options
+from bendbench.models.writer import (
     active_objective,
     dump_meta,
     epigraph_counts,
-    get_formulation,
     label,
-    make,
     model_stats,
     refusal,
-    resolve_options,
     set_point,
     write_model,
 )

@@ -41,14 +41,12 @@ from bendbench.ground.jsonio import (
 from bendbench.ground.stdio import silent_stdout
 from bendbench.models.arrays import build
 from bendbench.models.arrays import write as write_arrays
-from bendbench.models.common import (
+from bendbench.models.common import get_formulation, make, resolve_options
+from bendbench.models.writer import (
     active_objective,
     column_entry,
     epigraph_form,
-    get_formulation,
     label,
-    make,
-    resolve_options,
     write_model,
 )
 

@@ -48,8 +48,9 @@ def _median_time(fn: Any, repeats: int) -> float:
 def builders(inst: Instance, repeats: int, pyomo: bool) -> dict[str, Any]:
     """Build + write seconds and file sizes of the MILP by Pyomo and by the array builder."""
     from bendbench.models import get_formulation
-    from bendbench.models.arrays import build, write
+    from bendbench.models.arrays import build
     from bendbench.models.common import make, resolve_options
+    from bendbench.models.handover import write
     from bendbench.models.writer import dump_meta, write_model
 
     out: dict[str, Any] = {}

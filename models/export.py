@@ -11,7 +11,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
-from . import arrays
+from . import arrays, handover
 from .common import get_formulation, make, no_solution_for, resolve_options
 from .writer import dump_meta, model_stats, refusal, timed
 from .writer import write_model as _write_model
@@ -50,7 +50,7 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
             raise FormatError(f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)};"
                               f" .{fmt} comes from Pyomo", "--format")
         model, build_s = timed(lambda: arrays.build(inst, f.name, solution, opts))
-        colmap, write_s = timed(lambda: arrays.write(model, inst, fmt, path))
+        colmap, write_s = timed(lambda: handover.write(model, inst, fmt, path))
         columns, counts = model.n_cols, (model.stats() if stats else {})
     else:
         model, build_s = timed(lambda: make(f, inst, opts, solution))

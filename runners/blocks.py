@@ -21,7 +21,7 @@ import numpy as np
 from bendbench.ground.subproblem import SubPoint, Subproblem, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.models import blocks as block_model
-from bendbench.models.arrays import to_cplex, to_scip
+from bendbench.models.handover import to_cplex, to_scip
 
 from . import scip as scip_runner
 from .base import RUNNERS, Ask, ModelSize

@@ -16,7 +16,7 @@ import highspy
 import numpy as np
 
 from bendbench.ground.options import ModelClass
-from bendbench.models.arrays import to_highs
+from bendbench.models.handover import to_highs
 
 from .base import Kind, ModelSize, Runner, WorkLimit
 from .solver import ModelInput, Outcome, solver_adapter

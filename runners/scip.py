@@ -4,7 +4,7 @@ Two model inputs (option ``read``; ``auto`` takes the first that holds the formu
 
 - ``arrays``: the vectorised builder's model (``milp``, ``miqp_exact``, ``qp_polish``) handed
   to SCIP in process with one epigraph variable per square of E_angle
-  (:func:`bendbench.models.arrays.to_scip`).
+  (:func:`bendbench.models.handover.to_scip`).
 - ``nl``: Pyomo's .nl file, read by SCIP (every formulation; the route a benchmark of the
   exported files measures). Its objective is one nonlinear function with an epigraph variable
   ``nlobjvar``. Before it solves, SCIP checks that function's curvature by computing the
@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from bendbench.ground.options import ModelClass, choice
-from bendbench.models.arrays import to_scip
 from bendbench.models.common import get_formulation
+from bendbench.models.handover import to_scip
 
 from .base import (
     Kind,

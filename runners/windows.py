@@ -13,14 +13,9 @@ import numpy as np
 from bendbench.algorithms.lns import Point, Window, polish_window
 from bendbench.ground import colmap
 from bendbench.ground.options import ModelClass
-from bendbench.models.arrays import (
-    ArrayModel,
-    build,
-    tight_point,
-    to_highs,
-    to_scip,
-)
+from bendbench.models.arrays import ArrayModel, build, tight_point
 from bendbench.models.common import Formulation
+from bendbench.models.handover import to_highs, to_scip
 
 
 @dataclass(frozen=True)
@@ -103,7 +98,7 @@ def solve_window_highs(win: Window, time_limit: float, nodes: int | None = None,
 def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None, *,
                       formulation: str) -> tuple[Point | None, dict]:
     """The window's ``formulation`` (a convex MIQP: ``miqp_exact``) on SCIP
-    (:func:`bendbench.models.arrays.to_scip`, started at the current point), within
+    (:func:`bendbench.models.handover.to_scip`, started at the current point), within
     ``time_limit`` seconds and at most ``nodes`` branch-and-bound nodes (None: no node limit),
     the window's angles then polished. Returns (crop point or None, what SCIP said)."""
     model, x0 = window_model(win, formulation)

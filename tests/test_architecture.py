@@ -276,6 +276,31 @@ def test_only_the_harness_builds_records(graph: tuple[dict[str, Path], list[Impo
     assert not bad, "records built outside the records module:\n" + "\n".join(bad)
 
 
+#: The sizes a reader can hold in mind: lines of a module and of a function.
+MAX_MODULE_LINES, MAX_FUNCTION_LINES = 500, 80
+
+
+def test_modules_and_functions_stay_readable(graph: tuple[dict[str, Path], list[Import]]
+                                             ) -> None:
+    """No module of the package, models, runners or instances is over 500 lines, and no
+    function over 80 (decorators and docstring included)."""
+    mods, _ = graph
+    bad = []
+    for path in mods.values():
+        text = path.read_text()
+        n = len(text.splitlines())
+        if n > MAX_MODULE_LINES:
+            bad.append(f"{path.relative_to(REPO)}: {n} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                size = node.end_lineno - first + 1
+                if size > MAX_FUNCTION_LINES:
+                    bad.append(f"{path.relative_to(REPO)}:{node.lineno}: {node.name}, {size} lines")
+    assert len(mods) > 90  # the walker sees the package, models, runners and instances
+    assert not bad, "too long:\n" + "\n".join(bad)
+
+
 if __name__ == "__main__":  # a quick listing: python tests/test_architecture.py
     ms = modules()
     for imp in (i for n, p in ms.items() for i in _imports(n, p, set(ms))):

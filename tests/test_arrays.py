@@ -15,8 +15,9 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
-from bendbench.models.arrays import build, tight_point, to_highs, write
+from bendbench.models.arrays import build, tight_point
 from bendbench.models.common import make
+from bendbench.models.handover import to_highs, write
 from bendbench.models.writer import model_stats, set_point
 from conftest import random_point
 
@@ -167,7 +168,7 @@ def test_scip_has_a_point_before_presolve_with_tight_jumps(opts: dict) -> None:
     trivial heuristic finds a feasible point before presolving: a 64x64 SCIP cell otherwise spent
     its 10 s in presolve with no point (results/scip_input.md)."""
     pyscipopt = pytest.importorskip("pyscipopt")
-    from bendbench.models.arrays import to_scip
+    from bendbench.models.handover import to_scip
 
     inst = generate("spiral", 12, seed=1)
     model = build(inst, "miqp_exact", **opts)

@@ -120,7 +120,8 @@ def test_import_solution_goes_through_the_harness_verification(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """An external point is verified by the same function as a solver's: counted here."""
     from bendbench.ground.instance import read_instance
-    from bendbench.models.arrays import build, write
+    from bendbench.models.arrays import build
+    from bendbench.models.handover import write
 
     inst_path = LIB / "arcs-8-s1.json"
     inst = read_instance(inst_path)

@@ -288,7 +288,8 @@ def test_gurobi_sol_round_trip(collection: Path, tmp_path: Path) -> None:
 
 def test_vectorised_builder_file_round_trip(tmp_path: Path) -> None:
     from bendbench.instances import generate
-    from bendbench.models.arrays import build, write
+    from bendbench.models.arrays import build
+    from bendbench.models.handover import write
 
     inst = generate("arcs", 4, seed=1)
     inst.write(tmp_path / "i.json")

@@ -34,7 +34,8 @@ from bendbench.harness.records import read_records
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
-from bendbench.models.arrays import build, tight_point, write
+from bendbench.models.arrays import build, tight_point
+from bendbench.models.handover import write
 
 REPO = Path(__file__).resolve().parents[1]
 LIB = REPO / "instances" / "library"

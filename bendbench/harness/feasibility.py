@@ -40,8 +40,8 @@ from bendbench.ground.jsonio import (
 )
 from bendbench.ground.stdio import silent_stdout
 from bendbench.models.arrays import build
-from bendbench.models.arrays import write as write_arrays
 from bendbench.models.common import get_formulation, make, resolve_options
+from bendbench.models.handover import write as write_arrays
 from bendbench.models.writer import (
     active_objective,
     column_entry,

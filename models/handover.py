@@ -1,0 +1,224 @@
+"""The vectorised builder's models handed over: to HiGHS (``passModel`` and ``passHessian``),
+to CPLEX and to SCIP in process (one epigraph per square, or the squares as powers), and
+written as .mps or .lp by HiGHS's writer with their column maps.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import highspy
+import numpy as np
+import scipy.sparse as sp
+
+from bendbench.ground import colmap
+from bendbench.ground.errors import FormatError
+from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import atomic_write_with
+from bendbench.ground.stdio import silent_stdout
+
+from .arrays import FILE_FORMATS, ArrayModel
+
+
+# ---- to HiGHS, to SCIP and to files ----------------------------------------------------------
+def to_highs(model: ArrayModel) -> Any:
+    """A ``highspy.Highs`` holding the model (passModel, then passHessian for a quadratic
+    objective), output off."""
+    with silent_stdout():
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    lp = highspy.HighsLp()
+    N = model.n_cols
+    lp.num_col_ = N
+    lp.num_row_ = int(model.A.shape[0])
+    lp.col_cost_ = model.c
+    lp.col_lower_ = model.lb
+    lp.col_upper_ = model.ub
+    lp.row_lower_ = model.lo
+    lp.row_upper_ = model.hi
+    lp.offset_ = model.offset
+    Acsc = model.A.tocsc()
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = Acsc.indptr
+    lp.a_matrix_.index_ = Acsc.indices
+    lp.a_matrix_.value_ = Acsc.data
+    if model.integer.any():
+        lp.integrality_ = [highspy.HighsVarType.kInteger if v else highspy.HighsVarType.kContinuous
+                           for v in model.integer.tolist()]
+    if h.passModel(lp) != highspy.HighsStatus.kOk:
+        raise FormatError("HiGHS refused the array model", "passModel")
+    if model.Q.nnz:
+        low = sp.tril(model.Q, format="csc")  # HiGHS: lower triangle, column-wise
+        low.sort_indices()
+        st = h.passHessian(N, int(low.nnz), highspy.HessianFormat.kTriangular,
+                           low.indptr.astype(np.int32), low.indices.astype(np.int32),
+                           low.data)
+        if st != highspy.HighsStatus.kOk:
+            raise FormatError("HiGHS refused the Hessian", "passHessian")
+    return h
+
+
+def to_cplex(model: ArrayModel) -> Any:
+    """A ``cplex.Cplex`` holding the model (columns with bounds and types, rows lo <= Ax <= hi
+    as CPLEX's equality, one-sided or ranged rows, the objective 0.5 x'Qx + c'x + offset:
+    CPLEX's own convention), every output stream off."""
+    import cplex
+
+    c = cplex.Cplex()
+    for stream in (c.set_log_stream, c.set_results_stream, c.set_warning_stream,
+                   c.set_error_stream):
+        stream(None)
+    inf = cplex.infinity
+    lb = np.where(np.isfinite(model.lb), model.lb, -inf)
+    ub = np.where(np.isfinite(model.ub), model.ub, inf)
+    binary = model.integer & (model.lb >= 0) & (model.ub <= 1)
+    types = "".join("B" if b else "I" if i else "C"
+                    for b, i in zip(binary.tolist(), model.integer.tolist(), strict=True))
+    c.variables.add(obj=model.c.tolist(), lb=lb.tolist(), ub=ub.tolist(), types=types)
+    A = model.A.tocsr()
+    lo, hi = model.lo, model.hi
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+    senses = np.where(lo == hi, "E", np.where(~fin_hi, "G", np.where(~fin_lo, "L", "R")))
+    rhs = np.where(fin_lo, lo, hi)
+    rng = np.where(senses == "R", np.where(fin_hi, hi, 0.0) - np.where(fin_lo, lo, 0.0), 0.0)
+    rows = [cplex.SparsePair(A.indices[A.indptr[k]:A.indptr[k + 1]].tolist(),
+                             A.data[A.indptr[k]:A.indptr[k + 1]].tolist())
+            for k in range(A.shape[0])]
+    if rows:
+        c.linear_constraints.add(lin_expr=rows, senses="".join(senses.tolist()),
+                                 rhs=rhs.tolist(), range_values=rng.tolist())
+    if model.Q.nnz:
+        Qc = model.Q.tocsc()
+        c.objective.set_quadratic([
+            cplex.SparsePair(Qc.indices[Qc.indptr[k]:Qc.indptr[k + 1]].tolist(),
+                             Qc.data[Qc.indptr[k]:Qc.indptr[k + 1]].tolist())
+            for k in range(model.n_cols)])
+    c.objective.set_offset(float(model.offset))
+    return c
+
+
+@dataclass
+class ScipModel:
+    """An array model handed to SCIP (:func:`to_scip`).
+
+    Attributes:
+        scip: the ``pyscipopt.Model``.
+        columns: its variables in the array model's column order.
+        epigraphs: (variable e_k, residual row k) of each square's epigraph.
+        source: the array model.
+    """
+
+    scip: Any
+    columns: list[Any]
+    epigraphs: list[tuple[Any, int]]
+    source: ArrayModel
+
+    def solution(self, x: np.ndarray) -> Any:
+        """A SCIP solution (in the original problem's space, so that it can be made while SCIP
+        solves) of the column vector ``x`` (N,) with every epigraph tight:
+        e_k = (R_k x - r_k)^2, where its objective is the array model's at ``x``."""
+        m = self.scip
+        s = m.createOrigSol()
+        for k, v in enumerate(self.columns):
+            m.setSolVal(s, v, float(x[k]))
+        if self.epigraphs:
+            R, r = self.source.residuals  # type: ignore[misc]
+            res = R @ x - r
+            for e, row in self.epigraphs:
+                m.setSolVal(s, e, float(res[row] ** 2))
+        return s
+
+    def values(self, sol: Any) -> np.ndarray:
+        """The column vector of a SCIP solution."""
+        return np.array([self.scip.getSolVal(sol, v) for v in self.columns])
+
+
+def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "power"
+            ) -> ScipModel:
+    """A pyscipopt model of an array model: its columns, rows and linear objective, and for a
+    sum-of-squares objective one epigraph variable a square (e_k >= (R_k x - r_k)^2, minimise
+    c'x + sum e_k): SCIP then checks and cuts each square on its own (a single aggregated
+    quadratic has it compute the eigenvalues of one dense Hessian of every variable before it
+    solves, ignoring its time limit: results/scip_input.md). Squares of fixed columns only are
+    left out (constants). With ``x0`` the point is added as a start. ``squares``: ``power``
+    hands each square over as a power of its linear form, ``expanded`` multiplied out."""
+    import pyscipopt
+
+    m = pyscipopt.Model()
+    m.hideOutput()
+    lb, ub = model.lb, model.ub
+    cols = []
+    for k in range(model.n_cols):
+        integer = bool(model.integer[k])
+        kind = "B" if integer and lb[k] >= 0 and ub[k] <= 1 else "I" if integer else "C"
+        cols.append(m.addVar(name=f"x{k}", vtype=kind,
+                             lb=None if not np.isfinite(lb[k]) else float(lb[k]),
+                             ub=None if not np.isfinite(ub[k]) else float(ub[k])))
+    A = model.A.tocsr()
+    for row in range(A.shape[0]):
+        a, b = A.indptr[row], A.indptr[row + 1]
+        expr = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(A.indices[a:b],
+                                                                       A.data[a:b], strict=True))
+        if np.isfinite(model.lo[row]):
+            m.addCons(expr >= float(model.lo[row]))
+        if np.isfinite(model.hi[row]):
+            m.addCons(expr <= float(model.hi[row]))
+    epigraphs: list[tuple[Any, int]] = []
+    if model.residuals is not None:
+        R, r = model.residuals
+        R = R.tocsr()
+        fixed = lb == ub
+        # |R_k x - r_k| <= sum_j |R_kj| max(|lb_j|, |ub_j|) + |r_k| on the box: a valid upper
+        # bound of each epigraph (infinite where a column is unbounded), with which SCIP's
+        # trivial heuristic has a point at once (all columns at a bound)
+        reach = np.maximum(np.abs(lb), np.abs(ub))
+        top = abs(R) @ reach + np.abs(r)
+        for row in range(R.shape[0]):
+            a, b = R.indptr[row], R.indptr[row + 1]
+            idx, val = R.indices[a:b], R.data[a:b]
+            if fixed[idx].all():
+                continue
+            lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
+            lin = lin - float(r[row])
+            e = m.addVar(name=f"e{row}", lb=0.0,
+                         ub=float(top[row] ** 2) if np.isfinite(top[row]) else None)
+            # a power of the sum, not its expansion (``lin * lin`` multiplies out into
+            # monomials): SCIP then sees the square of one linear form, as in the .nl file,
+            # and proves spiral-4-s1 (34 s) where the expanded rows left it at bound 0.24 in 120 s
+            m.addCons((pyscipopt.scip.buildGenExprObj(lin) ** 2 if squares == "power"
+                       else lin * lin) <= e)
+            epigraphs.append((e, row))
+        linear = pyscipopt.quicksum(e for e, _ in epigraphs)
+        if model.linear is not None:
+            linear = linear + pyscipopt.quicksum(
+                float(model.linear[k]) * cols[k] for k in np.flatnonzero(model.linear)) \
+                + float(model.linear_offset)
+    else:
+        linear = pyscipopt.quicksum(float(model.c[k]) * cols[k]
+                                    for k in np.flatnonzero(model.c)) + float(model.offset)
+    m.setObjective(linear, "minimize")
+    out = ScipModel(m, cols, epigraphs, model)
+    if x0 is not None:
+        m.addSol(out.solution(x0), free=True)
+    return out
+
+
+def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str]
+          ) -> dict[str, Any]:
+    """Write the model as .mps or .lp with HiGHS's writer (atomically) and its column map
+    (``PATH.map.json``, block form, "file column order"); return the map."""
+    if fmt not in FILE_FORMATS:
+        raise FormatError(f"the vectorised builder writes mps or lp, not {fmt!r}", "--format")
+    h = to_highs(model)
+    target = Path(path)
+
+    def go(tmp: str) -> None:
+        # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
+        if h.writeModel(tmp) == highspy.HighsStatus.kError:
+            raise FormatError(f"HiGHS could not write {target.name}", "--output")
+
+    atomic_write_with(target, go)
+    return colmap.in_blocks(target, fmt, model.map_meta(inst), model.blocks)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bendbench.ground.options import ModelClass, choice
+from bendbench.ground.options import CONVEX_CLASSES, ModelClass, choice
 from bendbench.models.common import get_formulation
 
 from .base import Kind, Runner, SolveRequest
@@ -44,7 +44,6 @@ NEEDS_BOUNDED = ("B-OA", "B-QG", "B-Hyb")
 MARGIN_S, MARGIN_FRACTION = 1.0, 0.1
 #: Up to this many columns ``dives=auto`` keeps Bonmin's diving heuristics on.
 DIVE_COLUMNS = 200
-CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
 
 
 def limit_for(seconds: float) -> float:
@@ -68,7 +67,7 @@ def validate(formulation: str | None, options: dict[str, Any]) -> str | None:
 
 
 @solver_adapter(Runner(
-    name="bonmin", kind=Kind.EXACT, exact_on=CONVEX,
+    name="bonmin", kind=Kind.EXACT, exact_on=CONVEX_CLASSES,
     summary="Bonmin (casadi) on the .nl file: exact on convex MINLPs, a heuristic on the "
             "nonconvex ones",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,

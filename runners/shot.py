@@ -18,14 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from bendbench.ground.options import ModelClass, choice
+from bendbench.ground.options import CONVEX_CLASSES, ModelClass, choice
 from bendbench.ground.stdio import silent_stdout
 
 from .base import Kind, ModelSize, Runner, SolveRequest, availability
 from .solver import ModelInput, Outcome, solver_adapter
 
 MIP_SOLVERS = {"highs": 3, "cbc": 2}
-CONVEX = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
 #: SHOT's tolerance on nonlinear rows when it accepts a point (its default 1e-5).
 NONLINEAR_TOL = 1e-6
 #: SHOT's absolute objective gap (its default 1e-3 stops at 0.2 % on a 0.45 optimum).
@@ -38,7 +37,7 @@ available = availability("SHOTpy", "install the project's [minlp] extra (shotpy 
 
 
 @solver_adapter(Runner(
-    name="shot", kind=Kind.EXACT, exact_on=CONVEX,
+    name="shot", kind=Kind.EXACT, exact_on=CONVEX_CLASSES,
     summary="SHOT (shotpy) on the .nl file: exact on convex MINLPs, a heuristic on the "
             "nonconvex ones",
     model_classes=frozenset({ModelClass.CONVEX_MIQP, ModelClass.NONCONVEX_MIQCP,

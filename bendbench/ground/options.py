@@ -33,6 +33,8 @@ class ModelClass(enum.Enum):
     MINLP = "MINLP"
 
 
+#: The convex classes (their relaxations are convex: a local optimum is a global one).
+CONVEX_CLASSES = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP})
 #: What the commercial MIQCP solvers take: everything but the cubic MINLP.
 UP_TO_MIQCP = frozenset({ModelClass.MILP, ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP,
                          ModelClass.NONCONVEX_MIQCP})

@@ -45,6 +45,7 @@ from bendbench.ground.colmap import FILE_FORMATS, map_path, seal_gzipped
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
+from bendbench.ground.options import CONVEX_CLASSES, ModelClass
 from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
     attach_digests,
@@ -83,8 +84,7 @@ VARIANT_TAGS: dict[str, dict[Any, str]] = {
 #: specially.
 _SAFE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 #: The convexity of each model class's continuous relaxation.
-CONVEXITY = {"MILP": "convex", "convex QP": "convex", "convex MIQP": "convex",
-             "nonconvex MIQCP": "nonconvex", "MINLP": "nonconvex"}
+CONVEXITY = {c.value: "convex" if c in CONVEX_CLASSES else "nonconvex" for c in ModelClass}
 VARIANTS = ("all", "default")
 #: The model files written by default, in this order.
 DEFAULT_FORMATS = ("mps", "lp", "nl")

@@ -143,6 +143,9 @@ def _export_collection(sub: Any) -> None:
     c.add_argument("--best", help="best known values for the manifest and .solu "
                    "(default: the repository's committed results/best.json)")
     c.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
+    c.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
+                   help="arrays: the vectorised builder writes the .mps and .lp files of the "
+                   "formulations that have it (milp, miqp_exact, qp_polish), Pyomo the rest")
     c.add_argument("--quiet", action="store_true", help="no line per file")
     c.add_argument("-o", "--output", required=True, help="the collection folder")
 

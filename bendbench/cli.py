@@ -140,7 +140,8 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
     out = collection.export_collection(
         args.suite, args.output, args.formulations, formats, args.gzip, args.variants,
         args.best, args.max_free_pixels,
-        progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)))
+        progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)),
+        builder=args.builder)
     print(f"{out.directory}/manifest.csv: {out.rows} rows, {out.written} files written, "
           f"{out.refused} not written (the format cannot hold the model); "
           f"{out.seconds:.1f} s; reference values from "

@@ -1,24 +1,130 @@
-"""Build a formulation and write it to .nl / .mps / .lp with its column map and statistics,
-through Pyomo's writers or the vectorised builder and HiGHS's writer."""
+"""Build a formulation once and write it to .nl / .mps / .lp with its column map and
+statistics, through Pyomo's writers or the vectorised builder and HiGHS's writer: what
+``bendbench export`` and ``bendbench export-collection`` both use."""
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import pyomo.environ as pyo
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
 from . import arrays, handover
-from .common import get_formulation, make, no_solution_for, resolve_options
-from .writer import dump_meta, model_stats, refusal, timed
+from .common import Formulation, get_formulation, make, no_solution_for, resolve_options
+from .writer import (
+    active_objective,
+    dump_meta,
+    epigraph_counts,
+    label,
+    model_stats,
+    refusal,
+    set_point,
+    timed,
+)
 from .writer import write_model as _write_model
 
 #: The builders ``export`` can use: Pyomo (every formulation and format) or the vectorised
 #: builder (its formulations, .mps and .lp).
 BUILDERS = ("pyomo", "arrays")
+#: The counts of a written model the collection's manifest states.
+COUNTS = ("continuous", "binary", "integer", "constraints", "nonzeros")
+
+
+@dataclass
+class Built:
+    """A formulation of an instance built once by one builder, to be written in any format
+    that holds it.
+
+    Attributes:
+        inst, f, options, jumps: the instance, the formulation, its resolved options and the
+            jumps of a fixed-jump model (None otherwise).
+        builder: ``pyomo`` or ``arrays``.
+        model: the Pyomo model or the :class:`~bendbench.models.arrays.ArrayModel`.
+        build_s: wall seconds of the build.
+    """
+
+    inst: Instance
+    f: Formulation
+    options: dict[str, Any]
+    jumps: Solution | None
+    builder: str
+    model: Any
+    build_s: float
+
+    def refusal(self, fmt: str) -> str | None:
+        """Why ``fmt`` cannot hold this model (None when it can)."""
+        why = refusal(self.f, fmt)
+        if why is None and self.builder == "arrays" and fmt not in arrays.FILE_FORMATS:
+            why = (f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)}; "
+                   f".{fmt} comes from Pyomo")
+        return why
+
+    def write(self, fmt: str, path: str | os.PathLike[str],
+              meta: dict[str, Any] | None = None, nl_form: str = "epigraph") -> dict[str, Any]:
+        """Write the model as ``fmt`` to ``path`` with its sealed column map (``meta``: the
+        map's further fields); return the map."""
+        why = self.refusal(fmt)
+        if why:
+            raise FormatError(f"formulation {self.f.name} cannot be written as .{fmt}: {why}",
+                              "--format")
+        if self.builder == "arrays":
+            return handover.write(self.model, self.inst, fmt, path, meta)
+        return _write_model(self.model, self.f, fmt, path,
+                            {**dump_meta(self.inst, self.f, self.options), **(meta or {})},
+                            nl_form)
+
+    def stats(self) -> dict[str, int]:
+        """The model's counts (:func:`~bendbench.models.writer.model_stats`)."""
+        return self.model.stats() if self.builder == "arrays" else model_stats(self.model)
+
+    def counts(self, colmap: dict[str, Any], stats: dict[str, int]) -> dict[str, int]:
+        """The counts of the file behind ``colmap`` (an .nl file in the epigraph form has a
+        column and a row per epigraph more), from the model's ``stats``."""
+        out = {k: stats[k] for k in COUNTS}
+        if self.builder == "pyomo" and colmap.get("objective_form") == "epigraph":
+            for k, v in epigraph_counts(self.model).items():
+                out[k] += v
+        return out
+
+    def column_values(self, point: tuple[Any, ...], colmap: dict[str, Any]
+                      ) -> tuple[float, list[tuple[str, float]]] | None:
+        """The model's objective and every column's value (in the map's order) at ``point``
+        (alpha, beta, jumps) with its auxiliaries tight; None when a column has no value."""
+        if self.builder == "arrays":
+            x = arrays.tight_point(self.inst, self.model, *point)
+            return self.model.objective(x), [(f"c{k}", float(v)) for k, v in enumerate(x)]
+        set_point(self.model, self.inst, *point)
+        values = {label(v): v.value for v in self.model.component_data_objects(pyo.Var)}
+        out = []
+        for c in colmap["columns"]:
+            v = 1.0 if c.get("kind") == "constant" else values.get(c["name"])
+            if v is None:
+                return None
+            out.append((c["name"], float(v)))
+        return float(pyo.value(active_objective(self.model))), out
+
+
+def build(inst: Instance, formulation: str, options: dict[str, Any] | None = None,
+          solution: Solution | None = None, builder: str = "pyomo") -> Built:
+    """Formulation ``formulation`` of ``inst`` built by ``builder`` (options resolved; the
+    jumps of a fixed-jump formulation from ``solution``)."""
+    f = get_formulation(formulation)
+    opts = resolve_options(f, dict(options or {}))
+    if builder not in BUILDERS:
+        raise FormatError(f"must be one of {', '.join(BUILDERS)}", "--builder")
+    if solution is not None and not f.fixed_jumps:
+        raise FormatError(no_solution_for(f), "--solution")
+    if builder == "arrays":
+        model, build_s = timed(lambda: arrays.build(inst, f.name, solution, opts))
+    else:
+        model, build_s = timed(lambda: make(f, inst, opts, solution))
+    return Built(inst, f, dict(opts), solution, builder, model, build_s)
 
 
 def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[str],
@@ -45,17 +151,12 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
     if solution is not None and not f.fixed_jumps:
         raise FormatError(no_solution_for(f), "--solution")
-    if builder == "arrays":
-        if fmt not in arrays.FILE_FORMATS:
-            raise FormatError(f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)};"
-                              f" .{fmt} comes from Pyomo", "--format")
-        model, build_s = timed(lambda: arrays.build(inst, f.name, solution, opts))
-        colmap, write_s = timed(lambda: handover.write(model, inst, fmt, path))
-        columns, counts = model.n_cols, (model.stats() if stats else {})
-    else:
-        model, build_s = timed(lambda: make(f, inst, opts, solution))
-        colmap, write_s = timed(lambda: _write_model(model, f, fmt, path,
-                                                     dump_meta(inst, f, opts), nl_form))
-        columns, counts = len(colmap["columns"]), (model_stats(model) if stats else {})
+    if builder == "arrays" and fmt not in arrays.FILE_FORMATS:
+        raise FormatError(f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)};"
+                          f" .{fmt} comes from Pyomo", "--format")
+    b = build(inst, f.name, opts, solution, builder)
+    colmap, write_s = timed(lambda: b.write(fmt, path, nl_form=nl_form))
+    columns = b.model.n_cols if builder == "arrays" else len(colmap["columns"])
     return {"formulation": f.name, "format": fmt, "options": opts, "builder": builder,
-            "build_s": build_s, "write_s": write_s, "columns": columns, **counts}
+            "build_s": b.build_s, "write_s": write_s, "columns": columns,
+            **(b.stats() if stats else {})}

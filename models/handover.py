@@ -206,10 +206,11 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
     return out
 
 
-def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str]
-          ) -> dict[str, Any]:
+def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str],
+          meta: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the model as .mps or .lp with HiGHS's writer (atomically) and its column map
-    (``PATH.map.json``, block form, "file column order"); return the map."""
+    (``PATH.map.json``, block form, "file column order", with ``meta``'s further fields after
+    the model's own); return the map."""
     if fmt not in FILE_FORMATS:
         raise FormatError(f"the vectorised builder writes mps or lp, not {fmt!r}", "--format")
     h = to_highs(model)
@@ -221,4 +222,5 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
 
     atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, model.map_meta(inst), model.blocks)
+    return colmap.in_blocks(target, fmt, {**model.map_meta(inst), **(meta or {})},
+                            model.blocks)

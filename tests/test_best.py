@@ -162,10 +162,13 @@ def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: 
     assert solu[0] == "=opt=" and float(solu[2]) == pytest.approx(entry["E_angle"], rel=1e-12)
 
 
-def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> None:
+@pytest.mark.parametrize("builder", ["pyomo", "arrays"])
+def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
+                                                             builder: str) -> None:
     """MIPLIB's promise: the .sol shipped with a model, read back by import-solution, has the
     model's .solu value as its objective and the instance's best E_angle as its energy (the
-    smallest certified instance with a committed point, every exact variant, every format)."""
+    smallest certified instance with a committed point, every exact variant, every format;
+    with ``builder="arrays"`` miqp_exact's .lp and .mps come from the vectorised builder)."""
     from bendbench.harness.collection import export_collection
     from bendbench.harness.external import import_solution
     from bendbench.harness.manifest import SOLU_FILE, read_manifest
@@ -188,7 +191,7 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> 
                                  "instances": [{"file": f"{key}.json"}],
                                  "methods": [{"solver": "greedy"}]}))
     export_collection(str(suite), tmp_path / "c", ["miqp_exact", "miqp_gauge", "minlp_cubic"],
-                      ("lp", "mps", "nl"), which="all")
+                      ("lp", "mps", "nl"), which="all", builder=builder)
     solu = {ln.split()[1]: ln.split() for ln in (tmp_path / "c" / SOLU_FILE).read_text()
             .splitlines()}
     rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["sol_file"]]
@@ -197,6 +200,9 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path) -> 
     for r in rows:
         tag = solu[r["name"]]
         assert tag[0] == "=opt=", r["name"]
+        blocks = "blocks" in json.loads((tmp_path / "c" / r["map_file"]).read_text())
+        assert blocks == (builder == "arrays" and r["formulation"] == "miqp_exact"
+                          and r["format"] != "nl"), r["file"]
         res = import_solution(str(tmp_path / "c" / r["file"]), str(tmp_path / "c" /
                                                                    r["sol_file"]),
                               str(tmp_path / "p.json"), "shipped", str(tmp_path / "res"),

@@ -38,7 +38,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyomo.environ as pyo
 
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.colmap import FILE_FORMATS, map_path, seal_gzipped
@@ -60,16 +59,12 @@ from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import SOLU_FILE, write_manifest, write_solu
 from bendbench.harness.rescore import Rescorer, committed_path, same_energy, score_point
 from bendbench.harness.suites import load_suite
-from bendbench.models.common import FORMULATIONS, get_formulation, make, resolve_options
+from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS
+from bendbench.models.common import FORMULATIONS, get_formulation, resolve_options
+from bendbench.models.export import BUILDERS, Built, build
 from bendbench.models.writer import (
-    active_objective,
     dump_meta,
-    epigraph_counts,
-    label,
-    model_stats,
     refusal,
-    set_point,
-    write_model,
 )
 
 #: The short tag of each option value in a model's name (every choice of every formulation's
@@ -170,7 +165,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                       formats: tuple[str, ...] = DEFAULT_FORMATS, gzip_files: bool = False,
                       which: str = "all", best: str | os.PathLike[str] | None = None,
                       max_free_pixels: int | None = None,
-                      progress: Callable[[str], None] | None = None) -> CollectionSummary:
+                      progress: Callable[[str], None] | None = None,
+                      builder: str = "pyomo") -> CollectionSummary:
     """Write the collection of ``suite`` into ``out_dir`` (see the module doc).
 
     Args:
@@ -185,8 +181,13 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
             is a FormatError).
         max_free_pixels: leave out larger instances (Pyomo builds them slowly).
         progress: called with one line per model.
+        builder: ``pyomo``, or ``arrays``: the vectorised builder writes the .mps and .lp
+            files of the formulations that declare it (block-form maps, columns ``c0, c1,
+            ...``), Pyomo every other file.
     """
     t0 = time.perf_counter()
+    if builder not in BUILDERS:
+        raise FormatError(f"must be one of {', '.join(BUILDERS)}", "--builder")
     for fmt in formats:
         if fmt not in FILE_FORMATS:
             raise FormatError(f"unknown format {fmt!r}; known: {', '.join(FILE_FORMATS)}",
@@ -208,7 +209,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     if best_file is not None:  # every value re-scored from its point before it is believed
         rescorer = Rescorer(best_file.parent, digests.instance_of)
         verify_entries(known, rescorer, str(best_file))
-    out = _Out(Path(out_dir), formats, gzip_files, progress)
+    out = _Out(Path(out_dir), formats, gzip_files, progress, builder)
     for spec, inst in loaded:
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
@@ -232,10 +233,10 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                     jf = out.models / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
-                model, written = out.variant(inst, f, opts, jumps if f.fixed_jumps else None,
-                                             stem, base, meta)
-                if model is not None and point is not None and scores_seed_energy(f, opts):
-                    _write_sols(model, inst, f, opts, point, written, out.root)
+                written = out.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
+                                      base, meta)
+                if written and point is not None and scores_seed_energy(f, opts):
+                    _write_sols(opts, point, written, out.root)
     rows = out.rows
     write_solu(out.root / SOLU_FILE, rows)
     write_manifest(out.root / "manifest.csv", rows)
@@ -283,6 +284,7 @@ class _Out:
     formats: tuple[str, ...]
     gzip_files: bool
     progress: Callable[[str], None] | None
+    builder: str = "pyomo"
     rows: list[dict[str, Any]] = field(default_factory=list)
 
     @property
@@ -290,44 +292,57 @@ class _Out:
         """The models' folder."""
         return self.root / "models"
 
+    def builder_for(self, f: Any, fmt: str) -> str:
+        """The builder of formulation ``f``'s ``fmt`` file: the vectorised builder when asked
+        for, where the formulation declares it and it writes the format; else Pyomo."""
+        if self.builder == "arrays" and "arrays" in f.builders and fmt in ARRAYS_FORMATS:
+            return "arrays"
+        return "pyomo"
+
     def variant(self, inst: Any, f: Any, opts: dict[str, Any], jumps: Any, stem: str,
-                base: dict[str, Any], meta: dict[str, Any]
-                ) -> tuple[Any, list[tuple[dict[str, Any], dict[str, Any], Path]]]:
+                base: dict[str, Any], meta: dict[str, Any]) -> list[Written]:
         """Write one model (formulation ``f`` with ``opts``) in every format that holds it,
-        one manifest row per format; return the Pyomo model (None: no format held it) and
-        the (row, column map, path) of each file written."""
-        model = None
-        stats: dict[str, Any] = {}
-        written: list[tuple[dict[str, Any], dict[str, Any], Path]] = []
+        each builder's model built once (:func:`bendbench.models.export.build`), one manifest
+        row per format; return each file written with its row, map and model."""
+        built: dict[str, tuple[Built, dict[str, int]]] = {}
+        written: list[Written] = []
         for fmt in self.formats:
             row = dict(base, format=fmt)
             why = refusal(f, fmt)
             if why:
                 self.rows.append(dict(row, written=False, reason=why))
                 continue
-            if model is None:
-                model = make(f, inst, opts, jumps)
-                stats = model_stats(model)
+            builder = self.builder_for(f, fmt)
+            if builder not in built:
+                b = build(inst, f.name, opts, jumps, builder)
+                built[builder] = (b, b.stats())
+            b, stats = built[builder]
             path = self.models / f"{stem}.{fmt}"
-            colmap = write_model(model, f, fmt, path, meta)
+            colmap = b.write(fmt, path, meta)
             final = path
             if self.gzip_files:
                 final = _gzip_in_place(path)
                 seal_gzipped(colmap, final)
-            counts = {k: stats[k] for k in ("continuous", "binary", "integer",
-                                            "constraints", "nonzeros")}
-            if colmap.get("objective_form") == "epigraph":
-                for k, v in epigraph_counts(model).items():
-                    counts[k] += v
             self.rows.append(dict(row, written=True, reason="",
                                   file=final.relative_to(self.root).as_posix(),
                                   map_file=map_path(path).relative_to(self.root).as_posix(),
                                   sha256=sha256_of(final), bytes=final.stat().st_size,
-                                  **counts))
-            written.append((self.rows[-1], colmap, path))
+                                  **b.counts(colmap, stats)))
+            written.append(Written(self.rows[-1], colmap, path, b))
             if self.progress:
                 self.progress(f"{self.rows[-1]['file']}")
-        return model, written
+        return written
+
+
+@dataclass
+class Written:
+    """A model file of the collection: its manifest row, its column map, its path (before any
+    gzip) and the built model it was written from."""
+
+    row: dict[str, Any]
+    colmap: dict[str, Any]
+    path: Path
+    built: Built
 
 
 def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
@@ -349,29 +364,24 @@ def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
     return sol.alpha, sol.beta, sol.p_right, sol.p_up
 
 
-def _write_sols(model: Any, inst: Any, f: Any, opts: dict[str, Any],
-                point: tuple[np.ndarray, ...], written: list[tuple[dict[str, Any],
-                                                                   dict[str, Any], Path]],
+def _write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: list[Written],
                 root: Path) -> None:
     """Beside each written file of a model whose objective is E_angle, the best point in its
     columns as MIPLIB's ``.sol`` (``=obj= VALUE``, then ``NAME VALUE`` per column), named in
     the row's ``sol_file``. Left out when the point's jumps leave the model's bounds."""
-    alpha, beta, pr, pu = point
+    _, _, pr, pu = point
     if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
                                                or np.abs(pu).max(initial=0) > 1):
         return
-    set_point(model, inst, alpha, beta, pr, pu)
-    values = {label(v): v.value for v in model.component_data_objects(pyo.Var)}
-    for row, colmap, path in written:
-        lines = [f"=obj= {pyo.value(active_objective(model))!r}"]
-        for c in colmap["columns"]:
-            v = 1.0 if c.get("kind") == "constant" else values.get(c["name"])
-            if v is None:
-                return
-            lines.append(f"{c['name']} {float(v)!r}")
-        sol = Path(f"{path}.sol")
+    for w in written:
+        at = w.built.column_values(point, w.colmap)
+        if at is None:
+            return
+        objective, values = at
+        lines = [f"=obj= {objective!r}"] + [f"{name} {v!r}" for name, v in values]
+        sol = Path(f"{w.path}.sol")
         write_text(sol, "\n".join(lines) + "\n")
-        row["sol_file"] = sol.relative_to(root).as_posix()
+        w.row["sol_file"] = sol.relative_to(root).as_posix()
 
 
 def _greedy_jumps(inst: Any) -> Any:

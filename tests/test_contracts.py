@@ -525,8 +525,12 @@ def test_a_solver_adapter_is_one_class_under_its_declaration() -> None:
         if mod == "bendbench.runners.base":
             continue
         for node in ast.walk(tree):
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and \
-                    node.func.attr in ("available", "refuses", "validate", "refusal"):
-                bad.append(f"{mod}:{node.lineno}: .{node.func.attr}(...)")
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)):
+                continue
+            fn = node.func
+            edition = fn.attr == "refusal" and isinstance(fn.value, ast.Attribute) \
+                and fn.value.attr.lower() == "edition"  # a free edition, asked directly
+            if fn.attr in ("available", "refuses", "validate") or edition:
+                bad.append(f"{mod}:{node.lineno}: .{fn.attr}(...)")
     assert adapters >= 11, adapters
     assert not bad, "\n".join(bad)

@@ -196,19 +196,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     plan = {f.name: variants(f.name, which) for f in forms}
     s = load_suite(suite)
     best_file = committed_path() if best is None else Path(best)
-    known = load_best(best_file, must_exist=best is not None)
-    digests = Digests([])
-    attach_digests(known, digests.of_name)  # an older file's entries, by their names
-    loaded = []
-    for spec in s.instances:
-        inst = spec.load()
-        if max_free_pixels is None or inst.n_free <= max_free_pixels:
-            loaded.append((spec, inst))
-            digests.add(inst)
-    rescorer = None
-    if best_file is not None:  # every value re-scored from its point before it is believed
-        rescorer = Rescorer(best_file.parent, digests.instance_of)
-        verify_entries(known, rescorer, str(best_file))
+    loaded, known, rescorer = _load(s, best_file, best is not None, max_free_pixels)
     out = _Out(Path(out_dir), formats, gzip_files, progress, builder)
     for spec, inst in loaded:
         name = plain_name(inst.name, f"{spec.source}: name")
@@ -246,6 +234,27 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                              time.perf_counter() - t0,
                              str(best_file) if best_file is not None else None,
                              rescorer.notes if rescorer is not None else [])
+
+
+def _load(s: Any, best_file: Path | None, given: bool, max_free_pixels: int | None
+          ) -> tuple[list[tuple[Any, Any]], dict[str, Any], Rescorer | None]:
+    """The suite's instances (up to ``max_free_pixels``) with their specs, the best-known
+    store (``given``: a file the user named, which must exist) and its rescorer: every value
+    re-scored from its point before it is believed."""
+    known = load_best(best_file, must_exist=given)
+    digests = Digests([])
+    attach_digests(known, digests.of_name)  # an older file's entries, by their names
+    loaded = []
+    for spec in s.instances:
+        inst = spec.load()
+        if max_free_pixels is None or inst.n_free <= max_free_pixels:
+            loaded.append((spec, inst))
+            digests.add(inst)
+    rescorer = None
+    if best_file is not None:
+        rescorer = Rescorer(best_file.parent, digests.instance_of)
+        verify_entries(known, rescorer, str(best_file))
+    return loaded, known, rescorer
 
 
 def _tags(spec: Any, inst: Any) -> dict[str, Any]:

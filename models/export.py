@@ -18,6 +18,7 @@ from bendbench.ground.solution import Solution
 from . import arrays, handover
 from .common import Formulation, get_formulation, make, no_solution_for, resolve_options
 from .writer import (
+    CONSTANT_COLUMN,
     active_objective,
     dump_meta,
     epigraph_counts,
@@ -34,6 +35,14 @@ from .writer import write_model as _write_model
 BUILDERS = ("pyomo", "arrays")
 #: The counts of a written model the collection's manifest states.
 COUNTS = ("continuous", "binary", "integer", "constraints", "nonzeros")
+
+
+def arrays_refusal(fmt: str) -> str | None:
+    """Why the vectorised builder cannot write ``fmt`` (None when it can)."""
+    if fmt in arrays.FILE_FORMATS:
+        return None
+    return (f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)}; .{fmt} comes "
+            "from Pyomo")
 
 
 @dataclass
@@ -60,9 +69,8 @@ class Built:
     def refusal(self, fmt: str) -> str | None:
         """Why ``fmt`` cannot hold this model (None when it can)."""
         why = refusal(self.f, fmt)
-        if why is None and self.builder == "arrays" and fmt not in arrays.FILE_FORMATS:
-            why = (f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)}; "
-                   f".{fmt} comes from Pyomo")
+        if why is None and self.builder == "arrays":
+            why = arrays_refusal(fmt)
         return why
 
     def write(self, fmt: str, path: str | os.PathLike[str],
@@ -92,22 +100,18 @@ class Built:
                 out[k] += v
         return out
 
-    def column_values(self, point: tuple[Any, ...], colmap: dict[str, Any]
-                      ) -> tuple[float, list[tuple[str, float]]] | None:
-        """The model's objective and every column's value (in the map's order) at ``point``
-        (alpha, beta, jumps) with its auxiliaries tight; None when a column has no value."""
+    def values_at(self, point: tuple[Any, ...]) -> tuple[float, dict[str, float | None]]:
+        """The model's objective and its columns' values by file name at ``point`` (alpha,
+        beta, jumps) with its auxiliaries tight: ``c0, c1, ...`` for the vectorised builder;
+        Pyomo's labels, with the LP writer's objective-constant column at 1 (None: a variable
+        without a value)."""
         if self.builder == "arrays":
             x = arrays.tight_point(self.inst, self.model, *point)
-            return self.model.objective(x), [(f"c{k}", float(v)) for k, v in enumerate(x)]
+            return self.model.objective(x), {f"c{k}": float(v) for k, v in enumerate(x)}
         set_point(self.model, self.inst, *point)
         values = {label(v): v.value for v in self.model.component_data_objects(pyo.Var)}
-        out = []
-        for c in colmap["columns"]:
-            v = 1.0 if c.get("kind") == "constant" else values.get(c["name"])
-            if v is None:
-                return None
-            out.append((c["name"], float(v)))
-        return float(pyo.value(active_objective(self.model))), out
+        values[CONSTANT_COLUMN] = 1.0
+        return float(pyo.value(active_objective(self.model))), values
 
 
 def build(inst: Instance, formulation: str, options: dict[str, Any] | None = None,
@@ -151,9 +155,8 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
     if solution is not None and not f.fixed_jumps:
         raise FormatError(no_solution_for(f), "--solution")
-    if builder == "arrays" and fmt not in arrays.FILE_FORMATS:
-        raise FormatError(f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)};"
-                          f" .{fmt} comes from Pyomo", "--format")
+    if builder == "arrays" and arrays_refusal(fmt):
+        raise FormatError(str(arrays_refusal(fmt)), "--format")
     b = build(inst, f.name, opts, solution, builder)
     colmap, write_s = timed(lambda: b.write(fmt, path, nl_form=nl_form))
     columns = b.model.n_cols if builder == "arrays" else len(colmap["columns"])

@@ -132,10 +132,14 @@ def label(obj: Any) -> str:
     return "_".join([name, *map(str, parts)])
 
 
+#: The column Pyomo's LP and MPS writers add for an objective constant (fixed at 1).
+CONSTANT_COLUMN = "ONE_VAR_CONSTANT"
+
+
 def column_entry(var: Any) -> dict[str, Any]:
     """A column map's entry for a variable: name, kind and its edge and pixel."""
     kind = var.parent_component().local_name
-    if kind == "ONE_VAR_CONSTANT":  # the LP writer's column for an objective constant
+    if kind == CONSTANT_COLUMN:
         return {"name": kind, "kind": "constant"}
     idx = var.index()
     entry: dict[str, Any] = {"name": label(var), "kind": kind}
@@ -198,9 +202,9 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
                     columns.append(column_entry(obj))
             text = Path(tmp).read_text()
             # Pyomo writes an objective constant as a column fixed at 1.
-            if "ONE_VAR_CONSTANT" in text and not any(c["name"] == "ONE_VAR_CONSTANT"
-                                                      for c in columns):
-                columns.append({"name": "ONE_VAR_CONSTANT", "kind": "constant"})
+            if CONSTANT_COLUMN in text and not any(c["name"] == CONSTANT_COLUMN
+                                                   for c in columns):
+                columns.append({"name": CONSTANT_COLUMN, "kind": "constant"})
             if fmt == "lp":
                 Path(tmp).write_text(text.replace(" ^ 2", "^2"))
 

@@ -224,6 +224,8 @@ class Ask:
         start: whether a start is given.
         size: the size of the model it read, for its free edition's limits.
         here: whether it can run on this machine (package, licence).
+        method: whether the method is asked about (False: it was resolved already, or
+            only the machine or the edition is asked).
     """
 
     formulation: str | None = None
@@ -271,8 +273,8 @@ class Runner:
         accepts_start: whether it takes a start (``--start``); one given to a runner that
             does not is an error.
         available: () -> None when it can run here, else the reason it cannot.
-        solve: SolveRequest -> RawResult (set by :func:`bendbench.runners.solver.adapter`
-            for a solver adapter).
+        solve: SolveRequest -> RawResult (set by
+            :func:`bendbench.runners.solver.solver_adapter` for a solver adapter).
         edition: the size limits of the solver's free edition (None: no free edition with
             limits); ``solve`` checks them on the model it read, before optimising, when
             ``restricted()`` says the installed licence is that edition.

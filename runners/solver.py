@@ -291,8 +291,7 @@ def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult
 def solver_adapter(runner: Runner) -> Callable[[type[T]], type[T]]:
     """Register ``runner`` (its declared data) with the decorated adapter class as its solver:
     its ``solve(req)`` is :func:`solve_with` on ``cls.for_request(req)`` where the class has
-    that (an adapter that reads the request's options), else on ``cls()``. The class keeps the
-    registered runner as ``RUNNER``."""
+    that (an adapter that reads the request's options), else on ``cls()``."""
 
     def register_class(cls: type[T]) -> type[T]:
         make = getattr(cls, "for_request", None)
@@ -303,7 +302,6 @@ def solver_adapter(runner: Runner) -> Callable[[type[T]], type[T]]:
         solve.__doc__ = f"Solve ``req`` with {runner.name} (:func:`solve_with`)."
         solve.__module__ = cls.__module__  # what a child process imports to register it
         registered = register(dataclasses.replace(runner, solve=solve))
-        cls.RUNNER = registered  # type: ignore[attr-defined]
         return cls
 
     return register_class

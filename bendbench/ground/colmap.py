@@ -227,11 +227,6 @@ def column_names(colmap: Mapping[str, Any]) -> list[str]:
     return [f"c{k}" for k in range(total)]
 
 
-def blocks_of(colmap: Mapping[str, Any]) -> dict[str, tuple[int, int]]:
-    """A block-form map's ``kind -> (first column, count)``."""
-    return {str(b["kind"]): (int(b["first"]), int(b["count"])) for b in colmap["blocks"]}
-
-
 # ---- mapping back ------------------------------------------------------------------------------
 def point_from_columns(inst: Instance, colmap: Mapping[str, Any], values: Mapping[str, float],
                        fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None,

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from bendbench.algorithms.greedy import greedy
-from bendbench.ground.colmap import FILE_FORMATS, map_path, seal_gzipped
+from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path, seal_gzipped
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
@@ -63,7 +63,6 @@ from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS
 from bendbench.models.common import FORMULATIONS, get_formulation, resolve_options
 from bendbench.models.export import BUILDERS, Built, build
 from bendbench.models.writer import (
-    dump_meta,
     refusal,
 )
 
@@ -212,9 +211,9 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                 stem = model_name(name, f.name, opts)
                 base = {"name": stem, "instance": inst.name, "free_pixels": inst.n_free,
                         **_tags(spec, inst), **_model_columns(f, opts, known, inst, b)}
-                meta = dump_meta(inst, f, opts)
-                meta["instance_file"] = os.path.relpath(out.root / inst_rel, out.models)
-                meta["model_name"] = stem
+                # the map's further fields (Built.write states the model's own first)
+                meta = {"instance_file": os.path.relpath(out.root / inst_rel, out.models),
+                        "model_name": stem}
                 if f.fixed_jumps:
                     if jumps is None:
                         jumps = _greedy_jumps(inst)
@@ -382,12 +381,15 @@ def _write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: li
     if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
                                                or np.abs(pu).max(initial=0) > 1):
         return
+    at: dict[int, tuple[float, dict[str, float | None]]] = {}  # each model's point set once
     for w in written:
-        at = w.built.column_values(point, w.colmap)
-        if at is None:
+        if id(w.built) not in at:
+            at[id(w.built)] = w.built.values_at(point)
+        objective, values = at[id(w.built)]
+        names = column_names(w.colmap)
+        if any(values.get(n) is None for n in names):
             return
-        objective, values = at
-        lines = [f"=obj= {objective!r}"] + [f"{name} {v!r}" for name, v in values]
+        lines = [f"=obj= {objective!r}"] + [f"{n} {float(values[n])!r}" for n in names]
         sol = Path(f"{w.path}.sol")
         write_text(sol, "\n".join(lines) + "\n")
         w.row["sol_file"] = sol.relative_to(root).as_posix()

@@ -43,6 +43,15 @@ def fmt(v: Any, digits: int = SUMMARY_DIGITS) -> str:
     return f"{f:.{digits}g}"
 
 
+def sort_key(v: Any) -> str:
+    """The key the site's sort script orders a value by: a string as it is, a number as its
+    repr, empty when missing (or a bool)."""
+    if isinstance(v, str):
+        return v
+    f = None if isinstance(v, bool) else num(v)
+    return "" if f is None else repr(f)
+
+
 @dataclass(frozen=True)
 class Column:
     """One column of a table.
@@ -72,13 +81,8 @@ class Column:
         return fmt(row[self.field], self.digits if digits is None else digits)
 
     def sort_key(self, row: Any) -> str:
-        """The key the site's sort script orders the column by: a string as it is, a number
-        as its repr, empty when missing (or a bool)."""
-        v = self.sort(row) if self.sort is not None else row[self.field]
-        if isinstance(v, str):
-            return v
-        f = None if isinstance(v, bool) else num(v)
-        return "" if f is None else repr(f)
+        """The key the site's sort script orders the column by (:func:`sort_key`)."""
+        return sort_key(self.sort(row) if self.sort is not None else row[self.field])
 
 
 def _message(r: Any) -> str | None:

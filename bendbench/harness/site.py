@@ -40,6 +40,7 @@ from bendbench.harness.columns import (
     Column,
     fmt,
     num,
+    sort_key,
     where,
 )
 from bendbench.harness.gaps import gap_text
@@ -72,7 +73,7 @@ def _env() -> Any:
 
 def _cell(v: Any) -> dict[str, Any]:
     """A table cell of a value: its text and the key the sort script orders by."""
-    return _col({"v": v}, Column("", "v"))
+    return {"text": fmt(v), "v": sort_key(v), "cls": None}
 
 
 def _ref_text(ref: dict[str, Any] | None) -> str:

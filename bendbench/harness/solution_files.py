@@ -25,9 +25,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from bendbench.ground.colmap import (
-    column_names,
-)
+from bendbench.ground.colmap import BY_POSITION, column_names
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS
 from bendbench.ground.jsonio import (
@@ -275,7 +273,7 @@ def column_values(colmap: dict[str, Any], sol: SolutionFile, where: str) -> dict
     (SCIP's) are column K."""
     names = column_names(colmap)
     if sol.by_order is not None:
-        if colmap["order"] != "file column order":
+        if colmap["order"] != BY_POSITION:
             raise FormatError("an AMPL .sol gives values by column order, which only .nl "
                               "models (and the vectorised builder's files) fix", None, where)
         if len(sol.by_order) != len(names):
@@ -287,7 +285,7 @@ def column_values(colmap: dict[str, Any], sol: SolutionFile, where: str) -> dict
     given = dict(sol.values)
     for aux in SOLVER_AUXILIARIES:
         given.pop(aux, None)
-    if colmap["order"] == "file column order" and given and all(
+    if colmap["order"] == BY_POSITION and given and all(
             n not in known and re.fullmatch(r"[xbi]\d+", n) for n in given):
         # An .nl file has no names: SCIP calls column K "xK" (continuous), "bK" (binary) or
         # "iK" (integer).

@@ -121,7 +121,9 @@ def run(inst: Instance, method: ResolvedMethod, time_limit: float = 60.0, thread
     """
     runner = get_runner(method.solver)
     f = get_formulation(method.formulation) if method.formulation else None
-    why = runner.can_run(Ask(method.formulation, start=start is not None, here=True))
+    # the method was resolved (resolve_method): the start and this machine are left to ask
+    why = runner.can_run(Ask(method.formulation, start=start is not None, here=True,
+                             method=False))
     if why is not None and why.skips:
         return RunOutcome(run_record(inst, solver=runner.name, formulation=method.formulation,
                                      options=method.merged, status=Status.SKIPPED.value,

@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -127,6 +127,15 @@ bench-points: $(STAMP)
 	$(BIN)/bendbench report --out results
 	$(BIN)/python benchmarks/best_points.py --results results --jobs 2 --rerun-bounds
 	$(BIN)/bendbench report --out results
+
+# Every best-known value searched again: on every instance of results/best.json one cell of
+# lns whose start is the multistart search for half of its limit (20 s up to 12x12, 120 s up
+# to 32x32, 360 s up to 64x64, 1200 s above; 2.4 hours of cells, resumable), merged into
+# results/best.json by the report; results/search.md lists the seconds and what moved.
+search-best: $(STAMP)
+	$(BIN)/python benchmarks/search_best.py --results results --jobs 2
+	$(BIN)/bendbench report --out results
+	$(BIN)/python benchmarks/search_best.py --table --results results --out results/search.md
 
 bench-editions: $(STAMP)
 	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md

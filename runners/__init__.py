@@ -21,6 +21,7 @@ from . import (  # noqa: F401  (registration)
     highs,
     ipopt,
     lns,
+    multistart,
     scip,
     shot,
     smooth_complex,

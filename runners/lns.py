@@ -3,7 +3,9 @@
 
 Start: ``--start`` (a solution file or a baseline's name) or, without one, the best (lowest
 E_angle after alternating descent) of the ``starts`` option's baselines: ``best`` greedy,
-smooth_complex and corner, ``cheap`` only smooth_complex and corner. Then sweeps of
+smooth_complex and corner, ``cheap`` only smooth_complex and corner, ``multistart`` the
+multi-start search (:mod:`bendbench.algorithms.multistart`, seed 0) for the first half of the
+time limit. Then sweeps of
 overlapping ``window`` x ``window`` windows: each window's exact subproblem (its angles and the
 jumps of its edges free, everything else fixed) built from arrays on the cropped instance and
 solved by ``sub_solver`` (``scip`` for ``miqp_exact``; ``highs`` for ``milp``, whose jumps
@@ -27,6 +29,7 @@ from bendbench.algorithms.complex_field import smooth_complex
 from bendbench.algorithms.descent import UNWRAP, Trajectory, alternate, corner_start
 from bendbench.algorithms.greedy import greedy
 from bendbench.algorithms.lns import lns
+from bendbench.algorithms.multistart import multistart
 from bendbench.ground.options import OFF, ModelClass, Number, Option, choice
 from bendbench.models import FORMULATIONS
 
@@ -44,6 +47,10 @@ def _starts(req: SolveRequest, deadline: float, which: str
     inst = req.instance
     if req.start is not None:
         yield "the given start", tuple(np.asarray(a) for a in req.start)
+        return
+    if which == "multistart":  # half of the time left, the windows the rest
+        half = time.monotonic() + (deadline - time.monotonic()) / 2
+        yield "multistart", multistart(inst, half, unwrap=bool(req.solver_options["unwrap"]))[0]
         return
     yield "smooth_complex", smooth_complex(inst)  # its jumps are the best for its angles
     yield "corner", corner_start(inst)
@@ -130,8 +137,9 @@ RUNNER = register(Runner(
         "order": choice("order", ("sweep", "energy"), "sweep",
                         "windows row by row, or those of highest energy first"),
         "unwrap": UNWRAP,
-        "starts": choice("starts", ("best", "cheap"), "best",
-                         "without --start: best of greedy, smooth_complex, corner (best) or of "
-                         "the last two (cheap)"),
+        "starts": choice("starts", ("best", "cheap", "multistart"), "best",
+                         "without --start: best of greedy, smooth_complex, corner (best), of "
+                         "the last two (cheap), or the multistart search for half the time "
+                         "(multistart)"),
     },
 ))

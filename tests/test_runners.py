@@ -503,7 +503,7 @@ def test_cbc_solves_an_instance_with_a_300_character_name() -> None:
 
 
 #: A small amount of each unit a work limit counts: the runs stop on it, well before a proof.
-WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3, "windows": 2}
+WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3, "windows": 2, "starts": 20}
 
 
 @pytest.mark.parametrize("name", sorted(n for n, r in RUNNERS.items() if r.work is not None))
@@ -518,8 +518,11 @@ def test_a_work_limit_gives_the_same_answer_twice(name: str) -> None:
         pytest.skip(runner.available())
     assert runner.work is not None and "work_limit" in runner.options
     inst = generate("waves", 6, seed=1)
-    opts = {"work_limit": WORK_AMOUNT[runner.work.unit], "jump_bounds": "tight"}
-    a, b = (run(inst, name, "milp", opts, time_limit=60) for _ in range(2))
+    opts: dict = {"work_limit": WORK_AMOUNT[runner.work.unit]}
+    form = None if runner.is_baseline else "milp"
+    if form is not None:
+        opts["jump_bounds"] = "tight"
+    a, b = (run(inst, name, form, opts, time_limit=60) for _ in range(2))
     ra, rb = a.record, b.record
     assert ra["status"] == rb["status"] == "feasible", (ra["status"], ra.get("message"))
     for key in ("objective", "bound", "nodes", "message"):
@@ -532,6 +535,9 @@ def test_a_work_limit_gives_the_same_answer_twice(name: str) -> None:
     assert ra["solve_s"] < 30  # the work limit stopped it, not the 60 s clock
     if runner.work.unit == "windows":
         assert "window budget" in ra["message"], ra["message"]
+    if runner.work.unit == "starts":
+        assert "stopped: starts" in ra["message"] and "20 starts" in ra["message"], \
+            ra["message"]
 
 
 def test_a_seed_or_a_work_limit_is_an_option_only_where_declared() -> None:

@@ -218,8 +218,14 @@ def _print_reference(inst: Any, e: float | None, rule: str) -> None:
     _, b = entry_for(load_best(ref), inst.content_sha256)
     if b.get("E_angle") is None:
         return
-    g, kind = gap_of(float(e), float(b["E_angle"]), float(b["E_angle"]))
-    print(f"  best known E_angle {b['E_angle']:.6g} ({b['status']}; {ref}); this point's gap "
+    best = float(b["E_angle"])
+    g, kind = gap_of(float(e), best, best)
+    if float(e) < best and gap_of(best, float(e), best)[0] > 0:  # a new best: say by how much
+        below = gap_text(*gap_of(best, float(e), best))
+        print(f"  best known E_angle {best:.6g} ({b['status']}; {ref}); this point is "
+              f"{below} below it")
+        return
+    print(f"  best known E_angle {best:.6g} ({b['status']}; {ref}); this point's gap "
           f"to it: {gap_text(g, kind)}")
 
 

@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -136,6 +136,11 @@ search-best: $(STAMP)
 	$(BIN)/python benchmarks/search_best.py --results results --jobs 2
 	$(BIN)/bendbench report --out results
 	$(BIN)/python benchmarks/search_best.py --table --results results --out results/search.md
+
+# The multistart baseline over seeds 0-4 beside corner, 10 s a cell on the default suite's
+# instances (about 20 minutes on 2 jobs): results/multistart.md.
+bench-multistart: $(STAMP)
+	$(BIN)/python benchmarks/multistart.py --out results/multistart --md results/multistart.md --jobs 2
 
 bench-editions: $(STAMP)
 	$(BIN)/python benchmarks/edition_limits.py --out results/edition_limits.md

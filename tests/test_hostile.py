@@ -610,10 +610,12 @@ def test_a_method_label_with_math_text_is_plotted_as_it_is(tmp_path: Path) -> No
 
 
 @pytest.mark.parametrize("entry, field", [
-    ({"file": "/etc/passwd"}, "lies outside the suite's folder"),
-    ({"file": "../outside.json"}, "lies outside the suite's folder"),
-    ({"file": "/dev/null"}, "lies outside the suite's folder"),
-    ({"file": "link.json"}, "lies outside the suite's folder"),  # a link out of the folder
+    ({"file": "/etc/passwd"}, "file"),  # a regular file, but no instance
+    ({"file": "../outside.json"}, "file"),  # "{}": no instance either
+    ({"file": "/dev/null"}, "file"),  # not a regular file
+    ({"file": "fifo"}, "file"),
+    ({"file": "loop.json"}, "file"),  # a loop of links
+    ({"file": "."}, "file"),  # a folder
     ({"generate": {"family": "arcs", "size": 4}, "downsample": 2}, "downsample"),
     ({"generate": {"family": "arcs", "size": 4}, "w_beta": [1e7]}, "w_beta"),
     ({"generate": {"family": "arcs", "size": 4}, "w_beta": [0.0] * 65}, "w_beta"),
@@ -629,29 +631,50 @@ def test_a_method_label_with_math_text_is_plotted_as_it_is(tmp_path: Path) -> No
 def test_a_suite_s_instance_entries_are_checked_by_the_schema(entry: dict, field: str,
                                                              tmp_path: Path) -> None:
     """Every instance field has a type and a range, checked when the suite is read (before
-    anything is generated or opened); file entries only beside the suite or in the
-    library."""
+    anything is generated or opened); a file entry must be a regular file holding an
+    instance."""
+    import os
+
     from bendbench.harness.suites import load_suite
 
     d = tmp_path / "suite"
     d.mkdir()
     (tmp_path / "outside.json").write_text("{}")
-    (d / "link.json").symlink_to(tmp_path / "outside.json")
+    os.mkfifo(d / "fifo")
+    (d / "loop.json").symlink_to(d / "loop2.json")
+    (d / "loop2.json").symlink_to(d / "loop.json")
     suite = suite_file(d / "s.json", instances=[entry])
     with pytest.raises(FormatError, match=field.replace(".", r"\.")) as exc:
         load_suite(str(suite))
     assert len(str(exc.value).splitlines()) == 1
 
 
-def test_a_suite_reads_files_beside_it_and_in_the_library(tmp_path: Path) -> None:
+def test_a_suite_names_instance_files_wherever_the_user_keeps_them(tmp_path: Path) -> None:
+    """As benchopt's and MIPLIB's test sets do: a path relative to the suite's folder (below
+    it or beside it), an absolute one, a link; a suite in one folder runs an instance kept in
+    another."""
+    from bendbench.harness.bench import run_suite
+    from bendbench.harness.records import read_records, record_files
     from bendbench.harness.suites import load_suite
 
     d = tmp_path / "suite"
     (d / "sub").mkdir(parents=True)
+    (tmp_path / "data").mkdir()
     generate("arcs", 3, seed=1).write(d / "sub" / "mine.json")
+    generate("waves", 3, seed=2).write(tmp_path / "data" / "theirs.json")
+    (d / "link.json").symlink_to(tmp_path / "data" / "theirs.json")
     s = load_suite(str(suite_file(d / "s.json", instances=[
         {"file": "sub/mine.json"}, {"file": str(LIB / "arcs-10-s1.json")}])))
     assert [spec.name for spec in s.instances] == ["mine", "arcs-10-s1"]
+    for given in ("../data/theirs.json", str(tmp_path / "data" / "theirs.json"), "link.json"):
+        s = load_suite(str(suite_file(d / "s.json", instances=[{"file": given}])))
+        assert [spec.name for spec in s.instances] == ["theirs"]
+    other = load_suite(str(suite_file(d / "o.json", instances=[{"file": "../data/theirs.json"}])))
+    out = tmp_path / "out"
+    summary = run_suite(other, out, quiet=True)
+    assert summary.done == 1 and summary.failed == 0
+    (rec,) = read_records(record_files(out)[0])[0]
+    assert rec["instance"] == "theirs" and rec["status"] == "feasible"
     bad = {"format": "bendbench.suite/1", "name": "t", "time_limit": 5, "description": 5,
            "instances": [{"library": "arcs-4-s1"}], "methods": [{"solver": "greedy"}]}
     (d / "bad.json").write_text(json.dumps(bad))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,7 @@ import bendbench.instances as _instances
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import W_BETA_DEFAULT, Instance, read_instance
 from bendbench.ground.jsonio import is_int, is_number, load_json, sha256_of
-from bendbench.ground.names import inside, plain_name
+from bendbench.ground.names import plain_name
 from bendbench.ground.options import seconds
 from bendbench.harness.records import cell_key, key_digest, method_label
 from bendbench.harness.solve import ResolvedMethod, check_start, resolve_method
@@ -270,15 +271,6 @@ MAX_DESCRIPTION = 10_000
 MAX_W_BETAS, MAX_W_BETA = 64, 1e6
 
 
-def _within(path: Path, root: Path) -> bool:
-    """Whether ``path`` (links resolved) lies inside ``root`` (:func:`names.inside`)."""
-    try:
-        inside(root, path, "file")
-    except (FormatError, OSError, RuntimeError):
-        return False
-    return True
-
-
 def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSpec]:
     if not isinstance(entry, dict):
         raise FormatError("must be an object", where)
@@ -297,13 +289,21 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         given = _req(entry, "file", str, where)
         p = Path(given)
         p = p if p.is_absolute() else (suite_file.parent / p)
-        # only an instance beside the suite (its folder or below) or one of the library: a
-        # suite never makes this program open /etc/passwd or a device
-        if not any(_within(p, root) for root in (suite_file.parent, LIBRARY_DIR)):
-            raise FormatError(f"{given[:80]!r} lies outside the suite's folder and the "
-                              "library", f"{where}.file")
-        if not p.is_file():
-            raise FormatError(f"no such file {given[:80]!r}", f"{where}.file")
+        # any regular file, wherever the user keeps it (relative to the suite's folder, links
+        # resolved): never a device, a FIFO or a folder; its content is read by the bounded,
+        # checked instance reader
+        try:
+            p = p.resolve(strict=True)
+            regular = stat.S_ISREG(p.stat().st_mode)
+        except (OSError, RuntimeError):  # missing, unreadable, or a loop of links
+            raise FormatError(f"no such file {given[:80]!r}", f"{where}.file") from None
+        if not regular:
+            raise FormatError(f"{given[:80]!r} is not a regular file", f"{where}.file")
+        try:
+            own_w_beta = read_instance(p).w_beta
+        except (FormatError, ValueError) as exc:
+            raise FormatError(f"{given[:80]!r} is not an instance: {exc}"[:300],
+                              f"{where}.file") from None
         base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}")
     elif kind == "generate":
         g = _req(entry, "generate", dict, where)
@@ -344,7 +344,8 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
                           f"{MAX_W_BETA:g}]", f"{where}.w_beta")
     # the instance's own weight: a w_beta entry that repeats it is the instance itself, under
     # its own name (one instance, one name)
-    own = read_instance(p).w_beta if kind in ("library", "file") else W_BETA_DEFAULT
+    own = (read_instance(p).w_beta if kind == "library" else own_w_beta if kind == "file"
+           else W_BETA_DEFAULT)
     out = []
     for w in ws:
         if w is None or float(w) == own:

@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -367,8 +369,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
     try:
         return int(COMMANDS[args.command](args))
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: children killed on the way out
+        print(f"bendbench: {args.command} interrupted; what was written before is kept",
+              file=sys.stderr)
+        return 130
     except FormatError as exc:
         print(f"bendbench: error: {exc}", file=sys.stderr)
         return 2
@@ -381,6 +389,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except BrokenPipeError:
         return 1
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM ends a command as Ctrl-C does (:func:`main`)."""
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

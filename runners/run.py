@@ -18,6 +18,8 @@ import signal
 import threading
 import time
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from threadpoolctl import threadpool_limits
@@ -28,6 +30,29 @@ from .base import RUNNERS, RawResult, Runner, SolveRequest, Status
 
 #: Extra seconds a runner gets past its time limit before it is killed: 5 s + 10% of the limit.
 GRACE_S, GRACE_FRACTION = 5.0, 0.1
+
+
+#: The children running now (each the leader of its own process group), and whether new ones
+#: are refused: what an interrupted command kills (:func:`stopped_children`).
+_LIVE: set[int] = set()
+_LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+
+
+@contextmanager
+def stopped_children() -> Iterator[int]:
+    """Kill the process group of every child running now and refuse new ones until the block
+    ends (an interrupted command: Ctrl-C, SIGTERM, with cells in flight on other threads);
+    yields how many were killed. A refused child's call returns at once as not started."""
+    _STOPPING.set()
+    try:
+        with _LIVE_LOCK:
+            pids = list(_LIVE)
+        for pid in pids:
+            _kill_group(pid)
+        yield len(pids)
+    finally:
+        _STOPPING.clear()
 
 
 def get_runner(name: str) -> Runner:
@@ -152,7 +177,26 @@ def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
     parent, child = ctx.Pipe(duplex=False)
     t0 = time.perf_counter()
     proc = ctx.Process(target=target, args=(child, *args), daemon=True)
-    proc.start()
+    with _LIVE_LOCK:
+        if _STOPPING.is_set():
+            parent.close()
+            child.close()
+            return None, 0.0, f"{what} not started: the command was interrupted"
+        proc.start()
+        _LIVE.add(proc.pid)
+    try:
+        return _wait(proc, parent, child, limit, what, t0)
+    except BaseException:  # Ctrl-C or SIGTERM while waiting: the child goes too
+        _kill_group(proc.pid)
+        raise
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc.pid)
+
+
+def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
+          ) -> tuple[Any, float, str]:
+    """Wait ``limit`` seconds for what the started child ``proc`` sends on ``parent``."""
     child.close()
     result: Any = None
     got = False

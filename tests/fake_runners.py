@@ -90,6 +90,22 @@ def slow(req: SolveRequest) -> RawResult:
     return RawResult(Status.FEASIBLE, alpha=a, beta=b, p_right=pr, p_up=pu, solve_s=1.0)
 
 
+#: A folder where fake_sleep notes its pid (one file per child), for the interrupt tests.
+PIDS_ENV = "BENDBENCH_TEST_PIDS"
+
+
+def sleep(req: SolveRequest) -> RawResult:
+    """A baseline that notes its pid and sleeps a minute (a cell in flight when a command is
+    interrupted)."""
+    folder = os.environ.get(PIDS_ENV)
+    if folder:
+        with open(os.path.join(folder, str(os.getpid())), "w") as fh:
+            fh.write(str(os.getpid()))
+    time.sleep(60)
+    a, b, pr, pu = _point(req)
+    return RawResult(Status.FEASIBLE, alpha=a, beta=b, p_right=pr, p_up=pu, solve_s=60.0)
+
+
 #: Set in the environment of the test's Dask workers: only there may fake_kill_worker kill.
 KILL_ENV = "BENDBENCH_TEST_KILL_WORKER"
 
@@ -114,7 +130,8 @@ for _name, _fn in (("fake_hang", hang), ("fake_segfault", segfault), ("fake_rais
     if _name not in RUNNERS:
         register(Runner(_name, "test double", Kind.HEURISTIC, EXACT, ("nl",), False,
                         lambda: None, _fn))
-for _name, _fn in (("fake_slow", slow), ("fake_kill_worker", kill_worker)):
+for _name, _fn in (("fake_slow", slow), ("fake_kill_worker", kill_worker),
+                   ("fake_sleep", sleep)):
     if _name not in RUNNERS:
         register(Runner(_name, "test double baseline", Kind.BASELINE, frozenset(), (), False,
                         lambda: None, _fn))

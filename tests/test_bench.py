@@ -493,3 +493,68 @@ def test_repeats_run_every_cell_k_times_with_seeds(tmp_path: Path) -> None:
     cells = pd.read_csv(out / "cells.csv")
     assert len(cells) == len(methods) and set(cells["repeats"]) == {3}
     assert "Repeats: each cell ran k times" in (out / "summary.md").read_text()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as fh:  # a zombie is dead
+        return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_bench_ends_at_once_in_one_line_and_keeps_its_records(
+        tmp_path: Path, sig: signal.Signals) -> None:
+    """Ctrl-C (or SIGTERM) with cells in flight: the command ends within seconds, not after
+    its cells; one line, no traceback, exit 130; the finished cells' records stay whole and no
+    temporary file is left; the cells' children are gone."""
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    suite = write_suite(tmp_path / "s.json", tiny_instances(4),
+                        [{"solver": "fake_slow"}, {"solver": "fake_sleep"}], time_limit=120)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "bendbench.cli", "bench", "--suite", str(suite), "--out",
+           str(out), "--quiet", "--no-plots", "--jobs", "2"]
+    proc = subprocess.Popen(cmd, env={**_env(), fake_runners.PIDS_ENV: str(pids)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    def written() -> int:
+        files = record_files(out) if (out / "records").exists() else []
+        return len(read_records(files[0])[0]) if files else 0
+
+    while time.time() < deadline and (len(list(pids.iterdir())) < 2 or written() < 4):
+        time.sleep(0.05)  # the fake_slow cells are recorded, both jobs' cells are sleeping
+    children = [int(p.name) for p in pids.iterdir()]
+    assert len(children) == 2 and all(_alive(c) for c in children)
+    t = time.time()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert time.time() - t < 15  # not the cells' 60 s
+    assert proc.returncode == 130, err
+    assert err.strip().count("\n") == 0 and "interrupted" in err and "Traceback" not in err
+    assert not any(_alive(c) for c in children)
+    (records,) = record_files(out)
+    recs, torn = read_records(records)
+    assert not torn and len(recs) == 4 and {r["solver"] for r in recs} == {"fake_slow"}
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name or p.name.endswith(".part")]
+
+
+def test_an_interrupted_solve_ends_in_one_line_and_leaves_no_child(tmp_path: Path) -> None:
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    inst = tmp_path / "i.json"
+    assert main(["generate", "--family", "arcs", "--size", "4", "-o", str(inst)]) == 0
+    cmd = [sys.executable, "-m", "bendbench.cli", "solve", str(inst), "--solver", "fake_sleep",
+           "--time-limit", "120", "-o", str(tmp_path / "s.json")]
+    proc = subprocess.Popen(cmd, env={**_env(), fake_runners.PIDS_ENV: str(pids)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(pids.iterdir()):
+        time.sleep(0.05)
+    (child,) = [int(p.name) for p in pids.iterdir()]
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and err.strip().count("\n") == 0 and "Traceback" not in err
+    assert not _alive(child) and not (tmp_path / "s.json").exists()

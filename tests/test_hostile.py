@@ -666,8 +666,8 @@ def test_a_suite_names_instance_files_wherever_the_user_keeps_them(tmp_path: Pat
     s = load_suite(str(suite_file(d / "s.json", instances=[
         {"file": "sub/mine.json"}, {"file": str(LIB / "arcs-10-s1.json")}])))
     assert [spec.name for spec in s.instances] == ["mine", "arcs-10-s1"]
-    for given in ("../data/theirs.json", str(tmp_path / "data" / "theirs.json"), "link.json"):
-        s = load_suite(str(suite_file(d / "s.json", instances=[{"file": given}])))
+    for path in ("../data/theirs.json", str(tmp_path / "data" / "theirs.json"), "link.json"):
+        s = load_suite(str(suite_file(d / "s.json", instances=[{"file": path}])))
         assert [spec.name for spec in s.instances] == ["theirs"]
     other = load_suite(str(suite_file(d / "o.json", instances=[{"file": "../data/theirs.json"}])))
     out = tmp_path / "out"

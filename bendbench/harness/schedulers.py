@@ -37,6 +37,7 @@ from typing import Any, Protocol
 
 from bendbench.ground.errors import FormatError, SchedulerError
 from bendbench.harness.cells import CellResult, CellTask, error_record, execute_cell
+from bendbench.runners.run import stopped_children
 
 #: Attempts of a cell whose worker is lost (the first run and one retry).
 MAX_ATTEMPTS = 2
@@ -130,19 +131,34 @@ class LocalScheduler:
 
         with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
             futures = [pool.submit(one, t) for t in tasks]
-            for fut in cf.as_completed(futures):
-                yield fut.result()
+            with _ended_on_interrupt(pool):
+                for fut in cf.as_completed(futures):
+                    yield fut.result()
 
     def map(self, calls: list[Call]) -> Iterator[tuple[int, Any, str]]:
         """The calls ``jobs`` at a time in threads of this process (each call runs its heavy
         part in child processes of its own)."""
         with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
             futures = {pool.submit(run_call, c): k for k, c in enumerate(calls)}
-            for fut in cf.as_completed(futures):
-                try:
-                    yield futures[fut], fut.result(), ""
-                except Exception as exc:  # noqa: BLE001 - the call's own error, reported
-                    yield futures[fut], None, f"{type(exc).__name__}: {exc}"
+            with _ended_on_interrupt(pool):
+                for fut in cf.as_completed(futures):
+                    try:
+                        yield futures[fut], fut.result(), ""
+                    except Exception as exc:  # noqa: BLE001 - the call's own error, reported
+                        yield futures[fut], None, f"{type(exc).__name__}: {exc}"
+
+
+@contextlib.contextmanager
+def _ended_on_interrupt(pool: cf.ThreadPoolExecutor) -> Iterator[None]:
+    """On Ctrl-C, SIGTERM or a consumer that stops reading (any exception out of the block):
+    kill the children of the cells in flight and drop the cells not started, so the pool's
+    threads end at once instead of running their cells to the end."""
+    try:
+        yield
+    except BaseException:
+        with stopped_children():
+            pool.shutdown(wait=True, cancel_futures=True)
+        raise
 
 
 def run_on_worker(task: CellTask) -> CellResult:

@@ -245,7 +245,7 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run a suite's missing cells, then write the report."""
     suite = load_suite(args.suite)
-    guard_report_outputs(args.out, {"--suite": suite_path(args.suite)})
+    guard_report_outputs(args.out, dict(suite.inputs()))
     cmd = _command(args)
     limit = None if args.time_limit is None else seconds(args.time_limit, "--time-limit")
     s = run_suite(suite, args.out, jobs=args.jobs, solvers=args.solvers,
@@ -372,6 +372,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
     try:
+        for name, flag in (("out", "--out"), ("output", "-o"), ("record", "--record")):
+            if isinstance(getattr(args, name, None), str) and not getattr(args, name).strip():
+                raise FormatError("is empty: name a file or folder", flag)
         return int(COMMANDS[args.command](args))
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: children killed on the way out
         print(f"bendbench: {args.command} interrupted; what was written before is kept",

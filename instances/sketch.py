@@ -61,9 +61,11 @@ def sketches_dir() -> Path:
 def layer_files(root: Path, ref: str) -> tuple[Path, Path]:
     """The stroke and mask images of ``ref`` ("OBJECT/LAYER", e.g. "bag/l1") under ``root``."""
     obj, _, layer = ref.partition("/")
+    if not (is_plain(obj) and is_plain(layer)):  # a ref never climbs out of the sketches
+        raise FormatError(f"{ref[:80]!r} is not OBJECT/LAYER of plain names", "sketch")
     d = root / "bendfields" / obj
     strokes, mask = d / f"{layer}.png", d / f"{layer}_mask.png"
-    if not layer or not strokes.exists():
+    if not strokes.exists():
         known = ", ".join(list_layers(root))
         raise FormatError(f"no sketch layer {ref!r}; known: {known}", "sketch")
     return strokes, mask

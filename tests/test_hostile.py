@@ -697,3 +697,109 @@ def test_a_manifest_that_is_not_utf8_or_has_a_huge_field_is_one_line(tmp_path: P
         code, err = cli(capsys, "report", "--out", str(out), "--no-plots", "--collection",
                         str(c))
         assert code == 2 and "manifest.csv" in one_line(err)
+
+
+# ---- outputs never over an input, never through a link ----------------------------------------
+@pytest.mark.parametrize("where", ["cells.csv", "summary.md", "methods.csv", "best.json",
+                                   "site/victim.json", "records/victim.json",
+                                   "best-points/victim.json", "sketch_victim.png"])
+def test_bench_refuses_a_suite_whose_instance_file_it_would_overwrite(
+        where: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "out"
+    victim = out / where
+    victim.parent.mkdir(parents=True)
+    generate("arcs", 3, seed=1).write(victim)
+    before = victim.read_bytes()
+    suite = suite_file(tmp_path / "s.json", instances=[{"file": str(victim)}])
+    code, err = cli(capsys, "bench", "--suite", str(suite), "--out", str(out), "--quiet",
+                    "--no-plots")
+    line = one_line(err)
+    assert code == 2 and ("overwritten" in line or "rewrites" in line), line
+    assert victim.read_bytes() == before
+    assert not list((out / "records").glob("*.jsonl")) if (out / "records").is_dir() else True
+
+
+@pytest.mark.parametrize("link", [".bench.lock", "records", "best-points", "site",
+                                  "solutions", "summary.md", "best.json"])
+def test_bench_and_report_write_through_no_link(link: str, tmp_path: Path,
+                                                capsys: pytest.CaptureFixture) -> None:
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    target = elsewhere / "target"
+    target.mkdir() if "." not in link else target.write_text("keep")
+    (out / link).symlink_to(target)
+    suite = suite_file(tmp_path / "s.json")
+    for args in (("bench", "--suite", str(suite)), ("report",)):
+        code, err = cli(capsys, *args, "--out", str(out), "--quiet", "--no-plots") \
+            if args[0] == "bench" else cli(capsys, *args, "--out", str(out), "--no-plots")
+        assert code == 2 and "symbolic link" in one_line(err)
+    assert list(elsewhere.rglob("*")) == [target] and (target.is_dir() or
+                                                       target.read_text() == "keep")
+
+
+def test_a_record_file_that_is_a_link_is_not_appended_through(tmp_path: Path) -> None:
+    from bendbench.harness.records import RecordFile
+
+    victim = tmp_path / "victim.jsonl"
+    victim.write_text("")
+    (tmp_path / "records").mkdir()
+    link = tmp_path / "records" / "t-x.jsonl"
+    link.symlink_to(victim)
+    with pytest.raises(FormatError, match="symbolic link"):
+        RecordFile(link).append({"cell": "c", "instance": "i", "method": "m"})
+    assert victim.read_text() == ""
+
+
+@pytest.mark.parametrize("command", [["bench", "--suite", "smoke"], ["report"],
+                                     ["bound", "--suite", "smoke"]])
+def test_an_empty_out_is_refused(command: list[str], tmp_path: Path,
+                                 capsys: pytest.CaptureFixture, monkeypatch) -> None:  # noqa: ANN001
+    monkeypatch.chdir(tmp_path)
+    code, err = cli(capsys, *command, "--out", "")
+    assert code == 2 and "--out" in one_line(err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_complete_record_with_stray_bytes_is_refused_not_dropped(tmp_path: Path) -> None:
+    from bendbench.harness.records import repair
+
+    p = tmp_path / "r.jsonl"
+    whole = json.dumps({"cell": "a", "instance": "i", "method": "m"})
+    p.write_text(whole + "\n" + whole.replace('"a"', '"b"') + "xyz")
+    with pytest.raises(FormatError, match="line 2"):
+        repair(p)
+    assert p.read_text().endswith("xyz")  # nothing dropped
+    p.write_text(whole + "\n" + whole[:-9])  # a record cut short: that one is torn
+    assert [r["cell"] for r in repair(p)] == ["a"]
+
+
+def test_resume_refuses_a_run_whose_records_do_not_state_their_suite(tmp_path: Path) -> None:
+    suite = load_suite(str(suite_file(tmp_path / "s.json", instances=[
+        {"generate": {"family": "arcs", "size": 3, "seed": s}} for s in (1, 2)])))
+    out = tmp_path / "out"
+    s = run_suite(suite, out, quiet=True)
+    recs = read_records(s.records_path)[0]
+    s.records_path.write_text("".join(json.dumps({k: v for k, v in r.items()
+                                                  if k != "suite_sha256"}) + "\n"
+                                      for r in recs[:1]))
+    with pytest.raises(FormatError, match="do not state the sha256"):
+        run_suite(suite, out, resume=True, quiet=True)
+
+
+def test_a_record_s_names_never_put_a_sketch_picture_or_a_read_outside(tmp_path: Path) -> None:
+    from bendbench.harness.plots import plot_sketches
+
+    out = tmp_path / "a" / "b" / "out"
+    (out / "solutions").mkdir(parents=True)
+    # any file: no picture may even be attempted for these records
+    (out / "solutions" / "s.json").write_text(json.dumps(generate("arcs", 3, seed=1).to_json()))
+    base = {"status": "feasible", "E_angle": 1.0, "solution_file": "solutions/s.json",
+            "solver": "greedy", "method": "greedy", "cell": "c"}
+    recs = [{**base, "instance": "x/../../../ESCAPED_sketch", "source": "sketch:bag/l1"},
+            {**base, "instance": "plain", "source": "sketch:../../../../etc/x"}]
+    assert plot_sketches(recs, out, out) == []
+    assert not list(tmp_path.rglob("*ESCAPED*"))
+    with pytest.raises(FormatError, match="plain names"):
+        from bendbench.instances.sketch import layer_files, sketches_dir
+        layer_files(sketches_dir(), "../../etc/passwd")

@@ -81,3 +81,25 @@ def guard_trees(trees: dict[str, str | os.PathLike[str]],
                 raise FormatError(f"{str(inp)!r} lies inside {str(tree)!r} ({tflag}), which "
                                   "this command rewrites", iflag)
 
+
+
+def refuse_links(root: str | os.PathLike[str], names: tuple[str, ...], what: str) -> None:
+    """Refuse (FormatError naming ``what``) when any of ``names`` (paths relative to ``root``:
+    the folders and files a command writes under it) is a symbolic link: a write there would
+    go through the link into whatever it points at."""
+    for name in names:
+        p = Path(root) / name
+        if p.is_symlink():
+            raise FormatError(f"{str(p)!r} is a symbolic link: refusing to write through it "
+                              "(remove it, or choose another folder)", what)
+
+
+def output_folder(given: str | os.PathLike[str], what: str) -> Path:
+    """``given`` as an output folder: an empty name is refused (it would mean the working
+    folder without saying so), as is an existing path that is not a folder."""
+    if str(given).strip() == "":
+        raise FormatError("is empty: name the output folder (. for this one)", what)
+    p = Path(given)
+    if p.exists() and not p.is_dir():
+        raise FormatError(f"{str(given)!r} is not a folder", what)
+    return p

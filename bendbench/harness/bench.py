@@ -11,6 +11,7 @@ After each cell ``OUT/best.json`` is updated (:mod:`bendbench.harness.best`).
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import sys
@@ -35,6 +36,7 @@ from bendbench.harness.records import (
     record_files,
     repair,
 )
+from bendbench.harness.report import guard_report_outputs
 from bendbench.harness.schedulers import open_scheduler
 from bendbench.harness.suites import Suite, cells, check_filters
 
@@ -96,6 +98,7 @@ def run_suite(suite: Suite, out_dir: str | os.PathLike[str], jobs: int = 1,
     """
     if threads < 1:
         raise FormatError("must be >= 1", "--threads")
+    guard_report_outputs(out_dir, dict(suite.inputs()))  # nothing written over an input
     out = Path(out_dir).absolute()
     check_filters(solvers, formulations)  # refused before --out is made
     with output_lock(out):
@@ -109,7 +112,13 @@ def output_lock(out: Path) -> Iterator[None]:
     folder is refused at once (FormatError naming ``--out``) instead of running the same
     missing cells twice. The lock dies with its process, so a killed run leaves none held."""
     out.mkdir(parents=True, exist_ok=True)
-    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:  # never through a link (the lock file is truncated and written)
+        fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise FormatError(f"{str(out / LOCK_FILE)!r} is a symbolic link: refusing to "
+                              "write through it", "--out") from None
+        raise
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -136,9 +145,11 @@ def _run_suite(suite: Suite, out: Path, jobs: int, solvers: list[str] | None,
         path, run_id = found
         recs = repair(path)  # without a torn last line, before appending to it
         stated = {r.get("suite_sha256") for r in recs} - {None}
-        if suite.digest and stated and stated != {suite.digest}:
-            raise FormatError(f"the suite file changed since run {run_id} (its sha256 is not "
-                              "the run's): start a new run, without --resume", "--resume")
+        if suite.digest and stated != {suite.digest}:  # unstated: which suite is unknown
+            why = ("its records do not state the sha256 of the suite they ran" if not stated
+                   else "the suite file changed since (its sha256 is not the run's)")
+            raise FormatError(f"run {run_id}: {why}: start a new run, without --resume",
+                              "--resume")
         finished = {r["cell"] for r in recs if r.get("run_id") == run_id}
     else:
         run_id = new_run_id()

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from bendbench.ground.errors import FormatError
+from bendbench.ground.names import is_plain
 from bendbench.harness.records import (
     POINTS,
 )
@@ -127,9 +129,9 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
     reference = {name for name, runner in RUNNERS.items() if runner.reference}
     paths: list[Path] = []
     by_inst: dict[str, list[dict[str, Any]]] = {}
-    for r in records:
+    for r in records:  # a picture's name comes from a plain instance name only
         if str(r.get("source", "")).startswith("sketch:") and r.get("status") in POINTS \
-                and r.get("solution_file"):
+                and r.get("solution_file") and is_plain(r.get("instance")):
             by_inst.setdefault(r["instance"], []).append(r)
     for name, recs in sorted(by_inst.items()):
         best = min(recs, key=lambda r: r["E_angle"])
@@ -138,7 +140,10 @@ def plot_sketches(records: list[dict[str, Any]], out: Path, base: Path) -> list[
             continue
         g = min(greedy, key=lambda r: r["E_angle"])
         ref, k = parse_sketch_source(str(best["source"])) or ("", 1)
-        inst = import_sketch(*layer_files(root, ref), k, name)
+        try:
+            inst = import_sketch(*layer_files(root, ref), k, name)
+        except FormatError:  # a source that names no shipped layer: no picture
+            continue
         fig, axes = plt.subplots(1, 2, figsize=(12, 6.5))
         for ax, r, what in ((axes[0], best, "best"), (axes[1], g, "greedy")):
             title = f"{what}: {r['method']}, E_angle {r['E_angle']:.4g}"

@@ -12,6 +12,7 @@ file is read and removed by :func:`repair`. Format: instances/FORMATS.md, "Bench
 
 from __future__ import annotations
 
+import errno
 import gzip
 import hashlib
 import json
@@ -209,7 +210,14 @@ class RecordFile:
         short) gets one first, so the new record starts a line of its own."""
         line = encode(rec).encode("utf-8")
         with self._lock:
-            fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+            try:  # never through a link: it would write into the file it points at
+                fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW,
+                             0o644)
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    raise FormatError("is a symbolic link: refusing to append through it",
+                                      None, str(self.path)) from None
+                raise
             try:
                 size = os.fstat(fd).st_size
                 if size and os.pread(fd, 1, size - 1) != b"\n":
@@ -280,8 +288,11 @@ def _cut_short(line: str) -> bool:
     nesting too deep: those are refused, never dropped as torn)."""
     try:
         json.loads(line)
-    except json.JSONDecodeError:
-        return True
+    except json.JSONDecodeError as exc:
+        # a whole value followed by more ("Extra data": a complete record and stray bytes)
+        # is no write cut short, nor is a syntax error before the line's end
+        return exc.msg != "Extra data" and (exc.pos >= len(line.rstrip())
+                                            or exc.msg.startswith("Unterminated string"))
     except (ValueError, RecursionError):
         pass
     return False

@@ -30,7 +30,7 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
-from bendbench.ground.names import guard_outputs, guard_trees
+from bendbench.ground.names import guard_outputs, guard_trees, output_folder, refuse_links
 from bendbench.harness.best import merge, open_store
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
@@ -64,13 +64,25 @@ FIXED_OUTPUTS = ("summary.md", "cells.csv", "methods.csv", "best.json", "profile
                  "profile_energy.png", "size_energy.png", "size_time.png")
 
 
+#: The folders the report (and a bench run) fills under OUT.
+OUTPUT_TREES = ("site", "best-points", "records", "solutions", "instances")
+
+
 def guard_report_outputs(out_dir: str | os.PathLike[str],
                          inputs: dict[str, str | os.PathLike[str] | None]) -> None:
-    """Refuse (FormatError, before anything is written) inputs that the report into
-    ``out_dir`` would overwrite: its fixed files and anything under its site folder."""
-    out = Path(out_dir)
+    """Refuse (FormatError, before anything is written) inputs that the report or a bench run
+    into ``out_dir`` would overwrite (its fixed files, its sketch pictures, anything under the
+    folders it fills), an empty ``out_dir``, and output folders or files that are symbolic
+    links (a write would go through them)."""
+    out = output_folder(out_dir, "--out")
     guard_outputs({f"--out ({n})": str(out / n) for n in FIXED_OUTPUTS}, inputs)
-    guard_trees({"--out (site/)": out / "site"}, inputs)
+    guard_trees({f"--out ({t}/)": out / t for t in OUTPUT_TREES}, inputs)
+    for flag, inp in inputs.items():
+        if inp is not None and Path(inp).parent.resolve() == out.resolve() \
+                and Path(inp).name.startswith("sketch_") and Path(inp).suffix == ".png":
+            raise FormatError(f"{str(inp)!r} is where the report draws a sketch: it would be "
+                              "overwritten", flag)
+    refuse_links(out, (*FIXED_OUTPUTS, *OUTPUT_TREES, ".bench.lock"), "--out")
 
 
 def report(out_dir: str | os.PathLike[str], records_from: list[Path] | None = None,

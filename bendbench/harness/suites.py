@@ -86,6 +86,8 @@ class InstanceSpec:
     load: Callable[[], Instance]
     source: str
     free_pixels: int | None = None
+    #: the instance file a ``file`` entry names (resolved), an input no output may overwrite
+    file: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,15 @@ class Suite:
     #: runs of every cell (MIPLIB's performance-variability repeats); repeat 0 is the cell as
     #: it runs alone, repeat r > 0 sets seed r where the runner takes one.
     repeats: int = 1
+
+    def inputs(self) -> dict[str, Path]:
+        """The files a run of this suite reads: the suite file and its ``file`` instances
+        (flag-like name -> path), which no output of the run may overwrite."""
+        out = {"--suite": self.path}
+        for k, spec in enumerate(self.instances):
+            if spec.file is not None:
+                out[f"instances[{k}].file"] = spec.file
+        return out
 
 
 @dataclass(frozen=True)
@@ -304,7 +315,7 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         except (FormatError, ValueError) as exc:
             raise FormatError(f"{given[:80]!r} is not an instance: {exc}"[:300],
                               f"{where}.file") from None
-        base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}")
+        base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}", file=p)
     elif kind == "generate":
         g = _req(entry, "generate", dict, where)
         _only(g, {"family", "size", "width", "height", "seed", "mask", "noise", "gaps"},
@@ -353,7 +364,7 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
         else:
             nm = f"{base.name}-wb{w:g}"
             out.append(InstanceSpec(nm, _with_w_beta(base.load, float(w), nm),
-                                    f"{base.source} w_beta={w:g}"))
+                                    f"{base.source} w_beta={w:g}", file=base.file))
     return out
 
 

@@ -390,6 +390,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SchedulerError as exc:
         print(f"bendbench: error: {exc}", file=sys.stderr)
         return 1
+    except RuntimeError as exc:  # pathlib's loop of links, wherever a path was resolved
+        if "Symlink loop" not in str(exc):
+            raise
+        print(f"bendbench: error: {str(exc)[:300]}", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         return 1
     finally:

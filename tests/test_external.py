@@ -193,7 +193,7 @@ def test_highs_round_trip(collection: Path, tmp_path: Path, fmt: str, style: int
     res = import_solution(str(path), str(tmp_path / "h.sol"), str(tmp_path / "h.json"),
                           "highs", str(tmp_path / "res"))
     rec = res.record
-    assert res.written and res.check is not None and res.check.feasible
+    assert res.written and res.check is not None and res.check.feasible, rec["message"]
     assert rec["status"] == "feasible" and rec["external"] is True
     # The MILP's optimum has tight auxiliaries: its objective is the E_L1 of its point.
     assert rec["E_L1_raw"] == pytest.approx(obj, abs=1e-6)
@@ -253,9 +253,9 @@ def test_hand_written_ampl_sol_for_nl(collection: Path, tmp_path: Path) -> None:
     assert a.record["E_angle"] == pytest.approx(h.record["E_angle"], abs=1e-12)
     short = lines[:-3] + ["objno 0 0"]
     (tmp_path / "short.sol").write_text("\n".join(short) + "\n")
-    bad = import_solution(str(nl), str(tmp_path / "short.sol"), str(tmp_path / "b.json"),
-                          "hand", str(tmp_path / "res"))
-    assert bad.record["status"] == "unreadable" and "primal values" in bad.record["message"]
+    with pytest.raises(FormatError, match="primal values"):
+        import_solution(str(nl), str(tmp_path / "short.sol"), str(tmp_path / "b.json"), "hand",
+                        str(tmp_path / "res"))
 
 
 def test_qp_polish_round_trip_at_the_exported_jumps(collection: Path, tmp_path: Path) -> None:
@@ -357,23 +357,29 @@ def test_check_catches_bounds_and_integrality(collection: Path, tmp_path: Path) 
                 if x.name == "alpha_0_0"]
 
 
-def test_unreadable_files_are_recorded_with_the_line(collection: Path, tmp_path: Path) -> None:
+def test_unreadable_files_name_the_line_and_leave_no_record(collection: Path,
+                                                           tmp_path: Path) -> None:
     path = model(collection, MILP, "mps")
     cases = {"junk.sol": ("x 1 2 3\n", "line 1"),
              "unknown.sol": ("alpha_0_0 0.5\nnot_a_column 1\n", "not_a_column"),
              "nan.sol": ("alpha_0_0 zero\n", "line 1"),
-             "twice.sol": ("alpha_0_0 0.5\nalpha_0_0 0.6\n", "twice")}
+             "twice.sol": ("alpha_0_0 0.5\nalpha_0_0 0.6\n", "twice"),
+             "pretty.sol": ("Columns\n    Index Status Lower Upper Primal Dual Name\n"
+                            "        0 BS 0 1.5708 1.5708 0 alpha_0_0\nRows\n", "style 0"),
+             "huge.sol": ("Model status\nOptimal\n\n# Primal solution values\nFeasible\n"
+                          "Objective 1\n# Columns " + "9" * 5000 + "\n", "Columns")}
     for name, (text, needle) in cases.items():
         (tmp_path / name).write_text(text)
-        res = import_solution(str(path), str(tmp_path / name), str(tmp_path / "o.json"),
-                              "x", str(tmp_path / "res"))
-        assert res.record["status"] == "unreadable" and needle in res.record["message"], name
+        with pytest.raises(FormatError, match=needle):
+            import_solution(str(path), str(tmp_path / name), str(tmp_path / "o.json"), "x",
+                            str(tmp_path / "res"))
+    assert not (tmp_path / "res" / "records").exists()
     (tmp_path / "none.sol").write_text("=infeas=\n")
     res = import_solution(str(path), str(tmp_path / "none.sol"), str(tmp_path / "o.json"),
                           "x", str(tmp_path / "res"))
     assert res.record["status"] == "no_solution" and not res.written
     recs, _ = read_records(tmp_path / "res" / "records" / "external.jsonl")
-    assert len(recs) == 5 and not (tmp_path / "o.json").exists()
+    assert len(recs) == 1 and not (tmp_path / "o.json").exists()
 
 
 def test_reader_formats() -> None:

@@ -221,6 +221,20 @@ def _check(inst: Instance) -> None:
     object.__setattr__(inst, "w_beta", float(inst.w_beta))
     if not isinstance(inst.source, dict):
         raise FormatError("must be an object", "source")
+    if _depth(inst.source) > MAX_SOURCE_DEPTH:  # it travels to child processes, pickled
+        raise FormatError(f"is nested more than {MAX_SOURCE_DEPTH} levels deep", "source")
+
+
+#: How deeply an instance's free ``source`` description may nest.
+MAX_SOURCE_DEPTH = 32
+
+
+def _depth(v: Any, limit: int = MAX_SOURCE_DEPTH + 1) -> int:
+    """The nesting depth of ``v`` (objects and lists), counted up to ``limit``."""
+    if limit <= 0 or not isinstance(v, dict | list):
+        return 0
+    items = v.values() if isinstance(v, dict) else v
+    return 1 + max((_depth(x, limit - 1) for x in items), default=0)
 
 
 _INSTANCE_KEYS = {"format", "name", "width", "height", "mask", "strokes", "w_beta", "source"}

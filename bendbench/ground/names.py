@@ -35,11 +35,20 @@ def plain_name(name: object, what: str) -> str:
     return str(name)
 
 
+def resolved(path: str | os.PathLike[str], what: str | None) -> Path:
+    """``path`` with its links resolved; a loop of links is a FormatError naming ``what``
+    (pathlib raises RuntimeError)."""
+    try:
+        return Path(path).resolve()
+    except RuntimeError:
+        raise FormatError(f"{str(path)[:80]!r} is a loop of symbolic links", what) from None
+
+
 def inside(folder: str | os.PathLike[str], path: str | os.PathLike[str], what: str) -> Path:
     """``path`` resolved, if it lies inside ``folder`` (links resolved too), else a
     FormatError naming ``what``."""
-    base = Path(folder).resolve()
-    p = Path(path).resolve()
+    base = resolved(folder, what)
+    p = resolved(path, what)
     if p != base and base not in p.parents:
         raise FormatError(f"{str(path)!r} lies outside {str(folder)!r}", what)
     return p
@@ -61,7 +70,7 @@ def guard_outputs(outputs: dict[str, str | os.PathLike[str] | None],
                 continue
             i = Path(inp)
             same = (o.exists() and i.exists() and os.path.samefile(o, i)) or (
-                o.resolve() == i.resolve())
+                resolved(o, oflag) == resolved(i, iflag))
             if same:
                 raise FormatError(f"{str(o)!r} is also the {iflag} ({str(i)!r}): it would be "
                                   "overwritten", oflag)
@@ -72,11 +81,11 @@ def guard_trees(trees: dict[str, str | os.PathLike[str]],
     """Refuse (FormatError) an input that lies inside a folder the command replaces or fills
     (a results site, a collection's models): ``trees`` maps a name to the folder."""
     for tflag, tree in trees.items():
-        t = Path(tree).resolve()
+        t = resolved(tree, tflag)
         for iflag, inp in inputs.items():
             if inp is None:
                 continue
-            i = Path(inp).resolve()
+            i = resolved(inp, iflag)
             if i == t or t in i.parents:
                 raise FormatError(f"{str(inp)!r} lies inside {str(tree)!r} ({tflag}), which "
                                   "this command rewrites", iflag)

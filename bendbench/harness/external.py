@@ -97,10 +97,10 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     """Read, check, map back, polish and record an external solution of ``model_file``.
 
     Returns the record (also appended to ``RESULTS/records/external.jsonl`` and merged into
-    ``RESULTS/best.json`` when ``record``). A solution that fails the check, or a file that
-    cannot be read, is recorded with status ``rejected`` or ``unreadable`` and the reason; only
-    an accepted point is written (polished, ``bendbench.solution/1``) to ``out``. Bad
-    arguments (no map, no instance) raise FormatError and record nothing.
+    ``RESULTS/best.json`` when ``record``). A solution that fails the check is recorded with
+    status ``rejected`` and the reason; only an accepted point is written (polished,
+    ``bendbench.solution/1``) to ``out``. Bad arguments (no map, no instance) and a solution
+    file that cannot be read (a FormatError naming its line) record nothing.
     """
     t0 = time.perf_counter()
     mp = map_path(model_file)
@@ -124,29 +124,26 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     }
     check: Check | None = None
     sol_written = False
-    try:
+    try:  # a file that cannot be read is the caller's mistake: no record
         sol = read_solution_file(solution_file, sol_format)
         base["solution_format"] = sol.format
         values = column_values(colmap, sol, str(solution_file)) if sol.claim is None else None
-    except FormatError as exc:
-        rec = _unsolved(inst, solver, form, opts, Status.UNREADABLE, str(exc), None, base)
     except OSError as exc:
         raise FormatError(f"cannot read: {exc.strerror}", None, str(solution_file)) from None
+    if values is None:
+        rec = _unsolved(inst, solver, form, opts, Status.NO_SOLUTION,
+                        sol.message or "the file holds no solution", None, base)
     else:
-        if values is None:
-            rec = _unsolved(inst, solver, form, opts, Status.NO_SOLUTION,
-                            sol.message or "the file holds no solution", None, base)
+        check = check_point(inst, colmap, values, jumps)
+        base["check"] = {"feasible": check.feasible, "violations": len(check.violations),
+                         "worst": [str(v) for v in check.violations[:5]],
+                         "model_objective": check.objective, **check.tolerances}
+        if not check.feasible:
+            rec = _unsolved(inst, solver, form, opts, Status.REJECTED, check.summary(),
+                            sol.objective, base)
         else:
-            check = check_point(inst, colmap, values, jumps)
-            base["check"] = {"feasible": check.feasible, "violations": len(check.violations),
-                             "worst": [str(v) for v in check.violations[:5]],
-                             "model_objective": check.objective, **check.tolerances}
-            if not check.feasible:
-                rec = _unsolved(inst, solver, form, opts, Status.REJECTED, check.summary(),
-                                sol.objective, base)
-            else:
-                rec, sol_written = _accept(inst, colmap, values, jumps, sol, check, solver,
-                                           form, opts, solve_s, out, base)
+            rec, sol_written = _accept(inst, colmap, values, jumps, sol, check, solver,
+                                       form, opts, solve_s, out, base)
     rec["solve_s"] = solve_s
     rec = make_record(rec, cell=cell_key(inst.name, f"ext:{solver}", form, opts, None),
                       run_id=new_run_id("external-"), suite="external", method=label,

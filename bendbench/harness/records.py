@@ -232,8 +232,11 @@ class RecordFile:
 #: most 2000 characters; ``number``: a finite number or null).
 _SHAPE = {"cell": "str", "instance": "str", "method": "str", "status": "str?",
           "suite": "str?", "run_id": "str?", "solver": "str?", "E_angle": "number",
-          "E_angle_raw": "number", "bound": "number", "total_s": "number",
-          "free_pixels": "number", "time_limit": "number", "w_beta": "number"}
+          "E_angle_raw": "number", "bound": "number", "total_s": "number+",
+          "free_pixels": "number+", "time_limit": "number+", "w_beta": "number+",
+          "solve_s": "number+", "build_s": "number+", "polish_s": "number+",
+          "options": "object?", "polished": "object?", "raw": "object?",
+          "solution_file": "str?", "source": "str?", "formulation": "str?"}
 
 
 def check_shape(rec: dict[str, Any], where: str, path: str) -> None:
@@ -248,9 +251,14 @@ def check_shape(rec: dict[str, Any], where: str, path: str) -> None:
                 raise FormatError("must be a non-empty string"
                                   + (" (the record has none)" if v is None else ""),
                                   f"{where}.{key}", path)
+        elif kind == "object?":
+            if v is not None and not isinstance(v, dict):
+                raise FormatError("must be an object or null", f"{where}.{key}", path)
         elif v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
                                     and math.isfinite(v)):
             raise FormatError("must be a finite number or null", f"{where}.{key}", path)
+        elif v is not None and kind == "number+" and v < 0:
+            raise FormatError("must not be negative", f"{where}.{key}", path)
 
 
 #: Where a results folder keeps the instances its runs used, by content digest

@@ -30,7 +30,13 @@ from typing import Any
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
-from bendbench.ground.names import guard_outputs, guard_trees, output_folder, refuse_links
+from bendbench.ground.names import (
+    guard_outputs,
+    guard_trees,
+    output_folder,
+    refuse_links,
+    resolved,
+)
 from bendbench.harness.best import merge, open_store
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
@@ -78,7 +84,7 @@ def guard_report_outputs(out_dir: str | os.PathLike[str],
     guard_outputs({f"--out ({n})": str(out / n) for n in FIXED_OUTPUTS}, inputs)
     guard_trees({f"--out ({t}/)": out / t for t in OUTPUT_TREES}, inputs)
     for flag, inp in inputs.items():
-        if inp is not None and Path(inp).parent.resolve() == out.resolve() \
+        if inp is not None and resolved(Path(inp).parent, flag) == resolved(out, "--out") \
                 and Path(inp).name.startswith("sketch_") and Path(inp).suffix == ".png":
             raise FormatError(f"{str(inp)!r} is where the report draws a sketch: it would be "
                               "overwritten", flag)

@@ -100,6 +100,8 @@ def detect_format(text: str) -> str:
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if lines and (lines[0] == "Model status" or "# Primal solution values" in lines):
         return "highs"
+    if len(lines) > 1 and lines[0] == "Columns" and lines[1].startswith("Index"):
+        return "highs"  # its pretty style (writeSolution(file, 1))
     if "Options" in lines:
         return "ampl"
     return "miplib"
@@ -174,8 +176,12 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
     assert out.values is not None
     stripped = [ln.strip() for ln in lines]
     if "# Primal solution values" not in stripped:
+        if stripped and stripped[0] == "Columns":  # style 1: a table for reading, not a file
+            raise FormatError("HiGHS's pretty style (writeSolution(file, 1)) prints about 6 "
+                              "significant digits, too few for the model check (1e-6): write "
+                              "style 0 or 4 (writeSolution(file, 0))", None, path)
         raise FormatError("no '# Primal solution values' section (HiGHS writes one in styles "
-                          "0 and 4)", None, path)
+                          "0 and 4) and no 'Columns' table (style 1)", None, path)
     k = stripped.index("# Primal solution values")
     status = stripped[1] if len(stripped) > 1 and stripped[0] == "Model status" else ""
     out.message = _short(f"model status {status}") if status else ""
@@ -193,7 +199,7 @@ def _read_highs(lines: list[str], path: str) -> SolutionFile:
             out.objective = _float(line.split()[1], where, path)
         elif line.startswith("# Columns"):
             tok = line.split()
-            if len(tok) < 3 or not re.fullmatch(r"-?\d+", tok[2]):
+            if len(tok) < 3 or not re.fullmatch(r"-?\d{1,12}", tok[2]):
                 raise FormatError(f"expected '# Columns N', got {line[:60]!r}", where, path)
             count = abs(int(tok[2]))
             k += 1

@@ -33,6 +33,47 @@ def proves_bounds(solver: Any) -> bool:
 
 #: Numeric fields of an instance entry (finite or null) and of a model entry.
 _ENTRY_NUMBERS = ("free_pixels", "E_angle", "bound", "bound_tolerance", "gap")
+#: An entry's provenance objects (an object or null), their text and number fields.
+_REFS = ("found_by", "bound_by")
+_REF_TEXT = ("method", "solver", "suite", "run_id", "cell", "git_commit", "finished_at",
+             "file", "solution_file", "note", "base")
+_REF_NUMBERS = ("total_s",)
+#: An entry's text fields (a string or null).
+_ENTRY_TEXT = ("status", "sha256", "stroke_rule", "gap_kind")
+
+
+def check_types(entry: Mapping[str, Any], where: str, path: str) -> None:
+    """Every field an instance entry may have, of its type (a FormatError naming the field):
+    provenance objects with text and number fields, the point object, text fields."""
+    def fail(field: str, what: str) -> None:
+        raise FormatError(f"must be {what}", f"{where}.{field}", path)
+
+    for k in _ENTRY_TEXT:
+        if entry.get(k) is not None and not isinstance(entry[k], str):
+            fail(k, "a string or null")
+    for k in _REFS:
+        ref = entry.get(k)
+        if ref is None:
+            continue
+        if not isinstance(ref, dict):
+            fail(k, "an object or null")
+        for f in _REF_TEXT:
+            if ref.get(f) is not None and not isinstance(ref[f], str):
+                fail(f"{k}.{f}", "a string or null")
+        for f in _REF_NUMBERS:
+            if ref.get(f) is not None and not (is_number(ref[f]) and ref[f] >= 0):
+                fail(f"{k}.{f}", "a finite number >= 0 or null")
+    point = entry.get("point")
+    if point is not None:
+        if not isinstance(point, dict):
+            fail("point", "an object or null")
+        for f in ("file", "sha256", "best_file"):
+            if point.get(f) is not None and not isinstance(point[f], str):
+                fail(f"point.{f}", "a string")
+        if point.get("E_angle") is not None and not is_number(point["E_angle"]):
+            fail("point.E_angle", "a finite number")
+        if point.get("from") is not None and not isinstance(point["from"], dict):
+            fail("point.from", "an object")
 
 
 def check_store(obj: Mapping[str, Any], path: str) -> None:
@@ -65,6 +106,7 @@ def check_store(obj: Mapping[str, Any], path: str) -> None:
                 continue
             for k in _ENTRY_NUMBERS:
                 number(entry.get(k), f"{where}.{k}")
+            check_types(entry, where, path)
             check_entry(entry, where, path)
             sha = entry.get("sha256")
             if sha is not None and not (isinstance(sha, str) and len(sha) == 64

@@ -72,9 +72,11 @@ def build(sub: Subproblem) -> ArrayModel:
     rows.add("r_free", [(r_, 1.0), (a_[fi], -1.0), (a_[fj], 1.0), (p1, -HALF_PI)],
              HALF_PI * base, HALF_PI * base, free.size)
     rows.extend("r_free", wide, p2, -math.pi)
-    odd = np.flatnonzero(span[wide] % 2 == 1)  # p1 + 2 p2 could pass p_hi - p_lo
-    rows.add("p_range", [(p1[wide[odd]], 1.0), (p2[odd], 2.0)], -INF,
-             span[wide[odd]].astype(float), odd.size)
+    # p1 + 2 p2 reaches 1 + 2 (span // 2): past the span where the span is even (an
+    # odd-sized range of jumps); where it is odd, the column bounds keep it in already
+    even = np.flatnonzero(span[wide] % 2 == 0)
+    rows.add("p_range", [(p1[wide[even]], 1.0), (p2[even], 2.0)], -INF,
+             span[wide[even]].astype(float), even.size)
     _hull(rows, "z", z, p1, b_[fi], free.size)
     if br.size:
         s = sub.stroke[br]

@@ -4,9 +4,12 @@ decomposition bound: CPLEX (its Community Edition where the block fits its 1000 
 process killed at its limit plus grace (:func:`solve_in_child`).
 
 What comes back is a :class:`BlockAnswer`: the solver's proven lower bound of the block's
-minimum (its dual bound, valid whatever its status: a solve stopped by its time limit still
-proves its best bound; an incumbent objective never stands in for it) and its incumbent,
-re-scored by :func:`bendbench.ground.subproblem.sub_energy`, never by the solver's objective.
+minimum (its dual bound, taken only from a status that proves it: optimal, or stopped by a
+limit (time, nodes, gap) with a finite dual bound; any other status (infeasible, which a block
+with a feasible reference point cannot be, unbounded, unknown, an error) is ``failed`` and the
+block keeps its trivial bound; an incumbent objective never stands in for it) and its
+incumbent, re-scored by :func:`bendbench.ground.subproblem.sub_energy`, never by the
+solver's objective.
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ from .base import RUNNERS, Ask, ModelSize
 from .run import call_in_child
 
 SOLVERS = ("auto", "cplex", "scip")
+#: SCIP's statuses of a solve stopped by a limit: its dual bound is proven.
+SCIP_LIMITS = frozenset({"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit",
+                         "memlimit", "sollimit", "bestsollimit", "restartlimit",
+                         "userinterrupt"})
 #: Relative gap at which a block solve stops (its bound, not its incumbent, is what counts).
 BLOCK_GAP = 1e-6
 #: What a block's bound is lowered by, absolute and per squared term: a solver proves its bound
@@ -121,8 +128,9 @@ def answer(sub: Subproblem, model: Any, solver: str, status: str, bound: float |
             pt, energy = cand, sub_energy(sub, cand)
         else:
             message = f"{message}; incumbent dropped: {sub_violation(sub, cand)}"
-    if bound is None or not math.isfinite(bound):
-        return BlockAnswer("failed", lower_bound_trivial(sub), None, energy, pt, solver,
+    if status == "failed" or bound is None or not math.isfinite(bound):
+        given = bound if bound is not None and math.isfinite(bound) else None
+        return BlockAnswer("failed", lower_bound_trivial(sub), given, energy, pt, solver,
                            seconds, message, nodes)
     lowered = bound - BOUND_MARGIN - BOUND_MARGIN_PER_TERM * sub.n_terms()
     return BlockAnswer(status, max(lowered, lower_bound_trivial(sub)), bound, energy, pt,
@@ -156,7 +164,7 @@ def _cplex(model: Any, time_limit: float, threads: int, gap: float, x0: np.ndarr
         except cplex.exceptions.CplexError:
             x = None
         nodes = int(sol.progress.get_num_nodes_processed())
-        return ("optimal" if optimal else "stopped"), bound, x, msg, nodes
+        return cplex_kind(msg, optimal), bound, x, msg, nodes
     finally:
         c.end()
 
@@ -174,8 +182,25 @@ def _scip(model: Any, time_limit: float, threads: int, gap: float, x0: np.ndarra
     status = m.getStatus()
     bound = float(m.getDualbound())
     x = sm.values(m.getBestSol()) if m.getNSols() > 0 else None
-    return ("optimal" if status in scip_runner.OPTIMAL else "stopped"), bound, x, status, \
-        int(m.getNNodes())
+    return scip_kind(status), bound, x, status, int(m.getNNodes())
+
+
+def scip_kind(status: str) -> str:
+    """A block answer's status from SCIP's: ``optimal``, ``stopped`` (a limit: the dual bound
+    is proven) or ``failed`` (infeasible, unbounded, unknown: no bound is believed)."""
+    if status in scip_runner.OPTIMAL:
+        return "optimal"
+    return "stopped" if status in SCIP_LIMITS else "failed"
+
+
+def cplex_kind(message: str, optimal: bool) -> str:
+    """A block answer's status from CPLEX's status string: ``optimal``, ``stopped`` (a time,
+    deterministic-time or node limit, or an abort, with or without an incumbent) or
+    ``failed`` (infeasible, unbounded, numerical trouble)."""
+    if optimal:
+        return "optimal"
+    low = message.lower()
+    return "stopped" if "limit" in low or "abort" in low else "failed"
 
 
 def solve_in_child(sub: Subproblem, solver: str, time_limit: float, threads: int = 1,

@@ -21,7 +21,7 @@ from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.ground.energy import best_jumps, energy
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.solution import read_solution
-from bendbench.ground.subproblem import sub_energy, violation
+from bendbench.ground.subproblem import lower_bound_trivial, sub_energy, violation
 from bendbench.harness import bounds
 from bendbench.harness.schedulers import Call, LocalScheduler
 from bendbench.instances import generate
@@ -409,3 +409,64 @@ def test_lagrangian_steps_only_raise_a_valid_bound() -> None:
     # like every L(mu), below the optimum
     assert run.plain - 1e-12 <= block_best <= optimum(inst) + 1e-7
     assert run.bound <= optimum(inst) + 1e-7
+
+
+@pytest.mark.parametrize("inst", cases(), ids=lambda i: i.name)
+def test_a_block_model_keeps_every_free_jump_in_its_range(inst: Instance,
+                                                          rng: np.random.Generator) -> None:
+    """p = p_lo + p1 + 2 p2 never leaves [p_lo, p_hi]: over the integer points (p1, p2) of
+    the columns' bounds and the rows on those two columns alone, the largest p1 + 2 p2 is the
+    span p_hi - p_lo exactly (odd and even spans)."""
+    spans = set()
+    for size in (2, 3):
+        dec = dc.decompose(inst, dc.tile_blocks(inst, size), random_point(inst, rng))
+        for b in blocks_of(dec, None):
+            sub, model = b.sub, block_model.build(b.sub)
+            free = np.flatnonzero(~sub.fixed)
+            span = (sub.p_hi - sub.p_lo)[free]
+            wide = np.flatnonzero(span >= 2)
+            p1_0, p2_0 = model.blocks["p1"][0], model.blocks["p2"][0]
+            A = model.A.tocsc()
+            for w, pos in enumerate(wide):
+                cols = [p1_0 + pos, p2_0 + w]
+                rows = set(A[:, cols].nonzero()[0])
+                only = [r for r in rows if set(model.A[r].indices) <= set(cols)]
+                best = -1
+                for v1 in range(int(model.lb[cols[0]]), int(model.ub[cols[0]]) + 1):
+                    for v2 in range(int(model.lb[cols[1]]), int(model.ub[cols[1]]) + 1):
+                        x = np.zeros(model.A.shape[1])
+                        x[cols] = (v1, v2)
+                        ok = all(model.lo[r] - 1e-9 <= (model.A[r] @ x)[0] <= model.hi[r] + 1e-9
+                                 for r in only)
+                        if ok:
+                            best = max(best, v1 + 2 * v2)
+                assert best == span[pos], (b.index, pos, span[pos], best)
+                spans.add(int(span[pos]) % 2)
+    assert spans, "no block edge with three or more jumps"
+
+
+def test_a_block_bound_is_taken_only_from_a_status_that_proves_it(rng: np.random.Generator
+                                                                 ) -> None:
+    """A block SCIP or CPLEX calls infeasible (a numerical failure: every block has the
+    reference point's image) or unbounded proves nothing: its answer is ``failed`` with the
+    trivial bound, whatever dual bound the solver printed; a limit keeps the dual bound."""
+    assert block_runner.scip_kind("optimal") == "optimal"
+    assert block_runner.scip_kind("timelimit") == block_runner.scip_kind("nodelimit") == \
+        "stopped"
+    for bad in ("infeasible", "unbounded", "inforunbd", "unknown"):
+        assert block_runner.scip_kind(bad) == "failed"
+    assert block_runner.cplex_kind("time limit exceeded", False) == "stopped"
+    assert block_runner.cplex_kind("integer infeasible", False) == "failed"
+    inst = cases()[0]
+    dec = dc.decompose(inst, dc.tile_blocks(inst, 2), random_point(inst, rng))
+    b = blocks_of(dec, None)[0]
+    model = block_model.build(b.sub)
+    trivial = lower_bound_trivial(b.sub)
+    bad = block_runner.answer(b.sub, model, "scip", "failed", 1e20, None, "infeasible", 0, 0.1)
+    assert bad.status == "failed" and bad.bound == trivial and bad.solver_bound == 1e20
+    inf = block_runner.answer(b.sub, model, "scip", "failed", math.inf, None, "infeasible", 0,
+                              0.1)
+    assert inf.bound == trivial and inf.solver_bound is None
+    ok = block_runner.answer(b.sub, model, "scip", "stopped", trivial + 1.0, None, "timelimit",
+                             5, 0.1)
+    assert ok.status == "stopped" and trivial < ok.bound < trivial + 1.0

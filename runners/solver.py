@@ -24,7 +24,7 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 
 from bendbench.ground import colmap
-from bendbench.ground.options import DEFAULT, OFF
+from bendbench.ground.options import DEFAULT, OFF, ModelClass
 from bendbench.ground.solution import Solution
 from bendbench.models import arrays
 from bendbench.models.common import get_formulation
@@ -228,12 +228,31 @@ def input_of(runner: Runner, req: SolveRequest) -> str:
     return fmt
 
 
+def least_size(req: SolveRequest) -> ModelSize:
+    """A size every model of the request has at least, counted from the instance alone:
+    alpha and beta of every free pixel are columns of every formulation, integer columns
+    wherever the jumps are free, quadratic terms in the (MI)QP classes; no row is counted.
+    What a free edition refuses at this size it refuses at the model's own."""
+    f = get_formulation(str(req.formulation))
+    quadratic = f.model_class in (ModelClass.CONVEX_QP, ModelClass.CONVEX_MIQP)
+    return ModelSize(variables=2 * req.instance.n_free, constraints=0,
+                     integer=not f.fixed_jumps, quadratic=quadratic)
+
+
 def solve_with(adapter: Adapter, runner: Runner, req: SolveRequest) -> RawResult:
     """Solve ``req`` with ``adapter`` in the input the runner reads (its ``formats[0]``): build,
     check the edition's limits on the model read, set limits and start, run, read the outcome
     by the status ladder. A solver error becomes ``error`` (``skipped`` when it is the edition's
     size limit)."""
     fmt = input_of(runner, req)
+    if runner.edition is not None:  # a model surely over the edition is never built
+        least = least_size(req)
+        why = runner.can_run(Ask(method=False, size=least))
+        if why:
+            return RawResult(Status.SKIPPED, solver_version=adapter.version(),
+                             message=f"{runner.name}: {why.reason}; counted before the model "
+                             f"was built (at least {least.variables} variables: alpha and "
+                             "beta of every free pixel)")
     with tempfile.TemporaryDirectory(prefix=f"bendbench-{runner.name}-") as tmp:
         inp = prepare(req, fmt, tmp, runner.nl_form)
         version = adapter.version()

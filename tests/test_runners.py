@@ -557,3 +557,21 @@ def test_a_seed_or_a_work_limit_is_an_option_only_where_declared() -> None:
                     resolve_method(name, form, {opt: 3})
             else:
                 assert resolve_method(name, form, {opt: 3}).merged[opt] == 3
+
+
+@pytest.mark.parametrize("name", sorted(n for n, r in RUNNERS.items() if r.edition is not None))
+def test_a_model_surely_over_a_free_edition_is_skipped_before_it_is_built(name: str) -> None:
+    """From the instance's counts alone (alpha and beta of every free pixel): no model of a
+    64x64 grid fits a free edition, so none is built, and the cell is skipped at once."""
+    from bendbench.instances import generate
+
+    runner = RUNNERS[name]
+    if runner.available() or not runner.restricted():
+        pytest.skip(runner.available() or f"{name} has a full licence here")
+    inst = generate("mixed", 64, seed=1)
+    form = "milp" if any(c.value == "MILP" for c in runner.model_classes) else "miqp_exact"
+    if runner.refuses(FORMULATIONS[form]):
+        pytest.skip(f"{name} takes neither milp nor miqp_exact")
+    rec = run(inst, name, form, time_limit=60).record
+    assert rec["status"] == "skipped", rec["message"]
+    assert "before the model was built" in rec["message"] and rec["build_s"] == 0

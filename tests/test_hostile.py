@@ -803,3 +803,39 @@ def test_a_record_s_names_never_put_a_sketch_picture_or_a_read_outside(tmp_path:
     with pytest.raises(FormatError, match="plain names"):
         from bendbench.instances.sketch import layer_files, sketches_dir
         layer_files(sketches_dir(), "../../etc/passwd")
+
+
+@pytest.mark.parametrize("named", ["../outside/i.json", "ABS", "/etc/passwd", "link/i.json"])
+def test_a_map_never_makes_import_read_a_file_outside_its_collection(
+        named: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    d = tmp_path / "col" / "models"
+    d.mkdir(parents=True)
+    model, sol = _exported(d)
+    outside = tmp_path / "col" / "outside"
+    outside.mkdir()
+    (d / "i.json").replace(outside / "i.json")
+    (d / "link").symlink_to(outside)
+    cm = json.loads((d / "m.mps.map.json").read_text())
+    cm["instance_file"] = str(outside / "i.json") if named == "ABS" else named
+    seal(cm, model)
+    code, err = cli(capsys, "import-solution", str(model), str(sol), "--no-record", "-o",
+                    str(tmp_path / "o.json"))
+    assert code == 2 and "outside" in one_line(err) and not (tmp_path / "o.json").exists()
+
+
+@pytest.mark.parametrize("target", ["instance", "best", "records", "solutions"])
+def test_import_solution_writes_over_no_input_and_no_result_file(
+        target: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    model, sol = _exported(tmp_path)
+    res = tmp_path / "res"
+    (res / "records").mkdir(parents=True)
+    (res / "best.json").write_text('{"format": "bendbench.best/1", "instances": {}}')
+    (res / "records" / "external.jsonl").write_text("")
+    out = {"instance": tmp_path / "i.json", "best": res / "best.json",
+           "records": res / "records" / "external.jsonl",
+           "solutions": res / "solutions" / "x.json"}[target]
+    before = out.read_bytes() if out.exists() else None
+    code, err = cli(capsys, "import-solution", str(model), str(sol), "--results", str(res),
+                    "-o", str(out))
+    assert code == 2 and "-o" in one_line(err)
+    assert (out.read_bytes() if out.exists() else None) == before

@@ -25,6 +25,7 @@ from bendbench.ground.jsonio import (
     read_bytes,
     sha256_of,
 )
+from bendbench.ground.names import guard_outputs, guard_trees, inside
 from bendbench.ground.solution import read_solution
 from bendbench.harness.best import update_best
 from bendbench.harness.feasibility import Check, check_point, check_regenerates, load_map
@@ -64,11 +65,44 @@ class Imported:
     written: bool
 
 
+def _map_path(mp: Path, field: str, value: Any, folders: tuple[Path, ...]) -> Path:
+    """The file a map's ``field`` names, relative to the map's folder, only if it lies inside
+    one of ``folders`` (links resolved). A map never makes this program read a file elsewhere
+    (an absolute path, ``../..``, a link out)."""
+    if not isinstance(value, str) or not value:
+        raise FormatError("must be a relative file name", field, str(mp))
+    for folder in folders:
+        try:
+            return inside(folder, mp.parent / value, field)
+        except FormatError:
+            continue
+    raise FormatError(f"{value[:80]!r} lies outside the model's folder and its collection's "
+                      "instances/: a map names files of its own collection only", field,
+                      str(mp))
+
+
+def instance_path(colmap: dict[str, Any], mp: Path) -> Path | None:
+    """The instance file a map names (beside the model, or in the collection's
+    ``instances/``: ``../instances/NAME.json``), or None when it names none."""
+    if not colmap.get("instance_file"):
+        return None
+    return _map_path(mp, "instance_file", colmap["instance_file"],
+                     (mp.parent, mp.parent.parent / "instances"))
+
+
+def jumps_path(colmap: dict[str, Any], mp: Path) -> Path | None:
+    """The jumps file a qp_polish map names (beside the model), or None."""
+    if not colmap.get("jumps_file"):
+        return None
+    return _map_path(mp, "jumps_file", colmap["jumps_file"], (mp.parent,))
+
+
 def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Instance:
+    named = instance_path(colmap, mp)
     if given is not None:
         inst = read_instance(given)
-    elif colmap.get("instance_file"):
-        inst = read_instance(mp.parent / str(colmap["instance_file"]))
+    elif named is not None:
+        inst = read_instance(named)
     else:
         raise FormatError("the column map names no instance_file: pass --instance", None,
                           str(mp))
@@ -85,9 +119,10 @@ def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Insta
 def _jumps(colmap: dict[str, Any], mp: Path, inst: Instance) -> Any:
     if not get_formulation(str(colmap["formulation"])).fixed_jumps:
         return None
-    if not colmap.get("jumps_file"):
+    path = jumps_path(colmap, mp)
+    if path is None:
         raise FormatError("qp_polish's map names no jumps_file (the fixed jumps)", None, str(mp))
-    return read_solution(mp.parent / str(colmap["jumps_file"]), inst)
+    return read_solution(path, inst)
 
 
 def import_solution(model_file: str, solution_file: str, out: str, solver: str = "external",
@@ -105,6 +140,17 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     t0 = time.perf_counter()
     mp = map_path(model_file)
     colmap = load_map(model_file)
+    root = Path(results)
+    # -o is never an input (the model, its map, the instance, the jumps) nor the results
+    # folder's own files
+    guard_outputs({"-o": out}, {"model": model_file, "model's map": mp,
+                                "solution file": solution_file, "--instance": instance,
+                                "the map's instance_file": instance_path(colmap, mp),
+                                "the map's jumps_file": jumps_path(colmap, mp),
+                                "--results (best.json)": root / "best.json",
+                                "--results (records)": root / EXTERNAL_RECORDS})
+    guard_trees({"--results (solutions/)": root / "solutions",
+                 "--results (instances/)": root / "instances"}, {"-o": out})
     inst = _find_instance(colmap, mp, instance)
     jumps = _jumps(colmap, mp, inst)
     try:  # the map's options are the file's: the model is written again and compared
@@ -152,7 +198,6 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
                       solution_file=None, solution_out=os.path.abspath(out) if sol_written
                       else None)
     if record:
-        root = Path(results)
         if sol_written:  # the results folder keeps the point its record names
             kept = root / "solutions" / "external" / f"{rec['run_id']}.json"
             kept.parent.mkdir(parents=True, exist_ok=True)

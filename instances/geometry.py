@@ -18,11 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import wrap_theta
 
 #: Samples per pixel of arc length: dense enough that consecutive samples fall in the same or
 #: an adjacent pixel (steps of at most 1/4 pixel), so a rasterised stroke has no holes.
 SAMPLES_PER_PIXEL = 4
+#: The most curve samples one instance is drawn from (memory: about 80 bytes a sample).
+MAX_SAMPLES = 2**23
 THETA_DECIMALS = 12
 
 
@@ -197,7 +200,13 @@ def rasterise(curves: list[Curve], width: int, height: int, mask: np.ndarray,
     THETA_DECIMALS decimals. With ``gaps`` > 0 each curve loses that fraction of its length
     in up to three gaps drawn from ``rng``.
     """
-    xs, ys, txs, tys, order = [], [], [], [], []
+    total = sum(max(2, int(math.ceil(c.length * SAMPLES_PER_PIXEL)) + 1) for c in curves)
+    if total > MAX_SAMPLES:  # sized before anything is allocated for it
+        raise FormatError(f"its curves need {total} samples on a {width}x{height} grid, more "
+                          f"than {MAX_SAMPLES}: a grid this large or this long and thin is not "
+                          "one this family draws", "size")
+    xs, ys, txs, tys, order, seqs = [], [], [], [], [], []
+    start = 0
     for k, curve in enumerate(curves):
         n = max(2, int(math.ceil(curve.length * SAMPLES_PER_PIXEL)) + 1)
         t = np.arange(n, dtype=np.float64) / (n - 1)
@@ -209,25 +218,25 @@ def rasterise(curves: list[Curve], width: int, height: int, mask: np.ndarray,
                 centre = rng.random()
                 keep &= np.abs(t - centre) > gaps / (2 * n_gaps)
         x, y, dx, dy = curve.at(t)
-        xs.append(x[keep])
-        ys.append(y[keep])
-        txs.append(dx[keep])
-        tys.append(dy[keep])
-        order.append(np.full(int(keep.sum()), k))
-    if not xs:
-        empty = np.zeros(0, dtype=np.int64)
-        return Strokes(empty, empty, np.zeros(0))
+        # only the samples on a free pixel of the grid are kept (each curve's own, at once)
+        ix, iy = np.floor(x), np.floor(y)
+        keep &= (ix >= 0) & (ix < width) & (iy >= 0) & (iy < height) & ((dx != 0) | (dy != 0))
+        sel = np.flatnonzero(keep)
+        sel = sel[mask[iy[sel].astype(np.int64), ix[sel].astype(np.int64)]]
+        xs.append(x[sel])
+        ys.append(y[sel])
+        txs.append(dx[sel])
+        tys.append(dy[sel])
+        order.append(np.full(sel.size, k))
+        seqs.append(start + sel)  # the sample's place among every curve's: ties keep it
+        start += n
     x, y = np.concatenate(xs), np.concatenate(ys)
     tx, ty, ordr = np.concatenate(txs), np.concatenate(tys), np.concatenate(order)
+    seq = np.concatenate(seqs)
     ix, iy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-    inside = (ix >= 0) & (ix < width) & (iy >= 0) & (iy < height)
-    inside &= (tx != 0) | (ty != 0)
-    ix, iy, x, y, tx, ty, ordr = (a[inside] for a in (ix, iy, x, y, tx, ty, ordr))
-    free = mask[iy, ix]
-    ix, iy, x, y, tx, ty, ordr = (a[free] for a in (ix, iy, x, y, tx, ty, ordr))
     lin = iy * width + ix
     dist = (x - ix - 0.5) ** 2 + (y - iy - 0.5) ** 2
-    idx = np.lexsort((np.arange(lin.size), ordr, dist, lin))
+    idx = np.lexsort((seq, ordr, dist, lin))
     lin_sorted = lin[idx]
     first = np.ones(lin_sorted.size, dtype=bool)
     first[1:] = lin_sorted[1:] != lin_sorted[:-1]

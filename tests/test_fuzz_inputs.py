@@ -227,3 +227,14 @@ def test_ampl_solution_headers_of_any_counts_are_format_errors(counts: list[int]
         assert "\n" not in str(exc)
     else:
         assert sol.by_order is not None and len(sol.by_order) <= len(body)
+
+
+@pytest.mark.parametrize("family", ["arcs", "lines", "crossing", "spiral", "waves"])
+def test_a_long_thin_grid_is_sized_before_it_is_drawn(family: str, tmp_path: Path) -> None:
+    """2 x 16384 passes the grid's own caps, but the family's curves span its diagonal: the
+    samples are counted from the curves' lengths first, and the command ends in one line with
+    little memory instead of drawing them (the probe saw 12 GB)."""
+    code, err, rss = _run(["generate", "--family", family, "--size", "2x16384", "-o",
+                           str(tmp_path / "g.json")], tmp_path)
+    assert code == 2 and "samples" in err and err.strip().count("\n") == 0, err
+    assert rss < MEMORY_CAP and not (tmp_path / "g.json").exists()

@@ -120,3 +120,19 @@ def test_render_hatching_needs_a_solution(tmp_path: Path) -> None:
     assert main(["render", str(inst), "--style", "hatching", "-o",
                  str(tmp_path / "h.png")]) == 2
     assert not (tmp_path / "h.png").exists()
+
+
+def test_a_hatching_spacing_too_fine_for_the_grid_is_refused_before_drawing(
+        tmp_path: Path) -> None:
+    """--spacing 1e-4 asked for 23.8 GiB: the spacing is checked against the grid first."""
+    from bendbench.cli import main
+
+    inst = tmp_path / "i.json"
+    assert main(["generate", "--family", "arcs", "--size", "8", "-o", str(inst)]) == 0
+    sol = tmp_path / "s.json"
+    assert main(["solve", str(inst), "--solver", "corner", "--time-limit", "10", "-o",
+                 str(sol)]) == 0
+    for bad in ("1e-4", "0.2", "inf"):
+        assert main(["render", str(inst), str(sol), "--style", "hatching", "--spacing", bad,
+                     "-o", str(tmp_path / "h.png")]) == 2
+    assert not (tmp_path / "h.png").exists()

@@ -11,7 +11,7 @@ import numpy as np
 from PIL import Image
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.instance import Instance
+from bendbench.ground.instance import MAX_CELLS, Instance
 from bendbench.ground.jsonio import atomic_write_with
 from bendbench.ground.solution import Solution
 
@@ -85,6 +85,12 @@ def auto_spacing(inst: Instance) -> float:
     return max(4.0, max(x1 - x0, y1 - y0) / HATCH_LINES)
 
 
+def least_spacing(inst: Instance) -> float:
+    """The smallest hatching spacing (pixels) on ``inst``: its lines' proximity grid of cells
+    spacing / 4 wide holds at most MAX_CELLS cells, and no spacing is below a quarter pixel."""
+    return max(0.25, 4.0 * math.sqrt(inst.width * inst.height / MAX_CELLS))
+
+
 def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
                 spacing: float | None = None, length: float | None = None, step: float = 0.5,
                 seed: int = 0) -> list[np.ndarray]:
@@ -107,6 +113,11 @@ def streamlines(inst: Instance, alpha: np.ndarray, beta: np.ndarray,
     H, W = inst.height, inst.width
     if spacing is None:
         spacing = auto_spacing(inst)
+    least = least_spacing(inst)
+    if not (math.isfinite(spacing) and spacing >= least):  # sized before it is allocated
+        raise FormatError(f"must be a number of pixels >= {least:.3g} on this {W}x{H} grid "
+                          f"(the lines' proximity grid has (4 W / spacing) (4 H / spacing) "
+                          f"cells, at most {MAX_CELLS}), got {spacing!r}", "--spacing")
     if length is None:
         length = 2.0 * max(W, H)
     mask = inst.mask

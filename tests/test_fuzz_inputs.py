@@ -238,3 +238,14 @@ def test_a_long_thin_grid_is_sized_before_it_is_drawn(family: str, tmp_path: Pat
                            str(tmp_path / "g.json")], tmp_path)
     assert code == 2 and "samples" in err and err.strip().count("\n") == 0, err
     assert rss < MEMORY_CAP and not (tmp_path / "g.json").exists()
+
+
+def test_a_bound_on_a_grid_past_its_cap_is_refused_at_once(tmp_path: Path) -> None:
+    """A 4096x4096 grid reached 24 GB before the kernel killed the bound: the free pixels are
+    counted first."""
+    inst = tmp_path / "i.json"
+    generate("lines", 1024, 512, seed=1).write(inst)
+    code, err, rss = _run(["bound", str(inst), "--method", "fold", "--time-limit", "60",
+                           "--out", str(tmp_path / "out"), "--quiet"], tmp_path)
+    assert code == 2 and "free pixels" in err and err.strip().count("\n") == 0, err
+    assert rss < MEMORY_CAP

@@ -217,12 +217,22 @@ def _solve_all(sched: Scheduler, dec: Decomposition, blocks: dict[int, Block],
     return out
 
 
+#: The most free pixels a bound is computed on: the fold bound's systems take about 2 KB a
+#: pixel (a 512x512 grid peaked at 0.48 GB), so memory stays below 1 GiB; the largest sketch
+#: of the library has 134,593.
+MAX_BOUND_PIXELS = 3 * 2**17
+
+
 def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | None = None,
           progress: Callable[[str], None] | None = None) -> BoundRun:
     """The decomposition bound of ``inst`` (module doc) with ``opts``, its block solves run by
     ``sched``; ``start`` joins the reference candidates; ``progress`` gets a line per
     iteration."""
     opts.check()
+    if inst.n_free > MAX_BOUND_PIXELS:  # sized before anything is built for it
+        raise FormatError(f"{inst.name} has {inst.n_free} free pixels, more than the "
+                          f"{MAX_BOUND_PIXELS} a bound is computed on (the fold bound's "
+                          "systems take about 2 KB a pixel)", "instance")
     t0 = time.monotonic()
     deadline = t0 + opts.time_limit
     ref, U = reference_point(inst, start, deadline=t0 + 0.1 * opts.time_limit)

@@ -5,8 +5,9 @@ Usage: python benchmarks/readme_figures.py [--results results]
 Per method (``RESULTS/methods.csv``): cells, points, proofs of E_angle and of the model's own
 objective, best on k / n, solved, shifted geometric mean of time and median gap; from
 ``RESULTS/cells.csv``: the geometric mean (and least) ratio of the best known E_angle to
-greedy's over the instances where greedy's is above 1e-9, and the longest cell (build, solve
-and polish) of each method.
+greedy's over the instances where greedy's is above 1e-9, the longest cell (build, solve and
+polish) of each method, and on the 32x32 and 64x64 grids how many instances corner and
+multistart are best on.
 """
 
 from __future__ import annotations
@@ -35,6 +36,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{r.failed}, best on "
               f"{r.best_on} / {r.compared_on}, solved {r.solved}, SGM {r.sgm_time_s:.3g} s, "
               f"median gap {gap_text(gap)}, longest cell {longest.get(name, math.nan):.3g} s")
+    for side in (32, 64):  # best on, per grid size, for the baselines that descend
+        at = cells[cells.instance.str.contains(f"-{side}-", regex=False)]
+        counts = {m: int(at[at.method == m].best_on.sum()) for m in ("corner", "multistart")
+                  if (at.method == m).any()}
+        n = at.instance.nunique()
+        print(f"{side}x{side} ({n} instances): best on " + ", ".join(
+            f"{m} {k}" for m, k in counts.items()))
     g = cells[(cells.method == "greedy") & cells.E_angle.notna() & (cells.energy == "E_angle")]
     ratios = [b / e for e, b in zip(g.E_angle, g.best_known, strict=True) if e > 1e-9 and b == b]
     if ratios:

@@ -38,8 +38,8 @@ def main(argv: list[str] | None = None) -> int:
               f"median gap {gap_text(gap)}, longest cell {longest.get(name, math.nan):.3g} s")
     for side in (32, 64):  # best on, per grid size, for the baselines that descend
         at = cells[cells.instance.str.contains(f"-{side}-", regex=False)]
-        counts = {m: int(at[at.method == m].best_on.sum()) for m in ("corner", "multistart")
-                  if (at.method == m).any()}
+        counts = {m: int(at[at.solver == m].best_on.sum()) for m in ("corner", "multistart")
+                  if (at.solver == m).any()}
         n = at.instance.nunique()
         print(f"{side}x{side} ({n} instances): best on " + ", ".join(
             f"{m} {k}" for m, k in counts.items()))

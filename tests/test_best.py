@@ -370,3 +370,22 @@ def test_a_suite_of_the_user_s_own_instances_keeps_them_to_rescore_on(tmp_path: 
         assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
         _, entry = entry_for(load_best(out / "best.json"), inst.content_sha256)
         assert entry["E_angle"] == best_e
+
+
+def test_a_point_file_that_is_not_the_one_the_entry_names_is_not_believed(
+        small_run: Path, tmp_path: Path) -> None:
+    """The entry's point.sha256 set to zeros (or the file replaced by another point, as a
+    newer best shipped over a store's committed point): the value is dropped with a note, and
+    the records' re-scored best comes back; nothing is believed from the file's name alone."""
+    out = _copy(small_run, tmp_path / "o")
+    raw = json.loads((out / "best.json").read_text())
+    key = next(k for k, e in raw["instances"].items() if e.get("point")
+               and "best_file" not in e["point"])
+    true_e = raw["instances"][key]["E_angle"]
+    raw["instances"][key]["point"]["sha256"] = "0" * 64
+    (out / "best.json").write_text(json.dumps(raw))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+    entry = load_best(out / "best.json")["instances"][key]
+    assert entry["E_angle"] == true_e and entry["point"]["sha256"] != "0" * 64
+    summary = (out / "summary.md").read_text()
+    assert "not the one the entry names" in summary and key in summary

@@ -148,12 +148,17 @@ def verify_entry(key: str, entry: dict[str, Any], rescorer: Rescorer, path: str)
         return True
     rel, base = rescorer.entry_point(entry)
     names = [key, *[a for a in entry.get("aliases", []) if isinstance(a, str)]]
-    if rescorer.check(rel, base, entry.get("sha256"), names, float(e), f"instances.{key}",
-                      path, "the entry"):
+    if not rescorer.is_named_file(entry.get("point"), base):
+        # the file there is not the point the entry shipped (its bytes changed since: a
+        # newer best shipped over it, or an edit): the entry's value has no point here
+        why = "its point file is not the one the entry names (sha256)"
+    elif rescorer.check(rel, base, entry.get("sha256"), names, float(e), f"instances.{key}",
+                        path, "the entry"):
         return True
+    else:
+        why = "its point cannot be re-scored here"
     drop_value(entry)
-    rescorer.notes.append(f"{path}: {key}'s E_angle {e!r} dropped: its point "
-                          f"{str(rel)[:80]!r} cannot be re-scored here")
+    rescorer.notes.append(f"{path}: {key}'s E_angle {e!r} dropped: {why} ({str(rel)[:80]!r})")
     return False
 
 

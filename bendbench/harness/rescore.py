@@ -14,6 +14,7 @@ from typing import Any
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import sha256_of
 from bendbench.ground.names import inside
 from bendbench.ground.solution import Solution, read_solution
 
@@ -113,6 +114,24 @@ class Rescorer:
             raise FormatError(f"its point scores E_angle {value!r}, {whose} says {stated!r}",
                               where, path)
         return True
+
+    def is_named_file(self, point: Any, base: Path | None) -> bool:
+        """Whether a shipped point's file (inside ``base``) has the sha256 the entry gives
+        it: True when the entry ships no point or names no digest (the record's solution file
+        is scored instead), or when the file is not here (:meth:`check` says so); False when
+        the file there has other bytes."""
+        if not isinstance(point, dict) or not point.get("file") or base is None:
+            return True
+        named = point.get("sha256")
+        if named is None:
+            return True
+        try:
+            path = inside(base, base / str(point["file"]), "point.file")
+            if not path.is_file():
+                return True
+            return sha256_of(path) == named
+        except (FormatError, OSError):
+            return True
 
     def entry_point(self, entry: Mapping[str, Any]) -> tuple[Any, Path | None]:
         """(path, folder) of the point behind an entry's E_angle: its shipped point, else the

@@ -95,3 +95,14 @@ def _all_keys() -> list[str]:
 @pytest.mark.parametrize("key", _all_keys())
 def test_a_plain_multistart_finds_nothing_below_any_best_known(key: str) -> None:
     _check(key)
+
+
+if __name__ == "__main__":  # the figures README quotes: python tests/test_best_known.py KEY...
+    import sys
+
+    committed = _committed()
+    for key in sys.argv[1:]:
+        inst = shipped_loaders()[key]()
+        found = [plain_multistart(inst, SEED, whole) for whole in (False, True)]
+        print(f"{key}: per pixel {found[0]:.4g}, one cross {found[1]:.4g}, best known "
+              f"{committed[key]['E_angle']:.4g}")

@@ -20,11 +20,14 @@ $(STAMP): pyproject.toml
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+# The tests run on TEST_JOBS processes (pytest-xdist; each idle worker takes the next test).
+TEST_JOBS ?= 2
+
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal -m slow
 
 # The benchmark: the default suite (10-20 minutes on 2 cores), records, tables and plots in
 # results/ (summary.md, cells.csv, methods.csv, best.json, *.png).

@@ -129,7 +129,8 @@ def test_import_solution_goes_through_the_harness_verification(
     mps = tmp_path / "m.mps"
     write(model, inst, "mps", mps)
     colmap = json.loads((tmp_path / "m.mps.map.json").read_text())
-    colmap["instance_file"] = str(inst_path)
+    inst.write(tmp_path / "arcs-8-s1.json")  # a map names files beside its model only
+    colmap["instance_file"] = "arcs-8-s1.json"
     seal(colmap, mps)
     from bendbench.models.arrays import tight_point
 

@@ -464,7 +464,8 @@ def test_a_map_whose_options_were_edited_is_refused_even_resealed(
         cm = json.loads((dst / f"{src.name}.map.json").read_text())
         assert cm["options"] != edit["options"]
         cm["options"] = edit["options"]
-        cm["instance_file"] = str(collection / "instances" / "arcs-4-s1.json")
+        shutil.copy(collection / "instances" / "arcs-4-s1.json", dst)  # beside the model
+        cm["instance_file"] = "arcs-4-s1.json"
         seal(cm, dst / src.name)
         sol = tmp_path / f"{fmt}.sol"
         sol.write_text("")

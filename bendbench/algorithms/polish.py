@@ -430,5 +430,6 @@ def polish(inst: Instance, p_right: np.ndarray, p_up: np.ndarray, q: np.ndarray 
         x, it, ok = _scipy_lbfgsb(f, x0, tol, max_iter)
     else:
         x, it, ok = _highs_qp(f, x0, tol, max_iter, time_limit)
+    x = np.clip(x, f.lo, f.hi)  # a method's last step may leave the box by a rounding error
     alpha, beta = unpack(inst, x)
     return PolishResult(alpha, beta, f.value(x), method, it, time.perf_counter() - t0, ok)

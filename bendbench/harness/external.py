@@ -141,16 +141,8 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     mp = map_path(model_file)
     colmap = load_map(model_file)
     root = Path(results)
-    # -o is never an input (the model, its map, the instance, the jumps) nor the results
-    # folder's own files
-    guard_outputs({"-o": out}, {"model": model_file, "model's map": mp,
-                                "solution file": solution_file, "--instance": instance,
-                                "the map's instance_file": instance_path(colmap, mp),
-                                "the map's jumps_file": jumps_path(colmap, mp),
-                                "--results (best.json)": root / "best.json",
-                                "--results (records)": root / EXTERNAL_RECORDS})
-    guard_trees({"--results (solutions/)": root / "solutions",
-                 "--results (instances/)": root / "instances"}, {"-o": out})
+    _guard_out(out, colmap, mp, root, {"model": model_file, "model's map": mp,
+                                       "solution file": solution_file, "--instance": instance})
     inst = _find_instance(colmap, mp, instance)
     jumps = _jumps(colmap, mp, inst)
     try:  # the map's options are the file's: the model is written again and compared
@@ -210,6 +202,19 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
         RecordFile(root / EXTERNAL_RECORDS).append(rec)
         update_best(root / "best.json", [rec], EXTERNAL_RECORDS, digests)
     return Imported(rec, check, sol_written)
+
+
+def _guard_out(out: str, colmap: dict[str, Any], mp: Path, root: Path,
+               inputs: dict[str, Any]) -> None:
+    """-o is never an input (the model, its map, the solution, the instance, the jumps) nor
+    one of the results folder's own files (FormatError naming -o)."""
+    guard_outputs({"-o": out}, {**inputs,
+                                "the map's instance_file": instance_path(colmap, mp),
+                                "the map's jumps_file": jumps_path(colmap, mp),
+                                "--results (best.json)": root / "best.json",
+                                "--results (records)": root / EXTERNAL_RECORDS})
+    guard_trees({"--results (solutions/)": root / "solutions",
+                 "--results (instances/)": root / "instances"}, {"-o": out})
 
 
 def _unsolved(inst: Instance, solver: str, form: str, opts: dict[str, Any], status: Status,

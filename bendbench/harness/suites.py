@@ -297,25 +297,7 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             raise FormatError(f"no library instance {lib!r}", f"{where}.library")
         base = InstanceSpec(lib, functools.partial(read_instance, p), f"library:{lib}")
     elif kind == "file":
-        given = _req(entry, "file", str, where)
-        p = Path(given)
-        p = p if p.is_absolute() else (suite_file.parent / p)
-        # any regular file, wherever the user keeps it (relative to the suite's folder, links
-        # resolved): never a device, a FIFO or a folder; its content is read by the bounded,
-        # checked instance reader
-        try:
-            p = p.resolve(strict=True)
-            regular = stat.S_ISREG(p.stat().st_mode)
-        except (OSError, RuntimeError):  # missing, unreadable, or a loop of links
-            raise FormatError(f"no such file {given[:80]!r}", f"{where}.file") from None
-        if not regular:
-            raise FormatError(f"{given[:80]!r} is not a regular file", f"{where}.file")
-        try:
-            own_w_beta = read_instance(p).w_beta
-        except (FormatError, ValueError) as exc:
-            raise FormatError(f"{given[:80]!r} is not an instance: {exc}"[:300],
-                              f"{where}.file") from None
-        base = InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}", file=p)
+        base, own_w_beta = _file_spec(entry, where, suite_file)
     elif kind == "generate":
         g = _req(entry, "generate", dict, where)
         _only(g, {"family", "size", "width", "height", "seed", "mask", "noise", "gaps"},
@@ -366,6 +348,30 @@ def _instance_specs(entry: Any, where: str, suite_file: Path) -> list[InstanceSp
             out.append(InstanceSpec(nm, _with_w_beta(base.load, float(w), nm),
                                     f"{base.source} w_beta={w:g}", file=base.file))
     return out
+
+
+def _file_spec(entry: dict[str, Any], where: str, suite_file: Path
+               ) -> tuple[InstanceSpec, float]:
+    """A ``file`` entry's instance and its own w_beta: any regular file, wherever the user
+    keeps it (relative to the suite's folder, links resolved), never a device, a FIFO or a
+    folder; its content is read by the bounded, checked instance reader."""
+    given = _req(entry, "file", str, where)
+    p = Path(given)
+    p = p if p.is_absolute() else (suite_file.parent / p)
+    try:
+        p = p.resolve(strict=True)
+        regular = stat.S_ISREG(p.stat().st_mode)
+    except (OSError, RuntimeError):  # missing, unreadable, or a loop of links
+        raise FormatError(f"no such file {given[:80]!r}", f"{where}.file") from None
+    if not regular:
+        raise FormatError(f"{given[:80]!r} is not a regular file", f"{where}.file")
+    try:
+        own_w_beta = read_instance(p).w_beta
+    except (FormatError, ValueError) as exc:
+        raise FormatError(f"{given[:80]!r} is not an instance: {exc}"[:300],
+                          f"{where}.file") from None
+    return (InstanceSpec(p.stem, functools.partial(read_instance, p), f"file:{p}", file=p),
+            own_w_beta)
 
 
 def _sketch_spec(entry: dict[str, Any], where: str) -> InstanceSpec:

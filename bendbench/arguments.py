@@ -12,13 +12,14 @@ from bendbench import __version__
 from bendbench.algorithms.polish import DEFAULT_POLISH, POLISH_METHODS
 from bendbench.ground.colmap import FILE_FORMATS, OBJECTIVE_FORMS
 from bendbench.ground.energy import STROKE_MODES
-from bendbench.harness import bounds, collection, render
+from bendbench.harness import bounds, collection, collection_bench, render
 from bendbench.harness.solution_files import SOLUTION_FORMATS
 from bendbench.instances import FAMILIES
 from bendbench.instances.geometry import MASKS
 from bendbench.models.common import JUMP_BOUNDS, MCCORMICK, STROKES
 from bendbench.models.export import BUILDERS
 from bendbench.runners.blocks import SOLVERS
+from bendbench.runners.model_files import FILE_SOLVERS
 
 #: The formulation options with a flag of their own (export, solve).
 FORM_FLAGS = [("--mccormick", MCCORMICK), ("--jump-bounds", JUMP_BOUNDS), ("--strokes", STROKES)]
@@ -56,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     _render(sub)
     _export(sub)
     _export_collection(sub)
+    _bench_collection(sub)
     _import_solution(sub)
     _solve(sub)
     _import_sketch(sub)
@@ -148,6 +150,23 @@ def _export_collection(sub: Any) -> None:
                    "formulations that have it (milp, miqp_exact, qp_polish), Pyomo the rest")
     c.add_argument("--quiet", action="store_true", help="no line per file")
     c.add_argument("-o", "--output", required=True, help="the collection folder")
+
+
+def _bench_collection(sub: Any) -> None:
+    """``bendbench bench-collection``'s arguments."""
+    c = sub.add_parser("bench-collection",
+                       help="reference values of a collection: its files solved as they are, "
+                       "the points checked and re-scored, collection.solu written again")
+    c.add_argument("directory", help="the collection folder (bendbench export-collection)")
+    c.add_argument("--solvers", help=f"comma-separated, among {', '.join(FILE_SOLVERS)} "
+                   "(default: every one that runs here)")
+    c.add_argument("--nodes", type=int, default=collection_bench.DEFAULT_NODES,
+                   help="branch-and-bound nodes per solve: the deterministic limit")
+    c.add_argument("--seconds", type=float, default=collection_bench.DEFAULT_SECONDS,
+                   help="wall-clock cap per solve (a solve it ends is not repeatable)")
+    c.add_argument("--max-free-pixels", type=int, help="solve no larger model")
+    c.add_argument("--jobs", type=int, default=1, help="solves at a time")
+    c.add_argument("--quiet", action="store_true", help="no line per solve")
 
 
 def _import_solution(sub: Any) -> None:

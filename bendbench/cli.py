@@ -26,7 +26,7 @@ from bendbench.ground.instance import read_instance
 from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.ground.options import seconds
 from bendbench.ground.solution import read_solution
-from bendbench.harness import bounds, catalog, collection, external, render
+from bendbench.harness import bounds, catalog, collection, collection_bench, external, render
 from bendbench.harness.bench import run_suite
 from bendbench.harness.best import entry_for, load_best
 from bendbench.harness.gaps import gap_of, gap_text
@@ -40,6 +40,7 @@ from bendbench.harness.suites import load_suite, suite_path
 from bendbench.instances import generate, library
 from bendbench.instances.sketch import import_sketch
 from bendbench.models.export import export
+from bendbench.runners.model_files import FileLimits
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -151,6 +152,24 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
              "=unkn=)"))
     for note in out.notes:  # values not believed: their points are not here
         print(f"note: {note}", file=sys.stderr)
+    return 0
+
+
+def cmd_bench_collection(args: argparse.Namespace) -> int:
+    """Solve a collection's files, check and re-score the points, write its reference values."""
+    if args.nodes < 1 or not 0 < args.seconds <= 86400 or args.jobs < 1:
+        raise FormatError("--nodes and --jobs must be at least 1, --seconds in (0, 86400]",
+                          "bench-collection")
+    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()] if args.solvers \
+        else None
+    out = collection_bench.bench_collection(
+        args.directory, solvers, FileLimits(args.nodes, args.seconds), args.max_free_pixels,
+        args.jobs, None if args.quiet else (lambda line: print(line, file=sys.stderr)))
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(out.statuses.items()))
+    print(f"{args.directory}/collection.solu: {counts} models; {out.ran} solves run, "
+          f"{out.kept} kept from before; {out.seconds:.1f} s")
+    for c in out.contradictions:
+        print(f"note: not used: {c}", file=sys.stderr)
     return 0
 
 
@@ -358,6 +377,7 @@ def cmd_solvers(args: argparse.Namespace) -> int:
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "generate": cmd_generate, "evaluate": cmd_evaluate, "render": cmd_render,
     "export": cmd_export, "export-collection": cmd_export_collection,
+    "bench-collection": cmd_bench_collection,
     "import-solution": cmd_import_solution, "solve": cmd_solve,
     "import-sketch": cmd_import_sketch, "bench": cmd_bench, "report": cmd_report,
     "library": cmd_library, "bound": cmd_bound, "solvers": cmd_solvers,

@@ -97,7 +97,9 @@ def jumps_path(colmap: dict[str, Any], mp: Path) -> Path | None:
     return _map_path(mp, "jumps_file", colmap["jumps_file"], (mp.parent,))
 
 
-def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Instance:
+def find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Instance:
+    """The instance of the model whose map is ``mp``: the file ``given``, else the one the map
+    names (:func:`instance_path`); its name and size must be the map's (else FormatError)."""
     named = instance_path(colmap, mp)
     if given is not None:
         inst = read_instance(given)
@@ -116,7 +118,9 @@ def _find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Insta
     return inst
 
 
-def _jumps(colmap: dict[str, Any], mp: Path, inst: Instance) -> Any:
+def map_jumps(colmap: dict[str, Any], mp: Path, inst: Instance) -> Any:
+    """The fixed jumps (a Solution) of a fixed-jump model's map (its ``jumps_file``), None for
+    a formulation whose jumps are free; a fixed-jump map without the file is a FormatError."""
     if not get_formulation(str(colmap["formulation"])).fixed_jumps:
         return None
     path = jumps_path(colmap, mp)
@@ -143,8 +147,8 @@ def import_solution(model_file: str, solution_file: str, out: str, solver: str =
     root = Path(results)
     _guard_out(out, colmap, mp, root, {"model": model_file, "model's map": mp,
                                        "solution file": solution_file, "--instance": instance})
-    inst = _find_instance(colmap, mp, instance)
-    jumps = _jumps(colmap, mp, inst)
+    inst = find_instance(colmap, mp, instance)
+    jumps = map_jumps(colmap, mp, inst)
     try:  # the map's options are the file's: the model is written again and compared
         regen_note = check_regenerates(inst, colmap, model_file, jumps)
     except FormatError as exc:

@@ -117,15 +117,23 @@ class Violation:
 class Check:
     """The check of a point against its model: its violations (bounds and integrality first,
     then constraints, largest first), its objective value, how much was checked, and (for the
-    vectorised builder's files) the grid point alpha, beta, p_right, p_up it read."""
+    vectorised builder's files) the grid point alpha, beta, p_right, p_up it read; ``own``:
+    the model's own objective at the point when the file states it in the epigraph form (its
+    terms at the point, whatever the epigraph columns say), else None: ``objective`` is it."""
 
     violations: list[Violation]
     objective: float
     variables: int
     constraints: int
     point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    own: float | None = None
     tolerances: dict[str, float] = field(default_factory=lambda: {
         "feasibility": FEAS_TOL, "integrality": INT_TOL})
+
+    @property
+    def own_objective(self) -> float:
+        """The model's own objective at the point (:attr:`own`, else :attr:`objective`)."""
+        return self.objective if self.own is None else self.own
 
     @property
     def feasible(self) -> bool:
@@ -210,7 +218,9 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
                                   f"body {body:.10g} > {hi:.10g} by {body - hi:.3g}"))
     obj = active_objective(m)
     viol.sort(key=_order)
-    return Check(viol, float(pyo.value(obj.expr)), len(by_label), ncons)
+    # the model's own objective at the same point: an .nl file's epigraph columns left aside
+    own = float(pyo.value(m.obj.expr)) if obj is not m.obj else None
+    return Check(viol, float(pyo.value(obj.expr)), len(by_label), ncons, own=own)
 
 
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],

@@ -1,0 +1,387 @@
+"""Reference values of a collection from the solvers run on its files, MIPLIB's way:
+``bendbench bench-collection DIR``.
+
+For every model of an exported collection (``DIR/manifest.csv``) and every file solver that
+solves its class to global optimality (:data:`bendbench.runners.model_files.FILE_SOLVERS`:
+HiGHS on the MILPs and the convex QP, SCIP on every class), the solver reads the model's file
+as it is (its preferred format among those written) in a child process, on one thread, within a
+node limit (deterministic) and a wall-clock cap, from the model's own ``.sol`` where the
+collection has one. Its incumbent is checked against the model rebuilt from the file's sealed
+map (bounds, integrality, every row: :func:`bendbench.harness.feasibility.check_point`) and
+scored in the model's own objective by the project's code (an .nl file's epigraph columns left
+aside: the terms at the point); the solver's own objective is kept beside it, never used.
+
+What each solve said is one answer file, ``DIR/bench/answers/NAME.SOLVER.json``, and its raw
+point ``DIR/bench/points/NAME.SOLVER.sol`` (``=obj=`` the re-scored value, then ``COLUMN
+VALUE`` lines); both are written atomically, so a run that is stopped resumes where it was (an
+answer whose model file, solver, format and limits are the same is kept, after its point has
+been read and checked again). Then, for every model, from the answers and the collection's
+values at export time (``model_objective``, ``model_status``, ``model_bound`` of the
+manifest: the best-known store's, re-scored when the collection was written):
+
+- the primal value is the least re-scored objective of a feasible point;
+- the dual value is the greatest bound a solver's status proves (optimal, or stopped by a
+  limit) that does not lie above the primal value by more than the solver tolerance
+  (:func:`bendbench.harness.gaps.max_bound_tolerance`; a bound above it is listed as a
+  contradiction, never used);
+- the status is ``opt`` when the dual value certifies the primal one (:func:`proves`), else
+  ``best`` with the dual value when there is one.
+
+The manifest's model columns and ``collection.solu`` are written again with them, and each
+model file whose columns the best point covers gets its ``.sol`` beside it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bendbench.ground.colmap import column_names, map_path
+from bendbench.ground.errors import FormatError
+from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
+from bendbench.ground.names import inside, plain_name
+from bendbench.harness.external import find_instance, map_jumps
+from bendbench.harness.feasibility import check_point, load_map
+from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
+from bendbench.harness.manifest import SOLU_FILE, read_manifest, write_manifest, write_solu
+from bendbench.harness.solution_files import read_solution_file
+from bendbench.models.writer import CONSTANT_COLUMN
+from bendbench.runners.model_files import FILE_SOLVERS, FileAnswer, FileLimits
+from bendbench.runners.run import call_in_child
+
+#: Where the answers and raw points live inside the collection folder.
+ANSWERS, POINTS = Path("bench") / "answers", Path("bench") / "points"
+ANSWER_FORMAT = "bendbench.collection-answer/1"
+#: The default limits: nodes per solve and the wall-clock cap (seconds).
+DEFAULT_NODES, DEFAULT_SECONDS = 20000, 120.0
+
+
+@dataclass
+class Task:
+    """One solve: model ``name`` (its manifest row for ``fmt``), by ``solver``, of ``file``."""
+
+    name: str
+    solver: str
+    fmt: str
+    file: Path
+    row: dict[str, str]
+
+
+@dataclass
+class BenchSummary:
+    """What a bench-collection run did: solves run and kept from before, models with each
+    .solu status, contradictions (a bound above a verified point), wall seconds."""
+
+    ran: int = 0
+    kept: int = 0
+    statuses: dict[str, int] = field(default_factory=dict)
+    contradictions: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _models(root: Path) -> tuple[list[dict[str, str]], dict[str, dict[str, dict[str, str]]]]:
+    """The manifest's rows and, per model name, its written rows by format."""
+    rows = read_manifest(root / "manifest.csv")
+    by_name: dict[str, dict[str, dict[str, str]]] = {}
+    for r in rows:
+        plain_name(r["name"], "manifest.csv: name")
+        by_name.setdefault(r["name"], {})
+        if r["written"] == "True":
+            by_name[r["name"]][r["format"]] = r
+    return rows, by_name
+
+
+def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],
+         max_free_pixels: int | None = None) -> list[Task]:
+    """The solves to run: every model (smallest first) by every solver of ``solvers`` that
+    solves its class, on the first format it reads that the collection wrote."""
+    tasks = []
+    order = sorted(by_name, key=lambda n: (int(next(iter(by_name[n].values()))["free_pixels"])
+                                           if by_name[n] else 0, n))
+    for name in order:
+        files = by_name[name]
+        if not files:
+            continue
+        row = next(iter(files.values()))
+        if max_free_pixels is not None and int(row["free_pixels"]) > max_free_pixels:
+            continue
+        for s in solvers:
+            fs = FILE_SOLVERS[s]
+            if not any(c.value == row["model_class"] for c in fs.classes):
+                continue
+            fmt = next((f for f in fs.reads if f in files), None)
+            if fmt is not None:
+                path = inside(root / "models", root / files[fmt]["file"], "manifest.csv: file")
+                tasks.append(Task(name, s, fmt, path, files[fmt]))
+    return tasks
+
+
+def _answer_path(root: Path, t: Task) -> Path:
+    return root / ANSWERS / f"{t.name}.{t.solver}.json"
+
+
+def _point_path(root: Path, t: Task) -> Path:
+    return root / POINTS / f"{t.name}.{t.solver}.sol"
+
+
+def _start(root: Path, t: Task, colmap: dict[str, Any]) -> dict[str, float] | None:
+    """The model's own ``.sol`` of the collection as column values (None without one)."""
+    sol = t.row.get("sol_file") or ""
+    if not sol:
+        return None
+    path = inside(root / "models", root / sol, "manifest.csv: sol_file")
+    values = read_solution_file(path).values
+    names = set(column_names(colmap))
+    return {k: float(v) for k, v in (values or {}).items() if k in names}
+
+
+def _score(root: Path, t: Task, values: dict[str, float] | None
+           ) -> tuple[bool | None, float | None, str]:
+    """Check ``values`` against the model rebuilt from ``t``'s map: (feasible, the model's own
+    objective there, the check's summary); (None, None, why) without values."""
+    if values is None:
+        return None, None, "no point"
+    try:
+        colmap = load_map(t.file)
+        mp = map_path(t.file)
+        inst = find_instance(colmap, mp, None)
+        check = check_point(inst, colmap, values, map_jumps(colmap, mp, inst))
+    except FormatError as exc:  # a point that is not one of the model's columns
+        return False, None, f"not checked: {exc}"
+    return check.feasible, check.own_objective, check.summary()
+
+
+def _write_point(path: Path, objective: float, values: dict[str, float]) -> str:
+    lines = [f"=obj= {objective!r}"] + [f"{k} {float(v)!r}" for k, v in values.items()]
+    write_text(path, "\n".join(lines) + "\n")
+    return sha256_of(path)
+
+
+def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any]:
+    """Run one solve in a child process, check and score its point, write its point and answer
+    files; return the answer."""
+    colmap = load_map(t.file)
+    start = _start(root, t, colmap)
+    ans, wall, why = call_in_child("bendbench.runners.model_files", "solve_file",
+                                   (t.solver, str(t.file), column_names(colmap), limits, start),
+                                   limits.seconds)
+    if ans is None:
+        ans = FileAnswer("error", why, seconds=wall)
+    feasible, value, check = _score(root, t, ans.values)
+    out = {"format": ANSWER_FORMAT, "name": t.name, "solver": t.solver, "file_format": t.fmt,
+           "file": t.row["file"], "file_sha256": t.row["sha256"], "limits": asdict(limits),
+           "started_from_sol": start is not None, **{k: v for k, v in asdict(ans).items()
+                                                     if k != "values"},
+           "feasible": feasible, "objective_rescored": value, "check": check,
+           "point_file": None, "point_sha256": None}
+    if feasible:
+        p = _point_path(root, t)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        assert value is not None and ans.values is not None
+        out["point_sha256"] = _write_point(p, value, ans.values)
+        out["point_file"] = p.relative_to(root).as_posix()
+    a = _answer_path(root, t)
+    a.parent.mkdir(parents=True, exist_ok=True)
+    write_json(a, out)
+    return out
+
+
+def _kept(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
+    """The answer of an earlier run of the same solve (model file, solver, format, limits),
+    with its point checked and re-scored again; None when there is none or it differs."""
+    a = _answer_path(root, t)
+    if not a.is_file():
+        return None
+    try:
+        ans = load_json(a)
+    except FormatError:
+        return None
+    same = (isinstance(ans, dict) and ans.get("format") == ANSWER_FORMAT
+            and ans.get("file_sha256") == t.row["sha256"] and ans.get("solver") == t.solver
+            and ans.get("file_format") == t.fmt and ans.get("limits") == asdict(limits))
+    if not same:
+        return None
+    return recheck(root, t, ans)
+
+
+def recheck(root: Path, t: Task, ans: dict[str, Any]) -> dict[str, Any]:
+    """``ans`` with its point read again from its file (which must hash to the answer's
+    digest) and checked and scored again: a point that is missing, altered or no longer
+    feasible leaves the answer without one."""
+    ans = dict(ans)
+    ans["feasible"] = ans["objective_rescored"] = None
+    p = _point_path(root, t)
+    if ans.get("point_file") and p.is_file() and sha256_of(p) == ans.get("point_sha256"):
+        values = read_solution_file(p).values
+        feasible, value, check = _score(root, t, values)
+        ans.update(feasible=feasible, objective_rescored=value, check=check)
+    if not ans["feasible"]:
+        ans["point_file"] = None
+    return ans
+
+
+# ---- reference values ----------------------------------------------------------------------
+@dataclass
+class Reference:
+    """A model's reference value from evidence: ``value`` (the least verified objective) with
+    ``status`` ``opt``/``best``/``unknown``, ``bound`` (the greatest uncontradicted proven
+    bound), where they come from, and the best point's answer (None: the export's value)."""
+
+    value: float | None = None
+    status: str = "unknown"
+    bound: float | None = None
+    value_by: str = ""
+    bound_by: str = ""
+    point: dict[str, Any] | None = None
+    contradictions: list[str] = field(default_factory=list)
+
+
+def _number(text: str) -> float | None:
+    try:
+        x = float(text)
+    except ValueError:
+        return None
+    return x if x == x and abs(x) != float("inf") else None
+
+
+def reference(row: dict[str, str], answers: list[dict[str, Any]]) -> Reference:
+    """The reference value of one model (see the module doc) from its manifest ``row`` (the
+    export's values) and the answers of the solvers that ran on its files."""
+    ref = Reference()
+    old_value, old_status = _number(row["model_objective"]), row["model_status"]
+    if old_value is not None and old_status in ("opt", "best"):
+        ref.value, ref.value_by = old_value, "export"
+    for a in answers:
+        v = a.get("objective_rescored")
+        if a.get("feasible") and v is not None and (ref.value is None or v < ref.value):
+            ref.value, ref.value_by, ref.point = float(v), a["solver"], a
+    bounds = [(b, "export") for b in (_number(row["model_bound"]),) if b is not None]
+    if old_value is not None and old_status == "opt":
+        bounds.append((old_value, "export"))
+    bounds += [(float(a["bound"]), a["solver"]) for a in answers
+               if a.get("status") in ("optimal", "stopped") and a.get("bound") is not None]
+    tol = max_bound_tolerance(abs(ref.value or 0.0), _number(row["free_pixels"]))
+    for b, by in sorted(bounds, key=lambda x: -x[0]):
+        if ref.value is not None and b > ref.value + tol:
+            ref.contradictions.append(f"{row['name']}: {by}'s bound {b!r} lies above the "
+                                      f"verified value {ref.value!r}")
+            continue
+        if ref.bound is None or b > ref.bound:
+            ref.bound, ref.bound_by = min(b, ref.value) if ref.value is not None else b, by
+    if ref.value is not None:
+        ref.status = "opt" if ref.bound is not None and proves(ref.value, ref.bound) else "best"
+    return ref
+
+
+def proves(value: float, bound: float) -> bool:
+    """Whether a proven ``bound`` makes ``value`` the optimum for the ``.solu``: it lies within
+    CERTIFY_GAP * max(1, |value|) below it (relative from 1 up, absolute below: a solver
+    proves its bound up to its feasibility tolerances, and a model whose optimum is near 0 has
+    no meaningful relative gap)."""
+    return value - bound <= CERTIFY_GAP * max(1.0, abs(value))
+
+
+def _sol_beside(root: Path, rows: dict[str, dict[str, str]], ref: Reference) -> None:
+    """The best point as MIPLIB's ``.sol`` beside each file of the model whose columns it
+    covers (by name; an objective-constant column at 1), named in the row's ``sol_file``."""
+    assert ref.point is not None and ref.value is not None
+    src = root / str(ref.point["point_file"])
+    values = read_solution_file(src).values or {}
+    for r in rows.values():
+        path = inside(root / "models", root / r["file"], "manifest.csv: file")
+        names = column_names(load_map(path))
+        got = {n: values.get(n, 1.0 if n == CONSTANT_COLUMN else None) for n in names}
+        if any(v is None for v in got.values()):
+            continue
+        sol = path.with_name(path.name.removesuffix(".gz") + ".sol")
+        _write_point(sol, ref.value, {n: float(v) for n, v in got.items() if v is not None})
+        r["sol_file"] = sol.relative_to(root).as_posix()
+
+
+def write_references(root: Path, rows: list[dict[str, str]],
+                     by_name: dict[str, dict[str, dict[str, str]]],
+                     answers: dict[str, list[dict[str, Any]]], summary: BenchSummary) -> None:
+    """Every model's reference value into its manifest rows, ``.sol`` files beside the models
+    whose best point a solver here found, then manifest.csv and collection.solu again."""
+    refs = {}
+    for name, files in by_name.items():
+        if not files:
+            continue
+        ref = reference(next(iter(files.values())), answers.get(name, []))
+        refs[name] = ref
+        summary.contradictions += ref.contradictions
+        if ref.point is not None:
+            _sol_beside(root, files, ref)
+    for r in rows:
+        ref = refs.get(r["name"])
+        if ref is None:
+            continue
+        r["model_objective"] = "" if ref.value is None else repr(ref.value)
+        r["model_status"] = ref.status
+        r["model_bound"] = "" if ref.bound is None else repr(ref.bound)
+    typed = [dict(r, model_objective=_number(r["model_objective"]),
+                  model_bound=_number(r["model_bound"])) for r in rows]
+    write_solu(root / SOLU_FILE, typed)
+    write_manifest(root / "manifest.csv", rows)
+    summary.statuses = {}
+    for ref in refs.values():
+        summary.statuses[ref.status] = summary.statuses.get(ref.status, 0) + 1
+
+
+def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | None = None,
+                     limits: FileLimits | None = None, max_free_pixels: int | None = None,
+                     jobs: int = 1, progress: Callable[[str], None] | None = None
+                     ) -> BenchSummary:
+    """Run the file solvers on the collection in ``directory`` and write its reference values
+    (see the module doc). ``solvers``: names of :data:`FILE_SOLVERS` (default: every one that
+    can run here); ``limits``: per solve (default DEFAULT_NODES nodes, DEFAULT_SECONDS s);
+    ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
+    solves at a time; ``progress`` gets one line per solve."""
+    t0 = time.perf_counter()
+    root = Path(directory)
+    if not (root / "manifest.csv").is_file():
+        raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
+                          "one)", None, str(root))
+    limits = limits or FileLimits(DEFAULT_NODES, DEFAULT_SECONDS)
+    names = solvers or [n for n, s in FILE_SOLVERS.items() if s.available() is None]
+    for n in names:
+        if n not in FILE_SOLVERS:
+            raise FormatError(f"unknown file solver {n!r}; known: {', '.join(FILE_SOLVERS)}",
+                              "--solvers")
+        why = FILE_SOLVERS[n].available()
+        if why:
+            raise FormatError(f"{n} cannot run here: {why}", "--solvers")
+    rows, by_name = _models(root)
+    tasks = plan(root, by_name, names, max_free_pixels)
+    summary = BenchSummary()
+    answers: dict[str, list[dict[str, Any]]] = {}
+    todo = []
+    for t in tasks:
+        kept = _kept(root, t, limits)
+        if kept is None:
+            todo.append(t)
+        else:
+            answers.setdefault(t.name, []).append(kept)
+            summary.kept += 1
+
+    def one(t: Task) -> tuple[Task, dict[str, Any]]:
+        return t, run_task(root, t, limits)
+
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for k, (t, a) in enumerate(pool.map(one, todo), start=1):
+            answers.setdefault(t.name, []).append(a)
+            summary.ran += 1
+            if progress:
+                el = time.perf_counter() - t0
+                eta = el / k * (len(todo) - k)
+                progress(f"[{k}/{len(todo)}] {t.name} {t.solver} ({t.fmt}): {a['status']}, "
+                         f"objective {a['objective_rescored']!r}, bound {a['bound']!r}, "
+                         f"{a['seconds']:.1f} s (elapsed {el:.0f} s, about {eta:.0f} s left)")
+    write_references(root, rows, by_name, answers, summary)
+    summary.seconds = time.perf_counter() - t0
+    return summary

@@ -1,0 +1,222 @@
+"""Solvers run on a model file as it is, the way a solver developer runs a collection's file:
+what ``bendbench bench-collection`` calls in a child process (:func:`solve_file`).
+
+Each solver is declared as data (:data:`FILE_SOLVERS`: the formats it reads, in the order it
+prefers them, the model classes it solves to global optimality, its package, what its work
+limit counts). It reads the file itself (a gzipped file is decompressed into a private
+temporary folder first: SCIP's .nl reader takes no gzip), runs on one thread within a node
+limit (deterministic: the same answer on every run) and a wall-clock cap, and answers with a
+:class:`FileAnswer`: its status, the objective it reports, the dual bound its status proves
+(optimal, or stopped by a limit with a finite bound; never from an error, an infeasible or an
+unknown status) and its incumbent as values by the map's column names. Nothing here is
+believed: the caller checks the values against the model rebuilt from the map and scores them
+in the model's own objective.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import highspy
+
+from bendbench.ground.options import ModelClass
+
+from .base import availability
+
+#: The statuses of a FileAnswer: ``optimal`` (proved to the gap asked), ``stopped`` (a limit
+#: ended it), ``infeasible`` (proved), ``error`` (the solver failed; nothing it says counts).
+STATUSES = ("optimal", "stopped", "infeasible", "error")
+#: SCIP's statuses of a solve ended by a limit: its dual bound is proven.
+SCIP_LIMITS = frozenset({"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit",
+                         "memlimit", "sollimit", "bestsollimit", "restartlimit", "gaplimit"})
+
+
+@dataclass(frozen=True)
+class FileLimits:
+    """What a solve may spend: ``nodes`` branch-and-bound nodes (the deterministic limit),
+    ``seconds`` of wall clock (a cap; a solve it ends is not repeatable), the relative ``gap``
+    at which it stops, on ``threads`` threads."""
+
+    nodes: int
+    seconds: float
+    gap: float = 1e-6
+    threads: int = 1
+
+
+@dataclass
+class FileAnswer:
+    """What a solver said of a model file.
+
+    Attributes:
+        status: one of :data:`STATUSES`; message: the solver's own status words.
+        objective: the objective it reports at its incumbent (None without one).
+        bound: the dual bound its status proves (None: none proven).
+        values: its incumbent by the map's column names (None without one).
+        nodes: branch-and-bound nodes; seconds: wall seconds of read and solve.
+        version: the solver's version; hit_wall: the wall-clock cap ended the solve.
+    """
+
+    status: str
+    message: str = ""
+    objective: float | None = None
+    bound: float | None = None
+    values: dict[str, float] | None = None
+    nodes: int | None = None
+    seconds: float = 0.0
+    version: str = ""
+    hit_wall: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FileSolver:
+    """A solver of model files, as data: ``reads`` its formats (preferred first),
+    ``classes`` the model classes it solves to global optimality, ``available`` None when it
+    can run here (else why not), ``solve`` (path, the map's column names in file order,
+    limits, a start by column name or None) -> FileAnswer."""
+
+    name: str
+    reads: tuple[str, ...]
+    classes: frozenset[ModelClass]
+    available: Callable[[], str | None]
+    solve: Callable[[Path, list[str], FileLimits, dict[str, float] | None], FileAnswer]
+    work: str
+
+
+def _finite(x: float | None, big: float = 1e19) -> float | None:
+    return None if x is None or not math.isfinite(x) or abs(x) >= big else float(x)
+
+
+def _highs(path: Path, names: list[str], limits: FileLimits,
+           start: dict[str, float] | None) -> FileAnswer:
+    """HiGHS reads the .mps or .lp file; a MILP's dual bound at a node limit is proven, a
+    convex QP's objective is its bound when optimal."""
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", limits.threads)
+    h.setOptionValue("time_limit", float(limits.seconds))
+    h.setOptionValue("mip_max_nodes", int(limits.nodes))
+    h.setOptionValue("mip_rel_gap", float(limits.gap))
+    if h.readModel(str(path)) == highspy.HighsStatus.kError:
+        return FileAnswer("error", "HiGHS could not read the file")
+    lp = h.getLp()
+    cols = list(lp.col_names_)
+    is_mip = any(t != highspy.HighsVarType.kContinuous for t in lp.integrality_)
+    if start is not None and is_mip:
+        sol = highspy.HighsSolution()
+        sol.col_value = [float(start.get(n, 0.0)) for n in cols]
+        h.setSolution(sol)
+    h.run()
+    ms = h.getModelStatus()
+    info = h.getInfo()
+    S = highspy.HighsModelStatus
+    has = info.primal_solution_status == 2  # kSolutionStatusFeasible
+    values = dict(zip(cols, h.getSolution().col_value, strict=True)) if has else None
+    objective = float(info.objective_function_value) if has else None
+    if ms == S.kOptimal:
+        status = "optimal"
+        bound = _finite(info.mip_dual_bound) if is_mip else objective
+    elif ms in (S.kInfeasible,):
+        status, bound = "infeasible", None
+    elif ms in (S.kTimeLimit, S.kIterationLimit, S.kSolutionLimit, S.kObjectiveBound,
+                S.kObjectiveTarget) or str(ms).endswith("kNodeLimit"):
+        status = "stopped"
+        bound = _finite(info.mip_dual_bound) if is_mip else None
+    else:
+        status, bound = "error", None
+    return FileAnswer(status, h.modelStatusToString(ms), objective, bound, values,
+                      int(info.mip_node_count) if is_mip else None,
+                      version=f"HiGHS {h.version()}", hit_wall=ms == S.kTimeLimit)
+
+
+def _scip(path: Path, names: list[str], limits: FileLimits,
+          start: dict[str, float] | None) -> FileAnswer:
+    """SCIP reads the .nl (its columns ``xK``/``bK``/``iK`` are the map's K-th), .mps or .lp
+    file (columns by name); it adds an objective variable of its own (``nlobjvar``,
+    ``quadobjvar``), which is not a column of the model. Squares are kept as powers
+    (``expr/pow/expandmaxexponent = 1``)."""
+    import pyscipopt
+
+    m = pyscipopt.Model()
+    m.hideOutput()
+    m.readProblem(str(path))
+    by_name: dict[str, Any] = {}
+    positional = path.suffix == ".nl"
+    for v in m.getVars():
+        if positional:
+            if v.name[:1] in "xbi" and v.name[1:].isdigit() and int(v.name[1:]) < len(names):
+                by_name[names[int(v.name[1:])]] = v
+        elif v.name in names or not names:
+            by_name[v.name] = v
+    m.setParam("limits/time", float(limits.seconds))
+    m.setParam("limits/totalnodes", int(limits.nodes))
+    m.setParam("limits/gap", float(limits.gap))
+    m.setParam("parallel/maxnthreads", limits.threads)
+    m.setParam("expr/pow/expandmaxexponent", 1)
+    if start is not None:
+        sol = m.createPartialSol()
+        for n, v in by_name.items():
+            if n in start:
+                m.setSolVal(sol, v, float(start[n]))
+        m.addSol(sol, free=True)
+    m.optimize()
+    st = m.getStatus()
+    has = m.getNSols() > 0
+    values = objective = None
+    if has:
+        best = m.getBestSol()
+        values = {n: float(m.getSolVal(best, v)) for n, v in by_name.items()}
+        objective = float(m.getSolObjVal(best))
+    if st == "optimal":
+        status = "optimal"
+    elif st in SCIP_LIMITS:
+        status = "stopped"
+    elif st == "infeasible":
+        status = "infeasible"
+    else:
+        status = "error"
+    bound = _finite(float(m.getDualbound())) if status in ("optimal", "stopped") else None
+    return FileAnswer(status, st, objective, bound, values, int(m.getNTotalNodes()),
+                      version=f"SCIP {m.version()}", hit_wall=st == "timelimit")
+
+
+#: The file solvers bench-collection knows, by name.
+FILE_SOLVERS: dict[str, FileSolver] = {
+    "highs": FileSolver("highs", ("mps", "lp"),
+                        frozenset({ModelClass.MILP, ModelClass.CONVEX_QP}),
+                        lambda: None, _highs,
+                        "branch-and-bound nodes (mip_max_nodes)"),
+    "scip": FileSolver("scip", ("nl", "mps", "lp"), frozenset(ModelClass),
+                       availability("pyscipopt", "install the project's [scip] extra"), _scip,
+                       "branch-and-bound nodes, restarts included (limits/totalnodes)"),
+}
+
+
+def solve_file(solver: str, path: str, names: list[str], limits: FileLimits,
+               start: dict[str, float] | None = None) -> FileAnswer:
+    """Solve the model file ``path`` (gzipped or not) with file solver ``solver`` within
+    ``limits``, from ``start`` (values by column name) if given; ``names`` are the map's
+    column names in the file's order. Its wall seconds include the read."""
+    t0 = time.perf_counter()
+    s = FILE_SOLVERS[solver]
+    p = Path(path)
+    with tempfile.TemporaryDirectory(prefix=f"bendbench-{solver}-") as tmp:
+        if p.suffix == ".gz":
+            plain = Path(tmp) / p.name[:-3]
+            with gzip.open(p, "rb") as src, open(plain, "wb") as dst:
+                shutil.copyfileobj(src, dst)
+            p = plain
+        try:
+            ans = s.solve(p, names, limits, start)
+        except Exception as exc:  # noqa: BLE001 - a solver's failure is an answer
+            ans = FileAnswer("error", f"{type(exc).__name__}: {str(exc)[:300]}")
+    ans.seconds = time.perf_counter() - t0
+    return ans

@@ -15,7 +15,8 @@ What each solve said is one answer file, ``DIR/bench/answers/NAME.SOLVER.json``,
 point ``DIR/bench/points/NAME.SOLVER.sol`` (``=obj=`` the re-scored value, then ``COLUMN
 VALUE`` lines); both are written atomically, so a run that is stopped resumes where it was (an
 answer whose model file, solver, format and limits are the same is kept, after its point has
-been read and checked again). Then, for every model, from the answers and the collection's
+been read, hashed, checked and scored again; an answer whose point does not pass is solved
+again). Then, for every model, from the answers and the collection's
 values at export time (``model_objective``, ``model_status``, ``model_bound`` of the
 manifest: the best-known store's, re-scored when the collection was written):
 
@@ -206,7 +207,10 @@ def _kept(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
             and ans.get("file_format") == t.fmt and ans.get("limits") == asdict(limits))
     if not same:
         return None
-    return recheck(root, t, ans)
+    again = recheck(root, t, ans)
+    if ans.get("point_file") and not again["point_file"]:
+        return None  # its point is gone, altered or no longer feasible: solve it again
+    return again
 
 
 def recheck(root: Path, t: Task, ans: dict[str, Any]) -> dict[str, Any]:

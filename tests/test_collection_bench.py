@@ -1,0 +1,152 @@
+"""bench-collection: reference values from the solvers run on a collection's own files, every
+point checked and re-scored, bounds that contradict a point left out, answers that resume."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bendbench.algorithms.bruteforce import brute_force
+from bendbench.algorithms.polish import polish
+from bendbench.ground.colmap import map_path
+from bendbench.ground.instance import Instance, read_instance
+from bendbench.ground.solution import read_solution
+from bendbench.harness.collection import export_collection
+from bendbench.harness.collection_bench import bench_collection, proves
+from bendbench.harness.external import find_instance, map_jumps
+from bendbench.harness.feasibility import check_point, load_map
+from bendbench.harness.manifest import read_manifest
+from bendbench.harness.solution_files import read_solution_file
+from bendbench.runners.model_files import FileLimits
+from conftest import tiny
+
+pytest.importorskip("pyscipopt")
+
+LIMITS = FileLimits(100000, 15.0)  # SCIP proves all but the cubic (3x3) within it
+FORMULATIONS = ["milp", "miqp_exact", "minlp_cubic", "qp_polish"]
+
+
+def small() -> Instance:
+    mask = np.ones((3, 3), bool)
+    mask[2, 2] = mask[2, 0] = False  # 8 edges: brute force enumerates 3^8 jumps
+    return tiny(3, 3, [(0, 0, 0.3, 1.0), (1, 1, 2.2, 0.5), (2, 0, -0.6, 2.0)], mask=mask,
+                name="cbsmall")
+
+
+def solu(root: Path) -> dict[str, tuple[str, float | None]]:
+    """NAME -> (=opt=/=best=/=unkn=, value) of a collection's .solu (=bestdual= lines left)."""
+    out: dict[str, tuple[str, float | None]] = {}
+    for line in (root / "collection.solu").read_text().splitlines():
+        tok = line.split()
+        if tok[0] != "=bestdual=":
+            out[tok[1]] = (tok[0], float(tok[2]) if len(tok) > 2 else None)
+    return out
+
+
+def bestdual(root: Path) -> dict[str, float]:
+    """NAME -> BOUND of the .solu's =bestdual= lines."""
+    return {t[1]: float(t[2]) for t in (line.split() for line in
+                                        (root / "collection.solu").read_text().splitlines())
+            if t[0] == "=bestdual="}
+
+
+@pytest.fixture(scope="module")
+def benched(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 3x3 collection (default variants of four formulations, .mps/.lp/.nl) benched once by
+    HiGHS and SCIP."""
+    d = tmp_path_factory.mktemp("cb")
+    small().write(d / "cbsmall.json")
+    (d / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    export_collection(str(d / "suite.json"), d / "c", FORMULATIONS, ("mps", "lp", "nl"),
+                      which="default")
+    summary = bench_collection(d / "c", ["highs", "scip"], LIMITS, jobs=2)
+    assert summary.ran > 0 and not summary.contradictions
+    return d / "c"
+
+
+def test_every_model_gets_a_value_and_the_exact_ones_the_brute_force_optimum(benched: Path
+                                                                           ) -> None:
+    values = solu(benched)
+    assert values and all(st in ("=opt=", "=best=") for st, _ in values.values())
+    best = brute_force(small()).energy  # every jump in {-1, 0, 1}^E, each polished
+    st, v = values["cbsmall_miqp_exact_jf-mch-sf"]
+    assert st == "=opt=" and v is not None and proves(v, best) and proves(best, v)
+    # the cubic (E_angle too): a verified point never below the optimum, a bound never above
+    st, v = values["cbsmall_minlp_cubic_jf-sf"]
+    dual = bestdual(benched).get("cbsmall_minlp_cubic_jf-sf", 0.0)
+    assert v is not None and v >= best - 1e-9 and dual <= best + 1e-9
+
+
+def test_qp_polish_value_is_the_polish_qp_at_the_exported_jumps(benched: Path) -> None:
+    st, v = solu(benched)["cbsmall_qp_polish_sf"]
+    inst = read_instance(benched / "instances" / "cbsmall.json")
+    jumps = read_solution(benched / "models" / "cbsmall_qp_polish_sf.jumps.json", inst)
+    ref = polish(inst, jumps.p_right, jumps.p_up).energy
+    assert st == "=opt=" and v is not None and abs(v - ref) <= 1e-6 * max(1.0, ref)
+
+
+def test_both_solvers_agree_where_both_prove_the_milp(benched: Path) -> None:
+    answers = [json.loads(p.read_text()) for p in (benched / "bench" / "answers").glob(
+        "cbsmall_milp_*.json")]
+    proved = [a for a in answers if a["status"] == "optimal"]
+    assert {a["solver"] for a in proved} == {"highs", "scip"}
+    vals = [a["objective_rescored"] for a in proved]
+    assert max(vals) - min(vals) <= 1e-4 * max(1.0, max(vals))
+
+
+def test_each_sol_beside_a_model_is_feasible_at_its_solu_value(benched: Path) -> None:
+    values = solu(benched)
+    rows = [r for r in read_manifest(benched / "manifest.csv") if r["sol_file"]]
+    assert {r["format"] for r in rows} == {"mps", "lp", "nl"}
+    for r in rows:
+        model = benched / r["file"]
+        colmap = load_map(model)
+        mp = map_path(model)
+        inst = find_instance(colmap, mp, None)
+        sol = read_solution_file(benched / r["sol_file"])
+        assert sol.values is not None
+        check = check_point(inst, colmap, sol.values, map_jumps(colmap, mp, inst))
+        assert check.feasible, r["sol_file"]
+        assert check.own_objective == pytest.approx(values[r["name"]][1], rel=1e-9, abs=1e-12)
+
+
+def test_a_tampered_point_is_solved_again_and_a_false_bound_is_left_out(benched: Path) -> None:
+    before = solu(benched)
+    answers = benched / "bench" / "answers"
+    pt = benched / "bench" / "points" / "cbsmall_milp_jf-mcp-sf.highs.sol"
+    lines = pt.read_text().splitlines()
+    name, value = lines[1].split()
+    lines[1] = f"{name} {float(value) + 0.25!r}"
+    pt.write_text("\n".join(lines) + "\n")  # the point no longer hashes to its answer
+    a = answers / "cbsmall_qp_polish_sf.highs.json"
+    ans = json.loads(a.read_text())
+    ans["bound"] = ans["objective_rescored"] + 1.0  # a bound above the verified point
+    ans["objective_rescored"] = 0.0  # and a value the point does not score
+    a.write_text(json.dumps(ans))
+    summary = bench_collection(benched, ["highs", "scip"], LIMITS)
+    assert summary.ran == 1  # the tampered point's solve, again
+    assert any("cbsmall_qp_polish_sf" in c and "highs" in c for c in summary.contradictions)
+    after = solu(benched)
+    assert after == before  # SCIP's proof stands; the re-scored point gives the same value
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "bendbench", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> None:
+    res = run_cli("bench-collection", str(tmp_path))
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert "manifest.csv" in res.stderr
+    res = run_cli("bench-collection", str(benched), "--solvers", "nosuch")
+    assert res.returncode == 2 and "unknown file solver 'nosuch'" in res.stderr
+    res = run_cli("bench-collection", str(benched), "--nodes", "0")
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1

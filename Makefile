@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart lint library clean
+.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart bench-collection lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,17 @@ bench-full: $(STAMP)
 # elsewhere" in the README.
 export: $(STAMP)
 	$(BIN)/bendbench export-collection --suite default --max-free-pixels 256 --gzip --quiet -o collection
+
+# Reference values of that collection, MIPLIB's way: HiGHS (MILP, convex QP) and SCIP (every
+# class) solve each model's own file on one thread within 5000 nodes (deterministic; a 30 s
+# wall-clock cap, which the answers flag when it ends a solve), every point checked and
+# re-scored; collection.solu, manifest.csv and the answers' table then go to results/collection.
+# Resumable: an answer whose model file and limits are unchanged is kept once its point
+# checks again.
+bench-collection: export
+	$(BIN)/bendbench bench-collection collection --nodes 5000 --seconds 30 --jobs 2 --quiet
+	mkdir -p results/collection
+	cp collection/manifest.csv collection/collection.solu collection/bench/answers.csv results/collection/
 
 # Micro-benchmarks of the building blocks.
 bench-energy: $(STAMP)

@@ -92,12 +92,22 @@ class Built:
         return self.model.stats() if self.builder == "arrays" else model_stats(self.model)
 
     def counts(self, colmap: dict[str, Any], stats: dict[str, int]) -> dict[str, int]:
-        """The counts of the file behind ``colmap`` (an .nl file in the epigraph form has a
-        column and a row per epigraph more), from the model's ``stats``."""
+        """The counts of the file behind ``colmap`` as a solver reads them, from the model's
+        ``stats``: an .nl file in the epigraph form has a column and a row per epigraph more;
+        Pyomo's .mps and .lp files hold an objective's constant as a column fixed at 1
+        (``ONE_VAR_CONSTANT``, listed in the map), which the .mps fixes by a row of its own
+        and the .lp by its bounds (its row written only when the model has no other)."""
         out = {k: stats[k] for k in COUNTS}
-        if self.builder == "pyomo" and colmap.get("objective_form") == "epigraph":
+        if self.builder != "pyomo":
+            return out
+        if colmap.get("objective_form") == "epigraph":
             for k, v in epigraph_counts(self.model).items():
                 out[k] += v
+        if any(c.get("kind") == "constant" for c in colmap.get("columns", ())):
+            out["continuous"] += 1
+            if colmap.get("file_format") == "mps" or stats["constraints"] == 0:
+                out["constraints"] += 1
+                out["nonzeros"] += 1
         return out
 
     def values_at(self, point: tuple[Any, ...]) -> tuple[float, dict[str, float | None]]:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import os
 import shutil
 import tempfile
 import time
@@ -29,7 +30,7 @@ import highspy
 
 from bendbench.ground.options import ModelClass
 
-from .base import availability
+from .base import RUNNERS, Ask
 
 #: The statuses of a FileAnswer: ``optimal`` (proved to the gap asked), ``stopped`` (a limit
 #: ended it), ``infeasible`` (proved), ``error`` (the solver failed; nothing it says counts).
@@ -79,16 +80,20 @@ class FileAnswer:
 @dataclass(frozen=True)
 class FileSolver:
     """A solver of model files, as data: ``reads`` its formats (preferred first),
-    ``classes`` the model classes it solves to global optimality, ``available`` None when it
-    can run here (else why not), ``solve`` (path, the map's column names in file order,
-    limits, a start by column name or None) -> FileAnswer."""
+    ``classes`` the model classes it solves to global optimality, ``solve`` (path, the map's
+    column names in file order, limits, a start by column name or None) -> FileAnswer; the
+    registered runner of the same name says whether it can run here."""
 
     name: str
     reads: tuple[str, ...]
     classes: frozenset[ModelClass]
-    available: Callable[[], str | None]
     solve: Callable[[Path, list[str], FileLimits, dict[str, float] | None], FileAnswer]
     work: str
+
+    def cannot_run_here(self) -> str | None:
+        """Why the solver cannot run on this machine (its runner's answer), None when it can."""
+        why = RUNNERS[self.name].can_run(Ask(method=False, here=True))
+        return None if why is None else why.reason
 
 
 def _finite(x: float | None, big: float = 1e19) -> float | None:
@@ -192,22 +197,34 @@ def _scip(path: Path, names: list[str], limits: FileLimits,
 FILE_SOLVERS: dict[str, FileSolver] = {
     "highs": FileSolver("highs", ("mps", "lp"),
                         frozenset({ModelClass.MILP, ModelClass.CONVEX_QP}),
-                        lambda: None, _highs,
+                        _highs,
                         "branch-and-bound nodes (mip_max_nodes)"),
-    "scip": FileSolver("scip", ("nl", "mps", "lp"), frozenset(ModelClass),
-                       availability("pyscipopt", "install the project's [scip] extra"), _scip,
+    "scip": FileSolver("scip", ("nl", "mps", "lp"), frozenset(ModelClass), _scip,
                        "branch-and-bound nodes, restarts included (limits/totalnodes)"),
 }
+
+
+def quiet() -> None:
+    """Send this process's standard output and error to the null device: a solver's own
+    library prints there (SoPlex's tolerance notices) whatever its output flag says. Called in
+    the child process a solve runs in, never in the command's own."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    os.close(null)
 
 
 def solve_file(solver: str, path: str, names: list[str], limits: FileLimits,
                start: dict[str, float] | None = None) -> FileAnswer:
     """Solve the model file ``path`` (gzipped or not) with file solver ``solver`` within
     ``limits``, from ``start`` (values by column name) if given; ``names`` are the map's
-    column names in the file's order. Its wall seconds include the read."""
+    column names in the file's order. Its wall seconds include the read. Meant for a child
+    process (:func:`bendbench.runners.run.call_in_child`): its output goes to the null
+    device."""
     t0 = time.perf_counter()
     s = FILE_SOLVERS[solver]
     p = Path(path)
+    quiet()
     with tempfile.TemporaryDirectory(prefix=f"bendbench-{solver}-") as tmp:
         if p.suffix == ".gz":
             plain = Path(tmp) / p.name[:-3]

@@ -3,7 +3,9 @@ point checked and re-scored, bounds that contradict a point left out, answers th
 
 from __future__ import annotations
 
+import gzip
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -150,3 +152,57 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> 
     assert res.returncode == 2 and "unknown file solver 'nosuch'" in res.stderr
     res = run_cli("bench-collection", str(benched), "--nodes", "0")
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+
+
+def _plain_copy(path: Path, tmp: Path) -> Path:
+    """A gzipped model file decompressed into ``tmp`` (SCIP's .nl reader takes no gzip)."""
+    out = tmp / path.name.removesuffix(".gz")
+    out.write_bytes(gzip.decompress(path.read_bytes()) if path.suffix == ".gz"
+                    else path.read_bytes())
+    return out
+
+
+def quadratic_objective(path: Path) -> bool:
+    """Whether an .mps or .lp file's objective has quadratic terms (its QUADOBJ / QMATRIX
+    section; a ``[ ... ]`` part before the .lp's constraints)."""
+    text = path.read_text()
+    if path.suffix == ".mps":
+        return "\nQUADOBJ" in text or "\nQMATRIX" in text
+    if path.suffix == ".lp":
+        head = re.split(r"\n(?:s\.t\.|subject to)", text, maxsplit=1, flags=re.I)[0]
+        return "[" in head
+    return False
+
+
+@pytest.mark.parametrize("builder", ["pyomo", "arrays"])
+def test_manifest_counts_are_what_highs_and_scip_read(builder: str, tmp_path: Path) -> None:
+    """Columns, rows (and HiGHS's nonzeros) of every written file as the manifest states them;
+    SCIP adds one column and one row of its own for a quadratic objective in .mps and .lp."""
+    import highspy
+    import pyscipopt
+
+    small().write(tmp_path / "cbsmall.json")
+    (tmp_path / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", None, ("mps", "lp", "nl"),
+                      gzip_files=True, which="default", builder=builder)
+    rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["written"] == "True"]
+    assert len(rows) >= 15
+    for r in rows:
+        path = _plain_copy(tmp_path / "c" / r["file"], tmp_path)
+        cols = sum(int(r[k]) for k in ("continuous", "binary", "integer"))
+        cons = int(r["constraints"])
+        where = f"{r['name']}.{r['format']}"
+        m = pyscipopt.Model()
+        m.hideOutput()
+        m.readProblem(str(path))
+        quad = quadratic_objective(path)
+        assert (m.getNVars(), m.getNConss()) == (cols + quad, cons + quad), where
+        if r["format"] == "nl" or r["formulation"] in ("minlp_l1", "minlp_cubic"):
+            continue  # HiGHS reads no .nl and no quadratic row
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.readModel(str(path))
+        assert (h.getNumCol(), h.getNumRow(), h.getNumNz()) == (cols, cons, int(r["nonzeros"])), \
+            where

@@ -34,6 +34,8 @@ model file whose columns the best point covers gets its ``.sol`` beside it.
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import time
 from collections.abc import Callable
@@ -58,6 +60,11 @@ from bendbench.runners.run import call_in_child
 #: Where the answers and raw points live inside the collection folder.
 ANSWERS, POINTS = Path("bench") / "answers", Path("bench") / "points"
 ANSWER_FORMAT = "bendbench.collection-answer/1"
+#: The table of every answer (one row per solve), beside the manifest.
+ANSWERS_TABLE = Path("bench") / "answers.csv"
+ANSWER_COLUMNS = ("name", "solver", "file_format", "status", "message", "objective",
+                  "objective_rescored", "feasible", "bound", "nodes", "seconds", "hit_wall",
+                  "started_from_sol", "version")
 #: The default limits: nodes per solve and the wall-clock cap (seconds).
 DEFAULT_NODES, DEFAULT_SECONDS = 20000, 120.0
 
@@ -332,6 +339,7 @@ def write_references(root: Path, rows: list[dict[str, str]],
                   model_bound=_number(r["model_bound"])) for r in rows]
     write_solu(root / SOLU_FILE, typed)
     write_manifest(root / "manifest.csv", rows)
+    write_answers_table(root / ANSWERS_TABLE, answers)
     summary.statuses = {}
     for ref in refs.values():
         summary.statuses[ref.status] = summary.statuses.get(ref.status, 0) + 1
@@ -352,12 +360,12 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", None, str(root))
     limits = limits or FileLimits(DEFAULT_NODES, DEFAULT_SECONDS)
-    names = solvers or [n for n, s in FILE_SOLVERS.items() if s.available() is None]
+    names = solvers or [n for n, s in FILE_SOLVERS.items() if s.cannot_run_here() is None]
     for n in names:
         if n not in FILE_SOLVERS:
             raise FormatError(f"unknown file solver {n!r}; known: {', '.join(FILE_SOLVERS)}",
                               "--solvers")
-        why = FILE_SOLVERS[n].available()
+        why = FILE_SOLVERS[n].cannot_run_here()
         if why:
             raise FormatError(f"{n} cannot run here: {why}", "--solvers")
     rows, by_name = _models(root)
@@ -389,3 +397,16 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     write_references(root, rows, by_name, answers, summary)
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+def write_answers_table(path: Path, answers: dict[str, list[dict[str, Any]]]) -> None:
+    """One CSV row per answer (:data:`ANSWER_COLUMNS`; the solver's ``objective`` beside the
+    ``objective_rescored`` that counts), by model name and solver."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(ANSWER_COLUMNS)
+    for name in sorted(answers):
+        for a in sorted(answers[name], key=lambda a: str(a["solver"])):
+            w.writerow(["" if a.get(k) is None else
+                        (f"{a[k]:.2f}" if k == "seconds" else a[k]) for k in ANSWER_COLUMNS])
+    write_text(path, buf.getvalue())

@@ -116,7 +116,9 @@ def test_each_sol_beside_a_model_is_feasible_at_its_solu_value(benched: Path) ->
         assert sol.values is not None
         check = check_point(inst, colmap, sol.values, map_jumps(colmap, mp, inst))
         assert check.feasible, r["sol_file"]
-        assert check.own_objective == pytest.approx(values[r["name"]][1], rel=1e-9, abs=1e-12)
+        # the file's own objective there is the value: an .nl's epigraphs are tight
+        assert check.objective == pytest.approx(values[r["name"]][1], rel=1e-9, abs=1e-12)
+        assert sol.objective == pytest.approx(check.objective, rel=1e-12, abs=1e-15)
 
 
 def test_a_tampered_point_is_solved_again_and_a_false_bound_is_left_out(benched: Path) -> None:
@@ -206,3 +208,34 @@ def test_manifest_counts_are_what_highs_and_scip_read(builder: str, tmp_path: Pa
         h.readModel(str(path))
         assert (h.getNumCol(), h.getNumRow(), h.getNumNz()) == (cols, cons, int(r["nonzeros"])), \
             where
+
+
+def test_the_readme_loads_every_sol_in_scip_and_highs_reads_them(benched: Path,
+                                                                tmp_path: Path) -> None:
+    """The collection README's pyscipopt recipe, run as it is on every .sol beside a model:
+    SCIP finds the point feasible at the .sol's objective; HiGHS reads the .mps and .lp ones."""
+    import highspy
+
+    readme = (benched / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", readme, re.S)
+    assert code is not None
+    script = tmp_path / "load.py"
+    script.write_text(code.group(1))
+    rows = [r for r in read_manifest(benched / "manifest.csv") if r["sol_file"]]
+    for r in rows:
+        model, sol = benched / r["file"], benched / r["sol_file"]
+        res = subprocess.run([sys.executable, str(script), str(model), str(sol)],
+                             capture_output=True, text=True, timeout=120)
+        m = re.search(r"objective (\S+) \(the \.sol says (\S+)\); feasible: (\w+)", res.stdout)
+        assert m is not None, res.stdout + res.stderr
+        assert m.group(3) == "True", r["sol_file"]
+        assert float(m.group(1)) == pytest.approx(float(m.group(2)), rel=1e-9, abs=1e-12)
+        if r["format"] == "nl":
+            continue
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.readModel(str(model))
+        assert h.readSolution(str(sol), 0) == highspy.HighsStatus.kOk
+        values = read_solution_file(sol).values or {}
+        got = dict(zip(h.getLp().col_names_, h.getSolution().col_value, strict=True))
+        assert all(got[n] == pytest.approx(v, abs=1e-12) for n, v in values.items())

@@ -49,7 +49,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.harness.external import find_instance, map_jumps
-from bendbench.harness.feasibility import check_point, load_map
+from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
 from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
 from bendbench.harness.manifest import SOLU_FILE, read_manifest, write_manifest, write_solu
 from bendbench.harness.solution_files import read_solution_file
@@ -299,14 +299,21 @@ def proves(value: float, bound: float) -> bool:
 
 def _sol_beside(root: Path, rows: dict[str, dict[str, str]], ref: Reference) -> None:
     """The best point as MIPLIB's ``.sol`` beside each file of the model whose columns it
-    covers (by name; an objective-constant column at 1), named in the row's ``sol_file``."""
+    covers (by name; an objective-constant column at 1; an .nl file's epigraph columns at
+    their terms, so that its objective there is the value), named in the row's
+    ``sol_file``."""
     assert ref.point is not None and ref.value is not None
     src = root / str(ref.point["point_file"])
     values = read_solution_file(src).values or {}
     for r in rows.values():
         path = inside(root / "models", root / r["file"], "manifest.csv: file")
-        names = column_names(load_map(path))
+        colmap = load_map(path)
+        names = column_names(colmap)
         got = {n: values.get(n, 1.0 if n == CONSTANT_COLUMN else None) for n in names}
+        if all(v is not None for v in got.values()):  # the file's objective is the value
+            mp = map_path(path)
+            inst = find_instance(colmap, mp, None)
+            got = tight_epigraphs(inst, colmap, got, map_jumps(colmap, mp, inst))
         if any(v is None for v in got.values()):
             continue
         sol = path.with_name(path.name.removesuffix(".gz") + ".sol")

@@ -47,6 +47,7 @@ from bendbench.models.writer import (
     column_entry,
     epigraph_form,
     label,
+    tighten_epigraphs,
     write_model,
 )
 
@@ -279,3 +280,21 @@ def _row_namer(row_blocks: dict[str, tuple[int, int]]) -> Any:
                 return f"r{r} ({nm} row {r - first})"
         return f"r{r}"
     return name
+
+
+def tight_epigraphs(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
+                    jumps: Any = None) -> dict[str, float]:
+    """``values`` with the epigraph columns of an .nl file in the epigraph form (``epi_k``) at
+    their terms' values at the point (the model rebuilt from the map): there the file's
+    objective is the model's own. Other files' values come back unchanged."""
+    if "blocks" in colmap or colmap.get("objective_form") != "epigraph":
+        return dict(values)
+    m = make(get_formulation(str(colmap["formulation"])), inst, dict(colmap["options"]), jumps)
+    epigraph_form(m, True)
+    by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}
+    for name, x in values.items():
+        if name in by_label:
+            by_label[name].set_value(float(x), skip_validation=True)
+    tighten_epigraphs(m)
+    epi = {label(m.epi[k]) for k in m.EPI}
+    return {n: float(by_label[n].value) if n in epi else x for n, x in values.items()}

@@ -164,10 +164,12 @@ def cmd_bench_collection(args: argparse.Namespace) -> int:
         else None
     out = collection_bench.bench_collection(
         args.directory, solvers, FileLimits(args.nodes, args.seconds), args.max_free_pixels,
-        args.jobs, None if args.quiet else (lambda line: print(line, file=sys.stderr)))
+        args.jobs, None if args.quiet else (lambda line: print(line, file=sys.stderr)),
+        solve=not args.kept_only)
     counts = ", ".join(f"{n} {k}" for k, n in sorted(out.statuses.items()))
     print(f"{args.directory}/collection.solu: {counts} models; {out.ran} solves run, "
-          f"{out.kept} kept from before; {out.seconds:.1f} s")
+          f"{out.kept} kept from before" + (f", {out.unsolved} not run" if out.unsolved else "")
+          + f"; {out.seconds:.1f} s")
     for c in out.contradictions:
         print(f"note: not used: {c}", file=sys.stderr)
     return 0

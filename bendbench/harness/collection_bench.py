@@ -82,11 +82,12 @@ class Task:
 
 @dataclass
 class BenchSummary:
-    """What a bench-collection run did: solves run and kept from before, models with each
-    .solu status, contradictions (a bound above a verified point), wall seconds."""
+    """What a bench-collection run did: solves run, kept from before and left unsolved, models
+    with each .solu status, contradictions (a bound above a verified point), wall seconds."""
 
     ran: int = 0
     kept: int = 0
+    unsolved: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     contradictions: list[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -354,13 +355,14 @@ def write_references(root: Path, rows: list[dict[str, str]],
 
 def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | None = None,
                      limits: FileLimits | None = None, max_free_pixels: int | None = None,
-                     jobs: int = 1, progress: Callable[[str], None] | None = None
-                     ) -> BenchSummary:
+                     jobs: int = 1, progress: Callable[[str], None] | None = None,
+                     solve: bool = True) -> BenchSummary:
     """Run the file solvers on the collection in ``directory`` and write its reference values
     (see the module doc). ``solvers``: names of :data:`FILE_SOLVERS` (default: every one that
     can run here); ``limits``: per solve (default DEFAULT_NODES nodes, DEFAULT_SECONDS s);
     ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
-    solves at a time; ``progress`` gets one line per solve."""
+    solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
+    the reference values from the answers kept (each checked again)."""
     t0 = time.perf_counter()
     root = Path(directory)
     if not (root / "manifest.csv").is_file():
@@ -383,7 +385,10 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     for t in tasks:
         kept = _kept(root, t, limits)
         if kept is None:
-            todo.append(t)
+            if solve:
+                todo.append(t)
+            else:
+                summary.unsolved += 1
         else:
             answers.setdefault(t.name, []).append(kept)
             summary.kept += 1

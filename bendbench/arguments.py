@@ -14,7 +14,7 @@ from bendbench.ground.colmap import FILE_FORMATS, OBJECTIVE_FORMS
 from bendbench.ground.energy import STROKE_MODES
 from bendbench.harness import bounds, collection, collection_bench, render
 from bendbench.harness.solution_files import SOLUTION_FORMATS
-from bendbench.instances import FAMILIES
+from bendbench.instances import FAMILIES, sketch
 from bendbench.instances.geometry import MASKS
 from bendbench.models.common import JUMP_BOUNDS, MCCORMICK, STROKES
 from bendbench.models.export import BUILDERS
@@ -193,7 +193,8 @@ def _solve(sub: Any) -> None:
     """``bendbench solve``'s arguments."""
     v = sub.add_parser("solve", help="run a solver or baseline under limits, verify, polish")
     v.add_argument("instance")
-    v.add_argument("--solver", required=True, help="a runner (bendbench solvers lists them)")
+    v.add_argument("--solver", help="a runner (bendbench solvers lists them); without one, "
+                   "the command says which to use")
     v.add_argument("--formulation", help="needed for solvers, not for baselines")
     for flag, opt in FORM_FLAGS:
         v.add_argument(flag, choices=list(opt.choices), help=opt.description)
@@ -218,7 +219,14 @@ def _import_sketch(sub: Any) -> None:
     """``bendbench import-sketch``'s arguments."""
     imp = sub.add_parser("import-sketch", help="a raster sketch (and mask) to an instance")
     imp.add_argument("strokes", help="stroke image (dark strokes on white)")
-    imp.add_argument("--mask", help="mask image: white where the field is computed")
+    imp.add_argument("--mask", help="mask image: white where the field is computed "
+                     "(default: no mask, every pixel free)")
+    imp.add_argument("--invert", action="store_true",
+                     help="light strokes on a dark background")
+    imp.add_argument("--threshold", type=float, default=sketch.STROKE_GREY,
+                     help="grey (0 black, 1 white) below which a pixel is a stroke")
+    imp.add_argument("--max-coverage", type=float, default=sketch.MAX_COVERAGE,
+                     help="refuse an image whose strokes cover more of the free pixels")
     imp.add_argument("--downsample", type=int, default=1, help="average K x K pixel blocks")
     imp.add_argument("--name", help="instance name (default: the stroke file's stem)")
     imp.add_argument("--sigma", type=float, default=1.5,

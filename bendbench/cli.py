@@ -196,8 +196,19 @@ def cmd_import_solution(args: argparse.Namespace) -> int:
     return 0 if res.written else 1
 
 
+#: What ``solve`` says without ``--solver``: the methods a graphics user starts from
+#: (results/multistart.md measures both on the suite's grids and sketches).
+NO_SOLVER = ("say which method: --solver corner gives a field in seconds on a grid or a "
+             "sketch; --solver multistart searches further in the time given (results/"
+             "multistart.md: below corner on 20 of the 33 grids from 16x16 up, equal on the "
+             "sketches at 10 s); a global solver also needs --formulation (bendbench solvers "
+             "lists every method)")
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """Run one solver (or baseline) under limits, verify, polish, write the solution."""
+    if args.solver is None:
+        raise FormatError(NO_SOLVER, "--solver")
     start_file = args.start if args.start and Path(args.start).exists() else None
     guard_outputs({"-o": args.output, "--record": args.record},
                   {"instance": args.instance, "--start": start_file})
@@ -256,7 +267,7 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
     """Turn a raster sketch (and its mask) into an instance file."""
     guard_outputs({"-o": args.output}, {"strokes": args.strokes, "--mask": args.mask})
     inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
-                         args.rho)
+                         args.rho, args.invert, args.threshold, args.max_coverage)
     inst.write(args.output)
     print(f"{args.output}: {inst.width}x{inst.height}, {inst.n_free} free pixels, "
           f"{inst.n_strokes} stroke pixels")

@@ -1,7 +1,8 @@
 """Raster sketches to instances, the way BendFields did (models/FORMULATIONS.md, "Real sketches").
 
 - The image is composited over white and turned to grey I in [0, 1] (Rec. 601 luma).
-- Stroke pixels: I < 0.95 inside the mask; weight w = ((1 - I) - 0.05) / 0.95 (so 0 < w <= 1).
+- Stroke pixels: I < T inside the mask (T = 0.95, ``--threshold``); weight w = (T - I) / T
+  (so 0 < w <= 1); ``--invert`` reads 1 - I (light strokes on a dark background).
 - Free pixels: the white region of the mask (grey of its colour channels > 0.5, its alpha
   channel ignored: the masks are opaque black and white with a partly transparent alpha);
   without a mask, every pixel.
@@ -33,6 +34,11 @@ from bendbench.ground.names import is_plain
 
 STROKE_GREY = 0.95
 SIGMA, RHO = 1.5, 3.0
+#: The largest share of the free pixels strokes may cover before an import is refused: the
+#: field is extrapolated into the blank space between strokes, and the densest shipped layer
+#: (stool/l1) covers 0.356 (benchmarks/sketch_coverage.py); above half, an inverted or
+#: low-contrast image is the likely cause.
+MAX_COVERAGE = 0.5
 #: The largest Gaussian scale (pixels) of the structure tensor.
 MAX_SCALE = 64.0
 W_BETA = 1e-6
@@ -145,10 +151,11 @@ def structure_tensor_theta(dark: np.ndarray, sigma: float = SIGMA, rho: float = 
 
 
 def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
-                       sigma: float = SIGMA, rho: float = RHO, w_beta: float = W_BETA
-                       ) -> Instance:
+                       sigma: float = SIGMA, rho: float = RHO, w_beta: float = W_BETA,
+                       threshold: float = STROKE_GREY) -> Instance:
     """An instance from a grey image (rows downward, values in [0, 1]) and a boolean mask of
-    the same shape (None: all free)."""
+    the same shape (None: all free): stroke pixels grey < ``threshold``, weight
+    (threshold - grey) / threshold."""
     g = np.flipud(np.asarray(grey, dtype=float))
     m = np.ones(g.shape, bool) if mask is None else np.flipud(np.asarray(mask, bool))
     if m.shape != g.shape:
@@ -157,9 +164,9 @@ def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
     if not m.any():
         raise FormatError("the mask has no white (free) pixel", "--mask")
     theta = structure_tensor_theta(1.0 - g, sigma, rho)
-    stroke = (g < STROKE_GREY) & m
+    stroke = (g < threshold) & m
     ys, xs = np.nonzero(stroke)
-    weight = ((1.0 - g[ys, xs]) - 0.05) / 0.95
+    weight = (threshold - g[ys, xs]) / threshold
     H, W = g.shape
     return Instance(name=name, width=W, height=H, mask=m, stroke_x=xs.astype(np.int64),
                     stroke_y=ys.astype(np.int64), theta=wrap_theta(theta[ys, xs]),
@@ -168,15 +175,25 @@ def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
 
 def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] | None = None,
                   downsample: int = 1, name: str | None = None, sigma: float = SIGMA,
-                  rho: float = RHO) -> Instance:
-    """The instance of a raster sketch (stroke image, optional mask image), downsampled by an
-    integer factor; see the module docstring for every step."""
+                  rho: float = RHO, invert: bool = False, threshold: float = STROKE_GREY,
+                  max_coverage: float = MAX_COVERAGE) -> Instance:
+    """The instance of a raster sketch (stroke image, optional mask image: without one every
+    pixel is free), downsampled by an integer factor; see the module docstring for every
+    step. ``invert`` reads light strokes on a dark background; ``threshold`` is the grey
+    below which a pixel is a stroke. A mostly dark image (median grey inside the mask below
+    0.5, not inverted) and strokes over ``max_coverage`` of the free pixels are FormatErrors
+    naming the flags that fix them (:func:`check_plausible`)."""
     if not isinstance(downsample, int) or downsample < 1:
         raise FormatError(f"must be an integer >= 1, got {downsample!r}", "--downsample")
     for key, v in (("--sigma", sigma), ("--rho", rho)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= MAX_SCALE:
             raise FormatError(f"must be a number in (0, {MAX_SCALE:g}] pixels, got {v!r}", key)
+    for key, v in (("--threshold", threshold), ("--max-coverage", max_coverage)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= 1:
+            raise FormatError(f"must be a number in (0, 1], got {v!r}", key)
     grey = load_grey(strokes)
+    if invert:
+        grey = 1.0 - grey
     m = None if mask is None else load_grey(mask, over_white=False) > 0.5
     if m is not None and m.shape != grey.shape:
         raise FormatError(f"mask is {m.shape[1]}x{m.shape[0]} but the strokes are "
@@ -184,7 +201,28 @@ def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] 
     if downsample > 1:
         grey = _blocks(grey, downsample)
         m = None if m is None else _blocks(m.astype(float), downsample) > 0.5
-    return instance_from_grey(grey, m, name or Path(strokes).stem, sigma, rho)
+    check_plausible(grey, m, invert, threshold, max_coverage)
+    return instance_from_grey(grey, m, name or Path(strokes).stem, sigma, rho,
+                              threshold=threshold)
+
+
+def check_plausible(grey: np.ndarray, mask: np.ndarray | None, invert: bool,
+                    threshold: float, max_coverage: float) -> None:
+    """Refuse (FormatError naming ``--invert``, ``--threshold`` and ``--max-coverage``) an
+    image whose strokes (grey < ``threshold``) cover over ``max_coverage`` of the free
+    pixels; when its median grey inside the mask is below 0.5 the message says it looks
+    inverted (a sketch's background is most of its pixels)."""
+    m = np.ones(grey.shape, bool) if mask is None else mask
+    inside = grey[m] if m.shape == grey.shape and m.any() else grey.ravel()
+    cover = float(np.mean(inside < threshold))
+    if cover <= max_coverage:
+        return
+    med = float(np.median(inside))
+    why = (f"the image looks inverted (median grey {med:.2f}: strokes are read dark on "
+           f"light); {'leave out' if invert else 'pass'} --invert" if med < 0.5 else
+           "a lower --threshold reads fewer pixels as strokes")
+    raise FormatError(f"strokes cover {cover:.0%} of the free pixels (grey below --threshold "
+                      f"{threshold:g}), over --max-coverage {max_coverage:g}: {why}", "strokes")
 
 
 def full_size_layers(root: Path | None = None) -> list[Instance]:

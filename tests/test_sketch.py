@@ -128,3 +128,54 @@ def test_an_unusable_sketch_folder_is_a_clear_error(monkeypatch, tmp_path) -> No
     monkeypatch.setenv("BENDBENCH_SKETCHES", str(tmp_path))
     with pytest.raises(FormatError, match="bendfields"):
         sketches_dir()
+
+
+def _line_art(path: Path, invert: bool = False) -> None:
+    im = Image.new("L", (64, 48), 0 if invert else 255)
+    d = ImageDraw.Draw(im)
+    d.arc([6, 6, 58, 42], 20, 300, fill=255 if invert else 0, width=2)
+    d.line([(4, 44), (60, 4)], fill=255 if invert else 0, width=1)
+    im.save(path)
+
+
+def test_an_inverted_sketch_is_refused_and_read_with_invert(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]
+                                                            ) -> None:
+    _line_art(tmp_path / "dark.png", invert=True)
+    _line_art(tmp_path / "light.png")
+    out = tmp_path / "i.json"
+    assert main(["import-sketch", str(tmp_path / "dark.png"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--invert" in err[0] and "inverted" in err[0]
+    assert not out.exists()
+    assert main(["import-sketch", str(tmp_path / "dark.png"), "--invert", "-o", str(out)]) == 0
+    inverted = read_instance(out)
+    plain = import_sketch(tmp_path / "light.png")
+    assert inverted.n_strokes == plain.n_strokes > 0
+    assert np.array_equal(inverted.stroke_x, plain.stroke_x)
+    assert np.allclose(inverted.weight, plain.weight)
+
+
+def test_coverage_over_the_limit_names_the_flags_and_the_threshold_moves_it(tmp_path: Path
+                                                                           ) -> None:
+    grey = np.full((20, 20), 0.9)  # a light grey sheet: every pixel below 0.95
+    grey[5:8, :] = 0.0
+    Image.fromarray((grey * 255).astype(np.uint8)).save(tmp_path / "grey.png")
+    with pytest.raises(FormatError, match=r"--max-coverage 0.5: a lower --threshold"):
+        import_sketch(tmp_path / "grey.png")
+    inst = import_sketch(tmp_path / "grey.png", threshold=0.5)
+    assert inst.n_strokes == 60  # the three dark rows only
+    assert np.allclose(inst.weight, 1.0)  # (threshold - grey) / threshold at grey 0
+    assert import_sketch(tmp_path / "grey.png", max_coverage=1.0).n_strokes == 400
+
+
+def test_solve_without_a_solver_says_which_to_use(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    _line_art(tmp_path / "s.png")
+    assert main(["import-sketch", str(tmp_path / "s.png"), "-o", str(tmp_path / "i.json")]) == 0
+    capsys.readouterr()
+    out = tmp_path / "f.json"
+    assert main(["solve", str(tmp_path / "i.json"), "--time-limit", "5", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--solver corner" in err[0] and "--solver multistart" in err[0]
+    assert not out.exists()

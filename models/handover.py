@@ -186,8 +186,8 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
             e = m.addVar(name=f"e{row}", lb=0.0,
                          ub=float(top[row] ** 2) if np.isfinite(top[row]) else None)
             # a power of the sum, not its expansion (``lin * lin`` multiplies out into
-            # monomials): SCIP then sees the square of one linear form, as in the .nl file,
-            # and proves spiral-4-s1 (34 s) where the expanded rows left it at bound 0.24 in 120 s
+            # monomials): SCIP then sees the square of one linear form, as in the .nl file, and
+            # proves small grids the expanded rows leave open (results/scip_convexity.md)
             m.addCons((pyscipopt.scip.buildGenExprObj(lin) ** 2 if squares == "power"
                        else lin * lin) <= e)
             epigraphs.append((e, row))

@@ -7,23 +7,18 @@ global optimum when every constraint and the objective are convex. On the noncon
 (``exact_on``): its "optimal" is a local optimum and it has no bound.
 
 The outer-approximation algorithms need bounded integers: with p2 free (``jump_bounds=free``,
-the paper's (7)) Cbc has no box to branch in and Bonmin calls spiral-4-s1's MIQP infeasible at
-once (measured with casadi 3.8.2); ``validate`` refuses them without ``jump_bounds=tight``.
-Its time limit (``time_limit``) is checked between nodes, and the limit it is given keeps a
-margin of the budget back (:func:`limit_for`). Its root diving heuristics (``DiveMIPFractional``
-and ``DiveFractional``, each step an NLP) do not look at the clock. Measured with a 10 s limit
-on crossing-N-s1's miqp_exact (dives on, Bonmin's default): 26.9 s at 10x10 (740 columns),
-61.9 s at 12x12 (1080); at 16x16 with 5 s, 191.8 s (then 10.775, near the best known 10.770).
-On the seven 8x8 grids of the default suite (464 columns, the objective form of the .nl file)
-they found a point on 5 of 7 and ran to 15.8 s of wall time (the committed run's
-``bonmin/miqp_exact[dives=yes,...]`` cells); with them off Bonmin found none and stopped
-within 1 s of the limit it was given on each. Option ``dives``:
-``auto`` (the default) keeps them up to ``DIVE_COLUMNS`` columns, where they stayed within the
-limit; ``yes`` always (a run may then be killed at its limit plus grace), ``no`` never.
+the paper's (7)) Cbc has no box to branch in and Bonmin calls the MIQP infeasible at once;
+``validate`` refuses them without ``jump_bounds=tight``. Its time limit (``time_limit``) is
+checked between nodes, and the limit it is given keeps a margin of the budget back
+(:func:`limit_for`). Its root diving heuristics (``DiveMIPFractional`` and ``DiveFractional``,
+each step an NLP) do not look at the clock, so a run with them can overrun its limit by a time
+that grows with the model; without them Bonmin found no point on the default suite's 8x8 grids
+(the committed run's ``bonmin/miqp_exact`` cells, results/summary.md). Option ``dives``:
+``auto`` (the default) keeps them up to ``DIVE_COLUMNS`` columns; ``yes`` always (a run may
+then be killed at its limit plus grace), ``no`` never.
 
-Bonmin reads the .nl file in its objective form (``nl_form``): with its dives, on lines-8-s1
-and arcs-8-s1, it found points from it where the epigraph form, one NLP row per square, left it
-without any in 10 s (results/nl_forms.md).
+Bonmin reads the .nl file in its objective form (``nl_form``): the epigraph form, one NLP row
+per square, leaves it with fewer points (results/nl_forms.md).
 """
 
 from __future__ import annotations

@@ -4,10 +4,10 @@ The executable is ``cbc`` on PATH (Debian's coinor-cbc) or else the one PuLP's w
 (``pulp/solverdir/cbc/<os>/<arch>/cbc``, CBC 2.10.3; the ``cbc`` extra installs PuLP). It runs
 ``cbc model.mps -sec T -threads K -ratio GAP -timeMode elapsed -branch -printingOptions all
 -solution FILE`` (PuLP's invocation: with ``-solve -solu FILE`` instead, CBC 2.10.3 stopped by
-its time limit writes the last LP relaxation's point, not its incumbent; measured on mixed-8-s1:
-"objective value 0.00000327" beside an incumbent of 8.24). The solution file's first line holds
-the status and objective, then one ``index name value reduced-cost`` line per column. A final
-``Objective value`` of 1e50 in the log means CBC holds no incumbent. CBC takes no start here.
+its time limit writes the last LP relaxation's point, not its incumbent). The solution file's
+first line holds the status and objective, then one ``index name value reduced-cost`` line per
+column. A final ``Objective value`` of 1e50 in the log means CBC holds no incumbent. CBC takes
+no start here.
 """
 
 from __future__ import annotations

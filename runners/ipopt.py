@@ -5,12 +5,10 @@ step, integers fixed), where the model is convex and its KKT point is the global
 also takes the convex MIQPs as their continuous relaxations (integrality dropped): a run then
 returns no point (its jumps are fractional) and, when Ipopt converged, the relaxation's optimum
 less the gap asked for and a feasibility allowance (``RELAX_ATOL``) as a bound on min E_angle.
-That bound is weak: fractional jumps can zero every edge term (2e-7 on spiral-4-s1, whose
-optimum is 0.4456).
+That bound is weak: fractional jumps can zero every edge term.
 Its limits are ``max_wall_time`` (the budget less ``MARGIN_S``) and ``tol``. It reads the .nl
-file in its objective form (``nl_form``): on waves-64-s1's polish QP it took 4.0 s from it and
-10.7 s from the epigraph form, whose rows are each a nonlinear constraint for it
-(results/nl_forms.md).
+file in its objective form (``nl_form``): the epigraph form's rows are each a nonlinear
+constraint for it, and it is slower from them (results/nl_forms.md).
 """
 
 from __future__ import annotations

@@ -114,8 +114,8 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     """Run ``runner.solve(req)`` in a child process with a hard deadline; (result, wall s).
 
     Children come from a fork server, not from forking the caller: a solver library that
-    started threads in the caller (HiGHS does) is broken in a plain fork of it (measured: HiGHS
-    then returned "Not Set" without solving).
+    started threads in the caller (HiGHS does) is broken in a plain fork of it (HiGHS then
+    returns "Not Set" without solving).
     """
     limit = req.time_limit + (grace_for(req.time_limit) if grace is None else grace)
     req = dataclasses.replace(req, started=time.monotonic())

@@ -9,8 +9,8 @@ Two model inputs (option ``read``; ``auto`` takes the first that holds the formu
   exported files measures). Its objective is one nonlinear function with an epigraph variable
   ``nlobjvar``. Before it solves, SCIP checks that function's curvature by computing the
   eigenvalues of its dense Hessian over every variable (LAPACK ``dsyev``), a cubic cost that
-  ignores the time limit: on 1024 free pixels that alone outlasts a 15 s limit
-  (results/scip_input.md, ``benchmarks/scip_input.py``).
+  ignores the time limit: on large grids that alone outlasts the limit (results/scip_input.md,
+  ``benchmarks/scip_input.py``).
 
 ``expr/pow/expandmaxexponent = 1`` keeps squares of sums as squares, so SCIP recognises the
 convex objectives (with the default 2 it expands them and branches spatially;

@@ -5,10 +5,9 @@ constraints and objective, solved as MILPs by HiGHS or Cbc (option ``mip``), whi
 heuristics (fixed-integer NLPs by Ipopt) find points. On convex MINLPs its dual bound is global;
 on the nonconvex models its cuts may cut off optima, so it is a heuristic there
 (``exact_on``). shotpy is a pre-release wheel (``pip install --pre shotpy``); it reads the .nl
-file itself and stops on time (``Termination.TimeLimit``), measured within 0.01 s of 60 s on
-spiral-4-s1. It takes no start. It reads the .nl file in its objective form (``nl_form``): in
-10 s it reached 5.43 on arcs-8-s1 and 49.96 on crossing-16-s1 from it, 10.84 and 172.6 from
-the epigraph form.
+file itself and stops on time (``Termination.TimeLimit``). It takes no start. It reads the .nl
+file in its objective form (``nl_form``), from which it reaches lower points within a limit
+than from the epigraph form (results/nl_forms.md).
 """
 
 from __future__ import annotations

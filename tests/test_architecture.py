@@ -5,6 +5,7 @@ cycle); function-level imports are for optional packages only."""
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -306,3 +307,26 @@ if __name__ == "__main__":  # a quick listing: python tests/test_architecture.py
     for imp in (i for n, p in ms.items() for i in _imports(n, p, set(ms))):
         print(imp)
     sys.exit(0)
+
+
+#: A measured figure in prose: seconds or a percentage with decimals, or "measured" and a number
+#: in one sentence. A docstring says what code computes; figures live in results/*.md, which it
+#: may name.
+MEASURED = re.compile(r"\b\d+\.\d+ ?(s|%)(?!\w)|\bmeasured\b[^.;:]*\d")
+
+
+def test_docstrings_carry_no_measured_figures(graph: tuple[dict[str, Path], list[Import]]
+                                              ) -> None:
+    assert MEASURED.search("in 10 s it took 26.9 s") and MEASURED.search("0.3% lower")
+    assert MEASURED.search("measured on mixed-8-s1") and not MEASURED.search("shift 10 s")
+    mods, _ = graph
+    bad = []
+    for path in mods.values():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef
+                          | ast.AsyncFunctionDef):
+                doc = ast.get_docstring(node) or ""
+                for m in MEASURED.finditer(doc):
+                    bad.append(f"{path.relative_to(REPO)}: {getattr(node, 'name', 'module')}: "
+                               f"{doc[max(0, m.start() - 40):m.end() + 20]!r}")
+    assert not bad, "measured figures in docstrings:\n" + "\n".join(bad)

@@ -19,12 +19,10 @@ The modes ``faithful`` (the default), ``window`` and ``cascade``
    then solves the final polish QP.
 
 ``benchmarks/greedy_faithful.py`` (results/greedy_faithful.md) measures the modes side by side:
-the window mode's inexact angles change greedy's order of rounding, so it ends anywhere from
-0.74 to 1.29 times the faithful E_angle there, whereas faithful's own result does not move
-when theta is perturbed by 1e-9 or 1e-6 rad (modes ``faithful-noise9``, ``-noise6``: the same
-E_angle on 24 of the 25 library instances, 0.3% lower on spiral-256-s1; bag l2 and chair l1
-unchanged). The cost of fidelity is one exact solve per round over the touched parts (278
-rounds on chair l1), each at least one numeric Cholesky factorisation of the giant part.
+the window mode's inexact angles change greedy's order of rounding, and with it the E_angle it
+ends at, whereas faithful's own result barely moves when theta is perturbed by 1e-9 or 1e-6 rad
+(modes ``faithful-noise9``, ``-noise6``). The cost of fidelity is one exact solve per round
+over the touched parts, each at least one numeric Cholesky factorisation of the giant part.
 
 The older modes ``local`` (the default until then) and ``full``
 (:func:`~bendbench.algorithms.greedy_relaxed.relaxed_greedy`) keep each undecided edge in the

@@ -90,3 +90,59 @@ def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, str]]:
     finally:
         csv.field_size_limit(old)
     return rows
+
+
+#: The collection README's objective conventions, tolerances and how its .sol files load
+#: (tests/test_collection_bench.py runs the recipe on every .sol).
+CONVENTIONS = """\
+Objectives. Every file minimises. The .mps and .lp files of a model with a constant in its
+objective hold it as a column `ONE_VAR_CONSTANT` fixed at 1 (the .mps by a row of its own), and
+the manifest's counts include them: they are what HiGHS reads. SCIP adds one column and one row
+of its own for a quadratic objective (`qmatrixvar` from .mps, `quadobjvar` from .lp). An .nl
+file states the objective in MINLPLib's epigraph form: one column `epi_k` per square with the
+row `term_k - epi_k <= 0`, and the linear objective over them. A solver's point satisfies those
+rows only to its feasibility tolerance (1e-6 per row for SCIP), so the objective it reports may
+lie below `collection.solu`'s `=opt=` by up to that tolerance times the number of squares
+(relative 3e-5 was seen): `bendbench import-solution` and `bendbench bench-collection` score a
+point in the model's own objective, the squares at the point.
+
+`=opt=` means a solver proved a bound within 1e-4 * max(1, |value|) of a point checked here;
+`=best=` a checked point with no such proof, `=bestdual=` the greatest bound proved (never one
+above a checked point). `bench/answers.csv`, where bench-collection ran, lists every solve.
+
+`models/NAME.EXT.sol` (where a point is known) is MIPLIB's format: `=obj= VALUE`, then one
+`COLUMN VALUE` line per column of that file (an .nl file's by the names its map lists, in file
+order; its epigraphs tight, so the file's objective there is VALUE). HiGHS reads it as it is
+(`Highs.readSolution(path, 0)`). SCIP reads the .mps and .lp ones with `readSolFile`, but then
+lacks the column it added; this loads any of them in pyscipopt:
+
+```python
+import json
+import sys
+
+import pyscipopt
+
+model, sol_file = sys.argv[1], sys.argv[2]   # a plain (not gzipped) model file and its .sol
+lines = open(sol_file).read().splitlines()
+objective = float(lines[0].split()[1])          # =obj= VALUE
+values = dict((n, float(v)) for n, v in (line.split() for line in lines[1:]))
+m = pyscipopt.Model()
+m.hideOutput()
+m.readProblem(model)
+s = m.createSol()
+if model.endswith(".nl"):  # SCIP names the K-th column xK, bK or iK; the map lists them
+    cols = [c["name"] for c in json.load(open(model + ".map.json"))["columns"]]
+    named = {v.name: cols[int(v.name[1:])] for v in m.getVars() if v.name[1:].isdigit()}
+else:
+    named = {v.name: v.name for v in m.getVars() if v.name in values}
+for v in m.getVars():
+    if v.name in named:
+        m.setSolVal(s, v, values[named[v.name]])
+added = [v for v in m.getVars() if v.name not in named]  # qmatrixvar (.mps), quadobjvar (.lp)
+if added:  # SCIP's own objective column: the objective less its linear part
+    m.setSolVal(s, added[0], 0.0)
+    m.setSolVal(s, added[0], objective - m.getSolObjVal(s))
+print(f"objective {m.getSolObjVal(s)!r} (the .sol says {objective!r}); "
+      f"feasible: {m.checkSol(s)}")
+```
+"""

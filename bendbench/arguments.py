@@ -148,7 +148,10 @@ def _export_collection(sub: Any) -> None:
     c.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
                    help="arrays: the vectorised builder writes the .mps and .lp files of the "
                    "formulations that have it (milp, miqp_exact, qp_polish), Pyomo the rest")
-    c.add_argument("--quiet", action="store_true", help="no line per file")
+    c.add_argument("--resume", action="store_true",
+                   help="keep each model file an earlier export wrote here whose sealed map "
+                   "matches and whose file hashes to it")
+    c.add_argument("--quiet", action="store_true", help="no line per model")
     c.add_argument("-o", "--output", required=True, help="the collection folder")
 
 

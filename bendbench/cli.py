@@ -144,9 +144,10 @@ def cmd_export_collection(args: argparse.Namespace) -> int:
         args.suite, args.output, args.formulations, formats, args.gzip, args.variants,
         args.best, args.max_free_pixels,
         progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)),
-        builder=args.builder)
+        builder=args.builder, resume=args.resume)
     print(f"{out.directory}/manifest.csv: {out.rows} rows, {out.written} files written, "
-          f"{out.refused} not written (the format cannot hold the model); "
+          f"{out.refused} not written (the format cannot hold the model)"
+          + (f", {out.kept} kept from before" if out.kept else "") + "; "
           f"{out.seconds:.1f} s; reference values from "
           + (out.best_file or "nowhere (no committed results/best.json here: every model "
              "=unkn=)"))

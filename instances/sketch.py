@@ -166,7 +166,9 @@ def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
     theta = structure_tensor_theta(1.0 - g, sigma, rho)
     stroke = (g < threshold) & m
     ys, xs = np.nonzero(stroke)
-    weight = (threshold - g[ys, xs]) / threshold
+    # the default's own expression, so that every sketch imported before keeps its digest
+    floor, span = (0.05, 0.95) if threshold == STROKE_GREY else (1.0 - threshold, threshold)
+    weight = ((1.0 - g[ys, xs]) - floor) / span
     H, W = g.shape
     return Instance(name=name, width=W, height=H, mask=m, stroke_x=xs.astype(np.int64),
                     stroke_y=ys.astype(np.int64), theta=wrap_theta(theta[ys, xs]),

@@ -239,3 +239,32 @@ def test_the_readme_loads_every_sol_in_scip_and_highs_reads_them(benched: Path,
         values = read_solution_file(sol).values or {}
         got = dict(zip(h.getLp().col_names_, h.getSolution().col_value, strict=True))
         assert all(got[n] == pytest.approx(v, abs=1e-12) for n, v in values.items())
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_export_resume_keeps_what_checks_and_writes_again_what_does_not(tmp_path: Path) -> None:
+    small().write(tmp_path / "cbsmall.json")
+    (tmp_path / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    args = (str(tmp_path / "suite.json"), tmp_path / "c", ["milp", "qp_polish", "minlp_cubic"],
+            ("mps", "lp", "nl"))
+    lines: list[str] = []
+    first = export_collection(*args, gzip_files=True, which="default", progress=lines.append)
+    assert first.kept == 0 and len(lines) == 3 and lines[-1].startswith("[3/3] ")
+    before = _tree(tmp_path / "c")
+    models = tmp_path / "c" / "models"
+    (models / "cbsmall_milp_jf-mcp-sf.lp.gz").write_bytes(b"not the model")  # replaced
+    mp = models / "cbsmall_qp_polish_sf.mps.map.json"
+    cm = json.loads(mp.read_text())
+    cm["counts"]["constraints"] += 1  # a map edited (its seal no longer holds)
+    mp.write_text(json.dumps(cm))
+    stale = models / ".cbsmall_milp_jf-mcp-sf.mps.gz.999999999.tmpabc.gz.tmp"
+    stale.write_bytes(b"left by a killed export")
+    again = export_collection(*args, gzip_files=True, which="default", resume=True)
+    assert again.kept == first.written - 2
+    assert _tree(tmp_path / "c") == before  # the two written again, the stale file gone

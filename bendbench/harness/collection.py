@@ -40,7 +40,15 @@ from typing import Any
 import numpy as np
 
 from bendbench.algorithms.greedy import greedy
-from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path, seal_gzipped
+from bendbench.ground.colmap import (
+    FILE_FORMATS,
+    column_names,
+    map_path,
+    seal,
+    seal_gzipped,
+    writer_versions,
+)
+from bendbench.ground.colmap import read as read_map
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
 from bendbench.ground.names import inside, plain_name
@@ -61,10 +69,8 @@ from bendbench.harness.rescore import Rescorer, committed_path, same_energy, sco
 from bendbench.harness.suites import load_suite
 from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS
 from bendbench.models.common import FORMULATIONS, get_formulation, resolve_options
-from bendbench.models.export import BUILDERS, Built, build
-from bendbench.models.writer import (
-    refusal,
-)
+from bendbench.models.export import BUILDERS, COUNTS, Built, build
+from bendbench.models.writer import epigraph_form, refusal
 
 #: The short tag of each option value in a model's name (every choice of every formulation's
 #: options has one; a test checks). ``upper_bound`` is ``ua`` (auto) or ``u`` and its number.
@@ -141,6 +147,8 @@ class CollectionSummary:
     best_file: str | None = None
     #: values of the best-known file left out because their point cannot be re-scored here
     notes: list[str] = field(default_factory=list)
+    #: model files an earlier export wrote, kept (``resume``)
+    kept: int = 0
 
 
 #: The files an export writes into DIR under fixed names.
@@ -165,7 +173,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                       which: str = "all", best: str | os.PathLike[str] | None = None,
                       max_free_pixels: int | None = None,
                       progress: Callable[[str], None] | None = None,
-                      builder: str = "pyomo") -> CollectionSummary:
+                      builder: str = "pyomo", resume: bool = False) -> CollectionSummary:
     """Write the collection of ``suite`` into ``out_dir`` (see the module doc).
 
     Args:
@@ -179,7 +187,10 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
             repository's committed ``results/best.json``; a file given that does not exist
             is a FormatError).
         max_free_pixels: leave out larger instances (Pyomo builds them slowly).
-        progress: called with one line per model.
+        progress: called with one line per model (its count, elapsed seconds and an
+            estimate of the seconds left).
+        resume: keep a model file an earlier export wrote into ``out_dir`` when its sealed map
+            states the same fields, builder, writers and counts and the file hashes to it.
         builder: ``pyomo``, or ``arrays``: the vectorised builder writes the .mps and .lp
             files of the formulations that declare it (block-form maps, columns ``c0, c1,
             ...``), Pyomo every other file.
@@ -196,34 +207,10 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     s = load_suite(suite)
     best_file = committed_path() if best is None else Path(best)
     loaded, known, rescorer = _load(s, best_file, best is not None, max_free_pixels)
-    out = _Out(Path(out_dir), formats, gzip_files, progress, builder)
+    out = _Out(Path(out_dir), formats, gzip_files, progress, builder, resume=resume,
+               total=len(loaded) * sum(len(v) for v in plan.values()), t0=t0)
     for spec, inst in loaded:
-        name = plain_name(inst.name, f"{spec.source}: name")
-        inst_rel = Path("instances") / f"{name}.json"
-        (out.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
-        inst.write(out.root / inst_rel)
-        out.models.mkdir(parents=True, exist_ok=True)
-        _, b = entry_for(known, inst.content_sha256)
-        point = shipped_point(b, rescorer, inst)
-        jumps = None
-        for f in forms:
-            for opts in plan[f.name]:
-                stem = model_name(name, f.name, opts)
-                base = {"name": stem, "instance": inst.name, "free_pixels": inst.n_free,
-                        **_tags(spec, inst), **_model_columns(f, opts, known, inst, b)}
-                # the map's further fields (Built.write states the model's own first)
-                meta = {"instance_file": os.path.relpath(out.root / inst_rel, out.models),
-                        "model_name": stem}
-                if f.fixed_jumps:
-                    if jumps is None:
-                        jumps = _greedy_jumps(inst)
-                    jf = out.models / f"{stem}.jumps.json"
-                    jumps.write(jf, inst)
-                    meta["jumps_file"] = jf.name
-                written = out.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
-                                      base, meta)
-                if written and point is not None and scores_seed_energy(f, opts):
-                    _write_sols(opts, point, written, out.root)
+        out.instance(spec, inst, forms, plan, known, rescorer)
     rows = out.rows
     write_solu(out.root / SOLU_FILE, rows)
     write_manifest(out.root / "manifest.csv", rows)
@@ -232,7 +219,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     return CollectionSummary(out.root, len(rows), n_written, len(rows) - n_written,
                              time.perf_counter() - t0,
                              str(best_file) if best_file is not None else None,
-                             rescorer.notes if rescorer is not None else [])
+                             rescorer.notes if rescorer is not None else [], out.kept)
 
 
 def _load(s: Any, best_file: Path | None, given: bool, max_free_pixels: int | None
@@ -294,6 +281,55 @@ class _Out:
     progress: Callable[[str], None] | None
     builder: str = "pyomo"
     rows: list[dict[str, Any]] = field(default_factory=list)
+    resume: bool = False
+    kept: int = 0
+    total: int = 0
+    t0: float = 0.0
+    done: int = 0
+
+    def instance(self, spec: Any, inst: Any, forms: list[Any],
+                 plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
+                 rescorer: Rescorer | None) -> None:
+        """Write every model of one instance (and the instance itself), with the .sol files
+        of its best point where the model's objective is E_angle."""
+        name = plain_name(inst.name, f"{spec.source}: name")
+        inst_rel = Path("instances") / f"{name}.json"
+        (self.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
+        inst.write(self.root / inst_rel)
+        self.models.mkdir(parents=True, exist_ok=True)
+        _, b = entry_for(known, inst.content_sha256)
+        point = shipped_point(b, rescorer, inst)
+        jumps = None
+        for f in forms:
+            for opts in plan[f.name]:
+                stem = model_name(name, f.name, opts)
+                base = {"name": stem, "instance": inst.name, "free_pixels": inst.n_free,
+                        **_tags(spec, inst), **_model_columns(f, opts, known, inst, b)}
+                # the map's further fields (Built.write states the model's own first)
+                meta = {"instance_file": os.path.relpath(self.root / inst_rel, self.models),
+                        "model_name": stem}
+                if f.fixed_jumps:
+                    if jumps is None:
+                        jumps = _greedy_jumps(inst)
+                    jf = self.models / f"{stem}.jumps.json"
+                    jumps.write(jf, inst)
+                    meta["jumps_file"] = jf.name
+                kept = self.kept
+                written = self.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
+                                       base, meta)
+                if written and point is not None and scores_seed_energy(f, opts):
+                    _write_sols(opts, point, written, self.root)
+                self._progress(stem, len(written), self.kept - kept)
+
+    def _progress(self, stem: str, files: int, kept: int) -> None:
+        self.done += 1
+        if self.progress is None:
+            return
+        el = time.perf_counter() - self.t0
+        left = el / self.done * (self.total - self.done)
+        how = f"{files} files" + (f", {kept} kept" if kept else "")
+        self.progress(f"[{self.done}/{self.total}] {stem}: {how} (elapsed {el:.0f} s, about "
+                      f"{left:.0f} s left)")
 
     @property
     def models(self) -> Path:
@@ -314,6 +350,13 @@ class _Out:
         row per format; return each file written with its row, map and model."""
         built: dict[str, tuple[Built, dict[str, int]]] = {}
         written: list[Written] = []
+
+        def built_by(builder: str) -> tuple[Built, dict[str, int]]:
+            if builder not in built:
+                b = build(inst, f.name, opts, jumps, builder)
+                built[builder] = (b, b.stats())
+            return built[builder]
+
         for fmt in self.formats:
             row = dict(base, format=fmt)
             why = refusal(f, fmt)
@@ -321,36 +364,56 @@ class _Out:
                 self.rows.append(dict(row, written=False, reason=why))
                 continue
             builder = self.builder_for(f, fmt)
-            if builder not in built:
-                b = build(inst, f.name, opts, jumps, builder)
-                built[builder] = (b, b.stats())
-            b, stats = built[builder]
             path = self.models / f"{stem}.{fmt}"
-            colmap = b.write(fmt, path, meta)
-            final = path
-            if self.gzip_files:
-                final = _gzip_in_place(path)
-                seal_gzipped(colmap, final)
+            final = path.with_name(path.name + ".gz") if self.gzip_files else path
+            colmap = self._kept(final, meta, builder) if self.resume else None
+            if colmap is None:
+                b, stats = built_by(builder)
+                colmap = b.write(fmt, path, {**meta, "builder": builder})
+                counts = b.counts(colmap, stats)
+                if self.gzip_files:
+                    final = _gzip_in_place(path)
+                colmap["counts"] = counts  # what a resumed export states again
+                colmap = seal_gzipped(colmap, final) if self.gzip_files \
+                    else seal(colmap, final)
+            else:
+                self.kept += 1
             self.rows.append(dict(row, written=True, reason="",
                                   file=final.relative_to(self.root).as_posix(),
                                   map_file=map_path(path).relative_to(self.root).as_posix(),
                                   sha256=sha256_of(final), bytes=final.stat().st_size,
-                                  **b.counts(colmap, stats)))
-            written.append(Written(self.rows[-1], colmap, path, b))
-            if self.progress:
-                self.progress(f"{self.rows[-1]['file']}")
+                                  **colmap["counts"]))
+            written.append(Written(self.rows[-1], colmap, path,
+                                   lambda builder=builder: built_by(builder)[0]))
         return written
+
+    def _kept(self, final: Path, meta: dict[str, Any], builder: str) -> dict[str, Any] | None:
+        """The sealed map of a model file an earlier export wrote with the same fields and
+        builder, whose file hashes to it (None: write it again)."""
+        if not final.is_file():
+            return None
+        try:
+            colmap = read_map(final)
+        except FormatError:
+            return None
+        same = all(colmap.get(k) == v for k, v in meta.items()) \
+            and colmap.get("builder") == builder and colmap.get("writer") == writer_versions() \
+            and isinstance(colmap.get("counts"), dict) \
+            and set(colmap["counts"]) == set(COUNTS) \
+            and all(isinstance(v, int) and v >= 0 for v in colmap["counts"].values())
+        return colmap if same else None
 
 
 @dataclass
 class Written:
     """A model file of the collection: its manifest row, its column map, its path (before any
-    gzip) and the built model it was written from."""
+    gzip) and the built model it is written from (built when first asked: a file an earlier
+    export wrote is kept without building its model)."""
 
     row: dict[str, Any]
     colmap: dict[str, Any]
     path: Path
-    built: Built
+    built: Callable[[], Built]
 
 
 def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
@@ -382,10 +445,14 @@ def _write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: li
                                                or np.abs(pu).max(initial=0) > 1):
         return
     at: dict[int, tuple[float, dict[str, float | None]]] = {}  # each model's point set once
+    for w in written:  # a model kept from before is built here, in the form its files state
+        if w.colmap.get("objective_form") == "epigraph" and w.built().builder == "pyomo":
+            epigraph_form(w.built().model, True)
     for w in written:
-        if id(w.built) not in at:
-            at[id(w.built)] = w.built.values_at(point)
-        objective, values = at[id(w.built)]
+        b = w.built()
+        if id(b) not in at:
+            at[id(b)] = b.values_at(point)
+        objective, values = at[id(b)]
         names = column_names(w.colmap)
         if any(values.get(n) is None for n in names):
             return

@@ -44,7 +44,7 @@ bench-full: $(STAMP)
 # to 16x16, gzipped, with manifest.csv: 2052 rows, 276 MB, 4.5 minutes here); see "Solving
 # elsewhere" in the README.
 export: $(STAMP)
-	$(BIN)/bendbench export-collection --suite default --max-free-pixels 256 --gzip --quiet -o collection
+	$(BIN)/bendbench export-collection --suite default --max-free-pixels 256 --gzip --quiet --resume -o collection
 
 # Reference values of that collection, MIPLIB's way: HiGHS (MILP, convex QP) and SCIP (every
 # class) solve each model's own file on one thread within 5000 nodes (deterministic; a 30 s

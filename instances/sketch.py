@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -123,8 +124,14 @@ def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarr
                 raise FormatError(f"is {w} x {h} pixels, more than the {MAX_SIDE} a side and "
                                   f"{MAX_CELLS} in all an instance may have", str(path))
             rgba = np.asarray(im.convert("RGBA"), dtype=float) / 255.0
-    except (OSError, UnidentifiedImageError, Image.DecompressionBombError) as exc:
-        raise FormatError(f"not a readable image ({type(exc).__name__})", str(path)) from None
+    except FormatError:
+        raise
+    except (OSError, ValueError, SyntaxError, EOFError, struct.error, UnidentifiedImageError,
+            Image.DecompressionBombError) as exc:  # Pillow's errors for a broken or bomb file
+        # (a text chunk that decompresses past its 1 MB cap is a ValueError; a broken chunk
+        # a SyntaxError)
+        raise FormatError(f"not a readable image ({type(exc).__name__}: {str(exc)[:100]})",
+                          str(path)) from None
     rgb, a = rgba[..., :3], rgba[..., 3:4]
     if over_white:
         rgb = rgb * a + (1.0 - a)

@@ -179,3 +179,28 @@ def test_solve_without_a_solver_says_which_to_use(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--solver corner" in err[0] and "--solver multistart" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("chunk", ["ztxt", "itxt", "iccp"])
+def test_png_chunk_bombs_are_one_line_and_exit_2(chunk: str, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """A text or colour-profile chunk that decompresses to megabytes (built here)."""
+    from PIL import PngImagePlugin
+
+    im = Image.new("L", (20, 10), 255)
+    info = PngImagePlugin.PngInfo()
+    big = "A" * (3 << 20)
+    path = tmp_path / f"{chunk}.png"
+    if chunk == "ztxt":
+        info.add_text("bomb", big, zip=True)
+        im.save(path, pnginfo=info)
+    elif chunk == "itxt":
+        info.add_itxt("bomb", big, zip=True)
+        im.save(path, pnginfo=info)
+    else:
+        im.save(path, icc_profile=big.encode())
+    out = tmp_path / "i.json"
+    code = main(["import-sketch", str(path), "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "not a readable image" in err[0]
+    assert not out.exists()

@@ -3,9 +3,12 @@ point checked and re-scored, bounds that contradict a point left out, answers th
 
 from __future__ import annotations
 
+import csv
 import gzip
+import io
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -154,6 +157,19 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> 
     assert res.returncode == 2 and "unknown file solver 'nosuch'" in res.stderr
     res = run_cli("bench-collection", str(benched), "--nodes", "0")
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    copy = tmp_path / "copy"
+    shutil.copytree(benched, copy)
+    text = (copy / "manifest.csv").read_text().splitlines()
+    head = text[0].split(",")
+    row = next(csv.reader([text[1]]))
+    row[head.index("model_class")] = "MINLP?"
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(row)
+    (copy / "manifest.csv").write_text("\n".join([text[0], buf.getvalue().strip(), *text[2:]])
+                                       + "\n")
+    res = run_cli("bench-collection", str(copy), "--kept-only")
+    assert res.returncode == 2 and "line 2: model_class" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
 
 
 def _plain_copy(path: Path, tmp: Path) -> Path:

@@ -44,7 +44,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bendbench.ground.colmap import column_names, map_path
+from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
@@ -97,12 +97,33 @@ def _models(root: Path) -> tuple[list[dict[str, str]], dict[str, dict[str, dict[
     """The manifest's rows and, per model name, its written rows by format."""
     rows = read_manifest(root / "manifest.csv")
     by_name: dict[str, dict[str, dict[str, str]]] = {}
-    for r in rows:
-        plain_name(r["name"], "manifest.csv: name")
+    for k, r in enumerate(rows, start=2):
+        _check_row(r, f"manifest.csv: line {k}")
         by_name.setdefault(r["name"], {})
         if r["written"] == "True":
             by_name[r["name"]][r["format"]] = r
     return rows, by_name
+
+
+_CLASSES = {c.value for s in FILE_SOLVERS.values() for c in s.classes}
+
+
+def _check_row(r: dict[str, str], where: str) -> None:
+    """The fields bench-collection reads, typed: a FormatError naming the line and field."""
+    plain_name(r["name"], f"{where}: name")
+    checks = {"written": r["written"] in ("True", "False"),
+              "format": r["format"] in FILE_FORMATS,
+              "free_pixels": r["free_pixels"].isdigit() and len(r["free_pixels"]) <= 12,
+              "model_class": r["model_class"] in _CLASSES}
+    if r["written"] == "True":
+        checks["sha256"] = len(r["sha256"]) == 64 and all(c in HEX for c in r["sha256"])
+        checks["file"] = bool(r["file"])
+    for name, ok in checks.items():
+        if not ok:
+            raise FormatError(f"{r[name][:60]!r} is not a valid {name}", f"{where}: {name}")
+
+
+HEX = frozenset("0123456789abcdef")
 
 
 def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],

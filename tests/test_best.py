@@ -389,3 +389,30 @@ def test_a_point_file_that_is_not_the_one_the_entry_names_is_not_believed(
     assert entry["E_angle"] == true_e and entry["point"]["sha256"] != "0" * 64
     summary = (out / "summary.md").read_text()
     assert "not the one the entry names" in summary and key in summary
+
+
+def test_a_bound_above_the_point_within_its_tolerance_is_cut_with_its_excess_kept() -> None:
+    """A prover's bound a hair above the best point (its feasibility tolerance) is shown at the
+    point, never above it; the excess stays on record, survives a merge, and a bound beyond the
+    tolerance is flagged instead."""
+    recs = [_rec("x", SHA_A, 0.0, solver="corner"),
+            _rec("x", SHA_A, 0.0, solver="scip", status="optimal", bound=3e-6,
+                 bound_of="min E_angle", method="scip/miqp_exact")]
+    best = merge(empty_store(), recs)
+    entry = best["instances"]["x"]
+    assert entry["bound"] == 0.0 == entry["E_angle"] and entry["status"] == "certified"
+    assert entry["bound_excess"] == pytest.approx(3e-6, rel=1e-12)
+    again = merge_stores(empty_store(), json.loads(json.dumps(best)), "committed")
+    _settle_all(again)
+    assert again["instances"]["x"]["bound"] == 0.0
+    assert again["instances"]["x"]["bound_excess"] == pytest.approx(3e-6, rel=1e-12)
+    far = merge(empty_store(), [recs[0], dict(recs[1], bound=0.5)])
+    assert far["instances"]["x"]["bound"] == 0.0 and "bound_excess" not in far["instances"]["x"]
+    assert far["instances"]["x"]["flags"][0]["kind"] == "bound above a point"
+
+
+def _settle_all(store: dict) -> None:
+    from bendbench.harness.best import _settle
+
+    for e in store["instances"].values():
+        _settle(e)

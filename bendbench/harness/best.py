@@ -24,8 +24,9 @@ Instances:
 - ``E_angle``, ``found_by``: the least polished E_angle of a verified point (statuses
   optimal, feasible, objective_mismatch: the point was checked and re-scored) and its record;
 - ``bound``, ``bound_by``: the greatest bound on min E_angle proven by a global solver whose
-  claims held (optimal or feasible) that does not lie above ``E_angle``; a bound above it by
-  more than the solver's tolerance (:func:`bound_tolerance`) contradicts a verified point, is
+  claims held (optimal or feasible), never above ``E_angle``: one above it within the
+  solver's tolerance (:func:`bound_tolerance`) is cut to it, and ``bound_excess`` says by how
+  much its prover stated it above; one above it by more contradicts a verified point, is
   never used and is listed in ``flags`` with its record;
 - ``status``: ``certified`` when (E_angle - max(bound, 0)) / max(|E_angle|, 1e-6) <= 1e-4,
   else ``open``. E_angle is a sum of squares, so 0 bounds every instance
@@ -286,7 +287,8 @@ def merge_stores(best: dict[str, Any], other: Mapping[str, Any], label: str) -> 
                 entry["point"] = mark(src["point"])
         if src.get("bound") is not None:
             entry.setdefault("candidates", []).append(
-                {"bound": float(src["bound"]), "by": mark(src.get("bound_by")),
+                {"bound": float(src["bound"]) + float(src.get("bound_excess", 0.0)),
+                 "by": mark(src.get("bound_by")),
                  "tolerance": src.get("bound_tolerance", bound_tolerance(float(e or 0.0)))})
         entry["flags"] = entry.get("flags", []) + [dict(f, by=mark(f.get("by")))
                                                    for f in src.get("flags", [])]
@@ -436,8 +438,9 @@ def _settle(entry: dict[str, Any]) -> None:
     e = entry.get("E_angle")
     cands = entry.pop("candidates", [])
     cap = max_bound_tolerance(float(e or 0.0), entry.get("free_pixels"))
-    if entry.get("bound") is not None:
-        cands.append({"bound": entry["bound"], "by": entry.get("bound_by"),
+    if entry.get("bound") is not None:  # as its prover stated it (the cut undone)
+        cands.append({"bound": entry["bound"] + float(entry.get("bound_excess", 0.0)),
+                      "by": entry.get("bound_by"),
                       "tolerance": min(float(entry.get("bound_tolerance", cap)), cap)})
     cands.append({"bound": 0.0, "by": TRIVIAL_BOUND_BY, "tolerance": 0.0})  # last: ties lose
     flags = list(entry.get("flags", []))  # a flagged bound stays flagged: E_angle only drops
@@ -449,11 +452,15 @@ def _settle(entry: dict[str, Any]) -> None:
         else:
             valid.append(c)
     best = max(valid, key=lambda c: c["bound"], default=None)
-    for k in ("bound", "bound_by", "bound_tolerance", "gap", "gap_kind"):
+    for k in ("bound", "bound_by", "bound_tolerance", "bound_excess", "gap", "gap_kind"):
         entry.pop(k, None)
     if best is not None:
-        entry.update(bound=best["bound"], bound_by=best["by"],
-                     bound_tolerance=best["tolerance"])
+        # a bound above the point within its prover's tolerance is cut to the point; how far
+        # its prover stated it above is kept (bound_excess)
+        cut = min(best["bound"], float(e)) if e is not None else best["bound"]
+        entry.update(bound=cut, bound_by=best["by"], bound_tolerance=best["tolerance"])
+        if cut < best["bound"]:
+            entry["bound_excess"] = best["bound"] - cut
     if flags:
         seen, unique = set(), []
         for f in flags:

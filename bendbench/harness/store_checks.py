@@ -32,7 +32,7 @@ def proves_bounds(solver: Any) -> bool:
 
 
 #: Numeric fields of an instance entry (finite or null) and of a model entry.
-_ENTRY_NUMBERS = ("free_pixels", "E_angle", "bound", "bound_tolerance", "gap")
+_ENTRY_NUMBERS = ("free_pixels", "E_angle", "bound", "bound_tolerance", "bound_excess", "gap")
 #: An entry's provenance objects (an object or null), their text and number fields.
 _REFS = ("found_by", "bound_by")
 _REF_TEXT = ("method", "solver", "suite", "run_id", "cell", "git_commit", "finished_at",
@@ -158,6 +158,10 @@ def check_entry(entry: Mapping[str, Any], where: str, path: str) -> None:
     if e is not None and b > e + max(cap, min(tol, max(1.0, abs(ref_e)))):
         raise FormatError(f"bound {b!r} lies above the best point {e!r}", f"{where}.bound",
                           path)
+    excess = entry.get("bound_excess", 0.0)
+    if not is_number(excess) or excess < 0 or excess > max(cap, min(tol, max(1.0, abs(ref_e)))):
+        raise FormatError(f"bound_excess {excess!r} is not in [0, the bound's tolerance]",
+                          f"{where}.bound_excess", path)
 
 
 def check_record(r: Mapping[str, Any], file: str | None) -> None:

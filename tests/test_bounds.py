@@ -470,3 +470,21 @@ def test_a_block_bound_is_taken_only_from_a_status_that_proves_it(rng: np.random
     ok = block_runner.answer(b.sub, model, "scip", "stopped", trivial + 1.0, None, "timelimit",
                              5, 0.1)
     assert ok.status == "stopped" and trivial < ok.bound < trivial + 1.0
+
+
+def test_a_committed_instance_under_another_name_is_bounded_and_recorded(tmp_path: Path
+                                                                        ) -> None:
+    """The store matches instances by content: a user's copy of a library instance under its
+    own name finds the committed entry, whose shipped point (naming the library's name) is
+    re-scored on it, not refused for the name."""
+    import dataclasses
+
+    from bendbench.cli import main
+    from bendbench.ground.instance import read_instance
+    from bendbench.instances import library
+
+    inst = read_instance(library.LIBRARY_DIR / "arcs-8-s1.json")
+    dataclasses.replace(inst, name="mine").write(tmp_path / "mine.json")
+    assert main(["bound", str(tmp_path / "mine.json"), "--method", "fold", "--out",
+                 str(tmp_path / "b"), "--quiet"]) == 0
+    assert any((tmp_path / "b" / "records").glob("*.jsonl"))

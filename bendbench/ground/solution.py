@@ -207,9 +207,13 @@ def _edges(v: Any, name: str, exists: np.ndarray, w: int, h: int) -> np.ndarray:
     return out.reshape(h, w)
 
 
-def read_solution(path: str | os.PathLike[str], inst: Instance) -> Solution:
-    """Read and validate a ``bendbench.solution/1`` file against ``inst``."""
+def read_solution(path: str | os.PathLike[str], inst: Instance, any_name: bool = False
+                  ) -> Solution:
+    """Read and validate a ``bendbench.solution/1`` file against ``inst`` (``any_name``: the
+    file may name the instance otherwise, for a caller that matched it by content)."""
     obj = load_json(path)
+    if any_name and isinstance(obj, dict) and isinstance(obj.get("instance"), str):
+        obj = dict(obj, instance=inst.name)
     try:
         return solution_from_json(obj, inst)
     except FormatError as exc:

@@ -42,8 +42,9 @@ def same_energy(value: float, e: float) -> bool:
 def score_point(path: str | os.PathLike[str], inst: Instance) -> tuple[Solution, float]:
     """The solution file at ``path`` (gzipped or not) on ``inst`` and its E_angle (radians
     squared, the seed's energy), re-scored by the energy code after the solution reader's
-    checks (box, integers, shapes, bounded reads)."""
-    sol = read_solution(path, inst)
+    checks (box, integers, shapes, bounded reads). The instance is matched by content (the
+    store's digest), so the name the file gives it is not checked."""
+    sol = read_solution(path, inst, any_name=True)
     return sol, float(energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle)
 
 

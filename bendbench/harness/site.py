@@ -57,6 +57,8 @@ from bendbench.instances.sketch import (
 from bendbench.runners.base import RUNNERS
 
 TEMPLATES = Path(__file__).with_name("site_files")
+#: The documentation's index in the repository, linked from every page.
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "README.md"
 #: Most fields drawn on an instance page (lowest E_angle first).
 MAX_FIELDS = 12
 #: What a picture copied from the previous site says of itself.
@@ -211,8 +213,12 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     loaders = instance_loaders(records) if pictures else {}
     reference = {n for n, runner in RUNNERS.items() if runner.reference}
 
+    docs = DOCS if DOCS.is_file() else None  # a copy of the package without its repository
+
     def page(template: str, path: Path, root: str, **kw: Any) -> None:
         kw.setdefault("credit", None)
+        kw["docs"] = None if docs is None else root + os.path.relpath(docs, site).replace(
+            os.sep, "/")
         path.write_text(env.get_template(template).render(root=root, made=made, **kw))
 
     # instance pages

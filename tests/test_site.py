@@ -194,6 +194,9 @@ def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
                 for h in hrefs:
                     assert h.startswith("file://") and Path(unquote(urlparse(h).path)).is_file(), h
                 assert page.evaluate("document.images.length") >= 2
+                # a laptop's window: no table cut off, the page never scrolls sideways
+                assert page.evaluate("document.documentElement.scrollWidth") <= 1280, rel
+                assert any(h.endswith("/docs/README.md") for h in hrefs), rel
                 # the sort script runs: a click on a header orders the first table
                 page.click("table.sortable thead th:nth-child(1)")
                 assert page.evaluate("document.querySelector('table.sortable th').className"

@@ -32,8 +32,8 @@ from conftest import tiny
 
 pytest.importorskip("pyscipopt")
 
-LIMITS = FileLimits(100000, 15.0)  # SCIP proves all but the cubic (3x3) within it
-FORMULATIONS = ["milp", "miqp_exact", "minlp_cubic", "qp_polish"]
+LIMITS = FileLimits(100000, 15.0)  # SCIP proves every model here within it
+FORMULATIONS = ["milp", "miqp_exact", "qp_polish"]  # the cubic: a slow test of its own
 
 
 def small() -> Instance:
@@ -83,9 +83,22 @@ def test_every_model_gets_a_value_and_the_exact_ones_the_brute_force_optimum(ben
     best = brute_force(small()).energy  # every jump in {-1, 0, 1}^E, each polished
     st, v = values["cbsmall_miqp_exact_jf-mch-sf"]
     assert st == "=opt=" and v is not None and proves(v, best) and proves(best, v)
-    # the cubic (E_angle too): a verified point never below the optimum, a bound never above
-    st, v = values["cbsmall_minlp_cubic_jf-sf"]
-    dual = bestdual(benched).get("cbsmall_minlp_cubic_jf-sf", 0.0)
+
+
+@pytest.mark.slow
+def test_the_cubic_value_and_bound_bracket_the_brute_force_optimum(tmp_path: Path) -> None:
+    """SCIP does not prove the 3x3 cubic within 15 s: its verified point lies at or above the
+    optimum, its bound at or below."""
+    small().write(tmp_path / "cbsmall.json")
+    (tmp_path / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["minlp_cubic"], ("nl",),
+                      which="default")
+    bench_collection(tmp_path / "c", ["scip"], LIMITS)
+    best = brute_force(small()).energy
+    st, v = solu(tmp_path / "c")["cbsmall_minlp_cubic_jf-sf"]
+    dual = bestdual(tmp_path / "c").get("cbsmall_minlp_cubic_jf-sf", 0.0)
     assert v is not None and v >= best - 1e-9 and dual <= best + 1e-9
 
 

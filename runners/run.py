@@ -55,6 +55,12 @@ def stopped_children() -> Iterator[int]:
         _STOPPING.clear()
 
 
+def stopping() -> bool:
+    """Whether the command is being interrupted (:func:`stopped_children` is in force): a
+    child that ended now was killed for it, and what it did not finish is no answer."""
+    return _STOPPING.is_set()
+
+
 def get_runner(name: str) -> Runner:
     """The registered runner ``name``, or a FormatError listing the known ones."""
     if name not in RUNNERS:

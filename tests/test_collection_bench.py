@@ -297,3 +297,28 @@ def test_export_resume_keeps_what_checks_and_writes_again_what_does_not(tmp_path
     again = export_collection(*args, gzip_files=True, which="default", resume=True)
     assert again.kept == first.written - 2
     assert _tree(tmp_path / "c") == before  # the two written again, the stale file gone
+
+
+def test_sigterm_ends_bench_collection_with_one_line_and_no_answer_of_the_killed_solve(
+        tmp_path: Path) -> None:
+    import signal
+    import time
+
+    small().write(tmp_path / "cbsmall.json")
+    (tmp_path / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["minlp_cubic"], ("nl",),
+                      which="default")
+    proc = subprocess.Popen([sys.executable, "-m", "bendbench", "bench-collection",
+                             str(tmp_path / "c"), "--solvers", "scip", "--seconds", "60"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)  # SCIP is inside the cubic's solve (it does not prove it in 15 s)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and time.monotonic() - t0 < 20
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    answers = tmp_path / "c" / "bench" / "answers"
+    assert not answers.exists() or not any(answers.iterdir())
+    assert not [p for p in (tmp_path / "c").rglob("*") if p.name.endswith(".tmp")]

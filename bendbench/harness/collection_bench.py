@@ -39,7 +39,7 @@ import io
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,10 +52,11 @@ from bendbench.harness.external import find_instance, map_jumps
 from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
 from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
 from bendbench.harness.manifest import SOLU_FILE, read_manifest, write_manifest, write_solu
+from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.models.writer import CONSTANT_COLUMN
 from bendbench.runners.model_files import FILE_SOLVERS, FileAnswer, FileLimits
-from bendbench.runners.run import call_in_child
+from bendbench.runners.run import call_in_child, stopping
 
 #: Where the answers and raw points live inside the collection folder.
 ANSWERS, POINTS = Path("bench") / "answers", Path("bench") / "points"
@@ -192,14 +193,16 @@ def _write_point(path: Path, objective: float, values: dict[str, float]) -> str:
     return sha256_of(path)
 
 
-def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any]:
+def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
     """Run one solve in a child process, check and score its point, write its point and answer
-    files; return the answer."""
+    files; return the answer (None: the command was interrupted, nothing written)."""
     colmap = load_map(t.file)
     start = _start(root, t, colmap)
     ans, wall, why = call_in_child("bendbench.runners.model_files", "solve_file",
                                    (t.solver, str(t.file), column_names(colmap), limits, start),
                                    limits.seconds)
+    if ans is None and stopping():
+        return None  # killed by Ctrl-C or SIGTERM: no answer, solved again on resume
     if ans is None:
         ans = FileAnswer("error", why, seconds=wall)
     feasible, value, check = _score(root, t, ans.values)
@@ -414,22 +417,31 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
             answers.setdefault(t.name, []).append(kept)
             summary.kept += 1
 
-    def one(t: Task) -> tuple[Task, dict[str, Any]]:
+    def one(t: Task) -> tuple[Task, dict[str, Any] | None]:
         return t, run_task(root, t, limits)
 
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        for k, (t, a) in enumerate(pool.map(one, todo), start=1):
-            answers.setdefault(t.name, []).append(a)
-            summary.ran += 1
-            if progress:
-                el = time.perf_counter() - t0
-                eta = el / k * (len(todo) - k)
-                progress(f"[{k}/{len(todo)}] {t.name} {t.solver} ({t.fmt}): {a['status']}, "
-                         f"objective {a['objective_rescored']!r}, bound {a['bound']!r}, "
-                         f"{a['seconds']:.1f} s (elapsed {el:.0f} s, about {eta:.0f} s left)")
+        futures = [pool.submit(one, t) for t in todo]
+        with ended_on_interrupt(pool):  # Ctrl-C, SIGTERM: children killed, the rest dropped
+            for k, fut in enumerate(as_completed(futures), start=1):
+                t, a = fut.result()
+                if a is None:
+                    continue
+                answers.setdefault(t.name, []).append(a)
+                summary.ran += 1
+                _report(progress, k, len(todo), t, a, time.perf_counter() - t0)
     write_references(root, rows, by_name, answers, summary)
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+def _report(progress: Callable[[str], None] | None, k: int, n: int, t: Task, a: dict[str, Any],
+            el: float) -> None:
+    """The progress line of a finished solve, with an estimate of the time left."""
+    if progress:
+        progress(f"[{k}/{n}] {t.name} {t.solver} ({t.fmt}): {a['status']}, objective "
+                 f"{a['objective_rescored']!r}, bound {a['bound']!r}, {a['seconds']:.1f} s "
+                 f"(elapsed {el:.0f} s, about {el / k * (n - k):.0f} s left)")
 
 
 def write_answers_table(path: Path, answers: dict[str, list[dict[str, Any]]]) -> None:

@@ -131,7 +131,7 @@ class LocalScheduler:
 
         with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
             futures = [pool.submit(one, t) for t in tasks]
-            with _ended_on_interrupt(pool):
+            with ended_on_interrupt(pool):
                 for fut in cf.as_completed(futures):
                     yield fut.result()
 
@@ -140,7 +140,7 @@ class LocalScheduler:
         part in child processes of its own)."""
         with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
             futures = {pool.submit(run_call, c): k for k, c in enumerate(calls)}
-            with _ended_on_interrupt(pool):
+            with ended_on_interrupt(pool):
                 for fut in cf.as_completed(futures):
                     try:
                         yield futures[fut], fut.result(), ""
@@ -149,7 +149,7 @@ class LocalScheduler:
 
 
 @contextlib.contextmanager
-def _ended_on_interrupt(pool: cf.ThreadPoolExecutor) -> Iterator[None]:
+def ended_on_interrupt(pool: cf.ThreadPoolExecutor) -> Iterator[None]:
     """On Ctrl-C, SIGTERM or a consumer that stops reading (any exception out of the block):
     kill the children of the cells in flight and drop the cells not started, so the pool's
     threads end at once instead of running their cells to the end."""

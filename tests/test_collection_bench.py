@@ -313,7 +313,11 @@ def test_sigterm_ends_bench_collection_with_one_line_and_no_answer_of_the_killed
     proc = subprocess.Popen([sys.executable, "-m", "bendbench", "bench-collection",
                              str(tmp_path / "c"), "--solvers", "scip", "--seconds", "60"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)  # SCIP is inside the cubic's solve (it does not prove it in 15 s)
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (children.exists() and children.read_text()):
+        time.sleep(0.2)  # until the solve's fork server runs: the command is past its start
+    time.sleep(2)  # SCIP is inside the cubic's solve (it does not prove it in 15 s)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=60)

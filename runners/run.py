@@ -34,7 +34,7 @@ GRACE_S, GRACE_FRACTION = 5.0, 0.1
 
 #: The children running now (each the leader of its own process group), and whether new ones
 #: are refused: what an interrupted command kills (:func:`stopped_children`).
-_LIVE: set[int] = set()
+_LIVE: dict[int, Any] = {}
 _LIVE_LOCK = threading.Lock()
 _STOPPING = threading.Event()
 
@@ -47,10 +47,10 @@ def stopped_children() -> Iterator[int]:
     _STOPPING.set()
     try:
         with _LIVE_LOCK:
-            pids = list(_LIVE)
-        for pid in pids:
-            _kill_group(pid)
-        yield len(pids)
+            procs = list(_LIVE.values())
+        for proc in procs:
+            _kill_group(proc.pid, proc)
+        yield len(procs)
     finally:
         _STOPPING.clear()
 
@@ -189,15 +189,15 @@ def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
             child.close()
             return None, 0.0, f"{what} not started: the command was interrupted"
         proc.start()
-        _LIVE.add(proc.pid)
+        _LIVE[proc.pid] = proc
     try:
         return _wait(proc, parent, child, limit, what, t0)
     except BaseException:  # Ctrl-C or SIGTERM while waiting: the child goes too
-        _kill_group(proc.pid)
+        _kill_group(proc.pid, proc)
         raise
     finally:
         with _LIVE_LOCK:
-            _LIVE.discard(proc.pid)
+            _LIVE.pop(proc.pid, None)
 
 
 def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
@@ -217,7 +217,7 @@ def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
         if ready:
             proc.join(10)
         if proc.is_alive():
-            _kill_group(proc.pid)
+            _kill_group(proc.pid, proc)
             proc.join(5)
             if not ready:
                 return None, wall, f"killed: {what} still running {wall:.1f} s after the start"
@@ -230,10 +230,16 @@ def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
     return result, wall, ""
 
 
-def _kill_group(pid: int | None) -> None:
+def _kill_group(pid: int | None, proc: Any = None) -> None:
+    """Kill a child's process group and, given its Process ``proc`` while it has not exited,
+    the child itself: one killed just after it was started may not have made its own group
+    yet (``os.setpgrp`` is its first step), and then the group does not exist. A child known
+    to have exited is never signalled by pid (the pid may be another process's by then)."""
     if pid is None:
         return
-    try:
-        os.killpg(pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
+    kills = [os.killpg] + ([os.kill] if proc is not None and proc.exitcode is None else [])
+    for kill in kills:
+        try:
+            kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass

@@ -313,9 +313,15 @@ def test_sigterm_ends_bench_collection_with_one_line_and_no_answer_of_the_killed
     proc = subprocess.Popen([sys.executable, "-m", "bendbench", "bench-collection",
                              str(tmp_path / "c"), "--solvers", "scip", "--seconds", "60"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    def has_child() -> bool:  # of any of its threads (a pool thread starts the solve)
+        try:
+            return any(t.read_text().strip()
+                       for t in Path(f"/proc/{proc.pid}/task").glob("*/children"))
+        except OSError:
+            return False
+
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (children.exists() and children.read_text()):
+    while time.monotonic() < deadline and not has_child():
         time.sleep(0.2)  # until the solve's fork server runs: the command is past its start
     time.sleep(2)  # SCIP is inside the cubic's solve (it does not prove it in 15 s)
     t0 = time.monotonic()

@@ -183,6 +183,13 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> 
     res = run_cli("bench-collection", str(copy), "--kept-only")
     assert res.returncode == 2 and "line 2: model_class" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+    shutil.rmtree(copy)
+    shutil.copytree(benched, copy)
+    res = subprocess.run([sys.executable, "-m", "bendbench", "bench-collection", "copy",
+                          "--kept-only"], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300)  # a folder named relative to the working one
+    assert res.returncode == 0, res.stderr
+    assert solu(copy) == solu(benched)
 
 
 def _plain_copy(path: Path, tmp: Path) -> Path:

@@ -388,7 +388,7 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
     the reference values from the answers kept (each checked again)."""
     t0 = time.perf_counter()
-    root = Path(directory)
+    root = Path(directory).resolve()  # inside() answers resolved paths
     if not (root / "manifest.csv").is_file():
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", None, str(root))

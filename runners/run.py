@@ -49,7 +49,7 @@ def stopped_children() -> Iterator[int]:
         with _LIVE_LOCK:
             procs = list(_LIVE.values())
         for proc in procs:
-            _kill_group(proc.pid, proc)
+            _kill_group(proc.pid, starting=True)
         yield len(procs)
     finally:
         _STOPPING.clear()
@@ -193,7 +193,7 @@ def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
     try:
         return _wait(proc, parent, child, limit, what, t0)
     except BaseException:  # Ctrl-C or SIGTERM while waiting: the child goes too
-        _kill_group(proc.pid, proc)
+        _kill_group(proc.pid, starting=True)
         raise
     finally:
         with _LIVE_LOCK:
@@ -217,7 +217,7 @@ def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
         if ready:
             proc.join(10)
         if proc.is_alive():
-            _kill_group(proc.pid, proc)
+            _kill_group(proc.pid)
             proc.join(5)
             if not ready:
                 return None, wall, f"killed: {what} still running {wall:.1f} s after the start"
@@ -230,16 +230,28 @@ def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
     return result, wall, ""
 
 
-def _kill_group(pid: int | None, proc: Any = None) -> None:
-    """Kill a child's process group and, given its Process ``proc`` while it has not exited,
-    the child itself: one killed just after it was started may not have made its own group
-    yet (``os.setpgrp`` is its first step), and then the group does not exist. A child known
-    to have exited is never signalled by pid (the pid may be another process's by then)."""
+def _kill_group(pid: int | None, starting: bool = False) -> None:
+    """Kill a child's process group (its leader may be gone, its members not). A child
+    killed just after its start may not have made its group yet (``os.setpgrp`` is its first
+    step): with ``starting``, a group not there yet is waited for up to a second, while the
+    child is still in its parent's group; a pid is never signalled alone (it may be another
+    process's by then)."""
     if pid is None:
         return
-    kills = [os.killpg] + ([os.kill] if proc is not None and proc.exitcode is None else [])
-    for kill in kills:
+    try:
+        os.killpg(pid, signal.SIGKILL)
+        return
+    except PermissionError:
+        return
+    except ProcessLookupError:
+        if not starting:
+            return
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        time.sleep(0.01)
         try:
-            kill(pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
+            if os.getpgid(pid) == pid:  # it has made its group now
+                os.killpg(pid, signal.SIGKILL)
+                return
+        except (ProcessLookupError, PermissionError):  # gone
+            return

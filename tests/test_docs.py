@@ -130,3 +130,15 @@ def test_recipe_a_collection_for_your_solver(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_recipe_a_benchmark_run_to_its_site(tmp_path: Path) -> None:
     run_recipe(recipe("A benchmark run to its site"), tmp_path)
+
+
+def test_the_committed_site_links_to_the_docs() -> None:
+    """Every page of results/site (inside the repository) links to docs/README.md, and the
+    link resolves."""
+    site = REPO / "results" / "site"
+    pages = sorted(site.rglob("*.html"))
+    assert pages
+    for page in pages:
+        hrefs = re.findall(r'href="([^"]*docs/README\.md)"', page.read_text())
+        assert hrefs, page.name
+        assert all((page.parent / h).resolve() == REPO / "docs" / "README.md" for h in hrefs)

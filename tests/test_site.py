@@ -196,7 +196,7 @@ def test_a_real_browser_loads_the_site(smoke_out: Path, tmp_path: Path) -> None:
                 assert page.evaluate("document.images.length") >= 2
                 # a laptop's window: no table cut off, the page never scrolls sideways
                 assert page.evaluate("document.documentElement.scrollWidth") <= 1280, rel
-                assert any(h.endswith("/docs/README.md") for h in hrefs), rel
+                # the docs are linked from a site inside the repository only (results/site)
                 # the sort script runs: a click on a header orders the first table
                 page.click("table.sortable thead th:nth-child(1)")
                 assert page.evaluate("document.querySelector('table.sortable th').className"

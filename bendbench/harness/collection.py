@@ -37,12 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from bendbench.algorithms.greedy import greedy
 from bendbench.ground.colmap import (
     FILE_FORMATS,
-    column_names,
     map_path,
     seal,
     seal_gzipped,
@@ -51,9 +47,8 @@ from bendbench.ground.colmap import (
 from bendbench.ground.colmap import read as read_map
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
-from bendbench.ground.names import inside, plain_name
+from bendbench.ground.names import plain_name
 from bendbench.ground.options import CONVEX_CLASSES, ModelClass
-from bendbench.ground.solution import Solution
 from bendbench.harness.best import (
     attach_digests,
     entry_for,
@@ -63,14 +58,15 @@ from bendbench.harness.best import (
     scores_seed_energy,
     verify_entries,
 )
+from bendbench.harness.collection_sols import greedy_jumps, shipped_point, write_sols
 from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import CONVENTIONS, SOLU_FILE, write_manifest, write_solu
-from bendbench.harness.rescore import Rescorer, committed_path, same_energy, score_point
+from bendbench.harness.rescore import Rescorer, committed_path
 from bendbench.harness.suites import load_suite
 from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS
 from bendbench.models.common import FORMULATIONS, get_formulation, resolve_options
 from bendbench.models.export import BUILDERS, COUNTS, Built, build
-from bendbench.models.writer import epigraph_form, refusal
+from bendbench.models.writer import refusal
 
 #: The short tag of each option value in a model's name (every choice of every formulation's
 #: options has one; a test checks). ``upper_bound`` is ``ua`` (auto) or ``u`` and its number.
@@ -310,7 +306,7 @@ class _Out:
                         "model_name": stem}
                 if f.fixed_jumps:
                     if jumps is None:
-                        jumps = _greedy_jumps(inst)
+                        jumps = greedy_jumps(inst)
                     jf = self.models / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
@@ -318,7 +314,7 @@ class _Out:
                 written = self.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
                                        base, meta)
                 if written and point is not None and scores_seed_energy(f, opts):
-                    _write_sols(opts, point, written, self.root)
+                    write_sols(opts, point, written, self.root)
                 self._progress(stem, len(written), self.kept - kept)
 
     def _progress(self, stem: str, files: int, kept: int) -> None:
@@ -414,58 +410,6 @@ class Written:
     colmap: dict[str, Any]
     path: Path
     built: Callable[[], Built]
-
-
-def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
-                  ) -> tuple[np.ndarray, ...] | None:
-    """(alpha, beta, p_right, p_up) of the entry's shipped best point, read inside its store's
-    folder (:meth:`Rescorer.base_of`: never a folder a file names) and re-scored: None when
-    there is none; a point that is unreadable or does not score the entry's E_angle is a
-    FormatError (a tampered store or point)."""
-    pt = entry.get("point") or {}
-    if rescorer is None or not pt.get("file") or entry.get("E_angle") is None:
-        return None
-    base = rescorer.base_of(pt)
-    if base is None:
-        return None
-    sol, e = score_point(inside(base, base / str(pt["file"]), "point.file"), inst)
-    if not same_energy(e, float(entry["E_angle"])):
-        raise FormatError(f"the shipped point scores E_angle {e!r}, the best-known file says "
-                          f"{entry['E_angle']!r}", f"{inst.name}.point", str(rescorer.folder))
-    return sol.alpha, sol.beta, sol.p_right, sol.p_up
-
-
-def _write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: list[Written],
-                root: Path) -> None:
-    """Beside each written file of a model whose objective is E_angle, the best point in its
-    columns as MIPLIB's ``.sol`` (``=obj= VALUE``, then ``NAME VALUE`` per column), named in
-    the row's ``sol_file``. Left out when the point's jumps leave the model's bounds."""
-    _, _, pr, pu = point
-    if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
-                                               or np.abs(pu).max(initial=0) > 1):
-        return
-    at: dict[int, tuple[float, dict[str, float | None]]] = {}  # each model's point set once
-    for w in written:  # a model kept from before is built here, in the form its files state
-        if w.colmap.get("objective_form") == "epigraph" and w.built().builder == "pyomo":
-            epigraph_form(w.built().model, True)
-    for w in written:
-        b = w.built()
-        if id(b) not in at:
-            at[id(b)] = b.values_at(point)
-        objective, values = at[id(b)]
-        names = column_names(w.colmap)
-        if any(values.get(n) is None for n in names):
-            return
-        lines = [f"=obj= {objective!r}"] + [f"{n} {float(values[n])!r}" for n in names]
-        sol = Path(f"{w.path}.sol")
-        write_text(sol, "\n".join(lines) + "\n")
-        w.row["sol_file"] = sol.relative_to(root).as_posix()
-
-
-def _greedy_jumps(inst: Any) -> Any:
-    """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
-    a, b, pr, pu, _ = greedy(inst)
-    return Solution(inst.name, a, b, pr, pu, solver="greedy")
 
 
 def _readme(suite: str, formats: tuple[str, ...], gz: bool, which: str) -> str:

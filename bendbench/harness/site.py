@@ -213,7 +213,9 @@ def _build(site: Path, final: Path, out: Path, env: Any, records: list[dict[str,
     loaders = instance_loaders(records) if pictures else {}
     reference = {n for n, runner in RUNNERS.items() if runner.reference}
 
-    docs = DOCS if DOCS.is_file() else None  # a copy of the package without its repository
+    # the docs of the repository the site lies in (the committed results/site): a site
+    # elsewhere links to nothing outside itself
+    docs = DOCS if DOCS.is_file() and DOCS.parents[1] in site.resolve().parents else None
 
     def page(template: str, path: Path, root: str, **kw: Any) -> None:
         kw.setdefault("credit", None)

@@ -1,0 +1,71 @@
+"""The best point of a collection's instance in each model's own columns: the shipped point
+read and re-scored (:func:`shipped_point`) and MIPLIB's ``.sol`` beside each model file
+(:func:`write_sols`); the jumps a fixed-jump model is written at (:func:`greedy_jumps`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bendbench.algorithms.greedy import greedy
+from bendbench.ground.colmap import column_names
+from bendbench.ground.errors import FormatError
+from bendbench.ground.jsonio import write_text
+from bendbench.ground.names import inside
+from bendbench.ground.solution import Solution
+from bendbench.harness.rescore import Rescorer, same_energy, score_point
+from bendbench.models.writer import epigraph_form
+
+
+def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
+                  ) -> tuple[np.ndarray, ...] | None:
+    """(alpha, beta, p_right, p_up) of the entry's shipped best point, read inside its store's
+    folder (:meth:`Rescorer.base_of`: never a folder a file names) and re-scored: None when
+    there is none; a point that is unreadable or does not score the entry's E_angle is a
+    FormatError (a tampered store or point)."""
+    pt = entry.get("point") or {}
+    if rescorer is None or not pt.get("file") or entry.get("E_angle") is None:
+        return None
+    base = rescorer.base_of(pt)
+    if base is None:
+        return None
+    sol, e = score_point(inside(base, base / str(pt["file"]), "point.file"), inst)
+    if not same_energy(e, float(entry["E_angle"])):
+        raise FormatError(f"the shipped point scores E_angle {e!r}, the best-known file says "
+                          f"{entry['E_angle']!r}", f"{inst.name}.point", str(rescorer.folder))
+    return sol.alpha, sol.beta, sol.p_right, sol.p_up
+
+
+def write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: list[Any],
+                root: Path) -> None:
+    """Beside each written file of a model whose objective is E_angle, the best point in its
+    columns as MIPLIB's ``.sol`` (``=obj= VALUE``, then ``NAME VALUE`` per column), named in
+    the row's ``sol_file``. Left out when the point's jumps leave the model's bounds."""
+    _, _, pr, pu = point
+    if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
+                                               or np.abs(pu).max(initial=0) > 1):
+        return
+    at: dict[int, tuple[float, dict[str, float | None]]] = {}  # each model's point set once
+    for w in written:  # a model kept from before is built here, in the form its files state
+        if w.colmap.get("objective_form") == "epigraph" and w.built().builder == "pyomo":
+            epigraph_form(w.built().model, True)
+    for w in written:
+        b = w.built()
+        if id(b) not in at:
+            at[id(b)] = b.values_at(point)
+        objective, values = at[id(b)]
+        names = column_names(w.colmap)
+        if any(values.get(n) is None for n in names):
+            return
+        lines = [f"=obj= {objective!r}"] + [f"{n} {float(values[n])!r}" for n in names]
+        sol = Path(f"{w.path}.sol")
+        write_text(sol, "\n".join(lines) + "\n")
+        w.row["sol_file"] = sol.relative_to(root).as_posix()
+
+
+def greedy_jumps(inst: Any) -> Any:
+    """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
+    a, b, pr, pu, _ = greedy(inst)
+    return Solution(inst.name, a, b, pr, pu, solver="greedy")

@@ -20,6 +20,7 @@ import time
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
+from multiprocessing import forkserver as mp_forkserver
 from typing import Any
 
 from threadpoolctl import threadpool_limits
@@ -136,6 +137,23 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     return result, wall
 
 
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM back from this thread while a child starts and is registered
+    (the main thread only: where Python runs its handlers). An interrupt inside the start
+    would leave a child running that nothing kills (its pid not yet known), holding the
+    command's output pipes open; held back, it arrives once the child can be killed."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def grace_for(time_limit: float) -> float:
     """Seconds past ``time_limit`` before a child is killed: GRACE_S + GRACE_FRACTION of it."""
     return GRACE_S + GRACE_FRACTION * time_limit
@@ -183,7 +201,10 @@ def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
     parent, child = ctx.Pipe(duplex=False)
     t0 = time.perf_counter()
     proc = ctx.Process(target=target, args=(child, *args), daemon=True)
-    with _LIVE_LOCK:
+    # the fork server starts here, not while signals are held (it and every child it forks
+    # would inherit the held mask)
+    mp_forkserver.ensure_running()
+    with _LIVE_LOCK, _signals_held():
         if _STOPPING.is_set():
             parent.close()
             child.close()

@@ -137,21 +137,24 @@ def run_in_child(runner: Runner, req: SolveRequest, grace: float | None = None
     return result, wall
 
 
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """Hold Ctrl-C and SIGTERM back from this thread while a child starts and is registered
-    (the main thread only: where Python runs its handlers). An interrupt inside the start
-    would leave a child running that nothing kills (its pid not yet known), holding the
-    command's output pipes open; held back, it arrives once the child can be killed."""
+#: The signals held back from the main thread while a child starts (:func:`_hold_signals`).
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+def _hold_signals() -> list[Any] | None:
+    """Hold Ctrl-C and SIGTERM back from the main thread (where Python runs its handlers)
+    while a child starts and is registered: an interrupt inside the start would leave a child
+    running that nothing kills (its pid not yet known), holding the command's output pipes
+    open. Returns what :func:`_release` restores (None off the main thread: nothing held)."""
     if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        return None
+    return [signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)]
+
+
+def _release(held: list[Any] | None) -> None:
+    """Restore the signal mask :func:`_hold_signals` changed (once; later calls do nothing)."""
+    if held:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held.pop())
 
 
 def grace_for(time_limit: float) -> float:
@@ -204,21 +207,26 @@ def _in_child(target: Any, args: tuple[Any, ...], limit: float, what: str
     # the fork server starts here, not while signals are held (it and every child it forks
     # would inherit the held mask)
     mp_forkserver.ensure_running()
-    with _LIVE_LOCK, _signals_held():
-        if _STOPPING.is_set():
-            parent.close()
-            child.close()
-            return None, 0.0, f"{what} not started: the command was interrupted"
-        proc.start()
-        _LIVE[proc.pid] = proc
+    held = _hold_signals()
     try:
-        return _wait(proc, parent, child, limit, what, t0)
-    except BaseException:  # Ctrl-C or SIGTERM while waiting: the child goes too
-        _kill_group(proc.pid, starting=True)
-        raise
-    finally:
         with _LIVE_LOCK:
-            _LIVE.pop(proc.pid, None)
+            if _STOPPING.is_set():
+                parent.close()
+                child.close()
+                return None, 0.0, f"{what} not started: the command was interrupted"
+            proc.start()
+            _LIVE[proc.pid] = proc
+        try:
+            _release(held)  # an interrupt held back arrives here, where the child is killed
+            return _wait(proc, parent, child, limit, what, t0)
+        except BaseException:  # Ctrl-C or SIGTERM while waiting: the child goes too
+            _kill_group(proc.pid, starting=True)
+            raise
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.pop(proc.pid, None)
+    finally:
+        _release(held)
 
 
 def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
@@ -254,9 +262,8 @@ def _wait(proc: Any, parent: Any, child: Any, limit: float, what: str, t0: float
 def _kill_group(pid: int | None, starting: bool = False) -> None:
     """Kill a child's process group (its leader may be gone, its members not). A child
     killed just after its start may not have made its group yet (``os.setpgrp`` is its first
-    step): with ``starting``, a group not there yet is waited for up to a second, while the
-    child is still in its parent's group; a pid is never signalled alone (it may be another
-    process's by then)."""
+    step, after the fork server's preparation): with ``starting``, a child still in the fork
+    server's group is killed by its pid (nothing else can be in that group under it)."""
     if pid is None:
         return
     try:
@@ -267,12 +274,10 @@ def _kill_group(pid: int | None, starting: bool = False) -> None:
     except ProcessLookupError:
         if not starting:
             return
-    deadline = time.monotonic() + 1.0
-    while time.monotonic() < deadline:
-        time.sleep(0.01)
-        try:
-            if os.getpgid(pid) == pid:  # it has made its group now
-                os.killpg(pid, signal.SIGKILL)
-                return
-        except (ProcessLookupError, PermissionError):  # gone
-            return
+    try:
+        if os.getpgid(pid) == pid:  # it made its group meanwhile
+            os.killpg(pid, signal.SIGKILL)
+        else:
+            os.kill(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):  # gone
+        pass

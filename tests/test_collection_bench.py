@@ -43,6 +43,15 @@ def small() -> Instance:
                 name="cbsmall")
 
 
+def small_suite(folder: Path) -> Path:
+    """A suite file in ``folder`` naming the 3x3 instance beside it."""
+    small().write(folder / "cbsmall.json")
+    (folder / "suite.json").write_text(json.dumps({
+        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
+        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    return folder / "suite.json"
+
+
 def solu(root: Path) -> dict[str, tuple[str, float | None]]:
     """NAME -> (=opt=/=best=/=unkn=, value) of a collection's .solu (=bestdual= lines left)."""
     out: dict[str, tuple[str, float | None]] = {}
@@ -65,10 +74,7 @@ def benched(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 3x3 collection (default variants of four formulations, .mps/.lp/.nl) benched once by
     HiGHS and SCIP."""
     d = tmp_path_factory.mktemp("cb")
-    small().write(d / "cbsmall.json")
-    (d / "suite.json").write_text(json.dumps({
-        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
-        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    small_suite(d)
     export_collection(str(d / "suite.json"), d / "c", FORMULATIONS, ("mps", "lp", "nl"),
                       which="default")
     summary = bench_collection(d / "c", ["highs", "scip"], LIMITS, jobs=2)
@@ -89,10 +95,7 @@ def test_every_model_gets_a_value_and_the_exact_ones_the_brute_force_optimum(ben
 def test_the_cubic_value_and_bound_bracket_the_brute_force_optimum(tmp_path: Path) -> None:
     """SCIP does not prove the 3x3 cubic within 15 s: its verified point lies at or above the
     optimum, its bound at or below."""
-    small().write(tmp_path / "cbsmall.json")
-    (tmp_path / "suite.json").write_text(json.dumps({
-        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
-        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    small_suite(tmp_path)
     export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["minlp_cubic"], ("nl",),
                       which="default")
     bench_collection(tmp_path / "c", ["scip"], LIMITS)
@@ -219,10 +222,7 @@ def test_manifest_counts_are_what_highs_and_scip_read(builder: str, tmp_path: Pa
     import highspy
     import pyscipopt
 
-    small().write(tmp_path / "cbsmall.json")
-    (tmp_path / "suite.json").write_text(json.dumps({
-        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
-        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    small_suite(tmp_path)
     export_collection(str(tmp_path / "suite.json"), tmp_path / "c", None, ("mps", "lp", "nl"),
                       gzip_files=True, which="default", builder=builder)
     rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["written"] == "True"]
@@ -283,10 +283,7 @@ def _tree(root: Path) -> dict[str, bytes]:
 
 
 def test_export_resume_keeps_what_checks_and_writes_again_what_does_not(tmp_path: Path) -> None:
-    small().write(tmp_path / "cbsmall.json")
-    (tmp_path / "suite.json").write_text(json.dumps({
-        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
-        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    small_suite(tmp_path)
     args = (str(tmp_path / "suite.json"), tmp_path / "c", ["milp", "qp_polish", "minlp_cubic"],
             ("mps", "lp", "nl"))
     lines: list[str] = []
@@ -311,10 +308,7 @@ def test_sigterm_ends_bench_collection_with_one_line_and_no_answer_of_the_killed
     import signal
     import time
 
-    small().write(tmp_path / "cbsmall.json")
-    (tmp_path / "suite.json").write_text(json.dumps({
-        "format": "bendbench.suite/1", "name": "cbsuite", "time_limit": 10,
-        "instances": [{"file": "cbsmall.json"}], "methods": [{"solver": "greedy"}]}))
+    small_suite(tmp_path)
     export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["minlp_cubic"], ("nl",),
                       which="default")
     proc = subprocess.Popen([sys.executable, "-m", "bendbench", "bench-collection",

@@ -48,6 +48,7 @@ from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
+from bendbench.harness.collection_sols import write_miplib_sol
 from bendbench.harness.external import find_instance, map_jumps
 from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
 from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
@@ -171,26 +172,19 @@ def _start(root: Path, t: Task, colmap: dict[str, Any]) -> dict[str, float] | No
     return {k: float(v) for k, v in (values or {}).items() if k in names}
 
 
-def _score(root: Path, t: Task, values: dict[str, float] | None
+def _score(t: Task, colmap: dict[str, Any], values: dict[str, float] | None
            ) -> tuple[bool | None, float | None, str]:
-    """Check ``values`` against the model rebuilt from ``t``'s map: (feasible, the model's own
-    objective there, the check's summary); (None, None, why) without values."""
+    """Check ``values`` against the model rebuilt from ``t``'s map ``colmap``: (feasible, the
+    model's own objective there, the check's summary); (None, None, why) without values."""
     if values is None:
         return None, None, "no point"
     try:
-        colmap = load_map(t.file)
         mp = map_path(t.file)
         inst = find_instance(colmap, mp, None)
         check = check_point(inst, colmap, values, map_jumps(colmap, mp, inst))
     except FormatError as exc:  # a point that is not one of the model's columns
         return False, None, f"not checked: {exc}"
     return check.feasible, check.own_objective, check.summary()
-
-
-def _write_point(path: Path, objective: float, values: dict[str, float]) -> str:
-    lines = [f"=obj= {objective!r}"] + [f"{k} {float(v)!r}" for k, v in values.items()]
-    write_text(path, "\n".join(lines) + "\n")
-    return sha256_of(path)
 
 
 def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
@@ -205,7 +199,7 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
         return None  # killed by Ctrl-C or SIGTERM: no answer, solved again on resume
     if ans is None:
         ans = FileAnswer("error", why, seconds=wall)
-    feasible, value, check = _score(root, t, ans.values)
+    feasible, value, check = _score(t, colmap, ans.values)
     out = {"format": ANSWER_FORMAT, "name": t.name, "solver": t.solver, "file_format": t.fmt,
            "file": t.row["file"], "file_sha256": t.row["sha256"], "limits": asdict(limits),
            "started_from_sol": start is not None, **{k: v for k, v in asdict(ans).items()
@@ -216,7 +210,7 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
         p = _point_path(root, t)
         p.parent.mkdir(parents=True, exist_ok=True)
         assert value is not None and ans.values is not None
-        out["point_sha256"] = _write_point(p, value, ans.values)
+        out["point_sha256"] = write_miplib_sol(p, value, ans.values)
         out["point_file"] = p.relative_to(root).as_posix()
     a = _answer_path(root, t)
     a.parent.mkdir(parents=True, exist_ok=True)
@@ -254,7 +248,12 @@ def recheck(root: Path, t: Task, ans: dict[str, Any]) -> dict[str, Any]:
     p = _point_path(root, t)
     if ans.get("point_file") and p.is_file() and sha256_of(p) == ans.get("point_sha256"):
         values = read_solution_file(p).values
-        feasible, value, check = _score(root, t, values)
+        try:
+            colmap = load_map(t.file)
+        except FormatError as exc:
+            feasible, value, check = False, None, f"not checked: {exc}"
+        else:
+            feasible, value, check = _score(t, colmap, values)
         ans.update(feasible=feasible, objective_rescored=value, check=check)
     if not ans["feasible"]:
         ans["point_file"] = None
@@ -271,8 +270,6 @@ class Reference:
     value: float | None = None
     status: str = "unknown"
     bound: float | None = None
-    value_by: str = ""
-    bound_by: str = ""
     point: dict[str, Any] | None = None
     contradictions: list[str] = field(default_factory=list)
 
@@ -291,11 +288,11 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]]) -> Reference:
     ref = Reference()
     old_value, old_status = _number(row["model_objective"]), row["model_status"]
     if old_value is not None and old_status in ("opt", "best"):
-        ref.value, ref.value_by = old_value, "export"
+        ref.value = old_value
     for a in answers:
         v = a.get("objective_rescored")
         if a.get("feasible") and v is not None and (ref.value is None or v < ref.value):
-            ref.value, ref.value_by, ref.point = float(v), a["solver"], a
+            ref.value, ref.point = float(v), a
     bounds = [(b, "export") for b in (_number(row["model_bound"]),) if b is not None]
     if old_value is not None and old_status == "opt":
         bounds.append((old_value, "export"))
@@ -308,7 +305,7 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]]) -> Reference:
                                       f"verified value {ref.value!r}")
             continue
         if ref.bound is None or b > ref.bound:
-            ref.bound, ref.bound_by = min(b, ref.value) if ref.value is not None else b, by
+            ref.bound = min(b, ref.value) if ref.value is not None else b
     if ref.value is not None:
         ref.status = "opt" if ref.bound is not None and proves(ref.value, ref.bound) else "best"
     return ref
@@ -342,7 +339,7 @@ def _sol_beside(root: Path, rows: dict[str, dict[str, str]], ref: Reference) -> 
         if any(v is None for v in got.values()):
             continue
         sol = path.with_name(path.name.removesuffix(".gz") + ".sol")
-        _write_point(sol, ref.value, {n: float(v) for n, v in got.items() if v is not None})
+        write_miplib_sol(sol, ref.value, {n: float(v) for n, v in got.items() if v is not None})
         r["sol_file"] = sol.relative_to(root).as_posix()
 
 

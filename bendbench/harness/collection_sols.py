@@ -12,7 +12,7 @@ import numpy as np
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.colmap import column_names
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import write_text
+from bendbench.ground.jsonio import sha256_of, write_text
 from bendbench.ground.names import inside
 from bendbench.ground.solution import Solution
 from bendbench.harness.rescore import Rescorer, same_energy, score_point
@@ -59,9 +59,8 @@ def write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: lis
         names = column_names(w.colmap)
         if any(values.get(n) is None for n in names):
             return
-        lines = [f"=obj= {objective!r}"] + [f"{n} {float(values[n])!r}" for n in names]
         sol = Path(f"{w.path}.sol")
-        write_text(sol, "\n".join(lines) + "\n")
+        write_miplib_sol(sol, objective, {n: float(values[n]) for n in names})
         w.row["sol_file"] = sol.relative_to(root).as_posix()
 
 
@@ -69,3 +68,11 @@ def greedy_jumps(inst: Any) -> Any:
     """The jumps qp_polish is exported at: greedy rounding's (deterministic, always there)."""
     a, b, pr, pu, _ = greedy(inst)
     return Solution(inst.name, a, b, pr, pu, solver="greedy")
+
+
+def write_miplib_sol(path: Path, objective: float, values: dict[str, float]) -> str:
+    """MIPLIB's ``.sol`` at ``path`` (``=obj= VALUE``, then ``NAME VALUE`` per column in the
+    order of ``values``), written atomically; its sha256."""
+    lines = [f"=obj= {objective!r}"] + [f"{n} {float(v)!r}" for n, v in values.items()]
+    write_text(path, "\n".join(lines) + "\n")
+    return sha256_of(path)

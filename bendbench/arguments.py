@@ -170,8 +170,8 @@ def _bench_collection(sub: Any) -> None:
     c.add_argument("--max-free-pixels", type=int, help="solve no larger model")
     c.add_argument("--jobs", type=int, default=1, help="solves at a time")
     c.add_argument("--kept-only", action="store_true",
-                   help="solve nothing: the reference values from the answers kept, each "
-                   "checked again")
+                   help="solve nothing: the reference values from the answers kept (under any "
+                   "limits), each checked again")
     c.add_argument("--quiet", action="store_true", help="no line per solve")
 
 

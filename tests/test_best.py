@@ -166,12 +166,16 @@ def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: 
 def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
                                                              builder: str) -> None:
     """MIPLIB's promise: the .sol shipped with a model, read back by import-solution, has the
-    model's .solu value as its objective and the instance's best E_angle as its energy (the
-    smallest certified instance with a committed point, every exact variant, every format;
-    with ``builder="arrays"`` miqp_exact's .lp and .mps come from the vectorised builder)."""
+    objective it states and the instance's best E_angle as its energy, and the model's .solu
+    value is at most that objective, proven where the model's objective is the seed's E_angle
+    (the smallest certified instance with a committed point, every formulation
+    with free jumps, every variant and format; with ``builder="arrays"`` the .lp and .mps of
+    milp and miqp_exact come from the vectorised builder)."""
+    from bendbench.harness.best import scores_seed_energy
     from bendbench.harness.collection import export_collection
     from bendbench.harness.external import import_solution
     from bendbench.harness.manifest import SOLU_FILE, read_manifest
+    from bendbench.models.common import FORMULATIONS
 
     ref = committed_path()
     if ref is None:
@@ -190,18 +194,23 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
                                  "description": key, "time_limit": 5,
                                  "instances": [{"file": f"{key}.json"}],
                                  "methods": [{"solver": "greedy"}]}))
-    export_collection(str(suite), tmp_path / "c", ["miqp_exact", "miqp_gauge", "minlp_cubic"],
-                      ("lp", "mps", "nl"), which="all", builder=builder)
+    free = [n for n, f in FORMULATIONS.items() if not f.fixed_jumps]
+    export_collection(str(suite), tmp_path / "c", free, ("lp", "mps", "nl"), which="all",
+                      builder=builder)
     solu = {ln.split()[1]: ln.split() for ln in (tmp_path / "c" / SOLU_FILE).read_text()
             .splitlines()}
-    rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["sol_file"]]
+    every = read_manifest(tmp_path / "c" / "manifest.csv")
+    rows = [r for r in every if r["sol_file"]]
+    assert {r["name"] for r in rows} == {r["name"] for r in every if r["written"] == "True"}
     assert {r["format"] for r in rows} == {"lp", "mps", "nl"}
-    assert {r["formulation"] for r in rows} == {"miqp_exact", "miqp_gauge", "minlp_cubic"}
     for r in rows:
         tag = solu[r["name"]]
-        assert tag[0] == "=opt=", r["name"]
+        stated = float((tmp_path / "c" / r["sol_file"]).read_text().split()[1])
+        exact = scores_seed_energy(FORMULATIONS[r["formulation"]], json.loads(r["options"]))
+        assert tag[0] == "=opt=" if exact else tag[0] in ("=opt=", "=best="), r["name"]
+        assert float(tag[2]) <= stated * (1 + 1e-12) + 1e-12, r["name"]
         blocks = "blocks" in json.loads((tmp_path / "c" / r["map_file"]).read_text())
-        assert blocks == (builder == "arrays" and r["formulation"] == "miqp_exact"
+        assert blocks == (builder == "arrays" and r["formulation"] in ("milp", "miqp_exact")
                           and r["format"] != "nl"), r["file"]
         res = import_solution(str(tmp_path / "c" / r["file"]), str(tmp_path / "c" /
                                                                    r["sol_file"]),
@@ -209,7 +218,7 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
                               record=False)
         assert res.record["status"] in ("feasible", "optimal"), (r["file"], res.record)
         assert res.check is not None and res.check.objective == pytest.approx(
-            float(tag[2]), rel=1e-7, abs=1e-9), r["file"]
+            stated, rel=1e-7, abs=1e-9), r["file"]
         assert res.record["E_angle"] == pytest.approx(entry["E_angle"], rel=1e-9, abs=1e-12)
 
 

@@ -333,3 +333,24 @@ def test_sigterm_ends_bench_collection_with_one_line_and_no_answer_of_the_killed
     answers = tmp_path / "c" / "bench" / "answers"
     assert not answers.exists() or not any(answers.iterdir())
     assert not [p for p in (tmp_path / "c").rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_a_second_run_keeps_the_exports_values_apart_from_its_own(tmp_path: Path,
+                                                                   benched: Path) -> None:
+    """The export's values are saved when bench-collection first reads the manifest the export
+    wrote; later runs read them from there, never from the manifest they rewrote, and a new
+    export's manifest is taken as the export's again. --kept-only takes answers made under
+    other limits."""
+    copy = tmp_path / "copy"
+    shutil.copytree(benched, copy)
+    fields = ("model_objective", "model_status", "model_bound")
+    export_collection(str(benched.parent / "suite.json"), copy, FORMULATIONS,
+                      ("mps", "lp", "nl"), which="default", resume=True)
+    exported = {r["name"]: {k: r[k] for k in fields} for r in read_manifest(copy / "manifest.csv")}
+    for limits in (FileLimits(7, 1.0), None):  # other limits: nothing solved, all kept
+        summary = bench_collection(copy, ["highs", "scip"], limits, solve=False)
+        assert summary.ran == 0 and summary.unsolved == 0 and summary.kept > 0
+        saved = json.loads((copy / "bench" / "export_values.json").read_text())["models"]
+        assert saved == exported
+        assert solu(copy) == solu(benched)
+    assert any(exported[n]["model_status"] != st.strip("=") for n, (st, _) in solu(copy).items())

@@ -26,7 +26,7 @@ from bendbench.harness.external import import_solution
 from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.manifest import SOLU_FILE, read_manifest
 from bendbench.harness.records import POINTS, read_records
-from bendbench.harness.rescore import committed_path
+from bendbench.harness.rescore import committed_path, score_point
 from bendbench.harness.solution_files import column_values, read_solution_file
 from bendbench.models.common import get_formulation, make, resolve_options
 from bendbench.models.writer import model_stats
@@ -61,8 +61,9 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
     """collection.solu: one line per model name (not per file); the exact MIQP of the
-    certified instance is =opt= at its E_angle under the seed's stroke rule (strokes=either is
-    another energy: unknown), the MILP (objective E_L1) unknown, other instances unknown."""
+    certified instance is =opt= at its E_angle under the seed's stroke rule; its other models
+    with free jumps (strokes=either: another energy; the MILP: E_L1) =best= at their value at
+    the shipped point; qp_polish and the other instances (no point) unknown."""
     lines = (collection / SOLU_FILE).read_text().splitlines()
     rows = [r for r in read_manifest(collection / "manifest.csv") if r["written"] == "True"]
     names = {r["name"] for r in rows}
@@ -80,8 +81,24 @@ def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
         if r["instance"] == "arcs-4-s1" and exact:
             assert tag[0] == "=opt=" and float(tag[2]) == E_REF, r["name"]
             assert r["model_status"] == "opt"
+        elif r["instance"] == "arcs-4-s1" and r["formulation"] != "qp_polish":
+            # the shipped point is a point of every model with free jumps: its value there
+            assert tag[0] == "=best=" and r["model_status"] == "best", r["name"]
+            at = _at_shipped_point(collection, r)
+            assert float(tag[2]) == pytest.approx(at, rel=1e-12), r["name"]
         else:
             assert tag == ["=unkn=", r["name"]], r["name"]
+
+
+def _at_shipped_point(collection: Path, r: dict[str, str]) -> float:
+    """The energy model row ``r``'s objective names (with its stroke rule) at arcs-4-s1's
+    committed best point, by the energy code."""
+    inst = read_instance(collection / "instances" / "arcs-4-s1.json")
+    sol, _ = score_point(committed_path().parent / "best-points" / "arcs-4-s1.best.json.gz",
+                         inst)
+    opts = json.loads(r["options"])
+    e = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up, opts.get("strokes", "first"))
+    return float(getattr(e, get_formulation(r["formulation"]).energy_of_objective(opts)))
 
 
 def test_model_names_are_unique_and_shell_safe(collection: Path) -> None:
@@ -150,8 +167,10 @@ def test_manifest_counts_are_the_models_and_best_values_are_carried(collection: 
             assert int(r[k]) == stats[k], (r["options"], k)
         assert float(r["best_E_angle"]) == E_REF and float(r["best_bound"]) == B_REF
         assert r["status"] == "certified"
-        # E_L1 is this model's objective: nothing ran on it, so its value is unknown
-        assert r["model_status"] == "unknown" and r["model_objective"] == ""
+        # E_L1 is this model's objective: its value at the shipped point, not proven
+        assert r["model_status"] == "best"
+        at = _at_shipped_point(collection, r)
+        assert float(r["model_objective"]) == pytest.approx(at, rel=1e-12)
         assert r["file"] == f"models/{model_name('arcs-4-s1', 'milp', opts)}.mps"
         assert r["name"] == model_name("arcs-4-s1", "milp", opts)
     other = [r for r in read_manifest(collection / "manifest.csv")

@@ -258,13 +258,27 @@ def _model_columns(f: Any, opts: dict[str, Any], known: dict[str, Any], inst: An
             "model_class": f.model_class.value,
             "convexity": CONVEXITY[f.model_class.value],
             "objective_energy": f.energy_of_objective(opts),
-            "exact_for_e_angle": f.exact_for_e_angle,
+            "exact_for_e_angle": scores_seed_energy(f, opts),
             "options": json.dumps(opts, sort_keys=True),
             "best_E_angle": b.get("E_angle"), "best_bound": b.get("bound"),
             "best_gap": b.get("gap"), "best_gap_kind": b.get("gap_kind"),
             "status": b.get("status", "open"),
             "model_objective": ref_value, "model_status": ref_status,
             "model_bound": model_dual_bound(known, inst.content_sha256, f.name, opts)}
+
+
+def _point_value(rows: list[dict[str, Any]], stem: str, value: float) -> None:
+    """The shipped point's objective ``value`` in model ``stem`` as its reference (the rows
+    of ``stem``: the last ones of ``rows``) where nothing better is known: ``best``, unless
+    the model is proven or a value at most as high is known."""
+    for r in reversed(rows):
+        if r["name"] != stem:
+            return
+        v = r["model_objective"]
+        if r["model_status"] == "opt" or (r["model_status"] == "best" and v is not None
+                                          and v <= value):
+            continue
+        r["model_objective"], r["model_status"] = value, "best"
 
 
 @dataclass
@@ -287,7 +301,8 @@ class _Out:
                  plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
                  rescorer: Rescorer | None) -> None:
         """Write every model of one instance (and the instance itself), with the .sol files
-        of its best point where the model's objective is E_angle."""
+        of its best point beside every model with free jumps, that point's value the model's
+        reference where nothing better is known."""
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
         (self.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
@@ -313,8 +328,10 @@ class _Out:
                 kept = self.kept
                 written = self.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
                                        base, meta)
-                if written and point is not None and scores_seed_energy(f, opts):
-                    write_sols(opts, point, written, self.root)
+                value = write_sols(inst, f, opts, point, written, self.root) \
+                    if written and point is not None else None
+                if value is not None:
+                    _point_value(self.rows, stem, value)
                 self._progress(stem, len(written), self.kept - kept)
 
     def _progress(self, stem: str, files: int, kept: int) -> None:
@@ -433,7 +450,8 @@ model's options in their sorted order, joined by `-`:
 - `manifest.csv`: one row per (model, format): `name`; the instance with its `instance_sha256`
   (of its content), `family`, `mask`, `noise`, `w_beta`, `free_pixels`; `formulation`,
   `variant`, `model_class`, `convexity` (of the continuous relaxation), `objective_energy`
-  (what the objective equals at a point with tight auxiliaries), `exact_for_e_angle`,
+  (what the objective equals at a point with tight auxiliaries), `exact_for_e_angle` (whether
+  this model's optimum is min E_angle: false for a relaxation, `strokes=either`, `qp_polish`),
   `options` (JSON); `written` false with the `reason` when the format cannot hold the model;
   `file`, `map_file`, `sha256` (of the file as stored), `bytes`; `continuous`, `binary`,
   `integer` variables, `constraints`, `nonzeros`; `best_E_angle`, `best_bound` (on min E_angle;

@@ -18,7 +18,9 @@ answer whose model file, solver, format and limits are the same is kept, after i
 been read, hashed, checked and scored again; an answer whose point does not pass is solved
 again). Then, for every model, from the answers and the collection's
 values at export time (``model_objective``, ``model_status``, ``model_bound`` of the
-manifest: the best-known store's, re-scored when the collection was written):
+manifest the export wrote: the best-known store's, re-scored when the collection was written;
+kept apart in ``DIR/bench/export_values.json`` when bench-collection first reads that manifest,
+so that a later run never takes an earlier run's references for the export's):
 
 - the primal value is the least re-scored objective of a feasible point;
 - the dual value is the greatest bound a solver's status proves (optimal, or stopped by a
@@ -35,6 +37,7 @@ model file whose columns the best point covers gets its ``.sol`` beside it.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import os
 import time
@@ -52,7 +55,7 @@ from bendbench.harness.collection_sols import write_miplib_sol
 from bendbench.harness.external import find_instance, map_jumps
 from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
 from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
-from bendbench.harness.manifest import SOLU_FILE, read_manifest, write_manifest, write_solu
+from bendbench.harness.manifest import SOLU_FILE, manifest_text, read_manifest, write_solu
 from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.models.writer import CONSTANT_COLUMN
@@ -67,6 +70,11 @@ ANSWERS_TABLE = Path("bench") / "answers.csv"
 ANSWER_COLUMNS = ("name", "solver", "file_format", "status", "message", "objective",
                   "objective_rescored", "feasible", "bound", "nodes", "seconds", "hit_wall",
                   "started_from_sol", "version")
+#: The export's values of every model, saved from the manifest the export wrote
+#: (:func:`export_values`).
+EXPORT_VALUES = Path("bench") / "export_values.json"
+EXPORT_VALUES_FORMAT = "bendbench.collection-export-values/1"
+EXPORT_FIELDS = ("model_objective", "model_status", "model_bound")
 #: The default limits: nodes per solve and the wall-clock cap (seconds).
 DEFAULT_NODES, DEFAULT_SECONDS = 20000, 120.0
 
@@ -218,9 +226,10 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
     return out
 
 
-def _kept(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
-    """The answer of an earlier run of the same solve (model file, solver, format, limits),
-    with its point checked and re-scored again; None when there is none or it differs."""
+def _kept(root: Path, t: Task, limits: FileLimits | None) -> dict[str, Any] | None:
+    """The answer of an earlier run of the same solve (model file, solver, format, and the
+    same ``limits`` unless None: any), with its point checked and re-scored again; None when
+    there is none or it differs."""
     a = _answer_path(root, t)
     if not a.is_file():
         return None
@@ -230,7 +239,8 @@ def _kept(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
         return None
     same = (isinstance(ans, dict) and ans.get("format") == ANSWER_FORMAT
             and ans.get("file_sha256") == t.row["sha256"] and ans.get("solver") == t.solver
-            and ans.get("file_format") == t.fmt and ans.get("limits") == asdict(limits))
+            and ans.get("file_format") == t.fmt
+            and (limits is None or ans.get("limits") == asdict(limits)))
     if not same:
         return None
     again = recheck(root, t, ans)
@@ -282,18 +292,52 @@ def _number(text: str) -> float | None:
     return x if x == x and abs(x) != float("inf") else None
 
 
-def reference(row: dict[str, str], answers: list[dict[str, Any]]) -> Reference:
-    """The reference value of one model (see the module doc) from its manifest ``row`` (the
-    export's values) and the answers of the solvers that ran on its files."""
+def export_values(root: Path, rows: list[dict[str, str]]) -> dict[str, dict[str, str]]:
+    """The collection's values at export time by model name (:data:`EXPORT_FIELDS`): read
+    from :data:`EXPORT_VALUES` while ``manifest.csv`` is the one bench-collection last wrote
+    (its sha256 saved there), else taken from the manifest's ``rows`` (the export wrote it) and
+    saved. A saved file that is unreadable or of another form counts as absent."""
+    path, digest = root / EXPORT_VALUES, sha256_of(root / "manifest.csv")
+    saved = None
+    if path.is_file():
+        try:
+            saved = load_json(path)
+        except FormatError:
+            saved = None
+    if isinstance(saved, dict) and saved.get("format") == EXPORT_VALUES_FORMAT \
+            and saved.get("written_sha256") == digest and isinstance(saved.get("models"), dict):
+        models = saved["models"]
+        if all(isinstance(r.get("name"), str) and isinstance(models.get(r["name"]), dict)
+               and all(isinstance(models[r["name"]].get(k), str) for k in EXPORT_FIELDS)
+               for r in rows):
+            return {r["name"]: {k: models[r["name"]][k] for k in EXPORT_FIELDS} for r in rows}
+    values = {r["name"]: {k: r[k] for k in EXPORT_FIELDS} for r in rows}
+    _save_export_values(root, values, None)
+    return values
+
+
+def _save_export_values(root: Path, values: dict[str, dict[str, str]],
+                        written_sha256: str | None) -> None:
+    (root / EXPORT_VALUES).parent.mkdir(parents=True, exist_ok=True)
+    write_json(root / EXPORT_VALUES, {"format": EXPORT_VALUES_FORMAT,
+                                      "written_sha256": written_sha256, "models": values})
+
+
+def reference(row: dict[str, str], answers: list[dict[str, Any]],
+              export: dict[str, str] | None = None) -> Reference:
+    """The reference value of one model (see the module doc) from the export's values
+    (``export``; default: its manifest ``row``'s) and the answers of the solvers that ran on
+    its files."""
     ref = Reference()
-    old_value, old_status = _number(row["model_objective"]), row["model_status"]
+    export = export if export is not None else row
+    old_value, old_status = _number(export["model_objective"]), export["model_status"]
     if old_value is not None and old_status in ("opt", "best"):
         ref.value = old_value
     for a in answers:
         v = a.get("objective_rescored")
         if a.get("feasible") and v is not None and (ref.value is None or v < ref.value):
             ref.value, ref.point = float(v), a
-    bounds = [(b, "export") for b in (_number(row["model_bound"]),) if b is not None]
+    bounds = [(b, "export") for b in (_number(export["model_bound"]),) if b is not None]
     if old_value is not None and old_status == "opt":
         bounds.append((old_value, "export"))
     bounds += [(float(a["bound"]), a["solver"]) for a in answers
@@ -345,14 +389,17 @@ def _sol_beside(root: Path, rows: dict[str, dict[str, str]], ref: Reference) -> 
 
 def write_references(root: Path, rows: list[dict[str, str]],
                      by_name: dict[str, dict[str, dict[str, str]]],
-                     answers: dict[str, list[dict[str, Any]]], summary: BenchSummary) -> None:
-    """Every model's reference value into its manifest rows, ``.sol`` files beside the models
-    whose best point a solver here found, then manifest.csv and collection.solu again."""
+                     answers: dict[str, list[dict[str, Any]]], summary: BenchSummary,
+                     export: dict[str, dict[str, str]]) -> None:
+    """Every model's reference value (from the ``export``'s values and the answers) into its
+    manifest rows, ``.sol`` files beside the models whose best point a solver here found, then
+    manifest.csv and collection.solu again (the export's values saved first with the new
+    manifest's digest)."""
     refs = {}
     for name, files in by_name.items():
         if not files:
             continue
-        ref = reference(next(iter(files.values())), answers.get(name, []))
+        ref = reference(next(iter(files.values())), answers.get(name, []), export.get(name))
         refs[name] = ref
         summary.contradictions += ref.contradictions
         if ref.point is not None:
@@ -367,7 +414,9 @@ def write_references(root: Path, rows: list[dict[str, str]],
     typed = [dict(r, model_objective=_number(r["model_objective"]),
                   model_bound=_number(r["model_bound"])) for r in rows]
     write_solu(root / SOLU_FILE, typed)
-    write_manifest(root / "manifest.csv", rows)
+    text = manifest_text(rows)
+    _save_export_values(root, export, hashlib.sha256(text.encode()).hexdigest())
+    write_text(root / "manifest.csv", text)
     write_answers_table(root / ANSWERS_TABLE, answers)
     summary.statuses = {}
     for ref in refs.values():
@@ -383,7 +432,7 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     can run here); ``limits``: per solve (default DEFAULT_NODES nodes, DEFAULT_SECONDS s);
     ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
     solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
-    the reference values from the answers kept (each checked again)."""
+    the reference values from the answers kept under any limits (each checked again)."""
     t0 = time.perf_counter()
     root = Path(directory).resolve()  # inside() answers resolved paths
     if not (root / "manifest.csv").is_file():
@@ -399,12 +448,13 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
         if why:
             raise FormatError(f"{n} cannot run here: {why}", "--solvers")
     rows, by_name = _models(root)
+    export = export_values(root, rows)
     tasks = plan(root, by_name, names, max_free_pixels)
     summary = BenchSummary()
     answers: dict[str, list[dict[str, Any]]] = {}
     todo = []
-    for t in tasks:
-        kept = _kept(root, t, limits)
+    for t in tasks:  # --kept-only: an answer under any limits is evidence
+        kept = _kept(root, t, limits if solve else None)
         if kept is None:
             if solve:
                 todo.append(t)
@@ -427,7 +477,7 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
                 answers.setdefault(t.name, []).append(a)
                 summary.ran += 1
                 _report(progress, k, len(todo), t, a, time.perf_counter() - t0)
-    write_references(root, rows, by_name, answers, summary)
+    write_references(root, rows, by_name, answers, summary, export)
     summary.seconds = time.perf_counter() - t0
     return summary
 

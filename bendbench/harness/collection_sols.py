@@ -1,6 +1,7 @@
 """The best point of a collection's instance in each model's own columns: the shipped point
 read and re-scored (:func:`shipped_point`) and MIPLIB's ``.sol`` beside each model file
-(:func:`write_sols`); the jumps a fixed-jump model is written at (:func:`greedy_jumps`)."""
+(:func:`write_sols`, every model with free jumps); the jumps a fixed-jump model is written
+at (:func:`greedy_jumps`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from bendbench.algorithms.greedy import greedy
 from bendbench.ground.colmap import column_names
+from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import sha256_of, write_text
 from bendbench.ground.names import inside
@@ -38,30 +40,43 @@ def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
     return sol.alpha, sol.beta, sol.p_right, sol.p_up
 
 
-def write_sols(opts: dict[str, Any], point: tuple[np.ndarray, ...], written: list[Any],
-                root: Path) -> None:
-    """Beside each written file of a model whose objective is E_angle, the best point in its
-    columns as MIPLIB's ``.sol`` (``=obj= VALUE``, then ``NAME VALUE`` per column), named in
-    the row's ``sol_file``. Left out when the point's jumps leave the model's bounds."""
-    _, _, pr, pu = point
+def write_sols(inst: Any, f: Any, opts: dict[str, Any], point: tuple[np.ndarray, ...],
+               written: list[Any], root: Path) -> float | None:
+    """Beside each written file of a model whose jumps are free (every formulation but the
+    fixed-jump one), the best point in its columns, auxiliaries tight, as MIPLIB's ``.sol``
+    (``=obj= VALUE``, then ``NAME VALUE`` per column), named in the row's ``sol_file``; return
+    the model's objective there: the energy the formulation's objective names
+    (:meth:`~bendbench.models.common.Formulation.energy_of_objective`, with the model's stroke
+    rule) computed by the energy code, which the built model's own objective must equal.
+    None, and no file, when the point's jumps leave the model's bounds, a column has no value
+    or the two objectives differ."""
+    if f.fixed_jumps:
+        return None
+    a, b, pr, pu = point
     if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
                                                or np.abs(pu).max(initial=0) > 1):
-        return
+        return None
+    scored = getattr(energy(inst, a, b, pr, pu, strokes=opts.get("strokes", "first")),
+                     f.energy_of_objective(opts))
     at: dict[int, tuple[float, dict[str, float | None]]] = {}  # each model's point set once
     for w in written:  # a model kept from before is built here, in the form its files state
         if w.colmap.get("objective_form") == "epigraph" and w.built().builder == "pyomo":
             epigraph_form(w.built().model, True)
+    sols = []
     for w in written:
-        b = w.built()
-        if id(b) not in at:
-            at[id(b)] = b.values_at(point)
-        objective, values = at[id(b)]
+        bm = w.built()
+        if id(bm) not in at:
+            at[id(bm)] = bm.values_at(point)
+        objective, values = at[id(bm)]
         names = column_names(w.colmap)
-        if any(values.get(n) is None for n in names):
-            return
+        if any(values.get(n) is None for n in names) or not same_energy(objective, scored):
+            return None
+        sols.append((w, {n: float(values[n]) for n in names}))
+    for w, values in sols:
         sol = Path(f"{w.path}.sol")
-        write_miplib_sol(sol, objective, {n: float(values[n]) for n in names})
+        write_miplib_sol(sol, scored, values)
         w.row["sol_file"] = sol.relative_to(root).as_posix()
+    return scored
 
 
 def greedy_jumps(inst: Any) -> Any:

@@ -52,13 +52,19 @@ def write_solu(path: Path, rows: list[dict[str, Any]]) -> None:
     write_text(path, "\n".join(solu_lines(rows)) + "\n")
 
 
-def write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
+def manifest_text(rows: list[dict[str, Any]]) -> str:
+    """The text of ``manifest.csv`` holding ``rows`` (:data:`MANIFEST_COLUMNS`; None as an
+    empty field)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(MANIFEST_COLUMNS), lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in MANIFEST_COLUMNS})
-    write_text(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
+    write_text(path, manifest_text(rows))
 
 
 #: The longest field a manifest may hold (characters): Python's csv limit, said in one line.

@@ -138,11 +138,19 @@ HEX = frozenset("0123456789abcdef")
 
 def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],
          max_free_pixels: int | None = None) -> list[Task]:
-    """The solves to run: every model (smallest first) by every solver of ``solvers`` that
-    solves its class, on the first format it reads that the collection wrote."""
+    """The solves to run: every model (smallest first; of one size, those the manifest
+    knows no value of first, so that a run stopped early leaves the fewest unknown) by every
+    solver of ``solvers`` that solves its class, on the first format it reads that the
+    collection wrote."""
     tasks = []
-    order = sorted(by_name, key=lambda n: (int(next(iter(by_name[n].values()))["free_pixels"])
-                                           if by_name[n] else 0, n))
+
+    def order_of(n: str) -> tuple[int, bool, str]:
+        row = next(iter(by_name[n].values()), None)
+        if row is None:
+            return 0, False, n
+        return int(row["free_pixels"]), row["model_status"] != "unknown", n
+
+    order = sorted(by_name, key=order_of)
     for name in order:
         files = by_name[name]
         if not files:

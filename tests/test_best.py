@@ -17,11 +17,11 @@ from bendbench.harness.best import (
     load_best,
     merge,
     merge_stores,
-    model_reference,
     open_store,
 )
 from bendbench.harness.gaps import TRIVIAL_BOUND_BY, gap_of, gap_text
 from bendbench.harness.identity import Digests
+from bendbench.harness.model_values import model_reference
 from bendbench.harness.rescore import committed_path
 from bendbench.instances.library import LIBRARY_DIR
 from conftest import tiny
@@ -171,10 +171,10 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
     (the smallest certified instance with a committed point, every formulation
     with free jumps, every variant and format; with ``builder="arrays"`` the .lp and .mps of
     milp and miqp_exact come from the vectorised builder)."""
-    from bendbench.harness.best import scores_seed_energy
     from bendbench.harness.collection import export_collection
     from bendbench.harness.external import import_solution
     from bendbench.harness.manifest import SOLU_FILE, read_manifest
+    from bendbench.harness.model_values import scores_seed_energy
     from bendbench.models.common import FORMULATIONS
 
     ref = committed_path()

@@ -22,7 +22,8 @@ from bendbench.ground.colmap import map_path
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.solution import read_solution
 from bendbench.harness.collection import export_collection
-from bendbench.harness.collection_bench import bench_collection, proves
+from bendbench.harness.collection_bench import bench_collection
+from bendbench.harness.collection_values import proves
 from bendbench.harness.external import find_instance, map_jumps
 from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.manifest import read_manifest

@@ -49,11 +49,16 @@ def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (root / "best-points").mkdir()
     shutil.copy(committed_path().parent / "best-points" / "arcs-4-s1.best.json.gz",
                 root / "best-points")
+    # and a bound only with the record that states it: the committed one's
+    results = committed_path().parent
+    for f in results.glob(f"**/records/*-{_REF['bound_by']['run_id']}.jsonl"):
+        (root / f.relative_to(results)).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(f, root / f.relative_to(results))
     best.write_text(json.dumps({"format": "bendbench.best/1", "instances": {
         "arcs-4-s1": {"free_pixels": 16, "E_angle": E_REF, "bound": B_REF,
                       "gap": 3e-8, "found_by": {"method": "greedy", "solver": "greedy"},
                       "point": {"file": "best-points/arcs-4-s1.best.json.gz"},
-                      "bound_by": {"method": "scip/miqp_exact", "solver": "scip"}}}}))
+                      "bound_by": _REF["bound_by"]}}}))
     export_collection("smoke", root / "c", ["milp", "miqp_exact", "minlp_cubic", "qp_polish"],
                       ("mps", "lp", "nl"), which="all", best=best)
     return root / "c"

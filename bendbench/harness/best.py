@@ -39,7 +39,7 @@ best known value of the model's objective (E_L1 for ``milp``, the relaxed object
 paper's McCormick, E_angle for the exact MIQP) from the solvers that ran that model: ``opt``
 when a global solver proved it optimal, else ``best``; for a model whose objective is E_angle
 exactly, a certified instance gives ``opt`` at its certified E_angle (tight jump bounds keep the
-optimum, models/FORMULATIONS.md; :func:`model_reference`).
+optimum, models/FORMULATIONS.md; :func:`bendbench.harness.model_values.model_reference`).
 
 A ref names the record: ``method``, ``solver``, ``suite``, ``run_id``, ``cell``,
 ``git_commit``, ``finished_at``, ``total_s`` and the record ``file`` when known.
@@ -54,7 +54,7 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import is_number, load_json, write_json
+from bendbench.ground.jsonio import load_json, write_json
 from bendbench.harness.gaps import (
     CERTIFY_GAP,
     TIE,
@@ -65,6 +65,7 @@ from bendbench.harness.gaps import (
     relative_gap,
 )
 from bendbench.harness.identity import Digests
+from bendbench.harness.proofs import Proofs, check_bound, check_model
 from bendbench.harness.records import POINTS, VERIFIED
 from bendbench.harness.rescore import Rescorer, committed_path
 from bendbench.harness.store_checks import check_record, check_store, proves_bounds
@@ -163,10 +164,34 @@ def verify_entry(key: str, entry: dict[str, Any], rescorer: Rescorer, path: str)
     return False
 
 
+def drop_bound(entry: dict[str, Any]) -> None:
+    """Take an entry's bound out (its proof does not hold): its point stays."""
+    for k in ("bound", "bound_by", "bound_excess", "bound_tolerance"):
+        entry.pop(k, None)
+    _settle(entry)
+
+
 def verify_entries(best: dict[str, Any], rescorer: Rescorer, path: str) -> list[str]:
-    """:func:`verify_entry` on every instance entry of ``best``; returns the keys dropped."""
-    return [key for key, entry in best["instances"].items()
-            if not verify_entry(key, entry, rescorer, path)]
+    """:func:`verify_entry` on every instance entry of ``best``, then every bound and every
+    model entry traced to the record that states it (:mod:`bendbench.harness.proofs`): a bound
+    whose proof does not hold is dropped (the entry's point stays), a model entry whose record
+    does not state it is dropped, each with a note. Returns the keys whose value was dropped."""
+    dropped = [key for key, entry in best["instances"].items()
+               if not verify_entry(key, entry, rescorer, path)]
+    proofs = Proofs(rescorer)
+    for key, entry in best["instances"].items():
+        why = check_bound(proofs, key, entry)
+        if why:
+            rescorer.notes.append(f"{path}: {key}'s bound {entry['bound']!r} dropped: {why}")
+            drop_bound(entry)
+    for mk, m in list(best["models"].items()):
+        why = check_model(proofs, str(m.get("instance")), m,
+                          best["instances"].get(str(m.get("instance"))) or {})
+        if why:
+            rescorer.notes.append(f"{path}: model {mk[:120]}'s {m.get('status')} value "
+                                  f"{m.get('objective')!r} dropped: {why}")
+            del best["models"][mk]
+    return dropped
 
 
 def open_store(path: str | os.PathLike[str], digest: Callable[[str], str | None] | None = None,
@@ -366,53 +391,6 @@ def _rescored(r: Mapping[str, Any], sha: str, file: str | None, rescorer: Rescor
     rescorer.notes.append(f"{file or 'a record'}: {where[:80]}: E_angle {r['E_angle']!r} "
                           "not counted: its point cannot be re-scored here")
     return False
-
-
-def scores_seed_energy(f: Any, options: Mapping[str, Any]) -> bool:
-    """Whether formulation ``f``'s objective with ``options`` is the seed's E_angle exactly at
-    every point it holds (no relaxation, jumps free to move, the stroke rule ``first``): then
-    its optimum is min E_angle and the instance's values are the model's."""
-    opts = resolve_options(f, {k: v for k, v in options.items() if k in f.options})
-    return (f.energy_of_objective(opts) == "E_angle" and not f.is_relaxation(opts)
-            and not f.fixed_jumps and opts.get("strokes", SEED_RULE) == SEED_RULE)
-
-
-def model_reference(best: Mapping[str, Any], sha256: str, formulation: str,
-                    options: Mapping[str, Any]) -> tuple[float | None, str]:
-    """The best known value of a model's objective and its status, ``.solu``-style, for the
-    instance of content digest ``sha256``: (value, ``opt``) when it is proven, (value,
-    ``best``) when a solver found it, (None, ``unknown``) when nothing ran. A model whose
-    objective is the seed's E_angle exactly (:func:`scores_seed_energy`) takes its instance's
-    best E_angle: ``opt`` when certified, else ``best`` when no better value of the model is
-    known."""
-    f = FORMULATIONS[formulation]
-    key, inst = entry_for(best, sha256)
-    if key is None:
-        return None, "unknown"
-    m = (best.get("models") or {}).get(model_key(key, formulation, options))
-    if scores_seed_energy(f, options) and inst.get("E_angle") is not None:
-        # every verified point is a point of this model (its jumps within {-1, 0, 1}, the
-        # bounded-jumps fact) of the same value, unless a given upper_bound leaves it out
-        e = float(inst["E_angle"])
-        cap = options.get(f.bound_valid_below) if f.bound_valid_below else None
-        if inst.get("status") == "certified":
-            return e, "opt"
-        if not is_number(cap) or e <= float(cap):
-            if m is None or m["status"] != "opt" and e <= float(m["objective"]):
-                return e, "best"
-    if m is not None:
-        return float(m["objective"]), str(m["status"])
-    return None, "unknown"
-
-
-def model_dual_bound(best: Mapping[str, Any], sha256: str, formulation: str,
-                     options: Mapping[str, Any]) -> float | None:
-    """A proven lower bound on the optimum of a model's own objective: its instance's bound
-    on min E_angle when that objective is the seed's E_angle exactly (as
-    :func:`model_reference` decides), else None."""
-    _, inst = entry_for(best, sha256)
-    return float(inst["bound"]) if scores_seed_energy(FORMULATIONS[formulation], options) \
-        and inst.get("bound") is not None else None
 
 
 def _merge_model(models: dict[str, Any], r: Mapping[str, Any], instance_key: str,

@@ -53,14 +53,12 @@ from bendbench.harness.best import (
     attach_digests,
     entry_for,
     load_best,
-    model_dual_bound,
-    model_reference,
-    scores_seed_energy,
     verify_entries,
 )
 from bendbench.harness.collection_sols import greedy_jumps, shipped_point, write_sols
 from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import CONVENTIONS, SOLU_FILE, write_manifest, write_solu
+from bendbench.harness.model_values import model_dual_bound, model_reference, scores_seed_energy
 from bendbench.harness.rescore import Rescorer, committed_path
 from bendbench.harness.suites import load_suite
 from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS

@@ -27,8 +27,9 @@ so that a later run never takes an earlier run's references for the export's):
   limit) that does not lie above the primal value by more than the solver tolerance
   (:func:`bendbench.harness.gaps.max_bound_tolerance`; a bound above it is listed as a
   contradiction, never used);
-- the status is ``opt`` when the dual value certifies the primal one (:func:`proves`), else
-  ``best`` with the dual value when there is one.
+- the status is ``opt`` when the dual value certifies the primal one
+  (:func:`~bendbench.harness.collection_values.proves`), else ``best`` with the dual value
+  when there is one.
 
 The manifest's model columns and ``collection.solu`` are written again with them, and each
 model file whose columns the best point covers gets its ``.sol`` beside it.
@@ -52,9 +53,15 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.harness.collection_sols import write_miplib_sol
+from bendbench.harness.collection_values import (
+    Reference,
+    export_values,
+    number,
+    reference,
+    save_export_values,
+)
 from bendbench.harness.external import find_instance, map_jumps
 from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
-from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
 from bendbench.harness.manifest import SOLU_FILE, manifest_text, read_manifest, write_solu
 from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
@@ -70,11 +77,6 @@ ANSWERS_TABLE = Path("bench") / "answers.csv"
 ANSWER_COLUMNS = ("name", "solver", "file_format", "status", "message", "objective",
                   "objective_rescored", "feasible", "bound", "nodes", "seconds", "hit_wall",
                   "started_from_sol", "version")
-#: The export's values of every model, saved from the manifest the export wrote
-#: (:func:`export_values`).
-EXPORT_VALUES = Path("bench") / "export_values.json"
-EXPORT_VALUES_FORMAT = "bendbench.collection-export-values/1"
-EXPORT_FIELDS = ("model_objective", "model_status", "model_bound")
 #: The default limits: nodes per solve and the wall-clock cap (seconds).
 DEFAULT_NODES, DEFAULT_SECONDS = 20000, 120.0
 
@@ -278,99 +280,6 @@ def recheck(root: Path, t: Task, ans: dict[str, Any]) -> dict[str, Any]:
     return ans
 
 
-# ---- reference values ----------------------------------------------------------------------
-@dataclass
-class Reference:
-    """A model's reference value from evidence: ``value`` (the least verified objective) with
-    ``status`` ``opt``/``best``/``unknown``, ``bound`` (the greatest uncontradicted proven
-    bound), where they come from, and the best point's answer (None: the export's value)."""
-
-    value: float | None = None
-    status: str = "unknown"
-    bound: float | None = None
-    point: dict[str, Any] | None = None
-    contradictions: list[str] = field(default_factory=list)
-
-
-def _number(text: str) -> float | None:
-    try:
-        x = float(text)
-    except ValueError:
-        return None
-    return x if x == x and abs(x) != float("inf") else None
-
-
-def export_values(root: Path, rows: list[dict[str, str]]) -> dict[str, dict[str, str]]:
-    """The collection's values at export time by model name (:data:`EXPORT_FIELDS`): read
-    from :data:`EXPORT_VALUES` while ``manifest.csv`` is the one bench-collection last wrote
-    (its sha256 saved there), else taken from the manifest's ``rows`` (the export wrote it) and
-    saved. A saved file that is unreadable or of another form counts as absent."""
-    path, digest = root / EXPORT_VALUES, sha256_of(root / "manifest.csv")
-    saved = None
-    if path.is_file():
-        try:
-            saved = load_json(path)
-        except FormatError:
-            saved = None
-    if isinstance(saved, dict) and saved.get("format") == EXPORT_VALUES_FORMAT \
-            and saved.get("written_sha256") == digest and isinstance(saved.get("models"), dict):
-        models = saved["models"]
-        if all(isinstance(r.get("name"), str) and isinstance(models.get(r["name"]), dict)
-               and all(isinstance(models[r["name"]].get(k), str) for k in EXPORT_FIELDS)
-               for r in rows):
-            return {r["name"]: {k: models[r["name"]][k] for k in EXPORT_FIELDS} for r in rows}
-    values = {r["name"]: {k: r[k] for k in EXPORT_FIELDS} for r in rows}
-    _save_export_values(root, values, None)
-    return values
-
-
-def _save_export_values(root: Path, values: dict[str, dict[str, str]],
-                        written_sha256: str | None) -> None:
-    (root / EXPORT_VALUES).parent.mkdir(parents=True, exist_ok=True)
-    write_json(root / EXPORT_VALUES, {"format": EXPORT_VALUES_FORMAT,
-                                      "written_sha256": written_sha256, "models": values})
-
-
-def reference(row: dict[str, str], answers: list[dict[str, Any]],
-              export: dict[str, str] | None = None) -> Reference:
-    """The reference value of one model (see the module doc) from the export's values
-    (``export``; default: its manifest ``row``'s) and the answers of the solvers that ran on
-    its files."""
-    ref = Reference()
-    export = export if export is not None else row
-    old_value, old_status = _number(export["model_objective"]), export["model_status"]
-    if old_value is not None and old_status in ("opt", "best"):
-        ref.value = old_value
-    for a in answers:
-        v = a.get("objective_rescored")
-        if a.get("feasible") and v is not None and (ref.value is None or v < ref.value):
-            ref.value, ref.point = float(v), a
-    bounds = [(b, "export") for b in (_number(export["model_bound"]),) if b is not None]
-    if old_value is not None and old_status == "opt":
-        bounds.append((old_value, "export"))
-    bounds += [(float(a["bound"]), a["solver"]) for a in answers
-               if a.get("status") in ("optimal", "stopped") and a.get("bound") is not None]
-    tol = max_bound_tolerance(abs(ref.value or 0.0), _number(row["free_pixels"]))
-    for b, by in sorted(bounds, key=lambda x: -x[0]):
-        if ref.value is not None and b > ref.value + tol:
-            ref.contradictions.append(f"{row['name']}: {by}'s bound {b!r} lies above the "
-                                      f"verified value {ref.value!r}")
-            continue
-        if ref.bound is None or b > ref.bound:
-            ref.bound = min(b, ref.value) if ref.value is not None else b
-    if ref.value is not None:
-        ref.status = "opt" if ref.bound is not None and proves(ref.value, ref.bound) else "best"
-    return ref
-
-
-def proves(value: float, bound: float) -> bool:
-    """Whether a proven ``bound`` makes ``value`` the optimum for the ``.solu``: it lies within
-    CERTIFY_GAP * max(1, |value|) below it (relative from 1 up, absolute below: a solver
-    proves its bound up to its feasibility tolerances, and a model whose optimum is near 0 has
-    no meaningful relative gap)."""
-    return value - bound <= CERTIFY_GAP * max(1.0, abs(value))
-
-
 def _sol_beside(root: Path, rows: dict[str, dict[str, str]], ref: Reference) -> None:
     """The best point as MIPLIB's ``.sol`` beside each file of the model whose columns it
     covers (by name; an objective-constant column at 1; an .nl file's epigraph columns at
@@ -419,11 +328,11 @@ def write_references(root: Path, rows: list[dict[str, str]],
         r["model_objective"] = "" if ref.value is None else repr(ref.value)
         r["model_status"] = ref.status
         r["model_bound"] = "" if ref.bound is None else repr(ref.bound)
-    typed = [dict(r, model_objective=_number(r["model_objective"]),
-                  model_bound=_number(r["model_bound"])) for r in rows]
+    typed = [dict(r, model_objective=number(r["model_objective"]),
+                  model_bound=number(r["model_bound"])) for r in rows]
     write_solu(root / SOLU_FILE, typed)
     text = manifest_text(rows)
-    _save_export_values(root, export, hashlib.sha256(text.encode()).hexdigest())
+    save_export_values(root, export, hashlib.sha256(text.encode()).hexdigest())
     write_text(root / "manifest.csv", text)
     write_answers_table(root / ANSWERS_TABLE, answers)
     summary.statuses = {}

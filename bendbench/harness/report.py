@@ -237,8 +237,9 @@ def _head_lines(records: list[dict[str, Any]], files: list[Path], store: _Store)
                  if no_point else "") + ".", ""]
     if rescorer.notes:  # what was not believed, and why
         lines += [f"Not counted in the best known values: {len(rescorer.notes)} value(s) whose "
-                  "point cannot be re-scored here (no solution file in this folder, or no "
-                  "instance to score it on); the first: "
+                  "evidence does not hold here (a point that cannot be re-scored: no solution "
+                  "file in this folder, or no instance to score it on; a bound or a model's "
+                  "value that its record does not state); the first: "
                   + "; ".join("`" + n.replace("`", "'") + "`" for n in rescorer.notes[:3])
                   + ".", ""]
     return lines

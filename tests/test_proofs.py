@@ -1,0 +1,179 @@
+"""A bound is believed only with its proof: every bound and every model value of a best-known
+store traced to the record that states it (bendbench.harness.proofs), a fold bound computed
+again, and what does not hold dropped with a note."""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bendbench.cli import main
+from bendbench.harness.best import load_best, verify_entries
+from bendbench.harness.identity import Digests
+from bendbench.harness.records import read_records
+from bendbench.harness.rescore import Rescorer, committed_path
+
+RESULTS = committed_path()
+pytestmark = pytest.mark.skipif(RESULTS is None, reason="no committed results/best.json")
+
+
+@pytest.fixture(scope="module")
+def committed() -> dict[str, Any]:
+    assert RESULTS is not None
+    return load_best(RESULTS)
+
+
+def verified(store: dict[str, Any], folder: Path | None = None) -> tuple[dict[str, Any],
+                                                                         list[str]]:
+    """A copy of ``store`` verified against the records of ``folder`` (default: the committed
+    store's), and the notes."""
+    assert RESULTS is not None
+    store = copy.deepcopy(store)
+    r = Rescorer(folder or RESULTS.parent, Digests([]).instance_of)
+    verify_entries(store, r, "best.json")
+    return store, r.notes
+
+
+def test_every_committed_bound_and_model_value_traces_to_its_record(committed: dict) -> None:
+    store, notes = verified(committed)
+    assert not [n for n in notes if "bound" in n or "model" in n], notes[:3]
+    for key, e in committed["instances"].items():
+        assert store["instances"][key].get("bound") == e.get("bound"), key
+        assert store["instances"][key]["status"] == e["status"], key
+    assert store["models"] == committed["models"]
+    assert sum(e["status"] == "certified" for e in store["instances"].values()) >= 10
+
+
+@pytest.mark.parametrize("prover", ["exact runner", "blocks", "fold"])
+def test_a_bound_raised_above_its_record_is_dropped(committed: dict, prover: str) -> None:
+    """The issue's tamper: a bound raised to its instance's E_angle (so that it reads
+    certified) by a solver's record, a block bound's and a fold bound's."""
+    def kind(e: dict) -> str:
+        m = e["bound_by"]["method"]
+        return "fold" if m == "bound/fold" else "blocks" if m.startswith("bound/") \
+            else "exact runner"
+
+    key = next(k for k, e in committed["instances"].items()
+               if 0 < e.get("bound", 0) < e["E_angle"] * (1 - 1e-9) and kind(e) == prover)
+    store = copy.deepcopy(committed)
+    e = store["instances"][key]
+    e["bound"] = e["E_angle"]
+    e.pop("bound_excess", None)
+    after, notes = verified(store)
+    assert after["instances"][key]["status"] == "open"
+    assert after["instances"][key]["bound"] < e["E_angle"]
+    assert any(key in n and "above the bound its record states" in n for n in notes)
+
+
+@pytest.mark.parametrize("change, why", [
+    ({"file": "../../outside.jsonl"}, "outside the store's folder"),
+    ({"file": "records/nosuch.jsonl"}, "not there"),
+    ({"file": None, "run_id": "20991231T000000Z-0000"}, "no record of its run"),
+    ({"run_id": "../x"}, "no run id"),
+    ({"cell": "another cell"}, "no record of its run"),
+])
+def test_a_bound_whose_record_is_not_found_is_dropped(committed: dict, change: dict,
+                                                      why: str) -> None:
+    key = next(k for k, e in committed["instances"].items()
+               if e["status"] == "certified" and e["bound"] > 0 and e["bound_by"].get("file"))
+    store = copy.deepcopy(committed)
+    store["instances"][key]["bound_by"].update(change)
+    after, notes = verified(store)
+    assert after["instances"][key]["status"] == "open"
+    assert any(key in n and why in n for n in notes), notes
+
+
+def test_a_record_relabelled_as_another_solver_or_status_proves_nothing(
+        committed: dict, tmp_path: Path) -> None:
+    """The record itself edited: its solver a heuristic, or its status failed."""
+    key, e = next((k, e) for k, e in committed["instances"].items()
+                  if e["bound"] > 0 and e["bound_by"].get("file")
+                  and e["bound_by"]["solver"] != "bound")
+    folder = tmp_path / "results"
+    src = RESULTS.parent / e["bound_by"]["file"]
+    for edit, why in ((("solver", "greedy"), "proves no bound"),
+                      (("status", "failed"), "proves no bound"),
+                      (("instance", "lines-4-s1"), "another instance")):
+        recs, _ = read_records(src)
+        for r in recs:
+            if r["cell"] == e["bound_by"]["cell"]:
+                r[edit[0]] = edit[1]
+        dst = folder / e["bound_by"]["file"]
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_text("".join(json.dumps(r) + "\n" for r in recs))
+        store = {"format": committed["format"], "instances": {key: copy.deepcopy(e)},
+                 "models": {}}
+        store["instances"][key].pop("point", None)  # the value: not what this test is about
+        store["instances"][key].pop("E_angle", None)
+        after, notes = verified(store, folder)
+        assert after["instances"][key]["bound"] == 0.0, edit
+        assert any(why in n for n in notes), (edit, notes)
+
+
+def test_a_fold_record_raised_with_its_fold_part_is_computed_again(committed: dict,
+                                                                   tmp_path: Path) -> None:
+    key, e = next((k, e) for k, e in committed["instances"].items()
+                  if e["bound_by"]["method"] == "bound/fold" and e["bound"] > 0)
+    folder = tmp_path / "results"
+    recs, _ = read_records(RESULTS.parent / e["bound_by"]["file"])
+    for r in recs:
+        if r["cell"] == e["bound_by"]["cell"]:
+            r["bound"] = r["bound_method"]["fold_bound"] = e["E_angle"]
+    dst = folder / e["bound_by"]["file"]
+    dst.parent.mkdir(parents=True)
+    dst.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    store = {"format": committed["format"], "instances": {key: copy.deepcopy(e)},
+             "models": {}}
+    store["instances"][key]["bound"] = e["E_angle"]
+    for k in ("point", "E_angle", "bound_excess"):
+        store["instances"][key].pop(k, None)
+    after, notes = verified(store, folder)
+    assert after["instances"][key]["bound"] == 0.0
+    assert any("computed here" in n for n in notes), notes
+
+
+@pytest.mark.parametrize("edit, why", [
+    ({"objective": 0.123456}, "states the objective"),
+    ({"status": "opt", "pick": "best"}, "does not prove it optimal"),
+    ({"formulation": "milp"}, "another formulation"),
+])
+def test_a_model_value_its_record_does_not_state_is_dropped(committed: dict, edit: dict,
+                                                            why: str) -> None:
+    edit = dict(edit)
+    pick = edit.pop("pick", "opt")
+    mk = next(k for k, m in committed["models"].items() if m["status"] == pick)
+    store = copy.deepcopy(committed)
+    store["models"][mk].update(edit)
+    after, notes = verified(store)
+    assert mk not in after["models"]
+    assert any(why in n for n in notes), notes
+
+
+def test_export_writes_no_planted_model_value_into_the_solu(committed: dict,
+                                                            tmp_path: Path) -> None:
+    """End to end: a models entry planted as ``opt`` at 0.123456 (the issue's tamper) does not
+    reach collection.solu (its record states another value: the entry is dropped)."""
+    assert RESULTS is not None
+    folder = tmp_path / "results"
+    shutil.copytree(RESULTS.parent / "best-points", folder / "best-points")
+    for f in RESULTS.parent.glob("**/records/*.jsonl"):  # the evidence, as committed
+        (folder / f.relative_to(RESULTS.parent)).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(f, folder / f.relative_to(RESULTS.parent))
+    store = copy.deepcopy(committed)
+    mk = next(k for k in store["models"] if k.startswith("arcs-4-s1|miqp_exact")
+              and '"mccormick": "paper"' in k)
+    store["models"][mk].update(objective=0.123456, status="opt")
+    (folder / "best.json").write_text(json.dumps(store))
+    assert main(["export-collection", "--suite", "smoke", "--formulations", "miqp_exact",
+                 "--formats", "lp", "--quiet", "-o", str(tmp_path / "c"),
+                 "--best", str(folder / "best.json")]) == 0
+    solu = {ln.split()[1]: ln.split() for ln in
+            (tmp_path / "c" / "collection.solu").read_text().splitlines()}
+    name = "arcs-4-s1_miqp_exact_" + ("jf" if '"free"' in mk else "jt") + "-mcp-sf"
+    tag = solu[name]  # the shipped point's value in the model, unproven
+    assert tag[0] == "=best=" and float(tag[2]) != 0.123456, tag

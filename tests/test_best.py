@@ -260,6 +260,31 @@ def test_a_record_with_a_negative_energy_is_refused(small_run: Path, tmp_path: P
     assert "below 0" in err and recs[0]["cell"][:20] in err
 
 
+def test_every_cell_is_re_scored_from_its_point_before_a_table_shows_it(
+        small_run: Path, tmp_path: Path, capsys) -> None:
+    """A record's E_angle edited upwards (it becomes no best, so merging never looks at it) is
+    caught when the tables are made: its point is here and scores another value; a record whose
+    point is gone is shown as its record states, marked unchecked in cells.csv."""
+    import pandas as pd
+
+    out = _copy(small_run, tmp_path / "o")
+    f = _records(out)
+    recs = [json.loads(x) for x in f.read_text().splitlines()]
+    worst = max((r for r in recs if r.get("solution_file")), key=lambda r: r["E_angle"])
+    worst["E_angle"] *= 1.5
+    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
+    err = capsys.readouterr().err
+    assert "its point scores E_angle" in err and worst["cell"][:20] in err
+    (out / worst["solution_file"]).unlink()  # its point gone: shown unchecked
+    assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 0
+    cells = pd.read_csv(out / "cells.csv")
+    row = cells[(cells["instance"] == worst["instance"]) & (cells["method"] == worst["method"])]
+    assert len(row) == 1 and not row["point_checked"].iloc[0]
+    others = cells.drop(row.index)
+    assert others["point_checked"][others["status"].isin(["optimal", "feasible"])].all()
+
+
 def test_a_baseline_record_claiming_a_proof_certifies_nothing(small_run: Path,
                                                               tmp_path: Path) -> None:
     out = _copy(small_run, tmp_path / "o")

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, write_json, write_text
+from bendbench.ground.jsonio import atomic_write_with, is_number, write_json, write_text
 from bendbench.ground.names import (
     guard_outputs,
     guard_trees,
@@ -37,7 +37,7 @@ from bendbench.ground.names import (
     refuse_links,
     resolved,
 )
-from bendbench.harness.best import merge, open_store
+from bendbench.harness.best import SEED_RULE, merge, open_store, record_rule
 from bendbench.harness.columns import (
     METHOD_COLUMNS,
     RECORD_COLUMNS,
@@ -53,6 +53,7 @@ from bendbench.harness.manifest import read_manifest
 from bendbench.harness.plots import plot_profiles, plot_sizes, plot_sketches
 from bendbench.harness.points import POINT_RUNS, POINTS_DIR, ship_points
 from bendbench.harness.records import (
+    POINTS,
     check_shape,
     read_records,
     record_files,
@@ -156,6 +157,24 @@ def _read(out: Path, records_from: list[Path] | None, collection: str | os.PathL
     return files, per_file
 
 
+def check_cells(per_file: dict[Path, list[dict[str, Any]]], digests: Digests,
+                rescorer: Rescorer) -> None:
+    """Every record's E_angle (the seed's stroke rule) re-scored from its solution file where
+    the file is here, before a table shows it: ``point_checked`` True; False when its point is
+    not here (the tables then show what the record says); a point that scores another value is
+    a FormatError naming the cell (an edited record)."""
+    for p, recs in per_file.items():
+        root = results_root(p)
+        for r in recs:
+            if r.get("status") not in POINTS or not is_number(r.get("E_angle")) \
+                    or record_rule(r) != SEED_RULE:
+                r["point_checked"] = False
+                continue
+            r["point_checked"] = rescorer.check(
+                r.get("solution_file"), root, digests(r), [str(r.get("instance"))],
+                float(r["E_angle"]), f"cell {str(r.get('cell'))[:120]}", str(p), "the record")
+
+
 @dataclass
 class _Store:
     """best.json as the report settled it: the store, the files it was made from, what was
@@ -192,6 +211,7 @@ def _settle_best(out: Path, per_file: dict[Path, list[dict[str, Any]]],
         merge(best, recs, os.path.relpath(p, out), digests, rescorer,
               os.path.relpath(results_root(p), out))
         extra_recs += recs
+    check_cells(per_file, digests, rescorer)
     no_point = ship_points(out, best, [(out, records), (point_runs, extra_recs)], digests,
                            digests.instance)
     write_json(best_path, best)
@@ -211,8 +231,11 @@ def _head_lines(records: list[dict[str, Any]], files: list[Path], store: _Store)
     runs = sorted({str(r.get("run_id")) for r in records})
     commits = sorted({str(r.get("git_commit")) for r in records})
     mach = records[0].get("machine", {}) if records else {}
+    checked = sum(1 for r in records if r.get("point_checked"))
     lines += [f"Records: {len(records)} from {len(files)} file(s), runs {', '.join(runs) or '-'};"
-              f" project commit(s) {', '.join(commits) or '-'}.",
+              f" project commit(s) {', '.join(commits) or '-'}; the E_angle of {checked} "
+              "re-scored from their points here (cells.csv's `point_checked`), the others' "
+              "as their records state (no point here).",
               f"Machine: {mach.get('cpu', '?')}, {mach.get('cores', '?')} cores, "
               f"{mach.get('memory_gib', '?')} GiB, {mach.get('system', '?')}, "
               f"Python {mach.get('python', '?')}.", "",

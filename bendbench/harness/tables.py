@@ -218,7 +218,8 @@ def _cell_row(r: dict[str, Any], b: dict[str, Any], group: list[dict[str, Any]]
         "time_limit": r.get("time_limit"), "time_counted_s": cell_time(r),
         "solved": is_solved(g, kind),
         "solver_version": r.get("solver_version"), "run_id": r.get("run_id"),
-        "message": r.get("message"), **spread(group),
+        "message": r.get("message"), "point_checked": r.get("point_checked"),
+        **spread(group),
     }
 
 

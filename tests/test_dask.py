@@ -87,6 +87,7 @@ def _kill_mid_cell(client, solver: str, killed: list) -> None:  # noqa: ANN001
         time.sleep(0.05)
 
 
+@pytest.mark.slow  # the smoke suite twice (local, then on Dask): the default run's longest
 def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: Path,
                                                                      cluster) -> None:
     cl, client = cluster

@@ -18,6 +18,8 @@ from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
 EXPORT_VALUES = Path("bench") / "export_values.json"
 EXPORT_VALUES_FORMAT = "bendbench.collection-export-values/1"
 EXPORT_FIELDS = ("model_objective", "model_status", "model_bound")
+
+
 @dataclass
 class Reference:
     """A model's reference value from evidence: ``value`` (the least verified objective) with

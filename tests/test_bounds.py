@@ -370,7 +370,7 @@ def _combined_cases(slow: bool) -> list[tuple[Instance, float]]:
 @needs_solver
 @pytest.mark.parametrize("slow", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_combined_bound_is_at_most_the_optimum(slow: bool) -> None:
-    from bendbench.algorithms.foldbound import fold_bound, split_bound
+    from bendbench.algorithms.foldbound import fold_bound, split_bound, split_value
 
     for inst, opt in _combined_cases(slow):
         ref, _, _ = alternate(inst, corner_start(inst))
@@ -383,6 +383,11 @@ def test_combined_bound_is_at_most_the_optimum(slow: bool) -> None:
         sb = split_bound(inst, dec.block, np.array(L))
         assert sb.bound <= opt + 1e-7, inst.name
         assert sb.bound >= max(fold_bound(inst).bound, sum(L)) - 1e-9
+        # F(lambda) bounds the optimum at every lambda (what a store checks a record by)
+        assert split_value(inst, dec.block, np.array(L), sb.lam) == pytest.approx(sb.bound)
+        rng = np.random.default_rng(7)
+        for lam in rng.uniform(0.0, 1.0, (5, dec.n_blocks)):
+            assert split_value(inst, dec.block, np.array(L), lam) <= opt + 1e-7, inst.name
 
 
 def test_oblong_blocks_tile_as_asked() -> None:

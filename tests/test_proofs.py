@@ -17,6 +17,7 @@ from bendbench.harness.best import load_best, verify_entries
 from bendbench.harness.identity import Digests
 from bendbench.harness.records import read_records
 from bendbench.harness.rescore import Rescorer, committed_path
+from bendbench.instances import generate
 
 RESULTS = committed_path()
 pytestmark = pytest.mark.skipif(RESULTS is None, reason="no committed results/best.json")
@@ -28,13 +29,15 @@ def committed() -> dict[str, Any]:
     return load_best(RESULTS)
 
 
-def verified(store: dict[str, Any], folder: Path | None = None) -> tuple[dict[str, Any],
-                                                                         list[str]]:
+def verified(store: dict[str, Any], folder: Path | None = None,
+             records: list[dict[str, Any]] | None = None) -> tuple[dict[str, Any], list[str]]:
     """A copy of ``store`` verified against the records of ``folder`` (default: the committed
-    store's), and the notes."""
+    store's; ``records``: those that name its instances, kept in the folder), and the
+    notes."""
     assert RESULTS is not None
     store = copy.deepcopy(store)
-    r = Rescorer(folder or RESULTS.parent, Digests([]).instance_of)
+    digests = Digests(records or [], folders=[folder] if folder else [])
+    r = Rescorer(folder or RESULTS.parent, digests.instance_of)
     verify_entries(store, r, "best.json")
     return store, r.notes
 
@@ -177,3 +180,59 @@ def test_export_writes_no_planted_model_value_into_the_solu(committed: dict,
     name = "arcs-4-s1_miqp_exact_" + ("jf" if '"free"' in mk else "jt") + "-mcp-sf"
     tag = solu[name]  # the shipped point's value in the model, unproven
     assert tag[0] == "=best=" and float(tag[2]) != 0.123456, tag
+
+
+@pytest.fixture(scope="module")
+def bound_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``bendbench bound`` on a 5x5 arcs grid in 2x2 blocks: a record with its blocks'
+    evidence, and the store it made."""
+    pytest.importorskip("pyscipopt")
+    root = tmp_path_factory.mktemp("bound")
+    generate("arcs", 5, 5, seed=3).write(root / "arcs5.json")
+    out = root / "res"
+    assert main(["bound", str(root / "arcs5.json"), "--block", "2", "--time-limit", "60",
+                 "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _bound_record(out: Path) -> tuple[Path, list[dict[str, Any]]]:
+    f = next((out / "records").glob("bounds-*.jsonl"))
+    return f, read_records(f)[0]
+
+
+@pytest.mark.parametrize("tamper, why", [
+    (None, None),
+    (lambda bm: bm.update(block_bound=bm["block_bound"] + 1.0), "not the sum"),
+    (lambda bm: bm["block_bounds"].__setitem__(0, bm["block_bounds"][0] + 1.0), "not the sum"),
+    (lambda bm: bm.update(split_bound=bm["split_bound"] + 1.0), "split bound is"),
+    (lambda bm: bm.update(split_lambda=[2.0] * len(bm["split_lambda"])), "shares do not fit"),
+    (lambda bm: bm["block_status_list"].__setitem__(0, "proven"), "status is none of"),
+])
+def test_a_block_bound_is_summed_again_and_its_split_computed_again(
+        bound_run: Path, tmp_path: Path, tamper: Any, why: str | None) -> None:
+    """The record's blocks' evidence checks: each part raised alone (and the bound with it,
+    as the largest part) is caught; untouched, the bound stands."""
+    out = tmp_path / "res"
+    shutil.copytree(bound_run, out)
+    f, recs = _bound_record(out)
+    assert len(recs) == 1 and recs[0]["bound_method"]["blocks"] > 1
+    bm = recs[0]["bound_method"]
+    if tamper is not None:
+        tamper(bm)
+        parts = [bm[k] for k in ("fold_bound", "plain_bound", "split_bound", "block_bound")
+                 if bm.get(k) is not None]
+        recs[0]["bound"] = max(parts)
+    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    store = json.loads((out / "best.json").read_text())
+    key = recs[0]["instance"]
+    e = store["instances"][key]
+    assert e["bound_by"]["run_id"] == recs[0]["run_id"] and e["bound"] > 0
+    if tamper is not None:
+        e["bound"] = min(recs[0]["bound"], e["E_angle"])  # the entry as the record says
+    after, notes = verified({"format": store["format"], "instances": {key: e}, "models": {}},
+                            out, recs)
+    if why is None:
+        assert after["instances"][key]["bound"] == e["bound"] and not notes, notes
+    else:
+        assert after["instances"][key]["bound"] == 0.0
+        assert any(why in n for n in notes), notes

@@ -43,8 +43,10 @@ bounds, with (I) exact: the tests check both.
 from __future__ import annotations
 
 import math
+import re
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +59,17 @@ from bendbench.ground.subproblem import HALF_PI, QUARTER_PI, SubPoint, Subproble
 #: (alpha, beta) coefficients on the copy of e's first end i, [e, 1] on the copy of j.
 Multipliers = np.ndarray
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def block_shape(block: Any) -> tuple[int, int] | None:
+    """(w, h) of a block size as ``bendbench bound --block`` takes it: a side B >= 1 (B x B)
+    or the text "B" or "WxH" (W wide, H high); None for anything else."""
+    if isinstance(block, int) and not isinstance(block, bool):
+        return (block, block) if block >= 1 else None
+    if isinstance(block, str) and re.fullmatch(r"[1-9][0-9]{0,4}(x[1-9][0-9]{0,4})?", block):
+        w, _, rest = block.partition("x")
+        return int(w), int(rest or w)
+    return None
 
 
 def tile_blocks(inst: Instance, size: int | tuple[int, int],

@@ -156,6 +156,21 @@ class SplitBound:
     evaluations: int
 
 
+def split_value(inst: Instance, block: np.ndarray, block_bounds: np.ndarray,
+                lam: np.ndarray) -> float:
+    """F(lambda) of :func:`split_bound` at one ``lam`` (K,) in [0, 1]^K: a lower bound of
+    min E_angle for every such lambda, given proven block bounds ``block_bounds`` (K,) of the
+    plain blocks of ``block`` (n,); one weighted fold solve. A lambda outside [0, 1]^K or of
+    another length is a ValueError."""
+    lam = np.asarray(lam, dtype=float)
+    L = np.asarray(block_bounds, dtype=float)
+    if lam.shape != L.shape or not np.all((lam >= 0.0) & (lam <= 1.0)):
+        raise ValueError("lambda must lie in [0, 1]^K, one share per block")
+    ew, sw = fold_shares(inst, block, lam)
+    return fold_bound(inst, edge_weight=ew, stroke_weight=sw).bound \
+        + float(((1.0 - lam) * L).sum())
+
+
 def split_bound(inst: Instance, block: np.ndarray, block_bounds: np.ndarray,
                 iterations: int = 200) -> SplitBound:
     """max over lambda in [0, 1]^K of F(lambda) = fold(lambda) + sum_k (1 - lambda_k) L_k.

@@ -33,7 +33,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -47,6 +46,7 @@ from bendbench.algorithms.decompose import (
     Decomposition,
     Multipliers,
     Point,
+    block_shape,
     build_block,
     decompose,
     from_block,
@@ -131,17 +131,10 @@ class BoundOptions:
     def shape(self) -> tuple[int, int]:
         """(w, h): the blocks' width and height in pixels (``block`` B: B x B; "WxH": W wide,
         H high); a FormatError for anything else."""
-        b = self.block
-        if isinstance(b, int) and not isinstance(b, bool):
-            w = h = b
-        elif isinstance(b, str) and re.fullmatch(r"[1-9][0-9]{0,4}(x[1-9][0-9]{0,4})?", b):
-            w, _, rest = b.partition("x")
-            w, h = int(w), int(rest or w)
-        else:
-            raise FormatError(f"must be a side B >= 1 or WxH, got {b!r}", "--block")
-        if w < 1 or h < 1:
-            raise FormatError(f"must be a side B >= 1 or WxH, got {b!r}", "--block")
-        return w, h
+        shape = block_shape(self.block)
+        if shape is None:
+            raise FormatError(f"must be a side B >= 1 or WxH, got {self.block!r}", "--block")
+        return shape
 
     @property
     def label(self) -> str:
@@ -280,9 +273,16 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     for a in best_ans.values():
         statuses[a.status] = statuses.get(a.status, 0) + 1
         solvers[a.solver] = solvers.get(a.solver, 0) + 1
+    # the evidence a store checks again (harness/proofs): each block's bound and status of
+    # the plain iteration and of the best, and the split's shares (F at them is recomputed)
+    evidence = {"plain_block_bounds": [float(ans[k].bound) for k in range(K)],
+                "block_bounds": [float(best_ans[k].bound) for k in range(K)],
+                "block_status_list": [best_ans[k].status for k in range(K)],
+                "split_lambda": [float(x) for x in split.lam]}
     return BoundRun(max(best, fb, split.bound), fb, L0, history, K, statuses, solvers, ref, U,
                     time.monotonic() - t0, {"split_bound": split.bound,
-                                            "split_fold_share": float(split.lam.mean())})
+                                            "split_fold_share": float(split.lam.mean()),
+                                            **evidence})
 
 
 def _capped_blocks(dec: Decomposition, ref: Point

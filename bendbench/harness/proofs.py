@@ -14,8 +14,11 @@ reader, and the entry counts only when
   entry's (an entry's bound may be lower: cut to its verified point);
 - a bound of ``bendbench bound`` is recomputed where it can be: its fold bound (one sparse
   solve) again on the instance, and its stated bound the largest of the parts it states (fold,
-  plain blocks, split, Lagrangian blocks). The block parts themselves are as the record states
-  them (their blocks' dual bounds are not kept): that is trusted, and docs/reliability.md says so;
+  plain blocks, split, Lagrangian blocks). A record that keeps its blocks' evidence (every
+  block's bound and status, and the split's shares lambda) has its plain and best block bounds
+  summed again and its split bound computed again at those shares (F(lambda) bounds min
+  E_angle at every lambda in [0, 1]^K: one weighted fold solve). Each block's own bound is the
+  block solver's claim, lowered by its margin: that is trusted, as docs/reliability.md says;
 - a model entry's objective is the one its record states, of the same formulation and options,
   and ``opt`` only from a record that is ``optimal`` with a bound.
 
@@ -30,7 +33,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from bendbench.algorithms.foldbound import fold_bound
+import numpy as np
+
+from bendbench.algorithms.decompose import block_shape, tile_blocks
+from bendbench.algorithms.foldbound import fold_bound, split_value
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import is_number
 from bendbench.ground.names import inside
@@ -45,6 +51,8 @@ RUN_ID = re.compile(r"\d{8}T\d{6}Z-[0-9a-f]{4}")
 RECOMPUTE_RTOL = 1e-9
 #: The parts of a bound record's ``bound_method`` its bound is the largest of.
 BOUND_PARTS = ("fold_bound", "plain_bound", "split_bound", "block_bound")
+#: What a block solve may end as (runners/blocks.BlockAnswer).
+BLOCK_STATUSES = frozenset({"optimal", "stopped", "failed"})
 #: The fold bound of each instance computed in this process, by content digest.
 _FOLDS: dict[str, float] = {}
 
@@ -156,6 +164,45 @@ def _check_bound_record(proofs: Proofs, key: str, entry: Mapping[str, Any],
         return "its instance is not here to recompute the fold bound"
     if not is_number(bm.get("fold_bound")) or not _close(float(bm["fold_bound"]), fb):
         return f"its fold bound is {fb!r} computed here, not {bm.get('fold_bound')!r}"
+    if "block_bounds" in bm:
+        return _check_blocks(proofs, entry, r, bm, names)
+    return None
+
+
+def _check_blocks(proofs: Proofs, entry: Mapping[str, Any], r: Mapping[str, Any],
+                  bm: Mapping[str, Any], names: list[str]) -> str | None:
+    """A block bound's evidence (records since it is kept): every block's bound and status,
+    the plain and best sums, and the split bound's F at its stated shares computed again."""
+    K = bm.get("blocks")
+    lists = [bm.get(k) for k in ("plain_block_bounds", "block_bounds", "split_lambda")]
+    statuses = bm.get("block_status_list")
+    if not isinstance(K, int) or not all(isinstance(x, list) and len(x) == K
+                                         and all(is_number(v) for v in x) for x in lists) \
+            or not isinstance(statuses, list) or len(statuses) != K:
+        return "its block evidence is not one bound, status and share per block"
+    plain, best, lam = ([float(v) for v in x] for x in lists)
+    if not set(statuses) <= BLOCK_STATUSES:
+        return f"a block's status is none of {', '.join(sorted(BLOCK_STATUSES))}"
+    if bm.get("method") == "blocks" and any(b > 0.0 for b, st in zip(best, statuses, strict=True)
+                                            if st == "failed"):
+        return "a failed block claims a bound above 0"
+    for part, values in (("plain_bound", plain), ("block_bound", best)):
+        if not is_number(bm.get(part)) or not _close(float(bm[part]), float(sum(values))):
+            return f"its {part} is not the sum of its blocks' bounds"
+    split = bm.get("split_bound")
+    if is_number(split):
+        inst = proofs.rescorer.instance(str(entry.get("sha256")), names)
+        opts = r.get("options") if isinstance(r.get("options"), Mapping) else {}
+        shape = block_shape(opts.get("block"))
+        try:
+            value = split_value(inst, tile_blocks(inst, shape), np.array(plain),
+                                np.array(lam)) if inst is not None and shape else None
+        except (ValueError, IndexError):
+            return "its split bound's shares do not fit its blocks"
+        if value is None:
+            return "its instance is not here to recompute the split bound"
+        if float(split) > value + RECOMPUTE_RTOL * max(1.0, abs(value)):
+            return f"its split bound is {value!r} computed here, not {float(split)!r}"
     return None
 
 

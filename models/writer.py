@@ -207,9 +207,40 @@ def write_model(m: pyo.ConcreteModel, f: Formulation, fmt: str, path: str | os.P
                 columns.append({"name": CONSTANT_COLUMN, "kind": "constant"})
             if fmt == "lp":
                 Path(tmp).write_text(text.replace(" ^ 2", "^2"))
+            elif fmt == "mps":
+                fixed = declare_every_column(text, smap)
+                if fixed is not text:
+                    Path(tmp).write_text(fixed)
 
     atomic_write_with(target, write)
     return colmap.named(target, fmt, meta, form, columns)
+
+
+def declare_every_column(text: str, smap: Any) -> str:
+    """An MPS file's ``text`` with every column of its symbol map ``smap`` declared in its
+    COLUMNS section: Pyomo's MPS writer leaves out a column that is in no row and has no
+    linear objective coefficient (a pixel's alpha seen only by the quadratic objective), which
+    HiGHS and SCIP accept but which the MPS format does not (Gurobi refuses the file at the
+    column's first QUADOBJ entry). Each missing column gets an entry of 0 in the objective row,
+    inside an integer marker pair if it is integer; ``text`` itself when none is missing."""
+    lines = text.split("\n")
+    try:
+        start, end = lines.index("COLUMNS"), lines.index("RHS")
+    except ValueError:
+        return text
+    obj = next((ln.split()[1] for ln in lines[:start] if ln.split()[:1] == ["N"]), None)
+    if obj is None:
+        return text
+    have = {ln.split()[0] for ln in lines[start + 1:end] if ln.strip()}
+    missing = [(name, v) for name, v in smap.bySymbol.items()
+               if getattr(v, "is_variable_type", lambda: False)() and name not in have]
+    if not missing:
+        return text
+    add = [f"     {n} {obj} 0" for n, v in missing if not v.is_integer()]
+    ints = [f"     {n} {obj} 0" for n, v in missing if v.is_integer()]
+    if ints:
+        add += ["     MARKER 'MARKER' 'INTORG'", *ints, "     MARKER 'MARKER' 'INTEND'"]
+    return "\n".join(lines[:start + 1] + add + lines[start + 1:])
 
 
 def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:

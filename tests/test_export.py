@@ -428,3 +428,62 @@ def test_nl_epigraph_form_states_the_same_model(name: str, tmp_path: Path) -> No
     assert (len(m.EPI) == 0) == (FORMULATIONS[name].model_class.value == "MILP")
     epigraph_form(m, False)  # back to its own objective, as the .lp writer wants it
     assert m.obj.active and not m.epi_obj.active and not m.epidef.active
+
+
+def _mps_sections(path: Path) -> dict[str, set[str]]:
+    """The column names each section of a free MPS file names (COLUMNS, BOUNDS, QUADOBJ,
+    QMATRIX, QCMATRIX)."""
+    out: dict[str, set[str]] = {}
+    section = None
+    for line in path.read_text().splitlines():
+        if not line.strip() or line.startswith("*"):
+            continue
+        if not line[0].isspace():
+            section = line.split()[0]
+            out.setdefault(section, set())
+            continue
+        tok = line.split()
+        if section == "COLUMNS" and "'MARKER'" not in tok:
+            out[section].add(tok[0])
+        elif section == "BOUNDS" and len(tok) >= 3:
+            out[section].add(tok[2])
+        elif section in ("QUADOBJ", "QMATRIX", "QCMATRIX") and len(tok) == 3:
+            out[section] |= {tok[0], tok[1]}
+    return out
+
+
+@pytest.mark.parametrize("name", [f for f in FORMULATIONS
+                                  if refusal(FORMULATIONS[f], "mps") is None])
+def test_every_mps_column_is_declared_in_its_columns_section(name: str, tmp_path: Path
+                                                              ) -> None:
+    """The MPS format declares every column in COLUMNS before BOUNDS or a quadratic section
+    names it (Pyomo leaves out a column in no row and without a linear objective coefficient;
+    Gurobi then refuses the file): every variant, and Gurobi reads each file where it is
+    installed."""
+    from bendbench.harness.collection import variants
+
+    inst = small()
+    sol = None
+    if FORMULATIONS[name].fixed_jumps:
+        from bendbench.algorithms.greedy import greedy
+
+        a, b, pr, pu, _ = greedy(inst)
+        sol = Solution(inst.name, a, b, pr, pu, solver="greedy")
+    for k, opts in enumerate(variants(name)):
+        out = tmp_path / f"m{k}.mps"
+        export(inst, name, "mps", out, options=opts, solution=sol)
+        sections = _mps_sections(out)
+        used = set().union(*(v for s, v in sections.items() if s != "COLUMNS"))
+        assert used <= sections["COLUMNS"], (opts, sorted(used - sections["COLUMNS"])[:5])
+        try:
+            import gurobipy as gp
+        except ImportError:
+            continue
+        env = gp.Env(empty=True)
+        env.setParam("OutputFlag", 0)
+        env.start()
+        try:
+            m = gp.read(str(out), env)
+            assert m.NumVars == len(sections["COLUMNS"]), opts
+        finally:
+            env.dispose()

@@ -41,8 +41,7 @@ bench-full: $(STAMP)
 	$(BIN)/bendbench bench --suite full --jobs 2 --out results/full
 
 # The model collection for solvers elsewhere (every variant of the default suite's instances up
-# to 16x16, gzipped, with manifest.csv: 2052 rows, 276 MB, 4.5 minutes here); see "Solving
-# elsewhere" in the README.
+# to 16x16, gzipped, with manifest.csv and collection.solu; resumable); see docs/collection.md.
 export: $(STAMP)
 	$(BIN)/bendbench export-collection --suite default --max-free-pixels 256 --gzip --quiet --resume -o collection
 

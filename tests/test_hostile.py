@@ -839,3 +839,37 @@ def test_import_solution_writes_over_no_input_and_no_result_file(
                     "-o", str(out))
     assert code == 2 and "-o" in one_line(err)
     assert (out.read_bytes() if out.exists() else None) == before
+
+
+def test_a_map_resealed_with_other_options_and_writers_gives_no_model_value(
+        tmp_path: Path) -> None:
+    """A map whose options and writers are both edited and resealed cannot be compared with
+    its file (no byte comparison across writers): the import records the point (re-scored:
+    its E_angle counts) but the store takes no value of the model the map names."""
+    import highspy
+
+    from bendbench.models.export import export
+
+    inst = generate("waves", 4, seed=9)  # an instance no committed entry knows
+    inst.write(tmp_path / "i.json")
+    model = tmp_path / "m.mps"
+    export(inst, "milp", "mps", model, {"mccormick": "hull"})
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(model))
+    h.run()
+    h.writeSolution(str(tmp_path / "h.sol"), 0)
+    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    cm["instance_file"] = "i.json"
+    cm["options"] = {**cm["options"], "mccormick": "paper"}
+    cm["writer"] = {"pyomo": "0.0", "highspy": "0.0"}
+    seal({k: v for k, v in cm.items() if k != "map_sha256"}, model)
+    res = import_solution(str(model), str(tmp_path / "h.sol"), str(tmp_path / "o.json"),
+                          "hand", str(tmp_path / "res"))
+    assert res.record["model_regenerated"] is False and res.record["model_note"]
+    assert res.record["status"] in ("feasible", "optimal")
+    best = json.loads((tmp_path / "res" / "best.json").read_text())
+    assert not [m for m in best["models"].values() if m["by"]["run_id"] == res.record["run_id"]]
+    entry = next(e for e in best["instances"].values()
+                 if e.get("sha256") == res.record["instance_sha256"])
+    assert entry["E_angle"] == pytest.approx(res.record["E_angle"])

@@ -396,10 +396,13 @@ def _rescored(r: Mapping[str, Any], sha: str, file: str | None, rescorer: Rescor
 def _merge_model(models: dict[str, Any], r: Mapping[str, Any], instance_key: str,
                  file: str | None) -> None:
     """A solver's objective at its verified point, as a value of the model it solved (its
-    instance named by the store's key)."""
+    instance named by the store's key); not from an import whose model file could not be
+    written again and compared with its map (``model_regenerated`` false: the map's
+    formulation and options are then its own word)."""
     form = r.get("formulation")
     if form not in FORMULATIONS or r.get("status") not in VERIFIED \
-            or r.get("objective") is None or FORMULATIONS[form].fixed_jumps:
+            or r.get("objective") is None or FORMULATIONS[form].fixed_jumps \
+            or r.get("model_regenerated") is False:
         return
     key = model_key(instance_key, str(form), r.get("options") or {})
     proven = r.get("status") == "optimal" and r.get("bound_of") is not None

@@ -20,7 +20,8 @@ reader, and the entry counts only when
   E_angle at every lambda in [0, 1]^K: one weighted fold solve). Each block's own bound is the
   block solver's claim, lowered by its margin: that is trusted, as docs/reliability.md says;
 - a model entry's objective is the one its record states, of the same formulation and options,
-  and ``opt`` only from a record that is ``optimal`` with a bound.
+  and ``opt`` only from a record that is ``optimal`` with a bound; an import's record counts
+  only when its model file was written again from its map and compared (``model_regenerated``).
 
 :func:`check_bound` and :func:`check_model` say why an entry does not hold (None when it does);
 the store drops what does not (:mod:`bendbench.harness.best`).
@@ -217,6 +218,8 @@ def check_model(proofs: Proofs, key: str, m: Mapping[str, Any],
         return f"its record is of another instance ({str(r.get('instance'))[:60]!r})"
     if r.get("formulation") != m.get("formulation") or r.get("status") not in VERIFIED:
         return "its record is of another formulation or has no verified point"
+    if r.get("model_regenerated") is False:
+        return "its record's model file was not compared with its map (other writers)"
     opts = r.get("options") if isinstance(r.get("options"), Mapping) else {}
     given = m.get("options") if isinstance(m.get("options"), Mapping) else {}
     if any(opts.get(k) != v for k, v in given.items() if k in opts):

@@ -66,19 +66,23 @@ from bendbench.harness.gaps import (
 )
 from bendbench.harness.identity import Digests
 from bendbench.harness.proofs import Proofs, check_bound, check_model
-from bendbench.harness.records import POINTS, VERIFIED
+from bendbench.harness.records import POINTS
 from bendbench.harness.rescore import Rescorer, committed_path
-from bendbench.harness.store_checks import check_record, check_store, proves_bounds
+from bendbench.harness.store_checks import (  # SEED_RULE, record_rule: of this module too
+    SEED_RULE,
+    check_record,
+    check_store,
+    proves_e_angle_bound,
+    proves_model_value,
+    record_rule,
+    states_model_value,
+)
 from bendbench.models.common import FORMULATIONS, resolve_options
 
 BEST_FORMAT = "bendbench.best/3"
 #: Earlier files this module reads (and rewrites in the current format; their entries have no
 #: digest until :func:`attach_digests` gives them one).
 READS = (BEST_FORMAT, "bendbench.best/2", "bendbench.best/1")
-#: The stroke rule of the energy the instance entries score (the seed's (5)).
-SEED_RULE = "first"
-
-
 def ref(r: Mapping[str, Any], file: str | None = None, base: str = "") -> dict[str, Any]:
     """The provenance of a record, as best.json stores it; ``solution_file`` is the record's
     point relative to the store's folder (``base``: the folder the record's own
@@ -91,12 +95,6 @@ def ref(r: Mapping[str, Any], file: str | None = None, base: str = "") -> dict[s
     if isinstance(sol, str) and sol and not os.path.isabs(sol):
         out["solution_file"] = os.path.normpath(os.path.join(base, sol)) if base else sol
     return out
-
-
-def record_rule(r: Mapping[str, Any]) -> str:
-    """The stroke rule of the energy a record's E_angle was scored with."""
-    rule = r.get("stroke_rule") or (r.get("options") or {}).get("strokes") or SEED_RULE
-    return str(rule)
 
 
 def model_key(instance: str, formulation: str, options: Mapping[str, Any]) -> str:
@@ -364,8 +362,7 @@ def merge(best: dict[str, Any], recs: list[dict[str, Any]], file: str | None = N
                     entry["E_angle"] = e
                     entry["found_by"] = ref(r, file, base)
                     entry.pop("point", None)  # the shipped point was of the old best
-            if st in VERIFIED and r.get("bound") is not None \
-                    and r.get("bound_of") == "min E_angle" and proves_bounds(r.get("solver")):
+            if proves_e_angle_bound(r):
                 entry.setdefault("candidates", []).append(
                     {"bound": float(r["bound"]), "by": ref(r, file),
                      "tolerance": bound_tolerance(float(e if e is not None else r["bound"]), r)})
@@ -396,16 +393,13 @@ def _rescored(r: Mapping[str, Any], sha: str, file: str | None, rescorer: Rescor
 def _merge_model(models: dict[str, Any], r: Mapping[str, Any], instance_key: str,
                  file: str | None) -> None:
     """A solver's objective at its verified point, as a value of the model it solved (its
-    instance named by the store's key); not from an import whose model file could not be
-    written again and compared with its map (``model_regenerated`` false: the map's
-    formulation and options are then its own word)."""
-    form = r.get("formulation")
-    if form not in FORMULATIONS or r.get("status") not in VERIFIED \
-            or r.get("objective") is None or FORMULATIONS[form].fixed_jumps \
-            or r.get("model_regenerated") is False:
+    instance named by the store's key), when the record states one
+    (:func:`~bendbench.harness.store_checks.states_model_value`)."""
+    if not states_model_value(r):
         return
+    form = r["formulation"]
     key = model_key(instance_key, str(form), r.get("options") or {})
-    proven = r.get("status") == "optimal" and r.get("bound_of") is not None
+    proven = proves_model_value(r)
     value = float(r["objective"])
     if _better_model(value, proven, models.get(key)):
         opts = json.loads(key.split("|", 2)[2])

@@ -8,10 +8,11 @@ store's folder; an older entry without one is looked for among the store folder'
 reader, and the entry counts only when
 
 - the record is of the same instance (by name or alias), of a prover (a registered exact
-  runner or ``bendbench bound``: :func:`~bendbench.harness.store_checks.proves_bounds`), with a
-  status that proves a bound (optimal, or stopped by a limit with its dual bound: ``feasible``),
-  under the seed's stroke rule, and states a bound of min E_angle at least as high as the
-  entry's (an entry's bound may be lower: cut to its verified point);
+  runner or ``bendbench bound``), with a status that proves a bound (optimal, or stopped by a
+  limit with its dual bound: ``feasible``), under the seed's stroke rule
+  (:func:`~bendbench.harness.store_checks.proves_e_angle_bound`, what merging a record asks
+  too), and states a bound of min E_angle at least as high as the entry's (an entry's bound
+  may be lower: cut to its verified point);
 - a bound of ``bendbench bound`` is recomputed where it can be: its fold bound (one sparse
   solve) again on the instance, and its stated bound the largest of the parts it states (fold,
   plain blocks, split, Lagrangian blocks). A record that keeps its blocks' evidence (every
@@ -20,8 +21,8 @@ reader, and the entry counts only when
   E_angle at every lambda in [0, 1]^K: one weighted fold solve). Each block's own bound is the
   block solver's claim, lowered by its margin: that is trusted, as docs/reliability.md says;
 - a model entry's objective is the one its record states, of the same formulation and options,
-  and ``opt`` only from a record that is ``optimal`` with a bound; an import's record counts
-  only when its model file was written again from its map and compared (``model_regenerated``).
+  from a record that states a model value and, for ``opt``, proves it (the same predicates as
+  merging: :func:`~bendbench.harness.store_checks.states_model_value`, ``proves_model_value``).
 
 :func:`check_bound` and :func:`check_model` say why an entry does not hold (None when it does);
 the store drops what does not (:mod:`bendbench.harness.best`).
@@ -41,9 +42,14 @@ from bendbench.algorithms.foldbound import fold_bound, split_value
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import is_number
 from bendbench.ground.names import inside
-from bendbench.harness.records import VERIFIED, read_records
+from bendbench.harness.records import read_records
 from bendbench.harness.rescore import Rescorer
-from bendbench.harness.store_checks import BOUND_PRODUCER, proves_bounds
+from bendbench.harness.store_checks import (
+    BOUND_PRODUCER,
+    proves_e_angle_bound,
+    proves_model_value,
+    states_model_value,
+)
 
 #: A run id as bendbench makes them (a records file's name ends with it).
 RUN_ID = re.compile(r"\d{8}T\d{6}Z-[0-9a-f]{4}")
@@ -103,7 +109,7 @@ class Proofs:
                     return r, ""
         return None, "no record of its run and cell is there"
 
-    def fold(self, key: str, entry: Mapping[str, Any], names: list[str]) -> float | None:
+    def fold(self, entry: Mapping[str, Any], names: list[str]) -> float | None:
         """The fold bound of the entry's instance, computed here (None: the instance is not
         here)."""
         sha = entry.get("sha256")
@@ -137,21 +143,18 @@ def check_bound(proofs: Proofs, key: str, entry: Mapping[str, Any]) -> str | Non
     names = _names(key, entry)
     if r.get("instance") not in names:
         return f"its record is of another instance ({str(r.get('instance'))[:60]!r})"
-    if not proves_bounds(r.get("solver")):
-        return f"its record's solver {str(r.get('solver'))[:40]!r} proves no bound"
-    if r.get("status") not in VERIFIED or r.get("bound_of") != "min E_angle":
-        return f"its record's status {str(r.get('status'))[:40]!r} proves no bound on min E_angle"
-    stated = r.get("bound")
-    if not is_number(stated):
-        return "its record states no bound"
-    if float(b) > float(stated) + RECOMPUTE_RTOL * max(1.0, abs(float(stated))):
-        return f"it lies above the bound its record states ({float(stated)!r})"
+    if not proves_e_angle_bound(r):
+        return (f"its record (solver {str(r.get('solver'))[:40]!r}, status "
+                f"{str(r.get('status'))[:40]!r}) proves no bound on min E_angle")
+    stated = float(r["bound"])
+    if float(b) > stated + RECOMPUTE_RTOL * max(1.0, abs(stated)):
+        return f"it lies above the bound its record states ({stated!r})"
     if r.get("solver") == BOUND_PRODUCER:
-        return _check_bound_record(proofs, key, entry, r, names)
+        return _check_bound_record(proofs, entry, r, names)
     return None
 
 
-def _check_bound_record(proofs: Proofs, key: str, entry: Mapping[str, Any],
+def _check_bound_record(proofs: Proofs, entry: Mapping[str, Any],
                         r: Mapping[str, Any], names: list[str]) -> str | None:
     """A ``bendbench bound`` record: its bound the largest of its parts, its fold recomputed."""
     bm = r.get("bound_method")
@@ -160,7 +163,7 @@ def _check_bound_record(proofs: Proofs, key: str, entry: Mapping[str, Any],
     parts = [float(bm[k]) for k in BOUND_PARTS if is_number(bm.get(k))]
     if not parts or not _close(max(parts), float(r["bound"])):
         return "its bound record's bound is not the largest of the parts it states"
-    fb = proofs.fold(key, entry, names)
+    fb = proofs.fold(entry, names)
     if fb is None:
         return "its instance is not here to recompute the fold bound"
     if not is_number(bm.get("fold_bound")) or not _close(float(bm["fold_bound"]), fb):
@@ -216,10 +219,9 @@ def check_model(proofs: Proofs, key: str, m: Mapping[str, Any],
         return why
     if r.get("instance") not in _names(key, entry):
         return f"its record is of another instance ({str(r.get('instance'))[:60]!r})"
-    if r.get("formulation") != m.get("formulation") or r.get("status") not in VERIFIED:
-        return "its record is of another formulation or has no verified point"
-    if r.get("model_regenerated") is False:
-        return "its record's model file was not compared with its map (other writers)"
+    if r.get("formulation") != m.get("formulation") or not states_model_value(r):
+        return ("its record is of another formulation, or states no model value (no verified "
+                "point, or an import whose model file was not compared with its map)")
     opts = r.get("options") if isinstance(r.get("options"), Mapping) else {}
     given = m.get("options") if isinstance(m.get("options"), Mapping) else {}
     if any(opts.get(k) != v for k, v in given.items() if k in opts):
@@ -227,7 +229,6 @@ def check_model(proofs: Proofs, key: str, m: Mapping[str, Any],
     if not is_number(r.get("objective")) or not _close(float(r["objective"]),
                                                        float(m["objective"])):
         return f"its record states the objective {r.get('objective')!r}"
-    if m.get("status") == "opt" and not (r.get("status") == "optimal"
-                                         and r.get("bound_of") is not None):
+    if m.get("status") == "opt" and not proves_model_value(r):
         return "its record does not prove it optimal"
     return None

@@ -15,7 +15,8 @@ from bendbench.harness.gaps import (
     TRIVIAL_BOUND_BY,
     max_bound_tolerance,
 )
-from bendbench.harness.records import POINTS
+from bendbench.harness.records import POINTS, VERIFIED
+from bendbench.models.common import FORMULATIONS
 from bendbench.runners.base import RUNNERS, Kind
 
 #: Who may prove a bound on min E_angle: a registered runner of the exact kind, or the
@@ -29,6 +30,42 @@ def proves_bounds(solver: Any) -> bool:
     the runner's declared kind)."""
     runner = RUNNERS.get(str(solver))
     return solver == BOUND_PRODUCER or (runner is not None and runner.kind is Kind.EXACT)
+
+
+#: The stroke rule of the energy the instance entries score (the seed's (5)).
+SEED_RULE = "first"
+
+
+def record_rule(r: Mapping[str, Any]) -> str:
+    """The stroke rule of the energy a record's E_angle was scored with."""
+    rule = r.get("stroke_rule") or (r.get("options") or {}).get("strokes") or SEED_RULE
+    return str(rule)
+
+
+def proves_e_angle_bound(r: Mapping[str, Any]) -> bool:
+    """Whether record ``r`` proves its ``bound`` on min E_angle (the seed's stroke rule): a
+    prover's (:func:`proves_bounds`) with a status that proves a bound (optimal, or stopped by
+    a limit: ``feasible``) and a bound of ``min E_angle``. What merging a record into a store
+    and tracing a stored bound back to its record (harness/proofs) both ask."""
+    return (record_rule(r) == SEED_RULE and r.get("status") in VERIFIED
+            and is_number(r.get("bound")) and r.get("bound_of") == "min E_angle"
+            and proves_bounds(r.get("solver")))
+
+
+def states_model_value(r: Mapping[str, Any]) -> bool:
+    """Whether record ``r``'s objective is a value of the model it solved: a verified point of
+    a registered formulation with free jumps, and for an import a model file that was written
+    again from its map and compared (``model_regenerated`` not false: otherwise the map's
+    formulation and options are only its own word)."""
+    form = r.get("formulation")
+    return (form in FORMULATIONS and r.get("status") in VERIFIED
+            and r.get("objective") is not None and not FORMULATIONS[form].fixed_jumps
+            and r.get("model_regenerated") is not False)
+
+
+def proves_model_value(r: Mapping[str, Any]) -> bool:
+    """Whether record ``r`` proves its model value optimal (optimal, with a bound)."""
+    return r.get("status") == "optimal" and r.get("bound_of") is not None
 
 
 #: Numeric fields of an instance entry (finite or null) and of a model entry.

@@ -4,10 +4,12 @@ Usage: python benchmarks/sketch_coverage.py [--out results/sketch_coverage.md]
 
 For every shipped layer (instances/sketches) at full resolution: free pixels, stroke pixels
 and their share (what ``import-sketch --max-coverage`` is set against), and the stroke count of
-the same layer composited over white and saved as JPEG at quality 75, 90 and 95 (Pillow),
-relative to the PNG's. The same for a synthetic line drawing (six black arcs of 1 px and a line
-of 2 px on 256 x 256 white, not antialiased), the case of a clean sketch: JPEG's ringing around
-sharp edges reads as faint strokes.
+the same layer composited over white and saved as JPEG at quality 50, 75, 90 and 95 (Pillow),
+relative to the PNG's: as imported (ringing read as white, ``instances.sketch.dering``) and as
+decoded (``--no-dering``); what ``instances.sketch.RINGING`` is set against. The same for a
+synthetic line drawing (six black arcs of 1 px and a line of 2 px on 256 x 256 white, not
+antialiased), the case of a clean sketch: JPEG's ringing around sharp edges reads as faint
+strokes.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from bendbench.instances.sketch import (
     sketches_dir,
 )
 
-QUALITIES = (75, 90, 95)
+QUALITIES = (50, 75, 90, 95)
 
 
 def line_drawing(path: Path) -> None:
@@ -53,7 +55,8 @@ def row(name: str, png: Path, mask: Path | None, tmp: Path) -> str:
         jpg = tmp / f"q{q}.jpg"
         bg.convert("RGB").save(jpg, quality=q)
         n = import_sketch(jpg, mask, max_coverage=1.0).n_strokes
-        cells.append(f"{n} ({n / inst.n_strokes - 1:+.1%})")
+        raw = import_sketch(jpg, mask, max_coverage=1.0, dering_jpeg=False).n_strokes
+        cells.append(f"{n / inst.n_strokes - 1:+.1%} ({raw / inst.n_strokes - 1:+.1%})")
     return (f"| {name} | {inst.n_free} | {inst.n_strokes} | "
             f"{inst.n_strokes / inst.n_free:.3f} | " + " | ".join(cells) + " |")
 
@@ -68,8 +71,10 @@ def main(argv: list[str] | None = None) -> int:
              "Made by `python benchmarks/sketch_coverage.py` (its docstring says how). Stroke "
              f"pixels: grey below {STROKE_GREY:g}; `import-sketch` refuses a coverage over "
              f"{MAX_COVERAGE:g} (`--max-coverage`).", "",
+             "JPEG columns: stroke pixels of the JPEG against the PNG's, as imported (and in "
+             "brackets as decoded, `--no-dering`).", "",
              "| layer | free pixels | stroke pixels | coverage | "
-             + " | ".join(f"JPEG q{q} strokes" for q in QUALITIES) + " |",
+             + " | ".join(f"JPEG q{q}" for q in QUALITIES) + " |",
              "| --- | --- | --- | --- | " + " | ".join("---" for _ in QUALITIES) + " |"]
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)

@@ -230,6 +230,9 @@ def _import_sketch(sub: Any) -> None:
                      help="grey (0 black, 1 white) below which a pixel is a stroke")
     imp.add_argument("--max-coverage", type=float, default=sketch.MAX_COVERAGE,
                      help="refuse an image whose strokes cover more of the free pixels")
+    imp.add_argument("--no-dering", action="store_true",
+                     help="read a JPEG as decoded (by default its ringing around sharp "
+                     "strokes is read as background)")
     imp.add_argument("--downsample", type=int, default=1, help="average K x K pixel blocks")
     imp.add_argument("--name", help="instance name (default: the stroke file's stem)")
     imp.add_argument("--sigma", type=float, default=1.5,

@@ -268,7 +268,8 @@ def cmd_import_sketch(args: argparse.Namespace) -> int:
     """Turn a raster sketch (and its mask) into an instance file."""
     guard_outputs({"-o": args.output}, {"strokes": args.strokes, "--mask": args.mask})
     inst = import_sketch(args.strokes, args.mask, args.downsample, args.name, args.sigma,
-                         args.rho, args.invert, args.threshold, args.max_coverage)
+                         args.rho, args.invert, args.threshold, args.max_coverage,
+                         not args.no_dering)
     inst.write(args.output)
     print(f"{args.output}: {inst.width}x{inst.height}, {inst.n_free} free pixels, "
           f"{inst.n_strokes} stroke pixels")

@@ -11,6 +11,12 @@
   Gaussian of scale ``rho`` (default 3 px); the tangent is orthogonal to the tensor's dominant
   eigenvector, theta = (1/2) atan2(2 Jxy, Jxx - Jyy) + pi/2, wrapped as the format requires.
   Both scales are in pixels of the (downsampled) grid.
+- A JPEG's ringing is read as white (:func:`dering`): the luma's 8 x 8 blocks are quantised
+  again with the file's own luma table to recover the decoder's values before they were
+  clipped to [0, 1]. Where the original was white, the error of the quantised coefficients
+  shows as much above white as below it, so a block's overshoot above white measures its
+  ringing; a pixel whose darkness is at most ``RINGING`` (2) times its block's overshoot is set
+  to white. Other formats are read as they are (``dering_jpeg=False``, ``--no-dering``: JPEGs too).
 - ``downsample`` K averages K x K blocks of grey (and of the mask, kept where the block is more
   than half inside) before anything else, for smaller instances of the same sketch.
 - Image rows run downward, the instance's y upward (instances/FORMATS.md): row r becomes
@@ -26,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
-from scipy import ndimage
+from scipy import fft, ndimage
 
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import MAX_CELLS, MAX_SIDE, Instance, wrap_theta
@@ -40,6 +46,11 @@ SIGMA, RHO = 1.5, 3.0
 #: (stool/l1) covers 0.356 (benchmarks/sketch_coverage.py); above half, an inverted or
 #: low-contrast image is the likely cause.
 MAX_COVERAGE = 0.5
+#: A JPEG pixel whose darkness is at most this many times its 8 x 8 block's overshoot above
+#: white is read as white (:func:`dering`); the factor is set against the stroke counts of
+#: benchmarks/sketch_coverage.py (a crisp line drawing and the shipped layers, JPEG at quality
+#: 50 to 95, each against its PNG).
+RINGING = 2.0
 #: The largest Gaussian scale (pixels) of the structure tensor.
 MAX_SCALE = 64.0
 W_BETA = 1e-6
@@ -117,6 +128,20 @@ def reference_hatching(root: Path, ref: str) -> Path | None:
 def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarray:
     """(rows, cols) grey values in [0, 1] of an image, row 0 on top: composited over white, or
     (``over_white=False``, for masks) of the colour channels alone, ignoring transparency."""
+    return _load(path, over_white)[0]
+
+
+def load_strokes(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray | None]:
+    """A stroke image's (rows, cols) grey in [0, 1] (:func:`load_grey`) and, for a JPEG, its
+    luma quantisation table ((8, 8), natural order, in units of 1/255 of grey; None for any
+    other format or a JPEG without one)."""
+    return _load(path, True)
+
+
+def _load(path: str | os.PathLike[str], over_white: bool
+          ) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`load_strokes` (composited over white or not)."""
+    table = None
     try:
         with open_regular(path) as fh, Image.open(fh) as im:
             w, h = im.size  # from the header: checked before anything is decoded
@@ -124,6 +149,9 @@ def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarr
                 raise FormatError(f"is {w} x {h} pixels, more than the {MAX_SIDE} a side and "
                                   f"{MAX_CELLS} in all an instance may have", str(path))
             rgba = np.asarray(im.convert("RGBA"), dtype=float) / 255.0
+            q = getattr(im, "quantization", None) if im.format == "JPEG" else None
+            if q and len(q.get(0, ())) == 64:
+                table = np.asarray(q[0], dtype=float).reshape(8, 8) / 255.0
     except FormatError:
         raise
     except (OSError, ValueError, SyntaxError, EOFError, struct.error, UnidentifiedImageError,
@@ -135,7 +163,41 @@ def load_grey(path: str | os.PathLike[str], over_white: bool = True) -> np.ndarr
     rgb, a = rgba[..., :3], rgba[..., 3:4]
     if over_white:
         rgb = rgb * a + (1.0 - a)
-    return rgb @ np.array([0.299, 0.587, 0.114])
+    return rgb @ np.array([0.299, 0.587, 0.114]), table
+
+
+def _dct_blocks(x: np.ndarray) -> np.ndarray:
+    """(h, w, 8, 8) orthonormal 2-D DCT-II of the 8 x 8 blocks of x ((8h, 8w)), JPEG's own."""
+    h, w = x.shape[0] // 8, x.shape[1] // 8
+    return fft.dctn(x.reshape(h, 8, w, 8).transpose(0, 2, 1, 3), axes=(2, 3), norm="ortho")
+
+
+def dering(grey: np.ndarray, table: np.ndarray, factor: float = RINGING,
+           invert: bool = False) -> np.ndarray:
+    """``grey`` ((rows, cols) in [0, 1], as a JPEG decoder gave it; strokes dark on a white
+    background, or light on black with ``invert``) with its ringing read as background. Each
+    8 x 8 block (the image padded by its edge to whole blocks) is transformed (level 128/255),
+    divided by ``table`` (the luma quantisation table, (8, 8), grey units) and rounded: the
+    coefficients the file held. Their inverse is the block before clipping, and its largest
+    excursion past the background (above 1; below 0 with ``invert``) over the image's own
+    pixels is the block's overshoot o. A pixel within ``factor`` * o of the background becomes
+    the background."""
+    g = np.asarray(grey, dtype=float)
+    rows, cols = g.shape
+    pr, pc = -rows % 8, -cols % 8
+    level = 128.0 / 255.0
+    x = np.pad(g, ((0, pr), (0, pc)), mode="edge") - level
+    k = np.round(_dct_blocks(x) / table)
+    raw = fft.idctn(k * table, axes=(2, 3), norm="ortho") + level  # (h, w, 8, 8)
+    if invert:
+        raw, g = 1.0 - raw, 1.0 - g
+    h, w = raw.shape[:2]
+    seen = np.pad(np.ones(g.shape, bool), ((0, pr), (0, pc)))
+    seen = seen.reshape(h, 8, w, 8).transpose(0, 2, 1, 3)
+    over = np.maximum(np.where(seen, raw, -np.inf).max(axis=(2, 3)) - 1.0, 0.0)
+    floor = np.repeat(np.repeat(over, 8, axis=0), 8, axis=1)[:rows, :cols] * factor
+    out = np.where(1.0 - g <= floor, 1.0, g)
+    return 1.0 - out if invert else out
 
 
 def _blocks(a: np.ndarray, k: int) -> np.ndarray:
@@ -185,11 +247,12 @@ def instance_from_grey(grey: np.ndarray, mask: np.ndarray | None, name: str,
 def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] | None = None,
                   downsample: int = 1, name: str | None = None, sigma: float = SIGMA,
                   rho: float = RHO, invert: bool = False, threshold: float = STROKE_GREY,
-                  max_coverage: float = MAX_COVERAGE) -> Instance:
+                  max_coverage: float = MAX_COVERAGE, dering_jpeg: bool = True) -> Instance:
     """The instance of a raster sketch (stroke image, optional mask image: without one every
     pixel is free), downsampled by an integer factor; see the module docstring for every
     step. ``invert`` reads light strokes on a dark background; ``threshold`` is the grey
-    below which a pixel is a stroke. A mostly dark image (median grey inside the mask below
+    below which a pixel is a stroke; ``dering_jpeg`` reads a JPEG's ringing as background
+    (:func:`dering`). A mostly dark image (median grey inside the mask below
     0.5, not inverted) and strokes over ``max_coverage`` of the free pixels are FormatErrors
     naming the flags that fix them (:func:`check_plausible`)."""
     if not isinstance(downsample, int) or downsample < 1:
@@ -200,7 +263,9 @@ def import_sketch(strokes: str | os.PathLike[str], mask: str | os.PathLike[str] 
     for key, v in (("--threshold", threshold), ("--max-coverage", max_coverage)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v <= 1:
             raise FormatError(f"must be a number in (0, 1], got {v!r}", key)
-    grey = load_grey(strokes)
+    grey, table = load_strokes(strokes)
+    if table is not None and dering_jpeg:
+        grey = dering(grey, table, invert=invert)
     if invert:
         grey = 1.0 - grey
     m = None if mask is None else load_grey(mask, over_white=False) > 0.5

@@ -204,3 +204,53 @@ def test_png_chunk_bombs_are_one_line_and_exit_2(chunk: str, tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "not a readable image" in err[0]
     assert not out.exists()
+
+
+def _line_drawing(size: int, invert: bool = False) -> Image.Image:
+    """Crisp 1 px arcs and a 2 px line, not antialiased (a clean sketch), black on white."""
+    im = Image.new("L", (size, size), 0 if invert else 255)
+    d, ink, s = ImageDraw.Draw(im), 255 if invert else 0, size / 256
+    for j in range(6):
+        d.arc([s * (20 + 10 * j), s * (30 + 8 * j), s * (230 - 6 * j), s * (220 - 9 * j)],
+              10 + 20 * j, 200 + 15 * j, fill=ink, width=1)
+    d.line([s * 10, s * 240, s * 250, s * 20], fill=ink, width=2)
+    return im
+
+
+@pytest.mark.parametrize("quality", [50, 75, 90])
+@pytest.mark.parametrize("invert", [False, True])
+def test_a_jpeg_of_a_clean_drawing_has_the_png_s_strokes(quality: int, invert: bool,
+                                                         tmp_path: Path) -> None:
+    im = _line_drawing(200, invert)  # 200: the last blocks are partial
+    im.save(tmp_path / "s.png")
+    im.convert("RGB").save(tmp_path / "s.jpg", quality=quality)
+    png = import_sketch(tmp_path / "s.png", invert=invert)
+    jpg = import_sketch(tmp_path / "s.jpg", invert=invert)
+    assert abs(jpg.n_strokes / png.n_strokes - 1) <= 0.05
+    if quality <= 75:  # the ringing that is read as background: as decoded, far more strokes
+        raw = import_sketch(tmp_path / "s.jpg", invert=invert, dering_jpeg=False)
+        assert raw.n_strokes > 1.2 * png.n_strokes
+
+
+def test_dering_recovers_the_coefficients_and_only_lightens(tmp_path: Path) -> None:
+    from bendbench.instances.sketch import _dct_blocks, dering, load_strokes
+    _line_drawing(120).convert("RGB").save(tmp_path / "s.jpg", quality=60)
+    grey, table = load_strokes(tmp_path / "s.jpg")
+    assert table is not None and table.shape == (8, 8)
+    # where the decoder clipped nothing, the luma's coefficients sit on the file's
+    # quantisation grid (off it by the decoder's rounding to 8 bits, far less than half a step)
+    yy, xx = np.mgrid[0:120, 0:120]
+    wave = 0.5 + 0.3 * np.sin(xx / 7.0) * np.cos(yy / 5.0)
+    Image.fromarray(np.uint8(np.round(255 * wave))).save(tmp_path / "w.jpg", quality=60)
+    smooth, table_w = load_strokes(tmp_path / "w.jpg")
+    assert table_w is not None and smooth.min() > 0.1 and smooth.max() < 0.9
+    c = _dct_blocks(smooth - 128 / 255) / table_w
+    assert np.abs(c - np.round(c)).max() < 0.25
+    out = dering(grey, table)
+    assert (out >= grey).all() and ((out == grey) | (out == 1.0)).all()
+    assert (out > grey).any()
+    flat = np.full((40, 40), 0.7)  # no block overshoots: nothing changes
+    assert (dering(flat, table) == flat).all()
+    assert load_strokes(tmp_path / "s.jpg")[1] is not None
+    Image.open(tmp_path / "s.jpg").save(tmp_path / "s.png")
+    assert load_strokes(tmp_path / "s.png")[1] is None  # a PNG is read as it is

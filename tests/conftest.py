@@ -32,6 +32,17 @@ def fake_runner_env() -> dict[str, str]:
                                                         os.environ.get("PYTHONPATH")]))}
 
 
+def sigint_as_in_a_terminal() -> None:
+    """A ``preexec_fn`` that gives a child the default SIGINT, as a shell in a terminal does.
+    A child inherits an ignored signal through exec, and a Python started with SIGINT ignored
+    never raises KeyboardInterrupt: the tests that press Ctrl-C on a command would fail
+    whenever the test run itself ignores SIGINT, as a run started in the background by a
+    non-interactive shell (``make test &`` in a script) does."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def tiny(width: int, height: int, strokes: list[tuple[int, int, float, float]],
          mask: np.ndarray | None = None, w_beta: float = 1e-6, name: str = "tiny") -> Instance:
     """An instance from a list of (x, y, theta, weight) strokes."""
@@ -60,3 +71,4 @@ def random_point(inst: Instance, rng: np.random.Generator, p_range: int = 1
 def rng() -> np.random.Generator:
     """A seeded generator, so failures reproduce."""
     return np.random.default_rng(12345)
+

@@ -33,7 +33,7 @@ from bendbench.harness.tables import (
     shifted_geomean,
     tables,
 )
-from conftest import fake_runner_env
+from conftest import fake_runner_env, sigint_as_in_a_terminal
 
 TESTS = Path(__file__).resolve().parent
 
@@ -518,7 +518,8 @@ def test_an_interrupted_bench_ends_at_once_in_one_line_and_keeps_its_records(
     cmd = [sys.executable, "-m", "bendbench.cli", "bench", "--suite", str(suite), "--out",
            str(out), "--quiet", "--no-plots", "--jobs", "2"]
     proc = subprocess.Popen(cmd, env={**_env(), fake_runners.PIDS_ENV: str(pids)},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_in_a_terminal)
     deadline = time.time() + 120
     def written() -> int:
         files = record_files(out) if (out / "records").exists() else []
@@ -549,7 +550,8 @@ def test_an_interrupted_solve_ends_in_one_line_and_leaves_no_child(tmp_path: Pat
     cmd = [sys.executable, "-m", "bendbench.cli", "solve", str(inst), "--solver", "fake_sleep",
            "--time-limit", "120", "-o", str(tmp_path / "s.json")]
     proc = subprocess.Popen(cmd, env={**_env(), fake_runners.PIDS_ENV: str(pids)},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_in_a_terminal)
     deadline = time.time() + 60
     while time.time() < deadline and not list(pids.iterdir()):
         time.sleep(0.05)

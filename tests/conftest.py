@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,30 @@ def fake_runner_env() -> dict[str, str]:
     return {**os.environ, "BENDBENCH_RUNNER_MODULES": "fake_runners",
             "PYTHONPATH": os.pathsep.join(filter(None, [str(TESTS),
                                                         os.environ.get("PYTHONPATH")]))}
+
+
+def built_once(tmp_path_factory: pytest.TempPathFactory, key: str,
+               build: Callable[[Path], Path]) -> Path:
+    """What ``build(folder)`` returns, built once per test run by whichever pytest-xdist
+    worker asks first (the others wait on a lock and take the same folder; without xdist,
+    once per session). For module fixtures that only read what they built: under xdist each
+    worker that runs one of the module's tests would otherwise build it again."""
+    import fcntl
+    import os
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder, done = shared / f"once-{key}", shared / f"once-{key}.done"
+    with open(shared / f"once-{key}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            if folder.exists():  # a build that raised: start again
+                import shutil
+
+                shutil.rmtree(folder)
+            folder.mkdir()
+            done.write_text(str(build(folder).relative_to(folder)))
+    return folder / done.read_text()
 
 
 def sigint_as_in_a_terminal() -> None:

@@ -30,7 +30,7 @@ from bendbench.harness.rescore import committed_path, score_point
 from bendbench.harness.solution_files import column_values, read_solution_file
 from bendbench.models.common import get_formulation, make, resolve_options
 from bendbench.models.writer import model_stats
-from conftest import committed_e_angle
+from conftest import built_once, committed_e_angle
 
 MILP = "milp_jt-mch-sf"
 MIQP = "miqp_exact_jt-mch-sf"
@@ -42,8 +42,13 @@ E_REF, B_REF = float(_REF["E_angle"]), float(_REF["bound"])
 @pytest.fixture(scope="module")
 def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The smoke suite's milp, miqp_exact, minlp_cubic and qp_polish, default options plus
-    the tight-jump hull variants, in all three formats, with a best.json for one instance."""
-    root = tmp_path_factory.mktemp("col")
+    the tight-jump hull variants, in all three formats, with a best.json for one instance
+    (built once for every worker; the tests only read it)."""
+    return built_once(tmp_path_factory, "external-collection", _build_collection)
+
+
+def _build_collection(root: Path) -> Path:
+    """The ``collection`` fixture's folder, built in ``root``."""
     best = root / "best.json"
     # a value counts only with its point (re-scored): the committed point of arcs-4-s1
     (root / "best-points").mkdir()

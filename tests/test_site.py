@@ -20,6 +20,7 @@ from bendbench.harness.columns import fmt
 from bendbench.harness.pictures import label
 from bendbench.harness.report import report
 from bendbench.harness.suites import load_suite
+from conftest import built_once
 
 #: The smoke suite's methods that need no external solver and finish in seconds.
 QUICK = ["greedy", "corner", "smooth_complex", "highs"]
@@ -53,11 +54,14 @@ class Links(HTMLParser):
 
 @pytest.fixture(scope="module")
 def smoke_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The smoke suite's quick methods, run once, reported with the site."""
-    out = tmp_path_factory.mktemp("smoke")
-    run_suite(load_suite("smoke"), out, jobs=2, solvers=QUICK, quiet=True)
-    report(out)
-    return out
+    """The smoke suite's quick methods, run once, reported with the site (built once for
+    every worker: the tests copy it before they change it)."""
+    def build(out: Path) -> Path:
+        run_suite(load_suite("smoke"), out, jobs=2, solvers=QUICK, quiet=True)
+        report(out)
+        return out
+
+    return built_once(tmp_path_factory, "site-smoke", build)
 
 
 def _pages(site: Path) -> list[Path]:

@@ -26,7 +26,7 @@ distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
 
 TESTS = Path(__file__).resolve().parent
-SMOKE_LIMIT = 5.0
+SMOKE_LIMIT = 2.0  # long enough for a scip cell to be seen running, then killed
 
 
 def _worker_env() -> dict[str, str]:
@@ -87,22 +87,27 @@ def _kill_mid_cell(client, solver: str, killed: list) -> None:  # noqa: ANN001
         time.sleep(0.05)
 
 
-@pytest.mark.slow  # the smoke suite twice (local, then on Dask): the default run's longest
+#: The smoke suite's methods the comparison runs: two deterministic baselines and the exact
+#: solver whose cell is killed (every method would take the smoke suite's whole time twice).
+COMPARED = ["greedy", "corner", "scip"]
+
+
 def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: Path,
                                                                      cluster) -> None:
     cl, client = cluster
     suite = load_suite("smoke")
-    local = run_suite(suite, tmp_path / "local", jobs=2, time_limit=SMOKE_LIMIT, quiet=True)
+    local = run_suite(suite, tmp_path / "local", jobs=2, solvers=COMPARED,
+                      time_limit=SMOKE_LIMIT, quiet=True)
     killed: list = []
     killer = threading.Thread(target=_kill_mid_cell, args=(client, "scip", killed))
     killer.start()
-    remote = run_suite(suite, tmp_path / "dask", time_limit=SMOKE_LIMIT, quiet=True,
-                       scheduler=cl.scheduler_address)
+    remote = run_suite(suite, tmp_path / "dask", solvers=COMPARED, time_limit=SMOKE_LIMIT,
+                       quiet=True, scheduler=cl.scheduler_address)
     killer.join()
     assert killed, "no scip cell was seen running on a worker"
     assert remote.scheduler == f"dask@{cl.scheduler_address}"
     a, b = _by_cell(_records(tmp_path / "local")), _by_cell(_records(tmp_path / "dask"))
-    expected = {c.key for c in cells(suite, time_limit=SMOKE_LIMIT)}
+    expected = {c.key for c in cells(suite, COMPARED, time_limit=SMOKE_LIMIT)}
     assert set(a) == set(b) == expected  # same cells, each exactly once
     assert local.to_run == remote.to_run == len(expected)
     retried = [r for r in b.values() if r["attempt"] == 2]

@@ -236,3 +236,26 @@ def test_a_block_bound_is_summed_again_and_its_split_computed_again(
     else:
         assert after["instances"][key]["bound"] == 0.0
         assert any(why in n for n in notes), notes
+
+
+def test_a_records_file_edited_after_it_was_read_is_read_again(bound_run: Path,
+                                                              tmp_path: Path) -> None:
+    """This process keeps what it read of a records file by the file's identity: once the
+    file holds other bytes (here of the same length, so only its times tell), the next check
+    reads it again and drops the bound it no longer states."""
+    out = tmp_path / "res"
+    shutil.copytree(bound_run, out)
+    f, recs = _bound_record(out)
+    store = json.loads((out / "best.json").read_text())
+    key = recs[0]["instance"]
+    entry = store["instances"][key]
+    one = {"format": store["format"], "instances": {key: entry}, "models": {}}
+    before, notes = verified(copy.deepcopy(one), out, recs)
+    assert before["instances"][key]["bound"] == entry["bound"] > 0 and not notes
+    text = f.read_text()
+    edited = text.replace(f'"run_id": "{recs[0]["run_id"]}"',
+                          '"run_id": "' + recs[0]["run_id"][::-1] + '"', 1)
+    assert edited != text and len(edited) == len(text)
+    f.write_text(edited)
+    after, notes = verified(copy.deepcopy(one), out, recs)
+    assert after["instances"][key]["bound"] == 0.0 and notes

@@ -62,6 +62,32 @@ BOUND_PARTS = ("fold_bound", "plain_bound", "split_bound", "block_bound")
 BLOCK_STATUSES = frozenset({"optimal", "stopped", "failed"})
 #: The fold bound of each instance computed in this process, by content digest.
 _FOLDS: dict[str, float] = {}
+#: Records files read in this process, by file identity (path, inode, size, mtime, ctime):
+#: a process reads a file once however often it opens a store (a bench merges after every
+#: cell); at most _PARSED_MAX of them are kept.
+_PARSED: dict[tuple[Any, ...], list[dict[str, Any]] | str] = {}
+_PARSED_MAX = 256
+
+
+def _parsed(path: Path) -> list[dict[str, Any]] | str:
+    """The whole records of the file at ``path``, or why it cannot be read."""
+    try:
+        st = path.stat()
+        key: tuple[Any, ...] | None = (str(path), st.st_ino, st.st_size, st.st_mtime_ns,
+                                       st.st_ctime_ns)
+    except OSError:
+        key = None
+    if key is not None and key in _PARSED:
+        return _PARSED[key]
+    try:
+        out: list[dict[str, Any]] | str = read_records(path)[0]
+    except FormatError as exc:
+        out = f"its records file cannot be read ({exc.problem[:80]})"
+    if key is not None:
+        if len(_PARSED) >= _PARSED_MAX:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[key] = out
+    return out
 
 
 class Proofs:
@@ -71,14 +97,19 @@ class Proofs:
     def __init__(self, rescorer: Rescorer) -> None:
         self.rescorer = rescorer
         self._files: dict[Path, list[dict[str, Any]] | str] = {}
+        self._found: dict[Path, list[Path]] = {}
 
     def _records(self, path: Path) -> list[dict[str, Any]] | str:
         if path not in self._files:
-            try:
-                self._files[path] = read_records(path)[0]
-            except FormatError as exc:
-                self._files[path] = f"its records file cannot be read ({exc.problem[:80]})"
+            self._files[path] = _parsed(path)
         return self._files[path]
+
+    def _run_files(self, base: Path, run_id: str) -> list[Path]:
+        """``base``'s ``**/records/*-RUN_ID.jsonl`` (sorted), the folder walked once."""
+        if base not in self._found:
+            self._found[base] = sorted(base.glob("**/records/*.jsonl"))
+        tail = f"-{run_id}.jsonl"
+        return [p for p in self._found[base] if p.name.endswith(tail)]
 
     def record(self, by: Any) -> tuple[dict[str, Any] | None, str]:
         """The record a provenance ``by`` names, or (None, why there is none)."""
@@ -99,7 +130,7 @@ class Proofs:
             if not files[0].is_file():
                 return None, "its records file is not there"
         else:
-            files = sorted(base.glob(f"**/records/*-{run_id}.jsonl"))
+            files = self._run_files(base, run_id)
         for path in files:
             recs = self._records(path)
             if isinstance(recs, str):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -33,6 +34,19 @@ def fake_runner_env() -> dict[str, str]:
                                                         os.environ.get("PYTHONPATH")]))}
 
 
+#: The temporary folder this test run's processes share (set by :func:`_shared_folder`):
+#: under pytest-xdist the parent of the workers' own folders, else the session's folder.
+SHARED: list[Path] = []
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_folder(tmp_path_factory: pytest.TempPathFactory) -> None:
+    import os
+
+    base = tmp_path_factory.getbasetemp()
+    SHARED[:] = [base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base]
+
+
 def built_once(tmp_path_factory: pytest.TempPathFactory, key: str,
                build: Callable[[Path], Path]) -> Path:
     """What ``build(folder)`` returns, built once per test run by whichever pytest-xdist
@@ -40,10 +54,8 @@ def built_once(tmp_path_factory: pytest.TempPathFactory, key: str,
     once per session). For module fixtures that only read what they built: under xdist each
     worker that runs one of the module's tests would otherwise build it again."""
     import fcntl
-    import os
 
-    base = tmp_path_factory.getbasetemp()
-    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    shared = SHARED[0]
     folder, done = shared / f"once-{key}", shared / f"once-{key}.done"
     with open(shared / f"once-{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -55,6 +67,40 @@ def built_once(tmp_path_factory: pytest.TempPathFactory, key: str,
             folder.mkdir()
             done.write_text(str(build(folder).relative_to(folder)))
     return folder / done.read_text()
+
+
+#: brute_force_once's results in this process, by instance content digest.
+_BRUTE: dict[str, Any] = {}
+
+
+def brute_force_once(inst: Instance) -> Any:
+    """``brute_force(inst)`` (every jump in {-1, 0, 1}^E, each polished), enumerated once per
+    test run for each instance content: kept in this process and in a file of the run's
+    shared temporary folder (a lock per instance), so pytest-xdist's workers share it.
+    The enumeration is the same whoever runs it; several tests compare with one optimum."""
+    import fcntl
+    import pickle
+
+    from bendbench.algorithms.bruteforce import brute_force
+
+    sha = inst.content_sha256
+    if sha in _BRUTE:
+        return _BRUTE[sha]
+    if not SHARED:  # outside a test (at import): this process only
+        _BRUTE[sha] = brute_force(inst)
+        return _BRUTE[sha]
+    shared = SHARED[0]
+    with open(shared / f"brute-{sha}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = shared / f"brute-{sha}.pickle"
+        if done.exists():
+            _BRUTE[sha] = pickle.loads(done.read_bytes())  # written by this run's workers
+        else:
+            _BRUTE[sha] = brute_force(inst)
+            tmp = done.with_suffix(".part")
+            tmp.write_bytes(pickle.dumps(_BRUTE[sha]))
+            tmp.rename(done)
+    return _BRUTE[sha]
 
 
 def sigint_as_in_a_terminal() -> None:

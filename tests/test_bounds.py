@@ -16,7 +16,6 @@ import pytest
 from test_gauge import cases, small
 
 from bendbench.algorithms import decompose as dc
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.ground.energy import best_jumps, energy
 from bendbench.ground.instance import Instance, read_instance
@@ -29,7 +28,7 @@ from bendbench.models import blocks as block_model
 from bendbench.runners import RUNNERS
 from bendbench.runners import blocks as block_runner
 from bendbench.runners.base import Ask
-from conftest import random_point
+from conftest import brute_force_once, random_point
 
 REPO = Path(__file__).resolve().parents[1]
 HAS_SOLVER = any(RUNNERS[s].can_run(Ask(method=False, here=True)) is None
@@ -37,14 +36,9 @@ HAS_SOLVER = any(RUNNERS[s].can_run(Ask(method=False, here=True)) is None
 needs_solver = pytest.mark.skipif(not HAS_SOLVER, reason="neither CPLEX nor SCIP is installed")
 
 
-_OPTIMA: dict[str, float] = {}
-
-
 def optimum(inst: Instance) -> float:
-    """The brute-force optimum of a small instance (enumerated once per test session)."""
-    if inst.name not in _OPTIMA:
-        _OPTIMA[inst.name] = brute_force(inst).energy
-    return _OPTIMA[inst.name]
+    """The brute-force optimum of a small instance (enumerated once per test run)."""
+    return brute_force_once(inst).energy
 
 
 def e_angle(inst: Instance, pt: dc.Point) -> float:

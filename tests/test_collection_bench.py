@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.algorithms.polish import polish
 from bendbench.ground.colmap import map_path
 from bendbench.ground.instance import Instance, read_instance
@@ -29,7 +28,7 @@ from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.manifest import read_manifest
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.runners.model_files import FileLimits
-from conftest import tiny
+from conftest import brute_force_once, tiny
 
 pytest.importorskip("pyscipopt")
 
@@ -87,7 +86,7 @@ def test_every_model_gets_a_value_and_the_exact_ones_the_brute_force_optimum(ben
                                                                            ) -> None:
     values = solu(benched)
     assert values and all(st in ("=opt=", "=best=") for st, _ in values.values())
-    best = brute_force(small()).energy  # every jump in {-1, 0, 1}^E, each polished
+    best = brute_force_once(small()).energy  # every jump in {-1, 0, 1}^E, each polished
     st, v = values["cbsmall_miqp_exact_jf-mch-sf"]
     assert st == "=opt=" and v is not None and proves(v, best) and proves(best, v)
 
@@ -100,7 +99,7 @@ def test_the_cubic_value_and_bound_bracket_the_brute_force_optimum(tmp_path: Pat
     export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["minlp_cubic"], ("nl",),
                       which="default")
     bench_collection(tmp_path / "c", ["scip"], LIMITS)
-    best = brute_force(small()).energy
+    best = brute_force_once(small()).energy
     st, v = solu(tmp_path / "c")["cbsmall_minlp_cubic_jf-sf"]
     dual = bestdual(tmp_path / "c").get("cbsmall_minlp_cubic_jf-sf", 0.0)
     assert v is not None and v >= best - 1e-9 and dual <= best + 1e-9

@@ -14,7 +14,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.algorithms.descent import (
     Trajectory,
     alternate,
@@ -29,7 +28,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.harness.solve import run_method as run
 from bendbench.instances import generate
 from bendbench.runners.windows import solve_window_highs, solve_window_scip
-from conftest import random_point, tiny
+from conftest import brute_force_once, random_point, tiny
 
 HAS_SCIP = True
 try:
@@ -132,7 +131,7 @@ T23 = tiny(2, 3, [(0, 0, -0.5, 2.0), (1, 2, 2.0, 1.0)], w_beta=0.5, name="t23")
 def test_lns_reaches_the_brute_force_optimum_on_a_tiny_instance() -> None:
     # windows of 2 x 2 on a 3 x 2 grid, exact (miqp_exact on SCIP): with the plain polish in
     # the descent every start is worse than the optimum, LNS closes the gap
-    best = brute_force(T32).energy
+    best = brute_force_once(T32).energy
     rec = run(T32, "lns", "miqp_exact", {"window": 2, "window_time": 10, "unwrap": False},
               time_limit=60).record
     assert rec["status"] == "feasible", rec["message"]
@@ -148,7 +147,7 @@ def test_lns_reaches_the_brute_force_optimum_on_a_tiny_instance() -> None:
 @pytest.mark.skipif(not HAS_SCIP, reason="pyscipopt is not installed")
 @pytest.mark.parametrize("inst", [T32, T23], ids=lambda i: i.name)
 def test_a_window_over_the_whole_grid_is_the_exact_problem(inst) -> None:  # noqa: ANN001
-    best = brute_force(inst).energy
+    best = brute_force_once(inst).energy
     H, W = inst.height, inst.width
     start = (np.where(inst.mask, math.pi / 4, np.nan), np.where(inst.mask, 0.0, np.nan),
              np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64))

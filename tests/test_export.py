@@ -14,7 +14,6 @@ import pyomo.environ as pyo
 import pytest
 from scip_files import colmap, epigraph_rows, scip_solve
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.colmap import FILE_FORMATS
 from bendbench.ground.errors import FormatError
 from bendbench.ground.gauge import forest
@@ -24,7 +23,7 @@ from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import Grid
 from bendbench.models.export import export
 from bendbench.models.writer import refusal
-from conftest import tiny
+from conftest import brute_force_once, tiny
 
 pytest.importorskip("pyscipopt")
 
@@ -276,7 +275,7 @@ def check_global_optimum(inst: Instance, name: str, jb: str, tmp_path: Path,
     point were found valid: a bound above the optimum, or a point below it, still fails."""
     from bendbench.ground.energy import energy
 
-    best = brute_force(inst)
+    best = brute_force_once(inst)
     assert best.assignments == 3 ** inst.n_edges
     path = tmp_path / f"{name}-{jb}.nl"
     export(inst, name, "nl", path, {"jump_bounds": jb})

@@ -13,7 +13,6 @@ import pytest
 from test_export import masked_instances, two_by_two
 from test_models import max_violation, random_integer_point
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.colmap import point_from_columns
 from bendbench.ground.energy import energy
 from bendbench.ground.gauge import (
@@ -28,7 +27,7 @@ from bendbench.ground.instance import Instance
 from bendbench.models import build
 from bendbench.models.export import export
 from bendbench.models.writer import set_point
-from conftest import tiny
+from conftest import brute_force_once, tiny
 
 PI = math.pi
 
@@ -103,7 +102,7 @@ def test_objective_equals_energy_and_the_optimum_is_feasible(inst: Instance) -> 
         set_point(m, inst, *point)
         assert pyo.value(m.obj) == pytest.approx(energy(inst, *point).E_angle, rel=1e-9,
                                                  abs=1e-12)
-    best = brute_force(inst)
+    best = brute_force_once(inst)
     set_point(m, inst, best.alpha, best.beta, best.p_right, best.p_up)
     assert pyo.value(m.obj) == pytest.approx(best.energy, rel=1e-9, abs=1e-12)
     assert max_violation(m) <= 1e-9
@@ -115,7 +114,7 @@ def test_scip_optimum_is_the_brute_force_optimum(inst: Instance, tmp_path: Path)
     pytest.importorskip("pyscipopt")
     from scip_files import colmap, epigraph_rows, scip_solve
 
-    best = brute_force(inst)
+    best = brute_force_once(inst)
     path = tmp_path / "m.nl"
     export(inst, "miqp_gauge", "nl", path, {})
     status, obj, bound, values = scip_solve(path, time_limit=300, gap=1e-7)
@@ -140,7 +139,7 @@ def test_a_bound_counts_only_below_the_models_upper_bound(cap_factor: float,
     from bendbench.runners.base import RawResult, Status
 
     inst = two_by_two()
-    best = brute_force(inst)
+    best = brute_force_once(inst)
     raw = RawResult(Status.OPTIMAL, objective=best.energy, bound=best.energy,
                     alpha=best.alpha, beta=best.beta, p_right=best.p_right, p_up=best.p_up)
     f = get_formulation("miqp_gauge")

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
 from bendbench.harness.solve import resolve_method
@@ -15,7 +14,7 @@ from bendbench.harness.solve import run_method as run
 from bendbench.models import FORMULATIONS
 from bendbench.runners import RUNNERS, Kind
 from bendbench.runners.run import grace_for
-from conftest import tiny
+from conftest import brute_force_once, tiny
 
 LIBRARY = Path(__file__).resolve().parents[1] / "instances" / "library"
 MINLP_RUNNERS = ("bonmin", "shot")
@@ -44,7 +43,7 @@ def test_nonconvex_runs_are_heuristic_records(solver: str) -> None:
     the point is still verified (E_angle at least the brute-force optimum)."""
     _need(solver)
     inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
-    best = brute_force(inst).energy
+    best = brute_force_once(inst).energy
     rec = run(inst, solver, "minlp_cubic", {"jump_bounds": "tight"}, time_limit=5).record
     assert rec["solver_kind"] == "heuristic"
     assert rec["status"] in ("feasible", "no_solution"), rec["message"]
@@ -154,7 +153,7 @@ def test_ipopt_bounds_a_miqp_by_its_continuous_relaxation() -> None:
     E_angle at most the brute-force optimum (the relaxation's minimum is below it)."""
     _need("ipopt")
     inst = tiny(2, 2, [(0, 0, 0.4, 1.0), (1, 1, 2.2, 1.0)], name="two")
-    best = brute_force(inst).energy
+    best = brute_force_once(inst).energy
     rec = run(inst, "ipopt", "miqp_exact", {}, time_limit=20).record
     assert rec["status"] == "no_solution" and "relaxation" in rec["message"]
     assert rec["bound_of"] == "min E_angle" and rec["bound"] <= best

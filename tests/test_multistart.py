@@ -10,7 +10,6 @@ import time
 import numpy as np
 import pytest
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.algorithms.multistart import CYCLE, multistart, random_point, window_move
 from bendbench.ground.energy import best_jumps, energy
@@ -18,7 +17,7 @@ from bendbench.ground.instance import read_instance
 from bendbench.harness.solve import run_method as run
 from bendbench.instances import generate
 from bendbench.instances.library import LIBRARY_DIR
-from conftest import committed_e_angle, tiny
+from conftest import brute_force_once, committed_e_angle, tiny
 
 #: The 3 x 2 grid on which every base field's plain descent ends above the optimum.
 T32 = tiny(3, 2, [(0, 0, 0.1, 1.0), (2, 1, 1.3, 1.0)], name="t32")
@@ -29,7 +28,7 @@ def _far() -> float:
 
 
 def test_it_reaches_the_brute_force_optimum_its_base_fields_miss() -> None:
-    best = brute_force(T32).energy
+    best = brute_force_once(T32).energy
     _, e, st = multistart(T32, _far(), starts=60, seed=0, unwrap=False)
     assert min(st.bases.values()) > best * (1 + 1e-3)  # no base field's descent is optimal
     assert e == pytest.approx(best, rel=1e-9)

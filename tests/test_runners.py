@@ -11,13 +11,12 @@ import fake_runners  # noqa: F401  (registers the test doubles)
 import numpy as np
 import pytest
 
-from bendbench.algorithms.bruteforce import brute_force
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.harness.solve import run_method as run
 from bendbench.models import FORMULATIONS
 from bendbench.runners import RUNNERS, Status
-from conftest import fake_runner_env, tiny
+from conftest import brute_force_once, fake_runner_env, tiny
 
 TESTS = Path(__file__).resolve().parent
 
@@ -36,7 +35,7 @@ CELLS = [(r, f) for r in REAL for f in FORMULATIONS
 
 @pytest.fixture(scope="module")
 def optimum() -> object:
-    return brute_force(two())
+    return brute_force_once(two())
 
 
 #: SCIP on the cubic MINLP of the 2x2 grid: 31 s here, a slow test (make test-slow).

@@ -191,6 +191,10 @@ SOLUTION_CASES = {
     "jump_float": (_at("p_up", 0, 1.0), "p_up"),
     "jump_on_missing_edge": (_at("p_up", 1, 0), "p_up"),
     "jump_null_on_edge": (_at("p_right", 0, None), "p_right"),
+    "alpha_bool": (_at("alpha", 0, True), "alpha"),
+    "alpha_string": (_at("alpha", 0, "0.1"), "alpha"),
+    "jump_bool": (_at("p_right", 0, True), "p_right"),
+    "jump_too_large": (_at("p_right", 0, 2 ** 21), "p_right"),
     "objective_string": (_set("objective", "1.0"), "objective"),
     "status_number": (_set("status", 3), "status"),
     "unknown_field": (_set("gamma", []), "gamma"),
@@ -208,6 +212,22 @@ def test_solution_rejected(case: str, tmp_path: Path) -> None:
         read_solution(path, masked_instance())
     assert info.value.path == str(path) and info.value.field == field
     assert "\n" not in str(info.value)
+
+
+def test_arrays_read_at_once_equal_those_read_element_by_element() -> None:
+    """The solution reader takes plain numbers and nulls at once; other element types (here
+    numpy's floats, a subclass of float) go element by element: the same arrays either way."""
+    from bendbench.ground.solution import solution_from_json
+
+    inst = masked_instance()
+    obj = valid_solution_obj()
+    plain = solution_from_json(obj, inst)
+    boxed = dict(obj, alpha=[None if a is None else np.float64(a) for a in obj["alpha"]],
+                 beta=[None if b is None else np.float64(b) for b in obj["beta"]])
+    other = solution_from_json(boxed, inst)
+    for a, b in ((plain.alpha, other.alpha), (plain.beta, other.beta),
+                 (plain.p_right, other.p_right), (plain.p_up, other.p_up)):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
 
 
 def test_box_tolerance_accepts_solver_roundoff(tmp_path: Path) -> None:

@@ -170,6 +170,21 @@ def solution_from_json(obj: Any, inst: Instance) -> Solution:
                     extra=obj.get("extra", {}))
 
 
+def _as_floats(v: list[Any], kinds: frozenset[type]) -> np.ndarray | None:
+    """``v`` as floats (None as NaN) when every element's type is one of ``kinds`` exactly,
+    else None (the caller's element-wise check then says what is wrong)."""
+    if not {type(e) for e in v} <= kinds:
+        return None
+    try:
+        return np.array(v, dtype=float)
+    except (OverflowError, ValueError, TypeError):
+        return None
+
+
+_NUMBERS = frozenset({float, int, type(None)})
+_INTS = frozenset({int, type(None)})
+
+
 def _pixels(v: Any, name: str, inst: Instance) -> np.ndarray:
     W, H = inst.width, inst.height
     if not isinstance(v, list):
@@ -177,6 +192,9 @@ def _pixels(v: Any, name: str, inst: Instance) -> np.ndarray:
     if len(v) != W * H:
         raise FormatError(f"has length {len(v)}, must be width*height = {W * H}", name)
     mask = inst.mask.ravel()
+    fast = _as_floats(v, _NUMBERS)  # the usual case at once: numbers inside, null outside
+    if fast is not None and np.isfinite(fast[mask]).all() and np.isnan(fast[~mask]).all():
+        return fast.reshape(H, W)
     out = np.full(W * H, np.nan)
     for k, (e, m) in enumerate(zip(v, mask, strict=True)):
         if m:
@@ -195,6 +213,11 @@ def _edges(v: Any, name: str, exists: np.ndarray, w: int, h: int) -> np.ndarray:
         raise FormatError(f"must be a list, got {json_type(v)}", name)
     if len(v) != w * h:
         raise FormatError(f"has length {len(v)}, must be {w}*{h} = {w * h}", name)
+    there = exists.ravel()
+    fast = _as_floats(v, _INTS)
+    if fast is not None and (np.abs(fast[there]) <= MAX_JUMP).all() \
+            and np.isnan(fast[~there]).all():
+        return np.where(there, fast, 0.0).astype(np.int64).reshape(h, w)
     out = np.zeros(w * h, dtype=np.int64)
     for k, (e, m) in enumerate(zip(v, exists.ravel(), strict=True)):
         if m:

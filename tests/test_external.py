@@ -519,3 +519,21 @@ def test_an_accepted_import_keeps_its_point_in_the_results_folder(collection: Pa
     (tmp_path / "h.json").unlink()
     inst = read_instance(collection / "instances" / "arcs-4-s1.json")
     assert (tmp_path / "res" / "instances" / f"{inst.content_sha256}.json.gz").is_file()
+
+
+def test_export_progress_counts_down_to_nothing_left_and_a_resume_keeps_every_file(
+        tmp_path: Path) -> None:
+    """One line per model, numbered; the time left is estimated from the models written so
+    far (their seconds per pixel, times the pixels left), so the last line says 0 s left; a
+    resumed export keeps every file and says so on each line."""
+    import re
+
+    lines: list[str] = []
+    for resume in (False, True):
+        lines.clear()
+        export_collection("smoke", tmp_path / "c", ["milp"], ("lp",), which="default",
+                          progress=lines.append, resume=resume)
+        assert len(lines) == 4  # the smoke suite's four instances, one default variant
+        assert [int(re.match(r"\[(\d+)/4\]", ln).group(1)) for ln in lines] == [1, 2, 3, 4]
+        assert lines[-1].endswith("about 0 s left)")
+        assert all(("kept" in ln) == resume for ln in lines)

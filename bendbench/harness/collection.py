@@ -201,8 +201,10 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     s = load_suite(suite)
     best_file = committed_path() if best is None else Path(best)
     loaded, known, rescorer = _load(s, best_file, best is not None, max_free_pixels)
+    per_instance = sum(len(v) for v in plan.values())
     out = _Out(Path(out_dir), formats, gzip_files, progress, builder, resume=resume,
-               total=len(loaded) * sum(len(v) for v in plan.values()), t0=t0)
+               total=len(loaded) * per_instance, t0=t0,
+               pixels_left=per_instance * sum(inst.n_free for _, inst in loaded))
     for spec, inst in loaded:
         out.instance(spec, inst, forms, plan, known, rescorer)
     rows = out.rows
@@ -294,6 +296,11 @@ class _Out:
     total: int = 0
     t0: float = 0.0
     done: int = 0
+    #: Free pixels summed over the models not yet done; seconds and pixels of the models
+    #: written so far (not kept): what the estimate of the time left is made from.
+    pixels_left: int = 0
+    written_s: float = 0.0
+    written_px: int = 0
 
     def instance(self, spec: Any, inst: Any, forms: list[Any],
                  plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
@@ -323,13 +330,17 @@ class _Out:
                     jf = self.models / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
-                kept = self.kept
+                kept, t_model = self.kept, time.perf_counter()
                 written = self.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
                                        base, meta)
                 value = write_sols(inst, f, opts, point, written, self.root) \
                     if written and point is not None else None
                 if value is not None:
                     _point_value(self.rows, stem, value)
+                self.pixels_left -= inst.n_free
+                if len(written) > self.kept - kept:  # a model written, not only kept
+                    self.written_s += time.perf_counter() - t_model
+                    self.written_px += inst.n_free
                 self._progress(stem, len(written), self.kept - kept)
 
     def _progress(self, stem: str, files: int, kept: int) -> None:
@@ -337,7 +348,10 @@ class _Out:
         if self.progress is None:
             return
         el = time.perf_counter() - self.t0
-        left = el / self.done * (self.total - self.done)
+        # a model's time grows with its pixels, and kept models take next to none: the time
+        # left is the written models' seconds per pixel times the pixels left
+        left = self.written_s / self.written_px * self.pixels_left if self.written_px \
+            else el / self.done * (self.total - self.done)
         how = f"{files} files" + (f", {kept} kept" if kept else "")
         self.progress(f"[{self.done}/{self.total}] {stem}: {how} (elapsed {el:.0f} s, about "
                       f"{left:.0f} s left)")

@@ -103,6 +103,27 @@ def brute_force_once(inst: Instance) -> Any:
     return _BRUTE[sha]
 
 
+def run_main(*args: str) -> Any:
+    """``bendbench ARGS`` run by ``bendbench.cli.main`` in this process: a
+    ``subprocess.CompletedProcess`` with its exit status and what it printed (the command's
+    own code path, without a new interpreter's start; what the installed command adds is
+    tested by the tests that start it)."""
+    import contextlib
+    import io
+    import subprocess
+
+    from bendbench.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's own errors
+            code = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(["bendbench", *args], code, out.getvalue(),
+                                       err.getvalue())
+
+
 def sigint_as_in_a_terminal() -> None:
     """A ``preexec_fn`` that gives a child the default SIGINT, as a shell in a terminal does.
     A child inherits an ignored signal through exec, and a Python started with SIGINT ignored

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from bendbench.algorithms.polish import polish
+from bendbench.cli import main
 from bendbench.ground.colmap import map_path
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.solution import read_solution
@@ -165,14 +166,19 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=300)
 
 
-def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> None:
-    res = run_cli("bench-collection", str(tmp_path))
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
-    assert "manifest.csv" in res.stderr
-    res = run_cli("bench-collection", str(benched), "--solvers", "nosuch")
-    assert res.returncode == 2 and "unknown file solver 'nosuch'" in res.stderr
-    res = run_cli("bench-collection", str(benched), "--nodes", "0")
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path,
+                                             capsys: pytest.CaptureFixture) -> None:
+    def cli(*args: str) -> tuple[int, str]:  # in this process: the same main() as the command
+        code = main(list(args))
+        return code, capsys.readouterr().err
+
+    code, err = cli("bench-collection", str(tmp_path))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "manifest.csv" in err
+    code, err = cli("bench-collection", str(benched), "--solvers", "nosuch")
+    assert code == 2 and "unknown file solver 'nosuch'" in err
+    code, err = cli("bench-collection", str(benched), "--nodes", "0")
+    assert code == 2 and len(err.strip().splitlines()) == 1
     copy = tmp_path / "copy"
     shutil.copytree(benched, copy)
     text = (copy / "manifest.csv").read_text().splitlines()
@@ -183,9 +189,9 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, benched: Path) -> 
     csv.writer(buf, lineterminator="\n").writerow(row)
     (copy / "manifest.csv").write_text("\n".join([text[0], buf.getvalue().strip(), *text[2:]])
                                        + "\n")
-    res = run_cli("bench-collection", str(copy), "--kept-only")
-    assert res.returncode == 2 and "line 2: model_class" in res.stderr
-    assert len(res.stderr.strip().splitlines()) == 1
+    code, err = cli("bench-collection", str(copy), "--kept-only")
+    assert code == 2 and "line 2: model_class" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     shutil.rmtree(copy)
     shutil.copytree(benched, copy)
     res = subprocess.run([sys.executable, "-m", "bendbench", "bench-collection", "copy",

@@ -23,7 +23,7 @@ from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import Grid
 from bendbench.models.export import export
 from bendbench.models.writer import refusal
-from conftest import brute_force_once, tiny
+from conftest import brute_force_once, run_main, tiny
 
 pytest.importorskip("pyscipopt")
 
@@ -44,9 +44,7 @@ def small() -> Instance:
                 name="small")
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "bendbench", *args], capture_output=True,
-                          text=True, timeout=300)
+run_cli = run_main
 
 
 @pytest.mark.parametrize("fmt", ["mps", "lp"])

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +12,7 @@ from bendbench.ground.energy import energy
 from bendbench.ground.solution import Solution
 from bendbench.harness.render import render
 from bendbench.instances import generate
-from conftest import random_point
+from conftest import random_point, run_main
 
 
 def test_evaluate_json_equals_energy(tmp_path: Path, rng: np.random.Generator) -> None:
@@ -22,9 +20,7 @@ def test_evaluate_json_equals_energy(tmp_path: Path, rng: np.random.Generator) -
     alpha, beta, pr, pu = random_point(inst, rng, p_range=2)
     inst.write(tmp_path / "i.json")
     Solution(inst.name, alpha, beta, pr, pu).write(tmp_path / "s.json", inst)
-    res = subprocess.run([sys.executable, "-m", "bendbench", "evaluate", str(tmp_path / "i.json"),
-                          str(tmp_path / "s.json"), "--json"], capture_output=True, text=True,
-                         timeout=120)
+    res = run_main("evaluate", str(tmp_path / "i.json"), str(tmp_path / "s.json"), "--json")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert list(out) == ["E_angle", "E_smooth", "E_strokes", "E_beta", "E_L1"]
@@ -51,9 +47,7 @@ def test_render_draws_both_cross_directions(tmp_path: Path, rng: np.random.Gener
 
 def test_render_cli_refuses_non_png(tmp_path: Path) -> None:
     generate("lines", 8, seed=1).write(tmp_path / "i.json")
-    res = subprocess.run([sys.executable, "-m", "bendbench", "render", str(tmp_path / "i.json"),
-                          "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True,
-                         timeout=120)
+    res = run_main("render", str(tmp_path / "i.json"), "-o", str(tmp_path / "x.jpg"))
     assert res.returncode == 2 and not (tmp_path / "x.jpg").exists()
 
 
@@ -65,9 +59,8 @@ def test_evaluate_either_strokes_never_exceeds_first(tmp_path: Path,
     Solution(inst.name, alpha, beta, pr, pu).write(tmp_path / "s.json", inst)
     outs = {}
     for mode in ("first", "either"):
-        res = subprocess.run([sys.executable, "-m", "bendbench", "evaluate",
-                              str(tmp_path / "i.json"), str(tmp_path / "s.json"), "--json",
-                              "--strokes", mode], capture_output=True, text=True, timeout=120)
+        res = run_main("evaluate", str(tmp_path / "i.json"), str(tmp_path / "s.json"),
+                       "--json", "--strokes", mode)
         assert res.returncode == 0, res.stderr
         outs[mode] = json.loads(res.stdout)
     assert outs["either"]["E_smooth"] == outs["first"]["E_smooth"]

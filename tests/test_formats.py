@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +16,7 @@ from bendbench.ground.instance import read_instance
 from bendbench.ground.jsonio import atomic_open
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.instances import generate
-from conftest import random_point, tiny
+from conftest import random_point, run_main, tiny
 
 
 def masked_instance() -> Any:
@@ -258,9 +256,7 @@ def test_failed_serialisation_writes_nothing(tmp_path: Path) -> None:
     assert os.listdir(tmp_path) == []
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "bendbench", *args], capture_output=True,
-                          text=True, timeout=120)
+run_cli = run_main
 
 
 def test_cli_rejects_bad_instance_with_one_line_and_status_2(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ from bendbench.ground.instance import THETA_HI, THETA_LO, read_instance, wrap_th
 from bendbench.instances import FAMILIES, generate
 from bendbench.instances.geometry import MASKS, ellipse_arc, rasterise, segment
 from bendbench.instances.library import instance_bytes
+from conftest import run_main
 
 REQUIRED = {"lines", "arcs", "ellipse", "waves", "crossing", "spiral", "mixed"}
 
@@ -50,9 +51,8 @@ def test_cli_generate_matches_library_function(tmp_path: Path) -> None:
 
 
 def test_cli_generate_unknown_family_is_status_2(tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "bendbench", "generate", "--family", "zigzag",
-                          "--size", "8", "-o", str(tmp_path / "x.json")],
-                         capture_output=True, text=True, timeout=120)
+    res = run_main("generate", "--family", "zigzag", "--size", "8", "-o",
+                   str(tmp_path / "x.json"))
     assert res.returncode == 2 and "zigzag" in res.stderr
     assert not (tmp_path / "x.json").exists()
 

@@ -16,7 +16,8 @@
   clipped to [0, 1]. Where the original was white, the error of the quantised coefficients
   shows as much above white as below it, so a block's overshoot above white measures its
   ringing; a pixel whose darkness is at most ``RINGING`` (2) times its block's overshoot is set
-  to white. Other formats are read as they are (``dering_jpeg=False``, ``--no-dering``: JPEGs too).
+  to white. Other formats are read as they are, and so is a JPEG with ``dering_jpeg=False``
+  (``--no-dering``).
 - ``downsample`` K averages K x K blocks of grey (and of the mask, kept where the block is more
   than half inside) before anything else, for smaller instances of the same sketch.
 - Image rows run downward, the instance's y upward (instances/FORMATS.md): row r becomes
@@ -166,10 +167,15 @@ def _load(path: str | os.PathLike[str], over_white: bool
     return rgb @ np.array([0.299, 0.587, 0.114]), table
 
 
+def _blocks8(x: np.ndarray) -> np.ndarray:
+    """The 8 x 8 blocks of x ((8h, 8w)) as an (h, w, 8, 8) array."""
+    h, w = x.shape[0] // 8, x.shape[1] // 8
+    return x.reshape(h, 8, w, 8).transpose(0, 2, 1, 3)
+
+
 def _dct_blocks(x: np.ndarray) -> np.ndarray:
     """(h, w, 8, 8) orthonormal 2-D DCT-II of the 8 x 8 blocks of x ((8h, 8w)), JPEG's own."""
-    h, w = x.shape[0] // 8, x.shape[1] // 8
-    return fft.dctn(x.reshape(h, 8, w, 8).transpose(0, 2, 1, 3), axes=(2, 3), norm="ortho")
+    return fft.dctn(_blocks8(x), axes=(2, 3), norm="ortho")
 
 
 def dering(grey: np.ndarray, table: np.ndarray, factor: float = RINGING,
@@ -191,9 +197,7 @@ def dering(grey: np.ndarray, table: np.ndarray, factor: float = RINGING,
     raw = fft.idctn(k * table, axes=(2, 3), norm="ortho") + level  # (h, w, 8, 8)
     if invert:
         raw, g = 1.0 - raw, 1.0 - g
-    h, w = raw.shape[:2]
-    seen = np.pad(np.ones(g.shape, bool), ((0, pr), (0, pc)))
-    seen = seen.reshape(h, 8, w, 8).transpose(0, 2, 1, 3)
+    seen = _blocks8(np.pad(np.ones(g.shape, bool), ((0, pr), (0, pc))))
     over = np.maximum(np.where(seen, raw, -np.inf).max(axis=(2, 3)) - 1.0, 0.0)
     floor = np.repeat(np.repeat(over, 8, axis=0), 8, axis=1)[:rows, :cols] * factor
     out = np.where(1.0 - g <= floor, 1.0, g)

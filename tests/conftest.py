@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -47,26 +48,31 @@ def _shared_folder(tmp_path_factory: pytest.TempPathFactory) -> None:
     SHARED[:] = [base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base]
 
 
-def built_once(tmp_path_factory: pytest.TempPathFactory, key: str,
-               build: Callable[[Path], Path]) -> Path:
-    """What ``build(folder)`` returns, built once per test run by whichever pytest-xdist
-    worker asks first (the others wait on a lock and take the same folder; without xdist,
-    once per session). For module fixtures that only read what they built: under xdist each
-    worker that runs one of the module's tests would otherwise build it again."""
+def _once(key: str, build: Callable[[Path], str]) -> Path:
+    """``SHARED[0]/once-KEY/`` + what ``build(folder)`` returned (a path inside the folder),
+    built once per test run under a lock: whichever process asks first builds it, the others
+    wait and take the same path. A build that raised is started again."""
     import fcntl
+    import shutil
 
     shared = SHARED[0]
     folder, done = shared / f"once-{key}", shared / f"once-{key}.done"
     with open(shared / f"once-{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not done.exists():
-            if folder.exists():  # a build that raised: start again
-                import shutil
-
+            if folder.exists():
                 shutil.rmtree(folder)
             folder.mkdir()
-            done.write_text(str(build(folder).relative_to(folder)))
+            done.write_text(build(folder))
     return folder / done.read_text()
+
+
+def built_once(key: str, build: Callable[[Path], Path]) -> Path:
+    """What ``build(folder)`` returns, built once per test run by whichever pytest-xdist
+    worker asks first (without xdist, once per session). For module fixtures that only read
+    what they built: under xdist each worker that runs one of the module's tests would
+    otherwise build it again."""
+    return _once(key, lambda folder: str(build(folder).relative_to(folder)))
 
 
 #: brute_force_once's results in this process, by instance content digest.
@@ -75,42 +81,34 @@ _BRUTE: dict[str, Any] = {}
 
 def brute_force_once(inst: Instance) -> Any:
     """``brute_force(inst)`` (every jump in {-1, 0, 1}^E, each polished), enumerated once per
-    test run for each instance content: kept in this process and in a file of the run's
-    shared temporary folder (a lock per instance), so pytest-xdist's workers share it.
-    The enumeration is the same whoever runs it; several tests compare with one optimum."""
-    import fcntl
+    test run for each instance content: kept in this process and pickled in the run's shared
+    temporary folder (:func:`_once`), so pytest-xdist's workers share it. The enumeration is
+    the same whoever runs it; several tests compare with one optimum."""
     import pickle
 
     from bendbench.algorithms.bruteforce import brute_force
 
     sha = inst.content_sha256
-    if sha in _BRUTE:
-        return _BRUTE[sha]
-    if not SHARED:  # outside a test (at import): this process only
-        _BRUTE[sha] = brute_force(inst)
-        return _BRUTE[sha]
-    shared = SHARED[0]
-    with open(shared / f"brute-{sha}.lock", "a") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        done = shared / f"brute-{sha}.pickle"
-        if done.exists():
-            _BRUTE[sha] = pickle.loads(done.read_bytes())  # written by this run's workers
-        else:
+    if sha not in _BRUTE:
+        if not SHARED:  # outside a test (at import): this process only
             _BRUTE[sha] = brute_force(inst)
-            tmp = done.with_suffix(".part")
-            tmp.write_bytes(pickle.dumps(_BRUTE[sha]))
-            tmp.rename(done)
+        else:
+            def build(folder: Path) -> str:
+                (folder / "optimum.pickle").write_bytes(pickle.dumps(brute_force(inst)))
+                return "optimum.pickle"
+
+            # written by this run's own processes
+            _BRUTE[sha] = pickle.loads(_once(f"brute-{sha}", build).read_bytes())
     return _BRUTE[sha]
 
 
-def run_main(*args: str) -> Any:
+def run_main(*args: str) -> subprocess.CompletedProcess[str]:
     """``bendbench ARGS`` run by ``bendbench.cli.main`` in this process: a
     ``subprocess.CompletedProcess`` with its exit status and what it printed (the command's
     own code path, without a new interpreter's start; what the installed command adds is
     tested by the tests that start it)."""
     import contextlib
     import io
-    import subprocess
 
     from bendbench.cli import main
 

@@ -44,14 +44,13 @@ def small() -> Instance:
                 name="small")
 
 
-run_cli = run_main
 
 
 @pytest.mark.parametrize("fmt", ["mps", "lp"])
 def test_cubic_refused_in_mps_and_lp(fmt: str, tmp_path: Path) -> None:
     small().write(tmp_path / "i.json")
     out = tmp_path / f"m.{fmt}"
-    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "minlp_cubic",
+    res = run_main("export", str(tmp_path / "i.json"), "--formulation", "minlp_cubic",
                   "--format", fmt, "-o", str(out))
     assert res.returncode == 2 and "Traceback" not in res.stderr
     line, = res.stderr.strip().splitlines()
@@ -61,10 +60,10 @@ def test_cubic_refused_in_mps_and_lp(fmt: str, tmp_path: Path) -> None:
 
 def test_unknown_formulation_and_wrong_option_are_status_2(tmp_path: Path) -> None:
     small().write(tmp_path / "i.json")
-    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "mip", "--format", "lp",
+    res = run_main("export", str(tmp_path / "i.json"), "--formulation", "mip", "--format", "lp",
                   "-o", str(tmp_path / "m.lp"))
     assert res.returncode == 2 and "unknown formulation 'mip'" in res.stderr
-    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "qp_polish",
+    res = run_main("export", str(tmp_path / "i.json"), "--formulation", "qp_polish",
                   "--mccormick", "hull", "--format", "lp", "-o", str(tmp_path / "m.lp"))
     assert res.returncode == 2 and "qp_polish has no option 'mccormick'" in res.stderr
     assert os.listdir(tmp_path) == ["i.json"]
@@ -114,7 +113,7 @@ def test_export_is_deterministic_and_mapped(name: str, fmt: str, tmp_path: Path)
 
 def test_export_stats_cli(tmp_path: Path) -> None:
     small().write(tmp_path / "i.json")
-    res = run_cli("export", str(tmp_path / "i.json"), "--formulation", "milp", "--jump-bounds",
+    res = run_main("export", str(tmp_path / "i.json"), "--formulation", "milp", "--jump-bounds",
                   "tight", "--format", "mps", "-o", str(tmp_path / "m.mps"), "--stats")
     assert res.returncode == 0, res.stderr
     inst = small()

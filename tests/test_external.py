@@ -40,11 +40,11 @@ E_REF, B_REF = float(_REF["E_angle"]), float(_REF["bound"])
 
 
 @pytest.fixture(scope="module")
-def collection(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def collection() -> Path:
     """The smoke suite's milp, miqp_exact, minlp_cubic and qp_polish, default options plus
     the tight-jump hull variants, in all three formats, with a best.json for one instance
     (built once for every worker; the tests only read it)."""
-    return built_once(tmp_path_factory, "external-collection", _build_collection)
+    return built_once("external-collection", _build_collection)
 
 
 def _build_collection(root: Path) -> Path:

@@ -256,7 +256,6 @@ def test_failed_serialisation_writes_nothing(tmp_path: Path) -> None:
     assert os.listdir(tmp_path) == []
 
 
-run_cli = run_main
 
 
 def test_cli_rejects_bad_instance_with_one_line_and_status_2(tmp_path: Path) -> None:
@@ -266,7 +265,7 @@ def test_cli_rejects_bad_instance_with_one_line_and_status_2(tmp_path: Path) -> 
     bad.write_text(json.dumps(obj))
     sol = tmp_path / "sol.json"
     sol.write_text(json.dumps(valid_solution_obj()))
-    res = run_cli("evaluate", str(bad), str(sol))
+    res = run_main("evaluate", str(bad), str(sol))
     assert res.returncode == 2
     assert res.stdout == ""
     lines = res.stderr.strip().splitlines()
@@ -281,6 +280,6 @@ def test_cli_rejects_bad_solution(tmp_path: Path) -> None:
     obj["p_right"][0] = 0.5
     sol = tmp_path / "s.json"
     sol.write_text(json.dumps(obj))
-    res = run_cli("evaluate", str(inst), str(sol), "--json")
+    res = run_main("evaluate", str(inst), str(sol), "--json")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert f"{sol}: p_right: " in res.stderr

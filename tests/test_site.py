@@ -53,7 +53,7 @@ class Links(HTMLParser):
 
 
 @pytest.fixture(scope="module")
-def smoke_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def smoke_out() -> Path:
     """The smoke suite's quick methods, run once, reported with the site (built once for
     every worker: the tests copy it before they change it)."""
     def build(out: Path) -> Path:
@@ -61,7 +61,7 @@ def smoke_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
         report(out)
         return out
 
-    return built_once(tmp_path_factory, "site-smoke", build)
+    return built_once("site-smoke", build)
 
 
 def _pages(site: Path) -> list[Path]:

@@ -83,6 +83,8 @@ BEST_FORMAT = "bendbench.best/3"
 #: Earlier files this module reads (and rewrites in the current format; their entries have no
 #: digest until :func:`attach_digests` gives them one).
 READS = (BEST_FORMAT, "bendbench.best/2", "bendbench.best/1")
+
+
 def ref(r: Mapping[str, Any], file: str | None = None, base: str = "") -> dict[str, Any]:
     """The provenance of a record, as best.json stores it; ``solution_file`` is the record's
     point relative to the store's folder (``base``: the folder the record's own

@@ -100,6 +100,24 @@ def to_cplex(model: ArrayModel) -> Any:
     return c
 
 
+def epigraph_caps(model: ArrayModel) -> tuple[np.ndarray, np.ndarray]:
+    """The upper bounds :func:`to_scip` gives its epigraph columns, one a square of
+    ``model.residuals`` (shape (k,)): (R_k x - r_k)^2 <= (sum_j |R_kj| max(|lb_j|, |ub_j|) +
+    |r_k|)^2 on the box, infinite where a column is unbounded (with them SCIP's trivial
+    heuristic has a point at once: all columns at a bound); and which squares get an epigraph
+    (shape (k,), bool: not those of fixed columns only, which are constants)."""
+    assert model.residuals is not None
+    R, r = model.residuals
+    R = sp.csr_matrix(R)
+    lb, ub = model.lb, model.ub
+    reach = np.maximum(np.abs(lb), np.abs(ub))
+    top = abs(R) @ reach + np.abs(r)
+    pattern = R.copy()
+    pattern.data[:] = 1.0  # an entry stored as 0 still counts, as in the rows SCIP is given
+    kept = (pattern @ (lb != ub).astype(float)) > 0
+    return top**2, kept
+
+
 @dataclass
 class ScipModel:
     """An array model handed to SCIP (:func:`to_scip`).
@@ -170,21 +188,14 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
     if model.residuals is not None:
         R, r = model.residuals
         R = R.tocsr()
-        fixed = lb == ub
-        # |R_k x - r_k| <= sum_j |R_kj| max(|lb_j|, |ub_j|) + |r_k| on the box: a valid upper
-        # bound of each epigraph (infinite where a column is unbounded), with which SCIP's
-        # trivial heuristic has a point at once (all columns at a bound)
-        reach = np.maximum(np.abs(lb), np.abs(ub))
-        top = abs(R) @ reach + np.abs(r)
-        for row in range(R.shape[0]):
+        top, kept = epigraph_caps(model)
+        for row in np.flatnonzero(kept):
             a, b = R.indptr[row], R.indptr[row + 1]
             idx, val = R.indices[a:b], R.data[a:b]
-            if fixed[idx].all():
-                continue
             lin = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(idx, val, strict=True))
             lin = lin - float(r[row])
             e = m.addVar(name=f"e{row}", lb=0.0,
-                         ub=float(top[row] ** 2) if np.isfinite(top[row]) else None)
+                         ub=float(top[row]) if np.isfinite(top[row]) else None)
             # a power of the sum, not its expansion (``lin * lin`` multiplies out into
             # monomials): SCIP then sees the square of one linear form, as in the .nl file, and
             # proves small grids the expanded rows leave open (results/scip_convexity.md)

@@ -5,6 +5,7 @@ optima, and deliberately broken variants caught by these checks."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -25,6 +26,7 @@ from bendbench.harness import bounds
 from bendbench.harness.schedulers import Call, LocalScheduler
 from bendbench.instances import generate
 from bendbench.models import blocks as block_model
+from bendbench.models import handover
 from bendbench.runners import RUNNERS
 from bendbench.runners import blocks as block_runner
 from bendbench.runners.base import Ask
@@ -209,8 +211,8 @@ def test_an_incumbent_taken_for_a_bound_is_caught(monkeypatch: pytest.MonkeyPatc
     assert quick <= value + 1e-7
     real = block_runner.answer
 
-    def incumbent(sub, model, solver, status, bound, x, message, nodes, seconds):
-        a = real(sub, model, solver, status, bound, x, message, nodes, seconds)
+    def incumbent(sub, model, solver, out, seconds):
+        a = real(sub, model, solver, out, seconds)
         if a.status == "stopped" and a.energy is not None:
             a.bound = a.energy
         return a
@@ -461,14 +463,54 @@ def test_a_block_bound_is_taken_only_from_a_status_that_proves_it(rng: np.random
     b = blocks_of(dec, None)[0]
     model = block_model.build(b.sub)
     trivial = lower_bound_trivial(b.sub)
-    bad = block_runner.answer(b.sub, model, "scip", "failed", 1e20, None, "infeasible", 0, 0.1)
+    width = block_runner.column_width(model, "scip")
+
+    def said(status: str, bound: float, tol: float | None = 1e-7) -> block_runner.BlockAnswer:
+        out = block_runner.Outcome(status, bound, None, status, 0, tol, width)
+        return block_runner.answer(b.sub, model, "scip", out, 0.1)
+
+    bad = said("failed", 1e20)
     assert bad.status == "failed" and bad.bound == trivial and bad.solver_bound == 1e20
-    inf = block_runner.answer(b.sub, model, "scip", "failed", math.inf, None, "infeasible", 0,
-                              0.1)
+    inf = said("failed", math.inf)
     assert inf.bound == trivial and inf.solver_bound is None
-    ok = block_runner.answer(b.sub, model, "scip", "stopped", trivial + 1.0, None, "timelimit",
-                             5, 0.1)
-    assert ok.status == "stopped" and trivial < ok.bound < trivial + 1.0
+    ok = said("stopped", trivial + 1.0)
+    assert ok.status == "stopped" and ok.bound == pytest.approx(trivial + 1.0 - 1e-7 * width)
+    # no stated tolerance, or one that is not a number: no margin, so no bound
+    for tol in (None, math.nan, -1e-7):
+        blind = said("optimal", trivial + 1.0, tol)
+        assert blind.status == "failed" and blind.bound == trivial
+
+
+def test_a_block_margin_is_the_stated_tolerance_times_the_width_of_the_columns(
+        rng: np.random.Generator) -> None:
+    """The margin (runners/blocks module doc) is the tolerance the solver reports back times
+    the summed width of the columns it was given: every block column is boxed (residuals
+    capped at pi/2), SCIP's epigraph columns included; CPLEX reports the 1e-9 it was asked for
+    and SCIP its own dual feasibility tolerance. A solve's bound is the solver's less it."""
+    inst = cases()[0]
+    dec = dc.decompose(inst, dc.tile_blocks(inst, 2), random_point(inst, rng))
+    b = blocks_of(dec, None)[0]
+    model = block_model.build(b.sub)
+    assert np.isfinite(model.lb).all() and np.isfinite(model.ub).all()
+    plain = float(np.sum(model.ub - model.lb))
+    assert block_runner.column_width(model, "cplex") == pytest.approx(plain)
+    caps, kept = handover.epigraph_caps(model)
+    assert kept.any() and np.isfinite(caps[kept]).all()
+    assert block_runner.column_width(model, "scip") == pytest.approx(plain + caps[kept].sum())
+    assert block_runner.margin(1e-9, 100.0) == pytest.approx(1e-7)
+    assert block_runner.margin(1e-9, math.inf) == block_runner.margin(None, 1.0) == math.inf
+    unbounded = dataclasses.replace(model, ub=np.where(np.arange(model.n_cols) == 0, np.inf,
+                                                       model.ub))
+    assert block_runner.column_width(unbounded, "cplex") == math.inf
+    for solver in ("cplex", "scip"):
+        if RUNNERS[solver].can_run(Ask(method=False, here=True)) is not None:
+            continue
+        a = block_runner.solve_block(b.sub, solver, 30.0)
+        assert a.status == "optimal" and a.solver_bound is not None, (solver, a.message)
+        tol = block_runner.CPLEX_OPTIMALITY if solver == "cplex" else 1e-7
+        assert a.tolerance == pytest.approx(tol)
+        assert a.margin == pytest.approx(tol * block_runner.column_width(model, solver))
+        assert a.bound == pytest.approx(max(a.solver_bound - a.margin, lower_bound_trivial(b.sub)))
 
 
 def test_a_committed_instance_under_another_name_is_bounded_and_recorded(tmp_path: Path

@@ -207,6 +207,8 @@ def _bound_record(out: Path) -> tuple[Path, list[dict[str, Any]]]:
     (lambda bm: bm.update(split_bound=bm["split_bound"] + 1.0), "split bound is"),
     (lambda bm: bm.update(split_lambda=[2.0] * len(bm["split_lambda"])), "shares do not fit"),
     (lambda bm: bm["block_status_list"].__setitem__(0, "proven"), "status is none of"),
+    (lambda bm: bm["block_margins"].__setitem__(0, -1.0), "block margins"),
+    (lambda bm: bm["block_margins"].pop(), "block margins"),
 ])
 def test_a_block_bound_is_summed_again_and_its_split_computed_again(
         bound_run: Path, tmp_path: Path, tamper: Any, why: str | None) -> None:

@@ -278,6 +278,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     evidence = {"plain_block_bounds": [float(ans[k].bound) for k in range(K)],
                 "block_bounds": [float(best_ans[k].bound) for k in range(K)],
                 "block_status_list": [best_ans[k].status for k in range(K)],
+                "block_margins": [best_ans[k].margin for k in range(K)],
                 "split_lambda": [float(x) for x in split.lam]}
     return BoundRun(max(best, fb, split.bound), fb, L0, history, K, statuses, solvers, ref, U,
                     time.monotonic() - t0, {"split_bound": split.bound,

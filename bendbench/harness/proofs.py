@@ -221,6 +221,11 @@ def _check_blocks(proofs: Proofs, entry: Mapping[str, Any], r: Mapping[str, Any]
     if bm.get("method") == "blocks" and any(b > 0.0 for b, st in zip(best, statuses, strict=True)
                                             if st == "failed"):
         return "a failed block claims a bound above 0"
+    margins = bm.get("block_margins")  # kept since margins came from the solvers' tolerances
+    if margins is not None and (not isinstance(margins, list) or len(margins) != K or any(
+            (st == "failed") != (m is None) or (m is not None and not (is_number(m) and m >= 0))
+            for m, st in zip(margins, statuses, strict=False))):
+        return "its block margins are not one per block, each a number >= 0 where not failed"
     for part, values in (("plain_bound", plain), ("block_bound", best)):
         if not is_number(bm.get(part)) or not _close(float(bm[part]), float(sum(values))):
             return f"its {part} is not the sum of its blocks' bounds"

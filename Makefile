@@ -9,13 +9,22 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart bench-collection lint library clean
+.PHONY: bytecode test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart bench-collection lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -e '.[$(EXTRAS)]'
+	-$(BIN)/python -m compileall -q -j 0 $(VENV)/lib >/dev/null
 	touch $(STAMP)
+
+# Bytecode of everything installed (above) and of the project's own packages, compiled on
+# every core (pip compiles one file at a time). The test workers and every command they start
+# run with PYTHONDONTWRITEBYTECODE set (pytest-xdist starts its workers so), so what is not
+# compiled beforehand is compiled again in every process. A file that does not compile is
+# left to the interpreter, which says why when it is imported.
+bytecode: $(STAMP)
+	-$(BIN)/python -m compileall -q -j 0 bendbench runners models instances >/dev/null
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -23,10 +32,10 @@ lint: $(STAMP)
 # The tests run on TEST_JOBS processes (pytest-xdist; each idle worker takes the next test).
 TEST_JOBS ?= 2
 
-test: lint
+test: lint bytecode
 	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal
 
-test-slow: $(STAMP)
+test-slow: bytecode
 	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal -m slow
 
 # The benchmark: the default suite (10-20 minutes on 2 cores), records, tables and plots in

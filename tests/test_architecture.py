@@ -149,6 +149,26 @@ def test_function_level_imports_are_for_optional_packages(
     assert not bad, "function-level imports of required modules:\n" + "\n".join(bad)
 
 
+def test_the_command_table_names_every_command_module(
+        graph: tuple[dict[str, Path], list[Import]]) -> None:
+    """The command line imports each subcommand's module by the name in its table (so that a
+    call loads that one alone): every module of ``bendbench/commands`` but its shared
+    helpers is a row, and each row's module has ``arguments`` and ``run``."""
+    mods, _ = graph
+    cli = ast.parse(mods["bendbench.cli"].read_text())
+    table = next(n.value for n in cli.body if isinstance(n, ast.AnnAssign)
+                 and getattr(n.target, "id", "") == "COMMANDS")
+    COMMANDS = ast.literal_eval(table)
+    shared = {"bendbench.commands", "bendbench.commands.common",
+              "bendbench.commands.formulation"}
+    commands = {m for m in mods if m.startswith("bendbench.commands")} - shared
+    assert {m for m, _ in COMMANDS.values()} == commands
+    tree = {m: ast.parse(mods[m].read_text()) for m in commands}
+    for m, t in tree.items():
+        defined = {n.name for n in t.body if isinstance(n, ast.FunctionDef)}
+        assert {"arguments", "run"} <= defined, m
+
+
 def cycles(edges: dict[str, set[str]], packages: set[str]) -> list[list[str]]:
     """Strongly connected components of more than one module (package ``__init__`` modules,
     which import their own submodules to register them, do not count towards the size)."""

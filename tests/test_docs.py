@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from bendbench.arguments import build_parser
+from bendbench.cli import build_parser
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"

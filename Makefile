@@ -75,6 +75,7 @@ bench-greedy: $(STAMP)
 # The README's tables (the 128x128 models take most of an hour to build and write 3 times).
 bench-sizes: $(STAMP)
 	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
+	$(BIN)/python benchmarks/map_sizes.py --instance mixed-64-s1 --out results/map_sizes.md
 
 bench-polish: $(STAMP)
 	$(BIN)/python benchmarks/polish.py --sizes 16 64 256 512 --repeats 3 --highs-up-to 64 --lbfgs-up-to 256 --out results/polish_methods.md

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 from collections.abc import Callable
@@ -11,6 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from bendbench.ground.colmap import FILE_FIELDS, digest, file_view, map_path
 from bendbench.ground.instance import Instance
 
 TESTS = Path(__file__).resolve().parent
@@ -131,6 +133,26 @@ def sigint_as_in_a_terminal() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def map_view(model: Path) -> dict[str, Any]:
+    """The column map of model file ``model`` as that file's view (the model's fields with
+    its entry, the columns a list: what ``colmap.read`` gives), read without any check: for
+    a test to edit and ``seal`` again."""
+    return file_view(json.loads(map_path(model).read_text()), model.name)
+
+
+def reseal_map(model: Path, **fields: Any) -> None:
+    """Set ``fields`` in the raw column map of ``model`` (a file's field in its entry, the
+    others in the model's part) and seal it again, whatever they hold: a hostile map that
+    the writer would not write, with a valid seal."""
+    mp = map_path(model)
+    whole = json.loads(mp.read_text())
+    entry = next(e for e in whole["files"].values() if e["file"] == model.name)
+    for k, v in fields.items():
+        (entry if k in FILE_FIELDS else whole)[k] = v
+    whole["map_sha256"] = digest(whole)
+    mp.write_text(json.dumps(whole))
 
 
 def tiny(width: int, height: int, strokes: list[tuple[int, int, float, float]],

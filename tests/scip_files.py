@@ -8,10 +8,12 @@ from typing import Any
 
 import pytest
 
+from bendbench.ground.colmap import file_view, map_path
+
 
 def colmap(path: Path) -> dict[str, Any]:
-    """The column map written beside a model file."""
-    return json.loads(Path(f"{path}.map.json").read_text())
+    """The column map written beside a model file, as that file's view."""
+    return file_view(json.loads(map_path(path).read_text()), Path(path).name)
 
 
 def epigraph_rows(path: Path) -> int:

@@ -239,7 +239,7 @@ def test_every_module_says_what_it_is_for(graph: tuple[dict[str, Path], list[Imp
 
 
 #: The strings only the column-map module may spell: its format, its file suffix, its seal.
-COLMAP_WORDS = {"bendbench.colmap/1", ".map.json", "map_sha256"}
+COLMAP_WORDS = {"bendbench.colmap/2", ".map.json", "map_sha256"}
 COLMAP_MODULE = "bendbench.ground.colmap"
 
 

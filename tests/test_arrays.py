@@ -10,7 +10,7 @@ import pyomo.environ as pyo
 import pytest
 
 from bendbench.algorithms.polish import pixel_index
-from bendbench.ground.colmap import point_from_blocks
+from bendbench.ground.colmap import map_path, point_from_blocks
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.instances import generate
@@ -122,7 +122,7 @@ def test_highs_solves_the_array_milp_like_the_file(tmp_path: Path) -> None:
     h.run()
     obj_arrays = h.getInfo().objective_function_value
     colmap = write(a, inst, "mps", tmp_path / "m.mps")
-    assert colmap["order"] == "file column order" and (tmp_path / "m.mps.map.json").exists()
+    assert colmap["order"] == "file column order" and (tmp_path / "m.map.json").exists()
     import highspy
 
     from bendbench.ground.stdio import silent_stdout
@@ -151,7 +151,7 @@ def test_cli_export_arrays_matches_pyomo_counts(tmp_path: Path,
         text = capsys.readouterr().out
         counts.append([ln for ln in text.splitlines()
                        if ln.startswith(("variables", "constraints", "nonzeros"))])
-        assert out.exists() and Path(f"{out}.map.json").exists()
+        assert out.exists() and map_path(out).exists()
     assert counts[0] == counts[1] and len(counts[0]) == 3
     for bad in (["--formulation", "minlp_cubic", "--format", "lp"],
                 ["--formulation", "milp", "--format", "nl"]):

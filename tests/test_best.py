@@ -209,7 +209,8 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
         exact = scores_seed_energy(FORMULATIONS[r["formulation"]], json.loads(r["options"]))
         assert tag[0] == "=opt=" if exact else tag[0] in ("=opt=", "=best="), r["name"]
         assert float(tag[2]) <= stated * (1 + 1e-12) + 1e-12, r["name"]
-        blocks = "blocks" in json.loads((tmp_path / "c" / r["map_file"]).read_text())
+        whole = json.loads((tmp_path / "c" / r["map_file"]).read_text())
+        blocks = "blocks" in whole["files"][r["format"]]
         assert blocks == (builder == "arrays" and r["formulation"] in ("milp", "miqp_exact")
                           and r["format"] != "nl"), r["file"]
         res = import_solution(str(tmp_path / "c" / r["file"]), str(tmp_path / "c" /

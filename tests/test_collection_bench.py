@@ -298,9 +298,9 @@ def test_export_resume_keeps_what_checks_and_writes_again_what_does_not(tmp_path
     before = _tree(tmp_path / "c")
     models = tmp_path / "c" / "models"
     (models / "cbsmall_milp_jf-mcp-sf.lp.gz").write_bytes(b"not the model")  # replaced
-    mp = models / "cbsmall_qp_polish_sf.mps.map.json"
+    mp = models / "cbsmall_qp_polish_sf.map.json"
     cm = json.loads(mp.read_text())
-    cm["counts"]["constraints"] += 1  # a map edited (its seal no longer holds)
+    cm["files"]["mps"]["counts"]["constraints"] += 1  # a map edited (its seal no longer holds)
     mp.write_text(json.dumps(cm))
     stale = models / ".cbsmall_milp_jf-mcp-sf.mps.gz.999999999.tmpabc.gz.tmp"
     stale.write_bytes(b"left by a killed export")

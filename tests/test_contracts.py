@@ -34,7 +34,7 @@ from bendbench.models.common import MCCORMICK, Formulation
 from bendbench.runners import RUNNERS, Kind, Status
 from bendbench.runners.base import ModelSize, RawResult, SolveRequest, holds
 from bendbench.runners.solver import ModelInput, Outcome, ladder, solve_with
-from conftest import committed_e_angle
+from conftest import committed_e_angle, map_view
 
 LIB = REPO / "instances" / "library"
 
@@ -128,7 +128,7 @@ def test_import_solution_goes_through_the_harness_verification(
     model = build(inst, "milp", mccormick="hull", jump_bounds="tight")
     mps = tmp_path / "m.mps"
     write(model, inst, "mps", mps)
-    colmap = json.loads((tmp_path / "m.mps.map.json").read_text())
+    colmap = map_view(mps)
     inst.write(tmp_path / "arcs-8-s1.json")  # a map names files beside its model only
     colmap["instance_file"] = "arcs-8-s1.json"
     seal(colmap, mps)

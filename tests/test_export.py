@@ -23,7 +23,7 @@ from bendbench.models import FORMULATIONS, build
 from bendbench.models.common import Grid
 from bendbench.models.export import export
 from bendbench.models.writer import refusal
-from conftest import brute_force_once, run_main, tiny
+from conftest import brute_force_once, map_view, run_main, tiny
 
 pytest.importorskip("pyscipopt")
 
@@ -349,11 +349,12 @@ def test_global_optima_agree_up_to_8_edges(idx: int, name: str, jb: str,
 
 def test_export_map_is_json_with_meta(tmp_path: Path) -> None:
     export(small(), "miqp_exact", "nl", tmp_path / "m.nl", {"strokes": "either"})
-    m = json.loads((tmp_path / "m.nl.map.json").read_text())
-    assert m["format"] == "bendbench.colmap/1" and m["formulation"] == "miqp_exact"
+    m = json.loads((tmp_path / "m.map.json").read_text())
+    assert m["format"] == "bendbench.colmap/2" and m["formulation"] == "miqp_exact"
     assert m["options"]["strokes"] == "either" and m["instance"] == "small"
-    assert {"q", "y"} <= {c["kind"] for c in m["columns"]}
-    assert sorted(os.listdir(tmp_path)) == ["m.nl", "m.nl.map.json"]
+    assert list(m["files"]) == ["nl"] and m["files"]["nl"]["file"] == "m.nl"
+    assert {"q", "y"} <= {c["kind"] for c in map_view(tmp_path / "m.nl")["columns"]}
+    assert sorted(os.listdir(tmp_path)) == ["m.map.json", "m.nl"]
 
 
 def test_solution_only_for_qp_polish(tmp_path: Path) -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bendbench.ground.colmap import seal
+from bendbench.ground.colmap import map_path, seal
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
@@ -30,7 +30,7 @@ from bendbench.harness.rescore import committed_path, score_point
 from bendbench.harness.solution_files import column_values, read_solution_file
 from bendbench.models.common import get_formulation, make, resolve_options
 from bendbench.models.writer import model_stats
-from conftest import built_once, committed_e_angle
+from conftest import built_once, committed_e_angle, map_view
 
 MILP = "milp_jt-mch-sf"
 MIQP = "miqp_exact_jt-mch-sf"
@@ -488,9 +488,9 @@ def test_a_map_whose_options_were_edited_is_refused_even_resealed(
         src = model(collection, MIQP, fmt)
         dst = tmp_path / fmt
         dst.mkdir()
-        for f in (src, Path(f"{src}.map.json")):
+        for f in (src, map_path(src)):
             shutil.copy(f, dst / f.name)
-        cm = json.loads((dst / f"{src.name}.map.json").read_text())
+        cm = map_view(dst / src.name)
         assert cm["options"] != edit["options"]
         cm["options"] = edit["options"]
         shutil.copy(collection / "instances" / "arcs-4-s1.json", dst)  # beside the model

@@ -36,6 +36,7 @@ from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
 from bendbench.models.arrays import build, tight_point
 from bendbench.models.handover import write
+from conftest import map_view, reseal_map
 
 REPO = Path(__file__).resolve().parents[1]
 LIB = REPO / "instances" / "library"
@@ -153,7 +154,7 @@ def _exported(tmp_path: Path, fmt: str = "mps") -> tuple[Path, Path]:
     model = build(inst, "milp", mccormick="hull", jump_bounds="tight")
     path = tmp_path / f"m.{fmt}"
     write(model, inst, fmt, path)
-    cm = json.loads((tmp_path / f"m.{fmt}.map.json").read_text())
+    cm = map_view(tmp_path / f"m.{fmt}")
     cm["instance_file"] = "i.json"
     seal(cm, tmp_path / f"m.{fmt}")  # the map's own hash follows the edit
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
@@ -188,7 +189,7 @@ def test_export_refuses_a_file_name_of_another_format(tmp_path: Path,
 # ---- a model and its map are one unit --------------------------------------------------------
 def test_the_map_carries_the_model_hash_and_import_checks_it(tmp_path: Path) -> None:
     model, sol = _exported(tmp_path)
-    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    cm = map_view(tmp_path / "m.mps")
     assert cm["file_format"] == "mps" and len(cm["sha256"]) == 64
     res = import_solution(str(model), str(sol), str(tmp_path / "o.json"), record=False)
     assert res.written
@@ -205,14 +206,18 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
     from bendbench.models.export import export
 
     export(inst, "milp", "lp", tmp_path / "m.lp", {"mccormick": "hull"})
-    mp = tmp_path / "m.lp.map.json"
-    cm = json.loads(mp.read_text())
-    cm["instance_file"] = "i.json"
-    cols = [c for c in cm["columns"] if c["kind"] == "alpha"]
-    cols[0]["x"], cols[1]["x"] = cols[1]["x"], cols[0]["x"]  # two columns' pixels swapped
-    mp.write_text(json.dumps(cm))
+    mp = tmp_path / "m.map.json"
+    raw = json.loads(mp.read_text())
+    raw["files"]["lp"]["columns"][0]["count"] += 0  # untouched: the seal holds
+    raw["instance"] = raw["instance"] + "x"
+    mp.write_text(json.dumps(raw))
     with pytest.raises(FormatError, match="map_sha256"):  # the map's own hash: edited
         load_map(tmp_path / "m.lp")
+    cm = map_view(tmp_path / "m.lp")
+    cm["instance_file"] = "i.json"
+    cm["instance"] = cm["instance"][:-1]
+    cols = [c for c in cm["columns"] if c["kind"] == "alpha"]
+    cols[0]["x"], cols[1]["x"] = cols[1]["x"], cols[0]["x"]  # two columns' pixels swapped
     seal(cm, tmp_path / "m.lp")  # the hash recomputed: the columns give it away
     sol = tmp_path / "x.sol"
     sol.write_text("alpha_0_0 0.1\n")
@@ -221,9 +226,16 @@ def test_a_tampered_map_is_refused(tmp_path: Path) -> None:
         res = import_solution(str(tmp_path / "m.lp"), str(sol), str(tmp_path / "o.json"),
                               record=False)
     assert res is None and not (tmp_path / "o.json").exists()
-    for bad in ({"columns": "x"}, {"columns": [{"name": 3}]}, {"width": 10**9},
-                {"options": {"mccormick": "nope"}}, {"sha256": None}, {"file_format": "exe"}):
-        seal({k: v for k, v in {**cm, **bad}.items() if k != "map_sha256"}, tmp_path / "m.lp")
+    good = mp.read_text()
+    for bad in ({"columns": "x"}, {"columns": [{"name": 3}]}, {"columns": [{"kind": "alpha"}]},
+                {"columns": [{"kind": "alpha", "count": 2, "cells": "AA=="}]},
+                {"columns": [{"kind": "alpha", "count": 1, "cells": "!!"}]},
+                {"columns": [{"kind": "epi", "first": -1, "count": 3}]},
+                {"columns": [{"kind": "epi", "first": 0, "count": 10**12}]},
+                {"width": 10**9}, {"options": {"mccormick": "nope"}}, {"sha256": None},
+                {"file_format": "exe"}, {"files": []}):
+        mp.write_text(good)
+        reseal_map(tmp_path / "m.lp", **bad)
         with pytest.raises(FormatError):
             load_map(tmp_path / "m.lp")
 
@@ -260,7 +272,7 @@ def _reads(path: Path, kind: str) -> None:
     elif kind == "best":
         load_best(path)
     elif kind == "map":
-        path.rename(path.with_name("m.lp.map.json"))
+        path.rename(path.with_name("m.map.json"))
         (path.parent / "m.lp").write_text("")
         load_map(path.parent / "m.lp")
     else:
@@ -397,7 +409,7 @@ def test_an_objective_its_values_do_not_have_is_a_mismatch(tmp_path: Path) -> No
     inst.write(tmp_path / "i.json")
     model = build(inst, "milp", mccormick="paper", jump_bounds="tight")
     write(model, inst, "mps", tmp_path / "m.mps")
-    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    cm = map_view(tmp_path / "m.mps")
     cm["instance_file"] = "i.json"
     seal(cm, tmp_path / "m.mps")
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
@@ -815,7 +827,7 @@ def test_a_map_never_makes_import_read_a_file_outside_its_collection(
     outside.mkdir()
     (d / "i.json").replace(outside / "i.json")
     (d / "link").symlink_to(outside)
-    cm = json.loads((d / "m.mps.map.json").read_text())
+    cm = map_view(d / "m.mps")
     cm["instance_file"] = str(outside / "i.json") if named == "ABS" else named
     seal(cm, model)
     code, err = cli(capsys, "import-solution", str(model), str(sol), "--no-record", "-o",
@@ -859,7 +871,7 @@ def test_a_map_resealed_with_other_options_and_writers_gives_no_model_value(
     h.readModel(str(model))
     h.run()
     h.writeSolution(str(tmp_path / "h.sol"), 0)
-    cm = json.loads((tmp_path / "m.mps.map.json").read_text())
+    cm = map_view(tmp_path / "m.mps")
     cm["instance_file"] = "i.json"
     cm["options"] = {**cm["options"], "mccormick": "paper"}
     cm["writer"] = {"pyomo": "0.0", "highspy": "0.0"}

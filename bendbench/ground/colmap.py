@@ -1,19 +1,29 @@
-"""Column maps (``bendbench.colmap/1``): the file beside a written model that says which grid
-quantity each column of the file is.
+"""Column maps (``bendbench.colmap/2``): the file beside a written model that says which grid
+quantity each column of its files is, one map per model shared by its formats.
 
 One module writes, seals, reads, checks and maps back every column map, whoever wrote the model
 (the Pyomo writer in :mod:`bendbench.models.common`, the vectorised builder's HiGHS writer in
 :mod:`bendbench.models.arrays`, the collection export that gzips a file after writing it).
 
-Two layouts:
+A model ``NAME`` written as ``NAME.mps``, ``NAME.lp`` and ``NAME.nl`` (each maybe gzipped) has
+one map, ``NAME.map.json`` (:func:`map_path`): the model's own fields (instance, formulation,
+options, grid size, instance file, writers' versions) once, and under ``files`` one entry per
+format with what belongs to that file (its name, sha256, compression, column order, objective
+form, builder, counts, and its columns). Writing one format keeps the others' entries when
+the model's fields are the same, and starts the map again when they are not.
 
-- named columns (Pyomo's files): ``columns`` lists ``{name, kind[, edge], x, y}`` per column,
-  in the file's column order for .nl (``order: "file column order"``), by name otherwise;
+Two layouts of a file's columns:
+
+- named columns (Pyomo's files): ``columns`` holds runs (:mod:`bendbench.ground.colruns`) from
+  which every column's name, kind, pixel or edge follows, in the file's column order for .nl
+  (``order: "file column order"``), by name otherwise;
 - blocks (the vectorised builder's files): ``blocks`` lists ``{kind, first, count, over}``;
   column k is ``c{k}`` and the order is the file's.
 
-A map is sealed: ``writer`` states the writers' versions, ``map_sha256`` the sha256 of its own
-canonical JSON without that field, so an edited map is refused by :func:`read`.
+:func:`read` gives the entry of one file with the model's fields, its columns as a list of
+``{name, kind[, edge], x, y}``. A map is sealed: ``writer`` states the writers' versions,
+``map_sha256`` the sha256 of its own canonical JSON without that field, so an edited map is
+refused by :func:`read`.
 """
 
 from __future__ import annotations
@@ -29,12 +39,13 @@ from typing import Any
 
 import numpy as np
 
+from .colruns import decode, encode
 from .errors import FormatError
 from .gauge import gauge_to_box
 from .instance import MAX_CELLS, MAX_SIDE, Instance
 from .jsonio import gunzipped, is_int, load_json, read_bytes, sha256_of, write_json
 
-FORMAT = "bendbench.colmap/1"
+FORMAT = "bendbench.colmap/2"
 #: The model file formats a map can describe.
 FILE_FORMATS = ("nl", "mps", "lp")
 #: ``objective_form`` of a map: the model's own objective, or MINLPLib's epigraph form.
@@ -44,6 +55,9 @@ BY_POSITION = "file column order"
 BY_NAME = "names as in the file"
 #: The longest column name a map may state.
 MAX_NAME = 256
+#: The fields of a map that belong to one of its model's files (the others are the model's).
+FILE_FIELDS = ("file", "file_format", "sha256", "compression", "order", "objective_form",
+               "builder", "counts", "columns", "blocks")
 #: What each block kind of the vectorised builder runs over.
 PIXEL_KINDS = ("alpha", "beta", "psi")
 STROKE_KINDS = ("q", "y", "gamma")
@@ -53,9 +67,13 @@ Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 # ---- writing -----------------------------------------------------------------------------------
 def map_path(model_file: str | os.PathLike[str]) -> Path:
-    """The column map of a model file: ``FILE.map.json`` (``FILE`` without a ``.gz``)."""
+    """The column map of a model file, shared by the model's formats: ``NAME.map.json`` for
+    ``NAME.EXT`` or ``NAME.EXT.gz`` with EXT one of :data:`FILE_FORMATS` (a file named
+    otherwise: its name and ``.map.json``)."""
     p = Path(model_file)
     base = p.with_suffix("") if p.suffix == ".gz" else p
+    if base.suffix[1:] in FILE_FORMATS and base.stem:
+        base = base.with_suffix("")
     return base.with_name(base.name + ".map.json")
 
 
@@ -81,11 +99,34 @@ def digest(colmap: Mapping[str, Any]) -> str:
 
 
 def seal(colmap: dict[str, Any], model_file: str | os.PathLike[str]) -> dict[str, Any]:
-    """Stamp ``colmap`` with the writers' versions and ``map_sha256`` (:func:`digest`), write
-    it atomically beside ``model_file`` (:func:`map_path`) and return it."""
+    """Stamp ``colmap`` (one file's view: the model's fields and the file's, its columns a
+    list) with the writers' versions, put it into the model's map beside ``model_file``
+    (:func:`map_path`: the other formats' entries kept when the model's fields are the
+    same), seal that (``map_sha256``, :func:`digest`), write it atomically and return
+    ``colmap``."""
     colmap.setdefault("writer", writer_versions())
-    colmap["map_sha256"] = digest(colmap)
-    write_json(map_path(model_file), colmap)
+    model = {k: v for k, v in colmap.items()
+             if k not in FILE_FIELDS and k not in ("map_sha256", "format")}
+    entry = {k: colmap[k] for k in FILE_FIELDS if k in colmap}
+    if "columns" in entry:
+        entry["columns"] = encode(entry["columns"], int(colmap["width"]),
+                                  int(colmap["height"]), colmap.get("order") == BY_NAME)
+    mp = map_path(model_file)
+    files: dict[str, Any] = {}
+    try:
+        old = load_json(mp) if mp.is_file() else None
+    except FormatError:
+        old = None
+    if isinstance(old, dict) and isinstance(old.get("files"), dict) and {
+            k: v for k, v in old.items() if k not in ("files", "map_sha256", "format")} \
+            == model and old.get("format") == FORMAT:
+        files = {k: v for k, v in old["files"].items() if k != colmap["file_format"]}
+    files[colmap["file_format"]] = entry
+    order = sorted(files, key=lambda k: (FILE_FORMATS.index(k) if k in FILE_FORMATS else 9, k))
+    whole = {"format": FORMAT, **model, "files": {k: files[k] for k in order}}
+    whole["map_sha256"] = digest(whole)
+    write_json(mp, whole)
+    colmap["map_sha256"] = whole["map_sha256"]
     return colmap
 
 
@@ -93,7 +134,7 @@ def named(model_file: Path, file_format: str, meta: Mapping[str, Any], objective
           columns: list[dict[str, Any]]) -> dict[str, Any]:
     """Write and return the sealed map of a file with named columns (``columns`` in the
     file's order; ``meta``: instance, formulation, options, width, height)."""
-    return seal({"format": FORMAT, "file": model_file.name, "file_format": file_format,
+    return seal({"file": model_file.name, "file_format": file_format,
                  "sha256": sha256_of(model_file), **meta,
                  "order": BY_POSITION if file_format == "nl" else BY_NAME,
                  "objective_form": objective_form, "columns": columns}, model_file)
@@ -111,7 +152,7 @@ def in_blocks(model_file: Path, file_format: str, meta: Mapping[str, Any],
               blocks: Mapping[str, tuple[int, int]]) -> dict[str, Any]:
     """Write and return the sealed map of a vectorised builder's file (columns ``c0, c1, ...``
     in the blocks' order)."""
-    return seal({"format": FORMAT, "file": model_file.name, "file_format": file_format,
+    return seal({"file": model_file.name, "file_format": file_format,
                  **meta, "order": BY_POSITION, "blocks": block_entries(blocks),
                  "sha256": sha256_of(model_file)}, model_file)
 
@@ -132,23 +173,48 @@ def content_sha256(path: str | os.PathLike[str]) -> str:
 
 
 def read(model_file: str | os.PathLike[str]) -> dict[str, Any]:
-    """The column map written beside ``model_file``, checked: its seal (:func:`digest`), the
-    types and ranges its readers rely on, and the model file's name and sha256. Whether its
+    """The column map of ``model_file``'s model, as that file's view (the model's fields with
+    the file's entry, its columns a list), checked: its seal (:func:`digest`), the types and
+    ranges its readers rely on, and the model file's name and sha256. Whether its
     formulation and options exist is the caller's check (the registry stands above)."""
     mp = map_path(model_file)
     if not mp.exists():
         raise FormatError(f"no column map beside the model (expected {mp})", None,
                           str(model_file))
-    colmap = load_json(mp)
-    if not isinstance(colmap, dict) or colmap.get("format") != FORMAT:
-        raise FormatError(f"not a {FORMAT} column map", "format", str(mp))
+    whole = load_json(mp)
+    if not isinstance(whole, dict) or whole.get("format") != FORMAT:
+        raise FormatError(f"not a {FORMAT} column map (a map written by an older bendbench: "
+                          "export the model again)", "format", str(mp))
     try:
-        check_seal(colmap)
+        check_seal(whole)
+        colmap = file_view(whole, Path(model_file).name)
         check_fields(colmap)
         check_model_file(colmap, Path(model_file))
     except FormatError as exc:
         raise exc.at(str(mp)) from None
     return colmap
+
+
+def file_view(whole: dict[str, Any], name: str) -> dict[str, Any]:
+    """One file's view of a sealed map: the model's fields and the entry under ``files``
+    whose ``file`` is ``name``, its columns decoded (:func:`bendbench.ground.colruns.decode`)."""
+    files = whole.get("files")
+    if not isinstance(files, dict):
+        raise FormatError("must be an object of the model's files", "files")
+    entry = next((e for e in files.values() if isinstance(e, dict) and e.get("file") == name),
+                 None)
+    if entry is None:
+        raise FormatError(f"the map has no entry for {name[:80]!r}: not this model's map",
+                          "files")
+    view = {k: v for k, v in whole.items() if k != "files"}
+    view.update(entry)
+    if "columns" in view:
+        W, H = view.get("width"), view.get("height")
+        if not (is_int(W) and is_int(H) and 0 < W <= MAX_SIDE and 0 < H <= MAX_SIDE
+                and W * H <= MAX_CELLS):
+            raise FormatError("must be integers of the grid's size", "width")
+        view["columns"] = decode(view["columns"], W, H)
+    return view
 
 
 def check_seal(colmap: dict[str, Any]) -> None:

@@ -20,7 +20,7 @@ Layout of DIR::
     collection.solu                =opt= / =best= / =bestdual= / =unkn= NAME [VALUE] per model
     instances/INSTANCE.json        bendbench.instance/1
     models/NAME.EXT[.gz]           the model (Pyomo's writers)
-    models/NAME.EXT.map.json       its column map (instance_file, jumps_file)
+    models/NAME.map.json           its column map, one for its formats (instance_file, jumps_file)
     models/NAME.jumps.json         the jumps a qp_polish model is written at (greedy's)
 """
 
@@ -476,9 +476,11 @@ model's options in their sorted order, joined by `-`:
 - `collection.solu`: the same reference values, MIPLIB's way, one line per model name:
   `=opt= NAME VALUE`, `=best= NAME VALUE`, `=bestdual= NAME BOUND`, `=unkn= NAME`.
 - `instances/INSTANCE.json`: the instances (`bendbench.instance/1`).
-- `models/NAME.EXT{ext}` with `models/NAME.EXT.map.json` beside it: the model and the map of
-  its columns to pixels and edges (`bendbench.colmap/1`); `qp_polish` models are written at
-  greedy rounding's jumps (`models/NAME.jumps.json`).
+- `models/NAME.EXT{ext}` with `models/NAME.map.json` beside it: the model and the map of
+  its columns to pixels and edges, one for all its formats (`bendbench.colmap/2`: each
+  file's columns as runs of one kind over a bit mask of the grid, by the name rule
+  `KIND_X_Y`, `KIND_EDGE_X_Y`); `qp_polish` models are written at greedy rounding's jumps
+  (`models/NAME.jumps.json`).
 
 {CONVENTIONS}
 Solve a model anywhere, write its solution (MIPLIB-style `NAME VALUE` lines, HiGHS's solution

@@ -59,7 +59,7 @@ INT_TOL = 1e-5
 
 # ---- the model behind a file ---------------------------------------------------------------
 def load_map(model_file: str | os.PathLike[str]) -> dict[str, Any]:
-    """The column map (``bendbench.colmap/1``) written beside ``model_file``, checked
+    """The column map (``bendbench.colmap/2``) written beside ``model_file``, checked
     (:func:`bendbench.ground.colmap.read`) and its formulation's options resolved."""
     cm = read_map(model_file)
     try:
@@ -90,7 +90,8 @@ def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | 
             if "blocks" in colmap:
                 write_arrays(build(inst, form, jumps, opts), inst, fmt, out)
             else:
-                write_model(make(f, inst, opts, jumps), f, fmt, out, {},
+                write_model(make(f, inst, opts, jumps), f, fmt, out,
+                            {"width": inst.width, "height": inst.height},
                             nl_form=str(colmap.get("objective_form", "objective")))
         fresh = hashlib.sha256(read_bytes(out)).hexdigest()
     if fresh != content_sha256(model_file):

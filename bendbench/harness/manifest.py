@@ -117,13 +117,12 @@ point in the model's own objective, the squares at the point.
 above a checked point). `bench/answers.csv`, where bench-collection ran, lists every solve.
 
 `models/NAME.EXT.sol` (where a point is known) is MIPLIB's format: `=obj= VALUE`, then one
-`COLUMN VALUE` line per column of that file (an .nl file's by the names its map lists, in file
-order; its epigraphs tight, so the file's objective there is VALUE). HiGHS reads it as it is
-(`Highs.readSolution(path, 0)`). SCIP reads the .mps and .lp ones with `readSolFile`, but then
-lacks the column it added; this loads any of them in pyscipopt:
+`COLUMN VALUE` line per column of that file (an .nl file's in its column order, named as the
+map names them; its epigraphs tight, so the file's objective there is VALUE). HiGHS reads it
+as it is (`Highs.readSolution(path, 0)`). SCIP reads the .mps and .lp ones with
+`readSolFile`, but then lacks the column it added; this loads any of them in pyscipopt:
 
 ```python
-import json
 import sys
 
 import pyscipopt
@@ -136,8 +135,8 @@ m = pyscipopt.Model()
 m.hideOutput()
 m.readProblem(model)
 s = m.createSol()
-if model.endswith(".nl"):  # SCIP names the K-th column xK, bK or iK; the map lists them
-    cols = [c["name"] for c in json.load(open(model + ".map.json"))["columns"]]
+if model.endswith(".nl"):  # SCIP names the K-th column xK, bK or iK: the K-th line's
+    cols = [line.split()[0] for line in lines[1:]]
     named = {v.name: cols[int(v.name[1:])] for v in m.getVars() if v.name[1:].isdigit()}
 else:
     named = {v.name: v.name for v in m.getVars() if v.name in values}

@@ -210,16 +210,28 @@ def _blocks(a: np.ndarray, k: int) -> np.ndarray:
     return a[:h, :w].reshape(h // k, k, w // k, k).mean(axis=(1, 3))
 
 
+_ATAN2 = np.frompyfunc(math.atan2, 2, 1)
+
+
+def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Elementwise ``math.atan2(y, x)`` (radians) of two arrays of one shape, as float."""
+    return np.asarray(_ATAN2(y, x), dtype=float)
+
+
 def structure_tensor_theta(dark: np.ndarray, sigma: float = SIGMA, rho: float = RHO
                            ) -> np.ndarray:
     """Tangent angles (radians, counter-clockwise from +x, in [0, pi)) of an image whose axis 0
-    is y upward: orthogonal to the dominant eigenvector of the structure tensor."""
+    is y upward: orthogonal to the dominant eigenvector of the structure tensor.
+
+    The angle is the C library's ``atan2`` (correctly rounded in glibc), not NumPy's: NumPy
+    picks a SIMD ``arctan2`` by the processor (AVX-512 has its own, a last bit apart), so the
+    same sketch would make an instance of another digest on another machine."""
     gy = ndimage.gaussian_filter(dark, sigma, order=(1, 0))
     gx = ndimage.gaussian_filter(dark, sigma, order=(0, 1))
     jxx = ndimage.gaussian_filter(gx * gx, rho)
     jyy = ndimage.gaussian_filter(gy * gy, rho)
     jxy = ndimage.gaussian_filter(gx * gy, rho)
-    normal = 0.5 * np.arctan2(2.0 * jxy, jxx - jyy)
+    normal = 0.5 * _atan2(2.0 * jxy, jxx - jyy)
     return np.mod(normal + math.pi / 2, math.pi)
 
 

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +15,13 @@ from PIL import Image, ImageDraw
 from bendbench.cli import main
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import read_instance
-from bendbench.instances.sketch import import_sketch, layer_files, list_layers, sketches_dir
+from bendbench.instances.sketch import (
+    import_sketch,
+    layer_files,
+    list_layers,
+    sketches_dir,
+    structure_tensor_theta,
+)
 
 TOL_DEG = 2.5  # degrees; a structure tensor at these scales, on 3 px strokes
 
@@ -254,3 +263,23 @@ def test_dering_recovers_the_coefficients_and_only_lightens(tmp_path: Path) -> N
     assert load_strokes(tmp_path / "s.jpg")[1] is not None
     Image.open(tmp_path / "s.jpg").save(tmp_path / "s.png")
     assert load_strokes(tmp_path / "s.png")[1] is None  # a PNG is read as it is
+
+
+def test_stroke_angles_do_not_depend_on_the_processors_simd() -> None:
+    """The same image gives the same angles, bit for bit, with NumPy's AVX-512 loops switched
+    off (another machine's dispatch): an instance's digest is of its bits, and a sketch
+    imported elsewhere must be the same instance. np.arctan2's AVX-512 loop differs from
+    the scalar one in the last bit; on a machine without AVX-512 both runs take the same
+    loops."""
+    rng = np.random.default_rng(3)
+    dark = rng.random((48, 40))
+    here = structure_tensor_theta(dark).tobytes().hex()
+    code = ("import sys, numpy as np\n"
+            "from bendbench.instances.sketch import structure_tensor_theta\n"
+            "dark = np.random.default_rng(3).random((48, 40))\n"
+            "sys.stdout.write(structure_tensor_theta(dark).tobytes().hex())\n")
+    env = {**os.environ,
+           "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out == here

@@ -19,10 +19,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # Bytecode of everything installed (above) and of the project's own packages, compiled on
-# every core (pip compiles one file at a time). The test workers and every command they start
-# run with PYTHONDONTWRITEBYTECODE set (pytest-xdist starts its workers so), so what is not
-# compiled beforehand is compiled again in every process. A file that does not compile is
-# left to the interpreter, which says why when it is imported.
+# every core (pip compiles one file at a time). Where PYTHONDONTWRITEBYTECODE is set in the
+# environment (as on the machine this was measured on), no process writes bytecode, so what
+# is not compiled beforehand is compiled again in every test worker and every command the
+# tests start. A file that does not compile is left to the interpreter, which says why when
+# it is imported.
 bytecode: $(STAMP)
 	-$(BIN)/python -m compileall -q -j 0 bendbench runners models instances >/dev/null
 

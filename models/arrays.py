@@ -1,10 +1,9 @@
 """The vectorised builder: ``milp``, ``miqp_exact`` and ``qp_polish`` straight from the
-instance arrays to sparse matrices, then to highspy (``passModel``) and .mps / .lp files.
+instance arrays to sparse matrices, then to highspy (``passModel``) and .nl / .mps / .lp files.
 
 Same models as the Pyomo modules (same variables, constraints and objective, checked by
 ``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a
-fraction of a second where Pyomo takes minutes. Pyomo stays the reference and the only path to
-.nl.
+fraction of a second where Pyomo takes minutes. Pyomo stays the reference.
 
 Column layout (blocks, in this order; absent blocks are empty):
 
@@ -36,8 +35,8 @@ from bendbench.ground.solution import Solution
 from .common import FORMULATIONS, get_formulation
 
 PI = math.pi
-#: The files it writes (HiGHS's writer).
-FILE_FORMATS = ("mps", "lp")
+#: The files it writes (.nl: :mod:`bendbench.models.nlfile`; .mps, .lp: HiGHS's writer).
+FILE_FORMATS = ("nl", "mps", "lp")
 BLOCK_ORDER = ("alpha", "beta", "p1", "p2", "s", "z", "t", "q", "y", "gamma", "psi")
 INTEGER_KINDS = {"p1": "binary", "q": "binary", "p2": "integer"}
 
@@ -60,6 +59,11 @@ class ArrayModel:
         linear, linear_offset: with ``residuals``, the objective's terms beyond the squares,
             linear'x + linear_offset (a block subproblem's tilt, ``models/blocks.py``); None
             and 0 for the formulations, whose objectives are sums of squares.
+        squares: the same squares as ``residuals`` with their weights apart, (R0, r0, w):
+            R0 (K, N) CSR, r0 and w (K,), the objective's squares sum_k w_k (R0_k x - r0_k)^2,
+            each term of E_angle with its own weight (2 for an edge's, w_i for a stroke's,
+            w_beta): what a file states (:mod:`bendbench.models.nlfile`); None with
+            ``residuals``.
     """
 
     formulation: str
@@ -79,6 +83,7 @@ class ArrayModel:
     residuals: tuple[sp.csr_matrix, np.ndarray] | None = None
     linear: np.ndarray | None = None
     linear_offset: float = 0.0
+    squares: tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None = None
 
     @property
     def n_cols(self) -> int:
@@ -280,7 +285,8 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
         c, Q, offset, residuals = _squares_objective(inst, L, ra, rb, rs, theta, m)
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
-                      lo, hi, rows.blocks, residuals)
+                      lo, hi, rows.blocks, residuals[:2] if residuals else None,
+                      squares=residuals[2] if residuals else None)
 
 
 def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool
@@ -344,22 +350,34 @@ def _l1_objective(inst: Instance, L: _Layout, rows: _Rows, rs: list[Any], theta:
 
 def _squares_objective(inst: Instance, L: _Layout, ra: list[Any], rb: list[Any],
                        rs: list[Any], theta: np.ndarray, m: int
-                       ) -> tuple[np.ndarray, sp.csr_matrix, float,
-                                  tuple[sp.csr_matrix, np.ndarray]]:
+                       ) -> tuple[np.ndarray, sp.csr_matrix, float, Any]:
     """The MIQP's objective 0.5 x'Qx + c'x + offset = ||R x - r||^2: 2 r_a^2 + 2 r_b^2 per
-    edge, w (r_s - theta)^2 per stroke, w_beta b^2; with the residual rows (R, r)."""
+    edge, w (r_s - theta)^2 per stroke, w_beta b^2; with the residual rows (R, r) and the
+    squares apart from their weights (R0, r0, w)."""
     n, S, N = inst.n_free, inst.n_strokes, L.N
     b_ = L.col("beta")
     R = _Rows(N)
-    R.add("alpha", [(cc, math.sqrt(2) * v) for cc, v in ra], 0.0, 0.0, m)
-    R.add("beta", [(cc, math.sqrt(2) * v) for cc, v in rb], 0.0, 0.0, m)
-    sw = np.sqrt(inst.weight)
-    R.add("strokes", [(cc, sw * v) for cc, v in rs], sw * theta, sw * theta, S)
-    R.add("w_beta", [(b_, math.sqrt(inst.w_beta))], 0.0, 0.0, n)
-    Rm, r, _ = R.matrix()
+    R.add("alpha", ra, 0.0, 0.0, m)
+    R.add("beta", rb, 0.0, 0.0, m)
+    R.add("strokes", rs, theta, theta, S)
+    R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
+    R0, r0, _ = R.matrix()
+    w = np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (S,)),
+                        np.full(n, float(inst.w_beta))])
+    return _weighted(R0, r0, w)
+
+
+def _weighted(R0: sp.csr_matrix, r0: np.ndarray, w: np.ndarray
+              ) -> tuple[np.ndarray, sp.csr_matrix, float, Any]:
+    """The objective sum_k w_k (R0_k x - r0_k)^2 as 0.5 x'Qx + c'x + offset, with its residual
+    rows R = sqrt(w) R0, r = sqrt(w) r0 and the squares (R0, r0, w) themselves."""
+    sw = np.sqrt(w)
+    Rm = sp.diags(sw) @ R0
+    r = sw * r0
     Q = (2.0 * (Rm.T @ Rm)).tocsr()
     c = -2.0 * (Rm.T @ r)
-    return c, Q, float(r @ r), (Rm.tocsr(), np.asarray(r))
+    return c, Q, float(r @ r), (Rm.tocsr(), np.asarray(r), (R0.tocsr(), np.asarray(r0),
+                                                             np.asarray(w, dtype=float)))
 
 
 def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
@@ -386,4 +404,28 @@ def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None,
     c = -2.0 * (Am.T @ b)
     return ArrayModel("qp_polish", o, inst.name, L.blocks, lb, ub, np.zeros(2 * n, bool), c, Q,
                       float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {},
-                      (Am.tocsr(), np.asarray(b)))
+                      (Am.tocsr(), np.asarray(b)),
+                      squares=_polish_squares(inst, L, pr, pu, q))
+
+
+def _polish_squares(inst: Instance, L: _Layout, pr: np.ndarray, pu: np.ndarray,
+                    q: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """The polish QP's squares apart from their weights (R0, r0, w), the rows of
+    :func:`~bendbench.algorithms.polish.polish_system` in its order: 2 (a_i - a_j + pi/2 p)^2,
+    2 ((-1)^p b_i - b_j)^2 per edge, w (a + b - theta)^2 per stroke (a - b - (theta' - pi/2)
+    where q picks the second direction), w_beta b^2."""
+    i, j, p = edge_lists(inst, pr, pu)
+    m, n, S = i.size, inst.n_free, inst.n_strokes
+    a_, b_ = L.col("alpha"), L.col("beta")
+    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    qq = np.zeros(S, np.int64) if q is None else np.asarray(q, dtype=np.int64)
+    R = _Rows(L.N)
+    R.add("alpha", [(a_[i], 1.0), (a_[j], -1.0)], -PI / 2 * p, -PI / 2 * p, m)
+    R.add("beta", [(b_[i], 1.0 - 2.0 * np.mod(p, 2)), (b_[j], -1.0)], 0.0, 0.0, m)
+    target = np.where(qq == 1, second_theta(inst.theta) - PI / 2, inst.theta)
+    R.add("strokes", [(a_[sc], 1.0), (b_[sc], np.where(qq == 1, -1.0, 1.0))], target, target, S)
+    R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
+    R0, r0, _ = R.matrix()
+    w = np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (S,)),
+                        np.full(n, float(inst.w_beta))])
+    return R0.tocsr(), r0, w

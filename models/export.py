@@ -15,7 +15,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
-from . import arrays, handover
+from . import arrays, handover, nlfile
 from .common import Formulation, get_formulation, make, no_solution_for, resolve_options
 from .writer import (
     CONSTANT_COLUMN,
@@ -31,7 +31,7 @@ from .writer import (
 from .writer import write_model as _write_model
 
 #: The builders ``export`` can use: Pyomo (every formulation and format) or the vectorised
-#: builder (its formulations, .mps and .lp).
+#: builder (its formulations, every format).
 BUILDERS = ("pyomo", "arrays")
 #: The counts of a written model the collection's manifest states.
 COUNTS = ("continuous", "binary", "integer", "constraints", "nonzeros")
@@ -41,7 +41,7 @@ def arrays_refusal(fmt: str) -> str | None:
     """Why the vectorised builder cannot write ``fmt`` (None when it can)."""
     if fmt in arrays.FILE_FORMATS:
         return None
-    return (f"the vectorised builder writes {' or '.join(arrays.FILE_FORMATS)}; .{fmt} comes "
+    return (f"the vectorised builder writes {', '.join(arrays.FILE_FORMATS)}; .{fmt} comes "
             "from Pyomo")
 
 
@@ -82,7 +82,7 @@ class Built:
             raise FormatError(f"formulation {self.f.name} cannot be written as .{fmt}: {why}",
                               "--format")
         if self.builder == "arrays":
-            return handover.write(self.model, self.inst, fmt, path, meta)
+            return handover.write(self.model, self.inst, fmt, path, meta, nl_form)
         return _write_model(self.model, self.f, fmt, path,
                             {**dump_meta(self.inst, self.f, self.options), **(meta or {})},
                             nl_form)
@@ -99,6 +99,11 @@ class Built:
         and the .lp by its bounds (its row written only when the model has no other)."""
         out = {k: stats[k] for k in COUNTS}
         if self.builder != "pyomo":
+            if colmap.get("file_format") == "nl" and colmap.get("objective_form") == "epigraph":
+                lay = nlfile.layout(self.model, "epigraph")
+                out["continuous"] += lay.epigraphs
+                out["constraints"] += lay.epigraphs
+                out["nonzeros"] += int(lay.R0.nnz) + lay.epigraphs
             return out
         if colmap.get("objective_form") == "epigraph":
             for k, v in epigraph_counts(self.model).items():
@@ -112,12 +117,13 @@ class Built:
 
     def values_at(self, point: tuple[Any, ...]) -> tuple[float, dict[str, float | None]]:
         """The model's objective and its columns' values by file name at ``point`` (alpha,
-        beta, jumps) with its auxiliaries tight: ``c0, c1, ...`` for the vectorised builder;
-        Pyomo's labels, with the LP writer's objective-constant column at 1 (None: a variable
-        without a value)."""
+        beta, jumps) with its auxiliaries tight: ``c0, c1, ...`` for the vectorised builder,
+        its .nl file's epigraph columns (``c{N+k}``) at their squares; Pyomo's labels, with the
+        LP writer's objective-constant column at 1 (None: a variable without a value)."""
         if self.builder == "arrays":
             x = arrays.tight_point(self.inst, self.model, *point)
-            return self.model.objective(x), {f"c{k}": float(v) for k, v in enumerate(x)}
+            xe = nlfile.values(self.model, nlfile.layout(self.model, "epigraph"), x)
+            return self.model.objective(x), {f"c{k}": float(v) for k, v in enumerate(xe)}
         set_point(self.model, self.inst, *point)
         values = {label(v): v.value for v in self.model.component_data_objects(pyo.Var)}
         values[CONSTANT_COLUMN] = 1.0

@@ -1,6 +1,7 @@
 """The vectorised builder's models handed over: to HiGHS (``passModel`` and ``passHessian``),
 to CPLEX and to SCIP in process (one epigraph per square, or the squares as powers), and
-written as .mps or .lp by HiGHS's writer with their column maps.
+written as .mps or .lp by HiGHS's writer, or as .nl (:mod:`bendbench.models.nlfile`), with
+their column maps.
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ import scipy.sparse as sp
 from bendbench.ground import colmap
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with
+from bendbench.ground.jsonio import atomic_write_with, write_text
 from bendbench.ground.stdio import silent_stdout
 
+from . import nlfile
 from .arrays import FILE_FORMATS, ArrayModel
 
 
@@ -218,14 +220,25 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
 
 
 def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str],
-          meta: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Write the model as .mps or .lp with HiGHS's writer (atomically) and its column map
-    (``PATH.map.json``, block form, "file column order", with ``meta``'s further fields after
-    the model's own); return the map."""
+          meta: dict[str, Any] | None = None, nl_form: str = "epigraph") -> dict[str, Any]:
+    """Write the model as .mps or .lp with HiGHS's writer, or as .nl in ``nl_form``
+    (:mod:`bendbench.models.nlfile`), atomically, with its column map (``PATH.map.json``,
+    block form, "file column order": an .nl file's order and epigraph columns in its
+    ``sequence`` and ``epi`` block; ``meta``'s further fields after the model's own); return
+    the map."""
     if fmt not in FILE_FORMATS:
-        raise FormatError(f"the vectorised builder writes mps or lp, not {fmt!r}", "--format")
-    h = to_highs(model)
+        raise FormatError(f"the vectorised builder writes {', '.join(FILE_FORMATS)}, not "
+                          f"{fmt!r}", "--format")
     target = Path(path)
+    fields = {**model.map_meta(inst), **(meta or {})}
+    if fmt == "nl":
+        body, lay = nlfile.text(model, nl_form)
+        write_text(target, body)
+        blocks = dict(model.blocks)
+        if lay.epigraphs:
+            blocks["epi"] = (model.n_cols, lay.epigraphs)
+        return colmap.in_blocks(target, fmt, fields, blocks, nl_form, lay.runs())
+    h = to_highs(model)
 
     def go(tmp: str) -> None:
         # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
@@ -233,5 +246,4 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
 
     atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, {**model.map_meta(inst), **(meta or {})},
-                            model.blocks)
+    return colmap.in_blocks(target, fmt, fields, model.blocks)

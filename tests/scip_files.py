@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from bendbench.ground.colmap import file_view, map_path
+from bendbench.ground.colmap import column_names, file_view, map_path
 
 
 def colmap(path: Path) -> dict[str, Any]:
@@ -20,7 +20,10 @@ def epigraph_rows(path: Path) -> int:
     """How many rows of SCIP's feasibility tolerance the objective of a model file may sit
     below the energy of its point: one per epigraph row of an .nl file (one per square), one
     for the other formats."""
-    return max(1, sum(c["kind"] == "epi" for c in colmap(path)["columns"]))
+    cm = colmap(path)
+    if "columns" not in cm:
+        return max(1, sum(b["count"] for b in cm["blocks"] if b["kind"] == "epi"))
+    return max(1, sum(c["kind"] == "epi" for c in cm["columns"]))
 
 
 def scip_solve(path: Path, time_limit: float = 60.0, gap: float = 1e-7
@@ -51,13 +54,13 @@ def scip_solve(path: Path, time_limit: float = 60.0, gap: float = 1e-7
     if m.getNSols() == 0:
         return status, float("nan"), m.getDualbound(), {}
     sol = m.getBestSol()
-    cols = colmap(path)["columns"]
+    names = column_names(colmap(path))
     values = {}
     for v in m.getVars():
         name = v.name
         if path.suffix == ".nl":
             if not name[1:].isdigit():
                 continue  # SCIP's own auxiliaries, such as nlobjvar
-            name = cols[int(name[1:])]["name"]
+            name = names[int(name[1:])]
         values[name] = m.getSolVal(sol, v)
     return status, m.getObjVal(), m.getDualbound(), values

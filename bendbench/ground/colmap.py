@@ -57,7 +57,7 @@ BY_NAME = "names as in the file"
 MAX_NAME = 256
 #: The fields of a map that belong to one of its model's files (the others are the model's).
 FILE_FIELDS = ("file", "file_format", "sha256", "compression", "order", "objective_form",
-               "builder", "counts", "columns", "blocks")
+               "builder", "counts", "columns", "blocks", "sequence")
 #: What each block kind of the vectorised builder runs over.
 PIXEL_KINDS = ("alpha", "beta", "psi")
 STROKE_KINDS = ("q", "y", "gamma")
@@ -144,17 +144,26 @@ def block_entries(blocks: Mapping[str, tuple[int, int]]) -> list[dict[str, Any]]
     """A map's ``blocks`` from the builder's ``kind -> (first column, count)``."""
     return [{"kind": k, "first": f, "count": n,
              "over": "pixels" if k in PIXEL_KINDS else
-             "strokes" if k in STROKE_KINDS else "edges"}
+             "strokes" if k in STROKE_KINDS else "squares" if k == "epi" else "edges"}
             for k, (f, n) in blocks.items()]
 
 
 def in_blocks(model_file: Path, file_format: str, meta: Mapping[str, Any],
-              blocks: Mapping[str, tuple[int, int]]) -> dict[str, Any]:
-    """Write and return the sealed map of a vectorised builder's file (columns ``c0, c1, ...``
-    in the blocks' order)."""
-    return seal({"file": model_file.name, "file_format": file_format,
-                 **meta, "order": BY_POSITION, "blocks": block_entries(blocks),
-                 "sha256": sha256_of(model_file)}, model_file)
+              blocks: Mapping[str, tuple[int, int]], objective_form: str | None = None,
+              sequence: list[list[int]] | None = None) -> dict[str, Any]:
+    """Write and return the sealed map of a vectorised builder's file: columns ``c0, c1,
+    ...`` numbered in the blocks' order, in the file in that order or in ``sequence``'s (runs
+    [first, count] of those numbers: an .nl file's order), the objective in
+    ``objective_form`` when one is stated."""
+    entry: dict[str, Any] = {"file": model_file.name, "file_format": file_format, **meta,
+                             "order": BY_POSITION}
+    if objective_form is not None:
+        entry["objective_form"] = objective_form
+    entry["blocks"] = block_entries(blocks)
+    if sequence is not None:
+        entry["sequence"] = sequence
+    entry["sha256"] = sha256_of(model_file)
+    return seal(entry, model_file)
 
 
 def seal_gzipped(colmap: dict[str, Any], model_file: Path) -> dict[str, Any]:
@@ -255,8 +264,27 @@ def check_fields(colmap: dict[str, Any]) -> None:
                     and is_int(b.get("first")) and is_int(b.get("count"))
                     and b["first"] >= 0 and 0 <= b["count"] <= 8 * MAX_CELLS):
                 raise FormatError(f"entry {k} needs kind, first and count", "blocks")
+        if "sequence" in colmap:
+            _check_sequence(colmap["sequence"], sum(b["count"] for b in colmap["blocks"]))
     else:
         raise FormatError("needs columns or blocks", "columns")
+
+
+def _check_sequence(seq: Any, total: int) -> None:
+    """A map's ``sequence`` is runs [first, count] that take every column 0..total-1 once."""
+    if not (isinstance(seq, list) and len(seq) <= total and all(
+            isinstance(r, list) and len(r) == 2 and is_int(r[0]) and is_int(r[1])
+            and r[0] >= 0 and r[1] > 0 for r in seq)):
+        raise FormatError("must be a list of runs [first, count] of the blocks' columns",
+                          "sequence")
+    at = 0
+    for first, count in sorted(seq):
+        if first != at:
+            raise FormatError(f"takes column {min(first, at)} twice or never: the runs must "
+                              "take every column once", "sequence")
+        at = first + count
+    if at != total:
+        raise FormatError(f"takes {at} columns, the blocks have {total}", "sequence")
 
 
 def _check_columns(cols: Any, W: int, H: int) -> None:
@@ -296,6 +324,9 @@ def column_names(colmap: Mapping[str, Any]) -> list[str]:
     """Column names in the map's order (``c0, c1, ...`` for the vectorised builder's files)."""
     if "columns" in colmap:
         return [str(c["name"]) for c in colmap["columns"]]
+    if "sequence" in colmap:
+        return [f"c{k}" for first, count in colmap["sequence"]
+                for k in range(first, first + count)]
     total = sum(int(b["count"]) for b in colmap.get("blocks", []))
     return [f"c{k}" for k in range(total)]
 

@@ -185,9 +185,9 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
             estimate of the seconds left).
         resume: keep a model file an earlier export wrote into ``out_dir`` when its sealed map
             states the same fields, builder, writers and counts and the file hashes to it.
-        builder: ``pyomo``, or ``arrays``: the vectorised builder writes the .mps and .lp
-            files of the formulations that declare it (block-form maps, columns ``c0, c1,
-            ...``), Pyomo every other file.
+        builder: ``pyomo``, or ``arrays``: the vectorised builder writes the files of the
+            formulations that declare it (block-form maps, columns ``c0, c1, ...``; an .nl
+            file's order in the map's ``sequence``), Pyomo every other file.
     """
     t0 = time.perf_counter()
     if builder not in BUILDERS:

@@ -42,6 +42,9 @@ from bendbench.ground.stdio import silent_stdout
 from bendbench.models.arrays import build
 from bendbench.models.common import get_formulation, make, resolve_options
 from bendbench.models.handover import write as write_arrays
+from bendbench.models.nlfile import layout as nl_layout
+from bendbench.models.nlfile import objective as nl_objective
+from bendbench.models.nlfile import values as nl_values
 from bendbench.models.writer import (
     active_objective,
     column_entry,
@@ -88,7 +91,8 @@ def check_regenerates(inst: Instance, colmap: dict[str, Any], model_file: str | 
         out = Path(tmp) / f"model.{fmt}"
         with silent_stdout():
             if "blocks" in colmap:
-                write_arrays(build(inst, form, jumps, opts), inst, fmt, out)
+                write_arrays(build(inst, form, jumps, opts), inst, fmt, out,
+                             nl_form=str(colmap.get("objective_form", "epigraph")))
             else:
                 write_model(make(f, inst, opts, jumps), f, fmt, out,
                             {"width": inst.width, "height": inst.height},
@@ -228,26 +232,39 @@ def _check_pyomo(inst: Instance, colmap: dict[str, Any], values: dict[str, float
 def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, float],
                   jumps: Any) -> Check:
     model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
-    if colmap["blocks"] != block_entries(model.blocks):
+    lay = nl_layout(model, str(colmap.get("objective_form", "epigraph"))) \
+        if colmap["file_format"] == "nl" else None
+    blocks = dict(model.blocks)
+    if lay is not None and lay.epigraphs:
+        blocks["epi"] = (model.n_cols, lay.epigraphs)
+    if colmap["blocks"] != block_entries(blocks):
         raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
                           "the map edited?)", "blocks")
+    if lay is not None and colmap.get("sequence") != lay.runs():
+        raise FormatError("the map's column order is not the .nl file's of the model rebuilt "
+                          "from it (was the map edited?)", "sequence")
     names = column_names(colmap)
-    if len(names) != model.n_cols:
+    K = lay.epigraphs if lay is not None else 0
+    N = model.n_cols
+    if len(names) != N + K:
         raise FormatError(f"the map lists {len(names)} columns, the rebuilt model has "
-                          f"{model.n_cols}", "blocks")
-    x = np.array([values[n] for n in names], dtype=float)
+                          f"{N + K}", "blocks")
+    xe = np.array([values[f"c{k}"] for k in range(N + K)], dtype=float)
+    x = xe[:N]
     viol: list[Violation] = []
-    tol_l = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(model.lb, posinf=0, neginf=0)))
-    tol_u = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(model.ub, posinf=0, neginf=0)))
-    for k in np.flatnonzero(x < model.lb - tol_l):
-        viol.append(Violation("bound", names[k], float(model.lb[k] - x[k]),
-                              f"{x[k]!r} < lower bound {model.lb[k]!r}"))
-    for k in np.flatnonzero(x > model.ub + tol_u):
-        viol.append(Violation("bound", names[k], float(x[k] - model.ub[k]),
-                              f"{x[k]!r} > upper bound {model.ub[k]!r}"))
+    lb = np.concatenate([model.lb, np.zeros(K)])
+    ub = np.concatenate([model.ub, np.full(K, np.inf)])
+    tol_l = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(lb, posinf=0, neginf=0)))
+    tol_u = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(ub, posinf=0, neginf=0)))
+    for k in np.flatnonzero(xe < lb - tol_l):
+        viol.append(Violation("bound", f"c{k}", float(lb[k] - xe[k]),
+                              f"{xe[k]!r} < lower bound {lb[k]!r}"))
+    for k in np.flatnonzero(xe > ub + tol_u):
+        viol.append(Violation("bound", f"c{k}", float(xe[k] - ub[k]),
+                              f"{xe[k]!r} > upper bound {ub[k]!r}"))
     off = np.abs(x - np.round(x))
     for k in np.flatnonzero(model.integer & (off > INT_TOL)):
-        viol.append(Violation("integrality", names[k], float(off[k]),
+        viol.append(Violation("integrality", f"c{k}", float(off[k]),
                               f"{x[k]!r} is {off[k]:.3g} from an integer"))
     ax = model.A @ x
     row_name = _row_namer(model.row_blocks)
@@ -260,10 +277,18 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     for r in np.flatnonzero(ax > hi + th):
         viol.append(Violation("constraint", row_name(int(r)), float(ax[r] - hi[r]),
                               f"row value {ax[r]:.10g} > {hi[r]:.10g} by {ax[r] - hi[r]:.3g}"))
+    if K:  # each epigraph row: its square - e_k <= 0
+        over = (lay.R0 @ x - lay.r0) ** 2 - xe[N:]
+        for k in np.flatnonzero(over > FEAS_TOL):
+            viol.append(Violation("constraint", f"epi{k}", float(over[k]),
+                                  f"square {over[k] + xe[N + k]:.10g} > its epigraph column "
+                                  f"{xe[N + k]:.10g} by {over[k]:.3g}"))
     viol.sort(key=_order)
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
-    return Check(viol, model.objective(x), model.n_cols, int(model.A.shape[0]),
-                 point_from_blocks(inst, model.blocks, x, fixed))
+    own = model.objective(x)
+    return Check(viol, nl_objective(lay, xe, N) if lay is not None else own, N + K,
+                 int(model.A.shape[0]) + K, point_from_blocks(inst, model.blocks, x, fixed),
+                 own=own if K else None)
 
 
 def _order(v: Violation) -> tuple[int, float]:
@@ -288,8 +313,16 @@ def tight_epigraphs(inst: Instance, colmap: dict[str, Any], values: dict[str, fl
     """``values`` with the epigraph columns of an .nl file in the epigraph form (``epi_k``) at
     their terms' values at the point (the model rebuilt from the map): there the file's
     objective is the model's own. Other files' values come back unchanged."""
-    if "blocks" in colmap or colmap.get("objective_form") != "epigraph":
+    if colmap.get("objective_form") != "epigraph":
         return dict(values)
+    if "blocks" in colmap:
+        model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
+        lay = nl_layout(model, "epigraph")
+        N = model.n_cols
+        x = np.array([values.get(f"c{k}", np.nan) for k in range(N)], dtype=float)
+        e = nl_values(model, lay, x)[N:]
+        return {n: float(e[int(n[1:]) - N]) if n[1:].isdigit() and int(n[1:]) >= N else v
+                for n, v in values.items()}
     m = make(get_formulation(str(colmap["formulation"])), inst, dict(colmap["options"]), jumps)
     epigraph_form(m, True)
     by_label = {label(v): v for v in m.component_data_objects(pyo.Var, descend_into=True)}

@@ -1,0 +1,303 @@
+"""The vectorised builder's models written as AMPL .nl files (text, format ``g``), straight
+from the arrays: the same model as Pyomo's .nl writer states (same columns, rows, bounds,
+integrality and objective; ``tests/test_nlfile.py`` reads both in SCIP), at the speed of its
+text.
+
+The layout is the one AMPL's "Writing .nl files" (Gay, 2005) requires and Pyomo writes:
+
+- columns: those in a nonlinear term first (continuous, then integer), then the linear ones
+  (continuous, binary, integer), each group in the array model's column order;
+- rows: the nonlinear rows first, then the linear rows ``lo <= A x <= hi`` in their order;
+- segments ``C`` (each row's nonlinear part, ``n0`` for a linear row), ``O`` (the objective's),
+  ``r`` (row bounds), ``b`` (column bounds), ``k`` (the Jacobian's cumulative column counts),
+  ``J`` (each row's linear part, the columns of its nonlinear part with coefficient 0, as
+  Pyomo lists them) and ``G`` (the objective's linear part, likewise).
+
+Two forms, as :func:`bendbench.models.writer.write_model`'s:
+
+- ``objective``: the objective sum_k w_k (R0_k x - r0_k)^2 + linear'x as one nonlinear
+  expression (``O0``: a sum of weighted squares of linear forms);
+- ``epigraph``: MINLPLib's habit, one column e_k >= 0 and one row (R0_k x - r0_k)^2 - e_k <= 0
+  per square, and the linear objective sum_k w_k e_k + linear'x.
+
+Squares of weight 0 add nothing and are left out. The epigraph columns are numbered after the
+model's own (column N + k for square k); :func:`layout` gives the file's order of all of them
+and :func:`text` the file.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from bendbench.ground.errors import FormatError
+
+from .arrays import ArrayModel
+
+#: The forms an .nl file states the objective in (as the column map's ``objective_form``).
+FORMS = ("objective", "epigraph")
+
+
+@dataclass
+class Layout:
+    """Where each column of an array model goes in its .nl file.
+
+    Attributes:
+        form: ``objective`` or ``epigraph``.
+        R0, r0, w: the squares written (weight-0 squares dropped): R0 (K, N) CSR, r0, w (K,).
+        order: (N + K,) the file's columns as model columns (0..N-1) and epigraph columns
+            (N + k), in file order.
+        position: (N + K,) the inverse: each model or epigraph column's place in the file.
+        nonlinear: (N,) bool, the model columns in a square.
+        linear: (N,) the objective's linear coefficients beyond the squares.
+        constant: the objective's constant beyond the squares.
+    """
+
+    form: str
+    R0: sp.csr_matrix
+    r0: np.ndarray
+    w: np.ndarray
+    order: np.ndarray
+    position: np.ndarray
+    nonlinear: np.ndarray
+    linear: np.ndarray
+    constant: float
+
+    @property
+    def epigraphs(self) -> int:
+        """Number of epigraph columns (and rows): K in the epigraph form, else 0."""
+        return int(self.r0.size) if self.form == "epigraph" else 0
+
+    def runs(self) -> list[list[int]]:
+        """``order`` as runs [first, count] of consecutive columns (a column map's
+        ``sequence``)."""
+        o = self.order
+        if o.size == 0:
+            return []
+        cut = np.flatnonzero(np.diff(o) != 1) + 1
+        starts = np.concatenate([[0], cut])
+        ends = np.concatenate([cut, [o.size]])
+        return [[int(o[a]), int(b - a)] for a, b in zip(starts.tolist(), ends.tolist(),
+                                                         strict=True)]
+
+
+def layout(model: ArrayModel, form: str) -> Layout:
+    """The .nl layout of ``model`` in ``form`` (module doc)."""
+    if form not in FORMS:
+        raise FormatError(f"must be one of {', '.join(FORMS)}", "--nl-form")
+    N = model.n_cols
+    if model.squares is not None:
+        R0, r0, w = model.squares
+        keep = np.asarray(w) != 0
+        R0 = sp.csr_matrix(R0)[np.flatnonzero(keep)]
+        R0.eliminate_zeros()
+        r0, w = np.asarray(r0)[keep], np.asarray(w)[keep]
+        linear = np.zeros(N) if model.linear is None else np.asarray(model.linear, float)
+        constant = float(model.linear_offset)
+    else:
+        R0, r0, w = sp.csr_matrix((0, N)), np.zeros(0), np.zeros(0)
+        linear, constant = np.asarray(model.c, float), float(model.offset)
+    R0 = sp.csr_matrix(R0)
+    R0.sort_indices()
+    nonlinear = np.zeros(N, bool)
+    nonlinear[R0.indices] = True
+    integer = model.integer
+    binary = integer & (model.lb >= 0) & (model.ub <= 1)
+    # group of each model column: nonlinear continuous, nonlinear integer, linear continuous,
+    # linear binary, linear integer; epigraph columns are linear continuous
+    group = np.where(nonlinear, np.where(integer, 1, 0),
+                     np.where(binary, 3, np.where(integer, 4, 2)))
+    K = int(r0.size) if form == "epigraph" else 0
+    group = np.concatenate([group, np.full(K, 2)])
+    order = np.argsort(group, kind="stable")
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    return Layout(form, R0, r0, w, order, position, nonlinear, linear, constant)
+
+
+def _num(v: float) -> str:
+    """A number as Pyomo writes it: an integral value without a fraction, else repr."""
+    return repr(int(v)) if float(v).is_integer() and abs(v) < 2**53 else repr(float(v))
+
+
+def _nums(a: np.ndarray) -> list[str]:
+    a = np.asarray(a, dtype=float)
+    whole = (a == np.round(a)) & (np.abs(a) < 2**53)
+    out = list(map(repr, a.tolist()))
+    for k in np.flatnonzero(whole).tolist():
+        out[k] = repr(int(a[k]))
+    return out
+
+
+def _linear_forms(L: Layout) -> list[str]:
+    """Each square's linear form R0_k x - r0_k as an .nl expression (prefix notation:
+    ``o0`` a sum of two, ``o54`` a sum of many, ``o2`` a product, ``v`` a column, ``n`` a
+    number)."""
+    R0 = L.R0
+    cols = L.position[R0.indices].tolist()
+    coef = R0.data
+    terms = [f"v{c}" if a == 1.0 else f"o2\nn{s}\nv{c}"
+             for c, a, s in zip(cols, coef.tolist(), _nums(coef), strict=True)]
+    const = _nums(-L.r0)
+    out = []
+    ptr = R0.indptr.tolist()
+    for k in range(R0.shape[0]):
+        t = terms[ptr[k]:ptr[k + 1]]
+        if L.r0[k] != 0:
+            t = [*t, f"n{const[k]}"]
+        out.append(_sum(t))
+    return out
+
+
+def _sum(terms: list[str]) -> str:
+    if not terms:
+        return "n0"
+    if len(terms) == 1:
+        return terms[0]
+    if len(terms) == 2:
+        return f"o0\n{terms[0]}\n{terms[1]}"
+    return f"o54\n{len(terms)}\n" + "\n".join(terms)
+
+
+def _bounds(lo: np.ndarray, hi: np.ndarray) -> list[str]:
+    """The ``r``/``b`` lines of lo <= . <= hi: 0 lo hi, 1 hi, 2 lo, 3 (free), 4 v (equal)."""
+    fl, fh = np.isfinite(lo), np.isfinite(hi)
+    ls, hs = _nums(np.where(fl, lo, 0.0)), _nums(np.where(fh, hi, 0.0))
+    out = []
+    for a, b, x, y, e in zip(fl.tolist(), fh.tolist(), ls, hs, (lo == hi).tolist(),
+                             strict=True):
+        if e and a:
+            out.append(f"4 {x}")
+        elif a and b:
+            out.append(f"0 {x} {y}")
+        elif b:
+            out.append(f"1 {y}")
+        elif a:
+            out.append(f"2 {x}")
+        else:
+            out.append("3")
+    return out
+
+
+def _rows(model: ArrayModel, L: Layout) -> tuple[list[np.ndarray], list[np.ndarray],
+                                                 np.ndarray, np.ndarray]:
+    """Each row's linear part (file columns, coefficients), the epigraph rows (their squares'
+    columns at 0, e_k at -1) first, then A's rows; and the rows' bounds lo, hi."""
+    N, K, pos, R0 = model.n_cols, L.epigraphs, L.position, L.R0
+    A = sp.csr_matrix(model.A)
+    A.sort_indices()
+    cols: list[np.ndarray] = []
+    coef: list[np.ndarray] = []
+    for k in range(K):
+        c = pos[R0.indices[R0.indptr[k]:R0.indptr[k + 1]]]
+        cols.append(np.concatenate([c, [pos[N + k]]]))
+        coef.append(np.concatenate([np.zeros(c.size), [-1.0]]))
+    Apos, ptr = pos[A.indices], A.indptr.tolist()
+    for r in range(int(A.shape[0])):
+        cols.append(Apos[ptr[r]:ptr[r + 1]])
+        coef.append(A.data[ptr[r]:ptr[r + 1]])
+    return (cols, coef, np.concatenate([np.full(K, -np.inf), model.lo]),
+            np.concatenate([np.zeros(K), model.hi]))
+
+
+def _objective(model: ArrayModel, L: Layout, sq: list[str]) -> tuple[str, np.ndarray,
+                                                                      np.ndarray]:
+    """The objective's nonlinear part (an .nl expression) and its linear part (file columns in
+    order, coefficients): in the epigraph form sum_k w_k e_k + linear'x + constant; in the
+    objective form the weighted squares (their columns listed at 0) + linear'x + constant."""
+    N, K, pos = model.n_cols, L.epigraphs, L.position
+    if L.form == "epigraph":
+        ocols = np.concatenate([pos[N + np.arange(K)], pos[np.flatnonzero(L.linear)]])
+        ocoef = np.concatenate([L.w, L.linear[L.linear != 0]])
+        onl = f"n{_num(L.constant)}"
+    else:
+        in_obj = L.nonlinear | (L.linear != 0)
+        ocols = pos[np.flatnonzero(in_obj)]
+        ocoef = L.linear[in_obj]
+        terms = [s if w == 1.0 else f"o2\nn{ws}\n{s}"
+                 for s, w, ws in zip(sq, L.w.tolist(), _nums(L.w), strict=True)]
+        if L.constant != 0:
+            terms.append(f"n{_num(L.constant)}")
+        onl = _sum(terms)
+    srt = np.argsort(ocols, kind="stable")
+    return onl, ocols[srt], ocoef[srt]
+
+
+def _header(model: ArrayModel, L: Layout, n_rows: int, nzc: int, nzo: int) -> list[str]:
+    """The ten header lines (Pyomo's, with its comments)."""
+    K = L.epigraphs
+    NF = model.n_cols + K
+    fl, fh = np.isfinite(model.lo), np.isfinite(model.hi)
+    n_eq = int(np.sum(fl & (model.lo == model.hi)))
+    n_range = int(np.sum(fl & fh & (model.lo != model.hi)))
+    integer = np.concatenate([model.integer, np.zeros(K, bool)])
+    binary = integer & np.concatenate([(model.lb >= 0) & (model.ub <= 1), np.zeros(K, bool)])
+    nonlin = np.concatenate([L.nonlinear, np.zeros(K, bool)])
+    n_nl, n_nl_int = int(nonlin.sum()), int((nonlin & integer).sum())
+    lin_bin = int((~nonlin & binary).sum())
+    lin_int = int((~nonlin & integer & ~binary).sum())
+    nl_obj = 1 if L.form == "objective" and L.r0.size else 0
+    nlvc, nlvo = (n_nl, 0) if L.form == "epigraph" else (0, n_nl)
+    nlvci, nlvoi = (n_nl_int, 0) if L.form == "epigraph" else (0, n_nl_int)
+    name = re.sub(r"[^A-Za-z0-9._:-]", "_", f"{model.formulation}:{model.instance}"[:200])
+    return [f"g3 1 1 0\t# problem '{name}'",
+            f" {NF} {n_rows} 1 {n_range} {n_eq} \t# vars, constraints, objectives, ranges, "
+            "eqns",
+            f" {K} {nl_obj} 0 0 0 0\t# nonlinear constrs, objs; ccons: lin, nonlin, nd, nzlb",
+            " 0 0\t# network constraints: nonlinear, linear",
+            f" {nlvc} {nlvo} 0 \t# nonlinear vars in constraints, objectives, both",
+            " 0 0 0 1\t# linear network variables; functions; arith, flags",
+            f" {lin_bin} {lin_int} 0 {nlvci} {nlvoi} \t# discrete variables: binary, integer, "
+            "nonlinear (b,c,o)",
+            f" {nzc} {nzo} \t# nonzeros in Jacobian, obj. gradient",
+            " 0 0\t# max name lengths: constraints, variables",
+            " 0 0 0 0 0\t# common exprs: b,c,o,c1,o1"]
+
+
+def text(model: ArrayModel, form: str) -> tuple[str, Layout]:
+    """The .nl file of ``model`` in ``form`` (module doc), and its layout."""
+    L = layout(model, form)
+    K, NF = L.epigraphs, model.n_cols + L.epigraphs
+    sq = [f"o5\n{f}\nn2" for f in _linear_forms(L)]
+    rows_cols, rows_coef, lo, hi = _rows(model, L)
+    onl, ocols, ocoef = _objective(model, L, sq)
+    every = np.concatenate(rows_cols) if rows_cols else np.zeros(0, np.int64)
+    counts = np.bincount(every.astype(np.int64), minlength=NF)
+    out = _header(model, L, len(rows_cols), int(counts.sum()), int(ocols.size))
+    out.extend(f"C{k}\n{sq[k]}" for k in range(K))
+    out.extend(f"C{r}\nn0" for r in range(K, len(rows_cols)))
+    out += [f"O0 0\n{onl}", "x0", "r", *_bounds(lo, hi), "b"]
+    out.extend(_bounds(np.concatenate([model.lb, np.zeros(K)])[L.order],
+                       np.concatenate([model.ub, np.full(K, np.inf)])[L.order]))
+    out.append(f"k{NF - 1}")
+    out.extend(map(str, np.cumsum(counts)[:-1].tolist()))
+    for r, (c, v) in enumerate(zip(rows_cols, rows_coef, strict=True)):
+        if c.size == 0:
+            continue
+        s = np.argsort(c, kind="stable")
+        out.append(f"J{r} {c.size}")
+        out.extend(f"{a} {b}" for a, b in zip(c[s].tolist(), _nums(v[s]), strict=True))
+    if ocols.size:
+        out.append(f"G0 {ocols.size}")
+        out.extend(f"{a} {b}" for a, b in zip(ocols.tolist(), _nums(ocoef), strict=True))
+    return "\n".join(out) + "\n", L
+
+
+def values(model: ArrayModel, L: Layout, x: np.ndarray) -> np.ndarray:
+    """The (N + K,) values of a file's columns, model columns then epigraph columns, at the
+    model's point ``x`` (N,): each epigraph at its square, e_k = (R0_k x - r0_k)^2 (tight)."""
+    e = (L.R0 @ x - L.r0) ** 2 if L.epigraphs else np.zeros(0)
+    return np.concatenate([np.asarray(x, float), e])
+
+
+def objective(L: Layout, xe: np.ndarray, N: int) -> float:
+    """The file's objective at its columns' values ``xe`` (N + K,): sum_k w_k e_k + linear'x +
+    constant in the epigraph form, the squares themselves in the objective form."""
+    x = xe[:N]
+    lin = float(L.linear @ x + L.constant)
+    if L.epigraphs:
+        return float(L.w @ xe[N:]) + lin
+    return float(L.w @ (L.R0 @ x - L.r0) ** 2) + lin

@@ -1,5 +1,6 @@
-"""The vectorised builder: ``milp``, ``miqp_exact`` and ``qp_polish`` straight from the
-instance arrays to sparse matrices, then to highspy (``passModel``) and .nl / .mps / .lp files.
+"""The vectorised builder: ``milp``, ``miqp_mccormick``, ``miqp_exact`` and ``qp_polish``
+straight from the instance arrays to sparse matrices, then to highspy (``passModel``) and
+.nl / .mps / .lp files.
 
 Same models as the Pyomo modules (same variables, constraints and objective, checked by
 ``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a
@@ -57,8 +58,8 @@ class ArrayModel:
             objective is sum_k (R_k x - r_k)^2 (weights folded in), one square per term of
             E_angle, plus ``linear``; None for the MILP.
         linear, linear_offset: with ``residuals``, the objective's terms beyond the squares,
-            linear'x + linear_offset (a block subproblem's tilt, ``models/blocks.py``); None
-            and 0 for the formulations, whose objectives are sums of squares.
+            linear'x + linear_offset (``miqp_mccormick``'s 2 (s + t), a block subproblem's
+            tilt, ``models/blocks.py``); None and 0 where the objective is the squares alone.
         squares: the same squares as ``residuals`` with their weights apart, (R0, r0, w):
             R0 (K, N) CSR, r0 and w (K,), the objective's squares sum_k w_k (R0_k x - r0_k)^2,
             each term of E_angle with its own weight (2 for an edge's, w_i for a stroke's,
@@ -242,15 +243,24 @@ def build_miqp(inst: Instance, formulation: str, solution: Solution | None, o: O
     return _mip(inst, formulation, o, l1=False)
 
 
-def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
-    """``milp`` (``l1``: 1-norm, epigraphs) or ``miqp_exact`` (squares), the module doc's
-    blocks."""
+def build_mccormick(inst: Instance, formulation: str, solution: Solution | None, o: Options
+                    ) -> ArrayModel:
+    """``miqp_mccormick``: the 1-norm smoothness of ``milp`` (s, t with their rows) and the
+    squared stroke and beta terms of ``miqp_exact``."""
+    return _mip(inst, formulation, o, l1=True, l1_terms=False)
+
+
+def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool = True
+         ) -> ArrayModel:
+    """``milp`` (``l1``: 1-norm smoothness with its epigraphs s, t; ``l1_terms``: the stroke
+    and beta terms too, gamma and psi), ``miqp_mccormick`` (``l1`` without ``l1_terms``) or
+    ``miqp_exact`` (squares), the module doc's blocks."""
     n, S = inst.n_free, inst.n_strokes
     i, j, _ = edge_lists(inst, np.zeros((inst.height, inst.width - 1), int),
                          np.zeros((inst.height - 1, inst.width), int))
     m = i.size
     either = o["strokes"] == "either"
-    L, lb, ub, integer = _mip_columns(n, m, S, o, l1)
+    L, lb, ub, integer = _mip_columns(n, m, S, o, l1, l1 and l1_terms)
     a_, b_ = L.col("alpha"), L.col("beta")
     p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
     rows = _Rows(L.N)
@@ -279,25 +289,32 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool) -> ArrayModel:
         rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
     if either:
         _mccormick_rows(rows, "mq", L.col("y"), b_[sc], L.col("q"), S, hull=True)
-    if l1:
+    linear = None
+    if l1 and l1_terms:
         c, Q, offset, residuals = _l1_objective(inst, L, rows, rs, theta)
+    elif l1:  # 2 (s + t) and the squares of the strokes and beta terms
+        c, Q, offset, residuals = _squares_objective(inst, L, [], [], rs, theta, 0)
+        linear = np.zeros(L.N)
+        linear[L.col("s")] = linear[L.col("t")] = 2.0
+        c = c + linear
     else:
         c, Q, offset, residuals = _squares_objective(inst, L, ra, rb, rs, theta, m)
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
                       lo, hi, rows.blocks, residuals[:2] if residuals else None,
-                      squares=residuals[2] if residuals else None)
+                      linear=linear, squares=residuals[2] if residuals else None)
 
 
-def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool
+def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool, l1_terms: bool
                  ) -> tuple[_Layout, np.ndarray, np.ndarray, np.ndarray]:
-    """The columns of ``milp`` / ``miqp_exact`` on n free pixels, m edges, S stroke pixels:
-    the layout, the box (1), (2), the jumps' bounds and integrality, and the bounds the
-    McCormick rows imply on the products."""
+    """The columns of ``milp`` / ``miqp_mccormick`` / ``miqp_exact`` on n free pixels, m
+    edges, S stroke pixels (``l1``: s and t; ``l1_terms``: gamma and psi): the layout, the box
+    (1), (2), the jumps' bounds and integrality, and the bounds the McCormick rows imply on
+    the products."""
     either = o["strokes"] == "either"
     L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
                  "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
-                 "gamma": S if l1 else 0, "psi": n if l1 else 0})
+                 "gamma": S if l1_terms else 0, "psi": n if l1_terms else 0})
     N = L.N
     lb, ub = np.full(N, -np.inf), np.full(N, np.inf)
     integer = np.zeros(N, bool)
@@ -357,8 +374,9 @@ def _squares_objective(inst: Instance, L: _Layout, ra: list[Any], rb: list[Any],
     n, S, N = inst.n_free, inst.n_strokes, L.N
     b_ = L.col("beta")
     R = _Rows(N)
-    R.add("alpha", ra, 0.0, 0.0, m)
-    R.add("beta", rb, 0.0, 0.0, m)
+    if m:
+        R.add("alpha", ra, 0.0, 0.0, m)
+        R.add("beta", rb, 0.0, 0.0, m)
     R.add("strokes", rs, theta, theta, S)
     R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
     R0, r0, _ = R.matrix()

@@ -22,6 +22,7 @@ import pyomo.environ as pyo
 
 from bendbench.ground.instance import Instance
 
+from .arrays import build_mccormick
 from .common import (
     JUMP_BOUNDS,
     MCCORMICK,
@@ -50,6 +51,6 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.CONVEX_MIQP, objective_energy="E_mixed",
     exact_for_e_angle=False,
     options={"mccormick": MCCORMICK, "jump_bounds": JUMP_BOUNDS, "strokes": STROKES},
-    build=build,
+    build=build, arrays=build_mccormick,
     relaxed_if=(("mccormick", "paper"),),
 ))

@@ -21,13 +21,15 @@ from bendbench.models.handover import to_highs, to_scip
 @dataclass(frozen=True)
 class WindowSolver:
     """A solver of window subproblems: the model class it takes, the optional package it
-    needs (None: a base dependency) and its solve function ``(window, time_limit, nodes, *,
-    formulation) -> (crop point or None, what the solver said)``."""
+    needs (None: a base dependency), its solve function ``(window, time_limit, nodes, *,
+    formulation) -> (crop point or None, what the solver said)`` and the formulations whose
+    windows it solves (exact models of an energy with hull McCormick and tight jumps)."""
 
     name: str
     model_class: ModelClass
     package: str | None
     solve: Callable[..., tuple[Point | None, dict]]
+    formulations: frozenset[str]
 
 
 HALF_PI = math.pi / 2
@@ -122,14 +124,17 @@ def solve_window_scip(win: Window, time_limit: float, nodes: int | None = None, 
 
 #: The window solvers, by name (the lns runner's ``sub_solver``).
 WINDOW_SOLVERS = {
-    "scip": WindowSolver("scip", ModelClass.CONVEX_MIQP, "pyscipopt", solve_window_scip),
-    "highs": WindowSolver("highs", ModelClass.MILP, None, solve_window_highs),
+    "scip": WindowSolver("scip", ModelClass.CONVEX_MIQP, "pyscipopt", solve_window_scip,
+                         frozenset({"miqp_exact"})),
+    "highs": WindowSolver("highs", ModelClass.MILP, None, solve_window_highs,
+                          frozenset({"milp"})),
 }
 
 
 def window_solvers(f: Formulation) -> tuple[str, ...]:
-    """The window solvers of formulation ``f``: those taking its model class, when the
-    vectorised builder makes it and it has jumps to choose (none otherwise)."""
+    """The window solvers of formulation ``f``: those that name it and take its model class,
+    when the vectorised builder makes it and it has jumps to choose (none otherwise)."""
     if f.arrays is None or f.fixed_jumps:
         return ()
-    return tuple(n for n, w in WINDOW_SOLVERS.items() if w.model_class is f.model_class)
+    return tuple(n for n, w in WINDOW_SOLVERS.items()
+                 if f.name in w.formulations and w.model_class is f.model_class)

@@ -25,6 +25,8 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("milp", {"mccormick": "paper", "jump_bounds": "free", "strokes": "either"}),
          ("miqp_exact", {"jump_bounds": "tight"}),
          ("miqp_exact", {"mccormick": "paper", "strokes": "either"}),
+         ("miqp_mccormick", {"mccormick": "hull", "jump_bounds": "tight"}),
+         ("miqp_mccormick", {"mccormick": "paper", "strokes": "either"}),
          ("qp_polish", {}), ("qp_polish", {"strokes": "either"})]
 
 

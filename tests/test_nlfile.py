@@ -26,7 +26,9 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("milp", {"mccormick": "paper", "strokes": "either"}),
          ("miqp_exact", {"jump_bounds": "tight"}),
          ("miqp_exact", {"mccormick": "paper", "strokes": "either", "jump_bounds": "tight"}),
-         ("qp_polish", {}), ("qp_polish", {"strokes": "either"})]
+         ("qp_polish", {}), ("qp_polish", {"strokes": "either"}),
+         ("miqp_mccormick", {"mccormick": "hull", "jump_bounds": "tight"}),
+         ("miqp_mccormick", {"strokes": "either"})]
 FORMS = ("objective", "epigraph")
 
 
@@ -98,7 +100,7 @@ def test_casadi_reads_the_same_model_from_both_writers(name: str, opts: dict, fo
     np.testing.assert_allclose(s2, s1, rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("name,opts", [CASES[0], CASES[2], CASES[4], CASES[5]])
+@pytest.mark.parametrize("name,opts", [CASES[0], CASES[2], CASES[4], CASES[5], CASES[6]])
 @pytest.mark.parametrize("form", FORMS)
 def test_scip_finds_the_same_optimum_in_both_writers_files(name: str, opts: dict, form: str,
                                                            tmp_path: Path,

@@ -1,6 +1,6 @@
-"""The vectorised builder: ``milp``, ``miqp_mccormick``, ``miqp_exact`` and ``qp_polish``
-straight from the instance arrays to sparse matrices, then to highspy (``passModel``) and
-.nl / .mps / .lp files.
+"""The vectorised builder: ``milp``, ``miqp_mccormick``, ``minlp_l1``, ``miqp_exact`` and
+``qp_polish`` straight from the instance arrays to sparse matrices, then to highspy
+(``passModel``) and .nl / .mps / .lp files (``minlp_l1``, whose rows hold products: .nl).
 
 Same models as the Pyomo modules (same variables, constraints and objective, checked by
 ``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a
@@ -60,6 +60,9 @@ class ArrayModel:
         linear, linear_offset: with ``residuals``, the objective's terms beyond the squares,
             linear'x + linear_offset (``miqp_mccormick``'s 2 (s + t), a block subproblem's
             tilt, ``models/blocks.py``); None and 0 where the objective is the squares alone.
+        products: bilinear terms of the rows, (row, a, b, coef) (each (P,)): row ``row``'s
+            body is A x plus coef x_a x_b (``minlp_l1``'s p1 beta_i); None for the linear
+            rows of every other formulation.
         squares: the same squares as ``residuals`` with their weights apart, (R0, r0, w):
             R0 (K, N) CSR, r0 and w (K,), the objective's squares sum_k w_k (R0_k x - r0_k)^2,
             each term of E_angle with its own weight (2 for an edge's, w_i for a stroke's,
@@ -85,6 +88,7 @@ class ArrayModel:
     linear: np.ndarray | None = None
     linear_offset: float = 0.0
     squares: tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None = None
+    products: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def n_cols(self) -> int:
@@ -95,13 +99,28 @@ class ArrayModel:
         """0.5 x'Qx + c'x + offset at the (N,) point x."""
         return float(0.5 * x @ (self.Q @ x) + self.c @ x + self.offset)
 
+    def row_values(self, x: np.ndarray) -> np.ndarray:
+        """The (M,) rows' bodies at the (N,) point x: A x plus the products."""
+        ax = self.A @ x
+        if self.products is not None:
+            r, a, b, v = self.products
+            np.add.at(ax, r, v * x[a] * x[b])
+        return ax
+
+    def row_pattern(self) -> sp.csr_matrix:
+        """The (M, N) 0/1 pattern of the columns each row holds, products included."""
+        A = sp.csr_matrix(self.A, copy=True)
+        A.eliminate_zeros()
+        r, a, b, _ = self.products if self.products is not None else ([],) * 4
+        P = sp.csr_matrix((np.ones(2 * len(r)), (np.r_[r, r], np.r_[a, b])), shape=A.shape)
+        return ((A != 0) + (P != 0)).astype(float).tocsr()
+
     def stats(self) -> dict[str, int]:
         """Counts as :func:`bendbench.models.common.model_stats` gives for the Pyomo model."""
         binary = sum(self.blocks.get(k, (0, 0))[1] for k, v in INTEGER_KINDS.items()
                      if v == "binary")
         integer = self.blocks.get("p2", (0, 0))[1]
-        A = self.A.tocsr()
-        A.eliminate_zeros()
+        A = self.row_pattern()
         qc = self.Q.tocoo()
         used = np.zeros(self.n_cols, bool)
         used[qc.row[qc.data != 0]] = True
@@ -182,6 +201,7 @@ class _Rows:
         self.hi: list[np.ndarray] = []
         self.count = 0
         self.blocks: dict[str, tuple[int, int]] = {}
+        self.products: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def add(self, name: str, terms: list[tuple[np.ndarray, np.ndarray | float]],
             lo: np.ndarray | float, hi: np.ndarray | float, k: int) -> None:
@@ -204,6 +224,19 @@ class _Rows:
         self.r.append(first + which)
         self.c.append(np.asarray(cols))
         self.v.append(np.broadcast_to(np.asarray(coef, dtype=float), which.shape))
+
+    def product(self, name: str, a: np.ndarray, b: np.ndarray, coef: float) -> None:
+        """Add coef * x[a] x[b] to each row of block ``name`` (a, b of its length)."""
+        first, k = self.blocks[name]
+        self.products.append((first + np.arange(k), np.asarray(a), np.asarray(b),
+                              np.full(k, float(coef))))
+
+    def bilinear(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The products added, (row, a, b, coef), or None."""
+        if not self.products:
+            return None
+        r, a, b, v = (np.concatenate(z) for z in zip(*self.products, strict=True))
+        return r, a, b, v
 
     def matrix(self) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
         if not self.r:
@@ -250,17 +283,25 @@ def build_mccormick(inst: Instance, formulation: str, solution: Solution | None,
     return _mip(inst, formulation, o, l1=True, l1_terms=False)
 
 
-def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool = True
-         ) -> ArrayModel:
+def build_minlp_l1(inst: Instance, formulation: str, solution: Solution | None, o: Options
+                   ) -> ArrayModel:
+    """``minlp_l1``: the 1-norm smoothness with the products p1 beta_i themselves in (16),
+    (17) (no z), the stroke and beta terms squared or, ``fully_l1``, 1-norm."""
+    return _mip(inst, formulation, o, l1=True, l1_terms=bool(o["fully_l1"]), bilinear=True)
+
+
+def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool = True,
+         bilinear: bool = False) -> ArrayModel:
     """``milp`` (``l1``: 1-norm smoothness with its epigraphs s, t; ``l1_terms``: the stroke
-    and beta terms too, gamma and psi), ``miqp_mccormick`` (``l1`` without ``l1_terms``) or
-    ``miqp_exact`` (squares), the module doc's blocks."""
+    and beta terms too, gamma and psi), ``miqp_mccormick`` (``l1`` without ``l1_terms``),
+    ``minlp_l1`` (``bilinear``: p1 beta_i in the rows, no z) or ``miqp_exact`` (squares), the
+    module doc's blocks."""
     n, S = inst.n_free, inst.n_strokes
     i, j, _ = edge_lists(inst, np.zeros((inst.height, inst.width - 1), int),
                          np.zeros((inst.height - 1, inst.width), int))
     m = i.size
     either = o["strokes"] == "either"
-    L, lb, ub, integer = _mip_columns(n, m, S, o, l1, l1 and l1_terms)
+    L, lb, ub, integer = _mip_columns(n, m, S, o, l1, l1 and l1_terms, not bilinear)
     a_, b_ = L.col("alpha"), L.col("beta")
     p1, p2, z = L.col("p1"), L.col("p2"), L.col("z")
     rows = _Rows(L.N)
@@ -283,8 +324,15 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool 
         s, t = L.col("s"), L.col("t")
         rows.add("c14", [(s, 1.0)] + [(c, -v) for c, v in ra], 0.0, inf, m)
         rows.add("c15", [(s, 1.0)] + ra, 0.0, inf, m)
-    _mccormick_rows(rows, "mc", z, bi, p1, m, hull=o["mccormick"] == "hull")
-    if l1:
+    if bilinear:  # t >= +-((1 - 2 p1) beta_i - beta_j), the product p1 beta_i as it is
+        rb = [(bi, 1.0), (bj, -1.0)]
+        rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
+        rows.product("c16", p1, bi, 2.0)
+        rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
+        rows.product("c17", p1, bi, -2.0)
+    else:
+        _mccormick_rows(rows, "mc", z, bi, p1, m, hull=o["mccormick"] == "hull")
+    if l1 and not bilinear:
         rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
         rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
     if either:
@@ -302,17 +350,19 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool 
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
                       lo, hi, rows.blocks, residuals[:2] if residuals else None,
-                      linear=linear, squares=residuals[2] if residuals else None)
+                      linear=linear, squares=residuals[2] if residuals else None,
+                      products=rows.bilinear())
 
 
-def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool, l1_terms: bool
-                 ) -> tuple[_Layout, np.ndarray, np.ndarray, np.ndarray]:
-    """The columns of ``milp`` / ``miqp_mccormick`` / ``miqp_exact`` on n free pixels, m
-    edges, S stroke pixels (``l1``: s and t; ``l1_terms``: gamma and psi): the layout, the box
-    (1), (2), the jumps' bounds and integrality, and the bounds the McCormick rows imply on
-    the products."""
+def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool, l1_terms: bool,
+                 with_z: bool = True) -> tuple[_Layout, np.ndarray, np.ndarray, np.ndarray]:
+    """The columns of ``milp`` / ``miqp_mccormick`` / ``minlp_l1`` / ``miqp_exact`` on n free
+    pixels, m edges, S stroke pixels (``l1``: s and t; ``l1_terms``: gamma and psi;
+    ``with_z``: the products z): the layout, the box (1), (2), the jumps' bounds and
+    integrality, and the bounds the McCormick rows imply on the products."""
     either = o["strokes"] == "either"
-    L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0, "z": m,
+    L = _Layout({"alpha": n, "beta": n, "p1": m, "p2": m, "s": m if l1 else 0,
+                 "z": m if with_z else 0,
                  "t": m if l1 else 0, "q": S if either else 0, "y": S if either else 0,
                  "gamma": S if l1_terms else 0, "psi": n if l1_terms else 0})
     N = L.N

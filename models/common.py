@@ -66,6 +66,8 @@ class Formulation:
         arrays: the vectorised builder's function of the same model
             (:mod:`bendbench.models.arrays`; called with the instance, the name, the jumps
             of a fixed-jump model and the resolved options), None where it has none.
+        arrays_formats: the file formats the vectorised builder writes this model in (HiGHS's
+            writer takes no product in a row: such a model's .mps and .lp come from Pyomo).
     """
 
     name: str
@@ -83,6 +85,7 @@ class Formulation:
     gauge_free: bool = False
     bound_valid_below: str | None = None
     arrays: Callable[..., Any] | None = None
+    arrays_formats: tuple[str, ...] = ("nl", "mps", "lp")
 
     @property
     def builders(self) -> tuple[str, ...]:

@@ -37,12 +37,14 @@ BUILDERS = ("pyomo", "arrays")
 COUNTS = ("continuous", "binary", "integer", "constraints", "nonzeros")
 
 
-def arrays_refusal(fmt: str) -> str | None:
-    """Why the vectorised builder cannot write ``fmt`` (None when it can)."""
-    if fmt in arrays.FILE_FORMATS:
+def arrays_refusal(fmt: str, f: Formulation | None = None) -> str | None:
+    """Why the vectorised builder cannot write ``fmt`` (of formulation ``f``; None when it
+    can)."""
+    have = arrays.FILE_FORMATS if f is None else f.arrays_formats
+    if fmt in have:
         return None
-    return (f"the vectorised builder writes {', '.join(arrays.FILE_FORMATS)}; .{fmt} comes "
-            "from Pyomo")
+    return (f"the vectorised builder writes {', '.join(have)}"
+            + (f" of {f.name}" if f is not None else "") + f"; .{fmt} comes from Pyomo")
 
 
 @dataclass
@@ -70,7 +72,7 @@ class Built:
         """Why ``fmt`` cannot hold this model (None when it can)."""
         why = refusal(self.f, fmt)
         if why is None and self.builder == "arrays":
-            why = arrays_refusal(fmt)
+            why = arrays_refusal(fmt, self.f)
         return why
 
     def write(self, fmt: str, path: str | os.PathLike[str],
@@ -171,8 +173,8 @@ def export(inst: Instance, formulation: str, fmt: str, path: str | os.PathLike[s
         raise FormatError(f"formulation {f.name} cannot be written as .{fmt}: {why}", "--format")
     if solution is not None and not f.fixed_jumps:
         raise FormatError(no_solution_for(f), "--solution")
-    if builder == "arrays" and arrays_refusal(fmt):
-        raise FormatError(str(arrays_refusal(fmt)), "--format")
+    if builder == "arrays" and arrays_refusal(fmt, f):
+        raise FormatError(str(arrays_refusal(fmt, f)), "--format")
     b = build(inst, f.name, opts, solution, builder)
     colmap, write_s = timed(lambda: b.write(fmt, path, nl_form=nl_form))
     columns = b.model.n_cols if builder == "arrays" else len(colmap["columns"])

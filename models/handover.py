@@ -28,7 +28,9 @@ from .arrays import FILE_FORMATS, ArrayModel
 # ---- to HiGHS, to SCIP and to files ----------------------------------------------------------
 def to_highs(model: ArrayModel) -> Any:
     """A ``highspy.Highs`` holding the model (passModel, then passHessian for a quadratic
-    objective), output off."""
+    objective), output off; a model with products in its rows is refused (HiGHS takes
+    none)."""
+    _no_products(model, "HiGHS")
     with silent_stdout():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -69,6 +71,7 @@ def to_cplex(model: ArrayModel) -> Any:
     CPLEX's own convention), every output stream off."""
     import cplex
 
+    _no_products(model, "this hand-over to CPLEX")
     c = cplex.Cplex()
     for stream in (c.set_log_stream, c.set_results_stream, c.set_warning_stream,
                    c.set_error_stream):
@@ -100,6 +103,12 @@ def to_cplex(model: ArrayModel) -> Any:
             for k in range(model.n_cols)])
     c.objective.set_offset(float(model.offset))
     return c
+
+
+def _no_products(model: ArrayModel, who: str) -> None:
+    if model.products is not None:
+        raise FormatError(f"{who} takes no product in a row ({model.formulation} has them): "
+                          "use its .nl file or SCIP", "--formulation")
 
 
 def epigraph_caps(model: ArrayModel) -> tuple[np.ndarray, np.ndarray]:
@@ -158,13 +167,14 @@ class ScipModel:
 
 def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "power"
             ) -> ScipModel:
-    """A pyscipopt model of an array model: its columns, rows and linear objective, and for a
-    sum-of-squares objective one epigraph variable a square (e_k >= (R_k x - r_k)^2, minimise
-    c'x + sum e_k): SCIP then checks and cuts each square on its own (a single aggregated
-    quadratic has it compute the eigenvalues of one dense Hessian of every variable before it
-    solves, ignoring its time limit: results/scip_input.md). Squares of fixed columns only are
-    left out (constants). With ``x0`` the point is added as a start. ``squares``: ``power``
-    hands each square over as a power of its linear form, ``expanded`` multiplied out."""
+    """A pyscipopt model of an array model: its columns, rows (with their products) and linear
+    objective, and for a sum-of-squares objective one epigraph variable a square
+    (e_k >= (R_k x - r_k)^2, minimise c'x + sum e_k): SCIP then checks and cuts each square on
+    its own (a single aggregated quadratic has it compute the eigenvalues of one dense Hessian
+    of every variable before it solves, ignoring its time limit: results/scip_input.md).
+    Squares of fixed columns only are left out (constants). With ``x0`` the point is added as
+    a start. ``squares``: ``power`` hands each square over as a power of its linear form,
+    ``expanded`` multiplied out."""
     import pyscipopt
 
     m = pyscipopt.Model()
@@ -178,10 +188,16 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
                              lb=None if not np.isfinite(lb[k]) else float(lb[k]),
                              ub=None if not np.isfinite(ub[k]) else float(ub[k])))
     A = model.A.tocsr()
+    prods: dict[int, list[tuple[int, int, float]]] = {}
+    if model.products is not None:
+        for r, a, b, v in zip(*(z.tolist() for z in model.products), strict=True):
+            prods.setdefault(r, []).append((a, b, v))
     for row in range(A.shape[0]):
         a, b = A.indptr[row], A.indptr[row + 1]
         expr = pyscipopt.quicksum(float(v) * cols[j] for j, v in zip(A.indices[a:b],
                                                                        A.data[a:b], strict=True))
+        for ca, cb, v in prods.get(row, ()):
+            expr = expr + v * cols[ca] * cols[cb]
         if np.isfinite(model.lo[row]):
             m.addCons(expr >= float(model.lo[row]))
         if np.isfinite(model.hi[row]):
@@ -229,6 +245,8 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
     if fmt not in FILE_FORMATS:
         raise FormatError(f"the vectorised builder writes {', '.join(FILE_FORMATS)}, not "
                           f"{fmt!r}", "--format")
+    if fmt != "nl":
+        _no_products(model, f"HiGHS's .{fmt} writer")
     target = Path(path)
     fields = {**model.map_meta(inst), **(meta or {})}
     if fmt == "nl":

@@ -52,6 +52,10 @@ class Layout:
             (N + k), in file order.
         position: (N + K,) the inverse: each model or epigraph column's place in the file.
         nonlinear: (N,) bool, the model columns in a square.
+        in_rows: (N,) bool, the model columns nonlinear in a row (a square's in the epigraph
+            form, a product's).
+        in_objective: (N,) bool, the model columns nonlinear in the objective (a square's in
+            the objective form).
         linear: (N,) the objective's linear coefficients beyond the squares.
         constant: the objective's constant beyond the squares.
     """
@@ -63,6 +67,8 @@ class Layout:
     order: np.ndarray
     position: np.ndarray
     nonlinear: np.ndarray
+    in_rows: np.ndarray
+    in_objective: np.ndarray
     linear: np.ndarray
     constant: float
 
@@ -104,18 +110,25 @@ def layout(model: ArrayModel, form: str) -> Layout:
     R0.sort_indices()
     nonlinear = np.zeros(N, bool)
     nonlinear[R0.indices] = True
+    in_rows = nonlinear.copy() if form == "epigraph" else np.zeros(N, bool)
+    if model.products is not None:
+        in_rows[model.products[1]] = in_rows[model.products[2]] = True
+    in_objective = nonlinear if form == "objective" else np.zeros(N, bool)
     integer = model.integer
     binary = integer & (model.lb >= 0) & (model.ub <= 1)
-    # group of each model column: nonlinear continuous, nonlinear integer, linear continuous,
-    # linear binary, linear integer; epigraph columns are linear continuous
-    group = np.where(nonlinear, np.where(integer, 1, 0),
-                     np.where(binary, 3, np.where(integer, 4, 2)))
+    # group of each model column (AMPL's order): nonlinear in rows and objective, in rows
+    # only, in the objective only (each continuous, then integer), then linear continuous,
+    # binary, integer; epigraph columns are linear continuous
+    kind = np.where(in_rows & in_objective, 0, np.where(in_rows, 2, 4))
+    group = np.where(in_rows | in_objective, kind + integer,
+                     np.where(binary, 7, np.where(integer, 8, 6)))
     K = int(r0.size) if form == "epigraph" else 0
-    group = np.concatenate([group, np.full(K, 2)])
+    group = np.concatenate([group, np.full(K, 6)])
     order = np.argsort(group, kind="stable")
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    return Layout(form, R0, r0, w, order, position, nonlinear, linear, constant)
+    return Layout(form, R0, r0, w, order, position, nonlinear, in_rows, in_objective, linear,
+                  constant)
 
 
 def _num(v: float) -> str:
@@ -124,12 +137,12 @@ def _num(v: float) -> str:
 
 
 def _nums(a: np.ndarray) -> list[str]:
-    a = np.asarray(a, dtype=float)
-    whole = (a == np.round(a)) & (np.abs(a) < 2**53)
-    out = list(map(repr, a.tolist()))
-    for k in np.flatnonzero(whole).tolist():
-        out[k] = repr(int(a[k]))
-    return out
+    """Each number of ``a`` as :func:`_num` writes it (each distinct value formatted once)."""
+    a = np.asarray(a, dtype=float).ravel()
+    if a.size == 0:
+        return []
+    u, inv = np.unique(a, return_inverse=True)
+    return np.array([_num(v) for v in u.tolist()], dtype=object)[inv].tolist()
 
 
 def _linear_forms(L: Layout) -> list[str]:
@@ -182,25 +195,57 @@ def _bounds(lo: np.ndarray, hi: np.ndarray) -> list[str]:
     return out
 
 
-def _rows(model: ArrayModel, L: Layout) -> tuple[list[np.ndarray], list[np.ndarray],
-                                                 np.ndarray, np.ndarray]:
-    """Each row's linear part (file columns, coefficients), the epigraph rows (their squares'
-    columns at 0, e_k at -1) first, then A's rows; and the rows' bounds lo, hi."""
+def _rows(model: ArrayModel, L: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray, np.ndarray, np.ndarray]:
+    """The file's rows: the epigraph rows, then A's rows with products, then A's other rows
+    (AMPL's order: nonlinear rows first). Returns every row's linear part as one list sorted
+    by file row, then file column, (rows, columns, coefficients) of its entries (a square's
+    or a product's columns listed with 0 where the row has no linear term in them, e_k at
+    -1); the rows' bounds lo, hi in file order; and A's rows in file order (``rows_of``)."""
     N, K, pos, R0 = model.n_cols, L.epigraphs, L.position, L.R0
     A = sp.csr_matrix(model.A)
-    A.sort_indices()
-    cols: list[np.ndarray] = []
-    coef: list[np.ndarray] = []
-    for k in range(K):
-        c = pos[R0.indices[R0.indptr[k]:R0.indptr[k + 1]]]
-        cols.append(np.concatenate([c, [pos[N + k]]]))
-        coef.append(np.concatenate([np.zeros(c.size), [-1.0]]))
-    Apos, ptr = pos[A.indices], A.indptr.tolist()
-    for r in range(int(A.shape[0])):
-        cols.append(Apos[ptr[r]:ptr[r + 1]])
-        coef.append(A.data[ptr[r]:ptr[r + 1]])
-    return (cols, coef, np.concatenate([np.full(K, -np.inf), model.lo]),
-            np.concatenate([np.zeros(K), model.hi]))
+    M = int(A.shape[0])
+    nl_row = np.zeros(M, bool)
+    if model.products is not None:
+        nl_row[model.products[0]] = True
+    rows_of = np.concatenate([np.flatnonzero(nl_row), np.flatnonzero(~nl_row)])
+    file_row = np.empty(M, np.int64)
+    file_row[rows_of] = K + np.arange(M)
+    rk = R0[:K] if K else sp.csr_matrix((0, N))
+    er = np.concatenate([np.repeat(np.arange(K), np.diff(rk.indptr)), np.arange(K)])
+    ec = np.concatenate([pos[rk.indices], pos[N + np.arange(K)]])
+    ev = np.concatenate([np.zeros(rk.nnz), np.full(K, -1.0)])
+    ar = file_row[np.repeat(np.arange(M), np.diff(A.indptr))]
+    rows = [er, ar]
+    cols = [ec, pos[A.indices]]
+    vals = [ev, A.data]
+    if model.products is not None:
+        r, a, b, _ = model.products
+        rows += [file_row[r], file_row[r]]
+        cols += [pos[a], pos[b]]
+        vals += [np.zeros(r.size), np.zeros(r.size)]
+    R, C, V = (np.concatenate(z) for z in (rows, cols, vals))
+    key, inv = np.unique(R.astype(np.int64) * (N + K + 1) + C, return_inverse=True)
+    val = np.zeros(key.size)
+    np.add.at(val, inv, V)
+    lo = np.concatenate([np.full(K, -np.inf), model.lo[rows_of]])
+    hi = np.concatenate([np.zeros(K), model.hi[rows_of]])
+    return key // (N + K + 1), key % (N + K + 1), val, lo, hi, rows_of
+
+
+def _product_rows(model: ArrayModel, L: Layout, rows_of: np.ndarray) -> list[str]:
+    """The nonlinear part of each of A's rows with products, in file order: the sum of its
+    coef x_a x_b."""
+    if model.products is None:
+        return []
+    r, a, b, v = model.products
+    pos = L.position
+    by_row: dict[int, list[str]] = {}
+    for rr, ca, cb, vs in zip(r.tolist(), pos[a].tolist(), pos[b].tolist(), _nums(v),
+                              strict=True):
+        t = f"o2\nv{ca}\nv{cb}"
+        by_row.setdefault(rr, []).append(t if vs == "1" else f"o2\nn{vs}\n{t}")
+    return [_sum(by_row[rr]) for rr in rows_of.tolist() if rr in by_row]
 
 
 def _objective(model: ArrayModel, L: Layout, sq: list[str]) -> tuple[str, np.ndarray,
@@ -226,7 +271,8 @@ def _objective(model: ArrayModel, L: Layout, sq: list[str]) -> tuple[str, np.nda
     return onl, ocols[srt], ocoef[srt]
 
 
-def _header(model: ArrayModel, L: Layout, n_rows: int, nzc: int, nzo: int) -> list[str]:
+def _header(model: ArrayModel, L: Layout, n_rows: int, n_nl_rows: int, nzc: int, nzo: int
+            ) -> list[str]:
     """The ten header lines (Pyomo's, with its comments)."""
     K = L.epigraphs
     NF = model.n_cols + K
@@ -235,22 +281,31 @@ def _header(model: ArrayModel, L: Layout, n_rows: int, nzc: int, nzo: int) -> li
     n_range = int(np.sum(fl & fh & (model.lo != model.hi)))
     integer = np.concatenate([model.integer, np.zeros(K, bool)])
     binary = integer & np.concatenate([(model.lb >= 0) & (model.ub <= 1), np.zeros(K, bool)])
-    nonlin = np.concatenate([L.nonlinear, np.zeros(K, bool)])
-    n_nl, n_nl_int = int(nonlin.sum()), int((nonlin & integer).sum())
+    z = np.zeros(K, bool)
+    con, obj = np.concatenate([L.in_rows, z]), np.concatenate([L.in_objective, z])
+    nonlin = con | obj
     lin_bin = int((~nonlin & binary).sum())
     lin_int = int((~nonlin & integer & ~binary).sum())
     nl_obj = 1 if L.form == "objective" and L.r0.size else 0
-    nlvc, nlvo = (n_nl, 0) if L.form == "epigraph" else (0, n_nl)
-    nlvci, nlvoi = (n_nl_int, 0) if L.form == "epigraph" else (0, n_nl_int)
+    n_both, n_con = int((con & obj).sum()), int(con.sum())
+    # Pyomo's (and ASL's) count: with objective-only columns, nlvo runs to their end
+    nlvc, nlvo = n_con, n_con + int(obj.sum()) - n_both
+    if nlvo == nlvc:
+        nlvo = n_both
+    nlvbi = int((con & obj & integer).sum())
+    nlvci = int((con & ~obj & integer).sum())
+    nlvoi = int((obj & ~con & integer).sum())
     name = re.sub(r"[^A-Za-z0-9._:-]", "_", f"{model.formulation}:{model.instance}"[:200])
     return [f"g3 1 1 0\t# problem '{name}'",
             f" {NF} {n_rows} 1 {n_range} {n_eq} \t# vars, constraints, objectives, ranges, "
             "eqns",
-            f" {K} {nl_obj} 0 0 0 0\t# nonlinear constrs, objs; ccons: lin, nonlin, nd, nzlb",
+            f" {n_nl_rows} {nl_obj} 0 0 0 0\t# nonlinear constrs, objs; ccons: lin, nonlin, nd, "
+            "nzlb",
             " 0 0\t# network constraints: nonlinear, linear",
-            f" {nlvc} {nlvo} 0 \t# nonlinear vars in constraints, objectives, both",
+            f" {nlvc} {nlvo} {n_both} \t# nonlinear vars in constraints, objectives, both",
             " 0 0 0 1\t# linear network variables; functions; arith, flags",
-            f" {lin_bin} {lin_int} 0 {nlvci} {nlvoi} \t# discrete variables: binary, integer, "
+            f" {lin_bin} {lin_int} {nlvbi} {nlvci} {nlvoi} \t# discrete variables: binary, "
+            "integer, "
             "nonlinear (b,c,o)",
             f" {nzc} {nzo} \t# nonzeros in Jacobian, obj. gradient",
             " 0 0\t# max name lengths: constraints, variables",
@@ -262,27 +317,33 @@ def text(model: ArrayModel, form: str) -> tuple[str, Layout]:
     L = layout(model, form)
     K, NF = L.epigraphs, model.n_cols + L.epigraphs
     sq = [f"o5\n{f}\nn2" for f in _linear_forms(L)]
-    rows_cols, rows_coef, lo, hi = _rows(model, L)
+    rows, cols, vals, lo, hi, rows_of = _rows(model, L)
+    n_rows = lo.size
+    prod = _product_rows(model, L, rows_of)
     onl, ocols, ocoef = _objective(model, L, sq)
-    every = np.concatenate(rows_cols) if rows_cols else np.zeros(0, np.int64)
-    counts = np.bincount(every.astype(np.int64), minlength=NF)
-    out = _header(model, L, len(rows_cols), int(counts.sum()), int(ocols.size))
+    counts = np.bincount(cols, minlength=NF)
+    out = _header(model, L, n_rows, K + len(prod), int(cols.size), int(ocols.size))
     out.extend(f"C{k}\n{sq[k]}" for k in range(K))
-    out.extend(f"C{r}\nn0" for r in range(K, len(rows_cols)))
+    out.extend(f"C{K + k}\n{e}" for k, e in enumerate(prod))
+    out.extend(f"C{r}\nn0" for r in range(K + len(prod), n_rows))
     out += [f"O0 0\n{onl}", "x0", "r", *_bounds(lo, hi), "b"]
     out.extend(_bounds(np.concatenate([model.lb, np.zeros(K)])[L.order],
                        np.concatenate([model.ub, np.full(K, np.inf)])[L.order]))
     out.append(f"k{NF - 1}")
     out.extend(map(str, np.cumsum(counts)[:-1].tolist()))
-    for r, (c, v) in enumerate(zip(rows_cols, rows_coef, strict=True)):
-        if c.size == 0:
-            continue
-        s = np.argsort(c, kind="stable")
-        out.append(f"J{r} {c.size}")
-        out.extend(f"{a} {b}" for a, b in zip(c[s].tolist(), _nums(v[s]), strict=True))
+    names = list(map(str, range(NF)))
+    entries = [f"{names[c]} {v}" for c, v in zip(cols.tolist(), _nums(vals), strict=True)]
+    per_row = np.bincount(rows, minlength=n_rows).tolist()
+    at = 0
+    for r, n in enumerate(per_row):
+        if n:
+            out.append(f"J{r} {n}")
+            out.extend(entries[at:at + n])
+            at += n
     if ocols.size:
         out.append(f"G0 {ocols.size}")
-        out.extend(f"{a} {b}" for a, b in zip(ocols.tolist(), _nums(ocoef), strict=True))
+        out.extend(f"{names[c]} {v}" for c, v in zip(ocols.tolist(), _nums(ocoef),
+                                                     strict=True))
     return "\n".join(out) + "\n", L
 
 

@@ -27,6 +27,8 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_exact", {"mccormick": "paper", "strokes": "either"}),
          ("miqp_mccormick", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_mccormick", {"mccormick": "paper", "strokes": "either"}),
+         ("minlp_l1", {"jump_bounds": "tight"}),
+         ("minlp_l1", {"strokes": "either", "fully_l1": True}),
          ("qp_polish", {}), ("qp_polish", {"strokes": "either"})]
 
 
@@ -93,7 +95,7 @@ def test_same_model_as_pyomo(formulation: str, opts: dict, rng: np.random.Genera
         np.testing.assert_array_equal(isint, a.integer)
         assert a.objective(x) == pytest.approx(pyo.value(m.obj), rel=1e-10, abs=1e-10)
         # every constraint block: the same multiset of slacks
-        Ax = a.A @ x
+        Ax = a.row_values(x)
         for name, (first, k) in a.row_blocks.items():
             con = getattr(m, name)
             body = np.array([pyo.value(c.body) for c in con.values()])

@@ -211,8 +211,9 @@ def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
         assert float(tag[2]) <= stated * (1 + 1e-12) + 1e-12, r["name"]
         whole = json.loads((tmp_path / "c" / r["map_file"]).read_text())
         blocks = "blocks" in whole["files"][r["format"]]
-        assert blocks == (builder == "arrays"
-                          and FORMULATIONS[r["formulation"]].arrays is not None), r["file"]
+        f = FORMULATIONS[r["formulation"]]
+        assert blocks == (builder == "arrays" and f.arrays is not None
+                          and r["format"] in f.arrays_formats), r["file"]
         res = import_solution(str(tmp_path / "c" / r["file"]), str(tmp_path / "c" /
                                                                    r["sol_file"]),
                               str(tmp_path / "p.json"), "shipped", str(tmp_path / "res"),

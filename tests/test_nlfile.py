@@ -28,7 +28,9 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_exact", {"mccormick": "paper", "strokes": "either", "jump_bounds": "tight"}),
          ("qp_polish", {}), ("qp_polish", {"strokes": "either"}),
          ("miqp_mccormick", {"mccormick": "hull", "jump_bounds": "tight"}),
-         ("miqp_mccormick", {"strokes": "either"})]
+         ("miqp_mccormick", {"strokes": "either"}),
+         ("minlp_l1", {"jump_bounds": "tight"}),
+         ("minlp_l1", {"strokes": "either", "fully_l1": True})]
 FORMS = ("objective", "epigraph")
 
 
@@ -100,7 +102,7 @@ def test_casadi_reads_the_same_model_from_both_writers(name: str, opts: dict, fo
     np.testing.assert_allclose(s2, s1, rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("name,opts", [CASES[0], CASES[2], CASES[4], CASES[5], CASES[6]])
+@pytest.mark.parametrize("name,opts", [CASES[k] for k in (0, 2, 4, 5, 6, 8)])
 @pytest.mark.parametrize("form", FORMS)
 def test_scip_finds_the_same_optimum_in_both_writers_files(name: str, opts: dict, form: str,
                                                            tmp_path: Path,
@@ -127,9 +129,10 @@ def test_scip_finds_the_same_optimum_in_both_writers_files(name: str, opts: dict
 @pytest.mark.parametrize("name,opts", CASES)
 def test_the_maps_order_takes_every_column_back(name: str, opts: dict,
                                                 rng: np.random.Generator) -> None:
-    """The file's order is a permutation of the model's columns and its epigraphs, nonlinear
-    columns first (continuous, then integer), then linear continuous, binary, integer (AMPL's
-    rule); runs of it give it back; the epigraph form has one column a square."""
+    """The file's order is a permutation of the model's columns and its epigraphs in AMPL's
+    groups: nonlinear in rows and objective, in rows only, in the objective only (each
+    continuous, then integer), then linear continuous, binary, integer; runs of it give it
+    back; the epigraph form has one column a square."""
     inst = generate("arcs", 6, 5, seed=2, mask="blob")
     model = build(inst, name, None, opts)
     for form in FORMS:
@@ -141,9 +144,16 @@ def test_the_maps_order_takes_every_column_back(name: str, opts: dict,
         assert np.array_equal(runs, lay.order)
         integer = np.concatenate([model.integer, np.zeros(K, bool)])
         binary = integer & np.concatenate([(model.lb >= 0) & (model.ub <= 1), np.zeros(K, bool)])
-        nonlinear = np.concatenate([lay.nonlinear, np.zeros(K, bool)])
-        group = np.where(nonlinear, np.where(integer, 1, 0),
-                         np.where(binary, 3, np.where(integer, 4, 2)))[lay.order]
+        squared = np.zeros(N + K, bool)
+        if model.squares is not None:
+            R0, _, w = model.squares
+            squared[R0[np.flatnonzero(w != 0)].indices] = True
+        in_rows = squared & (form == "epigraph")
+        if model.products is not None:
+            in_rows[model.products[1]] = in_rows[model.products[2]] = True
+        in_obj = squared & (form == "objective")
+        group = np.select([in_rows & in_obj, in_rows, in_obj, ~integer, binary],
+                          [0 + integer, 2 + integer, 4 + integer, 6, 7], 8)[lay.order]
         assert np.all(np.diff(group) >= 0)
         assert K == (int((model.squares[2] != 0).sum()) if form == "epigraph"
                      and model.squares is not None else 0)

@@ -26,7 +26,8 @@ def arguments(x: argparse.ArgumentParser) -> None:
     x.add_argument("--solution", help="a fixed-jump formulation (qp_polish): its jumps")
     x.add_argument("--format", required=True, choices=list(FILE_FORMATS))
     x.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
-                   help="arrays: the vectorised builder (milp, miqp_mccormick, miqp_exact, qp_polish)")
+                   help="arrays: the vectorised builder, for the formulations that have "
+                   "one (docs/formulations.md)")
     x.add_argument("--nl-form", choices=list(OBJECTIVE_FORMS), default="epigraph",
                    help=".nl only: epigraph (one variable and row per square, a linear "
                         "objective: MINLPLib's form, what SCIP reads) or objective (the "

@@ -29,7 +29,7 @@ def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
     c.add_argument("--builder", choices=list(BUILDERS), default=BUILDERS[0],
                    help="arrays: the vectorised builder writes the files of the formulations "
-                   "that have it (milp, miqp_mccormick, miqp_exact, qp_polish), Pyomo the rest")
+                   "that have it (docs/formulations.md), Pyomo the rest")
     c.add_argument("--resume", action="store_true",
                    help="keep each model file an earlier export wrote here whose sealed map "
                    "matches and whose file hashes to it")

@@ -61,7 +61,6 @@ from bendbench.harness.manifest import CONVENTIONS, SOLU_FILE, write_manifest, w
 from bendbench.harness.model_values import model_dual_bound, model_reference, scores_seed_energy
 from bendbench.harness.rescore import Rescorer, committed_path
 from bendbench.harness.suites import load_suite
-from bendbench.models.arrays import FILE_FORMATS as ARRAYS_FORMATS
 from bendbench.models.common import FORMULATIONS, get_formulation, resolve_options
 from bendbench.models.export import BUILDERS, COUNTS, Built, build
 from bendbench.models.writer import refusal
@@ -364,7 +363,7 @@ class _Out:
     def builder_for(self, f: Any, fmt: str) -> str:
         """The builder of formulation ``f``'s ``fmt`` file: the vectorised builder when asked
         for, where the formulation declares it and it writes the format; else Pyomo."""
-        if self.builder == "arrays" and "arrays" in f.builders and fmt in ARRAYS_FORMATS:
+        if self.builder == "arrays" and "arrays" in f.builders and fmt in f.arrays_formats:
             return "arrays"
         return "pyomo"
 

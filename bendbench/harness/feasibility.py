@@ -266,7 +266,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     for k in np.flatnonzero(model.integer & (off > INT_TOL)):
         viol.append(Violation("integrality", f"c{k}", float(off[k]),
                               f"{x[k]!r} is {off[k]:.3g} from an integer"))
-    ax = model.A @ x
+    ax = model.row_values(x)
     row_name = _row_namer(model.row_blocks)
     lo, hi = model.lo, model.hi
     tl = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(lo, posinf=0, neginf=0)))

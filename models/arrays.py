@@ -1,6 +1,8 @@
-"""The vectorised builder: ``milp``, ``miqp_mccormick``, ``minlp_l1``, ``miqp_exact`` and
-``qp_polish`` straight from the instance arrays to sparse matrices, then to highspy
-(``passModel``) and .nl / .mps / .lp files (``minlp_l1``, whose rows hold products: .nl).
+"""The vectorised builder: ``milp``, ``miqp_mccormick``, ``minlp_l1``, ``miqp_exact`` (here),
+``qp_polish`` (:mod:`~bendbench.models.arrays_polish`) and ``minlp_cubic``
+(:mod:`~bendbench.models.arrays_cubic`) straight from the instance arrays to sparse matrices,
+then to highspy (``passModel``) and .nl / .mps / .lp files (``minlp_l1``, whose rows hold
+products, and ``minlp_cubic``, whose objective has cubic terms: .nl only).
 
 Same models as the Pyomo modules (same variables, constraints and objective, checked by
 ``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a
@@ -26,7 +28,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
+from bendbench.algorithms.polish import edge_lists, pixel_index
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -63,6 +65,10 @@ class ArrayModel:
         products: bilinear terms of the rows, (row, a, b, coef) (each (P,)): row ``row``'s
             body is A x plus coef x_a x_b (``minlp_l1``'s p1 beta_i); None for the linear
             rows of every other formulation.
+        polys: the objective's polynomial terms, (block, coef, cols, weight): monomial k is
+            coef_k times the product of x over the columns cols[k] ((P, 3), -1 for none) and
+            belongs to block block_k; block b adds weight_b times its monomials' sum
+            (``minlp_cubic``'s edge terms (9), one block an edge); None elsewhere.
         squares: the same squares as ``residuals`` with their weights apart, (R0, r0, w):
             R0 (K, N) CSR, r0 and w (K,), the objective's squares sum_k w_k (R0_k x - r0_k)^2,
             each term of E_angle with its own weight (2 for an edge's, w_i for a stroke's,
@@ -89,6 +95,7 @@ class ArrayModel:
     linear_offset: float = 0.0
     squares: tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None = None
     products: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    polys: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def n_cols(self) -> int:
@@ -96,8 +103,19 @@ class ArrayModel:
         return int(self.lb.size)
 
     def objective(self, x: np.ndarray) -> float:
-        """0.5 x'Qx + c'x + offset at the (N,) point x."""
-        return float(0.5 * x @ (self.Q @ x) + self.c @ x + self.offset)
+        """0.5 x'Qx + c'x + offset, plus the polynomial terms, at the (N,) point x."""
+        out = float(0.5 * x @ (self.Q @ x) + self.c @ x + self.offset)
+        if self.polys is not None:
+            out += float(self.polys[3] @ self.poly_values(x))
+        return out
+
+    def poly_values(self, x: np.ndarray) -> np.ndarray:
+        """(B,) each polynomial block's sum of monomials at the (N,) point x (unweighted)."""
+        assert self.polys is not None
+        block, coef, cols, weight = self.polys
+        xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
+        v = coef * np.prod(xe[cols], axis=1)
+        return np.bincount(block, weights=v, minlength=weight.size)
 
     def row_values(self, x: np.ndarray) -> np.ndarray:
         """The (M,) rows' bodies at the (N,) point x: A x plus the products."""
@@ -125,6 +143,9 @@ class ArrayModel:
         used = np.zeros(self.n_cols, bool)
         used[qc.row[qc.data != 0]] = True
         used[np.flatnonzero(self.c)] = True
+        if self.polys is not None:
+            cols = self.polys[2]
+            used[cols[cols >= 0]] = True
         return {"continuous": self.n_cols - binary - integer, "binary": binary,
                 "integer": integer, "constraints": int(A.shape[0]), "nonzeros": int(A.nnz),
                 "objective_vars": int(used.sum())}
@@ -446,54 +467,3 @@ def _weighted(R0: sp.csr_matrix, r0: np.ndarray, w: np.ndarray
     c = -2.0 * (Rm.T @ r)
     return c, Q, float(r @ r), (Rm.tocsr(), np.asarray(r), (R0.tocsr(), np.asarray(r0),
                                                              np.asarray(w, dtype=float)))
-
-
-def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
-                    ) -> ArrayModel:
-    """``qp_polish``: the polish QP's least-squares system as a box QP."""
-    H, W = inst.height, inst.width
-    if solution is None:
-        pr, pu = np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64)
-        q = None
-    else:
-        if solution.instance != inst.name:
-            raise FormatError(f"solution is for {solution.instance!r}, not {inst.name!r}",
-                              "--solution")
-        pr, pu = solution.p_right, solution.p_up
-        q = (best_stroke_choice(inst, np.where(inst.mask, solution.alpha, 0.0),
-                                np.where(inst.mask, solution.beta, 0.0))
-             if o["strokes"] == "either" else None)
-    Am, b = polish_system(inst, pr, pu, q)
-    n = inst.n_free
-    L = _Layout({"alpha": n, "beta": n})
-    lb = np.concatenate([np.zeros(n), np.full(n, -PI / 4)])
-    ub = np.concatenate([np.full(n, PI / 2), np.full(n, PI / 4)])
-    Q = (2.0 * (Am.T @ Am)).tocsr()
-    c = -2.0 * (Am.T @ b)
-    return ArrayModel("qp_polish", o, inst.name, L.blocks, lb, ub, np.zeros(2 * n, bool), c, Q,
-                      float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {},
-                      (Am.tocsr(), np.asarray(b)),
-                      squares=_polish_squares(inst, L, pr, pu, q))
-
-
-def _polish_squares(inst: Instance, L: _Layout, pr: np.ndarray, pu: np.ndarray,
-                    q: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
-    """The polish QP's squares apart from their weights (R0, r0, w), the rows of
-    :func:`~bendbench.algorithms.polish.polish_system` in its order: 2 (a_i - a_j + pi/2 p)^2,
-    2 ((-1)^p b_i - b_j)^2 per edge, w (a + b - theta)^2 per stroke (a - b - (theta' - pi/2)
-    where q picks the second direction), w_beta b^2."""
-    i, j, p = edge_lists(inst, pr, pu)
-    m, n, S = i.size, inst.n_free, inst.n_strokes
-    a_, b_ = L.col("alpha"), L.col("beta")
-    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    qq = np.zeros(S, np.int64) if q is None else np.asarray(q, dtype=np.int64)
-    R = _Rows(L.N)
-    R.add("alpha", [(a_[i], 1.0), (a_[j], -1.0)], -PI / 2 * p, -PI / 2 * p, m)
-    R.add("beta", [(b_[i], 1.0 - 2.0 * np.mod(p, 2)), (b_[j], -1.0)], 0.0, 0.0, m)
-    target = np.where(qq == 1, second_theta(inst.theta) - PI / 2, inst.theta)
-    R.add("strokes", [(a_[sc], 1.0), (b_[sc], np.where(qq == 1, -1.0, 1.0))], target, target, S)
-    R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
-    R0, r0, _ = R.matrix()
-    w = np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (S,)),
-                        np.full(n, float(inst.w_beta))])
-    return R0.tocsr(), r0, w

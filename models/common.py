@@ -66,8 +66,10 @@ class Formulation:
         arrays: the vectorised builder's function of the same model
             (:mod:`bendbench.models.arrays`; called with the instance, the name, the jumps
             of a fixed-jump model and the resolved options), None where it has none.
-        arrays_formats: the file formats the vectorised builder writes this model in (HiGHS's
-            writer takes no product in a row: such a model's .mps and .lp come from Pyomo).
+        arrays_formats: what the vectorised builder hands this model over as: ``arrays`` a
+            solver in process (:mod:`bendbench.models.handover`), and the file formats it
+            writes (HiGHS's writer takes no product in a row: such a model's .mps and .lp
+            come from Pyomo; a polynomial objective goes to .nl only).
     """
 
     name: str
@@ -85,7 +87,7 @@ class Formulation:
     gauge_free: bool = False
     bound_valid_below: str | None = None
     arrays: Callable[..., Any] | None = None
-    arrays_formats: tuple[str, ...] = ("nl", "mps", "lp")
+    arrays_formats: tuple[str, ...] = ("arrays", "nl", "mps", "lp")
 
     @property
     def builders(self) -> tuple[str, ...]:

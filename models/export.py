@@ -40,7 +40,8 @@ COUNTS = ("continuous", "binary", "integer", "constraints", "nonzeros")
 def arrays_refusal(fmt: str, f: Formulation | None = None) -> str | None:
     """Why the vectorised builder cannot write ``fmt`` (of formulation ``f``; None when it
     can)."""
-    have = arrays.FILE_FORMATS if f is None else f.arrays_formats
+    have = arrays.FILE_FORMATS if f is None else tuple(
+        k for k in f.arrays_formats if k in arrays.FILE_FORMATS)
     if fmt in have:
         return None
     return (f"the vectorised builder writes {', '.join(have)}"
@@ -105,7 +106,7 @@ class Built:
                 lay = nlfile.layout(self.model, "epigraph")
                 out["continuous"] += lay.epigraphs
                 out["constraints"] += lay.epigraphs
-                out["nonzeros"] += int(lay.R0.nnz) + lay.epigraphs
+                out["nonzeros"] += int(lay.pattern.nnz) + lay.epigraphs
             return out
         if colmap.get("objective_form") == "epigraph":
             for k, v in epigraph_counts(self.model).items():

@@ -109,6 +109,13 @@ def _no_products(model: ArrayModel, who: str) -> None:
     if model.products is not None:
         raise FormatError(f"{who} takes no product in a row ({model.formulation} has them): "
                           "use its .nl file or SCIP", "--formulation")
+    _no_polys(model, who)
+
+
+def _no_polys(model: ArrayModel, who: str) -> None:
+    if model.polys is not None:
+        raise FormatError(f"{who} takes no cubic objective ({model.formulation} has one): "
+                          "use its .nl file", "--formulation")
 
 
 def epigraph_caps(model: ArrayModel) -> tuple[np.ndarray, np.ndarray]:
@@ -177,6 +184,7 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
     ``expanded`` multiplied out."""
     import pyscipopt
 
+    _no_polys(model, "this hand-over to SCIP")
     m = pyscipopt.Model()
     m.hideOutput()
     lb, ub = model.lb, model.ub

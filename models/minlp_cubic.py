@@ -21,6 +21,7 @@ import pyomo.environ as pyo
 
 from bendbench.ground.instance import Instance
 
+from .arrays_cubic import build_cubic
 from .common import (
     JUMP_BOUNDS,
     PI,
@@ -65,5 +66,5 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.MINLP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"jump_bounds": JUMP_BOUNDS, "strokes": STROKES}, build=build,
     refuses={"mps": _CUBIC, "lp": _CUBIC},
-    bounds_e_angle=True,
+    bounds_e_angle=True, arrays=build_cubic, arrays_formats=("nl",),
 ))

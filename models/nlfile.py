@@ -47,7 +47,11 @@ class Layout:
 
     Attributes:
         form: ``objective`` or ``epigraph``.
-        R0, r0, w: the squares written (weight-0 squares dropped): R0 (K, N) CSR, r0, w (K,).
+        R0, r0: the squares written (weight-0 squares dropped): R0 (Ks, N) CSR, r0 (Ks,).
+        polys: the polynomial blocks (block, coef, cols) of ``ArrayModel.polys``, or None.
+        w: (T,) the weights of the objective's T terms: the B polynomial blocks, then the
+            squares.
+        pattern: (T, N) CSR, 1 where a term holds a column.
         order: (N + K,) the file's columns as model columns (0..N-1) and epigraph columns
             (N + k), in file order.
         position: (N + K,) the inverse: each model or epigraph column's place in the file.
@@ -63,7 +67,9 @@ class Layout:
     form: str
     R0: sp.csr_matrix
     r0: np.ndarray
+    polys: tuple[np.ndarray, np.ndarray, np.ndarray] | None
     w: np.ndarray
+    pattern: sp.csr_matrix
     order: np.ndarray
     position: np.ndarray
     nonlinear: np.ndarray
@@ -74,8 +80,20 @@ class Layout:
 
     @property
     def epigraphs(self) -> int:
-        """Number of epigraph columns (and rows): K in the epigraph form, else 0."""
-        return int(self.r0.size) if self.form == "epigraph" else 0
+        """Number of epigraph columns (and rows): one a term in the epigraph form, else 0."""
+        return int(self.w.size) if self.form == "epigraph" else 0
+
+    def term_values(self, x: np.ndarray) -> np.ndarray:
+        """(T,) each term's value at the model's point x (N,), unweighted: the polynomial
+        blocks' sums of monomials, then the squares (R0_k x - r0_k)^2."""
+        sq = (self.R0 @ x - self.r0) ** 2
+        if self.polys is None:
+            return sq
+        block, coef, cols = self.polys
+        xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
+        v = np.bincount(block, weights=coef * np.prod(xe[cols], axis=1),
+                        minlength=self.w.size - self.r0.size)
+        return np.concatenate([v, sq])
 
     def runs(self) -> list[list[int]]:
         """``order`` as runs [first, count] of consecutive columns (a column map's
@@ -108,8 +126,22 @@ def layout(model: ArrayModel, form: str) -> Layout:
         linear, constant = np.asarray(model.c, float), float(model.offset)
     R0 = sp.csr_matrix(R0)
     R0.sort_indices()
+    polys, pw = None, np.zeros(0)
+    pattern = sp.csr_matrix(R0, copy=True)
+    pattern.data[:] = 1.0
+    if model.polys is not None:
+        block, coef, cols, pw = model.polys
+        polys = (block, coef, cols)
+        has = cols >= 0
+        P = sp.csr_matrix((np.ones(int(has.sum())), (np.broadcast_to(block[:, None],
+                                                                     cols.shape)[has],
+                                                     cols[has])), shape=(pw.size, N))
+        pattern = sp.vstack([P, pattern]).tocsr()
+        pattern.data[:] = 1.0
+    pattern.sort_indices()
+    w = np.concatenate([np.asarray(pw, float), w])
     nonlinear = np.zeros(N, bool)
-    nonlinear[R0.indices] = True
+    nonlinear[pattern.indices] = True
     in_rows = nonlinear.copy() if form == "epigraph" else np.zeros(N, bool)
     if model.products is not None:
         in_rows[model.products[1]] = in_rows[model.products[2]] = True
@@ -122,13 +154,13 @@ def layout(model: ArrayModel, form: str) -> Layout:
     kind = np.where(in_rows & in_objective, 0, np.where(in_rows, 2, 4))
     group = np.where(in_rows | in_objective, kind + integer,
                      np.where(binary, 7, np.where(integer, 8, 6)))
-    K = int(r0.size) if form == "epigraph" else 0
+    K = int(w.size) if form == "epigraph" else 0
     group = np.concatenate([group, np.full(K, 6)])
     order = np.argsort(group, kind="stable")
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    return Layout(form, R0, r0, w, order, position, nonlinear, in_rows, in_objective, linear,
-                  constant)
+    return Layout(form, R0, r0, polys, w, pattern, order, position, nonlinear, in_rows,
+                  in_objective, linear, constant)
 
 
 def _num(v: float) -> str:
@@ -163,6 +195,23 @@ def _linear_forms(L: Layout) -> list[str]:
             t = [*t, f"n{const[k]}"]
         out.append(_sum(t))
     return out
+
+
+def _poly_forms(L: Layout) -> list[str]:
+    """Each polynomial block's sum of monomials as an .nl expression (a product of two
+    factors ``o2``, of three ``o2`` of a factor and a product)."""
+    if L.polys is None:
+        return []
+    block, coef, cols = L.polys
+    B = L.w.size - L.r0.size
+    pos = np.append(L.position, -1)  # column -1 (no factor) stays -1
+    by: list[list[str]] = [[] for _ in range(B)]
+    for b, cs, row in zip(block.tolist(), _nums(coef), pos[cols].tolist(), strict=True):
+        f = [f"v{c}" for c in row if c >= 0]
+        t = f[0] if len(f) == 1 else f"o2\n{f[0]}\n{f[1]}" if len(f) == 2 else \
+            f"o2\n{f[0]}\no2\n{f[1]}\n{f[2]}"
+        by[b].append(t if cs == "1" else f"o2\nn{cs}\n{t}")
+    return [_sum(t) for t in by]
 
 
 def _sum(terms: list[str]) -> str:
@@ -202,7 +251,7 @@ def _rows(model: ArrayModel, L: Layout) -> tuple[np.ndarray, np.ndarray, np.ndar
     by file row, then file column, (rows, columns, coefficients) of its entries (a square's
     or a product's columns listed with 0 where the row has no linear term in them, e_k at
     -1); the rows' bounds lo, hi in file order; and A's rows in file order (``rows_of``)."""
-    N, K, pos, R0 = model.n_cols, L.epigraphs, L.position, L.R0
+    N, K, pos = model.n_cols, L.epigraphs, L.position
     A = sp.csr_matrix(model.A)
     M = int(A.shape[0])
     nl_row = np.zeros(M, bool)
@@ -211,7 +260,7 @@ def _rows(model: ArrayModel, L: Layout) -> tuple[np.ndarray, np.ndarray, np.ndar
     rows_of = np.concatenate([np.flatnonzero(nl_row), np.flatnonzero(~nl_row)])
     file_row = np.empty(M, np.int64)
     file_row[rows_of] = K + np.arange(M)
-    rk = R0[:K] if K else sp.csr_matrix((0, N))
+    rk = L.pattern if K else sp.csr_matrix((0, N))
     er = np.concatenate([np.repeat(np.arange(K), np.diff(rk.indptr)), np.arange(K)])
     ec = np.concatenate([pos[rk.indices], pos[N + np.arange(K)]])
     ev = np.concatenate([np.zeros(rk.nnz), np.full(K, -1.0)])
@@ -316,7 +365,7 @@ def text(model: ArrayModel, form: str) -> tuple[str, Layout]:
     """The .nl file of ``model`` in ``form`` (module doc), and its layout."""
     L = layout(model, form)
     K, NF = L.epigraphs, model.n_cols + L.epigraphs
-    sq = [f"o5\n{f}\nn2" for f in _linear_forms(L)]
+    sq = _poly_forms(L) + [f"o5\n{f}\nn2" for f in _linear_forms(L)]
     rows, cols, vals, lo, hi, rows_of = _rows(model, L)
     n_rows = lo.size
     prod = _product_rows(model, L, rows_of)
@@ -349,16 +398,17 @@ def text(model: ArrayModel, form: str) -> tuple[str, Layout]:
 
 def values(model: ArrayModel, L: Layout, x: np.ndarray) -> np.ndarray:
     """The (N + K,) values of a file's columns, model columns then epigraph columns, at the
-    model's point ``x`` (N,): each epigraph at its square, e_k = (R0_k x - r0_k)^2 (tight)."""
-    e = (L.R0 @ x - L.r0) ** 2 if L.epigraphs else np.zeros(0)
+    model's point ``x`` (N,): each epigraph at its term (tight), e_k = (R0_k x - r0_k)^2 for
+    a square."""
+    e = L.term_values(x) if L.epigraphs else np.zeros(0)
     return np.concatenate([np.asarray(x, float), e])
 
 
 def objective(L: Layout, xe: np.ndarray, N: int) -> float:
     """The file's objective at its columns' values ``xe`` (N + K,): sum_k w_k e_k + linear'x +
-    constant in the epigraph form, the squares themselves in the objective form."""
+    constant in the epigraph form, the terms themselves in the objective form."""
     x = xe[:N]
     lin = float(L.linear @ x + L.constant)
     if L.epigraphs:
         return float(L.w @ xe[N:]) + lin
-    return float(L.w @ (L.R0 @ x - L.r0) ** 2) + lin
+    return float(L.w @ L.term_values(x)) + lin

@@ -23,7 +23,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
-from .arrays import build_qp_polish
+from .arrays_polish import build_qp_polish
 from .common import (
     PI,
     STROKES,

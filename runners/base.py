@@ -424,7 +424,7 @@ RUNNERS: dict[str, Runner] = {}
 def holds(fmt: str, formulation: Any) -> bool:
     """Whether model input ``fmt`` can hold ``formulation`` (a registered Formulation)."""
     if fmt == "arrays":
-        return formulation.arrays is not None
+        return formulation.arrays is not None and "arrays" in formulation.arrays_formats
     return refusal(formulation, fmt) is None
 
 

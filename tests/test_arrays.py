@@ -29,6 +29,7 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_mccormick", {"mccormick": "paper", "strokes": "either"}),
          ("minlp_l1", {"jump_bounds": "tight"}),
          ("minlp_l1", {"strokes": "either", "fully_l1": True}),
+         ("minlp_cubic", {"jump_bounds": "tight"}), ("minlp_cubic", {"strokes": "either"}),
          ("qp_polish", {}), ("qp_polish", {"strokes": "either"})]
 
 

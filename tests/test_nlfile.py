@@ -30,7 +30,8 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_mccormick", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_mccormick", {"strokes": "either"}),
          ("minlp_l1", {"jump_bounds": "tight"}),
-         ("minlp_l1", {"strokes": "either", "fully_l1": True})]
+         ("minlp_l1", {"strokes": "either", "fully_l1": True}),
+         ("minlp_cubic", {"jump_bounds": "tight"}), ("minlp_cubic", {"strokes": "either"})]
 FORMS = ("objective", "epigraph")
 
 
@@ -144,10 +145,13 @@ def test_the_maps_order_takes_every_column_back(name: str, opts: dict,
         assert np.array_equal(runs, lay.order)
         integer = np.concatenate([model.integer, np.zeros(K, bool)])
         binary = integer & np.concatenate([(model.lb >= 0) & (model.ub <= 1), np.zeros(K, bool)])
-        squared = np.zeros(N + K, bool)
+        squared = np.zeros(N + K, bool)  # in a square or a polynomial block
         if model.squares is not None:
             R0, _, w = model.squares
             squared[R0[np.flatnonzero(w != 0)].indices] = True
+        if model.polys is not None:
+            cols = model.polys[2]
+            squared[cols[cols >= 0]] = True
         in_rows = squared & (form == "epigraph")
         if model.products is not None:
             in_rows[model.products[1]] = in_rows[model.products[2]] = True
@@ -155,8 +159,9 @@ def test_the_maps_order_takes_every_column_back(name: str, opts: dict,
         group = np.select([in_rows & in_obj, in_rows, in_obj, ~integer, binary],
                           [0 + integer, 2 + integer, 4 + integer, 6, 7], 8)[lay.order]
         assert np.all(np.diff(group) >= 0)
-        assert K == (int((model.squares[2] != 0).sum()) if form == "epigraph"
-                     and model.squares is not None else 0)
+        terms = (int((model.squares[2] != 0).sum()) if model.squares is not None else 0) + (
+            model.polys[3].size if model.polys is not None else 0)
+        assert K == (terms if form == "epigraph" else 0)
     # the header's counts are the layout's
     body, lay = text(model, "epigraph")
     head = body.splitlines()
@@ -214,3 +219,17 @@ def test_an_order_of_another_model_is_refused(tmp_path: Path) -> None:
     values = {n: 0.0 for n in column_names(cm)}
     with pytest.raises(FormatError, match="order"):
         check_point(inst, cm, values)
+
+
+def test_a_block_map_stating_more_columns_than_its_grid_holds_is_refused(tmp_path: Path
+                                                                         ) -> None:
+    """Blocks whose counts add up past any model of the grid (resealed) are refused before
+    anything lists their columns: a few bytes of map never become millions of names."""
+    inst = small()
+    path = tmp_path / "m.mps"
+    ex.export(inst, "milp", "mps", path, builder="arrays")
+    blocks = json.loads(map_path(path).read_text())["files"]["mps"]["blocks"]
+    reseal_map(path, blocks=[*blocks, {"kind": "alpha", "first": 0, "count": 10 ** 7,
+                                       "over": "pixels"}])
+    with pytest.raises(FormatError, match="more than a model"):
+        load_map(path)

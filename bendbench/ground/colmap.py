@@ -58,6 +58,10 @@ MAX_NAME = 256
 #: The fields of a map that belong to one of its model's files (the others are the model's).
 FILE_FIELDS = ("file", "file_format", "sha256", "compression", "order", "objective_form",
                "builder", "counts", "columns", "blocks", "sequence")
+#: More columns per grid cell than any model has (at most 3 a pixel, 10 an edge with two edges
+#: a pixel, 3 a stroke pixel and an epigraph a square: under 30), so a block map that states
+#: more is refused before its columns are listed.
+MAX_COLUMNS_PER_CELL = 32
 #: What each block kind of the vectorised builder runs over.
 PIXEL_KINDS = ("alpha", "beta", "psi")
 STROKE_KINDS = ("q", "y", "gamma")
@@ -264,8 +268,12 @@ def check_fields(colmap: dict[str, Any]) -> None:
                     and is_int(b.get("first")) and is_int(b.get("count"))
                     and b["first"] >= 0 and 0 <= b["count"] <= 8 * MAX_CELLS):
                 raise FormatError(f"entry {k} needs kind, first and count", "blocks")
+        total = sum(b["count"] for b in colmap["blocks"])
+        if total > MAX_COLUMNS_PER_CELL * W * H + 16:
+            raise FormatError(f"the blocks count {total} columns, more than a model of a "
+                              f"{W} x {H} grid has", "blocks")
         if "sequence" in colmap:
-            _check_sequence(colmap["sequence"], sum(b["count"] for b in colmap["blocks"]))
+            _check_sequence(colmap["sequence"], total)
     else:
         raise FormatError("needs columns or blocks", "columns")
 

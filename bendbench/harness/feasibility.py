@@ -277,11 +277,11 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     for r in np.flatnonzero(ax > hi + th):
         viol.append(Violation("constraint", row_name(int(r)), float(ax[r] - hi[r]),
                               f"row value {ax[r]:.10g} > {hi[r]:.10g} by {ax[r] - hi[r]:.3g}"))
-    if K:  # each epigraph row: its square - e_k <= 0
-        over = (lay.R0 @ x - lay.r0) ** 2 - xe[N:]
+    if K:  # each epigraph row: its term - e_k <= 0
+        over = lay.term_values(x) - xe[N:]
         for k in np.flatnonzero(over > FEAS_TOL):
             viol.append(Violation("constraint", f"epi{k}", float(over[k]),
-                                  f"square {over[k] + xe[N + k]:.10g} > its epigraph column "
+                                  f"term {over[k] + xe[N + k]:.10g} > its epigraph column "
                                   f"{xe[N + k]:.10g} by {over[k]:.3g}"))
     viol.sort(key=_order)
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None

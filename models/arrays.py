@@ -333,14 +333,8 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool 
     # alpha residual r_a = a_i - a_j + pi/2 p1 + pi p2 ; beta residual r_b = b_i - 2 z - b_j
     ra = [(ai, 1.0), (aj, -1.0), (p1, PI / 2), (p2, PI)]
     rb = [(bi, 1.0), (z, -2.0), (bj, -1.0)]
-    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
     theta = inst.theta
-    rs = [(a_[sc], 1.0), (b_[sc], 1.0)]
-    if either:
-        q, y = L.col("q"), L.col("y")
-        lb[q], ub[q] = 0.0, 1.0
-        integer[q] = True
-        rs += [(q, PI / 2 - (second_theta(theta) - theta)), (y, -2.0)]
+    rs, sc = stroke_terms(inst, L, lb, ub, integer, either)
     if l1:
         s, t = L.col("s"), L.col("t")
         rows.add("c14", [(s, 1.0)] + [(c, -v) for c, v in ra], 0.0, inf, m)
@@ -373,6 +367,22 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool 
                       lo, hi, rows.blocks, residuals[:2] if residuals else None,
                       linear=linear, squares=residuals[2] if residuals else None,
                       products=rows.bilinear())
+
+
+def stroke_terms(inst: Instance, L: _Layout, lb: np.ndarray, ub: np.ndarray,
+                 integer: np.ndarray, either: bool) -> tuple[list[Any], np.ndarray]:
+    """The stroke residual's terms (columns, coefficients) alpha + beta, with the stroke
+    choice (``either``) + q (pi/2 - (theta' - theta)) - 2 y, q made binary in ``lb``, ``ub``,
+    ``integer``; and the stroke pixels' indices among the free pixels (S,)."""
+    a_, b_ = L.col("alpha"), L.col("beta")
+    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    rs = [(a_[sc], 1.0), (b_[sc], 1.0)]
+    if either:
+        q, y = L.col("q"), L.col("y")
+        lb[q], ub[q] = 0.0, 1.0
+        integer[q] = True
+        rs += [(q, PI / 2 - (second_theta(inst.theta) - inst.theta)), (y, -2.0)]
+    return rs, sc
 
 
 def _mip_columns(n: int, m: int, S: int, o: Options, l1: bool, l1_terms: bool,

@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bendbench.algorithms.polish import edge_lists, pixel_index
-from bendbench.ground.energy import second_theta
+from bendbench.algorithms.polish import edge_lists
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import Options
 from bendbench.ground.solution import Solution
@@ -20,6 +19,7 @@ from .arrays import (
     _mip_columns,
     _Rows,
     _squares_objective,
+    stroke_terms,
 )
 
 
@@ -39,16 +39,10 @@ def build_cubic(inst: Instance, formulation: str, solution: Solution | None, o: 
     rows = _Rows(L.N)
     if o["jump_bounds"] == "tight":
         rows.add("jump_tight", [(p1, 1.0), (p2, 1.0)], 0.0, np.inf, m)
-    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    theta = inst.theta
-    rs = [(a_[sc], 1.0), (b_[sc], 1.0)]
+    rs, sc = stroke_terms(inst, L, lb, ub, integer, either)
     if either:
-        q, y = L.col("q"), L.col("y")
-        lb[q], ub[q] = 0.0, 1.0
-        integer[q] = True
-        rs += [(q, PI / 2 - (second_theta(theta) - theta)), (y, -2.0)]
-        _mccormick_rows(rows, "mq", y, b_[sc], q, S, hull=True)
-    c, Q, offset, residuals = _squares_objective(inst, L, [], [], rs, theta, 0)
+        _mccormick_rows(rows, "mq", L.col("y"), b_[sc], L.col("q"), S, hull=True)
+    c, Q, offset, residuals = _squares_objective(inst, L, [], [], rs, inst.theta, 0)
     A, lo, hi = rows.matrix()
     return ArrayModel(formulation, o, inst.name, L.blocks, lb, ub, integer, c, Q, offset, A,
                       lo, hi, rows.blocks, residuals[:2], squares=residuals[2],

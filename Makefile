@@ -9,7 +9,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: bytecode test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart bench-collection lint library clean
+.PHONY: bytecode test test-slow export bench bench-smoke bench-full bench-energy bench-greedy bench-sizes bench-export bench-scip bench-scip-input bench-solvers bench-polish bench-editions bench-scale bench-certify bench-bounds bench-lns bench-points bench-variability search-best bench-multistart bench-collection lint library clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -77,6 +77,11 @@ bench-greedy: $(STAMP)
 bench-sizes: $(STAMP)
 	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
 	$(BIN)/python benchmarks/map_sizes.py --instance mixed-64-s1 --out results/map_sizes.md
+
+# The collection's export of one 64x64 grid, every variant, through Pyomo and the vectorised
+# builder (about 20 minutes on 2 cores).
+bench-export: $(STAMP)
+	$(BIN)/python benchmarks/export_speed.py --instance mixed-64-s1 --repeats 3 --pyomo-repeats 1 --gzip --out results/export_speed.md
 
 bench-polish: $(STAMP)
 	$(BIN)/python benchmarks/polish.py --sizes 16 64 256 512 --repeats 3 --highs-up-to 64 --lbfgs-up-to 256 --out results/polish_methods.md

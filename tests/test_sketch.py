@@ -269,8 +269,17 @@ def test_stroke_angles_do_not_depend_on_the_processors_simd() -> None:
     """The same image gives the same angles, bit for bit, with NumPy's AVX-512 loops switched
     off (another machine's dispatch): an instance's digest is of its bits, and a sketch
     imported elsewhere must be the same instance. np.arctan2's AVX-512 loop differs from
-    the scalar one in the last bit; on a machine without AVX-512 both runs take the same
-    loops."""
+    the scalar one in the last bit. Without AVX-512 here both runs would take the same loops:
+    skipped."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as have
+    except ImportError:  # NumPy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__ as have
+
+    wide = [k for k in ("X86_V4", "AVX512_SPR", "AVX512_ICL", "AVX512_CNL", "AVX512_CLX",
+                        "AVX512_SKX", "AVX512F") if have.get(k)]
+    if not wide:
+        pytest.skip("no AVX-512 on this machine: NumPy dispatches the same loops either way")
     rng = np.random.default_rng(3)
     dark = rng.random((48, 40))
     here = structure_tensor_theta(dark).tobytes().hex()
@@ -278,8 +287,7 @@ def test_stroke_angles_do_not_depend_on_the_processors_simd() -> None:
             "from bendbench.instances.sketch import structure_tensor_theta\n"
             "dark = np.random.default_rng(3).random((48, 40))\n"
             "sys.stdout.write(structure_tensor_theta(dark).tobytes().hex())\n")
-    env = {**os.environ,
-           "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(wide)}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=120, check=True).stdout
     assert out == here

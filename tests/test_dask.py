@@ -150,8 +150,9 @@ def test_a_cell_that_loses_its_worker_twice_is_an_error(tmp_path: Path, cluster)
         if r["solver"] == "fake_kill_worker":
             assert r["status"] == "error" and r["attempt"] == 2
             assert "worker lost on 2 attempts" in r["message"]
-        else:
-            assert r["status"] == "feasible" and r["attempt"] == 1
+        else:  # a slow cell may lose its worker once too (seen with the machine busy:
+            # its worker taken for lost as well), and is then retried
+            assert r["status"] == "feasible" and r["attempt"] in (1, 2)
 
 
 def test_resume_continues_a_local_run_on_dask(tmp_path: Path, cluster) -> None:

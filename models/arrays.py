@@ -106,16 +106,9 @@ class ArrayModel:
         """0.5 x'Qx + c'x + offset, plus the polynomial terms, at the (N,) point x."""
         out = float(0.5 * x @ (self.Q @ x) + self.c @ x + self.offset)
         if self.polys is not None:
-            out += float(self.polys[3] @ self.poly_values(x))
+            block, coef, cols, weight = self.polys
+            out += float(weight @ block_sums(block, coef, cols, weight.size, x))
         return out
-
-    def poly_values(self, x: np.ndarray) -> np.ndarray:
-        """(B,) each polynomial block's sum of monomials at the (N,) point x (unweighted)."""
-        assert self.polys is not None
-        block, coef, cols, weight = self.polys
-        xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
-        v = coef * np.prod(xe[cols], axis=1)
-        return np.bincount(block, weights=v, minlength=weight.size)
 
     def row_values(self, x: np.ndarray) -> np.ndarray:
         """The (M,) rows' bodies at the (N,) point x: A x plus the products."""
@@ -154,6 +147,14 @@ class ArrayModel:
         """The fields a column map of a file written from this model states about it."""
         return {"instance": inst.name, "formulation": self.formulation,
                 "options": dict(self.options), "width": inst.width, "height": inst.height}
+
+
+def block_sums(block: np.ndarray, coef: np.ndarray, cols: np.ndarray, B: int, x: np.ndarray
+               ) -> np.ndarray:
+    """(B,) the sums, block by block, of the monomials coef_k prod_j x[cols[k, j]] (each (P,);
+    cols (P, 3), -1 for no factor) at the (N,) point x."""
+    xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
+    return np.bincount(block, weights=coef * np.prod(xe[cols], axis=1), minlength=B)
 
 
 def tight_point(inst: Instance, model: ArrayModel, alpha: np.ndarray, beta: np.ndarray,
@@ -339,17 +340,16 @@ def _mip(inst: Instance, formulation: str, o: Options, l1: bool, l1_terms: bool 
         s, t = L.col("s"), L.col("t")
         rows.add("c14", [(s, 1.0)] + [(c, -v) for c, v in ra], 0.0, inf, m)
         rows.add("c15", [(s, 1.0)] + ra, 0.0, inf, m)
-    if bilinear:  # t >= +-((1 - 2 p1) beta_i - beta_j), the product p1 beta_i as it is
+    if bilinear:  # t >= +-((1 - 2 p1) beta_i - beta_j): rb without z, plus -+2 p1 beta_i
         rb = [(bi, 1.0), (bj, -1.0)]
-        rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
-        rows.product("c16", p1, bi, 2.0)
-        rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
-        rows.product("c17", p1, bi, -2.0)
     else:
         _mccormick_rows(rows, "mc", z, bi, p1, m, hull=o["mccormick"] == "hull")
-    if l1 and not bilinear:
+    if l1:
         rows.add("c16", [(t, 1.0)] + [(c, -v) for c, v in rb], 0.0, inf, m)
         rows.add("c17", [(t, 1.0)] + rb, 0.0, inf, m)
+    if bilinear:
+        rows.product("c16", p1, bi, 2.0)
+        rows.product("c17", p1, bi, -2.0)
     if either:
         _mccormick_rows(rows, "mq", L.col("y"), b_[sc], L.col("q"), S, hull=True)
     linear = None
@@ -461,9 +461,14 @@ def _squares_objective(inst: Instance, L: _Layout, ra: list[Any], rb: list[Any],
     R.add("strokes", rs, theta, theta, S)
     R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
     R0, r0, _ = R.matrix()
-    w = np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (S,)),
-                        np.full(n, float(inst.w_beta))])
-    return _weighted(R0, r0, w)
+    return _weighted(R0, r0, square_weights(inst, m))
+
+
+def square_weights(inst: Instance, m: int) -> np.ndarray:
+    """The weights of E_angle's squares in the builders' row order (2m + S + n,): 2 for each
+    of an edge's two, w_i for a stroke's, w_beta for a pixel's beta."""
+    return np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (inst.n_strokes,)),
+                           np.full(inst.n_free, float(inst.w_beta))])
 
 
 def _weighted(R0: sp.csr_matrix, r0: np.ndarray, w: np.ndarray

@@ -7,14 +7,14 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from bendbench.algorithms.polish import edge_lists, pixel_index, polish_system
+from bendbench.algorithms.polish import edge_lists, pixel_index
 from bendbench.ground.energy import best_stroke_choice, second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import Options
 from bendbench.ground.solution import Solution
 
-from .arrays import PI, ArrayModel, _Layout, _Rows
+from .arrays import PI, ArrayModel, _Layout, _Rows, _weighted, square_weights
 
 
 def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None, o: Options
@@ -32,25 +32,22 @@ def build_qp_polish(inst: Instance, formulation: str, solution: Solution | None,
         q = (best_stroke_choice(inst, np.where(inst.mask, solution.alpha, 0.0),
                                 np.where(inst.mask, solution.beta, 0.0))
              if o["strokes"] == "either" else None)
-    Am, b = polish_system(inst, pr, pu, q)
     n = inst.n_free
     L = _Layout({"alpha": n, "beta": n})
     lb = np.concatenate([np.zeros(n), np.full(n, -PI / 4)])
     ub = np.concatenate([np.full(n, PI / 2), np.full(n, PI / 4)])
-    Q = (2.0 * (Am.T @ Am)).tocsr()
-    c = -2.0 * (Am.T @ b)
+    c, Q, offset, (R, r, squares) = _weighted(*_polish_squares(inst, L, pr, pu, q))
     return ArrayModel("qp_polish", o, inst.name, L.blocks, lb, ub, np.zeros(2 * n, bool), c, Q,
-                      float(b @ b), sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {},
-                      (Am.tocsr(), np.asarray(b)),
-                      squares=_polish_squares(inst, L, pr, pu, q))
+                      offset, sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), {}, (R, r),
+                      squares=squares)
 
 
 def _polish_squares(inst: Instance, L: _Layout, pr: np.ndarray, pu: np.ndarray,
                     q: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
-    """The polish QP's squares apart from their weights (R0, r0, w), the rows of
-    :func:`~bendbench.algorithms.polish.polish_system` in its order: 2 (a_i - a_j + pi/2 p)^2,
-    2 ((-1)^p b_i - b_j)^2 per edge, w (a + b - theta)^2 per stroke (a - b - (theta' - pi/2)
-    where q picks the second direction), w_beta b^2."""
+    """The polish QP's squares apart from their weights (R0, r0, w): the rows of
+    :func:`~bendbench.algorithms.polish.polish_system` without its weights, in its order,
+    2 (a_i - a_j + pi/2 p)^2 and 2 ((-1)^p b_i - b_j)^2 per edge, w (a + b - theta)^2 per
+    stroke (a - b - (theta' - pi/2) where q picks the second direction), w_beta b^2."""
     i, j, p = edge_lists(inst, pr, pu)
     m, n, S = i.size, inst.n_free, inst.n_strokes
     a_, b_ = L.col("alpha"), L.col("beta")
@@ -63,6 +60,4 @@ def _polish_squares(inst: Instance, L: _Layout, pr: np.ndarray, pu: np.ndarray,
     R.add("strokes", [(a_[sc], 1.0), (b_[sc], np.where(qq == 1, -1.0, 1.0))], target, target, S)
     R.add("w_beta", [(b_, 1.0)], 0.0, 0.0, n)
     R0, r0, _ = R.matrix()
-    w = np.concatenate([np.full(2 * m, 2.0), np.broadcast_to(inst.weight, (S,)),
-                        np.full(n, float(inst.w_beta))])
-    return R0.tocsr(), r0, w
+    return R0.tocsr(), r0, square_weights(inst, m)

@@ -260,10 +260,8 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
     if fmt == "nl":
         body, lay = nlfile.text(model, nl_form)
         write_text(target, body)
-        blocks = dict(model.blocks)
-        if lay.epigraphs:
-            blocks["epi"] = (model.n_cols, lay.epigraphs)
-        return colmap.in_blocks(target, fmt, fields, blocks, nl_form, lay.runs())
+        return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
+                                lay.runs())
     h = to_highs(model)
 
     def go(tmp: str) -> None:

@@ -15,14 +15,15 @@ The layout is the one AMPL's "Writing .nl files" (Gay, 2005) requires and Pyomo 
 
 Two forms, as :func:`bendbench.models.writer.write_model`'s:
 
-- ``objective``: the objective sum_k w_k (R0_k x - r0_k)^2 + linear'x as one nonlinear
-  expression (``O0``: a sum of weighted squares of linear forms);
-- ``epigraph``: MINLPLib's habit, one column e_k >= 0 and one row (R0_k x - r0_k)^2 - e_k <= 0
-  per square, and the linear objective sum_k w_k e_k + linear'x.
+- ``objective``: the objective's terms (polynomial blocks, then squares of linear forms
+  (R0_k x - r0_k)^2), weighted, + linear'x as one nonlinear expression (``O0``);
+- ``epigraph``: MINLPLib's habit, one column e_k >= 0 and one row term_k - e_k <= 0 per term,
+  and the linear objective sum_k w_k e_k + linear'x.
 
-Squares of weight 0 add nothing and are left out. The epigraph columns are numbered after the
-model's own (column N + k for square k); :func:`layout` gives the file's order of all of them
-and :func:`text` the file.
+A row's products (``ArrayModel.products``) are its nonlinear part. Squares of weight 0 add
+nothing and are left out. The epigraph columns are numbered after the model's own (column
+N + k for term k); :func:`layout` gives the file's order of all of them and :func:`text` the
+file.
 """
 
 from __future__ import annotations
@@ -35,10 +36,14 @@ import scipy.sparse as sp
 
 from bendbench.ground.errors import FormatError
 
-from .arrays import ArrayModel
+from .arrays import ArrayModel, block_sums
 
 #: The forms an .nl file states the objective in (as the column map's ``objective_form``).
 FORMS = ("objective", "epigraph")
+#: AMPL's column groups, in file order: nonlinear in rows and objective, in rows only, in the
+#: objective only (each continuous, then integer), then linear continuous, binary, integer.
+GROUPS = ("both", "both-int", "rows", "rows-int", "objective", "objective-int", "linear",
+          "binary", "integer")
 
 
 @dataclass
@@ -55,13 +60,10 @@ class Layout:
         order: (N + K,) the file's columns as model columns (0..N-1) and epigraph columns
             (N + k), in file order.
         position: (N + K,) the inverse: each model or epigraph column's place in the file.
-        nonlinear: (N,) bool, the model columns in a square.
-        in_rows: (N,) bool, the model columns nonlinear in a row (a square's in the epigraph
-            form, a product's).
-        in_objective: (N,) bool, the model columns nonlinear in the objective (a square's in
-            the objective form).
-        linear: (N,) the objective's linear coefficients beyond the squares.
-        constant: the objective's constant beyond the squares.
+        nonlinear: (N,) bool, the model columns in a term.
+        group: (N + K,) each column's group in AMPL's order (:data:`GROUPS`).
+        linear: (N,) the objective's linear coefficients beyond the terms.
+        constant: the objective's constant beyond the terms.
     """
 
     form: str
@@ -73,8 +75,7 @@ class Layout:
     order: np.ndarray
     position: np.ndarray
     nonlinear: np.ndarray
-    in_rows: np.ndarray
-    in_objective: np.ndarray
+    group: np.ndarray
     linear: np.ndarray
     constant: float
 
@@ -89,10 +90,7 @@ class Layout:
         sq = (self.R0 @ x - self.r0) ** 2
         if self.polys is None:
             return sq
-        block, coef, cols = self.polys
-        xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
-        v = np.bincount(block, weights=coef * np.prod(xe[cols], axis=1),
-                        minlength=self.w.size - self.r0.size)
+        v = block_sums(*self.polys, self.w.size - self.r0.size, x)
         return np.concatenate([v, sq])
 
     def runs(self) -> list[list[int]]:
@@ -148,9 +146,7 @@ def layout(model: ArrayModel, form: str) -> Layout:
     in_objective = nonlinear if form == "objective" else np.zeros(N, bool)
     integer = model.integer
     binary = integer & (model.lb >= 0) & (model.ub <= 1)
-    # group of each model column (AMPL's order): nonlinear in rows and objective, in rows
-    # only, in the objective only (each continuous, then integer), then linear continuous,
-    # binary, integer; epigraph columns are linear continuous
+    # each model column's group (GROUPS); epigraph columns are linear continuous
     kind = np.where(in_rows & in_objective, 0, np.where(in_rows, 2, 4))
     group = np.where(in_rows | in_objective, kind + integer,
                      np.where(binary, 7, np.where(integer, 8, 6)))
@@ -159,8 +155,17 @@ def layout(model: ArrayModel, form: str) -> Layout:
     order = np.argsort(group, kind="stable")
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
-    return Layout(form, R0, r0, polys, w, pattern, order, position, nonlinear, in_rows,
-                  in_objective, linear, constant)
+    return Layout(form, R0, r0, polys, w, pattern, order, position, nonlinear, group, linear,
+                  constant)
+
+
+def file_blocks(model: ArrayModel, L: Layout) -> dict[str, tuple[int, int]]:
+    """The file's column blocks: the model's, and its epigraph columns as block ``epi``
+    (numbered after the model's) when it has any."""
+    blocks = dict(model.blocks)
+    if L.epigraphs:
+        blocks["epi"] = (model.n_cols, L.epigraphs)
+    return blocks
 
 
 def _num(v: float) -> str:
@@ -328,22 +333,14 @@ def _header(model: ArrayModel, L: Layout, n_rows: int, n_nl_rows: int, nzc: int,
     fl, fh = np.isfinite(model.lo), np.isfinite(model.hi)
     n_eq = int(np.sum(fl & (model.lo == model.hi)))
     n_range = int(np.sum(fl & fh & (model.lo != model.hi)))
-    integer = np.concatenate([model.integer, np.zeros(K, bool)])
-    binary = integer & np.concatenate([(model.lb >= 0) & (model.ub <= 1), np.zeros(K, bool)])
-    z = np.zeros(K, bool)
-    con, obj = np.concatenate([L.in_rows, z]), np.concatenate([L.in_objective, z])
-    nonlin = con | obj
-    lin_bin = int((~nonlin & binary).sum())
-    lin_int = int((~nonlin & integer & ~binary).sum())
-    nl_obj = 1 if L.form == "objective" and L.r0.size else 0
-    n_both, n_con = int((con & obj).sum()), int(con.sum())
+    n = np.bincount(L.group, minlength=len(GROUPS))  # columns in each of GROUPS
+    nl_obj = 1 if L.form == "objective" and L.w.size else 0
+    n_both, n_con, n_obj = n[0] + n[1], n[0] + n[1] + n[2] + n[3], n[0] + n[1] + n[4] + n[5]
     # Pyomo's (and ASL's) count: with objective-only columns, nlvo runs to their end
-    nlvc, nlvo = n_con, n_con + int(obj.sum()) - n_both
+    nlvc, nlvo = n_con, n_con + n_obj - n_both
     if nlvo == nlvc:
         nlvo = n_both
-    nlvbi = int((con & obj & integer).sum())
-    nlvci = int((con & ~obj & integer).sum())
-    nlvoi = int((obj & ~con & integer).sum())
+    lin_bin, lin_int, nlvbi, nlvci, nlvoi = n[7], n[8], n[1], n[3], n[5]
     name = re.sub(r"[^A-Za-z0-9._:-]", "_", f"{model.formulation}:{model.instance}"[:200])
     return [f"g3 1 1 0\t# problem '{name}'",
             f" {NF} {n_rows} 1 {n_range} {n_eq} \t# vars, constraints, objectives, ranges, "

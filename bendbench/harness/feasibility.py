@@ -42,6 +42,7 @@ from bendbench.ground.stdio import silent_stdout
 from bendbench.models.arrays import build
 from bendbench.models.common import get_formulation, make, resolve_options
 from bendbench.models.handover import write as write_arrays
+from bendbench.models.nlfile import file_blocks as nl_file_blocks
 from bendbench.models.nlfile import layout as nl_layout
 from bendbench.models.nlfile import objective as nl_objective
 from bendbench.models.nlfile import values as nl_values
@@ -234,9 +235,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
     lay = nl_layout(model, str(colmap.get("objective_form", "epigraph"))) \
         if colmap["file_format"] == "nl" else None
-    blocks = dict(model.blocks)
-    if lay is not None and lay.epigraphs:
-        blocks["epi"] = (model.n_cols, lay.epigraphs)
+    blocks = nl_file_blocks(model, lay) if lay is not None else model.blocks
     if colmap["blocks"] != block_entries(blocks):
         raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
                           "the map edited?)", "blocks")

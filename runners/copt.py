@@ -133,6 +133,15 @@ class CoptAdapter:
         m.setParam("Threads", threads)
         m.setParam("RelGap", gap)
 
+    def set_nodes(self, m: Any, nodes: int) -> None:
+        """``NodeLimit``."""
+        m.setParam("NodeLimit", nodes)
+
+    def stopped_by(self, m: Any) -> str | None:
+        """``NODELIMIT``, ``TIMEOUT``, else None."""
+        copt = self.coptpy.COPT
+        return {copt.NODELIMIT: "nodes", copt.TIMEOUT: "time"}.get(int(m.status))
+
     def is_mip(self, m: Any) -> bool:
         """``IsMIP``."""
         return bool(m.getAttr("IsMIP"))

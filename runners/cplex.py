@@ -144,6 +144,21 @@ class CplexAdapter:
         """CPLEX's random seed."""
         m.parameters.randomseed.set(seed)
 
+    def set_nodes(self, m: Any, nodes: int) -> None:
+        """``mip.limits.nodes``."""
+        m.parameters.mip.limits.nodes.set(nodes)
+
+    def stopped_by(self, m: Any) -> str | None:
+        """Node limit (statuses 105, 106), time limit (107, 108, 11), else None."""
+        st = m.solution.status
+        code = m.solution.get_status()
+        if code in (st.node_limit_feasible, st.node_limit_infeasible):
+            return "nodes"
+        if code in (st.MIP_time_limit_feasible, st.MIP_time_limit_infeasible,
+                    st.abort_time_limit):
+            return "time"
+        return None
+
     def is_mip(self, m: Any) -> bool:
         """Whether there are integer or binary variables."""
         return m.variables.get_num_integer() + m.variables.get_num_binary() > 0

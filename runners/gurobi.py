@@ -124,6 +124,15 @@ class GurobiAdapter:
         """Gurobi's random seed."""
         m.Params.Seed = seed
 
+    def set_nodes(self, m: Any, nodes: int) -> None:
+        """``NodeLimit``."""
+        m.Params.NodeLimit = nodes
+
+    def stopped_by(self, m: Any) -> str | None:
+        """``NODE_LIMIT``, ``TIME_LIMIT``, else None."""
+        grb = self.gp.GRB
+        return {grb.NODE_LIMIT: "nodes", grb.TIME_LIMIT: "time"}.get(m.Status)
+
     def is_mip(self, m: Any) -> bool:
         """``IsMIP``."""
         return bool(m.IsMIP)

@@ -16,6 +16,7 @@ in the model's own objective.
 from __future__ import annotations
 
 import gzip
+import importlib
 import math
 import os
 import shutil
@@ -30,7 +31,7 @@ import highspy
 
 from bendbench.ground.options import ModelClass
 
-from .base import RUNNERS, Ask
+from .base import RUNNERS, Ask, ModelSize
 
 #: The statuses of a FileAnswer: ``optimal`` (proved to the gap asked), ``stopped`` (a limit
 #: ended it), ``infeasible`` (proved), ``error`` (the solver failed; nothing it says counts).
@@ -93,6 +94,14 @@ class FileSolver:
     def cannot_run_here(self) -> str | None:
         """Why the solver cannot run on this machine (its runner's answer), None when it can."""
         why = RUNNERS[self.name].can_run(Ask(method=False, here=True))
+        return None if why is None else why.reason
+
+    def refusal(self, size: ModelSize) -> str | None:
+        """Why the solver's edition here takes no model of ``size`` (its runner's size limits,
+        where its licence is size-limited), None when it does."""
+        if RUNNERS[self.name].edition is None:
+            return None
+        why = RUNNERS[self.name].can_run(Ask(method=False, size=size))
         return None if why is None else why.reason
 
 
@@ -193,6 +202,65 @@ def _scip(path: Path, names: list[str], limits: FileLimits,
                       version=f"SCIP {m.version()}", hit_wall=st == "timelimit")
 
 
+def _adapted(name: str) -> Callable[[Path, list[str], FileLimits, dict[str, float] | None],
+                                     FileAnswer]:
+    """The file solve of a solver the project runs through an adapter
+    (:class:`bendbench.runners.solver.FileAdapter`: COPT, CPLEX, Gurobi, Xpress): it reads
+    the .lp or .mps file, is checked against its edition's limits on what it read, runs within
+    the node limit, and reports ``stopped`` only when a limit ended the solve (its MIP bound
+    is then proven); columns by name, as in the file."""
+
+    def solve(path: Path, names: list[str], limits: FileLimits,
+              start: dict[str, float] | None) -> FileAnswer:
+        import importlib
+
+        from .solver import ADAPTERS, ModelInput
+
+        runner = RUNNERS[name]
+        importlib.import_module(f"bendbench.runners.{name}")
+        adapter = ADAPTERS[name]()
+        inp = ModelInput(path.suffix[1:], 0.0, path=path, start=start)
+        m = adapter.open(inp)
+        try:
+            version = f"{name} {adapter.version()}"
+            why = runner.can_run(Ask(method=False, size=adapter.size(m))) \
+                if runner.edition is not None else None
+            if why is not None:
+                return FileAnswer("error", why.reason, version=version)
+            adapter.configure(m, float(limits.seconds), int(limits.threads), float(limits.gap))
+            adapter.set_nodes(m, int(limits.nodes))
+            is_mip = adapter.is_mip(m)
+            if start is not None and is_mip:
+                adapter.set_start(m, inp)
+            adapter.optimize(m)
+            o = adapter.outcome(m, is_mip)
+            limit = adapter.stopped_by(m)
+            status = "optimal" if o.optimal else "infeasible" if o.infeasible \
+                else "stopped" if limit is not None else "error"
+            bound = _finite(o.bound, adapter.infinity) if status in ("optimal", "stopped") \
+                else None
+            values = None
+            if o.has_solution and status != "error":
+                got = adapter.values(m, inp)
+                assert isinstance(got, dict)
+                keep = set(names)
+                values = {k: float(v) for k, v in got.items() if k in keep or not names}
+            return FileAnswer(status, o.message, o.objective if values is not None else None,
+                              bound, values, o.nodes, version=version,
+                              hit_wall=limit == "time")
+        finally:
+            adapter.close(m)
+
+    solve.__doc__ = f"{name} reads the .lp or .mps file and solves it (:func:`_adapted`)."
+    return solve
+
+
+def _classes(name: str) -> frozenset[ModelClass]:
+    """The model classes a runner declares it solves (to global optimality: the exact ones)."""
+    importlib.import_module(f"bendbench.runners.{name}")
+    return frozenset(RUNNERS[name].model_classes)
+
+
 #: The file solvers bench-collection knows, by name.
 FILE_SOLVERS: dict[str, FileSolver] = {
     "highs": FileSolver("highs", ("mps", "lp"),
@@ -201,6 +269,10 @@ FILE_SOLVERS: dict[str, FileSolver] = {
                         "branch-and-bound nodes (mip_max_nodes)"),
     "scip": FileSolver("scip", ("nl", "mps", "lp"), frozenset(ModelClass), _scip,
                        "branch-and-bound nodes, restarts included (limits/totalnodes)"),
+    **{n: FileSolver(n, ("lp", "mps"), _classes(n), _adapted(n), f"branch-and-bound nodes "
+                     f"({param})")
+       for n, param in (("copt", "NodeLimit"), ("cplex", "mip.limits.nodes"),
+                        ("gurobi", "NodeLimit"), ("xpress", "maxnode"))},
 }
 
 

@@ -216,6 +216,24 @@ class Adapter(Protocol):
         ...
 
 
+class FileAdapter(Adapter, Protocol):
+    """An adapter that also solves a model file as it is, for ``bench-collection``
+    (:mod:`bendbench.runners.model_files`): a node limit, and which limit ended a solve."""
+
+    def set_nodes(self, m: Any, nodes: int) -> None:
+        """Set the branch-and-bound node limit (deterministic on one thread)."""
+        ...
+
+    def stopped_by(self, m: Any) -> str | None:
+        """The limit that ended the solve: ``nodes``, ``time`` (the wall clock), or None
+        (it ended otherwise: optimal, infeasible, an error)."""
+        ...
+
+
+#: The adapter class of every runner registered by :func:`solver_adapter`, by name.
+ADAPTERS: dict[str, type] = {}
+
+
 def input_of(runner: Runner, req: SolveRequest) -> str:
     """The model input a solve uses: the runner's ``read`` option where it has one and it is
     not ``auto``, else the first declared input that holds the formulation."""
@@ -321,6 +339,7 @@ def solver_adapter(runner: Runner) -> Callable[[type[T]], type[T]]:
         solve.__doc__ = f"Solve ``req`` with {runner.name} (:func:`solve_with`)."
         solve.__module__ = cls.__module__  # what a child process imports to register it
         registered = register(dataclasses.replace(runner, solve=solve))
+        ADAPTERS[runner.name] = cls
         return cls
 
     return register_class

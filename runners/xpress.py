@@ -114,6 +114,16 @@ class XpressAdapter:
         m.controls.threads = threads
         m.controls.miprelstop = gap
 
+    def set_nodes(self, m: Any, nodes: int) -> None:
+        """``maxnode``."""
+        m.controls.maxnode = nodes
+
+    def stopped_by(self, m: Any) -> str | None:
+        """The stop status ``NODELIMIT``, ``TIMELIMIT``, else None."""
+        stop = self.xp.StopType(m.attributes.stopstatus)
+        return {self.xp.StopType.NODELIMIT: "nodes", self.xp.StopType.TIMELIMIT: "time"}.get(
+            stop)
+
     def is_mip(self, m: Any) -> bool:
         """Whether there are MIP entities."""
         return m.attributes.mipents > 0

@@ -360,3 +360,64 @@ def test_a_second_run_keeps_the_exports_values_apart_from_its_own(tmp_path: Path
         assert saved == exported
         assert solu(copy) == solu(benched)
     assert any(exported[n]["model_status"] != st.strip("=") for n, (st, _) in solu(copy).items())
+
+
+FREE_EDITIONS = ["copt", "cplex", "gurobi", "xpress"]
+
+
+@pytest.mark.parametrize("solver", FREE_EDITIONS)
+def test_a_free_edition_proves_the_brute_force_optimum_of_the_exact_models(
+        solver: str, benched: Path, tmp_path: Path) -> None:
+    """Each free edition that runs here reads the 3x3 files as they are: where it proves a
+    model, its re-scored point and bound bracket the brute-force optimum; stopped by a node
+    limit of 1, it reports ``stopped`` with a bound at most the optimum."""
+    from bendbench.runners.model_files import FILE_SOLVERS
+
+    why = FILE_SOLVERS[solver].cannot_run_here()
+    if why:
+        pytest.skip(why)
+    copy = tmp_path / "c"
+    shutil.copytree(benched, copy)
+    bench_collection(copy, [solver], LIMITS)
+    best = brute_force_once(small()).energy
+    answers = {json.loads(p.read_text())["name"]: json.loads(p.read_text())
+               for p in (copy / "bench" / "answers").glob(f"*.{solver}.json")}
+    exact = [a for n, a in answers.items() if "miqp_exact_jf-mch" in n or "miqp_gauge" in n]
+    for a in answers.values():
+        assert a["status"] in ("optimal", "stopped"), a
+        assert a["feasible"], a
+    for a in exact:
+        assert a["bound"] <= best + 1e-6 * max(1.0, best)
+        assert a["objective_rescored"] >= best - 1e-9
+        if a["status"] == "optimal":
+            assert proves(a["objective_rescored"], best)
+    one = tmp_path / "one"
+    shutil.copytree(benched, one)
+    shutil.rmtree(one / "bench")
+    bench_collection(one, [solver], FileLimits(1, 15.0))
+    for p in (one / "bench" / "answers").glob(f"cbsmall_miqp_exact_jf-mch*.{solver}.json"):
+        a = json.loads(p.read_text())
+        assert a["status"] in ("optimal", "stopped") and not a["hit_wall"]
+        assert a["bound"] is None or a["bound"] <= best + 1e-6 * max(1.0, best)
+
+
+def test_a_model_over_a_free_edition_is_left_out_before_its_file_is_read(benched: Path) -> None:
+    """The plan counts a model from its manifest row: one column over CPLEX's 1000 is left out
+    with the edition's reason, one at the limit is planned."""
+    from bendbench.harness.collection_bench import _models, plan
+    from bendbench.runners.model_files import FILE_SOLVERS
+
+    if FILE_SOLVERS["cplex"].cannot_run_here():
+        pytest.skip("CPLEX does not run here")
+    _, by_name = _models(benched.resolve())
+    name = "cbsmall_milp_jf-mcp-sf"
+    files = {name: dict(by_name[name])}
+    row = dict(files[name]["lp"])
+    for cols, kept in ((1001, False), (1000, True)):
+        files[name]["lp"] = dict(row, continuous=str(cols - int(row["binary"])
+                                                    - int(row["integer"])))
+        refused: list[str] = []
+        tasks = plan(benched.resolve(), files, ["cplex"], refused=refused)
+        assert (len(tasks), len(refused)) == ((1, 0) if kept else (0, 1))
+        if not kept:
+            assert "1001 variables > 1000" in refused[0]

@@ -43,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
     counts = ", ".join(f"{n} {k}" for k, n in sorted(out.statuses.items()))
     print(f"{args.directory}/collection.solu: {counts} models; {out.ran} solves run, "
           f"{out.kept} kept from before" + (f", {out.unsolved} not run" if out.unsolved else "")
+          + (f", {out.over_limits} over a free edition's size limit" if out.over_limits
+             else "")
           + f"; {out.seconds:.1f} s")
     for c in out.contradictions:
         print(f"note: not used: {c}", file=sys.stderr)

@@ -52,6 +52,7 @@ from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
+from bendbench.ground.options import ModelClass
 from bendbench.harness.collection_sols import write_miplib_sol
 from bendbench.harness.collection_values import (
     Reference,
@@ -66,6 +67,7 @@ from bendbench.harness.manifest import SOLU_FILE, manifest_text, read_manifest, 
 from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.models.writer import CONSTANT_COLUMN
+from bendbench.runners.base import ModelSize
 from bendbench.runners.model_files import FILE_SOLVERS, FileAnswer, FileLimits
 from bendbench.runners.run import call_in_child, stopping
 
@@ -100,6 +102,8 @@ class BenchSummary:
     ran: int = 0
     kept: int = 0
     unsolved: int = 0
+    #: solves left out because the model is over a free edition's size limit
+    over_limits: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     contradictions: list[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -138,12 +142,27 @@ def _check_row(r: dict[str, str], where: str) -> None:
 HEX = frozenset("0123456789abcdef")
 
 
+def row_size(row: dict[str, str]) -> ModelSize:
+    """What a solver counts in the model file of a manifest row: its columns and rows (the
+    manifest's counts are what HiGHS reads), integrality, quadratic terms (every class but
+    the MILP has them). A count that is not a number is a FormatError."""
+    try:
+        cols = sum(int(row[k]) for k in ("continuous", "binary", "integer"))
+        ints = int(row["binary"]) + int(row["integer"])
+        cons = int(row["constraints"])
+    except (KeyError, ValueError) as exc:
+        raise FormatError(f"{row.get('name', '?')!r}: the counts are not numbers",
+                          "manifest.csv") from exc
+    return ModelSize(cols, cons, ints > 0, row["model_class"] != ModelClass.MILP.value)
+
+
 def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],
-         max_free_pixels: int | None = None) -> list[Task]:
+         max_free_pixels: int | None = None, refused: list[str] | None = None) -> list[Task]:
     """The solves to run: every model (smallest first; of one size, those the manifest
     knows no value of first, so that a run stopped early leaves the fewest unknown) by every
     solver of ``solvers`` that solves its class, on the first format it reads that the
-    collection wrote."""
+    collection wrote, unless the file's counts are over the solver's free-edition limits
+    (checked before the file is read; each such solve is named in ``refused``)."""
     tasks = []
 
     def order_of(n: str) -> tuple[int, bool, str]:
@@ -165,7 +184,11 @@ def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: lis
             if not any(c.value == row["model_class"] for c in fs.classes):
                 continue
             fmt = next((f for f in fs.reads if f in files), None)
-            if fmt is not None:
+            why = fs.refusal(row_size(files[fmt])) if fmt is not None else None
+            if why is not None:
+                if refused is not None:
+                    refused.append(f"{name} {s}: {why}")
+            elif fmt is not None:
                 path = inside(root / "models", root / files[fmt]["file"], "manifest.csv: file")
                 tasks.append(Task(name, s, fmt, path, files[fmt]))
     return tasks
@@ -366,8 +389,9 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
             raise FormatError(f"{n} cannot run here: {why}", "--solvers")
     rows, by_name = _models(root)
     export = export_values(root, rows)
-    tasks = plan(root, by_name, names, max_free_pixels)
-    summary = BenchSummary()
+    refused: list[str] = []
+    tasks = plan(root, by_name, names, max_free_pixels, refused)
+    summary = BenchSummary(over_limits=len(refused))
     answers: dict[str, list[dict[str, Any]]] = {}
     todo = []
     for t in tasks:  # --kept-only: an answer under any limits is evidence

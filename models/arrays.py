@@ -1,8 +1,9 @@
 """The vectorised builder: ``milp``, ``miqp_mccormick``, ``minlp_l1``, ``miqp_exact`` (here),
 ``qp_polish`` (:mod:`~bendbench.models.arrays_polish`) and ``minlp_cubic``
 (:mod:`~bendbench.models.arrays_cubic`) straight from the instance arrays to sparse matrices,
-then to highspy (``passModel``) and .nl / .mps / .lp files (``minlp_l1``, whose rows hold
-products, and ``minlp_cubic``, whose objective has cubic terms: .nl only).
+then to highspy (``passModel``) and .nl / .mps / .lp files (``minlp_l1``'s rows hold
+products, which :func:`bendbench.models.handover.with_products` adds to HiGHS's .mps and .lp;
+``minlp_cubic``'s objective has cubic terms: .nl only).
 
 Same models as the Pyomo modules (same variables, constraints and objective, checked by
 ``tests/test_arrays.py``), with no Python loop over pixels or edges: large grids build in a

@@ -26,11 +26,15 @@ from .arrays import FILE_FORMATS, ArrayModel
 
 
 # ---- to HiGHS, to SCIP and to files ----------------------------------------------------------
-def to_highs(model: ArrayModel) -> Any:
+def to_highs(model: ArrayModel, linear_rows: bool = False) -> Any:
     """A ``highspy.Highs`` holding the model (passModel, then passHessian for a quadratic
     objective), output off; a model with products in its rows is refused (HiGHS takes
-    none)."""
-    _no_products(model, "HiGHS")
+    none), unless ``linear_rows``: then its rows without their products (what :func:`write`
+    adds them to)."""
+    if linear_rows:
+        _no_polys(model, "HiGHS")
+    else:
+        _no_products(model, "HiGHS")
     with silent_stdout():
         h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -254,7 +258,7 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         raise FormatError(f"the vectorised builder writes {', '.join(FILE_FORMATS)}, not "
                           f"{fmt!r}", "--format")
     if fmt != "nl":
-        _no_products(model, f"HiGHS's .{fmt} writer")
+        _no_polys(model, f"HiGHS's .{fmt} writer")
     target = Path(path)
     fields = {**model.map_meta(inst), **(meta or {})}
     if fmt == "nl":
@@ -262,12 +266,72 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         write_text(target, body)
         return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
                                 lay.runs())
-    h = to_highs(model)
+    h = to_highs(model, linear_rows=True)
 
     def go(tmp: str) -> None:
         # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
+        # and r0, r1, ... in row order
         if h.writeModel(tmp) == highspy.HighsStatus.kError:
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
+        if model.products is not None:
+            text = Path(tmp).read_text()
+            Path(tmp).write_text(with_products(text, fmt, model.products))
 
     atomic_write_with(target, go)
     return colmap.in_blocks(target, fmt, fields, model.blocks)
+
+
+def with_products(text: str, fmt: str,
+                  products: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> str:
+    """HiGHS's .mps or .lp ``text`` of a model's linear rows (columns ``cK``, rows ``rK``) with
+    the rows' products (row, a, b, coef; each (P,)) added: in .mps a ``QCMATRIX`` section per
+    row before ``ENDATA`` (CPLEX's convention, as SCIP, Gurobi and Pyomo read and write it:
+    the symmetric matrix of x'Qx, coef/2 at (a, b) and at (b, a)); in .lp a ``[ coef cA * cB ]``
+    part before the row's relation (no halving in a constraint). A row HiGHS did not write
+    as expected is a FormatError."""
+    r, a, b, v = (np.asarray(z) for z in products)
+    order = np.lexsort((b, a, r))
+    r, a, b, v = r[order], a[order], b[order], v[order].astype(float)
+    starts = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
+    ends = np.r_[starts[1:], r.size]
+    if fmt == "mps":
+        out = []
+        for s0, s1 in zip(starts.tolist(), ends.tolist(), strict=True):
+            out.append(f"QCMATRIX   r{int(r[s0])}")
+            for k in range(s0, s1):
+                ca, cb, half = int(a[k]), int(b[k]), float(v[k]) / 2
+                out.append(f"    c{ca} c{cb} {half!r}")
+                out.append(f"    c{cb} c{ca} {half!r}")
+        head, sep, tail = text.rpartition("ENDATA")
+        if not sep:
+            raise FormatError("HiGHS's .mps has no ENDATA", "--format")
+        return head + "\n".join(out) + "\n" + sep + tail
+    if fmt != "lp":
+        raise FormatError(f"no products in a .{fmt} file", "--format")
+    lines = text.split("\n")
+    try:
+        first, last = lines.index("st"), lines.index("bounds")
+    except ValueError as exc:
+        raise FormatError("HiGHS's .lp has no constraints section", "--format") from exc
+    where = {ln.split(":", 1)[0].strip(): k for k, ln in enumerate(lines[first + 1:last],
+                                                                      start=first + 1)
+             if ln.startswith(" r") and ":" in ln}
+    for s0, s1 in zip(starts.tolist(), ends.tolist(), strict=True):
+        k = where.get(f"r{int(r[s0])}")
+        # the row's relation ends its own line (a short row: HiGHS wraps only long ones)
+        if k is None or (k + 1 < last and not lines[k + 1].startswith(" r")):
+            raise FormatError(f"row r{int(r[s0])} is not one line of HiGHS's .lp", "--format")
+        terms = " ".join(f"{float(v[j]):+.17g} c{int(a[j])} * c{int(b[j])}"
+                         for j in range(s0, s1))
+        body, rel, rhs = _split_relation(lines[k])
+        lines[k] = f"{body} + [ {terms} ] {rel} {rhs}"
+    return "\n".join(lines)
+
+
+def _split_relation(line: str) -> tuple[str, str, str]:
+    """A one-sided .lp row ``NAME: TERMS REL RHS`` as (``NAME: TERMS``, REL, RHS)."""
+    for rel in (" >= ", " <= ", " = "):
+        body, sep, rhs = line.rpartition(rel)
+        if sep:
+            return body, rel.strip(), rhs
+    raise FormatError(f"no relation in the .lp row {line[:40]!r}", "--format")

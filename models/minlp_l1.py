@@ -65,6 +65,6 @@ FORMULATION = register(Formulation(
     model_class=ModelClass.NONCONVEX_MIQCP, objective_energy="E_mixed",
     exact_for_e_angle=False,
     options={"jump_bounds": JUMP_BOUNDS, "strokes": STROKES, "fully_l1": FULLY_L1},
-    build=build, arrays=build_minlp_l1, arrays_formats=("arrays", "nl"),
+    build=build, arrays=build_minlp_l1, arrays_formats=("arrays", "nl", "mps", "lp"),
     objective_energy_if=(("fully_l1", True, "E_L1"),),
 ))

@@ -148,12 +148,18 @@ class CollectionSummary:
 FIXED_OUTPUTS = ("manifest.csv", SOLU_FILE, "README.md")
 
 
+#: The model files' gzip level: the gzip tool's default, a fraction of level 9's time for
+#: files within a few per cent of its size (results/gzip_levels.md).
+GZIP_LEVEL = 6
+
+
 def _gzip_in_place(path: Path) -> Path:
     gz = path.with_name(path.name + ".gz")
 
     def write(tmp: str) -> None:
         with open(path, "rb") as src, open(tmp, "wb") as raw, \
-                gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as dst:
+                gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0,
+                              compresslevel=GZIP_LEVEL) as dst:
             dst.write(src.read())
     atomic_write_with(gz, write)
     path.unlink()

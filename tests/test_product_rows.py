@@ -1,0 +1,94 @@
+"""minlp_l1's .mps and .lp from the vectorised builder: HiGHS's linear rows with the products
+p1 beta_i added (``handover.with_products``) state Pyomo's model: SCIP reads both writers'
+files into the same counts and proves the same optimum, the array file's optimal point checks
+feasible in the model, and the products are where the rows are."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scip_files import scip_solve
+
+from bendbench.ground.errors import FormatError
+from bendbench.harness.feasibility import check_point, load_map
+from bendbench.instances import generate
+from bendbench.models import export as ex
+from bendbench.models.arrays import build
+from bendbench.models.handover import with_products
+from bendbench.models.writer import CONSTANT_COLUMN
+
+pyscipopt = pytest.importorskip("pyscipopt")
+
+CASES = [{"jump_bounds": "tight"}, {"strokes": "either", "fully_l1": True}]
+
+
+@pytest.mark.parametrize("opts", CASES)
+@pytest.mark.parametrize("fmt", ["mps", "lp"])
+def test_scip_reads_the_same_minlp_l1_from_both_writers(opts: dict, fmt: str,
+                                                        tmp_path: Path) -> None:
+    inst = generate("mixed", 2, seed=3)
+    got = []
+    for builder in ("pyomo", "arrays"):
+        path = tmp_path / f"{builder}.{fmt}"
+        ex.export(inst, "minlp_l1", fmt, path, opts, None, builder=builder)
+        m = pyscipopt.Model()
+        m.hideOutput()
+        m.readProblem(str(path))
+        # Pyomo states an objective constant as a column fixed at 1 (in .mps by a row of its
+        # own); HiGHS as the objective's constant
+        constant = CONSTANT_COLUMN in path.read_text()
+        counts = (m.getNVars() - constant, m.getNConss() - (constant and fmt == "mps"))
+        status, obj, _, values = scip_solve(path, time_limit=60)
+        assert status == "optimal", path
+        got.append((counts, obj, values, path))
+    (c0, o0, _, _), (c1, o1, v1, p1) = got
+    assert c0 == c1
+    assert o1 == pytest.approx(o0, rel=1e-6, abs=1e-6)
+    chk = check_point(inst, load_map(p1), v1, None)
+    assert chk.feasible, chk.summary()
+    assert chk.own_objective == pytest.approx(o0, rel=1e-5, abs=1e-5)
+
+
+def test_each_row_gets_its_own_products_in_both_formats(tmp_path: Path) -> None:
+    """Every product of the array model appears once, in its row, with its coefficient: in a
+    QCMATRIX section of the .mps as two halves, in the .lp row before its relation."""
+    inst = generate("mixed", 3, seed=1)
+    a = build(inst, "minlp_l1", jump_bounds="tight")
+    assert a.products is not None
+    r, ca, cb, v = a.products
+    ex.export(inst, "minlp_l1", "mps", tmp_path / "m.mps", {"jump_bounds": "tight"}, None,
+              builder="arrays")
+    mps = (tmp_path / "m.mps").read_text()
+    sections = mps.split("QCMATRIX")[1:]
+    assert len(sections) == len(set(r.tolist()))
+    seen = {}
+    for sec in sections:
+        lines = sec.strip().split("\n")
+        row = lines[0].strip()
+        entries = [ln.split() for ln in lines[1:] if ln.startswith("    ")]
+        seen[row] = sorted((e[0], e[1], float(e[2])) for e in entries)
+    for k in range(r.size):
+        half = float(v[k]) / 2
+        assert (f"c{ca[k]}", f"c{cb[k]}", half) in seen[f"r{r[k]}"]
+        assert (f"c{cb[k]}", f"c{ca[k]}", half) in seen[f"r{r[k]}"]
+    ex.export(inst, "minlp_l1", "lp", tmp_path / "m.lp", {"jump_bounds": "tight"}, None,
+              builder="arrays")
+    rows = {ln.split(":")[0].strip(): ln for ln in (tmp_path / "m.lp").read_text().split("\n")
+            if ln.startswith(" r")}
+    for k in range(r.size):
+        line = rows[f"r{r[k]}"]
+        quad = line[line.index("[") + 1:line.index("]")]
+        assert f"{float(v[k]):+.17g} c{ca[k]} * c{cb[k]}" in quad
+        assert line.index("]") < line.index(">=")
+    assert sum("[" in ln for ln in rows.values()) == len(set(r.tolist()))
+
+
+def test_a_row_that_is_not_where_highs_writes_it_is_refused() -> None:
+    products = (np.array([0]), np.array([1]), np.array([2]), np.array([2.0]))
+    text = "min\n obj: +1 c0\nst\n r1: +1 c0 >= +0\nbounds\nend\n"
+    with pytest.raises(FormatError, match="r0"):
+        with_products(text, "lp", products)
+    with pytest.raises(FormatError, match="ENDATA"):
+        with_products("NAME\nROWS\n", "mps", products)

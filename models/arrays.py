@@ -11,12 +11,13 @@ fraction of a second where Pyomo takes minutes. Pyomo stays the reference.
 
 Column layout (blocks, in this order; absent blocks are empty):
 
-    alpha[n] beta[n] p1[m] p2[m] s[m] z[m] t[m] q[S] y[S] gamma[S] psi[n]
+    alpha[n] beta[n] p1[m] p2[m] s[m] z[m] t[m] r[m] q[S] y[S] gamma[S] psi[n]
 
 with n free pixels in row-major order (y, then x), m edges (right edges row-major, then up
 edges, as :func:`bendbench.algorithms.polish.edge_lists`), S stroke pixels in the instance's
-order. Rows are ``lo <= A x <= hi``; the objective is ``0.5 x'Qx + c'x + offset`` (HiGHS's
-convention), Q symmetric.
+order; ``miqp_gauge`` (:mod:`~bendbench.models.arrays_gauge`) has p1, p2, z on its cycle edges
+only (``ArrayModel.jump_edges``). Rows are ``lo <= A x <= hi``; the objective is
+``0.5 x'Qx + c'x + offset`` (HiGHS's convention), Q symmetric.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from bendbench.algorithms.polish import edge_lists, pixel_index
-from bendbench.ground.energy import best_stroke_choice, second_theta
+from bendbench.ground.colmap import point_from_blocks
+from bendbench.ground.energy import second_theta
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import Options, resolve
@@ -41,7 +43,7 @@ from .common import FORMULATIONS, get_formulation
 PI = math.pi
 #: The files it writes (.nl: :mod:`bendbench.models.nlfile`; .mps, .lp: HiGHS's writer).
 FILE_FORMATS = ("nl", "mps", "lp")
-BLOCK_ORDER = ("alpha", "beta", "p1", "p2", "s", "z", "t", "q", "y", "gamma", "psi")
+BLOCK_ORDER = ("alpha", "beta", "p1", "p2", "s", "z", "t", "r", "q", "y", "gamma", "psi")
 INTEGER_KINDS = {"p1": "binary", "q": "binary", "p2": "integer"}
 
 
@@ -75,6 +77,10 @@ class ArrayModel:
             each term of E_angle with its own weight (2 for an edge's, w_i for a stroke's,
             w_beta): what a file states (:mod:`bendbench.models.nlfile`); None with
             ``residuals``.
+        jump_edges: (K,) the edges (in edge order) the blocks p1, p2, z are over, where not
+            every edge (``miqp_gauge``'s cycle edges); None: every edge.
+        gauge_free: alpha is in the forest gauge (``miqp_gauge``): a point maps back into
+            the box (:func:`bendbench.ground.gauge.gauge_to_box`).
     """
 
     formulation: str
@@ -97,6 +103,8 @@ class ArrayModel:
     squares: tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None = None
     products: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
     polys: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    jump_edges: np.ndarray | None = None
+    gauge_free: bool = False
 
     @property
     def n_cols(self) -> int:
@@ -144,6 +152,21 @@ class ArrayModel:
                 "integer": integer, "constraints": int(A.shape[0]), "nonzeros": int(A.nnz),
                 "objective_vars": int(used.sum())}
 
+    def block_over(self) -> dict[str, str]:
+        """What a map says the blocks are over where it is not a kind's usual set (the jump
+        blocks of a model with ``jump_edges``: the cycle edges)."""
+        if self.jump_edges is None:
+            return {}
+        return {k: "cycle edges" for k in ("p1", "p2", "z") if k in self.blocks}
+
+    def point(self, inst: Instance, x: np.ndarray,
+              fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None) -> Any:
+        """alpha, beta (H, W, radians) and the unrounded jumps of the (N,) column vector x
+        (:func:`bendbench.ground.colmap.point_from_blocks` with this model's jump edges and
+        gauge)."""
+        return point_from_blocks(inst, self.blocks, x, fixed_jumps, self.jump_edges,
+                                 self.gauge_free)
+
     def map_meta(self, inst: Instance) -> dict[str, Any]:
         """The fields a column map of a file written from this model states about it."""
         return {"instance": inst.name, "formulation": self.formulation,
@@ -156,43 +179,6 @@ def block_sums(block: np.ndarray, coef: np.ndarray, cols: np.ndarray, B: int, x:
     cols (P, 3), -1 for no factor) at the (N,) point x."""
     xe = np.append(np.asarray(x, float), 1.0)  # column -1 reads as the factor 1
     return np.bincount(block, weights=coef * np.prod(xe[cols], axis=1), minlength=B)
-
-
-def tight_point(inst: Instance, model: ArrayModel, alpha: np.ndarray, beta: np.ndarray,
-                p_right: np.ndarray, p_up: np.ndarray) -> np.ndarray:
-    """The (N,) column vector of the point (alpha, beta (H, W), integer jumps) with every
-    auxiliary at its tight value, as :func:`bendbench.models.common.set_point` sets it: p1 = p
-    mod 2, p2 = (p - p1) / 2, z = p1 beta_i, s, t, gamma, psi the absolute residuals, q the
-    better stroke direction and y = q beta."""
-    a = np.asarray(alpha, dtype=float)[inst.mask]
-    b = np.asarray(beta, dtype=float)[inst.mask]
-    i, j, p = edge_lists(inst, p_right, p_up)
-    x = np.zeros(model.n_cols)
-
-    def put(kind: str, v: np.ndarray) -> None:
-        if kind in model.blocks:
-            f, k = model.blocks[kind]
-            x[f:f + k] = v
-
-    put("alpha", a)
-    put("beta", b)
-    p1 = np.mod(p, 2)
-    put("p1", p1)
-    put("p2", (p - p1) // 2)
-    put("z", p1 * b[i])
-    put("s", np.abs(a[i] - a[j] + PI / 2 * p))
-    put("t", np.abs((1 - 2 * p1) * b[i] - b[j]))
-    sc = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    r = a[sc] + b[sc] - inst.theta
-    if "q" in model.blocks:
-        q = best_stroke_choice(inst, np.where(inst.mask, alpha, 0.0), np.where(inst.mask, beta,
-                                                                                0.0))
-        put("q", q)
-        put("y", q * b[sc])
-        r = r + (PI / 2 - (second_theta(inst.theta) - inst.theta)) * q - 2 * q * b[sc]
-    put("gamma", np.abs(r))
-    put("psi", np.abs(b))
-    return x
 
 
 class _Layout:

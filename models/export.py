@@ -15,7 +15,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 
-from . import arrays, handover, nlfile
+from . import arrays, arrays_point, handover, nlfile
 from .common import Formulation, get_formulation, make, no_solution_for, resolve_options
 from .writer import (
     CONSTANT_COLUMN,
@@ -124,7 +124,7 @@ class Built:
         its .nl file's epigraph columns (``c{N+k}``) at their squares; Pyomo's labels, with the
         LP writer's objective-constant column at 1 (None: a variable without a value)."""
         if self.builder == "arrays":
-            x = arrays.tight_point(self.inst, self.model, *point)
+            x = arrays_point.tight_point(self.inst, self.model, *point)
             xe = nlfile.values(self.model, nlfile.layout(self.model, "epigraph"), x)
             return self.model.objective(x), {f"c{k}": float(v) for k, v in enumerate(xe)}
         set_point(self.model, self.inst, *point)

@@ -265,7 +265,7 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         body, lay = nlfile.text(model, nl_form)
         write_text(target, body)
         return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
-                                lay.runs())
+                                lay.runs(), over=model.block_over())
     h = to_highs(model, linear_rows=True)
 
     def go(tmp: str) -> None:
@@ -278,7 +278,7 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
             Path(tmp).write_text(with_products(text, fmt, model.products))
 
     atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, fields, model.blocks)
+    return colmap.in_blocks(target, fmt, fields, model.blocks, over=model.block_over())
 
 
 def with_products(text: str, fmt: str,

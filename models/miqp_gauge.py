@@ -43,14 +43,12 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 import pyomo.environ as pyo
 
-from bendbench.algorithms.polish import polish
-from bendbench.ground.gauge import forest
 from bendbench.ground.instance import Instance
 from bendbench.ground.options import AUTO, AutoOr, Number, Option
 
+from .arrays_gauge import build_gauge
 from .common import (
     PI,
     STROKES,
@@ -64,6 +62,7 @@ from .common import (
     second_end,
     squared_stroke_and_beta_terms,
 )
+from .gauge_bounds import gauge_bounds
 
 UPPER_BOUND = Option("upper_bound", AUTO, AutoOr(Number(float, lo=0.0, lo_open=True), 0.0),
                      "U: an E_angle some point reaches (auto, the default: the jumps-0 "
@@ -71,26 +70,13 @@ UPPER_BOUND = Option("upper_bound", AUTO, AutoOr(Number(float, lo=0.0, lo_open=T
                      "cuts hold for points with E_angle <= U")
 
 
-def default_upper_bound(inst: Instance) -> float:
-    """The E_angle of the polish of jumps all 0: a feasible point's energy, >= the optimum."""
-    H, W = inst.height, inst.width
-    res = polish(inst, np.zeros((H, W - 1), np.int64), np.zeros((H - 1, W), np.int64))
-    return float(res.energy)
-
-
 def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.ConcreteModel:
     """The gauge-fixed exact MIQP of ``inst``; options ``strokes``, ``upper_bound``."""
     o = resolve_options(FORMULATION, options)
-    U = default_upper_bound(inst) if o["upper_bound"] == AUTO else float(o["upper_bound"])
-    U = max(float(U), 0.0) * (1 + 1e-9) + 1e-12  # round-off must not cut the optimum
-    s = min(PI / 2, math.sqrt(U / 2))
+    gb = gauge_bounds(inst, o["upper_bound"])
+    U, s, f, lo, hi = gb.U, gb.s, gb.forest, gb.lo, gb.hi
     g = Grid.of(inst)
-    f = forest(inst)
     pix = {c: k for k, c in enumerate(g.pixels)}
-    boxed = f.stroke | (f.depth == 0)
-    r = np.minimum(f.depth * s, np.sqrt(f.depth * U / 2))
-    lo = np.where(boxed, 0.0, -r)
-    hi = np.where(boxed, PI / 2, PI / 2 + r)
     tree = [e for k, e in enumerate(g.edges) if f.tree[k]]
     cyc = [e for k, e in enumerate(g.edges) if not f.tree[k]]
     m = pyo.ConcreteModel(name=file_model_name(f"{FORMULATION.name}:{inst.name}"))
@@ -104,13 +90,8 @@ def build(inst: Instance, options: Mapping[str, Any] | None = None) -> pyo.Concr
     m.w_beta = inst.w_beta
     m.gauge_forest = True  # set_point maps a box point into this gauge
 
-    def p_range(e: tuple[str, int, int]) -> tuple[int, int]:
-        a, b = pix[e[1:]], pix[second_end(e)]
-        # pi/2 p in [-s - (hi_a - lo_b), s - (lo_a - hi_b)]
-        return (math.ceil((-s - (hi[a] - lo[b])) / (PI / 2) - 1e-9),
-                math.floor((s - (lo[a] - hi[b])) / (PI / 2) + 1e-9))
-
-    rng = {e: p_range(e) for e in cyc}
+    rng = {e: (int(a), int(b)) for e, a, b in zip(cyc, gb.p_lo.tolist(), gb.p_hi.tolist(),
+                                                   strict=True)}
     m.p1 = pyo.Var(m.N, domain=pyo.Binary)
     m.p2 = pyo.Var(m.N, domain=pyo.Integers,
                    bounds=lambda m, *e: (math.ceil((rng[e][0] - 1) / 2),
@@ -152,5 +133,6 @@ FORMULATION = register(Formulation(
     "forest: jumps only on cycle edges, alpha unboxed off the strokes",
     model_class=ModelClass.CONVEX_MIQP, objective_energy="E_angle", exact_for_e_angle=True,
     options={"strokes": STROKES, "upper_bound": UPPER_BOUND},
-    build=build, bounds_e_angle=True, gauge_free=True, bound_valid_below="upper_bound",
+    build=build, arrays=build_gauge, arrays_formats=("nl", "mps", "lp"),
+    bounds_e_angle=True, gauge_free=True, bound_valid_below="upper_bound",
 ))

@@ -32,6 +32,7 @@ import highspy
 from bendbench.ground.options import ModelClass
 
 from .base import RUNNERS, Ask, ModelSize
+from .solver import ADAPTERS, ModelInput
 
 #: The statuses of a FileAnswer: ``optimal`` (proved to the gap asked), ``stopped`` (a limit
 #: ended it), ``infeasible`` (proved), ``error`` (the solver failed; nothing it says counts).
@@ -212,10 +213,6 @@ def _adapted(name: str) -> Callable[[Path, list[str], FileLimits, dict[str, floa
 
     def solve(path: Path, names: list[str], limits: FileLimits,
               start: dict[str, float] | None) -> FileAnswer:
-        import importlib
-
-        from .solver import ADAPTERS, ModelInput
-
         runner = RUNNERS[name]
         importlib.import_module(f"bendbench.runners.{name}")
         adapter = ADAPTERS[name]()

@@ -26,7 +26,7 @@ import numpy as np
 from bendbench.ground import colmap
 from bendbench.ground.options import DEFAULT, OFF, ModelClass
 from bendbench.ground.solution import Solution
-from bendbench.models import arrays
+from bendbench.models import arrays, arrays_point
 from bendbench.models.common import get_formulation
 
 from .base import (
@@ -75,8 +75,7 @@ class ModelInput:
     def point(self, req: SolveRequest, values: dict[str, float] | np.ndarray) -> Point:
         """alpha, beta and the (unrounded) jumps of the solver's column values."""
         if self.model is not None:
-            return colmap.point_from_blocks(req.instance, self.model.blocks,
-                                            np.asarray(values), self.fixed_jumps)
+            return self.model.point(req.instance, np.asarray(values), self.fixed_jumps)
         assert self.colmap is not None and isinstance(values, dict)
         gauge_free = get_formulation(str(req.formulation)).gauge_free
         return colmap.point_from_columns(req.instance, self.colmap, values, self.fixed_jumps,
@@ -95,7 +94,7 @@ def prepare(req: SolveRequest, fmt: str, directory: str | Path,
         model = arrays.build(req.instance, f.name, jumps, req.options)
         x0 = obj = None
         if req.start is not None and fixed is None:
-            x0 = arrays.tight_point(req.instance, model, *req.start)
+            x0 = arrays_point.tight_point(req.instance, model, *req.start)
             obj = model.objective(x0)
         return ModelInput(fmt, time.perf_counter() - t, model=model, start=x0,
                           start_objective=obj, fixed_jumps=fixed)

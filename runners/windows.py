@@ -13,7 +13,8 @@ import numpy as np
 from bendbench.algorithms.lns import Point, Window, polish_window
 from bendbench.ground import colmap
 from bendbench.ground.options import ModelClass
-from bendbench.models.arrays import ArrayModel, build, tight_point
+from bendbench.models.arrays import ArrayModel, build
+from bendbench.models.arrays_point import tight_point
 from bendbench.models.common import Formulation
 from bendbench.models.handover import to_highs, to_scip
 

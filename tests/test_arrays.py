@@ -15,7 +15,8 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.solution import Solution
 from bendbench.instances import generate
 from bendbench.models import get_formulation
-from bendbench.models.arrays import build, tight_point
+from bendbench.models.arrays import build
+from bendbench.models.arrays_point import tight_point
 from bendbench.models.common import make
 from bendbench.models.handover import to_highs, write
 from bendbench.models.writer import model_stats, set_point
@@ -30,7 +31,8 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("minlp_l1", {"jump_bounds": "tight"}),
          ("minlp_l1", {"strokes": "either", "fully_l1": True}),
          ("minlp_cubic", {"jump_bounds": "tight"}), ("minlp_cubic", {"strokes": "either"}),
-         ("qp_polish", {}), ("qp_polish", {"strokes": "either"})]
+         ("qp_polish", {}), ("qp_polish", {"strokes": "either"}),
+         ("miqp_gauge", {}), ("miqp_gauge", {"strokes": "either", "upper_bound": 3.0})]
 
 
 def instances() -> list[Instance]:
@@ -53,6 +55,9 @@ def columns_of(inst: Instance, model: object, m: pyo.ConcreteModel
                  for k, (y, x) in enumerate(zip(fy, fx, strict=True))})
     stroke = {(int(x), int(y)): k for k, (x, y) in enumerate(zip(inst.stroke_x, inst.stroke_y,
                                                                   strict=True))}
+    if model.jump_edges is not None:  # the jump blocks over these edges only
+        at = {int(e): k for k, e in enumerate(model.jump_edges)}
+        jump = {e: at[k] for e, k in edge.items() if k in at}
     x = np.full(model.n_cols, np.nan)
     lb, ub = np.full(model.n_cols, np.nan), np.full(model.n_cols, np.nan)
     isint = np.zeros(model.n_cols, bool)
@@ -64,6 +69,8 @@ def columns_of(inst: Instance, model: object, m: pyo.ConcreteModel
             k = pix[idx[1], idx[0]]
         elif kind in ("q", "y", "gamma"):
             k = stroke[idx]
+        elif kind in ("p1", "p2", "z") and model.jump_edges is not None:
+            k = jump[idx]
         else:
             k = edge[idx]
         x[first + k] = v.value
@@ -115,6 +122,14 @@ def test_same_model_as_pyomo(formulation: str, opts: dict, rng: np.random.Genera
             x_tight, *_ = columns_of(inst, a, m)
             np.testing.assert_allclose(tight_point(inst, a, alpha, beta, pr, pu), x_tight,
                                        atol=1e-12)
+        if a.gauge_free:  # the point of the tight columns, back in the box: the field
+            x_tight = tight_point(inst, a, alpha, beta, pr, pu)
+            a2, b2, pr2, pu2 = a.point(inst, x_tight)
+            np.testing.assert_allclose(a2[inst.mask], alpha[inst.mask], atol=1e-12)
+            np.testing.assert_allclose(b2[inst.mask], beta[inst.mask], atol=1e-12)
+            np.testing.assert_array_equal(pr2, pr)
+            np.testing.assert_array_equal(pu2, pu)
+            continue
         alpha2, beta2, *_ = point_from_blocks(inst, a.blocks, x, (pr, pu))
         np.testing.assert_allclose(alpha2[inst.mask], alpha[inst.mask])
 

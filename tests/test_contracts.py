@@ -132,7 +132,7 @@ def test_import_solution_goes_through_the_harness_verification(
     inst.write(tmp_path / "arcs-8-s1.json")  # a map names files beside its model only
     colmap["instance_file"] = "arcs-8-s1.json"
     seal(colmap, mps)
-    from bendbench.models.arrays import tight_point
+    from bendbench.models.arrays_point import tight_point
 
     x = tight_point(inst, model, np.where(inst.mask, 0.0, np.nan),
                     np.where(inst.mask, 0.0, np.nan), np.zeros((8, 7), int),

@@ -34,7 +34,8 @@ from bendbench.harness.records import read_records
 from bendbench.harness.solution_files import read_solution_file
 from bendbench.harness.suites import load_suite
 from bendbench.instances import generate
-from bendbench.models.arrays import build, tight_point
+from bendbench.models.arrays import build
+from bendbench.models.arrays_point import tight_point
 from bendbench.models.handover import write
 from conftest import map_view, reseal_map
 

@@ -31,7 +31,8 @@ CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
          ("miqp_mccormick", {"strokes": "either"}),
          ("minlp_l1", {"jump_bounds": "tight"}),
          ("minlp_l1", {"strokes": "either", "fully_l1": True}),
-         ("minlp_cubic", {"jump_bounds": "tight"}), ("minlp_cubic", {"strokes": "either"})]
+         ("minlp_cubic", {"jump_bounds": "tight"}), ("minlp_cubic", {"strokes": "either"}),
+         ("miqp_gauge", {}), ("miqp_gauge", {"strokes": "either"})]
 FORMS = ("objective", "epigraph")
 
 
@@ -103,7 +104,7 @@ def test_casadi_reads_the_same_model_from_both_writers(name: str, opts: dict, fo
     np.testing.assert_allclose(s2, s1, rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("name,opts", [CASES[k] for k in (0, 2, 4, 5, 6, 8)])
+@pytest.mark.parametrize("name,opts", [CASES[k] for k in (0, 2, 4, 5, 6, 8, 12)])
 @pytest.mark.parametrize("form", FORMS)
 def test_scip_finds_the_same_optimum_in_both_writers_files(name: str, opts: dict, form: str,
                                                            tmp_path: Path,

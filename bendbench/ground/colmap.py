@@ -144,17 +144,22 @@ def named(model_file: Path, file_format: str, meta: Mapping[str, Any], objective
                  "objective_form": objective_form, "columns": columns}, model_file)
 
 
-def block_entries(blocks: Mapping[str, tuple[int, int]]) -> list[dict[str, Any]]:
-    """A map's ``blocks`` from the builder's ``kind -> (first column, count)``."""
+def block_entries(blocks: Mapping[str, tuple[int, int]],
+                  over: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """A map's ``blocks`` from the builder's ``kind -> (first column, count)``; ``over``: what
+    a block is over where not its kind's usual set (``cycle edges``)."""
+    over = over or {}
     return [{"kind": k, "first": f, "count": n,
-             "over": "pixels" if k in PIXEL_KINDS else
-             "strokes" if k in STROKE_KINDS else "squares" if k == "epi" else "edges"}
+             "over": over.get(k) or ("pixels" if k in PIXEL_KINDS else
+                                     "strokes" if k in STROKE_KINDS else
+                                     "squares" if k == "epi" else "edges")}
             for k, (f, n) in blocks.items()]
 
 
 def in_blocks(model_file: Path, file_format: str, meta: Mapping[str, Any],
               blocks: Mapping[str, tuple[int, int]], objective_form: str | None = None,
-              sequence: list[list[int]] | None = None) -> dict[str, Any]:
+              sequence: list[list[int]] | None = None,
+              over: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Write and return the sealed map of a vectorised builder's file: columns ``c0, c1,
     ...`` numbered in the blocks' order, in the file in that order or in ``sequence``'s (runs
     [first, count] of those numbers: an .nl file's order), the objective in
@@ -163,7 +168,7 @@ def in_blocks(model_file: Path, file_format: str, meta: Mapping[str, Any],
                              "order": BY_POSITION}
     if objective_form is not None:
         entry["objective_form"] = objective_form
-    entry["blocks"] = block_entries(blocks)
+    entry["blocks"] = block_entries(blocks, over)
     if sequence is not None:
         entry["sequence"] = sequence
     entry["sha256"] = sha256_of(model_file)
@@ -372,10 +377,13 @@ def point_from_columns(inst: Instance, colmap: Mapping[str, Any], values: Mappin
 
 
 def point_from_blocks(inst: Instance, blocks: Mapping[str, tuple[int, int]], x: np.ndarray,
-                      fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None) -> Point:
+                      fixed_jumps: tuple[np.ndarray, np.ndarray] | None = None,
+                      jump_edges: np.ndarray | None = None, gauge_free: bool = False) -> Point:
     """alpha, beta (H, W, radians) and the (unrounded) jumps p1 + 2 p2 from an (N,) column
     vector x laid out in ``blocks`` (kind -> (first column, count): free pixels in row-major
-    order, right edges then up edges)."""
+    order, right edges then up edges; the jump blocks over the edges ``jump_edges`` only where
+    given, the others' jumps 0); ``gauge_free``: alpha in a forest gauge, brought into the box
+    (:func:`gauge_to_box`)."""
     H, W = inst.height, inst.width
     n = inst.n_free
     f, _ = blocks["alpha"]
@@ -386,12 +394,16 @@ def point_from_blocks(inst: Instance, blocks: Mapping[str, tuple[int, int]], x: 
     beta[inst.mask] = x[fb:fb + n]
     if fixed_jumps is not None:
         return alpha, beta, *(np.asarray(a, dtype=float) for a in fixed_jumps)
-    f1, m = blocks["p1"]
+    f1, k = blocks["p1"]
     f2, _ = blocks["p2"]
-    p = x[f1:f1 + m] + 2 * x[f2:f2 + m]
-    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
     ey, ex = np.nonzero(inst.right_edges)
     fy, fx = np.nonzero(inst.up_edges)
+    p = np.zeros(ey.size + fy.size)
+    p[slice(None) if jump_edges is None else np.asarray(jump_edges)] = \
+        x[f1:f1 + k] + 2 * x[f2:f2 + k]
+    pr, pu = np.zeros((H, W - 1)), np.zeros((H - 1, W))
     pr[ey, ex] = p[:ey.size]
     pu[fy, fx] = p[ey.size:]
+    if gauge_free:
+        return gauge_to_box(inst, alpha, beta, pr, pu)
     return alpha, beta, pr, pu

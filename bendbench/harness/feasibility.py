@@ -29,7 +29,6 @@ from bendbench.ground.colmap import (
     column_names,
     content_sha256,
     map_path,
-    point_from_blocks,
     writer_versions,
 )
 from bendbench.ground.colmap import read as read_map
@@ -236,7 +235,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     lay = nl_layout(model, str(colmap.get("objective_form", "epigraph"))) \
         if colmap["file_format"] == "nl" else None
     blocks = nl_file_blocks(model, lay) if lay is not None else model.blocks
-    if colmap["blocks"] != block_entries(blocks):
+    if colmap["blocks"] != block_entries(blocks, model.block_over()):
         raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
                           "the map edited?)", "blocks")
     if lay is not None and colmap.get("sequence") != lay.runs():
@@ -286,7 +285,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     own = model.objective(x)
     return Check(viol, nl_objective(lay, xe, N) if lay is not None else own, N + K,
-                 int(model.A.shape[0]) + K, point_from_blocks(inst, model.blocks, x, fixed),
+                 int(model.A.shape[0]) + K, model.point(inst, x, fixed),
                  own=own if K else None)
 
 

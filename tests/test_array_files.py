@@ -1,7 +1,8 @@
-"""minlp_l1's .mps and .lp from the vectorised builder: HiGHS's linear rows with the products
-p1 beta_i added (``handover.with_products``) state Pyomo's model: SCIP reads both writers'
-files into the same counts and proves the same optimum, the array file's optimal point checks
-feasible in the model, and the products are where the rows are."""
+"""The vectorised builder's .mps and .lp of ``minlp_l1`` (HiGHS's linear rows with the products
+p1 beta_i added, ``handover.with_products``) and of ``miqp_gauge`` (its jumps on the cycle
+edges only) state Pyomo's model: SCIP reads both writers' files into the same counts and
+proves the same optimum, the array file's optimal point checks feasible in the model, and
+the products are where the rows are."""
 
 from __future__ import annotations
 
@@ -21,18 +22,22 @@ from bendbench.models.writer import CONSTANT_COLUMN
 
 pyscipopt = pytest.importorskip("pyscipopt")
 
-CASES = [{"jump_bounds": "tight"}, {"strokes": "either", "fully_l1": True}]
+CASES = [("minlp_l1", {"jump_bounds": "tight"}),
+         ("minlp_l1", {"strokes": "either", "fully_l1": True}),
+         ("miqp_gauge", {}), ("miqp_gauge", {"upper_bound": 2.0})]
+# (SCIP from the .lp or .mps of miqp_gauge with strokes "either" on this 2x2 grid: no proof
+# within 60 s from Pyomo's file; the .nl tests cover that option)
 
 
-@pytest.mark.parametrize("opts", CASES)
+@pytest.mark.parametrize("name,opts", CASES)
 @pytest.mark.parametrize("fmt", ["mps", "lp"])
-def test_scip_reads_the_same_minlp_l1_from_both_writers(opts: dict, fmt: str,
-                                                        tmp_path: Path) -> None:
+def test_scip_reads_the_same_model_from_both_writers(name: str, opts: dict, fmt: str,
+                                                     tmp_path: Path) -> None:
     inst = generate("mixed", 2, seed=3)
     got = []
     for builder in ("pyomo", "arrays"):
         path = tmp_path / f"{builder}.{fmt}"
-        ex.export(inst, "minlp_l1", fmt, path, opts, None, builder=builder)
+        ex.export(inst, name, fmt, path, opts, None, builder=builder)
         m = pyscipopt.Model()
         m.hideOutput()
         m.readProblem(str(path))

@@ -421,3 +421,49 @@ def test_a_model_over_a_free_edition_is_left_out_before_its_file_is_read(benched
         assert (len(tasks), len(refused)) == ((1, 0) if kept else (0, 1))
         if not kept:
             assert "1001 variables > 1000" in refused[0]
+
+
+def test_an_export_on_two_jobs_writes_the_same_collection(tmp_path: Path) -> None:
+    small_suite(tmp_path)
+    for jobs in (1, 2):
+        export_collection(str(tmp_path / "suite.json"), tmp_path / f"j{jobs}", None,
+                          ("mps", "lp", "nl"), gzip_files=True, which="default",
+                          builder="arrays", jobs=jobs)
+    one, two = _tree(tmp_path / "j1"), _tree(tmp_path / "j2")
+    assert len(one) > 20 and one == two
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_an_interrupted_export_leaves_no_temporary_file(jobs: int, sig: str,
+                                                        tmp_path: Path) -> None:
+    """Stopped while it writes (after its first model), the export ends with one line (after
+    the models' progress lines) and exit 130, its workers with it; what it wrote is whole
+    and no temporary file is left."""
+    import signal
+    import time
+
+    suite = tmp_path / "suite.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "big",
+                                 "time_limit": 1, "instances": [{"library": "mixed-32-s1"}],
+                                 "methods": [{"solver": "greedy"}]}))
+    out = tmp_path / "c"
+    proc = subprocess.Popen([sys.executable, "-m", "bendbench", "export-collection", "--suite",
+                             str(suite), "--gzip", "--builder", "arrays", "--jobs", str(jobs),
+                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    assert proc.stderr is not None
+    first = proc.stderr.readline()  # the first model's line: the export is writing
+    assert first.startswith("[1/"), first
+    time.sleep(0.5)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()  # the models' lines, then one line of the stop
+    assert "interrupted" in lines[-1] and "Traceback" not in err
+    assert all(ln.startswith("[") for ln in lines[:-1])
+    left = [p.name for p in out.rglob("*") if ".tmp" in p.name]
+    assert not left
+    assert not (out / "manifest.csv").exists()
+    for gz in (out / "models").glob("*.gz"):
+        gzip.decompress(gz.read_bytes())  # every file written is whole

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from bendbench.ground.colmap import FILE_FORMATS
+from bendbench.ground.errors import FormatError
 from bendbench.ground.names import guard_outputs, guard_trees
 from bendbench.harness import collection
 from bendbench.harness.suites import suite_path
@@ -33,12 +34,17 @@ def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("--resume", action="store_true",
                    help="keep each model file an earlier export wrote here whose sealed map "
                    "matches and whose file hashes to it")
+    c.add_argument("--jobs", type=int, default=1,
+                   help="models written at a time, each in a worker process (the files are "
+                   "the same for every number)")
     c.add_argument("--quiet", action="store_true", help="no line per model")
     c.add_argument("-o", "--output", required=True, help="the collection folder")
 
 
 def run(args: argparse.Namespace) -> int:
     """Write every model of a suite, with column maps and a manifest, into a folder."""
+    if not 1 <= args.jobs <= 64:
+        raise FormatError("must be between 1 and 64", "--jobs")
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     inputs = {"--suite": suite_path(args.suite), "--best": args.best}
     o = Path(args.output)
@@ -48,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         args.suite, args.output, args.formulations, formats, args.gzip, args.variants,
         args.best, args.max_free_pixels,
         progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)),
-        builder=args.builder, resume=args.resume)
+        builder=args.builder, resume=args.resume, jobs=args.jobs)
     print(f"{out.directory}/manifest.csv: {out.rows} rows, {out.written} files written, "
           f"{out.refused} not written (the format cannot hold the model)"
           + (f", {out.kept} kept from before" if out.kept else "") + "; "

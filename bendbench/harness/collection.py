@@ -172,7 +172,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
                       which: str = "all", best: str | os.PathLike[str] | None = None,
                       max_free_pixels: int | None = None,
                       progress: Callable[[str], None] | None = None,
-                      builder: str = "pyomo", resume: bool = False) -> CollectionSummary:
+                      builder: str = "pyomo", resume: bool = False, jobs: int = 1
+                      ) -> CollectionSummary:
     """Write the collection of ``suite`` into ``out_dir`` (see the module doc).
 
     Args:
@@ -193,6 +194,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
         builder: ``pyomo``, or ``arrays``: the vectorised builder writes the files of the
             formulations that declare it (block-form maps, columns ``c0, c1, ...``; an .nl
             file's order in the map's ``sequence``), Pyomo every other file.
+        jobs: models written at a time, each by a worker process (the files and the
+            manifest are the same for every number of jobs).
     """
     t0 = time.perf_counter()
     if builder not in BUILDERS:
@@ -207,20 +210,20 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     best_file = committed_path() if best is None else Path(best)
     loaded, known, rescorer = _load(s, best_file, best is not None, max_free_pixels)
     per_instance = sum(len(v) for v in plan.values())
-    out = _Out(Path(out_dir), formats, gzip_files, progress, builder, resume=resume,
-               total=len(loaded) * per_instance, t0=t0,
-               pixels_left=per_instance * sum(inst.n_free for _, inst in loaded))
-    for spec, inst in loaded:
-        out.instance(spec, inst, forms, plan, known, rescorer)
-    rows = out.rows
-    write_solu(out.root / SOLU_FILE, rows)
-    write_manifest(out.root / "manifest.csv", rows)
-    write_text(out.root / "README.md", _readme(s.name, formats, gzip_files, which))
+    w = _Writer(Path(out_dir), formats, gzip_files, builder, resume)
+    models = [t for spec, inst in loaded
+              for t in w.instance(spec, inst, forms, plan, known, rescorer)]
+    assert len(models) == len(loaded) * per_instance
+    done, kept = _write_all(w, models, jobs, progress, t0)
+    rows = [r for d in done for r in d.rows]
+    write_solu(w.root / SOLU_FILE, rows)
+    write_manifest(w.root / "manifest.csv", rows)
+    write_text(w.root / "README.md", _readme(s.name, formats, gzip_files, which))
     n_written = sum(1 for r in rows if r["written"])
-    return CollectionSummary(out.root, len(rows), n_written, len(rows) - n_written,
+    return CollectionSummary(w.root, len(rows), n_written, len(rows) - n_written,
                              time.perf_counter() - t0,
                              str(best_file) if best_file is not None else None,
-                             rescorer.notes if rescorer is not None else [], out.kept)
+                             rescorer.notes if rescorer is not None else [], kept)
 
 
 def _load(s: Any, best_file: Path | None, given: bool, max_free_pixels: int | None
@@ -287,32 +290,53 @@ def _point_value(rows: list[dict[str, Any]], stem: str, value: float) -> None:
 
 
 @dataclass
-class _Out:
-    """Where the collection is written, how, and the manifest's rows so far."""
+class _Model:
+    """One model to write: formulation ``formulation`` with ``opts`` of ``inst`` (the jumps of
+    a fixed-jump model in ``jumps``), named ``stem``, its manifest columns ``base``, its map's
+    further fields ``meta``, the instance's shipped best point (None without one)."""
+
+    inst: Any
+    formulation: str
+    opts: dict[str, Any]
+    jumps: Any
+    stem: str
+    base: dict[str, Any]
+    meta: dict[str, Any]
+    point: Any
+
+
+@dataclass
+class _Done:
+    """What writing one model did: its manifest rows, the files kept from an earlier export,
+    whether one was written, its wall seconds, its free pixels."""
+
+    rows: list[dict[str, Any]]
+    kept: int
+    wrote: bool
+    seconds: float
+    pixels: int
+
+
+@dataclass(frozen=True)
+class _Writer:
+    """How the collection's models are written (what a worker process is handed)."""
 
     root: Path
     formats: tuple[str, ...]
     gzip_files: bool
-    progress: Callable[[str], None] | None
     builder: str = "pyomo"
-    rows: list[dict[str, Any]] = field(default_factory=list)
     resume: bool = False
-    kept: int = 0
-    total: int = 0
-    t0: float = 0.0
-    done: int = 0
-    #: Free pixels summed over the models not yet done; seconds and pixels of the models
-    #: written so far (not kept): what the estimate of the time left is made from.
-    pixels_left: int = 0
-    written_s: float = 0.0
-    written_px: int = 0
+
+    @property
+    def models(self) -> Path:
+        """The models' folder."""
+        return self.root / "models"
 
     def instance(self, spec: Any, inst: Any, forms: list[Any],
                  plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
-                 rescorer: Rescorer | None) -> None:
-        """Write every model of one instance (and the instance itself), with the .sol files
-        of its best point beside every model with free jumps, that point's value the model's
-        reference where nothing better is known."""
+                 rescorer: Rescorer | None) -> list[_Model]:
+        """Write the instance itself (and the jumps of its fixed-jump models); return its
+        models to write, each with the instance's shipped best point."""
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
         (self.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
@@ -321,6 +345,7 @@ class _Out:
         _, b = entry_for(known, inst.content_sha256)
         point = shipped_point(b, rescorer, inst)
         jumps = None
+        out = []
         for f in forms:
             for opts in plan[f.name]:
                 stem = model_name(name, f.name, opts)
@@ -335,36 +360,23 @@ class _Out:
                     jf = self.models / f"{stem}.jumps.json"
                     jumps.write(jf, inst)
                     meta["jumps_file"] = jf.name
-                kept, t_model = self.kept, time.perf_counter()
-                written = self.variant(inst, f, opts, jumps if f.fixed_jumps else None, stem,
-                                       base, meta)
-                value = write_sols(inst, f, opts, point, written, self.root) \
-                    if written and point is not None else None
-                if value is not None:
-                    _point_value(self.rows, stem, value)
-                self.pixels_left -= inst.n_free
-                if len(written) > self.kept - kept:  # a model written, not only kept
-                    self.written_s += time.perf_counter() - t_model
-                    self.written_px += inst.n_free
-                self._progress(stem, len(written), self.kept - kept)
+                out.append(_Model(inst, f.name, opts, jumps if f.fixed_jumps else None, stem,
+                                  base, meta, point))
+        return out
 
-    def _progress(self, stem: str, files: int, kept: int) -> None:
-        self.done += 1
-        if self.progress is None:
-            return
-        el = time.perf_counter() - self.t0
-        # a model's time grows with its pixels, and kept models take next to none: the time
-        # left is the written models' seconds per pixel times the pixels left
-        left = self.written_s / self.written_px * self.pixels_left if self.written_px \
-            else el / self.done * (self.total - self.done)
-        how = f"{files} files" + (f", {kept} kept" if kept else "")
-        self.progress(f"[{self.done}/{self.total}] {stem}: {how} (elapsed {el:.0f} s, about "
-                      f"{left:.0f} s left)")
-
-    @property
-    def models(self) -> Path:
-        """The models' folder."""
-        return self.root / "models"
+    def model(self, t: _Model) -> _Done:
+        """Write one model in every format that holds it, with the .sol files of the shipped
+        point beside it (a model with free jumps), that point's value its reference where
+        nothing better is known."""
+        t0 = time.perf_counter()
+        f = get_formulation(t.formulation)
+        rows: list[dict[str, Any]] = []
+        written, kept = self.variant(t.inst, f, t.opts, t.jumps, t.stem, t.base, t.meta, rows)
+        value = write_sols(t.inst, f, t.opts, t.point, written, self.root) \
+            if written and t.point is not None else None
+        if value is not None:
+            _point_value(rows, t.stem, value)
+        return _Done(rows, kept, len(written) > kept, time.perf_counter() - t0, t.inst.n_free)
 
     def builder_for(self, f: Any, fmt: str) -> str:
         """The builder of formulation ``f``'s ``fmt`` file: the vectorised builder when asked
@@ -374,12 +386,15 @@ class _Out:
         return "pyomo"
 
     def variant(self, inst: Any, f: Any, opts: dict[str, Any], jumps: Any, stem: str,
-                base: dict[str, Any], meta: dict[str, Any]) -> list[Written]:
+                base: dict[str, Any], meta: dict[str, Any], rows: list[dict[str, Any]]
+                ) -> tuple[list[Written], int]:
         """Write one model (formulation ``f`` with ``opts``) in every format that holds it,
         each builder's model built once (:func:`bendbench.models.export.build`), one manifest
-        row per format; return each file written with its row, map and model."""
+        row per format into ``rows``; return each file written with its row, map and model,
+        and how many of them were kept from an earlier export."""
         built: dict[str, tuple[Built, dict[str, int]]] = {}
         written: list[Written] = []
+        kept = 0
 
         def built_by(builder: str) -> tuple[Built, dict[str, int]]:
             if builder not in built:
@@ -391,7 +406,7 @@ class _Out:
             row = dict(base, format=fmt)
             why = refusal(f, fmt)
             if why:
-                self.rows.append(dict(row, written=False, reason=why))
+                rows.append(dict(row, written=False, reason=why))
                 continue
             builder = self.builder_for(f, fmt)
             path = self.models / f"{stem}.{fmt}"
@@ -407,15 +422,15 @@ class _Out:
                 colmap = seal_gzipped(colmap, final) if self.gzip_files \
                     else seal(colmap, final)
             else:
-                self.kept += 1
-            self.rows.append(dict(row, written=True, reason="",
-                                  file=final.relative_to(self.root).as_posix(),
-                                  map_file=map_path(path).relative_to(self.root).as_posix(),
-                                  sha256=sha256_of(final), bytes=final.stat().st_size,
-                                  **colmap["counts"]))
-            written.append(Written(self.rows[-1], colmap, path,
+                kept += 1
+            rows.append(dict(row, written=True, reason="",
+                             file=final.relative_to(self.root).as_posix(),
+                             map_file=map_path(path).relative_to(self.root).as_posix(),
+                             sha256=sha256_of(final), bytes=final.stat().st_size,
+                             **colmap["counts"]))
+            written.append(Written(rows[-1], colmap, path,
                                    lambda builder=builder: built_by(builder)[0]))
-        return written
+        return written, kept
 
     def _kept(self, final: Path, meta: dict[str, Any], builder: str) -> dict[str, Any] | None:
         """The sealed map of a model file an earlier export wrote with the same fields and
@@ -432,6 +447,73 @@ class _Out:
             and set(colmap["counts"]) == set(COUNTS) \
             and all(isinstance(v, int) and v >= 0 for v in colmap["counts"].values())
         return colmap if same else None
+
+
+def _worker_start() -> None:
+    """A worker process of a parallel export: Ctrl-C is the parent's to handle (it ends the
+    workers with SIGTERM), SIGTERM ends a write as Ctrl-C does (its temporary file removed),
+    and an interrupted worker prints no traceback (a task's error comes back to the parent)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    os.close(null)
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _write_all(w: _Writer, models: list[_Model], jobs: int, progress: Callable[[str], None]
+               | None, t0: float) -> tuple[list[_Done], int]:
+    """Write ``models`` (in order, or on ``jobs`` worker processes), one progress line each
+    with an estimate of the time left (the written models' seconds per free pixel times the
+    pixels left, over the jobs); return what each did, in ``models``' order, and the files
+    kept. On Ctrl-C or SIGTERM the workers are ended (each removes its temporary file)."""
+    done: list[_Done | None] = [None] * len(models)
+    left = sum(t.inst.n_free for t in models)
+    spent = px = 0.0
+    kept = 0
+
+    def report(k: int, d: _Done) -> None:
+        nonlocal left, spent, px, kept
+        done[k] = d
+        kept += d.kept
+        left -= d.pixels
+        if d.wrote:  # a model's time grows with its pixels; kept models take next to none
+            spent, px = spent + d.seconds, px + d.pixels
+        if progress is None:
+            return
+        n = sum(x is not None for x in done)
+        el = time.perf_counter() - t0
+        est = spent / px * left / jobs if px else el / n * (len(models) - n)
+        how = f"{len([r for r in d.rows if r['written']])} files" \
+            + (f", {d.kept} kept" if d.kept else "")
+        progress(f"[{n}/{len(models)}] {models[k].stem}: {how} (elapsed {el:.0f} s, about "
+                 f"{est:.0f} s left)")
+
+    if jobs <= 1:
+        for k, t in enumerate(models):
+            report(k, w.model(t))
+    else:
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        pool = cf.ProcessPoolExecutor(jobs, mp.get_context("fork"), initializer=_worker_start)
+        try:
+            futures = {pool.submit(w.model, t): k for k, t in enumerate(models)}
+            for fut in cf.as_completed(futures):
+                report(futures[fut], fut.result())
+        except BaseException:
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()  # SIGTERM: the worker's write cleans up after itself
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+    assert all(d is not None for d in done)
+    return [d for d in done if d is not None], kept
 
 
 @dataclass

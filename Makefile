@@ -50,19 +50,23 @@ bench-smoke: $(STAMP)
 bench-full: $(STAMP)
 	$(BIN)/bendbench bench --suite full --jobs 2 --out results/full
 
-# The model collection for solvers elsewhere (every variant of the default suite's instances up
-# to 16x16, gzipped, with manifest.csv and collection.solu; resumable); see docs/collection.md.
+# The model collection for solvers elsewhere (every variant of every instance of the default
+# suite, gzipped, written by the vectorised builder on two processes, with manifest.csv and
+# collection.solu; resumable); see docs/collection.md.
 export: $(STAMP)
-	$(BIN)/bendbench export-collection --suite default --max-free-pixels 256 --gzip --quiet --resume -o collection
+	$(BIN)/bendbench export-collection --suite default --builder arrays --jobs 2 --gzip --quiet --resume -o collection
 
-# Reference values of that collection, MIPLIB's way: HiGHS (MILP, convex QP) and SCIP (every
-# class) solve each model's own file on one thread within 5000 nodes (deterministic; a 30 s
-# wall-clock cap, which the answers flag when it ends a solve), every point checked and
-# re-scored; collection.solu, manifest.csv and the answers' table then go to results/collection.
+# Reference values of that collection, MIPLIB's way: HiGHS (MILP, convex QP), SCIP (every
+# class) and the free editions of COPT, CPLEX, Gurobi and Xpress where a model fits (their
+# classes) solve each model up to 16x16 from its own file on one thread within 5000 nodes
+# (deterministic; a 30 s wall-clock cap, which the answers flag when it ends a solve), every
+# point checked and re-scored; the larger models keep the export's values (the shipped best
+# points and the proven bounds); collection.solu, manifest.csv and the answers' table then
+# go to results/collection.
 # Resumable: an answer whose model file and limits are unchanged is kept once its point
 # checks again.
 bench-collection: export
-	$(BIN)/bendbench bench-collection collection --nodes 5000 --seconds 30 --jobs 2 --quiet
+	$(BIN)/bendbench bench-collection collection --nodes 5000 --seconds 30 --max-free-pixels 256 --jobs 2 --quiet
 	mkdir -p results/collection
 	cp collection/manifest.csv collection/collection.solu collection/bench/answers.csv results/collection/
 

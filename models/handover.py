@@ -273,9 +273,11 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         # and r0, r1, ... in row order
         if h.writeModel(tmp) == highspy.HighsStatus.kError:
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
-        if model.products is not None:
+        if model.products is not None or (fmt == "lp" and model.integer.any()):
             text = Path(tmp).read_text()
-            Path(tmp).write_text(with_products(text, fmt, model.products))
+            if model.products is not None:
+                text = with_products(text, fmt, model.products)
+            Path(tmp).write_text(without_empty_semi(text) if fmt == "lp" else text)
 
     atomic_write_with(target, go)
     return colmap.in_blocks(target, fmt, fields, model.blocks, over=model.block_over())
@@ -326,6 +328,14 @@ def with_products(text: str, fmt: str,
         body, rel, rhs = _split_relation(lines[k])
         lines[k] = f"{body} + [ {terms} ] {rel} {rhs}"
     return "\n".join(lines)
+
+
+def without_empty_semi(text: str) -> str:
+    """HiGHS's .lp ``text`` of a MIP without the empty ``semi`` section it writes before
+    ``end`` (there are no semi-continuous columns): COPT's reader refuses a section without
+    columns ("Error at line N, raw input: 'semi'"); every other reader skips it."""
+    head, sep, tail = text.rpartition("\nsemi\nend")
+    return head + "\nend" + tail if sep else text
 
 
 def _split_relation(line: str) -> tuple[str, str, str]:

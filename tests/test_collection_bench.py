@@ -467,3 +467,24 @@ def test_an_interrupted_export_leaves_no_temporary_file(jobs: int, sig: str,
     assert not (out / "manifest.csv").exists()
     for gz in (out / "models").glob("*.gz"):
         gzip.decompress(gz.read_bytes())  # every file written is whole
+
+
+@pytest.mark.parametrize("solver", FREE_EDITIONS)
+def test_a_free_edition_reads_every_file_the_vectorised_builder_writes(solver: str,
+                                                                        tmp_path: Path) -> None:
+    """Each free edition that runs here reads the .lp (or .mps) of every model of the arrays
+    export it solves (COPT refused HiGHS's empty ``semi`` section): no answer is an error."""
+    from bendbench.runners.model_files import FILE_SOLVERS
+
+    why = FILE_SOLVERS[solver].cannot_run_here()
+    if why:
+        pytest.skip(why)
+    small_suite(tmp_path)
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", None, ("mps", "lp"),
+                      which="default", builder="arrays")
+    bench_collection(tmp_path / "c", [solver], FileLimits(200, 15.0))
+    answers = [json.loads(p.read_text()) for p in (tmp_path / "c" / "bench" / "answers").glob(
+        f"*.{solver}.json")]
+    assert answers
+    assert all(a["status"] != "error" for a in answers), [
+        (a["name"], a["message"]) for a in answers if a["status"] == "error"]

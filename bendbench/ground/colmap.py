@@ -82,8 +82,10 @@ def map_path(model_file: str | os.PathLike[str]) -> Path:
 
 
 #: The version of bendbench's own amendments to the writers' output (an .mps file's every
-#: column declared: models/writer.declare_every_column); raised with each change of them.
-AMENDMENTS = "2"
+#: column declared: models/writer.declare_every_column; the products of a row added to
+#: HiGHS's .mps and .lp, and its .lp's empty ``semi`` section left out:
+#: models/handover.write); raised with each change of them.
+AMENDMENTS = "3"
 
 
 def writer_versions() -> dict[str, str]:

@@ -82,10 +82,12 @@ bench-sizes: $(STAMP)
 	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
 	$(BIN)/python benchmarks/map_sizes.py --instance mixed-64-s1 --out results/map_sizes.md
 
-# The collection's export of one 64x64 grid, every variant, through Pyomo and the vectorised
-# builder (about 20 minutes on 2 cores).
+# The collection's export of one 64x64 grid, every variant, by the vectorised builder on one
+# and two processes and through Pyomo on two, then of the whole default suite (about 15
+# minutes on 2 cores).
 bench-export: $(STAMP)
-	$(BIN)/python benchmarks/export_speed.py --instance mixed-64-s1 --repeats 3 --pyomo-repeats 1 --gzip --out results/export_speed.md
+	$(BIN)/python benchmarks/export_speed.py --instance mixed-64-s1 --runs arrays:1:3 arrays:2:3 pyomo:2:1 --out results/export_speed.md
+	$(BIN)/python benchmarks/export_speed.py --suite default --runs arrays:2:1 --out results/export_suite.md
 
 bench-polish: $(STAMP)
 	$(BIN)/python benchmarks/polish.py --sizes 16 64 256 512 --repeats 3 --highs-up-to 64 --lbfgs-up-to 256 --out results/polish_methods.md

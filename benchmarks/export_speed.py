@@ -1,25 +1,22 @@
-"""Wall seconds of the collection's export of one instance, every variant and format, by
-formulation and builder.
+"""Wall seconds of the collection's export, every variant and format, by builder and number of
+worker processes: of one instance (the default), or of a whole suite.
 
-Usage: python benchmarks/export_speed.py [--instance mixed-64-s1] [--repeats 3]
-                                         [--pyomo-repeats N] [--gzip]
-                                         [--builders pyomo arrays] [--out FILE.md]
+Usage: python benchmarks/export_speed.py [--instance mixed-64-s1 | --suite default]
+                                         [--runs arrays:1:3 arrays:2:3 pyomo:2:1]
+                                         [--out FILE.md]
 
-For each formulation and builder it runs ``bendbench export-collection`` (in process) on a
-suite of the one library instance with ``--variants all --formulations NAME`` into a new
-folder, every format the formulation holds, and takes the median wall time over the repeats
-(``--pyomo-repeats`` of them for Pyomo, the slow one); the builders of one formulation run in
-turn within each repeat, so their ratio is measured in one run. Each export's seconds go to
-stderr as it ends. With ``--builder arrays`` the vectorised builder writes what it covers and
-Pyomo the rest (``models/arrays.py``), so a formulation without arrays takes the same time
-both ways.
+Each run ``BUILDER:JOBS:REPEATS`` is ``bendbench export-collection --variants all --gzip
+--builder BUILDER --jobs JOBS`` (in process) into a new folder, every formulation and every
+format it holds, ``REPEATS`` times; the table gives each run's median wall seconds, and each
+run's ratio to the last run with the same number of jobs and another builder (the runs take
+turns within each repeat, so a ratio is measured in one run of this script). Each export's
+seconds go to stderr as it ends.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
 import shutil
 import statistics
 import sys
@@ -27,79 +24,68 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchkit import publish
+from benchkit import made_by, publish
 
-from bendbench.harness.collection import VARIANTS, export_collection
-from bendbench.models import FORMULATIONS
+from bendbench.harness.collection import export_collection
 
 
-def one(suite: Path, out: Path, formulation: str, builder: str, gzip: bool) -> tuple[float, int]:
-    """Seconds of one export and the number of files it wrote."""
+def one(suite: str, out: Path, builder: str, jobs: int) -> tuple[float, int, int]:
+    """Seconds of one export, the models and the files it wrote."""
     t = time.perf_counter()
-    s = export_collection(str(suite), out, [formulation], ("nl", "mps", "lp"), gzip_files=gzip,
-                          which="all", builder=builder)
-    return time.perf_counter() - t, int(s.written)
+    s = export_collection(suite, out, None, ("nl", "mps", "lp"), gzip_files=True,
+                          which="all", builder=builder, jobs=jobs)
+    return time.perf_counter() - t, int(s.rows) // 3, int(s.written)
 
 
 def main() -> int:
     """Time, then print (and optionally write) the Markdown table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--instance", default="mixed-64-s1")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--pyomo-repeats", type=int)
-    ap.add_argument("--gzip", action="store_true")
-    ap.add_argument("--builders", nargs="+", default=["pyomo", "arrays"])
+    what = ap.add_mutually_exclusive_group()
+    what.add_argument("--instance", default="mixed-64-s1")
+    what.add_argument("--suite")
+    ap.add_argument("--runs", nargs="+", default=["arrays:1:3", "arrays:2:3", "pyomo:2:1"])
     ap.add_argument("--out")
     args = ap.parse_args()
-    assert "all" in VARIANTS
-    times: dict[tuple[str, str], list[float]] = {}
-    files: dict[tuple[str, str], int] = {}
+    runs = []
+    for r in args.runs:
+        builder, jobs, repeats = r.split(":")
+        runs.append((builder, int(jobs), int(repeats)))
+    times: dict[int, list[float]] = {}
+    counts: dict[int, tuple[int, int]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        suite = Path(tmp) / "suite.json"
-        suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "speed",
-                                     "time_limit": 1, "instances": [{"library": args.instance}],
-                                     "methods": [{"solver": "greedy"}]}))
-        k = 0
-        pyomo_repeats = args.repeats if args.pyomo_repeats is None else args.pyomo_repeats
-        for rep in range(args.repeats):
-            for f in FORMULATIONS:
-                for b in args.builders:
-                    if b == "pyomo" and rep >= pyomo_repeats:
-                        continue
-                    k += 1
-                    sec, n = one(suite, Path(tmp) / f"c{k}", f, b, args.gzip)
-                    print(f"{f} {b}: {sec:.2f} s, {n} files", file=sys.stderr, flush=True)
-                    times.setdefault((f, b), []).append(sec)
-                    files[(f, b)] = n
-                    shutil.rmtree(Path(tmp) / f"c{k}")
-    head = " | ".join(f"{b} (s)" for b in args.builders)
+        if args.suite:
+            suite, label = args.suite, f"the suite `{args.suite}`"
+        else:
+            suite = str(Path(tmp) / "suite.json")
+            Path(suite).write_text(json.dumps({
+                "format": "bendbench.suite/1", "name": "speed", "time_limit": 1,
+                "instances": [{"library": args.instance}], "methods": [{"solver": "greedy"}]}))
+            label = f"the instance {args.instance}"
+        for rep in range(max(r[2] for r in runs)):
+            for k, (builder, jobs, repeats) in enumerate(runs):
+                if rep >= repeats:
+                    continue
+                out = Path(tmp) / f"c{k}-{rep}"
+                sec, models, files = one(suite, out, builder, jobs)
+                print(f"{builder} on {jobs} jobs: {sec:.1f} s, {models} models, {files} files",
+                      file=sys.stderr, flush=True)
+                times.setdefault(k, []).append(sec)
+                counts[k] = (models, files)
+                shutil.rmtree(out)
     lines = ["# Export speed", "",
-             f"Made by `python benchmarks/export_speed.py --instance {args.instance} --repeats "
-             f"{args.repeats}"
-             + (f" --pyomo-repeats {args.pyomo_repeats}" if args.pyomo_repeats is not None
-                else "")
-             + f"{' --gzip' if args.gzip else ''} --builders "
-             f"{' '.join(args.builders)}` on {platform.machine()}, Python "
-             f"{platform.python_version()}: `export-collection --variants all` of the one "
-             "instance, one formulation at a time, every format it holds; medians of the "
-             "repeats, wall seconds.", "",
-             f"| formulation | files | {head} |" + (" ratio |" if len(args.builders) == 2
-                                                   else ""),
-             "| --- | ---: |" + " ---: |" * len(args.builders)
-             + (" ---: |" if len(args.builders) == 2 else "")]
-    total = {b: 0.0 for b in args.builders}
-    for f in FORMULATIONS:
-        med = [statistics.median(times[(f, b)]) for b in args.builders]
-        for b, m in zip(args.builders, med, strict=True):
-            total[b] += m
-        row = f"| {f} | {files[(f, args.builders[0])]} | " + " | ".join(f"{m:.2f}" for m in med)
-        if len(med) == 2:
-            row += f" | {med[1] / med[0]:.2f}"
-        lines.append(row + " |")
-    lines.append(f"| all | {sum(files[(f, args.builders[0])] for f in FORMULATIONS)} | "
-                 + " | ".join(f"{total[b]:.2f}" for b in args.builders)
-                 + (f" | {total[args.builders[1]] / total[args.builders[0]]:.2f}"
-                    if len(args.builders) == 2 else "") + " |")
+             f"{made_by()}: `export-collection --variants all --gzip` of {label}, every "
+             "formulation and format, by builder and worker processes (`--jobs`); medians "
+             "of the repeats, wall seconds; the ratio is to the run on as many jobs with "
+             "the other builder, measured in the same run.", "",
+             "| builder | jobs | models | files | repeats | seconds | ratio |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    med = {k: statistics.median(v) for k, v in times.items()}
+    for k, (builder, jobs, repeats) in enumerate(runs):
+        other = [j for j, (b, jb, _) in enumerate(runs) if jb == jobs and b != builder]
+        ratio = f"{med[k] / med[other[-1]]:.2f}" if other else ""
+        models, files = counts[k]
+        lines.append(f"| {builder} | {jobs} | {models} | {files} | {repeats} | {med[k]:.1f} | "
+                     f"{ratio} |")
     return publish("\n".join(lines) + "\n", args.out)
 
 

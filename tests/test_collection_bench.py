@@ -488,3 +488,18 @@ def test_a_free_edition_reads_every_file_the_vectorised_builder_writes(solver: s
     assert answers
     assert all(a["status"] != "error" for a in answers), [
         (a["name"], a["message"]) for a in answers if a["status"] == "error"]
+
+
+def test_formulations_limit_the_solves_and_keep_every_answer(benched: Path, tmp_path: Path
+                                                              ) -> None:
+    """bench-collection --formulations: only those models are solved; the others keep their
+    answers and values."""
+    copy = tmp_path / "c"
+    shutil.copytree(benched, copy)
+    before = solu(copy)
+    for a in (copy / "bench" / "answers").glob("cbsmall_qp_polish_*.json"):
+        a.unlink()
+    summary = bench_collection(copy, ["highs"], LIMITS, formulations=["qp_polish"])
+    assert summary.ran == 1
+    assert solu(copy) == before
+    assert main(["bench-collection", str(copy), "--formulations", "nosuch"]) == 2

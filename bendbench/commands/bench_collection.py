@@ -9,6 +9,7 @@ import sys
 
 from bendbench.ground.errors import FormatError
 from bendbench.harness import collection_bench
+from bendbench.models import FORMULATIONS
 from bendbench.runners.model_files import FILE_SOLVERS, FileLimits
 
 
@@ -22,6 +23,8 @@ def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("--seconds", type=float, default=collection_bench.DEFAULT_SECONDS,
                    help="wall-clock cap per solve (a solve it ends is not repeatable)")
     c.add_argument("--max-free-pixels", type=int, help="solve no larger model")
+    c.add_argument("--formulations", nargs="+", metavar="NAME",
+                   help="solve the models of these formulations only")
     c.add_argument("--jobs", type=int, default=1, help="solves at a time")
     c.add_argument("--kept-only", action="store_true",
                    help="solve nothing: the reference values from the answers kept (under any "
@@ -34,12 +37,17 @@ def run(args: argparse.Namespace) -> int:
     if args.nodes < 1 or not 0 < args.seconds <= 86400 or args.jobs < 1:
         raise FormatError("--nodes and --jobs must be at least 1, --seconds in (0, 86400]",
                           "bench-collection")
+    if args.formulations:
+        bad = [f for f in args.formulations if f not in FORMULATIONS]
+        if bad:
+            raise FormatError(f"unknown formulation {bad[0]!r}; known: "
+                              f"{', '.join(FORMULATIONS)}", "--formulations")
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()] if args.solvers \
         else None
     out = collection_bench.bench_collection(
         args.directory, solvers, FileLimits(args.nodes, args.seconds), args.max_free_pixels,
         args.jobs, None if args.quiet else (lambda line: print(line, file=sys.stderr)),
-        solve=not args.kept_only)
+        solve=not args.kept_only, formulations=args.formulations)
     counts = ", ".join(f"{n} {k}" for k, n in sorted(out.statuses.items()))
     print(f"{args.directory}/collection.solu: {counts} models; {out.ran} solves run, "
           f"{out.kept} kept from before" + (f", {out.unsolved} not run" if out.unsolved else "")

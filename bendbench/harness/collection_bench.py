@@ -157,12 +157,14 @@ def row_size(row: dict[str, str]) -> ModelSize:
 
 
 def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],
-         max_free_pixels: int | None = None, refused: list[str] | None = None) -> list[Task]:
+         max_free_pixels: int | None = None, refused: list[str] | None = None,
+         formulations: list[str] | None = None) -> list[Task]:
     """The solves to run: every model (smallest first; of one size, those the manifest
     knows no value of first, so that a run stopped early leaves the fewest unknown) by every
     solver of ``solvers`` that solves its class, on the first format it reads that the
     collection wrote, unless the file's counts are over the solver's free-edition limits
-    (checked before the file is read; each such solve is named in ``refused``)."""
+    (checked before the file is read; each such solve is named in ``refused``); only the
+    models of ``formulations`` where given."""
     tasks = []
 
     def order_of(n: str) -> tuple[int, bool, str]:
@@ -178,6 +180,8 @@ def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: lis
             continue
         row = next(iter(files.values()))
         if max_free_pixels is not None and int(row["free_pixels"]) > max_free_pixels:
+            continue
+        if formulations is not None and row["formulation"] not in formulations:
             continue
         for s in solvers:
             fs = FILE_SOLVERS[s]
@@ -366,13 +370,15 @@ def write_references(root: Path, rows: list[dict[str, str]],
 def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | None = None,
                      limits: FileLimits | None = None, max_free_pixels: int | None = None,
                      jobs: int = 1, progress: Callable[[str], None] | None = None,
-                     solve: bool = True) -> BenchSummary:
+                     solve: bool = True, formulations: list[str] | None = None
+                     ) -> BenchSummary:
     """Run the file solvers on the collection in ``directory`` and write its reference values
     (see the module doc). ``solvers``: names of :data:`FILE_SOLVERS` (default: every one that
     can run here); ``limits``: per solve (default DEFAULT_NODES nodes, DEFAULT_SECONDS s);
     ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
     solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
-    the reference values from the answers kept under any limits (each checked again)."""
+    the reference values from the answers kept under any limits (each checked again);
+    ``formulations``: solve the models of these only (every model keeps its answers)."""
     t0 = time.perf_counter()
     root = Path(directory).resolve()  # inside() answers resolved paths
     if not (root / "manifest.csv").is_file():
@@ -390,7 +396,7 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     rows, by_name = _models(root)
     export = export_values(root, rows)
     refused: list[str] = []
-    tasks = plan(root, by_name, names, max_free_pixels, refused)
+    tasks = plan(root, by_name, names, max_free_pixels, refused, formulations)
     summary = BenchSummary(over_limits=len(refused))
     answers: dict[str, list[dict[str, Any]]] = {}
     todo = []
@@ -404,6 +410,15 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
         else:
             answers.setdefault(t.name, []).append(kept)
             summary.kept += 1
+    # the answers of the solves not asked for this time (another solver, size or formulation)
+    # are evidence too, under any limits, each checked again
+    asked = {(t.name, t.solver) for t in tasks}
+    for t in plan(root, by_name, list(FILE_SOLVERS)):
+        if (t.name, t.solver) not in asked and _answer_path(root, t).is_file():
+            kept = _kept(root, t, None)
+            if kept is not None:
+                answers.setdefault(t.name, []).append(kept)
+                summary.kept += 1
 
     def one(t: Task) -> tuple[Task, dict[str, Any] | None]:
         return t, run_task(root, t, limits)

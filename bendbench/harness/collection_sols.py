@@ -5,6 +5,7 @@ at (:func:`greedy_jumps`)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -63,18 +64,25 @@ def write_sols(inst: Any, f: Any, opts: dict[str, Any], point: tuple[np.ndarray,
         if w.colmap.get("objective_form") == "epigraph" and w.built().builder == "pyomo":
             epigraph_form(w.built().model, True)
     sols = []
+    texts: dict[tuple[int, tuple[str, ...]], str] = {}  # files of one model in one order: once
     for w in written:
         bm = w.built()
         if id(bm) not in at:
             at[id(bm)] = bm.values_at(point)
         objective, values = at[id(bm)]
-        names = column_names(w.colmap)
-        if any(values.get(n) is None for n in names) or not same_energy(objective, scored):
+        names = tuple(column_names(w.colmap))
+        if not same_energy(objective, scored):
             return None
-        sols.append((w, {n: float(values[n]) for n in names}))
-    for w, values in sols:
+        key = (id(bm), names)
+        if key not in texts:
+            got = [values.get(n) for n in names]
+            if any(v is None for v in got):
+                return None
+            texts[key] = miplib_sol_text(scored, names, got)  # type: ignore[arg-type]
+        sols.append((w, texts[key]))
+    for w, text in sols:
         sol = Path(f"{w.path}.sol")
-        write_miplib_sol(sol, scored, values)
+        write_text(sol, text)
         w.row["sol_file"] = sol.relative_to(root).as_posix()
     return scored
 
@@ -85,9 +93,15 @@ def greedy_jumps(inst: Any) -> Any:
     return Solution(inst.name, a, b, pr, pu, solver="greedy")
 
 
+def miplib_sol_text(objective: float, names: Sequence[str], values: Sequence[float]) -> str:
+    """MIPLIB's ``.sol`` text: ``=obj= VALUE``, then ``NAME VALUE`` per column, in order."""
+    lines = [f"=obj= {objective!r}"] + [f"{n} {float(v)!r}"
+                                         for n, v in zip(names, values, strict=True)]
+    return "\n".join(lines) + "\n"
+
+
 def write_miplib_sol(path: Path, objective: float, values: dict[str, float]) -> str:
     """MIPLIB's ``.sol`` at ``path`` (``=obj= VALUE``, then ``NAME VALUE`` per column in the
     order of ``values``), written atomically; its sha256."""
-    lines = [f"=obj= {objective!r}"] + [f"{n} {float(v)!r}" for n, v in values.items()]
-    write_text(path, "\n".join(lines) + "\n")
+    write_text(path, miplib_sol_text(objective, list(values), list(values.values())))
     return sha256_of(path)

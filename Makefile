@@ -82,10 +82,11 @@ bench-sizes: $(STAMP)
 	$(BIN)/python benchmarks/model_sizes.py --sizes 16 64 128 --repeats 3 --out results/model_sizes.md
 	$(BIN)/python benchmarks/map_sizes.py --instance mixed-64-s1 --out results/map_sizes.md
 
-# The collection's export of one 64x64 grid, every variant, by the vectorised builder on one
-# and two processes and through Pyomo on two, then of the whole default suite (about 15
-# minutes on 2 cores).
+# The collection's gzip levels, its export of one 64x64 grid, every variant, by the vectorised
+# builder on one and two processes and through Pyomo on two, then of the whole default suite
+# (about 15 minutes on 2 cores).
 bench-export: $(STAMP)
+	$(BIN)/python benchmarks/gzip_levels.py --out results/gzip_levels.md
 	$(BIN)/python benchmarks/export_speed.py --instance mixed-64-s1 --runs arrays:1:3 arrays:2:3 pyomo:2:1 --out results/export_speed.md
 	$(BIN)/python benchmarks/export_speed.py --suite default --runs arrays:2:1 --out results/export_suite.md
 

@@ -1,7 +1,7 @@
 """Seconds and bytes of the collection's gzip at each compression level, on the files of one
 instance's export (what ``export-collection --gzip`` compresses).
 
-Usage: python benchmarks/gzip_levels.py [--instance mixed-64-s1] [--levels 1 6 9]
+Usage: python benchmarks/gzip_levels.py [--instance mixed-64-s1] [--levels 1 4 6 9]
                                         [--repeats 3] [--out FILE.md]
 
 It exports the instance's default variant of every formulation uncompressed with the
@@ -31,7 +31,7 @@ def main() -> int:
     """Export, compress at each level, print (and optionally write) the Markdown table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--instance", default="mixed-64-s1")
-    ap.add_argument("--levels", type=int, nargs="+", default=[1, 6, 9])
+    ap.add_argument("--levels", type=int, nargs="+", default=[1, 4, 6, 9])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out")
     args = ap.parse_args()

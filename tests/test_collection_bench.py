@@ -503,3 +503,18 @@ def test_formulations_limit_the_solves_and_keep_every_answer(benched: Path, tmp_
     assert summary.ran == 1
     assert solu(copy) == before
     assert main(["bench-collection", str(copy), "--formulations", "nosuch"]) == 2
+
+
+def test_the_export_gives_qp_polish_its_polished_point(tmp_path: Path) -> None:
+    """Before any solve, a qp_polish model's value is the polish QP's at its jumps (a point
+    in the box, its .sol beside the model), not unknown."""
+    small_suite(tmp_path)
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["qp_polish"],
+                      ("mps", "lp", "nl"), which="default")
+    st, v = solu(tmp_path / "c")["cbsmall_qp_polish_sf"]
+    inst = read_instance(tmp_path / "c" / "instances" / "cbsmall.json")
+    jumps = read_solution(tmp_path / "c" / "models" / "cbsmall_qp_polish_sf.jumps.json", inst)
+    ref = polish(inst, jumps.p_right, jumps.p_up).energy
+    assert st == "=best=" and v is not None and abs(v - ref) <= 1e-9 * max(1.0, ref)
+    rows = [r for r in read_manifest(tmp_path / "c" / "manifest.csv") if r["sol_file"]]
+    assert {r["format"] for r in rows} == {"mps", "lp", "nl"}

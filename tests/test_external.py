@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bendbench.algorithms.polish import polish
 from bendbench.ground.colmap import map_path, seal
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
@@ -73,7 +74,8 @@ def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
     """collection.solu: one line per model name (not per file); the exact MIQP of the
     certified instance is =opt= at its E_angle under the seed's stroke rule; its other models
     with free jumps (strokes=either: another energy; the MILP: E_L1) =best= at their value at
-    the shipped point; qp_polish and the other instances (no point) unknown."""
+    the shipped point; qp_polish =best= at the polish QP's value at its jumps; the other
+    instances' models (no point) unknown."""
     lines = (collection / SOLU_FILE).read_text().splitlines()
     rows = [r for r in read_manifest(collection / "manifest.csv") if r["written"] == "True"]
     names = {r["name"] for r in rows}
@@ -96,6 +98,11 @@ def test_solu_file_gives_each_model_its_own_reference(collection: Path) -> None:
             assert tag[0] == "=best=" and r["model_status"] == "best", r["name"]
             at = _at_shipped_point(collection, r)
             assert float(tag[2]) == pytest.approx(at, rel=1e-12), r["name"]
+        elif r["formulation"] == "qp_polish":
+            inst = read_instance(collection / "instances" / f"{r['instance']}.json")
+            jumps = read_solution(collection / "models" / f"{r['name']}.jumps.json", inst)
+            ref = polish(inst, jumps.p_right, jumps.p_up).energy
+            assert tag[0] == "=best=" and float(tag[2]) == pytest.approx(ref, rel=1e-12)
         else:
             assert tag == ["=unkn=", r["name"]], r["name"]
 

@@ -55,7 +55,12 @@ from bendbench.harness.best import (
     load_best,
     verify_entries,
 )
-from bendbench.harness.collection_sols import greedy_jumps, shipped_point, write_sols
+from bendbench.harness.collection_sols import (
+    greedy_jumps,
+    polished_point,
+    shipped_point,
+    write_sols,
+)
 from bendbench.harness.identity import Digests
 from bendbench.harness.manifest import CONVENTIONS, SOLU_FILE, write_manifest, write_solu
 from bendbench.harness.model_values import model_dual_bound, model_reference, scores_seed_energy
@@ -148,9 +153,10 @@ class CollectionSummary:
 FIXED_OUTPUTS = ("manifest.csv", SOLU_FILE, "README.md")
 
 
-#: The model files' gzip level: the gzip tool's default, a fraction of level 9's time for
-#: files within a few per cent of its size (results/gzip_levels.md).
-GZIP_LEVEL = 6
+#: The model files' gzip level: the first of zlib's lazy-matching levels, a fraction of the
+#: time of levels 6 (the gzip tool's default) and 9 (Python's) for files within a few per
+#: cent of their sizes (results/gzip_levels.md).
+GZIP_LEVEL = 4
 
 
 def _gzip_in_place(path: Path) -> Path:
@@ -372,8 +378,10 @@ class _Writer:
         f = get_formulation(t.formulation)
         rows: list[dict[str, Any]] = []
         written, kept = self.variant(t.inst, f, t.opts, t.jumps, t.stem, t.base, t.meta, rows)
-        value = write_sols(t.inst, f, t.opts, t.point, written, self.root) \
-            if written and t.point is not None else None
+        point = polished_point(t.inst, t.jumps, t.opts) if f.fixed_jumps and written \
+            else t.point
+        value = write_sols(t.inst, f, t.opts, point, written, self.root) \
+            if written and point is not None else None
         if value is not None:
             _point_value(rows, t.stem, value)
         return _Done(rows, kept, len(written) > kept, time.perf_counter() - t0, t.inst.n_free)
@@ -419,8 +427,13 @@ class _Writer:
                 if self.gzip_files:
                     final = _gzip_in_place(path)
                 colmap["counts"] = counts  # what a resumed export states again
-                colmap = seal_gzipped(colmap, final) if self.gzip_files \
-                    else seal(colmap, final)
+                if self.gzip_files:
+                    seal_gzipped(colmap, final)
+                else:
+                    seal(colmap, final)
+                # as a resumed export reads it: a named map's columns in the order its runs
+                # give (the writer's own order may differ; an .mps or .lp names its columns)
+                colmap = read_map(final)
             else:
                 kept += 1
             rows.append(dict(row, written=True, reason="",

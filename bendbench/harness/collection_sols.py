@@ -1,7 +1,7 @@
 """The best point of a collection's instance in each model's own columns: the shipped point
 read and re-scored (:func:`shipped_point`) and MIPLIB's ``.sol`` beside each model file
 (:func:`write_sols`, every model with free jumps); the jumps a fixed-jump model is written
-at (:func:`greedy_jumps`)."""
+at (:func:`greedy_jumps`) and its polished point there (:func:`polished_point`)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ from typing import Any
 import numpy as np
 
 from bendbench.algorithms.greedy import greedy
+from bendbench.algorithms.polish import polish
 from bendbench.ground.colmap import column_names
-from bendbench.ground.energy import energy
+from bendbench.ground.energy import best_stroke_choice, energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import sha256_of, write_text
 from bendbench.ground.names import inside
@@ -43,16 +44,16 @@ def shipped_point(entry: dict[str, Any], rescorer: Rescorer | None, inst: Any
 
 def write_sols(inst: Any, f: Any, opts: dict[str, Any], point: tuple[np.ndarray, ...],
                written: list[Any], root: Path) -> float | None:
-    """Beside each written file of a model whose jumps are free (every formulation but the
-    fixed-jump one), the best point in its columns, auxiliaries tight, as MIPLIB's ``.sol``
-    (``=obj= VALUE``, then ``NAME VALUE`` per column), named in the row's ``sol_file``; return
-    the model's objective there: the energy the formulation's objective names
+    """Beside each written file of a model, ``point`` in its columns (the best point of a
+    model whose jumps are free; a fixed-jump model's polished point at its own jumps,
+    :func:`polished_point`), auxiliaries tight, as MIPLIB's ``.sol`` (``=obj= VALUE``, then
+    ``NAME VALUE`` per column), named in the row's ``sol_file``; return the model's objective
+    there: the energy the formulation's objective names
     (:meth:`~bendbench.models.common.Formulation.energy_of_objective`, with the model's stroke
     rule) computed by the energy code, which the built model's own objective must equal.
     None, and no file, when the point's jumps leave the model's bounds, a column has no value
-    or the two objectives differ."""
-    if f.fixed_jumps:
-        return None
+    or the two objectives differ (a fixed-jump model with ``strokes="either"`` whose point
+    would pick another stroke direction than the model fixes)."""
     a, b, pr, pu = point
     if opts.get("jump_bounds") == "tight" and (np.abs(pr).max(initial=0) > 1
                                                or np.abs(pu).max(initial=0) > 1):
@@ -85,6 +86,18 @@ def write_sols(inst: Any, f: Any, opts: dict[str, Any], point: tuple[np.ndarray,
         write_text(sol, text)
         w.row["sol_file"] = sol.relative_to(root).as_posix()
     return scored
+
+
+def polished_point(inst: Any, jumps: Any, opts: dict[str, Any]) -> tuple[np.ndarray, ...]:
+    """(alpha, beta, p_right, p_up): the polish QP's minimiser (:func:`~bendbench.algorithms.
+    polish.polish`, feasible in the box) at the jumps of ``jumps`` (a Solution), with the
+    stroke directions ``qp_polish`` fixes from its point under ``strokes="either"``."""
+    q = None
+    if opts.get("strokes") == "either":
+        q = best_stroke_choice(inst, np.where(inst.mask, jumps.alpha, 0.0),
+                               np.where(inst.mask, jumps.beta, 0.0))
+    res = polish(inst, jumps.p_right, jumps.p_up, q)
+    return res.alpha, res.beta, jumps.p_right, jumps.p_up
 
 
 def greedy_jumps(inst: Any) -> Any:

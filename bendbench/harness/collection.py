@@ -26,7 +26,6 @@ Layout of DIR::
 
 from __future__ import annotations
 
-import gzip
 import itertools
 import json
 import os
@@ -46,7 +45,7 @@ from bendbench.ground.colmap import (
 )
 from bendbench.ground.colmap import read as read_map
 from bendbench.ground.errors import FormatError
-from bendbench.ground.jsonio import atomic_write_with, sha256_of, write_text
+from bendbench.ground.jsonio import sha256_of, write_text
 from bendbench.ground.names import plain_name
 from bendbench.ground.options import CONVEX_CLASSES, ModelClass
 from bendbench.harness.best import (
@@ -55,6 +54,7 @@ from bendbench.harness.best import (
     load_best,
     verify_entries,
 )
+from bendbench.harness.collection_jobs import Written, gzip_in_place, write_all
 from bendbench.harness.collection_sols import (
     greedy_jumps,
     polished_point,
@@ -153,25 +153,6 @@ class CollectionSummary:
 FIXED_OUTPUTS = ("manifest.csv", SOLU_FILE, "README.md")
 
 
-#: The model files' gzip level: the first of zlib's lazy-matching levels, a fraction of the
-#: time of levels 6 (the gzip tool's default) and 9 (Python's) for files within a few per
-#: cent of their sizes (results/gzip_levels.md).
-GZIP_LEVEL = 4
-
-
-def _gzip_in_place(path: Path) -> Path:
-    gz = path.with_name(path.name + ".gz")
-
-    def write(tmp: str) -> None:
-        with open(path, "rb") as src, open(tmp, "wb") as raw, \
-                gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0,
-                              compresslevel=GZIP_LEVEL) as dst:
-            dst.write(src.read())
-    atomic_write_with(gz, write)
-    path.unlink()
-    return gz
-
-
 def export_collection(suite: str, out_dir: str | os.PathLike[str],
                       formulations: list[str] | None = None,
                       formats: tuple[str, ...] = DEFAULT_FORMATS, gzip_files: bool = False,
@@ -220,7 +201,7 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     models = [t for spec, inst in loaded
               for t in w.instance(spec, inst, forms, plan, known, rescorer)]
     assert len(models) == len(loaded) * per_instance
-    done, kept = _write_all(w, models, jobs, progress, t0)
+    done, kept = write_all(w, models, jobs, progress, t0)
     rows = [r for d in done for r in d.rows]
     write_solu(w.root / SOLU_FILE, rows)
     write_manifest(w.root / "manifest.csv", rows)
@@ -425,7 +406,7 @@ class _Writer:
                 colmap = b.write(fmt, path, {**meta, "builder": builder})
                 counts = b.counts(colmap, stats)
                 if self.gzip_files:
-                    final = _gzip_in_place(path)
+                    final = gzip_in_place(path)
                 colmap["counts"] = counts  # what a resumed export states again
                 if self.gzip_files:
                     seal_gzipped(colmap, final)
@@ -460,85 +441,6 @@ class _Writer:
             and set(colmap["counts"]) == set(COUNTS) \
             and all(isinstance(v, int) and v >= 0 for v in colmap["counts"].values())
         return colmap if same else None
-
-
-def _worker_start() -> None:
-    """A worker process of a parallel export: Ctrl-C is the parent's to handle (it ends the
-    workers with SIGTERM), SIGTERM ends a write as Ctrl-C does (its temporary file removed),
-    and an interrupted worker prints no traceback (a task's error comes back to the parent)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    null = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, 2)
-    os.close(null)
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
-def _write_all(w: _Writer, models: list[_Model], jobs: int, progress: Callable[[str], None]
-               | None, t0: float) -> tuple[list[_Done], int]:
-    """Write ``models`` (in order, or on ``jobs`` worker processes), one progress line each
-    with an estimate of the time left (the written models' seconds per free pixel times the
-    pixels left, over the jobs); return what each did, in ``models``' order, and the files
-    kept. On Ctrl-C or SIGTERM the workers are ended (each removes its temporary file)."""
-    done: list[_Done | None] = [None] * len(models)
-    left = sum(t.inst.n_free for t in models)
-    spent = px = 0.0
-    kept = 0
-
-    def report(k: int, d: _Done) -> None:
-        nonlocal left, spent, px, kept
-        done[k] = d
-        kept += d.kept
-        left -= d.pixels
-        if d.wrote:  # a model's time grows with its pixels; kept models take next to none
-            spent, px = spent + d.seconds, px + d.pixels
-        if progress is None:
-            return
-        n = sum(x is not None for x in done)
-        el = time.perf_counter() - t0
-        est = spent / px * left / jobs if px else el / n * (len(models) - n)
-        how = f"{len([r for r in d.rows if r['written']])} files" \
-            + (f", {d.kept} kept" if d.kept else "")
-        progress(f"[{n}/{len(models)}] {models[k].stem}: {how} (elapsed {el:.0f} s, about "
-                 f"{est:.0f} s left)")
-
-    if jobs <= 1:
-        for k, t in enumerate(models):
-            report(k, w.model(t))
-    else:
-        import concurrent.futures as cf
-        import multiprocessing as mp
-
-        pool = cf.ProcessPoolExecutor(jobs, mp.get_context("fork"), initializer=_worker_start)
-        try:
-            futures = {pool.submit(w.model, t): k for k, t in enumerate(models)}
-            for fut in cf.as_completed(futures):
-                report(futures[fut], fut.result())
-        except BaseException:
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()  # SIGTERM: the worker's write cleans up after itself
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-        pool.shutdown(wait=True)
-    assert all(d is not None for d in done)
-    return [d for d in done if d is not None], kept
-
-
-@dataclass
-class Written:
-    """A model file of the collection: its manifest row, its column map, its path (before any
-    gzip) and the built model it is written from (built when first asked: a file an earlier
-    export wrote is kept without building its model)."""
-
-    row: dict[str, Any]
-    colmap: dict[str, Any]
-    path: Path
-    built: Callable[[], Built]
 
 
 def _readme(suite: str, formats: tuple[str, ...], gz: bool, which: str) -> str:

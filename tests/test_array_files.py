@@ -1,5 +1,5 @@
-"""The vectorised builder's .mps and .lp of ``minlp_l1`` (HiGHS's linear rows with the products
-p1 beta_i added, ``handover.with_products``) and of ``miqp_gauge`` (its jumps on the cycle
+"""The vectorised builder's .mps and .lp files (``minlp_l1``'s: HiGHS's linear rows with the
+products p1 beta_i added, ``handover.with_products``; ``miqp_gauge``'s: its jumps on the cycle
 edges only) state Pyomo's model: SCIP reads both writers' files into the same counts and
 proves the same optimum, the array file's optimal point checks feasible in the model, and
 the products are where the rows are."""
@@ -22,11 +22,14 @@ from bendbench.models.writer import CONSTANT_COLUMN
 
 pyscipopt = pytest.importorskip("pyscipopt")
 
-CASES = [("minlp_l1", {"jump_bounds": "tight"}),
+CASES = [("milp", {"mccormick": "hull", "jump_bounds": "tight"}),
+         ("milp", {"strokes": "either"}),
+         ("miqp_mccormick", {"mccormick": "hull"}),
+         ("minlp_l1", {"jump_bounds": "tight"}),
          ("minlp_l1", {"strokes": "either", "fully_l1": True}),
          ("miqp_gauge", {}), ("miqp_gauge", {"upper_bound": 2.0})]
-# (SCIP from the .lp or .mps of miqp_gauge with strokes "either" on this 2x2 grid: no proof
-# within 60 s from Pyomo's file; the .nl tests cover that option)
+# (SCIP from the .lp or .mps of miqp_exact, and of miqp_gauge with strokes "either", on this
+# 2x2 grid: no proof within 60 s from Pyomo's file; tests/test_nlfile.py covers them in .nl)
 
 
 @pytest.mark.parametrize("name,opts", CASES)

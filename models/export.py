@@ -97,11 +97,14 @@ class Built:
     def counts(self, colmap: dict[str, Any], stats: dict[str, int]) -> dict[str, int]:
         """The counts of the file behind ``colmap`` as a solver reads them, from the model's
         ``stats``: an .nl file in the epigraph form has a column and a row per epigraph more;
+        the vectorised builder's .lp a column for an objective constant (fixed by its bounds);
         Pyomo's .mps and .lp files hold an objective's constant as a column fixed at 1
         (``ONE_VAR_CONSTANT``, listed in the map), which the .mps fixes by a row of its own
         and the .lp by its bounds (its row written only when the model has no other)."""
         out = {k: stats[k] for k in COUNTS}
         if self.builder != "pyomo":
+            if any(b.get("kind") == "constant" for b in colmap.get("blocks", ())):
+                out["continuous"] += 1  # an .lp file's objective constant, fixed in the bounds
             if colmap.get("file_format") == "nl" and colmap.get("objective_form") == "epigraph":
                 lay = nlfile.layout(self.model, "epigraph")
                 out["continuous"] += lay.epigraphs
@@ -126,7 +129,9 @@ class Built:
         if self.builder == "arrays":
             x = arrays_point.tight_point(self.inst, self.model, *point)
             xe = nlfile.values(self.model, nlfile.layout(self.model, "epigraph"), x)
-            return self.model.objective(x), {f"c{k}": float(v) for k, v in enumerate(xe)}
+            values = {f"c{k}": float(v) for k, v in enumerate(xe)}
+            values[CONSTANT_COLUMN] = 1.0  # an .lp file's objective constant
+            return self.model.objective(x), values
         set_point(self.model, self.inst, *point)
         values = {label(v): v.value for v in self.model.component_data_objects(pyo.Var)}
         values[CONSTANT_COLUMN] = 1.0

@@ -267,20 +267,94 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
                                 lay.runs(), over=model.block_over())
     h = to_highs(model, linear_rows=True)
+    constant = fmt == "lp" and model.offset != 0.0
+    if constant:  # the .lp states it as a column of its own (with_constant_column)
+        h.changeObjectiveOffset(0.0)
 
     def go(tmp: str) -> None:
         # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
         # and r0, r1, ... in row order
         if h.writeModel(tmp) == highspy.HighsStatus.kError:
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
-        if model.products is not None or (fmt == "lp" and model.integer.any()):
-            text = Path(tmp).read_text()
-            if model.products is not None:
-                text = with_products(text, fmt, model.products)
-            Path(tmp).write_text(without_empty_semi(text) if fmt == "lp" else text)
+        text = Path(tmp).read_text()
+        if model.products is not None:
+            text = with_products(text, fmt, model.products)
+        if fmt == "mps":
+            text = declare_columns(text, model.integer)
+        else:
+            text = without_empty_semi(text)
+            if constant:
+                text = with_constant_column(text, model.offset)
+        Path(tmp).write_text(text)
 
     atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, fields, model.blocks, over=model.block_over())
+    return colmap.in_blocks(target, fmt, fields, file_blocks(model, fmt),
+                            over=model.block_over())
+
+
+def file_blocks(model: ArrayModel, fmt: str) -> dict[str, tuple[int, int]]:
+    """The column blocks of the model's .mps or .lp file: the model's, and in an .lp file
+    whose objective has a constant the block ``constant`` of one column,
+    :data:`~bendbench.ground.colmap.CONSTANT_COLUMN`, after them."""
+    blocks = dict(model.blocks)
+    if fmt == "lp" and model.offset != 0.0:
+        blocks["constant"] = (model.n_cols, 1)
+    return blocks
+
+
+def declare_columns(text: str, integer: np.ndarray) -> str:
+    """HiGHS's .mps ``text`` of a model with columns ``c0 .. c{N-1}`` (``integer``: (N,)
+    bool) with every column declared in its COLUMNS section: HiGHS leaves out a column in no
+    row and without a linear objective coefficient (a pixel's alpha seen only by the squares),
+    which HiGHS and SCIP read, but which Gurobi, CPLEX and COPT refuse at the column's first
+    BOUNDS or QUADOBJ entry and Xpress drops. Each missing column gets an entry of 0 in the
+    objective row, inside an integer marker pair if it is integer; ``text`` itself when none
+    is missing."""
+    lines = text.split("\n")
+    try:
+        start, end = lines.index("COLUMNS"), lines.index("RHS")
+    except ValueError as exc:
+        raise FormatError("HiGHS's .mps has no COLUMNS and RHS sections", "--format") from exc
+    obj = next((ln.split()[1] for ln in lines[:start] if ln.split()[:1] == ["N"]), None)
+    if obj is None:
+        raise FormatError("HiGHS's .mps has no objective row", "--format")
+    have = {ln.split()[0] for ln in lines[start + 1:end] if ln.strip()}
+    missing = [k for k in range(integer.size) if f"c{k}" not in have]
+    return add_zero_entries(lines, start, obj, [(f"c{k}", bool(integer[k])) for k in missing])
+
+
+def add_zero_entries(lines: list[str], start: int, obj: str,
+                     missing: list[tuple[str, bool]]) -> str:
+    """An MPS file's ``lines`` (its COLUMNS header at ``start``, objective row ``obj``) with
+    an entry of 0 in the objective for each column of ``missing`` (name, integer), the
+    integer ones inside a marker pair, joined back into text."""
+    if not missing:
+        return "\n".join(lines)
+    add = [f"    {n} {obj} 0" for n, i in missing if not i]
+    ints = [f"    {n} {obj} 0" for n, i in missing if i]
+    if ints:
+        add += ["    MARKER 'MARKER' 'INTORG'", *ints, "    MARKER 'MARKER' 'INTEND'"]
+    return "\n".join(lines[:start + 1] + add + lines[start + 1:])
+
+
+def with_constant_column(text: str, offset: float) -> str:
+    """HiGHS's .lp ``text`` of a model written without its objective constant, the constant
+    ``offset`` added as the objective term ``offset CONSTANT_COLUMN`` of a column fixed at 1
+    in the bounds: Gurobi's LP reader takes a bare number in the objective for a column of
+    that name (free at 0, so the constant is lost), and writes a constant this way itself;
+    HiGHS, CPLEX, Xpress, COPT and SCIP read both."""
+    lines = text.split("\n")
+    k = next((i for i, ln in enumerate(lines) if ln.startswith(" obj:")), None)
+    try:
+        b = lines.index("bounds")
+    except ValueError:
+        b = None
+    if k is None or b is None:
+        raise FormatError("HiGHS's .lp has no objective or bounds section", "--format")
+    name = colmap.CONSTANT_COLUMN
+    lines[k] = f" obj: {float(offset):+.17g} {name}" + lines[k][len(" obj:"):]
+    lines.insert(b + 1, f" {name} = 1")
+    return "\n".join(lines)
 
 
 def with_products(text: str, fmt: str,

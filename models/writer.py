@@ -22,7 +22,7 @@ from pyomo.core.expr import PowExpression, ProductExpression, SumExpression
 from pyomo.core.expr.visitor import identify_variables
 
 from bendbench.ground import colmap
-from bendbench.ground.colmap import FILE_FORMATS, OBJECTIVE_FORMS
+from bendbench.ground.colmap import CONSTANT_COLUMN, FILE_FORMATS, OBJECTIVE_FORMS
 from bendbench.ground.energy import best_stroke_choice
 from bendbench.ground.errors import FormatError
 from bendbench.ground.gauge import box_to_forest
@@ -30,6 +30,7 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.jsonio import atomic_write_with
 
 from .common import PI, Formulation, Grid, second_end, stroke_residual
+from .handover import add_zero_entries
 
 
 def _degree(e: Any) -> int | None:
@@ -132,10 +133,6 @@ def label(obj: Any) -> str:
     return "_".join([name, *map(str, parts)])
 
 
-#: The column Pyomo's LP and MPS writers add for an objective constant (fixed at 1).
-CONSTANT_COLUMN = "ONE_VAR_CONSTANT"
-
-
 def column_entry(var: Any) -> dict[str, Any]:
     """A column map's entry for a variable: name, kind and its edge and pixel."""
     kind = var.parent_component().local_name
@@ -236,11 +233,7 @@ def declare_every_column(text: str, smap: Any) -> str:
                if getattr(v, "is_variable_type", lambda: False)() and name not in have]
     if not missing:
         return text
-    add = [f"     {n} {obj} 0" for n, v in missing if not v.is_integer()]
-    ints = [f"     {n} {obj} 0" for n, v in missing if v.is_integer()]
-    if ints:
-        add += ["     MARKER 'MARKER' 'INTORG'", *ints, "     MARKER 'MARKER' 'INTEND'"]
-    return "\n".join(lines[:start + 1] + add + lines[start + 1:])
+    return add_zero_entries(lines, start, obj, [(n, bool(v.is_integer())) for n, v in missing])
 
 
 def model_stats(m: pyo.ConcreteModel) -> dict[str, int]:

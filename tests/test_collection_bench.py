@@ -469,25 +469,35 @@ def test_an_interrupted_export_leaves_no_temporary_file(jobs: int, sig: str,
         gzip.decompress(gz.read_bytes())  # every file written is whole
 
 
-@pytest.mark.parametrize("solver", FREE_EDITIONS)
-def test_a_free_edition_reads_every_file_the_vectorised_builder_writes(solver: str,
-                                                                        tmp_path: Path) -> None:
-    """Each free edition that runs here reads the .lp (or .mps) of every model of the arrays
-    export it solves (COPT refused HiGHS's empty ``semi`` section): no answer is an error."""
+@pytest.mark.parametrize("fmt", ["mps", "lp"])
+@pytest.mark.parametrize("solver", [*FREE_EDITIONS, "highs", "scip"])
+def test_every_solver_reads_the_objective_of_each_file_the_vectorised_builder_writes(
+        solver: str, fmt: str, tmp_path: Path) -> None:
+    """Each solver that runs here reads the .mps and the .lp of every model of an arrays
+    export as the model is: no answer is an error (COPT refused HiGHS's empty ``semi``
+    section; Gurobi, CPLEX and COPT a column HiGHS's .mps left undeclared, which Xpress
+    dropped), each point checks feasible, and the objective the solver reports is the
+    model's own there (Gurobi's LP reader took a bare objective constant for a column)."""
     from bendbench.runners.model_files import FILE_SOLVERS
 
     why = FILE_SOLVERS[solver].cannot_run_here()
     if why:
         pytest.skip(why)
     small_suite(tmp_path)
-    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", None, ("mps", "lp"),
+    export_collection(str(tmp_path / "suite.json"), tmp_path / "c", None, (fmt,),
                       which="default", builder="arrays")
     bench_collection(tmp_path / "c", [solver], FileLimits(200, 15.0))
     answers = [json.loads(p.read_text()) for p in (tmp_path / "c" / "bench" / "answers").glob(
         f"*.{solver}.json")]
-    assert answers
+    assert answers and all(a["file_format"] == fmt for a in answers)
     assert all(a["status"] != "error" for a in answers), [
         (a["name"], a["message"]) for a in answers if a["status"] == "error"]
+    assert all(a["feasible"] for a in answers), [
+        (a["name"], a["check"]) for a in answers if not a["feasible"]]
+    mark = " ONE_VAR_CONSTANT = 1" if fmt == "lp" else "RHS_V     Obj"  # a constant's line
+    assert any(mark in f.read_text() for f in (tmp_path / "c" / "models").glob(f"*.{fmt}"))
+    for a in answers:
+        assert a["objective"] == pytest.approx(a["objective_rescored"], rel=1e-6, abs=1e-6), a
 
 
 def test_formulations_limit_the_solves_and_keep_every_answer(benched: Path, tmp_path: Path

@@ -64,6 +64,9 @@ FILE_FIELDS = ("file", "file_format", "sha256", "compression", "order", "objecti
 MAX_COLUMNS_PER_CELL = 32
 #: What each block kind of the vectorised builder runs over.
 PIXEL_KINDS = ("alpha", "beta", "psi")
+#: The column an .mps or .lp file holds its objective's constant in, fixed at 1 (block
+#: ``constant`` of a vectorised builder's map, kind ``constant`` of a named one).
+CONSTANT_COLUMN = "ONE_VAR_CONSTANT"
 STROKE_KINDS = ("q", "y", "gamma")
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -82,10 +85,11 @@ def map_path(model_file: str | os.PathLike[str]) -> Path:
 
 
 #: The version of bendbench's own amendments to the writers' output (an .mps file's every
-#: column declared: models/writer.declare_every_column; the products of a row added to
-#: HiGHS's .mps and .lp, and its .lp's empty ``semi`` section left out:
-#: models/handover.write); raised with each change of them.
-AMENDMENTS = "3"
+#: column declared: models/writer.declare_every_column and models/handover.declare_columns;
+#: the products of a row added to HiGHS's .mps and .lp, its .lp's empty ``semi`` section left
+#: out and its objective constant held by a column: models/handover.write); raised with each
+#: change of them.
+AMENDMENTS = "4"
 
 
 def writer_versions() -> dict[str, str]:
@@ -154,7 +158,8 @@ def block_entries(blocks: Mapping[str, tuple[int, int]],
     return [{"kind": k, "first": f, "count": n,
              "over": over.get(k) or ("pixels" if k in PIXEL_KINDS else
                                      "strokes" if k in STROKE_KINDS else
-                                     "squares" if k == "epi" else "edges")}
+                                     "squares" if k == "epi" else
+                                     "objective" if k == "constant" else "edges")}
             for k, (f, n) in blocks.items()]
 
 
@@ -342,8 +347,9 @@ def column_names(colmap: Mapping[str, Any]) -> list[str]:
     if "sequence" in colmap:
         return [f"c{k}" for first, count in colmap["sequence"]
                 for k in range(first, first + count)]
+    const = {int(b["first"]) for b in colmap.get("blocks", []) if b["kind"] == "constant"}
     total = sum(int(b["count"]) for b in colmap.get("blocks", []))
-    return [f"c{k}" for k in range(total)]
+    return [CONSTANT_COLUMN if k in const else f"c{k}" for k in range(total)]
 
 
 # ---- mapping back ------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from bendbench.ground.colmap import (
+    CONSTANT_COLUMN,
     block_entries,
     column_names,
     content_sha256,
@@ -40,6 +41,7 @@ from bendbench.ground.jsonio import (
 from bendbench.ground.stdio import silent_stdout
 from bendbench.models.arrays import build
 from bendbench.models.common import get_formulation, make, resolve_options
+from bendbench.models.handover import file_blocks as arrays_file_blocks
 from bendbench.models.handover import write as write_arrays
 from bendbench.models.nlfile import file_blocks as nl_file_blocks
 from bendbench.models.nlfile import layout as nl_layout
@@ -234,7 +236,8 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     model = build(inst, str(colmap["formulation"]), jumps, dict(colmap["options"]))
     lay = nl_layout(model, str(colmap.get("objective_form", "epigraph"))) \
         if colmap["file_format"] == "nl" else None
-    blocks = nl_file_blocks(model, lay) if lay is not None else model.blocks
+    blocks = nl_file_blocks(model, lay) if lay is not None else \
+        arrays_file_blocks(model, str(colmap["file_format"]))
     if colmap["blocks"] != block_entries(blocks, model.block_over()):
         raise FormatError("the map's column blocks are not the model's rebuilt from it (was "
                           "the map edited?)", "blocks")
@@ -244,12 +247,17 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     names = column_names(colmap)
     K = lay.epigraphs if lay is not None else 0
     N = model.n_cols
-    if len(names) != N + K:
+    const = int("constant" in blocks)
+    if len(names) != N + K + const:
         raise FormatError(f"the map lists {len(names)} columns, the rebuilt model has "
-                          f"{N + K}", "blocks")
+                          f"{N + K + const}", "blocks")
     xe = np.array([values[f"c{k}"] for k in range(N + K)], dtype=float)
     x = xe[:N]
     viol: list[Violation] = []
+    one = float(values.get(CONSTANT_COLUMN, np.nan)) if const else 1.0
+    if not abs(one - 1.0) <= FEAS_TOL:  # missing (nan) or not at 1
+        viol.append(Violation("bound", CONSTANT_COLUMN, abs(one - 1.0) if one == one else 1.0,
+                              f"the objective constant's column is {one!r}, not 1"))
     lb = np.concatenate([model.lb, np.zeros(K)])
     ub = np.concatenate([model.ub, np.full(K, np.inf)])
     tol_l = FEAS_TOL * np.maximum(1.0, np.abs(np.nan_to_num(lb, posinf=0, neginf=0)))
@@ -284,7 +292,7 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     viol.sort(key=_order)
     fixed = (jumps.p_right, jumps.p_up) if jumps is not None else None
     own = model.objective(x)
-    return Check(viol, nl_objective(lay, xe, N) if lay is not None else own, N + K,
+    return Check(viol, nl_objective(lay, xe, N) if lay is not None else own, N + K + const,
                  int(model.A.shape[0]) + K, model.point(inst, x, fixed),
                  own=own if K else None)
 

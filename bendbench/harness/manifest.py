@@ -101,9 +101,13 @@ def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, str]]:
 #: The collection README's objective conventions, tolerances and how its .sol files load
 #: (tests/test_collection_bench.py runs the recipe on every .sol).
 CONVENTIONS = """\
-Objectives. Every file minimises. The .mps and .lp files of a model with a constant in its
-objective hold it as a column `ONE_VAR_CONSTANT` fixed at 1 (the .mps by a row of its own), and
-the manifest's counts include them: they are what HiGHS reads. SCIP adds one column and one row
+Objectives. Every file minimises. A constant in a model's objective is, in its .lp file, a
+column `ONE_VAR_CONSTANT` fixed at 1 by its bounds (Gurobi's LP reader takes a bare number
+there for a column); in the .mps of the vectorised builder (the default export) minus the
+objective row's RHS, the MPS convention HiGHS, SCIP, CPLEX, Gurobi, Xpress and COPT read; in
+Pyomo's .mps the column `ONE_VAR_CONSTANT` fixed by a row of its own. Every column of an .mps
+file is declared in its COLUMNS section (with an objective entry of 0 where it has no other).
+The manifest's counts include these columns and rows: they are what HiGHS reads. SCIP adds one column and one row
 of its own for a quadratic objective (`qmatrixvar` from .mps, `quadobjvar` from .lp). An .nl
 file states the objective in MINLPLib's epigraph form: one column `epi_k` per square with the
 row `term_k - epi_k <= 0`, and the linear objective over them. A solver's point satisfies those

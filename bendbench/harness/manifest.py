@@ -107,10 +107,11 @@ there for a column); in the .mps of the vectorised builder (the default export) 
 objective row's RHS, the MPS convention HiGHS, SCIP, CPLEX, Gurobi, Xpress and COPT read; in
 Pyomo's .mps the column `ONE_VAR_CONSTANT` fixed by a row of its own. Every column of an .mps
 file is declared in its COLUMNS section (with an objective entry of 0 where it has no other).
-The manifest's counts include these columns and rows: they are what HiGHS reads. SCIP adds one column and one row
-of its own for a quadratic objective (`qmatrixvar` from .mps, `quadobjvar` from .lp). An .nl
-file states the objective in MINLPLib's epigraph form: one column `epi_k` per square with the
-row `term_k - epi_k <= 0`, and the linear objective over them. A solver's point satisfies those
+The manifest's counts include these columns and rows: they are what HiGHS reads. SCIP adds
+one column and one row of its own for a quadratic objective (`qmatrixvar` from .mps,
+`quadobjvar` from .lp). An .nl file states the objective in MINLPLib's epigraph form: one
+column `epi_k` per square with the row `term_k - epi_k <= 0`, and the linear objective over
+them. A solver's point satisfies those
 rows only to its feasibility tolerance (1e-6 per row for SCIP), so the objective it reports may
 lie below `collection.solu`'s `=opt=` by up to that tolerance times the number of squares
 (relative 3e-5 was seen): `bendbench import-solution` and `bendbench bench-collection` score a

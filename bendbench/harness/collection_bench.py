@@ -48,7 +48,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bendbench.ground.colmap import FILE_FORMATS, column_names, map_path
+from bendbench.ground.colmap import (
+    CONSTANT_COLUMN,
+    FILE_FORMATS,
+    column_names,
+    content_sha256,
+    map_path,
+)
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
@@ -66,7 +72,6 @@ from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
 from bendbench.harness.manifest import SOLU_FILE, manifest_text, read_manifest, write_solu
 from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
-from bendbench.models.writer import CONSTANT_COLUMN
 from bendbench.runners.base import ModelSize
 from bendbench.runners.model_files import FILE_SOLVERS, FileAnswer, FileLimits
 from bendbench.runners.run import call_in_child, stopping
@@ -246,7 +251,8 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
         ans = FileAnswer("error", why, seconds=wall)
     feasible, value, check = _score(t, colmap, ans.values)
     out = {"format": ANSWER_FORMAT, "name": t.name, "solver": t.solver, "file_format": t.fmt,
-           "file": t.row["file"], "file_sha256": t.row["sha256"], "limits": asdict(limits),
+           "file": t.row["file"], "file_sha256": t.row["sha256"],
+           "content_sha256": content_sha256(t.file), "limits": asdict(limits),
            "started_from_sol": start is not None, **{k: v for k, v in asdict(ans).items()
                                                      if k != "values"},
            "feasible": feasible, "objective_rescored": value, "check": check,
@@ -266,7 +272,9 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
 def _kept(root: Path, t: Task, limits: FileLimits | None) -> dict[str, Any] | None:
     """The answer of an earlier run of the same solve (model file, solver, format, and the
     same ``limits`` unless None: any), with its point checked and re-scored again; None when
-    there is none or it differs."""
+    there is none or it differs. The model file is the same when its bytes hash to the
+    answer's ``file_sha256`` or its content (decompressed) to its ``content_sha256``: the
+    same model gzipped at another level."""
     a = _answer_path(root, t)
     if not a.is_file():
         return None
@@ -275,10 +283,10 @@ def _kept(root: Path, t: Task, limits: FileLimits | None) -> dict[str, Any] | No
     except FormatError:
         return None
     same = (isinstance(ans, dict) and ans.get("format") == ANSWER_FORMAT
-            and ans.get("file_sha256") == t.row["sha256"] and ans.get("solver") == t.solver
-            and ans.get("file_format") == t.fmt
+            and ans.get("solver") == t.solver and ans.get("file_format") == t.fmt
             and (limits is None or ans.get("limits") == asdict(limits)))
-    if not same:
+    if not same or (ans.get("file_sha256") != t.row["sha256"] and (
+            not ans.get("content_sha256") or ans["content_sha256"] != content_sha256(t.file))):
         return None
     again = recheck(root, t, ans)
     if ans.get("point_file") and not again["point_file"]:

@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
           f"{out.kept} kept from before" + (f", {out.unsolved} not run" if out.unsolved else "")
           + (f", {out.over_limits} over a free edition's size limit" if out.over_limits
              else "")
+          + (f", {out.shared} valued by a sibling model's point" if out.shared else "")
           + f"; {out.seconds:.1f} s")
     for c in out.contradictions:
         print(f"note: not used: {c}", file=sys.stderr)

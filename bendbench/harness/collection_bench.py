@@ -59,6 +59,7 @@ from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import load_json, sha256_of, write_json, write_text
 from bendbench.ground.names import inside, plain_name
 from bendbench.ground.options import ModelClass
+from bendbench.harness.collection_shared import SHARED, score_point, shared_points
 from bendbench.harness.collection_sols import write_miplib_sol
 from bendbench.harness.collection_values import (
     Reference,
@@ -68,7 +69,7 @@ from bendbench.harness.collection_values import (
     save_export_values,
 )
 from bendbench.harness.external import find_instance, map_jumps
-from bendbench.harness.feasibility import check_point, load_map, tight_epigraphs
+from bendbench.harness.feasibility import load_map, tight_epigraphs
 from bendbench.harness.manifest import SOLU_FILE, manifest_text, read_manifest, write_solu
 from bendbench.harness.schedulers import ended_on_interrupt
 from bendbench.harness.solution_files import read_solution_file
@@ -109,6 +110,8 @@ class BenchSummary:
     unsolved: int = 0
     #: solves left out because the model is over a free edition's size limit
     over_limits: int = 0
+    #: models whose best point is a sibling model's (:mod:`bendbench.harness.collection_shared`)
+    shared: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     contradictions: list[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -224,17 +227,9 @@ def _start(root: Path, t: Task, colmap: dict[str, Any]) -> dict[str, float] | No
 
 def _score(t: Task, colmap: dict[str, Any], values: dict[str, float] | None
            ) -> tuple[bool | None, float | None, str]:
-    """Check ``values`` against the model rebuilt from ``t``'s map ``colmap``: (feasible, the
-    model's own objective there, the check's summary); (None, None, why) without values."""
-    if values is None:
-        return None, None, "no point"
-    try:
-        mp = map_path(t.file)
-        inst = find_instance(colmap, mp, None)
-        check = check_point(inst, colmap, values, map_jumps(colmap, mp, inst))
-    except FormatError as exc:  # a point that is not one of the model's columns
-        return False, None, f"not checked: {exc}"
-    return check.feasible, check.own_objective, check.summary()
+    """Check ``values`` against the model rebuilt from ``t``'s map ``colmap``
+    (:func:`~bendbench.harness.collection_shared.score_point`)."""
+    return score_point(t.file, colmap, values)
 
 
 def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
@@ -348,11 +343,14 @@ def write_references(root: Path, rows: list[dict[str, str]],
     manifest.csv and collection.solu again (the export's values saved first with the new
     manifest's digest)."""
     refs = {}
+    shared = shared_points(root, by_name, answers)
     for name, files in by_name.items():
         if not files:
             continue
-        ref = reference(next(iter(files.values())), answers.get(name, []), export.get(name))
+        ref = reference(next(iter(files.values())), answers.get(name, []) + shared.get(name, []),
+                        export.get(name))
         refs[name] = ref
+        summary.shared += ref.point is not None and ref.point.get("status") == SHARED
         summary.contradictions += ref.contradictions
         if ref.point is not None:
             _sol_beside(root, files, ref)

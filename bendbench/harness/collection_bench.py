@@ -403,7 +403,7 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     export = export_values(root, rows)
     refused: list[str] = []
     tasks = plan(root, by_name, names, max_free_pixels, refused, formulations)
-    summary = BenchSummary(over_limits=len(refused))
+    summary = BenchSummary(over_limits=len(refused) if solve else 0)  # solves left out
     answers: dict[str, list[dict[str, Any]]] = {}
     todo = []
     for t in tasks:  # --kept-only: an answer under any limits is evidence

@@ -119,7 +119,10 @@ point in the model's own objective, the squares at the point.
 
 `=opt=` means a solver proved a bound within 1e-4 * max(1, |value|) of a point checked here;
 `=best=` a checked point with no such proof, `=bestdual=` the greatest bound proved (never one
-above a checked point). `bench/answers.csv`, where bench-collection ran, lists every solve.
+above a checked point: a bound above one is reported as a contradiction and not used). A point
+found on one model counts for every model of the same instance and formulation whose file has
+the same columns (variants that differ only in bounds or rows), checked and scored there.
+`bench/answers.csv`, where bench-collection ran, lists every solve.
 
 `models/NAME.EXT.sol` (where a point is known) is MIPLIB's format: `=obj= VALUE`, then one
 `COLUMN VALUE` line per column of that file (an .nl file's in its column order, named as the

@@ -84,13 +84,16 @@ class FileSolver:
     """A solver of model files, as data: ``reads`` its formats (preferred first),
     ``classes`` the model classes it solves to global optimality, ``solve`` (path, the map's
     column names in file order, limits, a start by column name or None) -> FileAnswer; the
-    registered runner of the same name says whether it can run here."""
+    registered runner of the same name says whether it can run here. ``distrusted``: why its
+    bounds do not count as proofs for the reference values (None: they count); its points
+    count either way, each checked."""
 
     name: str
     reads: tuple[str, ...]
     classes: frozenset[ModelClass]
     solve: Callable[[Path, list[str], FileLimits, dict[str, float] | None], FileAnswer]
     work: str
+    distrusted: str | None = None
 
     def cannot_run_here(self) -> str | None:
         """Why the solver cannot run on this machine (its runner's answer), None when it can."""
@@ -258,6 +261,14 @@ def _classes(name: str) -> frozenset[ModelClass]:
     return frozenset(RUNNERS[name].model_classes)
 
 
+#: The file solvers whose claimed optima were seen undercut by a checked point, and where.
+DISTRUSTED = {
+    "cplex": "CPLEX 22.2 CE declared arcs-8-s1_miqp_exact_jf-mcp-sf optimal at 2.6304, 0.7875, "
+             "0.2357, 0.1583 and 0.1261 in different runs (from the .lp, the .mps, in process, "
+             "with and without a start), where a point of 0.11924 checks feasible "
+             "(results/collection/README.md)",
+}
+
 #: The file solvers bench-collection knows, by name.
 FILE_SOLVERS: dict[str, FileSolver] = {
     "highs": FileSolver("highs", ("mps", "lp"),
@@ -267,7 +278,7 @@ FILE_SOLVERS: dict[str, FileSolver] = {
     "scip": FileSolver("scip", ("nl", "mps", "lp"), frozenset(ModelClass), _scip,
                        "branch-and-bound nodes, restarts included (limits/totalnodes)"),
     **{n: FileSolver(n, ("lp", "mps"), _classes(n), _adapted(n), f"branch-and-bound nodes "
-                     f"({param})")
+                     f"({param})", DISTRUSTED.get(n))
        for n, param in (("copt", "NodeLimit"), ("cplex", "mip.limits.nodes"),
                         ("gurobi", "NodeLimit"), ("xpress", "maxnode"))},
 }

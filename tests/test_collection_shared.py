@@ -72,3 +72,25 @@ def test_a_bound_a_shared_point_undercuts_is_a_contradiction(milps: Path) -> Non
     assert len(ref.contradictions) == 1 and "liar's bound" in ref.contradictions[0]
     alone = reference(row, [liar], export)
     assert not alone.contradictions  # without the shared point nothing contradicts the liar
+
+
+def test_a_distrusted_solvers_bound_is_checked_but_never_used(milps: Path) -> None:
+    """A bound at the value proves it, unless its solver is distrusted
+    (runners/model_files.DISTRUSTED, CPLEX here): then it is still listed when a point
+    undercuts it."""
+    from bendbench.runners.model_files import FILE_SOLVERS
+
+    assert FILE_SOLVERS["cplex"].distrusted and FILE_SOLVERS["highs"].distrusted is None
+    answers = _answers(milps)
+    _, by_name = _models(milps.resolve())
+    name = "cbsmall_milp_jt-mcp-sf"
+    point = dict(answers[name][0], bound=None, status="stopped")
+    v = point["objective_rescored"]
+    row = next(iter(by_name[name].values()))
+    export = {"model_objective": "", "model_status": "unknown", "model_bound": ""}
+    claim = {"solver": "x", "status": "optimal", "bound": v, "objective_rescored": None}
+    assert reference(row, [point, claim], export).status == "opt"
+    ref = reference(row, [point, dict(claim, distrusted=True)], export)
+    assert ref.status == "best" and ref.bound is None and not ref.contradictions
+    ref = reference(row, [point, dict(claim, distrusted=True, bound=v + 1)], export)
+    assert ref.bound is None and len(ref.contradictions) == 1

@@ -347,8 +347,10 @@ def write_references(root: Path, rows: list[dict[str, str]],
     for name, files in by_name.items():
         if not files:
             continue
-        ref = reference(next(iter(files.values())), answers.get(name, []) + shared.get(name, []),
-                        export.get(name))
+        got = [a if FILE_SOLVERS.get(str(a.get("solver"))) is None
+               or FILE_SOLVERS[str(a["solver"])].distrusted is None
+               else dict(a, distrusted=True) for a in answers.get(name, [])]
+        ref = reference(next(iter(files.values())), got + shared.get(name, []), export.get(name))
         refs[name] = ref
         summary.shared += ref.point is not None and ref.point.get("status") == SHARED
         summary.contradictions += ref.contradictions

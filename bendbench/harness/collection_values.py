@@ -79,7 +79,9 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]],
               export: dict[str, str] | None = None) -> Reference:
     """The reference value of one model (see the module doc) from the export's values
     (``export``; default: its manifest ``row``'s) and the answers of the solvers that ran on
-    its files."""
+    its files. A bound of an answer marked ``distrusted`` (its solver's claims were seen
+    undercut: :data:`bendbench.runners.model_files.DISTRUSTED`) is listed when a point
+    contradicts it and otherwise not used."""
     ref = Reference()
     export = export if export is not None else row
     old_value, old_status = number(export["model_objective"]), export["model_status"]
@@ -89,18 +91,18 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]],
         v = a.get("objective_rescored")
         if a.get("feasible") and v is not None and (ref.value is None or v < ref.value):
             ref.value, ref.point = float(v), a
-    bounds = [(b, "export") for b in (number(export["model_bound"]),) if b is not None]
+    bounds = [(b, "export", True) for b in (number(export["model_bound"]),) if b is not None]
     if old_value is not None and old_status == "opt":
-        bounds.append((old_value, "export"))
-    bounds += [(float(a["bound"]), a["solver"]) for a in answers
+        bounds.append((old_value, "export", True))
+    bounds += [(float(a["bound"]), str(a["solver"]), not a.get("distrusted")) for a in answers
                if a.get("status") in ("optimal", "stopped") and a.get("bound") is not None]
     tol = max_bound_tolerance(abs(ref.value or 0.0), number(row["free_pixels"]))
-    for b, by in sorted(bounds, key=lambda x: -x[0]):
+    for b, by, used in sorted(bounds, key=lambda x: -x[0]):
         if ref.value is not None and b > ref.value + tol:
             ref.contradictions.append(f"{row['name']}: {by}'s bound {b!r} lies above the "
                                       f"verified value {ref.value!r}")
             continue
-        if ref.bound is None or b > ref.bound:
+        if used and (ref.bound is None or b > ref.bound):
             ref.bound = min(b, ref.value) if ref.value is not None else b
     if ref.value is not None:
         ref.status = "opt" if ref.bound is not None and proves(ref.value, ref.bound) else "best"

@@ -44,8 +44,8 @@ def test_scip_reads_the_same_model_from_both_writers(name: str, opts: dict, fmt:
         m = pyscipopt.Model()
         m.hideOutput()
         m.readProblem(str(path))
-        # Pyomo states an objective constant as a column fixed at 1 (in .mps by a row of its
-        # own); HiGHS as the objective's constant
+        # an objective constant: a column fixed at 1 in both writers' .lp (in Pyomo's .mps
+        # too, by a row of its own), minus the objective row's RHS in the arrays .mps
         constant = CONSTANT_COLUMN in path.read_text()
         counts = (m.getNVars() - constant, m.getNConss() - (constant and fmt == "mps"))
         status, obj, _, values = scip_solve(path, time_limit=60)

@@ -75,7 +75,7 @@ def main() -> int:
         with open(answers, newline="") as fh:
             for a in csv.DictReader(fh):
                 solves[(a["solver"], a["status"], "wall" if a["hit_wall"] == "True" else "")] += 1
-    lines += ["", "The solves (`hit_wall`: ended by the 30 s wall-clock cap, not repeatable):", "",
+    lines += ["", "The solves (`hit_wall`: ended by its run's wall-clock cap, not repeatable):", "",
               "| solver | status | ended by the wall clock | solves |",
               "| --- | --- | --- | ---: |"]
     for (s, st, w), k in sorted(solves.items()):

@@ -263,9 +263,10 @@ def _classes(name: str) -> frozenset[ModelClass]:
 
 #: The file solvers whose claimed optima were seen undercut by a checked point, and where.
 DISTRUSTED = {
-    "cplex": "CPLEX 22.2 CE declared arcs-8-s1_miqp_exact_jf-mcp-sf optimal at 2.6304, 0.7875, "
-             "0.2357, 0.1583 and 0.1261 in different runs (from the .lp, the .mps, in process, "
-             "with and without a start), where a point of 0.11924 checks feasible "
+    "cplex": "CPLEX 22.2 CE claims optima above points that check feasible, with presolve's "
+             "primal reductions: in 4 of 7 solves of arcs-8-s1_miqp_exact_jf-mcp-sf and of "
+             "waves-8-s1_miqp_exact_jf-mch-se (results/cplex_claims.md, "
+             "results/cplex_claims_hull.md), and 6 of its 51 optimal answers on the 8x8 models "
              "(results/collection/README.md)",
 }
 

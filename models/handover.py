@@ -267,7 +267,8 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
                                 lay.runs(), over=model.block_over())
     h = to_highs(model, linear_rows=True)
-    constant = fmt == "lp" and model.offset != 0.0
+    blocks = file_blocks(model, fmt)
+    constant = "constant" in blocks
     if constant:  # the .lp states it as a column of its own (with_constant_column)
         h.changeObjectiveOffset(0.0)
 
@@ -276,7 +277,7 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         # and r0, r1, ... in row order
         if h.writeModel(tmp) == highspy.HighsStatus.kError:
             raise FormatError(f"HiGHS could not write {target.name}", "--output")
-        text = Path(tmp).read_text()
+        text = written = Path(tmp).read_text()
         if model.products is not None:
             text = with_products(text, fmt, model.products)
         if fmt == "mps":
@@ -285,11 +286,11 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
             text = without_empty_semi(text)
             if constant:
                 text = with_constant_column(text, model.offset)
-        Path(tmp).write_text(text)
+        if text != written:
+            Path(tmp).write_text(text)
 
     atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, fields, file_blocks(model, fmt),
-                            over=model.block_over())
+    return colmap.in_blocks(target, fmt, fields, blocks, over=model.block_over())
 
 
 def file_blocks(model: ArrayModel, fmt: str) -> dict[str, tuple[int, int]]:
@@ -312,9 +313,12 @@ def declare_columns(text: str, integer: np.ndarray) -> str:
     is missing."""
     lines = text.split("\n")
     try:
-        start, end = lines.index("COLUMNS"), lines.index("RHS")
+        start = lines.index("COLUMNS")
     except ValueError as exc:
-        raise FormatError("HiGHS's .mps has no COLUMNS and RHS sections", "--format") from exc
+        raise FormatError("HiGHS's .mps has no COLUMNS section", "--format") from exc
+    # the section ends at the next header (RHS, BOUNDS, ... or ENDATA: a line not indented)
+    end = next((i for i in range(start + 1, len(lines)) if lines[i][:1] not in (" ", "")),
+               len(lines))
     obj = next((ln.split()[1] for ln in lines[:start] if ln.split()[:1] == ["N"]), None)
     if obj is None:
         raise FormatError("HiGHS's .mps has no objective row", "--format")

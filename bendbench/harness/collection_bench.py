@@ -225,13 +225,6 @@ def _start(root: Path, t: Task, colmap: dict[str, Any]) -> dict[str, float] | No
     return {k: float(v) for k, v in (values or {}).items() if k in names}
 
 
-def _score(t: Task, colmap: dict[str, Any], values: dict[str, float] | None
-           ) -> tuple[bool | None, float | None, str]:
-    """Check ``values`` against the model rebuilt from ``t``'s map ``colmap``
-    (:func:`~bendbench.harness.collection_shared.score_point`)."""
-    return score_point(t.file, colmap, values)
-
-
 def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
     """Run one solve in a child process, check and score its point, write its point and answer
     files; return the answer (None: the command was interrupted, nothing written)."""
@@ -244,7 +237,7 @@ def run_task(root: Path, t: Task, limits: FileLimits) -> dict[str, Any] | None:
         return None  # killed by Ctrl-C or SIGTERM: no answer, solved again on resume
     if ans is None:
         ans = FileAnswer("error", why, seconds=wall)
-    feasible, value, check = _score(t, colmap, ans.values)
+    feasible, value, check = score_point(t.file, colmap, ans.values)
     out = {"format": ANSWER_FORMAT, "name": t.name, "solver": t.solver, "file_format": t.fmt,
            "file": t.row["file"], "file_sha256": t.row["sha256"],
            "content_sha256": content_sha256(t.file), "limits": asdict(limits),
@@ -303,7 +296,7 @@ def recheck(root: Path, t: Task, ans: dict[str, Any]) -> dict[str, Any]:
         except FormatError as exc:
             feasible, value, check = False, None, f"not checked: {exc}"
         else:
-            feasible, value, check = _score(t, colmap, values)
+            feasible, value, check = score_point(t.file, colmap, values)
         ans.update(feasible=feasible, objective_rescored=value, check=check)
     if not ans["feasible"]:
         ans["point_file"] = None
@@ -344,12 +337,12 @@ def write_references(root: Path, rows: list[dict[str, str]],
     manifest's digest)."""
     refs = {}
     shared = shared_points(root, by_name, answers)
+    distrusted = {n for n, s in FILE_SOLVERS.items() if s.distrusted is not None}
     for name, files in by_name.items():
         if not files:
             continue
-        got = [a if FILE_SOLVERS.get(str(a.get("solver"))) is None
-               or FILE_SOLVERS[str(a["solver"])].distrusted is None
-               else dict(a, distrusted=True) for a in answers.get(name, [])]
+        got = [dict(a, distrusted=True) if a.get("solver") in distrusted else a
+               for a in answers.get(name, [])]
         ref = reference(next(iter(files.values())), got + shared.get(name, []), export.get(name))
         refs[name] = ref
         summary.shared += ref.point is not None and ref.point.get("status") == SHARED

@@ -255,8 +255,8 @@ def _check_arrays(inst: Instance, colmap: dict[str, Any], values: dict[str, floa
     x = xe[:N]
     viol: list[Violation] = []
     one = float(values.get(CONSTANT_COLUMN, np.nan)) if const else 1.0
-    if not abs(one - 1.0) <= FEAS_TOL:  # missing (nan) or not at 1
-        viol.append(Violation("bound", CONSTANT_COLUMN, abs(one - 1.0) if one == one else 1.0,
+    if np.isnan(one) or abs(one - 1.0) > FEAS_TOL:  # missing, or not at 1
+        viol.append(Violation("bound", CONSTANT_COLUMN, 1.0 if np.isnan(one) else abs(one - 1.0),
                               f"the objective constant's column is {one!r}, not 1"))
     lb = np.concatenate([model.lb, np.zeros(K)])
     ub = np.concatenate([model.ub, np.full(K, np.inf)])

@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
           + (f", {out.over_limits} over a free edition's size limit" if out.over_limits
              else "")
           + (f", {out.shared} valued by a sibling model's point" if out.shared else "")
+          + (f", {out.twins} by a twin model's" if out.twins else "")
           + f"; {out.seconds:.1f} s")
     for c in out.contradictions:
         print(f"note: not used: {c}", file=sys.stderr)

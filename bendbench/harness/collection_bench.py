@@ -61,6 +61,7 @@ from bendbench.ground.names import inside, plain_name
 from bendbench.ground.options import ModelClass
 from bendbench.harness.collection_shared import SHARED, score_point, shared_points
 from bendbench.harness.collection_sols import write_miplib_sol
+from bendbench.harness.collection_twins import TWIN_POINT, twin_bounds, twin_points
 from bendbench.harness.collection_values import (
     Reference,
     export_values,
@@ -112,6 +113,8 @@ class BenchSummary:
     over_limits: int = 0
     #: models whose best point is a sibling model's (:mod:`bendbench.harness.collection_shared`)
     shared: int = 0
+    #: models whose best point is a twin model's (:mod:`bendbench.harness.collection_twins`)
+    twins: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     contradictions: list[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -335,17 +338,25 @@ def write_references(root: Path, rows: list[dict[str, str]],
     manifest rows, ``.sol`` files beside the models whose best point a solver here found, then
     manifest.csv and collection.solu again (the export's values saved first with the new
     manifest's digest)."""
-    refs = {}
-    shared = shared_points(root, by_name, answers)
     distrusted = {n for n, s in FILE_SOLVERS.items() if s.distrusted is not None}
+    marked = {name: [dict(a, distrusted=True) if a.get("solver") in distrusted else a
+                     for a in got] for name, got in answers.items()}
+    shared = shared_points(root, by_name, marked)
+    own = {name: marked.get(name, []) + shared.get(name, []) for name in by_name}
+    first = {name: reference(next(iter(files.values())), own[name], export.get(name))
+             for name, files in by_name.items() if files}
+    twins = twin_points(root, by_name, own, lambda n: first[n].value if n in first else None)
+    bounds = twin_bounds(by_name, marked)
+    refs = {}
     for name, files in by_name.items():
         if not files:
             continue
-        got = [dict(a, distrusted=True) if a.get("solver") in distrusted else a
-               for a in answers.get(name, [])]
-        ref = reference(next(iter(files.values())), got + shared.get(name, []), export.get(name))
+        ref = reference(next(iter(files.values())),
+                        own[name] + twins.get(name, []) + bounds.get(name, []),
+                        export.get(name))
         refs[name] = ref
         summary.shared += ref.point is not None and ref.point.get("status") == SHARED
+        summary.twins += ref.point is not None and ref.point.get("status") == TWIN_POINT
         summary.contradictions += ref.contradictions
         if ref.point is not None:
             _sol_beside(root, files, ref)

@@ -18,6 +18,11 @@ from bendbench.harness.gaps import CERTIFY_GAP, max_bound_tolerance
 EXPORT_VALUES = Path("bench") / "export_values.json"
 EXPORT_VALUES_FORMAT = "bendbench.collection-export-values/1"
 EXPORT_FIELDS = ("model_objective", "model_status", "model_bound")
+#: The status of an answer that carries a bound proven on an exact twin of the model, one of
+#: the same optimum (:func:`bendbench.harness.collection_twins.twin_bounds`).
+TWIN_BOUND = "twin bound"
+#: The statuses of an answer whose bound is proven: a solve's on the model, or a twin's.
+PROVING = frozenset({"optimal", "stopped", TWIN_BOUND})
 
 
 @dataclass
@@ -79,9 +84,10 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]],
               export: dict[str, str] | None = None) -> Reference:
     """The reference value of one model (see the module doc) from the export's values
     (``export``; default: its manifest ``row``'s) and the answers of the solvers that ran on
-    its files. A bound of an answer marked ``distrusted`` (its solver's claims were seen
-    undercut: :data:`bendbench.runners.model_files.DISTRUSTED`) is listed when a point
-    contradicts it and otherwise not used."""
+    its files, its siblings' and its twins' (a twin's bound is one proven on another exact
+    model of the same optimum). A bound of an answer marked ``distrusted`` (its solver's
+    claims were seen undercut: :data:`bendbench.runners.model_files.DISTRUSTED`) is listed
+    when a point contradicts it and otherwise not used."""
     ref = Reference()
     export = export if export is not None else row
     old_value, old_status = number(export["model_objective"]), export["model_status"]
@@ -95,7 +101,7 @@ def reference(row: dict[str, str], answers: list[dict[str, Any]],
     if old_value is not None and old_status == "opt":
         bounds.append((old_value, "export", True))
     bounds += [(float(a["bound"]), str(a["solver"]), not a.get("distrusted")) for a in answers
-               if a.get("status") in ("optimal", "stopped") and a.get("bound") is not None]
+               if a.get("status") in PROVING and a.get("bound") is not None]
     tol = max_bound_tolerance(abs(ref.value or 0.0), number(row["free_pixels"]))
     for b, by, used in sorted(bounds, key=lambda x: -x[0]):
         if ref.value is not None and b > ref.value + tol:

@@ -14,7 +14,7 @@ from test_collection_bench import small_suite, solu
 
 from bendbench.ground.colmap import column_names, map_path
 from bendbench.harness.collection import export_collection
-from bendbench.harness.collection_bench import _models, bench_collection
+from bendbench.harness.collection_bench import _models, bench_collection, plan
 from bendbench.harness.collection_twins import (
     TWIN_POINT,
     energy_class,
@@ -133,3 +133,17 @@ def test_bench_collection_values_the_twins(twins: Path) -> None:
     assert out.twins >= 1
     _, by_name = _models(twins.resolve())
     assert next(iter(by_name[L1].values()))["sol_file"]
+
+
+def test_the_plan_takes_name_patterns_and_the_open_models_only(twins: Path) -> None:
+    """``--models`` keeps the names a shell pattern matches; ``--open-only`` leaves out the
+    models the manifest holds proven, so a longer run goes where the values are open."""
+    root = twins.resolve()
+    _, by_name = _models(root)
+    tasks = plan(root, by_name, ["highs"], models=["*_milp_jt-*"])
+    assert tasks and {t.name for t in tasks} == {n for n in by_name if "_milp_jt-" in n}
+    status = {n: next(iter(f.values()))["model_status"] for n, f in by_name.items()}
+    open_ = plan(root, by_name, ["highs"], open_only=True)
+    assert {t.name for t in open_} == {t.name for t in plan(root, by_name, ["highs"])
+                                       if status[t.name] != "opt"}
+    assert any(s == "opt" for s in status.values())

@@ -25,6 +25,11 @@ def arguments(c: argparse.ArgumentParser) -> None:
     c.add_argument("--max-free-pixels", type=int, help="solve no larger model")
     c.add_argument("--formulations", nargs="+", metavar="NAME",
                    help="solve the models of these formulations only")
+    c.add_argument("--models", nargs="+", metavar="PATTERN",
+                   help="solve the models whose name matches one of these shell patterns only "
+                   "(quote them: 'arcs-8-*_milp_*')")
+    c.add_argument("--open-only", action="store_true",
+                   help="solve only the models the manifest does not hold proven (not =opt=)")
     c.add_argument("--jobs", type=int, default=1, help="solves at a time")
     c.add_argument("--kept-only", action="store_true",
                    help="solve nothing: the reference values from the answers kept (under any "
@@ -47,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     out = collection_bench.bench_collection(
         args.directory, solvers, FileLimits(args.nodes, args.seconds), args.max_free_pixels,
         args.jobs, None if args.quiet else (lambda line: print(line, file=sys.stderr)),
-        solve=not args.kept_only, formulations=args.formulations)
+        solve=not args.kept_only, formulations=args.formulations, models=args.models,
+        open_only=args.open_only)
     counts = ", ".join(f"{n} {k}" for k, n in sorted(out.statuses.items()))
     print(f"{args.directory}/collection.solu: {counts} models; {out.ran} solves run, "
           f"{out.kept} kept from before" + (f", {out.unsolved} not run" if out.unsolved else "")

@@ -38,6 +38,7 @@ model file whose columns the best point covers gets its ``.sol`` beside it.
 from __future__ import annotations
 
 import csv
+import fnmatch
 import hashlib
 import io
 import os
@@ -169,13 +170,16 @@ def row_size(row: dict[str, str]) -> ModelSize:
 
 def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: list[str],
          max_free_pixels: int | None = None, refused: list[str] | None = None,
-         formulations: list[str] | None = None) -> list[Task]:
+         formulations: list[str] | None = None, models: list[str] | None = None,
+         open_only: bool = False) -> list[Task]:
     """The solves to run: every model (smallest first; of one size, those the manifest
     knows no value of first, so that a run stopped early leaves the fewest unknown) by every
     solver of ``solvers`` that solves its class, on the first format it reads that the
     collection wrote, unless the file's counts are over the solver's free-edition limits
     (checked before the file is read; each such solve is named in ``refused``); only the
-    models of ``formulations`` where given."""
+    models of ``formulations`` where given, only those whose name matches one of the
+    shell patterns ``models`` where given, and with ``open_only`` only those the manifest
+    does not hold proven (status other than ``opt``)."""
     tasks = []
 
     def order_of(n: str) -> tuple[int, bool, str]:
@@ -193,6 +197,10 @@ def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: lis
         if max_free_pixels is not None and int(row["free_pixels"]) > max_free_pixels:
             continue
         if formulations is not None and row["formulation"] not in formulations:
+            continue
+        if models is not None and not any(fnmatch.fnmatchcase(name, m) for m in models):
+            continue
+        if open_only and row["model_status"] == "opt":
             continue
         for s in solvers:
             fs = FILE_SOLVERS[s]
@@ -382,7 +390,8 @@ def write_references(root: Path, rows: list[dict[str, str]],
 def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | None = None,
                      limits: FileLimits | None = None, max_free_pixels: int | None = None,
                      jobs: int = 1, progress: Callable[[str], None] | None = None,
-                     solve: bool = True, formulations: list[str] | None = None
+                     solve: bool = True, formulations: list[str] | None = None,
+                     models: list[str] | None = None, open_only: bool = False
                      ) -> BenchSummary:
     """Run the file solvers on the collection in ``directory`` and write its reference values
     (see the module doc). ``solvers``: names of :data:`FILE_SOLVERS` (default: every one that
@@ -390,7 +399,8 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
     solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
     the reference values from the answers kept under any limits (each checked again);
-    ``formulations``: solve the models of these only (every model keeps its answers)."""
+    ``formulations``, ``models`` (shell patterns of names), ``open_only`` (not proven in the
+    manifest): solve those models only (every model keeps its answers)."""
     t0 = time.perf_counter()
     root = Path(directory).resolve()  # inside() answers resolved paths
     if not (root / "manifest.csv").is_file():
@@ -408,7 +418,8 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
     rows, by_name = _models(root)
     export = export_values(root, rows)
     refused: list[str] = []
-    tasks = plan(root, by_name, names, max_free_pixels, refused, formulations)
+    tasks = plan(root, by_name, names, max_free_pixels, refused, formulations, models,
+                 open_only)
     summary = BenchSummary(over_limits=len(refused) if solve else 0)  # solves left out
     answers: dict[str, list[dict[str, Any]]] = {}
     todo = []

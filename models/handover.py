@@ -7,6 +7,7 @@ their column maps.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -281,7 +282,7 @@ def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[s
         if model.products is not None:
             text = with_products(text, fmt, model.products)
         if fmt == "mps":
-            text = declare_columns(text, model.integer)
+            text = declare_columns(text, model.integer, undeclared_columns(h))
         else:
             text = without_empty_semi(text)
             if constant:
@@ -303,28 +304,45 @@ def file_blocks(model: ArrayModel, fmt: str) -> dict[str, tuple[int, int]]:
     return blocks
 
 
-def declare_columns(text: str, integer: np.ndarray) -> str:
+def undeclared_columns(h: highspy.Highs) -> np.ndarray:
+    """The indices of the columns HiGHS's .mps writer leaves out of the COLUMNS section of the
+    model ``h`` holds: those without an entry in its column-wise matrix (after passModel, which
+    drops the values it deems too small) and with a linear objective coefficient of 0, (K,)."""
+    lp = h.getLp()
+    a = lp.a_matrix_
+    if a.format_ != highspy.MatrixFormat.kColwise:
+        raise FormatError("HiGHS holds the matrix row-wise", "--format")
+    empty = np.diff(np.asarray(a.start_)[:lp.num_col_ + 1]) == 0
+    return np.flatnonzero(empty & (np.asarray(lp.col_cost_) == 0))
+
+
+def declare_columns(text: str, integer: np.ndarray, missing: np.ndarray | None = None) -> str:
     """HiGHS's .mps ``text`` of a model with columns ``c0 .. c{N-1}`` (``integer``: (N,)
     bool) with every column declared in its COLUMNS section: HiGHS leaves out a column in no
     row and without a linear objective coefficient (a pixel's alpha seen only by the squares),
     which HiGHS and SCIP read, but which Gurobi, CPLEX and COPT refuse at the column's first
-    BOUNDS or QUADOBJ entry and Xpress drops. Each missing column gets an entry of 0 in the
-    objective row, inside an integer marker pair if it is integer; ``text`` itself when none
-    is missing."""
-    lines = text.split("\n")
-    try:
-        start = lines.index("COLUMNS")
-    except ValueError as exc:
-        raise FormatError("HiGHS's .mps has no COLUMNS section", "--format") from exc
-    # the section ends at the next header (RHS, BOUNDS, ... or ENDATA: a line not indented)
-    end = next((i for i in range(start + 1, len(lines)) if lines[i][:1] not in (" ", "")),
-               len(lines))
-    obj = next((ln.split()[1] for ln in lines[:start] if ln.split()[:1] == ["N"]), None)
+    BOUNDS or QUADOBJ entry and Xpress drops. Each missing column (``missing``, the indices
+    :func:`undeclared_columns` gives; None: found by reading the section) gets an entry of 0
+    in the objective row, inside an integer marker pair if it is integer; ``text`` itself
+    when none is missing."""
+    head = re.search(r"^COLUMNS[ \t]*$", text, re.M)
+    if head is None:
+        raise FormatError("HiGHS's .mps has no COLUMNS section", "--format")
+    body = head.end() + 1
+    obj = re.compile(r"^ +N +(\S+)", re.M).search(text, 0, head.start())
     if obj is None:
         raise FormatError("HiGHS's .mps has no objective row", "--format")
-    have = {ln.split()[0] for ln in lines[start + 1:end] if ln.strip()}
-    missing = [k for k in range(integer.size) if f"c{k}" not in have]
-    return add_zero_entries(lines, start, obj, [(f"c{k}", bool(integer[k])) for k in missing])
+    if missing is None:
+        # the section ends at the next header (RHS, BOUNDS, ... or ENDATA: not indented)
+        nxt = re.compile(r"^\S", re.M).search(text, body)
+        end = nxt.start() if nxt is not None else len(text)
+        have = set(re.compile(r"^ +(\S+)", re.M).findall(text, body, end))
+        missing = np.array([k for k in range(integer.size) if f"c{k}" not in have], np.int64)
+    if not missing.size:
+        return text
+    add = add_zero_entries(["COLUMNS"], 0, obj.group(1),
+                           [(f"c{k}", bool(integer[k])) for k in missing.tolist()])
+    return text[:head.start()] + add + "\n" + text[body:]
 
 
 def add_zero_entries(lines: list[str], start: int, obj: str,

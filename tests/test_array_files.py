@@ -13,11 +13,18 @@ import pytest
 from scip_files import scip_solve
 
 from bendbench.ground.errors import FormatError
+from bendbench.ground.stdio import silent_stdout
 from bendbench.harness.feasibility import check_point, load_map
 from bendbench.instances import generate
 from bendbench.models import export as ex
 from bendbench.models.arrays import build
-from bendbench.models.handover import with_products
+from bendbench.models.common import FORMULATIONS, resolve_options
+from bendbench.models.handover import (
+    declare_columns,
+    to_highs,
+    undeclared_columns,
+    with_products,
+)
 from bendbench.models.writer import CONSTANT_COLUMN
 
 pyscipopt = pytest.importorskip("pyscipopt")
@@ -100,3 +107,30 @@ def test_a_row_that_is_not_where_highs_writes_it_is_refused() -> None:
         with_products(text, "lp", products)
     with pytest.raises(FormatError, match="ENDATA"):
         with_products("NAME\nROWS\n", "mps", products)
+
+
+@pytest.mark.parametrize("name", ["milp", "miqp_exact", "miqp_mccormick", "minlp_l1",
+                                  "miqp_gauge"])
+@pytest.mark.parametrize("strokes", ["first", "either"])
+def test_the_columns_highs_leaves_out_of_an_mps_are_the_empty_ones(name: str, strokes: str,
+                                                                   tmp_path: Path) -> None:
+    """The writer declares the columns HiGHS's .mps leaves out from HiGHS's own matrix
+    (``undeclared_columns``: no entry, no linear cost), without reading the file's COLUMNS
+    section: the two give the same file. miqp_exact's pixel angles are seen by the squares
+    only, so there are some to declare."""
+    inst = generate("mixed", 4, seed=3)
+    m = build(inst, name, None, resolve_options(FORMULATIONS[name], {"strokes": strokes}))
+    h = to_highs(m, linear_rows=True)
+    path = tmp_path / "x.mps"
+    with silent_stdout():
+        h.writeModel(str(path))
+    text = path.read_text()
+    if m.products is not None:
+        text = with_products(text, "mps", m.products)
+    missing = undeclared_columns(h)
+    assert declare_columns(text, m.integer, missing) == declare_columns(text, m.integer)
+    if name == "miqp_exact":
+        assert missing.size > 0 and declare_columns(text, m.integer, missing) != text
+    found = {ln.split()[0] for ln in declare_columns(text, m.integer, missing).split("COLUMNS")[1]
+             .split("\nRHS")[0].splitlines() if ln.strip() and "MARKER" not in ln}
+    assert {f"c{k}" for k in range(m.n_cols)} <= found

@@ -186,6 +186,7 @@ def test_bad_scheduler_arguments_name_the_option(tmp_path: Path, monkeypatch) ->
     assert not (tmp_path / "records").exists() or not any((tmp_path / "records").iterdir())
 
 
+@pytest.mark.slow  # a cluster of its own from the command line: 19 s; the others share one
 def test_cli_scheduler_dask_starts_its_own_local_cluster(tmp_path: Path) -> None:
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "bendbench.cli", "bench", "--suite", "smoke", "--solvers",

@@ -6,11 +6,11 @@ a relaxation (the paper's McCormick) neither gives nor takes a bound."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 from test_collection_bench import small_suite, solu
+from test_collection_shared import _answers
 
 from bendbench.ground.colmap import column_names, map_path
 from bendbench.harness.collection import export_collection
@@ -40,14 +40,6 @@ def twins(tmp_path_factory: pytest.TempPathFactory) -> Path:
                       which="all", builder="arrays")
     bench_collection(d / "c", ["highs"], FileLimits(100000, 30.0), formulations=["milp"])
     return d / "c"
-
-
-def _answers(root: Path) -> dict[str, list[dict]]:
-    out: dict[str, list[dict]] = {}
-    for p in (root / "bench" / "answers").glob("*.json"):
-        a = json.loads(p.read_text())
-        out.setdefault(a["name"], []).append(a)
-    return out
 
 
 def test_the_energy_classes_of_the_variants(twins: Path) -> None:

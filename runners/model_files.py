@@ -266,7 +266,7 @@ DISTRUSTED = {
     "cplex": "CPLEX 22.2 CE claims optima above points that check feasible, with presolve's "
              "primal reductions: in 4 of 7 solves of arcs-8-s1_miqp_exact_jf-mcp-sf and of "
              "waves-8-s1_miqp_exact_jf-mch-se (results/cplex_claims.md, "
-             "results/cplex_claims_hull.md), and 6 of its 51 optimal answers on the 8x8 models "
+             "results/cplex_claims_hull.md), and 7 of its 51 optimal answers on the 8x8 models "
              "(results/collection/README.md)",
 }
 

@@ -316,15 +316,16 @@ def undeclared_columns(h: highspy.Highs) -> np.ndarray:
     return np.flatnonzero(empty & (np.asarray(lp.col_cost_) == 0))
 
 
-def declare_columns(text: str, integer: np.ndarray, missing: np.ndarray | None = None) -> str:
+def declare_columns(text: str, integer: np.ndarray, missing: np.ndarray) -> str:
     """HiGHS's .mps ``text`` of a model with columns ``c0 .. c{N-1}`` (``integer``: (N,)
     bool) with every column declared in its COLUMNS section: HiGHS leaves out a column in no
     row and without a linear objective coefficient (a pixel's alpha seen only by the squares),
     which HiGHS and SCIP read, but which Gurobi, CPLEX and COPT refuse at the column's first
     BOUNDS or QUADOBJ entry and Xpress drops. Each missing column (``missing``, the indices
-    :func:`undeclared_columns` gives; None: found by reading the section) gets an entry of 0
-    in the objective row, inside an integer marker pair if it is integer; ``text`` itself
-    when none is missing."""
+    :func:`undeclared_columns` gives) gets an entry of 0 in the objective row, inside an
+    integer marker pair if it is integer; ``text`` itself when none is missing."""
+    if not missing.size:
+        return text
     head = re.search(r"^COLUMNS[ \t]*$", text, re.M)
     if head is None:
         raise FormatError("HiGHS's .mps has no COLUMNS section", "--format")
@@ -332,14 +333,6 @@ def declare_columns(text: str, integer: np.ndarray, missing: np.ndarray | None =
     obj = re.compile(r"^ +N +(\S+)", re.M).search(text, 0, head.start())
     if obj is None:
         raise FormatError("HiGHS's .mps has no objective row", "--format")
-    if missing is None:
-        # the section ends at the next header (RHS, BOUNDS, ... or ENDATA: not indented)
-        nxt = re.compile(r"^\S", re.M).search(text, body)
-        end = nxt.start() if nxt is not None else len(text)
-        have = set(re.compile(r"^ +(\S+)", re.M).findall(text, body, end))
-        missing = np.array([k for k in range(integer.size) if f"c{k}" not in have], np.int64)
-    if not missing.size:
-        return text
     add = add_zero_entries(["COLUMNS"], 0, obj.group(1),
                            [(f"c{k}", bool(integer[k])) for k in missing.tolist()])
     return text[:head.start()] + add + "\n" + text[body:]

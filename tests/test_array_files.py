@@ -116,7 +116,8 @@ def test_the_columns_highs_leaves_out_of_an_mps_are_the_empty_ones(name: str, st
                                                                    tmp_path: Path) -> None:
     """The writer declares the columns HiGHS's .mps leaves out from HiGHS's own matrix
     (``undeclared_columns``: no entry, no linear cost), without reading the file's COLUMNS
-    section: the two give the same file. miqp_exact's pixel angles are seen by the squares
+    section: they are the columns that section leaves out, and after declare_columns it
+    states every column. miqp_exact's pixel angles are seen by the squares
     only, so there are some to declare."""
     inst = generate("mixed", 4, seed=3)
     m = build(inst, name, None, resolve_options(FORMULATIONS[name], {"strokes": strokes}))
@@ -128,9 +129,17 @@ def test_the_columns_highs_leaves_out_of_an_mps_are_the_empty_ones(name: str, st
     if m.products is not None:
         text = with_products(text, "mps", m.products)
     missing = undeclared_columns(h)
-    assert declare_columns(text, m.integer, missing) == declare_columns(text, m.integer)
+    assert missing.tolist() == [k for k in range(m.n_cols) if f"c{k}" not in _columns_of(text)]
     if name == "miqp_exact":
         assert missing.size > 0 and declare_columns(text, m.integer, missing) != text
-    found = {ln.split()[0] for ln in declare_columns(text, m.integer, missing).split("COLUMNS")[1]
-             .split("\nRHS")[0].splitlines() if ln.strip() and "MARKER" not in ln}
+    found = _columns_of(declare_columns(text, m.integer, missing))
     assert {f"c{k}" for k in range(m.n_cols)} <= found
+
+
+def _columns_of(text: str) -> set[str]:
+    """The column names an .mps file's COLUMNS section states (its first field, markers
+    aside), read line by line up to the next section header."""
+    lines = text.split("\n")
+    start = lines.index("COLUMNS")
+    end = next(i for i in range(start + 1, len(lines)) if lines[i][:1] not in (" ", ""))
+    return {ln.split()[0] for ln in lines[start + 1:end] if ln.strip() and "MARKER" not in ln}

@@ -42,6 +42,14 @@ def score_point(file: Path, colmap: dict[str, Any], values: dict[str, float] | N
     return check.feasible, check.own_objective, check.summary()
 
 
+def best_answer(answers: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The answer of least re-scored objective among those with a feasible point on file
+    (None: none has one)."""
+    pts = [a for a in answers if a.get("feasible") and a.get("point_file")
+           and a.get("objective_rescored") is not None]
+    return min(pts, key=lambda a: float(a["objective_rescored"])) if pts else None
+
+
 def _layout(colmap: dict[str, Any]) -> tuple[Any, ...]:
     """What makes two files' columns the same: their names in order, blocks and sequence."""
     return (tuple(column_names(colmap)), repr(colmap.get("blocks")),
@@ -55,12 +63,7 @@ def shared_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
     sibling (same instance and formulation, a file of the point's format with the same
     columns, ``by_name``: name -> format -> manifest row) and re-scored there; only the
     feasible ones, each naming the model and solver it came from."""
-    best: dict[str, dict[str, Any]] = {}
-    for name, got in answers.items():
-        pts = [a for a in got if a.get("feasible") and a.get("point_file")
-               and a.get("objective_rescored") is not None]
-        if pts:
-            best[name] = min(pts, key=lambda a: float(a["objective_rescored"]))
+    best = {name: a for name, got in answers.items() if (a := best_answer(got)) is not None}
     groups: dict[tuple[str, str], list[str]] = {}
     for name, files in by_name.items():
         row = next(iter(files.values()), None)

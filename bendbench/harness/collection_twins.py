@@ -33,8 +33,9 @@ from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.names import inside
 from bendbench.ground.options import AUTO
+from bendbench.harness.collection_shared import best_answer
 from bendbench.harness.collection_sols import write_miplib_sol
-from bendbench.harness.collection_values import PROVING, TWIN_BOUND
+from bendbench.harness.collection_values import SOLVED, TWIN_BOUND
 from bendbench.harness.external import find_instance
 from bendbench.harness.feasibility import check_point, load_map
 from bendbench.harness.solution_files import read_solution_file
@@ -81,10 +82,17 @@ def _grid_point(file: Path, colmap: dict[str, Any], values: dict[str, float]
     return inst, (a, b, np.rint(pr).astype(np.int64), np.rint(pu).astype(np.int64))
 
 
-def _best_of(got: list[dict[str, Any]]) -> dict[str, Any] | None:
-    pts = [a for a in got if a.get("feasible") and a.get("point_file")
-           and a.get("objective_rescored") is not None]
-    return min(pts, key=lambda a: float(a["objective_rescored"])) if pts else None
+def _classes(by_name: dict[str, dict[str, dict[str, str]]]
+             ) -> dict[str, tuple[str, str, str, bool]]:
+    """By model name, (its instance, and :func:`energy_class`'s energy, stroke rule, exact)
+    of every model that has a class."""
+    out = {}
+    for name, files in by_name.items():
+        row = next(iter(files.values()), None)
+        cls = energy_class(row) if row is not None else None
+        if row is not None and cls is not None:
+            out[name] = (row["instance"], *cls)
+    return out
 
 
 def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
@@ -96,18 +104,16 @@ def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
     lower by more than 1e-9 relative, checked there, re-scored, and written as MIPLIB's
     ``.sol`` under :data:`TWIN_POINTS` (every column of every format of the model, so that
     each of its files can get it)."""
+    classes = _classes(by_name)
     groups: dict[tuple[str, str], list[str]] = {}
-    for name, files in by_name.items():
-        row = next(iter(files.values()), None)
-        cls = energy_class(row) if row is not None else None
-        if cls is not None:
-            groups.setdefault((row["instance"], cls[0]), []).append(name)
+    for name, (inst_name, kind, _, _) in classes.items():
+        groups.setdefault((inst_name, kind), []).append(name)
     out: dict[str, list[dict[str, Any]]] = {}
     for (_, kind), names in sorted(groups.items()):
         sources = []  # the best answer of the group's exact models under each rule
         for rule in ("first", "either"):
-            pts = [(n, a) for n in names for a in [_best_of(answers.get(n, []))]
-                   if a is not None and _class(by_name, n) == (kind, rule, True)]
+            pts = [(n, a) for n in names if classes[n][2:] == (rule, True)
+                   for a in [best_answer(answers.get(n, []))] if a is not None]
             if pts:
                 sources.append(min(pts, key=lambda x: float(x[1]["objective_rescored"])))
         grid = []
@@ -121,9 +127,8 @@ def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
             if got is not None:
                 grid.append((src, a, *got))
         for name in names:
-            cls = _class(by_name, name)
-            assert cls is not None
-            scored = [(float(getattr(energy(inst, *pt, strokes=cls[1]), kind)), src, a, pt)
+            rule = classes[name][2]
+            scored = [(float(getattr(energy(inst, *pt, strokes=rule), kind)), src, a, pt)
                       for src, a, inst, pt in grid if src != name]
             if not scored:
                 continue
@@ -135,12 +140,6 @@ def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
             if shared is not None:
                 out.setdefault(name, []).append(shared)
     return out
-
-
-def _class(by_name: dict[str, dict[str, dict[str, str]]], name: str
-           ) -> tuple[str, str, bool] | None:
-    row = next(iter(by_name[name].values()), None)
-    return energy_class(row) if row is not None else None
 
 
 def _share(root: Path, files: dict[str, dict[str, str]], name: str,
@@ -157,7 +156,7 @@ def _share(root: Path, files: dict[str, dict[str, str]], name: str,
     _, values = built.values_at(point)
     if any(v is None for v in values.values()):
         return None
-    full = {k: float(v) for k, v in values.items() if v is not None}
+    full = {k: float(v) for k, v in values.items()}
     mine = {n: full[n] for n in column_names(colmap) if n in full}
     try:
         check = check_point(inst, colmap, mine)
@@ -182,16 +181,14 @@ def twin_bounds(by_name: dict[str, dict[str, dict[str, str]]],
     instance, energy and stroke rule, naming the model and solver it came from, marked
     ``distrusted`` as its source is."""
     groups: dict[tuple[str, str, str], list[str]] = {}
-    for name in by_name:
-        cls = _class(by_name, name) if by_name[name] else None
-        if cls is not None and cls[2]:
-            row = next(iter(by_name[name].values()))
-            groups.setdefault((row["instance"], cls[0], cls[1]), []).append(name)
+    for name, (inst_name, kind, rule, exact) in _classes(by_name).items():
+        if exact:
+            groups.setdefault((inst_name, kind, rule), []).append(name)
     out: dict[str, list[dict[str, Any]]] = {}
     for names in groups.values():
         for src in names:
             for a in answers.get(src, []):
-                if a.get("status") not in PROVING - {TWIN_BOUND} or a.get("bound") is None:
+                if a.get("status") not in SOLVED or a.get("bound") is None:
                     continue
                 for name in names:
                     if name != src:

@@ -21,8 +21,10 @@ EXPORT_FIELDS = ("model_objective", "model_status", "model_bound")
 #: The status of an answer that carries a bound proven on an exact twin of the model, one of
 #: the same optimum (:func:`bendbench.harness.collection_twins.twin_bounds`).
 TWIN_BOUND = "twin bound"
+#: The statuses of a solve whose bound is proven: optimal, or stopped by a limit.
+SOLVED = frozenset({"optimal", "stopped"})
 #: The statuses of an answer whose bound is proven: a solve's on the model, or a twin's.
-PROVING = frozenset({"optimal", "stopped", TWIN_BOUND})
+PROVING = SOLVED | {TWIN_BOUND}
 
 
 @dataclass

@@ -1,0 +1,439 @@
+"""A bound of min E_angle from the singularities a field holds: B_sing, and the singularity-free
+minimum R_0 by branch and bound over the stroke pixels' periods.
+
+**Faces.** With r_e = alpha_i - alpha_j + pi/2 p_e the residual of edge e = (i, j), the
+residuals of a unit face, taken around it, sum to pi/2 times an integer k_f (the alphas
+telescope): its index in quarter turns. A face with k_f != 0 has |sum r_e| >= pi/2 over its
+four edges, so sum r_e^2 >= pi^2 / 16 (Cauchy-Schwarz), and as each edge term (4) is at least
+2 r_e^2, its four edge terms sum to at least pi^2 / 8. The fold bound without those four edges
+(:func:`~bendbench.algorithms.foldbound.fold_bound`, edge weights 0 there) bounds the rest of
+E_angle, so every point with a singular face has
+
+    E_angle >= B_sing = pi^2 / 8 + min over faces f of fold bound without f's edges.
+
+**Lifting.** On a grid whose cycles are all sums of unit faces (no holes: V - E + F equals the
+number of connected parts), a point with every k_f = 0 has jumps p_e = n_i - n_j for integers
+n (integrate p along a spanning tree), and a = alpha + pi/2 n, b = (-1)^n beta lift it to
+real angles a (free) and b in [-pi/4, pi/4] with
+
+    E_angle = sum_E 2 [(a_i - a_j)^2 + (b_i - b_j)^2] + w_beta sum b^2
+              + sum_S w_s (a_s - pi/2 k_s + (-1)^k_s b_s - theta_s)^2,
+
+k_s = floor(a_s / (pi/2)) the period of stroke pixel s (either one on a period's edge); each
+lifted (a, b) maps back to such a point (:func:`unlift`). The shift (a + pi/2, -b) keeps this
+energy and adds 1 to every k_s, so one stroke's period is 0. So
+
+    min E_angle = min(min over singular points, R_0) >= min(B_sing, R_0),
+    R_0 = min over k in Z^S of a convex box QP in (a, b) (a_s in [pi/2 k_s, pi/2 (k_s + 1)]).
+
+**Branch and bound** (:func:`lifted_bound`) over the k_s, depth first, against an upper value U.
+The grid's parts without a stroke cost 0 (a = b = 0) and are left out; each part with one has
+its own root stroke (the shift acts on each part alone). Every point with E_angle < U has
+2 (a_t - a_r)^2 <= U R_t (r its part's root stroke, R_t the effective resistance between the
+two pixels, unit conductances): that bounds each a, so each period k_t to a finite range.
+
+A node fixes some periods and narrows the others; its QP keeps the fixed strokes' terms and
+every stroke's box (a_t within its periods) and drops the unfixed strokes' terms (each >= 0).
+With x* the QP's computed minimiser, g its gradient and H its Hessian (f(x) = x'Hx - 2c'x + d),
+for every x in the node's box
+
+    f(x) >= f(x*) - gap + (x - x*)' H (x - x*),
+    gap = -sum_i min(g_i (l_i - x*_i), g_i (u_i - x*_i)),
+
+so the node's QP value is at least f(x*) - gap whatever the solver's accuracy. An unfixed
+stroke t in period k adds w_t (e_k'x - c_k)^2 (e_k = e_a + (-1)^k e_b); with r its residual at
+x*, A = w r^2 and B = w e_k' H^-1 e_k, minimising mu (x - x*)'H(x - x*) plus that term over all
+x gives A mu / (mu + B). So a period with f(x*) - gap + A / (1 + B) >= U holds no point of the
+node below U and is dropped (mu = 1), a stroke left with one period is fixed, and for shares
+mu_t >= 0 summing to at most 1 (:func:`split_gain`) the node's bound is f(x*) - gap + sum_t
+min_k A mu_t / (mu_t + B). The node branches on the stroke whose second cheapest period's
+A / (1 + B) is largest. The bound returned is the least of U and the bounds of the leaves
+(every period fixed: the QP's own bound) and of the nodes left open (at a node or time limit).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from bendbench.ground.gauge import edge_ends
+from bendbench.ground.instance import Instance
+
+from .foldbound import fold_bound
+from .linsolve import Factor
+from .polish import Quadratic, gpcg, pixel_index
+
+HALF_PI = math.pi / 2
+QUARTER_PI = math.pi / 4
+#: The least edge energy of a singular face (module doc).
+FACE_COST = math.pi ** 2 / 8
+
+
+def faces(inst: Instance) -> np.ndarray:
+    """(F, 4) the edge indices (:func:`~bendbench.ground.gauge.edge_ends`' order) of every
+    unit square of free pixels: right (y, x), right (y+1, x), up (y, x), up (y, x+1)."""
+    H, W = inst.height, inst.width
+    rid = np.full((H, W), -1, dtype=np.int64)
+    uid = np.full((H, W), -1, dtype=np.int64)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    rid[ey, ex] = np.arange(ey.size)
+    uid[fy, fx] = ey.size + np.arange(fy.size)
+    f = np.stack([rid[:-1, :-1], rid[1:, :-1], uid[:-1, :-1], uid[:-1, 1:]], axis=-1)
+    f = f.reshape(-1, 4)
+    return f[(f >= 0).all(axis=1)]
+
+
+def face_indices(inst: Instance, alpha: np.ndarray, p_right: np.ndarray, p_up: np.ndarray
+                 ) -> np.ndarray:
+    """(F,) the index k_f of every unit face (:func:`faces`' order) of a point (alpha, p_right,
+    p_up as in :func:`~bendbench.ground.energy.energy`), in quarter turns: the residuals
+    around the face over pi/2, rounded (they sum to a multiple of pi/2 up to round-off)."""
+    i, j = edge_ends(inst)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    p = np.concatenate([np.asarray(p_right)[ey, ex], np.asarray(p_up)[fy, fx]])
+    a = np.asarray(alpha)[inst.mask]
+    r = a[i] - a[j] + HALF_PI * p
+    F = faces(inst)
+    k = (r[F[:, 0]] + r[F[:, 3]] - r[F[:, 1]] - r[F[:, 2]]) / HALF_PI
+    return np.rint(k).astype(np.int64)
+
+
+def without_holes(inst: Instance) -> bool:
+    """Whether the unit faces span every cycle of the free pixels' grid graph (no holes):
+    V - E + F equals the number of its connected parts."""
+    i, j = edge_ends(inst)
+    n = inst.n_free
+    graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    parts, _ = connected_components(graph, directed=False)
+    return n - i.size + faces(inst).shape[0] == parts
+
+
+def singular_bound(inst: Instance) -> float:
+    """B_sing of the module doc: a lower bound of E_angle at every point with a singular face
+    (inf on a grid without faces)."""
+    low = math.inf
+    for f in faces(inst):
+        w = np.ones(inst.n_edges)
+        w[f] = 0.0
+        low = min(low, fold_bound(inst, edge_weight=w).bound)
+    return FACE_COST + low
+
+
+def periods(inst: Instance, a: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
+    """(n,) int: each free pixel's period floor(a / (pi/2)) of lifted angles a (n,), but the
+    strokes' own periods ``k`` (S,) where given (a stroke's a must lie in its period's
+    closed interval: ValueError otherwise)."""
+    nper = np.floor(np.asarray(a) / HALF_PI).astype(np.int64)
+    if k is not None:
+        s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+        k = np.asarray(k, dtype=np.int64)
+        off = a[s] - HALF_PI * k
+        if not np.all((off >= -1e-12) & (off <= HALF_PI + 1e-12)):
+            raise ValueError("a stroke's lifted angle lies outside its period")
+        nper[s] = k
+    return nper
+
+
+def lifted_energy(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None
+                  ) -> float:
+    """The lifted energy of the module doc at a (n,) (radians, any reals) and b (n,) (in
+    [-pi/4, pi/4]) over the free pixels (row-major), each stroke in the period k (S,) (by
+    default the period of its a: :func:`periods`)."""
+    i, j = edge_ends(inst)
+    s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    k = periods(inst, a, k)[s]
+    sign = 1.0 - 2.0 * np.mod(k, 2)
+    r = a[s] - HALF_PI * k + sign * b[s] - inst.theta
+    return float(2.0 * (((a[i] - a[j]) ** 2).sum() + ((b[i] - b[j]) ** 2).sum())
+                 + inst.w_beta * (b ** 2).sum() + (inst.weight * r ** 2).sum())
+
+
+def unlift(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The point (alpha, beta (H, W), p_right (H, W-1), p_up (H-1, W)) of lifted angles a, b
+    (n,): alpha = a - pi/2 n in [0, pi/2], beta = (-1)^n b, p_e = n_i - n_j, n the periods
+    (:func:`periods`, strokes' ``k`` (S,) where given); its E_angle is :func:`lifted_energy`
+    (a, b, k)."""
+    nper = periods(inst, a, k)
+    al = np.clip(a - HALF_PI * nper, 0.0, HALF_PI)
+    be = np.where(nper % 2 == 0, b, -b)
+    alpha = np.zeros(inst.mask.shape)
+    beta = np.zeros(inst.mask.shape)
+    alpha[inst.mask] = al
+    beta[inst.mask] = be
+    N = np.zeros(inst.mask.shape, dtype=np.int64)
+    N[inst.mask] = nper
+    p_right = np.where(inst.right_edges, N[:, :-1] - N[:, 1:], 0)
+    p_up = np.where(inst.up_edges, N[:-1, :] - N[1:, :], 0)
+    return alpha, beta, p_right, p_up
+
+
+@dataclass(frozen=True)
+class LiftResult:
+    """R_0's branch and bound (:func:`lifted_bound`): ``bound`` <= R_0; ``best`` the least
+    lifted energy met at a leaf (inf if none was below U) with its point ``a``, ``b`` (n,)
+    and strokes' periods ``k`` (S,);
+    ``complete`` whether the tree was closed (else ``bound`` is the least open node's);
+    node and QP counts and seconds."""
+
+    bound: float
+    best: float
+    a: np.ndarray | None
+    b: np.ndarray | None
+    k: np.ndarray | None
+    complete: bool
+    nodes: int
+    leaves: int
+    qps: int
+    seconds: float
+    upper: float
+
+
+@dataclass
+class _Node:
+    lo: np.ndarray  # (S,) least period of each stroke
+    hi: np.ndarray  # (S,) greatest
+    x: np.ndarray  # (2n,) a start for the QP
+    depth: int = 0
+    parent_bound: float = field(default=-math.inf)
+
+
+class _Lifted:
+    """The lifted problem's fixed parts on the parts of the grid that hold a stroke (the
+    others cost 0 at a = b = 0, their least energy): edges, strokes, the Laplacian, each part's
+    root stroke (the first of the part, its period fixed to 0) and each a's range."""
+
+    def __init__(self, inst: Instance, upper: float) -> None:
+        self.inst = inst
+        i0, j0 = edge_ends(inst)
+        s0 = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+        N = inst.n_free
+        graph = sp.coo_matrix((np.ones(i0.size), (i0, j0)), shape=(N, N))
+        _, comp = connected_components(graph, directed=False)
+        keep = np.isin(comp, comp[s0])
+        local = np.full(N, -1, dtype=np.int64)
+        local[keep] = np.arange(int(keep.sum()))
+        self.keep = keep
+        n = self.n = int(keep.sum())
+        e = keep[i0]
+        i, j = self.i, self.j = local[i0[e]], local[j0[e]]
+        self.s = local[s0]
+        self.w = np.asarray(inst.weight, dtype=float)
+        self.theta = np.asarray(inst.theta, dtype=float)
+        m = i.size
+        L = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]),
+                           (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
+                          shape=(n, n)).tocsr()
+        # each part's root: its first stroke; the effective resistance of every pixel to it
+        part = comp[keep]
+        _, first = np.unique(part[self.s], return_index=True)
+        self.roots = np.sort(first)
+        ground = np.zeros(n, dtype=bool)
+        ground[self.s[self.roots]] = True
+        free = np.flatnonzero(~ground)
+        R = np.zeros(n)
+        if free.size:
+            R[free] = np.diag(np.linalg.inv(L[free][:, free].toarray()))
+        reach = np.sqrt(np.maximum(upper, 0.0) * R / 2.0) * (1 + 1e-9) + 1e-9
+        self.a_lo = -reach
+        self.a_hi = HALF_PI + reach
+        self.k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
+        self.k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
+        self.k_lo[self.roots] = self.k_hi[self.roots] = 0
+        base = sp.bmat([[2.0 * L, None], [None, 2.0 * L + inst.w_beta * sp.eye(n)]])
+        self.base = base.tocsr()
+
+    def full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b) over every free pixel (n_free,) of a node's x (2n,): 0 off the kept parts."""
+        a = np.zeros(self.inst.n_free)
+        b = np.zeros(self.inst.n_free)
+        a[self.keep] = x[:self.n]
+        b[self.keep] = x[self.n:]
+        return a, b
+
+    def quadratic(self, lo: np.ndarray, hi: np.ndarray) -> tuple[Quadratic, np.ndarray]:
+        """The node's QP (strokes with lo == hi kept) and the fixed strokes' mask."""
+        n, s = self.n, self.s
+        fixed = lo == hi
+        k = lo[fixed]
+        sf, wf = s[fixed], self.w[fixed]
+        sign = 1.0 - 2.0 * np.mod(k, 2)
+        cst = self.theta[fixed] + HALF_PI * k
+        rows = np.concatenate([sf, sf, n + sf, n + sf])
+        cols = np.concatenate([sf, n + sf, sf, n + sf])
+        vals = np.concatenate([wf, wf * sign, wf * sign, wf])
+        Q = (self.base + sp.coo_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))).tocsr()
+        Q.sort_indices()
+        c = np.zeros(2 * n)
+        np.add.at(c, sf, wf * cst)
+        np.add.at(c, n + sf, wf * sign * cst)
+        xlo = np.concatenate([self.a_lo, np.full(n, -QUARTER_PI)])
+        xhi = np.concatenate([self.a_hi, np.full(n, QUARTER_PI)])
+        xlo[s] = np.maximum(xlo[s], HALF_PI * lo)
+        xhi[s] = np.minimum(xhi[s], HALF_PI * (hi + 1))
+        return Quadratic(Q, c, float((wf * cst ** 2).sum()), xlo, xhi), fixed
+
+    def value(self, x: np.ndarray, lo: np.ndarray, fixed: np.ndarray) -> float:
+        """The node QP's objective at x, as a sum of squares (no cancellation)."""
+        n, i, j = self.n, self.i, self.j
+        a, b = x[:n], x[n:]
+        k = lo[fixed]
+        sf = self.s[fixed]
+        sign = 1.0 - 2.0 * np.mod(k, 2)
+        r = a[sf] + sign * b[sf] - self.theta[fixed] - HALF_PI * k
+        return float(2.0 * (((a[i] - a[j]) ** 2).sum() + ((b[i] - b[j]) ** 2).sum())
+                     + self.inst.w_beta * (b ** 2).sum() + (self.w[fixed] * r ** 2).sum())
+
+
+def _node_bound(P: _Lifted, node: _Node, tol: float) -> tuple[float, np.ndarray, Quadratic,
+                                                                np.ndarray]:
+    """(f(x*) - gap, x*, the QP, fixed mask) of a node (module doc)."""
+    f, fixed = P.quadratic(node.lo, node.hi)
+    x, _, _ = gpcg(f, node.x, tol=tol, max_iter=500, direct_max=f.Q.shape[0])
+    g = f.grad(x)
+    gap = -float(np.minimum(g * (f.lo - x), g * (f.hi - x)).sum())
+    value = P.value(x, node.lo, fixed)
+    return value - max(gap, 0.0) - 1e-13 * max(value, 1.0) * x.size, x, f, fixed
+
+
+def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the unfixed strokes t (``free``, (T,) indices) and their periods k = lo_t + c
+    (c < K, the widest range), (A, B, valid), each (T, K): A = w r^2 and B = w e_k' H^-1 e_k
+    (module doc; Delta_tk = A / (1 + B)), ``valid`` where lo_t + c <= hi_t."""
+    n = P.n
+    st = P.s[free]
+    T = st.size
+    factor = Factor(f.Q.tocsc())
+    E = np.zeros((2 * n, 2 * T))
+    E[st, np.arange(T)] = 1.0
+    E[n + st, T + np.arange(T)] = 1.0
+    Z = factor.solve(E).reshape(2 * n, 2 * T)
+    maa = Z[st, np.arange(T)]
+    mab = Z[n + st, np.arange(T)]
+    mbb = Z[n + st, T + np.arange(T)]
+    width = node.hi[free] - node.lo[free] + 1
+    K = int(width.max())
+    c = np.arange(K)
+    k = node.lo[free][:, None] + c[None, :]
+    valid = c[None, :] < width[:, None]
+    sign = 1.0 - 2.0 * np.mod(k, 2)
+    r = x[st][:, None] + sign * x[n + st][:, None] - P.theta[free][:, None] - HALF_PI * k
+    m = np.maximum(maa[:, None] + 2.0 * sign * mab[:, None] + mbb[:, None], 0.0)
+    w = P.w[free][:, None]
+    return w * r ** 2 * (1 - 1e-12), w * m * (1 + 1e-12), valid
+
+
+#: The shares mu tried by :func:`split_gain`: 0 and a geometric grid from 1 down.
+MU_GRID = np.concatenate([[0.0], 0.75 ** np.arange(40)])
+
+
+def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> tuple[float, np.ndarray]:
+    """max over shares mu >= 0 with sum mu <= 1 (searched on MU_GRID by a Lagrangian
+    bisection) of sum_t phi_t(mu_t), phi_t(mu) = min over valid k of A mu / (mu + B) (A, B,
+    valid (T, K) as :func:`_deltas`): a lower bound of what the unfixed strokes add to a
+    node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'H(x - x*). Returns the gain and
+    phi_t(1) (T,) (each stroke alone)."""
+    g = MU_GRID[None, :, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        val = np.where(valid[:, None, :], A[:, None, :] * g / (g + B[:, None, :]), np.inf)
+    val = np.where(g > 0, val, 0.0)
+    phi = val.min(axis=2)  # (T, G)
+    alone = phi[:, 1]
+    best = float(alone.max(initial=0.0))
+    lo, hi = 0.0, float(np.nanmax(np.where(MU_GRID > 0, phi / np.maximum(MU_GRID, 1e-300), 0)))
+    rows = np.arange(phi.shape[0])
+    for _ in range(50):
+        lam = 0.5 * (lo + hi)
+        pick = np.argmax(phi - lam * MU_GRID[None, :], axis=1)
+        used = float(MU_GRID[pick].sum())
+        if used <= 1.0:
+            best = max(best, float(phi[rows, pick].sum()))
+            hi = lam
+        else:
+            lo = lam
+    return best, alone
+
+
+def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
+                 time_limit: float = math.inf, tol: float = 1e-11) -> LiftResult:
+    """R_0's branch and bound (module doc) against the upper value ``upper`` (a verified
+    E_angle, or any value): a lower bound of the least E_angle of a singularity-free point,
+    or ``upper`` when no such point lies below it. ValueError on a grid with holes or
+    without strokes."""
+    t0 = time.perf_counter()
+    if inst.n_strokes == 0:
+        raise ValueError("the lifted bound needs a stroke pixel")
+    if not without_holes(inst):
+        raise ValueError("the lifted bound needs a grid without holes")
+    P = _Lifted(inst, upper)
+    U = float(upper)
+    n = P.n
+    x0 = np.zeros(2 * n)
+    stack = [_Node(P.k_lo.copy(), P.k_hi.copy(), x0)]
+    nodes = leaves = qps = 0
+    low_leaf = math.inf
+    best, best_x, best_k = math.inf, None, None
+    open_low = math.inf
+    while stack:
+        if nodes >= node_limit or time.perf_counter() - t0 > time_limit:
+            open_low = min(nd.parent_bound for nd in stack)
+            break
+        node = stack.pop()
+        nodes += 1
+        while True:
+            lb, x, f, fixed = _node_bound(P, node, tol)
+            qps += 1
+            if lb >= U:
+                break
+            free = np.flatnonzero(~fixed)
+            if free.size == 0:
+                leaves += 1
+                low_leaf = min(low_leaf, lb)
+                a, b = P.full(x)
+                e = lifted_energy(inst, a, b, node.lo)
+                if e < best:
+                    best, best_x, best_k = e, (a, b), node.lo.copy()
+                break
+            A, B, valid = _deltas(P, f, x, node, free)
+            with np.errstate(invalid="ignore"):
+                D = np.where(valid, A / (1.0 + B), np.inf)
+            ok = lb + D < U
+            if not ok.any(axis=1).all():
+                lb = U
+                break
+            first = np.argmax(ok, axis=1)
+            last = ok.shape[1] - 1 - np.argmax(ok[:, ::-1], axis=1)
+            nlo, nhi = node.lo[free] + first, node.lo[free] + last
+            if (nlo != node.lo[free]).any() or (nhi != node.hi[free]).any():
+                node.lo[free], node.hi[free] = nlo, nhi
+                node.x = x
+                continue
+            gain, alone = split_gain(A, B, valid)
+            if lb + gain >= U:
+                lb = U
+                break
+            # branch on the stroke whose second-cheapest period costs most
+            second = np.sort(D, axis=1)[:, 1]
+            q = int(np.argmax(second))
+            t = int(free[q])
+            d = D[q][: node.hi[t] - node.lo[t] + 1]
+            for off in np.argsort(-d):
+                k = node.lo[t] + int(off)
+                if lb + d[off] >= U:
+                    continue
+                lo, hi = node.lo.copy(), node.hi.copy()
+                lo[t] = hi[t] = k
+                stack.append(_Node(lo, hi, x.copy(), node.depth + 1, lb + gain))
+            break
+    bound = min(U, low_leaf, open_low)
+    a, b = best_x if best_x is not None else (None, None)
+    return LiftResult(bound, best, a, b, best_k, not stack, nodes, leaves, qps,
+                      time.perf_counter() - t0, U)

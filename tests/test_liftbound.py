@@ -1,0 +1,209 @@
+"""The singularity bound (bendbench.algorithms.liftbound): the lifted energy is E_angle at the
+unlifted point, B_sing lies below every point with a singular face and R_0's branch and bound
+below every point without one (enumerated on grids with faces), min(B_sing, R_0) below every
+certified optimum, its node bounds below what they bound, and broken variants caught."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_bounds import certified, certified_instance
+
+from bendbench.algorithms import liftbound as lb
+from bendbench.algorithms.polish import polish_exact
+from bendbench.ground.energy import energy
+from bendbench.ground.instance import Instance
+from bendbench.instances import generate
+from conftest import tiny
+
+REPO = Path(__file__).resolve().parents[1]
+HALF_PI = math.pi / 2
+
+
+def with_faces() -> list[Instance]:
+    """Grids with unit faces small enough to enumerate every jump in {-1, 0, 1}^E."""
+    return [
+        tiny(3, 2, [(0, 0, 0.2, 1.0), (2, 1, 1.9, 1.0)], name="3x2-turn"),
+        tiny(3, 2, [(0, 0, 2.3, 1.0), (2, 0, 0.1, 2.0), (1, 1, -0.6, 1.0)], name="3x2-three"),
+        tiny(2, 3, [(0, 0, 0.7, 1.0), (1, 2, 2.2, 0.5), (0, 2, -0.7, 1.0)], name="2x3",
+             w_beta=0.05),
+        tiny(2, 2, [(0, 0, 0.0, 1.0), (1, 1, 1.2, 3.0)], name="2x2"),
+    ]
+
+
+def enumerate_by_singularity(inst: Instance) -> tuple[float, float]:
+    """(least E_angle over jumps in {-1, 0, 1}^E with a singular face, least without one),
+    each jump assignment's angles polished exactly: upper values of the least E_angle of a
+    point with (without) a singular face."""
+    er, eu = inst.right_edges, inst.up_edges
+    nr = int(er.sum())
+    F = lb.faces(inst)
+    best = [math.inf, math.inf]
+    for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
+        p = np.array(combo)
+        k = p[F[:, 0]] + p[F[:, 3]] - p[F[:, 1]] - p[F[:, 2]]  # the alphas telescope
+        pr = np.zeros(er.shape, np.int64)
+        pu = np.zeros(eu.shape, np.int64)
+        pr[er], pu[eu] = p[:nr], p[nr:]
+        _, _, e = polish_exact(inst, pr, pu)
+        s = int((k == 0).all())
+        best[s] = min(best[s], e)
+    return best[0], best[1]
+
+
+def random_lifted(inst: Instance, rng: np.random.Generator
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    n = inst.n_free
+    return rng.uniform(-4.0, 5.0, n), rng.uniform(-math.pi / 4, math.pi / 4, n)
+
+
+@pytest.mark.parametrize("inst", [*with_faces(), generate("spiral", 6, 6, seed=1),
+                                  generate("waves", 5, 7, seed=2)], ids=lambda i: i.name)
+def test_the_lifted_energy_is_e_angle_at_the_unlifted_point(inst: Instance,
+                                                             rng: np.random.Generator) -> None:
+    """At random lifted angles, and with a stroke moved to the other period of its edge."""
+    for _ in range(20):
+        a, b = random_lifted(inst, rng)
+        pt = lb.unlift(inst, a, b)
+        e = energy(inst, *pt).E_angle
+        assert lb.lifted_energy(inst, a, b) == pytest.approx(e, rel=1e-12, abs=1e-12)
+        assert (lb.face_indices(inst, pt[0], pt[2], pt[3]) == 0).all()
+    s = lb.pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    a[s[0]] = HALF_PI * 3  # on the edge of periods 2 and 3: either may be taken
+    k = np.floor(a[s] / HALF_PI).astype(np.int64)
+    for kk in (2, 3):
+        k[0] = kk
+        pt = lb.unlift(inst, a, b, k)
+        assert lb.lifted_energy(inst, a, b, k) == pytest.approx(energy(inst, *pt).E_angle,
+                                                                rel=1e-12)
+    k[0] = 4
+    with pytest.raises(ValueError, match="outside its period"):
+        lb.unlift(inst, a, b, k)
+
+
+@pytest.mark.parametrize("inst", with_faces(), ids=lambda i: i.name)
+def test_both_bounds_lie_below_the_points_they_bound(inst: Instance) -> None:
+    """B_sing below every enumerated point with a singular face, R_0's bound below every one
+    without; and R_0's search meets a point at least as good as every enumerated one without
+    a singular face (it is the exact minimum over them)."""
+    singular, free = enumerate_by_singularity(inst)
+    assert lb.singular_bound(inst) <= singular + 1e-9
+    r = lb.lifted_bound(inst, free + 1.0)
+    assert r.complete
+    assert r.bound <= free + 1e-9
+    assert r.best <= free + 1e-9
+    assert r.bound >= r.best - 1e-7 * max(r.best, 1.0)
+    pt = lb.unlift(inst, r.a, r.b, r.k)
+    assert energy(inst, *pt).E_angle == pytest.approx(r.best, rel=1e-12, abs=1e-12)
+
+
+def test_a_face_of_a_singular_point_has_a_nonzero_index() -> None:
+    inst = tiny(2, 2, [(0, 0, 0.0, 1.0)])
+    alpha = np.zeros((2, 2))
+    pr = np.array([[1], [0]])
+    pu = np.zeros((1, 2), np.int64)
+    assert lb.face_indices(inst, alpha, pr, pu).tolist() == [1]
+
+
+def test_a_grid_with_a_hole_is_refused() -> None:
+    ring = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], bool)
+    inst = tiny(3, 3, [(0, 0, 0.3, 1.0)], mask=ring)
+    assert not lb.without_holes(inst)
+    with pytest.raises(ValueError, match="holes"):
+        lb.lifted_bound(inst, 1.0)
+    assert lb.without_holes(tiny(3, 3, [(0, 0, 0.3, 1.0)]))
+
+
+def test_a_part_without_strokes_costs_nothing() -> None:
+    mask = np.array([[1, 1, 0, 1], [1, 1, 0, 1]], bool)
+    inst = tiny(4, 2, [(0, 0, 0.3, 1.0), (1, 1, 1.4, 1.0)], mask=mask)
+    one = tiny(2, 2, [(0, 0, 0.3, 1.0), (1, 1, 1.4, 1.0)])
+    assert lb.lifted_bound(inst, 5.0).best == pytest.approx(lb.lifted_bound(one, 5.0).best,
+                                                           rel=1e-9)
+
+
+def certified_up_to_8() -> list[tuple[str, float]]:
+    return certified()
+
+
+@pytest.mark.parametrize("name,value", certified_up_to_8(), ids=lambda v: str(v))
+def test_the_bound_is_at_most_every_certified_optimum(name: str, value: float) -> None:
+    """min(B_sing, R_0) against the certified value as U: at most it; where B_sing lies above
+    it the optimum has no singular face, so R_0's search finds it again."""
+    inst = certified_instance(name)
+    if inst.n_strokes == 0:
+        return
+    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
+    bs = lb.singular_bound(inst)
+    assert min(bs, r.bound) <= value + 1e-7
+    if bs > value + 1e-6:
+        assert r.best == pytest.approx(value, rel=1e-6, abs=1e-9)
+
+
+def node_with(inst: Instance, fixed: dict[int, int], upper: float) -> tuple[lb._Lifted,
+                                                                          lb._Node]:
+    P = lb._Lifted(inst, upper)
+    lo, hi = P.k_lo.copy(), P.k_hi.copy()
+    for t, k in fixed.items():
+        lo[t] = hi[t] = k
+    return P, lb._Node(lo, hi, np.zeros(2 * P.n))
+
+
+def test_a_node_bound_is_below_the_best_completion_of_its_periods() -> None:
+    """At nodes of a small grid: the QP's bound plus each period's Delta below that child's
+    QP minimum, and plus the split gain below the least of all completions (enumerated)."""
+    inst = generate("spiral", 4, 4, seed=1)
+    assert inst.n_strokes <= 7
+    U = 20.0
+    for fixed in ({}, {1: 0}, {1: 1, 2: 0}):
+        P, node = node_with(inst, fixed, U)
+        base, x, f, fx = lb._node_bound(P, node, 1e-11)
+        free = np.flatnonzero(~fx)
+        A, B, valid = lb._deltas(P, f, x, node, free)
+        gain, _ = lb.split_gain(A, B, valid)
+        least = math.inf
+        ranges = [range(node.lo[t], node.hi[t] + 1) for t in free]
+        for ks in itertools.product(*ranges):
+            lo = node.lo.copy()
+            lo[free] = ks
+            child = lb._Node(lo, lo.copy(), x)
+            least = min(least, lb._node_bound(P, child, 1e-12)[0])
+        for q, t in enumerate(free):
+            for c, k in enumerate(range(node.lo[t], node.hi[t] + 1)):
+                lo, hi = node.lo.copy(), node.hi.copy()
+                lo[t] = hi[t] = k
+                child = lb._node_bound(P, lb._Node(lo, hi, x), 1e-12)[0]
+                assert base + A[q, c] / (1 + B[q, c]) <= child + 1e-9
+        assert base + gain <= least + 1e-9
+
+
+def test_a_rough_solve_still_bounds_its_node(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the QP solver stopped after one step, the gap keeps every bound below the
+    optimum (without it the search would prune at solves far above their minimum)."""
+    real = lb.gpcg
+
+    def rough(f, x, tol, max_iter, **kw):  # type: ignore[no-untyped-def]
+        return real(f, x, tol, 1, **kw)
+
+    monkeypatch.setattr(lb, "gpcg", rough)
+    for name, value in certified_up_to_8()[:12]:
+        inst = certified_instance(name)
+        if inst.n_strokes:
+            r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9, node_limit=2000)
+            assert r.bound <= value + 1e-7, name
+
+
+def test_the_bound_of_an_open_search_is_its_least_open_node() -> None:
+    inst = certified_instance("spiral-8-s1")
+    best = json.loads((REPO / "results" / "best.json").read_text())["instances"]
+    value = float(best["spiral-8-s1"]["E_angle"])
+    r = lb.lifted_bound(inst, value, node_limit=3)
+    assert not r.complete
+    assert r.bound <= value
+    full = lb.lifted_bound(inst, value)
+    assert full.complete and r.bound <= full.bound + 1e-12

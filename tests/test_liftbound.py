@@ -207,3 +207,27 @@ def test_the_bound_of_an_open_search_is_its_least_open_node() -> None:
     assert r.bound <= value
     full = lb.lifted_bound(inst, value)
     assert full.complete and r.bound <= full.bound + 1e-12
+
+
+def test_every_point_below_the_upper_value_lies_in_the_ranges() -> None:
+    """The points that stretch a stroke's angle furthest from its part's root for their
+    energy (the root at an end of its period, the rest the potential of a unit current between
+    the two: edge energy 2 delta^2 / R_t) lie within the ranges whenever they lie below U."""
+    inst = generate("spiral", 6, 6, seed=1)
+    inst = tiny(inst.width, inst.height, [(int(x), int(y), float(t), 1e-9) for x, y, t in
+                                          zip(inst.stroke_x, inst.stroke_y, inst.theta)])
+    U = 3.0
+    P = lb._Lifted(inst, U)
+    r = int(P.s[P.roots[0]])
+    L = P.base[:P.n, :P.n].toarray() / 2.0
+    for t in P.s[1:]:
+        phi = np.zeros(P.n)
+        keep = np.flatnonzero((np.arange(P.n) != r) & (np.arange(P.n) != t))
+        rhs = -L[np.ix_(keep, [t])].ravel()
+        phi[t] = 1.0
+        phi[keep] = np.linalg.solve(L[np.ix_(keep, keep)], rhs)
+        dirichlet = float(phi @ L @ phi)  # 1 / R_t
+        delta = 0.999 * math.sqrt(U / (2.0 * dirichlet))
+        for a in (HALF_PI + delta * phi, -delta * phi):
+            assert lb.lifted_energy(inst, a, np.zeros(P.n)) < U
+            assert (a >= P.a_lo).all() and (a <= P.a_hi).all()

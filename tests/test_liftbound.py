@@ -15,6 +15,7 @@ import pytest
 from test_bounds import certified, certified_instance
 
 from bendbench.algorithms import liftbound as lb
+from bendbench.algorithms import singularities as sg
 from bendbench.algorithms.polish import polish_exact
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance
@@ -42,7 +43,7 @@ def enumerate_by_singularity(inst: Instance) -> tuple[float, float]:
     point with (without) a singular face."""
     er, eu = inst.right_edges, inst.up_edges
     nr = int(er.sum())
-    F = lb.faces(inst)
+    F = sg.faces(inst)
     best = [math.inf, math.inf]
     for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
         p = np.array(combo)
@@ -72,7 +73,7 @@ def test_the_lifted_energy_is_e_angle_at_the_unlifted_point(inst: Instance,
         pt = lb.unlift(inst, a, b)
         e = energy(inst, *pt).E_angle
         assert lb.lifted_energy(inst, a, b) == pytest.approx(e, rel=1e-12, abs=1e-12)
-        assert (lb.face_indices(inst, pt[0], pt[2], pt[3]) == 0).all()
+        assert (sg.face_indices(inst, pt[0], pt[2], pt[3]) == 0).all()
     s = lb.pixel_index(inst)[inst.stroke_y, inst.stroke_x]
     a[s[0]] = HALF_PI * 3  # on the edge of periods 2 and 3: either may be taken
     k = np.floor(a[s] / HALF_PI).astype(np.int64)
@@ -92,7 +93,7 @@ def test_both_bounds_lie_below_the_points_they_bound(inst: Instance) -> None:
     without; and R_0's search meets a point at least as good as every enumerated one without
     a singular face (it is the exact minimum over them)."""
     singular, free = enumerate_by_singularity(inst)
-    assert lb.singular_bound(inst) <= singular + 1e-9
+    assert sg.singular_bound(inst) <= singular + 1e-9
     r = lb.lifted_bound(inst, free + 1.0)
     assert r.complete
     assert r.bound <= free + 1e-9
@@ -107,16 +108,16 @@ def test_a_face_of_a_singular_point_has_a_nonzero_index() -> None:
     alpha = np.zeros((2, 2))
     pr = np.array([[1], [0]])
     pu = np.zeros((1, 2), np.int64)
-    assert lb.face_indices(inst, alpha, pr, pu).tolist() == [1]
+    assert sg.face_indices(inst, alpha, pr, pu).tolist() == [1]
 
 
 def test_a_grid_with_a_hole_is_refused() -> None:
     ring = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], bool)
     inst = tiny(3, 3, [(0, 0, 0.3, 1.0)], mask=ring)
-    assert not lb.without_holes(inst)
+    assert not sg.without_holes(inst)
     with pytest.raises(ValueError, match="holes"):
         lb.lifted_bound(inst, 1.0)
-    assert lb.without_holes(tiny(3, 3, [(0, 0, 0.3, 1.0)]))
+    assert sg.without_holes(tiny(3, 3, [(0, 0, 0.3, 1.0)]))
 
 
 def test_a_part_without_strokes_costs_nothing() -> None:
@@ -139,7 +140,7 @@ def test_the_bound_is_at_most_every_certified_optimum(name: str, value: float) -
     if inst.n_strokes == 0:
         return
     r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
-    bs = lb.singular_bound(inst)
+    bs = sg.singular_bound(inst)
     assert min(bs, r.bound) <= value + 1e-7
     if bs > value + 1e-6:
         assert r.best == pytest.approx(value, rel=1e-6, abs=1e-9)
@@ -231,3 +232,18 @@ def test_every_point_below_the_upper_value_lies_in_the_ranges() -> None:
         for a in (HALF_PI + delta * phi, -delta * phi):
             assert lb.lifted_energy(inst, a, np.zeros(P.n)) < U
             assert (a >= P.a_lo).all() and (a <= P.a_hi).all()
+
+
+@pytest.mark.parametrize("inst", [*with_faces(), generate("spiral", 8, 8, seed=1),
+                                  generate("arcs", 9, 6, seed=2),
+                                  certified_instance("ellipse-8-s1")], ids=lambda i: i.name)
+def test_b_sing_from_one_inverse_is_the_least_of_its_fold_solves(inst: Instance) -> None:
+    """The Woodbury drop of every face against one fold solve per face: at most it (its
+    margins), and within 1e-8 of it; a part without strokes takes the solves themselves."""
+    fast, slow = sg.singular_bound(inst), sg.singular_bound_by_faces(inst)
+    assert fast <= slow
+    assert fast >= slow - 1e-8 * max(slow, 1.0)
+    mask = np.ones((3, 5), bool)
+    mask[:, 2] = False
+    split = tiny(5, 3, [(0, 0, 0.3, 1.0)], mask=mask)
+    assert sg.singular_bound(split) == sg.singular_bound_by_faces(split)

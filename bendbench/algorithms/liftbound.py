@@ -1,18 +1,9 @@
-"""A bound of min E_angle from the singularities a field holds: B_sing, and the singularity-free
-minimum R_0 by branch and bound over the stroke pixels' periods.
-
-**Faces.** With r_e = alpha_i - alpha_j + pi/2 p_e the residual of edge e = (i, j), the
-residuals of a unit face, taken around it, sum to pi/2 times an integer k_f (the alphas
-telescope): its index in quarter turns. A face with k_f != 0 has |sum r_e| >= pi/2 over its
-four edges, so sum r_e^2 >= pi^2 / 16 (Cauchy-Schwarz), and as each edge term (4) is at least
-2 r_e^2, its four edge terms sum to at least pi^2 / 8. The fold bound without those four edges
-(:func:`~bendbench.algorithms.foldbound.fold_bound`, edge weights 0 there) bounds the rest of
-E_angle, so every point with a singular face has
-
-    E_angle >= B_sing = pi^2 / 8 + min over faces f of fold bound without f's edges.
+"""R_0, the least E_angle of a point without singular faces, by branch and bound over the
+stroke pixels' periods: with B_sing (:mod:`bendbench.algorithms.singularities`) it bounds
+min E_angle >= min(B_sing, R_0).
 
 **Lifting.** On a grid whose cycles are all sums of unit faces (no holes: V - E + F equals the
-number of connected parts), a point with every k_f = 0 has jumps p_e = n_i - n_j for integers
+number of connected parts), a point whose faces all have index k_f = 0 has jumps p_e = n_i - n_j for integers
 n (integrate p along a spanning tree), and a = alpha + pi/2 n, b = (-1)^n beta lift it to
 real angles a (free) and b in [-pi/4, pi/4] with
 
@@ -64,66 +55,12 @@ from scipy.sparse.csgraph import connected_components
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
-from .foldbound import fold_bound
 from .linsolve import Factor
 from .polish import Quadratic, gpcg, pixel_index
+from .singularities import without_holes
 
 HALF_PI = math.pi / 2
 QUARTER_PI = math.pi / 4
-#: The least edge energy of a singular face (module doc).
-FACE_COST = math.pi ** 2 / 8
-
-
-def faces(inst: Instance) -> np.ndarray:
-    """(F, 4) the edge indices (:func:`~bendbench.ground.gauge.edge_ends`' order) of every
-    unit square of free pixels: right (y, x), right (y+1, x), up (y, x), up (y, x+1)."""
-    H, W = inst.height, inst.width
-    rid = np.full((H, W), -1, dtype=np.int64)
-    uid = np.full((H, W), -1, dtype=np.int64)
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    rid[ey, ex] = np.arange(ey.size)
-    uid[fy, fx] = ey.size + np.arange(fy.size)
-    f = np.stack([rid[:-1, :-1], rid[1:, :-1], uid[:-1, :-1], uid[:-1, 1:]], axis=-1)
-    f = f.reshape(-1, 4)
-    return f[(f >= 0).all(axis=1)]
-
-
-def face_indices(inst: Instance, alpha: np.ndarray, p_right: np.ndarray, p_up: np.ndarray
-                 ) -> np.ndarray:
-    """(F,) the index k_f of every unit face (:func:`faces`' order) of a point (alpha, p_right,
-    p_up as in :func:`~bendbench.ground.energy.energy`), in quarter turns: the residuals
-    around the face over pi/2, rounded (they sum to a multiple of pi/2 up to round-off)."""
-    i, j = edge_ends(inst)
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    p = np.concatenate([np.asarray(p_right)[ey, ex], np.asarray(p_up)[fy, fx]])
-    a = np.asarray(alpha)[inst.mask]
-    r = a[i] - a[j] + HALF_PI * p
-    F = faces(inst)
-    k = (r[F[:, 0]] + r[F[:, 3]] - r[F[:, 1]] - r[F[:, 2]]) / HALF_PI
-    return np.rint(k).astype(np.int64)
-
-
-def without_holes(inst: Instance) -> bool:
-    """Whether the unit faces span every cycle of the free pixels' grid graph (no holes):
-    V - E + F equals the number of its connected parts."""
-    i, j = edge_ends(inst)
-    n = inst.n_free
-    graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
-    parts, _ = connected_components(graph, directed=False)
-    return n - i.size + faces(inst).shape[0] == parts
-
-
-def singular_bound(inst: Instance) -> float:
-    """B_sing of the module doc: a lower bound of E_angle at every point with a singular face
-    (inf on a grid without faces)."""
-    low = math.inf
-    for f in faces(inst):
-        w = np.ones(inst.n_edges)
-        w[f] = 0.0
-        low = min(low, fold_bound(inst, edge_weight=w).bound)
-    return FACE_COST + low
 
 
 def periods(inst: Instance, a: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:

@@ -1,0 +1,133 @@
+"""Faces of the grid and what a singular one costs: B_sing, a bound of E_angle at every point
+with a singular face.
+
+With r_e = alpha_i - alpha_j + pi/2 p_e the residual of edge e = (i, j), the residuals of a
+unit face, taken around it, sum to pi/2 times an integer k_f (the alphas telescope): its index
+in quarter turns. A face with k_f != 0 has |sum r_e| >= pi/2 over its four edges, so
+sum r_e^2 >= pi^2 / 16 (Cauchy-Schwarz), and as each edge term (4) is at least 2 r_e^2, its
+four edge terms sum to at least pi^2 / 8. The fold bound without those four edges
+(:func:`~bendbench.algorithms.foldbound.fold_bound`, edge weights 0 there) bounds the rest of
+E_angle, so every point with a singular face has
+
+    E_angle >= B_sing = pi^2 / 8 + min over faces f of fold bound without f's edges.
+
+On a grid without holes the points without one lift to real angles
+(:mod:`bendbench.algorithms.liftbound`), whose least energy R_0 completes the bound:
+min E_angle >= min(B_sing, R_0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from bendbench.ground.gauge import edge_ends
+from bendbench.ground.instance import Instance
+
+from .foldbound import fold_bound
+from .polish import pixel_index
+
+HALF_PI = math.pi / 2
+#: The least edge energy of a singular face (module doc).
+FACE_COST = math.pi ** 2 / 8
+
+
+def faces(inst: Instance) -> np.ndarray:
+    """(F, 4) the edge indices (:func:`~bendbench.ground.gauge.edge_ends`' order) of every
+    unit square of free pixels: right (y, x), right (y+1, x), up (y, x), up (y, x+1)."""
+    H, W = inst.height, inst.width
+    rid = np.full((H, W), -1, dtype=np.int64)
+    uid = np.full((H, W), -1, dtype=np.int64)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    rid[ey, ex] = np.arange(ey.size)
+    uid[fy, fx] = ey.size + np.arange(fy.size)
+    f = np.stack([rid[:-1, :-1], rid[1:, :-1], uid[:-1, :-1], uid[:-1, 1:]], axis=-1)
+    f = f.reshape(-1, 4)
+    return f[(f >= 0).all(axis=1)]
+
+
+def face_indices(inst: Instance, alpha: np.ndarray, p_right: np.ndarray, p_up: np.ndarray
+                 ) -> np.ndarray:
+    """(F,) the index k_f of every unit face (:func:`faces`' order) of a point (alpha, p_right,
+    p_up as in :func:`~bendbench.ground.energy.energy`), in quarter turns: the residuals
+    around the face over pi/2, rounded (they sum to a multiple of pi/2 up to round-off)."""
+    i, j = edge_ends(inst)
+    ey, ex = np.nonzero(inst.right_edges)
+    fy, fx = np.nonzero(inst.up_edges)
+    p = np.concatenate([np.asarray(p_right)[ey, ex], np.asarray(p_up)[fy, fx]])
+    a = np.asarray(alpha)[inst.mask]
+    r = a[i] - a[j] + HALF_PI * p
+    F = faces(inst)
+    k = (r[F[:, 0]] + r[F[:, 3]] - r[F[:, 1]] - r[F[:, 2]]) / HALF_PI
+    return np.rint(k).astype(np.int64)
+
+
+def without_holes(inst: Instance) -> bool:
+    """Whether the unit faces span every cycle of the free pixels' grid graph (no holes):
+    V - E + F equals the number of its connected parts."""
+    i, j = edge_ends(inst)
+    n = inst.n_free
+    graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    parts, _ = connected_components(graph, directed=False)
+    return n - i.size + faces(inst).shape[0] == parts
+
+
+#: The most free pixels :func:`singular_bound` inverts the fold's matrix for (dense).
+DENSE_MAX = 4096
+
+
+def singular_bound_by_faces(inst: Instance) -> float:
+    """B_sing of the module doc, one fold solve per face (inf on a grid without faces)."""
+    low = math.inf
+    for f in faces(inst):
+        w = np.ones(inst.n_edges)
+        w[f] = 0.0
+        low = min(low, fold_bound(inst, edge_weight=w).bound)
+    return FACE_COST + low
+
+
+def singular_bound(inst: Instance) -> float:
+    """B_sing of the module doc (inf on a grid without faces). Leaving face f's edges D
+    (4 x n, rows e_i - e_j) out of the fold's matrix A (Q(tau) = tau'A tau - 2 b'tau + c)
+    lowers its minimum by d'(I - D A^-1 D')^-1 d, d = D tau* (Woodbury), so B_sing is
+    pi^2/8 + the fold bound - the largest such drop over the faces, from one dense A^-1 (the
+    drop raised by 1e-9 of it and 1e-12 against round-off). A face whose removal leaves
+    I - D A^-1 D' nearly singular (it cuts a corner pixel off) has its fold solved again; a
+    grid with parts without a stroke or more than DENSE_MAX free pixels is
+    :func:`singular_bound_by_faces`."""
+    F = faces(inst)
+    if F.shape[0] == 0:
+        return math.inf
+    n = inst.n_free
+    i, j = edge_ends(inst)
+    s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+    graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    _, comp = connected_components(graph, directed=False)
+    if n > DENSE_MAX or not np.isin(comp, comp[s[inst.weight > 0]]).all():
+        return singular_bound_by_faces(inst)
+    fb = fold_bound(inst)
+    m = i.size
+    A = np.zeros((n, n))
+    np.add.at(A, (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])),
+              np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]))
+    np.add.at(A, (s, s), inst.weight)
+    G = np.linalg.inv(A)
+    ends = np.stack([i[F], j[F]], axis=-1).reshape(-1, 8)  # (F, 8): ends of the 4 edges
+    D = np.zeros((4, 8))
+    D[np.arange(4), 2 * np.arange(4)] = 1.0
+    D[np.arange(4), 2 * np.arange(4) + 1] = -1.0
+    M = np.einsum("ak,fkl,bl->fab", D, G[ends[:, :, None], ends[:, None, :]], D)
+    I4 = np.eye(4)[None] - M
+    d = fb.tau[i[F]] - fb.tau[j[F]]  # (F, 4)
+    ok = np.linalg.eigvalsh(I4)[:, 0] > 1e-6
+    drop = np.einsum("fa,fa->f", d[ok], np.linalg.solve(I4[ok], d[ok][..., None])[..., 0])
+    low = fb.bound - float(drop.max(initial=0.0)) * (1 + 1e-9) - 1e-12
+    for f in F[~ok]:  # a corner pixel cut off, say: that face's fold solved again
+        w = np.ones(inst.n_edges)
+        w[f] = 0.0
+        low = min(low, fold_bound(inst, edge_weight=w).bound)
+    return FACE_COST + max(low, 0.0)

@@ -247,3 +247,38 @@ def test_b_sing_from_one_inverse_is_the_least_of_its_fold_solves(inst: Instance)
     mask[:, 2] = False
     split = tiny(5, 3, [(0, 0, 0.3, 1.0)], mask=mask)
     assert sg.singular_bound(split) == sg.singular_bound_by_faces(split)
+
+
+def test_the_bound_command_takes_each_instance_s_start_from_a_folder(tmp_path: Path) -> None:
+    """``bendbench bound --method lift``: its record's point is E_angle's (re-scored), best.json
+    names the record; that point, put in a folder as NAME.best.json.gz, is taken by
+    ``--start-dir`` (the second run's reference is at least as good); a file is refused."""
+    import gzip
+
+    from bendbench.cli import main
+    from bendbench.ground.solution import read_solution
+
+    inst = generate("waves", 7, 7, seed=11)
+    f = tmp_path / "w.json"
+    inst.write(f)
+    out = tmp_path / "res"
+    assert main(["bound", str(f), "--method", "lift", "--time-limit", "120", "--out",
+                 str(out), "--quiet"]) == 0
+    rec = json.loads(next((out / "records").glob("bounds-*.jsonl")).read_text())
+    assert rec["method"] == "bound/lift" and rec["bound"] <= rec["E_angle"] + 1e-12
+    sol = read_solution(out / rec["solution_file"], inst)
+    assert energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up).E_angle == pytest.approx(
+        rec["E_angle"], rel=1e-9)
+    entry = json.loads((out / "best.json").read_text())["instances"][inst.name]
+    assert entry["bound_by"]["method"] == "bound/lift"
+    starts = tmp_path / "starts"
+    starts.mkdir()
+    (starts / f"{inst.name}.best.json.gz").write_bytes(
+        gzip.compress((out / rec["solution_file"]).read_bytes()))
+    out2 = tmp_path / "res2"
+    assert main(["bound", str(f), "--method", "lift", "--start-dir", str(starts),
+                 "--time-limit", "120", "--out", str(out2), "--quiet"]) == 0
+    rec2 = json.loads(next((out2 / "records").glob("bounds-*.jsonl")).read_text())
+    assert rec2["E_angle"] <= rec["E_angle"] + 1e-12
+    assert main(["bound", str(f), "--method", "lift", "--start-dir", str(f),
+                 "--out", str(out2)]) == 2

@@ -261,3 +261,50 @@ def test_a_records_file_edited_after_it_was_read_is_read_again(bound_run: Path,
     f.write_text(edited)
     after, notes = verified(copy.deepcopy(one), out, recs)
     assert after["instances"][key]["bound"] == 0.0 and notes
+
+
+@pytest.fixture(scope="module")
+def lift_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``bendbench bound --method lift`` on a 6x6 spiral grid: a record with B_sing and R_0."""
+    root = tmp_path_factory.mktemp("lift")
+    generate("spiral", 6, 6, seed=3).write(root / "spiral6.json")
+    out = root / "res"
+    assert main(["bound", str(root / "spiral6.json"), "--method", "lift", "--time-limit", "120",
+                 "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("tamper, why", [
+    (None, None),
+    (lambda bm: bm.update(lift_bound=bm["lift_bound"] + 1.0), "above min(B_sing, R_0)"),
+    (lambda bm: bm.update(singular_bound=bm["singular_bound"] + 1.0,
+                          lift_bound=bm["lift_bound"] + 1.0), "B_sing is"),
+    (lambda bm: bm.update(lifted_bound=bm["lift_upper"] + 1.0), "above the upper value"),
+    (lambda bm: bm.pop("lift_upper"), "states no R_0"),
+])
+def test_a_lift_bound_has_its_b_sing_computed_again(lift_run: Path, tmp_path: Path,
+                                                    tamper: Any, why: str | None) -> None:
+    """Each part of a lift bound raised alone (and the bound with it) is caught; untouched,
+    the bound stands."""
+    out = tmp_path / "res"
+    shutil.copytree(lift_run, out)
+    f, recs = _bound_record(out)
+    bm = recs[0]["bound_method"]
+    assert bm["method"] == "lift" and bm["lift_complete"]
+    if tamper is not None:
+        tamper(bm)
+        recs[0]["bound"] = max(bm[k] for k in ("fold_bound", "lift_bound"))
+    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    store = json.loads((out / "best.json").read_text())
+    key = recs[0]["instance"]
+    e = store["instances"][key]
+    assert e["bound_by"]["run_id"] == recs[0]["run_id"] and e["bound"] > 0
+    if tamper is not None:
+        e["bound"] = min(recs[0]["bound"], e["E_angle"])
+    after, notes = verified({"format": store["format"], "instances": {key: e}, "models": {}},
+                            out, recs)
+    if why is None:
+        assert after["instances"][key]["bound"] == e["bound"] and not notes, notes
+    else:
+        assert after["instances"][key]["bound"] == 0.0
+        assert any(why in n for n in notes), notes

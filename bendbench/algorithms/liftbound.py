@@ -3,9 +3,9 @@ stroke pixels' periods: with B_sing (:mod:`bendbench.algorithms.singularities`) 
 min E_angle >= min(B_sing, R_0).
 
 **Lifting.** On a grid whose cycles are all sums of unit faces (no holes: V - E + F equals the
-number of connected parts), a point whose faces all have index k_f = 0 has jumps p_e = n_i - n_j for integers
-n (integrate p along a spanning tree), and a = alpha + pi/2 n, b = (-1)^n beta lift it to
-real angles a (free) and b in [-pi/4, pi/4] with
+number of connected parts), a point whose faces all have index k_f = 0 has jumps
+p_e = n_i - n_j for integers n (integrate p along a spanning tree), and a = alpha + pi/2 n,
+b = (-1)^n beta lift it to real angles a (free) and b in [-pi/4, pi/4] with
 
     E_angle = sum_E 2 [(a_i - a_j)^2 + (b_i - b_j)^2] + w_beta sum b^2
               + sum_S w_s (a_s - pi/2 k_s + (-1)^k_s b_s - theta_s)^2,

@@ -30,7 +30,9 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--method", choices=list(bounds.METHODS), default="blocks",
                     help="fold: the fold bound alone (a second); blocks (default): the largest "
                     "of it, the plain block bound and the two combined; lagrange: then "
-                    "supergradient steps on the copies' multipliers")
+                    "supergradient steps on the copies' multipliers; lift: the fold bound and "
+                    "min(B_sing, R_0), the singular faces' bound and the least energy without "
+                    "one by branch and bound (no external solver)")
     bd.add_argument("--block-solver", choices=list(SOLVERS), default="auto",
                     help="exact solver of the blocks: auto (CPLEX where a block fits its "
                     "edition, else SCIP), cplex, scip")
@@ -41,6 +43,9 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--time-limit", type=float, default=3600.0,
                     help="seconds per instance (default 3600)")
     bd.add_argument("--start", help="a solution file joining the reference candidates")
+    bd.add_argument("--start-dir", metavar="DIR",
+                    help="a folder of NAME.best.json.gz points (as results/best-points): each "
+                         "instance's, where there, joins its reference candidates")
     bd.add_argument("--min-free-pixels", type=int, help="leave out smaller instances")
     bd.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
     bd.add_argument("--jobs", type=positive_int, default=1,
@@ -66,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
         raise FormatError("give instance files or --suite, not both or neither", "instances")
     if args.start and len(args.instances or []) != 1:
         raise FormatError("a start goes with one instance file", "--start")
+    if args.start and args.start_dir:
+        raise FormatError("give --start or --start-dir, not both", "--start-dir")
+    if args.start_dir and not Path(args.start_dir).is_dir():
+        raise FormatError(f"{args.start_dir!r} is not a folder", "--start-dir")
     inputs: dict[str, str | None] = {f"instance {k + 1}": p
                                      for k, p in enumerate(args.instances or [])}
     inputs["--start"] = args.start
@@ -91,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
             if cell_key(inst.name, bounds.SOLVER, None, given, opts.time_limit) in done:
                 print(f"{inst.name}: already bounded in {args.out} (--resume)")
                 continue
-            start = bounds.start_from(inst, args.start)
+            start = bounds.start_from(inst, args.start, args.start_dir)
             progress = None if args.quiet else (lambda line: print(line, file=sys.stderr))
             res = bounds.bound(inst, opts, sched, start, progress)
             rec, sol = bounds.bound_record(inst, res, opts, run_id, source, cmd)

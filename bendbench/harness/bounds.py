@@ -14,6 +14,12 @@ Three bounds, each a proof of min E_angle >= L:
 - the two combined (:func:`bendbench.algorithms.foldbound.split_bound`): each block's terms
   shared between the fold and its exact block bound.
 
+Method ``lift`` gives the fold bound or min(B_sing, R_0), whichever is larger: B_sing bounds
+every point with a singular face (:mod:`bendbench.algorithms.singularities`), R_0 every point
+without one (:mod:`bendbench.algorithms.liftbound`: branch and bound over the stroke pixels'
+periods of the lifted field against the reference's E_angle, whose best leaf, when lower,
+becomes the reference); a grid with holes gets the fold bound.
+
 Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
 raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
 E_angle, from the best mu met; a step that does not raise L halves the next one). Each round
@@ -56,9 +62,12 @@ from bendbench.algorithms.decompose import (
 )
 from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.algorithms.foldbound import fold_bound, split_bound
+from bendbench.algorithms.liftbound import lifted_bound, unlift
+from bendbench.algorithms.singularities import singular_bound, without_holes
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.ground.names import is_plain
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
 from bendbench.ground.subproblem import violation as sub_violation
@@ -79,7 +88,7 @@ from bendbench.harness.verify import verify_and_polish
 from bendbench.runners.base import RawResult, Status
 from bendbench.runners.blocks import SOLVERS, BlockAnswer, choose
 
-METHODS = ("fold", "blocks", "lagrange")
+METHODS = ("fold", "blocks", "lagrange", "lift")
 SOLVER, KIND, SUITE = "bound", "bound", "bounds"
 
 
@@ -91,7 +100,8 @@ class BoundOptions:
         block: the blocks' side B in pixels, or "WxH" for blocks W wide and H high (a block at
             least the grid: one block, the exact problem).
         method: ``fold`` (the fold bound alone), ``blocks`` (and the plain block bound, and
-            both combined) or ``lagrange`` (then supergradient steps on the multipliers).
+            both combined), ``lagrange`` (then supergradient steps on the multipliers) or
+            ``lift`` (the fold bound and min(B_sing, R_0)).
         block_solver: ``auto`` (CPLEX where the block fits its edition, else SCIP), ``cplex``,
             ``scip``.
         block_time: seconds per block solve (None: the time limit for a single block, 60 s
@@ -235,6 +245,8 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     if opts.method == "fold":
         return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
                         time.monotonic() - t0)
+    if opts.method == "lift":
+        return _lift(inst, ref, U, fb, t0, deadline, progress)
     blk = tile_blocks(inst, opts.shape())
     dec = decompose(inst, blk, ref)
     K = dec.n_blocks
@@ -284,6 +296,31 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
                     time.monotonic() - t0, {"split_bound": split.bound,
                                             "split_fold_share": float(split.lam.mean()),
                                             **evidence})
+
+
+def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: float,
+          progress: Callable[[str], None] | None) -> BoundRun:
+    """Method ``lift`` (module doc): B_sing, R_0's search until ``deadline`` against the
+    reference's E_angle U, and the larger of the fold bound and min(B_sing, R_0)."""
+    bs, lift = singular_bound(inst), None
+    extra: dict[str, Any] = {"singular_bound": bs}
+    if inst.n_strokes and without_holes(inst):
+        r = lifted_bound(inst, U, time_limit=max(1.0, deadline - time.monotonic()))
+        if r.a is not None and r.b is not None:
+            cand = unlift(inst, r.a, r.b, r.k)
+            if (e := energy(inst, *cand).E_angle) < U:
+                ref, U = cand, e
+        lift = min(bs, r.bound)
+        extra.update({"lifted_bound": r.bound, "lift_complete": r.complete,
+                      "lift_upper": r.upper, "lift_nodes": r.nodes, "lift_leaves": r.leaves,
+                      "lift_qps": r.qps, "lift_seconds": round(r.seconds, 3)})
+    extra["lift_bound"] = lift
+    bound = max(fb, lift if lift is not None else -math.inf)
+    if progress:
+        progress(f"{inst.name}: B_sing {bs:.6g}, R_0 {extra.get('lifted_bound', '-')}, "
+                 f"bound {bound:.6g} against E_angle {U:.6g}")
+    return BoundRun(bound, fb, None, [(time.monotonic() - t0, bound)], 0, {}, {}, ref, U,
+                    time.monotonic() - t0, extra)
 
 
 def _capped_blocks(dec: Decomposition, ref: Point
@@ -391,9 +428,11 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
 
 
 def method_name(opts: BoundOptions) -> str:
-    """The record's method: ``bound/fold`` (no blocks), else ``bound/METHOD-B`` (B x B blocks)
-    or ``bound/METHOD-WxH``."""
-    return "bound/fold" if opts.method == "fold" else f"bound/{opts.method}-{opts.label}"
+    """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks), else
+    ``bound/METHOD-B`` (B x B blocks) or ``bound/METHOD-WxH``."""
+    if opts.method in ("fold", "lift"):
+        return f"bound/{opts.method}"
+    return f"bound/{opts.method}-{opts.label}"
 
 
 def done_cells(out_dir: str | Path) -> set[str]:
@@ -428,8 +467,13 @@ def record_bound(out_dir: str | Path, rec: dict[str, Any], run_id: str,
     return path
 
 
-def start_from(inst: Instance, path: str | None) -> Point | None:
-    """The point of a solution file (``--start``), or None."""
+def start_from(inst: Instance, path: str | None, folder: str | None = None) -> Point | None:
+    """The point of a solution file (``--start``), or of ``FOLDER/NAME.best.json.gz`` (the
+    instance's name, when plain, in a folder such as results/best-points) if it is there, or
+    None."""
+    if path is None and folder is not None and is_plain(inst.name):
+        given = Path(folder) / f"{inst.name}.best.json.gz"
+        path = str(given) if given.is_file() else None
     if path is None:
         return None
     sol = read_solution(path, inst)
@@ -446,6 +490,10 @@ def summary_line(rec: dict[str, Any]) -> str:
         f"({bm.get('blocks')} blocks, plain "
         f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
         + json.dumps(bm.get("block_statuses")) + ")")
+    if bm.get("method") == "lift" and bm.get("lifted_bound") is not None:
+        blocks = (f", B_sing {bm.get('singular_bound'):.6g}, R_0 {bm.get('lifted_bound'):.6g} "
+                  f"({bm.get('lift_nodes')} nodes, "
+                  f"{'closed' if bm.get('lift_complete') else 'open'})")
     return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "
             f"{bm.get('method')}: fold {bm.get('fold_bound'):.6g}{blocks}; "
             f"{rec.get('total_s', 0):.0f} s")

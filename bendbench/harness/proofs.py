@@ -18,8 +18,11 @@ reader, and the entry counts only when
   plain blocks, split, Lagrangian blocks). A record that keeps its blocks' evidence (every
   block's bound and status, and the split's shares lambda) has its plain and best block bounds
   summed again and its split bound computed again at those shares (F(lambda) bounds min
-  E_angle at every lambda in [0, 1]^K: one weighted fold solve). Each block's own bound is the
-  block solver's claim, lowered by its margin: that is trusted, as docs/reliability.md says;
+  E_angle at every lambda in [0, 1]^K: one weighted fold solve). A ``lift`` bound has its
+  B_sing computed again and its bound at most min(B_sing, R_0), R_0 at most the upper value
+  it was searched against; R_0 itself is the search's claim, its nodes not replayed. Each
+  block's own bound is the block solver's claim, lowered by its margin: that is trusted, as
+  docs/reliability.md says;
 - a model entry's objective is the one its record states, of the same formulation and options,
   from a record that states a model value and, for ``opt``, proves it (the same predicates as
   merging: :func:`~bendbench.harness.store_checks.states_model_value`, ``proves_model_value``).
@@ -30,6 +33,7 @@ the store drops what does not (:mod:`bendbench.harness.best`).
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -39,6 +43,7 @@ import numpy as np
 
 from bendbench.algorithms.decompose import block_shape, tile_blocks
 from bendbench.algorithms.foldbound import fold_bound, split_value
+from bendbench.algorithms.singularities import singular_bound
 from bendbench.ground.errors import FormatError
 from bendbench.ground.jsonio import is_number
 from bendbench.ground.names import inside
@@ -57,11 +62,12 @@ RUN_ID = re.compile(r"\d{8}T\d{6}Z-[0-9a-f]{4}")
 #: the same sparse solve on another machine differs in its last digits.
 RECOMPUTE_RTOL = 1e-9
 #: The parts of a bound record's ``bound_method`` its bound is the largest of.
-BOUND_PARTS = ("fold_bound", "plain_bound", "split_bound", "block_bound")
+BOUND_PARTS = ("fold_bound", "plain_bound", "split_bound", "block_bound", "lift_bound")
 #: What a block solve may end as (runners/blocks.BlockAnswer).
 BLOCK_STATUSES = frozenset({"optimal", "stopped", "failed"})
-#: The fold bound of each instance computed in this process, by content digest.
+#: The fold bound and B_sing of each instance computed in this process, by content digest.
 _FOLDS: dict[str, float] = {}
+_SINGULAR: dict[str, float] = {}
 #: Records files read in this process, by file identity (path, inode, size, mtime, ctime):
 #: a process reads a file once however often it opens a store (a bench merges after every
 #: cell); at most _PARSED_MAX of them are kept.
@@ -143,15 +149,23 @@ class Proofs:
     def fold(self, entry: Mapping[str, Any], names: list[str]) -> float | None:
         """The fold bound of the entry's instance, computed here (None: the instance is not
         here)."""
+        return self._computed(_FOLDS, lambda inst: float(fold_bound(inst).bound), entry, names)
+
+    def singular(self, entry: Mapping[str, Any], names: list[str]) -> float | None:
+        """B_sing of the entry's instance, computed here (None: the instance is not here)."""
+        return self._computed(_SINGULAR, singular_bound, entry, names)
+
+    def _computed(self, cache: dict[str, float], compute: Any, entry: Mapping[str, Any],
+                  names: list[str]) -> float | None:
         sha = entry.get("sha256")
         if not isinstance(sha, str):
             return None
-        if sha not in _FOLDS:  # an instance's content digest fixes its fold bound
+        if sha not in cache:  # an instance's content digest fixes its bounds
             inst = self.rescorer.instance(sha, names)
             if inst is None or inst.content_sha256 != sha:
                 return None
-            _FOLDS[sha] = float(fold_bound(inst).bound)
-        return _FOLDS[sha]
+            cache[sha] = float(compute(inst))
+        return cache[sha]
 
 
 def _names(key: str, entry: Mapping[str, Any]) -> list[str]:
@@ -201,6 +215,27 @@ def _check_bound_record(proofs: Proofs, entry: Mapping[str, Any],
         return f"its fold bound is {fb!r} computed here, not {bm.get('fold_bound')!r}"
     if "block_bounds" in bm:
         return _check_blocks(proofs, entry, r, bm, names)
+    if is_number(bm.get("lift_bound")):
+        return _check_lift(proofs, entry, bm, names)
+    return None
+
+
+def _check_lift(proofs: Proofs, entry: Mapping[str, Any], bm: Mapping[str, Any],
+                names: list[str]) -> str | None:
+    """A ``lift`` bound: min(B_sing, R_0) with B_sing computed again; R_0 is the search's claim
+    (its nodes are not replayed), at most the upper value it searched against."""
+    lift, r0, upper = (bm.get(k) for k in ("lift_bound", "lifted_bound", "lift_upper"))
+    if not (is_number(r0) and is_number(upper)):
+        return "its lift bound states no R_0 and upper value"
+    if float(r0) > float(upper) * (1 + RECOMPUTE_RTOL):
+        return "its R_0 lies above the upper value it was searched against"
+    bs = proofs.singular(entry, names)
+    if bs is None:
+        return "its instance is not here to recompute B_sing"
+    if not _close(float(bm.get("singular_bound", math.nan)), bs):
+        return f"its B_sing is {bs!r} computed here, not {bm.get('singular_bound')!r}"
+    if float(lift) > min(bs, float(r0)) + RECOMPUTE_RTOL * max(1.0, abs(float(lift))):
+        return "its lift bound lies above min(B_sing, R_0)"
     return None
 
 

@@ -282,3 +282,17 @@ def test_the_bound_command_takes_each_instance_s_start_from_a_folder(tmp_path: P
     assert rec2["E_angle"] <= rec["E_angle"] + 1e-12
     assert main(["bound", str(f), "--method", "lift", "--start-dir", str(f),
                  "--out", str(out2)]) == 2
+
+
+def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
+    """Against T = 0.8 of the optimum no leaf lies below T: the bound is T, with fewer nodes
+    than the search against the optimum; an attempt cut short lowers T, each bound below it."""
+    value = dict(certified())["spiral-8-s1"]
+    inst = certified_instance("spiral-8-s1")
+    full = lb.lifted_bound(inst, value)
+    r, runs = lb.targeted_bound(inst, value, 0.8 * value, 0.0, 600.0)
+    assert len(runs) == 1 and r.complete and r.bound == 0.8 * value
+    assert r.nodes < full.nodes and r.best == math.inf
+    r, runs = lb.targeted_bound(inst, value, value, 0.0, 1e-4)
+    assert [x.upper for x in runs] == [value] + [value / 2 ** k for k in range(1, len(runs))]
+    assert all(x.bound <= x.upper for x in runs) and r.bound <= value

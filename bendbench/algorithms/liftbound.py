@@ -374,3 +374,35 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
     a, b = best_x if best_x is not None else (None, None)
     return LiftResult(bound, best, a, b, best_k, not stack, nodes, leaves, qps,
                       time.perf_counter() - t0, U)
+
+
+#: How many searches :func:`targeted_bound` makes at most.
+ATTEMPTS = 4
+
+
+def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
+                   time_limit: float, node_limit: int = 10**7
+                   ) -> tuple[LiftResult, list[LiftResult]]:
+    """The best bound of R_0 that matters within ``time_limit`` seconds: min(B_sing, R_0)
+    needs R_0 no higher than ``cap`` (B_sing), so the search runs against T = min(cap, upper)
+    (a lower upper value prunes more: the bound is min(T, ...)); while a search stays open,
+    again against T halfway down to ``floor`` (the bound already held, the fold's): at most
+    ATTEMPTS searches, each but the last with half the time left. Returns the attempt of the
+    highest bound (with the least leaf of all attempts as its ``best`` point) and every
+    attempt."""
+    t0 = time.perf_counter()
+    T = min(cap, upper)
+    runs: list[LiftResult] = []
+    for attempt in range(ATTEMPTS):
+        left = time_limit - (time.perf_counter() - t0)
+        share = left if attempt == ATTEMPTS - 1 else left / 2
+        r = lifted_bound(inst, T, node_limit=node_limit, time_limit=max(share, 1e-3))
+        runs.append(r)
+        if r.complete or time.perf_counter() - t0 >= time_limit:
+            break
+        T = 0.5 * (T + floor)
+    top = max(runs, key=lambda x: x.bound)
+    least = min(runs, key=lambda x: x.best)
+    return LiftResult(top.bound, least.best, least.a, least.b, least.k, top.complete,
+                      sum(x.nodes for x in runs), sum(x.leaves for x in runs),
+                      sum(x.qps for x in runs), time.perf_counter() - t0, top.upper), runs

@@ -14,11 +14,10 @@ Three bounds, each a proof of min E_angle >= L:
 - the two combined (:func:`bendbench.algorithms.foldbound.split_bound`): each block's terms
   shared between the fold and its exact block bound.
 
-Method ``lift`` gives the fold bound or min(B_sing, R_0), whichever is larger: B_sing bounds
-every point with a singular face (:mod:`bendbench.algorithms.singularities`), R_0 every point
-without one (:mod:`bendbench.algorithms.liftbound`: branch and bound over the stroke pixels'
-periods of the lifted field against the reference's E_angle, whose best leaf, when lower,
-becomes the reference); a grid with holes gets the fold bound.
+Method ``lift`` gives the larger of the fold bound and min(B_sing, R_0): B_sing bounds every
+point with a singular face (:mod:`~bendbench.algorithms.singularities`), R_0 every other
+(:mod:`~bendbench.algorithms.liftbound`: :func:`targeted_bound` against min(B_sing, the
+reference's E_angle); a leaf below it becomes the reference); a grid with holes: the fold.
 
 Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
 raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
@@ -62,7 +61,7 @@ from bendbench.algorithms.decompose import (
 )
 from bendbench.algorithms.descent import alternate, corner_start
 from bendbench.algorithms.foldbound import fold_bound, split_bound
-from bendbench.algorithms.liftbound import lifted_bound, unlift
+from bendbench.algorithms.liftbound import targeted_bound, unlift
 from bendbench.algorithms.singularities import singular_bound, without_holes
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
@@ -305,7 +304,7 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
     bs, lift = singular_bound(inst), None
     extra: dict[str, Any] = {"singular_bound": bs}
     if inst.n_strokes and without_holes(inst):
-        r = lifted_bound(inst, U, time_limit=max(1.0, deadline - time.monotonic()))
+        r, runs = targeted_bound(inst, U, bs, fb, max(1.0, deadline - time.monotonic()))
         if r.a is not None and r.b is not None:
             cand = unlift(inst, r.a, r.b, r.k)
             if (e := energy(inst, *cand).E_angle) < U:
@@ -313,7 +312,9 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
         lift = min(bs, r.bound)
         extra.update({"lifted_bound": r.bound, "lift_complete": r.complete,
                       "lift_upper": r.upper, "lift_nodes": r.nodes, "lift_leaves": r.leaves,
-                      "lift_qps": r.qps, "lift_seconds": round(r.seconds, 3)})
+                      "lift_qps": r.qps, "lift_seconds": round(r.seconds, 3),
+                      "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
+                                         round(x.seconds, 3)] for x in runs]})
     extra["lift_bound"] = lift
     bound = max(fb, lift if lift is not None else -math.inf)
     if progress:

@@ -45,6 +45,7 @@ from scipy.optimize import minimize
 
 from bendbench.algorithms.foldbound import fold, fold_bound
 from bendbench.algorithms.polish import edge_lists, pixel_index
+from bendbench.algorithms.singularities import faces
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.solution import read_solution
@@ -92,24 +93,6 @@ def polyvector_minima(inst: Instance, alpha: np.ndarray, beta: np.ndarray, start
         z = np.concatenate([z[:n], c.real, c.imag])
         best = min(best, polyvector_objective(z, inst))
     return polyvector_objective(z0, inst), best
-
-
-def faces(inst: Instance) -> np.ndarray:
-    """(F, 4) the edge indices (edge_lists' order) of every unit square of free pixels."""
-    H, W = inst.height, inst.width
-    rid = np.full((H, W), -1)
-    uid = np.full((H, W), -1)
-    ey, ex = np.nonzero(inst.right_edges)
-    fy, fx = np.nonzero(inst.up_edges)
-    rid[ey, ex] = np.arange(ey.size)
-    uid[fy, fx] = ey.size + np.arange(fy.size)
-    out = []
-    for y in range(H - 1):
-        for x in range(W - 1):
-            e = (rid[y, x], rid[y + 1, x], uid[y, x], uid[y, x + 1])
-            if min(e) >= 0:
-                out.append(e)
-    return np.array(out, dtype=np.int64).reshape(-1, 4)
 
 
 def two_fold_value(inst: Instance, s: np.ndarray, lam: float, F: np.ndarray

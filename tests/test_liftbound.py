@@ -290,9 +290,10 @@ def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     value = dict(certified())["spiral-8-s1"]
     inst = certified_instance("spiral-8-s1")
     full = lb.lifted_bound(inst, value)
-    r, runs = lb.targeted_bound(inst, value, 0.8 * value, 0.0, 600.0)
-    assert len(runs) == 1 and r.complete and r.bound == 0.8 * value
-    assert r.nodes < full.nodes and r.best == math.inf
+    r, runs = lb.targeted_bound(inst, value * (1 + 1e-6), 0.8 * value, 0.0, 600.0)
+    assert len(runs) == 2 and runs[0].complete and runs[0].bound == 0.8 * value
+    assert runs[0].nodes < full.nodes and runs[0].best == math.inf
+    assert r.bound == runs[1].bound and r.best == pytest.approx(value, rel=1e-6)  # found
     r, runs = lb.targeted_bound(inst, value, value, 0.0, 1e-4)
     assert [x.upper for x in runs] == [value] + [value / 2 ** k for k in range(1, len(runs))]
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value

@@ -387,9 +387,10 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
     needs R_0 no higher than ``cap`` (B_sing), so the search runs against T = min(cap, upper)
     (a lower upper value prunes more: the bound is min(T, ...)); while a search stays open,
     again against T halfway down to ``floor`` (the bound already held, the fold's): at most
-    ATTEMPTS searches, each but the last with half the time left. Returns the attempt of the
-    highest bound (with the least leaf of all attempts as its ``best`` point) and every
-    attempt."""
+    ATTEMPTS searches, each but the last with half the time left. Once one closes below
+    ``upper``, a last search against ``upper`` with half the time left looks for a point below
+    it (each leaf is one). Returns the attempt of the highest bound (with the least leaf of
+    all attempts as its ``best`` point) and every attempt."""
     t0 = time.perf_counter()
     T = min(cap, upper)
     runs: list[LiftResult] = []
@@ -401,6 +402,10 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
         if r.complete or time.perf_counter() - t0 >= time_limit:
             break
         T = 0.5 * (T + floor)
+    left = time_limit - (time.perf_counter() - t0)
+    if runs[-1].complete and runs[-1].upper < upper and left > 0:
+        # the bound is held; half the time left looks for a point below ``upper``
+        runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2))
     top = max(runs, key=lambda x: x.bound)
     least = min(runs, key=lambda x: x.best)
     return LiftResult(top.bound, least.best, least.a, least.b, least.k, top.complete,

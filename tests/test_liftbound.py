@@ -297,3 +297,73 @@ def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     r, runs = lb.targeted_bound(inst, value, value, 0.0, 1e-4)
     assert [x.upper for x in runs] == [value] + [value / 2 ** k for k in range(1, len(runs))]
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value
+
+
+def enumerate_by_indices(inst: Instance) -> dict[tuple[int, ...], float]:
+    """The least E_angle of each vector of face indices over jumps in {-1, 0, 1}^E (angles
+    polished exactly): upper values of each class's least E_angle."""
+    er, eu = inst.right_edges, inst.up_edges
+    nr = int(er.sum())
+    F = sg.faces(inst)
+    best: dict[tuple[int, ...], float] = {}
+    for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
+        p = np.array(combo)
+        k = tuple((p[F[:, 0]] + p[F[:, 3]] - p[F[:, 1]] - p[F[:, 2]]).tolist())
+        pr = np.zeros(er.shape, np.int64)
+        pu = np.zeros(eu.shape, np.int64)
+        pr[er], pu[eu] = p[:nr], p[nr:]
+        e = polish_exact(inst, pr, pu)[2]
+        best[k] = min(best.get(k, math.inf), e)
+    return best
+
+
+@pytest.mark.parametrize("inst", with_faces()[:3], ids=lambda i: i.name)
+def test_each_index_class_s_search_lies_below_its_enumerated_points(inst: Instance) -> None:
+    """The cut below a face and a jump on a shared edge give exactly the index vectors they
+    stand for, and each class's search lies below the least enumerated point of its class;
+    the classes' bound lies below every enumerated singular point."""
+    from bendbench.algorithms import faceindex as fi
+
+    best = enumerate_by_indices(inst)
+    nf = sg.faces(inst).shape[0]
+    rng = np.random.default_rng(3)
+    for f in range(nf):
+        for s in (1, -1):
+            q = lb.cut(inst, f, s)
+            pt = lb.unlift(inst, rng.uniform(-3, 3, inst.n_free), np.zeros(inst.n_free),
+                           None, q)
+            want = tuple(s if g == f else 0 for g in range(nf))
+            assert tuple(sg.face_indices(inst, pt[0], pt[2], pt[3]).tolist()) == want
+            r = lb.lifted_bound(inst, 50.0, q=q)
+            assert r.complete and r.bound <= best[want] + 1e-9
+    _, shared, _, edge = fi._pairs(inst)
+    for k in np.flatnonzero(shared):
+        for s in (1, -1):
+            q = np.zeros(inst.n_edges, np.int64)
+            q[edge[k]] = s
+            pt = lb.unlift(inst, rng.uniform(-3, 3, inst.n_free), np.zeros(inst.n_free),
+                           None, q)
+            kk = tuple(sg.face_indices(inst, pt[0], pt[2], pt[3]).tolist())
+            assert sorted(kk) == [-1, 1] and kk in best
+            assert lb.lifted_bound(inst, 50.0, q=q).bound <= best[kk] + 1e-9
+    singular = min(v for k, v in best.items() if any(k))
+    c = fi.classes_bound(inst, 50.0, 600.0)
+    assert c.searched == c.closed == c.classes and c.bound <= singular + 1e-9
+    assert c.pairs <= min(v for k, v in best.items() if sum(x != 0 for x in k) >= 2
+                          and (k.count(1) == 2 or k.count(-1) == 2 or nf > 2)) + 1e-9
+
+
+def test_the_face_and_pair_costs_are_the_least_edge_energies() -> None:
+    """Without strokes and w_beta the least E_angle of an index class is its least edge
+    energy: one face of index 1 costs FACE_COST and of index 2 FACE_COST_2 exactly; two
+    faces sharing an edge cost PAIR_COST_SHARED with indices of two signs and PAIR_COST_SAME
+    with one (every constant is the class's minimum: raised at all, a bound would pass it)."""
+    from bendbench.algorithms import faceindex as fi
+
+    one = enumerate_by_indices(tiny(2, 2, [], w_beta=0.0))
+    assert one[(1,)] == pytest.approx(sg.FACE_COST, rel=1e-9)
+    assert one[(2,)] == pytest.approx(fi.FACE_COST_2, rel=1e-9)
+    two = enumerate_by_indices(tiny(3, 2, [], w_beta=0.0))
+    assert two[(1, -1)] == pytest.approx(sg.PAIR_COST_SHARED, rel=1e-9)
+    assert two[(1, 1)] == pytest.approx(fi.PAIR_COST_SAME, rel=1e-9)
+    assert two[(1, 0)] >= sg.FACE_COST

@@ -78,26 +78,32 @@ def periods(inst: Instance, a: np.ndarray, k: np.ndarray | None = None) -> np.nd
     return nper
 
 
-def lifted_energy(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None
-                  ) -> float:
+def lifted_energy(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None,
+                  q: np.ndarray | None = None) -> float:
     """The lifted energy of the module doc at a (n,) (radians, any reals) and b (n,) (in
     [-pi/4, pi/4]) over the free pixels (row-major), each stroke in the period k (S,) (by
-    default the period of its a: :func:`periods`)."""
+    default the period of its a: :func:`periods`), each edge with the jump q_e (m,) on top of
+    the lift's (0 by default: :func:`cut`), its terms 2 [(a_i - a_j + pi/2 q_e)^2
+    + ((-1)^q_e b_i - b_j)^2]."""
     i, j = edge_ends(inst)
+    q = np.zeros(i.size, dtype=np.int64) if q is None else np.asarray(q, dtype=np.int64)
     s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
     k = periods(inst, a, k)[s]
     sign = 1.0 - 2.0 * np.mod(k, 2)
     r = a[s] - HALF_PI * k + sign * b[s] - inst.theta
-    return float(2.0 * (((a[i] - a[j]) ** 2).sum() + ((b[i] - b[j]) ** 2).sum())
+    sq = 1.0 - 2.0 * np.mod(q, 2)
+    return float(2.0 * (((a[i] - a[j] + HALF_PI * q) ** 2).sum()
+                        + ((sq * b[i] - b[j]) ** 2).sum())
                  + inst.w_beta * (b ** 2).sum() + (inst.weight * r ** 2).sum())
 
 
-def unlift(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None
+def unlift(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None,
+           q: np.ndarray | None = None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The point (alpha, beta (H, W), p_right (H, W-1), p_up (H-1, W)) of lifted angles a, b
     (n,): alpha = a - pi/2 n in [0, pi/2], beta = (-1)^n b, p_e = n_i - n_j, n the periods
-    (:func:`periods`, strokes' ``k`` (S,) where given); its E_angle is :func:`lifted_energy`
-    (a, b, k)."""
+    (:func:`periods`, strokes' ``k`` (S,) where given), plus q_e (m,) where given; its
+    E_angle is :func:`lifted_energy` (a, b, k, q)."""
     nper = periods(inst, a, k)
     al = np.clip(a - HALF_PI * nper, 0.0, HALF_PI)
     be = np.where(nper % 2 == 0, b, -b)
@@ -109,7 +115,26 @@ def unlift(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = 
     N[inst.mask] = nper
     p_right = np.where(inst.right_edges, N[:, :-1] - N[:, 1:], 0)
     p_up = np.where(inst.up_edges, N[:-1, :] - N[1:, :], 0)
+    if q is not None:
+        ey, ex = np.nonzero(inst.right_edges)
+        fy, fx = np.nonzero(inst.up_edges)
+        p_right[ey, ex] += np.asarray(q)[:ey.size]
+        p_up[fy, fx] += np.asarray(q)[ey.size:]
     return alpha, beta, p_right, p_up
+
+
+def cut(inst: Instance, face: int, index: int) -> np.ndarray:
+    """(m,) int: jumps ``index`` on the right edges below face number ``face``
+    (:func:`~bendbench.algorithms.singularities.faces`' order) down to the grid's lower side,
+    0 elsewhere: with them on top of a lift's, that face has index ``index`` and every other
+    face 0. A grid with a pixel that is not free is a ValueError."""
+    if not inst.mask.all():
+        raise ValueError("a cut is drawn on a grid whose pixels are all free")
+    W = inst.width
+    x, y = face % (W - 1), face // (W - 1)
+    q = np.zeros(inst.n_edges, dtype=np.int64)
+    q[np.arange(y + 1) * (W - 1) + x] = index  # right edges (x, 0..y), row-major first
+    return q
 
 
 @dataclass(frozen=True)
@@ -147,7 +172,7 @@ class _Lifted:
     others cost 0 at a = b = 0, their least energy): edges, strokes, the Laplacian, each part's
     root stroke (the first of the part, its period fixed to 0) and each a's range."""
 
-    def __init__(self, inst: Instance, upper: float) -> None:
+    def __init__(self, inst: Instance, upper: float, q: np.ndarray | None = None) -> None:
         self.inst = inst
         i0, j0 = edge_ends(inst)
         s0 = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
@@ -161,6 +186,9 @@ class _Lifted:
         n = self.n = int(keep.sum())
         e = keep[i0]
         i, j = self.i, self.j = local[i0[e]], local[j0[e]]
+        qe = np.zeros(i0.size, dtype=np.int64) if q is None else np.asarray(q, np.int64)
+        self.off = HALF_PI * qe[e]  # each edge's offset pi/2 q_e and the sign of its b term
+        self.sq = 1.0 - 2.0 * np.mod(qe[e], 2)
         self.s = local[s0]
         self.w = np.asarray(inst.weight, dtype=float)
         self.theta = np.asarray(inst.theta, dtype=float)
@@ -168,6 +196,9 @@ class _Lifted:
         L = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]),
                            (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
                           shape=(n, n)).tocsr()
+        plain = self.off == 0.0  # the ranges from the edges without a jump of their own
+        L0 = sp.coo_matrix((np.ones(int(plain.sum())), (i[plain], j[plain])), shape=(n, n))
+        L0 = (sp.diags(np.asarray((L0 + L0.T).sum(axis=1)).ravel()) - L0 - L0.T).tocsr()
         # each part's root: its first stroke; the effective resistance of every pixel to it
         part = comp[keep]
         _, first = np.unique(part[self.s], return_index=True)
@@ -177,15 +208,22 @@ class _Lifted:
         free = np.flatnonzero(~ground)
         R = np.zeros(n)
         if free.size:
-            R[free] = np.diag(np.linalg.inv(L[free][:, free].toarray()))
+            R[free] = np.diag(np.linalg.inv(L0[free][:, free].toarray()))
         reach = np.sqrt(np.maximum(upper, 0.0) * R / 2.0) * (1 + 1e-9) + 1e-9
         self.a_lo = -reach
         self.a_hi = HALF_PI + reach
         self.k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
         self.k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
         self.k_lo[self.roots] = self.k_hi[self.roots] = 0
-        base = sp.bmat([[2.0 * L, None], [None, 2.0 * L + inst.w_beta * sp.eye(n)]])
+        Lb = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -self.sq, -self.sq]),
+                            (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
+                           shape=(n, n)).tocsr()
+        base = sp.bmat([[2.0 * L, None], [None, 2.0 * Lb + inst.w_beta * sp.eye(n)]])
         self.base = base.tocsr()
+        self.c0 = np.zeros(2 * n)  # 2 (a_i - a_j + o)^2: -2 c'x gets 4 o (a_i - a_j)
+        np.add.at(self.c0, i, -2.0 * self.off)
+        np.add.at(self.c0, j, 2.0 * self.off)
+        self.d0 = float(2.0 * (self.off ** 2).sum())
 
     def full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(a, b) over every free pixel (n_free,) of a node's x (2n,): 0 off the kept parts."""
@@ -208,14 +246,14 @@ class _Lifted:
         vals = np.concatenate([wf, wf * sign, wf * sign, wf])
         Q = (self.base + sp.coo_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))).tocsr()
         Q.sort_indices()
-        c = np.zeros(2 * n)
+        c = self.c0.copy()
         np.add.at(c, sf, wf * cst)
         np.add.at(c, n + sf, wf * sign * cst)
         xlo = np.concatenate([self.a_lo, np.full(n, -QUARTER_PI)])
         xhi = np.concatenate([self.a_hi, np.full(n, QUARTER_PI)])
         xlo[s] = np.maximum(xlo[s], HALF_PI * lo)
         xhi[s] = np.minimum(xhi[s], HALF_PI * (hi + 1))
-        return Quadratic(Q, c, float((wf * cst ** 2).sum()), xlo, xhi), fixed
+        return Quadratic(Q, c, self.d0 + float((wf * cst ** 2).sum()), xlo, xhi), fixed
 
     def value(self, x: np.ndarray, lo: np.ndarray, fixed: np.ndarray) -> float:
         """The node QP's objective at x, as a sum of squares (no cancellation)."""
@@ -225,7 +263,8 @@ class _Lifted:
         sf = self.s[fixed]
         sign = 1.0 - 2.0 * np.mod(k, 2)
         r = a[sf] + sign * b[sf] - self.theta[fixed] - HALF_PI * k
-        return float(2.0 * (((a[i] - a[j]) ** 2).sum() + ((b[i] - b[j]) ** 2).sum())
+        return float(2.0 * (((a[i] - a[j] + self.off) ** 2).sum()
+                            + ((self.sq * b[i] - b[j]) ** 2).sum())
                      + self.inst.w_beta * (b ** 2).sum() + (self.w[fixed] * r ** 2).sum())
 
 
@@ -300,17 +339,19 @@ def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> tuple[float, 
 
 
 def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
-                 time_limit: float = math.inf, tol: float = 1e-11) -> LiftResult:
+                 time_limit: float = math.inf, tol: float = 1e-11,
+                 q: np.ndarray | None = None) -> LiftResult:
     """R_0's branch and bound (module doc) against the upper value ``upper`` (a verified
     E_angle, or any value): a lower bound of the least E_angle of a singularity-free point,
-    or ``upper`` when no such point lies below it. ValueError on a grid with holes or
-    without strokes."""
+    or ``upper`` when no such point lies below it; with edge jumps ``q`` (m,) on top of the
+    lift's (:func:`cut`), of every point whose jumps are n_i - n_j + q_e. ValueError on a grid
+    with holes or without strokes."""
     t0 = time.perf_counter()
     if inst.n_strokes == 0:
         raise ValueError("the lifted bound needs a stroke pixel")
     if not without_holes(inst):
         raise ValueError("the lifted bound needs a grid without holes")
-    P = _Lifted(inst, upper)
+    P = _Lifted(inst, upper, q)
     U = float(upper)
     n = P.n
     x0 = np.zeros(2 * n)
@@ -335,7 +376,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 leaves += 1
                 low_leaf = min(low_leaf, lb)
                 a, b = P.full(x)
-                e = lifted_energy(inst, a, b, node.lo)
+                e = lifted_energy(inst, a, b, node.lo, q)
                 if e < best:
                     best, best_x, best_k = e, (a, b), node.lo.copy()
                 break
@@ -359,9 +400,9 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 break
             # branch on the stroke whose second-cheapest period costs most
             second = np.sort(D, axis=1)[:, 1]
-            q = int(np.argmax(second))
-            t = int(free[q])
-            d = D[q][: node.hi[t] - node.lo[t] + 1]
+            pick = int(np.argmax(second))
+            t = int(free[pick])
+            d = D[pick][: node.hi[t] - node.lo[t] + 1]
             for off in np.argsort(-d):
                 k = node.lo[t] + int(off)
                 if lb + d[off] >= U:

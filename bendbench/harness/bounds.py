@@ -14,10 +14,9 @@ Three bounds, each a proof of min E_angle >= L:
 - the two combined (:func:`bendbench.algorithms.foldbound.split_bound`): each block's terms
   shared between the fold and its exact block bound.
 
-Method ``lift`` gives the larger of the fold bound and min(B_sing, R_0): B_sing bounds every
-point with a singular face (:mod:`~bendbench.algorithms.singularities`), R_0 every other
-(:mod:`~bendbench.algorithms.liftbound`: :func:`targeted_bound` against min(B_sing, the
-reference's E_angle); a leaf below it becomes the reference); a grid with holes: the fold.
+Method ``lift`` gives the larger of the fold bound and the least over the classes of face
+indices (:mod:`~bendbench.algorithms.faceindex`: R_0 for no singular face, a lifted search
+for one or a pair, cheap bounds for the rest); a leaf below the reference becomes it.
 
 Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
 raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
@@ -60,9 +59,8 @@ from bendbench.algorithms.decompose import (
     to_block,
 )
 from bendbench.algorithms.descent import alternate, corner_start
+from bendbench.algorithms.faceindex import lift_bound
 from bendbench.algorithms.foldbound import fold_bound, split_bound
-from bendbench.algorithms.liftbound import targeted_bound, unlift
-from bendbench.algorithms.singularities import singular_bound, without_holes
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -299,29 +297,16 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
 
 def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: float,
           progress: Callable[[str], None] | None) -> BoundRun:
-    """Method ``lift`` (module doc): B_sing, R_0's search until ``deadline`` against the
-    reference's E_angle U, and the larger of the fold bound and min(B_sing, R_0)."""
-    bs, lift = singular_bound(inst), None
-    extra: dict[str, Any] = {"singular_bound": bs}
-    if inst.n_strokes and without_holes(inst):
-        r, runs = targeted_bound(inst, U, bs, fb, max(1.0, deadline - time.monotonic()))
-        if r.a is not None and r.b is not None:
-            cand = unlift(inst, r.a, r.b, r.k)
-            if (e := energy(inst, *cand).E_angle) < U:
-                ref, U = cand, e
-        lift = min(bs, r.bound)
-        extra.update({"lifted_bound": r.bound, "lift_complete": r.complete,
-                      "lift_upper": r.upper, "lift_nodes": r.nodes, "lift_leaves": r.leaves,
-                      "lift_qps": r.qps, "lift_seconds": round(r.seconds, 3),
-                      "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
-                                         round(x.seconds, 3)] for x in runs]})
-    extra["lift_bound"] = lift
-    bound = max(fb, lift if lift is not None else -math.inf)
+    """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
+    until ``deadline`` against the reference's E_angle U, and the larger of it and the fold."""
+    out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()))
+    if out.point is not None and (e := energy(inst, *out.point).E_angle) < U:
+        ref, U = out.point, e
+    bound = max(fb, out.bound)
     if progress:
-        progress(f"{inst.name}: B_sing {bs:.6g}, R_0 {extra.get('lifted_bound', '-')}, "
-                 f"bound {bound:.6g} against E_angle {U:.6g}")
+        progress(f"{inst.name}: lift {out.bound:.6g}, bound {bound:.6g} against E_angle {U:.6g}")
     return BoundRun(bound, fb, None, [(time.monotonic() - t0, bound)], 0, {}, {}, ref, U,
-                    time.monotonic() - t0, extra)
+                    time.monotonic() - t0, out.figures)
 
 
 def _capped_blocks(dec: Decomposition, ref: Point

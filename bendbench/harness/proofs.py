@@ -222,8 +222,9 @@ def _check_bound_record(proofs: Proofs, entry: Mapping[str, Any],
 
 def _check_lift(proofs: Proofs, entry: Mapping[str, Any], bm: Mapping[str, Any],
                 names: list[str]) -> str | None:
-    """A ``lift`` bound: min(B_sing, R_0) with B_sing computed again; R_0 is the search's claim
-    (its nodes are not replayed), at most the upper value it searched against."""
+    """A ``lift`` bound: at most min(R_0, the singular classes' bound or B_sing), B_sing computed
+    again; R_0 and the classes' bound are the searches' claims (their nodes are not replayed),
+    R_0 at most the upper value it searched against."""
     lift, r0, upper = (bm.get(k) for k in ("lift_bound", "lifted_bound", "lift_upper"))
     if not (is_number(r0) and is_number(upper)):
         return "its lift bound states no R_0 and upper value"
@@ -234,7 +235,9 @@ def _check_lift(proofs: Proofs, entry: Mapping[str, Any], bm: Mapping[str, Any],
         return "its instance is not here to recompute B_sing"
     if not _close(float(bm.get("singular_bound", math.nan)), bs):
         return f"its B_sing is {bs!r} computed here, not {bm.get('singular_bound')!r}"
-    if float(lift) > min(bs, float(r0)) + RECOMPUTE_RTOL * max(1.0, abs(float(lift))):
+    classes = bm.get("classes_bound")
+    singular = max(bs, float(classes) if is_number(classes) else -math.inf)
+    if float(lift) > min(singular, float(r0)) + RECOMPUTE_RTOL * max(1.0, abs(float(lift))):
         return "its lift bound lies above min(B_sing, R_0)"
     return None
 

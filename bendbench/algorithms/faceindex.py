@@ -1,0 +1,177 @@
+"""Branch and bound over face indices: every point of a grid without holes falls in one class
+of its faces' indices k (:mod:`bendbench.algorithms.singularities`), and min E_angle is at least
+the least of the classes' bounds.
+
+- **No singular face**: R_0 (:func:`~bendbench.algorithms.liftbound.lifted_bound`).
+- **One singular face f, k_f = s = +-1**, every other face 0: the jumps are n_i - n_j plus s
+  on the cut below f (:func:`~bendbench.algorithms.liftbound.cut`), so the class's least
+  E_angle is the lifted search with those jumps.
+- **Two singular faces f, g sharing an edge e, k_f = -k_g = +-1**, every other face 0: the
+  jumps are n_i - n_j plus +-1 on e (one sign for each orientation): the lifted search again.
+- **A face with |k_f| >= 2**: its four residuals sum to at least pi in size, so its edge terms
+  to pi^2 / 2 at least (Cauchy-Schwarz, as FACE_COST): pi^2 / 2 plus the fold bound without
+  its edges.
+- **Any other point with two or more singular faces** holds a pair of them that shares no edge
+  or shares one with indices of one sign (the faces' adjacency graph has no triangle, so three
+  cannot all share edges): the pair's least edge energy (2 FACE_COST, or pi^2 / 3 for one sign
+  over a shared edge: 2 (pi/2)^2 (4 + 4 + 2) / 15) plus the fold bound without their edges.
+
+Each search's class holds only points whose one or two singular faces cost their pair or face
+bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED), so a class whose
+bound reaches the target T is not searched; the others are searched against T, cheapest
+first, while time lasts, and a class not searched, or whose search stays open, keeps the larger
+of its cheap bound and its search's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bendbench.ground.instance import Instance
+
+from .liftbound import cut, lifted_bound, targeted_bound, unlift
+from .singularities import (
+    FACE_COST,
+    PAIR_COST_SHARED,
+    face_folds,
+    faces,
+    folds_without,
+    singular_bound,
+    without_holes,
+)
+
+#: The least edge energy of a face of index |k| >= 2, and of two faces of one sign sharing an
+#: edge (module doc).
+FACE_COST_2 = math.pi ** 2 / 2
+PAIR_COST_SAME = math.pi ** 2 / 3
+
+
+@dataclass(frozen=True)
+class ClassesResult:
+    """The bound of the singular classes (module doc) against ``target``: ``bound`` (at most
+    ``target``), the cheap parts (``face_2``: |k| >= 2; ``pairs``: two faces other than one
+    dipole), how many single-face and dipole classes were under the target, searched and
+    closed, and the least leaf met (a point, ``best``, with its jumps' ``q``) if any."""
+
+    bound: float
+    target: float
+    face_2: float
+    pairs: float
+    classes: int
+    searched: int
+    closed: int
+    nodes: int
+    seconds: float
+    best: float
+    point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+
+
+def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every pair of faces (a, b) (P,), whether they share an edge (P,), the edges of both
+    (P, 8; a shared one once, -1 for the other) and the shared edge (P,) (-1 for none)."""
+    F = faces(inst)
+    a, b = np.triu_indices(F.shape[0], k=1)
+    both = np.concatenate([F[a], F[b]], axis=1)
+    in_a = (F[b][:, :, None] == F[a][:, None, :]).any(axis=2)  # (P, 4): g's edges in f
+    shared_edge = np.where(in_a.any(axis=1), np.where(in_a, F[b], -1).max(axis=1), -1)
+    both[:, 4:][in_a] = -1
+    return np.stack([a, b], axis=1), shared_edge >= 0, both, shared_edge
+
+
+def classes_bound(inst: Instance, target: float, time_limit: float) -> ClassesResult:
+    """The least E_angle bound over every point with a singular face (module doc), at most
+    ``target``, within ``time_limit`` seconds of searches; a grid whose pixels are not all
+    free, or without faces, is a ValueError."""
+    t0 = time.perf_counter()
+    F = faces(inst)
+    if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
+        raise ValueError("the classes of face indices need a full grid with faces and strokes")
+    folds = np.maximum(face_folds(inst), 0.0)
+    face_2 = FACE_COST_2 + float(folds.min())
+    pairs = math.inf
+    dipoles: list[tuple[float, np.ndarray]] = []
+    if F.shape[0] > 1:
+        _, shared, both, edge = _pairs(inst)
+        rest = np.maximum(folds_without(inst, both), 0.0)
+        other = np.where(shared, PAIR_COST_SAME, 2 * FACE_COST) + rest
+        pairs = float(other.min())
+        for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target)):
+            q = np.zeros(inst.n_edges, dtype=np.int64)
+            q[edge[k]] = 1
+            dipoles.append((float(PAIR_COST_SHARED + rest[k]), q))
+    T = min(target, face_2, pairs)
+    todo = [(float(FACE_COST + folds[f]), cut(inst, int(f), 1)) for f in range(F.shape[0])
+            if FACE_COST + folds[f] < T] + [d for d in dipoles if d[0] < T]
+    todo.sort(key=lambda c: c[0])
+    bound, searched, closed, nodes = T, 0, 0, 0
+    best, point = math.inf, None
+    for idx, (low, q) in enumerate(todo):
+        if time.perf_counter() - t0 >= time_limit:
+            bound = min(bound, min(c[0] for c in todo[idx:]))
+            break
+        for half, sign in enumerate((1, -1)):  # the two indices (orientations) of the class
+            left = time_limit - (time.perf_counter() - t0)
+            share = max(left / (2 * (len(todo) - idx) - half), 1e-3)
+            r = lifted_bound(inst, T, time_limit=share, q=sign * q)
+            searched += 1
+            closed += r.complete
+            nodes += r.nodes
+            bound = min(bound, max(r.bound, low))
+            if r.a is not None and r.b is not None and r.best < best:
+                best, point = r.best, unlift(inst, r.a, r.b, r.k, sign * q)
+    return ClassesResult(bound, T, face_2, pairs, 2 * len(todo), searched, closed, nodes,
+                         time.perf_counter() - t0, best, point)
+
+
+@dataclass(frozen=True)
+class LiftOutcome:
+    """:func:`lift_bound`'s answer: ``bound`` <= min E_angle, the best point its searches met
+    (``point``, E_angle ``energy``; None if none was below the upper value) and its figures
+    (for a record)."""
+
+    bound: float
+    point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+    energy: float
+    figures: dict[str, Any]
+
+
+def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> LiftOutcome:
+    """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
+    searched by :func:`~bendbench.algorithms.liftbound.targeted_bound` against ``upper`` with
+    half the time, then, where B_sing lies below what R_0 reached, the classes against that
+    (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
+    (the searches' floor). A grid with holes or without strokes gets no bound (-inf)."""
+    t0 = time.perf_counter()
+    bs = singular_bound(inst)
+    figures: dict[str, Any] = {"singular_bound": bs}
+    if not (inst.n_strokes and without_holes(inst)):  # no lift: no bound of this method
+        return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
+    r, runs = targeted_bound(inst, upper, upper, fold, time_limit / 2)
+    point, energy = None, math.inf
+    if r.a is not None and r.b is not None:
+        point, energy = unlift(inst, r.a, r.b, r.k), r.best
+    figures.update({"lifted_bound": r.bound, "lift_complete": r.complete, "lift_upper": r.upper,
+                    "lift_nodes": r.nodes, "lift_leaves": r.leaves, "lift_qps": r.qps,
+                    "lift_seconds": round(r.seconds, 3),
+                    "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
+                                       round(x.seconds, 3)] for x in runs]})
+    singular = bs
+    left = time_limit - (time.perf_counter() - t0)
+    if bs < r.bound and inst.mask.all() and faces(inst).shape[0] and left > 0:
+        c = classes_bound(inst, r.bound, left)
+        singular = max(bs, c.bound)
+        figures.update({"classes_bound": c.bound, "classes_target": c.target,
+                        "classes_face_2": c.face_2, "classes_pairs": c.pairs,
+                        "classes": c.classes, "classes_searched": c.searched,
+                        "classes_closed": c.closed, "classes_nodes": c.nodes,
+                        "classes_seconds": round(c.seconds, 3)})
+        if c.point is not None and c.best < energy:
+            point, energy = c.point, c.best
+    lift = min(singular, r.bound)
+    figures["lift_bound"] = lift
+    return LiftOutcome(lift, point, energy, figures)

@@ -367,3 +367,32 @@ def test_the_face_and_pair_costs_are_the_least_edge_energies() -> None:
     assert two[(1, -1)] == pytest.approx(sg.PAIR_COST_SHARED, rel=1e-9)
     assert two[(1, 1)] == pytest.approx(fi.PAIR_COST_SAME, rel=1e-9)
     assert two[(1, 0)] >= sg.FACE_COST
+
+
+def test_every_ring_around_a_lone_singular_face_sums_to_a_quarter_turn() -> None:
+    """At a point whose one singular face f has index 1 (the cut below it), the residuals
+    around each complete ring of faces about f (bottom and right side minus top and left)
+    sum to pi/2, and around a ring that leaves f outside to 0: the rings' edges are those."""
+    from bendbench.algorithms import faceindex as fi
+    from bendbench.ground.energy import edge_residuals
+
+    inst = generate("spiral", 9, 8, seed=1)
+    W, H = inst.width, inst.height
+    rng = np.random.default_rng(5)
+    for f in (3 * (W - 1) + 3, 2 * (W - 1) + 4, 0):
+        pt = lb.unlift(inst, rng.uniform(-3, 3, inst.n_free), np.zeros(inst.n_free), None,
+                       lb.cut(inst, f, 1))
+        ra_r, _, ra_u, _ = edge_residuals(inst, *pt)
+        r = np.concatenate([ra_r[inst.right_edges], ra_u[inst.up_edges]])
+        for g in range(sg.faces(inst).shape[0]):
+            for k in range(3):
+                ring = fi.ring_edges(inst, g, k)
+                if ring is None:
+                    continue
+                n = ring.size // 4
+                total = r[ring[:n]].sum() + r[ring[3 * n:]].sum() - r[ring[n:2 * n]].sum() \
+                    - r[ring[2 * n:3 * n]].sum()
+                gx, gy, fx, fy = g % (W - 1), g // (W - 1), f % (W - 1), f // (W - 1)
+                inside = abs(gx - fx) <= k and abs(gy - fy) <= k
+                assert total == pytest.approx(HALF_PI if inside else 0.0, abs=1e-9), (f, g, k)
+        assert fi.ring_edges(inst, 0, 1) is None and fi.ring_edges(inst, f, 0).size == 4

@@ -17,8 +17,9 @@ the least of the classes' bounds.
   over a shared edge: 2 (pi/2)^2 (4 + 4 + 2) / 15) plus the fold bound without their edges.
 
 Each search's class holds only points whose one or two singular faces cost their pair or face
-bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED), so a class whose
-bound reaches the target T is not searched; the others are searched against T, cheapest
+bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED; a lone face also pays
+on every ring of faces around it: :func:`single_face_bounds`), so a class whose bound reaches
+the target T is not searched; the others are searched against T, cheapest
 first, while time lasts, and a class not searched, or whose search stays open, keeps the larger
 of its cheap bound and its search's.
 """
@@ -71,6 +72,45 @@ class ClassesResult:
     point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
 
 
+#: The most rings around a face :func:`single_face_bounds` takes.
+RINGS = 3
+
+
+def ring_edges(inst: Instance, face: int, r: int) -> np.ndarray | None:
+    """The 8r + 4 edges (edge_ends' order) around the (2r+1) x (2r+1) faces centred on face
+    number ``face`` of a full grid, or None where they leave the grid."""
+    W, H = inst.width, inst.height
+    x, y = face % (W - 1), face // (W - 1)
+    x0, x1, y0, y1 = x - r, x + r + 1, y - r, y + r + 1  # the block's corner pixels
+    if x0 < 0 or y0 < 0 or x1 > W - 1 or y1 > H - 1:
+        return None
+    xs, ys = np.arange(x0, x1), np.arange(y0, y1)
+    nr = H * (W - 1)
+    return np.concatenate([y0 * (W - 1) + xs, y1 * (W - 1) + xs,
+                           nr + ys * W + x0, nr + ys * W + x1])
+
+
+def single_face_bounds(inst: Instance, folds: np.ndarray) -> np.ndarray:
+    """(F,) a lower bound of E_angle at every point whose one singular face is f, of index
+    +-1: around f every ring of faces (:func:`ring_edges`) encloses index +-1, so its 8r + 4
+    residuals sum to pi/2 in size and its edge terms to pi^2 / (16 r + 8) at least; the rings
+    are disjoint, so for each m (RINGS at most) the rings up to m plus the fold bound without
+    them is a bound, and so is FACE_COST plus ``folds`` (the fold without f's edges)."""
+    nf = faces(inst).shape[0]
+    out = FACE_COST + np.asarray(folds, dtype=float)
+    for m in range(1, RINGS + 1):
+        rows = [(f, ring) for f in range(nf) if (ring := [ring_edges(inst, f, r)
+                                                          for r in range(m + 1)])[-1] is not None]
+        if not rows:
+            break
+        cost = sum(math.pi ** 2 / (16 * r + 8) for r in range(m + 1))
+        sets = np.array([np.concatenate(ring) for _, ring in rows])
+        rest = np.maximum(folds_without(inst, sets), 0.0)
+        idx = np.array([f for f, _ in rows])
+        out[idx] = np.maximum(out[idx], cost + rest)
+    return out
+
+
 def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every pair of faces (a, b) (P,), whether they share an edge (P,), the edges of both
     (P, 8; a shared one once, -1 for the other) and the shared edge (P,) (-1 for none)."""
@@ -105,8 +145,9 @@ def classes_bound(inst: Instance, target: float, time_limit: float) -> ClassesRe
             q[edge[k]] = 1
             dipoles.append((float(PAIR_COST_SHARED + rest[k]), q))
     T = min(target, face_2, pairs)
-    todo = [(float(FACE_COST + folds[f]), cut(inst, int(f), 1)) for f in range(F.shape[0])
-            if FACE_COST + folds[f] < T] + [d for d in dipoles if d[0] < T]
+    single = single_face_bounds(inst, folds)
+    todo = [(float(single[f]), cut(inst, int(f), 1)) for f in range(F.shape[0])
+            if single[f] < T] + [d for d in dipoles if d[0] < T]
     todo.sort(key=lambda c: c[0])
     bound, searched, closed, nodes = T, 0, 0, 0
     best, point = math.inf, None

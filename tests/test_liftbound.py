@@ -396,3 +396,22 @@ def test_every_ring_around_a_lone_singular_face_sums_to_a_quarter_turn() -> None
                 inside = abs(gx - fx) <= k and abs(gy - fy) <= k
                 assert total == pytest.approx(HALF_PI if inside else 0.0, abs=1e-9), (f, g, k)
         assert fi.ring_edges(inst, 0, 1) is None and fi.ring_edges(inst, f, 0).size == 4
+
+
+def test_the_inverse_block_updated_stroke_by_stroke_is_the_one_solved_for() -> None:
+    """Fixing one stroke after another (rank-one updates of H^-1 at the strokes) gives the
+    block a fresh solve gives, each entry within BLOCK_RTOL of the largest."""
+    inst = generate("spiral", 8, 8, seed=1)
+    P, node = node_with(inst, {}, 10.0)
+    f, fixed = P.quadratic(node.lo, node.hi)
+    lb._inverse_block(P, f, node, fixed)
+    rng = np.random.default_rng(2)
+    for t in rng.permutation(np.flatnonzero(~fixed))[:12]:
+        node.lo[t] = node.hi[t] = rng.integers(node.lo[t], node.hi[t] + 1)
+        f, fixed = P.quadratic(node.lo, node.hi)
+        M = lb._inverse_block(P, f, node, fixed)
+        assert node.updates > 0
+        fresh = lb._Node(node.lo.copy(), node.hi.copy(), node.x)
+        M0 = lb._inverse_block(P, f, fresh, fixed)
+        assert fresh.updates == 0
+        assert np.abs(M - M0).max() <= lb.BLOCK_RTOL * np.abs(M0).max()

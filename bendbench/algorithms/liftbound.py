@@ -55,7 +55,7 @@ from scipy.sparse.csgraph import connected_components
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
-from .linsolve import Factor
+from .linsolve import FaceFactor, Factor
 from .polish import Quadratic, gpcg, pixel_index
 from .singularities import without_holes
 
@@ -165,6 +165,9 @@ class _Node:
     x: np.ndarray  # (2n,) a start for the QP
     depth: int = 0
     parent_bound: float = field(default=-math.inf)
+    M: np.ndarray | None = None  # (2S, 2S) H^-1 at the strokes' (a, b), for ``in_M``'s terms
+    in_M: np.ndarray | None = None  # (S,) the strokes whose terms M holds
+    updates: int = 0  # rank-one updates since M was solved for
 
 
 class _Lifted:
@@ -218,8 +221,23 @@ class _Lifted:
         Lb = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -self.sq, -self.sq]),
                             (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
                            shape=(n, n)).tocsr()
-        base = sp.bmat([[2.0 * L, None], [None, 2.0 * Lb + inst.w_beta * sp.eye(n)]])
+        base = sp.bmat([[2.0 * L, None], [None, 2.0 * Lb + inst.w_beta * sp.eye(n)]]).tocoo()
         self.base = base.tocsr()
+        # one pattern for every node's Hessian: the base's and every stroke's (a, b) block
+        S, s = self.s.size, self.s
+        rows = np.concatenate([s, s, n + s, n + s])
+        cols = np.concatenate([s, n + s, s, n + s])
+        pat = (self.base + sp.coo_matrix((np.ones(4 * S), (rows, cols)),
+                                         shape=(2 * n, 2 * n))).tocsr()
+        pat.sort_indices()
+        where = sp.csr_matrix((np.arange(1.0, pat.nnz + 1), pat.indices, pat.indptr),
+                              shape=pat.shape)
+        self.indices, self.indptr = pat.indices, pat.indptr
+        self.base_data = np.zeros(pat.nnz)
+        np.add.at(self.base_data, np.asarray(where[base.row, base.col]).ravel().astype(int) - 1,
+                  base.data)
+        self.pos = (np.asarray(where[rows, cols]).ravel().astype(int) - 1).reshape(4, S)
+        self.face: FaceFactor | None = None
         self.c0 = np.zeros(2 * n)  # 2 (a_i - a_j + o)^2: -2 c'x gets 4 o (a_i - a_j)
         np.add.at(self.c0, i, -2.0 * self.off)
         np.add.at(self.c0, j, 2.0 * self.off)
@@ -241,11 +259,10 @@ class _Lifted:
         sf, wf = s[fixed], self.w[fixed]
         sign = 1.0 - 2.0 * np.mod(k, 2)
         cst = self.theta[fixed] + HALF_PI * k
-        rows = np.concatenate([sf, sf, n + sf, n + sf])
-        cols = np.concatenate([sf, n + sf, sf, n + sf])
-        vals = np.concatenate([wf, wf * sign, wf * sign, wf])
-        Q = (self.base + sp.coo_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))).tocsr()
-        Q.sort_indices()
+        data = self.base_data.copy()
+        np.add.at(data, self.pos[:, fixed].ravel(),
+                  np.concatenate([wf, wf * sign, wf * sign, wf]))
+        Q = sp.csr_matrix((data, self.indices, self.indptr), shape=(2 * n, 2 * n))
         c = self.c0.copy()
         np.add.at(c, sf, wf * cst)
         np.add.at(c, n + sf, wf * sign * cst)
@@ -272,29 +289,75 @@ def _node_bound(P: _Lifted, node: _Node, tol: float) -> tuple[float, np.ndarray,
                                                                 np.ndarray]:
     """(f(x*) - gap, x*, the QP, fixed mask) of a node (module doc)."""
     f, fixed = P.quadratic(node.lo, node.hi)
-    x, _, _ = gpcg(f, node.x, tol=tol, max_iter=500, direct_max=f.Q.shape[0])
+    if P.face is None:
+        P.face = FaceFactor(f.Q)
+    else:
+        P.face.set_values(f.Q)
+    x, _, _ = gpcg(f, node.x, tol=tol, max_iter=500, direct_max=f.Q.shape[0], face=P.face)
     g = f.grad(x)
     gap = -float(np.minimum(g * (f.lo - x), g * (f.hi - x)).sum())
     value = P.value(x, node.lo, fixed)
     return value - max(gap, 0.0) - 1e-13 * max(value, 1.0) * x.size, x, f, fixed
 
 
+#: Rank-one updates of a node's H^-1 block before it is solved for again (round-off).
+REFRESH = 32
+#: The error allowed in each entry of that block, relative to its largest entry (measured
+#: errors, updated or solved: about 2e-11 of it).
+BLOCK_RTOL = 1e-9
+
+
+def _inverse_block(P: _Lifted, f: Quadratic, node: _Node, fixed: np.ndarray
+                   ) -> np.ndarray | None:
+    """H^-1 (2S, 2S) at the strokes' a then b of the node's Hessian (its fixed strokes'
+    terms): the parent's block updated by Sherman-Morrison for each stroke fixed since (each
+    term w e e', e = e_a + (-1)^k e_b, is rank one), or, at the root and every REFRESH
+    updates, solved for from an unshifted sparse factorisation (a shift would shrink H^-1 and
+    with it the bound's denominators); None when H is not positive definite (w_beta = 0
+    leaves a constant a -+ b free)."""
+    S, n = P.s.size, P.n
+    new = fixed & ~node.in_M if node.M is not None and node.in_M is not None else None
+    if new is None or node.updates + int(new.sum()) > REFRESH:
+        try:
+            factor = Factor(f.Q.tocsc(), shift=0.0)
+        except (ArithmeticError, RuntimeError):  # not positive definite
+            return None
+        E = np.zeros((2 * n, 2 * S))
+        E[P.s, np.arange(S)] = 1.0
+        E[n + P.s, S + np.arange(S)] = 1.0
+        M = factor.solve(E).reshape(2 * n, 2 * S)[np.concatenate([P.s, n + P.s])]
+        if not np.isfinite(M).all():
+            return None
+        node.M, node.in_M, node.updates = 0.5 * (M + M.T), fixed.copy(), 0
+        return node.M
+    M = node.M
+    for t in np.flatnonzero(new):
+        sign = 1.0 - 2.0 * (node.lo[t] % 2)
+        u = M[:, t] + sign * M[:, S + t]
+        M = M - np.outer(u, u) * (P.w[t] / (1.0 + P.w[t] * (u[t] + sign * u[S + t])))
+    node.M, node.in_M, node.updates = M, fixed.copy(), node.updates + int(new.sum())
+    return M
+
+
 def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For the unfixed strokes t (``free``, (T,) indices) and their periods k = lo_t + c
     (c < K, the widest range), (A, B, valid), each (T, K): A = w r^2 and B = w e_k' H^-1 e_k
-    (module doc; Delta_tk = A / (1 + B)), ``valid`` where lo_t + c <= hi_t."""
-    n = P.n
+    (module doc; Delta_tk = A / (1 + B); H^-1 from :func:`_inverse_block`, e'H^-1 e raised by
+    4 BLOCK_RTOL of the block's largest entry against its round-off; A = 0 where H is not
+    positive definite), ``valid`` where lo_t + c <= hi_t."""
+    n, S = P.n, P.s.size
     st = P.s[free]
-    T = st.size
-    factor = Factor(f.Q.tocsc())
-    E = np.zeros((2 * n, 2 * T))
-    E[st, np.arange(T)] = 1.0
-    E[n + st, T + np.arange(T)] = 1.0
-    Z = factor.solve(E).reshape(2 * n, 2 * T)
-    maa = Z[st, np.arange(T)]
-    mab = Z[n + st, np.arange(T)]
-    mbb = Z[n + st, T + np.arange(T)]
+    M = _inverse_block(P, f, node, ~np.isin(np.arange(S), free))
+    if M is None:
+        M = np.zeros((2 * S, 2 * S))
+        x = np.zeros_like(x)
+        singular = True
+    else:
+        singular = False
+    maa = M[free, free]
+    mab = M[S + free, free]
+    mbb = M[S + free, S + free]
     width = node.hi[free] - node.lo[free] + 1
     K = int(width.max())
     c = np.arange(K)
@@ -302,9 +365,11 @@ def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarr
     valid = c[None, :] < width[:, None]
     sign = 1.0 - 2.0 * np.mod(k, 2)
     r = x[st][:, None] + sign * x[n + st][:, None] - P.theta[free][:, None] - HALF_PI * k
-    m = np.maximum(maa[:, None] + 2.0 * sign * mab[:, None] + mbb[:, None], 0.0)
+    slack = 4.0 * BLOCK_RTOL * float(np.abs(M).max(initial=0.0))  # e'Me's error at most
+    m = np.maximum(maa[:, None] + 2.0 * sign * mab[:, None] + mbb[:, None] + slack, 0.0)
     w = P.w[free][:, None]
-    return w * r ** 2 * (1 - 1e-12), w * m * (1 + 1e-12), valid
+    A = np.zeros_like(r) if singular else w * r ** 2 * (1 - 1e-12)
+    return A, w * m, valid
 
 
 #: The shares mu tried by :func:`split_gain`: 0 and a geometric grid from 1 down.
@@ -409,7 +474,8 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                     continue
                 lo, hi = node.lo.copy(), node.hi.copy()
                 lo[t] = hi[t] = k
-                stack.append(_Node(lo, hi, x.copy(), node.depth + 1, lb + gain))
+                stack.append(_Node(lo, hi, x.copy(), node.depth + 1, lb + gain, node.M,
+                                   node.in_M, node.updates))
             break
     bound = min(U, low_leaf, open_low)
     a, b = best_x if best_x is not None else (None, None)

@@ -49,11 +49,13 @@ def backend(name: str = "auto") -> str:
 
 class Factor:
     """A factorisation of a symmetric positive definite sparse matrix A (N, N), shifted by
-    SHIFT times its largest diagonal entry; :meth:`refactor` takes a matrix of the same
-    pattern, explicit zeros included (numeric refactorisation only, with CHOLMOD)."""
+    ``shift`` (SHIFT by default; 0: unshifted, an ArithmeticError or RuntimeError if A is not
+    positive definite) times its largest diagonal entry; :meth:`refactor` takes a matrix of
+    the same pattern, explicit zeros included (numeric refactorisation only, with CHOLMOD)."""
 
-    def __init__(self, A: sp.spmatrix, name: str = "auto") -> None:
+    def __init__(self, A: sp.spmatrix, name: str = "auto", shift: float = SHIFT) -> None:
         self.backend = backend(name)
+        self.shift = shift
         self._symbolic: Any = None
         self._numeric: Any = None
         self._plan: tuple[Any, ...] | None = None
@@ -92,7 +94,7 @@ class Factor:
         if self.backend == "superlu":
             coo = A.tocoo()
             on = coo.row == coo.col
-            shift = SHIFT * max(float(coo.data[on].max(initial=0.0)), 1.0)
+            shift = self.shift * max(float(coo.data[on].max(initial=0.0)), 1.0)
             full = np.arange(n)
             csc = sp.csc_matrix((np.concatenate([coo.data, np.full(n, shift)]),
                                  (np.concatenate([coo.row, full]),
@@ -111,7 +113,7 @@ class Factor:
             plan = self._plan = self._lower_plan(A)
         _, _, low, on, n_missing, order, M = plan
         data = np.asarray(A.data, dtype=float)[low]
-        shift = SHIFT * max(float(data[on].max(initial=0.0)), 1.0)
+        shift = self.shift * max(float(data[on].max(initial=0.0)), 1.0)
         data[on] += shift
         M.V = cvxopt.matrix(np.concatenate([data, np.full(n_missing, shift)])[order])
         if self._symbolic is None:

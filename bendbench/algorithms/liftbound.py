@@ -484,33 +484,42 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
 
 
 #: How many searches :func:`targeted_bound` makes at most.
-ATTEMPTS = 4
+ATTEMPTS = 5
 
 
 def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
                    time_limit: float, node_limit: int = 10**7
                    ) -> tuple[LiftResult, list[LiftResult]]:
-    """The best bound of R_0 that matters within ``time_limit`` seconds: min(B_sing, R_0)
-    needs R_0 no higher than ``cap`` (B_sing), so the search runs against T = min(cap, upper)
-    (a lower upper value prunes more: the bound is min(T, ...)); while a search stays open,
-    again against T halfway down to ``floor`` (the bound already held, the fold's): at most
-    ATTEMPTS searches, each but the last with half the time left. Once one closes below
+    """The best bound of R_0 that matters within ``time_limit`` seconds. No bound above
+    T = min(``cap``, ``upper``) is needed (the caller's bound is at most ``cap``), and a lower
+    upper value prunes more (the bound is min(T, ...)), so the search runs against T with a
+    quarter of the time; while it stays open, T is bisected between the best bound closed so
+    far (at first ``floor``, the bound already held) and the least T left open, each search but
+    the last with half the time left, ATTEMPTS searches at most. Once one closes below
     ``upper``, a last search against ``upper`` with half the time left looks for a point below
     it (each leaf is one). Returns the attempt of the highest bound (with the least leaf of
     all attempts as its ``best`` point) and every attempt."""
     t0 = time.perf_counter()
-    T = min(cap, upper)
+    low, high = floor, min(cap, upper)
+    T = high
     runs: list[LiftResult] = []
     for attempt in range(ATTEMPTS):
         left = time_limit - (time.perf_counter() - t0)
-        share = left if attempt == ATTEMPTS - 1 else left / 2
+        share = left if attempt == ATTEMPTS - 1 else left / (4 if attempt == 0 else 2)
         r = lifted_bound(inst, T, node_limit=node_limit, time_limit=max(share, 1e-3))
         runs.append(r)
-        if r.complete or time.perf_counter() - t0 >= time_limit:
+        if r.complete and (T >= high or r.best < T):
+            break  # the cap reached, or the least point below T met: nothing higher to prove
+        if r.complete:
+            low = max(low, r.bound)
+        else:
+            high = T
+        if time.perf_counter() - t0 >= time_limit or high - low <= 1e-3 * max(high, 1.0):
             break
-        T = 0.5 * (T + floor)
+        T = 0.5 * (low + high)
     left = time_limit - (time.perf_counter() - t0)
-    if runs[-1].complete and runs[-1].upper < upper and left > 0:
+    done = max(runs, key=lambda x: x.bound)
+    if done.complete and done.upper < upper and done.best == math.inf and left > 0:
         # the bound is held; half the time left looks for a point below ``upper``
         runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2))
     top = max(runs, key=lambda x: x.bound)

@@ -20,8 +20,9 @@ Each search's class holds only points whose one or two singular faces cost their
 bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED; a lone face also pays
 on every ring of faces around it: :func:`single_face_bounds`), so a class whose bound reaches
 the target T is not searched; the others are searched against T, cheapest
-first, while time lasts, and a class not searched, or whose search stays open, keeps the larger
-of its cheap bound and its search's.
+first, each with an even share of half the time, then those left open again with the rest; a
+class not searched, or whose searches stay open, keeps the larger of its cheap bound and its
+searches'.
 """
 
 from __future__ import annotations
@@ -56,8 +57,9 @@ PAIR_COST_SAME = math.pi ** 2 / 3
 class ClassesResult:
     """The bound of the singular classes (module doc) against ``target``: ``bound`` (at most
     ``target``), the cheap parts (``face_2``: |k| >= 2; ``pairs``: two faces other than one
-    dipole), how many single-face and dipole classes were under the target, searched and
-    closed, and the least leaf met (a point, ``best``, with its jumps' ``q``) if any."""
+    dipole), how many single-face and dipole classes (each index sign one) were under the
+    target, how many searches were made and closed, and the least leaf met (``best``, its
+    ``point``) if any."""
 
     bound: float
     target: float
@@ -151,21 +153,32 @@ def classes_bound(inst: Instance, target: float, time_limit: float) -> ClassesRe
     todo.sort(key=lambda c: c[0])
     bound, searched, closed, nodes = T, 0, 0, 0
     best, point = math.inf, None
-    for idx, (low, q) in enumerate(todo):
-        if time.perf_counter() - t0 >= time_limit:
-            bound = min(bound, min(c[0] for c in todo[idx:]))
-            break
-        for half, sign in enumerate((1, -1)):  # the two indices (orientations) of the class
+    # two passes: every search with an even share of half the time left, then the open ones
+    # again with the rest; a class keeps the larger of its cheap bound and its searches'
+    runs = [(low, sign * q) for low, q in todo for sign in (1, -1)]
+    held = [low for low, _ in runs]
+    left_open = list(range(len(runs)))
+    for rnd in range(2):
+        still = []
+        for pos, idx in enumerate(left_open):
             left = time_limit - (time.perf_counter() - t0)
-            share = max(left / (2 * (len(todo) - idx) - half), 1e-3)
-            r = lifted_bound(inst, T, time_limit=share, q=sign * q)
+            if left <= 0:
+                still.extend(left_open[pos:])
+                break
+            share = left / ((2 if rnd == 0 else 1) * (len(left_open) - pos))
+            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=runs[idx][1])
             searched += 1
-            closed += r.complete
             nodes += r.nodes
-            bound = min(bound, max(r.bound, low))
+            held[idx] = max(held[idx], r.bound)
+            if r.complete:
+                closed += 1
+            else:
+                still.append(idx)
             if r.a is not None and r.b is not None and r.best < best:
-                best, point = r.best, unlift(inst, r.a, r.b, r.k, sign * q)
-    return ClassesResult(bound, T, face_2, pairs, 2 * len(todo), searched, closed, nodes,
+                best, point = r.best, unlift(inst, r.a, r.b, r.k, runs[idx][1])
+        left_open = still
+    bound = min([T, *held])
+    return ClassesResult(bound, T, face_2, pairs, len(runs), searched, closed, nodes,
                          time.perf_counter() - t0, best, point)
 
 

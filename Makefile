@@ -144,7 +144,6 @@ bench-bounds: $(STAMP)
 	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600 --out results/bounds
 	$(BOUND) $(CERTIFY_SCIP) --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
 	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
-	$(BOUND) --suite default --min-free-pixels 257 --max-free-pixels 1024 --method lift --start-dir results/best-points --time-limit 600 --out results/lift-32
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/bounds.py --out results/bounds.md

@@ -17,7 +17,9 @@ path) and writes, from the records alone:
 - the issue's targets by group (16x16, 32x32, 64x64 grids and the downsampled sketches of the
   default suite): the least ratio and how many instances reach it, and the same for each
   bound of the records alone (fold, plain blocks, combined);
-- the instances the single exact block certifies (10x10, 12x12): certified or not, seconds;
+- the lift search's parts per instance (B_sing, the singular classes, R_0, seconds);
+- the instances the single exact block or the lift search certifies (10x10, 12x12):
+  certified or not, seconds;
 - for the sketches at full resolution, greedy's E_angle (its records) over the bound: how far
   BendFields' algorithm is at most from the optimum.
 
@@ -49,9 +51,9 @@ TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
            ("64x64", "its 64x64 grids", 0.7),
            ("sketch-d4", "its two sketches downsampled by 4", 0.7))
 #: Where make bench-bounds writes its bound records (under results/).
-RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16", "lift-32")
+RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16")
 #: The parts of a bound record (``bound_method``) measured alone in the targets' table.
-PARTS = ("fold_bound", "plain_bound", "split_bound")
+PARTS = ("fold_bound", "plain_bound", "split_bound", "lift_bound")
 
 
 def group(rec: dict[str, Any]) -> str | None:
@@ -147,7 +149,13 @@ def main(argv: list[str] | None = None) -> int:
              "each block's terms shared between the fold and its block bound "
              "(`foldbound.split_bound`). The record's bound is the largest of the three; "
              "`lagrange` raises the block bound by supergradient steps on the copies' "
-             "multipliers. Seconds are wall seconds of the whole bound on this 2-core "
+             "multipliers. `lift` (`bendbench bound --method lift`, "
+             "`bendbench/algorithms/faceindex.py`): the least over the classes of face "
+             "indices, R_0 (no singular face: branch and bound over the stroke pixels' periods "
+             "of the lifted field), one face or an adjacent pair of index +-1 (the same "
+             "search with the jumps of a cut), and cheap bounds for the rest (B_sing: a "
+             "singular face costs pi^2/8 over the fold of the rest); no external solver. "
+             "Seconds are wall seconds of the whole bound on this 2-core "
              "machine, its blocks solved one at a time beside other bound runs. "
              "ratio = bound / best known "
              "E_angle (best.json); an instance is certified at ratio >= 1 - 1e-4.", ""]
@@ -160,22 +168,22 @@ def main(argv: list[str] | None = None) -> int:
             rows.append((name, r, m, e, bm))
     lines += ["## Every instance", "",
               "| instance | free px | best known E_angle | method | blocks | fold | plain "
-              "blocks | combined | bound | ratio | seconds | block statuses |",
-              "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+              "blocks | combined | lift | bound | ratio | seconds | block statuses |",
+              "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for name, r, m, e, bm in rows:
         ratio = ratio_of(r["bound"], e)
         st = ", ".join(f"{k} {v}" for k, v in sorted((bm.get("block_statuses") or {}).items()))
         lines.append(f"| {name} | {r.get('free_pixels')} | {fmt(e, 6)} | {m} | "
                      f"{bm.get('blocks')} | {fmt(bm.get('fold_bound'), 6)} | "
                      f"{fmt(bm.get('plain_bound'), 6)} | {fmt(bm.get('split_bound'), 6)} | "
-                     f"{fmt(r['bound'], 6)} | {fmt(ratio, 3)} | "
+                     f"{fmt(bm.get('lift_bound'), 6)} | {fmt(r['bound'], 6)} | {fmt(ratio, 3)} | "
                      f"{fmt(r.get('total_s'), 4)} | {st} |")
     lines += ["", "## Targets", "",
               "Per group: how many instances reach the target ratio and the least ratio, with "
               "the bound, and with each of its parts alone (the same records).", "",
               "| group | instances | target ratio | bounded | reaching it | least ratio | "
-              "fold alone | plain blocks alone | combined alone |",
-              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+              "fold alone | plain blocks alone | combined alone | lift alone |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for g, what, target in TARGETS:
         ratios: dict[str, list[float]] = {k: [] for k in ("bound", *PARTS)}
         for name, per in bounds.items():
@@ -193,10 +201,34 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {g} | {what} | {target} | {len(b)} | "
                      f"{sum(x >= target for x in b)} | {fmt(min(b), 3) if b else '-'} | "
                      + " | ".join(reached(ratios[k], target) for k in PARTS) + " |")
+    lifts = [(name, per["bound/lift"]) for name, per in bounds.items() if "bound/lift" in per]
+    if lifts:
+        lines += ["", "## The lift search", "",
+                  "B_sing and the singular classes (one face or an adjacent pair of index +-1 "
+                  "searched, `searches closed / made`; a class left open keeps its cheap bound), "
+                  "R_0 (`closed`: its search closed against the target it names), the lift "
+                  "bound min(R_0, classes) and the seconds of each search.", "",
+                  "| instance | best known | fold | B_sing | classes | searches | R_0 | R_0 "
+                  "target | closed | R_0 nodes | R_0 s | classes s | lift |",
+                  "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+        for name, r in sorted(lifts, key=lambda kv: (kv[1].get("free_pixels") or 0, kv[0])):
+            bm = r.get("bound_method") or {}
+            e = (best.get(name) or {}).get("E_angle")
+            searches = (f"{bm['classes_closed']}/{bm['classes_searched']}"
+                        if "classes_searched" in bm else "-")
+            lines.append(
+                f"| {name} | {fmt(e, 6)} | {fmt(bm.get('fold_bound'), 6)} | "
+                f"{fmt(bm.get('singular_bound'), 6)} | {fmt(bm.get('classes_bound'), 6)} | "
+                f"{searches} | {fmt(bm.get('lifted_bound'), 6)} | "
+                f"{fmt(bm.get('lift_upper'), 6)} | "
+                f"{'yes' if bm.get('lift_complete') else 'no'} | {bm.get('lift_nodes', '-')} | "
+                f"{fmt(bm.get('lift_seconds'), 4)} | {fmt(bm.get('classes_seconds'), 4)} | "
+                f"{fmt(bm.get('lift_bound'), 6)} |")
     cert = [(n, per) for n, per in bounds.items() if group(next(iter(per.values()))) ==
             "certify"]
     if cert:
-        lines += ["", "## Certified optima at 10x10 and 12x12 (one exact block)", "",
+        lines += ["", "## Certified optima at 10x10 and 12x12 (one exact block, or the lift "
+                  "search)", "",
                   "| instance | E_angle | bound | certified | seconds | block solver |",
                   "|---|---:|---:|---|---:|---|"]
         for name, per in sorted(cert, key=lambda kv: (next(iter(kv[1].values()))["width"],
@@ -204,7 +236,8 @@ def main(argv: list[str] | None = None) -> int:
             r = max(per.values(), key=lambda x: x["bound"])
             e = (best.get(name) or {}).get("E_angle")
             ok = e is not None and relative_gap(e, r["bound"]) <= CERTIFY_GAP
-            solvers = ", ".join((r.get("bound_method") or {}).get("block_solvers") or {})
+            solvers = ", ".join((r.get("bound_method") or {}).get("block_solvers") or {}) \
+                or str(r.get("method"))
             lines.append(f"| {name} | {fmt(e, 8)} | {fmt(r['bound'], 8)} | "
                          f"{'yes' if ok else 'no'} | {fmt(r.get('total_s'), 4)} | {solvers} |")
     full = [(n, per) for n, per in bounds.items()

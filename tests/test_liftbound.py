@@ -415,3 +415,53 @@ def test_the_inverse_block_updated_stroke_by_stroke_is_the_one_solved_for() -> N
         M0 = lb._inverse_block(P, f, fresh, fixed)
         assert fresh.updates == 0
         assert np.abs(M - M0).max() <= lb.BLOCK_RTOL * np.abs(M0).max()
+
+
+def test_the_blocks_energies_and_the_cut_edges_add_up_to_e_angle(rng: np.random.Generator
+                                                                ) -> None:
+    """Every block as an instance of its own (sub_instance): at random points its E_angle,
+    summed over the blocks, plus the edge terms between blocks is the point's E_angle."""
+    from bendbench.algorithms import faceindex as fi
+    from bendbench.algorithms.decompose import tile_blocks
+    from bendbench.ground.energy import edge_energies
+    from conftest import random_point
+
+    for inst in (generate("spiral", 9, 7, seed=1), certified_instance("arcs-8-s1")):
+        block = tile_blocks(inst, (4, 3))
+        idx = np.full(inst.mask.shape, -1)
+        idx[inst.mask] = block
+        for _ in range(5):
+            pt = random_point(inst, rng)
+            total = 0.0
+            for k in range(int(block.max()) + 1):
+                sub, (ry, rx) = fi.sub_instance(inst, block, k)
+                sp_ = (pt[0][ry, rx], pt[1][ry, rx], pt[2][ry, rx.start:rx.stop - 1],
+                       pt[3][ry.start:ry.stop - 1, rx])
+                total += energy(sub, *sp_).E_angle
+            er, eu = edge_energies(inst, *pt)
+            cut_r = idx[:, :-1] != idx[:, 1:]
+            cut_u = idx[:-1, :] != idx[1:, :]
+            total += er[cut_r].sum() + eu[cut_u].sum()
+            assert total == pytest.approx(energy(inst, *pt).E_angle, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["arcs-8-s1", "spiral-8-s1", "waves-8-s1"])
+def test_the_blocks_lift_bound_is_at_most_the_certified_optimum(name: str) -> None:
+    from bendbench.algorithms import faceindex as fi
+    from bendbench.ground.solution import read_solution
+
+    value = dict(certified())[name]
+    inst = certified_instance(name)
+    sol = read_solution(REPO / "results" / "best-points" / f"{name}.best.json.gz", inst) \
+        if (REPO / "results" / "best-points" / f"{name}.best.json.gz").is_file() else None
+    ref = (sol.alpha, sol.beta, sol.p_right, sol.p_up) if sol is not None else \
+        lb.unlift(inst, *_optimum_lift(inst, value))
+    out = fi.lift_blocks(inst, (4, 4), ref, 120.0)
+    assert out.plain <= value + 1e-9 and out.split <= value + 1e-9
+    assert (out.bounds >= 0).all() and out.plain > 0
+
+
+def _optimum_lift(inst: Instance, value: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
+    assert r.a is not None and r.b is not None and r.k is not None
+    return r.a, r.b, r.k

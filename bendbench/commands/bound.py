@@ -5,6 +5,7 @@ into best.json. Its arguments (:func:`arguments`) and what it does (:func:`run`)
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,8 @@ def arguments(bd: argparse.ArgumentParser) -> None:
                     "of it, the plain block bound and the two combined; lagrange: then "
                     "supergradient steps on the copies' multipliers; lift: the fold bound and "
                     "min(B_sing, R_0), the singular faces' bound and the least energy without "
-                    "one by branch and bound (no external solver)")
+                    "one by branch and bound (no external solver); lift-blocks: that on each "
+                    "block of --block, combined with the fold")
     bd.add_argument("--block-solver", choices=list(SOLVERS), default="auto",
                     help="exact solver of the blocks: auto (CPLEX where a block fits its "
                     "edition, else SCIP), cplex, scip")
@@ -106,5 +108,24 @@ def run(args: argparse.Namespace) -> int:
             rec, sol = bounds.bound_record(inst, res, opts, run_id, source, cmd)
             path = bounds.record_bound(args.out, rec, run_id, sol, inst)
             print(encode(finite(rec)), end="") if args.json else print(
-                f"{bounds.summary_line(rec)} -> {path}")
+                f"{summary_line(rec)} -> {path}")
     return 0
+
+
+def summary_line(rec: dict[str, Any]) -> str:
+    """One line: instance, bound, E_angle and their ratio, the method, the time."""
+    e, b = rec.get("E_angle"), rec.get("bound")
+    ratio = "" if not e or b is None else f" ({b / e:.3f} of it)"
+    bm = rec.get("bound_method") or {}
+    blocks = "" if not bm.get("blocks") else (
+        f", combined {bm.get('split_bound'):.6g}, blocks {bm.get('block_bound'):.6g} "
+        f"({bm.get('blocks')} blocks, plain "
+        f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
+        + json.dumps(bm.get("block_statuses")) + ")")
+    if bm.get("method") == "lift" and bm.get("lifted_bound") is not None:
+        blocks = (f", B_sing {bm.get('singular_bound'):.6g}, R_0 {bm.get('lifted_bound'):.6g} "
+                  f"({bm.get('lift_nodes')} nodes, "
+                  f"{'closed' if bm.get('lift_complete') else 'open'})")
+    return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "
+            f"{bm.get('method')}: fold {bm.get('fold_bound'):.6g}{blocks}; "
+            f"{rec.get('total_s', 0):.0f} s")

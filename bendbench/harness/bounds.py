@@ -17,6 +17,7 @@ Three bounds, each a proof of min E_angle >= L:
 Method ``lift`` gives the larger of the fold bound and the least over the classes of face
 indices (:mod:`~bendbench.algorithms.faceindex`: R_0 for no singular face, a lifted search
 for one or a pair, cheap bounds for the rest); a leaf below the reference becomes it.
+Method ``lift-blocks`` runs it on each block of ``--block`` as an instance of its own.
 
 Method ``blocks`` (the default) gives the largest of the three; method ``lagrange`` then
 raises the block bound by supergradient steps on mu (Polyak's step towards the reference's
@@ -34,7 +35,6 @@ the plain bound, every iteration's L with its time, the blocks' statuses. Record
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -59,7 +59,7 @@ from bendbench.algorithms.decompose import (
     to_block,
 )
 from bendbench.algorithms.descent import alternate, corner_start
-from bendbench.algorithms.faceindex import lift_bound
+from bendbench.algorithms.faceindex import lift_blocks, lift_bound
 from bendbench.algorithms.foldbound import fold_bound, split_bound
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
@@ -85,7 +85,7 @@ from bendbench.harness.verify import verify_and_polish
 from bendbench.runners.base import RawResult, Status
 from bendbench.runners.blocks import SOLVERS, BlockAnswer, choose
 
-METHODS = ("fold", "blocks", "lagrange", "lift")
+METHODS = ("fold", "blocks", "lagrange", "lift", "lift-blocks")
 SOLVER, KIND, SUITE = "bound", "bound", "bounds"
 
 
@@ -244,6 +244,8 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
                         time.monotonic() - t0)
     if opts.method == "lift":
         return _lift(inst, ref, U, fb, t0, deadline, progress)
+    if opts.method == "lift-blocks":
+        return _lift_blocks(inst, opts, ref, U, fb, t0, deadline)
     blk = tile_blocks(inst, opts.shape())
     dec = decompose(inst, blk, ref)
     K = dec.n_blocks
@@ -307,6 +309,24 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
         progress(f"{inst.name}: lift {out.bound:.6g}, bound {bound:.6g} against E_angle {U:.6g}")
     return BoundRun(bound, fb, None, [(time.monotonic() - t0, bound)], 0, {}, {}, ref, U,
                     time.monotonic() - t0, out.figures)
+
+
+def _lift_blocks(inst: Instance, opts: BoundOptions, ref: Point, U: float, fb: float,
+                 t0: float, deadline: float) -> BoundRun:
+    """Method ``lift-blocks``: :func:`~bendbench.algorithms.faceindex.lift_blocks` on the
+    blocks of ``--block``, with the blocks' evidence a store checks (each block's bound, its
+    status: optimal where it reached the reference's share, the split's shares)."""
+    lb = lift_blocks(inst, opts.shape(), ref, max(1.0, deadline - time.monotonic()))
+    K = int(lb.bounds.size)
+    bounds = [float(v) for v in lb.bounds]
+    status = ["optimal" if r else "stopped" for r in lb.reached]
+    extra = {"plain_block_bounds": bounds, "block_bounds": bounds, "block_status_list": status,
+             "block_margins": [0.0] * K, "split_lambda": [float(v) for v in lb.lam],
+             "split_bound": lb.split, "lift_blocks": lb.figures}
+    statuses = {s: status.count(s) for s in set(status)}
+    return BoundRun(max(fb, lb.plain, lb.split), fb, lb.plain,
+                    [(time.monotonic() - t0, lb.plain)], K, statuses, {"lift": K}, ref, U,
+                    time.monotonic() - t0, extra)
 
 
 def _capped_blocks(dec: Decomposition, ref: Point
@@ -464,22 +484,3 @@ def start_from(inst: Instance, path: str | None, folder: str | None = None) -> P
         return None
     sol = read_solution(path, inst)
     return sol.alpha, sol.beta, sol.p_right, sol.p_up
-
-
-def summary_line(rec: dict[str, Any]) -> str:
-    """One line: instance, bound, E_angle and their ratio, the method, the time."""
-    e, b = rec.get("E_angle"), rec.get("bound")
-    ratio = "" if not e or b is None else f" ({b / e:.3f} of it)"
-    bm = rec.get("bound_method") or {}
-    blocks = "" if not bm.get("blocks") else (
-        f", combined {bm.get('split_bound'):.6g}, blocks {bm.get('block_bound'):.6g} "
-        f"({bm.get('blocks')} blocks, plain "
-        f"{bm.get('plain_bound'):.6g}, {bm.get('iterations')} iterations, "
-        + json.dumps(bm.get("block_statuses")) + ")")
-    if bm.get("method") == "lift" and bm.get("lifted_bound") is not None:
-        blocks = (f", B_sing {bm.get('singular_bound'):.6g}, R_0 {bm.get('lifted_bound'):.6g} "
-                  f"({bm.get('lift_nodes')} nodes, "
-                  f"{'closed' if bm.get('lift_complete') else 'open'})")
-    return (f"{rec['instance']}: bound {b:.6g} on min E_angle, E_angle {e:.6g}{ratio}; "
-            f"{bm.get('method')}: fold {bm.get('fold_bound'):.6g}{blocks}; "
-            f"{rec.get('total_s', 0):.0f} s")

@@ -216,7 +216,8 @@ def test_every_point_below_the_upper_value_lies_in_the_ranges() -> None:
     the two: edge energy 2 delta^2 / R_t) lie within the ranges whenever they lie below U."""
     inst = generate("spiral", 6, 6, seed=1)
     inst = tiny(inst.width, inst.height, [(int(x), int(y), float(t), 1e-9) for x, y, t in
-                                          zip(inst.stroke_x, inst.stroke_y, inst.theta)])
+                                          zip(inst.stroke_x, inst.stroke_y, inst.theta,
+                                              strict=True)])
     U = 3.0
     P = lb._Lifted(inst, U)
     r = int(P.s[P.roots[0]])
@@ -287,14 +288,16 @@ def test_the_bound_command_takes_each_instance_s_start_from_a_folder(tmp_path: P
 def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     """Against T = 0.8 of the optimum no leaf lies below T: the bound is T, with fewer nodes
     than the search against the optimum; an attempt cut short lowers T, each bound below it."""
+    from bendbench.algorithms import faceindex as fi
+
     value = dict(certified())["spiral-8-s1"]
     inst = certified_instance("spiral-8-s1")
     full = lb.lifted_bound(inst, value)
-    r, runs = lb.targeted_bound(inst, value * (1 + 1e-6), 0.8 * value, 0.0, 600.0)
+    r, runs = fi.targeted_bound(inst, value * (1 + 1e-6), 0.8 * value, 0.0, 600.0)
     assert len(runs) == 2 and runs[0].complete and runs[0].bound == 0.8 * value
     assert runs[0].nodes < full.nodes and runs[0].best == math.inf
     assert r.bound == runs[1].bound and r.best == pytest.approx(value, rel=1e-6)  # found
-    r, runs = lb.targeted_bound(inst, value, value, 0.0, 1e-4)
+    r, runs = fi.targeted_bound(inst, value, value, 0.0, 1e-4)
     assert [x.upper for x in runs] == [value] + [value / 2 ** k for k in range(1, len(runs))]
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value
 
@@ -377,7 +380,7 @@ def test_every_ring_around_a_lone_singular_face_sums_to_a_quarter_turn() -> None
     from bendbench.ground.energy import edge_residuals
 
     inst = generate("spiral", 9, 8, seed=1)
-    W, H = inst.width, inst.height
+    W = inst.width
     rng = np.random.default_rng(5)
     for f in (3 * (W - 1) + 3, 2 * (W - 1) + 4, 0):
         pt = lb.unlift(inst, rng.uniform(-3, 3, inst.n_free), np.zeros(inst.n_free), None,

@@ -39,7 +39,7 @@ from bendbench.ground.instance import Instance
 
 from .decompose import tile_blocks
 from .foldbound import fold_bound, split_bound
-from .liftbound import cut, lifted_bound, targeted_bound, unlift
+from .liftbound import LiftResult, cut, lifted_bound, unlift
 from .singularities import (
     FACE_COST,
     PAIR_COST_SHARED,
@@ -54,6 +54,52 @@ from .singularities import (
 #: edge (module doc).
 FACE_COST_2 = math.pi ** 2 / 2
 PAIR_COST_SAME = math.pi ** 2 / 3
+
+
+#: How many searches :func:`targeted_bound` makes at most.
+ATTEMPTS = 5
+
+
+def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
+                   time_limit: float, node_limit: int = 10**7
+                   ) -> tuple[LiftResult, list[LiftResult]]:
+    """The best bound of R_0 that matters within ``time_limit`` seconds. No bound above
+    T = min(``cap``, ``upper``) is needed (the caller's bound is at most ``cap``), and a lower
+    upper value prunes more (the bound is min(T, ...)), so the search runs against T with a
+    quarter of the time; while it stays open, T is bisected between the best bound closed so
+    far (at first ``floor``, the bound already held) and the least T left open, each search but
+    the last with half the time left, ATTEMPTS searches at most. Once one closes below
+    ``upper``, a last search against ``upper`` with half the time left looks for a point below
+    it (each leaf is one). Returns the attempt of the highest bound (with the least leaf of
+    all attempts as its ``best`` point) and every attempt."""
+    t0 = time.perf_counter()
+    low, high = floor, min(cap, upper)
+    T = high
+    runs: list[LiftResult] = []
+    for attempt in range(ATTEMPTS):
+        left = time_limit - (time.perf_counter() - t0)
+        share = left if attempt == ATTEMPTS - 1 else left / (4 if attempt == 0 else 2)
+        r = lifted_bound(inst, T, node_limit=node_limit, time_limit=max(share, 1e-3))
+        runs.append(r)
+        if r.complete and (T >= high or r.best < T):
+            break  # the cap reached, or the least point below T met: nothing higher to prove
+        if r.complete:
+            low = max(low, r.bound)
+        else:
+            high = T
+        if time.perf_counter() - t0 >= time_limit or high - low <= 1e-3 * max(high, 1.0):
+            break
+        T = 0.5 * (low + high)
+    left = time_limit - (time.perf_counter() - t0)
+    done = max(runs, key=lambda x: x.bound)
+    if done.complete and done.upper < upper and done.best == math.inf and left > 0:
+        # the bound is held; half the time left looks for a point below ``upper``
+        runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2))
+    top = max(runs, key=lambda x: x.bound)
+    least = min(runs, key=lambda x: x.best)
+    return LiftResult(top.bound, least.best, least.a, least.b, least.k, top.complete,
+                      sum(x.nodes for x in runs), sum(x.leaves for x in runs),
+                      sum(x.qps for x in runs), time.perf_counter() - t0, top.upper), runs
 
 
 @dataclass(frozen=True)
@@ -199,7 +245,7 @@ class LiftOutcome:
 
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
-    searched by :func:`~bendbench.algorithms.liftbound.targeted_bound` against ``upper`` with
+    searched by :func:`targeted_bound` against ``upper`` with
     half the time, then, where B_sing lies below what R_0 reached, the classes against that
     (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
     (the searches' floor). A grid with holes or without strokes gets no bound (-inf)."""

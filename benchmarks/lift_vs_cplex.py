@@ -10,7 +10,8 @@ wall clock): ``bendbench bound FILE --method lift`` (its reference point from th
 no best known point given) and ``bendbench solve FILE --solver cplex --formulation miqp_gauge
 --threads 1`` (CPLEX's free edition, no start), each with the same time limit. Each is
 certified when its bound is within 1e-4 (relative) of the best known E_angle
-(results/best.json); its seconds are the whole command's. Nothing else should run beside it.
+(results/best.json); its seconds are the whole command's. A model over the free edition's
+size limit is refused before it is built (its row says so).
 """
 
 from __future__ import annotations
@@ -31,9 +32,12 @@ GAP = 1e-4
 
 
 def timed(cmd: list[str]) -> tuple[float, str]:
-    """(wall seconds, stdout) of a command (its exit status must be 0)."""
+    """(wall seconds, stdout) of a command (exit status 0, or 1: a solve stopped at its limit
+    without proving its point optimal, which still prints its record)."""
     t = time.perf_counter()
-    run = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    run = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if run.returncode not in (0, 1) or not run.stdout.strip():
+        raise SystemExit(f"{' '.join(cmd)} failed ({run.returncode}): {run.stderr[-300:]}")
     return time.perf_counter() - t, run.stdout
 
 
@@ -60,11 +64,17 @@ def main() -> int:
                                 "--time-limit", str(args.time_limit), "--json",
                                 "-o", str(Path(tmp) / "cplex.json")])
             cplex = json.loads(out)
-        lb_l, lb_c = float(lift["bound"]), float(cplex.get("bound") or 0.0)
-        ok_l, ok_c = (e - lb_l) / e <= GAP, (e - lb_c) / e <= GAP
-        rows.append(f"| {name} | {e:.6g} | {lb_l / e:.6f} | {'yes' if ok_l else 'no'} | "
-                    f"{sec_l:.1f} | {lb_c / e:.6f} | {'yes' if ok_c else 'no'} | {sec_c:.1f} | "
-                    f"{sec_l / sec_c:.3f} |")
+        lb_l = float(lift["bound"])
+        ok_l = (e - lb_l) / e <= GAP
+        if cplex.get("status") == "skipped":  # refused before solving: no time to compare
+            rows.append(f"| {name} | {e:.6g} | {lb_l / e:.6f} | {'yes' if ok_l else 'no'} | "
+                        f"{sec_l:.1f} | skipped: {cplex.get('message')} | | | |")
+        else:
+            lb_c = float(cplex.get("bound") or 0.0)
+            ok_c = (e - lb_c) / e <= GAP
+            rows.append(f"| {name} | {e:.6g} | {lb_l / e:.6f} | {'yes' if ok_l else 'no'} | "
+                        f"{sec_l:.1f} | {lb_c / e:.6f} | {'yes' if ok_c else 'no'} | "
+                        f"{sec_c:.1f} | {sec_l / sec_c:.3f} |")
         print(rows[-1], file=sys.stderr)
     text = "\n".join([
         "# The lift search against CPLEX on miqp_gauge (10x10)", "",

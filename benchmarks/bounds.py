@@ -69,15 +69,17 @@ def group(rec: dict[str, Any]) -> str | None:
     return None
 
 
-def best_bounds(recs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Per instance, the bound records that count (verified, bounding min E_angle), the best
-    of each method kept."""
+def best_bounds(recs: list[dict[str, Any]], canonical: dict[str, str] | None = None
+                ) -> dict[str, dict[str, Any]]:
+    """Per instance (its best-known entry's name, ``canonical`` mapping every alias to it), the
+    bound records that count (verified, bounding min E_angle), the best of each method kept."""
     out: dict[str, dict[str, Any]] = {}
     for r in recs:
         if r.get("solver") != "bound" or r.get("status") not in VERIFIED \
                 or r.get("bound_of") != "min E_angle" or r.get("bound") is None:
             continue
-        per = out.setdefault(str(r["instance"]), {})
+        name = str(r["instance"])
+        per = out.setdefault((canonical or {}).get(name, name), {})
         m = str(r.get("method"))
         if m not in per or r["bound"] > per[m]["bound"]:
             per[m] = r
@@ -133,7 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     for entry in merged["instances"].values():
         for alias in entry.get("aliases", []):
             best.setdefault(alias, entry)
-    bounds = best_bounds(recs)
+    canonical = {a: key for key, entry in merged["instances"].items()
+                 for a in [key, *entry.get("aliases", [])]}
+    bounds = best_bounds(recs, canonical)
     wall = sum(float(r.get("total_s") or 0) for rs in read.values() for r in rs)
     lines = ["# Proven lower bounds on min E_angle", "", benchkit.made_by() + ", from "
              f"{len(recs)} bound records in {len(files)} file(s); the wall seconds of these "

@@ -9,7 +9,8 @@ Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/certify-
 ``results/bounds/records`` and ``results/sketches-full/records``, made by the commands of
 ``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
 them into the best-known file (``bendbench.harness.best.merge``, each file named by its
-path) and writes, from the records alone:
+path; a record's point that is its instance's best shipped into best-points/, as the report
+ships the bench's) and writes, from the records alone:
 
 - per instance and method: the fold bound, the plain block bound and the two combined (the
   bound is the largest, or after the Lagrangian steps), over the best known E_angle (best.json,
@@ -41,6 +42,7 @@ from bendbench.ground.jsonio import write_json  # noqa: E402
 from bendbench.harness.best import merge, open_store  # noqa: E402
 from bendbench.harness.gaps import CERTIFY_GAP, relative_gap  # noqa: E402
 from bendbench.harness.identity import Digests  # noqa: E402
+from bendbench.harness.points import ship_points  # noqa: E402
 from bendbench.harness.records import POINTS, VERIFIED, all_records, results_root  # noqa: E402
 from bendbench.harness.rescore import Rescorer  # noqa: E402
 
@@ -130,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     for p, rs in read.items():  # each file's records, named by its path
         merge(merged, rs, os.path.relpath(p, args.best.parent), digests, rescorer,
               os.path.relpath(results_root(p), args.best.parent))
+    # a bound record's point that is an instance's best (the lift search's leaves) is shipped
+    # into best-points/ as the report ships the bench's (re-scored before it is written)
+    ship_points(args.best.parent, merged, [(results_root(p), read[p]) for p in files], digests,
+                digests.instance)
     write_json(args.best, merged)
     best = dict(merged["instances"])  # by name and by every alias of an entry
     for entry in merged["instances"].values():

@@ -126,10 +126,12 @@ bench-certify: $(STAMP)
 # free edition and get SCIP for 5 minutes), the fold bound, the 8x8 block bound and the two
 # combined on every default-suite instance up to 32x32, the Lagrangian steps on suite
 # lagrange-16 (the 16x16 grids within 3% of the target), the fold bound from 64x64 up and on bag
-# l2 at full resolution beside greedy's run. At most an hour an instance; the records' wall
-# seconds add up to 2.6 hours here (results/bounds.md). Records in results/certify-12,
-# results/bounds and results/sketches-full; bounds.py merges them into results/best.json, the
-# report shows them.
+# l2 at full resolution beside greedy's run, and the lift search (branch and bound over face
+# indices and stroke periods, no external solver) on arcs, spiral and crossing at 12x12 and the
+# default suite to 16x16, 30 minutes an instance. At most an hour an instance; the records'
+# wall seconds add up to 3.6 hours here (results/bounds.md). Records in results/certify-12,
+# results/bounds, results/sketches-full and results/lift-16; bounds.py merges them into
+# results/best.json (shipping the lift search's better points), the report shows them.
 BOUND := $(BIN)/bendbench bound --quiet --resume
 LIB   := instances/library
 CERTIFY_CPLEX := $(foreach f,lines mixed arcs ellipse waves spiral crossing,$(LIB)/$(f)-10-s1.json) \

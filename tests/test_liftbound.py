@@ -39,22 +39,11 @@ def with_faces() -> list[Instance]:
 
 def enumerate_by_singularity(inst: Instance) -> tuple[float, float]:
     """(least E_angle over jumps in {-1, 0, 1}^E with a singular face, least without one),
-    each jump assignment's angles polished exactly: upper values of the least E_angle of a
-    point with (without) a singular face."""
-    er, eu = inst.right_edges, inst.up_edges
-    nr = int(er.sum())
-    F = sg.faces(inst)
-    best = [math.inf, math.inf]
-    for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
-        p = np.array(combo)
-        k = p[F[:, 0]] + p[F[:, 3]] - p[F[:, 1]] - p[F[:, 2]]  # the alphas telescope
-        pr = np.zeros(er.shape, np.int64)
-        pu = np.zeros(eu.shape, np.int64)
-        pr[er], pu[eu] = p[:nr], p[nr:]
-        _, _, e = polish_exact(inst, pr, pu)
-        s = int((k == 0).all())
-        best[s] = min(best[s], e)
-    return best[0], best[1]
+    each jump assignment's angles polished exactly (:func:`enumerate_by_indices`): upper
+    values of the least E_angle of a point with (without) a singular face."""
+    best = enumerate_by_indices(inst)
+    return (min((v for k, v in best.items() if any(k)), default=math.inf),
+            min((v for k, v in best.items() if not any(k)), default=math.inf))
 
 
 def random_lifted(inst: Instance, rng: np.random.Generator
@@ -302,9 +291,14 @@ def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value
 
 
+_ENUMERATED: dict[str, dict[tuple[int, ...], float]] = {}
+
+
 def enumerate_by_indices(inst: Instance) -> dict[tuple[int, ...], float]:
     """The least E_angle of each vector of face indices over jumps in {-1, 0, 1}^E (angles
-    polished exactly): upper values of each class's least E_angle."""
+    polished exactly): upper values of each class's least E_angle (once per content)."""
+    if inst.content_sha256 in _ENUMERATED:
+        return _ENUMERATED[inst.content_sha256]
     er, eu = inst.right_edges, inst.up_edges
     nr = int(er.sum())
     F = sg.faces(inst)
@@ -317,6 +311,7 @@ def enumerate_by_indices(inst: Instance) -> dict[tuple[int, ...], float]:
         pr[er], pu[eu] = p[:nr], p[nr:]
         e = polish_exact(inst, pr, pu)[2]
         best[k] = min(best.get(k, math.inf), e)
+    _ENUMERATED[inst.content_sha256] = best
     return best
 
 

@@ -128,8 +128,9 @@ bench-certify: $(STAMP)
 # lagrange-16 (the 16x16 grids within 3% of the target), the fold bound from 64x64 up and on bag
 # l2 at full resolution beside greedy's run, and the lift search (branch and bound over face
 # indices and stroke periods, no external solver) on arcs, spiral and crossing at 12x12 and the
-# default suite to 16x16, 30 minutes an instance. At most an hour an instance; the records'
-# wall seconds add up to 3.6 hours here (results/bounds.md). Records in results/certify-12,
+# default suite to 16x16, 30 minutes an instance, and on ellipse-32-s1 (whole and in 16x16
+# blocks: where it stays below the fold bound). At most an hour an instance; the records'
+# wall seconds add up to 3.8 hours here (results/bounds.md). Records in results/certify-12,
 # results/bounds, results/sketches-full and results/lift-16; bounds.py merges them into
 # results/best.json (shipping the lift search's better points), the report shows them.
 BOUND := $(BIN)/bendbench bound --quiet --resume
@@ -146,6 +147,8 @@ bench-bounds: $(STAMP)
 	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600 --out results/bounds
 	$(BOUND) $(CERTIFY_SCIP) --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
 	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
+	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift --start-dir results/best-points --time-limit 600 --out results/lift-32
+	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift-blocks --block 16 --start-dir results/best-points --time-limit 1200 --out results/lift-32
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/bounds.py --out results/bounds.md

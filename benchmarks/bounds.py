@@ -53,7 +53,7 @@ TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
            ("64x64", "its 64x64 grids", 0.7),
            ("sketch-d4", "its two sketches downsampled by 4", 0.7))
 #: Where make bench-bounds writes its bound records (under results/).
-RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16")
+RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16", "lift-32")
 #: The parts of a bound record (``bound_method``) measured alone in the targets' table.
 PARTS = ("fold_bound", "plain_bound", "split_bound", "lift_bound")
 

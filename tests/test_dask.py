@@ -92,6 +92,7 @@ def _kill_mid_cell(client, solver: str, killed: list) -> None:  # noqa: ANN001
 COMPARED = ["greedy", "corner", "scip"]
 
 
+@pytest.mark.slow  # the smoke suite twice (24 s); resume and tasks on dask stay in make test
 def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: Path,
                                                                      cluster) -> None:
     cl, client = cluster
@@ -134,6 +135,7 @@ def test_smoke_suite_on_dask_with_a_worker_killed_equals_a_local_run(tmp_path: P
     assert {r["instance"] for r in b.values()} <= names  # beside the committed bests
 
 
+@pytest.mark.slow  # two workers killed in turn (17 s)
 def test_a_cell_that_loses_its_worker_twice_is_an_error(tmp_path: Path, cluster) -> None:
     cl, _ = cluster
     suite_file = tmp_path / "s.json"

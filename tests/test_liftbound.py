@@ -155,7 +155,7 @@ def test_a_node_bound_is_below_the_best_completion_of_its_periods() -> None:
         base, x, f, fx = lb._node_bound(P, node, 1e-11)
         free = np.flatnonzero(~fx)
         A, B, valid = lb._deltas(P, f, x, node, free)
-        gain, _ = lb.split_gain(A, B, valid)
+        gain = lb.split_gain(A, B, valid)
         least = math.inf
         ranges = [range(node.lo[t], node.hi[t] + 1) for t in free]
         for ks in itertools.product(*ranges):
@@ -210,7 +210,10 @@ def test_every_point_below_the_upper_value_lies_in_the_ranges() -> None:
     U = 3.0
     P = lb._Lifted(inst, U)
     r = int(P.s[P.roots[0]])
-    L = P.base[:P.n, :P.n].toarray() / 2.0
+    L = np.zeros((P.n, P.n))  # the grid's Laplacian, unit weights
+    np.add.at(L, (np.r_[P.i, P.j, P.i, P.j], np.r_[P.i, P.j, P.j, P.i]),
+              np.r_[np.ones(P.i.size), np.ones(P.i.size), -np.ones(P.i.size),
+                    -np.ones(P.i.size)])
     for t in P.s[1:]:
         phi = np.zeros(P.n)
         keep = np.flatnonzero((np.arange(P.n) != r) & (np.arange(P.n) != t))
@@ -334,7 +337,7 @@ def test_each_index_class_s_search_lies_below_its_enumerated_points(inst: Instan
             assert tuple(sg.face_indices(inst, pt[0], pt[2], pt[3]).tolist()) == want
             r = lb.lifted_bound(inst, 50.0, q=q)
             assert r.complete and r.bound <= best[want] + 1e-9
-    _, shared, _, edge = fi._pairs(inst)
+    shared, _, edge = fi._pairs(inst)
     for k in np.flatnonzero(shared):
         for s in (1, -1):
             q = np.zeros(inst.n_edges, np.int64)
@@ -362,7 +365,7 @@ def test_the_face_and_pair_costs_are_the_least_edge_energies() -> None:
     assert one[(1,)] == pytest.approx(sg.FACE_COST, rel=1e-9)
     assert one[(2,)] == pytest.approx(fi.FACE_COST_2, rel=1e-9)
     two = enumerate_by_indices(tiny(3, 2, [], w_beta=0.0))
-    assert two[(1, -1)] == pytest.approx(sg.PAIR_COST_SHARED, rel=1e-9)
+    assert two[(1, -1)] == pytest.approx(fi.PAIR_COST_SHARED, rel=1e-9)
     assert two[(1, 1)] == pytest.approx(fi.PAIR_COST_SAME, rel=1e-9)
     assert two[(1, 0)] >= sg.FACE_COST
 

@@ -200,30 +200,21 @@ def _bound_record(out: Path) -> tuple[Path, list[dict[str, Any]]]:
     return f, read_records(f)[0]
 
 
-@pytest.mark.parametrize("tamper, why", [
-    (None, None),
-    (lambda bm: bm.update(block_bound=bm["block_bound"] + 1.0), "not the sum"),
-    (lambda bm: bm["block_bounds"].__setitem__(0, bm["block_bounds"][0] + 1.0), "not the sum"),
-    (lambda bm: bm.update(split_bound=bm["split_bound"] + 1.0), "split bound is"),
-    (lambda bm: bm.update(split_lambda=[2.0] * len(bm["split_lambda"])), "shares do not fit"),
-    (lambda bm: bm["block_status_list"].__setitem__(0, "proven"), "status is none of"),
-    (lambda bm: bm["block_margins"].__setitem__(0, -1.0), "block margins"),
-    (lambda bm: bm["block_margins"].pop(), "block margins"),
-])
-def test_a_block_bound_is_summed_again_and_its_split_computed_again(
-        bound_run: Path, tmp_path: Path, tamper: Any, why: str | None) -> None:
-    """The record's blocks' evidence checks: each part raised alone (and the bound with it,
-    as the largest part) is caught; untouched, the bound stands."""
+def _tampered(run: Path, tmp_path: Path, tamper: Any, why: str | None, parts: tuple[str, ...],
+              check: Any) -> None:
+    """A copy of the bound run ``run`` whose record's ``bound_method`` is ``tamper``ed (its
+    bound raised to the largest of ``parts``, the store's entry with it; ``check`` asserts on
+    the untouched method first), verified again: untouched (``why`` None) the bound stands,
+    else it is dropped with a note naming ``why``."""
     out = tmp_path / "res"
-    shutil.copytree(bound_run, out)
+    shutil.copytree(run, out)
     f, recs = _bound_record(out)
-    assert len(recs) == 1 and recs[0]["bound_method"]["blocks"] > 1
+    assert len(recs) == 1
     bm = recs[0]["bound_method"]
+    check(bm)
     if tamper is not None:
         tamper(bm)
-        parts = [bm[k] for k in ("fold_bound", "plain_bound", "split_bound", "block_bound")
-                 if bm.get(k) is not None]
-        recs[0]["bound"] = max(parts)
+        recs[0]["bound"] = max(bm[k] for k in parts if bm.get(k) is not None)
     f.write_text("".join(json.dumps(r) + "\n" for r in recs))
     store = json.loads((out / "best.json").read_text())
     key = recs[0]["instance"]
@@ -238,6 +229,27 @@ def test_a_block_bound_is_summed_again_and_its_split_computed_again(
     else:
         assert after["instances"][key]["bound"] == 0.0
         assert any(why in n for n in notes), notes
+
+
+@pytest.mark.parametrize("tamper, why", [
+    (None, None),
+    (lambda bm: bm.update(block_bound=bm["block_bound"] + 1.0), "not the sum"),
+    (lambda bm: bm["block_bounds"].__setitem__(0, bm["block_bounds"][0] + 1.0), "not the sum"),
+    (lambda bm: bm.update(split_bound=bm["split_bound"] + 1.0), "split bound is"),
+    (lambda bm: bm.update(split_lambda=[2.0] * len(bm["split_lambda"])), "shares do not fit"),
+    (lambda bm: bm["block_status_list"].__setitem__(0, "proven"), "status is none of"),
+    (lambda bm: bm["block_margins"].__setitem__(0, -1.0), "block margins"),
+    (lambda bm: bm["block_margins"].pop(), "block margins"),
+])
+def test_a_block_bound_is_summed_again_and_its_split_computed_again(
+        bound_run: Path, tmp_path: Path, tamper: Any, why: str | None) -> None:
+    """The record's blocks' evidence checks: each part raised alone (and the bound with it,
+    as the largest part) is caught; untouched, the bound stands."""
+    def check(bm: dict[str, Any]) -> None:
+        assert bm["blocks"] > 1
+
+    _tampered(bound_run, tmp_path, tamper, why,
+              ("fold_bound", "plain_bound", "split_bound", "block_bound"), check)
 
 
 def test_a_records_file_edited_after_it_was_read_is_read_again(bound_run: Path,
@@ -286,25 +298,7 @@ def test_a_lift_bound_has_its_b_sing_computed_again(lift_run: Path, tmp_path: Pa
                                                     tamper: Any, why: str | None) -> None:
     """Each part of a lift bound raised alone (and the bound with it) is caught; untouched,
     the bound stands."""
-    out = tmp_path / "res"
-    shutil.copytree(lift_run, out)
-    f, recs = _bound_record(out)
-    bm = recs[0]["bound_method"]
-    assert bm["method"] == "lift" and bm["lift_complete"]
-    if tamper is not None:
-        tamper(bm)
-        recs[0]["bound"] = max(bm[k] for k in ("fold_bound", "lift_bound"))
-    f.write_text("".join(json.dumps(r) + "\n" for r in recs))
-    store = json.loads((out / "best.json").read_text())
-    key = recs[0]["instance"]
-    e = store["instances"][key]
-    assert e["bound_by"]["run_id"] == recs[0]["run_id"] and e["bound"] > 0
-    if tamper is not None:
-        e["bound"] = min(recs[0]["bound"], e["E_angle"])
-    after, notes = verified({"format": store["format"], "instances": {key: e}, "models": {}},
-                            out, recs)
-    if why is None:
-        assert after["instances"][key]["bound"] == e["bound"] and not notes, notes
-    else:
-        assert after["instances"][key]["bound"] == 0.0
-        assert any(why in n for n in notes), notes
+    def check(bm: dict[str, Any]) -> None:
+        assert bm["method"] == "lift" and bm["lift_complete"]
+
+    _tampered(lift_run, tmp_path, tamper, why, ("fold_bound", "lift_bound"), check)

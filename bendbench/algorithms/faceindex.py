@@ -40,19 +40,13 @@ from bendbench.ground.instance import Instance
 from .decompose import tile_blocks
 from .foldbound import fold_bound, split_bound
 from .liftbound import LiftResult, cut, lifted_bound, unlift
-from .singularities import (
-    FACE_COST,
-    PAIR_COST_SHARED,
-    face_folds,
-    faces,
-    folds_without,
-    singular_bound,
-    without_holes,
-)
+from .singularities import FACE_COST, FoldDrops, face_folds, faces, singular_bound, without_holes
 
-#: The least edge energy of a face of index |k| >= 2, and of two faces of one sign sharing an
-#: edge (module doc).
+#: The least edge energy of a face of index |k| >= 2, of two faces sharing an edge with
+#: indices -1 and 1 (two unit faces of one orientation: 2 (pi/2)^2 (4 + 4 - 2) / 15, the
+#: least norm of residuals with those two sums) and with indices of one sign (module doc).
 FACE_COST_2 = math.pi ** 2 / 2
+PAIR_COST_SHARED = math.pi ** 2 / 5
 PAIR_COST_SAME = math.pi ** 2 / 3
 
 
@@ -141,12 +135,13 @@ def ring_edges(inst: Instance, face: int, r: int) -> np.ndarray | None:
                            nr + ys * W + x0, nr + ys * W + x1])
 
 
-def single_face_bounds(inst: Instance, folds: np.ndarray) -> np.ndarray:
+def single_face_bounds(inst: Instance, folds: np.ndarray, drops: FoldDrops) -> np.ndarray:
     """(F,) a lower bound of E_angle at every point whose one singular face is f, of index
     +-1: around f every ring of faces (:func:`ring_edges`) encloses index +-1, so its 8r + 4
     residuals sum to pi/2 in size and its edge terms to pi^2 / (16 r + 8) at least; the rings
     are disjoint, so for each m (RINGS at most) the rings up to m plus the fold bound without
-    them is a bound, and so is FACE_COST plus ``folds`` (the fold without f's edges)."""
+    them is a bound (``drops``: the fold without sets of edges), and so is FACE_COST plus
+    ``folds`` (the fold without f's edges)."""
     nf = faces(inst).shape[0]
     out = FACE_COST + np.asarray(folds, dtype=float)
     for m in range(1, RINGS + 1):
@@ -156,39 +151,42 @@ def single_face_bounds(inst: Instance, folds: np.ndarray) -> np.ndarray:
             break
         cost = sum(math.pi ** 2 / (16 * r + 8) for r in range(m + 1))
         sets = np.array([np.concatenate(ring) for _, ring in rows])
-        rest = np.maximum(folds_without(inst, sets), 0.0)
+        rest = np.maximum(drops.without(sets), 0.0)
         idx = np.array([f for f, _ in rows])
         out[idx] = np.maximum(out[idx], cost + rest)
     return out
 
 
-def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Every pair of faces (a, b) (P,), whether they share an edge (P,), the edges of both
-    (P, 8; a shared one once, -1 for the other) and the shared edge (P,) (-1 for none)."""
+def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every pair of faces: whether they share an edge (P,), the edges of both (P, 8; a
+    shared one once, -1 for the other) and the shared edge (P,) (-1 for none)."""
     F = faces(inst)
     a, b = np.triu_indices(F.shape[0], k=1)
     both = np.concatenate([F[a], F[b]], axis=1)
     in_a = (F[b][:, :, None] == F[a][:, None, :]).any(axis=2)  # (P, 4): g's edges in f
     shared_edge = np.where(in_a.any(axis=1), np.where(in_a, F[b], -1).max(axis=1), -1)
     both[:, 4:][in_a] = -1
-    return np.stack([a, b], axis=1), shared_edge >= 0, both, shared_edge
+    return shared_edge >= 0, both, shared_edge
 
 
-def classes_bound(inst: Instance, target: float, time_limit: float) -> ClassesResult:
+def classes_bound(inst: Instance, target: float, time_limit: float,
+                  drops: FoldDrops | None = None) -> ClassesResult:
     """The least E_angle bound over every point with a singular face (module doc), at most
-    ``target``, within ``time_limit`` seconds of searches; a grid whose pixels are not all
-    free, or without faces, is a ValueError."""
+    ``target``, within ``time_limit`` seconds of searches (``drops``: the fold without sets
+    of edges, made here if not given); a grid whose pixels are not all free, or without
+    faces, is a ValueError."""
     t0 = time.perf_counter()
     F = faces(inst)
     if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
         raise ValueError("the classes of face indices need a full grid with faces and strokes")
-    folds = np.maximum(face_folds(inst), 0.0)
+    drops = drops or FoldDrops(inst)
+    folds = np.maximum(face_folds(inst, drops), 0.0)
     face_2 = FACE_COST_2 + float(folds.min())
     pairs = math.inf
     dipoles: list[tuple[float, np.ndarray]] = []
     if F.shape[0] > 1:
-        _, shared, both, edge = _pairs(inst)
-        rest = np.maximum(folds_without(inst, both), 0.0)
+        shared, both, edge = _pairs(inst)
+        rest = np.maximum(drops.without(both), 0.0)
         other = np.where(shared, PAIR_COST_SAME, 2 * FACE_COST) + rest
         pairs = float(other.min())
         for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target)):
@@ -196,11 +194,11 @@ def classes_bound(inst: Instance, target: float, time_limit: float) -> ClassesRe
             q[edge[k]] = 1
             dipoles.append((float(PAIR_COST_SHARED + rest[k]), q))
     T = min(target, face_2, pairs)
-    single = single_face_bounds(inst, folds)
+    single = single_face_bounds(inst, folds, drops)
     todo = [(float(single[f]), cut(inst, int(f), 1)) for f in range(F.shape[0])
             if single[f] < T] + [d for d in dipoles if d[0] < T]
     todo.sort(key=lambda c: c[0])
-    bound, searched, closed, nodes = T, 0, 0, 0
+    searched, closed, nodes = 0, 0, 0
     best, point = math.inf, None
     # two passes: every search with an even share of half the time left, then the open ones
     # again with the rest; a class keeps the larger of its cheap bound and its searches'
@@ -250,14 +248,15 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> 
     (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
     (the searches' floor). A grid with holes or without strokes gets no bound (-inf)."""
     t0 = time.perf_counter()
-    bs = singular_bound(inst)
+    drops = FoldDrops(inst)
+    bs = singular_bound(inst, drops)
     figures: dict[str, Any] = {"singular_bound": bs}
     if not (inst.n_strokes and without_holes(inst)):  # no lift: no bound of this method
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
     r, runs = targeted_bound(inst, upper, upper, fold, time_limit / 2)
-    point, energy = None, math.inf
+    point, least = None, math.inf
     if r.a is not None and r.b is not None:
-        point, energy = unlift(inst, r.a, r.b, r.k), r.best
+        point, least = unlift(inst, r.a, r.b, r.k), r.best
     figures.update({"lifted_bound": r.bound, "lift_complete": r.complete, "lift_upper": r.upper,
                     "lift_nodes": r.nodes, "lift_leaves": r.leaves, "lift_qps": r.qps,
                     "lift_seconds": round(r.seconds, 3),
@@ -266,18 +265,18 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> 
     singular = bs
     left = time_limit - (time.perf_counter() - t0)
     if bs < r.bound and inst.mask.all() and faces(inst).shape[0] and left > 0:
-        c = classes_bound(inst, r.bound, left)
+        c = classes_bound(inst, r.bound, left, drops)
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,
                         "classes": c.classes, "classes_searched": c.searched,
                         "classes_closed": c.closed, "classes_nodes": c.nodes,
                         "classes_seconds": round(c.seconds, 3)})
-        if c.point is not None and c.best < energy:
-            point, energy = c.point, c.best
+        if c.point is not None and c.best < least:
+            point, least = c.point, c.best
     lift = min(singular, r.bound)
     figures["lift_bound"] = lift
-    return LiftOutcome(lift, point, energy, figures)
+    return LiftOutcome(lift, point, least, figures)
 
 
 @dataclass(frozen=True)
@@ -286,7 +285,6 @@ class LiftBlocks:
     the reference (K,), their sum, the fold and blocks combined (``split``, at shares
     ``lam``), and each block's figures."""
 
-    block: np.ndarray
     bounds: np.ndarray
     reached: np.ndarray
     plain: float
@@ -344,5 +342,5 @@ def lift_blocks(inst: Instance, shape: tuple[int, int], ref: tuple[np.ndarray, .
         reached[k] = bounds[k] >= U * (1 - 1e-4) - 1e-12
         figures.append({"block": k, "upper": U, "fold_bound": fb, **out.figures})
     split = split_bound(inst, block, bounds)
-    return LiftBlocks(block, bounds, reached, float(bounds.sum()), split.bound, split.lam,
+    return LiftBlocks(bounds, reached, float(bounds.sum()), split.bound, split.lam,
                       figures)

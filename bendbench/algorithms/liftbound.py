@@ -163,7 +163,6 @@ class _Node:
     lo: np.ndarray  # (S,) least period of each stroke
     hi: np.ndarray  # (S,) greatest
     x: np.ndarray  # (2n,) a start for the QP
-    depth: int = 0
     parent_bound: float = field(default=-math.inf)
     M: np.ndarray | None = None  # (2S, 2S) H^-1 at the strokes' (a, b), for ``in_M``'s terms
     in_M: np.ndarray | None = None  # (S,) the strokes whose terms M holds
@@ -222,12 +221,11 @@ class _Lifted:
                             (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
                            shape=(n, n)).tocsr()
         base = sp.bmat([[2.0 * L, None], [None, 2.0 * Lb + inst.w_beta * sp.eye(n)]]).tocoo()
-        self.base = base.tocsr()
         # one pattern for every node's Hessian: the base's and every stroke's (a, b) block
         S, s = self.s.size, self.s
         rows = np.concatenate([s, s, n + s, n + s])
         cols = np.concatenate([s, n + s, s, n + s])
-        pat = (self.base + sp.coo_matrix((np.ones(4 * S), (rows, cols)),
+        pat = (base.tocsr() + sp.coo_matrix((np.ones(4 * S), (rows, cols)),
                                          shape=(2 * n, 2 * n))).tocsr()
         pat.sort_indices()
         where = sp.csr_matrix((np.arange(1.0, pat.nnz + 1), pat.indices, pat.indptr),
@@ -376,19 +374,18 @@ def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarr
 MU_GRID = np.concatenate([[0.0], 0.75 ** np.arange(40)])
 
 
-def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> tuple[float, np.ndarray]:
+def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> float:
     """max over shares mu >= 0 with sum mu <= 1 (searched on MU_GRID by a Lagrangian
     bisection) of sum_t phi_t(mu_t), phi_t(mu) = min over valid k of A mu / (mu + B) (A, B,
     valid (T, K) as :func:`_deltas`): a lower bound of what the unfixed strokes add to a
-    node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'H(x - x*). Returns the gain and
-    phi_t(1) (T,) (each stroke alone)."""
+    node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'H(x - x*). At least the largest
+    phi_t(1) (each stroke alone)."""
     g = MU_GRID[None, :, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         val = np.where(valid[:, None, :], A[:, None, :] * g / (g + B[:, None, :]), np.inf)
     val = np.where(g > 0, val, 0.0)
     phi = val.min(axis=2)  # (T, G)
-    alone = phi[:, 1]
-    best = float(alone.max(initial=0.0))
+    best = float(phi[:, 1].max(initial=0.0))
     lo, hi = 0.0, float(np.nanmax(np.where(MU_GRID > 0, phi / np.maximum(MU_GRID, 1e-300), 0)))
     rows = np.arange(phi.shape[0])
     for _ in range(50):
@@ -400,7 +397,7 @@ def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> tuple[float, 
             hi = lam
         else:
             lo = lam
-    return best, alone
+    return best
 
 
 def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
@@ -459,7 +456,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 node.lo[free], node.hi[free] = nlo, nhi
                 node.x = x
                 continue
-            gain, alone = split_gain(A, B, valid)
+            gain = split_gain(A, B, valid)
             if lb + gain >= U:
                 lb = U
                 break
@@ -474,7 +471,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                     continue
                 lo, hi = node.lo.copy(), node.hi.copy()
                 lo[t] = hi[t] = k
-                stack.append(_Node(lo, hi, x.copy(), node.depth + 1, lb + gain, node.M,
+                stack.append(_Node(lo, hi, x.copy(), lb + gain, node.M,
                                    node.in_M, node.updates))
             break
     bound = min(U, low_leaf, open_low)

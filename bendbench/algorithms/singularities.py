@@ -90,85 +90,76 @@ def singular_bound_by_faces(inst: Instance) -> float:
     return FACE_COST + low
 
 
-def singular_bound(inst: Instance) -> float:
+def singular_bound(inst: Instance, drops: FoldDrops | None = None) -> float:
     """B_sing of the module doc (inf on a grid without faces): FACE_COST plus the least of
-    :func:`face_folds`."""
-    folds = face_folds(inst)
+    :func:`face_folds` (from ``drops``, made here if not given)."""
+    folds = face_folds(inst, drops)
     return FACE_COST + max(float(folds.min()), 0.0) if folds.size else math.inf
 
 
-def face_folds(inst: Instance) -> np.ndarray:
+def face_folds(inst: Instance, drops: FoldDrops | None = None) -> np.ndarray:
     """(F,) for every face (:func:`faces`' order) a lower bound of the fold bound without its
-    four edges (:func:`folds_without`)."""
-    return folds_without(inst, faces(inst))
+    four edges (:meth:`FoldDrops.without`)."""
+    return (drops or FoldDrops(inst)).without(faces(inst))
 
 
-def folds_without(inst: Instance, sets: np.ndarray) -> np.ndarray:
-    """(K,) for every row of ``sets`` (K, r) (edge indices, -1 for none) a lower bound of the
-    fold bound without those edges. Leaving edges D (r x n, rows e_i - e_j) out of the fold's
-    matrix A (Q(tau) = tau'A tau - 2 b'tau + c) lowers its minimum by d'(I - D A^-1 D')^-1 d,
-    d = D tau* (Woodbury): from one dense A^-1, the drop raised by 1e-9 of it and 1e-12
-    against round-off. A set whose removal leaves I - D A^-1 D' nearly singular (it cuts a
-    pixel off) has its fold solved again, and so has every set on a grid with parts without a
-    stroke or more than DENSE_MAX free pixels."""
-    sets = np.asarray(sets, dtype=np.int64).reshape(len(sets), -1)
-    n = inst.n_free
-    i, j = edge_ends(inst)
-    s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
-    _, comp = connected_components(graph, directed=False)
-    out = np.full(len(sets), np.nan)
-    if n <= DENSE_MAX and np.isin(comp, comp[s[inst.weight > 0]]).all() and len(sets):
-        fb = fold_bound(inst)
-        m = i.size
-        A = np.zeros((n, n))
-        np.add.at(A, (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])),
-                  np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]))
-        np.add.at(A, (s, s), inst.weight)
-        G = np.linalg.inv(A)
-        r = sets.shape[1]
-        D = np.zeros((r, 2 * r))
-        D[np.arange(r), 2 * np.arange(r)] = 1.0
-        D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
-        for lo in range(0, len(sets), CHUNK):
-            e = sets[lo:lo + CHUNK]
-            # an absent edge: both ends on pixel 0, a zero row of D
-            ends = np.stack([np.where(e >= 0, i[e], 0), np.where(e >= 0, j[e], 0)],
-                            axis=-1).reshape(len(e), 2 * r)
-            M = np.einsum("ak,fkl,bl->fab", D, G[ends[:, :, None], ends[:, None, :]], D)
-            IM = np.eye(r)[None] - M
-            d = np.einsum("ak,fk->fa", D, fb.tau[ends])
-            ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
-            drop = np.einsum("fa,fa->f", d[ok], np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
-            part = np.full(len(e), np.nan)
-            part[ok] = fb.bound - drop * (1 + 1e-9) - 1e-12
-            out[lo:lo + CHUNK] = part
-    for k in np.flatnonzero(np.isnan(out)):  # a pixel cut off, say: that fold solved again
-        w = np.ones(inst.n_edges)
-        w[sets[k][sets[k] >= 0]] = 0.0
-        out[k] = fold_bound(inst, edge_weight=w).bound
-    return out
-
-
-#: Sets of edges :func:`folds_without` takes at a time (memory: CHUNK x (2r)^2 floats).
+#: Sets of edges :meth:`FoldDrops.without` takes at a time (memory: CHUNK x (2r)^2 floats).
 CHUNK = 20000
-#: The least edge energy of two singular faces that share an edge (index -1 and 1 around two
-#: unit faces of one orientation: 2 (pi/2)^2 (4 + 4 - 2) / 15, the least norm of residuals
-#: with those two sums), and of two that share none (2 FACE_COST).
-PAIR_COST_SHARED = math.pi ** 2 / 5
 
 
-def pair_bound(inst: Instance) -> float:
-    """A lower bound of E_angle at every point with two or more singular faces (inf with
-    fewer than two faces): the least over pairs of faces of the two faces' least edge energy
-    (PAIR_COST_SHARED, or 2 FACE_COST when they share no edge) plus the fold bound without
-    their edges (:func:`folds_without`)."""
-    F = faces(inst)
-    if F.shape[0] < 2:
-        return math.inf
-    a, b = np.triu_indices(F.shape[0], k=1)
-    both = np.concatenate([F[a], F[b]], axis=1)  # (P, 8)
-    shared = (F[a][:, :, None] == F[b][:, None, :]).any(axis=2)  # (P, 4): f's edges in g
-    both[:, 4:][(F[b][:, :, None] == F[a][:, None, :]).any(axis=2)] = -1
-    cost = np.where(shared.any(axis=1), PAIR_COST_SHARED, 2 * FACE_COST)
-    return float((cost + np.maximum(folds_without(inst, both), 0.0)).min())
+class FoldDrops:
+    """The fold bound without sets of edges, from one fold solve and one dense inverse of its
+    matrix (made once, for every set asked of :meth:`without`)."""
+
+    def __init__(self, inst: Instance) -> None:
+        self.inst = inst
+        n = inst.n_free
+        self.i, self.j = i, j = edge_ends(inst)
+        s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+        graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+        _, comp = connected_components(graph, directed=False)
+        self.G: np.ndarray | None = None
+        if n <= DENSE_MAX and np.isin(comp, comp[s[inst.weight > 0]]).all():
+            self.fb = fold_bound(inst)
+            m = i.size
+            A = np.zeros((n, n))
+            np.add.at(A, (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])),
+                      np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]))
+            np.add.at(A, (s, s), inst.weight)
+            self.G = np.linalg.inv(A)
+
+    def without(self, sets: np.ndarray) -> np.ndarray:
+        """(K,) for every row of ``sets`` (K, r) (edge indices, -1 for none) a lower bound of
+        the fold bound without those edges. Leaving edges D (r x n, rows e_i - e_j) out of the
+        fold's matrix A (Q(tau) = tau'A tau - 2 b'tau + c) lowers its minimum by
+        d'(I - D A^-1 D')^-1 d, d = D tau* (Woodbury), the drop raised by 1e-9 of it and 1e-12
+        against round-off. A set whose removal leaves I - D A^-1 D' nearly singular (it cuts
+        a pixel off) has its fold solved again, and so has every set on a grid with parts
+        without a stroke or more than DENSE_MAX free pixels."""
+        sets = np.asarray(sets, dtype=np.int64).reshape(len(sets), -1)
+        i, j, G = self.i, self.j, self.G
+        out = np.full(len(sets), np.nan)
+        if G is not None and len(sets):
+            r = sets.shape[1]
+            D = np.zeros((r, 2 * r))
+            D[np.arange(r), 2 * np.arange(r)] = 1.0
+            D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
+            for lo in range(0, len(sets), CHUNK):
+                e = sets[lo:lo + CHUNK]
+                # an absent edge: both ends on pixel 0, a zero row of D
+                ends = np.stack([np.where(e >= 0, i[e], 0), np.where(e >= 0, j[e], 0)],
+                                axis=-1).reshape(len(e), 2 * r)
+                M = np.einsum("ak,fkl,bl->fab", D, G[ends[:, :, None], ends[:, None, :]], D)
+                IM = np.eye(r)[None] - M
+                d = np.einsum("ak,fk->fa", D, self.fb.tau[ends])
+                ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
+                drop = np.einsum("fa,fa->f", d[ok],
+                                 np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
+                part = np.full(len(e), np.nan)
+                part[ok] = self.fb.bound - drop * (1 + 1e-9) - 1e-12
+                out[lo:lo + CHUNK] = part
+        for k in np.flatnonzero(np.isnan(out)):  # a pixel cut off, say: that fold solved again
+            w = np.ones(self.inst.n_edges)
+            w[sets[k][sets[k] >= 0]] = 0.0
+            out[k] = fold_bound(self.inst, edge_weight=w).bound
+        return out

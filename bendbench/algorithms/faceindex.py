@@ -23,6 +23,11 @@ the target T is not searched; the others are searched against T, cheapest
 first, each with an even share of half the time, then those left open again with the rest; a
 class not searched, or whose searches stay open, keeps the larger of its cheap bound and its
 searches'.
+
+Under the stroke rule "either" the same classes bound min E_either: the searches take that
+rule (:mod:`~bendbench.algorithms.liftbound`), every class constant is an edge energy (the
+same under either rule), and the fold, which bounds only the first direction's strokes, gives
+way to 0 for the rest of the energy (:class:`~bendbench.algorithms.singularities.NoFold`).
 """
 
 from __future__ import annotations
@@ -40,7 +45,15 @@ from bendbench.ground.instance import Instance
 from .decompose import tile_blocks
 from .foldbound import fold_bound, split_bound
 from .liftbound import LiftResult, cut, lifted_bound, unlift
-from .singularities import FACE_COST, FoldDrops, face_folds, faces, singular_bound, without_holes
+from .singularities import (
+    FACE_COST,
+    FoldDrops,
+    NoFold,
+    face_folds,
+    faces,
+    singular_bound,
+    without_holes,
+)
 
 #: The least edge energy of a face of index |k| >= 2, of two faces sharing an edge with
 #: indices -1 and 1 (two unit faces of one orientation: 2 (pi/2)^2 (4 + 4 - 2) / 15, the
@@ -55,7 +68,7 @@ ATTEMPTS = 5
 
 
 def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
-                   time_limit: float, node_limit: int = 10**7
+                   time_limit: float, node_limit: int = 10**7, strokes: str = "first"
                    ) -> tuple[LiftResult, list[LiftResult]]:
     """The best bound of R_0 that matters within ``time_limit`` seconds. No bound above
     T = min(``cap``, ``upper``) is needed (the caller's bound is at most ``cap``), and a lower
@@ -65,7 +78,8 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
     the last with half the time left, ATTEMPTS searches at most. Once one closes below
     ``upper``, a last search against ``upper`` with half the time left looks for a point below
     it (each leaf is one). Returns the attempt of the highest bound (with the least leaf of
-    all attempts as its ``best`` point) and every attempt."""
+    all attempts as its ``best`` point) and every attempt; ``strokes`` the stroke rule
+    (:func:`~bendbench.algorithms.liftbound.lifted_bound`)."""
     t0 = time.perf_counter()
     low, high = floor, min(cap, upper)
     T = high
@@ -73,7 +87,8 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
     for attempt in range(ATTEMPTS):
         left = time_limit - (time.perf_counter() - t0)
         share = left if attempt == ATTEMPTS - 1 else left / (4 if attempt == 0 else 2)
-        r = lifted_bound(inst, T, node_limit=node_limit, time_limit=max(share, 1e-3))
+        r = lifted_bound(inst, T, node_limit=node_limit, time_limit=max(share, 1e-3),
+                         strokes=strokes)
         runs.append(r)
         if r.complete and (T >= high or r.best < T):
             break  # the cap reached, or the least point below T met: nothing higher to prove
@@ -88,7 +103,8 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
     done = max(runs, key=lambda x: x.bound)
     if done.complete and done.upper < upper and done.best == math.inf and left > 0:
         # the bound is held; half the time left looks for a point below ``upper``
-        runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2))
+        runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2,
+                                 strokes=strokes))
     top = max(runs, key=lambda x: x.bound)
     least = min(runs, key=lambda x: x.best)
     return LiftResult(top.bound, least.best, least.a, least.b, least.k, top.complete,
@@ -135,7 +151,8 @@ def ring_edges(inst: Instance, face: int, r: int) -> np.ndarray | None:
                            nr + ys * W + x0, nr + ys * W + x1])
 
 
-def single_face_bounds(inst: Instance, folds: np.ndarray, drops: FoldDrops) -> np.ndarray:
+def single_face_bounds(inst: Instance, folds: np.ndarray, drops: FoldDrops | NoFold
+                       ) -> np.ndarray:
     """(F,) a lower bound of E_angle at every point whose one singular face is f, of index
     +-1: around f every ring of faces (:func:`ring_edges`) encloses index +-1, so its 8r + 4
     residuals sum to pi/2 in size and its edge terms to pi^2 / (16 r + 8) at least; the rings
@@ -170,16 +187,18 @@ def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def classes_bound(inst: Instance, target: float, time_limit: float,
-                  drops: FoldDrops | None = None) -> ClassesResult:
+                  drops: FoldDrops | NoFold | None = None, strokes: str = "first",
+                  node_limit: int = 100000) -> ClassesResult:
     """The least E_angle bound over every point with a singular face (module doc), at most
-    ``target``, within ``time_limit`` seconds of searches (``drops``: the fold without sets
-    of edges, made here if not given); a grid whose pixels are not all free, or without
-    faces, is a ValueError."""
+    ``target``, within ``time_limit`` seconds and ``node_limit`` nodes a search (``drops``:
+    the fold without sets of edges, made here if not given: :class:`NoFold` under
+    ``strokes="either"``, whose energy the fold does not bound); a grid whose pixels are not
+    all free, or without faces, is a ValueError."""
     t0 = time.perf_counter()
     F = faces(inst)
     if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
         raise ValueError("the classes of face indices need a full grid with faces and strokes")
-    drops = drops or FoldDrops(inst)
+    drops = drops or (NoFold(inst) if strokes == "either" else FoldDrops(inst))
     folds = np.maximum(face_folds(inst, drops), 0.0)
     face_2 = FACE_COST_2 + float(folds.min())
     pairs = math.inf
@@ -213,7 +232,8 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
                 still.extend(left_open[pos:])
                 break
             share = left / ((2 if rnd == 0 else 1) * (len(left_open) - pos))
-            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=runs[idx][1])
+            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=runs[idx][1],
+                             strokes=strokes, node_limit=node_limit)
             searched += 1
             nodes += r.nodes
             held[idx] = max(held[idx], r.bound)
@@ -231,8 +251,9 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
 
 @dataclass(frozen=True)
 class LiftOutcome:
-    """:func:`lift_bound`'s answer: ``bound`` <= min E_angle, the best point its searches met
-    (``point``, E_angle ``energy``; None if none was below the upper value) and its figures
+    """:func:`lift_bound`'s answer: ``bound`` <= min E_angle (E_either under that stroke rule),
+    the best point its searches met (``point``, its ``energy`` under the rule; None if none
+    was below the upper value) and its figures
     (for a record)."""
 
     bound: float
@@ -241,19 +262,23 @@ class LiftOutcome:
     figures: dict[str, Any]
 
 
-def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> LiftOutcome:
+def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
+               strokes: str = "first", node_limit: int = 10**7) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with
     half the time, then, where B_sing lies below what R_0 reached, the classes against that
     (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
-    (the searches' floor). A grid with holes or without strokes gets no bound (-inf)."""
+    (the searches' floor). A grid with holes or without strokes gets no bound (-inf). Under
+    ``strokes="either"`` it bounds min E_either: the searches take that rule, and the fold
+    gives way to 0 (:class:`~bendbench.algorithms.singularities.NoFold`) in B_sing and the
+    classes. ``node_limit``: the nodes of each search at most."""
     t0 = time.perf_counter()
-    drops = FoldDrops(inst)
+    drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
     figures: dict[str, Any] = {"singular_bound": bs}
     if not (inst.n_strokes and without_holes(inst)):  # no lift: no bound of this method
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
-    r, runs = targeted_bound(inst, upper, upper, fold, time_limit / 2)
+    r, runs = targeted_bound(inst, upper, upper, fold, time_limit / 2, node_limit, strokes)
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
@@ -265,7 +290,7 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float) -> 
     singular = bs
     left = time_limit - (time.perf_counter() - t0)
     if bs < r.bound and inst.mask.all() and faces(inst).shape[0] and left > 0:
-        c = classes_bound(inst, r.bound, left, drops)
+        c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,

@@ -40,6 +40,14 @@ mu_t >= 0 summing to at most 1 (:func:`split_gain`) the node's bound is f(x*) - 
 min_k A mu_t / (mu_t + B). The node branches on the stroke whose second cheapest period's
 A / (1 + B) is largest. The bound returned is the least of U and the bounds of the leaves
 (every period fixed: the QP's own bound) and of the nodes left open (at a node or time limit).
+
+**The stroke rule "either"** (models/FORMULATIONS.md): a stroke's term is the lesser of the
+first direction's and the second's, alpha + pi/2 - beta - theta2 = a - pi/2 (k_s - 1)
+- (-1)^k_s b - theta2 (theta2 = :func:`~bendbench.ground.energy.second_theta`). Each period
+then offers two options, each a term w (a + sign b - c)^2 of the same kind (:meth:`_Lifted.
+option`), and the minimum of the lesser is the least over the options: the search branches
+over options as it does over periods (the shift keeps both terms, so one stroke's period is
+still 0), and its bound is of min E_either.
 """
 
 from __future__ import annotations
@@ -52,6 +60,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from bendbench.ground.energy import STROKE_MODES, second_theta
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
@@ -79,18 +88,24 @@ def periods(inst: Instance, a: np.ndarray, k: np.ndarray | None = None) -> np.nd
 
 
 def lifted_energy(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None,
-                  q: np.ndarray | None = None) -> float:
+                  q: np.ndarray | None = None, strokes: str = "first") -> float:
     """The lifted energy of the module doc at a (n,) (radians, any reals) and b (n,) (in
     [-pi/4, pi/4]) over the free pixels (row-major), each stroke in the period k (S,) (by
     default the period of its a: :func:`periods`), each edge with the jump q_e (m,) on top of
     the lift's (0 by default: :func:`cut`), its terms 2 [(a_i - a_j + pi/2 q_e)^2
-    + ((-1)^q_e b_i - b_j)^2]."""
+    + ((-1)^q_e b_i - b_j)^2]; under ``strokes="either"`` each stroke's term is the lesser of
+    its two directions' (module doc)."""
+    if strokes not in STROKE_MODES:
+        raise ValueError(f"strokes must be one of {STROKE_MODES}, got {strokes!r}")
     i, j = edge_ends(inst)
     q = np.zeros(i.size, dtype=np.int64) if q is None else np.asarray(q, dtype=np.int64)
     s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
     k = periods(inst, a, k)[s]
     sign = 1.0 - 2.0 * np.mod(k, 2)
     r = a[s] - HALF_PI * k + sign * b[s] - inst.theta
+    if strokes == "either":
+        r2 = a[s] - HALF_PI * (k - 1) - sign * b[s] - second_theta(inst.theta)
+        r = np.where(np.abs(r2) < np.abs(r), r2, r)
     sq = 1.0 - 2.0 * np.mod(q, 2)
     return float(2.0 * (((a[i] - a[j] + HALF_PI * q) ** 2).sum()
                         + ((sq * b[i] - b[j]) ** 2).sum())
@@ -160,7 +175,7 @@ class LiftResult:
 
 @dataclass
 class _Node:
-    lo: np.ndarray  # (S,) least period of each stroke
+    lo: np.ndarray  # (S,) least option of each stroke (:meth:`_Lifted.option`)
     hi: np.ndarray  # (S,) greatest
     x: np.ndarray  # (2n,) a start for the QP
     parent_bound: float = field(default=-math.inf)
@@ -172,10 +187,15 @@ class _Node:
 class _Lifted:
     """The lifted problem's fixed parts on the parts of the grid that hold a stroke (the
     others cost 0 at a = b = 0, their least energy): edges, strokes, the Laplacian, each part's
-    root stroke (the first of the part, its period fixed to 0) and each a's range."""
+    root stroke (the first of the part, its period fixed to 0), each a's range and the
+    strokes' options (:meth:`option`)."""
 
-    def __init__(self, inst: Instance, upper: float, q: np.ndarray | None = None) -> None:
+    def __init__(self, inst: Instance, upper: float, q: np.ndarray | None = None,
+                 strokes: str = "first") -> None:
+        if strokes not in STROKE_MODES:
+            raise ValueError(f"strokes must be one of {STROKE_MODES}, got {strokes!r}")
         self.inst = inst
+        self.either = strokes == "either"
         i0, j0 = edge_ends(inst)
         s0 = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
         N = inst.n_free
@@ -191,9 +211,10 @@ class _Lifted:
         qe = np.zeros(i0.size, dtype=np.int64) if q is None else np.asarray(q, np.int64)
         self.off = HALF_PI * qe[e]  # each edge's offset pi/2 q_e and the sign of its b term
         self.sq = 1.0 - 2.0 * np.mod(qe[e], 2)
-        self.s = local[s0]
+        self.s, self.s0 = local[s0], s0
         self.w = np.asarray(inst.weight, dtype=float)
         self.theta = np.asarray(inst.theta, dtype=float)
+        self.theta2 = second_theta(self.theta)
         m = i.size
         L = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]),
                            (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
@@ -214,9 +235,21 @@ class _Lifted:
         reach = np.sqrt(np.maximum(upper, 0.0) * R / 2.0) * (1 + 1e-9) + 1e-9
         self.a_lo = -reach
         self.a_hi = HALF_PI + reach
-        self.k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
-        self.k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
-        self.k_lo[self.roots] = self.k_hi[self.roots] = 0
+        self.a_lo[self.s[self.roots]], self.a_hi[self.s[self.roots]] = 0.0, HALF_PI  # period 0
+        if self.either:  # each line's box starts -pi/2 or 0 from a multiple of pi (``box``)
+            low = self.theta < QUARTER_PI
+            self.shift = np.stack([np.where(low, -HALF_PI, 0.0), np.where(low, 0.0, -HALF_PI)])
+            lo, hi = self.a_lo[self.s], self.a_hi[self.s]
+            j_lo = np.ceil((lo[None] - math.pi - self.shift) / math.pi).astype(np.int64)
+            j_hi = np.floor((hi[None] - self.shift) / math.pi).astype(np.int64)
+            line = np.arange(2)[:, None]  # the least and greatest options whose box meets a's
+            self.k_lo = (2 * j_lo + line).min(axis=0)
+            self.k_hi = (2 * j_hi + line).max(axis=0)
+            self.k_lo[self.roots], self.k_hi[self.roots] = 0, 1
+        else:
+            self.k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
+            self.k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
+            self.k_lo[self.roots] = self.k_hi[self.roots] = 0
         Lb = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -self.sq, -self.sq]),
                             (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
                            shape=(n, n)).tocsr()
@@ -241,6 +274,36 @@ class _Lifted:
         np.add.at(self.c0, j, 2.0 * self.off)
         self.d0 = float(2.0 * (self.off ** 2).sum())
 
+    def option(self, t: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(sign, c) of option m of stroke t (any shapes that broadcast): its term is
+        w_t (a_t + sign b_t - c)^2 for a_t in the option's :meth:`box`. Under the seed's rule
+        option m is period m; under ``strokes="either"`` option 2j + l is line l (0: the
+        first direction's a + b, 1: the second's a - b) offset by pi j (module doc)."""
+        if not self.either:
+            return 1.0 - 2.0 * np.mod(m, 2), self.theta[t] + HALF_PI * m
+        j, line = np.floor_divide(m, 2), np.mod(m, 2)
+        c = np.where(line == 1, self.theta2[t] - HALF_PI + math.pi * j,
+                     self.theta[t] + math.pi * j)
+        return 1.0 - 2.0 * line, c
+
+    def box(self, t: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi): the a_t of option m of stroke t (:meth:`option`): its period, or under
+        ``strokes="either"`` the two periods in which that line's term has that offset."""
+        if not self.either:
+            return HALF_PI * m, HALF_PI * (m + 1)
+        j, line = np.floor_divide(m, 2), np.mod(m, 2)
+        lo = math.pi * j + np.where(line == 1, self.shift[1][t], self.shift[0][t])
+        return lo, lo + math.pi
+
+    def periods_at(self, m: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """(S,) the period of each stroke at its a (S,) in its option m (S,)'s box in which
+        the option's term is E_angle's (or E_either's second direction's) stroke residual."""
+        if not self.either:
+            return np.asarray(m, dtype=np.int64)
+        lo, _ = self.box(np.arange(self.s.size), m)
+        half = np.clip(np.floor((a - lo) / HALF_PI), 0, 1)
+        return (np.rint(lo / HALF_PI) + half).astype(np.int64)
+
     def full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(a, b) over every free pixel (n_free,) of a node's x (2n,): 0 off the kept parts."""
         a = np.zeros(self.inst.n_free)
@@ -253,10 +316,8 @@ class _Lifted:
         """The node's QP (strokes with lo == hi kept) and the fixed strokes' mask."""
         n, s = self.n, self.s
         fixed = lo == hi
-        k = lo[fixed]
         sf, wf = s[fixed], self.w[fixed]
-        sign = 1.0 - 2.0 * np.mod(k, 2)
-        cst = self.theta[fixed] + HALF_PI * k
+        sign, cst = self.option(np.flatnonzero(fixed), lo[fixed])
         data = self.base_data.copy()
         np.add.at(data, self.pos[:, fixed].ravel(),
                   np.concatenate([wf, wf * sign, wf * sign, wf]))
@@ -266,18 +327,22 @@ class _Lifted:
         np.add.at(c, n + sf, wf * sign * cst)
         xlo = np.concatenate([self.a_lo, np.full(n, -QUARTER_PI)])
         xhi = np.concatenate([self.a_hi, np.full(n, QUARTER_PI)])
-        xlo[s] = np.maximum(xlo[s], HALF_PI * lo)
-        xhi[s] = np.minimum(xhi[s], HALF_PI * (hi + 1))
+        t = np.arange(s.size)
+        (b_lo, _), (_, b_hi) = self.box(t, lo), self.box(t, hi)
+        if self.either:  # the two lines' boxes interleave: the union's ends are among two
+            b_lo = np.minimum(b_lo, np.where(lo < hi, self.box(t, lo + 1)[0], np.inf))
+            b_hi = np.maximum(b_hi, np.where(lo < hi, self.box(t, hi - 1)[1], -np.inf))
+        xlo[s] = np.maximum(xlo[s], b_lo)
+        xhi[s] = np.minimum(xhi[s], b_hi)
         return Quadratic(Q, c, self.d0 + float((wf * cst ** 2).sum()), xlo, xhi), fixed
 
     def value(self, x: np.ndarray, lo: np.ndarray, fixed: np.ndarray) -> float:
         """The node QP's objective at x, as a sum of squares (no cancellation)."""
         n, i, j = self.n, self.i, self.j
         a, b = x[:n], x[n:]
-        k = lo[fixed]
         sf = self.s[fixed]
-        sign = 1.0 - 2.0 * np.mod(k, 2)
-        r = a[sf] + sign * b[sf] - self.theta[fixed] - HALF_PI * k
+        sign, cst = self.option(np.flatnonzero(fixed), lo[fixed])
+        r = a[sf] + sign * b[sf] - cst
         return float(2.0 * (((a[i] - a[j] + self.off) ** 2).sum()
                             + ((self.sq * b[i] - b[j]) ** 2).sum())
                      + self.inst.w_beta * (b ** 2).sum() + (self.w[fixed] * r ** 2).sum())
@@ -287,6 +352,8 @@ def _node_bound(P: _Lifted, node: _Node, tol: float) -> tuple[float, np.ndarray,
                                                                 np.ndarray]:
     """(f(x*) - gap, x*, the QP, fixed mask) of a node (module doc)."""
     f, fixed = P.quadratic(node.lo, node.hi)
+    if (f.lo > f.hi).any():  # a fixed option's box outside its stroke's range: no point
+        return math.inf, node.x, f, fixed
     if P.face is None:
         P.face = FaceFactor(f.Q)
     else:
@@ -330,7 +397,7 @@ def _inverse_block(P: _Lifted, f: Quadratic, node: _Node, fixed: np.ndarray
         return node.M
     M = node.M
     for t in np.flatnonzero(new):
-        sign = 1.0 - 2.0 * (node.lo[t] % 2)
+        sign = float(P.option(t, node.lo[t])[0])
         u = M[:, t] + sign * M[:, S + t]
         M = M - np.outer(u, u) * (P.w[t] / (1.0 + P.w[t] * (u[t] + sign * u[S + t])))
     node.M, node.in_M, node.updates = M, fixed.copy(), node.updates + int(new.sum())
@@ -339,7 +406,7 @@ def _inverse_block(P: _Lifted, f: Quadratic, node: _Node, fixed: np.ndarray
 
 def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For the unfixed strokes t (``free``, (T,) indices) and their periods k = lo_t + c
+    """For the unfixed strokes t (``free``, (T,) indices) and their options k = lo_t + c
     (c < K, the widest range), (A, B, valid), each (T, K): A = w r^2 and B = w e_k' H^-1 e_k
     (module doc; Delta_tk = A / (1 + B); H^-1 from :func:`_inverse_block`, e'H^-1 e raised by
     4 BLOCK_RTOL of the block's largest entry against its round-off; A = 0 where H is not
@@ -359,10 +426,9 @@ def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarr
     width = node.hi[free] - node.lo[free] + 1
     K = int(width.max())
     c = np.arange(K)
-    k = node.lo[free][:, None] + c[None, :]
     valid = c[None, :] < width[:, None]
-    sign = 1.0 - 2.0 * np.mod(k, 2)
-    r = x[st][:, None] + sign * x[n + st][:, None] - P.theta[free][:, None] - HALF_PI * k
+    sign, cst = P.option(free[:, None], node.lo[free][:, None] + c[None, :])
+    r = x[st][:, None] + sign * x[n + st][:, None] - cst
     slack = 4.0 * BLOCK_RTOL * float(np.abs(M).max(initial=0.0))  # e'Me's error at most
     m = np.maximum(maa[:, None] + 2.0 * sign * mab[:, None] + mbb[:, None] + slack, 0.0)
     w = P.w[free][:, None]
@@ -402,7 +468,7 @@ def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> float:
 
 def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                  time_limit: float = math.inf, tol: float = 1e-11,
-                 q: np.ndarray | None = None) -> LiftResult:
+                 q: np.ndarray | None = None, strokes: str = "first") -> LiftResult:
     """R_0's branch and bound (module doc) against the upper value ``upper`` (a verified
     E_angle, or any value): a lower bound of the least E_angle of a singularity-free point,
     or ``upper`` when no such point lies below it; with edge jumps ``q`` (m,) on top of the
@@ -413,7 +479,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
         raise ValueError("the lifted bound needs a stroke pixel")
     if not without_holes(inst):
         raise ValueError("the lifted bound needs a grid without holes")
-    P = _Lifted(inst, upper, q)
+    P = _Lifted(inst, upper, q, strokes)
     U = float(upper)
     n = P.n
     x0 = np.zeros(2 * n)
@@ -438,9 +504,10 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 leaves += 1
                 low_leaf = min(low_leaf, lb)
                 a, b = P.full(x)
-                e = lifted_energy(inst, a, b, node.lo, q)
+                k = P.periods_at(node.lo, a[P.s0])
+                e = lifted_energy(inst, a, b, k, q, strokes)
                 if e < best:
-                    best, best_x, best_k = e, (a, b), node.lo.copy()
+                    best, best_x, best_k = e, (a, b), k
                 break
             A, B, valid = _deltas(P, f, x, node, free)
             with np.errstate(invalid="ignore"):

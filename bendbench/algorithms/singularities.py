@@ -90,17 +90,30 @@ def singular_bound_by_faces(inst: Instance) -> float:
     return FACE_COST + low
 
 
-def singular_bound(inst: Instance, drops: FoldDrops | None = None) -> float:
+def singular_bound(inst: Instance, drops: FoldDrops | NoFold | None = None) -> float:
     """B_sing of the module doc (inf on a grid without faces): FACE_COST plus the least of
     :func:`face_folds` (from ``drops``, made here if not given)."""
     folds = face_folds(inst, drops)
     return FACE_COST + max(float(folds.min()), 0.0) if folds.size else math.inf
 
 
-def face_folds(inst: Instance, drops: FoldDrops | None = None) -> np.ndarray:
+def face_folds(inst: Instance, drops: FoldDrops | NoFold | None = None) -> np.ndarray:
     """(F,) for every face (:func:`faces`' order) a lower bound of the fold bound without its
     four edges (:meth:`FoldDrops.without`)."""
     return (drops or FoldDrops(inst)).without(faces(inst))
+
+
+class NoFold:
+    """Stands for :class:`FoldDrops` where the fold does not bound the energy (the stroke
+    rule "either", whose strokes may follow the second direction, which the fold leaves out):
+    the bound 0 of the rest of a point's energy, a sum of squares, without any edges."""
+
+    def __init__(self, inst: Instance) -> None:
+        self.inst = inst
+
+    def without(self, sets: np.ndarray) -> np.ndarray:
+        """(K,) zeros, one for every row of ``sets`` (K, r)."""
+        return np.zeros(len(sets))
 
 
 #: Sets of edges :meth:`FoldDrops.without` takes at a time (memory: CHUNK x (2r)^2 floats).

@@ -1,0 +1,138 @@
+"""The lift search under the stroke rule "either" (bendbench.algorithms.liftbound, faceindex):
+its lifted energy is E_either at the unlifted point, R_0 is the least E_either over every
+enumerated point without a singular face, the classes lie below every enumerated singular
+one (with the fold, which bounds only the first direction's strokes, they would not), and the
+bound lies below min E_angle wherever that is certified."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from test_bounds import certified, certified_instance
+from test_liftbound import random_lifted, with_faces
+
+from bendbench.algorithms import faceindex as fi
+from bendbench.algorithms import liftbound as lb
+from bendbench.algorithms import singularities as sg
+from bendbench.algorithms.foldbound import fold_bound
+from bendbench.algorithms.polish import polish_exact
+from bendbench.ground.energy import best_stroke_choice, energy
+from bendbench.ground.instance import Instance
+from bendbench.instances import generate
+
+_ENUMERATED: dict[str, dict[tuple[int, ...], float]] = {}
+
+
+def enumerate_either(inst: Instance) -> dict[tuple[int, ...], float]:
+    """The least E_either of each vector of face indices over jumps in {-1, 0, 1}^E and every
+    stroke choice q in {0, 1}^S, angles polished exactly (once per content)."""
+    if inst.content_sha256 in _ENUMERATED:
+        return _ENUMERATED[inst.content_sha256]
+    er, eu = inst.right_edges, inst.up_edges
+    nr = int(er.sum())
+    F = sg.faces(inst)
+    best: dict[tuple[int, ...], float] = {}
+    for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
+        p = np.array(combo)
+        k = tuple((p[F[:, 0]] + p[F[:, 3]] - p[F[:, 1]] - p[F[:, 2]]).tolist())
+        pr = np.zeros(er.shape, np.int64)
+        pu = np.zeros(eu.shape, np.int64)
+        pr[er], pu[eu] = p[:nr], p[nr:]
+        for q in itertools.product((0, 1), repeat=inst.n_strokes):
+            e = polish_exact(inst, pr, pu, np.array(q))[2]
+            best[k] = min(best.get(k, math.inf), e)
+    _ENUMERATED[inst.content_sha256] = best
+    return best
+
+
+@pytest.mark.parametrize("inst", [*with_faces(), generate("spiral", 6, 6, seed=1),
+                                  generate("crossing", 5, 7, seed=2)], ids=lambda i: i.name)
+def test_the_lifted_energy_is_e_either_at_the_unlifted_point(inst: Instance,
+                                                              rng: np.random.Generator) -> None:
+    """At random lifted angles (either period of a stroke on a period's edge), and each
+    option's term is the stroke's residual in one of its box's two periods."""
+    P = lb._Lifted(inst, 10.0, strokes="either")
+    for _ in range(20):
+        a, b = random_lifted(inst, rng)
+        pt = lb.unlift(inst, a, b)
+        e = energy(inst, *pt, strokes="either").E_angle
+        assert lb.lifted_energy(inst, a, b, strokes="either") == pytest.approx(
+            e, rel=1e-12, abs=1e-12)
+        t = np.arange(inst.n_strokes)
+        s = P.s0
+        for m in range(-6, 6):
+            sign, c = P.option(t, np.full(t.size, m))
+            lo, hi = P.box(t, np.full(t.size, m))
+            x = rng.uniform(lo, hi)
+            aa = a.copy()
+            aa[s] = x
+            k = P.periods_at(np.full(t.size, m), x)
+            al = aa[s] - lb.HALF_PI * k
+            assert ((al >= -1e-12) & (al <= lb.HALF_PI + 1e-12)).all()
+            be = np.where(k % 2 == 0, b[s], -b[s])
+            second = np.abs(sign - np.where(k % 2 == 0, -1.0, 1.0)) < 0.5
+            theta2 = np.where(inst.theta < math.pi / 4, inst.theta + math.pi, inst.theta)
+            resid = np.where(second, al + lb.HALF_PI - be - theta2, al + be - inst.theta)
+            assert np.allclose(x + sign * b[s] - c, resid, atol=1e-12)
+
+
+@pytest.mark.parametrize("inst", [with_faces()[0], with_faces()[3]], ids=lambda i: i.name)
+def test_r0_and_the_classes_are_the_enumerated_least_e_either(inst: Instance) -> None:
+    """R_0's search under "either" closes at the least enumerated E_either without a singular
+    face and meets a point of that value; the classes' bound lies below every enumerated
+    singular point, where the fold's (FoldDrops) lies above one on the first grid."""
+    best = enumerate_either(inst)
+    free = min(v for k, v in best.items() if not any(k))
+    singular = min(v for k, v in best.items() if any(k))
+    r = lb.lifted_bound(inst, free + 1.0, strokes="either")
+    assert r.complete and r.bound <= free + 1e-9
+    assert r.best == pytest.approx(free, rel=1e-7, abs=1e-9)
+    pt = lb.unlift(inst, r.a, r.b, r.k)
+    assert energy(inst, *pt, strokes="either").E_angle == pytest.approx(r.best, rel=1e-12,
+                                                                         abs=1e-12)
+    c = fi.classes_bound(inst, 50.0, 600.0, strokes="either")
+    assert c.searched == c.closed == c.classes and c.bound <= singular + 1e-9
+    out = fi.lift_bound(inst, free + 1.0, 0.0, 600.0, strokes="either")
+    assert out.bound <= min(free, singular) + 1e-9
+
+
+def test_the_fold_does_not_bound_e_either_so_the_classes_leave_it_out() -> None:
+    """On crossing strokes a field with both directions on the strokes has E_either near 0
+    where the fold (first directions) is far above it: B_sing under "either" is FACE_COST
+    alone (NoFold), and the either bound meets such a point."""
+    inst = generate("crossing", 6, 6, seed=1)
+    out = fi.lift_bound(inst, 0.01, 0.0, 60.0, strokes="either")
+    assert out.point is not None and out.energy < 1e-5
+    assert fold_bound(inst).bound > 1.0 > out.energy
+    assert out.figures["singular_bound"] == sg.FACE_COST
+    assert out.bound <= out.energy + 1e-9
+
+
+@pytest.mark.parametrize("name,value", [
+    c if "-8-" not in c[0] else pytest.param(*c, marks=pytest.mark.slow)
+    for c in certified() if "-8-" in c[0] or "-6-" in c[0]], ids=lambda v: str(v))
+def test_the_either_bound_is_at_most_each_certified_e_angle(name: str, value: float) -> None:
+    """min E_either <= min E_angle (the lesser of two residuals at every point), so the
+    either bound lies below every certified E_angle optimum; the point it meets scores its
+    value under "either" and follows the better direction at each stroke."""
+    inst = certified_instance(name)
+    if inst.n_strokes == 0:
+        return
+    out = fi.lift_bound(inst, value * (1 + 1e-6) + 1e-9, 0.0, 60.0, strokes="either")
+    assert out.bound <= value + 1e-7
+    if out.point is not None:
+        e = energy(inst, *out.point, strokes="either")
+        assert e.E_angle == pytest.approx(out.energy, rel=1e-9, abs=1e-12)
+        assert out.bound <= out.energy + 1e-9
+        assert best_stroke_choice(inst, out.point[0], out.point[1]).shape == (inst.n_strokes,)
+
+
+def test_an_unknown_stroke_rule_is_refused() -> None:
+    inst = with_faces()[3]
+    with pytest.raises(ValueError, match="strokes must be one of"):
+        lb.lifted_bound(inst, 1.0, strokes="second")
+    with pytest.raises(ValueError, match="strokes must be one of"):
+        lb.lifted_energy(inst, np.zeros(inst.n_free), np.zeros(inst.n_free), strokes="x")

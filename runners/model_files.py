@@ -23,7 +23,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,51 +32,13 @@ import highspy
 from bendbench.ground.options import ModelClass
 
 from .base import RUNNERS, Ask, ModelSize
+from .file_answer import FileAnswer, FileLimits
+from .lift_file import solve_lift, takes
 from .solver import ADAPTERS, ModelInput
 
-#: The statuses of a FileAnswer: ``optimal`` (proved to the gap asked), ``stopped`` (a limit
-#: ended it), ``infeasible`` (proved), ``error`` (the solver failed; nothing it says counts).
-STATUSES = ("optimal", "stopped", "infeasible", "error")
 #: SCIP's statuses of a solve ended by a limit: its dual bound is proven.
 SCIP_LIMITS = frozenset({"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit",
                          "memlimit", "sollimit", "bestsollimit", "restartlimit", "gaplimit"})
-
-
-@dataclass(frozen=True)
-class FileLimits:
-    """What a solve may spend: ``nodes`` branch-and-bound nodes (the deterministic limit),
-    ``seconds`` of wall clock (a cap; a solve it ends is not repeatable), the relative ``gap``
-    at which it stops, on ``threads`` threads."""
-
-    nodes: int
-    seconds: float
-    gap: float = 1e-6
-    threads: int = 1
-
-
-@dataclass
-class FileAnswer:
-    """What a solver said of a model file.
-
-    Attributes:
-        status: one of :data:`STATUSES`; message: the solver's own status words.
-        objective: the objective it reports at its incumbent (None without one).
-        bound: the dual bound its status proves (None: none proven).
-        values: its incumbent by the map's column names (None without one).
-        nodes: branch-and-bound nodes; seconds: wall seconds of read and solve.
-        version: the solver's version; hit_wall: the wall-clock cap ended the solve.
-    """
-
-    status: str
-    message: str = ""
-    objective: float | None = None
-    bound: float | None = None
-    values: dict[str, float] | None = None
-    nodes: int | None = None
-    seconds: float = 0.0
-    version: str = ""
-    hit_wall: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -86,7 +48,9 @@ class FileSolver:
     column names in file order, limits, a start by column name or None) -> FileAnswer; the
     registered runner of the same name says whether it can run here. ``distrusted``: why its
     bounds do not count as proofs for the reference values (None: they count); its points
-    count either way, each checked."""
+    count either way, each checked. ``takes``: which models of its classes it takes (a
+    manifest row -> bool; None: all). ``own``: the project's own solver, which reads the
+    instance the model's map names rather than the file (no runner, no edition)."""
 
     name: str
     reads: tuple[str, ...]
@@ -94,16 +58,20 @@ class FileSolver:
     solve: Callable[[Path, list[str], FileLimits, dict[str, float] | None], FileAnswer]
     work: str
     distrusted: str | None = None
+    takes: Callable[[dict[str, str]], bool] | None = None
+    own: bool = False
 
     def cannot_run_here(self) -> str | None:
         """Why the solver cannot run on this machine (its runner's answer), None when it can."""
+        if self.own:
+            return None
         why = RUNNERS[self.name].can_run(Ask(method=False, here=True))
         return None if why is None else why.reason
 
     def refusal(self, size: ModelSize) -> str | None:
         """Why the solver's edition here takes no model of ``size`` (its runner's size limits,
         where its licence is size-limited), None when it does."""
-        if RUNNERS[self.name].edition is None:
+        if self.own or RUNNERS[self.name].edition is None:
             return None
         why = RUNNERS[self.name].can_run(Ask(method=False, size=size))
         return None if why is None else why.reason
@@ -282,6 +250,9 @@ FILE_SOLVERS: dict[str, FileSolver] = {
                      f"({param})", DISTRUSTED.get(n))
        for n, param in (("copt", "NodeLimit"), ("cplex", "mip.limits.nodes"),
                         ("gurobi", "NodeLimit"), ("xpress", "maxnode"))},
+    "lift": FileSolver("lift", ("mps", "lp", "nl"), frozenset({ModelClass.CONVEX_MIQP}),
+                       solve_lift, "nodes of each branch-and-bound search (R_0's and each "
+                       "class of face indices'), within the time cap", takes=takes, own=True),
 }
 
 
@@ -307,7 +278,7 @@ def solve_file(solver: str, path: str, names: list[str], limits: FileLimits,
     p = Path(path)
     quiet()
     with tempfile.TemporaryDirectory(prefix=f"bendbench-{solver}-") as tmp:
-        if p.suffix == ".gz":
+        if p.suffix == ".gz" and not s.own:  # the project's own reads the instance
             plain = Path(tmp) / p.name[:-3]
             with gzip.open(p, "rb") as src, open(plain, "wb") as dst:
                 shutil.copyfileobj(src, dst)

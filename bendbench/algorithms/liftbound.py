@@ -43,11 +43,13 @@ A / (1 + B) is largest. The bound returned is the least of U and the bounds of t
 
 **The stroke rule "either"** (models/FORMULATIONS.md): a stroke's term is the lesser of the
 first direction's and the second's, alpha + pi/2 - beta - theta2 = a - pi/2 (k_s - 1)
-- (-1)^k_s b - theta2 (theta2 = :func:`~bendbench.ground.energy.second_theta`). Each period
-then offers two options, each a term w (a + sign b - c)^2 of the same kind (:meth:`_Lifted.
-option`), and the minimum of the lesser is the least over the options: the search branches
-over options as it does over periods (the shift keeps both terms, so one stroke's period is
-still 0), and its bound is of min E_either.
+- (-1)^k_s b - theta2 (theta2 = :func:`~bendbench.ground.energy.second_theta`). In period k
+the two residuals are a + b and a - b (one for each parity of k) less constants; each line's
+term with one constant holds over two neighbouring periods. So a stroke's options are the
+pairs (line, offset pi j), each a term w (a +- b - c)^2 over a box of two periods
+(:meth:`_Lifted.option`, :meth:`_Lifted.box`), and the least lesser term is the least over
+the options: the search branches over options as it does over periods (the shift keeps the
+energy, so one stroke's a is still in period 0), and its bound is of min E_either.
 """
 
 from __future__ import annotations
@@ -64,93 +66,14 @@ from bendbench.ground.energy import STROKE_MODES, second_theta
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
+from .lifting import HALF_PI, QUARTER_PI, cut, lifted_energy, periods, unlift
 from .linsolve import FaceFactor, Factor
 from .polish import Quadratic, gpcg, pixel_index
 from .singularities import without_holes
 
-HALF_PI = math.pi / 2
-QUARTER_PI = math.pi / 4
-
-
-def periods(inst: Instance, a: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
-    """(n,) int: each free pixel's period floor(a / (pi/2)) of lifted angles a (n,), but the
-    strokes' own periods ``k`` (S,) where given (a stroke's a must lie in its period's
-    closed interval: ValueError otherwise)."""
-    nper = np.floor(np.asarray(a) / HALF_PI).astype(np.int64)
-    if k is not None:
-        s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-        k = np.asarray(k, dtype=np.int64)
-        off = a[s] - HALF_PI * k
-        if not np.all((off >= -1e-12) & (off <= HALF_PI + 1e-12)):
-            raise ValueError("a stroke's lifted angle lies outside its period")
-        nper[s] = k
-    return nper
-
-
-def lifted_energy(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None,
-                  q: np.ndarray | None = None, strokes: str = "first") -> float:
-    """The lifted energy of the module doc at a (n,) (radians, any reals) and b (n,) (in
-    [-pi/4, pi/4]) over the free pixels (row-major), each stroke in the period k (S,) (by
-    default the period of its a: :func:`periods`), each edge with the jump q_e (m,) on top of
-    the lift's (0 by default: :func:`cut`), its terms 2 [(a_i - a_j + pi/2 q_e)^2
-    + ((-1)^q_e b_i - b_j)^2]; under ``strokes="either"`` each stroke's term is the lesser of
-    its two directions' (module doc)."""
-    if strokes not in STROKE_MODES:
-        raise ValueError(f"strokes must be one of {STROKE_MODES}, got {strokes!r}")
-    i, j = edge_ends(inst)
-    q = np.zeros(i.size, dtype=np.int64) if q is None else np.asarray(q, dtype=np.int64)
-    s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
-    k = periods(inst, a, k)[s]
-    sign = 1.0 - 2.0 * np.mod(k, 2)
-    r = a[s] - HALF_PI * k + sign * b[s] - inst.theta
-    if strokes == "either":
-        r2 = a[s] - HALF_PI * (k - 1) - sign * b[s] - second_theta(inst.theta)
-        r = np.where(np.abs(r2) < np.abs(r), r2, r)
-    sq = 1.0 - 2.0 * np.mod(q, 2)
-    return float(2.0 * (((a[i] - a[j] + HALF_PI * q) ** 2).sum()
-                        + ((sq * b[i] - b[j]) ** 2).sum())
-                 + inst.w_beta * (b ** 2).sum() + (inst.weight * r ** 2).sum())
-
-
-def unlift(inst: Instance, a: np.ndarray, b: np.ndarray, k: np.ndarray | None = None,
-           q: np.ndarray | None = None
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The point (alpha, beta (H, W), p_right (H, W-1), p_up (H-1, W)) of lifted angles a, b
-    (n,): alpha = a - pi/2 n in [0, pi/2], beta = (-1)^n b, p_e = n_i - n_j, n the periods
-    (:func:`periods`, strokes' ``k`` (S,) where given), plus q_e (m,) where given; its
-    E_angle is :func:`lifted_energy` (a, b, k, q)."""
-    nper = periods(inst, a, k)
-    al = np.clip(a - HALF_PI * nper, 0.0, HALF_PI)
-    be = np.where(nper % 2 == 0, b, -b)
-    alpha = np.zeros(inst.mask.shape)
-    beta = np.zeros(inst.mask.shape)
-    alpha[inst.mask] = al
-    beta[inst.mask] = be
-    N = np.zeros(inst.mask.shape, dtype=np.int64)
-    N[inst.mask] = nper
-    p_right = np.where(inst.right_edges, N[:, :-1] - N[:, 1:], 0)
-    p_up = np.where(inst.up_edges, N[:-1, :] - N[1:, :], 0)
-    if q is not None:
-        ey, ex = np.nonzero(inst.right_edges)
-        fy, fx = np.nonzero(inst.up_edges)
-        p_right[ey, ex] += np.asarray(q)[:ey.size]
-        p_up[fy, fx] += np.asarray(q)[ey.size:]
-    return alpha, beta, p_right, p_up
-
-
-def cut(inst: Instance, face: int, index: int) -> np.ndarray:
-    """(m,) int: jumps ``index`` on the right edges below face number ``face``
-    (:func:`~bendbench.algorithms.singularities.faces`' order) down to the grid's lower side,
-    0 elsewhere: with them on top of a lift's, that face has index ``index`` and every other
-    face 0. A grid with a pixel that is not free is a ValueError."""
-    if not inst.mask.all():
-        raise ValueError("a cut is drawn on a grid whose pixels are all free")
-    W = inst.width
-    x, y = face % (W - 1), face // (W - 1)
-    q = np.zeros(inst.n_edges, dtype=np.int64)
-    q[np.arange(y + 1) * (W - 1) + x] = index  # right edges (x, 0..y), row-major first
-    return q
-
+#: The lifting's functions are this module's too (:mod:`bendbench.algorithms.lifting`).
+__all__ = ["HALF_PI", "QUARTER_PI", "LiftResult", "cut", "lifted_bound", "lifted_energy",
+           "periods", "split_gain", "unlift"]
 
 @dataclass(frozen=True)
 class LiftResult:
@@ -236,20 +159,7 @@ class _Lifted:
         self.a_lo = -reach
         self.a_hi = HALF_PI + reach
         self.a_lo[self.s[self.roots]], self.a_hi[self.s[self.roots]] = 0.0, HALF_PI  # period 0
-        if self.either:  # each line's box starts -pi/2 or 0 from a multiple of pi (``box``)
-            low = self.theta < QUARTER_PI
-            self.shift = np.stack([np.where(low, -HALF_PI, 0.0), np.where(low, 0.0, -HALF_PI)])
-            lo, hi = self.a_lo[self.s], self.a_hi[self.s]
-            j_lo = np.ceil((lo[None] - math.pi - self.shift) / math.pi).astype(np.int64)
-            j_hi = np.floor((hi[None] - self.shift) / math.pi).astype(np.int64)
-            line = np.arange(2)[:, None]  # the least and greatest options whose box meets a's
-            self.k_lo = (2 * j_lo + line).min(axis=0)
-            self.k_hi = (2 * j_hi + line).max(axis=0)
-            self.k_lo[self.roots], self.k_hi[self.roots] = 0, 1
-        else:
-            self.k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
-            self.k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
-            self.k_lo[self.roots] = self.k_hi[self.roots] = 0
+        self.k_lo, self.k_hi = self._options()
         Lb = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -self.sq, -self.sq]),
                             (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
                            shape=(n, n)).tocsr()
@@ -273,6 +183,24 @@ class _Lifted:
         np.add.at(self.c0, i, -2.0 * self.off)
         np.add.at(self.c0, j, 2.0 * self.off)
         self.d0 = float(2.0 * (self.off ** 2).sum())
+
+    def _options(self) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) each stroke's least and greatest option (:meth:`option`) whose box meets its
+        a's range; the root strokes' the options of period 0."""
+        if self.either:  # each line's box starts -pi/2 or 0 from a multiple of pi (``box``)
+            low = self.theta < QUARTER_PI
+            self.shift = np.stack([np.where(low, -HALF_PI, 0.0), np.where(low, 0.0, -HALF_PI)])
+            lo, hi = self.a_lo[self.s], self.a_hi[self.s]
+            j_lo = np.ceil((lo[None] - math.pi - self.shift) / math.pi).astype(np.int64)
+            j_hi = np.floor((hi[None] - self.shift) / math.pi).astype(np.int64)
+            line = np.arange(2)[:, None]
+            k_lo, k_hi = (2 * j_lo + line).min(axis=0), (2 * j_hi + line).max(axis=0)
+            k_lo[self.roots], k_hi[self.roots] = 0, 1
+            return k_lo, k_hi
+        k_lo = np.floor(self.a_lo[self.s] / HALF_PI).astype(np.int64)
+        k_hi = np.floor(self.a_hi[self.s] / HALF_PI).astype(np.int64)
+        k_lo[self.roots] = k_hi[self.roots] = 0
+        return k_lo, k_hi
 
     def option(self, t: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(sign, c) of option m of stroke t (any shapes that broadcast): its term is

@@ -42,8 +42,9 @@ import numpy as np
 from .colruns import decode, encode
 from .errors import FormatError
 from .gauge import gauge_to_box
-from .instance import MAX_CELLS, MAX_SIDE, Instance
+from .instance import MAX_CELLS, MAX_SIDE, Instance, read_instance
 from .jsonio import gunzipped, is_int, load_json, read_bytes, sha256_of, write_json
+from .names import inside
 
 FORMAT = "bendbench.colmap/2"
 #: The model file formats a map can describe.
@@ -70,6 +71,60 @@ CONSTANT_COLUMN = "ONE_VAR_CONSTANT"
 STROKE_KINDS = ("q", "y", "gamma")
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+# ---- the files a map names ---------------------------------------------------------------
+def _map_path(mp: Path, field: str, value: Any, folders: tuple[Path, ...]) -> Path:
+    """The file a map's ``field`` names, relative to the map's folder, only if it lies inside
+    one of ``folders`` (links resolved). A map never makes this program read a file elsewhere
+    (an absolute path, ``../..``, a link out)."""
+    if not isinstance(value, str) or not value:
+        raise FormatError("must be a relative file name", field, str(mp))
+    for folder in folders:
+        try:
+            return inside(folder, mp.parent / value, field)
+        except FormatError:
+            continue
+    raise FormatError(f"{value[:80]!r} lies outside the model's folder and its collection's "
+                      "instances/: a map names files of its own collection only", field,
+                      str(mp))
+
+
+def instance_path(colmap: dict[str, Any], mp: Path) -> Path | None:
+    """The instance file a map names (beside the model, or in the collection's
+    ``instances/``: ``../instances/NAME.json``), or None when it names none."""
+    if not colmap.get("instance_file"):
+        return None
+    return _map_path(mp, "instance_file", colmap["instance_file"],
+                     (mp.parent, mp.parent.parent / "instances"))
+
+
+def jumps_path(colmap: dict[str, Any], mp: Path) -> Path | None:
+    """The jumps file a qp_polish map names (beside the model), or None."""
+    if not colmap.get("jumps_file"):
+        return None
+    return _map_path(mp, "jumps_file", colmap["jumps_file"], (mp.parent,))
+
+
+def find_instance(colmap: dict[str, Any], mp: Path, given: str | None) -> Instance:
+    """The instance of the model whose map is ``mp``: the file ``given``, else the one the map
+    names (:func:`instance_path`); its name and size must be the map's (else FormatError)."""
+    named = instance_path(colmap, mp)
+    if given is not None:
+        inst = read_instance(given)
+    elif named is not None:
+        inst = read_instance(named)
+    else:
+        raise FormatError("the column map names no instance_file: pass --instance", None,
+                          str(mp))
+    if inst.name != colmap["instance"]:
+        raise FormatError(f"instance {inst.name} is not the model's {colmap['instance']}",
+                          "--instance")
+    size = (colmap.get("width", inst.width), colmap.get("height", inst.height))
+    if (inst.width, inst.height) != size:
+        raise FormatError(f"instance {inst.name} is {inst.width}x{inst.height}, the column map "
+                          f"says {size[0]}x{size[1]}", "--instance")
+    return inst
 
 
 # ---- writing -----------------------------------------------------------------------------------

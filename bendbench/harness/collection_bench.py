@@ -3,13 +3,15 @@
 
 For every model of an exported collection (``DIR/manifest.csv``) and every file solver that
 solves its class to global optimality (:data:`bendbench.runners.model_files.FILE_SOLVERS`:
-HiGHS on the MILPs and the convex QP, SCIP on every class), the solver reads the model's file
-as it is (its preferred format among those written) in a child process, on one thread, within a
-node limit (deterministic) and a wall-clock cap, from the model's own ``.sol`` where the
-collection has one. Its incumbent is checked against the model rebuilt from the file's sealed
-map (bounds, integrality, every row: :func:`bendbench.harness.feasibility.check_point`) and
-scored in the model's own objective by the project's code (an .nl file's epigraph columns left
-aside: the terms at the point); the solver's own objective is kept beside it, never used.
+HiGHS on the MILPs and the convex QP, SCIP on every class; the project's own ``lift``
+search on the exact ``miqp_gauge`` models, from the instance their map names), the solver
+reads the model's file as it is (its preferred format among those written) in a child
+process, on one thread, within a node limit (deterministic) and a wall-clock cap, from the
+model's own ``.sol`` where the collection has one. Its incumbent is checked against the model
+rebuilt from the file's sealed map (bounds, integrality, every row:
+:func:`bendbench.harness.feasibility.check_point`) and scored in the model's own objective by
+the project's code (an .nl file's epigraph columns left aside: the terms at the point); the
+solver's own objective is kept beside it, never used.
 
 What each solve said is one answer file, ``DIR/bench/answers/NAME.SOLVER.json``, and its raw
 point ``DIR/bench/points/NAME.SOLVER.sol`` (``=obj=`` the re-scored value, then ``COLUMN
@@ -174,7 +176,7 @@ def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: lis
          open_only: bool = False) -> list[Task]:
     """The solves to run: every model (smallest first; of one size, those the manifest
     knows no value of first, so that a run stopped early leaves the fewest unknown) by every
-    solver of ``solvers`` that solves its class, on the first format it reads that the
+    solver of ``solvers`` that solves its class and takes it, on the first format it reads that the
     collection wrote, unless the file's counts are over the solver's free-edition limits
     (checked before the file is read; each such solve is named in ``refused``); only the
     models of ``formulations`` where given, only those whose name matches one of the
@@ -204,7 +206,8 @@ def plan(root: Path, by_name: dict[str, dict[str, dict[str, str]]], solvers: lis
             continue
         for s in solvers:
             fs = FILE_SOLVERS[s]
-            if not any(c.value == row["model_class"] for c in fs.classes):
+            if not any(c.value == row["model_class"] for c in fs.classes) or (
+                    fs.takes is not None and not fs.takes(row)):
                 continue
             fmt = next((f for f in fs.reads if f in files), None)
             why = fs.refusal(row_size(files[fmt])) if fmt is not None else None

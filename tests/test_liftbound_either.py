@@ -22,6 +22,7 @@ from bendbench.algorithms.polish import polish_exact
 from bendbench.ground.energy import best_stroke_choice, energy
 from bendbench.ground.instance import Instance
 from bendbench.instances import generate
+from conftest import tiny
 
 _ENUMERATED: dict[str, dict[tuple[int, ...], float]] = {}
 
@@ -136,3 +137,59 @@ def test_an_unknown_stroke_rule_is_refused() -> None:
         lb.lifted_bound(inst, 1.0, strokes="second")
     with pytest.raises(ValueError, match="strokes must be one of"):
         lb.lifted_energy(inst, np.zeros(inst.n_free), np.zeros(inst.n_free), strokes="x")
+
+
+def _least_edge_energy(C: np.ndarray, sub: tuple[int, ...], t: tuple[int, ...]) -> float:
+    """2 ||r||^2 least over residuals r whose face sums are pi/2 t on the faces ``sub``."""
+    Cs = C[list(sub)]
+    tt = np.array(t, dtype=float) * math.pi / 2
+    return float(2 * tt @ np.linalg.solve(Cs @ Cs.T, tt))
+
+
+def test_the_constants_of_three_and_four_faces_are_their_least_edge_energies() -> None:
+    """Over every 3 and 4 faces of a 5x5 grid and every sign: the least edge energy of an
+    alternating chain of three is THREE_COST, of any other three THREE_COST_OTHER, of four
+    FOUR_COST (the least-norm residuals with those face sums)."""
+    inst = generate("lines", 5, 5, seed=1)
+    F = sg.faces(inst)
+    C = np.zeros((F.shape[0], inst.n_edges))
+    for f, e in enumerate(F):
+        np.add.at(C[f], e, [1.0, -1.0, -1.0, 1.0])  # face_indices' signs
+    adj = (np.abs(C @ C.T) > 0.5) & ~np.eye(F.shape[0], dtype=bool)
+    chain, other = math.inf, math.inf
+    for sub in itertools.combinations(range(F.shape[0]), 3):
+        A = adj[np.ix_(sub, sub)]
+        for t in itertools.product((1, -1), repeat=3):
+            mid = int(np.argmax(A.sum(axis=1)))
+            alt = A.sum() == 4 and all(t[k] == -t[mid] for k in range(3) if k != mid)
+            e = _least_edge_energy(C, sub, t)
+            chain, other = (min(chain, e), other) if alt else (chain, min(other, e))
+    four = min(_least_edge_energy(C, sub, (1, *t))
+               for sub in itertools.combinations(range(F.shape[0]), 4)
+               for t in itertools.product((1, -1), repeat=3))
+    assert chain == pytest.approx(fi.THREE_COST, rel=1e-12)
+    assert other == pytest.approx(fi.THREE_COST_OTHER, rel=1e-12)
+    assert four == pytest.approx(fi.FOUR_COST, rel=1e-12)
+    assert fi.THREE_COST < fi.THREE_COST_OTHER <= fi.FOUR_COST
+
+
+def test_each_pair_and_chain_class_is_what_it_stands_for_and_its_bounds_hold() -> None:
+    """The jumps of every apart pair and alternating chain give exactly that index vector;
+    its cheap bound lies below the least E_either at those jumps (the polish, every stroke
+    choice) and below each class search's points, and the search's bound below them."""
+    inst = tiny(5, 5, [(0, 0, 0.3, 1e-3), (4, 4, 2.0, 1e-3)], name="5x5-weak")
+    nf = sg.faces(inst).shape[0]
+    rng = np.random.default_rng(5)
+    runs = fi.apart_pairs(inst, math.inf) + fi.alternating_chains(inst, math.inf)
+    assert len(runs) == 2 * (nf * (nf - 1) // 2 - 24) + 52  # 24 shared edges, 52 chains
+    for low, q in runs[::7]:
+        for sign in (1, -1):
+            a, b = rng.uniform(-3, 3, inst.n_free), rng.uniform(-0.7, 0.7, inst.n_free)
+            pt = lb.unlift(inst, a, b, None, sign * q)
+            k = sg.face_indices(inst, pt[0], pt[2], pt[3])
+            assert set(np.flatnonzero(k).tolist()) and set(np.abs(k).tolist()) <= {0, 1}
+            e = min(polish_exact(inst, pt[2], pt[3], np.array(c))[2]
+                    for c in itertools.product((0, 1), repeat=inst.n_strokes))
+            assert low <= e + 1e-9
+            r = lb.lifted_bound(inst, e + 1.0, q=sign * q, strokes="either")
+            assert r.complete and low <= r.best + 1e-9 and r.bound <= e + 1e-9

@@ -28,10 +28,15 @@ Under the stroke rule "either" the same classes bound min E_either: the searches
 rule (:mod:`~bendbench.algorithms.liftbound`), every class constant is an edge energy (the
 same under either rule), and the fold, which bounds only the first direction's strokes, gives
 way to 0 for the rest of the energy (:class:`~bendbench.algorithms.singularities.NoFold`).
+With that rest the classes of two or more faces are split finer: exactly two faces apart,
+and exactly an alternating chain of three, are searched (their cuts summed:
+:func:`apart_pairs`, :func:`alternating_chains`); two neighbours of one sign cost
+PAIR_COST_SAME, any other three THREE_COST_OTHER and four or more FOUR_COST.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -61,6 +66,13 @@ from .singularities import (
 FACE_COST_2 = math.pi ** 2 / 2
 PAIR_COST_SHARED = math.pi ** 2 / 5
 PAIR_COST_SAME = math.pi ** 2 / 3
+#: The least edge energy of faces of unit index, 2 (pi/2)^2 t'(4I - A)^-1 t (A: which of
+#: them share an edge, t their indices): three in a chain with alternating signs 2 pi^2 / 7;
+#: any other three pi^2/5 + pi^2/8 (a dipole and a lone face); four or more pi^2 / 3 (a
+#: square of four, alternating: more faces' constraints only raise the least norm).
+THREE_COST = 2 * math.pi ** 2 / 7
+THREE_COST_OTHER = math.pi ** 2 / 5 + math.pi ** 2 / 8
+FOUR_COST = math.pi ** 2 / 3
 
 
 #: How many searches :func:`targeted_bound` makes at most.
@@ -186,6 +198,53 @@ def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return shared_edge >= 0, both, shared_edge
 
 
+def apart_pairs(inst: Instance, target: float) -> list[tuple[float, np.ndarray]]:
+    """For every two faces f, g that share no edge, the cheap bound of the points whose
+    singular faces are exactly f and g, of unit index, and the jumps of two of their four
+    sign classes (the other two are their negatives): FACE_COST each, and the rings of one
+    of them that neither hold the other nor touch its edges (each encloses that face's index
+    alone: :func:`single_face_bounds`). Only the pairs whose bound lies below ``target``.
+    Every other term is left at 0: for a rest of the energy bounded by 0 (NoFold)."""
+    F = faces(inst)
+    W = inst.width - 1
+    shared, _, _ = _pairs(inst)
+    a, b = np.triu_indices(F.shape[0], k=1)
+    out = []
+    for f, g in zip(a[~shared], b[~shared], strict=True):
+        d = max(abs(f % W - g % W), abs(f // W - g // W))  # rings up to d - 2 leave g out
+        best = 0.0
+        for h in (f, g):
+            cost = 0.0
+            for r in range(1, min(RINGS, d - 2) + 1):
+                if ring_edges(inst, int(h), r) is None:
+                    break
+                cost += math.pi ** 2 / (16 * r + 8)
+            best = max(best, cost)
+        low = 2 * FACE_COST + best
+        if low < target:
+            for sign in (1, -1):
+                out.append((low, cut(inst, int(f), 1) + cut(inst, int(g), sign)))
+    return out
+
+
+def alternating_chains(inst: Instance, target: float) -> list[tuple[float, np.ndarray]]:
+    """For every chain of three faces f - h - g (h shares an edge with each), the jumps of
+    the points whose singular faces are exactly those, of indices 1, -1, 1 (their negatives
+    are the other sign class) with their cheap bound THREE_COST, where it lies below
+    ``target``; for a rest of the energy bounded by 0 (NoFold)."""
+    if THREE_COST >= target:
+        return []
+    F = faces(inst)
+    shared, _, _ = _pairs(inst)
+    a, b = np.triu_indices(F.shape[0], k=1)
+    near: dict[int, list[int]] = {}
+    for f, g in zip(a[shared], b[shared], strict=True):
+        near.setdefault(int(f), []).append(int(g))
+        near.setdefault(int(g), []).append(int(f))
+    return [(THREE_COST, cut(inst, f, 1) - cut(inst, h, 1) + cut(inst, g, 1))
+            for h, ends in sorted(near.items()) for f, g in itertools.combinations(ends, 2)]
+
+
 def classes_bound(inst: Instance, target: float, time_limit: float,
                   drops: FoldDrops | NoFold | None = None, strokes: str = "first",
                   node_limit: int = 100000) -> ClassesResult:
@@ -208,6 +267,10 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
         rest = np.maximum(drops.without(both), 0.0)
         other = np.where(shared, PAIR_COST_SAME, 2 * FACE_COST) + rest
         pairs = float(other.min())
+        if isinstance(drops, NoFold):  # two faces apart and chains of three are searched
+            pairs = min(PAIR_COST_SAME, THREE_COST_OTHER, FOUR_COST)
+            dipoles += apart_pairs(inst, min(target, face_2, pairs))
+            dipoles += alternating_chains(inst, min(target, face_2, pairs))
         for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target)):
             q = np.zeros(inst.n_edges, dtype=np.int64)
             q[edge[k]] = 1

@@ -62,11 +62,14 @@ export: $(STAMP)
 # (deterministic; a 30 s wall-clock cap, which the answers flag when it ends a solve), every
 # point checked and re-scored; the larger models keep the export's values (the shipped best
 # points and the proven bounds); collection.solu, manifest.csv and the answers' table then
-# go to results/collection.
+# go to results/collection. The project's own lift search (the instance of each exact
+# miqp_gauge model, under either stroke rule) then runs with 100000 nodes a search and a
+# 300 s cap; the twins carry its proofs to the other exact models.
 # Resumable: an answer whose model file and limits are unchanged is kept once its point
 # checks again.
 bench-collection: export
 	$(BIN)/bendbench bench-collection collection --nodes 5000 --seconds 30 --max-free-pixels 256 --jobs 2 --quiet
+	$(BIN)/bendbench bench-collection collection --solvers lift --nodes 100000 --seconds 300 --max-free-pixels 256 --jobs 2 --quiet
 	mkdir -p results/collection
 	cp collection/manifest.csv collection/collection.solu collection/bench/answers.csv results/collection/
 

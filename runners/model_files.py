@@ -50,7 +50,8 @@ class FileSolver:
     bounds do not count as proofs for the reference values (None: they count); its points
     count either way, each checked. ``takes``: which models of its classes it takes (a
     manifest row -> bool; None: all). ``own``: the project's own solver, which reads the
-    instance the model's map names rather than the file (no runner, no edition)."""
+    instance the model's map names rather than the file (no runner, no edition) and runs
+    only when named."""
 
     name: str
     reads: tuple[str, ...]

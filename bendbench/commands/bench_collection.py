@@ -17,7 +17,8 @@ def arguments(c: argparse.ArgumentParser) -> None:
     """``bendbench bench-collection``'s arguments."""
     c.add_argument("directory", help="the collection folder (bendbench export-collection)")
     c.add_argument("--solvers", help=f"comma-separated, among {', '.join(FILE_SOLVERS)} "
-                   "(default: every one that runs here)")
+                   "(default: every one that runs here but the project's own lift, "
+                   "which runs when named, with limits of its own)")
     c.add_argument("--nodes", type=int, default=collection_bench.DEFAULT_NODES,
                    help="branch-and-bound nodes per solve: the deterministic limit")
     c.add_argument("--seconds", type=float, default=collection_bench.DEFAULT_SECONDS,

@@ -398,7 +398,8 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
                      ) -> BenchSummary:
     """Run the file solvers on the collection in ``directory`` and write its reference values
     (see the module doc). ``solvers``: names of :data:`FILE_SOLVERS` (default: every one that
-    can run here); ``limits``: per solve (default DEFAULT_NODES nodes, DEFAULT_SECONDS s);
+    can run here but the project's own, named only); ``limits``: per solve (default
+    DEFAULT_NODES nodes, DEFAULT_SECONDS s);
     ``max_free_pixels``: leave larger models unsolved (their export values stay); ``jobs``
     solves at a time; ``progress`` gets one line per solve; ``solve`` False: run nothing, write
     the reference values from the answers kept under any limits (each checked again);
@@ -410,7 +411,8 @@ def bench_collection(directory: str | os.PathLike[str], solvers: list[str] | Non
         raise FormatError("no manifest.csv in this folder (bendbench export-collection writes "
                           "one)", None, str(root))
     limits = limits or FileLimits(DEFAULT_NODES, DEFAULT_SECONDS)
-    names = solvers or [n for n, s in FILE_SOLVERS.items() if s.cannot_run_here() is None]
+    names = solvers or [n for n, s in FILE_SOLVERS.items()
+                        if s.cannot_run_here() is None and not s.own]
     for n in names:
         if n not in FILE_SOLVERS:
             raise FormatError(f"unknown file solver {n!r}; known: {', '.join(FILE_SOLVERS)}",

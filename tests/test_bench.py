@@ -140,6 +140,7 @@ def _env() -> dict[str, str]:
     return fake_runner_env()
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_loses_no_finished_cell(tmp_path: Path) -> None:
     suite = write_suite(tmp_path / "s.json", tiny_instances(6), [{"solver": "fake_slow"}])
     out = tmp_path / "out"
@@ -504,7 +505,8 @@ def _alive(pid: int) -> bool:
         return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGINT, marks=pytest.mark.slow),
+                                 signal.SIGTERM])
 def test_an_interrupted_bench_ends_at_once_in_one_line_and_keeps_its_records(
         tmp_path: Path, sig: signal.Signals) -> None:
     """Ctrl-C (or SIGTERM) with cells in flight: the command ends within seconds, not after

@@ -162,7 +162,7 @@ def test_the_collection_takes_its_references_from_the_committed_bests(tmp_path: 
     assert solu[0] == "=opt=" and float(solu[2]) == pytest.approx(entry["E_angle"], rel=1e-12)
 
 
-@pytest.mark.parametrize("builder", ["pyomo", "arrays"])
+@pytest.mark.parametrize("builder", [pytest.param("pyomo", marks=pytest.mark.slow), "arrays"])
 def test_a_shipped_sol_imports_to_its_solu_value_and_e_angle(tmp_path: Path,
                                                              builder: str) -> None:
     """MIPLIB's promise: the .sol shipped with a model, read back by import-solution, has the

@@ -433,8 +433,9 @@ def test_an_export_on_two_jobs_writes_the_same_collection(tmp_path: Path) -> Non
     assert len(one) > 20 and one == two
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
-@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("sig,jobs", [  # the other two pairs: the slow tests
+    ("SIGTERM", 1), ("SIGINT", 2), pytest.param("SIGTERM", 2, marks=pytest.mark.slow),
+    pytest.param("SIGINT", 1, marks=pytest.mark.slow)])
 def test_an_interrupted_export_leaves_no_temporary_file(jobs: int, sig: str,
                                                         tmp_path: Path) -> None:
     """Stopped while it writes (after its first model), the export ends with one line (after

@@ -145,7 +145,8 @@ def test_lns_reaches_the_brute_force_optimum_on_a_tiny_instance() -> None:
 
 
 @pytest.mark.skipif(not HAS_SCIP, reason="pyscipopt is not installed")
-@pytest.mark.parametrize("inst", [T32, T23], ids=lambda i: i.name)
+@pytest.mark.parametrize("inst", [pytest.param(T32, marks=pytest.mark.slow), T23],
+                         ids=lambda i: i.name)
 def test_a_window_over_the_whole_grid_is_the_exact_problem(inst) -> None:  # noqa: ANN001
     best = brute_force_once(inst).energy
     H, W = inst.height, inst.width

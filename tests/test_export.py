@@ -365,7 +365,8 @@ def test_solution_only_for_qp_polish(tmp_path: Path) -> None:
         export(inst, "milp", "lp", tmp_path / "m.lp", solution=sol)
 
 
-@pytest.mark.parametrize("fmt", FILE_FORMATS)
+@pytest.mark.parametrize("fmt", [f if f == "nl" else pytest.param(f, marks=pytest.mark.slow)
+                                 for f in FILE_FORMATS])
 def test_same_call_same_bytes_across_processes(fmt: str, tmp_path: Path) -> None:
     small().write(tmp_path / "i.json")
     outs = []

@@ -80,7 +80,8 @@ def test_the_lifted_energy_is_e_either_at_the_unlifted_point(inst: Instance,
             assert np.allclose(x + sign * b[s] - c, resid, atol=1e-12)
 
 
-@pytest.mark.parametrize("inst", [with_faces()[0], with_faces()[3]], ids=lambda i: i.name)
+@pytest.mark.parametrize("inst", [pytest.param(with_faces()[0], marks=pytest.mark.slow),
+                                  with_faces()[3]], ids=lambda i: i.name)
 def test_r0_and_the_classes_are_the_enumerated_least_e_either(inst: Instance) -> None:
     """R_0's search under "either" closes at the least enumerated E_either without a singular
     face and meets a point of that value; the classes' bound lies below every enumerated

@@ -60,7 +60,8 @@ def test_bonmin_outer_approximation_needs_bounded_jumps() -> None:
 
 
 @pytest.mark.parametrize("solver,options", [
-    ("bonmin", {}), ("bonmin", {"algorithm": "B-OA", "jump_bounds": "tight"}), ("shot", {}),
+    ("bonmin", {}), pytest.param("bonmin", {"algorithm": "B-OA", "jump_bounds": "tight"},
+                                 marks=pytest.mark.slow), ("shot", {}),
 ])
 def test_time_limit_holds_within_the_default_grace(solver: str, options: dict) -> None:
     """On crossing-16-s1's exact MIQP (none of them finishes in 4 s) the run stops by itself:

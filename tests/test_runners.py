@@ -327,6 +327,7 @@ def test_a_missing_solver_is_skipped_with_reason(solver: str, package: str,
     assert out.solution is None
 
 
+@pytest.mark.slow
 def test_scip_on_a_32x32_grid_returns_a_verified_point_within_its_limit() -> None:
     """The .nl route spent its limit in SCIP's dense curvature check at 1024 free pixels and
     was killed (results/scip_input.md); the default input (arrays) returns a checked point,
@@ -505,7 +506,9 @@ def test_cbc_solves_an_instance_with_a_300_character_name() -> None:
 WORK_AMOUNT = {"ticks": 5.0, "work units": 0.005, "nodes": 3, "windows": 2, "starts": 20}
 
 
-@pytest.mark.parametrize("name", sorted(n for n, r in RUNNERS.items() if r.work is not None))
+@pytest.mark.parametrize("name", [n if n != "lns" else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in sorted(n for n, r in RUNNERS.items()
+                                                  if r.work is not None)])
 def test_a_work_limit_gives_the_same_answer_twice(name: str) -> None:
     """Every runner that declares a work limit: the same cell twice under it (one thread)
     gives the same status, point, objective and bound, and it stopped on the work limit,

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from test_collection_bench import small_suite, solu
 from test_collection_shared import _answers
 
 from bendbench.ground.colmap import column_names, map_path
+from bendbench.ground.energy import energy
 from bendbench.harness.collection import export_collection
 from bendbench.harness.collection_bench import _models, bench_collection, plan
 from bendbench.harness.collection_twins import (
@@ -139,3 +141,25 @@ def test_the_plan_takes_name_patterns_and_the_open_models_only(twins: Path) -> N
     assert {t.name for t in open_} == {t.name for t in plan(root, by_name, ["highs"])
                                        if status[t.name] != "opt"}
     assert any(s == "opt" for s in status.values())
+
+
+def test_a_point_of_one_energy_is_scored_in_the_models_of_the_others(twins: Path) -> None:
+    """The milp's optimum (exact for E_L1) reaches the squared-strokes minlp_l1 (E_mixed) as a
+    checked point whose value is E_mixed at that grid point, and the E_mixed models hold no
+    answer of their own: the point is the only one they have."""
+    root = twins.resolve()
+    answers = _answers(twins)
+    _, by_name = _models(root)
+    got = twin_points(root, by_name, answers, lambda n: None)
+    sq = "cbsmall_minlp_l1_sq-jt-sf"
+    assert sq not in answers and got[sq][0]["feasible"]
+    a = answers[MILP][0]
+    file = root / next(iter(by_name[MILP].values()))["file"]
+    colmap = load_map(file)
+    values = read_solution_file(root / a["point_file"]).values
+    inst = find_instance(colmap, map_path(file), None)
+    check = check_point(inst, colmap, {n: values[n] for n in column_names(colmap)})
+    pt = check.point
+    assert pt is not None
+    e = energy(inst, pt[0], pt[1], np.rint(pt[2]), np.rint(pt[3])).E_mixed
+    assert got[sq][0]["objective_rescored"] == pytest.approx(e, rel=1e-9, abs=1e-12)

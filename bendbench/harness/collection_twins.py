@@ -9,7 +9,9 @@ never above it. So the best point an exact model's solver found is, mapped throu
 energy, checked against that model rebuilt from its map and re-scored in its own objective
 (:func:`twin_points`): ``strokes=either`` models thus get the points of ``strokes=first``
 ones (the either energy is never above the first at a point), ``miqp_gauge`` those of
-``miqp_exact``, ``minlp_l1`` those of ``milp``, and the other way round.
+``miqp_exact``, ``minlp_l1`` those of ``milp``, and the other way round. The points go to
+the models of the instance's other energies too, scored in theirs: a field optimal for
+E_either may be the best known of E_mixed or E_L1 under that rule.
 
 An exact model (:func:`energy_class`: no relaxation, free jumps, a ``miqp_gauge`` whose
 ``upper_bound`` is ``auto``) has the optimum min E over the grid under its stroke rule, the
@@ -98,24 +100,27 @@ def _classes(by_name: dict[str, dict[str, dict[str, str]]]
 def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
                 answers: dict[str, list[dict[str, Any]]],
                 value_of: Callable[[str], float | None]) -> dict[str, list[dict[str, Any]]]:
-    """By model name, the answers of status :data:`TWIN_POINT`: for each instance and energy,
-    the best point of its exact models under each stroke rule (``answers``, each checked),
-    mapped into every model of that energy whose best known value (``value_of``) it would
-    lower by more than 1e-9 relative, checked there, re-scored, and written as MIPLIB's
-    ``.sol`` under :data:`TWIN_POINTS` (every column of every format of the model, so that
-    each of its files can get it)."""
+    """By model name, the answers of status :data:`TWIN_POINT`: for each instance, the best
+    point of its exact models of each energy under each stroke rule (``answers``, each
+    checked), scored in the energy and rule of every jump model of the instance (each holds
+    every grid point its jump bounds allow: a field optimal for one energy may be the best
+    known of another), the least mapped into each model whose best known value
+    (``value_of``) it would lower by more than 1e-9 relative, checked there, re-scored, and
+    written as MIPLIB's ``.sol`` under :data:`TWIN_POINTS` (every column of every format of
+    the model, so that each of its files can get it)."""
     classes = _classes(by_name)
-    groups: dict[tuple[str, str], list[str]] = {}
-    for name, (inst_name, kind, _, _) in classes.items():
-        groups.setdefault((inst_name, kind), []).append(name)
+    groups: dict[str, list[str]] = {}
+    for name, (inst_name, _, _, _) in classes.items():
+        groups.setdefault(inst_name, []).append(name)
     out: dict[str, list[dict[str, Any]]] = {}
-    for (_, kind), names in sorted(groups.items()):
-        sources = []  # the best answer of the group's exact models under each rule
-        for rule in ("first", "either"):
-            pts = [(n, a) for n in names if classes[n][2:] == (rule, True)
-                   for a in [best_answer(answers.get(n, []))] if a is not None]
-            if pts:
-                sources.append(min(pts, key=lambda x: float(x[1]["objective_rescored"])))
+    for _, names in sorted(groups.items()):
+        sources = []  # the best answer of the instance's exact models of each energy and rule
+        for kind in sorted({classes[n][1] for n in names}):
+            for rule in ("first", "either"):
+                pts = [(n, a) for n in names if classes[n][1:] == (kind, rule, True)
+                       for a in [best_answer(answers.get(n, []))] if a is not None]
+                if pts:
+                    sources.append(min(pts, key=lambda x: float(x[1]["objective_rescored"])))
         grid = []
         for src, a in sources:
             row = by_name[src].get(str(a["file_format"]))
@@ -127,7 +132,7 @@ def twin_points(root: Path, by_name: dict[str, dict[str, dict[str, str]]],
             if got is not None:
                 grid.append((src, a, *got))
         for name in names:
-            rule = classes[name][2]
+            kind, rule = classes[name][1:3]
             scored = [(float(getattr(energy(inst, *pt, strokes=rule), kind)), src, a, pt)
                       for src, a, inst, pt in grid if src != name]
             if not scored:

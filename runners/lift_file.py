@@ -11,7 +11,8 @@ collection gives one (the model's objective there, an upper value), and its best
 handed back in the model's columns with its auxiliaries tight (the builder's
 :meth:`~bendbench.models.export.Built.values_at`). As for every file solver, nothing is
 believed: the caller checks the point against the model rebuilt from its map and scores it in
-the model's objective; the bound is the search's claim, kept with its status (``optimal``
+the model's objective; the bound (the larger of the search's and, under the first rule, the
+fold bound's) is the search's claim, kept with its status (``optimal``
 when it reaches the point's value within the gap, relative or ABS_GAP, else ``stopped``).
 """
 
@@ -101,18 +102,19 @@ def solve_lift(path: Path, names: list[str], limits: FileLimits,
     floor = fold_bound(inst).bound if rule == "first" else 0.0
     out = lift_bound(inst, upper, floor, SEARCH_SHARE * limits.seconds, strokes=rule,
                      node_limit=limits.nodes)
+    bound = max(out.bound, floor)  # the fold bounds min E_angle too (the first rule)
     fig = out.figures
     closed = bool(fig.get("lift_complete")) and fig.get("classes_closed", 0) == fig.get(
         "classes", 0)
     nodes = int(fig.get("lift_nodes", 0)) + int(fig.get("classes_nodes", 0))
     if out.point is None:  # no point below the upper value: the bound alone
         return FileAnswer("stopped", "no point below the start's objective; the bound holds",
-                          None, out.bound, None, nodes, version=version, hit_wall=not closed)
+                          None, bound, None, nodes, version=version, hit_wall=not closed)
     _, vals = built.values_at(out.point)
     keep = set(names)
     values = {k: float(v) for k, v in vals.items() if k in keep and v is not None}
     value = energy(inst, *out.point, strokes=rule).E_angle
-    status = "optimal" if out.bound >= value - limits.gap * abs(value) - ABS_GAP else "stopped"
+    status = "optimal" if bound >= value - limits.gap * abs(value) - ABS_GAP else "stopped"
     return FileAnswer(status, "the searches closed" if closed else "a search stayed open",
-                      value, out.bound, values, nodes, version=version, hit_wall=not closed)
+                      value, bound, values, nodes, version=version, hit_wall=not closed)
 

@@ -6,12 +6,14 @@ exact models of that energy and rule."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 from test_collection_bench import solu
 from test_liftbound_either import enumerate_either
 
+from bendbench.algorithms.foldbound import fold_bound
 from bendbench.harness.collection import export_collection
 from bendbench.harness.collection_bench import bench_collection
 from bendbench.harness.collection_values import proves
@@ -80,3 +82,21 @@ def test_lift_takes_only_the_exact_gauge_models() -> None:
     assert not takes({**row, "options": json.dumps({"upper_bound": 3.0})})
     assert not takes({**row, "formulation": "miqp_exact"})
     assert not takes({**row, "options": "{not json"})
+
+
+def test_a_search_stopped_by_its_node_limit_keeps_the_fold_under_the_first_rule(
+        lifted: Path, tmp_path: Path) -> None:
+    """With one node a search, the first rule's answer is stopped or optimal with a bound no
+    lower than the fold bound (which bounds min E_angle) and no higher than the optimum."""
+    copy = tmp_path / "c"
+    shutil.copytree(lifted, copy)
+    shutil.rmtree(copy / "bench")
+    bench_collection(copy, ["lift"], FileLimits(1, 60.0))
+    fold = fold_bound(square()).bound
+    best = brute_force_once(square()).energy
+    first = [json.loads(p.read_text())
+             for p in (copy / "bench" / "answers").glob("*sf-ua.lift.json")]
+    assert first
+    for a in first:
+        assert a["status"] in ("optimal", "stopped")
+        assert fold - 1e-12 <= a["bound"] <= best + 1e-9

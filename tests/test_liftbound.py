@@ -294,17 +294,22 @@ def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value
 
 
-_ENUMERATED: dict[str, dict[tuple[int, ...], float]] = {}
+_ENUMERATED: dict[tuple[str, str], dict[tuple[int, ...], float]] = {}
 
 
-def enumerate_by_indices(inst: Instance) -> dict[tuple[int, ...], float]:
-    """The least E_angle of each vector of face indices over jumps in {-1, 0, 1}^E (angles
-    polished exactly): upper values of each class's least E_angle (once per content)."""
-    if inst.content_sha256 in _ENUMERATED:
-        return _ENUMERATED[inst.content_sha256]
+def enumerate_by_indices(inst: Instance, strokes: str = "first"
+                         ) -> dict[tuple[int, ...], float]:
+    """The least E_angle (under ``strokes="either"``: E_either, every stroke choice q in
+    {0, 1}^S) of each vector of face indices over jumps in {-1, 0, 1}^E (angles polished
+    exactly): upper values of each class's least energy (once per content and rule)."""
+    key = (inst.content_sha256, strokes)
+    if key in _ENUMERATED:
+        return _ENUMERATED[key]
     er, eu = inst.right_edges, inst.up_edges
     nr = int(er.sum())
     F = sg.faces(inst)
+    choices = list(itertools.product((0, 1), repeat=inst.n_strokes)) if strokes == "either" \
+        else [None]
     best: dict[tuple[int, ...], float] = {}
     for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
         p = np.array(combo)
@@ -312,9 +317,10 @@ def enumerate_by_indices(inst: Instance) -> dict[tuple[int, ...], float]:
         pr = np.zeros(er.shape, np.int64)
         pu = np.zeros(eu.shape, np.int64)
         pr[er], pu[eu] = p[:nr], p[nr:]
-        e = polish_exact(inst, pr, pu)[2]
-        best[k] = min(best.get(k, math.inf), e)
-    _ENUMERATED[inst.content_sha256] = best
+        for q in choices:
+            e = polish_exact(inst, pr, pu, None if q is None else np.array(q))[2]
+            best[k] = min(best.get(k, math.inf), e)
+    _ENUMERATED[key] = best
     return best
 
 

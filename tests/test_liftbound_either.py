@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 from test_bounds import certified, certified_instance
-from test_liftbound import random_lifted, with_faces
+from test_liftbound import enumerate_by_indices, random_lifted, with_faces
 
 from bendbench.algorithms import faceindex as fi
 from bendbench.algorithms import liftbound as lb
@@ -24,29 +24,10 @@ from bendbench.ground.instance import Instance
 from bendbench.instances import generate
 from conftest import tiny
 
-_ENUMERATED: dict[str, dict[tuple[int, ...], float]] = {}
-
 
 def enumerate_either(inst: Instance) -> dict[tuple[int, ...], float]:
-    """The least E_either of each vector of face indices over jumps in {-1, 0, 1}^E and every
-    stroke choice q in {0, 1}^S, angles polished exactly (once per content)."""
-    if inst.content_sha256 in _ENUMERATED:
-        return _ENUMERATED[inst.content_sha256]
-    er, eu = inst.right_edges, inst.up_edges
-    nr = int(er.sum())
-    F = sg.faces(inst)
-    best: dict[tuple[int, ...], float] = {}
-    for combo in itertools.product((-1, 0, 1), repeat=inst.n_edges):
-        p = np.array(combo)
-        k = tuple((p[F[:, 0]] + p[F[:, 3]] - p[F[:, 1]] - p[F[:, 2]]).tolist())
-        pr = np.zeros(er.shape, np.int64)
-        pu = np.zeros(eu.shape, np.int64)
-        pr[er], pu[eu] = p[:nr], p[nr:]
-        for q in itertools.product((0, 1), repeat=inst.n_strokes):
-            e = polish_exact(inst, pr, pu, np.array(q))[2]
-            best[k] = min(best.get(k, math.inf), e)
-    _ENUMERATED[inst.content_sha256] = best
-    return best
+    """The least E_either of each vector of face indices (:func:`enumerate_by_indices`)."""
+    return enumerate_by_indices(inst, "either")
 
 
 @pytest.mark.parametrize("inst", [*with_faces(), generate("spiral", 6, 6, seed=1),

@@ -158,13 +158,17 @@ def test_the_constants_of_three_and_four_faces_are_their_least_edge_energies() -
 def test_each_pair_and_chain_class_is_what_it_stands_for_and_its_bounds_hold() -> None:
     """The jumps of every apart pair and alternating chain give exactly that index vector;
     its cheap bound lies below the least E_either at those jumps (the polish, every stroke
-    choice) and below each class search's points, and the search's bound below them."""
+    choice) and below each class search's points, and the search's bound below them; the
+    rings are the ones that fit the grid and leave the other face out."""
     inst = tiny(5, 5, [(0, 0, 0.3, 1e-3), (4, 4, 2.0, 1e-3)], name="5x5-weak")
     nf = sg.faces(inst).shape[0]
     rng = np.random.default_rng(5)
-    runs = fi.apart_pairs(inst, math.inf) + fi.alternating_chains(inst, math.inf)
+    apart = fi.apart_pairs(inst, math.inf)
+    assert apart is not None
+    runs = apart + fi.alternating_chains(inst, math.inf)
     assert len(runs) == 2 * (nf * (nf - 1) // 2 - 24) + 52  # 24 shared edges, 52 chains
-    for low, q in runs[::7]:
+    for low, spec in runs[::7]:
+        q = fi.class_jumps(inst, spec)
         for sign in (1, -1):
             a, b = rng.uniform(-3, 3, inst.n_free), rng.uniform(-0.7, 0.7, inst.n_free)
             pt = lb.unlift(inst, a, b, None, sign * q)
@@ -175,3 +179,28 @@ def test_each_pair_and_chain_class_is_what_it_stands_for_and_its_bounds_hold() -
             assert low <= e + 1e-9
             r = lb.lifted_bound(inst, e + 1.0, q=sign * q, strokes="either")
             assert r.complete and low <= r.best + 1e-9 and r.bound <= e + 1e-9
+
+
+def test_the_pairs_rings_are_the_ones_that_fit_and_leave_the_other_face_out() -> None:
+    """On an 11x11 grid (10x10 faces): a face with three rings in the grid gets them beside
+    a face six away, one beside a face three away, none beside one two away; two corner
+    faces none; past MAX_PAIR_CLASSES the pairs are not listed."""
+    inst = tiny(11, 11, [(0, 0, 0.3, 1.0)], name="11x11")
+    got = {spec: low for low, spec in fi.apart_pairs(inst, math.inf) or []}
+    rings = [math.pi ** 2 / (16 * r + 8) for r in (1, 2, 3)]
+    W = inst.width - 1
+
+    def low(f: tuple[int, int], g: tuple[int, int]) -> float:
+        a, b = sorted((f[1] * W + f[0], g[1] * W + g[0]))
+        return got[(("cut", a, 1), ("cut", b, 1))]
+
+    assert low((3, 3), (9, 9)) == pytest.approx(2 * sg.FACE_COST + sum(rings))
+    assert low((3, 3), (5, 3)) == pytest.approx(2 * sg.FACE_COST)
+    assert low((3, 3), (6, 3)) == pytest.approx(2 * sg.FACE_COST + rings[0])
+    assert low((0, 0), (9, 9)) == pytest.approx(2 * sg.FACE_COST)
+    limit = fi.MAX_PAIR_CLASSES
+    try:
+        fi.MAX_PAIR_CLASSES = 10
+        assert fi.apart_pairs(inst, math.inf) is None
+    finally:
+        fi.MAX_PAIR_CLASSES = limit

@@ -198,37 +198,55 @@ def _pairs(inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return shared_edge >= 0, both, shared_edge
 
 
-def apart_pairs(inst: Instance, target: float) -> list[tuple[float, np.ndarray]]:
+#: A class of face indices searched with the jumps of its terms (:func:`class_jumps`): each
+#: ``("cut", face, index)`` (:func:`~bendbench.algorithms.liftbound.cut`) or ``("edge", edge,
+#: jump)``, summed.
+Spec = tuple[tuple[str, int, int], ...]
+#: The most classes of two faces apart that :func:`apart_pairs` lists for a search; past it
+#: they keep their cheap bound (memory and time: a 64x64 grid has 8 million pairs).
+MAX_PAIR_CLASSES = 200000
+
+
+def class_jumps(inst: Instance, spec: Spec, sign: int = 1) -> np.ndarray:
+    """(m,) the jumps of a class's terms (:data:`Spec`), times ``sign``."""
+    q = np.zeros(inst.n_edges, dtype=np.int64)
+    for kind, at, index in spec:
+        if kind == "cut":
+            q += cut(inst, at, index)
+        else:
+            q[at] += index
+    return sign * q
+
+
+def apart_pairs(inst: Instance, target: float) -> list[tuple[float, Spec]] | None:
     """For every two faces f, g that share no edge, the cheap bound of the points whose
-    singular faces are exactly f and g, of unit index, and the jumps of two of their four
+    singular faces are exactly f and g, of unit index, and the terms of two of their four
     sign classes (the other two are their negatives): FACE_COST each, and the rings of one
-    of them that neither hold the other nor touch its edges (each encloses that face's index
-    alone: :func:`single_face_bounds`). Only the pairs whose bound lies below ``target``.
-    Every other term is left at 0: for a rest of the energy bounded by 0 (NoFold)."""
+    of them that neither hold the other nor touch its edges (rings up to the Chebyshev
+    distance less 2; each encloses that face's index alone: :func:`single_face_bounds`).
+    Only the pairs whose bound lies below ``target``; None when they are more than
+    MAX_PAIR_CLASSES. Every other term is left at 0: for a rest bounded by 0 (NoFold)."""
     F = faces(inst)
-    W = inst.width - 1
+    W, H = inst.width, inst.height
     shared, _, _ = _pairs(inst)
     a, b = np.triu_indices(F.shape[0], k=1)
-    out = []
-    for f, g in zip(a[~shared], b[~shared], strict=True):
-        d = max(abs(f % W - g % W), abs(f // W - g // W))  # rings up to d - 2 leave g out
-        best = 0.0
-        for h in (f, g):
-            cost = 0.0
-            for r in range(1, min(RINGS, d - 2) + 1):
-                if ring_edges(inst, int(h), r) is None:
-                    break
-                cost += math.pi ** 2 / (16 * r + 8)
-            best = max(best, cost)
-        low = 2 * FACE_COST + best
-        if low < target:
-            for sign in (1, -1):
-                out.append((low, cut(inst, int(f), 1) + cut(inst, int(g), sign)))
-    return out
+    a, b = a[~shared], b[~shared]
+    x, y = np.arange(F.shape[0]) % (W - 1), np.arange(F.shape[0]) // (W - 1)
+    fits = np.minimum.reduce([np.full(x.size, RINGS), x, y, W - 2 - x, H - 2 - y])
+    cost = np.cumsum([0.0] + [math.pi ** 2 / (16 * r + 8) for r in range(1, RINGS + 1)])
+    d = np.maximum(np.abs(x[a] - x[b]), np.abs(y[a] - y[b]))
+    rings = np.maximum(cost[np.clip(np.minimum(fits[a], d - 2), 0, RINGS)],
+                       cost[np.clip(np.minimum(fits[b], d - 2), 0, RINGS)])
+    low = 2 * FACE_COST + rings
+    keep = np.flatnonzero(low < target)
+    if 2 * keep.size > MAX_PAIR_CLASSES:
+        return None
+    return [(float(low[k]), (("cut", int(a[k]), 1), ("cut", int(b[k]), sign)))
+            for k in keep for sign in (1, -1)]
 
 
-def alternating_chains(inst: Instance, target: float) -> list[tuple[float, np.ndarray]]:
-    """For every chain of three faces f - h - g (h shares an edge with each), the jumps of
+def alternating_chains(inst: Instance, target: float) -> list[tuple[float, Spec]]:
+    """For every chain of three faces f - h - g (h shares an edge with each), the terms of
     the points whose singular faces are exactly those, of indices 1, -1, 1 (their negatives
     are the other sign class) with their cheap bound THREE_COST, where it lies below
     ``target``; for a rest of the energy bounded by 0 (NoFold)."""
@@ -241,7 +259,7 @@ def alternating_chains(inst: Instance, target: float) -> list[tuple[float, np.nd
     for f, g in zip(a[shared], b[shared], strict=True):
         near.setdefault(int(f), []).append(int(g))
         near.setdefault(int(g), []).append(int(f))
-    return [(THREE_COST, cut(inst, f, 1) - cut(inst, h, 1) + cut(inst, g, 1))
+    return [(THREE_COST, (("cut", f, 1), ("cut", h, -1), ("cut", g, 1)))
             for h, ends in sorted(near.items()) for f, g in itertools.combinations(ends, 2)]
 
 
@@ -261,31 +279,30 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
     folds = np.maximum(face_folds(inst, drops), 0.0)
     face_2 = FACE_COST_2 + float(folds.min())
     pairs = math.inf
-    dipoles: list[tuple[float, np.ndarray]] = []
+    dipoles: list[tuple[float, Spec]] = []
     if F.shape[0] > 1:
         shared, both, edge = _pairs(inst)
         rest = np.maximum(drops.without(both), 0.0)
         other = np.where(shared, PAIR_COST_SAME, 2 * FACE_COST) + rest
         pairs = float(other.min())
         if isinstance(drops, NoFold):  # two faces apart and chains of three are searched
-            pairs = min(PAIR_COST_SAME, THREE_COST_OTHER, FOUR_COST)
-            dipoles += apart_pairs(inst, min(target, face_2, pairs))
-            dipoles += alternating_chains(inst, min(target, face_2, pairs))
-        for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target)):
-            q = np.zeros(inst.n_edges, dtype=np.int64)
-            q[edge[k]] = 1
-            dipoles.append((float(PAIR_COST_SHARED + rest[k]), q))
+            apart = apart_pairs(inst, min(target, face_2, THREE_COST_OTHER, FOUR_COST))
+            if apart is not None:  # else they keep the pairs' bound, 2 FACE_COST
+                pairs = min(PAIR_COST_SAME, THREE_COST_OTHER, FOUR_COST)
+                dipoles += apart + alternating_chains(inst, min(target, face_2, pairs))
+        dipoles += [(float(PAIR_COST_SHARED + rest[k]), (("edge", int(edge[k]), 1),))
+                    for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target))]
     T = min(target, face_2, pairs)
     single = single_face_bounds(inst, folds, drops)
-    todo = [(float(single[f]), cut(inst, int(f), 1)) for f in range(F.shape[0])
+    todo = [(float(single[f]), (("cut", f, 1),)) for f in range(F.shape[0])
             if single[f] < T] + [d for d in dipoles if d[0] < T]
     todo.sort(key=lambda c: c[0])
     searched, closed, nodes = 0, 0, 0
     best, point = math.inf, None
     # two passes: every search with an even share of half the time left, then the open ones
     # again with the rest; a class keeps the larger of its cheap bound and its searches'
-    runs = [(low, sign * q) for low, q in todo for sign in (1, -1)]
-    held = [low for low, _ in runs]
+    runs = [(low, spec, sign) for low, spec in todo for sign in (1, -1)]
+    held = [low for low, _, _ in runs]
     left_open = list(range(len(runs)))
     for rnd in range(2):
         still = []
@@ -295,8 +312,9 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
                 still.extend(left_open[pos:])
                 break
             share = left / ((2 if rnd == 0 else 1) * (len(left_open) - pos))
-            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=runs[idx][1],
-                             strokes=strokes, node_limit=node_limit)
+            q = class_jumps(inst, runs[idx][1], runs[idx][2])
+            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=q, strokes=strokes,
+                             node_limit=node_limit)
             searched += 1
             nodes += r.nodes
             held[idx] = max(held[idx], r.bound)
@@ -305,7 +323,7 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
             else:
                 still.append(idx)
             if r.a is not None and r.b is not None and r.best < best:
-                best, point = r.best, unlift(inst, r.a, r.b, r.k, runs[idx][1])
+                best, point = r.best, unlift(inst, r.a, r.b, r.k, q)
         left_open = still
     bound = min([T, *held])
     return ClassesResult(bound, T, face_2, pairs, len(runs), searched, closed, nodes,

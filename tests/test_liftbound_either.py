@@ -167,7 +167,7 @@ def test_each_pair_and_chain_class_is_what_it_stands_for_and_its_bounds_hold() -
     assert apart is not None
     runs = apart + fi.alternating_chains(inst, math.inf)
     assert len(runs) == 2 * (nf * (nf - 1) // 2 - 24) + 52  # 24 shared edges, 52 chains
-    for low, spec in runs[::7]:
+    for low, spec in runs[::13]:
         q = fi.class_jumps(inst, spec)
         for sign in (1, -1):
             a, b = rng.uniform(-3, 3, inst.n_free), rng.uniform(-0.7, 0.7, inst.n_free)

@@ -14,6 +14,7 @@ from test_collection_bench import solu
 from test_liftbound_either import enumerate_either
 
 from bendbench.algorithms.foldbound import fold_bound
+from bendbench.ground.instance import Instance
 from bendbench.harness.collection import export_collection
 from bendbench.harness.collection_bench import bench_collection
 from bendbench.harness.collection_values import proves
@@ -22,7 +23,8 @@ from bendbench.runners.model_files import FileLimits
 from conftest import brute_force_once, tiny
 
 
-def square():  # noqa: ANN201 - the instance of this file's collection
+def square() -> Instance:
+    """The instance of this file's collection."""
     return tiny(2, 2, [(0, 0, 0.0, 1.0), (1, 1, 1.2, 3.0)], name="lsquare")
 
 

@@ -100,7 +100,7 @@ def test_the_fold_does_not_bound_e_either_so_the_classes_leave_it_out() -> None:
 def test_the_either_bound_is_at_most_each_certified_e_angle(name: str, value: float) -> None:
     """min E_either <= min E_angle (the lesser of two residuals at every point), so the
     either bound lies below every certified E_angle optimum; the point it meets scores its
-    value under "either" and follows the better direction at each stroke."""
+    value under "either" (the lesser residual at each stroke), at least the bound."""
     inst = certified_instance(name)
     if inst.n_strokes == 0:
         return

@@ -218,17 +218,19 @@ def class_jumps(inst: Instance, spec: Spec, sign: int = 1) -> np.ndarray:
     return sign * q
 
 
-def apart_pairs(inst: Instance, target: float) -> list[tuple[float, Spec]] | None:
+def apart_pairs(inst: Instance, target: float, shared: np.ndarray | None = None
+                ) -> list[tuple[float, Spec]] | None:
     """For every two faces f, g that share no edge, the cheap bound of the points whose
     singular faces are exactly f and g, of unit index, and the terms of two of their four
     sign classes (the other two are their negatives): FACE_COST each, and the rings of one
     of them that neither hold the other nor touch its edges (rings up to the Chebyshev
     distance less 2; each encloses that face's index alone: :func:`single_face_bounds`).
     Only the pairs whose bound lies below ``target``; None when they are more than
-    MAX_PAIR_CLASSES. Every other term is left at 0: for a rest bounded by 0 (NoFold)."""
+    MAX_PAIR_CLASSES. Every other term is left at 0: for a rest bounded by 0 (NoFold).
+    ``shared``: :func:`_pairs`' first part, made here if not given."""
     F = faces(inst)
     W, H = inst.width, inst.height
-    shared, _, _ = _pairs(inst)
+    shared = _pairs(inst)[0] if shared is None else shared
     a, b = np.triu_indices(F.shape[0], k=1)
     a, b = a[~shared], b[~shared]
     x, y = np.arange(F.shape[0]) % (W - 1), np.arange(F.shape[0]) // (W - 1)
@@ -245,15 +247,17 @@ def apart_pairs(inst: Instance, target: float) -> list[tuple[float, Spec]] | Non
             for k in keep for sign in (1, -1)]
 
 
-def alternating_chains(inst: Instance, target: float) -> list[tuple[float, Spec]]:
+def alternating_chains(inst: Instance, target: float, shared: np.ndarray | None = None
+                       ) -> list[tuple[float, Spec]]:
     """For every chain of three faces f - h - g (h shares an edge with each), the terms of
     the points whose singular faces are exactly those, of indices 1, -1, 1 (their negatives
     are the other sign class) with their cheap bound THREE_COST, where it lies below
-    ``target``; for a rest of the energy bounded by 0 (NoFold)."""
+    ``target``; for a rest of the energy bounded by 0 (NoFold). ``shared``: as
+    :func:`apart_pairs`'."""
     if THREE_COST >= target:
         return []
     F = faces(inst)
-    shared, _, _ = _pairs(inst)
+    shared = _pairs(inst)[0] if shared is None else shared
     a, b = np.triu_indices(F.shape[0], k=1)
     near: dict[int, list[int]] = {}
     for f, g in zip(a[shared], b[shared], strict=True):
@@ -279,23 +283,23 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
     folds = np.maximum(face_folds(inst, drops), 0.0)
     face_2 = FACE_COST_2 + float(folds.min())
     pairs = math.inf
-    dipoles: list[tuple[float, Spec]] = []
+    searched: list[tuple[float, Spec]] = []  # the classes of two or three faces to search
     if F.shape[0] > 1:
         shared, both, edge = _pairs(inst)
         rest = np.maximum(drops.without(both), 0.0)
         other = np.where(shared, PAIR_COST_SAME, 2 * FACE_COST) + rest
         pairs = float(other.min())
         if isinstance(drops, NoFold):  # two faces apart and chains of three are searched
-            apart = apart_pairs(inst, min(target, face_2, THREE_COST_OTHER, FOUR_COST))
+            apart = apart_pairs(inst, min(target, face_2, THREE_COST_OTHER, FOUR_COST), shared)
             if apart is not None:  # else they keep the pairs' bound, 2 FACE_COST
                 pairs = min(PAIR_COST_SAME, THREE_COST_OTHER, FOUR_COST)
-                dipoles += apart + alternating_chains(inst, min(target, face_2, pairs))
-        dipoles += [(float(PAIR_COST_SHARED + rest[k]), (("edge", int(edge[k]), 1),))
+                searched += apart + alternating_chains(inst, min(target, face_2, pairs), shared)
+        searched += [(float(PAIR_COST_SHARED + rest[k]), (("edge", int(edge[k]), 1),))
                     for k in np.flatnonzero(shared & (PAIR_COST_SHARED + rest < target))]
     T = min(target, face_2, pairs)
     single = single_face_bounds(inst, folds, drops)
     todo = [(float(single[f]), (("cut", f, 1),)) for f in range(F.shape[0])
-            if single[f] < T] + [d for d in dipoles if d[0] < T]
+            if single[f] < T] + [d for d in searched if d[0] < T]
     todo.sort(key=lambda c: c[0])
     searched, closed, nodes = 0, 0, 0
     best, point = math.inf, None

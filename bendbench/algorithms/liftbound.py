@@ -75,6 +75,7 @@ from .singularities import without_holes
 __all__ = ["HALF_PI", "QUARTER_PI", "LiftResult", "cut", "lifted_bound", "lifted_energy",
            "periods", "split_gain", "unlift"]
 
+
 @dataclass(frozen=True)
 class LiftResult:
     """R_0's branch and bound (:func:`lifted_bound`): ``bound`` <= R_0; ``best`` the least
@@ -159,6 +160,9 @@ class _Lifted:
         self.a_lo = -reach
         self.a_hi = HALF_PI + reach
         self.a_lo[self.s[self.roots]], self.a_hi[self.s[self.roots]] = 0.0, HALF_PI  # period 0
+        # under "either" each line's box starts -pi/2 or 0 from a multiple of pi (``box``)
+        low = self.theta < QUARTER_PI
+        self.shift = np.stack([np.where(low, -HALF_PI, 0.0), np.where(low, 0.0, -HALF_PI)])
         self.k_lo, self.k_hi = self._options()
         Lb = sp.coo_matrix((np.concatenate([np.ones(m), np.ones(m), -self.sq, -self.sq]),
                             (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i]))),
@@ -187,9 +191,7 @@ class _Lifted:
     def _options(self) -> tuple[np.ndarray, np.ndarray]:
         """(S,) each stroke's least and greatest option (:meth:`option`) whose box meets its
         a's range; the root strokes' the options of period 0."""
-        if self.either:  # each line's box starts -pi/2 or 0 from a multiple of pi (``box``)
-            low = self.theta < QUARTER_PI
-            self.shift = np.stack([np.where(low, -HALF_PI, 0.0), np.where(low, 0.0, -HALF_PI)])
+        if self.either:
             lo, hi = self.a_lo[self.s], self.a_hi[self.s]
             j_lo = np.ceil((lo[None] - math.pi - self.shift) / math.pi).astype(np.int64)
             j_hi = np.floor((hi[None] - self.shift) / math.pi).astype(np.int64)

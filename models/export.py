@@ -5,14 +5,17 @@ statistics, through Pyomo's writers or the vectorised builder and HiGHS's writer
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyomo.environ as pyo
 
+from bendbench.ground.colmap import seal_gzipped
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.ground.jsonio import gzip_in_place
 from bendbench.ground.solution import Solution
 
 from . import arrays, arrays_point, handover, nlfile
@@ -59,6 +62,8 @@ class Built:
         builder: ``pyomo`` or ``arrays``.
         model: the Pyomo model or the :class:`~bendbench.models.arrays.ArrayModel`.
         build_s: wall seconds of the build.
+        highs: the vectorised model handed to HiGHS, made for its first .mps or .lp file and
+            kept for the other.
     """
 
     inst: Instance
@@ -68,6 +73,7 @@ class Built:
     builder: str
     model: Any
     build_s: float
+    highs: Any = field(default=None, repr=False, compare=False)
 
     def refusal(self, fmt: str) -> str | None:
         """Why ``fmt`` cannot hold this model (None when it can)."""
@@ -77,18 +83,24 @@ class Built:
         return why
 
     def write(self, fmt: str, path: str | os.PathLike[str],
-              meta: dict[str, Any] | None = None, nl_form: str = "epigraph") -> dict[str, Any]:
-        """Write the model as ``fmt`` to ``path`` with its sealed column map (``meta``: the
-        map's further fields); return the map."""
+              meta: dict[str, Any] | None = None, nl_form: str = "epigraph",
+              gzip_file: bool = False) -> dict[str, Any]:
+        """Write the model as ``fmt`` to ``path`` (gzipped into ``PATH.gz`` when
+        ``gzip_file``, no plain file left) with its sealed column map (``meta``: the map's
+        further fields); return the map."""
         why = self.refusal(fmt)
         if why:
             raise FormatError(f"formulation {self.f.name} cannot be written as .{fmt}: {why}",
                               "--format")
         if self.builder == "arrays":
-            return handover.write(self.model, self.inst, fmt, path, meta, nl_form)
-        return _write_model(self.model, self.f, fmt, path,
-                            {**dump_meta(self.inst, self.f, self.options), **(meta or {})},
-                            nl_form)
+            if fmt != "nl" and self.highs is None:
+                self.highs = handover.to_highs(self.model, linear_rows=True)
+            return handover.write(self.model, self.inst, fmt, path, meta, nl_form, gzip_file,
+                                  self.highs)
+        colmap = _write_model(self.model, self.f, fmt, path,
+                              {**dump_meta(self.inst, self.f, self.options), **(meta or {})},
+                              nl_form)
+        return seal_gzipped(colmap, gzip_in_place(path)) if gzip_file else colmap
 
     def stats(self) -> dict[str, int]:
         """The model's counts (:func:`~bendbench.models.writer.model_stats`)."""
@@ -129,7 +141,8 @@ class Built:
         if self.builder == "arrays":
             x = arrays_point.tight_point(self.inst, self.model, *point)
             xe = nlfile.values(self.model, nlfile.layout(self.model, "epigraph"), x)
-            values = {f"c{k}": float(v) for k, v in enumerate(xe)}
+            values = dict(zip([f"c{k}" for k in range(xe.size)],
+                              np.asarray(xe, dtype=float).tolist(), strict=True))
             values[CONSTANT_COLUMN] = 1.0  # an .lp file's objective constant
             return self.model.objective(x), values
         set_point(self.model, self.inst, *point)

@@ -19,7 +19,7 @@ import scipy.sparse as sp
 from bendbench.ground import colmap
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
-from bendbench.ground.jsonio import atomic_write_with, write_text
+from bendbench.ground.jsonio import atomic_write_with, gzip_into, write_gzipped, write_text
 from bendbench.ground.stdio import silent_stdout
 
 from . import nlfile
@@ -249,49 +249,78 @@ def to_scip(model: ArrayModel, x0: np.ndarray | None = None, squares: str = "pow
 
 
 def write(model: ArrayModel, inst: Instance, fmt: str, path: str | os.PathLike[str],
-          meta: dict[str, Any] | None = None, nl_form: str = "epigraph") -> dict[str, Any]:
+          meta: dict[str, Any] | None = None, nl_form: str = "epigraph",
+          gzip_file: bool = False, highs: Any = None) -> dict[str, Any]:
     """Write the model as .mps or .lp with HiGHS's writer, or as .nl in ``nl_form``
-    (:mod:`bendbench.models.nlfile`), atomically, with its column map (``PATH.map.json``,
-    block form, "file column order": an .nl file's order and epigraph columns in its
-    ``sequence`` and ``epi`` block; ``meta``'s further fields after the model's own); return
-    the map."""
+    (:mod:`bendbench.models.nlfile`), atomically, gzipped into ``PATH.gz`` when
+    ``gzip_file`` (no plain file left), with its column map (``PATH.map.json``, block form,
+    "file column order": an .nl file's order and epigraph columns in its ``sequence`` and
+    ``epi`` block; ``meta``'s further fields after the model's own); return the map.
+    ``highs``: the model as :func:`to_highs` hands it over with ``linear_rows`` (made here
+    when not given; left as it was given)."""
     if fmt not in FILE_FORMATS:
         raise FormatError(f"the vectorised builder writes {', '.join(FILE_FORMATS)}, not "
                           f"{fmt!r}", "--format")
     if fmt != "nl":
         _no_polys(model, f"HiGHS's .{fmt} writer")
     target = Path(path)
+    final = target.with_name(target.name + ".gz") if gzip_file else target
     fields = {**model.map_meta(inst), **(meta or {})}
+    if gzip_file:
+        fields["compression"] = "gzip"
     if fmt == "nl":
         body, lay = nlfile.text(model, nl_form)
-        write_text(target, body)
-        return colmap.in_blocks(target, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
+        if gzip_file:
+            write_gzipped(final, body.encode())
+        else:
+            write_text(target, body)
+        return colmap.in_blocks(final, fmt, fields, nlfile.file_blocks(model, lay), nl_form,
                                 lay.runs(), over=model.block_over())
-    h = to_highs(model, linear_rows=True)
+    h = to_highs(model, linear_rows=True) if highs is None else highs
     blocks = file_blocks(model, fmt)
     constant = "constant" in blocks
-    if constant:  # the .lp states it as a column of its own (with_constant_column)
-        h.changeObjectiveOffset(0.0)
 
     def go(tmp: str) -> None:
-        # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
-        # and r0, r1, ... in row order
-        if h.writeModel(tmp) == highspy.HighsStatus.kError:
-            raise FormatError(f"HiGHS could not write {target.name}", "--output")
-        text = written = Path(tmp).read_text()
-        if model.products is not None:
-            text = with_products(text, fmt, model.products)
-        if fmt == "mps":
-            text = declare_columns(text, model.integer, undeclared_columns(h))
-        else:
-            text = without_empty_semi(text)
+        # HiGHS chooses the format by the suffix: a gzipped file's text goes through a plain
+        # temporary file of its own (named as the writers' temporary files, so a killed
+        # export's is removed by the next)
+        plain = f"{tmp}.{fmt}" if gzip_file else tmp
+        if constant:  # the .lp states it as a column of its own (with_constant_column)
+            h.changeObjectiveOffset(0.0)
+        try:
+            text, changed = _highs_text(h, plain, model, fmt, constant, target.name)
+            if gzip_file:
+                gzip_into(tmp, text.encode())
+            elif changed:
+                Path(tmp).write_text(text)
+        finally:
             if constant:
-                text = with_constant_column(text, model.offset)
-        if text != written:
-            Path(tmp).write_text(text)
+                h.changeObjectiveOffset(float(model.offset))
+            if gzip_file:
+                Path(plain).unlink(missing_ok=True)
 
-    atomic_write_with(target, go)
-    return colmap.in_blocks(target, fmt, fields, blocks, over=model.block_over())
+    atomic_write_with(final, go)
+    return colmap.in_blocks(final, fmt, fields, blocks, over=model.block_over())
+
+
+def _highs_text(h: Any, tmp: str, model: ArrayModel, fmt: str, constant: bool, name: str
+                ) -> tuple[str, bool]:
+    """HiGHS's .mps or .lp text of ``h`` (written to ``tmp``) with bendbench's amendments,
+    and whether they changed it."""
+    # kWarning: no names given, HiGHS writes c0, c1, ... in column order (as the map says)
+    # and r0, r1, ... in row order
+    if h.writeModel(tmp) == highspy.HighsStatus.kError:
+        raise FormatError(f"HiGHS could not write {name}", "--output")
+    text = written = Path(tmp).read_text()
+    if model.products is not None:
+        text = with_products(text, fmt, model.products)
+    if fmt == "mps":
+        text = declare_columns(text, model.integer, undeclared_columns(h))
+    else:
+        text = without_empty_semi(text)
+        if constant:
+            text = with_constant_column(text, model.offset)
+    return text, text != written
 
 
 def file_blocks(model: ArrayModel, fmt: str) -> dict[str, tuple[int, int]]:

@@ -6,12 +6,15 @@ the products are where the rows are."""
 
 from __future__ import annotations
 
+import gzip
+import hashlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scip_files import scip_solve
 
+from bendbench.ground.colmap import read as read_map
 from bendbench.ground.errors import FormatError
 from bendbench.ground.stdio import silent_stdout
 from bendbench.harness.feasibility import check_point, load_map
@@ -143,3 +146,30 @@ def _columns_of(text: str) -> set[str]:
     start = lines.index("COLUMNS")
     end = next(i for i in range(start + 1, len(lines)) if lines[i][:1] not in (" ", ""))
     return {ln.split()[0] for ln in lines[start + 1:end] if ln.strip() and "MARKER" not in ln}
+
+
+@pytest.mark.parametrize("builder", ["arrays", "pyomo"])
+def test_a_file_written_gzipped_is_the_plain_file_compressed(builder: str,
+                                                             tmp_path: Path) -> None:
+    """Each format written gzipped (the vectorised builder's text compressed as it is
+    written, Pyomo's file gzipped after) holds the bytes the plain write gives, leaves no
+    plain or temporary file, and its sealed map names and hashes the .gz; one model written
+    in every format, the .lp first, gives the files of a model built for each (the .mps
+    reuses the model HiGHS holds after the .lp took its objective constant out)."""
+    inst = generate("mixed", 3, seed=2)
+    b = ex.build(inst, "miqp_exact", {}, None, builder)
+    for fmt in ("lp", "mps", "nl"):
+        plain, packed = tmp_path / "p" / f"m.{fmt}", tmp_path / "g" / f"m.{fmt}"
+        plain.parent.mkdir(exist_ok=True)
+        packed.parent.mkdir(exist_ok=True)
+        ex.build(inst, "miqp_exact", {}, None, builder).write(fmt, plain)  # a model of its own
+        colmap = b.write(fmt, packed, gzip_file=True)
+        gz = packed.with_name(packed.name + ".gz")
+        assert gzip.decompress(gz.read_bytes()) == plain.read_bytes(), fmt
+        assert colmap["file"] == gz.name and colmap["compression"] == "gzip"
+        assert colmap["sha256"] == hashlib.sha256(gz.read_bytes()).hexdigest()
+        assert read_map(gz)["sha256"] == colmap["sha256"]
+        if fmt == "lp":
+            assert CONSTANT_COLUMN in plain.read_text()
+    assert sorted(p.name for p in (tmp_path / "g").iterdir()) == [
+        "m.lp.gz", "m.map.json", "m.mps.gz", "m.nl.gz"]

@@ -321,10 +321,17 @@ def test_a_tampered_store_is_refused_by_report_and_export(edit, what: str, small
     assert main(["report", "--out", str(out), "--no-plots", "--no-site"]) == 2
     err = capsys.readouterr().err
     assert what in err and key in err and err.count("\n") == 1
-    # export reads the store the same way (its point re-scored before it is believed)
-    assert main(["export-collection", "--suite", "smoke", "--best", str(out / "best.json"),
-                 "--max-free-pixels", "16", "-o", str(tmp_path / "c")]) == 2
+    # an export of that instance reads its entry the same way (re-scored before it is
+    # believed)
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({"format": "bendbench.suite/1", "name": "s", "time_limit": 1,
+                                 "instances": [{"generate": {"family": "arcs", "size": 4,
+                                                             "seed": 2}}],
+                                 "methods": [{"solver": "greedy"}]}))
+    assert main(["export-collection", "--suite", str(suite), "--best", str(out / "best.json"),
+                 "--formulations", "milp", "-o", str(tmp_path / "c")]) == 2
     assert what in capsys.readouterr().err
+    assert not (tmp_path / "c" / "manifest.csv").exists()
 
 
 # ---- nothing read back is believed: values re-scored from their points ---------------------

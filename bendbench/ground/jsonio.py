@@ -273,6 +273,36 @@ def atomic_write_with(path: str | os.PathLike[str], write: Callable[[str], None]
         raise
 
 
+#: The gzip level of the files written gzipped: the first of zlib's lazy-matching levels, a
+#: fraction of the time of levels 6 (the gzip tool's default) and 9 (Python's) for files within
+#: a few per cent of their sizes (results/gzip_levels.md).
+GZIP_LEVEL = 4
+
+
+def gzip_into(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` gzipped (:data:`GZIP_LEVEL`, no name, no timestamp) to ``path`` as it
+    is (not atomically: for a writer's temporary file)."""
+    with open(path, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0,
+                                                compresslevel=GZIP_LEVEL) as dst:
+        dst.write(data)
+
+
+def write_gzipped(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` gzipped (:func:`gzip_into`) to ``path`` atomically."""
+    atomic_write_with(path, lambda tmp: gzip_into(tmp, data))
+
+
+def gzip_in_place(path: str | os.PathLike[str]) -> Path:
+    """The file at ``path`` gzipped beside itself (``PATH.gz``, atomically) and removed; the
+    new path."""
+    p = Path(path)
+    gz = p.with_name(p.name + ".gz")
+    with open_regular(p) as fh:
+        write_gzipped(gz, fh.read())
+    p.unlink()
+    return gz
+
+
 def sha256_of(path: str | os.PathLike[str]) -> str:
     """Hex sha256 of a regular file's bytes (:func:`open_regular`: never a device or FIFO)."""
     h = hashlib.sha256()

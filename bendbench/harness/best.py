@@ -245,6 +245,15 @@ def entry_for(best: Mapping[str, Any], sha256: str | None) -> tuple[str | None, 
     return None, {}
 
 
+def restricted(best: Mapping[str, Any], digests: set[str]) -> dict[str, Any]:
+    """The store holding only the instance entries of these content digests and their model
+    entries (what a reader of those instances uses: the rest need not be checked)."""
+    keep = {k: e for k, e in (best.get("instances") or {}).items() if e.get("sha256") in digests}
+    return {"format": best.get("format", BEST_FORMAT), "instances": keep,
+            "models": {mk: m for mk, m in (best.get("models") or {}).items()
+                       if m.get("instance") in keep}}
+
+
 def by_digest(best: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """Content digest -> instance entry (entries with a digest only)."""
     return {e["sha256"]: e for e in (best.get("instances") or {}).values() if e.get("sha256")}

@@ -32,7 +32,7 @@ import os
 import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,6 @@ from bendbench.ground.colmap import (
     FILE_FORMATS,
     map_path,
     seal,
-    seal_gzipped,
     writer_versions,
 )
 from bendbench.ground.colmap import read as read_map
@@ -52,9 +51,10 @@ from bendbench.harness.best import (
     attach_digests,
     entry_for,
     load_best,
+    restricted,
     verify_entries,
 )
-from bendbench.harness.collection_jobs import Written, gzip_in_place, write_all
+from bendbench.harness.collection_jobs import Written, write_all
 from bendbench.harness.collection_sols import (
     greedy_jumps,
     polished_point,
@@ -62,7 +62,12 @@ from bendbench.harness.collection_sols import (
     write_sols,
 )
 from bendbench.harness.identity import Digests
-from bendbench.harness.manifest import CONVENTIONS, SOLU_FILE, write_manifest, write_solu
+from bendbench.harness.manifest import (
+    SOLU_FILE,
+    collection_readme,
+    write_manifest,
+    write_solu,
+)
 from bendbench.harness.model_values import model_dual_bound, model_reference, scores_seed_energy
 from bendbench.harness.rescore import Rescorer, committed_path
 from bendbench.harness.suites import load_suite
@@ -201,11 +206,16 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
     models = [t for spec, inst in loaded
               for t in w.instance(spec, inst, forms, plan, known, rescorer)]
     assert len(models) == len(loaded) * per_instance
-    done, kept = write_all(w, models, jobs, progress, t0)
+    # an instance's fixed-jump models share their jumps: one task, first (the longest)
+    fixed = [k for k, t in enumerate(models) if get_formulation(t.formulation).fixed_jumps]
+    tasks = [[k for k in fixed if models[k].inst is inst] for _, inst in loaded]
+    tasks = [g for g in tasks if g] + [[k] for k in sorted(set(range(len(models))) - set(fixed))]
+    done, kept = write_all(w, models, tasks, jobs, progress, t0)
     rows = [r for d in done for r in d.rows]
     write_solu(w.root / SOLU_FILE, rows)
     write_manifest(w.root / "manifest.csv", rows)
-    write_text(w.root / "README.md", _readme(s.name, formats, gzip_files, which))
+    write_text(w.root / "README.md", collection_readme(s.name, formats, gzip_files, which,
+                                                         VARIANT_TAGS))
     n_written = sum(1 for r in rows if r["written"])
     return CollectionSummary(w.root, len(rows), n_written, len(rows) - n_written,
                              time.perf_counter() - t0,
@@ -216,8 +226,8 @@ def export_collection(suite: str, out_dir: str | os.PathLike[str],
 def _load(s: Any, best_file: Path | None, given: bool, max_free_pixels: int | None
           ) -> tuple[list[tuple[Any, Any]], dict[str, Any], Rescorer | None]:
     """The suite's instances (up to ``max_free_pixels``) with their specs, the best-known
-    store (``given``: a file the user named, which must exist) and its rescorer: every value
-    re-scored from its point before it is believed."""
+    store's entries of those instances (``given``: a file the user named, which must exist)
+    and its rescorer: every value of them re-scored from its point before it is believed."""
     known = load_best(best_file, must_exist=given)
     digests = Digests([])
     attach_digests(known, digests.of_name)  # an older file's entries, by their names
@@ -228,6 +238,8 @@ def _load(s: Any, best_file: Path | None, given: bool, max_free_pixels: int | No
             loaded.append((spec, inst))
             digests.add(inst)
     rescorer = None
+    # the entries of the instances exported, each checked again (the others are not read)
+    known = restricted(known, {inst.content_sha256 for _, inst in loaded})
     if best_file is not None:
         rescorer = Rescorer(best_file.parent, digests.instance_of)
         verify_entries(known, rescorer, str(best_file))
@@ -322,8 +334,8 @@ class _Writer:
     def instance(self, spec: Any, inst: Any, forms: list[Any],
                  plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
                  rescorer: Rescorer | None) -> list[_Model]:
-        """Write the instance itself (and the jumps of its fixed-jump models); return its
-        models to write, each with the instance's shipped best point."""
+        """Write the instance itself; return its models to write, each with the instance's
+        shipped best point (a fixed-jump model's jumps are made where it is written)."""
         name = plain_name(inst.name, f"{spec.source}: name")
         inst_rel = Path("instances") / f"{name}.json"
         (self.root / inst_rel).parent.mkdir(parents=True, exist_ok=True)
@@ -331,7 +343,6 @@ class _Writer:
         self.models.mkdir(parents=True, exist_ok=True)
         _, b = entry_for(known, inst.content_sha256)
         point = shipped_point(b, rescorer, inst)
-        jumps = None
         out = []
         for f in forms:
             for opts in plan[f.name]:
@@ -342,24 +353,36 @@ class _Writer:
                 meta = {"instance_file": os.path.relpath(self.root / inst_rel, self.models),
                         "model_name": stem}
                 if f.fixed_jumps:
-                    if jumps is None:
-                        jumps = greedy_jumps(inst)
-                    jf = self.models / f"{stem}.jumps.json"
-                    jumps.write(jf, inst)
-                    meta["jumps_file"] = jf.name
-                out.append(_Model(inst, f.name, opts, jumps if f.fixed_jumps else None, stem,
-                                  base, meta, point))
+                    meta["jumps_file"] = f"{stem}.jumps.json"
+                out.append(_Model(inst, f.name, opts, None, stem, base, meta, point))
+        return out
+
+    def group(self, ts: list[_Model]) -> list[_Done]:
+        """:meth:`model` of each of ``ts`` (models of one instance), the jumps of the
+        fixed-jump ones (greedy rounding's) made once."""
+        jumps = None
+        out = []
+        for t in ts:
+            if get_formulation(t.formulation).fixed_jumps:
+                jumps = greedy_jumps(t.inst) if jumps is None else jumps
+                t = replace(t, jumps=jumps)
+            out.append(self.model(t))
         return out
 
     def model(self, t: _Model) -> _Done:
         """Write one model in every format that holds it, with the .sol files of the shipped
         point beside it (a model with free jumps), that point's value its reference where
-        nothing better is known."""
+        nothing better is known; a fixed-jump model with its jumps (``t.jumps``, or greedy
+        rounding's made here) beside it."""
         t0 = time.perf_counter()
         f = get_formulation(t.formulation)
+        jumps = t.jumps
+        if f.fixed_jumps:
+            jumps = greedy_jumps(t.inst) if jumps is None else jumps
+            jumps.write(self.models / t.meta["jumps_file"], t.inst)
         rows: list[dict[str, Any]] = []
-        written, kept = self.variant(t.inst, f, t.opts, t.jumps, t.stem, t.base, t.meta, rows)
-        point = polished_point(t.inst, t.jumps, t.opts) if f.fixed_jumps and written \
+        written, kept = self.variant(t.inst, f, t.opts, jumps, t.stem, t.base, t.meta, rows)
+        point = polished_point(t.inst, jumps, t.opts) if f.fixed_jumps and written \
             else t.point
         value = write_sols(t.inst, f, t.opts, point, written, self.root) \
             if written and point is not None else None
@@ -403,15 +426,10 @@ class _Writer:
             colmap = self._kept(final, meta, builder) if self.resume else None
             if colmap is None:
                 b, stats = built_by(builder)
-                colmap = b.write(fmt, path, {**meta, "builder": builder})
-                counts = b.counts(colmap, stats)
-                if self.gzip_files:
-                    final = gzip_in_place(path)
-                colmap["counts"] = counts  # what a resumed export states again
-                if self.gzip_files:
-                    seal_gzipped(colmap, final)
-                else:
-                    seal(colmap, final)
+                colmap = b.write(fmt, path, {**meta, "builder": builder},
+                                 gzip_file=self.gzip_files)
+                colmap["counts"] = b.counts(colmap, stats)  # what a resumed export states again
+                seal(colmap, final)
                 # as a resumed export reads it: a named map's columns in the order its runs
                 # give (the writer's own order may differ; an .mps or .lp names its columns)
                 colmap = read_map(final)
@@ -441,54 +459,3 @@ class _Writer:
             and set(colmap["counts"]) == set(COUNTS) \
             and all(isinstance(v, int) and v >= 0 for v in colmap["counts"].values())
         return colmap if same else None
-
-
-def _readme(suite: str, formats: tuple[str, ...], gz: bool, which: str) -> str:
-    ext = ".gz" if gz else ""
-    tags = "\n".join(f"  - `{k}`: " + ", ".join(f"`{t}` = {str(v).lower()}"
-                                               for v, t in vals.items())
-                     for k, vals in VARIANT_TAGS.items())
-    return f"""# bendbench collection: suite `{suite}`
-
-Cross-field models of "extrapolating curvature lines in rough concept sketches" (bendbench),
-one model per instance, formulation and option set ({which} variants), as
-{", ".join("." + f + ext for f in formats)}.
-
-Every model has one name, `INSTANCE_FORMULATION_VARIANT`, unique and shell-safe (letters,
-digits, `.`, `_`, `-`); its files are `models/NAME.EXT`. The variant is the short tags of the
-model's options in their sorted order, joined by `-`:
-
-{tags}
-  - `upper_bound` (miqp_gauge): `ua` = auto (the jumps-0 polish's E_angle), `uX` = X
-
-- `manifest.csv`: one row per (model, format): `name`; the instance with its `instance_sha256`
-  (of its content), `family`, `mask`, `noise`, `w_beta`, `free_pixels`; `formulation`,
-  `variant`, `model_class`, `convexity` (of the continuous relaxation), `objective_energy`
-  (what the objective equals at a point with tight auxiliaries), `exact_for_e_angle` (whether
-  this model's optimum is min E_angle: false for a relaxation, `strokes=either`, `qp_polish`),
-  `options` (JSON); `written` false with the `reason` when the format cannot hold the model;
-  `file`, `map_file`, `sha256` (of the file as stored), `bytes`; `continuous`, `binary`,
-  `integer` variables, `constraints`, `nonzeros`; `best_E_angle`, `best_bound` (on min E_angle;
-  0 at least: E_angle is a sum of squares), `best_gap` with `best_gap_kind` (relative, or
-  absolute when the best is 0) and the instance's `status` (`certified`: a bound within 1e-4
-  of the best E_angle; `open`) from bendbench's results at export time; `model_objective`,
-  `model_status` and `model_bound`: the best known value of *this model's* objective (E_L1
-  for `milp`, the relaxed objective for the paper's McCormick) with `opt` (proven), `best`
-  (found) or `unknown`, and a proven bound on it when one is known.
-- `collection.solu`: the same reference values, MIPLIB's way, one line per model name:
-  `=opt= NAME VALUE`, `=best= NAME VALUE`, `=bestdual= NAME BOUND`, `=unkn= NAME`.
-- `instances/INSTANCE.json`: the instances (`bendbench.instance/1`).
-- `models/NAME.EXT{ext}` with `models/NAME.map.json` beside it: the model and the map of
-  its columns to pixels and edges, one for all its formats (`bendbench.colmap/2`: each
-  file's columns as runs of one kind over a bit mask of the grid, by the name rule
-  `KIND_X_Y`, `KIND_EDGE_X_Y`); `qp_polish` models are written at greedy rounding's jumps
-  (`models/NAME.jumps.json`).
-
-{CONVENTIONS}
-Solve a model anywhere, write its solution (MIPLIB-style `NAME VALUE` lines, HiGHS's solution
-file, or AMPL's text `.sol` for `.nl`), then check, polish and record it with
-
-    bendbench import-solution models/NAME.EXT{ext} SOLUTION --solver NAME -o polished.json
-
-and `bendbench report` puts it in the tables.
-"""

@@ -1,11 +1,9 @@
-"""How a collection's models are written to disk: gzipped in place (:func:`gzip_in_place`), and
-in order or on worker processes with a progress line (:func:`write_all`), for
-:mod:`bendbench.harness.collection`."""
+"""How a collection's models are written to disk: in order or on worker processes with a
+progress line (:func:`write_all`), for :mod:`bendbench.harness.collection`."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import gzip
 import multiprocessing as mp
 import os
 import signal
@@ -15,28 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bendbench.ground.jsonio import atomic_write_with
 from bendbench.models.export import Built
-
-#: The model files' gzip level: the first of zlib's lazy-matching levels, a fraction of the
-#: time of levels 6 (the gzip tool's default) and 9 (Python's) for files within a few per
-#: cent of their sizes (results/gzip_levels.md).
-GZIP_LEVEL = 4
-
-
-def gzip_in_place(path: Path) -> Path:
-    """``path`` gzipped beside itself (``PATH.gz``, atomically, no timestamp) and removed;
-    the new path."""
-    gz = path.with_name(path.name + ".gz")
-
-    def write(tmp: str) -> None:
-        with open(path, "rb") as src, open(tmp, "wb") as raw, \
-                gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0,
-                              compresslevel=GZIP_LEVEL) as dst:
-            dst.write(src.read())
-    atomic_write_with(gz, write)
-    path.unlink()
-    return gz
 
 
 @dataclass
@@ -66,12 +43,16 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def write_all(w: Any, models: list[Any], jobs: int, progress: Callable[[str], None] | None,
-              t0: float) -> tuple[list[Any], int]:
-    """Write ``models`` (in order, or on ``jobs`` worker processes), one progress line each
-    with an estimate of the time left (the written models' seconds per free pixel times the
-    pixels left, over the jobs); return what each did, in ``models``' order, and the files
-    kept. On Ctrl-C or SIGTERM the workers are ended (each removes its temporary file)."""
+def write_all(w: Any, models: list[Any], tasks: list[list[int]], jobs: int,
+              progress: Callable[[str], None] | None, t0: float) -> tuple[list[Any], int]:
+    """Write ``models``, ``tasks`` at a time (each the indices of models written together by
+    ``w.group``, every model in one task), in order or on ``jobs`` worker processes, one
+    progress line a model with an estimate of the time left (the written models' seconds
+    per free pixel times the pixels left, over the jobs); return what each did, in
+    ``models``' order, and the files kept. On Ctrl-C or SIGTERM the workers are ended (each
+    removes its temporary file)."""
+    if sorted(k for g in tasks for k in g) != list(range(len(models))):
+        raise ValueError("the tasks do not hold every model once")
     done: list[Any] = [None] * len(models)
     left = sum(t.inst.n_free for t in models)
     spent = px = 0.0
@@ -95,14 +76,16 @@ def write_all(w: Any, models: list[Any], jobs: int, progress: Callable[[str], No
                  f"{est:.0f} s left)")
 
     if jobs <= 1:
-        for k, t in enumerate(models):
-            report(k, w.model(t))
+        for g in tasks:
+            for k, d in zip(g, w.group([models[k] for k in g]), strict=True):
+                report(k, d)
     else:
         pool = cf.ProcessPoolExecutor(jobs, mp.get_context("fork"), initializer=worker_start)
         try:
-            futures = {pool.submit(w.model, t): k for k, t in enumerate(models)}
+            futures = {pool.submit(w.group, [models[k] for k in g]): g for g in tasks}
             for fut in cf.as_completed(futures):
-                report(futures[fut], fut.result())
+                for k, d in zip(futures[fut], fut.result(), strict=True):
+                    report(k, d)
         except BaseException:
             for proc in list(getattr(pool, "_processes", {}).values()):
                 proc.terminate()  # SIGTERM: the worker's write cleans up after itself

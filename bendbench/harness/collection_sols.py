@@ -76,8 +76,8 @@ def write_sols(inst: Any, f: Any, opts: dict[str, Any], point: tuple[np.ndarray,
             return None
         key = (id(bm), names)
         if key not in texts:
-            got = [values.get(n) for n in names]
-            if any(v is None for v in got):
+            got = list(map(values.get, names))
+            if None in got:
                 return None
             texts[key] = miplib_sol_text(scored, names, got)  # type: ignore[arg-type]
         sols.append((w, texts[key]))
@@ -107,10 +107,15 @@ def greedy_jumps(inst: Any) -> Any:
 
 
 def miplib_sol_text(objective: float, names: Sequence[str], values: Sequence[float]) -> str:
-    """MIPLIB's ``.sol`` text: ``=obj= VALUE``, then ``NAME VALUE`` per column, in order."""
-    lines = [f"=obj= {objective!r}"] + [f"{n} {float(v)!r}"
-                                         for n, v in zip(names, values, strict=True)]
-    return "\n".join(lines) + "\n"
+    """MIPLIB's ``.sol`` text: ``=obj= VALUE``, then ``NAME VALUE`` per column, in order
+    (each value as ``repr`` of its float; each distinct value, to its sign of zero, formatted
+    once)."""
+    bits = np.asarray(values, dtype=float).view(np.int64)
+    distinct, at = np.unique(bits, return_inverse=True)
+    text = [repr(v) for v in distinct.view(np.float64).tolist()]
+    body = "\n".join(map(" ".join, zip(names, map(text.__getitem__, at.tolist()),
+                                           strict=True)))
+    return f"=obj= {objective!r}\n" + body + ("\n" if body else "")
 
 
 def write_miplib_sol(path: Path, objective: float, values: dict[str, float]) -> str:

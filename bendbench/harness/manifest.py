@@ -1,6 +1,6 @@
 """A model collection's tables: ``manifest.csv`` (one row per model file, its columns declared
 here) and ``collection.solu`` (MIPLIB's reference values); the bounded reader of the manifest
-that the report and the site use.
+that the report and the site use; the collection's README (:func:`collection_readme`).
 """
 
 from __future__ import annotations
@@ -158,4 +158,58 @@ if added:  # SCIP's own objective column: the objective less its linear part
 print(f"objective {m.getSolObjVal(s)!r} (the .sol says {objective!r}); "
       f"feasible: {m.checkSol(s)}")
 ```
+"""
+
+
+def collection_readme(suite: str, formats: tuple[str, ...], gz: bool, which: str,
+                      variant_tags: dict[str, dict[Any, str]]) -> str:
+    """The README.md of a collection of ``suite`` (its ``which`` variants in ``formats``,
+    gzipped when ``gz``; ``variant_tags``: each option value's tag in a model's name)."""
+    ext = ".gz" if gz else ""
+    tags = "\n".join(f"  - `{k}`: " + ", ".join(f"`{t}` = {str(v).lower()}"
+                                               for v, t in vals.items())
+                     for k, vals in variant_tags.items())
+    return f"""# bendbench collection: suite `{suite}`
+
+Cross-field models of "extrapolating curvature lines in rough concept sketches" (bendbench),
+one model per instance, formulation and option set ({which} variants), as
+{", ".join("." + f + ext for f in formats)}.
+
+Every model has one name, `INSTANCE_FORMULATION_VARIANT`, unique and shell-safe (letters,
+digits, `.`, `_`, `-`); its files are `models/NAME.EXT`. The variant is the short tags of the
+model's options in their sorted order, joined by `-`:
+
+{tags}
+  - `upper_bound` (miqp_gauge): `ua` = auto (the jumps-0 polish's E_angle), `uX` = X
+
+- `manifest.csv`: one row per (model, format): `name`; the instance with its `instance_sha256`
+  (of its content), `family`, `mask`, `noise`, `w_beta`, `free_pixels`; `formulation`,
+  `variant`, `model_class`, `convexity` (of the continuous relaxation), `objective_energy`
+  (what the objective equals at a point with tight auxiliaries), `exact_for_e_angle` (whether
+  this model's optimum is min E_angle: false for a relaxation, `strokes=either`, `qp_polish`),
+  `options` (JSON); `written` false with the `reason` when the format cannot hold the model;
+  `file`, `map_file`, `sha256` (of the file as stored), `bytes`; `continuous`, `binary`,
+  `integer` variables, `constraints`, `nonzeros`; `best_E_angle`, `best_bound` (on min E_angle;
+  0 at least: E_angle is a sum of squares), `best_gap` with `best_gap_kind` (relative, or
+  absolute when the best is 0) and the instance's `status` (`certified`: a bound within 1e-4
+  of the best E_angle; `open`) from bendbench's results at export time; `model_objective`,
+  `model_status` and `model_bound`: the best known value of *this model's* objective (E_L1
+  for `milp`, the relaxed objective for the paper's McCormick) with `opt` (proven), `best`
+  (found) or `unknown`, and a proven bound on it when one is known.
+- `collection.solu`: the same reference values, MIPLIB's way, one line per model name:
+  `=opt= NAME VALUE`, `=best= NAME VALUE`, `=bestdual= NAME BOUND`, `=unkn= NAME`.
+- `instances/INSTANCE.json`: the instances (`bendbench.instance/1`).
+- `models/NAME.EXT{ext}` with `models/NAME.map.json` beside it: the model and the map of
+  its columns to pixels and edges, one for all its formats (`bendbench.colmap/2`: each
+  file's columns as runs of one kind over a bit mask of the grid, by the name rule
+  `KIND_X_Y`, `KIND_EDGE_X_Y`); `qp_polish` models are written at greedy rounding's jumps
+  (`models/NAME.jumps.json`).
+
+{CONVENTIONS}
+Solve a model anywhere, write its solution (MIPLIB-style `NAME VALUE` lines, HiGHS's solution
+file, or AMPL's text `.sol` for `.nl`), then check, polish and record it with
+
+    bendbench import-solution models/NAME.EXT{ext} SOLUTION --solver NAME -o polished.json
+
+and `bendbench report` puts it in the tables.
 """

@@ -3,7 +3,8 @@ quantity each column of its files is, one map per model shared by its formats.
 
 One module writes, seals, reads, checks and maps back every column map, whoever wrote the model
 (the Pyomo writer in :mod:`bendbench.models.common`, the vectorised builder's HiGHS writer in
-:mod:`bendbench.models.arrays`, the collection export that gzips a file after writing it).
+:mod:`bendbench.models.handover`, which may gzip a file as it writes it, and the collection
+export, which gzips Pyomo's after).
 
 A model ``NAME`` written as ``NAME.mps``, ``NAME.lp`` and ``NAME.nl`` (each maybe gzipped) has
 one map, ``NAME.map.json`` (:func:`map_path`): the model's own fields (instance, formulation,

@@ -433,6 +433,28 @@ def test_an_export_on_two_jobs_writes_the_same_collection(tmp_path: Path) -> Non
     assert len(one) > 20 and one == two
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_an_interrupt_that_lands_before_a_writers_cleanup_leaves_no_temporary_file(
+        jobs: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A model's writer interrupted after it made its temporary file and before its own
+    cleanup runs (as a signal between the two can do): the export ends, its workers ended,
+    and removes that file (the writer's process, a worker or the export itself)."""
+    import os
+
+    from bendbench.harness import collection
+
+    def group(self: collection._Writer, ts: list) -> list:  # type: ignore[type-arg]
+        (self.models / f".{ts[0].stem}.mps.{os.getpid()}.tmpabc123.mps").write_text("half")
+        raise KeyboardInterrupt
+
+    small_suite(tmp_path)
+    monkeypatch.setattr(collection._Writer, "group", group)  # a forked worker's too
+    with pytest.raises(KeyboardInterrupt):
+        export_collection(str(tmp_path / "suite.json"), tmp_path / "c", ["milp"], ("mps",),
+                          which="default", builder="arrays", jobs=jobs)
+    assert not [p.name for p in (tmp_path / "c").rglob("*") if ".tmp" in p.name]
+
+
 @pytest.mark.parametrize("sig,jobs", [  # the other two pairs: the slow tests
     ("SIGTERM", 1), ("SIGINT", 2), pytest.param("SIGTERM", 2, marks=pytest.mark.slow),
     pytest.param("SIGINT", 1, marks=pytest.mark.slow)])

@@ -247,8 +247,13 @@ def test_stale_temporary_files_of_killed_writers_are_cleaned(tmp_path: Path) -> 
     stale.write_text("half a model")
     mine = tmp_path / f".m.mps.{os.getpid()}.tmpdef456.mps"
     mine.write_text("being written")
+    alive = tmp_path / f".m.lp.{os.getppid()}.tmpghi789.lp"  # a running writer's
+    alive.write_text("being written elsewhere")
     assert clean_stale(tmp_path) == [stale]
     assert not stale.exists() and mine.exists()
+    # after an interrupt, with none of its writers open, a process removes its own too
+    assert clean_stale(tmp_path, mine=True) == [mine]
+    assert not mine.exists() and alive.exists()
 
 
 def test_outputs_get_the_mode_of_the_umask(tmp_path: Path) -> None:

@@ -179,9 +179,11 @@ def _tmp_name(target: Path) -> tuple[str, str]:
     return f".{target.name}.{os.getpid()}.tmp", target.suffix
 
 
-def clean_stale(folder: str | os.PathLike[str]) -> list[Path]:
+def clean_stale(folder: str | os.PathLike[str], mine: bool = False) -> list[Path]:
     """Remove the temporary files in ``folder`` left by writers that were killed (their
-    process no longer runs); return what was removed."""
+    process no longer runs), and with ``mine`` this process's own (for a caller that knows
+    none of its writers is open: an interrupt can land between a temporary file's creation
+    and the code that would remove it); return what was removed."""
     out = []
     try:
         names = os.listdir(folder)
@@ -192,7 +194,7 @@ def clean_stale(folder: str | os.PathLike[str]) -> list[Path]:
         if m is None:
             continue
         pid = int(m.group("pid"))
-        if pid == os.getpid() or _alive(pid):
+        if (pid == os.getpid() and not mine) or (pid != os.getpid() and _alive(pid)):
             continue
         p = Path(folder) / name
         try:

@@ -331,6 +331,11 @@ class _Writer:
         """The models' folder."""
         return self.root / "models"
 
+    @property
+    def folders(self) -> list[Path]:
+        """The folders it writes files into."""
+        return [self.root, self.root / "instances", self.models]
+
     def instance(self, spec: Any, inst: Any, forms: list[Any],
                  plan: dict[str, list[dict[str, Any]]], known: dict[str, Any],
                  rescorer: Rescorer | None) -> list[_Model]:

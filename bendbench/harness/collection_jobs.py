@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bendbench.ground.jsonio import clean_stale
 from bendbench.models.export import Built
 
 
@@ -41,6 +42,14 @@ def worker_start() -> None:
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
+
+
+def _clean(folders: list[Path]) -> None:
+    """After an interrupt, with no writer left open (the workers ended): remove every
+    temporary file in ``folders``, the workers' and this process's (an interrupt between a
+    temporary file's creation and its writer's cleanup leaves one)."""
+    for d in folders:
+        clean_stale(d, mine=True)
 
 
 def write_all(w: Any, models: list[Any], tasks: list[list[int]], jobs: int,
@@ -76,9 +85,13 @@ def write_all(w: Any, models: list[Any], tasks: list[list[int]], jobs: int,
                  f"{est:.0f} s left)")
 
     if jobs <= 1:
-        for g in tasks:
-            for k, d in zip(g, w.group([models[k] for k in g]), strict=True):
-                report(k, d)
+        try:
+            for g in tasks:
+                for k, d in zip(g, w.group([models[k] for k in g]), strict=True):
+                    report(k, d)
+        except BaseException:
+            _clean(w.folders)
+            raise
     else:
         pool = cf.ProcessPoolExecutor(jobs, mp.get_context("fork"), initializer=worker_start)
         try:
@@ -90,6 +103,7 @@ def write_all(w: Any, models: list[Any], tasks: list[list[int]], jobs: int,
             for proc in list(getattr(pool, "_processes", {}).values()):
                 proc.terminate()  # SIGTERM: the worker's write cleans up after itself
             pool.shutdown(wait=True, cancel_futures=True)
+            _clean(w.folders)
             raise
         pool.shutdown(wait=True)
     assert all(d is not None for d in done)

@@ -150,6 +150,7 @@ bench-bounds: $(STAMP)
 	$(BOUND) --suite default --min-free-pixels 1025 --method fold --time-limit 3600 --out results/bounds
 	$(BOUND) $(CERTIFY_SCIP) --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
 	$(BOUND) --suite default --min-free-pixels 100 --max-free-pixels 256 --method lift --start-dir results/best-points --time-limit 1800 --out results/lift-16
+	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --start-dir results/best-points --time-limit 3600 --out results/lift-16
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift --start-dir results/best-points --time-limit 600 --out results/lift-32
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift-blocks --block 16 --start-dir results/best-points --time-limit 1200 --out results/lift-32
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full

@@ -146,7 +146,8 @@ def node_with(inst: Instance, fixed: dict[int, int], upper: float) -> tuple[lb._
 
 def test_a_node_bound_is_below_the_best_completion_of_its_periods() -> None:
     """At nodes of a small grid: the QP's bound plus each period's Delta below that child's
-    QP minimum, and plus the split gain below the least of all completions (enumerated)."""
+    QP minimum, and plus the split gain or the joint gain below the least of all completions
+    (enumerated)."""
     inst = generate("spiral", 4, 4, seed=1)
     assert inst.n_strokes <= 7
     U = 20.0
@@ -156,6 +157,8 @@ def test_a_node_bound_is_below_the_best_completion_of_its_periods() -> None:
         free = np.flatnonzero(~fx)
         A, B, valid = lb._deltas(P, f, x, node, free)
         gain = lb.split_gain(A, B, valid)
+        joint = lb.joint_gain(A, P.w[free], node.M, free, valid)
+        assert joint > 0
         least = math.inf
         ranges = [range(node.lo[t], node.hi[t] + 1) for t in free]
         for ks in itertools.product(*ranges):
@@ -170,6 +173,44 @@ def test_a_node_bound_is_below_the_best_completion_of_its_periods() -> None:
                 child = lb._node_bound(P, lb._Node(lo, hi, x), 1e-12)[0]
                 assert base + A[q, c] / (1 + B[q, c]) <= child + 1e-9
         assert base + gain <= least + 1e-9
+        assert base + joint <= least + 1e-9
+
+
+@pytest.mark.parametrize("family,size,coupled", [("spiral", 8, True), ("ellipse", 6, False)])
+def test_the_joint_gain_is_below_what_the_strokes_add_together(family: str, size: int,
+                                                               coupled: bool) -> None:
+    """At a node with two strokes fixed, the joint gain lies below the least the unfixed
+    strokes add together to the QP's quadratic, r'(W^-1 + E H^-1 E')^-1 r (box relaxed), at
+    each option vector tried: each stroke's cheapest, and 300 drawn at random. On the spiral
+    the sum of the single strokes' gains lies above it (the coupling the eigenvalue pays
+    for)."""
+    inst = generate(family, size, seed=1)
+    P = lb._Lifted(inst, 50.0)
+    lo, hi = P.k_lo.copy(), P.k_hi.copy()
+    for t in (1, 3):
+        lo[t] = hi[t] = min(hi[t], lo[t] + 1)
+    node = lb._Node(lo, hi, np.zeros(2 * P.n))
+    _, x, f, fixed = lb._node_bound(P, node, 1e-12)
+    free = np.flatnonzero(~fixed)
+    A, B, valid = lb._deltas(P, f, x, node, free)
+    joint = lb.joint_gain(A, P.w[free], node.M, free, valid)
+    with np.errstate(invalid="ignore"):
+        single = np.where(valid, A / (1 + B), np.inf)
+    S, st = P.s.size, P.s[free]
+    rng = np.random.default_rng(0)
+    least = math.inf
+    for trial in range(301):
+        c = np.argmin(single, axis=1) if trial == 0 else \
+            np.array([rng.choice(np.flatnonzero(v)) for v in valid])
+        sign, cst = P.option(free, node.lo[free] + c)
+        r = x[st] + sign * x[P.n + st] - cst
+        E = np.zeros((free.size, 2 * S))
+        E[np.arange(free.size), free] = 1.0
+        E[np.arange(free.size), S + free] = sign
+        G = np.linalg.inv(np.diag(1.0 / P.w[free]) + E @ node.M @ E.T)
+        least = min(least, float(r @ G @ r))
+    assert 0 < joint <= least + 1e-9
+    assert (float(single.min(axis=1).sum()) > least) == coupled
 
 
 def test_a_rough_solve_still_bounds_its_node(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -37,9 +37,12 @@ x*, A = w r^2 and B = w e_k' H^-1 e_k, minimising mu (x - x*)'H(x - x*) plus tha
 x gives A mu / (mu + B). So a period with f(x*) - gap + A / (1 + B) >= U holds no point of the
 node below U and is dropped (mu = 1), a stroke left with one period is fixed, and for shares
 mu_t >= 0 summing to at most 1 (:func:`split_gain`) the node's bound is f(x*) - gap + sum_t
-min_k A mu_t / (mu_t + B). The node branches on the stroke whose second cheapest period's
-A / (1 + B) is largest. The bound returned is the least of U and the bounds of the leaves
-(every period fixed: the QP's own bound) and of the nodes left open (at a node or time limit).
+min_k A mu_t / (mu_t + B), or, where larger, f(x*) - gap + sum_t min_k A / (1 + w Lam (D_a +
+D_b)) with D the diagonal of H^-1 at the unfixed strokes and Lam the largest eigenvalue of
+D^-1/2 H^-1 D^-1/2 there (:func:`joint_gain`). The node branches on the stroke whose second
+cheapest period's A / (1 + B) is largest. The bound returned is the least of U and the bounds
+of the leaves (every period fixed: the QP's own bound) and of the nodes left open (at a node
+or time limit).
 
 **The stroke rule "either"** (models/FORMULATIONS.md): a stroke's term is the lesser of the
 first direction's and the second's, alpha + pi/2 - beta - theta2 = a - pi/2 (k_s - 1)
@@ -66,14 +69,16 @@ from bendbench.ground.energy import STROKE_MODES, second_theta
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
 
+from .liftgains import BLOCK_RTOL, joint_gain, split_gain
 from .lifting import HALF_PI, QUARTER_PI, cut, lifted_energy, periods, unlift
 from .linsolve import FaceFactor, Factor
 from .polish import Quadratic, gpcg, pixel_index
 from .singularities import without_holes
 
-#: The lifting's functions are this module's too (:mod:`bendbench.algorithms.lifting`).
-__all__ = ["HALF_PI", "QUARTER_PI", "LiftResult", "cut", "lifted_bound", "lifted_energy",
-           "periods", "split_gain", "unlift"]
+#: The lifting's functions and the node gains are this module's too
+#: (:mod:`bendbench.algorithms.lifting`, :mod:`bendbench.algorithms.liftgains`).
+__all__ = ["BLOCK_RTOL", "HALF_PI", "QUARTER_PI", "LiftResult", "cut", "joint_gain",
+           "lifted_bound", "lifted_energy", "periods", "split_gain", "unlift"]
 
 
 @dataclass(frozen=True)
@@ -297,9 +302,6 @@ def _node_bound(P: _Lifted, node: _Node, tol: float) -> tuple[float, np.ndarray,
 
 #: Rank-one updates of a node's H^-1 block before it is solved for again (round-off).
 REFRESH = 32
-#: The error allowed in each entry of that block, relative to its largest entry (measured
-#: errors, updated or solved: about 2e-11 of it).
-BLOCK_RTOL = 1e-9
 
 
 def _inverse_block(P: _Lifted, f: Quadratic, node: _Node, fixed: np.ndarray
@@ -366,36 +368,6 @@ def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarr
     return A, w * m, valid
 
 
-#: The shares mu tried by :func:`split_gain`: 0 and a geometric grid from 1 down.
-MU_GRID = np.concatenate([[0.0], 0.75 ** np.arange(40)])
-
-
-def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> float:
-    """max over shares mu >= 0 with sum mu <= 1 (searched on MU_GRID by a Lagrangian
-    bisection) of sum_t phi_t(mu_t), phi_t(mu) = min over valid k of A mu / (mu + B) (A, B,
-    valid (T, K) as :func:`_deltas`): a lower bound of what the unfixed strokes add to a
-    node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'H(x - x*). At least the largest
-    phi_t(1) (each stroke alone)."""
-    g = MU_GRID[None, :, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        val = np.where(valid[:, None, :], A[:, None, :] * g / (g + B[:, None, :]), np.inf)
-    val = np.where(g > 0, val, 0.0)
-    phi = val.min(axis=2)  # (T, G)
-    best = float(phi[:, 1].max(initial=0.0))
-    lo, hi = 0.0, float(np.nanmax(np.where(MU_GRID > 0, phi / np.maximum(MU_GRID, 1e-300), 0)))
-    rows = np.arange(phi.shape[0])
-    for _ in range(50):
-        lam = 0.5 * (lo + hi)
-        pick = np.argmax(phi - lam * MU_GRID[None, :], axis=1)
-        used = float(MU_GRID[pick].sum())
-        if used <= 1.0:
-            best = max(best, float(phi[rows, pick].sum()))
-            hi = lam
-        else:
-            lo = lam
-    return best
-
-
 def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                  time_limit: float = math.inf, tol: float = 1e-11,
                  q: np.ndarray | None = None, strokes: str = "first") -> LiftResult:
@@ -416,8 +388,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
     stack = [_Node(P.k_lo.copy(), P.k_hi.copy(), x0)]
     nodes = leaves = qps = 0
     low_leaf = math.inf
-    best, best_x, best_k = math.inf, None, None
-    open_low = math.inf
+    best, best_x, best_k, open_low = math.inf, None, None, math.inf
     while stack:
         if nodes >= node_limit or time.perf_counter() - t0 > time_limit:
             open_low = min(nd.parent_bound for nd in stack)
@@ -454,6 +425,8 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 node.x = x
                 continue
             gain = split_gain(A, B, valid)
+            if lb + gain < U:
+                gain = max(gain, joint_gain(A, P.w[free], node.M, free, valid, U - lb))
             if lb + gain >= U:
                 lb = U
                 break

@@ -369,18 +369,17 @@ def _deltas(P: _Lifted, f: Quadratic, x: np.ndarray, node: _Node, free: np.ndarr
 
 
 def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
-                 time_limit: float = math.inf, tol: float = 1e-11,
-                 q: np.ndarray | None = None, strokes: str = "first") -> LiftResult:
+                 time_limit: float = math.inf, tol: float = 1e-11, q: np.ndarray | None = None,
+                 strokes: str = "first", joint: bool = True) -> LiftResult:
     """R_0's branch and bound (module doc) against the upper value ``upper`` (a verified
     E_angle, or any value): a lower bound of the least E_angle of a singularity-free point,
     or ``upper`` when no such point lies below it; with edge jumps ``q`` (m,) on top of the
-    lift's (:func:`cut`), of every point whose jumps are n_i - n_j + q_e. ValueError on a grid
-    with holes or without strokes."""
+    lift's (:func:`cut`), of every point whose jumps are n_i - n_j + q_e; ``joint``: the joint
+    gain tried where the split gain does not prune. ValueError on a grid with holes or
+    without strokes."""
     t0 = time.perf_counter()
-    if inst.n_strokes == 0:
-        raise ValueError("the lifted bound needs a stroke pixel")
-    if not without_holes(inst):
-        raise ValueError("the lifted bound needs a grid without holes")
+    if inst.n_strokes == 0 or not without_holes(inst):
+        raise ValueError("the lifted bound needs a stroke pixel and a grid without holes")
     P = _Lifted(inst, upper, q, strokes)
     U = float(upper)
     n = P.n
@@ -425,7 +424,7 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
                 node.x = x
                 continue
             gain = split_gain(A, B, valid)
-            if lb + gain < U:
+            if joint and lb + gain < U:
                 gain = max(gain, joint_gain(A, P.w[free], node.M, free, valid, U - lb))
             if lb + gain >= U:
                 lb = U

@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+from threadpoolctl import threadpool_limits
 
 from bendbench.ground.energy import STROKE_MODES, second_theta
 from bendbench.ground.gauge import edge_ends
@@ -375,13 +376,20 @@ def lifted_bound(inst: Instance, upper: float, node_limit: int = 100000,
     E_angle, or any value): a lower bound of the least E_angle of a singularity-free point,
     or ``upper`` when no such point lies below it; with edge jumps ``q`` (m,) on top of the
     lift's (:func:`cut`), of every point whose jumps are n_i - n_j + q_e; ``joint``: the joint
-    gain tried where the split gain does not prune. ValueError on a grid with holes or
-    without strokes."""
+    gain tried where the split gain does not prune. On one BLAS thread: its dense solves are
+    small, and more threads only wait on each other and on what runs beside. ValueError on a
+    grid with holes or without strokes."""
     t0 = time.perf_counter()
     if inst.n_strokes == 0 or not without_holes(inst):
         raise ValueError("the lifted bound needs a stroke pixel and a grid without holes")
-    P = _Lifted(inst, upper, q, strokes)
-    U = float(upper)
+    with threadpool_limits(limits=1):
+        return _search(inst, float(upper), node_limit, time_limit, tol, q, strokes, joint, t0)
+
+
+def _search(inst: Instance, U: float, node_limit: int, time_limit: float, tol: float,
+            q: np.ndarray | None, strokes: str, joint: bool, t0: float) -> LiftResult:
+    """:func:`lifted_bound`'s search against ``U``, its clock started at ``t0``."""
+    P = _Lifted(inst, U, q, strokes)
     n = P.n
     x0 = np.zeros(2 * n)
     stack = [_Node(P.k_lo.copy(), P.k_hi.copy(), x0)]

@@ -155,6 +155,7 @@ bench-bounds: $(STAMP)
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift-blocks --block 16 --start-dir results/best-points --time-limit 1200 --out results/lift-32
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
+	$(BIN)/python benchmarks/lift_gains.py --time-limit 600 --out results/lift_gains.md
 	$(BIN)/python benchmarks/bounds.py --out results/bounds.md
 	$(BIN)/bendbench report --out results
 

@@ -38,10 +38,14 @@ def test_methods_reach_the_exact_optimum(inst: Instance, seed: int) -> None:
     for method in ("gpcg", "nlopt_lbfgs", "scipy_lbfgsb"):
         r = polish(inst, pr, pu, start=(alpha, beta), method=method)
         assert r.energy <= start_e + 1e-12  # never worse than where it started
-        # The L-BFGS methods stop on a gradient tolerance; with curvature as low as w_beta
-        # (1e-6 and less) a gradient of 1e-8 still allows an energy error of g^2 / (2 w_beta),
-        # about 1e-9 (seen: scipy 1.21e-9 above an exact 0 on a one-pixel instance).
-        atol = 1e-9 if method == "gpcg" else 1e-8
+        # Every method stops on a gradient tolerance (GPCG: the projected gradient's largest
+        # entry at most 1e-8); with curvature as low as w_beta (1e-6 and less) a gradient of
+        # 1e-8 still allows an energy error of g^2 / (2 w_beta), about 1e-9 (seen: scipy
+        # 1.21e-9 above an exact 0 on a one-pixel instance; GPCG 1.62e-9 at w_beta 1e-8), and
+        # never more than that mode can hold, w_beta n (pi/4)^2
+        low = min(1e-16 / (2 * inst.w_beta), inst.w_beta * inst.n_free * (np.pi / 4) ** 2) \
+            if inst.w_beta > 0 else 0.0
+        atol = max(1e-9 if method == "gpcg" else 1e-8, low)
         assert r.energy == pytest.approx(exact.energy, rel=1e-6, abs=atol), method
         assert energy(inst, r.alpha, r.beta, pr, pu).E_angle == pytest.approx(r.energy,
                                                                               rel=1e-9,

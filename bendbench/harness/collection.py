@@ -291,8 +291,9 @@ def _point_value(rows: list[dict[str, Any]], stem: str, value: float) -> None:
 @dataclass
 class _Model:
     """One model to write: formulation ``formulation`` with ``opts`` of ``inst`` (the jumps of
-    a fixed-jump model in ``jumps``), named ``stem``, its manifest columns ``base``, its map's
-    further fields ``meta``, the instance's shipped best point (None without one)."""
+    a fixed-jump model in ``jumps``, None until :meth:`_Writer.group` makes them), named
+    ``stem``, its manifest columns ``base``, its map's further fields ``meta``, the
+    instance's shipped best point (None without one)."""
 
     inst: Any
     formulation: str

@@ -28,9 +28,9 @@ MU_GRID = np.concatenate([[0.0], 0.75 ** np.arange(40)])
 def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> float:
     """max over shares mu >= 0 with sum mu <= 1 (searched on MU_GRID by a Lagrangian
     bisection) of sum_t phi_t(mu_t), phi_t(mu) = min over valid k of A mu / (mu + B) (A, B,
-    valid (T, K) as :func:`_deltas`): a lower bound of what the unfixed strokes add to a
-    node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'H(x - x*). At least the largest
-    phi_t(1) (each stroke alone)."""
+    valid (T, K) as :func:`~bendbench.algorithms.liftbound._deltas`): a lower bound of what
+    the unfixed strokes add to a node's QP, since f(x) >= f(x*) - gap + sum_t mu_t (x - x*)'
+    H(x - x*). At least the largest phi_t(1) (each stroke alone)."""
     g = MU_GRID[None, :, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         val = np.where(valid[:, None, :], A[:, None, :] * g / (g + B[:, None, :]), np.inf)
@@ -54,7 +54,8 @@ def split_gain(A: np.ndarray, B: np.ndarray, valid: np.ndarray) -> float:
 def joint_gain(A: np.ndarray, w: np.ndarray, M: np.ndarray | None, free: np.ndarray,
                valid: np.ndarray, need: float = 0.0) -> float:
     """sum_t min over valid k of A_tk / (1 + w_t Lam (D_a,t + D_b,t)) over the unfixed
-    strokes ``free`` (T,) (A, valid (T, K) as :func:`_deltas`; w (T,) their weights; M the
+    strokes ``free`` (T,) (A, valid (T, K) as
+    :func:`~bendbench.algorithms.liftbound._deltas`; w (T,) their weights; M the
     node's H^-1 block (2S, 2S), a then b at every stroke; None: 0): a lower bound of what
     they add together to the node's QP. D is M's diagonal at the free strokes' a and b, Lam
     the largest eigenvalue of D^-1/2 M D^-1/2 there (computed, raised by M's round-off of
@@ -74,14 +75,14 @@ def joint_gain(A: np.ndarray, w: np.ndarray, M: np.ndarray | None, free: np.ndar
     if not (d > eps).all():
         return 0.0
     T = free.size
-    with np.errstate(invalid="ignore"):
-        top = np.where(valid, A / (1.0 + (w * (d[:T] + d[T:]))[:, None]), np.inf)
-    if float(top.min(axis=1).sum()) < need:  # Lam >= 1: the joint gain could not reach it
+
+    def gain(lam: float) -> float:
+        with np.errstate(invalid="ignore"):
+            den = 1.0 + w * lam * (d[:T] + d[T:])
+            return float(np.where(valid, A / den[:, None], np.inf).min(axis=1).sum())
+
+    if gain(1.0) < need:  # Lam >= 1: the joint gain could not reach it
         return 0.0
     r = 1.0 / np.sqrt(d)
     nu = float(np.linalg.eigvalsh(Mf * r[:, None] * r[None, :])[-1])
-    lam = nu * (1.0 + 1e-9) + idx.size * eps / float(d.min())
-    den = 1.0 + w * lam * (d[:T] + d[T:])
-    with np.errstate(invalid="ignore"):
-        per = np.where(valid, A / den[:, None], np.inf).min(axis=1)
-    return float(per.sum())
+    return gain(nu * (1.0 + 1e-9) + idx.size * eps / float(d.min()))

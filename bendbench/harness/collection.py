@@ -378,13 +378,12 @@ class _Writer:
     def model(self, t: _Model) -> _Done:
         """Write one model in every format that holds it, with the .sol files of the shipped
         point beside it (a model with free jumps), that point's value its reference where
-        nothing better is known; a fixed-jump model with its jumps (``t.jumps``, or greedy
-        rounding's made here) beside it."""
+        nothing better is known; a fixed-jump model with its jumps (``t.jumps``, made by
+        :meth:`group`) beside it."""
         t0 = time.perf_counter()
         f = get_formulation(t.formulation)
         jumps = t.jumps
         if f.fixed_jumps:
-            jumps = greedy_jumps(t.inst) if jumps is None else jumps
             jumps.write(self.models / t.meta["jumps_file"], t.inst)
         rows: list[dict[str, Any]] = []
         written, kept = self.variant(t.inst, f, t.opts, jumps, t.stem, t.base, t.meta, rows)

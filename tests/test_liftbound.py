@@ -335,6 +335,40 @@ def test_a_search_against_a_lower_target_closes_at_the_target() -> None:
     assert all(x.bound <= x.upper for x in runs) and r.bound <= value
 
 
+def test_a_goal_stops_the_search_there_and_the_classes_search_against_it() -> None:
+    """With goal G = 0.995 of spiral-10's optimum (certified: results/best.json), R_0 is
+    searched once, against G (no search for a point after it), the classes (B_sing below G)
+    against what R_0 reached, and the bound is G; without a goal it is the optimum. The
+    record keeps ``target_ratio`` only when given (older records' --resume keys have none),
+    and another method refuses it."""
+    from bendbench.algorithms import faceindex as fi
+    from bendbench.ground.errors import FormatError
+    from bendbench.harness import bounds
+
+    entry = json.loads((REPO / "results" / "best.json").read_text())["instances"][
+        "spiral-10-s1"]
+    assert entry["status"] == "certified"
+    value = float(entry["E_angle"])
+    inst = certified_instance("spiral-10-s1")
+    upper = value * (1 + 1e-6)
+    goal = 0.995 * value
+    out = fi.lift_bound(inst, upper, 0.0, 600.0, goal=goal)
+    assert len(out.figures["lift_attempts"]) == 1
+    assert out.figures["lift_attempts"][0][0] == goal == out.figures["lift_goal"]
+    assert out.figures["singular_bound"] < goal <= out.figures["classes_bound"]
+    assert out.bound == goal
+    full = fi.lift_bound(inst, upper, 0.0, 600.0)
+    assert full.bound == pytest.approx(value, rel=1e-5) and "lift_goal" not in full.figures
+    assert "target_ratio" not in bounds.BoundOptions(method="lift").as_dict()
+    assert bounds.BoundOptions(method="lift", target_ratio=0.9).check().as_dict()[
+        "target_ratio"] == 0.9
+    for bad in (bounds.BoundOptions(method="fold", target_ratio=0.9),
+                bounds.BoundOptions(method="lift", target_ratio=1.5),
+                bounds.BoundOptions(method="lift", target_ratio=math.nan)):
+        with pytest.raises(FormatError, match="--target-ratio"):
+            bad.check()
+
+
 _ENUMERATED: dict[tuple[str, str], dict[tuple[int, ...], float]] = {}
 
 

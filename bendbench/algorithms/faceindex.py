@@ -80,8 +80,8 @@ ATTEMPTS = 5
 
 
 def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
-                   time_limit: float, node_limit: int = 10**7, strokes: str = "first"
-                   ) -> tuple[LiftResult, list[LiftResult]]:
+                   time_limit: float, node_limit: int = 10**7, strokes: str = "first",
+                   find_point: bool = True) -> tuple[LiftResult, list[LiftResult]]:
     """The best bound of R_0 that matters within ``time_limit`` seconds. No bound above
     T = min(``cap``, ``upper``) is needed (the caller's bound is at most ``cap``), and a lower
     upper value prunes more (the bound is min(T, ...)), so the search runs against T with a
@@ -89,9 +89,9 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
     far (at first ``floor``, the bound already held) and the least T left open, each search but
     the last with half the time left, ATTEMPTS searches at most. Once one closes below
     ``upper``, a last search against ``upper`` with half the time left looks for a point below
-    it (each leaf is one). Returns the attempt of the highest bound (with the least leaf of
-    all attempts as its ``best`` point) and every attempt; ``strokes`` the stroke rule
-    (:func:`~bendbench.algorithms.liftbound.lifted_bound`)."""
+    it (each leaf is one; not when ``find_point`` is False). Returns the attempt of the highest
+    bound (with the least leaf of all attempts as its ``best`` point) and every attempt;
+    ``strokes`` the stroke rule (:func:`~bendbench.algorithms.liftbound.lifted_bound`)."""
     t0 = time.perf_counter()
     low, high = floor, min(cap, upper)
     T = high
@@ -113,7 +113,8 @@ def targeted_bound(inst: Instance, upper: float, cap: float, floor: float,
         T = 0.5 * (low + high)
     left = time_limit - (time.perf_counter() - t0)
     done = max(runs, key=lambda x: x.bound)
-    if done.complete and done.upper < upper and done.best == math.inf and left > 0:
+    if find_point and done.complete and done.upper < upper and done.best == math.inf \
+            and left > 0:
         # the bound is held; half the time left looks for a point below ``upper``
         runs.append(lifted_bound(inst, upper, node_limit=node_limit, time_limit=left / 2,
                                  strokes=strokes))
@@ -348,7 +349,8 @@ class LiftOutcome:
 
 
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
-               strokes: str = "first", node_limit: int = 10**7) -> LiftOutcome:
+               strokes: str = "first", node_limit: int = 10**7,
+               goal: float = math.inf) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with
     half the time, then, where B_sing lies below what R_0 reached, the classes against that
@@ -356,14 +358,20 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     (the searches' floor). A grid with holes or without strokes gets no bound (-inf). Under
     ``strokes="either"`` it bounds min E_either: the searches take that rule, and the fold
     gives way to 0 (:class:`~bendbench.algorithms.singularities.NoFold`) in B_sing and the
-    classes. ``node_limit``: the nodes of each search at most."""
+    classes. ``node_limit``: the nodes of each search at most. ``goal``: the bound sought;
+    R_0 is searched against min(``upper``, ``goal``) and no further (and the time left goes
+    to the classes, not to a search for a point below ``upper``), so the classes, searched
+    against what R_0 reached, have fewer members below it and need fewer nodes each."""
     t0 = time.perf_counter()
     drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
     figures: dict[str, Any] = {"singular_bound": bs}
+    if math.isfinite(goal):
+        figures["lift_goal"] = goal
     if not (inst.n_strokes and without_holes(inst)):  # no lift: no bound of this method
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
-    r, runs = targeted_bound(inst, upper, upper, fold, time_limit / 2, node_limit, strokes)
+    r, runs = targeted_bound(inst, upper, min(upper, goal), fold, time_limit / 2, node_limit,
+                             strokes, find_point=goal >= upper)
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best

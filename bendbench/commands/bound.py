@@ -44,6 +44,10 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--step", type=float, default=0.1, help="lagrange: Polyak step factor")
     bd.add_argument("--time-limit", type=float, default=3600.0,
                     help="seconds per instance (default 3600)")
+    bd.add_argument("--target-ratio", type=float, metavar="R",
+                    help="lift: the bound sought, R in (0, 1] times the reference point's "
+                    "E_angle: R_0 is searched no higher and the singular classes against it "
+                    "(default: as high as the searches reach)")
     bd.add_argument("--start", help="a solution file joining the reference candidates")
     bd.add_argument("--start-dir", metavar="DIR",
                     help="a folder of NAME.best.json.gz points (as results/best-points): each "
@@ -68,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     opts = bounds.BoundOptions(block=args.block, method=args.method,
                                block_solver=args.block_solver, block_time=args.block_time,
                                iterations=args.iterations, step=args.step,
-                               time_limit=args.time_limit).check()
+                               time_limit=args.time_limit,
+                               target_ratio=args.target_ratio).check()
     if bool(args.instances) == bool(args.suite):
         raise FormatError("give instance files or --suite, not both or neither", "instances")
     if args.start and len(args.instances or []) != 1:

@@ -108,6 +108,9 @@ class BoundOptions:
             met (L their bound, g its supergradient); a step that does not raise L is not
             taken and halves theta.
         time_limit: seconds for the whole bound (blocks stop being started after it).
+        target_ratio: ``lift`` only: the bound sought as a share of the reference point's
+            E_angle (:func:`~bendbench.algorithms.faceindex.lift_bound`'s ``goal``); None: as
+            high as the searches reach. A record keeps it only when given.
     """
 
     block: int | str = 8
@@ -117,6 +120,7 @@ class BoundOptions:
     iterations: int = 30
     step: float = 0.1
     time_limit: float = 3600.0
+    target_ratio: float | None = None
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
@@ -133,6 +137,12 @@ class BoundOptions:
                               "--iterations")
         if not (math.isfinite(self.step) and 0 < self.step <= 2):
             raise FormatError(f"must be in (0, 2], got {self.step!r}", "--step")
+        if self.target_ratio is not None:
+            if self.method != "lift":
+                raise FormatError("goes with --method lift", "--target-ratio")
+            if not (math.isfinite(self.target_ratio) and 0 < self.target_ratio <= 1):
+                raise FormatError(f"must be in (0, 1], got {self.target_ratio!r}",
+                                  "--target-ratio")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -150,8 +160,12 @@ class BoundOptions:
         return str(w) if w == h else f"{w}x{h}"
 
     def as_dict(self) -> dict[str, Any]:
-        """The options as a record stores them."""
-        return asdict(self)
+        """The options as a record stores them (``target_ratio`` only when given: the
+        records made before it have none)."""
+        d = asdict(self)
+        if d["target_ratio"] is None:
+            del d["target_ratio"]
+        return d
 
 
 @dataclass
@@ -243,7 +257,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
         return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
                         time.monotonic() - t0)
     if opts.method == "lift":
-        return _lift(inst, ref, U, fb, t0, deadline, progress)
+        return _lift(inst, ref, U, fb, t0, deadline, progress, opts.target_ratio)
     if opts.method == "lift-blocks":
         return _lift_blocks(inst, opts, ref, U, fb, t0, deadline)
     blk = tile_blocks(inst, opts.shape())
@@ -298,10 +312,12 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
 
 
 def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: float,
-          progress: Callable[[str], None] | None) -> BoundRun:
+          progress: Callable[[str], None] | None, ratio: float | None = None) -> BoundRun:
     """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
-    until ``deadline`` against the reference's E_angle U, and the larger of it and the fold."""
-    out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()))
+    until ``deadline`` against the reference's E_angle U (seeking ``ratio`` U where given),
+    and the larger of it and the fold."""
+    out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()),
+                     goal=math.inf if ratio is None else ratio * U)
     if out.point is not None and (e := energy(inst, *out.point).E_angle) < U:
         ref, U = out.point, e
     bound = max(fb, out.bound)

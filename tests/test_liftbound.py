@@ -369,6 +369,30 @@ def test_a_goal_stops_the_search_there_and_the_classes_search_against_it() -> No
             bad.check()
 
 
+def test_r0_takes_the_whole_time_where_no_class_will_be_searched(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """B_sing above spiral-8's optimum: no class is searched, so R_0's searches get the whole
+    time; on spiral-10 (B_sing below its optimum) half of it."""
+    from bendbench.algorithms import faceindex as fi
+
+    given: list[float] = []
+    real = fi.targeted_bound
+
+    def spy(*args: object, **kw: object) -> object:
+        given.append(float(args[4]))  # type: ignore[arg-type]
+        return real(*args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(fi, "targeted_bound", spy)
+    value = dict(certified())["spiral-8-s1"]
+    inst = certified_instance("spiral-8-s1")
+    out = fi.lift_bound(inst, value * (1 + 1e-6), 0.0, 100.0)
+    assert out.figures["singular_bound"] > value and given == [100.0]
+    inst = certified_instance("spiral-10-s1")
+    fi.lift_bound(inst, 0.99 * sg.singular_bound(inst), 0.0, 100.0)
+    fi.lift_bound(inst, 1.01 * sg.singular_bound(inst), 0.0, 100.0)
+    assert given[1:] == [100.0, 50.0]
+
+
 _ENUMERATED: dict[tuple[str, str], dict[tuple[int, ...], float]] = {}
 
 

@@ -352,9 +352,10 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                strokes: str = "first", node_limit: int = 10**7,
                goal: float = math.inf) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
-    searched by :func:`targeted_bound` against ``upper`` with
-    half the time, then, where B_sing lies below what R_0 reached, the classes against that
-    (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
+    searched by :func:`targeted_bound` against ``upper`` with half the time (all of it where
+    no class will be searched: B_sing at or above what R_0 is searched against, or a grid
+    that is not full), then, where B_sing lies below what R_0 reached, the classes against
+    that (on a full grid; elsewhere B_sing stands for them). ``fold`` is the bound already held
     (the searches' floor). A grid with holes or without strokes gets no bound (-inf). Under
     ``strokes="either"`` it bounds min E_either: the searches take that rule, and the fold
     gives way to 0 (:class:`~bendbench.algorithms.singularities.NoFold`) in B_sing and the
@@ -370,8 +371,10 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         figures["lift_goal"] = goal
     if not (inst.n_strokes and without_holes(inst)):  # no lift: no bound of this method
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
-    r, runs = targeted_bound(inst, upper, min(upper, goal), fold, time_limit / 2, node_limit,
-                             strokes, find_point=goal >= upper)
+    cap = min(upper, goal)
+    classes = bool(inst.mask.all() and faces(inst).shape[0]) and bs < cap
+    r, runs = targeted_bound(inst, upper, cap, fold, time_limit / 2 if classes else time_limit,
+                             node_limit, strokes, find_point=goal >= upper)
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
@@ -382,7 +385,7 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                                        round(x.seconds, 3)] for x in runs]})
     singular = bs
     left = time_limit - (time.perf_counter() - t0)
-    if bs < r.bound and inst.mask.all() and faces(inst).shape[0] and left > 0:
+    if classes and bs < r.bound and left > 0:
         c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,

@@ -5,9 +5,8 @@ Usage: python benchmarks/bounds.py [--records FILE ...] [--greedy-records FILE .
        [--best results/best.json]
        [--out results/bounds.md]
 
-Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/certify-12/records``,
-``results/bounds/records`` and ``results/sketches-full/records``, made by the commands of
-``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
+Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/D/records`` for the
+folders D of RECORD_DIRS, made by the commands of ``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
 them into the best-known file (``bendbench.harness.best.merge``, each file named by its
 path; a record's point that is its instance's best shipped into best-points/, as the report
 ships the bench's) and writes, from the records alone:
@@ -53,7 +52,7 @@ TARGETS = (("16x16", "the default suite's 16x16 grids", 0.9),
            ("64x64", "its 64x64 grids", 0.7),
            ("sketch-d4", "its two sketches downsampled by 4", 0.7))
 #: Where make bench-bounds writes its bound records (under results/).
-RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16", "lift-32")
+RECORD_DIRS = ("certify-12", "bounds", "sketches-full", "lift-16", "lift-32", "lift-64")
 #: The parts of a bound record (``bound_method``) measured alone in the targets' table.
 PARTS = ("fold_bound", "plain_bound", "split_bound", "lift_bound")
 
@@ -112,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     """Write the report (module doc)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", nargs="+", type=Path, help="record files (default: "
-                    "results/{certify-12,bounds,sketches-full}/records/bounds-*.jsonl)")
+                    f"results/{{{','.join(RECORD_DIRS)}}}/records/bounds-*.jsonl)")
     ap.add_argument("--best", type=Path, default=REPO / "results" / "best.json")
     ap.add_argument("--greedy-records", nargs="*", type=Path,
                     default=sorted((REPO / "results" / "sketches-full" / "records"

@@ -131,11 +131,14 @@ bench-certify: $(STAMP)
 # lagrange-16 (the 16x16 grids within 3% of the target), the fold bound from 64x64 up and on bag
 # l2 at full resolution beside greedy's run, and the lift search (branch and bound over face
 # indices and stroke periods, no external solver) on arcs, spiral and crossing at 12x12 and the
-# default suite to 16x16, 30 minutes an instance, and on ellipse-32-s1 (whole and in 16x16
-# blocks: where it stays below the fold bound). At most an hour an instance; the records'
-# wall seconds add up to 3.8 hours here (results/bounds.md). Records in results/certify-12,
-# results/bounds, results/sketches-full and results/lift-16; bounds.py merges them into
-# results/best.json (shipping the lift search's better points), the report shows them.
+# default suite to 16x16, 30 minutes an instance, on ellipse-32-s1 (whole and in 16x16
+# blocks: where it stays below the fold bound), and with --target-ratio (R_0 searched against
+# that share of the best known and no higher) on spiral-16-s1, ellipse-32-s1, arcs-32-s1 at
+# w_beta 0.01 (suite lift-32) and two 64x64 grids whose B_sing lies above 0.7 of the best
+# known. At most an hour an instance; the records' wall seconds are in results/bounds.md.
+# Records in results/certify-12, results/bounds, results/sketches-full and results/lift-*;
+# bounds.py merges them into results/best.json (shipping the lift search's better points), the
+# report shows them.
 BOUND := $(BIN)/bendbench bound --quiet --resume
 LIB   := instances/library
 CERTIFY_CPLEX := $(foreach f,lines mixed arcs ellipse waves spiral crossing,$(LIB)/$(f)-10-s1.json) \
@@ -153,6 +156,10 @@ bench-bounds: $(STAMP)
 	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --start-dir results/best-points --time-limit 3600 --out results/lift-16
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift --start-dir results/best-points --time-limit 600 --out results/lift-32
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift-blocks --block 16 --start-dir results/best-points --time-limit 1200 --out results/lift-32
+	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --target-ratio 0.905 --start-dir results/best-points --time-limit 3600 --out results/lift-16
+	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift --target-ratio 0.801 --start-dir results/best-points --time-limit 3600 --out results/lift-32
+	$(BOUND) --suite lift-32 --method lift --target-ratio 0.97 --start-dir results/best-points --time-limit 3600 --out results/lift-32
+	$(BOUND) $(LIB)/ellipse-64-s1.json $(LIB)/spiral-64-disc-n0.05-s2.json --method lift --target-ratio 0.701 --start-dir results/best-points --time-limit 3600 --out results/lift-64
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/lift_gains.py --time-limit 600 --out results/lift_gains.md

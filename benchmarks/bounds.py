@@ -6,10 +6,11 @@ Usage: python benchmarks/bounds.py [--records FILE ...] [--greedy-records FILE .
        [--out results/bounds.md]
 
 Reads the bound records (default: every ``bounds-*.jsonl`` of ``results/D/records`` for the
-folders D of RECORD_DIRS, made by the commands of ``make bench-bounds``) and the full sketches' bench records (``--greedy-records``), merges
-them into the best-known file (``bendbench.harness.best.merge``, each file named by its
-path; a record's point that is its instance's best shipped into best-points/, as the report
-ships the bench's) and writes, from the records alone:
+folders D of RECORD_DIRS, made by the commands of ``make bench-bounds``) and the full sketches'
+bench records (``--greedy-records``), merges them into the best-known file
+(``bendbench.harness.best.merge``, each file named by its path; a record's point that is its
+instance's best shipped into best-points/, as the report ships the bench's) and writes, from
+the records alone:
 
 - per instance and method: the fold bound, the plain block bound and the two combined (the
   bound is the largest, or after the Lagrangian steps), over the best known E_angle (best.json,

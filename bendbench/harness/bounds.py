@@ -137,12 +137,10 @@ class BoundOptions:
                               "--iterations")
         if not (math.isfinite(self.step) and 0 < self.step <= 2):
             raise FormatError(f"must be in (0, 2], got {self.step!r}", "--step")
-        if self.target_ratio is not None:
-            if self.method != "lift":
-                raise FormatError("goes with --method lift", "--target-ratio")
-            if not (math.isfinite(self.target_ratio) and 0 < self.target_ratio <= 1):
-                raise FormatError(f"must be in (0, 1], got {self.target_ratio!r}",
-                                  "--target-ratio")
+        r = self.target_ratio
+        if r is not None and not (self.method == "lift" and math.isfinite(r) and 0 < r <= 1):
+            raise FormatError("goes with --method lift" if self.method != "lift" else
+                              f"must be in (0, 1], got {r!r}", "--target-ratio")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -160,8 +158,7 @@ class BoundOptions:
         return str(w) if w == h else f"{w}x{h}"
 
     def as_dict(self) -> dict[str, Any]:
-        """The options as a record stores them (``target_ratio`` only when given: the
-        records made before it have none)."""
+        """The options as a record stores them (``target_ratio`` only when given)."""
         d = asdict(self)
         if d["target_ratio"] is None:
             del d["target_ratio"]

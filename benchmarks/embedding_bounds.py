@@ -59,7 +59,7 @@ from scipy.optimize import linprog, minimize
 
 from bendbench.algorithms.foldbound import fold_bound, fold_terms, point_terms
 from bendbench.algorithms.polish import pixel_index
-from bendbench.ground.energy import energy
+from bendbench.ground.energy import edge_energies, energy
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance, read_instance
 from bendbench.ground.solution import read_solution
@@ -82,14 +82,6 @@ def monomials(x: np.ndarray) -> np.ndarray:
     cols = [np.ones(x.shape[:-1])] + [x[..., k] for k in range(4)]
     cols += [x[..., k] * x[..., m] for k, m in PAIRS]
     return np.stack(cols, axis=-1)
-
-
-def edge_terms(inst: Instance, sol_alpha: np.ndarray, sol_beta: np.ndarray,
-               p: np.ndarray) -> np.ndarray:
-    """E_angle's edge terms (m,) at a point (the jumps p (m,) in edge_ends' order)."""
-    i, j = edge_ends(inst)
-    a, b = sol_alpha[inst.mask], sol_beta[inst.mask]
-    return 2 * ((a[i] - a[j] + math.pi / 2 * p) ** 2 + ((-1.0) ** p * b[i] - b[j]) ** 2)
 
 
 def laplacian(inst: Instance) -> sp.csr_matrix:
@@ -242,10 +234,8 @@ def main() -> int:
         sol = read_solution(REPO / "results" / "best-points" / f"{name}.best.json.gz", inst)
         en = energy(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up)
         E = en.E_angle
-        ey, ex = np.nonzero(inst.right_edges)
-        fy, fx = np.nonzero(inst.up_edges)
-        p = np.concatenate([sol.p_right[ey, ex], sol.p_up[fy, fx]]).astype(float)
-        terms = edge_terms(inst, sol.alpha, sol.beta, p)
+        right, up = edge_energies(inst, sol.alpha, sol.beta, sol.p_right, sol.p_up)
+        terms = np.concatenate([right[inst.right_edges], up[inst.up_edges]])  # edge_ends' order
         phi = embed(sol.alpha[inst.mask], sol.beta[inst.mask])
         i, j = edge_ends(inst)
         phi_edges = 2 * ((phi[i] - phi[j]) ** 2).sum(axis=1)

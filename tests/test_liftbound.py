@@ -454,7 +454,9 @@ def test_each_index_class_s_search_lies_below_its_enumerated_points(inst: Instan
             assert lb.lifted_bound(inst, 50.0, q=q).bound <= best[kk] + 1e-9
     singular = min(v for k, v in best.items() if any(k))
     c = fi.classes_bound(inst, 50.0, 600.0)
-    assert c.searched == c.closed == c.classes and c.bound <= singular + 1e-9
+    # every search closed, each class at most once, at one level: the bound
+    assert 0 < c.searched == c.closed <= c.classes and c.level == c.bound
+    assert c.bound <= singular + 1e-9
     assert c.pairs <= min(v for k, v in best.items() if sum(x != 0 for x in k) >= 2
                           and (k.count(1) == 2 or k.count(-1) == 2 or nf > 2)) + 1e-9
 

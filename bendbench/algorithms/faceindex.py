@@ -19,10 +19,9 @@ the least of the classes' bounds.
 Each search's class holds only points whose one or two singular faces cost their pair or face
 bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED; a lone face also pays
 on every ring of faces around it: :func:`single_face_bounds`), so a class whose bound reaches
-the target T is not searched; the others are searched against T, cheapest
-first, each with an even share of half the time, then those left open again with the rest; a
-class not searched, or whose searches stay open, keeps the larger of its cheap bound and its
-searches'.
+the target T is not searched; the others are searched at one level for all, at most T,
+bisected up and down (:mod:`~bendbench.algorithms.classsearch`), and a class not searched, or
+whose searches stay open, keeps the larger of its cheap bound and its searches'.
 
 Under the stroke rule "either" the same classes bound min E_either: the searches take that
 rule (:mod:`~bendbench.algorithms.liftbound`), every class constant is an edge energy (the
@@ -39,6 +38,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,6 +47,7 @@ import numpy as np
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance
 
+from .classsearch import search_levels
 from .decompose import tile_blocks
 from .foldbound import fold_bound, split_bound
 from .liftbound import LiftResult, cut, lifted_bound, unlift
@@ -131,7 +132,8 @@ class ClassesResult:
     ``target``), the cheap parts (``face_2``: |k| >= 2; ``pairs``: two faces other than one
     dipole), how many single-face and dipole classes (each index sign one) were under the
     target, how many searches were made and closed, and the least leaf met (``best``, its
-    ``point``) if any."""
+    ``point``) if any, the highest level at which every class closed (``level``) and the side
+    task's result (:func:`~bendbench.algorithms.classsearch.search_levels`)."""
 
     bound: float
     target: float
@@ -144,6 +146,8 @@ class ClassesResult:
     seconds: float
     best: float
     point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+    level: float = -math.inf
+    side: Any = None
 
 
 #: The most rings around a face :func:`single_face_bounds` takes.
@@ -270,12 +274,16 @@ def alternating_chains(inst: Instance, target: float, shared: np.ndarray | None 
 
 def classes_bound(inst: Instance, target: float, time_limit: float,
                   drops: FoldDrops | NoFold | None = None, strokes: str = "first",
-                  node_limit: int = 100000) -> ClassesResult:
+                  node_limit: int = 100000, jobs: int = 1,
+                  side: tuple[Callable[..., Any], tuple[Any, ...]] | None = None,
+                  side_cap: Callable[[Any], float] | None = None) -> ClassesResult:
     """The least E_angle bound over every point with a singular face (module doc), at most
     ``target``, within ``time_limit`` seconds and ``node_limit`` nodes a search (``drops``:
     the fold without sets of edges, made here if not given: :class:`NoFold` under
-    ``strokes="either"``, whose energy the fold does not bound); a grid whose pixels are not
-    all free, or without faces, is a ValueError."""
+    ``strokes="either"``, whose energy the fold does not bound), the classes searched at one
+    level on ``jobs`` processes beside the task ``side`` (:func:`~bendbench.algorithms.
+    classsearch.search_levels`); a grid whose pixels are not all free, or without faces, is
+    a ValueError."""
     t0 = time.perf_counter()
     F = faces(inst)
     if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
@@ -302,37 +310,14 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
     todo = [(float(single[f]), (("cut", f, 1),)) for f in range(F.shape[0])
             if single[f] < T] + [d for d in searched if d[0] < T]
     todo.sort(key=lambda c: c[0])
-    searched, closed, nodes = 0, 0, 0
-    best, point = math.inf, None
-    # two passes: every search with an even share of half the time left, then the open ones
-    # again with the rest; a class keeps the larger of its cheap bound and its searches'
     runs = [(low, spec, sign) for low, spec in todo for sign in (1, -1)]
-    held = [low for low, _, _ in runs]
-    left_open = list(range(len(runs)))
-    for rnd in range(2):
-        still = []
-        for pos, idx in enumerate(left_open):
-            left = time_limit - (time.perf_counter() - t0)
-            if left <= 0:
-                still.extend(left_open[pos:])
-                break
-            share = left / ((2 if rnd == 0 else 1) * (len(left_open) - pos))
-            q = class_jumps(inst, runs[idx][1], runs[idx][2])
-            r = lifted_bound(inst, T, time_limit=max(share, 1e-3), q=q, strokes=strokes,
-                             node_limit=node_limit)
-            searched += 1
-            nodes += r.nodes
-            held[idx] = max(held[idx], r.bound)
-            if r.complete:
-                closed += 1
-            else:
-                still.append(idx)
-            if r.a is not None and r.b is not None and r.best < best:
-                best, point = r.best, unlift(inst, r.a, r.b, r.k, q)
-        left_open = still
-    bound = min([T, *held])
-    return ClassesResult(bound, T, face_2, pairs, len(runs), searched, closed, nodes,
-                         time.perf_counter() - t0, best, point)
+    out = search_levels(inst, [low for low, _, _ in runs],
+                        [class_jumps(inst, spec, sign) for _, spec, sign in runs], T,
+                        time_limit - (time.perf_counter() - t0), strokes, node_limit, jobs,
+                        side, side_cap)
+    return ClassesResult(out.bound, T, face_2, pairs, len(runs), out.searched, out.closed,
+                         out.nodes, time.perf_counter() - t0, out.best, out.point, out.level,
+                         out.side)
 
 
 @dataclass(frozen=True)
@@ -350,7 +335,7 @@ class LiftOutcome:
 
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                strokes: str = "first", node_limit: int = 10**7,
-               goal: float = math.inf) -> LiftOutcome:
+               goal: float = math.inf, jobs: int = 1) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with half the time (all of it where
     no class will be searched: B_sing at or above what R_0 is searched against, or a grid
@@ -362,7 +347,10 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     classes. ``node_limit``: the nodes of each search at most. ``goal``: the bound sought;
     R_0 is searched against min(``upper``, ``goal``) and no further (and the time left goes
     to the classes, not to a search for a point below ``upper``), so the classes, searched
-    against what R_0 reached, have fewer members below it and need fewer nodes each."""
+    against what R_0 reached, have fewer members below it and need fewer nodes each.
+    ``jobs`` > 1: R_0 and the classes at once on that many processes, R_0 with the whole time
+    on one of them, the classes against min(``upper``, ``goal``) on the others (and on all
+    once R_0 is done, whose bound then caps them)."""
     t0 = time.perf_counter()
     drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
@@ -373,8 +361,19 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
     cap = min(upper, goal)
     classes = bool(inst.mask.all() and faces(inst).shape[0]) and bs < cap
-    r, runs = targeted_bound(inst, upper, cap, fold, time_limit / 2 if classes else time_limit,
-                             node_limit, strokes, find_point=goal >= upper)
+    r0 = (inst, upper, cap, fold, time_limit if jobs > 1 or not classes else time_limit / 2,
+          node_limit, strokes, goal >= upper)
+    c = None
+    if classes and jobs > 1:
+        figures["lift_jobs"] = jobs
+        c = classes_bound(inst, cap, time_limit, drops, strokes, min(node_limit, 100000),
+                          jobs, (targeted_bound, r0), lambda out: out[0].bound)
+        r, runs = c.side
+    else:
+        r, runs = targeted_bound(*r0)
+        left = time_limit - (time.perf_counter() - t0)
+        if classes and bs < r.bound and left > 0:
+            c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
@@ -384,15 +383,13 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                     "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
                                        round(x.seconds, 3)] for x in runs]})
     singular = bs
-    left = time_limit - (time.perf_counter() - t0)
-    if classes and bs < r.bound and left > 0:
-        c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))
+    if c is not None:
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,
                         "classes": c.classes, "classes_searched": c.searched,
                         "classes_closed": c.closed, "classes_nodes": c.nodes,
-                        "classes_seconds": round(c.seconds, 3)})
+                        "classes_level": c.level, "classes_seconds": round(c.seconds, 3)})
         if c.point is not None and c.best < least:
             point, least = c.point, c.best
     lift = min(singular, r.bound)

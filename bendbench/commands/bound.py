@@ -55,7 +55,8 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--min-free-pixels", type=int, help="leave out smaller instances")
     bd.add_argument("--max-free-pixels", type=int, help="leave out larger instances")
     bd.add_argument("--jobs", type=positive_int, default=1,
-                    help="block solves at the same time")
+                    help="block solves at the same time; lift: processes for R_0 and the "
+                    "singular classes at once")
     bd.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                     help="where block solves run (as bench's --scheduler)")
     bd.add_argument("--out", default="results",
@@ -73,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
                                block_solver=args.block_solver, block_time=args.block_time,
                                iterations=args.iterations, step=args.step,
                                time_limit=args.time_limit,
-                               target_ratio=args.target_ratio).check()
+                               target_ratio=args.target_ratio,
+                               jobs=args.jobs if args.method == "lift" else 1).check()
     if bool(args.instances) == bool(args.suite):
         raise FormatError("give instance files or --suite, not both or neither", "instances")
     if args.start and len(args.instances or []) != 1:

@@ -48,13 +48,11 @@ import numpy as np
 from bendbench.algorithms.decompose import (
     Block,
     Decomposition,
-    Multipliers,
     Point,
     block_shape,
     build_block,
     decompose,
     from_block,
-    supergradient,
     tile_blocks,
     to_block,
 )
@@ -67,10 +65,10 @@ from bendbench.ground.instance import Instance
 from bendbench.ground.names import is_plain
 from bendbench.ground.solution import Solution, read_solution
 from bendbench.ground.subproblem import SubPoint, lower_bound_trivial, sub_energy
-from bendbench.ground.subproblem import violation as sub_violation
 from bendbench.harness.best import update_best
 from bendbench.harness.gaps import CERTIFY_GAP, relative_gap
 from bendbench.harness.identity import Digests
+from bendbench.harness.lagrange import lagrange
 from bendbench.harness.records import (
     RecordFile,
     cell_key,
@@ -111,6 +109,8 @@ class BoundOptions:
         target_ratio: ``lift`` only: the bound sought as a share of the reference point's
             E_angle (:func:`~bendbench.algorithms.faceindex.lift_bound`'s ``goal``); None: as
             high as the searches reach. A record keeps it only when given.
+        jobs: ``lift`` only: processes for R_0 and the singular classes at once (``lift_bound``'s
+            ``jobs``); a record keeps it only when above 1.
     """
 
     block: int | str = 8
@@ -121,6 +121,7 @@ class BoundOptions:
     step: float = 0.1
     time_limit: float = 3600.0
     target_ratio: float | None = None
+    jobs: int = 1
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
@@ -141,6 +142,8 @@ class BoundOptions:
         if r is not None and not (self.method == "lift" and math.isfinite(r) and 0 < r <= 1):
             raise FormatError("goes with --method lift" if self.method != "lift" else
                               f"must be in (0, 1], got {r!r}", "--target-ratio")
+        if not (isinstance(self.jobs, int) and 1 <= self.jobs <= 1024):
+            raise FormatError(f"must be an integer in [1, 1024], got {self.jobs!r}", "--jobs")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -158,11 +161,10 @@ class BoundOptions:
         return str(w) if w == h else f"{w}x{h}"
 
     def as_dict(self) -> dict[str, Any]:
-        """The options as a record stores them (``target_ratio`` only when given)."""
-        d = asdict(self)
-        if d["target_ratio"] is None:
-            del d["target_ratio"]
-        return d
+        """The options as a record stores them (``target_ratio`` only when given, ``jobs``
+        above 1)."""
+        return {k: v for k, v in asdict(self).items()
+                if not (k == "target_ratio" and v is None or k == "jobs" and v == 1)}
 
 
 @dataclass
@@ -254,7 +256,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
         return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
                         time.monotonic() - t0)
     if opts.method == "lift":
-        return _lift(inst, ref, U, fb, t0, deadline, progress, opts.target_ratio)
+        return _lift(inst, ref, U, fb, t0, deadline, progress, opts.target_ratio, opts.jobs)
     if opts.method == "lift-blocks":
         return _lift_blocks(inst, opts, ref, U, fb, t0, deadline)
     blk = tile_blocks(inst, opts.shape())
@@ -287,9 +289,10 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
     if progress:
         progress(f"{inst.name}: plain bound {L0:.6g} ({K} blocks) against E_angle {U:.6g}")
     if opts.method == "lagrange" and K > 1:
-        best, best_ans = _lagrange(inst.name, dec, ans, ref, U, L0, opts, iteration, remaining,
-                                   lambda L: history.append((time.monotonic() - t0, L)),
-                                   progress)
+        best, best_ans = lagrange(inst.name, dec, ans, ref, U, L0, opts.iterations, opts.step,
+                                  iteration, remaining,
+                                  lambda L: history.append((time.monotonic() - t0, L)),
+                                  progress)
     statuses: dict[str, int] = {}
     solvers: dict[str, int] = {}
     for a in best_ans.values():
@@ -309,12 +312,13 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
 
 
 def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: float,
-          progress: Callable[[str], None] | None, ratio: float | None = None) -> BoundRun:
+          progress: Callable[[str], None] | None, ratio: float | None = None,
+          jobs: int = 1) -> BoundRun:
     """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
-    until ``deadline`` against the reference's E_angle U (seeking ``ratio`` U where given),
-    and the larger of it and the fold."""
+    until ``deadline`` against the reference's E_angle U (seeking ``ratio`` U where given)
+    on ``jobs`` processes, and the larger of it and the fold."""
     out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()),
-                     goal=math.inf if ratio is None else ratio * U)
+                     goal=math.inf if ratio is None else ratio * U, jobs=jobs)
     if out.point is not None and (e := energy(inst, *out.point).E_angle) < U:
         ref, U = out.point, e
     bound = max(fb, out.bound)
@@ -358,60 +362,6 @@ def _capped_blocks(dec: Decomposition, ref: Point
     return blocks, mapped
 
 
-def _lagrange(name: str, dec: Decomposition, ans: dict[int, BlockAnswer], ref: Point, U: float,
-              L0: float, opts: BoundOptions,
-              iteration: Callable[[dict[int, Block], dict[int, SubPoint | None]],
-                                  tuple[float, dict[int, BlockAnswer]]],
-              remaining: Callable[[], float], record: Callable[[float], None],
-              progress: Callable[[str], None] | None) -> tuple[float, dict[int, BlockAnswer]]:
-    """Supergradient steps on the copies' multipliers from the plain bound ``L0`` (its block
-    answers ``ans``): a step that raises the bound moves there, another halves the step; each
-    trial's bound is ``record``-ed. Stops at the iteration cap, the time left or a certified
-    gap to ``U``. Returns the best bound and its block answers."""
-    K = dec.n_blocks
-    best, best_ans = L0, ans
-    mu: Multipliers = np.zeros((dec.i.size, 2, 2))
-    free_blocks = {k: build_block(dec, k, mu) for k in range(K)}
-    points = _points(free_blocks, ans, dec, ref)
-    L, last, theta = L0, 0.0, opts.step
-    g = supergradient(dec, free_blocks, points)  # at the best multipliers met
-    for it in range(opts.iterations):
-        if remaining() < max(1.0, last) or relative_gap(U, best) <= CERTIFY_GAP:
-            break
-        gn = float((g**2).sum())
-        if gn < 1e-18:
-            break
-        trial = mu + theta * max(U - best, 0.0) / gn * g
-        trial_blocks = {k: build_block(dec, k, trial) for k in range(K)}
-        t1 = time.monotonic()
-        L, ans = iteration(trial_blocks, points)
-        last = time.monotonic() - t1
-        record(L)
-        if L > best:  # a serious step: move there
-            best, best_ans, mu, free_blocks = L, ans, trial, trial_blocks
-            points = _points(free_blocks, ans, dec, ref)
-            g = supergradient(dec, free_blocks, points)
-        else:  # a null step: stay at the best multipliers, halve the step
-            theta *= 0.5
-        if progress:
-            progress(f"{name}: iteration {it + 1}: L {L:.6g}, best {best:.6g} "
-                     f"({best / max(U, 1e-12):.3f} of E_angle) in {last:.1f} s")
-    return best, best_ans
-
-
-def _points(blocks: dict[int, Block], ans: dict[int, BlockAnswer], dec: Decomposition,
-            ref: Point) -> dict[int, SubPoint]:
-    """Each block's minimiser for the supergradient: its solver's incumbent, or the reference
-    mapped into the block where it has none that is a point of the block."""
-    out = {}
-    for k, b in blocks.items():
-        pt = ans[k].point if k in ans else None
-        if pt is None or sub_violation(b.sub, pt) is not None:
-            pt = to_block(dec, b, ref)
-        out[k] = pt
-    return out
-
-
 def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str, source: str,
                  command: str | None = None) -> tuple[dict[str, Any], Solution | None]:
     """The record of a bound: the reference point verified and polished as a solver's is,
@@ -426,7 +376,7 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
                        if run.blocks else ""), solver_version="bendbench")
     out = verify_and_polish(inst, raw, solver=SOLVER, kind=KIND, f=None,
                             options=opts.as_dict(), bound_of="min E_angle",
-                            time_limit=opts.time_limit, threads=1, wall=run.seconds)
+                            time_limit=opts.time_limit, threads=opts.jobs, wall=run.seconds)
     given = {k: v for k, v in opts.as_dict().items() if k != "time_limit"}
     extra = {"bound_method": {
         "method": opts.method, "block": opts.block, "blocks": run.blocks,

@@ -1,0 +1,110 @@
+"""The singular classes searched at one level (bendbench.algorithms.classsearch): the bound is
+min(top, every class's bound) whatever the searches do, the level's bisection finds the
+highest level every class reaches, and the searches on two processes beside R_0 give spiral-10
+its certified optimum."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bendbench.algorithms import classsearch as cs
+from bendbench.algorithms import faceindex as fi
+from bendbench.algorithms.liftbound import LiftResult
+from bendbench.ground.instance import read_instance
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def fake_search(reach: list[float], calls: list[tuple[int, float]]):
+    """A stand-in for one class's search: class c (its jumps hold c) closes at every level
+    up to reach[c] and stays open above it with the bound (level + cheap) / 2 (cheap 0)."""
+    def search(inst, level, share, q, strokes, node_limit):  # noqa: ANN001, ANN202
+        c = int(q[0])
+        calls.append((c, level))
+        if level <= reach[c]:
+            return LiftResult(level, math.inf, None, None, None, True, 1, 0, 1, 0.0, level)
+        return LiftResult(0.5 * level, math.inf, None, None, None, False, 1, 0, 1, 0.0, level)
+    return search
+
+
+def test_the_level_rises_to_the_least_class_reach(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Classes that close up to 5.0, 6.0, 7.0 (cheap bounds 1, 2, 3) against a top of 10:
+    the bound is the least reach, 5.0, to the bisection's tolerance, and never above it; a
+    class whose cheap bound is at the top is never searched."""
+    calls: list[tuple[int, float]] = []
+    monkeypatch.setattr(cs, "_search", fake_search([5.0, 6.0, 7.0, 0.0], calls))
+    jumps = [np.array([c]) for c in range(4)]
+    out = cs.search_levels(None, [1.0, 2.0, 3.0, 10.0], jumps, 10.0, 100.0)  # type: ignore
+    assert out.bound <= 5.0 and out.bound == pytest.approx(5.0, rel=2 * cs.LEVEL_RTOL)
+    assert out.level == out.bound and out.held[3] == 10.0
+    assert all(c != 3 for c, _ in calls) and out.searched == len(calls)
+    assert out.closed == sum(level <= [5.0, 6.0, 7.0][c] for c, level in calls)
+
+
+def test_an_open_class_holds_the_bound_at_what_it_reached(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    """A class that closes at no level (reach 0) keeps the bound at the most its searches
+    proved, however long the others are searched; with no time no class is searched and
+    the bound is the least cheap bound."""
+    calls: list[tuple[int, float]] = []
+    monkeypatch.setattr(cs, "_search", fake_search([5.0, -1.0], calls))
+    jumps = [np.array([c]) for c in range(2)]
+    out = cs.search_levels(None, [1.0, 2.0], jumps, 10.0, 100.0)  # type: ignore
+    proved = max([2.0] + [0.5 * level for c, level in calls if c == 1])
+    assert out.bound == min(proved, out.held[0]) and out.held[1] == proved
+    assert out.level == -math.inf or out.level <= proved
+    none = cs.search_levels(None, [1.0, 2.0], jumps, 10.0, 0.0)  # type: ignore
+    assert none.searched == 0 and none.bound == 1.0
+
+
+def test_a_point_below_the_level_caps_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A search that closes below its level met its class's least energy: the bound is at
+    most it, and the level goes straight there."""
+    def search(inst, level, share, q, strokes, node_limit):  # noqa: ANN001, ANN202
+        b = 4.0 if int(q[0]) == 0 else level
+        return LiftResult(b, 4.0 if b < level else math.inf, None, None, None, True, 1, 1, 1,
+                          0.0, level)
+    monkeypatch.setattr(cs, "_search", search)
+    out = cs.search_levels(None, [1.0, 2.0], [np.array([0]), np.array([1])], 10.0,  # type: ignore
+                           100.0)
+    assert out.bound == out.level == 4.0 and out.searched == 2
+
+
+def test_two_processes_beside_r0_give_spiral10_its_optimum() -> None:
+    """On two processes, R_0 and the classes at once: spiral-10's bound is its certified
+    optimum (results/best.json), as on one."""
+    entry = json.loads((REPO / "results" / "best.json").read_text())["instances"][
+        "spiral-10-s1"]
+    assert entry["status"] == "certified"
+    value = float(entry["E_angle"])
+    inst = read_instance(REPO / "instances" / "library" / "spiral-10-s1.json")
+    out = fi.lift_bound(inst, value * (1 + 1e-6), 0.0, 600.0, jobs=2)
+    assert out.figures["lift_jobs"] == 2 and out.figures["classes_searched"] > 0
+    assert out.bound == pytest.approx(value, rel=1e-5) and out.bound <= value * (1 + 1e-6)
+    assert out.figures["classes_level"] <= out.figures["classes_bound"] + 1e-12
+
+
+def test_the_bound_command_records_its_processes(tmp_path: Path) -> None:
+    """``bendbench bound --method lift --jobs 2``: the record keeps ``jobs`` 2 in its options
+    and as its threads, and its bound is below its point's E_angle; with one process the
+    options have no ``jobs`` (older records' --resume keys match); a count out of range is
+    refused."""
+    from bendbench.cli import main
+    from bendbench.ground.errors import FormatError
+    from bendbench.harness import bounds
+
+    f = REPO / "instances" / "library" / "spiral-8-s1.json"
+    out = tmp_path / "res"
+    assert main(["bound", str(f), "--method", "lift", "--jobs", "2", "--time-limit", "60",
+                 "--out", str(out), "--quiet"]) == 0
+    rec = json.loads(next((out / "records").glob("bounds-*.jsonl")).read_text())
+    assert rec["options"]["jobs"] == 2 == rec["threads"]
+    assert rec["bound"] <= rec["E_angle"] * (1 + 1e-9)
+    assert "jobs" not in bounds.BoundOptions(method="lift").as_dict()
+    with pytest.raises(FormatError, match="--jobs"):
+        bounds.BoundOptions(method="lift", jobs=0).check()

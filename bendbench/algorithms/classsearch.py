@@ -41,8 +41,10 @@ from bendbench.ground.instance import Instance
 from .liftbound import LiftResult, lifted_bound
 from .lifting import unlift
 
-#: Where the level's bisection stops: high - X at most this share of high.
+#: Where the level's search stops: high - X at most this share of the top.
 LEVEL_RTOL = 1e-3
+#: How far the level moves, as a share of the way to where it goes (module doc).
+STEP = 0.25
 
 
 @dataclass
@@ -92,7 +94,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
     st = _State(top)
     pool: Any = _Inline() if jobs <= 1 else cf.ProcessPoolExecutor(
         jobs, mp.get_context("forkserver"))
-    busy: dict[cf.Future[Any], tuple[int, float]] = {}
+    busy: dict[cf.Future[Any], tuple[int, float, float]] = {}
     side_out = None
     try:
         if side is not None:
@@ -100,20 +102,21 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
                 side_out = side[0](*side[1])
                 st.cap(side_cap(side_out) if side_cap else top)
             else:
-                busy[pool.submit(side[0], *side[1])] = (-1, top)
+                busy[pool.submit(side[0], *side[1])] = (-1, top, 0.0)
         while True:
             left = time_limit - (time.perf_counter() - t0)
-            side_busy = any(k < 0 for k, _ in busy.values())
-            inflight = {k for k, _ in busy.values()}
+            side_busy = any(k < 0 for k, _, _ in busy.values())
+            inflight = {k for k, _, _ in busy.values()}
             below = [c for c in range(len(held)) if held[c] < st.X and c not in inflight]
             if left > 0 and below and len(busy) < max(jobs, 1):
                 c = min(below, key=held.__getitem__)
                 share = left * max(jobs - int(side_busy), 1) / len(below)
                 busy[pool.submit(_search, inst, st.X, share, jumps[c], strokes,
-                                 node_limit)] = (c, st.X)
+                                 node_limit)] = (c, st.X, share)
                 continue
             if len(busy) == int(side_busy) and not below:  # no class below X, none searched
-                if left > 0 and st.rise(min([st.top, *held])):
+                n = max(1, sum(h < st.top for h in held))
+                if left > 0 and st.rise(min([st.top, *held]), left * jobs / n):
                     continue
                 if not busy:
                     break
@@ -121,7 +124,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
                 break  # the time is up
             done, _ = cf.wait(list(busy), return_when=cf.FIRST_COMPLETED)
             for fut in done:
-                c, level = busy.pop(fut)
+                c, level, share = busy.pop(fut)
                 if c < 0:
                     side_out = fut.result()
                     st.cap(side_cap(side_out) if side_cap else st.top)
@@ -136,7 +139,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
                 if r.complete and r.bound < level:
                     st.cap(r.bound)  # a point below the level: no bound above its class's
                 elif not r.complete:
-                    st.fail(level, min([st.top, *held]))
+                    st.fail(level, min([st.top, *held]), share)
     except BaseException:
         if isinstance(pool, cf.ProcessPoolExecutor):
             for proc in list(getattr(pool, "_processes", {}).values()):
@@ -157,6 +160,7 @@ class _State:
     def __init__(self, top: float) -> None:
         self.top = self.high = self.X = top
         self.level = -math.inf
+        self.share = 0.0  # the longest share a search at ``high`` had
         self.searched = self.closed = self.nodes = 0
         self.best = math.inf
         self.point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -168,17 +172,28 @@ class _State:
         self.high = min(self.high, self.top)
         self.X = min(self.X, self.top)
 
-    def fail(self, high: float, held: float) -> None:
-        """A search at a level up to ``high`` did not close: X halfway from the bound
-        ``held`` to it."""
-        self.high = min(self.high, high)
-        self.X = min(self.X, 0.5 * (max(held, self.level) + self.high))
+    def fail(self, high: float, held: float, share: float) -> None:
+        """A search at level ``high`` with ``share`` seconds did not close: X a quarter of the
+        way down from it to the bound ``held`` (to that bound, within the tolerance)."""
+        if high < self.high:
+            self.high, self.share = high, share
+        elif high == self.high:
+            self.share = max(self.share, share)
+        base = max(held, self.level)
+        self.X = min(self.X, self.high - STEP * (self.high - base))
+        if self.X - base <= LEVEL_RTOL * max(abs(self.top), 1.0):
+            self.X = base  # within the tolerance of the bound held: the level is that
 
-    def rise(self, held: float) -> bool:
-        """Every class is at X or above: record it, and X halfway up to ``high``; False
-        when the two have met."""
+    def rise(self, held: float, share: float) -> bool:
+        """Every class is at X or above: record it, and X a quarter of the way up to
+        ``high``. Where the two have met, ``high`` goes back to the top if a search would
+        now have ``share`` seconds, at least twice what the one at ``high`` had (it stayed
+        open for want of time); else False: done."""
         self.level = max(self.level, min(self.X, held))
-        if self.high - self.X <= LEVEL_RTOL * max(abs(self.high), 1.0):
-            return False
-        self.X = 0.5 * (self.X + self.high)
+        tol = LEVEL_RTOL * max(abs(self.top), 1.0)
+        if self.high - self.X <= 2 * tol:
+            if self.top - self.X <= 2 * tol or share < 2 * self.share:
+                return False
+            self.high, self.share = self.top, 0.0
+        self.X += STEP * (self.high - self.X)
         return True

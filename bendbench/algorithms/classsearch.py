@@ -1,5 +1,6 @@
 """The searches of the singular classes (:func:`~bendbench.algorithms.faceindex.classes_bound`)
-at one level for all, raised and lowered by bisection, on one process or several.
+at one level for all, lowered and raised as the searches close or not, on one process or
+several.
 
 The classes' bound is min(top, min over classes of h_c), each h_c a bound of its own class: its
 cheap bound, raised by a search (:func:`~bendbench.algorithms.liftbound.lifted_bound` with the
@@ -11,10 +12,12 @@ processes free) over the classes still below X:
 
 - a search that closes below X has met a point of its class below X, and its bound is that
   class's least energy: no level above it is reached, and it becomes the top (and X);
-- a search that stays open makes X too high: ``high`` = X, and X = (B + high) / 2, B the bound
-  held so far (min(top, min h_c));
-- once no class is below X (every one closed at X or above), X is bisected upwards, towards
-  ``high``, until the two meet (relative 1e-3) or the time runs out.
+- a search that stays open makes X too high: ``high`` = X, and X moves a quarter of the way
+  (STEP) down to B, the bound held so far (min(top, min h_c));
+- once no class is below X (every one closed at X or above), X moves a quarter of the way up
+  to ``high``; once the two meet (LEVEL_RTOL), ``high`` goes back to the top if a search would
+  now have at least twice the time the one that stayed open at ``high`` had (its class may
+  close with more), else the search ends. It ends too when the time runs out.
 
 What this returns is min(top, min h_c) whatever the order and the time: each h_c only grows
 and is a bound of its class, and a class never searched keeps its cheap bound.

@@ -135,7 +135,8 @@ bench-certify: $(STAMP)
 # blocks: where it stays below the fold bound), and with --target-ratio (R_0 searched against
 # that share of the best known and no higher) on spiral-16-s1, ellipse-32-s1, arcs-32-s1 at
 # w_beta 0.01 (suite lift-32) and two 64x64 grids whose B_sing lies above 0.7 of the best
-# known. At most an hour an instance; the records' wall seconds are in results/bounds.md.
+# known; spiral-16-s1 once more on both cores (--jobs 2: R_0 and the singular classes at once).
+# At most an hour an instance; the records' wall seconds are in results/bounds.md.
 # Records in results/certify-12, results/bounds, results/sketches-full and results/lift-*;
 # bounds.py merges them into results/best.json (shipping the lift search's better points), the
 # report shows them.
@@ -160,6 +161,7 @@ bench-bounds: $(STAMP)
 	$(BOUND) $(LIB)/ellipse-32-s1.json --method lift --target-ratio 0.801 --start-dir results/best-points --time-limit 3600 --out results/lift-32
 	$(BOUND) --suite lift-32 --method lift --target-ratio 0.97 --start-dir results/best-points --time-limit 3600 --out results/lift-32
 	$(BOUND) $(LIB)/ellipse-64-s1.json $(LIB)/spiral-64-disc-n0.05-s2.json --method lift --target-ratio 0.701 --start-dir results/best-points --time-limit 3600 --out results/lift-64
+	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --target-ratio 0.905 --jobs 2 --start-dir results/best-points --time-limit 3600 --out results/lift-16
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/lift_gains.py --time-limit 600 --out results/lift_gains.md

@@ -108,3 +108,22 @@ def test_the_bound_command_records_its_processes(tmp_path: Path) -> None:
     assert "jobs" not in bounds.BoundOptions(method="lift").as_dict()
     with pytest.raises(FormatError, match="--jobs"):
         bounds.BoundOptions(method="lift", jobs=0).check()
+
+
+def test_a_level_found_open_for_want_of_time_is_tried_again() -> None:
+    """Once the level meets the least level found open, it rises towards the top again where
+    that search ran out of time (more time may close it), not where it ran out of nodes; and
+    it never rises past the top."""
+    st = cs._State(10.0)
+    st.fail(8.0, 6.0, timed=True)  # X a quarter of the way down: 7.5
+    assert st.X == pytest.approx(7.5) and st.high == 8.0
+    while st.high - st.X > 2 * cs.LEVEL_RTOL * 10.0:
+        assert st.rise(st.X)
+    assert st.rise(st.X) and st.high == 10.0 and 8.0 < st.X < 10.0
+    nodes = cs._State(10.0)
+    nodes.fail(8.0, 6.0, timed=False)
+    while nodes.high - nodes.X > 2 * cs.LEVEL_RTOL * 10.0:
+        assert nodes.rise(nodes.X)
+    assert not nodes.rise(nodes.X) and nodes.level <= 8.0
+    top = cs._State(10.0)
+    assert not top.rise(10.0) and top.level == 10.0

@@ -15,9 +15,10 @@ processes free) over the classes still below X:
 - a search that stays open makes X too high: ``high`` = X, and X moves a quarter of the way
   (STEP) down to B, the bound held so far (min(top, min h_c));
 - once no class is below X (every one closed at X or above), X moves a quarter of the way up
-  to ``high``; once the two meet (LEVEL_RTOL), ``high`` goes back to the top if a search would
-  now have at least twice the time the one that stayed open at ``high`` had (its class may
-  close with more), else the search ends. It ends too when the time runs out.
+  to ``high``; once the two meet (LEVEL_RTOL), ``high`` goes back to the top if a search at it
+  stayed open because its time ran out (not its nodes: with more time it may close), else
+  the search ends. It ends too when the time runs out, so no time is left unused while a
+  level could still rise.
 
 What this returns is min(top, min h_c) whatever the order and the time: each h_c only grows
 and is a bound of its class, and a class never searched keeps its cheap bound.
@@ -118,8 +119,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
                                  node_limit)] = (c, st.X, share)
                 continue
             if len(busy) == int(side_busy) and not below:  # no class below X, none searched
-                n = max(1, sum(h < st.top for h in held))
-                if left > 0 and st.rise(min([st.top, *held]), left * jobs / n):
+                if left > 0 and st.rise(min([st.top, *held])):
                     continue
                 if not busy:
                     break
@@ -142,7 +142,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
                 if r.complete and r.bound < level:
                     st.cap(r.bound)  # a point below the level: no bound above its class's
                 elif not r.complete:
-                    st.fail(level, min([st.top, *held]), share)
+                    st.fail(level, min([st.top, *held]), r.seconds >= 0.5 * share)
     except BaseException:
         if isinstance(pool, cf.ProcessPoolExecutor):
             for proc in list(getattr(pool, "_processes", {}).values()):
@@ -163,7 +163,7 @@ class _State:
     def __init__(self, top: float) -> None:
         self.top = self.high = self.X = top
         self.level = -math.inf
-        self.share = 0.0  # the longest share a search at ``high`` had
+        self.timed = False  # whether a search at ``high`` stayed open for want of time
         self.searched = self.closed = self.nodes = 0
         self.best = math.inf
         self.point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -175,28 +175,29 @@ class _State:
         self.high = min(self.high, self.top)
         self.X = min(self.X, self.top)
 
-    def fail(self, high: float, held: float, share: float) -> None:
-        """A search at level ``high`` with ``share`` seconds did not close: X a quarter of the
-        way down from it to the bound ``held`` (to that bound, within the tolerance)."""
+    def fail(self, high: float, held: float, timed: bool) -> None:
+        """A search at level ``high`` did not close (``timed``: it used its time, rather than
+        stopping at its node limit): X a quarter of the way down from it to the bound ``held``
+        (to that bound, within the tolerance)."""
         if high < self.high:
-            self.high, self.share = high, share
+            self.high, self.timed = high, timed
         elif high == self.high:
-            self.share = max(self.share, share)
+            self.timed = self.timed or timed
         base = max(held, self.level)
         self.X = min(self.X, self.high - STEP * (self.high - base))
         if self.X - base <= LEVEL_RTOL * max(abs(self.top), 1.0):
             self.X = base  # within the tolerance of the bound held: the level is that
 
-    def rise(self, held: float, share: float) -> bool:
+    def rise(self, held: float) -> bool:
         """Every class is at X or above: record it, and X a quarter of the way up to
-        ``high``. Where the two have met, ``high`` goes back to the top if a search would
-        now have ``share`` seconds, at least twice what the one at ``high`` had (it stayed
-        open for want of time); else False: done."""
+        ``high``. Where the two have met, ``high`` goes back to the top if a search at it
+        stayed open for want of time (the caller has time left: the searches get longer
+        shares as fewer classes lie below the level); else False: done."""
         self.level = max(self.level, min(self.X, held))
         tol = LEVEL_RTOL * max(abs(self.top), 1.0)
         if self.high - self.X <= 2 * tol:
-            if self.top - self.X <= 2 * tol or share < 2 * self.share:
+            if self.top - self.X <= 2 * tol or not self.timed:
                 return False
-            self.high, self.share = self.top, 0.0
+            self.high, self.timed = self.top, False
         self.X += STEP * (self.high - self.X)
         return True

@@ -75,16 +75,23 @@ def test_a_point_below_the_level_caps_it(monkeypatch: pytest.MonkeyPatch) -> Non
     assert out.bound == out.level == 4.0 and out.searched == 2
 
 
-def test_two_processes_beside_r0_give_spiral10_its_optimum() -> None:
+def test_two_processes_beside_r0_give_spiral10_its_optimum(monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
     """On two processes, R_0 and the classes at once: spiral-10's bound is its certified
-    optimum (results/best.json), as on one."""
+    optimum (results/best.json), with the windows around lone faces (they put every class
+    at the target there) and without them (every class then searched on the workers)."""
     entry = json.loads((REPO / "results" / "best.json").read_text())["instances"][
         "spiral-10-s1"]
     assert entry["status"] == "certified"
     value = float(entry["E_angle"])
     inst = read_instance(REPO / "instances" / "library" / "spiral-10-s1.json")
     out = fi.lift_bound(inst, value * (1 + 1e-6), 0.0, 600.0, jobs=2)
+    assert out.figures["classes_windowed"] == out.figures["classes"] > 0
+    assert out.bound == pytest.approx(value, rel=1e-5) and out.bound <= value * (1 + 1e-6)
+    monkeypatch.setattr(fi, "WINDOW_SHARE", 0.0)
+    out = fi.lift_bound(inst, value * (1 + 1e-6), 0.0, 600.0, jobs=2)
     assert out.figures["lift_jobs"] == 2 and out.figures["classes_searched"] > 0
+    assert out.figures["classes_windowed"] == 0
     assert out.bound == pytest.approx(value, rel=1e-5) and out.bound <= value * (1 + 1e-6)
     assert out.figures["classes_level"] <= out.figures["classes_bound"] + 1e-12
 
@@ -127,3 +134,32 @@ def test_a_level_found_open_for_want_of_time_is_tried_again() -> None:
     assert not nodes.rise(nodes.X) and nodes.level <= 8.0
     top = cs._State(10.0)
     assert not top.rise(10.0) and top.level == 10.0
+
+
+def test_a_window_bound_lies_below_its_class_least_energy(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """On spiral-10, the window bound of a lone face's class (windows: the window's exact
+    class energy plus the fold outside), against U = 6.5, lies below min(U, that class's
+    least energy), the whole grid's search with the face's cut closed against U, and above
+    the fold bound; a window whose terms the fold counts again lies above it on some class
+    (the test sees a double count)."""
+    from bendbench.algorithms import windows
+    from bendbench.algorithms.liftbound import cut, lifted_bound
+
+    inst = read_instance(REPO / "instances" / "library" / "spiral-10-s1.json")
+    U, picks = 6.5, [4, 22, 80]
+    least = {}
+    for f in picks:
+        for s in (1, -1):
+            r = lifted_bound(inst, U, q=cut(inst, f, s), time_limit=120)
+            assert r.complete
+            least[(f, s)] = r.bound
+    assert min(least.values()) < U  # some class's least energy is below U: a real check
+    wb = windows.window_bounds(inst, picks, U, 600.0, search_limit=120.0)
+    assert set(wb) == set(least) and all(wb[k] <= least[k] + 1e-9 for k in least)
+    assert all(wb[k] > windows.fold_bound(inst).bound for k in least)
+    real = windows.fold_bound
+    monkeypatch.setattr(windows, "fold_bound",
+                        lambda inst, ew, sw: real(inst, np.ones_like(ew), np.ones_like(sw)))
+    twice = windows.window_bounds(inst, picks, U, 600.0, search_limit=120.0)
+    assert any(twice[k] > least[k] + 1e-6 for k in least)

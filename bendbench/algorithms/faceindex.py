@@ -18,7 +18,9 @@ the least of the classes' bounds.
 
 Each search's class holds only points whose one or two singular faces cost their pair or face
 bound (the fold without their edges, plus FACE_COST or PAIR_COST_SHARED; a lone face also pays
-on every ring of faces around it: :func:`single_face_bounds`), so a class whose bound reaches
+on every ring of faces around it: :func:`single_face_bounds`, and under the seed's stroke rule
+the exact energy of a window around it plus the fold outside: :mod:`~bendbench.algorithms.
+windows`), so a class whose bound reaches
 the target T is not searched; the others are searched at one level for all, at most T,
 bisected up and down (:mod:`~bendbench.algorithms.classsearch`), and a class not searched, or
 whose searches stay open, keeps the larger of its cheap bound and its searches'.
@@ -60,6 +62,7 @@ from .singularities import (
     singular_bound,
     without_holes,
 )
+from .windows import window_bounds
 
 #: The least edge energy of a face of index |k| >= 2, of two faces sharing an edge with
 #: indices -1 and 1 (two unit faces of one orientation: 2 (pi/2)^2 (4 + 4 - 2) / 15, the
@@ -76,6 +79,9 @@ THREE_COST_OTHER = math.pi ** 2 / 5 + math.pi ** 2 / 8
 FOUR_COST = math.pi ** 2 / 3
 
 
+#: The share of the classes' time the windows around lone faces take at most
+#: (:mod:`~bendbench.algorithms.windows`).
+WINDOW_SHARE = 0.25
 #: How many searches :func:`targeted_bound` makes at most.
 ATTEMPTS = 5
 
@@ -132,8 +138,10 @@ class ClassesResult:
     ``target``), the cheap parts (``face_2``: |k| >= 2; ``pairs``: two faces other than one
     dipole), how many single-face and dipole classes (each index sign one) were under the
     target, how many searches were made and closed, and the least leaf met (``best``, its
-    ``point``) if any, the highest level at which every class closed (``level``) and the side
-    task's result (:func:`~bendbench.algorithms.classsearch.search_levels`)."""
+    ``point``) if any, the highest level at which every class closed (``level``), the side
+    task's result (:func:`~bendbench.algorithms.classsearch.search_levels`) and how many
+    classes their windows put at the target (``windowed``: :mod:`~bendbench.algorithms.
+    windows`; not searched)."""
 
     bound: float
     target: float
@@ -148,6 +156,7 @@ class ClassesResult:
     point: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
     level: float = -math.inf
     side: Any = None
+    windowed: int = 0
 
 
 #: The most rings around a face :func:`single_face_bounds` takes.
@@ -311,13 +320,18 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
             if single[f] < T] + [d for d in searched if d[0] < T]
     todo.sort(key=lambda c: c[0])
     runs = [(low, spec, sign) for low, spec in todo for sign in (1, -1)]
+    if not isinstance(drops, NoFold):  # the seed's rule: a window around each lone face
+        wb = window_bounds(inst, [sp[0][1] for _, sp in todo if len(sp) == 1 and sp[0][0] ==
+                                  "cut"], T, WINDOW_SHARE * time_limit)
+        runs = [(max(low, wb.get((spec[0][1], sign), low) if spec[0][0] == "cut" and
+                     len(spec) == 1 else low), spec, sign) for low, spec, sign in runs]
     out = search_levels(inst, [low for low, _, _ in runs],
                         [class_jumps(inst, spec, sign) for _, spec, sign in runs], T,
                         time_limit - (time.perf_counter() - t0), strokes, node_limit, jobs,
                         side, side_cap)
     return ClassesResult(out.bound, T, face_2, pairs, len(runs), out.searched, out.closed,
                          out.nodes, time.perf_counter() - t0, out.best, out.point, out.level,
-                         out.side)
+                         out.side, sum(low >= T for low, _, _ in runs))
 
 
 @dataclass(frozen=True)
@@ -386,6 +400,7 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     if c is not None:
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,
+                        "classes_windowed": c.windowed,
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,
                         "classes": c.classes, "classes_searched": c.searched,
                         "classes_closed": c.closed, "classes_nodes": c.nodes,

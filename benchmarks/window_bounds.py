@@ -30,11 +30,8 @@ import numpy as np
 from benchkit import made_by, publish
 
 from bendbench.algorithms.faceindex import single_face_bounds
-from bendbench.algorithms.foldbound import fold_bound
-from bendbench.algorithms.liftbound import cut, lifted_bound
 from bendbench.algorithms.singularities import FoldDrops, face_folds
-from bendbench.algorithms.windows import window
-from bendbench.ground.gauge import edge_ends
+from bendbench.algorithms.windows import window_parts
 from bendbench.ground.instance import read_instance
 
 REPO = Path(__file__).resolve().parent.parent
@@ -56,18 +53,11 @@ def main() -> int:
     T = args.ratio * float(best["E_angle"])
     drops = FoldDrops(inst)
     rings = single_face_bounds(inst, np.maximum(face_folds(inst, drops), 0.0), drops)
-    i, j = edge_ends(inst)
     rows, reach, raised, t0 = [], 0, 0, time.perf_counter()
     for f in np.argsort(rings, kind="stable")[:args.faces]:
-        sub, local, inside = window(inst, int(f), args.radius)
-        px = inside[inst.mask]
-        rest = fold_bound(inst, (~(px[i] & px[j])).astype(float),
-                          (~inside[inst.stroke_y, inst.stroke_x]).astype(float)).bound
+        rest, parts = window_parts(inst, int(f), T, args.time_limit, r=args.radius)
         cells = []
-        for s in (1, -1):
-            w = 0.0 if sub.n_strokes == 0 else lifted_bound(
-                sub, max(T - rest, 1e-3), q=cut(sub, local, s),
-                time_limit=args.time_limit).bound
+        for w in parts.values():
             total = min(rest + w, T)
             reach += total >= T * (1 - 1e-12)
             raised += total > rings[f]

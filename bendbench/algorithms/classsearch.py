@@ -101,12 +101,8 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
     busy: dict[cf.Future[Any], tuple[int, float, float]] = {}
     side_out = None
     try:
-        if side is not None:
-            if jobs <= 1:
-                side_out = side[0](*side[1])
-                st.cap(side_cap(side_out) if side_cap else top)
-            else:
-                busy[pool.submit(side[0], *side[1])] = (-1, top, 0.0)
+        if side is not None:  # in one process: run here, its result taken below
+            busy[pool.submit(side[0], *side[1])] = (-1, top, 0.0)
         while True:
             left = time_limit - (time.perf_counter() - t0)
             side_busy = any(k < 0 for k, _, _ in busy.values())

@@ -22,7 +22,8 @@ on every ring of faces around it: :func:`single_face_bounds`, and under the seed
 the exact energy of a window around it plus the fold outside: :mod:`~bendbench.algorithms.
 windows`), so a class whose bound reaches
 the target T is not searched; the others are searched at one level for all, at most T,
-bisected up and down (:mod:`~bendbench.algorithms.classsearch`), and a class not searched, or
+moved down and up as searches stay open or close (:mod:`~bendbench.algorithms.classsearch`),
+and a class not searched, or
 whose searches stay open, keeps the larger of its cheap bound and its searches'.
 
 Under the stroke rule "either" the same classes bound min E_either: the searches take that
@@ -321,10 +322,10 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
     todo.sort(key=lambda c: c[0])
     runs = [(low, spec, sign) for low, spec in todo for sign in (1, -1)]
     if not isinstance(drops, NoFold):  # the seed's rule: a window around each lone face
-        wb = window_bounds(inst, [sp[0][1] for _, sp in todo if len(sp) == 1 and sp[0][0] ==
-                                  "cut"], T, WINDOW_SHARE * time_limit)
-        runs = [(max(low, wb.get((spec[0][1], sign), low) if spec[0][0] == "cut" and
-                     len(spec) == 1 else low), spec, sign) for low, spec, sign in runs]
+        lone = [spec[0][1] for _, spec in todo if spec[0][0] == "cut" and len(spec) == 1]
+        wb = window_bounds(inst, lone, T, WINDOW_SHARE * time_limit)
+        runs = [(max(low, wb.get((spec[0][1], sign), low)) if spec == (("cut", spec[0][1], 1),)
+                 else low, spec, sign) for low, spec, sign in runs]
     out = search_levels(inst, [low for low, _, _ in runs],
                         [class_jumps(inst, spec, sign) for _, spec, sign in runs], T,
                         time_limit - (time.perf_counter() - t0), strokes, node_limit, jobs,

@@ -20,6 +20,7 @@ no window is used (:func:`window_bounds` is for the seed's rule).
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -51,27 +52,40 @@ def window(inst: Instance, face: int, r: int = RADIUS) -> tuple[Instance, int, n
     return sub, (y - y0) * (x1 - x0 - 1) + (x - x0), inside
 
 
+def window_parts(inst: Instance, face: int, target: float, search_limit: float,
+                 deadline: float = math.inf, r: int = RADIUS) -> tuple[float, dict[int, float]]:
+    """(rest, {index: window}) of face number ``face``'s classes (module doc): the fold bound
+    without the window's terms, and for index +1 and -1 the window's lifted bound against
+    ``target`` less the rest, each search at most ``search_limit`` seconds and not past
+    ``deadline`` (:func:`time.perf_counter`'s clock); 0 where the window holds no stroke or
+    the rest reaches ``target``."""
+    sub, local, inside = window(inst, face, r)
+    i, j = edge_ends(inst)
+    px = inside[inst.mask]
+    rest = fold_bound(inst, (~(px[i] & px[j])).astype(float),
+                      (~inside[inst.stroke_y, inst.stroke_x]).astype(float)).bound
+    parts = {}
+    for s in (1, -1):
+        parts[s] = 0.0
+        if sub.n_strokes and rest < target:
+            limit = min(search_limit, deadline - time.perf_counter())
+            parts[s] = lifted_bound(sub, target - rest, q=cut(sub, local, s),
+                                    time_limit=max(limit, 1e-3)).bound
+    return rest, parts
+
+
 def window_bounds(inst: Instance, faces: list[int], target: float, time_limit: float,
                   search_limit: float = 5.0) -> dict[tuple[int, int], float]:
     """{(face, index): a lower bound of E_angle on that class} (module doc) for the ``faces``
     in turn (a full grid's; index +1 and -1 each), each window searched against ``target``
     less its rest with at most ``search_limit`` seconds, until ``time_limit`` seconds are
     spent (the faces not reached are left out). Each bound is at most ``target``."""
-    t0 = time.perf_counter()
-    i, j = edge_ends(inst)
+    deadline = time.perf_counter() + time_limit
     out: dict[tuple[int, int], float] = {}
     for f in faces:
-        if time.perf_counter() - t0 >= time_limit:
+        if time.perf_counter() >= deadline:
             break
-        sub, local, inside = window(inst, f)
-        px = inside[inst.mask]
-        rest = fold_bound(inst, (~(px[i] & px[j])).astype(float),
-                          (~inside[inst.stroke_y, inst.stroke_x]).astype(float)).bound
-        for s in (1, -1):
-            w = 0.0
-            if sub.n_strokes and rest < target:
-                left = time_limit - (time.perf_counter() - t0)
-                w = lifted_bound(sub, target - rest, q=cut(sub, local, s),
-                                 time_limit=max(min(search_limit, left), 1e-3)).bound
+        rest, parts = window_parts(inst, f, target, search_limit, deadline)
+        for s, w in parts.items():
             out[(f, s)] = min(rest + w, target)
     return out

@@ -96,6 +96,30 @@ def test_two_processes_beside_r0_give_spiral10_its_optimum(monkeypatch: pytest.M
     assert out.figures["classes_level"] <= out.figures["classes_bound"] + 1e-12
 
 
+def test_the_side_task_gets_the_time_the_windows_leave(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
+    """R_0 beside the classes is handed the time left after the windows, not the whole
+    limit: with windows that take 0.3 s of a 5 s limit, the side task is given at most
+    4.7 s."""
+    import time
+
+    given: list[float] = []
+
+    def slow_windows(*args: object, **kw: object) -> dict:
+        time.sleep(0.3)
+        return {}
+
+    def side(time_limit: float) -> float:
+        given.append(time_limit)
+        return math.inf
+
+    monkeypatch.setattr(fi, "window_bounds", slow_windows)
+    monkeypatch.setattr(cs, "_search", fake_search([0.0] * 1000, []))
+    inst = read_instance(REPO / "instances" / "library" / "spiral-8-s1.json")
+    fi.classes_bound(inst, 100.0, 5.0, side=side, side_cap=lambda out: out)
+    assert len(given) == 1 and 0 < given[0] <= 4.7
+
+
 def test_the_bound_command_records_its_processes(tmp_path: Path) -> None:
     """``bendbench bound --method lift --jobs 2``: the record keeps ``jobs`` 2 in its options
     and as its threads, and its bound is below its point's E_angle; with one process the

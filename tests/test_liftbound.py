@@ -379,7 +379,7 @@ def test_r0_takes_the_whole_time_where_no_class_will_be_searched(
     real = fi.targeted_bound
 
     def spy(*args: object, **kw: object) -> object:
-        given.append(float(args[4]))  # type: ignore[arg-type]
+        given.append(float(kw["time_limit"]))  # type: ignore[arg-type]
         return real(*args, **kw)  # type: ignore[arg-type]
 
     monkeypatch.setattr(fi, "targeted_bound", spy)

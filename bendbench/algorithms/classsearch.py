@@ -79,20 +79,21 @@ def _search(inst: Instance, level: float, share: float, q: np.ndarray, strokes: 
 class _Inline:
     """An executor that runs each task when it is submitted (one process)."""
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future[Any]:
+    def submit(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> cf.Future[Any]:
         fut: cf.Future[Any] = cf.Future()
-        fut.set_result(fn(*args))
+        fut.set_result(fn(*args, **kwargs))
         return fut
 
 
 def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], top: float,
                   time_limit: float, strokes: str = "first", node_limit: int = 100000,
-                  jobs: int = 1, side: tuple[Callable[..., Any], tuple[Any, ...]] | None = None,
+                  jobs: int = 1, side: Callable[..., Any] | None = None,
                   side_cap: Callable[[Any], float] | None = None) -> Levels:
     """min(``top``, every class's bound) (module doc) within ``time_limit`` seconds: class c
     has the cheap bound ``lows[c]`` and the jumps ``jumps[c]`` (m,); ``jobs`` processes;
-    ``side`` (a function and its arguments, picklable) runs beside the searches, and
-    ``side_cap`` of its result (at most ``top``) lowers ``top`` when it is done."""
+    ``side`` (picklable, called as ``side(time_limit=...)`` with the whole ``time_limit``)
+    runs beside the searches, and ``side_cap`` of its result (at most ``top``) lowers ``top``
+    when it is done."""
     t0 = time.perf_counter()
     held = [float(v) for v in lows]
     st = _State(top)
@@ -102,7 +103,7 @@ def search_levels(inst: Instance, lows: list[float], jumps: list[np.ndarray], to
     side_out = None
     try:
         if side is not None:  # in one process: run here, its result taken below
-            busy[pool.submit(side[0], *side[1])] = (-1, top, 0.0)
+            busy[pool.submit(side, time_limit=time_limit)] = (-1, top, 0.0)
         while True:
             left = time_limit - (time.perf_counter() - t0)
             side_busy = any(k < 0 for k, _, _ in busy.values())

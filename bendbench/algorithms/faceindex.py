@@ -38,6 +38,7 @@ PAIR_COST_SAME, any other three THREE_COST_OTHER and four or more FOUR_COST.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -285,15 +286,15 @@ def alternating_chains(inst: Instance, target: float, shared: np.ndarray | None 
 def classes_bound(inst: Instance, target: float, time_limit: float,
                   drops: FoldDrops | NoFold | None = None, strokes: str = "first",
                   node_limit: int = 100000, jobs: int = 1,
-                  side: tuple[Callable[..., Any], tuple[Any, ...]] | None = None,
+                  side: Callable[..., Any] | None = None,
                   side_cap: Callable[[Any], float] | None = None) -> ClassesResult:
     """The least E_angle bound over every point with a singular face (module doc), at most
     ``target``, within ``time_limit`` seconds and ``node_limit`` nodes a search (``drops``:
     the fold without sets of edges, made here if not given: :class:`NoFold` under
     ``strokes="either"``, whose energy the fold does not bound), the classes searched at one
-    level on ``jobs`` processes beside the task ``side`` (:func:`~bendbench.algorithms.
-    classsearch.search_levels`); a grid whose pixels are not all free, or without faces, is
-    a ValueError."""
+    level on ``jobs`` processes beside the task ``side``, handed the time left after the
+    windows (:func:`~bendbench.algorithms.classsearch.search_levels`); a grid whose pixels
+    are not all free, or without faces, is a ValueError."""
     t0 = time.perf_counter()
     F = faces(inst)
     if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
@@ -376,16 +377,16 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
     cap = min(upper, goal)
     classes = bool(inst.mask.all() and faces(inst).shape[0]) and bs < cap
-    r0 = (inst, upper, cap, fold, time_limit if jobs > 1 or not classes else time_limit / 2,
-          node_limit, strokes, goal >= upper)
+    r0 = functools.partial(targeted_bound, inst, upper, cap, fold, node_limit=node_limit,
+                           strokes=strokes, find_point=goal >= upper)
     c = None
-    if classes and jobs > 1:
+    if classes and jobs > 1:  # R_0 beside the classes, with the time the windows leave
         figures["lift_jobs"] = jobs
         c = classes_bound(inst, cap, time_limit, drops, strokes, min(node_limit, 100000),
-                          jobs, (targeted_bound, r0), lambda out: out[0].bound)
+                          jobs, r0, lambda out: out[0].bound)
         r, runs = c.side
     else:
-        r, runs = targeted_bound(*r0)
+        r, runs = r0(time_limit=time_limit if not classes else time_limit / 2)
         left = time_limit - (time.perf_counter() - t0)
         if classes and bs < r.bound and left > 0:
             c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))

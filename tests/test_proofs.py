@@ -302,3 +302,37 @@ def test_a_lift_bound_has_its_b_sing_computed_again(lift_run: Path, tmp_path: Pa
         assert bm["method"] == "lift" and bm["lift_complete"]
 
     _tampered(lift_run, tmp_path, tamper, why, ("fold_bound", "lift_bound"), check)
+
+
+@pytest.fixture(scope="module")
+def coarse_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``bendbench bound --method lift --coarse 2`` on an 8x8 spiral grid: R_0 through the
+    four coarse grids."""
+    root = tmp_path_factory.mktemp("coarse")
+    generate("spiral", 8, 8, seed=3).write(root / "spiral8.json")
+    out = root / "res"
+    assert main(["bound", str(root / "spiral8.json"), "--method", "lift", "--coarse", "2",
+                 "--time-limit", "60", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _raise_part(bm: dict[str, Any]) -> None:
+    bm["coarse_parts"][0][2] = bm["coarse_parts"][0][3] + 1.0
+
+
+@pytest.mark.parametrize("tamper, why", [
+    (None, None),
+    (_raise_part, "above the upper value it was searched against"),
+    (lambda bm: bm["coarse_parts"].pop(), "one part for each offset"),
+    (lambda bm: bm["coarse_parts"][1].__setitem__(0, 0), "each offset of its stride once"),
+    (lambda bm: bm.update(lifted_bound=bm["lifted_bound"] * 0.5), "not the sum"),
+])
+def test_a_coarse_r0_is_summed_again(coarse_run: Path, tmp_path: Path, tamper: Any,
+                                     why: str | None) -> None:
+    """The coarse grids' parts of R_0 check: a part above its upper value, a part missing or
+    twice, R_0 not their sum are caught; untouched, the bound stands."""
+    def check(bm: dict[str, Any]) -> None:
+        assert bm["method"] == "lift" and bm["coarse_stride"] == 2
+        assert len(bm["coarse_parts"]) == 4
+
+    _tampered(coarse_run, tmp_path, tamper, why, ("fold_bound", "lift_bound"), check)

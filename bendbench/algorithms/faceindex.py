@@ -52,6 +52,7 @@ from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance
 
 from .classsearch import search_levels
+from .coarsen import Point, coarse_lifted_bound, r0_figures
 from .decompose import tile_blocks
 from .foldbound import fold_bound, split_bound
 from .liftbound import LiftResult, cut, lifted_bound, unlift
@@ -351,7 +352,8 @@ class LiftOutcome:
 
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                strokes: str = "first", node_limit: int = 10**7,
-               goal: float = math.inf, jobs: int = 1) -> LiftOutcome:
+               goal: float = math.inf, jobs: int = 1, coarse: int = 1,
+               ref: Point | None = None) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with half the time (all of it where
     no class will be searched: B_sing at or above what R_0 is searched against, or a grid
@@ -366,7 +368,9 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     against what R_0 reached, have fewer members below it and need fewer nodes each.
     ``jobs`` > 1: R_0 and the classes at once on that many processes, R_0 with the whole time
     on one of them, the classes against min(``upper``, ``goal``) on the others (and on all
-    once R_0 is done, whose bound then caps them)."""
+    once R_0 is done, whose bound then caps them). ``coarse`` >= 2: R_0 bounded through the
+    coarse grids of that stride instead, their searches against the reference point ``ref``'s
+    restrictions (:func:`~bendbench.algorithms.coarsen.coarse_lifted_bound`)."""
     t0 = time.perf_counter()
     drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
@@ -377,8 +381,14 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         return LiftOutcome(-math.inf, None, math.inf, {**figures, "lift_bound": None})
     cap = min(upper, goal)
     classes = bool(inst.mask.all() and faces(inst).shape[0]) and bs < cap
-    r0 = functools.partial(targeted_bound, inst, upper, cap, fold, node_limit=node_limit,
-                           strokes=strokes, find_point=goal >= upper)
+    r0: Callable[..., Any] = functools.partial(
+        targeted_bound, inst, upper, cap, fold, node_limit=node_limit, strokes=strokes,
+        find_point=goal >= upper)
+    if coarse > 1:
+        if ref is None:
+            raise ValueError("R_0 through coarse grids needs a reference point")
+        r0 = functools.partial(coarse_lifted_bound, inst, ref, coarse, strokes=strokes,
+                               node_limit=node_limit, goal=cap)
     c = None
     if classes and jobs > 1:  # R_0 beside the classes, with the time the windows leave
         figures["lift_jobs"] = jobs
@@ -393,11 +403,7 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
-    figures.update({"lifted_bound": r.bound, "lift_complete": r.complete, "lift_upper": r.upper,
-                    "lift_nodes": r.nodes, "lift_leaves": r.leaves, "lift_qps": r.qps,
-                    "lift_seconds": round(r.seconds, 3),
-                    "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
-                                       round(x.seconds, 3)] for x in runs]})
+    figures.update(r0_figures(r, runs, coarse))
     singular = bs
     if c is not None:
         singular = max(bs, c.bound)

@@ -57,6 +57,9 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--jobs", type=positive_int, default=1,
                     help="block solves at the same time; lift: processes for R_0 and the "
                     "singular classes at once")
+    bd.add_argument("--coarse", type=positive_int, default=1, metavar="S",
+                    help="lift: R_0 bounded through the S x S coarse grids of every S-th pixel "
+                    "(S in [2, 8]; default 1: R_0's own search)")
     bd.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                     help="where block solves run (as bench's --scheduler)")
     bd.add_argument("--out", default="results",
@@ -75,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
                                iterations=args.iterations, step=args.step,
                                time_limit=args.time_limit,
                                target_ratio=args.target_ratio,
-                               jobs=args.jobs if args.method == "lift" else 1).check()
+                               jobs=args.jobs if args.method == "lift" else 1,
+                               coarse=args.coarse).check()
     if bool(args.instances) == bool(args.suite):
         raise FormatError("give instance files or --suite, not both or neither", "instances")
     if args.start and len(args.instances or []) != 1:

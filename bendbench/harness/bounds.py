@@ -111,6 +111,9 @@ class BoundOptions:
             high as the searches reach. A record keeps it only when given.
         jobs: ``lift`` only: processes for R_0 and the singular classes at once (``lift_bound``'s
             ``jobs``); a record keeps it only when above 1.
+        coarse: ``lift`` only: R_0 bounded through the coarse grids of this stride (``lift_bound``'s
+            ``coarse``, :mod:`bendbench.algorithms.coarsen`); 1: R_0's own search. A record
+            keeps it only when above 1.
     """
 
     block: int | str = 8
@@ -122,6 +125,7 @@ class BoundOptions:
     time_limit: float = 3600.0
     target_ratio: float | None = None
     jobs: int = 1
+    coarse: int = 1
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
@@ -144,6 +148,10 @@ class BoundOptions:
                               f"must be in (0, 1], got {r!r}", "--target-ratio")
         if not (isinstance(self.jobs, int) and 1 <= self.jobs <= 1024):
             raise FormatError(f"must be an integer in [1, 1024], got {self.jobs!r}", "--jobs")
+        if not (isinstance(self.coarse, int) and 1 <= self.coarse <= 8) \
+                or self.coarse > 1 and self.method != "lift":
+            raise FormatError("goes with --method lift" if self.method != "lift" else
+                              f"must be an integer in [1, 8], got {self.coarse!r}", "--coarse")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -161,10 +169,10 @@ class BoundOptions:
         return str(w) if w == h else f"{w}x{h}"
 
     def as_dict(self) -> dict[str, Any]:
-        """The options as a record stores them (``target_ratio`` only when given, ``jobs``
-        above 1)."""
+        """The options as a record stores them (``target_ratio`` only when given, ``jobs`` and
+        ``coarse`` above 1)."""
         return {k: v for k, v in asdict(self).items()
-                if not (k == "target_ratio" and v is None or k == "jobs" and v == 1)}
+                if not (k == "target_ratio" and v is None or k in ("jobs", "coarse") and v == 1)}
 
 
 @dataclass
@@ -256,7 +264,7 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
         return BoundRun(fb, fb, None, [(time.monotonic() - t0, fb)], 0, {}, {}, ref, U,
                         time.monotonic() - t0)
     if opts.method == "lift":
-        return _lift(inst, ref, U, fb, t0, deadline, progress, opts.target_ratio, opts.jobs)
+        return _lift(inst, ref, U, fb, t0, deadline, progress, opts)
     if opts.method == "lift-blocks":
         return _lift_blocks(inst, opts, ref, U, fb, t0, deadline)
     blk = tile_blocks(inst, opts.shape())
@@ -312,13 +320,15 @@ def bound(inst: Instance, opts: BoundOptions, sched: Scheduler, start: Point | N
 
 
 def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: float,
-          progress: Callable[[str], None] | None, ratio: float | None = None,
-          jobs: int = 1) -> BoundRun:
+          progress: Callable[[str], None] | None, opts: BoundOptions) -> BoundRun:
     """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
-    until ``deadline`` against the reference's E_angle U (seeking ``ratio`` U where given)
-    on ``jobs`` processes, and the larger of it and the fold."""
+    until ``deadline`` against the reference's E_angle U (seeking ``opts.target_ratio`` U
+    where given) on ``opts.jobs`` processes, R_0 through coarse grids of stride
+    ``opts.coarse`` (above 1) from the reference ``ref``, and the larger of it and the fold."""
+    ratio = opts.target_ratio
     out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()),
-                     goal=math.inf if ratio is None else ratio * U, jobs=jobs)
+                     goal=math.inf if ratio is None else ratio * U, jobs=opts.jobs,
+                     coarse=opts.coarse, ref=ref)
     if out.point is not None and (e := energy(inst, *out.point).E_angle) < U:
         ref, U = out.point, e
     bound = max(fb, out.bound)
@@ -397,8 +407,11 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
 
 
 def method_name(opts: BoundOptions) -> str:
-    """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks), else
-    ``bound/METHOD-B`` (B x B blocks) or ``bound/METHOD-WxH``."""
+    """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks; ``bound/lift-coarse-S``
+    with R_0 through coarse grids of stride S), else ``bound/METHOD-B`` (B x B blocks) or
+    ``bound/METHOD-WxH``."""
+    if opts.method == "lift" and opts.coarse > 1:
+        return f"bound/lift-coarse-{opts.coarse}"
     if opts.method in ("fold", "lift"):
         return f"bound/{opts.method}"
     return f"bound/{opts.method}-{opts.label}"

@@ -230,6 +230,8 @@ def _check_lift(proofs: Proofs, entry: Mapping[str, Any], bm: Mapping[str, Any],
         return "its lift bound states no R_0 and upper value"
     if float(r0) > float(upper) * (1 + RECOMPUTE_RTOL):
         return "its R_0 lies above the upper value it was searched against"
+    if "coarse_stride" in bm and (why := _coarse_parts(bm, float(r0))):
+        return why
     bs = proofs.singular(entry, names)
     if bs is None:
         return "its instance is not here to recompute B_sing"
@@ -239,6 +241,24 @@ def _check_lift(proofs: Proofs, entry: Mapping[str, Any], bm: Mapping[str, Any],
     singular = max(bs, float(classes) if is_number(classes) else -math.inf)
     if float(lift) > min(singular, float(r0)) + RECOMPUTE_RTOL * max(1.0, abs(float(lift))):
         return "its lift bound lies above min(B_sing, R_0)"
+    return None
+
+
+def _coarse_parts(bm: Mapping[str, Any], r0: float) -> str | None:
+    """R_0 through coarse grids: one part for each of the stride^2 offsets, each bound at most
+    its upper value, and R_0 their sum."""
+    S, parts = bm.get("coarse_stride"), bm.get("coarse_parts")
+    if not (isinstance(S, int) and 2 <= S <= 8 and isinstance(parts, list)
+            and len(parts) == S * S and all(isinstance(p, list) and len(p) == 6
+                                            and all(is_number(v) for v in p[2:4])
+                                            for p in parts)):
+        return "its coarse grids are not one part for each offset of its stride"
+    if sorted((p[0], p[1]) for p in parts) != [(x, y) for x in range(S) for y in range(S)]:
+        return "its coarse grids' offsets are not each offset of its stride once"
+    if any(float(p[2]) > float(p[3]) * (1 + RECOMPUTE_RTOL) + 1e-12 for p in parts):
+        return "a coarse grid's bound lies above the upper value it was searched against"
+    if not _close(sum(float(p[2]) for p in parts), r0):
+        return "its R_0 is not the sum of its coarse grids' bounds"
     return None
 
 

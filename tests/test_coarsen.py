@@ -1,0 +1,143 @@
+"""R_0 through coarse grids (bendbench.algorithms.coarsen): inequality (C) at random points of
+full and masked grids under both stroke rules, a broken factor caught, restrictions of
+singularity-free points singularity-free, and the coarse bound below R_0 where R_0 is known."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_bounds import certified, certified_instance
+
+from bendbench.algorithms import coarsen as cs
+from bendbench.algorithms import liftbound as lb
+from bendbench.algorithms import singularities as sg
+from bendbench.ground.energy import energy
+from bendbench.ground.instance import Instance
+from bendbench.instances import generate
+from conftest import tiny
+
+
+def holed() -> Instance:
+    """A 7x6 grid with two pixels not free, strokes around them."""
+    mask = np.ones((6, 7), dtype=bool)
+    mask[2, 3] = mask[4, 1] = False
+    return tiny(7, 6, [(0, 0, 0.2, 1.0), (6, 5, 2.0, 2.0), (2, 2, -0.5, 1.0),
+                       (5, 1, 1.1, 0.5), (3, 4, 0.9, 1.0)], mask=mask, w_beta=0.3)
+
+
+def random_point(inst: Instance, rng: np.random.Generator, ramp: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A random point (alpha, beta, p_right, p_up), or a slow ramp of alpha without jumps."""
+    H, W = inst.height, inst.width
+    if ramp:
+        alpha = np.add.outer(np.arange(H), np.arange(W)) * 0.5 / (H + W)
+        return (alpha, np.zeros((H, W)), np.zeros((H, W - 1), np.int64),
+                np.zeros((H - 1, W), np.int64))
+    return (rng.uniform(0.0, math.pi / 2, (H, W)), rng.uniform(-math.pi / 4, math.pi / 4, (H, W)),
+            rng.integers(-2, 3, (H, W - 1)), rng.integers(-2, 3, (H - 1, W)))
+
+
+def coarse_sum(inst: Instance, point: tuple[np.ndarray, ...], s: int, strokes: str = "first",
+               edge_factor: float | None = None) -> float:
+    """(1 / s^2) sum_o E_o(restriction); with ``edge_factor``, the coarse edge terms times it
+    in place of 1 / s^2 (a broken variant), the rest as before."""
+    edges = rest = 0.0
+    for py in range(s):
+        for px in range(s):
+            sub = cs.coarse_instance(inst, s, px, py)
+            e = energy(sub, *cs.restrict(point, sub, s, px, py), strokes=strokes)
+            edges += e.E_smooth
+            rest += e.E_angle - e.E_smooth
+    return (edges * (1 / s**2 if edge_factor is None else edge_factor)) + rest / s**2
+
+
+CASES = [generate("spiral", 7, 6, seed=1), generate("waves", 8, 8, seed=2), holed()]
+
+
+@pytest.mark.parametrize("inst", CASES, ids=lambda i: i.name)
+@pytest.mark.parametrize("strokes", ["first", "either"])
+def test_the_fine_energy_is_at_least_the_coarse_sum(inst: Instance, strokes: str,
+                                                    rng: np.random.Generator) -> None:
+    """(C) at random points (any jumps) and at a ramp, strides 2 and 3."""
+    for s in (2, 3):
+        for t in range(30):
+            pt = random_point(inst, rng, ramp=t == 0)
+            fine = energy(inst, *pt, strokes=strokes).E_angle
+            assert coarse_sum(inst, pt, s, strokes) <= fine * (1 + 1e-12) + 1e-12
+
+
+@pytest.mark.parametrize("inst", CASES[:2], ids=lambda i: i.name)
+def test_a_factor_of_s_in_place_of_s_squared_is_caught(inst: Instance,
+                                                       rng: np.random.Generator) -> None:
+    """The paths' Cauchy-Schwarz factor is needed: with the coarse edge terms over s, not
+    s^2, the coarse sum passes the fine energy at a ramp (and (C) holds there)."""
+    pt = random_point(inst, rng, ramp=True)
+    fine = energy(inst, *pt).E_angle
+    assert coarse_sum(inst, pt, 2, edge_factor=0.5) > fine >= coarse_sum(inst, pt, 2)
+
+
+def test_a_path_off_the_free_pixels_drops_its_end() -> None:
+    """Stride 2 on the holed grid: the coarse pixels past a pixel that is not free go, and
+    every coarse edge left has a free path."""
+    inst = holed()
+    for py in range(2):
+        for px in range(2):
+            keep = cs.coarse_mask(inst.mask, 2, px, py)
+            h, w = keep.shape
+            for cy in range(h):
+                for cx in range(w):
+                    y, x = py + 2 * cy, px + 2 * cx
+                    assert not keep[cy, cx] or inst.mask[y, x]
+                    if cx + 1 < w and keep[cy, cx] and keep[cy, cx + 1]:
+                        assert inst.mask[y, x:x + 3].all()
+                    if cy + 1 < h and keep[cy, cx] and keep[cy + 1, cx]:
+                        assert inst.mask[y:y + 3, x].all()
+    # (1, 4) is not free: the path from (0, 4) to (2, 4) at offset (0, 0) crosses it
+    assert inst.mask[4, 2] and not cs.coarse_mask(inst.mask, 2, 0, 0)[2, 1]
+
+
+def test_a_point_without_singular_faces_restricts_to_one(rng: np.random.Generator) -> None:
+    inst = generate("spiral", 9, 8, seed=3)
+    for _ in range(10):
+        n = inst.n_free
+        pt = lb.unlift(inst, rng.uniform(-4.0, 5.0, n), rng.uniform(-math.pi / 4, math.pi / 4, n))
+        for s in (2, 3):
+            for py in range(s):
+                for px in range(s):
+                    sub = cs.coarse_instance(inst, s, px, py)
+                    a, _, pr, pu = cs.restrict(pt, sub, s, px, py)
+                    assert (sg.face_indices(sub, a, pr, pu) == 0).all()
+
+
+def unsingular_optima() -> list[tuple[str, float]]:
+    """Certified instances up to 8x8 whose B_sing lies above their optimum: R_0 is it."""
+    out = []
+    for name, value in certified():
+        inst = certified_instance(name)
+        if inst.n_strokes and inst.width >= 6 and sg.singular_bound(inst) > value + 1e-6:
+            out.append((name, value))
+    return out[:4]
+
+
+@pytest.mark.parametrize("name,value", unsingular_optima(), ids=lambda v: str(v))
+def test_the_coarse_bound_is_at_most_r0(name: str, value: float) -> None:
+    """On certified instances whose optimum has no singular face R_0 is that optimum; the
+    coarse bound, from R_0's minimiser as the reference, lies below it at strides 2 and 3."""
+    inst = certified_instance(name)
+    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
+    assert r.complete and r.a is not None and r.b is not None
+    assert r.best == pytest.approx(value, rel=1e-6, abs=1e-9)
+    ref = lb.unlift(inst, r.a, r.b, r.k)
+    for s in (2, 3):
+        out, parts = cs.coarse_lifted_bound(inst, ref, s, time_limit=30.0)
+        assert out.bound <= value + 1e-7 * max(1.0, value)
+        assert out.upper <= value * (1 + 1e-9) + 1e-12
+        assert all(p.bound <= p.upper + 1e-12 for p in parts)
+        assert len(parts) == s * s
+
+
+def test_a_stride_below_two_is_refused() -> None:
+    with pytest.raises(ValueError, match="stride"):
+        cs.coarse_instance(holed(), 1, 0, 0)

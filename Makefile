@@ -162,9 +162,12 @@ bench-bounds: $(STAMP)
 	$(BOUND) --suite lift-32 --method lift --target-ratio 0.97 --start-dir results/best-points --time-limit 3600 --out results/lift-32
 	$(BOUND) $(LIB)/ellipse-64-s1.json $(LIB)/spiral-64-disc-n0.05-s2.json --method lift --target-ratio 0.701 --start-dir results/best-points --time-limit 3600 --out results/lift-64
 	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --target-ratio 0.905 --jobs 2 --start-dir results/best-points --time-limit 3600 --out results/lift-16
+	$(BOUND) $(LIB)/ellipse-64-s1.json $(LIB)/spiral-64-disc-n0.05-s2.json --method lift --coarse 2 --target-ratio 0.72 --start-dir results/best-points --time-limit 2400 --out results/lift-64
+	$(BOUND) $(LIB)/spiral-64-s1.json --method lift --coarse 2 --target-ratio 0.72 --jobs 2 --start-dir results/best-points --time-limit 3000 --out results/lift-64
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BIN)/python benchmarks/lift_gains.py --time-limit 600 --out results/lift_gains.md
+	$(BIN)/python benchmarks/coarse_bounds.py --part-time 30 --out results/coarse_bounds.md
 	$(BIN)/python benchmarks/bounds.py --out results/bounds.md
 	$(BIN)/bendbench report --out results
 

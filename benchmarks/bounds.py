@@ -165,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
              "of the lifted field), one face or an adjacent pair of index +-1 (the same "
              "search with the jumps of a cut), and cheap bounds for the rest (B_sing: a "
              "singular face costs pi^2/8 over the fold of the rest); no external solver. "
+             "`lift-coarse-S` (`--coarse S`, `bendbench/algorithms/coarsen.py`): R_0 at least "
+             "1/S^2 times the sum of the R_0 of the S^2 coarse grids of every S-th pixel (their "
+             "stroke and w_beta terms S^2 times as heavy), each searched on its own. "
              "Seconds are wall seconds of the whole bound on this 2-core "
              "machine, its blocks solved one at a time beside other bound runs. "
              "ratio = bound / best known "
@@ -211,26 +214,34 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {g} | {what} | {target} | {len(b)} | "
                      f"{sum(x >= target for x in b)} | {fmt(min(b), 3) if b else '-'} | "
                      + " | ".join(reached(ratios[k], target) for k in PARTS) + " |")
-    lifts = [(name, per["bound/lift"]) for name, per in bounds.items() if "bound/lift" in per]
+    lifts = [(name, m, r) for name, per in bounds.items() for m, r in per.items()
+             if m == "bound/lift" or m.startswith("bound/lift-coarse-")]
     if lifts:
         lines += ["", "## The lift search", "",
                   "B_sing and the singular classes (one face or an adjacent pair of index +-1 "
                   "searched, `searches closed / made`; a class left open keeps its cheap bound), "
-                  "R_0 (`closed`: its search closed against the target it names), the lift "
+                  "R_0 (`R_0 by`: its own search, or the sum over the coarse grids of stride S, "
+                  "each searched against its share of the target, `coarse S, k/S^2 closed`; "
+                  "`R_0 target`: what its searches ran against, summed over the coarse grids; "
+                  "`closed`: every search closed against the target it names), the lift "
                   "bound min(R_0, classes) and the seconds of each search.", "",
-                  "| instance | best known | fold | B_sing | classes | searches | R_0 | R_0 "
-                  "target | closed | R_0 nodes | R_0 s | classes s | lift |",
-                  "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
-        for name, r in sorted(lifts, key=lambda kv: (kv[1].get("free_pixels") or 0, kv[0])):
+                  "| instance | best known | fold | B_sing | classes | searches | R_0 by | R_0 "
+                  "| R_0 target | closed | R_0 nodes | R_0 s | classes s | lift |",
+                  "|---|---:|---:|---:|---:|---:|---|---:|---:|---|---:|---:|---:|---:|"]
+        for name, _, r in sorted(lifts, key=lambda t: (t[2].get("free_pixels") or 0, t[0],
+                                                       t[1])):
             bm = r.get("bound_method") or {}
             e = (best.get(name) or {}).get("E_angle")
             searches = (f"{bm['classes_closed']}/{bm['classes_searched']}"
                         if "classes_searched" in bm else "-")
+            parts = bm.get("coarse_parts") or []
+            by = (f"coarse {bm['coarse_stride']}, {sum(bool(p[4]) for p in parts)}/"
+                  f"{len(parts)} closed" if "coarse_stride" in bm else "search")
+            target = sum(p[3] for p in parts) if parts else bm.get("lift_upper")
             lines.append(
                 f"| {name} | {fmt(e, 6)} | {fmt(bm.get('fold_bound'), 6)} | "
                 f"{fmt(bm.get('singular_bound'), 6)} | {fmt(bm.get('classes_bound'), 6)} | "
-                f"{searches} | {fmt(bm.get('lifted_bound'), 6)} | "
-                f"{fmt(bm.get('lift_upper'), 6)} | "
+                f"{searches} | {by} | {fmt(bm.get('lifted_bound'), 6)} | {fmt(target, 6)} | "
                 f"{'yes' if bm.get('lift_complete') else 'no'} | {bm.get('lift_nodes', '-')} | "
                 f"{fmt(bm.get('lift_seconds'), 4)} | {fmt(bm.get('classes_seconds'), 4)} | "
                 f"{fmt(bm.get('lift_bound'), 6)} |")

@@ -43,11 +43,12 @@ REPO = Path(__file__).resolve().parent.parent
 DEFAULT = ["ellipse-32-s1", "spiral-32-s1", "ellipse-64-s1", "spiral-64-s1"]
 
 
-def search(sub: Instance, U: float, limit: float) -> tuple[float, bool]:
-    """(max(fold, R_0 search's bound) at most U, closed) of ``sub`` against ``U``."""
+def search(sub: Instance, U: float, limit: float) -> tuple[float, bool, float]:
+    """(max(fold, R_0 search's bound) at most U, closed, the fold bound) of ``sub`` against
+    ``U``."""
     fb = fold_bound(sub).bound
     r = lifted_bound(sub, U, node_limit=10**7, time_limit=limit)
-    return min(max(fb, r.bound), U), r.complete
+    return min(max(fb, r.bound), U), r.complete, fb
 
 
 def coarse_row(inst: Instance, point: tuple, s: int, limit: float, goal: float
@@ -67,8 +68,8 @@ def coarse_row(inst: Instance, point: tuple, s: int, limit: float, goal: float
         if sub.n_strokes == 0:
             closed += 1
             continue
-        low, done = search(sub, U * share, limit)
-        folds, r0 = folds + fold_bound(sub).bound, r0 + low
+        low, done, fb = search(sub, U * share, limit)
+        folds, r0 = folds + fb, r0 + low
         closed += done
     return ceil, folds / s**2, r0 / s**2, closed, time.perf_counter() - t0
 
@@ -87,7 +88,7 @@ def blocks_row(inst: Instance, point: tuple, B: int, limit: float) -> tuple[floa
             continue
         sp = (np.where(sub.mask, alpha[ry, rx], 0.0), np.where(sub.mask, beta[ry, rx], 0.0),
               pr[ry, rx.start:rx.stop - 1], pu[ry.start:ry.stop - 1, rx])
-        L[k], done = search(sub, energy(sub, *sp).E_angle, limit)
+        L[k], done, _ = search(sub, energy(sub, *sp).E_angle, limit)
         closed += done
     split = split_bound(inst, block, L).bound
     return float(L.sum()), split, closed, K, time.perf_counter() - t0

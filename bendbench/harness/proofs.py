@@ -250,6 +250,7 @@ def _coarse_parts(bm: Mapping[str, Any], r0: float) -> str | None:
     S, parts = bm.get("coarse_stride"), bm.get("coarse_parts")
     if not (isinstance(S, int) and 2 <= S <= 8 and isinstance(parts, list)
             and len(parts) == S * S and all(isinstance(p, list) and len(p) == 6
+                                            and all(type(v) is int for v in p[:2])
                                             and all(is_number(v) for v in p[2:4])
                                             for p in parts)):
         return "its coarse grids are not one part for each offset of its stride"

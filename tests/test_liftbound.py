@@ -372,7 +372,8 @@ def test_a_goal_stops_the_search_there_and_the_classes_search_against_it() -> No
 def test_r0_takes_the_whole_time_where_no_class_will_be_searched(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """B_sing above spiral-8's optimum: no class is searched, so R_0's searches get the whole
-    time; on spiral-10 searched against a cap above its B_sing, half of it."""
+    time (less what B_sing took); on spiral-10 searched against a cap above its B_sing, half of
+    it."""
     from bendbench.algorithms import faceindex as fi
 
     given: list[float] = []
@@ -386,11 +387,11 @@ def test_r0_takes_the_whole_time_where_no_class_will_be_searched(
     value = dict(certified())["spiral-8-s1"]
     inst = certified_instance("spiral-8-s1")
     out = fi.lift_bound(inst, value * (1 + 1e-6), 0.0, 2.0)
-    assert out.figures["singular_bound"] > value and given == [2.0]
+    assert out.figures["singular_bound"] > value and 1.9 < given[0] <= 2.0
     inst = certified_instance("spiral-10-s1")
     fi.lift_bound(inst, 0.99 * sg.singular_bound(inst), 0.0, 2.0)
     fi.lift_bound(inst, 1.01 * sg.singular_bound(inst), 0.0, 2.0)
-    assert given[1:] == [2.0, 1.0]
+    assert 1.9 < given[1] <= 2.0 and 0.95 < given[2] <= 1.0  # less B_sing's time
 
 
 _ENUMERATED: dict[tuple[str, str], dict[tuple[int, ...], float]] = {}

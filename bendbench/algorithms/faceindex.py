@@ -396,7 +396,8 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                           jobs, r0, lambda out: out[0].bound)
         r, runs = c.side
     else:
-        r, runs = r0(time_limit=time_limit if not classes else time_limit / 2)
+        start = time_limit - (time.perf_counter() - t0)  # B_sing's face folds took the rest
+        r, runs = r0(time_limit=start if not classes else start / 2)
         left = time_limit - (time.perf_counter() - t0)
         if classes and bs < r.bound and left > 0:
             c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))

@@ -23,6 +23,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import splu
 
 from bendbench.ground.gauge import edge_ends
 from bendbench.ground.instance import Instance
@@ -118,6 +119,11 @@ class NoFold:
 
 #: Sets of edges :meth:`FoldDrops.without` takes at a time (memory: CHUNK x (2r)^2 floats).
 CHUNK = 20000
+#: Beyond DENSE_MAX: the pixels of margin around a tile's sets in the window whose fold
+#: matrix bounds A^-1 there (:meth:`FoldDrops._windowed`), and the side of a tile (sets are
+#: grouped by the corner of their box, one window factorised per tile).
+WINDOW_MARGIN = 12
+WINDOW_TILE = 8
 
 
 class FoldDrops:
@@ -132,8 +138,9 @@ class FoldDrops:
         graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
         _, comp = connected_components(graph, directed=False)
         self.G: np.ndarray | None = None
-        if n <= DENSE_MAX and np.isin(comp, comp[s[inst.weight > 0]]).all():
-            self.fb = fold_bound(inst)
+        self.keep = np.isin(comp, comp[s[inst.weight > 0]])  # (n,) parts with a stroke
+        self.fb = fold_bound(inst) if n > DENSE_MAX or self.keep.all() else None
+        if n <= DENSE_MAX and self.keep.all():
             m = i.size
             A = np.zeros((n, n))
             np.add.at(A, (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])),
@@ -147,11 +154,14 @@ class FoldDrops:
         fold's matrix A (Q(tau) = tau'A tau - 2 b'tau + c) lowers its minimum by
         d'(I - D A^-1 D')^-1 d, d = D tau* (Woodbury), the drop raised by 1e-9 of it and 1e-12
         against round-off. A set whose removal leaves I - D A^-1 D' nearly singular (it cuts
-        a pixel off) has its fold solved again, and so has every set on a grid with parts
-        without a stroke or more than DENSE_MAX free pixels."""
+        a pixel off) has its fold solved again, and so has every set on a grid of at most
+        DENSE_MAX free pixels with parts without a stroke. Beyond DENSE_MAX, A^-1 is bounded
+        from above around each set instead (:meth:`_windowed`)."""
         sets = np.asarray(sets, dtype=np.int64).reshape(len(sets), -1)
         i, j, G = self.i, self.j, self.G
         out = np.full(len(sets), np.nan)
+        if G is None and self.inst.n_free > DENSE_MAX and len(sets):
+            out = self._windowed(sets)
         if G is not None and len(sets):
             r = sets.shape[1]
             D = np.zeros((r, 2 * r))
@@ -176,3 +186,93 @@ class FoldDrops:
             w[sets[k][sets[k] >= 0]] = 0.0
             out[k] = fold_bound(self.inst, edge_weight=w).bound
         return out
+
+    def _windowed(self, sets: np.ndarray) -> np.ndarray:
+        """(K,) :meth:`without`'s bound for every row of ``sets`` (K, r) without A^-1 (NaN
+        where this cannot bound it). A set in the parts without a stroke leaves the fold as it
+        is. For a set in the parts with one, let W be those parts' pixels within WINDOW_MARGIN
+        of its tile's sets and A_W the fold's matrix of W's own edges and strokes: A is A_W
+        plus the rest's matrix plus the Laplacian of the edges leaving W (each >= 0), so for
+        every v, v'D A^-1 D'v = max_x 2 v'Dx - x'Ax <= max over x on W of the same with A_W,
+        which is v'D A_W^+ D'v (D'v sums to 0 on each part of W, and a part of W without a
+        stroke, where A_W is singular, has one pixel grounded). With M_W that bound raised by
+        1e-9 times its largest entry against round-off, M = D A^-1 D' <= M_W, and where
+        I - M_W is positive definite the drop d'(I - M)^-1 d is at most d'(I - M_W)^-1 d."""
+        inst, i, j, fb = self.inst, self.i, self.j, self.fb
+        assert fb is not None
+        ys, xs = np.nonzero(inst.mask)  # the free pixels' rows and columns (their order)
+        has = sets >= 0
+        e = np.where(has, sets, 0)
+        ends = np.stack([i[e], j[e]], axis=-1)  # (K, r, 2); an absent edge: a zero row of D
+        kept = self.keep[ends] | ~has[..., None]
+        out = np.full(len(sets), np.nan)
+        out[(~self.keep[ends] | ~has[..., None]).all(axis=(1, 2))] = fb.bound
+        inside = kept.all(axis=(1, 2)) & has.any(axis=1)
+        big = np.iinfo(np.int64).max
+        y0 = np.where(has[..., None], ys[ends], big).min(axis=(1, 2))
+        x0 = np.where(has[..., None], xs[ends], big).min(axis=(1, 2))
+        y0, x0 = np.where(inside, y0, 0), np.where(inside, x0, 0)
+        tile = (y0 // WINDOW_TILE) * (inst.width // WINDOW_TILE + 1) + x0 // WINDOW_TILE
+        s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
+        r = sets.shape[1]
+        D = np.zeros((r, 2 * r))
+        D[np.arange(r), 2 * np.arange(r)] = 1.0
+        D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
+        for t in np.unique(tile[inside]):
+            ks = np.flatnonzero(inside & (tile == t))
+            py, px = ys[ends[ks]][has[ks]], xs[ends[ks]][has[ks]]
+            box = ((ys >= py.min() - WINDOW_MARGIN) & (ys <= py.max() + WINDOW_MARGIN)
+                   & (xs >= px.min() - WINDOW_MARGIN) & (xs <= px.max() + WINDOW_MARGIN))
+            X, where = _window_inverse(np.flatnonzero(box & self.keep), i, j, s, inst.weight,
+                                       np.unique(ends[ks][has[ks]]), inst.n_free)
+            loc = where[ends[ks]].reshape(len(ks), 2 * r)  # absent edges: any pixel
+            Dk = D[None] * has[ks][:, :, None]
+            M = np.einsum("fak,fkl,fbl->fab", Dk, X[loc[:, :, None], loc[:, None, :]], Dk)
+            IM = np.eye(r)[None] - M - 1e-9 * max(float(np.abs(X).max()), 1.0) * np.eye(r)
+            d = np.einsum("fak,fk->fa", Dk, fb.tau[ends[ks]].reshape(len(ks), 2 * r))
+            ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
+            drop = np.einsum("fa,fa->f", d[ok], np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
+            out[ks[ok]] = fb.bound - drop * (1 + 1e-9) - 1e-12
+        return out
+
+
+def _window_inverse(P: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray,
+                    weight: np.ndarray, Q: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A_W^+ at the pixels ``Q`` (q,) of the window ``P`` (pixel indices, sorted): A_W the
+    fold's matrix of the edges (``i``, ``j``) with both ends in P and of the strokes ``s``
+    (weights ``weight``) there, one pixel of each part of P without a stroke grounded (its
+    row and column of the answer 0). Returns the (q, q) block and each pixel's place in it
+    (-1 elsewhere; ``n`` pixels in all), from a sparse LU with one step of refinement."""
+    loc = np.full(n, -1, dtype=np.int64)
+    loc[P] = np.arange(P.size)
+    e = (loc[i] >= 0) & (loc[j] >= 0)
+    a, b = loc[i[e]], loc[j[e]]
+    k = P.size
+    ones = np.ones(a.size)
+    A = sp.coo_matrix((np.concatenate([ones, ones, -ones, -ones]),
+                       (np.concatenate([a, b, a, b]), np.concatenate([a, b, b, a]))),
+                      shape=(k, k)).tocsr()
+    diag = np.zeros(k)
+    on = (loc[s] >= 0) & (weight > 0)
+    np.add.at(diag, loc[s[on]], weight[on])
+    A = (A + sp.diags(diag)).tocsr()
+    _, comp = connected_components(A, directed=False)
+    first = np.unique(comp, return_index=True)[1]
+    grounded = first[~np.isin(comp[first], comp[diag > 0])]  # a pixel of each unanchored part
+    free = np.setdiff1d(np.arange(k), grounded)
+    red = np.full(k, -1, dtype=np.int64)
+    red[free] = np.arange(free.size)
+    Ar = A[free][:, free].tocsc()
+    q = loc[Q]
+    cols = red[q]
+    E = np.zeros((free.size, q.size))
+    E[cols[cols >= 0], np.flatnonzero(cols >= 0)] = 1.0
+    lu = splu(Ar)
+    Xr = lu.solve(E)
+    Xr -= lu.solve(Ar @ Xr - E)
+    X = np.zeros((q.size, q.size))
+    X[np.ix_(cols >= 0, np.arange(q.size))] = Xr[cols[cols >= 0]]
+    X[:, cols < 0] = 0.0
+    where = np.full(n, -1, dtype=np.int64)
+    where[Q] = np.arange(q.size)
+    return X, where

@@ -167,7 +167,10 @@ def main(argv: list[str] | None = None) -> int:
              "singular face costs pi^2/8 over the fold of the rest); no external solver. "
              "`lift-coarse-S` (`--coarse S`, `bendbench/algorithms/coarsen.py`): R_0 at least "
              "1/S^2 times the sum of the R_0 of the S^2 coarse grids of every S-th pixel (their "
-             "stroke and w_beta terms S^2 times as heavy), each searched on its own. "
+             "stroke and w_beta terms S^2 times as heavy), each searched on its own; "
+             "`-classes` (`--coarse-classes`): each singular class below the target after its "
+             "windows at least 1/S^2 times the sum of the coarse grids' bounds of the classes "
+             "it restricts to (`searches`: `coarse closed / made, k raised` to the target). "
              "Seconds are wall seconds of the whole bound on this 2-core "
              "machine, its blocks solved one at a time beside other bound runs. "
              "ratio = bound / best known "
@@ -234,6 +237,9 @@ def main(argv: list[str] | None = None) -> int:
             e = (best.get(name) or {}).get("E_angle")
             searches = (f"{bm['classes_closed']}/{bm['classes_searched']}"
                         if "classes_searched" in bm else "-")
+            if "classes_coarse_searches" in bm:
+                searches += (f"; coarse {bm['classes_coarse_closed']}/"
+                             f"{bm['classes_coarse_searches']}, {bm['classes_coarsened']} raised")
             parts = bm.get("coarse_parts") or []
             by = (f"coarse {bm['coarse_stride']}, {sum(bool(p[4]) for p in parts)}/"
                   f"{len(parts)} closed" if "coarse_stride" in bm else "search")

@@ -32,8 +32,8 @@ from benchkit import made_by, publish
 
 from bendbench.algorithms.coarsen import coarse_instance, restrict
 from bendbench.algorithms.decompose import tile_blocks
-from bendbench.algorithms.faceindex import sub_instance
 from bendbench.algorithms.foldbound import fold_bound, split_bound
+from bendbench.algorithms.liftblocks import sub_instance
 from bendbench.algorithms.liftbound import lifted_bound
 from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance, read_instance

@@ -4,7 +4,9 @@ singularity-free points singularity-free, and the coarse bound below R_0 where R
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,9 +16,12 @@ from bendbench.algorithms import coarsen as cs
 from bendbench.algorithms import liftbound as lb
 from bendbench.algorithms import singularities as sg
 from bendbench.ground.energy import energy
+from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
 from bendbench.instances import generate
 from conftest import tiny
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def holed() -> Instance:
@@ -141,3 +146,83 @@ def test_the_coarse_bound_is_at_most_r0(name: str, value: float) -> None:
 def test_a_stride_below_two_is_refused() -> None:
     with pytest.raises(ValueError, match="stride"):
         cs.coarse_instance(holed(), 1, 0, 0)
+
+
+def _class_point(inst: Instance, q: np.ndarray, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    n = inst.n_free
+    return lb.unlift(inst, rng.uniform(-4.0, 5.0, n), rng.uniform(-math.pi / 4, math.pi / 4, n),
+                     None, q)
+
+
+def test_a_class_restricts_to_the_coarse_class_of_its_faces(rng: np.random.Generator) -> None:
+    """At random points of classes of one, two and three faces, each coarse grid's face
+    indices (strides 2 and 3) are coarse_indices'; a map that leaves the offset out differs."""
+    from bendbench.algorithms.faceindex import class_jumps
+    inst = generate("spiral", 9, 8, seed=3)
+    F = sg.faces(inst).shape[0]
+    ignored = 0
+    for _ in range(12):
+        f = rng.choice(F, size=3, replace=False)
+        spec = tuple(("cut", int(g), int(rng.choice([-1, 1, 2]))) for g in f[:rng.integers(1, 4)])
+        q = class_jumps(inst, spec)
+        pt = _class_point(inst, q, rng)
+        want = np.zeros(F, np.int64)
+        for _, g, k in spec:
+            want[g] += k
+        assert (sg.face_indices(inst, pt[0], pt[2], pt[3]) == want).all()
+        for s in (2, 3):
+            for py in range(s):
+                for px in range(s):
+                    sub = cs.coarse_instance(inst, s, px, py)
+                    a, _, pr, pu = cs.restrict(pt, sub, s, px, py)
+                    got = sg.face_indices(sub, a, pr, pu)
+                    assert (got == cs.coarse_indices(inst, q, sub, s, px, py)).all()
+                    ignored += int((got != cs.coarse_indices(inst, q, sub, s, 0, 0)).any())
+    assert ignored > 0
+
+
+def test_a_class_through_coarse_grids_is_below_its_least_energy() -> None:
+    """On spiral-8-s1 (certified), classes of one lone face and of a dipole: the coarse
+    bound, against 1.5 times their least energy (a point met in 500 nodes, then a search
+    closed just above it), at most that, at strides 2 and 3."""
+    from bendbench.algorithms.faceindex import class_jumps
+    value = dict(certified())["spiral-8-s1"]
+    inst = certified_instance("spiral-8-s1")
+    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
+    assert r.a is not None and r.b is not None
+    ref = lb.unlift(inst, r.a, r.b, r.k)
+    for spec in [(("cut", 24, -1),), (("cut", 10, 1), ("cut", 11, -1))]:
+        q = class_jumps(inst, spec)
+        met = lb.lifted_bound(inst, 6.0 * value, q=q, node_limit=500).best
+        fine = lb.lifted_bound(inst, met * (1 + 1e-6), q=q, time_limit=60.0)
+        assert fine.complete and fine.best < math.inf
+        U = 1.5 * fine.best
+        for s in (2, 3):
+            got, made, _ = cs.coarse_class_bounds(inst, ref, s, [q], [0.0], U, 60.0)
+            assert made > 0 and 0.0 < got[0] <= fine.best * (1 + 1e-7)
+
+
+def test_the_classes_through_coarse_grids_stay_below_a_singular_point() -> None:
+    """spiral-10-s1 (certified by the lift search), its singular classes through coarse
+    grids of stride 2 first, against 1.5 times the energy of a point with a singular face:
+    coarse searches made, the classes' bound at most that energy; --coarse-classes without a
+    stride of 2 or more refused."""
+    from bendbench.algorithms import faceindex as fi
+    from bendbench.harness import bounds
+    best = json.loads((REPO / "results" / "best.json").read_text())["instances"]
+    value = float(best["spiral-10-s1"]["E_angle"])
+    inst = certified_instance("spiral-10-s1")
+    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
+    assert r.a is not None and r.b is not None
+    ref = lb.unlift(inst, r.a, r.b, r.k)
+    singular = lb.lifted_bound(inst, 6.0 * value, q=fi.class_jumps(inst, (("cut", 40, 1),)),
+                               node_limit=500).best  # a point with one singular face
+    out = fi.classes_bound(inst, 1.5 * singular, 6.0, coarse=2, ref=ref)
+    assert out.coarse_searches > 0
+    assert out.bound <= singular * (1 + 1e-7)
+    assert bounds.BoundOptions(method="lift", coarse=2, coarse_classes=True).check().as_dict()[
+        "coarse_classes"] is True
+    assert "coarse_classes" not in bounds.BoundOptions(method="lift", coarse=2).as_dict()
+    with pytest.raises(FormatError, match="--coarse-classes"):
+        bounds.BoundOptions(method="lift", coarse_classes=True).check()

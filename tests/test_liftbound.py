@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from test_bounds import certified, certified_instance
 
+from bendbench.algorithms import liftblocks as lbk
 from bendbench.algorithms import liftbound as lb
 from bendbench.algorithms import singularities as sg
 from bendbench.algorithms.polish import polish_exact
@@ -530,7 +531,6 @@ def test_the_blocks_energies_and_the_cut_edges_add_up_to_e_angle(rng: np.random.
                                                                 ) -> None:
     """Every block as an instance of its own (sub_instance): at random points its E_angle,
     summed over the blocks, plus the edge terms between blocks is the point's E_angle."""
-    from bendbench.algorithms import faceindex as fi
     from bendbench.algorithms.decompose import tile_blocks
     from bendbench.ground.energy import edge_energies
     from conftest import random_point
@@ -543,7 +543,7 @@ def test_the_blocks_energies_and_the_cut_edges_add_up_to_e_angle(rng: np.random.
             pt = random_point(inst, rng)
             total = 0.0
             for k in range(int(block.max()) + 1):
-                sub, (ry, rx) = fi.sub_instance(inst, block, k)
+                sub, (ry, rx) = lbk.sub_instance(inst, block, k)
                 sp_ = (pt[0][ry, rx], pt[1][ry, rx], pt[2][ry, rx.start:rx.stop - 1],
                        pt[3][ry.start:ry.stop - 1, rx])
                 total += energy(sub, *sp_).E_angle
@@ -556,7 +556,6 @@ def test_the_blocks_energies_and_the_cut_edges_add_up_to_e_angle(rng: np.random.
 
 @pytest.mark.parametrize("name", ["arcs-8-s1", "spiral-8-s1", "waves-8-s1"])
 def test_the_blocks_lift_bound_is_at_most_the_certified_optimum(name: str) -> None:
-    from bendbench.algorithms import faceindex as fi
     from bendbench.ground.solution import read_solution
 
     value = dict(certified())[name]
@@ -565,7 +564,7 @@ def test_the_blocks_lift_bound_is_at_most_the_certified_optimum(name: str) -> No
         if (REPO / "results" / "best-points" / f"{name}.best.json.gz").is_file() else None
     ref = (sol.alpha, sol.beta, sol.p_right, sol.p_up) if sol is not None else \
         lb.unlift(inst, *_optimum_lift(inst, value))
-    out = fi.lift_blocks(inst, (4, 4), ref, 120.0)
+    out = lbk.lift_blocks(inst, (4, 4), ref, 120.0)
     assert out.plain <= value + 1e-9 and out.split <= value + 1e-9
     assert (out.bounds >= 0).all() and out.plain > 0
 

@@ -44,8 +44,8 @@ from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance
 
 from .foldbound import fold_bound
-from .liftbound import LiftResult, lifted_bound
-from .singularities import without_holes
+from .liftbound import LiftResult, cut, lifted_bound
+from .singularities import faces, without_holes
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -171,3 +171,69 @@ def r0_figures(r: LiftResult, runs: list[Any], coarse: int) -> dict[str, Any]:
                                  for p in runs]}
     return {**out, "lift_attempts": [[x.upper, x.bound, x.complete, x.nodes,
                                       round(x.seconds, 3)] for x in runs]}
+
+
+def coarse_indices(inst: Instance, q: np.ndarray, sub: Instance, stride: int, px: int,
+                   py: int) -> np.ndarray:
+    """(F_o,) the face indices that every fine point of the class of the fine jumps ``q`` (m,)
+    (a lift's class on the full grid ``inst``: its face indices those of q) has on the coarse
+    grid ``sub`` of offset (px, py) once restricted (:func:`restrict`): each coarse face's
+    index the sum of the fine faces' inside it (its coarse edges' paths go round them), a
+    fine face outside every coarse face counted in none."""
+    F = faces(inst)
+    k = q[F[:, 0]] + q[F[:, 3]] - q[F[:, 1]] - q[F[:, 2]]
+    x, y = np.arange(F.shape[0]) % (inst.width - 1), np.arange(F.shape[0]) // (inst.width - 1)
+    cx, cy = (x - px) // stride, (y - py) // stride
+    inside = (x >= px) & (y >= py) & (cx <= sub.width - 2) & (cy <= sub.height - 2)
+    out = np.zeros(max(sub.width - 1, 0) * max(sub.height - 1, 0), dtype=np.int64)
+    np.add.at(out, (cy * (sub.width - 1) + cx)[inside], k[inside])
+    return out
+
+
+def coarse_class_bounds(inst: Instance, ref: Point, stride: int, jumps: list[np.ndarray],
+                        lows: list[float], target: float, time_limit: float,
+                        strokes: str = "first", node_limit: int = 100000,
+                        search_limit: float = 60.0) -> tuple[list[float], int, int]:
+    """Each class's bound raised through the coarse grids (module doc, (C)): a fine point of
+    the class of jumps ``jumps[c]`` (m,) on the full grid ``inst`` restricts on each G_o to
+    a point of the coarse class of :func:`coarse_indices` (no singular face if none is
+    inside), so the class's least E_angle is at least (1 / s^2) sum_o of that coarse class's
+    bound: its lift search with the coarse cuts (:func:`~bendbench.algorithms.liftbound.cut`)
+    against U_o target / C (U_o the energy of ``ref``'s restriction, C their sum / s^2; a
+    bound min(U, least leaf, least open node) either way). The classes below ``target`` are
+    taken in the order of their bounds ``lows``, each coarse class searched once (at most
+    ``search_limit`` seconds), until ``time_limit`` seconds are spent. Returns every class's
+    bound (max(``lows[c]``, the sum) where reached), the coarse searches made and closed."""
+    t0 = time.perf_counter()
+    s = int(stride)
+    offsets = [(px, py) for py in range(s) for px in range(s)]
+    subs = [coarse_instance(inst, s, px, py) for px, py in offsets]
+    uppers = [energy(sub, *restrict(ref, sub, s, px, py), strokes=strokes).E_angle
+              if sub.n_strokes else 0.0 for sub, (px, py) in zip(subs, offsets, strict=True)]
+    ceiling = sum(uppers) / s**2
+    share = target / ceiling if ceiling > 0 else 1.0
+    out = [float(v) for v in lows]
+    found: dict[tuple[int, bytes], float] = {}
+    made = closed = 0
+    for c in sorted((c for c in range(len(lows)) if lows[c] < target), key=lows.__getitem__):
+        total = 0.0
+        for o, ((px, py), sub) in enumerate(zip(offsets, subs, strict=True)):
+            U = uppers[o] * share
+            K = coarse_indices(inst, jumps[c], sub, s, px, py)
+            key = (o, K.tobytes())
+            if key not in found:
+                left = time_limit - (time.perf_counter() - t0)
+                if left <= 0 or not sub.n_strokes or not sub.mask.all():
+                    found[key] = 0.0 if not sub.n_strokes or not sub.mask.all() else -math.inf
+                else:
+                    q = np.zeros(sub.n_edges, dtype=np.int64)
+                    for f in np.flatnonzero(K):
+                        q += cut(sub, int(f), int(K[f]))
+                    r = lifted_bound(sub, U, time_limit=min(left, search_limit), q=q,
+                                     strokes=strokes, node_limit=node_limit)
+                    found[key] = min(r.bound, U)
+                    made, closed = made + 1, closed + int(r.complete)
+            total += found[key] / s**2
+        if math.isfinite(total):
+            out[c] = max(out[c], total)
+    return out, made, closed

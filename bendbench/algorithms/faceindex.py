@@ -48,13 +48,10 @@ from typing import Any
 
 import numpy as np
 
-from bendbench.ground.energy import energy
 from bendbench.ground.instance import Instance
 
 from .classsearch import search_levels
-from .coarsen import Point, coarse_lifted_bound, r0_figures
-from .decompose import tile_blocks
-from .foldbound import fold_bound, split_bound
+from .coarsen import Point, coarse_class_bounds, coarse_lifted_bound, r0_figures
 from .liftbound import LiftResult, cut, lifted_bound, unlift
 from .singularities import (
     FACE_COST,
@@ -85,6 +82,8 @@ FOUR_COST = math.pi ** 2 / 3
 #: The share of the classes' time the windows around lone faces take at most
 #: (:mod:`~bendbench.algorithms.windows`).
 WINDOW_SHARE = 0.25
+#: The share of the classes' time their coarse grids' searches take at most (``coarse``).
+COARSE_SHARE = 0.5
 #: How many searches :func:`targeted_bound` makes at most.
 ATTEMPTS = 5
 
@@ -144,7 +143,9 @@ class ClassesResult:
     ``point``) if any, the highest level at which every class closed (``level``), the side
     task's result (:func:`~bendbench.algorithms.classsearch.search_levels`) and how many
     classes their windows put at the target (``windowed``: :mod:`~bendbench.algorithms.
-    windows`; not searched)."""
+    windows`; not searched), how many more the coarse grids put there (``coarsened``;
+    :func:`~bendbench.algorithms.coarsen.coarse_class_bounds`, its searches made and closed).
+    """
 
     bound: float
     target: float
@@ -160,6 +161,9 @@ class ClassesResult:
     level: float = -math.inf
     side: Any = None
     windowed: int = 0
+    coarsened: int = 0
+    coarse_searches: int = 0
+    coarse_closed: int = 0
 
 
 #: The most rings around a face :func:`single_face_bounds` takes.
@@ -288,14 +292,18 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
                   drops: FoldDrops | NoFold | None = None, strokes: str = "first",
                   node_limit: int = 100000, jobs: int = 1,
                   side: Callable[..., Any] | None = None,
-                  side_cap: Callable[[Any], float] | None = None) -> ClassesResult:
+                  side_cap: Callable[[Any], float] | None = None, coarse: int = 1,
+                  ref: Point | None = None) -> ClassesResult:
     """The least E_angle bound over every point with a singular face (module doc), at most
     ``target``, within ``time_limit`` seconds and ``node_limit`` nodes a search (``drops``:
     the fold without sets of edges, made here if not given: :class:`NoFold` under
     ``strokes="either"``, whose energy the fold does not bound), the classes searched at one
     level on ``jobs`` processes beside the task ``side``, handed the time left after the
-    windows (:func:`~bendbench.algorithms.classsearch.search_levels`); a grid whose pixels
-    are not all free, or without faces, is a ValueError."""
+    windows (:func:`~bendbench.algorithms.classsearch.search_levels`); with ``coarse`` >= 2
+    the classes still below the level after the windows are first bounded through the coarse
+    grids of that stride (:func:`~bendbench.algorithms.coarsen.coarse_class_bounds`, shares
+    of the reference ``ref``, COARSE_SHARE of the time); a grid whose pixels are not all
+    free, or without faces, is a ValueError."""
     t0 = time.perf_counter()
     F = faces(inst)
     if not inst.mask.all() or F.shape[0] == 0 or inst.n_strokes == 0:
@@ -328,13 +336,18 @@ def classes_bound(inst: Instance, target: float, time_limit: float,
         wb = window_bounds(inst, lone, T, WINDOW_SHARE * time_limit)
         runs = [(max(low, wb.get((spec[0][1], sign), low)) if spec == (("cut", spec[0][1], 1),)
                  else low, spec, sign) for low, spec, sign in runs]
-    out = search_levels(inst, [low for low, _, _ in runs],
-                        [class_jumps(inst, spec, sign) for _, spec, sign in runs], T,
-                        time_limit - (time.perf_counter() - t0), strokes, node_limit, jobs,
-                        side, side_cap)
+    lows = [low for low, _, _ in runs]
+    jumps = [class_jumps(inst, spec, sign) for _, spec, sign in runs]
+    windowed, made, closed = sum(low >= T for low in lows), 0, 0
+    if coarse > 1 and ref is not None:
+        lows, made, closed = coarse_class_bounds(inst, ref, coarse, jumps, lows, T,
+                                                 COARSE_SHARE * time_limit, strokes, node_limit)
+    out = search_levels(inst, lows, jumps, T, time_limit - (time.perf_counter() - t0),
+                        strokes, node_limit, jobs, side, side_cap)
     return ClassesResult(out.bound, T, face_2, pairs, len(runs), out.searched, out.closed,
                          out.nodes, time.perf_counter() - t0, out.best, out.point, out.level,
-                         out.side, sum(low >= T for low, _, _ in runs))
+                         out.side, windowed, sum(low >= T for low in lows) - windowed, made,
+                         closed)
 
 
 @dataclass(frozen=True)
@@ -353,7 +366,7 @@ class LiftOutcome:
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                strokes: str = "first", node_limit: int = 10**7,
                goal: float = math.inf, jobs: int = 1, coarse: int = 1,
-               ref: Point | None = None) -> LiftOutcome:
+               ref: Point | None = None, coarse_classes: bool = False) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with half the time (all of it where
     no class will be searched: B_sing at or above what R_0 is searched against, or a grid
@@ -370,7 +383,8 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     on one of them, the classes against min(``upper``, ``goal``) on the others (and on all
     once R_0 is done, whose bound then caps them). ``coarse`` >= 2: R_0 bounded through the
     coarse grids of that stride instead, their searches against the reference point ``ref``'s
-    restrictions (:func:`~bendbench.algorithms.coarsen.coarse_lifted_bound`)."""
+    restrictions (:func:`~bendbench.algorithms.coarsen.coarse_lifted_bound`), and with
+    ``coarse_classes`` the singular classes first through them too (:func:`classes_bound`)."""
     t0 = time.perf_counter()
     drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
@@ -389,18 +403,21 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
             raise ValueError("R_0 through coarse grids needs a reference point")
         r0 = functools.partial(coarse_lifted_bound, inst, ref, coarse, strokes=strokes,
                                node_limit=node_limit, goal=cap)
-    c = None
+    c, by = None, coarse if coarse_classes else 1
+    if coarse_classes and coarse < 2:
+        raise ValueError("the classes through coarse grids need a stride of at least 2")
     if classes and jobs > 1:  # R_0 beside the classes, with the time the windows leave
         figures["lift_jobs"] = jobs
         c = classes_bound(inst, cap, time_limit, drops, strokes, min(node_limit, 100000),
-                          jobs, r0, lambda out: out[0].bound)
+                          jobs, r0, lambda out: out[0].bound, by, ref)
         r, runs = c.side
     else:
         start = time_limit - (time.perf_counter() - t0)  # B_sing's face folds took the rest
         r, runs = r0(time_limit=start if not classes else start / 2)
         left = time_limit - (time.perf_counter() - t0)
         if classes and bs < r.bound and left > 0:
-            c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000))
+            c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000),
+                              coarse=by, ref=ref)
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
@@ -410,6 +427,9 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         singular = max(bs, c.bound)
         figures.update({"classes_bound": c.bound, "classes_target": c.target,
                         "classes_windowed": c.windowed,
+                        **({"classes_coarsened": c.coarsened,
+                            "classes_coarse_searches": c.coarse_searches,
+                            "classes_coarse_closed": c.coarse_closed} if by > 1 else {}),
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,
                         "classes": c.classes, "classes_searched": c.searched,
                         "classes_closed": c.closed, "classes_nodes": c.nodes,
@@ -419,70 +439,3 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     lift = min(singular, r.bound)
     figures["lift_bound"] = lift
     return LiftOutcome(lift, point, least, figures)
-
-
-@dataclass(frozen=True)
-class LiftBlocks:
-    """:func:`lift_blocks`' answer: each block's bound (K,), whether each reached its share of
-    the reference (K,), their sum, the fold and blocks combined (``split``, at shares
-    ``lam``), and each block's figures."""
-
-    bounds: np.ndarray
-    reached: np.ndarray
-    plain: float
-    split: float
-    lam: np.ndarray
-    figures: list[dict[str, Any]]
-
-
-def sub_instance(inst: Instance, block: np.ndarray, k: int) -> tuple[Instance, tuple[slice,
-                                                                                     slice]]:
-    """Block ``k`` of ``block`` (n,) as an instance of its own: its pixels (within their
-    bounding box), its strokes, w_beta; the edges to other blocks left out. With the box's
-    (rows, columns) slices."""
-    ys, xs = np.nonzero(inst.mask)
-    mine = block == k
-    y0, y1, x0, x1 = ys[mine].min(), ys[mine].max() + 1, xs[mine].min(), xs[mine].max() + 1
-    mask = np.zeros((y1 - y0, x1 - x0), dtype=bool)
-    mask[ys[mine] - y0, xs[mine] - x0] = True
-    idx = np.full(inst.mask.shape, -1, dtype=np.int64)
-    idx[inst.mask] = block
-    keep = idx[inst.stroke_y, inst.stroke_x] == k
-    sub = Instance(name=f"{inst.name}-block{k}", width=int(x1 - x0), height=int(y1 - y0),
-                   mask=mask, stroke_x=inst.stroke_x[keep] - x0,
-                   stroke_y=inst.stroke_y[keep] - y0, theta=inst.theta[keep],
-                   weight=inst.weight[keep], w_beta=inst.w_beta)
-    return sub, (slice(int(y0), int(y1)), slice(int(x0), int(x1)))
-
-
-def lift_blocks(inst: Instance, shape: tuple[int, int], ref: tuple[np.ndarray, ...],
-                time_limit: float) -> LiftBlocks:
-    """The lift bound on each block of ``shape`` (:func:`~bendbench.algorithms.decompose.
-    tile_blocks`) as an instance of its own (the edges between blocks left out: each >= 0,
-    so the blocks' minima sum to at most min E_angle), each against the reference point's
-    energy on it with an even share of the time left, at least its fold bound; their sum,
-    and the fold and the blocks combined (:func:`~bendbench.algorithms.foldbound.split_bound`:
-    a block's own minimum is its plain subproblem's, whose copies of the cut edges are free)."""
-    t0 = time.perf_counter()
-    block = tile_blocks(inst, shape)
-    K = int(block.max()) + 1
-    alpha, beta, pr, pu = ref
-    bounds, reached, figures = np.zeros(K), np.zeros(K, dtype=bool), []
-    for k in range(K):
-        sub, (ry, rx) = sub_instance(inst, block, k)
-        share = (time_limit - (time.perf_counter() - t0)) / (K - k)
-        if sub.n_strokes == 0:
-            figures.append({"block": k})
-            continue
-        point = (np.where(sub.mask, alpha[ry, rx], 0.0), np.where(sub.mask, beta[ry, rx], 0.0),
-                 pr[ry, rx.start:rx.stop - 1],
-                 pu[ry.start:ry.stop - 1, rx])
-        U = energy(sub, *point).E_angle
-        fb = fold_bound(sub).bound
-        out = lift_bound(sub, U, fb, max(share, 1e-3))
-        bounds[k] = max(fb, out.bound)
-        reached[k] = bounds[k] >= U * (1 - 1e-4) - 1e-12
-        figures.append({"block": k, "upper": U, "fold_bound": fb, **out.figures})
-    split = split_bound(inst, block, bounds)
-    return LiftBlocks(bounds, reached, float(bounds.sum()), split.bound, split.lam,
-                      figures)

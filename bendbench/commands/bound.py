@@ -60,6 +60,9 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--coarse", type=positive_int, default=1, metavar="S",
                     help="lift: R_0 bounded through the S x S coarse grids of every S-th pixel "
                     "(S in [2, 8]; default 1: R_0's own search)")
+    bd.add_argument("--coarse-classes", action="store_true",
+                    help="lift with --coarse S: the singular classes bounded through those "
+                    "coarse grids too, before their own searches")
     bd.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                     help="where block solves run (as bench's --scheduler)")
     bd.add_argument("--out", default="results",
@@ -79,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
                                time_limit=args.time_limit,
                                target_ratio=args.target_ratio,
                                jobs=args.jobs if args.method == "lift" else 1,
-                               coarse=args.coarse).check()
+                               coarse=args.coarse,
+                               coarse_classes=args.coarse_classes).check()
     if bool(args.instances) == bool(args.suite):
         raise FormatError("give instance files or --suite, not both or neither", "instances")
     if args.start and len(args.instances or []) != 1:

@@ -57,8 +57,9 @@ from bendbench.algorithms.decompose import (
     to_block,
 )
 from bendbench.algorithms.descent import alternate, corner_start
-from bendbench.algorithms.faceindex import lift_blocks, lift_bound
+from bendbench.algorithms.faceindex import lift_bound
 from bendbench.algorithms.foldbound import fold_bound, split_bound
+from bendbench.algorithms.liftblocks import lift_blocks
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
@@ -114,6 +115,9 @@ class BoundOptions:
         coarse: ``lift`` only: R_0 bounded through the coarse grids of this stride (``lift_bound``'s
             ``coarse``, :mod:`bendbench.algorithms.coarsen`); 1: R_0's own search. A record
             keeps it only when above 1.
+        coarse_classes: ``lift`` with ``coarse`` above 1 only: the singular classes bounded
+            through those coarse grids too before their own searches (``lift_bound``'s
+            ``coarse_classes``). A record keeps it only when set.
     """
 
     block: int | str = 8
@@ -126,6 +130,7 @@ class BoundOptions:
     target_ratio: float | None = None
     jobs: int = 1
     coarse: int = 1
+    coarse_classes: bool = False
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
@@ -152,6 +157,9 @@ class BoundOptions:
                 or self.coarse > 1 and self.method != "lift":
             raise FormatError("goes with --method lift" if self.method != "lift" else
                               f"must be an integer in [1, 8], got {self.coarse!r}", "--coarse")
+        if self.coarse_classes is not False and (self.coarse_classes is not True
+                                                 or self.coarse < 2):
+            raise FormatError("goes with --coarse S, S >= 2", "--coarse-classes")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -170,9 +178,10 @@ class BoundOptions:
 
     def as_dict(self) -> dict[str, Any]:
         """The options as a record stores them (``target_ratio`` only when given, ``jobs`` and
-        ``coarse`` above 1)."""
+        ``coarse`` above 1, ``coarse_classes`` when set)."""
         return {k: v for k, v in asdict(self).items()
-                if not (k == "target_ratio" and v is None or k in ("jobs", "coarse") and v == 1)}
+                if not (k == "target_ratio" and v is None or k in ("jobs", "coarse") and v == 1
+                        or k == "coarse_classes" and v is False)}
 
 
 @dataclass
@@ -324,11 +333,12 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
     """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
     until ``deadline`` against the reference's E_angle U (seeking ``opts.target_ratio`` U
     where given) on ``opts.jobs`` processes, R_0 through coarse grids of stride
-    ``opts.coarse`` (above 1) from the reference ``ref``, and the larger of it and the fold."""
+    ``opts.coarse`` (above 1) from the reference ``ref`` (the singular classes too with
+    ``opts.coarse_classes``), and the larger of it and the fold."""
     ratio = opts.target_ratio
     out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()),
                      goal=math.inf if ratio is None else ratio * U, jobs=opts.jobs,
-                     coarse=opts.coarse, ref=ref)
+                     coarse=opts.coarse, ref=ref, coarse_classes=opts.coarse_classes)
     if out.point is not None and (e := energy(inst, *out.point).E_angle) < U:
         ref, U = out.point, e
     bound = max(fb, out.bound)
@@ -340,7 +350,7 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
 
 def _lift_blocks(inst: Instance, opts: BoundOptions, ref: Point, U: float, fb: float,
                  t0: float, deadline: float) -> BoundRun:
-    """Method ``lift-blocks``: :func:`~bendbench.algorithms.faceindex.lift_blocks` on the
+    """Method ``lift-blocks``: :func:`~bendbench.algorithms.liftblocks.lift_blocks` on the
     blocks of ``--block``, with the blocks' evidence a store checks (each block's bound, its
     status: optimal where it reached the reference's share, the split's shares)."""
     lb = lift_blocks(inst, opts.shape(), ref, max(1.0, deadline - time.monotonic()))
@@ -408,10 +418,10 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
 
 def method_name(opts: BoundOptions) -> str:
     """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks; ``bound/lift-coarse-S``
-    with R_0 through coarse grids of stride S), else ``bound/METHOD-B`` (B x B blocks) or
-    ``bound/METHOD-WxH``."""
+    with R_0 through coarse grids of stride S, ``-classes`` after it with the classes too),
+    else ``bound/METHOD-B`` (B x B blocks) or ``bound/METHOD-WxH``."""
     if opts.method == "lift" and opts.coarse > 1:
-        return f"bound/lift-coarse-{opts.coarse}"
+        return f"bound/lift-coarse-{opts.coarse}" + ("-classes" if opts.coarse_classes else "")
     if opts.method in ("fold", "lift"):
         return f"bound/{opts.method}"
     return f"bound/{opts.method}-{opts.label}"

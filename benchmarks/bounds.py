@@ -168,9 +168,10 @@ def main(argv: list[str] | None = None) -> int:
              "`lift-coarse-S` (`--coarse S`, `bendbench/algorithms/coarsen.py`): R_0 at least "
              "1/S^2 times the sum of the R_0 of the S^2 coarse grids of every S-th pixel (their "
              "stroke and w_beta terms S^2 times as heavy), each searched on its own; "
-             "`-classes` (`--coarse-classes`): each singular class below the target after its "
-             "windows at least 1/S^2 times the sum of the coarse grids' bounds of the classes "
-             "it restricts to (`searches`: `coarse closed / made, k raised` to the target). "
+             "`-classes-S` (`--coarse-classes S`): each singular class below the target after "
+             "its windows at least 1/S^2 times the sum of the coarse grids' bounds of the "
+             "classes it restricts to (`searches`: `coarse closed / made, k raised` to the "
+             "target). "
              "Seconds are wall seconds of the whole bound on this 2-core "
              "machine, its blocks solved one at a time beside other bound runs. "
              "ratio = bound / best known "
@@ -218,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
                      f"{sum(x >= target for x in b)} | {fmt(min(b), 3) if b else '-'} | "
                      + " | ".join(reached(ratios[k], target) for k in PARTS) + " |")
     lifts = [(name, m, r) for name, per in bounds.items() for m, r in per.items()
-             if m == "bound/lift" or m.startswith("bound/lift-coarse-")]
+             if m == "bound/lift" or m.startswith(("bound/lift-coarse-", "bound/lift-classes-"))]
     if lifts:
         lines += ["", "## The lift search", "",
                   "B_sing and the singular classes (one face or an adjacent pair of index +-1 "

@@ -206,8 +206,8 @@ def test_a_class_through_coarse_grids_is_below_its_least_energy() -> None:
 def test_the_classes_through_coarse_grids_stay_below_a_singular_point() -> None:
     """spiral-10-s1 (certified by the lift search), its singular classes through coarse
     grids of stride 2 first, against 1.5 times the energy of a point with a singular face:
-    coarse searches made, the classes' bound at most that energy; --coarse-classes without a
-    stride of 2 or more refused."""
+    coarse searches made, the classes' bound at most that energy; --coarse-classes outside
+    the lift or its strides refused, the method named after it."""
     from bendbench.algorithms import faceindex as fi
     from bendbench.harness import bounds
     best = json.loads((REPO / "results" / "best.json").read_text())["instances"]
@@ -221,8 +221,13 @@ def test_the_classes_through_coarse_grids_stay_below_a_singular_point() -> None:
     out = fi.classes_bound(inst, 1.5 * singular, 6.0, coarse=2, ref=ref)
     assert out.coarse_searches > 0
     assert out.bound <= singular * (1 + 1e-7)
-    assert bounds.BoundOptions(method="lift", coarse=2, coarse_classes=True).check().as_dict()[
-        "coarse_classes"] is True
+    opts = bounds.BoundOptions(method="lift", coarse_classes=2).check()
+    assert opts.as_dict()["coarse_classes"] == 2
+    assert bounds.method_name(opts) == "bound/lift-classes-2"
+    assert bounds.method_name(bounds.BoundOptions(method="lift", coarse=2, coarse_classes=3)
+                              ) == "bound/lift-coarse-2-classes-3"
     assert "coarse_classes" not in bounds.BoundOptions(method="lift", coarse=2).as_dict()
-    with pytest.raises(FormatError, match="--coarse-classes"):
-        bounds.BoundOptions(method="lift", coarse_classes=True).check()
+    for bad in (bounds.BoundOptions(method="fold", coarse_classes=2),
+                bounds.BoundOptions(method="lift", coarse_classes=9)):
+        with pytest.raises(FormatError, match="--coarse-classes"):
+            bad.check()

@@ -366,7 +366,7 @@ class LiftOutcome:
 def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                strokes: str = "first", node_limit: int = 10**7,
                goal: float = math.inf, jobs: int = 1, coarse: int = 1,
-               ref: Point | None = None, coarse_classes: bool = False) -> LiftOutcome:
+               ref: Point | None = None, coarse_classes: int = 1) -> LiftOutcome:
     """min(R_0, the singular classes' bound) (module doc) within ``time_limit`` seconds: R_0
     searched by :func:`targeted_bound` against ``upper`` with half the time (all of it where
     no class will be searched: B_sing at or above what R_0 is searched against, or a grid
@@ -383,8 +383,9 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
     on one of them, the classes against min(``upper``, ``goal``) on the others (and on all
     once R_0 is done, whose bound then caps them). ``coarse`` >= 2: R_0 bounded through the
     coarse grids of that stride instead, their searches against the reference point ``ref``'s
-    restrictions (:func:`~bendbench.algorithms.coarsen.coarse_lifted_bound`), and with
-    ``coarse_classes`` the singular classes first through them too (:func:`classes_bound`)."""
+    restrictions (:func:`~bendbench.algorithms.coarsen.coarse_lifted_bound`);
+    ``coarse_classes`` >= 2: the singular classes first through the coarse grids of that
+    stride (:func:`classes_bound`, shares of ``ref``)."""
     t0 = time.perf_counter()
     drops = NoFold(inst) if strokes == "either" else FoldDrops(inst)
     bs = singular_bound(inst, drops)
@@ -403,9 +404,9 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
             raise ValueError("R_0 through coarse grids needs a reference point")
         r0 = functools.partial(coarse_lifted_bound, inst, ref, coarse, strokes=strokes,
                                node_limit=node_limit, goal=cap)
-    c, by = None, coarse if coarse_classes else 1
-    if coarse_classes and coarse < 2:
-        raise ValueError("the classes through coarse grids need a stride of at least 2")
+    c, by = None, coarse_classes
+    if by > 1 and ref is None:
+        raise ValueError("the classes through coarse grids need a reference point")
     if classes and jobs > 1:  # R_0 beside the classes, with the time the windows leave
         figures["lift_jobs"] = jobs
         c = classes_bound(inst, cap, time_limit, drops, strokes, min(node_limit, 100000),

@@ -60,9 +60,10 @@ def arguments(bd: argparse.ArgumentParser) -> None:
     bd.add_argument("--coarse", type=positive_int, default=1, metavar="S",
                     help="lift: R_0 bounded through the S x S coarse grids of every S-th pixel "
                     "(S in [2, 8]; default 1: R_0's own search)")
-    bd.add_argument("--coarse-classes", action="store_true",
-                    help="lift with --coarse S: the singular classes bounded through those "
-                    "coarse grids too, before their own searches")
+    bd.add_argument("--coarse-classes", type=positive_int, default=1, metavar="S",
+                    help="lift: the singular classes bounded through the S x S coarse grids "
+                    "first, before their own searches (S in [2, 8]; default 1: their own "
+                    "searches alone)")
     bd.add_argument("--scheduler", default="local", metavar="local|dask|ADDRESS",
                     help="where block solves run (as bench's --scheduler)")
     bd.add_argument("--out", default="results",

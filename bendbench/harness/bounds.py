@@ -115,9 +115,9 @@ class BoundOptions:
         coarse: ``lift`` only: R_0 bounded through the coarse grids of this stride (``lift_bound``'s
             ``coarse``, :mod:`bendbench.algorithms.coarsen`); 1: R_0's own search. A record
             keeps it only when above 1.
-        coarse_classes: ``lift`` with ``coarse`` above 1 only: the singular classes bounded
-            through those coarse grids too before their own searches (``lift_bound``'s
-            ``coarse_classes``). A record keeps it only when set.
+        coarse_classes: ``lift`` only: the singular classes bounded through the coarse grids
+            of this stride before their own searches (``lift_bound``'s ``coarse_classes``);
+            1: their own searches alone. A record keeps it only when above 1.
     """
 
     block: int | str = 8
@@ -130,7 +130,7 @@ class BoundOptions:
     target_ratio: float | None = None
     jobs: int = 1
     coarse: int = 1
-    coarse_classes: bool = False
+    coarse_classes: int = 1
 
     def check(self) -> BoundOptions:
         """Self, or a FormatError naming the flag whose value is out of its domain."""
@@ -157,9 +157,11 @@ class BoundOptions:
                 or self.coarse > 1 and self.method != "lift":
             raise FormatError("goes with --method lift" if self.method != "lift" else
                               f"must be an integer in [1, 8], got {self.coarse!r}", "--coarse")
-        if self.coarse_classes is not False and (self.coarse_classes is not True
-                                                 or self.coarse < 2):
-            raise FormatError("goes with --coarse S, S >= 2", "--coarse-classes")
+        if not (isinstance(self.coarse_classes, int) and 1 <= self.coarse_classes <= 8) \
+                or self.coarse_classes > 1 and self.method != "lift":
+            raise FormatError("goes with --method lift" if self.method != "lift" else
+                              f"must be an integer in [1, 8], got {self.coarse_classes!r}",
+                              "--coarse-classes")
         return self
 
     def shape(self) -> tuple[int, int]:
@@ -178,10 +180,10 @@ class BoundOptions:
 
     def as_dict(self) -> dict[str, Any]:
         """The options as a record stores them (``target_ratio`` only when given, ``jobs`` and
-        ``coarse`` above 1, ``coarse_classes`` when set)."""
+        ``coarse`` and ``coarse_classes`` above 1)."""
         return {k: v for k, v in asdict(self).items()
-                if not (k == "target_ratio" and v is None or k in ("jobs", "coarse") and v == 1
-                        or k == "coarse_classes" and v is False)}
+                if not (k == "target_ratio" and v is None
+                        or k in ("jobs", "coarse", "coarse_classes") and v == 1)}
 
 
 @dataclass
@@ -333,8 +335,8 @@ def _lift(inst: Instance, ref: Point, U: float, fb: float, t0: float, deadline: 
     """Method ``lift`` (module doc): :func:`~bendbench.algorithms.faceindex.lift_bound`
     until ``deadline`` against the reference's E_angle U (seeking ``opts.target_ratio`` U
     where given) on ``opts.jobs`` processes, R_0 through coarse grids of stride
-    ``opts.coarse`` (above 1) from the reference ``ref`` (the singular classes too with
-    ``opts.coarse_classes``), and the larger of it and the fold."""
+    ``opts.coarse`` (above 1) from the reference ``ref`` (the singular classes through those
+    of stride ``opts.coarse_classes``, above 1), and the larger of it and the fold."""
     ratio = opts.target_ratio
     out = lift_bound(inst, U, fb, max(1.0, deadline - time.monotonic()),
                      goal=math.inf if ratio is None else ratio * U, jobs=opts.jobs,
@@ -417,11 +419,12 @@ def bound_record(inst: Instance, run: BoundRun, opts: BoundOptions, run_id: str,
 
 
 def method_name(opts: BoundOptions) -> str:
-    """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks; ``bound/lift-coarse-S``
-    with R_0 through coarse grids of stride S, ``-classes`` after it with the classes too),
-    else ``bound/METHOD-B`` (B x B blocks) or ``bound/METHOD-WxH``."""
-    if opts.method == "lift" and opts.coarse > 1:
-        return f"bound/lift-coarse-{opts.coarse}" + ("-classes" if opts.coarse_classes else "")
+    """The record's method: ``bound/fold`` and ``bound/lift`` (no blocks; ``-coarse-S`` after
+    it with R_0 through coarse grids of stride S, ``-classes-S`` with the singular classes
+    through them first), else ``bound/METHOD-B`` (B x B blocks) or ``bound/METHOD-WxH``."""
+    if opts.method == "lift" and (opts.coarse > 1 or opts.coarse_classes > 1):
+        return "bound/lift" + (f"-coarse-{opts.coarse}" if opts.coarse > 1 else "") + (
+            f"-classes-{opts.coarse_classes}" if opts.coarse_classes > 1 else "")
     if opts.method in ("fold", "lift"):
         return f"bound/{opts.method}"
     return f"bound/{opts.method}-{opts.label}"

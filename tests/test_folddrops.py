@@ -102,3 +102,28 @@ def test_a_window_that_keeps_the_edges_leaving_it_is_caught(
     monkeypatch.setattr(sg, "_window_inverse", principal)
     got = sg.FoldDrops(inst)._windowed(F)
     assert np.nanmax(got - exact) > 1e-6
+
+
+@pytest.mark.parametrize("inst", [*CASES, certified_instance("ellipse-8-s1")],
+                         ids=lambda i: i.name)
+def test_the_row_blocks_are_the_dense_inverse_s(inst: Instance) -> None:
+    """A^-1 within rows and between neighbouring rows by the row sweeps equals the dense
+    inverse there (within 1e-12), on full grids and on one with a column of holes; a pair two
+    rows apart is left to the dense inverse, and the drops of rings (sets over more rows)
+    come from it."""
+    drops = sg.FoldDrops(inst)
+    if not drops.dense:
+        pytest.skip("a part without a stroke: no inverse")
+    G = np.linalg.inv(drops._A)
+    rows = np.nonzero(inst.mask)[0]
+    p, q = np.meshgrid(np.arange(inst.n_free), np.arange(inst.n_free), indexing="ij")
+    near = np.abs(rows[p] - rows[q]) <= 1
+    got = drops._rows.at(p[near], q[near])
+    assert got is not None
+    assert np.abs(got - G[p[near], q[near]]).max() <= 1e-12 * np.abs(G).max()
+    assert drops._rows.at(np.array([0]), np.array([inst.n_free - 1])) is None
+    from bendbench.algorithms.faceindex import ring_edges
+    ring = ring_edges(inst, sg.faces(inst).shape[0] // 2, 1)
+    if ring is not None:
+        drops.without(ring[None])
+        assert drops._G is not None

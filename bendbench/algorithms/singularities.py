@@ -127,8 +127,10 @@ WINDOW_TILE = 8
 
 
 class FoldDrops:
-    """The fold bound without sets of edges, from one fold solve and one dense inverse of its
-    matrix (made once, for every set asked of :meth:`without`)."""
+    """The fold bound without sets of edges, from one fold solve and one inverse of its matrix
+    (made once, for every set asked of :meth:`without`): its blocks within and between
+    neighbouring rows, enough for sets of edges in two rows (faces), and the dense inverse for
+    any other set."""
 
     def __init__(self, inst: Instance) -> None:
         self.inst = inst
@@ -137,16 +139,29 @@ class FoldDrops:
         s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
         graph = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
         _, comp = connected_components(graph, directed=False)
-        self.G: np.ndarray | None = None
         self.keep = np.isin(comp, comp[s[inst.weight > 0]])  # (n,) parts with a stroke
         self.fb = fold_bound(inst) if n > DENSE_MAX or self.keep.all() else None
-        if n <= DENSE_MAX and self.keep.all():
+        self.dense = n <= DENSE_MAX and bool(self.keep.all())
+        self._G: np.ndarray | None = None
+        if self.dense:
             m = i.size
             A = np.zeros((n, n))
             np.add.at(A, (np.concatenate([i, j, i, j]), np.concatenate([i, j, j, i])),
                       np.concatenate([np.ones(m), np.ones(m), -np.ones(m), -np.ones(m)]))
             np.add.at(A, (s, s), inst.weight)
-            self.G = np.linalg.inv(A)
+            self._A = A
+            self._rows = RowInverse(A, np.nonzero(inst.mask)[0])
+
+    def _inverse_at(self, ends: np.ndarray) -> np.ndarray:
+        """(K, q, q) A^-1 at every pair of the pixels ``ends`` (K, q): from its blocks within
+        and between neighbouring rows (:class:`RowInverse`) where the pixels lie in two
+        neighbouring rows, else from the dense inverse (made once, when first needed)."""
+        got = self._rows.at(ends[:, :, None], ends[:, None, :])
+        if got is not None:
+            return got
+        if self._G is None:
+            self._G = np.linalg.inv(self._A)
+        return self._G[ends[:, :, None], ends[:, None, :]]
 
     def without(self, sets: np.ndarray) -> np.ndarray:
         """(K,) for every row of ``sets`` (K, r) (edge indices, -1 for none) a lower bound of
@@ -158,11 +173,11 @@ class FoldDrops:
         DENSE_MAX free pixels with parts without a stroke. Beyond DENSE_MAX, A^-1 is bounded
         from above around each set instead (:meth:`_windowed`)."""
         sets = np.asarray(sets, dtype=np.int64).reshape(len(sets), -1)
-        i, j, G = self.i, self.j, self.G
+        i, j = self.i, self.j
         out = np.full(len(sets), np.nan)
-        if G is None and self.inst.n_free > DENSE_MAX and len(sets):
+        if not self.dense and self.inst.n_free > DENSE_MAX and len(sets):
             out = self._windowed(sets)
-        if G is not None and len(sets):
+        if self.dense and len(sets):
             r = sets.shape[1]
             D = np.zeros((r, 2 * r))
             D[np.arange(r), 2 * np.arange(r)] = 1.0
@@ -172,7 +187,7 @@ class FoldDrops:
                 # an absent edge: both ends on pixel 0, a zero row of D
                 ends = np.stack([np.where(e >= 0, i[e], 0), np.where(e >= 0, j[e], 0)],
                                 axis=-1).reshape(len(e), 2 * r)
-                M = np.einsum("ak,fkl,bl->fab", D, G[ends[:, :, None], ends[:, None, :]], D)
+                M = np.einsum("ak,fkl,bl->fab", D, self._inverse_at(ends), D)
                 IM = np.eye(r)[None] - M
                 d = np.einsum("ak,fk->fa", D, self.fb.tau[ends])
                 ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
@@ -276,3 +291,56 @@ def _window_inverse(P: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray,
     where = np.full(n, -1, dtype=np.int64)
     where[Q] = np.arange(q.size)
     return X, where
+
+
+class RowInverse:
+    """The blocks of A^-1 within each row of pixels and between neighbouring rows, for an SPD
+    matrix A (n, n) over a grid's free pixels whose edges join pixels in one row or in
+    neighbouring rows (A block tridiagonal by rows; ``rows`` (n,) each pixel's row, pixels in
+    row-major order): by the recursive Green's function sweeps, g_0 = D_0^-1,
+    g_k = (D_k - B_{k-1}' g_{k-1} B_{k-1})^-1 forward (D_k, B_k the blocks of row k and
+    between rows k and k+1), then G_kk = g_k + g_k B_k G_{k+1,k+1} B_k' g_k and
+    G_{k,k+1} = -g_k B_k G_{k+1,k+1} backward: H inverses of a row's size in place of one of
+    the grid's."""
+
+    def __init__(self, A: np.ndarray, rows: np.ndarray) -> None:
+        H = int(rows.max()) + 1 if rows.size else 0
+        self.start = np.searchsorted(rows, np.arange(H + 1))
+        self.rows = rows
+        w = int(np.diff(self.start).max()) if H else 0
+        self.diag = np.zeros((H, w, w))
+        self.off = np.zeros((max(H - 1, 0), w, w))
+        blk = [slice(int(self.start[k]), int(self.start[k + 1])) for k in range(H)]
+        g: list[np.ndarray] = []
+        for k in range(H):
+            Dk = A[blk[k], blk[k]]
+            if k:
+                Bp = A[blk[k - 1], blk[k]]
+                Dk = Dk - Bp.T @ g[k - 1] @ Bp
+            g.append(np.linalg.inv(Dk))
+        Gn: np.ndarray | None = None
+        for k in range(H - 1, -1, -1):
+            nk = blk[k].stop - blk[k].start
+            if Gn is None:
+                Gk = g[k]
+            else:
+                gB = g[k] @ A[blk[k], blk[k + 1]]
+                self.off[k, :nk, :Gn.shape[0]] = -gB @ Gn
+                Gk = g[k] + gB @ Gn @ gB.T
+            self.diag[k, :nk, :nk] = Gk
+            Gn = Gk
+
+    def at(self, p: np.ndarray, q: np.ndarray) -> np.ndarray | None:
+        """A^-1 at the pixel pairs (``p``, ``q``) (broadcast), or None if a pair lies more than
+        one row apart."""
+        rp, rq = self.rows[p], self.rows[q]
+        dr = rq - rp
+        if np.abs(dr).max(initial=0) > 1:
+            return None
+        cp, cq = p - self.start[rp], q - self.start[rq]
+        same = self.diag[rp, cp, cq]
+        if not len(self.off):
+            return same
+        top = np.minimum(rp, rq).clip(max=len(self.off) - 1)
+        down = self.off[top, np.where(dr >= 0, cp, cq), np.where(dr >= 0, cq, cp)]
+        return np.where(dr == 0, same, down)

@@ -119,6 +119,17 @@ class CoarsePart:
     seconds: float
 
 
+def _grids(inst: Instance, ref: Point, s: int, strokes: str
+           ) -> tuple[list[tuple[int, int]], list[Instance], list[float]]:
+    """The offsets (px, py), their coarse grids and the energies of ``ref``'s restrictions
+    there (0 for a grid without strokes)."""
+    offsets = [(px, py) for py in range(s) for px in range(s)]
+    subs = [coarse_instance(inst, s, px, py) for px, py in offsets]
+    uppers = [energy(sub, *restrict(ref, sub, s, px, py), strokes=strokes).E_angle
+              if sub.n_strokes else 0.0 for sub, (px, py) in zip(subs, offsets, strict=True)]
+    return offsets, subs, uppers
+
+
 def coarse_lifted_bound(inst: Instance, ref: Point, stride: int, time_limit: float,
                         strokes: str = "first", node_limit: int = 10**7,
                         goal: float = math.inf) -> tuple[LiftResult, list[CoarsePart]]:
@@ -131,10 +142,7 @@ def coarse_lifted_bound(inst: Instance, ref: Point, stride: int, time_limit: flo
     ``ref``'s energy by (C)) and the parts."""
     t0 = time.perf_counter()
     s = int(stride)
-    offsets = [(px, py) for py in range(s) for px in range(s)]
-    subs = [coarse_instance(inst, s, px, py) for px, py in offsets]
-    uppers = [energy(sub, *restrict(ref, sub, s, px, py), strokes=strokes).E_angle
-              if sub.n_strokes else 0.0 for sub, (px, py) in zip(subs, offsets, strict=True)]
+    offsets, subs, uppers = _grids(inst, ref, s, strokes)
     ceiling = sum(uppers) / s**2
     share = min(1.0, goal / ceiling) if ceiling > 0 else 1.0
     parts: list[CoarsePart] = []
@@ -206,10 +214,7 @@ def coarse_class_bounds(inst: Instance, ref: Point, stride: int, jumps: list[np.
     bound (max(``lows[c]``, the sum) where reached), the coarse searches made and closed."""
     t0 = time.perf_counter()
     s = int(stride)
-    offsets = [(px, py) for py in range(s) for px in range(s)]
-    subs = [coarse_instance(inst, s, px, py) for px, py in offsets]
-    uppers = [energy(sub, *restrict(ref, sub, s, px, py), strokes=strokes).E_angle
-              if sub.n_strokes else 0.0 for sub, (px, py) in zip(subs, offsets, strict=True)]
+    offsets, subs, uppers = _grids(inst, ref, s, strokes)
     ceiling = sum(uppers) / s**2
     share = target / ceiling if ceiling > 0 else 1.0
     out = [float(v) for v in lows]

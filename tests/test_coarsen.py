@@ -18,6 +18,7 @@ from bendbench.algorithms import singularities as sg
 from bendbench.ground.energy import energy
 from bendbench.ground.errors import FormatError
 from bendbench.ground.instance import Instance
+from bendbench.harness.bounds import start_from
 from bendbench.instances import generate
 from conftest import tiny
 
@@ -213,12 +214,11 @@ def test_the_classes_through_coarse_grids_stay_below_a_singular_point() -> None:
     best = json.loads((REPO / "results" / "best.json").read_text())["instances"]
     value = float(best["spiral-10-s1"]["E_angle"])
     inst = certified_instance("spiral-10-s1")
-    r = lb.lifted_bound(inst, value * (1 + 1e-6) + 1e-9)
-    assert r.a is not None and r.b is not None
-    ref = lb.unlift(inst, r.a, r.b, r.k)
+    ref = start_from(inst, None, str(REPO / "results" / "best-points"))  # the optimum
+    assert ref is not None
     singular = lb.lifted_bound(inst, 6.0 * value, q=fi.class_jumps(inst, (("cut", 40, 1),)),
                                node_limit=500).best  # a point with one singular face
-    out = fi.classes_bound(inst, 1.5 * singular, 6.0, coarse=2, ref=ref)
+    out = fi.classes_bound(inst, 1.5 * singular, 3.0, coarse=2, ref=ref)
     assert out.coarse_searches > 0
     assert out.bound <= singular * (1 + 1e-7)
     opts = bounds.BoundOptions(method="lift", coarse_classes=2).check()

@@ -293,11 +293,13 @@ def lift_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
                           lift_bound=bm["lift_bound"] + 1.0), "B_sing is"),
     (lambda bm: bm.update(lifted_bound=bm["lift_upper"] + 1.0), "above the upper value"),
     (lambda bm: bm.pop("lift_upper"), "states no R_0"),
+    # the fold carries the bound (the lift below it): B_sing need not be computed again
+    (lambda bm: bm.update(lift_bound=0.5 * bm["fold_bound"], singular_bound=1e9), None),
 ])
 def test_a_lift_bound_has_its_b_sing_computed_again(lift_run: Path, tmp_path: Path,
                                                     tamper: Any, why: str | None) -> None:
     """Each part of a lift bound raised alone (and the bound with it) is caught; untouched,
-    the bound stands."""
+    or carried by the fold whatever its lift figures, the bound stands."""
     def check(bm: dict[str, Any]) -> None:
         assert bm["method"] == "lift" and bm["lift_complete"]
 
@@ -330,9 +332,16 @@ def _raise_part(bm: dict[str, Any]) -> None:
 def test_a_coarse_r0_is_summed_again(coarse_run: Path, tmp_path: Path, tamper: Any,
                                      why: str | None) -> None:
     """The coarse grids' parts of R_0 check: a part above its upper value, a part missing or
-    twice, R_0 not their sum are caught; untouched, the bound stands."""
+    twice, R_0 not their sum are caught; untouched, the bound stands. (On this grid the fold
+    carries the bound, so each tamper raises the lift above it too: then the lift's parts are
+    what the bound stands on, and they are checked first.)"""
     def check(bm: dict[str, Any]) -> None:
         assert bm["method"] == "lift" and bm["coarse_stride"] == 2
         assert len(bm["coarse_parts"]) == 4
 
-    _tampered(coarse_run, tmp_path, tamper, why, ("fold_bound", "lift_bound"), check)
+    def carried(bm: dict[str, Any]) -> None:
+        tamper(bm)
+        bm["lift_bound"] = max(bm["lift_bound"], bm["fold_bound"] + 1e-3)
+
+    _tampered(coarse_run, tmp_path, carried if tamper else None, why,
+              ("fold_bound", "lift_bound"), check)

@@ -215,7 +215,8 @@ def _check_bound_record(proofs: Proofs, entry: Mapping[str, Any],
         return f"its fold bound is {fb!r} computed here, not {bm.get('fold_bound')!r}"
     if "block_bounds" in bm:
         return _check_blocks(proofs, entry, r, bm, names)
-    if is_number(bm.get("lift_bound")):
+    if is_number(bm.get("lift_bound")) and not _close(float(r["bound"]), fb) \
+            and float(r["bound"]) > fb:  # the lift carries it (else the fold, checked above)
         return _check_lift(proofs, entry, bm, names)
     return None
 

@@ -169,6 +169,7 @@ bench-bounds: $(STAMP)
 	$(BOUND) $(LIB)/spiral-32-s1.json --method lift --coarse 2 --coarse-classes 2 --target-ratio 0.8 --start-dir results/best-points --time-limit 1800 --out results/lift-32
 	$(BOUND) $(LIB)/spiral-16-s1.json --method lift --coarse-classes 2 --target-ratio 0.905 --start-dir results/best-points --time-limit 3600 --out results/lift-16
 	$(BOUND) --suite instances/suites/lift-32-wb.json --method lift --coarse 2 --coarse-classes 2 --target-ratio 0.8 --start-dir results/best-points --time-limit 1800 --out results/lift-32
+	$(BOUND) --suite instances/suites/lift-32-wb1.json --method lift --coarse 2 --coarse-classes 2 --target-ratio 0.8 --jobs 2 --start-dir results/best-points --time-limit 1200 --out results/lift-32
 	$(BIN)/bendbench bench --suite sketches-full --jobs 2 --quiet --no-site --resume --out results/sketches-full
 	$(BOUND) --suite sketches-full --method fold --time-limit 3600 --out results/sketches-full
 	$(BOUND) --suite instances/suites/sketches-full.json --method lift --coarse 2 --target-ratio 0.91 --start-dir results/best-points --time-limit 1800 --out results/sketches-full

@@ -188,14 +188,29 @@ def coarse_indices(inst: Instance, q: np.ndarray, sub: Instance, stride: int, px
     grid ``sub`` of offset (px, py) once restricted (:func:`restrict`): each coarse face's
     index the sum of the fine faces' inside it (its coarse edges' paths go round them), a
     fine face outside every coarse face counted in none."""
-    F = faces(inst)
-    k = q[F[:, 0]] + q[F[:, 3]] - q[F[:, 1]] - q[F[:, 2]]
-    x, y = np.arange(F.shape[0]) % (inst.width - 1), np.arange(F.shape[0]) // (inst.width - 1)
+    return _summed(_fine_indices(faces(inst), q), _face_map(inst, sub, stride, px, py), sub)
+
+
+def _fine_indices(F: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(F,) the index of each face (``F`` (F, 4): :func:`faces`) under the jumps ``q``."""
+    return q[F[:, 0]] + q[F[:, 3]] - q[F[:, 1]] - q[F[:, 2]]
+
+
+def _face_map(inst: Instance, sub: Instance, stride: int, px: int, py: int) -> np.ndarray:
+    """(F,) the face of the coarse grid ``sub`` (offset (px, py)) each fine face of the full
+    grid ``inst`` lies inside, -1 for none."""
+    f = np.arange((inst.width - 1) * (inst.height - 1))
+    x, y = f % (inst.width - 1), f // (inst.width - 1)
     cx, cy = (x - px) // stride, (y - py) // stride
     inside = (x >= px) & (y >= py) & (cx <= sub.width - 2) & (cy <= sub.height - 2)
-    out = np.zeros(max(sub.width - 1, 0) * max(sub.height - 1, 0), dtype=np.int64)
-    np.add.at(out, (cy * (sub.width - 1) + cx)[inside], k[inside])
-    return out
+    return np.where(inside, cy * (sub.width - 1) + cx, -1)
+
+
+def _summed(k: np.ndarray, fmap: np.ndarray, sub: Instance) -> np.ndarray:
+    """(F_o,) the fine faces' indices ``k`` summed into the coarse faces of ``fmap``."""
+    n = max(sub.width - 1, 0) * max(sub.height - 1, 0)
+    inside = fmap >= 0
+    return np.bincount(fmap[inside], weights=k[inside], minlength=n).astype(np.int64)
 
 
 def coarse_class_bounds(inst: Instance, ref: Point, stride: int, jumps: list[np.ndarray],
@@ -218,18 +233,22 @@ def coarse_class_bounds(inst: Instance, ref: Point, stride: int, jumps: list[np.
     ceiling = sum(uppers) / s**2
     share = target / ceiling if ceiling > 0 else 1.0
     out = [float(v) for v in lows]
+    F = faces(inst)
+    maps = [_face_map(inst, sub, s, px, py) for (px, py), sub in zip(offsets, subs, strict=True)]
     found: dict[tuple[int, bytes], float] = {}
     made = closed = 0
     for c in sorted((c for c in range(len(lows)) if lows[c] < target), key=lows.__getitem__):
-        total = 0.0
-        for o, ((px, py), sub) in enumerate(zip(offsets, subs, strict=True)):
+        total, k = 0.0, _fine_indices(F, jumps[c])
+        for o, sub in enumerate(subs):
             U = uppers[o] * share
-            K = coarse_indices(inst, jumps[c], sub, s, px, py)
+            K = _summed(k, maps[o], sub)
             key = (o, K.tobytes())
             if key not in found:
                 left = time_limit - (time.perf_counter() - t0)
-                if left <= 0 or not sub.n_strokes or not sub.mask.all():
-                    found[key] = 0.0 if not sub.n_strokes or not sub.mask.all() else -math.inf
+                if not sub.n_strokes or not sub.mask.all():
+                    found[key] = 0.0  # no stroke (least energy 0), or no cut: the trivial bound
+                elif left <= 0:
+                    found[key] = -math.inf  # out of time: no bound of this class from here
                 else:
                     q = np.zeros(sub.n_edges, dtype=np.int64)
                     for f in np.flatnonzero(K):

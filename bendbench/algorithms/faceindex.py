@@ -404,13 +404,13 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
             raise ValueError("R_0 through coarse grids needs a reference point")
         r0 = functools.partial(coarse_lifted_bound, inst, ref, coarse, strokes=strokes,
                                node_limit=node_limit, goal=cap)
-    c, by = None, coarse_classes
-    if by > 1 and ref is None:
+    c = None
+    if coarse_classes > 1 and ref is None:
         raise ValueError("the classes through coarse grids need a reference point")
     if classes and jobs > 1:  # R_0 beside the classes, with the time the windows leave
         figures["lift_jobs"] = jobs
         c = classes_bound(inst, cap, time_limit, drops, strokes, min(node_limit, 100000),
-                          jobs, r0, lambda out: out[0].bound, by, ref)
+                          jobs, r0, lambda out: out[0].bound, coarse_classes, ref)
         r, runs = c.side
     else:
         start = time_limit - (time.perf_counter() - t0)  # B_sing's face folds took the rest
@@ -418,7 +418,7 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
         left = time_limit - (time.perf_counter() - t0)
         if classes and bs < r.bound and left > 0:
             c = classes_bound(inst, r.bound, left, drops, strokes, min(node_limit, 100000),
-                              coarse=by, ref=ref)
+                              coarse=coarse_classes, ref=ref)
     point, least = None, math.inf
     if r.a is not None and r.b is not None:
         point, least = unlift(inst, r.a, r.b, r.k), r.best
@@ -430,7 +430,8 @@ def lift_bound(inst: Instance, upper: float, fold: float, time_limit: float,
                         "classes_windowed": c.windowed,
                         **({"classes_coarsened": c.coarsened,
                             "classes_coarse_searches": c.coarse_searches,
-                            "classes_coarse_closed": c.coarse_closed} if by > 1 else {}),
+                            "classes_coarse_closed": c.coarse_closed}
+                           if coarse_classes > 1 else {}),
                         "classes_face_2": c.face_2, "classes_pairs": c.pairs,
                         "classes": c.classes, "classes_searched": c.searched,
                         "classes_closed": c.closed, "classes_nodes": c.nodes,

@@ -179,23 +179,14 @@ class FoldDrops:
             out = self._windowed(sets)
         if self.dense and len(sets):
             r = sets.shape[1]
-            D = np.zeros((r, 2 * r))
-            D[np.arange(r), 2 * np.arange(r)] = 1.0
-            D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
+            D = _differences(r)
             for lo in range(0, len(sets), CHUNK):
                 e = sets[lo:lo + CHUNK]
                 # an absent edge: both ends on pixel 0, a zero row of D
                 ends = np.stack([np.where(e >= 0, i[e], 0), np.where(e >= 0, j[e], 0)],
                                 axis=-1).reshape(len(e), 2 * r)
-                M = np.einsum("ak,fkl,bl->fab", D, self._inverse_at(ends), D)
-                IM = np.eye(r)[None] - M
-                d = np.einsum("ak,fk->fa", D, self.fb.tau[ends])
-                ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
-                drop = np.einsum("fa,fa->f", d[ok],
-                                 np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
-                part = np.full(len(e), np.nan)
-                part[ok] = self.fb.bound - drop * (1 + 1e-9) - 1e-12
-                out[lo:lo + CHUNK] = part
+                out[lo:lo + CHUNK] = _less_drops(self.fb.bound, np.broadcast_to(
+                    D, (len(e), r, 2 * r)), self._inverse_at(ends), self.fb.tau[ends])
         for k in np.flatnonzero(np.isnan(out)):  # a pixel cut off, say: that fold solved again
             w = np.ones(self.inst.n_edges)
             w[sets[k][sets[k] >= 0]] = 0.0
@@ -230,9 +221,7 @@ class FoldDrops:
         tile = (y0 // WINDOW_TILE) * (inst.width // WINDOW_TILE + 1) + x0 // WINDOW_TILE
         s = pixel_index(inst)[inst.stroke_y, inst.stroke_x]
         r = sets.shape[1]
-        D = np.zeros((r, 2 * r))
-        D[np.arange(r), 2 * np.arange(r)] = 1.0
-        D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
+        D = _differences(r)
         for t in np.unique(tile[inside]):
             ks = np.flatnonzero(inside & (tile == t))
             py, px = ys[ends[ks]][has[ks]], xs[ends[ks]][has[ks]]
@@ -241,14 +230,36 @@ class FoldDrops:
             X, where = _window_inverse(np.flatnonzero(box & self.keep), i, j, s, inst.weight,
                                        np.unique(ends[ks][has[ks]]), inst.n_free)
             loc = where[ends[ks]].reshape(len(ks), 2 * r)  # absent edges: any pixel
-            Dk = D[None] * has[ks][:, :, None]
-            M = np.einsum("fak,fkl,fbl->fab", Dk, X[loc[:, :, None], loc[:, None, :]], Dk)
-            IM = np.eye(r)[None] - M - 1e-9 * max(float(np.abs(X).max()), 1.0) * np.eye(r)
-            d = np.einsum("fak,fk->fa", Dk, fb.tau[ends[ks]].reshape(len(ks), 2 * r))
-            ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
-            drop = np.einsum("fa,fa->f", d[ok], np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
-            out[ks[ok]] = fb.bound - drop * (1 + 1e-9) - 1e-12
+            out[ks] = _less_drops(fb.bound, D[None] * has[ks][:, :, None],
+                                  X[loc[:, :, None], loc[:, None, :]],
+                                  fb.tau[ends[ks]].reshape(len(ks), 2 * r),
+                                  1e-9 * max(float(np.abs(X).max()), 1.0))
         return out
+
+
+def _differences(r: int) -> np.ndarray:
+    """(r, 2r) the rows e_i - e_j of r edges over their ends (i_1, j_1, i_2, j_2, ...)."""
+    D = np.zeros((r, 2 * r))
+    D[np.arange(r), 2 * np.arange(r)] = 1.0
+    D[np.arange(r), 2 * np.arange(r) + 1] = -1.0
+    return D
+
+
+def _less_drops(bound: float, D: np.ndarray, G: np.ndarray, tau: np.ndarray,
+                margin: float = 0.0) -> np.ndarray:
+    """(K,) the fold bound ``bound`` less each set's Woodbury drop d'(I - D G D')^-1 d
+    (:meth:`FoldDrops.without`), d = D tau, the drop raised by 1e-9 of it and 1e-12: D
+    (K, r, 2r) the rows of each set's edges over its ends, G (K, 2r, 2r) A^-1 at its ends (or
+    a bound of it from above, with I - D G D' less ``margin`` I), tau (K, 2r) the fold's
+    minimiser there; NaN where I - D G D' is not safely positive definite."""
+    r = D.shape[1]
+    IM = np.eye(r)[None] - np.einsum("fak,fkl,fbl->fab", D, G, D) - margin * np.eye(r)
+    d = np.einsum("fak,fk->fa", D, tau)
+    ok = np.linalg.eigvalsh(IM)[:, 0] > 1e-6
+    drop = np.einsum("fa,fa->f", d[ok], np.linalg.solve(IM[ok], d[ok][..., None])[..., 0])
+    out = np.full(len(D), np.nan)
+    out[ok] = bound - drop * (1 + 1e-9) - 1e-12
+    return out
 
 
 def _window_inverse(P: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray,
